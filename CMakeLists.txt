@@ -1,0 +1,94 @@
+cmake_minimum_required(VERSION 3.20)
+# C is enabled because ITK's HDF5 module probes a C compiler.
+project(voxrig VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# The binary lands at build/voxrig.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+option(VOXRIG_BUILD_TESTS "Build the unit tests" ON)
+option(VOXRIG_BUILD_BENCH "Build the Google Benchmark targets" ON)
+option(VOXRIG_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB ${CMAKE_SOURCE_DIR}/cmake)
+
+find_package(TBB REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenVDB REQUIRED)
+find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONRRD ITKIONIFTI ITKIOMeta)
+find_package(ZLIB REQUIRED)
+
+# Designated initialisers leave fields at their defaults on purpose.
+set(VOXRIG_WARNINGS -Wall -Wextra -Werror -Wno-missing-field-initializers -Wno-error=deprecated-declarations)
+if(VOXRIG_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# ---- library ---------------------------------------------------------------
+add_library(voxrig_core
+  src/core/error.cpp
+  src/core/grid.cpp
+  src/core/progress.cpp
+  src/core/segment.cpp
+  src/core/atomic_file.cpp
+  src/core/timings.cpp
+  src/dt/chamfer345.cpp
+  src/skeleton/thinness.cpp
+  src/tree/skeleton_tree.cpp
+  src/tree/tree_io.cpp
+  src/regrow/reconstruct.cpp
+  src/generate/shapes.cpp
+  src/pose/limb.cpp
+)
+target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
+target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)
+target_compile_options(voxrig_core PRIVATE ${VOXRIG_WARNINGS})
+
+# Heavy third-party I/O stays in its own library so its headers never leak.
+add_library(voxrig_io
+  src/io/volume_io.cpp
+  src/io/itk_io.cpp
+  src/io/vdb_io.cpp
+  src/io/raw_io.cpp
+)
+target_include_directories(voxrig_io PUBLIC ${CMAKE_SOURCE_DIR}/include)
+target_link_libraries(voxrig_io PUBLIC voxrig_core PRIVATE OpenVDB::openvdb ${ITK_LIBRARIES} ZLIB::ZLIB)
+target_include_directories(voxrig_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS})
+
+# Whole-pipeline jobs (the demo) on top of the algorithms and the I/O.
+add_library(voxrig_pipeline src/pipeline/demo.cpp)
+target_link_libraries(voxrig_pipeline PUBLIC voxrig_io)
+target_compile_options(voxrig_pipeline PRIVATE ${VOXRIG_WARNINGS})
+
+# ---- CLI ---------------------------------------------------------------------
+add_executable(voxrig
+  apps/voxrig/main.cpp
+  apps/voxrig/common.cpp
+  apps/voxrig/cmd_generate.cpp
+  apps/voxrig/cmd_info.cpp
+  apps/voxrig/cmd_distance.cpp
+  apps/voxrig/cmd_skeleton.cpp
+  apps/voxrig/cmd_reconstruct.cpp
+  apps/voxrig/cmd_compare.cpp
+  apps/voxrig/cmd_demo.cpp
+)
+target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
+target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})
+
+if(VOXRIG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(VOXRIG_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,43 @@
+#include <cstdio>
+#include <iostream>
+
+#include "common.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+
+namespace voxrig::cli {
+
+void register_compare(CLI::App& app) {
+  struct Opts {
+    InputOptions a, b;
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("compare", "compare a regrowth B with the reference object A");
+  c->add_option("a", o->a.path, "reference volume")->required();
+  c->add_option("b", o->b.path, "rebuilt volume")->required();
+  add_segment_options(c, o->a);
+  add_switches(c, o->sw);
+  c->callback([o] {
+    o->b.threshold = o->a.threshold;
+    o->b.label = o->a.label;
+    Timings t;
+    const AnyGrid va = t.time("read", [&] { return load_volume(o->a); });
+    const AnyGrid vb = t.time("read", [&] { return load_volume(o->b); });
+    if (geometry_of(va).dims != geometry_of(vb).dims)
+      throw InvalidData("'" + o->a.path + "' and '" + o->b.path + "' have different dimensions");
+    const Quality q = t.time("compare", [&] {
+      return compare(segment(va, o->a.rule()), segment(vb, o->b.rule()));
+    });
+    if (o->sw.json) {
+      print_json({{"command", "compare"}, {"a", o->a.path}, {"b", o->b.path}, {"object", q.object},
+                  {"rebuilt", q.rebuilt}, {"missing", q.missing}, {"extra", q.extra},
+                  {"dice", q.dice}, {"timings", t.to_json()}});
+    } else {
+      std::printf("object %zu  rebuilt %zu  missing %zu  extra %zu  dice %.6f\n", q.object,
+                  q.rebuilt, q.missing, q.extra, q.dice);
+    }
+  });
+}
+
+}  // namespace voxrig::cli

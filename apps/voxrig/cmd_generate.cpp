@@ -1,0 +1,39 @@
+#include <iostream>
+
+#include "common.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/generate/shapes.hpp"
+
+namespace voxrig::cli {
+
+void register_generate(CLI::App& app) {
+  struct Opts {
+    std::string name, out;
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("generate", "write a built-in synthetic volume (uint8 0/1 mask)");
+  c->add_option("name", o->name, "insect | ellipsoid | trachea")
+      ->required()
+      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea"}));
+  c->add_option("-o,--output", o->out, "output volume (.nrrd .nhdr .mha .mhd .nii .nii.gz .vdb .raw)")
+      ->required();
+  add_switches(c, o->sw);
+  c->callback([o] {
+    format_from_path(o->out);  // fail on a bad extension before the work
+    Timings t;
+    const Mask m = t.time("generate", [&] { return generate(o->name); });
+    t.time("write", [&] { write_volume(o->out, AnyGrid(m)); });
+    const std::size_t n = count_nonzero(m);
+    if (o->sw.json) {
+      print_json({{"command", "generate"}, {"name", o->name}, {"output", o->out},
+                  {"grid", geometry_json(m.geometry())}, {"object_voxels", n},
+                  {"timings", t.to_json()}});
+    } else if (!o->sw.quiet) {
+      std::cerr << o->name << ": " << m.nx() << "x" << m.ny() << "x" << m.nz() << ", " << n
+                << " object voxels -> " << o->out << "\n";
+    }
+  });
+}
+
+}  // namespace voxrig::cli

@@ -1,0 +1,41 @@
+#include <iostream>
+
+#include "common.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace voxrig::cli {
+
+void register_reconstruct(CLI::App& app) {
+  struct Opts {
+    std::string tree, out, ball = "chamfer";
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("reconstruct", "regrow the volume from a skeleton tree (uint8 0/1)");
+  c->add_option("tree", o->tree, "skeleton-tree file (.json)")->required();
+  c->add_option("-o,--output", o->out, "output volume on the tree's grid")->required();
+  c->add_option("--ball", o->ball, "chamfer (strict <3,4,5> balls, default) | euclidean")
+      ->check(CLI::IsMember({"chamfer", "euclidean"}));
+  add_switches(c, o->sw);
+  c->callback([o] {
+    format_from_path(o->out);
+    TerminalProgress progress(o->sw.quiet);
+    Timings t;
+    const SkeletonTree tree = t.time("read", [&] { return read_tree(o->tree); });
+    const RegrowOptions opt{.shape = o->ball == "euclidean" ? BallShape::euclidean : BallShape::chamfer345};
+    const Mask m = t.time("regrow", [&] { return reconstruct(tree, opt, progress); });
+    progress.finish();
+    t.time("write", [&] { write_volume(o->out, AnyGrid(m)); });
+    const std::size_t n = count_nonzero(m);
+    if (o->sw.json) {
+      print_json({{"command", "reconstruct"}, {"input", o->tree}, {"output", o->out},
+                  {"nodes", tree.nodes.size()}, {"rebuilt_voxels", n}, {"timings", t.to_json()}});
+    } else if (!o->sw.quiet) {
+      std::cerr << tree.nodes.size() << " balls -> " << n << " voxels -> " << o->out << "\n";
+    }
+  });
+}
+
+}  // namespace voxrig::cli

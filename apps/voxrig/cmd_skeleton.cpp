@@ -1,0 +1,83 @@
+#include <iostream>
+
+#include "common.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace voxrig::cli {
+
+void register_skeleton(CLI::App& app) {
+  struct Opts {
+    InputOptions in;
+    std::string out, method = "two-pass";
+    SkeletonOptions skel;
+    TreeOptions tree;
+    std::optional<double> cull;
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("skeleton", "skeletal voxels and the skeleton tree -> TREE.json");
+  c->add_option("input", o->in.path, "input volume")->required();
+  c->add_option("-o,--output", o->out, "skeleton-tree file (.json)")->required();
+  c->add_option("--thinness", o->skel.thinness,
+                "TP in chamfer units, [0, 4.077): higher gives a thinner skeleton")
+      ->capture_default_str();
+  c->add_option("--alpha", o->tree.alpha,
+                "connectivity: weight of distance against DT difference, [0, 1]")
+      ->capture_default_str();
+  c->add_flag("--lossless", o->skel.lossless,
+              "add the centres of maximal balls: regrowth equals the object exactly");
+  c->add_option("--cull", o->cull,
+                "threshold culling: drop edges longer than this (voxels); may leave a forest");
+  c->add_option("--method", o->method, "distance transform: two-pass | peel")
+      ->check(CLI::IsMember({"two-pass", "peel"}));
+  add_raw_options(c, o->in);
+  add_segment_options(c, o->in);
+  add_switches(c, o->sw);
+  c->callback([o] {
+    o->skel.method = o->method == "peel" ? DistanceMethod::peel : DistanceMethod::two_pass;
+    o->tree.cull_distance = o->cull;
+    o->skel.validate();
+    o->tree.validate();
+    TerminalProgress progress(o->sw.quiet);
+    Timings t;
+    const AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
+    const Mask m = t.time("segment", [&] { return segment(v, o->in.rule()); });
+    const ChamferField f =
+        t.time("distance", [&] { return chamfer345_field(m, {.method = o->skel.method}, progress); });
+    if (f.d.empty()) throw InvalidData("'" + o->in.path + "': the object is empty (no voxel passes the segmentation rule)");
+    const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, o->skel, progress); });
+    if (s.voxels.empty())
+      throw InvalidData("no voxel passes thinness " + std::to_string(o->skel.thinness) +
+                        ": lower --thinness");
+    const SkeletonTree tree = t.time("tree", [&] { return build_skeleton_tree(s, o->tree, progress); });
+    progress.finish();
+    t.time("write", [&] { write_tree(o->out, tree); });
+    if (o->sw.json) {
+      print_json({{"command", "skeleton"},
+                  {"input", o->in.path},
+                  {"output", o->out},
+                  {"object_voxels", s.object_voxels},
+                  {"skeletal_voxels", s.voxels.size()},
+                  {"thinness_voxels", s.thinness_voxels},
+                  {"cmb_voxels", s.cmb_voxels},
+                  {"thinness", o->skel.thinness},
+                  {"alpha", o->tree.alpha},
+                  {"lossless", o->skel.lossless},
+                  {"components", tree.components()},
+                  {"root", tree.root},
+                  {"total_weight", tree.total_weight},
+                  {"timings", t.to_json()}});
+    } else if (!o->sw.quiet) {
+      std::cerr << s.object_voxels << " object voxels -> " << s.voxels.size() << " skeletal voxels, "
+                << tree.components() << " component(s)"
+                << (tree.components() > 1 ? " (culling left a forest)" : "") << " -> " << o->out
+                << "\n";
+    }
+  });
+}
+
+}  // namespace voxrig::cli

@@ -1,0 +1,104 @@
+#include "common.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include "voxrig/core/error.hpp"
+
+namespace voxrig::cli {
+
+ReadOptions InputOptions::read_options() const {
+  ReadOptions r;
+  const bool is_raw = format_from_path(path) == VolumeFormat::raw;
+  if (!is_raw) {
+    if (!dims.empty() || !type.empty())
+      throw InvalidArgument("--dims and --type apply to .raw input only");
+    return r;
+  }
+  if (dims.size() != 3) throw InvalidArgument("a .raw input needs --dims NX,NY,NZ");
+  if (type.empty()) throw InvalidArgument("a .raw input needs --type (uint8, int16, float32, ...)");
+  RawLayout L;
+  for (int a = 0; a < 3; ++a) {
+    if (dims[std::size_t(a)] <= 0) throw InvalidArgument("--dims must be positive");
+    L.dims[std::size_t(a)] = dims[std::size_t(a)];
+  }
+  L.type = parse_voxel_type(type);
+  if (!spacing.empty()) {
+    if (spacing.size() != 3) throw InvalidArgument("--spacing needs three numbers SX,SY,SZ");
+    for (int a = 0; a < 3; ++a) L.spacing[std::size_t(a)] = spacing[std::size_t(a)];
+  }
+  L.big_endian = big_endian;
+  L.header_bytes = header_bytes;
+  r.raw = L;
+  return r;
+}
+
+SegmentRule InputOptions::rule() const {
+  if (threshold) return SegmentRule::threshold(*threshold);
+  if (label) return SegmentRule::label(*label);
+  return SegmentRule::positive();
+}
+
+void add_raw_options(CLI::App* app, InputOptions& in) {
+  app->add_option("--dims", in.dims, ".raw input: NX,NY,NZ")->delimiter(',')->expected(3);
+  app->add_option("--type", in.type, ".raw input: uint8|int8|uint16|int16|uint32|int32|float32|float64");
+  app->add_option("--spacing", in.spacing, ".raw input: SX,SY,SZ in mm (default 1,1,1)")
+      ->delimiter(',')
+      ->expected(3);
+  app->add_flag("--big-endian", in.big_endian, ".raw input: samples are big-endian");
+  app->add_option("--header-bytes", in.header_bytes, ".raw input: bytes to skip at the start");
+}
+
+void add_segment_options(CLI::App* app, InputOptions& in) {
+  auto* t = app->add_option("--threshold", in.threshold, "object = value >= T (default: value > 0)");
+  auto* l = app->add_option("--label", in.label, "object = value == L");
+  t->excludes(l);
+  l->excludes(t);
+}
+
+void add_switches(CLI::App* app, OutputSwitches& s, bool with_json) {
+  if (with_json) app->add_flag("--json", s.json, "print a machine-readable summary on stdout");
+  app->add_flag("-q,--quiet", s.quiet, "no progress on stderr");
+}
+
+TerminalProgress::TerminalProgress(bool quiet) : active_(!quiet && ::isatty(2)) {}
+
+TerminalProgress::~TerminalProgress() { finish(); }
+
+void TerminalProgress::update(std::string_view stage, double fraction) {
+  if (!active_) return;
+  std::lock_guard<std::mutex> lock(mu_);
+  const int pct = int(std::lround(std::clamp(fraction, 0.0, 1.0) * 100));
+  const auto now = std::chrono::steady_clock::now();
+  if (stage == stage_ && pct == last_percent_) return;
+  if (stage == stage_ && pct != 100 && now - last_ < std::chrono::milliseconds(80)) return;
+  stage_ = std::string(stage);
+  last_percent_ = pct;
+  last_ = now;
+  const int width = 30, filled = pct * width / 100;
+  std::string bar(std::size_t(filled), '#');
+  bar.append(std::size_t(width - filled), '-');
+  std::fprintf(stderr, "\r%-12s [%s] %3d%%", stage_.c_str(), bar.c_str(), pct);
+  std::fflush(stderr);
+}
+
+void TerminalProgress::finish() {
+  if (!active_) return;
+  std::lock_guard<std::mutex> lock(mu_);
+  if (last_percent_ >= 0) std::fprintf(stderr, "\r%-60s\r", "");
+  last_percent_ = -1;
+  stage_.clear();
+}
+
+AnyGrid load_volume(const InputOptions& in) { return read_volume(in.path, in.read_options()); }
+
+nlohmann::json geometry_json(const Geometry& g) {
+  return {{"dims", g.dims}, {"spacing", g.spacing}, {"origin", g.origin}, {"direction", g.direction}};
+}
+
+void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << std::endl; }
+
+}  // namespace voxrig::cli

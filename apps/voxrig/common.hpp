@@ -1,0 +1,78 @@
+#pragma once
+// Shared plumbing of the voxrig subcommands: input options, the terminal progress bar, stage
+// timings and the --json summary. Subcommands only parse flags and call the library.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/core/timings.hpp"
+#include "voxrig/io/volume_io.hpp"
+
+namespace voxrig::cli {
+
+/// Flags every command that reads a volume accepts.
+struct InputOptions {
+  std::string path;
+  std::vector<int> dims;         // .raw only
+  std::string type;              // .raw only
+  std::vector<double> spacing;   // .raw only
+  bool big_endian = false;       // .raw only
+  std::size_t header_bytes = 0;  // .raw only
+  std::optional<double> threshold;
+  std::optional<double> label;
+
+  ReadOptions read_options() const;
+  SegmentRule rule() const;
+};
+
+void add_raw_options(CLI::App* app, InputOptions& in);
+void add_segment_options(CLI::App* app, InputOptions& in);
+
+/// Common output switches.
+struct OutputSwitches {
+  bool json = false;
+  bool quiet = false;
+};
+void add_switches(CLI::App* app, OutputSwitches& s, bool with_json = true);
+
+/// A progress bar on stderr when it is a terminal and --quiet is off; silent otherwise.
+class TerminalProgress : public Progress {
+ public:
+  explicit TerminalProgress(bool quiet);
+  ~TerminalProgress() override;
+  void update(std::string_view stage, double fraction) override;
+  void finish();
+
+ private:
+  bool active_;
+  std::mutex mu_;
+  std::string stage_;
+  int last_percent_ = -1;
+  std::chrono::steady_clock::time_point last_;
+};
+
+/// Loads a volume with the input options and reports what it read on failure.
+AnyGrid load_volume(const InputOptions& in);
+/// JSON for a geometry.
+nlohmann::json geometry_json(const Geometry& g);
+/// Prints one JSON object on stdout.
+void print_json(const nlohmann::json& j);
+
+// Registration of every subcommand (one file each).
+void register_generate(CLI::App& app);
+void register_info(CLI::App& app);
+void register_distance(CLI::App& app);
+void register_skeleton(CLI::App& app);
+void register_reconstruct(CLI::App& app);
+void register_compare(CLI::App& app);
+void register_demo(CLI::App& app);
+
+}  // namespace voxrig::cli

@@ -1,0 +1,62 @@
+// voxrig: rig and animate voxel volumes through their skeleton.
+// main() only parses, dispatches, catches and maps errors to exit codes:
+//   0 success, 2 usage error, 3 bad input data, 4 file I/O failure, 1 internal error.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <new>
+
+#include "common.hpp"
+#include "voxrig/core/error.hpp"
+
+#ifndef VOXRIG_VERSION
+#define VOXRIG_VERSION "0.1.0"
+#endif
+
+namespace {
+int fail(int code, const char* what) {
+  std::fprintf(stderr, "voxrig: error: %s\n", what);
+  return code;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"voxrig " VOXRIG_VERSION
+               " - rig and animate voxel volumes through their skeleton (volume domain only)"};
+  app.set_version_flag("--version", VOXRIG_VERSION);
+  app.require_subcommand(1, 1);
+  app.footer(
+      "Exit status: 0 success, 2 usage error, 3 bad input data, 4 file I/O failure.\n"
+      "Run 'voxrig demo' for the whole pipeline on the built-in insect.");
+  voxrig::cli::register_generate(app);
+  voxrig::cli::register_info(app);
+  voxrig::cli::register_distance(app);
+  voxrig::cli::register_skeleton(app);
+  voxrig::cli::register_reconstruct(app);
+  voxrig::cli::register_compare(app);
+  voxrig::cli::register_demo(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "voxrig: usage error: %s (see 'voxrig --help')\n", e.what());
+    return 2;
+  } catch (const voxrig::InvalidArgument& e) {
+    return fail(2, e.what());
+  } catch (const voxrig::InvalidData& e) {
+    return fail(3, e.what());
+  } catch (const voxrig::IoError& e) {
+    return fail(4, e.what());
+  } catch (const voxrig::Cancelled& e) {
+    return fail(130, "cancelled");
+  } catch (const std::bad_alloc&) {
+    return fail(3, "out of memory: the volume is too large for this machine");
+  } catch (const std::exception& e) {
+    return fail(1, e.what());
+  }
+  return 0;
+}

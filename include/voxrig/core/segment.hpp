@@ -1,0 +1,35 @@
+#pragma once
+// The segmentation rule that turns a grey volume into the object O (SPEC §0), and small mask
+// utilities (counting, bounding box).
+#include <cstddef>
+#include <optional>
+
+#include "voxrig/core/grid.hpp"
+
+namespace voxrig {
+
+struct SegmentRule {
+  enum class Mode { positive, threshold, label };
+  Mode mode = Mode::positive;  // positive: value > 0; threshold: value >= value; label: == value
+  double value = 0.0;          // the threshold T or the label L, in the volume's own units
+
+  static SegmentRule positive() { return {}; }
+  static SegmentRule threshold(double t) { return {Mode::threshold, t}; }
+  static SegmentRule label(double l) { return {Mode::label, l}; }
+  /// Throws InvalidArgument for a non-finite value.
+  void validate() const;
+};
+
+/// O as a 0/1 mask with the input's geometry. O(N).
+Mask segment(const AnyGrid& volume, const SegmentRule& rule = {});
+
+/// Number of non-zero voxels. O(N).
+std::size_t count_nonzero(const Mask& mask);
+
+/// Inclusive voxel bounding box of the non-zero voxels; nullopt for an empty mask.
+struct Box3 {
+  Index3 lo, hi;  // inclusive
+};
+std::optional<Box3> bounding_box(const Mask& mask);
+
+}  // namespace voxrig

@@ -1,0 +1,82 @@
+#pragma once
+// The <3,4,5> chamfer distance transform (SPEC §1).
+//
+// Computes DT(p) = min over background q of N345(p - q), N345(d) = 3a + b + c for the sorted
+// absolute offsets a >= b >= c, in integer "chamfer units" (a face step is 3). Background and
+// every position outside the grid have DT 0, so an object touching the border has a boundary
+// there.
+//
+// Methods (they agree voxel for voxel; the tests check it on random volumes):
+//  - two_pass: Borgefors' forward and backward raster passes with the two halves of the 3x3x3
+//    mask [borgefors1984]. The part of each row that depends on earlier rows is vectorised; only
+//    the x-1 term runs as a short serial scan. O(N) time, N = voxels of the object's bounding
+//    box; memory 2 bytes a voxel of that box.
+//  - peel: the paper's boundary peeling [gagvani1998]: boundary voxels get 3/4/5, then the
+//    wavefront relaxes its 26 neighbours with DT(r) = min(DT(r), DT(p) + w) and the modified
+//    voxels form the next wavefront, until nothing changes (label-correcting; a variant that
+//    visits each voxel once is wrong on a few % of voxels). O(N * passes) time in the worst case,
+//    O(N) for convex shapes. Kept as the reference; two_pass is the fast path.
+//
+// Deviation from the paper: none in the result. The paper stores the object in an octree; we
+// work on the dense bounding box of the object, which is what makes the raster passes fast.
+#include <cstdint>
+#include <vector>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+
+namespace voxrig {
+
+enum class DistanceMethod { two_pass, peel };
+
+struct Chamfer345Options {
+  DistanceMethod method = DistanceMethod::two_pass;
+};
+
+/// A chamfer distance field over the object's bounding box grown by one voxel on each side, so
+/// every object voxel has all 26 neighbours stored and the outer layer is 0 (background).
+/// Internal currency of the skeleton step; use chamfer345() for a full-grid field.
+struct ChamferField {
+  Geometry grid;               // geometry of the full input grid
+  Index3 offset{0, 0, 0};      // full-grid index of stored voxel (0,0,0) (may be -1)
+  Index3 dims{0, 0, 0};        // stored box, x fastest
+  std::vector<std::uint16_t> d;  // chamfer units, 0 = background
+
+  std::size_t index(int i, int j, int k) const {
+    return std::size_t(i) + std::size_t(dims[0]) * (std::size_t(j) + std::size_t(dims[1]) * k);
+  }
+  /// DT at a full-grid voxel; 0 outside the stored box.
+  std::uint16_t at(int i, int j, int k) const;
+  /// Expands to a full-grid DistanceField.
+  DistanceField to_grid() const;
+};
+
+/// @param[in] mask  nx*ny*nz, x fastest, non-zero = object
+/// @return the field over the object's bounding box (+1 layer); an empty object gives an empty box
+ChamferField chamfer345_field(const Mask& mask, const Chamfer345Options& opt = {},
+                              Progress& progress = null_progress());
+
+/// @param[in] mask  nx*ny*nz, x fastest, non-zero = object
+/// @return DT in chamfer units with the mask's geometry
+DistanceField chamfer345(const Mask& mask, const Chamfer345Options& opt = {},
+                         Progress& progress = null_progress());
+
+/// The chamfer norm of a real offset: 2 max|d| + sum |d| (equals 3a + b + c).
+inline double n345(double dx, double dy, double dz) {
+  dx = dx < 0 ? -dx : dx;
+  dy = dy < 0 ? -dy : dy;
+  dz = dz < 0 ? -dz : dz;
+  double m = dx > dy ? dx : dy;
+  m = m > dz ? m : dz;
+  return 2 * m + dx + dy + dz;
+}
+inline int n345(int dx, int dy, int dz) {
+  dx = dx < 0 ? -dx : dx;
+  dy = dy < 0 ? -dy : dy;
+  dz = dz < 0 ? -dz : dz;
+  int m = dx > dy ? dx : dy;
+  m = m > dz ? m : dz;
+  return 2 * m + dx + dy + dz;
+}
+
+}  // namespace voxrig

@@ -1,0 +1,39 @@
+#pragma once
+// Built-in synthetic volumes (`voxrig generate`), deterministic to the voxel.
+//
+//  - insect: 128^3, ~53.5k object voxels like the paper's: ellipsoid abdomen, thorax and head
+//    along +x (head at +x), six two-segment legs (hip -> knee -> foot) spreading sideways (+-y)
+//    and down (-z), two thin antennae. Left is +y.
+//  - ellipsoid: 96x64x64, semi-axes 40, 24, 20 voxels, centred.
+//  - trachea: 512x512x181, a tube of radius 11 about 115 slices long that splits into two
+//    bronchi of radius 8 curving down and out, ~120k object voxels (the paper's MRI trachea:
+//    512x512x181, 119,934 voxels).
+// Shapes are unions of ellipsoids and capsules rasterised at voxel centres.
+#include <string>
+#include <vector>
+
+#include "voxrig/core/grid.hpp"
+
+namespace voxrig {
+
+/// The insect's legs, in index space, for rigging the demo.
+struct InsectLeg {
+  std::string name;  // "front_left", "middle_left", "hind_left", "front_right", ...
+  Vec3 hip, knee, foot;
+};
+
+struct Insect {
+  Mask mask;
+  std::vector<InsectLeg> legs;
+};
+
+Insect generate_insect();
+Mask generate_ellipsoid();
+Mask generate_trachea();
+
+/// The generator names `voxrig generate` accepts.
+const std::vector<std::string>& generator_names();
+/// Generates by name; throws InvalidArgument for an unknown name.
+Mask generate(const std::string& name);
+
+}  // namespace voxrig

@@ -1,0 +1,60 @@
+#pragma once
+// Reading and writing volumes, chosen by file extension.
+//
+//   .nrrd .nhdr            NRRD, raw or gzip (ITK; .nhdr keeps its data in a detached file)
+//   .mha .mhd              MetaImage (ITK; .mhd keeps its data in a detached .raw)
+//   .nii .nii.gz           NIfTI-1 (ITK)
+//   .vdb                   OpenVDB float grid "density" (fog volume, background 0)
+//   .raw                   headerless samples: the layout (dims, type) must be given
+//
+// Every reader fills the geometry (SPEC §0) and every writer keeps it. Writes are atomic: a
+// failure leaves no file behind. Errors: IoError (cannot open or write), InvalidData (malformed
+// or truncated data, sizes that disagree), InvalidArgument (unknown extension, missing layout).
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "voxrig/core/grid.hpp"
+
+namespace voxrig {
+
+enum class VolumeFormat { nrrd, nhdr, mha, mhd, nifti, nifti_gz, vdb, raw };
+
+/// Throws InvalidArgument naming the supported extensions.
+VolumeFormat format_from_path(const std::filesystem::path& path);
+std::string_view to_string(VolumeFormat f);
+/// True for the extensions above.
+bool is_volume_path(const std::filesystem::path& path);
+
+/// Layout of a headerless .raw file.
+struct RawLayout {
+  Index3 dims{0, 0, 0};
+  VoxelType type = VoxelType::u8;
+  std::array<double, 3> spacing{1, 1, 1};  // mm
+  std::array<double, 3> origin{0, 0, 0};   // mm
+  bool big_endian = false;
+  std::size_t header_bytes = 0;  // bytes skipped at the start
+};
+
+struct ReadOptions {
+  std::optional<RawLayout> raw;  // required for .raw
+};
+
+struct WriteOptions {
+  bool compress = false;  // gzip for .nrrd/.nhdr/.mha/.mhd (.nii.gz is always compressed)
+};
+
+AnyGrid read_volume(const std::filesystem::path& path, const ReadOptions& opt = {});
+void write_volume(const std::filesystem::path& path, const AnyGrid& volume,
+                  const WriteOptions& opt = {});
+
+// Backends (used by read_volume/write_volume; exposed for tests).
+AnyGrid read_itk(const std::filesystem::path& path, VolumeFormat f);
+void write_itk(const std::filesystem::path& staged, const AnyGrid& v, VolumeFormat f, bool compress);
+AnyGrid read_vdb(const std::filesystem::path& path);
+void write_vdb(const std::filesystem::path& staged, const AnyGrid& v);
+AnyGrid read_raw(const std::filesystem::path& path, const RawLayout& layout);
+void write_raw(const std::filesystem::path& staged, const AnyGrid& v);
+
+}  // namespace voxrig

@@ -1,0 +1,31 @@
+#pragma once
+// `voxrig demo`: the paper's pipeline end to end on the built-in insect.
+//
+// Generates the insect, extracts the skeleton at TP 2.0, builds the tree (alpha 0.9), rotates
+// the front-left leg 60 degrees about its hip joint (folding it under the body), regrows rest and
+// posed volumes and writes everything into one folder:
+//   insect.nrrd            the generated object (uint8 0/1)
+//   insect_tree.json       the skeleton tree at rest
+//   insect_rest.nrrd       regrowth of the rest tree
+//   insect_posed.json      the tree with the leg rotated
+//   insect_posed.nrrd/.vdb regrowth of the posed tree (.vdb: Blender's volume import)
+//   summary.txt            sizes, quality, per-stage seconds (also returned as JSON)
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "voxrig/core/progress.hpp"
+
+namespace voxrig {
+
+struct DemoOptions {
+  std::filesystem::path output_dir = "demo-out";
+  double thinness = 2.0;     // chamfer units
+  double alpha = 0.9;        // [0, 1]
+  double leg_angle = 60.0;   // degrees
+};
+
+/// Runs the demo; returns the summary as JSON (the same facts as summary.txt).
+nlohmann::json run_demo(const DemoOptions& opt = {}, Progress& progress = null_progress());
+
+}  // namespace voxrig

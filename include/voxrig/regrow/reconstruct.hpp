@@ -1,0 +1,64 @@
+#pragma once
+// Regrowing the volume from balls around the (possibly moved) skeleton (SPEC §4,
+// [gagvani1998] §5).
+//
+// Each node n contributes the strict ball B(n) = { q in Z^3 : N345(q - c_n) < r_n } (chamfer
+// units); the object is their union. Strict, because a background voxel q always has
+// N345(q - p) >= DT(p): strict balls never leave O at rest, so the union over all object voxels
+// is exactly O and over any subset it is a subset of O.
+//
+// The paper's scan fill tests every voxel of the box c +- ceil(r/3). We fill whole x-spans
+// instead: for a row at offsets (u, v) from the centre, N345 = 2 max(t, m) + t + s with
+// m = max(u, v), s = u + v, so the span half-width has a closed form. Integer centres and radii
+// use integer arithmetic only (as the paper); real centres (posed limbs) use the real-valued N345
+// of the offset, which is what keeps moved limbs smooth (choice: the paper does not say).
+// Optional Euclidean balls: |q - c|_2 < r/3.
+//
+// Complexity: O(sum of ball volumes / span length + output size); parallel over z slabs, each
+// slab owned by one thread, so the result is identical for any thread count.
+#include <cstddef>
+#include <span>
+#include <vector>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+
+namespace voxrig {
+
+struct SkeletonTree;
+
+struct Ball {
+  Vec3 centre;    // index space
+  double radius;  // chamfer units
+};
+
+enum class BallShape { chamfer345, euclidean };
+
+struct RegrowOptions {
+  BallShape shape = BallShape::chamfer345;
+};
+
+/// Union of the balls on `grid` as a 0/1 mask. Balls may reach outside the grid (clipped).
+Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptions& opt = {},
+            Progress& progress = null_progress());
+
+/// Regrows a skeleton tree at its current node positions and radii.
+Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt = {},
+                 Progress& progress = null_progress());
+
+/// The balls of a tree (position, dt of every node).
+std::vector<Ball> balls_of(const SkeletonTree& tree);
+
+/// Quality of a regrowth against the reference object (SPEC §4).
+struct Quality {
+  std::size_t object = 0;     // voxels in the reference
+  std::size_t rebuilt = 0;    // voxels in the regrowth
+  std::size_t missing = 0;    // in the reference, not rebuilt
+  std::size_t extra = 0;      // rebuilt, not in the reference
+  double dice = 1.0;          // 2|A and B| / (|A| + |B|); 1 for two empty masks
+};
+
+/// Throws InvalidData when the grids differ in dims.
+Quality compare(const Mask& reference, const Mask& rebuilt);
+
+}  // namespace voxrig

@@ -1,0 +1,72 @@
+#pragma once
+// Skeletal voxels by the thinness parameter, and the lossless (centres of maximal balls) mode
+// (SPEC §2).
+//
+// For an object voxel p, MNT(p) = (1/26) sum over its 26 neighbours of DT (0 outside O and the
+// grid); p is skeletal iff MNT(p) < DT(p) - TP, evaluated exactly as the integer score
+// 26*DT(p) - sum DT(q) > 26*TP [gagvani1998, Condition 1]. TP is in chamfer units, in
+// [0, 106/26): 106/26 is the score of a ball's centre, the largest possible.
+//
+// Lossless mode adds the centres of maximal balls of the chamfer DT, found with the local
+// lookup-table test of Remy & Thiel [remy2002] for <3,4,5>: p is not a CMB iff a 26-neighbour q
+// has DT(q) >= DT(p) + w(q-p), where a DT of 3 counts as 1 (a radius-3 strict ball holds only
+// its centre). The test never drops a true CMB, so regrowth from the result is exactly O.
+//
+// Complexity: O(N) time over the object's bounding box, parallel over z slabs (TBB); memory
+// 4 bytes a voxel of the box for the score when it is kept. Output order is raster (k, j, i), so
+// it is identical for any thread count.
+// Deviation from the paper: the lossless mode is ours; the paper's skeleton is lossy.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+
+namespace voxrig {
+
+/// 106/26, the thinness score of a ball's centre: TP must stay below it.
+inline constexpr double kMaxThinness = 106.0 / 26.0;
+
+struct SkeletonOptions {
+  double thinness = 2.0;  // TP, chamfer units, [0, 106/26)
+  bool lossless = false;  // also keep every centre of a maximal ball: regrowth == O exactly
+  DistanceMethod method = DistanceMethod::two_pass;
+  /// Throws InvalidArgument when thinness is outside [0, 106/26) or not finite.
+  void validate() const;
+};
+
+struct SkeletalVoxel {
+  Index3 voxel;       // full-grid index
+  std::uint16_t dt;   // chamfer units
+  std::int32_t score; // 26*DT - sum of the 26 neighbours' DT (26 * (DT - MNT))
+  bool cmb;           // a centre of a maximal ball
+};
+
+struct Skeleton {
+  Geometry grid;
+  double thinness = 2.0;
+  bool lossless = false;
+  std::size_t object_voxels = 0;
+  std::size_t thinness_voxels = 0;  // voxels passing the TP test
+  std::size_t cmb_voxels = 0;       // centres of maximal balls (counted in lossless mode only)
+  std::vector<SkeletalVoxel> voxels;  // raster order (k, j, i)
+};
+
+/// Skeletal voxels of a precomputed field.
+Skeleton extract_skeleton(const ChamferField& field, const SkeletonOptions& opt = {},
+                          Progress& progress = null_progress());
+
+/// DT (opt.method) then the skeletal voxels.
+Skeleton extract_skeleton(const Mask& mask, const SkeletonOptions& opt = {},
+                          Progress& progress = null_progress());
+
+/// 26 * (DT - MNT) for every voxel of the full grid (0 on background): thresholding it at
+/// 26*TP gives the skeleton for any TP, which is what a thinness slider needs.
+Grid<std::int32_t> thinness_score(const ChamferField& field);
+
+/// Whether object voxel (i,j,k) of the field is a centre of a maximal ball (local LUT test).
+bool is_cmb(const ChamferField& field, int i, int j, int k);
+
+}  // namespace voxrig

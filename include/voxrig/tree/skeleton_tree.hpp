@@ -1,0 +1,99 @@
+#pragma once
+// The skeleton tree: the exact minimum spanning tree of the complete graph on the skeletal
+// voxels (SPEC §3, [gagvani1998] §4).
+//
+// Edge weight W(u,v) = alpha*|u - v|_2 + (1 - alpha)*|DT(u) - DT(v)|/3, lengths in voxels (in mm,
+// with the DT term scaled by the smallest spacing, when the spacing is anisotropic).
+//
+// Algorithm: Boruvka rounds over a 4-D k-d tree of (alpha*x, alpha*y, alpha*z, (1-alpha)*DT/3):
+// W is the norm |dX|_2 + |dD| of those coordinates, so a box's lower bound prunes exactly, and
+// a k-d node whose points all lie in one component is skipped. Each round finds, for every
+// component, its lightest edge to another component under the strict order
+// (W, min id, max id); with that order the MST is unique, Boruvka builds no cycle, and the
+// result is identical for any thread count. Exact: the total weight equals Prim's on the
+// complete graph (tested). O(n log^2 n) typical, O(n) memory; the paper's complete graph is
+// O(n^2) (48.4 s for 977 voxels in 1998).
+//
+// Threshold culling (the paper's sparse-graph option) limits edges to |u - v| <= cull_distance;
+// the result may then be a forest, and says so (components > 1).
+//
+// Root (choice): the vertex of largest DT, ties to the smallest (k, j, i). Node ids: breadth-first
+// from the root, children in raster order, so a parent's id is always smaller than its child's
+// and id 0 is the root. Further components follow, each rooted the same way.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+
+namespace voxrig {
+
+struct TreeOptions {
+  double alpha = 0.9;                  // connectivity parameter, [0, 1]
+  std::optional<double> cull_distance; // threshold culling: longest edge, voxels (mm if
+                                       // anisotropic); unset = exact tree on the complete graph
+  void validate() const;               // throws InvalidArgument
+};
+
+struct TreeNode {
+  Index3 voxel;      // rest voxel (full-grid index)
+  Vec3 position;     // current centre, index space (== voxel at rest)
+  double dt = 0;     // radius, chamfer units (integer at rest; pose edits may scale it)
+  int parent = -1;   // neighbour towards the root, -1 at a root
+  bool cmb = false;  // centre of a maximal ball (lossless skeletons)
+};
+
+struct SkeletonTree {
+  Geometry grid;
+  std::string metric = "chamfer345";
+  double thinness = 2.0;
+  double alpha = 0.9;
+  bool lossless = false;
+  std::optional<double> cull_distance;
+  int root = 0;
+  std::vector<TreeNode> nodes;
+  std::vector<int> roots;     // one per component; roots[0] == root
+  double total_weight = 0.0;  // sum of W over the tree edges
+  std::size_t object_voxels = 0;
+
+  std::size_t components() const { return roots.size(); }
+  /// Children lists derived from the parents.
+  std::vector<std::vector<int>> children() const;
+  /// Tree neighbours (parent and children) of every node.
+  std::vector<std::vector<int>> adjacency() const;
+};
+
+/// A weighted edge of the spanning forest, in input-point indices.
+struct WeightedEdge {
+  int u, v;
+  double w;
+};
+
+/// Points for the MST: positions in length units and DT in chamfer units.
+struct MstPoints {
+  std::vector<Vec3> position;  // length units (voxels or mm)
+  std::vector<double> dt;      // chamfer units
+  double dt_length = 1.0 / 3;  // length of one chamfer unit
+};
+
+/// W(u,v) exactly as every MST routine here computes it.
+double edge_weight(const MstPoints& p, double alpha, int u, int v);
+
+/// Minimum spanning forest (a tree unless culling splits it), edges sorted by (u, v), u < v.
+std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& points, double alpha,
+                                                  std::optional<double> cull_distance = {},
+                                                  Progress& progress = null_progress());
+
+/// Reference: Prim's algorithm on the complete graph, O(n^2). For tests and small inputs.
+std::vector<WeightedEdge> prim_complete_graph(const MstPoints& points, double alpha);
+
+/// Builds the skeleton tree of a skeleton.
+SkeletonTree build_skeleton_tree(const Skeleton& skeleton, const TreeOptions& opt = {},
+                                 Progress& progress = null_progress());
+
+/// The MST points of a skeleton in the units the tree uses (voxels, or mm if anisotropic).
+MstPoints mst_points(const Skeleton& skeleton);
+
+}  // namespace voxrig

@@ -1,0 +1,157 @@
+#include "voxrig/generate/shapes.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "voxrig/core/error.hpp"
+
+namespace voxrig {
+
+namespace {
+
+struct Ellipsoid {
+  Vec3 c, r;
+};
+struct Capsule {
+  Vec3 a, b;
+  double ra, rb;  // radius at a and at b (linear in between)
+};
+
+struct Shape {
+  std::vector<Ellipsoid> ellipsoids;
+  std::vector<Capsule> capsules;
+};
+
+bool inside(const Ellipsoid& e, const Vec3& p) {
+  return (p - e.c).cwiseQuotient(e.r).squaredNorm() <= 1.0;
+}
+
+bool inside(const Capsule& c, const Vec3& p) {
+  const Vec3 ab = c.b - c.a;
+  const double t = std::clamp((p - c.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+  const double r = c.ra + t * (c.rb - c.ra);
+  return (p - (c.a + t * ab)).squaredNorm() <= r * r;
+}
+
+struct Bounds {
+  int lo[3], hi[3];
+};
+
+Bounds bounds(const Geometry& g, const Vec3& lo, const Vec3& hi) {
+  Bounds b;
+  for (int a = 0; a < 3; ++a) {
+    b.lo[a] = std::max(0, int(std::floor(lo[a])));
+    b.hi[a] = std::min(g.dims[a] - 1, int(std::ceil(hi[a])));
+  }
+  return b;
+}
+
+// Each primitive is tested only over its own bounding box; slices run in parallel.
+Mask rasterise(const Geometry& g, const Shape& s) {
+  Mask m(g, 0);
+  std::vector<Bounds> eb, cb;
+  for (const auto& e : s.ellipsoids) eb.push_back(bounds(g, e.c - e.r, e.c + e.r));
+  for (const auto& c : s.capsules) {
+    const double r = std::max(c.ra, c.rb);
+    const Vec3 rr(r, r, r);
+    cb.push_back(bounds(g, c.a.cwiseMin(c.b) - rr, c.a.cwiseMax(c.b) + rr));
+  }
+  auto fill = [&](int k, const Bounds& b, auto&& test) {
+    if (k < b.lo[2] || k > b.hi[2]) return;
+    for (int j = b.lo[1]; j <= b.hi[1]; ++j)
+      for (int i = b.lo[0]; i <= b.hi[0]; ++i)
+        if (test(Vec3(i, j, k))) m(i, j, k) = 1;
+  };
+  tbb::parallel_for(0, g.dims[2], [&](int k) {
+    for (std::size_t e = 0; e < eb.size(); ++e)
+      fill(k, eb[e], [&](const Vec3& p) { return inside(s.ellipsoids[e], p); });
+    for (std::size_t c = 0; c < cb.size(); ++c)
+      fill(k, cb[c], [&](const Vec3& p) { return inside(s.capsules[c], p); });
+  });
+  return m;
+}
+
+Geometry cube(int nx, int ny, int nz) {
+  Geometry g;
+  g.dims = {nx, ny, nz};
+  return g;
+}
+
+}  // namespace
+
+Insect generate_insect() {
+  Shape s;
+  const double cy = 63.5;  // mid-plane between voxels 63 and 64: left and right are mirror images
+  const double bz = 72.0;
+  s.ellipsoids.push_back({Vec3(38, cy, bz), Vec3(30, 17, 15)});     // abdomen
+  s.ellipsoids.push_back({Vec3(74, cy, bz + 1), Vec3(14, 12, 11)});  // thorax
+  s.ellipsoids.push_back({Vec3(96, cy, bz + 3), Vec3(10, 9, 8.5)});   // head
+  Insect out;
+  const char* rows[3] = {"hind", "middle", "front"};
+  const double hip_x[3] = {64, 74, 84};
+  const double spread_x[3] = {-14, 0, 14};
+  for (int side = 0; side < 2; ++side) {
+    const double sy = side == 0 ? 1.0 : -1.0;  // left is +y
+    for (int r = 0; r < 3; ++r) {
+      InsectLeg leg;
+      leg.name = std::string(rows[r]) + (side == 0 ? "_left" : "_right");
+      leg.hip = Vec3(hip_x[r], cy + sy * 9, bz - 5);
+      leg.knee = Vec3(hip_x[r] + 0.6 * spread_x[r], cy + sy * 33, bz + 2);
+      leg.foot = Vec3(hip_x[r] + spread_x[r] * 1.5, cy + sy * 47, bz - 38);
+      s.capsules.push_back({leg.hip, leg.knee, 3.6, 3.1});
+      s.capsules.push_back({leg.knee, leg.foot, 3.1, 2.4});
+      out.legs.push_back(leg);
+    }
+  }
+  for (int side = 0; side < 2; ++side) {
+    const double sy = side == 0 ? 1.0 : -1.0;
+    const Vec3 a(103, cy + sy * 3, bz + 7), b(112, cy + sy * 9, bz + 19), c(120, cy + sy * 18, bz + 24);
+    s.capsules.push_back({a, b, 1.5, 1.3});
+    s.capsules.push_back({b, c, 1.3, 1.1});
+  }
+  // Front legs first: the demo rigs front_left.
+  std::stable_sort(out.legs.begin(), out.legs.end(), [](const InsectLeg& x, const InsectLeg& y) {
+    return x.hip.x() > y.hip.x();
+  });
+  out.mask = rasterise(cube(128, 128, 128), s);
+  return out;
+}
+
+Mask generate_ellipsoid() {
+  Shape s;
+  s.ellipsoids.push_back({Vec3(47.5, 31.5, 31.5), Vec3(40, 24, 20)});
+  return rasterise(cube(96, 64, 64), s);
+}
+
+Mask generate_trachea() {
+  Shape s;
+  const double cx = 255.5, cy = 255.5;
+  const Vec3 top(cx, cy, 178), carina(cx, cy, 64);
+  s.capsules.push_back({top, carina, 11, 11});
+  for (int side = 0; side < 2; ++side) {
+    const double sx = side == 0 ? 1.0 : -1.0;
+    const Vec3 p1(cx + sx * 58, cy + 2, 42), p2(cx + sx * 118, cy - 6, 24), p3(cx + sx * 168, cy - 16, 10);
+    s.capsules.push_back({carina, p1, 8.6, 8});
+    s.capsules.push_back({p1, p2, 8, 8});
+    s.capsules.push_back({p2, p3, 8, 7.4});
+  }
+  Geometry g = cube(512, 512, 181);
+  g.spacing = {1.0, 1.0, 1.0};
+  return rasterise(g, s);
+}
+
+const std::vector<std::string>& generator_names() {
+  static const std::vector<std::string> n{"insect", "ellipsoid", "trachea"};
+  return n;
+}
+
+Mask generate(const std::string& name) {
+  if (name == "insect") return generate_insect().mask;
+  if (name == "ellipsoid") return generate_ellipsoid();
+  if (name == "trachea") return generate_trachea();
+  throw InvalidArgument("unknown volume '" + name + "' (use insect, ellipsoid or trachea)");
+}
+
+}  // namespace voxrig

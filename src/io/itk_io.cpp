@@ -1,0 +1,184 @@
+// ITK backend: NRRD, MetaImage and NIfTI through itk::ImageIOBase, which reads any scalar voxel
+// type without templating the whole pipeline.
+#include <itkImageIOBase.h>
+#include <itkImageIORegion.h>
+#include <itkMetaImageIO.h>
+#include <itkNiftiImageIO.h>
+#include <itkNrrdImageIO.h>
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/io/volume_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace voxrig {
+
+namespace {
+
+itk::ImageIOBase::Pointer make_io(VolumeFormat f) {
+  switch (f) {
+    case VolumeFormat::nrrd:
+    case VolumeFormat::nhdr: return itk::NrrdImageIO::New().GetPointer();
+    case VolumeFormat::mha:
+    case VolumeFormat::mhd: return itk::MetaImageIO::New().GetPointer();
+    case VolumeFormat::nifti:
+    case VolumeFormat::nifti_gz: return itk::NiftiImageIO::New().GetPointer();
+    default: break;
+  }
+  throw InvalidArgument("not an ITK format");
+}
+
+// ITK's descriptions span lines; keep the first meaningful one.
+std::string one_line(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\n' || c == '\r') {
+      if (!out.empty()) break;
+      continue;
+    }
+    out += c;
+  }
+  return out;
+}
+
+VoxelType from_itk(itk::IOComponentEnum c, std::size_t bytes, const std::string& path) {
+  using C = itk::IOComponentEnum;
+  switch (c) {
+    case C::UCHAR: return VoxelType::u8;
+    case C::CHAR: return VoxelType::i8;
+    case C::USHORT: return VoxelType::u16;
+    case C::SHORT: return VoxelType::i16;
+    case C::UINT: return VoxelType::u32;
+    case C::INT: return VoxelType::i32;
+    case C::ULONG:
+      if (bytes == 4) return VoxelType::u32;
+      break;
+    case C::LONG:
+      if (bytes == 4) return VoxelType::i32;
+      break;
+    case C::FLOAT: return VoxelType::f32;
+    case C::DOUBLE: return VoxelType::f64;
+    default: break;
+  }
+  throw InvalidData("'" + path + "': voxel type " + itk::ImageIOBase::GetComponentTypeAsString(c) +
+                    " is not supported (use 8/16/32-bit integers or float)");
+}
+
+itk::IOComponentEnum to_itk(VoxelType t) {
+  using C = itk::IOComponentEnum;
+  switch (t) {
+    case VoxelType::u8: return C::UCHAR;
+    case VoxelType::i8: return C::CHAR;
+    case VoxelType::u16: return C::USHORT;
+    case VoxelType::i16: return C::SHORT;
+    case VoxelType::u32: return C::UINT;
+    case VoxelType::i32: return C::INT;
+    case VoxelType::f32: return C::FLOAT;
+    case VoxelType::f64: return C::DOUBLE;
+  }
+  return C::UNKNOWNCOMPONENTTYPE;
+}
+
+void* data_of(AnyGrid& g) {
+  return std::visit([](auto& x) -> void* { return x.data(); }, g);
+}
+const void* data_of(const AnyGrid& g) {
+  return std::visit([](const auto& x) -> const void* { return x.data(); }, g);
+}
+
+}  // namespace
+
+AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
+  const std::string p = path.string();
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw IoError("'" + p + "': cannot open for reading");
+  }
+  auto io = make_io(f);
+  try {
+    if (!io->CanReadFile(p.c_str()))
+      throw InvalidData("'" + p + "': not a valid " + std::string(to_string(f)) + " file");
+    io->SetFileName(p);
+    io->ReadImageInformation();
+  } catch (const itk::ExceptionObject& e) {
+    throw InvalidData("'" + p + "': unreadable header: " + one_line(e.GetDescription()));
+  }
+  const unsigned nd = io->GetNumberOfDimensions();
+  if (nd < 2) throw InvalidData("'" + p + "': needs 2 or 3 dimensions, has " + std::to_string(nd));
+  for (unsigned a = 3; a < nd; ++a)
+    if (io->GetDimensions(a) != 1)
+      throw InvalidData("'" + p + "': has " + std::to_string(nd) +
+                        " dimensions; only 3-D scalar volumes are supported");
+  if (io->GetNumberOfComponents() != 1)
+    throw InvalidData("'" + p + "': has " + std::to_string(io->GetNumberOfComponents()) +
+                      " components per voxel; only scalar volumes are supported");
+  const VoxelType t = from_itk(io->GetComponentType(), io->GetComponentSize(), p);
+  Geometry g;
+  for (unsigned a = 0; a < 3; ++a) {
+    if (a < nd) {
+      const auto n = io->GetDimensions(a);
+      if (n == 0 || n > 1000000) throw InvalidData("'" + p + "': bad dimension " + std::to_string(n));
+      g.dims[a] = int(n);
+      g.spacing[a] = io->GetSpacing(a);
+      g.origin[a] = io->GetOrigin(a);
+      const auto dir = io->GetDirection(a);  // axis a in world coordinates
+      for (unsigned r = 0; r < 3; ++r) g.direction[3 * r + a] = r < dir.size() ? dir[r] : (r == a);
+    } else {
+      g.dims[a] = 1;
+      for (unsigned r = 0; r < 3; ++r) g.direction[3 * r + a] = (r == a);
+    }
+  }
+  try {
+    g.validate();
+  } catch (const InvalidData& e) {
+    throw InvalidData("'" + p + "': " + e.what());
+  }
+  AnyGrid out = make_grid(t, g);
+  itk::ImageIORegion region(nd);
+  for (unsigned a = 0; a < nd; ++a) {
+    region.SetIndex(a, 0);
+    region.SetSize(a, io->GetDimensions(a));
+  }
+  io->SetIORegion(region);
+  try {
+    io->Read(data_of(out));
+  } catch (const itk::ExceptionObject& e) {
+    throw InvalidData("'" + p + "': pixel data truncated or unreadable: " + one_line(e.GetDescription()));
+  }
+  return out;
+}
+
+void write_itk(const fs::path& staged, const AnyGrid& v, VolumeFormat f, bool compress) {
+  const std::string p = staged.string();
+  const Geometry& g = geometry_of(v);
+  auto io = make_io(f);
+  io->SetNumberOfDimensions(3);
+  itk::ImageIORegion region(3);
+  for (unsigned a = 0; a < 3; ++a) {
+    io->SetDimensions(a, unsigned(g.dims[a]));
+    io->SetSpacing(a, g.spacing[a]);
+    io->SetOrigin(a, g.origin[a]);
+    std::vector<double> dir{g.direction[a], g.direction[3 + a], g.direction[6 + a]};
+    io->SetDirection(a, dir);
+    region.SetIndex(a, 0);
+    region.SetSize(a, std::size_t(g.dims[a]));
+  }
+  io->SetIORegion(region);
+  io->SetPixelType(itk::IOPixelEnum::SCALAR);
+  io->SetComponentType(to_itk(type_of(v)));
+  io->SetNumberOfComponents(1);
+  io->SetUseCompression(compress || f == VolumeFormat::nifti_gz);
+  io->SetFileName(p);
+  try {
+    io->WriteImageInformation();
+    io->Write(data_of(v));
+  } catch (const itk::ExceptionObject& e) {
+    throw IoError("cannot write '" + staged.filename().string() + "': " + one_line(e.GetDescription()));
+  }
+}
+
+}  // namespace voxrig

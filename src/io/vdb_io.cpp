@@ -1,0 +1,131 @@
+// OpenVDB backend: a float fog-volume grid named "density", background 0, the grid's geometry
+// as a linear index-to-world transform (voxel size = spacing), so Blender and vdb_view place it.
+#include <openvdb/openvdb.h>
+
+#include <mutex>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/io/volume_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace voxrig {
+
+namespace {
+
+void init_vdb() {
+  static std::once_flag once;
+  std::call_once(once, [] { openvdb::initialize(); });
+}
+
+openvdb::math::Transform::Ptr transform_of(const Geometry& g) {
+  const Eigen::Matrix4d m = g.index_to_world_matrix();
+  // OpenVDB multiplies row vectors (p' = p * M): store the transpose.
+  openvdb::math::Mat4d vm;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) vm(r, c) = m(c, r);
+  return openvdb::math::Transform::createLinearTransform(vm);
+}
+
+}  // namespace
+
+void write_vdb(const fs::path& staged, const AnyGrid& v) {
+  init_vdb();
+  const Geometry& g = geometry_of(v);
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  grid->setName("density");
+  grid->setGridClass(openvdb::GRID_FOG_VOLUME);
+  grid->setTransform(transform_of(g));
+  grid->insertMeta("voxrig_dims", openvdb::Vec3IMetadata(openvdb::Vec3i(g.dims[0], g.dims[1], g.dims[2])));
+  std::visit(
+      [&](const auto& src) {
+        auto acc = grid->getAccessor();
+        for (int k = 0; k < g.dims[2]; ++k)
+          for (int j = 0; j < g.dims[1]; ++j) {
+            const auto* row = &src(0, j, k);
+            for (int i = 0; i < g.dims[0]; ++i)
+              if (row[i] != 0) acc.setValue(openvdb::Coord(i, j, k), float(row[i]));
+          }
+      },
+      v);
+  try {
+    openvdb::io::File file(staged.string());
+    file.setCompression(openvdb::io::COMPRESS_BLOSC);
+    file.write({grid});
+    file.close();
+  } catch (const std::exception& e) {
+    // Blosc may be missing in a build; fall back to zip.
+    try {
+      openvdb::io::File file(staged.string());
+      file.setCompression(openvdb::io::COMPRESS_ZIP);
+      file.write({grid});
+      file.close();
+    } catch (const std::exception& e2) {
+      throw IoError("cannot write '" + staged.filename().string() + "': " + e2.what());
+    }
+  }
+}
+
+AnyGrid read_vdb(const fs::path& path) {
+  init_vdb();
+  const std::string p = path.string();
+  openvdb::GridPtrVecPtr grids;
+  try {
+    openvdb::io::File file(p);
+    file.open();
+    grids = file.getGrids();
+    file.close();
+  } catch (const openvdb::IoError& e) {
+    throw InvalidData("'" + p + "': not a readable VDB file");
+  } catch (const std::exception& e) {
+    throw InvalidData("'" + p + "': not a readable VDB file (" + std::string(e.what()) + ")");
+  }
+  openvdb::FloatGrid::Ptr grid;
+  for (auto& b : *grids)
+    if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(b); fg && b->getName() == "density") grid = fg;
+  if (!grid)
+    for (auto& b : *grids)
+      if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(b)) {
+        grid = fg;
+        break;
+      }
+  if (!grid) throw InvalidData("'" + p + "': holds no float grid");
+  if (!grid->transform().isLinear()) throw InvalidData("'" + p + "': the grid's transform is not linear");
+
+  openvdb::CoordBBox box;
+  if (auto meta = grid->getMetadata<openvdb::Vec3IMetadata>("voxrig_dims")) {
+    const auto d = meta->value();
+    box = openvdb::CoordBBox(openvdb::Coord(0, 0, 0), openvdb::Coord(d.x() - 1, d.y() - 1, d.z() - 1));
+  } else {
+    box = grid->evalActiveVoxelBoundingBox();
+    if (box.empty()) throw InvalidData("'" + p + "': the grid has no active voxels and no size");
+  }
+  const openvdb::Coord lo = box.min(), ext = box.extents();
+  if (ext.x() <= 0 || ext.y() <= 0 || ext.z() <= 0 || double(ext.x()) * ext.y() * ext.z() > 4e9)
+    throw InvalidData("'" + p + "': unreasonable grid extent");
+  // Geometry from the linear map: columns are direction * spacing.
+  const openvdb::math::Mat4d vm = grid->transform().baseMap()->getAffineMap()->getMat4();
+  Geometry g;
+  g.dims = {ext.x(), ext.y(), ext.z()};
+  for (int c = 0; c < 3; ++c) {
+    const Vec3 col(vm(c, 0), vm(c, 1), vm(c, 2));
+    const double s = col.norm();
+    if (!(s > 0)) throw InvalidData("'" + p + "': degenerate voxel size");
+    g.spacing[std::size_t(c)] = s;
+    for (int r = 0; r < 3; ++r) g.direction[std::size_t(3 * r + c)] = col[r] / s;
+  }
+  const openvdb::Vec3d o = grid->transform().indexToWorld(lo);
+  g.origin = {o.x(), o.y(), o.z()};
+  Grid<float> out(g, 0.0f);
+  for (auto it = grid->cbeginValueOn(); it; ++it) {
+    openvdb::CoordBBox vb;
+    it.getBoundingBox(vb);
+    for (auto c = vb.begin(); c; ++c) {
+      const int i = (*c).x() - lo.x(), j = (*c).y() - lo.y(), k = (*c).z() - lo.z();
+      if (out.contains(i, j, k)) out(i, j, k) = *it;
+    }
+  }
+  return out;
+}
+
+}  // namespace voxrig

@@ -1,0 +1,94 @@
+#include "voxrig/io/volume_io.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <system_error>
+
+#include "voxrig/core/atomic_file.hpp"
+#include "voxrig/core/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace voxrig {
+
+namespace {
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return s;
+}
+bool ends_with(const std::string& s, const std::string& suf) {
+  return s.size() >= suf.size() && s.compare(s.size() - suf.size(), suf.size(), suf) == 0;
+}
+std::optional<VolumeFormat> try_format(const fs::path& p) {
+  const std::string n = lower(p.filename().string());
+  if (ends_with(n, ".nii.gz")) return VolumeFormat::nifti_gz;
+  if (ends_with(n, ".nii")) return VolumeFormat::nifti;
+  if (ends_with(n, ".nrrd")) return VolumeFormat::nrrd;
+  if (ends_with(n, ".nhdr")) return VolumeFormat::nhdr;
+  if (ends_with(n, ".mha")) return VolumeFormat::mha;
+  if (ends_with(n, ".mhd")) return VolumeFormat::mhd;
+  if (ends_with(n, ".vdb")) return VolumeFormat::vdb;
+  if (ends_with(n, ".raw")) return VolumeFormat::raw;
+  return std::nullopt;
+}
+}  // namespace
+
+VolumeFormat format_from_path(const fs::path& p) {
+  if (auto f = try_format(p)) return *f;
+  throw InvalidArgument("'" + p.string() +
+                        "': unknown volume extension (use .nrrd, .nhdr, .mha, .mhd, .nii, "
+                        ".nii.gz, .vdb or .raw)");
+}
+
+bool is_volume_path(const fs::path& p) { return try_format(p).has_value(); }
+
+std::string_view to_string(VolumeFormat f) {
+  switch (f) {
+    case VolumeFormat::nrrd: return "nrrd";
+    case VolumeFormat::nhdr: return "nhdr";
+    case VolumeFormat::mha: return "mha";
+    case VolumeFormat::mhd: return "mhd";
+    case VolumeFormat::nifti: return "nifti";
+    case VolumeFormat::nifti_gz: return "nifti-gz";
+    case VolumeFormat::vdb: return "vdb";
+    case VolumeFormat::raw: return "raw";
+  }
+  return "?";
+}
+
+AnyGrid read_volume(const fs::path& path, const ReadOptions& opt) {
+  const VolumeFormat f = format_from_path(path);
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw IoError("'" + path.string() + "': no such file");
+  if (fs::is_directory(path, ec)) throw IoError("'" + path.string() + "': is a folder, not a file");
+  AnyGrid g = [&]() -> AnyGrid {
+    switch (f) {
+      case VolumeFormat::vdb: return read_vdb(path);
+      case VolumeFormat::raw:
+        if (!opt.raw)
+          throw InvalidArgument("'" + path.string() + "': a .raw file needs --dims and --type");
+        return read_raw(path, *opt.raw);
+      default: return read_itk(path, f);
+    }
+  }();
+  try {
+    geometry_of(g).validate();
+  } catch (const InvalidData& e) {
+    throw InvalidData("'" + path.string() + "': " + e.what());
+  }
+  return g;
+}
+
+void write_volume(const fs::path& path, const AnyGrid& v, const WriteOptions& opt) {
+  const VolumeFormat f = format_from_path(path);
+  geometry_of(v).validate();
+  AtomicOutput out(path);
+  switch (f) {
+    case VolumeFormat::vdb: write_vdb(out.path(), v); break;
+    case VolumeFormat::raw: write_raw(out.path(), v); break;
+    default: write_itk(out.path(), v, f, opt.compress); break;
+  }
+  out.commit();
+}
+
+}  // namespace voxrig

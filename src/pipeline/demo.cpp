@@ -1,0 +1,108 @@
+#include "voxrig/pipeline/demo.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <system_error>
+
+#include "voxrig/core/atomic_file.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/core/timings.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/generate/shapes.hpp"
+#include "voxrig/io/volume_io.hpp"
+#include "voxrig/pose/limb.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace voxrig {
+
+namespace {
+nlohmann::json quality_json(const Quality& q) {
+  return {{"object", q.object}, {"rebuilt", q.rebuilt}, {"missing", q.missing},
+          {"extra", q.extra}, {"dice", q.dice}};
+}
+}  // namespace
+
+nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
+  std::error_code ec;
+  fs::create_directories(opt.output_dir, ec);
+  if (ec || !fs::is_directory(opt.output_dir))
+    throw IoError("cannot create output folder '" + opt.output_dir.string() + "'");
+  const fs::path dir = opt.output_dir;
+  Timings t;
+  const Insect insect = t.time("generate", [] { return generate_insect(); });
+  const Mask& mask = insect.mask;
+  const SkeletonOptions so{.thinness = opt.thinness};
+  const ChamferField f = t.time("distance", [&] { return chamfer345_field(mask, {}, progress); });
+  const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
+  const SkeletonTree rest = t.time("tree", [&] {
+    return build_skeleton_tree(s, {.alpha = opt.alpha}, progress);
+  });
+  const Mask rest_mask = t.time("regrow_rest", [&] { return reconstruct(rest, {}, progress); });
+  const Quality q_rest = compare(mask, rest_mask);
+
+  // Fold the front-left leg under the body: rotate about the body axis (+x) at the hip joint.
+  const InsectLeg& leg = insect.legs.front();
+  SkeletonTree posed = rest;
+  const LimbChoice limb = find_limb(rest, leg.hip, leg.foot);
+  const auto limb_ids = limb_nodes(rest, limb.joint, limb.child);
+  t.time("pose", [&] {
+    const double a = -opt.leg_angle * std::numbers::pi / 180.0;  // left leg (+y) swings down and in
+    rotate_limb(posed, limb.joint, limb.child, Eigen::AngleAxisd(a, Vec3::UnitX()).toRotationMatrix());
+  });
+  const Mask posed_mask = t.time("regrow_posed", [&] { return reconstruct(posed, {}, progress); });
+
+  t.time("write", [&] {
+    write_volume(dir / "insect.nrrd", AnyGrid(mask));
+    write_tree(dir / "insect_tree.json", rest);
+    write_volume(dir / "insect_rest.nrrd", AnyGrid(rest_mask));
+    write_tree(dir / "insect_posed.json", posed);
+    write_volume(dir / "insect_posed.nrrd", AnyGrid(posed_mask));
+    write_volume(dir / "insect_posed.vdb", AnyGrid(posed_mask));
+  });
+
+  nlohmann::json j;
+  j["command"] = "demo";
+  j["output_dir"] = dir.string();
+  j["grid"] = {{"dims", mask.geometry().dims}};
+  j["object_voxels"] = s.object_voxels;
+  j["skeletal_voxels"] = s.voxels.size();
+  j["thinness"] = opt.thinness;
+  j["alpha"] = opt.alpha;
+  j["tree"] = {{"nodes", rest.nodes.size()}, {"components", rest.components()},
+               {"root", rest.root}, {"total_weight", rest.total_weight}};
+  j["limb"] = {{"name", leg.name}, {"joint", limb.joint}, {"child", limb.child},
+               {"nodes", limb_ids.size()}, {"angle_degrees", opt.leg_angle}, {"axis", {1, 0, 0}}};
+  j["rest_quality"] = quality_json(q_rest);
+  j["posed_voxels"] = count_nonzero(posed_mask);
+  j["timings"] = t.to_json();
+
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(4);
+  o << "voxrig demo: the synthetic insect\n"
+    << "  grid              " << mask.nx() << " x " << mask.ny() << " x " << mask.nz() << "\n"
+    << "  object voxels     " << s.object_voxels << "\n"
+    << "  skeletal voxels   " << s.voxels.size() << " (thinness " << opt.thinness << ")\n"
+    << "  skeleton tree     " << rest.nodes.size() << " nodes, " << rest.components()
+    << " component(s), alpha " << opt.alpha << ", weight " << rest.total_weight << "\n"
+    << "  rest regrowth     rebuilt " << q_rest.rebuilt << ", missing " << q_rest.missing
+    << ", extra " << q_rest.extra << ", dice " << q_rest.dice << "\n"
+    << "  posed             " << leg.name << " rotated " << opt.leg_angle << " deg about x at node "
+    << limb.joint << " (" << limb_ids.size() << " limb nodes), " << count_nonzero(posed_mask)
+    << " voxels\n"
+    << "  seconds\n";
+  for (const auto& [name, v] : t.items()) o << "    " << name << std::string(16 - std::min<std::size_t>(15, name.size()), ' ') << v << "\n";
+  o << "    total           " << t.total() << "\n";
+  write_text_file(dir / "summary.txt", o.str());
+  j["summary"] = o.str();
+  return j;
+}
+
+}  // namespace voxrig

@@ -1,0 +1,408 @@
+#include "voxrig/tree/skeleton_tree.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <queue>
+#include <string>
+
+#include "voxrig/core/error.hpp"
+
+namespace voxrig {
+
+void TreeOptions::validate() const {
+  if (!std::isfinite(alpha) || alpha < 0 || alpha > 1)
+    throw InvalidArgument("alpha " + std::to_string(alpha) + " is outside [0, 1]");
+  if (cull_distance && (!std::isfinite(*cull_distance) || *cull_distance <= 0))
+    throw InvalidArgument("cull distance must be a positive length");
+}
+
+std::vector<std::vector<int>> SkeletonTree::children() const {
+  std::vector<std::vector<int>> c(nodes.size());
+  for (std::size_t i = 0; i < nodes.size(); ++i)
+    if (nodes[i].parent >= 0) c[std::size_t(nodes[i].parent)].push_back(int(i));
+  return c;
+}
+
+std::vector<std::vector<int>> SkeletonTree::adjacency() const {
+  std::vector<std::vector<int>> a(nodes.size());
+  for (std::size_t i = 0; i < nodes.size(); ++i)
+    if (nodes[i].parent >= 0) {
+      a[i].push_back(nodes[i].parent);
+      a[std::size_t(nodes[i].parent)].push_back(int(i));
+    }
+  return a;
+}
+
+namespace {
+
+struct UnionFind {
+  std::vector<int> p;
+  explicit UnionFind(int n) : p(static_cast<std::size_t>(n)) { std::iota(p.begin(), p.end(), 0); }
+  int find(int x) {
+    while (p[std::size_t(x)] != x) {
+      p[std::size_t(x)] = p[std::size_t(p[std::size_t(x)])];
+      x = p[std::size_t(x)];
+    }
+    return x;
+  }
+  bool unite(int a, int b) {
+    a = find(a), b = find(b);
+    if (a == b) return false;
+    if (a > b) std::swap(a, b);
+    p[std::size_t(b)] = a;
+    return true;
+  }
+};
+
+// Weight evaluation shared by every routine: D is (1-alpha)*dt_length*dt, precomputed once.
+struct Metric {
+  const std::vector<Vec3>& P;
+  std::vector<double> D;
+  double alpha;
+  Metric(const MstPoints& pts, double a) : P(pts.position), D(pts.dt.size()), alpha(a) {
+    const double beta = (1.0 - a) * pts.dt_length;
+    for (std::size_t i = 0; i < D.size(); ++i) D[i] = beta * pts.dt[i];
+  }
+  double dist2(int u, int v) const { return (P[std::size_t(u)] - P[std::size_t(v)]).squaredNorm(); }
+  double w(int u, int v) const {
+    const Vec3 d = P[std::size_t(u)] - P[std::size_t(v)];
+    return alpha * std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()) +
+           std::abs(D[std::size_t(u)] - D[std::size_t(v)]);
+  }
+};
+
+// The strict total order on edges that makes the MST unique.
+struct Cand {
+  double w = std::numeric_limits<double>::infinity();
+  int a = -1, b = -1;  // a < b
+  bool operator<(const Cand& o) const {
+    if (w != o.w) return w < o.w;
+    if (a != o.a) return a < o.a;
+    return b < o.b;
+  }
+};
+inline Cand make_cand(double w, int u, int v) { return u < v ? Cand{w, u, v} : Cand{w, v, u}; }
+
+struct KdNode {
+  double lo[4], hi[4];  // box of P (0..2) and D (3)
+  int begin, end;       // range in perm
+  int left = -1, right = -1;
+};
+
+class KdTree {
+ public:
+  static constexpr int kLeaf = 8;
+  KdTree(const Metric& m, int n) : m_(m), perm_(static_cast<std::size_t>(n)) {
+    std::iota(perm_.begin(), perm_.end(), 0);
+    nodes_.reserve(std::size_t(2 * n / kLeaf + 8));
+    if (n > 0) build(0, n);
+  }
+  const std::vector<KdNode>& nodes() const { return nodes_; }
+  const std::vector<int>& perm() const { return perm_; }
+
+ private:
+  double coord(int i, int d) const { return d < 3 ? m_.P[std::size_t(i)][d] : m_.D[std::size_t(i)]; }
+  int build(int begin, int end) {
+    const int id = int(nodes_.size());
+    nodes_.push_back({});
+    KdNode nd;
+    nd.begin = begin, nd.end = end;
+    for (int d = 0; d < 4; ++d) nd.lo[d] = std::numeric_limits<double>::infinity(), nd.hi[d] = -nd.lo[d];
+    for (int t = begin; t < end; ++t)
+      for (int d = 0; d < 4; ++d) {
+        const double c = coord(perm_[std::size_t(t)], d);
+        nd.lo[d] = std::min(nd.lo[d], c);
+        nd.hi[d] = std::max(nd.hi[d], c);
+      }
+    if (end - begin > kLeaf) {
+      // Split the widest extent as the metric sees it.
+      int best = 0;
+      double ext = -1;
+      for (int d = 0; d < 4; ++d) {
+        const double e = (nd.hi[d] - nd.lo[d]) * (d < 3 ? m_.alpha : 1.0);
+        if (e > ext) ext = e, best = d;
+      }
+      if (ext > 0) {
+        const int mid = begin + (end - begin) / 2;
+        std::nth_element(perm_.begin() + begin, perm_.begin() + mid, perm_.begin() + end,
+                         [&](int a, int b) {
+                           const double ca = coord(a, best), cb = coord(b, best);
+                           return ca < cb || (ca == cb && a < b);
+                         });
+        nd.left = build(begin, mid);
+        nd.right = build(mid, end);
+      }
+    }
+    nodes_[std::size_t(id)] = nd;
+    return id;
+  }
+  const Metric& m_;
+  std::vector<int> perm_;
+  std::vector<KdNode> nodes_;
+};
+
+// Lower bound of W from point q to any point of the box; also the spatial gap squared.
+inline double box_bound(const Metric& m, int q, const KdNode& nd, double* gap2) {
+  const Vec3& p = m.P[std::size_t(q)];
+  double g[3];
+  for (int d = 0; d < 3; ++d) {
+    const double c = p[d];
+    g[d] = c < nd.lo[d] ? nd.lo[d] - c : (c > nd.hi[d] ? c - nd.hi[d] : 0.0);
+  }
+  const double dq = m.D[std::size_t(q)];
+  const double gd = dq < nd.lo[3] ? nd.lo[3] - dq : (dq > nd.hi[3] ? dq - nd.hi[3] : 0.0);
+  *gap2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+  return m.alpha * std::sqrt(*gap2) + gd;
+}
+
+void atomic_min(std::atomic<double>& a, double v) {
+  double cur = a.load(std::memory_order_relaxed);
+  while (v < cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+  }
+}
+
+}  // namespace
+
+double edge_weight(const MstPoints& p, double alpha, int u, int v) {
+  const Vec3 d = p.position[std::size_t(u)] - p.position[std::size_t(v)];
+  const double beta = (1.0 - alpha) * p.dt_length;
+  return alpha * std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()) +
+         std::abs(beta * p.dt[std::size_t(u)] - beta * p.dt[std::size_t(v)]);
+}
+
+std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double alpha,
+                                                  std::optional<double> cull, Progress& progress) {
+  const int n = int(pts.position.size());
+  if (pts.dt.size() != pts.position.size()) throw InvalidArgument("MST points: size mismatch");
+  std::vector<WeightedEdge> result;
+  if (n < 2) return result;
+  const Metric m(pts, alpha);
+  const KdTree kd(m, n);
+  const auto& nodes = kd.nodes();
+  const auto& perm = kd.perm();
+  const double cull2 = cull ? (*cull) * (*cull) : std::numeric_limits<double>::infinity();
+
+  UnionFind uf(n);
+  std::vector<int> comp(static_cast<std::size_t>(n));
+  std::vector<int> label(nodes.size());
+  std::vector<Cand> point_best(static_cast<std::size_t>(n));
+  std::vector<Cand> comp_best(static_cast<std::size_t>(n));
+  std::vector<std::atomic<double>> bound(static_cast<std::size_t>(n));
+  int components = n;
+  for (int round = 0; components > 1; ++round) {
+    progress.check();
+    for (int i = 0; i < n; ++i) comp[std::size_t(i)] = uf.find(i);
+    // Component label of every k-d node (-1 when mixed), children before parents.
+    for (int id = int(nodes.size()) - 1; id >= 0; --id) {
+      const KdNode& nd = nodes[std::size_t(id)];
+      int l;
+      if (nd.left < 0) {
+        l = comp[std::size_t(perm[std::size_t(nd.begin)])];
+        for (int t = nd.begin + 1; t < nd.end && l >= 0; ++t)
+          if (comp[std::size_t(perm[std::size_t(t)])] != l) l = -1;
+      } else {
+        const int a = label[std::size_t(nd.left)], b = label[std::size_t(nd.right)];
+        l = (a == b) ? a : -1;
+      }
+      label[std::size_t(id)] = l;
+    }
+    for (int i = 0; i < n; ++i) bound[std::size_t(i)].store(std::numeric_limits<double>::infinity());
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, 256), [&](const tbb::blocked_range<int>& r) {
+      int stack[128];
+      for (int t = r.begin(); t < r.end(); ++t) {
+        const int q = perm[std::size_t(t)];  // k-d order: neighbours share cache and bounds
+        const int cq = comp[std::size_t(q)];
+        std::atomic<double>& cb = bound[std::size_t(cq)];
+        Cand best;
+        int sp = 0;
+        stack[sp++] = 0;
+        while (sp > 0) {
+          const KdNode& nd = nodes[std::size_t(stack[--sp])];
+          if (label[std::size_t(&nd - nodes.data())] == cq) continue;
+          double gap2;
+          const double lb = box_bound(m, q, nd, &gap2);
+          if (lb > best.w || lb > cb.load(std::memory_order_relaxed) || gap2 > cull2) continue;
+          if (nd.left < 0) {
+            for (int s = nd.begin; s < nd.end; ++s) {
+              const int j = perm[std::size_t(s)];
+              if (comp[std::size_t(j)] == cq) continue;
+              if (cull && m.dist2(q, j) > cull2) continue;
+              const Cand c = make_cand(m.w(q, j), q, j);
+              if (c < best) {
+                best = c;
+                atomic_min(cb, c.w);
+              }
+            }
+          } else {
+            // Nearer child last so it is popped first.
+            double ga, gb;
+            const double la = box_bound(m, q, nodes[std::size_t(nd.left)], &ga);
+            const double lbb = box_bound(m, q, nodes[std::size_t(nd.right)], &gb);
+            if (la <= lbb) {
+              stack[sp++] = nd.right;
+              stack[sp++] = nd.left;
+            } else {
+              stack[sp++] = nd.left;
+              stack[sp++] = nd.right;
+            }
+          }
+        }
+        point_best[std::size_t(q)] = best;
+      }
+    });
+    for (int i = 0; i < n; ++i) comp_best[std::size_t(i)] = Cand{};
+    for (int i = 0; i < n; ++i) {
+      Cand& c = comp_best[std::size_t(comp[std::size_t(i)])];
+      if (point_best[std::size_t(i)] < c) c = point_best[std::size_t(i)];
+    }
+    std::vector<Cand> chosen;
+    for (int i = 0; i < n; ++i)
+      if (comp[std::size_t(i)] == i && comp_best[std::size_t(i)].a >= 0)
+        chosen.push_back(comp_best[std::size_t(i)]);
+    std::sort(chosen.begin(), chosen.end());
+    int added = 0;
+    for (const Cand& c : chosen)
+      if (uf.unite(c.a, c.b)) {
+        result.push_back({c.a, c.b, c.w});
+        ++added;
+      }
+    components -= added;
+    progress.update("tree", 1.0 - double(components - 1) / std::max(1, n - 1));
+    if (added == 0) break;  // culling left a forest
+  }
+  std::sort(result.begin(), result.end(), [](const WeightedEdge& x, const WeightedEdge& y) {
+    return x.u < y.u || (x.u == y.u && x.v < y.v);
+  });
+  return result;
+}
+
+std::vector<WeightedEdge> prim_complete_graph(const MstPoints& pts, double alpha) {
+  const int n = int(pts.position.size());
+  std::vector<WeightedEdge> out;
+  if (n < 2) return out;
+  std::vector<Cand> key(static_cast<std::size_t>(n));
+  std::vector<char> in(static_cast<std::size_t>(n), 0);
+  int cur = 0;
+  in[0] = 1;
+  for (int step = 1; step < n; ++step) {
+    for (int v = 0; v < n; ++v)
+      if (!in[std::size_t(v)]) {
+        const Cand c = make_cand(edge_weight(pts, alpha, cur, v), cur, v);
+        if (c < key[std::size_t(v)]) key[std::size_t(v)] = c;
+      }
+    int next = -1;
+    for (int v = 0; v < n; ++v)
+      if (!in[std::size_t(v)] && (next < 0 || key[std::size_t(v)] < key[std::size_t(next)])) next = v;
+    in[std::size_t(next)] = 1;
+    const Cand& c = key[std::size_t(next)];
+    out.push_back({c.a, c.b, c.w});
+    cur = next;
+  }
+  std::sort(out.begin(), out.end(), [](const WeightedEdge& x, const WeightedEdge& y) {
+    return x.u < y.u || (x.u == y.u && x.v < y.v);
+  });
+  return out;
+}
+
+MstPoints mst_points(const Skeleton& s) {
+  MstPoints p;
+  const bool iso = s.grid.isotropic();
+  const auto& sp = s.grid.spacing;
+  p.dt_length = iso ? 1.0 / 3 : std::min({sp[0], sp[1], sp[2]}) / 3;
+  p.position.reserve(s.voxels.size());
+  p.dt.reserve(s.voxels.size());
+  for (const auto& v : s.voxels) {
+    Vec3 x(v.voxel[0], v.voxel[1], v.voxel[2]);
+    if (!iso) x = x.cwiseProduct(Vec3(sp[0], sp[1], sp[2]));
+    p.position.push_back(x);
+    p.dt.push_back(v.dt);
+  }
+  return p;
+}
+
+SkeletonTree build_skeleton_tree(const Skeleton& s, const TreeOptions& opt, Progress& progress) {
+  opt.validate();
+  const int n = int(s.voxels.size());
+  if (n == 0) throw InvalidData("the skeleton is empty: no voxel passes the thinness test");
+  const MstPoints pts = mst_points(s);
+  const auto edges = minimum_spanning_forest(pts, opt.alpha, opt.cull_distance, progress);
+
+  SkeletonTree t;
+  t.grid = s.grid;
+  t.thinness = s.thinness;
+  t.alpha = opt.alpha;
+  t.lossless = s.lossless;
+  t.cull_distance = opt.cull_distance;
+  t.object_voxels = s.object_voxels;
+  std::vector<std::vector<int>> adj(static_cast<std::size_t>(n));
+  for (const auto& e : edges) {
+    adj[std::size_t(e.u)].push_back(e.v);
+    adj[std::size_t(e.v)].push_back(e.u);
+    t.total_weight += e.w;
+  }
+  for (auto& a : adj) std::sort(a.begin(), a.end());
+  // Components and their roots: largest DT, ties to the smallest raster index (input order).
+  std::vector<int> comp(static_cast<std::size_t>(n), -1);
+  std::vector<int> comp_root;
+  for (int i = 0; i < n; ++i) {
+    if (comp[std::size_t(i)] >= 0) continue;
+    const int c = int(comp_root.size());
+    int best = i;
+    std::vector<int> stack{i};
+    comp[std::size_t(i)] = c;
+    while (!stack.empty()) {
+      const int u = stack.back();
+      stack.pop_back();
+      if (s.voxels[std::size_t(u)].dt > s.voxels[std::size_t(best)].dt ||
+          (s.voxels[std::size_t(u)].dt == s.voxels[std::size_t(best)].dt && u < best))
+        best = u;
+      for (int v : adj[std::size_t(u)])
+        if (comp[std::size_t(v)] < 0) comp[std::size_t(v)] = c, stack.push_back(v);
+    }
+    comp_root.push_back(best);
+  }
+  std::sort(comp_root.begin(), comp_root.end(), [&](int a, int b) {
+    const int da = s.voxels[std::size_t(a)].dt, db = s.voxels[std::size_t(b)].dt;
+    return da > db || (da == db && a < b);
+  });
+  // Breadth-first numbering.
+  std::vector<int> new_id(static_cast<std::size_t>(n), -1);
+  std::vector<int> order;
+  order.reserve(static_cast<std::size_t>(n));
+  std::vector<int> parent_old(static_cast<std::size_t>(n), -1);
+  for (int r : comp_root) {
+    std::size_t head = order.size();
+    order.push_back(r);
+    new_id[std::size_t(r)] = int(order.size()) - 1;
+    while (head < order.size()) {
+      const int u = order[head++];
+      for (int v : adj[std::size_t(u)])
+        if (new_id[std::size_t(v)] < 0) {
+          new_id[std::size_t(v)] = int(order.size());
+          parent_old[std::size_t(v)] = u;
+          order.push_back(v);
+        }
+    }
+  }
+  t.nodes.resize(static_cast<std::size_t>(n));
+  for (int id = 0; id < n; ++id) {
+    const int o = order[std::size_t(id)];
+    const SkeletalVoxel& sv = s.voxels[std::size_t(o)];
+    TreeNode& nd = t.nodes[std::size_t(id)];
+    nd.voxel = sv.voxel;
+    nd.position = Vec3(sv.voxel[0], sv.voxel[1], sv.voxel[2]);
+    nd.dt = sv.dt;
+    nd.cmb = sv.cmb;
+    nd.parent = parent_old[std::size_t(o)] < 0 ? -1 : new_id[std::size_t(parent_old[std::size_t(o)])];
+  }
+  for (int r : comp_root) t.roots.push_back(new_id[std::size_t(r)]);
+  t.root = t.roots.front();
+  return t;
+}
+
+}  // namespace voxrig

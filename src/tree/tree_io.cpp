@@ -1,0 +1,197 @@
+#include "voxrig/tree/tree_io.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "voxrig/core/atomic_file.hpp"
+#include "voxrig/core/error.hpp"
+
+namespace voxrig {
+
+using nlohmann::json;
+
+json tree_to_json(const SkeletonTree& t) {
+  json j;
+  j["format"] = "voxrig-skeleton-tree";
+  j["version"] = 1;
+  const Geometry& g = t.grid;
+  j["grid"] = {{"dims", g.dims}, {"spacing", g.spacing}, {"origin", g.origin},
+               {"direction", g.direction}};
+  j["metric"] = t.metric;
+  j["thinness"] = t.thinness;
+  j["alpha"] = t.alpha;
+  j["lossless"] = t.lossless;
+  j["cull_distance"] = t.cull_distance ? json(*t.cull_distance) : json(nullptr);
+  j["root"] = t.root;
+  j["roots"] = t.roots;
+  j["components"] = t.components();
+  j["total_weight"] = t.total_weight;
+  j["object_voxels"] = t.object_voxels;
+  json nodes = json::array();
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    const TreeNode& n = t.nodes[i];
+    const Vec3 w = g.index_to_world(n.position);
+    json nj = {{"id", i},
+               {"voxel", n.voxel},
+               {"position", {n.position.x(), n.position.y(), n.position.z()}},
+               {"world", {w.x(), w.y(), w.z()}},
+               {"parent", n.parent}};
+    if (n.dt == std::floor(n.dt) && std::abs(n.dt) < 1e9)
+      nj["dt"] = static_cast<long long>(n.dt);
+    else
+      nj["dt"] = n.dt;
+    if (n.cmb) nj["cmb"] = true;
+    nodes.push_back(std::move(nj));
+  }
+  j["nodes"] = std::move(nodes);
+  return j;
+}
+
+namespace {
+
+[[noreturn]] void bad(const std::string& src, const std::string& where, const std::string& what) {
+  throw InvalidData(src + ": " + where + ": " + what);
+}
+
+const json& field(const json& o, const char* key, const std::string& src, const std::string& where) {
+  if (!o.is_object()) bad(src, where, "expected an object");
+  auto it = o.find(key);
+  if (it == o.end()) bad(src, where.empty() ? key : where + "." + key, "missing");
+  return *it;
+}
+
+double number(const json& v, const std::string& src, const std::string& where) {
+  if (!v.is_number()) bad(src, where, "expected a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) bad(src, where, "not a finite number");
+  return d;
+}
+
+long long integer(const json& v, const std::string& src, const std::string& where) {
+  if (!v.is_number_integer()) bad(src, where, "expected an integer");
+  return v.get<long long>();
+}
+
+template <std::size_t N>
+std::array<double, N> numbers(const json& v, const std::string& src, const std::string& where) {
+  if (!v.is_array() || v.size() != N) bad(src, where, "expected " + std::to_string(N) + " numbers");
+  std::array<double, N> a{};
+  for (std::size_t i = 0; i < N; ++i)
+    a[i] = number(v[i], src, where + "[" + std::to_string(i) + "]");
+  return a;
+}
+
+}  // namespace
+
+SkeletonTree tree_from_json(const json& j, const std::string& src) {
+  SkeletonTree t;
+  if (!j.is_object()) bad(src, "top level", "expected a JSON object");
+  const json& fmt = field(j, "format", src, "");
+  if (!fmt.is_string() || fmt.get<std::string>() != "voxrig-skeleton-tree")
+    bad(src, "format", "not a voxrig skeleton tree (expected \"voxrig-skeleton-tree\")");
+  if (integer(field(j, "version", src, ""), src, "version") != 1)
+    bad(src, "version", "unsupported version (this voxrig reads version 1)");
+  const json& g = field(j, "grid", src, "");
+  const auto dims = numbers<3>(field(g, "dims", src, "grid"), src, "grid.dims");
+  for (int a = 0; a < 3; ++a) {
+    if (dims[a] != std::floor(dims[a]) || dims[a] < 1 || dims[a] > 1e6)
+      bad(src, "grid.dims", "dimensions must be positive integers");
+    t.grid.dims[a] = int(dims[a]);
+  }
+  t.grid.spacing = numbers<3>(field(g, "spacing", src, "grid"), src, "grid.spacing");
+  t.grid.origin = numbers<3>(field(g, "origin", src, "grid"), src, "grid.origin");
+  t.grid.direction = numbers<9>(field(g, "direction", src, "grid"), src, "grid.direction");
+  try {
+    t.grid.validate();
+  } catch (const InvalidData& e) {
+    bad(src, "grid", e.what());
+  }
+  const json& metric = field(j, "metric", src, "");
+  if (!metric.is_string()) bad(src, "metric", "expected a string");
+  t.metric = metric.get<std::string>();
+  if (t.metric != "chamfer345") bad(src, "metric", "unknown metric '" + t.metric + "'");
+  t.thinness = number(field(j, "thinness", src, ""), src, "thinness");
+  t.alpha = number(field(j, "alpha", src, ""), src, "alpha");
+  if (t.alpha < 0 || t.alpha > 1) bad(src, "alpha", "outside [0, 1]");
+  if (auto it = j.find("lossless"); it != j.end() && it->is_boolean()) t.lossless = it->get<bool>();
+  if (auto it = j.find("cull_distance"); it != j.end() && !it->is_null())
+    t.cull_distance = number(*it, src, "cull_distance");
+  if (auto it = j.find("object_voxels"); it != j.end() && it->is_number_unsigned())
+    t.object_voxels = it->get<std::size_t>();
+  const json& nodes = field(j, "nodes", src, "");
+  if (!nodes.is_array()) bad(src, "nodes", "expected an array");
+  if (nodes.empty()) bad(src, "nodes", "the tree has no nodes");
+  const long long n = (long long)nodes.size();
+  t.nodes.resize(nodes.size());
+  for (long long i = 0; i < n; ++i) {
+    const std::string w = "nodes[" + std::to_string(i) + "]";
+    const json& nj = nodes[std::size_t(i)];
+    if (!nj.is_object()) bad(src, w, "expected an object");
+    if (integer(field(nj, "id", src, w), src, w + ".id") != i)
+      bad(src, w + ".id", "ids must be 0, 1, 2, ... in file order");
+    TreeNode& nd = t.nodes[std::size_t(i)];
+    const auto v = numbers<3>(field(nj, "voxel", src, w), src, w + ".voxel");
+    for (int a = 0; a < 3; ++a) {
+      if (v[a] != std::floor(v[a]) || v[a] < 0 || v[a] >= t.grid.dims[a])
+        bad(src, w + ".voxel", "not a voxel of the grid");
+      nd.voxel[a] = int(v[a]);
+    }
+    const auto p = numbers<3>(field(nj, "position", src, w), src, w + ".position");
+    nd.position = Vec3(p[0], p[1], p[2]);
+    nd.dt = number(field(nj, "dt", src, w), src, w + ".dt");
+    if (nd.dt < 0) bad(src, w + ".dt", "a radius cannot be negative");
+    const long long par = integer(field(nj, "parent", src, w), src, w + ".parent");
+    if (par < -1 || par >= n || par == i) bad(src, w + ".parent", std::to_string(par) + " is not another node's id");
+    nd.parent = int(par);
+    if (auto it = nj.find("cmb"); it != nj.end() && it->is_boolean()) nd.cmb = it->get<bool>();
+  }
+  // Parent links must form a forest: walk up from every node with memoised depth states.
+  std::vector<char> state(nodes.size(), 0);  // 0 unseen, 1 on the current path, 2 done
+  for (long long i = 0; i < n; ++i) {
+    std::vector<int> path;
+    int u = int(i);
+    while (u >= 0 && state[std::size_t(u)] == 0) {
+      state[std::size_t(u)] = 1;
+      path.push_back(u);
+      u = t.nodes[std::size_t(u)].parent;
+    }
+    if (u >= 0 && state[std::size_t(u)] == 1)
+      bad(src, "nodes[" + std::to_string(u) + "].parent", "the parent links form a cycle");
+    for (int p2 : path) state[std::size_t(p2)] = 2;
+  }
+  for (long long i = 0; i < n; ++i)
+    if (t.nodes[std::size_t(i)].parent < 0) t.roots.push_back(int(i));
+  const long long root = integer(field(j, "root", src, ""), src, "root");
+  if (root < 0 || root >= n || t.nodes[std::size_t(root)].parent != -1)
+    bad(src, "root", "must be the id of a node whose parent is -1");
+  t.root = int(root);
+  // roots[0] is the main root.
+  std::stable_partition(t.roots.begin(), t.roots.end(), [&](int r) { return r == t.root; });
+  if (auto it = j.find("total_weight"); it != j.end() && it->is_number())
+    t.total_weight = it->get<double>();
+  return t;
+}
+
+void write_tree(const std::filesystem::path& path, const SkeletonTree& tree) {
+  write_text_file(path, tree_to_json(tree).dump(1) + "\n");
+}
+
+SkeletonTree read_tree(const std::filesystem::path& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw IoError("cannot open '" + path.string() + "'");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  if (f.bad()) throw IoError("cannot read '" + path.string() + "'");
+  json j;
+  try {
+    j = json::parse(ss.str());
+  } catch (const json::parse_error& e) {
+    throw InvalidData(path.string() + ": malformed JSON at byte " + std::to_string(e.byte));
+  }
+  return tree_from_json(j, path.string());
+}
+
+}  // namespace voxrig
