@@ -6,8 +6,12 @@
 #include <itkNiftiImageIO.h>
 #include <itkNrrdImageIO.h>
 
+#include <zlib.h>
+
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "voxrig/core/error.hpp"
@@ -90,6 +94,101 @@ const void* data_of(const AnyGrid& g) {
   return std::visit([](const auto& x) -> const void* { return x.data(); }, g);
 }
 
+
+// ITK's MetaImage and NIfTI readers accept truncated pixel data silently (they zero-fill or print
+// to stderr). Check the bytes that are there against what the header promises before reading.
+std::uintmax_t file_size_or_zero(const fs::path& p) {
+  std::error_code ec;
+  const auto n = fs::file_size(p, ec);
+  return ec ? 0 : n;
+}
+
+[[noreturn]] void truncated(const std::string& p, std::uintmax_t have, std::uintmax_t need) {
+  throw InvalidData("'" + p + "': pixel data truncated: " + std::to_string(have) +
+                    " bytes where the header promises " + std::to_string(need));
+}
+
+void check_meta(const fs::path& path, std::uintmax_t need) {
+  std::ifstream f(path, std::ios::binary);
+  std::string line, data_file = "LOCAL";
+  bool compressed = false;
+  long long header_size = 0, compressed_size = -1;
+  std::uintmax_t header_end = 0;
+  while (std::getline(f, line)) {
+    header_end = std::uintmax_t(f.tellg());
+    const auto eq = line.find('=');
+    if (eq == std::string::npos) continue;
+    std::string key = line.substr(0, eq), val = line.substr(eq + 1);
+    auto trim = [](std::string& x) {
+      x.erase(0, x.find_first_not_of(" \t\r"));
+      x.erase(x.find_last_not_of(" \t\r") + 1);
+    };
+    trim(key), trim(val);
+    if (key == "CompressedData") compressed = (val == "True" || val == "true");
+    if (key == "HeaderSize") header_size = std::atoll(val.c_str());
+    if (key == "CompressedDataSize") compressed_size = std::atoll(val.c_str());
+    if (key == "ElementDataFile") {
+      data_file = val;
+      break;
+    }
+  }
+  const std::string p = path.string();
+  std::uintmax_t have;
+  if (data_file == "LOCAL") {
+    have = file_size_or_zero(path) - std::min(file_size_or_zero(path), header_end);
+  } else if (data_file == "LIST" || data_file.find('%') != std::string::npos) {
+    return;  // slice lists: ITK checks each file
+  } else {
+    const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : path.parent_path() / data_file;
+    std::error_code ec;
+    if (!fs::exists(df, ec)) throw InvalidData("'" + p + "': its data file '" + data_file + "' is missing");
+    have = file_size_or_zero(df);
+    if (header_size > 0) have -= std::min<std::uintmax_t>(have, std::uintmax_t(header_size));
+  }
+  const std::uintmax_t want = compressed ? (compressed_size > 0 ? std::uintmax_t(compressed_size) : 1) : need;
+  if (have < want) truncated(p, have, want);
+}
+
+void check_nifti(const fs::path& path, bool gz, std::uintmax_t need) {
+  const std::string p = path.string();
+  gzFile g = gzopen(p.c_str(), "rb");
+  if (!g) throw IoError("'" + p + "': cannot open for reading");
+  unsigned char hdr[348];
+  const int got = gzread(g, hdr, sizeof hdr);
+  if (got != int(sizeof hdr)) {
+    gzclose(g);
+    throw InvalidData("'" + p + "': NIfTI header truncated");
+  }
+  std::int32_t sizeof_hdr;
+  float vox_offset;
+  std::memcpy(&sizeof_hdr, hdr, 4);
+  std::memcpy(&vox_offset, hdr + 108, 4);
+  if (sizeof_hdr != 348) {  // byte-swapped file
+    auto swap4 = [](void* v) {
+      auto* b = static_cast<unsigned char*>(v);
+      std::swap(b[0], b[3]);
+      std::swap(b[1], b[2]);
+    };
+    swap4(&vox_offset);
+  }
+  const std::uintmax_t offset = (std::isfinite(vox_offset) && vox_offset >= 348) ? std::uintmax_t(vox_offset) : 352;
+  std::uintmax_t have = 348;
+  if (gz) {
+    static thread_local std::vector<char> buf(1 << 20);
+    int n;
+    while ((n = gzread(g, buf.data(), unsigned(buf.size()))) > 0) have += std::uintmax_t(n);
+    int err = 0;
+    gzerror(g, &err);
+    gzclose(g);
+    if (n < 0 || (err != Z_OK && err != Z_STREAM_END))
+      throw InvalidData("'" + p + "': compressed data is corrupt or truncated");
+  } else {
+    gzclose(g);
+    have = file_size_or_zero(path);
+  }
+  if (have < offset + need) truncated(p, have, offset + need);
+}
+
 }  // namespace
 
 AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
@@ -137,6 +236,9 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   } catch (const InvalidData& e) {
     throw InvalidData("'" + p + "': " + e.what());
   }
+  const std::uintmax_t need = std::uintmax_t(g.voxel_count()) * voxel_size(t);
+  if (f == VolumeFormat::mha || f == VolumeFormat::mhd) check_meta(path, need);
+  if (f == VolumeFormat::nifti || f == VolumeFormat::nifti_gz) check_nifti(path, f == VolumeFormat::nifti_gz, need);
   AnyGrid out = make_grid(t, g);
   itk::ImageIORegion region(nd);
   for (unsigned a = 0; a < nd; ++a) {

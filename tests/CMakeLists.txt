@@ -1,0 +1,26 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(voxrig_testing INTERFACE)
+target_include_directories(voxrig_testing INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+function(voxrig_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE voxrig_pipeline voxrig_testing GTest::gtest_main)
+  target_compile_options(${name} PRIVATE ${VOXRIG_WARNINGS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+voxrig_test(test_core core/test_grid.cpp core/test_segment.cpp core/test_atomic_file.cpp)
+voxrig_test(test_dt dt/test_chamfer345.cpp)
+voxrig_test(test_skeleton skeleton/test_thinness.cpp)
+voxrig_test(test_tree tree/test_skeleton_tree.cpp tree/test_tree_io.cpp)
+voxrig_test(test_regrow regrow/test_reconstruct.cpp)
+voxrig_test(test_generate generate/test_shapes.cpp)
+voxrig_test(test_io io/test_volume_io.cpp)
+voxrig_test(test_pose pose/test_limb.cpp)
+
+# The CLI contract, exercised through the real binary.
+add_test(NAME cli_contract
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)

@@ -1,0 +1,73 @@
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/generate/shapes.hpp"
+#include "voxrig/pose/limb.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+
+using namespace voxrig;
+
+namespace {
+SkeletonTree chain(int n) {
+  SkeletonTree t;
+  t.grid.dims = {32, 32, 32};
+  t.grid.spacing = {1, 1, 2};
+  for (int i = 0; i < n; ++i) {
+    TreeNode nd;
+    nd.voxel = {4 + i, 8, 8};
+    nd.position = Vec3(4 + i, 8, 8);
+    nd.dt = 6;
+    nd.parent = i - 1;
+    t.nodes.push_back(nd);
+  }
+  t.roots = {0};
+  return t;
+}
+}  // namespace
+
+TEST(Limb, NodesBeyondTheJoint) {
+  const SkeletonTree t = chain(6);
+  EXPECT_EQ(limb_nodes(t, 2, 3), (std::vector<int>{3, 4, 5}));
+  EXPECT_EQ(limb_nodes(t, 2, 1), (std::vector<int>{1, 0}));
+  EXPECT_THROW(limb_nodes(t, 2, 4), InvalidArgument);
+  EXPECT_THROW(limb_nodes(t, 2, 60), InvalidArgument);
+}
+
+TEST(Limb, RotationIsRigidInWorldSpace) {
+  SkeletonTree t = chain(6);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(std::numbers::pi / 2, Vec3::UnitY()).toRotationMatrix();
+  rotate_limb(t, 2, 3, R);
+  const Geometry& g = t.grid;
+  // Joint and the other side stay.
+  EXPECT_EQ(t.nodes[2].position, Vec3(6, 8, 8));
+  EXPECT_EQ(t.nodes[0].position, Vec3(4, 8, 8));
+  // World distances to the joint are kept; x turned into -z (2 mm voxels in z).
+  for (int i = 3; i < 6; ++i) {
+    const double d = (g.index_to_world(t.nodes[std::size_t(i)].position) - g.index_to_world(t.nodes[2].position)).norm();
+    EXPECT_NEAR(d, i - 2, 1e-12);
+  }
+  EXPECT_NEAR(t.nodes[5].position.z(), 8 - 3 / 2.0, 1e-12);
+  EXPECT_NEAR(t.nodes[5].position.x(), 6, 1e-12);
+}
+
+TEST(Limb, InsectFrontLeftLegFolds) {
+  const Insect in = generate_insect();
+  const SkeletonTree rest = build_skeleton_tree(extract_skeleton(in.mask, {.thinness = 2.0}));
+  const InsectLeg& leg = in.legs.front();
+  const LimbChoice c = find_limb(rest, leg.hip, leg.foot);
+  const auto limb = limb_nodes(rest, c.joint, c.child);
+  // The limb holds the foot and not the root, and is a small part of the tree.
+  EXPECT_TRUE(std::find(limb.begin(), limb.end(), nearest_node(rest, leg.foot)) != limb.end());
+  EXPECT_TRUE(std::find(limb.begin(), limb.end(), rest.root) == limb.end());
+  EXPECT_LT(limb.size(), rest.nodes.size() / 4);
+  EXPECT_LT((rest.nodes[std::size_t(c.joint)].position - leg.hip).norm(), 8.0);
+  SkeletonTree posed = rest;
+  rotate_limb(posed, c.joint, c.child, Eigen::AngleAxisd(-std::numbers::pi / 3, Vec3::UnitX()).toRotationMatrix());
+  const Mask a = reconstruct(rest), b = reconstruct(posed);
+  const Quality q = compare(a, b);
+  EXPECT_GT(q.missing, 100u);  // the leg moved away ...
+  EXPECT_GT(q.extra, 100u);    // ... and grew elsewhere
+  EXPECT_GT(q.dice, 0.8);      // the body stayed
+}

@@ -1,0 +1,101 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/generate/shapes.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+using namespace voxrig;
+namespace fs = std::filesystem;
+
+namespace {
+SkeletonTree small_tree() {
+  const Mask m = generate_ellipsoid();
+  Skeleton s = extract_skeleton(m, {.thinness = 2.0});
+  s.grid.spacing = {0.5, 0.5, 1.25};
+  s.grid.origin = {-10, 3, 7};
+  return build_skeleton_tree(s, {.alpha = 0.8});
+}
+}  // namespace
+
+TEST(TreeIo, JsonRoundTripKeepsEverything) {
+  SkeletonTree t = small_tree();
+  t.nodes[3].position += Vec3(0.25, -0.5, 1.0);
+  t.nodes[4].dt = 7.5;
+  const SkeletonTree u = tree_from_json(nlohmann::json::parse(tree_to_json(t).dump()));
+  EXPECT_EQ(u.grid, t.grid);
+  EXPECT_EQ(u.root, t.root);
+  EXPECT_EQ(u.alpha, t.alpha);
+  EXPECT_EQ(u.thinness, t.thinness);
+  ASSERT_EQ(u.nodes.size(), t.nodes.size());
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    EXPECT_EQ(u.nodes[i].voxel, t.nodes[i].voxel);
+    EXPECT_EQ(u.nodes[i].position, t.nodes[i].position);
+    EXPECT_EQ(u.nodes[i].dt, t.nodes[i].dt);
+    EXPECT_EQ(u.nodes[i].parent, t.nodes[i].parent);
+  }
+}
+
+TEST(TreeIo, ContractFields) {
+  const nlohmann::json j = tree_to_json(small_tree());
+  EXPECT_EQ(j["format"], "voxrig-skeleton-tree");
+  EXPECT_EQ(j["version"], 1);
+  EXPECT_EQ(j["metric"], "chamfer345");
+  EXPECT_EQ(j["grid"]["direction"].size(), 9u);
+  EXPECT_EQ(j["root"], 0);
+  const auto& n0 = j["nodes"][0];
+  EXPECT_EQ(n0["id"], 0);
+  EXPECT_EQ(n0["parent"], -1);
+  EXPECT_TRUE(n0["dt"].is_number_integer());
+  EXPECT_EQ(n0["voxel"].size(), 3u);
+  EXPECT_EQ(n0["position"][0].get<double>(), n0["voxel"][0].get<double>());
+}
+
+TEST(TreeIo, MalformedFilesNameThePlace) {
+  const nlohmann::json good = tree_to_json(small_tree());
+  auto expect_bad = [&](nlohmann::json j, const std::string& where) {
+    try {
+      tree_from_json(j, "t.json");
+      FAIL() << "accepted " << where;
+    } catch (const InvalidData& e) {
+      EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("t.json"), std::string::npos);
+    }
+  };
+  auto j = good;
+  j["format"] = "something";
+  expect_bad(j, "format");
+  j = good;
+  j["nodes"][2]["parent"] = 99999;
+  expect_bad(j, "nodes[2].parent");
+  j = good;
+  j["nodes"][1]["parent"] = 2;
+  j["nodes"][2]["parent"] = 1;
+  expect_bad(j, "cycle");
+  j = good;
+  j["nodes"][3]["dt"] = -1;
+  expect_bad(j, "nodes[3].dt");
+  j = good;
+  j["nodes"][3]["position"] = {1, 2};
+  expect_bad(j, "nodes[3].position");
+  j = good;
+  j["grid"]["spacing"][1] = 0;
+  expect_bad(j, "grid");
+  j = good;
+  j["root"] = 5;
+  expect_bad(j, "root");
+  j = good;
+  j.erase("nodes");
+  expect_bad(j, "nodes");
+}
+
+TEST(TreeIo, FileErrors) {
+  EXPECT_THROW(read_tree("/nonexistent/voxrig.json"), IoError);
+  const fs::path p = fs::temp_directory_path() / "voxrig-bad-tree.json";
+  std::ofstream(p) << "{\"format\": \"voxrig-skeleton-tree\", \"version\": 1, ";
+  EXPECT_THROW(read_tree(p), InvalidData);
+  fs::remove(p);
+}
