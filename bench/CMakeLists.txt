@@ -1,1 +1,12 @@
-# placeholder
+find_package(benchmark REQUIRED)
+add_executable(voxrig_bench
+  bench_main.cpp
+  bench_dt.cpp
+  bench_skeleton.cpp
+  bench_tree.cpp
+  bench_regrow.cpp
+  bench_pipeline.cpp
+)
+target_link_libraries(voxrig_bench PRIVATE voxrig_pipeline benchmark::benchmark)
+target_include_directories(voxrig_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(voxrig_bench PRIVATE ${VOXRIG_WARNINGS})

@@ -3,6 +3,11 @@
 #include <algorithm>
 #include <cstring>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define VOXRIG_X86 1
+#endif
+
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
 
@@ -11,7 +16,7 @@ namespace voxrig {
 namespace {
 
 using u16 = std::uint16_t;
-constexpr u16 kInf = 65535 - 5;  // + any weight still fits in 16 bits
+constexpr u16 kInf = 65535 - 24;  // + 24 (the largest offset the scans add) still fits in 16 bits
 
 inline u16 mn(u16 a, u16 b) { return a < b ? a : b; }
 
@@ -44,22 +49,85 @@ void row_pass(u16* __restrict cur, const u16* __restrict p0, const u16* __restri
   }
 }
 
-inline void scan_forward(u16* cur, int X) {
-  u16 prev = cur[0];
-  for (int x = 1; x < X - 1; ++x) {
+// The x-1 term is a running minimum along the row: d[x] = min(d[x], d[x-1] + 3), which equals
+// d'[x] = min over t <= x of d[t] + 3(x - t). Scalar, it is a dependency chain of a few cycles a
+// voxel; the SIMD version below computes it 8 voxels at a time as a prefix minimum of
+// d[t] + 3(7 - t) within the block (three shift-and-min steps), carrying the block's last value.
+inline void scan_forward_scalar(u16* cur, int from, int X, u16 prev) {
+  for (int x = from; x < X - 1; ++x) {
     const u16 v = mn(cur[x], u16(prev + 3));
     cur[x] = v;
     prev = v;
   }
 }
 
-inline void scan_backward(u16* cur, int X) {
-  u16 prev = cur[X - 1];
-  for (int x = X - 2; x >= 1; --x) {
+inline void scan_backward_scalar(u16* cur, int from, u16 prev) {
+  for (int x = from; x >= 1; --x) {
     const u16 v = mn(cur[x], u16(prev + 3));
     cur[x] = v;
     prev = v;
   }
+}
+
+#ifdef VOXRIG_X86
+__attribute__((target("sse4.1"))) void scan_forward_sse(u16* cur, int X) {
+  const __m128i ramp = _mm_setr_epi16(21, 18, 15, 12, 9, 6, 3, 0);  // 3 (7 - lane)
+  const __m128i step = _mm_setr_epi16(3, 6, 9, 12, 15, 18, 21, 24);  // 3 (lane + 1)
+  const __m128i fill1 = _mm_setr_epi16(-1, 0, 0, 0, 0, 0, 0, 0);
+  const __m128i fill2 = _mm_setr_epi16(-1, -1, 0, 0, 0, 0, 0, 0);
+  const __m128i fill4 = _mm_setr_epi16(-1, -1, -1, -1, 0, 0, 0, 0);
+  u16 carry = cur[0];
+  int x = 1;
+  for (; x + 8 <= X - 1; x += 8) {
+    __m128i g = _mm_add_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(cur + x)), ramp);
+    g = _mm_min_epu16(g, _mm_or_si128(_mm_slli_si128(g, 2), fill1));
+    g = _mm_min_epu16(g, _mm_or_si128(_mm_slli_si128(g, 4), fill2));
+    g = _mm_min_epu16(g, _mm_or_si128(_mm_slli_si128(g, 8), fill4));
+    __m128i f = _mm_sub_epi16(g, ramp);
+    f = _mm_min_epu16(f, _mm_add_epi16(_mm_set1_epi16(short(carry)), step));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(cur + x), f);
+    carry = u16(_mm_extract_epi16(f, 7));
+  }
+  scan_forward_scalar(cur, x, X, carry);
+}
+
+__attribute__((target("sse4.1"))) void scan_backward_sse(u16* cur, int X) {
+  const __m128i ramp = _mm_setr_epi16(0, 3, 6, 9, 12, 15, 18, 21);   // 3 lane
+  const __m128i step = _mm_setr_epi16(24, 21, 18, 15, 12, 9, 6, 3);  // 3 (8 - lane)
+  const __m128i fill1 = _mm_setr_epi16(0, 0, 0, 0, 0, 0, 0, -1);
+  const __m128i fill2 = _mm_setr_epi16(0, 0, 0, 0, 0, 0, -1, -1);
+  const __m128i fill4 = _mm_setr_epi16(0, 0, 0, 0, -1, -1, -1, -1);
+  u16 carry = cur[X - 1];
+  int x = X - 2;  // block covers x-7 .. x
+  for (; x - 7 >= 1; x -= 8) {
+    u16* p = cur + x - 7;
+    __m128i g = _mm_add_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), ramp);
+    g = _mm_min_epu16(g, _mm_or_si128(_mm_srli_si128(g, 2), fill1));
+    g = _mm_min_epu16(g, _mm_or_si128(_mm_srli_si128(g, 4), fill2));
+    g = _mm_min_epu16(g, _mm_or_si128(_mm_srli_si128(g, 8), fill4));
+    __m128i f = _mm_sub_epi16(g, ramp);
+    f = _mm_min_epu16(f, _mm_add_epi16(_mm_set1_epi16(short(carry)), step));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(p), f);
+    carry = u16(_mm_extract_epi16(f, 0));
+  }
+  scan_backward_scalar(cur, x, carry);
+}
+
+const bool kHasSse41 = __builtin_cpu_supports("sse4.1");
+#endif
+
+inline void scan_forward(u16* cur, int X) {
+#ifdef VOXRIG_X86
+  if (kHasSse41) return scan_forward_sse(cur, X);
+#endif
+  scan_forward_scalar(cur, 1, X, cur[0]);
+}
+
+inline void scan_backward(u16* cur, int X) {
+#ifdef VOXRIG_X86
+  if (kHasSse41) return scan_backward_sse(cur, X);
+#endif
+  scan_backward_scalar(cur, X - 2, cur[X - 1]);
 }
 
 // The box stored: bounding box of the object grown by one voxel; the outer layer stays 0.
@@ -68,13 +136,20 @@ ChamferField init_field(const Mask& mask, const Box3& b) {
   f.grid = mask.geometry();
   f.offset = {b.lo[0] - 1, b.lo[1] - 1, b.lo[2] - 1};
   f.dims = {b.hi[0] - b.lo[0] + 3, b.hi[1] - b.lo[1] + 3, b.hi[2] - b.lo[2] + 3};
-  f.d.assign(std::size_t(f.dims[0]) * f.dims[1] * f.dims[2], 0);
-  const int w = b.hi[0] - b.lo[0] + 1;
-  for (int k = b.lo[2]; k <= b.hi[2]; ++k)
-    for (int j = b.lo[1]; j <= b.hi[1]; ++j) {
-      const std::uint8_t* src = &mask(b.lo[0], j, k);
-      u16* dst = &f.d[f.index(1, j - f.offset[1], k - f.offset[2])];
-      for (int i = 0; i < w; ++i) dst[i] = src[i] ? kInf : 0;
+  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+  f.d.resize(std::size_t(X) * Y * Z);  // uninitialised: every element is written below
+  const int w = X - 2;
+  for (int z = 0; z < Z; ++z)
+    for (int y = 0; y < Y; ++y) {
+      u16* dst = &f.d[f.index(0, y, z)];
+      if (z == 0 || y == 0 || z == Z - 1 || y == Y - 1) {
+        std::memset(dst, 0, sizeof(u16) * std::size_t(X));
+        continue;
+      }
+      const std::uint8_t* src = &mask(b.lo[0], y + f.offset[1], z + f.offset[2]);
+      dst[0] = 0;
+      for (int i = 0; i < w; ++i) dst[i + 1] = src[i] ? kInf : 0;
+      dst[X - 1] = 0;
     }
   return f;
 }
@@ -174,13 +249,22 @@ std::uint16_t ChamferField::at(int i, int j, int k) const {
 }
 
 DistanceField ChamferField::to_grid() const {
-  DistanceField out(grid, 0);
-  if (d.empty()) return out;
-  for (int k = 1; k < dims[2] - 1; ++k)
-    for (int j = 1; j < dims[1] - 1; ++j) {
-      const u16* src = &d[index(1, j, k)];
-      std::memcpy(&out(offset[0] + 1, offset[1] + j, offset[2] + k), src,
-                  sizeof(u16) * std::size_t(dims[0] - 2));
+  if (d.empty()) return DistanceField(grid, 0);
+  // One write pass over the output: rows outside the stored box are zero.
+  DistanceField out(grid, DistanceField::Uninitialized{});
+  const int nx = grid.dims[0];
+  const int x0 = offset[0] + 1, w = dims[0] - 2;
+  for (int k = 0; k < grid.dims[2]; ++k)
+    for (int j = 0; j < grid.dims[1]; ++j) {
+      u16* row = &out(0, j, k);
+      const int y = j - offset[1], z = k - offset[2];
+      if (y < 1 || z < 1 || y >= dims[1] - 1 || z >= dims[2] - 1) {
+        std::memset(row, 0, sizeof(u16) * std::size_t(nx));
+        continue;
+      }
+      std::memset(row, 0, sizeof(u16) * std::size_t(x0));
+      std::memcpy(row + x0, &d[index(1, y, z)], sizeof(u16) * std::size_t(w));
+      std::memset(row + x0 + w, 0, sizeof(u16) * std::size_t(nx - x0 - w));
     }
   return out;
 }

@@ -10,10 +10,10 @@ TEST(Segment, Rules) {
   Grid<std::int16_t> g(fixtures::dims(5, 1, 1));
   g.values() = {-2, 0, 1, 2, 3};
   const AnyGrid a(g);
-  EXPECT_EQ(segment(a).values(), (std::vector<std::uint8_t>{0, 0, 1, 1, 1}));
-  EXPECT_EQ(segment(a, SegmentRule::threshold(2)).values(), (std::vector<std::uint8_t>{0, 0, 0, 1, 1}));
-  EXPECT_EQ(segment(a, SegmentRule::label(1)).values(), (std::vector<std::uint8_t>{0, 0, 1, 0, 0}));
-  EXPECT_EQ(segment(a, SegmentRule::threshold(-2)).values(), (std::vector<std::uint8_t>{1, 1, 1, 1, 1}));
+  EXPECT_EQ(segment(a).values(), (VoxelVector<std::uint8_t>{0, 0, 1, 1, 1}));
+  EXPECT_EQ(segment(a, SegmentRule::threshold(2)).values(), (VoxelVector<std::uint8_t>{0, 0, 0, 1, 1}));
+  EXPECT_EQ(segment(a, SegmentRule::label(1)).values(), (VoxelVector<std::uint8_t>{0, 0, 1, 0, 0}));
+  EXPECT_EQ(segment(a, SegmentRule::threshold(-2)).values(), (VoxelVector<std::uint8_t>{1, 1, 1, 1, 1}));
   EXPECT_THROW(segment(a, SegmentRule::threshold(std::nan(""))), InvalidArgument);
 }
 

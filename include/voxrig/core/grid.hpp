@@ -13,6 +13,8 @@
 
 #include <Eigen/Core>
 
+#include "voxrig/core/allocator.hpp"
+
 namespace voxrig {
 
 using Index3 = std::array<int, 3>;
@@ -65,8 +67,12 @@ class Grid {
   using value_type = T;
   static constexpr VoxelType type = VoxelTypeOf<T>::value;
 
+  struct Uninitialized {};
+
   Grid() = default;
   explicit Grid(const Geometry& g, T fill = T{}) : geom_(g), data_(g.voxel_count(), fill) {}
+  /// Storage left uninitialised: for code that writes every voxel.
+  Grid(const Geometry& g, Uninitialized) : geom_(g), data_(g.voxel_count()) {}
 
   const Geometry& geometry() const { return geom_; }
   Geometry& geometry() { return geom_; }
@@ -91,12 +97,12 @@ class Grid {
 
   T* data() { return data_.data(); }
   const T* data() const { return data_.data(); }
-  std::vector<T>& values() { return data_; }
-  const std::vector<T>& values() const { return data_; }
+  VoxelVector<T>& values() { return data_; }
+  const VoxelVector<T>& values() const { return data_; }
 
  private:
   Geometry geom_;
-  std::vector<T> data_;
+  VoxelVector<T> data_;
 };
 
 /// A binary object: 1 = object, 0 = background.

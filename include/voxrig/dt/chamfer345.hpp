@@ -40,7 +40,7 @@ struct ChamferField {
   Geometry grid;               // geometry of the full input grid
   Index3 offset{0, 0, 0};      // full-grid index of stored voxel (0,0,0) (may be -1)
   Index3 dims{0, 0, 0};        // stored box, x fastest
-  std::vector<std::uint16_t> d;  // chamfer units, 0 = background
+  VoxelVector<std::uint16_t> d;  // chamfer units, 0 = background
 
   std::size_t index(int i, int j, int k) const {
     return std::size_t(i) + std::size_t(dims[0]) * (std::size_t(j) + std::size_t(dims[1]) * k);

@@ -1,0 +1,56 @@
+#pragma once
+// Fixed, generated inputs of the benchmarks (built once per process).
+#include <random>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/generate/shapes.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig::bench {
+
+/// A solid ball filling a 256^3 grid (radius 127.5): the DT speed reference.
+inline const Mask& ball256() {
+  static const Mask m = [] {
+    Geometry g;
+    g.dims = {256, 256, 256};
+    Mask b(g);
+    const double c = 127.5, r2 = 127.5 * 127.5;
+    for (int k = 0; k < 256; ++k)
+      for (int j = 0; j < 256; ++j)
+        for (int i = 0; i < 256; ++i)
+          b(i, j, k) = (i - c) * (i - c) + (j - c) * (j - c) + (k - c) * (k - c) <= r2;
+    return b;
+  }();
+  return m;
+}
+
+inline const Insect& insect() {
+  static const Insect in = generate_insect();
+  return in;
+}
+
+inline const Mask& trachea() {
+  static const Mask m = generate_trachea();
+  return m;
+}
+
+/// 100,000 skeletal nodes: the thick (TP 0.5) skeleton of a 3x-scaled insect, cut to 100k in
+/// raster order - dense medial surfaces and long gaps, like real skeletons.
+inline const MstPoints& points100k() {
+  static const MstPoints p = [] {
+    Geometry g;
+    g.dims = {384, 384, 384};
+    const Mask& small = insect().mask;
+    Mask big(g);
+    for (int k = 0; k < 384; ++k)
+      for (int j = 0; j < 384; ++j)
+        for (int i = 0; i < 384; ++i) big(i, j, k) = small(i / 3, j / 3, k / 3);
+    Skeleton s = extract_skeleton(big, {.thinness = 0.5});
+    if (s.voxels.size() > 100000) s.voxels.resize(100000);
+    return mst_points(s);
+  }();
+  return p;
+}
+
+}  // namespace voxrig::bench
