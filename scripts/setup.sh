@@ -13,8 +13,10 @@ build_pkgs=(
   libstb-dev zlib1g-dev
   ffmpeg
 )
+# The tests drive the CLI from bash and read its JSON with Debian's python3; the SciPy
+# comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.
 test_pkgs=(
-  python3-numpy python3-scipy python3-nibabel
+  python3 python3-numpy python3-scipy
 )
 
 want=("${build_pkgs[@]}")
