@@ -65,9 +65,15 @@ target_link_libraries(voxrig_io PUBLIC voxrig_core PRIVATE OpenVDB::openvdb ${IT
 target_include_directories(voxrig_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS})
 
+# Pictures: the ray caster, PNG (stb), text labels, video through the ffmpeg program.
+add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp)
+target_link_libraries(voxrig_render PUBLIC voxrig_core PRIVATE stb)
+target_include_directories(voxrig_render SYSTEM PRIVATE /usr/include/stb)
+target_compile_options(voxrig_render PRIVATE ${VOXRIG_WARNINGS})
+
 # Whole-pipeline jobs (the demo) on top of the algorithms and the I/O.
-add_library(voxrig_pipeline src/pipeline/demo.cpp)
-target_link_libraries(voxrig_pipeline PUBLIC voxrig_io)
+add_library(voxrig_pipeline src/pipeline/demo.cpp src/pipeline/report.cpp src/pipeline/figure.cpp)
+target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_render)
 target_compile_options(voxrig_pipeline PRIVATE ${VOXRIG_WARNINGS})
 
 # ---- CLI ---------------------------------------------------------------------
@@ -81,6 +87,9 @@ add_executable(voxrig
   apps/voxrig/cmd_reconstruct.cpp
   apps/voxrig/cmd_compare.cpp
   apps/voxrig/cmd_demo.cpp
+  apps/voxrig/cmd_render.cpp
+  apps/voxrig/cmd_figure.cpp
+  apps/voxrig/cmd_report.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})

@@ -6,6 +6,7 @@ add_executable(voxrig_bench
   bench_tree.cpp
   bench_regrow.cpp
   bench_pipeline.cpp
+  bench_render.cpp
 )
 target_link_libraries(voxrig_bench PRIVATE voxrig_pipeline benchmark::benchmark)
 target_include_directories(voxrig_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

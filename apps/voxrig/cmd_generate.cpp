@@ -12,18 +12,21 @@ void register_generate(CLI::App& app) {
     OutputSwitches sw;
   };
   auto o = std::make_shared<Opts>();
-  auto* c = app.add_subcommand("generate", "write a built-in synthetic volume (uint8 0/1 mask)");
-  c->add_option("name", o->name, "insect | ellipsoid | trachea")
+  auto* c = app.add_subcommand("generate", "write a built-in synthetic volume (masks: uint8 0/1)");
+  c->add_option("name", o->name, "insect | ellipsoid | trachea (masks) | phantom (grey float32, 256^3)")
       ->required()
-      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea"}));
+      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea", "phantom"}));
   c->add_option("-o,--output", o->out, "output volume (.nrrd .nhdr .mha .mhd .nii .nii.gz .vdb .raw)")
       ->required();
   add_switches(c, o->sw);
   c->callback([o] {
     format_from_path(o->out);  // fail on a bad extension before the work
     Timings t;
-    const Mask m = t.time("generate", [&] { return generate(o->name); });
-    t.time("write", [&] { write_volume(o->out, AnyGrid(m)); });
+    const AnyGrid v = t.time("generate", [&] {
+      return o->name == "phantom" ? AnyGrid(generate_phantom()) : AnyGrid(generate(o->name));
+    });
+    t.time("write", [&] { write_volume(o->out, v); });
+    const Mask m = segment(v);
     const std::size_t n = count_nonzero(m);
     if (o->sw.json) {
       print_json({{"command", "generate"}, {"name", o->name}, {"output", o->out},

@@ -74,5 +74,8 @@ void register_skeleton(CLI::App& app);
 void register_reconstruct(CLI::App& app);
 void register_compare(CLI::App& app);
 void register_demo(CLI::App& app);
+void register_render(CLI::App& app);
+void register_figure(CLI::App& app);
+void register_report(CLI::App& app);
 
 }  // namespace voxrig::cli

@@ -33,6 +33,9 @@ int main(int argc, char** argv) {
   voxrig::cli::register_skeleton(app);
   voxrig::cli::register_reconstruct(app);
   voxrig::cli::register_compare(app);
+  voxrig::cli::register_render(app);
+  voxrig::cli::register_figure(app);
+  voxrig::cli::register_report(app);
   voxrig::cli::register_demo(app);
   try {
     app.parse(argc, argv);

@@ -142,8 +142,43 @@ Mask generate_trachea() {
   return rasterise(g, s);
 }
 
+Grid<float> generate_phantom(int n) {
+  Grid<float> g(cube(n, n, n), 0.0f);
+  const double c = (n - 1) / 2.0, s = n / 256.0;
+  // Smooth indicator of an ellipsoid (a ramp about 3 voxels wide at its boundary).
+  auto inside = [&](const Vec3& p, const Vec3& ctr, const Vec3& r) {
+    const double q = (p - ctr).cwiseQuotient(r).norm();
+    return std::clamp(0.5 - (q - 1.0) * r.minCoeff() / 3.0, 0.0, 1.0);
+  };
+  auto tube = [&](const Vec3& p, const Vec3& a, const Vec3& b, double r) {
+    const Vec3 ab = b - a;
+    const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    return std::clamp(0.5 - ((p - (a + t * ab)).norm() - r) / 3.0, 0.0, 1.0);
+  };
+  const Vec3 C(c, c, c);
+  tbb::parallel_for(0, n, [&](int k) {
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const Vec3 p(i, j, k);
+        const double outer = inside(p, C, Vec3(112, 94, 104) * s);
+        const double inner = inside(p, C, Vec3(102, 84, 94) * s);
+        // Shell ("bone") whose density varies around the head; soft tissue inside.
+        const double ang = std::atan2(j - c, i - c);
+        double v = (outer - inner) * (650 + 300 * std::sin(2 * ang) * std::cos((k - c) / (60 * s)));
+        v += inner * (140 + 30 * std::sin(i * 0.19) * std::sin(j * 0.23) * std::sin(k * 0.17));
+        v -= inner * 130 * inside(p, C + Vec3(0, 0, 15) * s, Vec3(34, 14, 20) * s);  // ventricle
+        v += 1150 * tube(p, C + Vec3(0, 45, -110) * s, C + Vec3(0, 30, -20) * s, 9 * s);  // spine
+        v += 500 * inner * inside(p, C + Vec3(-45, -30, 10) * s, Vec3(14, 14, 14) * s);
+        v += 800 * inner * inside(p, C + Vec3(40, -35, -25) * s, Vec3(10, 10, 18) * s);
+        v += 350 * inner * tube(p, C + Vec3(-60, 20, -50) * s, C + Vec3(50, 10, 40) * s, 4 * s);  // vessel
+        g(i, j, k) = float(std::max(0.0, v));
+      }
+  });
+  return g;
+}
+
 const std::vector<std::string>& generator_names() {
-  static const std::vector<std::string> n{"insect", "ellipsoid", "trachea"};
+  static const std::vector<std::string> n{"insect", "ellipsoid", "trachea", "phantom"};
   return n;
 }
 

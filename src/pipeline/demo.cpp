@@ -12,7 +12,10 @@
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/generate/shapes.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "voxrig/pipeline/figure.hpp"
 #include "voxrig/pose/limb.hpp"
+#include "voxrig/render/render.hpp"
+#include "voxrig/render/video.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
@@ -67,6 +70,48 @@ nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
     write_volume(dir / "insect_posed.vdb", AnyGrid(posed_mask));
   });
 
+  // Pictures: the object, its skeleton tree, the posed regrowth, the paper's Fig. 1 and 2
+  // sheets, the leg folding (video) and the report.
+  std::string video_note = "leg_fold.mp4";
+  t.time("pictures", [&] {
+    RenderOptions ro;
+    const VolumeRenderer vr{AnyGrid(mask), RenderMode::shaded};
+    write_png(dir / "insect.png", vr.render(ro, progress));
+    RenderOptions rt = ro;
+    rt.skeleton = &rest;
+    write_png(dir / "insect_tree.png", vr.render(rt, progress));
+    const VolumeRenderer vp{AnyGrid(posed_mask), RenderMode::shaded};
+    write_png(dir / "insect_posed.png", vp.render(ro, progress));
+    FigureOptions fo{.kind = FigureKind::thinness, .values = {2.0, 2.6, 2.85}, .panel = 320};
+    write_png(dir / "fig_thinness.png", make_figure(AnyGrid(mask), fo, progress));
+    fo.kind = FigureKind::alpha;
+    fo.values = {0.5, 0.75, 0.95};
+    write_png(dir / "fig_alpha.png", make_figure(AnyGrid(mask), fo, progress));
+  });
+  t.time("video", [&] {
+    if (find_ffmpeg().empty()) {
+      video_note = "not written: ffmpeg is missing (apt-get install ffmpeg)";
+      return;
+    }
+    const int frames = 24;
+    encode_video(dir / "leg_fold.mp4", frames, 12, [&](int i) {
+      SkeletonTree f = rest;
+      const double a = -opt.leg_angle * std::numbers::pi / 180.0 * i / (frames - 1);
+      rotate_limb(f, limb.joint, limb.child, Eigen::AngleAxisd(a, Vec3::UnitX()).toRotationMatrix());
+      RenderOptions ro;
+      ro.width = ro.height = 384;
+      ro.azimuth = 60, ro.elevation = 20;
+      ro.fit = Fit::grid;  // a fixed camera for every frame
+      return render(AnyGrid(reconstruct(f)), ro);
+    }, progress);
+  });
+  t.time("report", [&] {
+    write_text_file(dir / "report.html",
+                    make_report(AnyGrid(mask), "insect (voxrig generate insect)",
+                                {.thinness = opt.thinness, .alpha = opt.alpha, .title = "voxrig demo: the synthetic insect"},
+                                progress));
+  });
+
   nlohmann::json j;
   j["command"] = "demo";
   j["output_dir"] = dir.string();
@@ -97,6 +142,9 @@ nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
     << "  posed             " << leg.name << " rotated " << opt.leg_angle << " deg about x at node "
     << limb.joint << " (" << limb_ids.size() << " limb nodes), " << count_nonzero(posed_mask)
     << " voxels\n"
+    << "  pictures          insect.png, insect_tree.png, insect_posed.png, fig_thinness.png, fig_alpha.png\n"
+    << "  video             " << video_note << "\n"
+    << "  report            report.html\n"
     << "  seconds\n";
   for (const auto& [name, v] : t.items()) o << "    " << name << std::string(16 - std::min<std::size_t>(15, name.size()), ' ') << v << "\n";
   o << "    total           " << t.total() << "\n";

@@ -97,6 +97,42 @@ expect_status 4 "" -- "$VOXRIG" compare insect.nrrd nothing.nrrd
 "$VOXRIG" generate trachea -o tr.nrrd -q
 expect_status 3 "" -- "$VOXRIG" compare insect.nrrd tr.nrrd
 
+# pictures (issue #4): render, turntables, figure sheets, the report
+expect_status 0 "" -- "$VOXRIG" render insect.nrrd -o r.png -q
+$PY -c "import sys; b=open('r.png','rb').read(); sys.exit(0 if b[:8]==b'\x89PNG\r\n\x1a\n' and len(b)>5000 else 1)" && ok || bad "render wrote no PNG"
+expect_status 0 "" -- "$VOXRIG" render tree.json -o rt.png --view 120,30 --size 320x240 --perspective -q
+expect_status 0 "" -- "$VOXRIG" render insect.nrrd -o rs.png --skeleton tree.json --mode mip -q
+"$VOXRIG" generate phantom -o ph.nrrd -q && ok || bad "phantom"
+expect_status 0 "" -- "$VOXRIG" render ph.nrrd -o pd.png --mode dvr --size 200x200 -q
+expect_status 0 "" -- "$VOXRIG" render ph.nrrd -o pi.png --iso 500 --size 200x200 -q
+expect_status 0 "" -- "$VOXRIG" render insect.nrrd --turntable 8 -o spin.mp4 --size 160x120 -q
+expect_status 0 "" -- "$VOXRIG" render insect.nrrd --turntable 6 -o spin.gif --size 161x121 -q
+frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 spin.mp4 2>/dev/null)
+[[ $frames == 8 ]] && ok || bad "spin.mp4 has '$frames' frames, want 8"
+frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 spin.gif 2>/dev/null)
+[[ $frames == 6 ]] && ok || bad "spin.gif has '$frames' frames, want 6"
+expect_status 0 "" -- "$VOXRIG" figure thinness insect.nrrd -o ft.png --values 2.0,2.6,2.85 --panel 200 -q
+expect_status 0 "" -- "$VOXRIG" figure alpha insect.nrrd -o fa.png --values 0.5,0.75,0.95 --panel 200 -q
+expect_status 0 "" -- "$VOXRIG" report insect.nrrd -o report.html -q
+$PY - <<'PYEOF' && ok || bad "report is not self-contained HTML with pictures and tables"
+import re
+h = open("report.html").read()
+assert h.startswith("<!DOCTYPE html>")
+assert len(re.findall(r'src="data:image/png;base64,', h)) >= 4
+assert "Dice" in h and "object voxels" in h and "timings" in h.lower()
+assert not re.search(r'src="(?!data:)', h)
+PYEOF
+expect_status 2 out.png -- "$VOXRIG" render insect.nrrd -o out.png --mode xray
+expect_status 2 out.png -- "$VOXRIG" render insect.nrrd -o out.png --size 0x100
+expect_status 2 out.png -- "$VOXRIG" render insect.nrrd -o out.png --size 20000x100
+expect_status 2 out.png -- "$VOXRIG" render insect.nrrd -o out.png --view nan,10
+expect_status 2 out.png -- "$VOXRIG" render insect.nrrd -o out.png --size big
+expect_status 4 "" -- "$VOXRIG" render insect.nrrd -o /nonexistent-dir/out.png
+expect_status 4 out.mp4 -- env VOXRIG_FFMPEG=/nonexistent/ffmpeg "$VOXRIG" render insect.nrrd --turntable 4 -o out.mp4
+VOXRIG_FFMPEG=/nonexistent/ffmpeg "$VOXRIG" render insect.nrrd --turntable 4 -o out.mp4 2>&1 | grep -q "apt-get install ffmpeg" && ok || bad "missing ffmpeg message"
+expect_status 2 out.png -- "$VOXRIG" figure thinness insect.nrrd -o out.png --values 5.0
+expect_status 2 out.png -- "$VOXRIG" figure alpha insect.nrrd -o out.png --values 1.2
+
 # demo
 expect_status 0 "" -- "$VOXRIG" demo -o demo -q
 for f in insect.nrrd insect_tree.json insect_rest.nrrd insect_posed.json insect_posed.nrrd insect_posed.vdb summary.txt; do

@@ -8,6 +8,7 @@
 //  - trachea: 512x512x181, a tube of radius 11 about 115 slices long that splits into two
 //    bronchi of radius 8 curving down and out, ~120k object voxels (the paper's MRI trachea:
 //    512x512x181, 119,934 voxels).
+//  - phantom: a 256^3 grey (float) volume for the renderer's mip and dvr modes.
 // Shapes are unions of ellipsoids and capsules rasterised at voxel centres.
 #include <string>
 #include <vector>
@@ -28,6 +29,9 @@ struct Insect {
 };
 
 Insect generate_insect();
+/// A grey test volume (float32, values 0..1000, CT-like): a head-sized ellipsoid shell ("skull",
+/// 1000), soft tissue inside (~300-400) with denser inclusions, smooth boundaries. n^3 voxels.
+Grid<float> generate_phantom(int n = 256);
 Mask generate_ellipsoid();
 Mask generate_trachea();
 

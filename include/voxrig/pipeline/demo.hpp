@@ -9,6 +9,10 @@
 //   insect_rest.nrrd       regrowth of the rest tree
 //   insect_posed.json      the tree with the leg rotated
 //   insect_posed.nrrd/.vdb regrowth of the posed tree (.vdb: Blender's volume import)
+//   insect.png, insect_tree.png, insect_posed.png   pictures (shaded; tree overlaid)
+//   fig_thinness.png, fig_alpha.png                 the paper's Fig. 1 and Fig. 2 as sheets
+//   leg_fold.mp4           the leg folding over 24 frames (needs the ffmpeg program)
+//   report.html            the self-contained report
 //   summary.txt            sizes, quality, per-stage seconds (also returned as JSON)
 #include <filesystem>
 

@@ -1,0 +1,141 @@
+#include <cmath>
+#include <iostream>
+#include <numbers>
+
+#include "common.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/render/render.hpp"
+#include "voxrig/render/video.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace voxrig::cli {
+
+namespace {
+bool ends_with(const std::string& s, const std::string& e) {
+  return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+}
+}  // namespace
+
+std::pair<int, int> parse_size(const std::string& s) {
+  const auto x = s.find_first_of("xX");
+  try {
+    if (x == std::string::npos) throw std::invalid_argument("x");
+    std::size_t a = 0, b = 0;
+    const long w = std::stol(s.substr(0, x), &a), h = std::stol(s.substr(x + 1), &b);
+    if (a != x || b != s.size() - x - 1) throw std::invalid_argument("x");
+    if (w < 1 || h < 1 || w > 16384 || h > 16384)
+      throw InvalidArgument("--size " + s + ": width and height must be in 1..16384");
+    return {int(w), int(h)};
+  } catch (const std::logic_error&) {
+    throw InvalidArgument("--size must be WIDTHxHEIGHT, e.g. 512x512 (got '" + s + "')");
+  }
+}
+
+void register_render(CLI::App& app) {
+  struct Opts {
+    InputOptions in;
+    std::string out, mode = "shaded", size = "512x512", fit = "object", skeleton;
+    std::vector<double> view, window;
+    bool perspective = false, no_nodes = false, no_edges = false;
+    std::optional<double> iso;
+    int turntable = 0;
+    double fps = 24;
+    RenderOptions ro;
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("render", "ray-cast a volume or a skeleton tree to a PNG, MP4 or GIF");
+  c->add_option("input", o->in.path, "volume, or TREE.json (its regrowth with the tree overlaid)")->required();
+  c->add_option("-o,--output", o->out, "out.png, or spin.mp4 / spin.gif with --turntable")->required();
+  c->add_option("--mode", o->mode, "shaded (iso-surface) | mip | dvr (emission-absorption)")
+      ->check(CLI::IsMember({"shaded", "mip", "dvr"}));
+  c->add_option("--view", o->view, "AZIMUTH,ELEVATION in degrees (default 35,25; +z is up)")
+      ->delimiter(',')
+      ->expected(2);
+  c->add_option("--size", o->size, "WIDTHxHEIGHT in pixels (default 512x512)");
+  c->add_flag("--perspective", o->perspective, "perspective camera (default orthographic)");
+  c->add_option("--fov", o->ro.fov, "perspective field of view, degrees (default 30)");
+  c->add_option("--scale", o->ro.scale, "orthographic pixels per mm (default: fit the view)");
+  c->add_option("--fit", o->fit, "frame the object (default) or the whole grid")
+      ->check(CLI::IsMember({"object", "grid"}));
+  c->add_option("--iso", o->iso, "shaded: iso-value (default 0.5 for 0..1 data, else the mid-range)");
+  c->add_option("--window", o->window, "mip/dvr: LO,HI value range (default: data min,max)")
+      ->delimiter(',')
+      ->expected(2);
+  c->add_option("--opacity", o->ro.opacity, "dvr: opacity scale (default 1)");
+  c->add_option("--surface-opacity", o->ro.surface_opacity,
+                "shaded: surface opacity in [0,1] (default 1, 0.35 with a skeleton overlay)");
+  c->add_option("--skeleton", o->skeleton, "overlay this TREE.json: nodes by radius, edges, joints");
+  c->add_flag("--no-nodes", o->no_nodes, "overlay without node spheres");
+  c->add_flag("--no-edges", o->no_edges, "overlay without tree edges");
+  c->add_option("--turntable", o->turntable, "render N frames around the object into an .mp4/.gif");
+  c->add_option("--fps", o->fps, "frames per second of videos (default 24)");
+  add_raw_options(c, o->in);
+  add_segment_options(c, o->in);
+  add_switches(c, o->sw);
+  c->callback([o] {
+    RenderOptions& ro = o->ro;
+    ro.mode = o->mode == "mip" ? RenderMode::mip : o->mode == "dvr" ? RenderMode::dvr : RenderMode::shaded;
+    const auto [w, h] = parse_size(o->size);
+    ro.width = w, ro.height = h;
+    if (!o->view.empty()) ro.azimuth = o->view[0], ro.elevation = o->view[1];
+    ro.projection = o->perspective ? Projection::perspective : Projection::orthographic;
+    ro.fit = o->fit == "grid" ? Fit::grid : Fit::object;
+    if (!o->window.empty()) ro.window = std::array<double, 2>{o->window[0], o->window[1]};
+    ro.overlay_nodes = !o->no_nodes;
+    ro.overlay_edges = !o->no_edges;
+    if (o->turntable < 0 || o->turntable > 3600) throw InvalidArgument("--turntable must be in 1..3600 frames");
+    const bool video = ends_with(o->out, ".mp4") || ends_with(o->out, ".gif");
+    if (o->turntable > 0 && !video) throw InvalidArgument("--turntable writes a video: use an .mp4 or .gif output");
+    if (o->turntable == 0 && !ends_with(o->out, ".png"))
+      throw InvalidArgument("'" + o->out + "': render writes .png images (or .mp4/.gif with --turntable)");
+    ro.validate();
+    if (video && find_ffmpeg().empty())
+      throw IoError("ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)");
+    TerminalProgress progress(o->sw.quiet);
+    Timings t;
+    AnyGrid volume;
+    SkeletonTree tree, overlay;
+    const bool tree_input = ends_with(o->in.path, ".json");
+    if (tree_input) {
+      tree = t.time("read", [&] { return read_tree(o->in.path); });
+      volume = t.time("regrow", [&] { return AnyGrid(reconstruct(tree, {}, progress)); });
+      ro.skeleton = &tree;
+    } else {
+      volume = t.time("read", [&] { return load_volume(o->in); });
+      if (o->in.label) volume = segment(volume, o->in.rule());
+    }
+    if (!o->skeleton.empty()) {
+      overlay = read_tree(o->skeleton);
+      if (overlay.grid.dims != geometry_of(volume).dims)
+        throw InvalidData("'" + o->skeleton + "' was made on a grid of other dimensions than '" + o->in.path + "'");
+      ro.skeleton = &overlay;
+    }
+    const auto range = value_range(volume);
+    ro.iso = o->iso ? *o->iso
+                    : o->in.threshold ? *o->in.threshold
+                                      : (range[0] >= 0 && range[1] <= 1) ? 0.5 : 0.5 * (range[0] + range[1]);
+    const VolumeRenderer r = t.time("prepare", [&] { return VolumeRenderer(volume, ro.mode, ro.iso, ro.window); });
+    if (o->turntable > 0) {
+      const double az0 = ro.azimuth;
+      t.time("render", [&] {
+        encode_video(o->out, o->turntable, o->fps, [&](int i) {
+          RenderOptions f = ro;
+          f.azimuth = az0 + 360.0 * i / o->turntable;
+          return r.render(f);
+        }, progress);
+      });
+    } else {
+      const Image img = t.time("render", [&] { return r.render(ro, progress); });
+      t.time("write", [&] { write_png(o->out, img); });
+    }
+    progress.finish();
+    if (o->sw.json)
+      print_json({{"command", "render"}, {"input", o->in.path}, {"output", o->out}, {"mode", o->mode},
+                  {"size", {ro.width, ro.height}}, {"frames", std::max(1, o->turntable)},
+                  {"timings", t.to_json()}});
+  });
+}
+
+}  // namespace voxrig::cli

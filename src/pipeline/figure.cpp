@@ -1,0 +1,83 @@
+#include "voxrig/pipeline/figure.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/render/render.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig {
+
+void FigureOptions::validate() const {
+  if (values.empty() || values.size() > 8) throw InvalidArgument("a figure needs 1 to 8 --values");
+  for (double v : values) {
+    if (kind == FigureKind::thinness) SkeletonOptions{.thinness = v}.validate();
+    else TreeOptions{.alpha = v}.validate();
+  }
+  SkeletonOptions{.thinness = thinness}.validate();
+  TreeOptions{.alpha = alpha}.validate();
+  if (panel < 64 || panel > 4096) throw InvalidArgument("panel size must be in 64..4096 pixels");
+  rule.validate();
+}
+
+namespace {
+std::string fmt(double v, int prec) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
+}  // namespace
+
+Image make_figure(const AnyGrid& volume, const FigureOptions& opt, Progress& progress) {
+  opt.validate();
+  const Mask mask = segment(volume, opt.rule);
+  const ChamferField f = chamfer345_field(mask, {}, progress);
+  if (f.d.empty()) throw InvalidData("the object is empty: nothing to draw");
+  const VolumeRenderer renderer{AnyGrid(mask), RenderMode::shaded};
+  std::vector<Image> panels;
+  std::vector<std::string> captions;
+  for (double v : opt.values) {
+    progress.check();
+    const double tp = opt.kind == FigureKind::thinness ? v : opt.thinness;
+    const double al = opt.kind == FigureKind::alpha ? v : opt.alpha;
+    const Skeleton s = extract_skeleton(f, {.thinness = tp}, progress);
+    if (s.voxels.empty()) throw InvalidData("no skeletal voxel at thinness " + fmt(tp, 2));
+    const SkeletonTree t = build_skeleton_tree(s, {.alpha = al}, progress);
+    RenderOptions ro;
+    ro.width = ro.height = opt.panel;
+    ro.azimuth = opt.azimuth, ro.elevation = opt.elevation;
+    ro.skeleton = &t;
+    ro.overlay_edges = opt.kind == FigureKind::alpha;
+    ro.overlay_joints = false;
+    ro.node_scale = opt.kind == FigureKind::alpha ? 0.7 : 1.0;
+    ro.surface_opacity = opt.kind == FigureKind::alpha ? 0.18 : 0.28;
+    panels.push_back(renderer.render(ro, progress));
+    if (opt.kind == FigureKind::thinness)
+      captions.push_back("TP " + fmt(v, 2) + ": " + std::to_string(s.voxels.size()) + " voxels");
+    else
+      captions.push_back("alpha " + fmt(v, 2) + ": weight " + fmt(t.total_weight, 1));
+  }
+  const std::string title = opt.kind == FigureKind::thinness
+                                ? "Skeletal voxels for increasing thinness (alpha " + fmt(opt.alpha, 2) + ")"
+                                : "Skeleton trees for increasing alpha (TP " + fmt(opt.thinness, 2) + ")";
+  return make_sheet(panels, captions, title);
+}
+
+std::string base64(const std::vector<std::uint8_t>& b) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((b.size() + 2) / 3 * 4);
+  for (std::size_t i = 0; i < b.size(); i += 3) {
+    const unsigned v = unsigned(b[i]) << 16 | (i + 1 < b.size() ? unsigned(b[i + 1]) << 8 : 0u) |
+                       (i + 2 < b.size() ? unsigned(b[i + 2]) : 0u);
+    out += t[(v >> 18) & 63];
+    out += t[(v >> 12) & 63];
+    out += i + 1 < b.size() ? t[(v >> 6) & 63] : '=';
+    out += i + 2 < b.size() ? t[v & 63] : '=';
+  }
+  return out;
+}
+
+}  // namespace voxrig

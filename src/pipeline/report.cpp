@@ -1,0 +1,140 @@
+#include <cstdio>
+#include <sstream>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/core/timings.hpp"
+#include "voxrig/pipeline/figure.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/render/render.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig {
+
+namespace {
+
+std::string esc(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '&': o += "&amp;"; break;
+      case '"': o += "&quot;"; break;
+      default: o += c;
+    }
+  }
+  return o;
+}
+
+std::string num(double v, int prec = 4) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*g", prec, v);
+  return b;
+}
+
+std::string img_tag(const Image& img, const std::string& caption) {
+  return "<figure><img alt=\"" + esc(caption) + "\" src=\"data:image/png;base64," + base64(encode_png(img)) +
+         "\"><figcaption>" + esc(caption) + "</figcaption></figure>\n";
+}
+
+std::string row(const std::string& k, const std::string& v) {
+  return "<tr><th>" + esc(k) + "</th><td>" + esc(v) + "</td></tr>\n";
+}
+
+std::string quality_row(const std::string& name, std::size_t nodes, const Quality& q) {
+  return "<tr><td>" + esc(name) + "</td><td>" + std::to_string(nodes) + "</td><td>" + std::to_string(q.object) +
+         "</td><td>" + std::to_string(q.rebuilt) + "</td><td>" + std::to_string(q.missing) + "</td><td>" +
+         std::to_string(q.extra) + "</td><td>" + num(q.dice, 6) + "</td></tr>\n";
+}
+
+}  // namespace
+
+std::string make_report(const AnyGrid& volume, const std::string& name, const ReportOptions& opt,
+                        Progress& progress) {
+  SkeletonOptions{.thinness = opt.thinness}.validate();
+  TreeOptions{.alpha = opt.alpha}.validate();
+  Timings t;
+  const Geometry& g = geometry_of(volume);
+  const auto range = value_range(volume);
+  const Mask mask = t.time("segment", [&] { return segment(volume, opt.rule); });
+  const ChamferField f = t.time("distance", [&] { return chamfer345_field(mask, {}, progress); });
+  if (f.d.empty()) throw InvalidData("'" + name + "': the object is empty");
+  const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, {.thinness = opt.thinness}, progress); });
+  if (s.voxels.empty()) throw InvalidData("no skeletal voxel at this thinness: lower it");
+  const SkeletonTree tree = t.time("tree", [&] { return build_skeleton_tree(s, {.alpha = opt.alpha}, progress); });
+  const Mask rebuilt = t.time("regrow", [&] { return reconstruct(tree, {}, progress); });
+  const Skeleton sl = extract_skeleton(f, {.thinness = opt.thinness, .lossless = true}, progress);
+  std::vector<Ball> lb;
+  for (const auto& v : sl.voxels) lb.push_back({Vec3(v.voxel[0], v.voxel[1], v.voxel[2]), double(v.dt)});
+  const Mask lossless = regrow(g, lb, {}, progress);
+  const Quality q_tp = compare(mask, rebuilt), q_ll = compare(mask, lossless);
+  const std::size_t objects = s.object_voxels;
+
+  RenderOptions ro;
+  ro.width = ro.height = opt.image;
+  const VolumeRenderer vr{AnyGrid(mask), RenderMode::shaded};
+  const Image im_volume = t.time("render", [&] { return vr.render(ro, progress); });
+  ro.skeleton = &tree;
+  ro.overlay_edges = false;
+  const Image im_skel = t.time("render", [&] { return vr.render(ro, progress); });
+  ro.overlay_edges = true;
+  ro.surface_opacity = 0.18;
+  const Image im_tree = t.time("render", [&] { return vr.render(ro, progress); });
+  RenderOptions rr;
+  rr.width = rr.height = opt.image;
+  const VolumeRenderer vrr{AnyGrid(rebuilt), RenderMode::shaded};
+  const Image im_rebuilt = t.time("render", [&] { return vrr.render(rr, progress); });
+  const bool grey = !(range[0] >= 0 && range[1] <= 1);
+  Image im_dvr;
+  if (grey) {
+    RenderOptions rd;
+    rd.mode = RenderMode::dvr;
+    rd.width = rd.height = opt.image;
+    im_dvr = t.time("render", [&] { return render(volume, rd, progress); });
+  }
+
+  std::ostringstream h;
+  h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>" << esc(opt.title) << " - "
+    << esc(name) << "</title>\n<style>\n"
+    << "body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:2em auto;max-width:1400px;"
+       "background:#15171b;color:#e6e6e6;padding:0 1em}\n"
+    << "h1{font-weight:600}h2{margin-top:1.6em;border-bottom:1px solid #333;padding-bottom:.2em}\n"
+    << "table{border-collapse:collapse;margin:.5em 0}th,td{padding:.25em .8em;border-bottom:1px solid #2c2f36;"
+       "text-align:left}th{color:#9aa4b2;font-weight:500}\n"
+    << ".pics{display:flex;flex-wrap:wrap;gap:1em}figure{margin:0}figure img{display:block;border-radius:4px}"
+       "figcaption{color:#9aa4b2;font-size:.9em;margin-top:.3em}\n"
+    << "code{background:#22252b;padding:.1em .3em;border-radius:3px}\n</style></head><body>\n";
+  h << "<h1>" << esc(opt.title) << "</h1>\n<p><code>" << esc(name) << "</code> &mdash; thinness " << num(opt.thinness)
+    << ", alpha " << num(opt.alpha) << ". Method: Gagvani, Kenchammana-Hosekote &amp; Silver, "
+    << "<em>Volume Animation using the Skeleton Tree</em> (IEEE VolVis 1998).</p>\n";
+  h << "<h2>Volume</h2>\n<table>\n"
+    << row("dimensions", std::to_string(g.dims[0]) + " x " + std::to_string(g.dims[1]) + " x " + std::to_string(g.dims[2]))
+    << row("spacing (mm)", num(g.spacing[0]) + ", " + num(g.spacing[1]) + ", " + num(g.spacing[2]))
+    << row("origin (mm)", num(g.origin[0]) + ", " + num(g.origin[1]) + ", " + num(g.origin[2]))
+    << row("voxel type", std::string(to_string(type_of(volume))))
+    << row("value range", num(range[0]) + " .. " + num(range[1]))
+    << row("object voxels", std::to_string(objects))
+    << row("skeletal voxels", std::to_string(s.voxels.size()) + " (" + num(100.0 * double(s.voxels.size()) / double(objects), 3) + "% of the object)")
+    << row("tree", std::to_string(tree.nodes.size()) + " nodes, " + std::to_string(tree.components()) +
+                       " component(s), total weight " + num(tree.total_weight, 6))
+    << "</table>\n";
+  h << "<h2>Pictures</h2>\n<div class=\"pics\">\n"
+    << img_tag(im_volume, "the object (shaded iso-surface)")
+    << img_tag(im_skel, "skeletal voxels, coloured by radius")
+    << img_tag(im_tree, "the skeleton tree (joints ringed)")
+    << img_tag(im_rebuilt, "regrown from the skeleton");
+  if (grey) h << img_tag(im_dvr, "direct volume rendering of the grey values");
+  h << "</div>\n";
+  h << "<h2>Regrowth quality</h2>\n<table><tr><th>skeleton</th><th>balls</th><th>object</th><th>rebuilt</th>"
+       "<th>missing</th><th>extra</th><th>Dice</th></tr>\n"
+    << quality_row("thinness " + num(opt.thinness), s.voxels.size(), q_tp)
+    << quality_row("lossless (thinness + centres of maximal balls)", sl.voxels.size(), q_ll) << "</table>\n";
+  h << "<h2>Stage timings</h2>\n<table>\n";
+  for (const auto& [stage, sec] : t.items()) h << row(stage, num(sec * 1e3, 4) + " ms");
+  h << row("total", num(t.total() * 1e3, 4) + " ms") << "</table>\n";
+  h << "<p style=\"color:#6b7280\">Written by voxrig.</p>\n</body></html>\n";
+  return h.str();
+}
+
+}  // namespace voxrig

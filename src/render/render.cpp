@@ -1,0 +1,523 @@
+#include "voxrig/render/render.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig {
+
+void RenderOptions::validate() const {
+  if (width < 1 || height < 1 || width > 16384 || height > 16384)
+    throw InvalidArgument("image size " + std::to_string(width) + "x" + std::to_string(height) +
+                          " is outside 1..16384");
+  if (!std::isfinite(azimuth) || !std::isfinite(elevation))
+    throw InvalidArgument("the view angles must be finite numbers");
+  if (!(fov > 0 && fov < 170)) throw InvalidArgument("fov must be in (0, 170) degrees");
+  if (!(scale >= 0) || !std::isfinite(scale)) throw InvalidArgument("scale must be >= 0");
+  if (!std::isfinite(iso)) throw InvalidArgument("iso must be finite");
+  if (!(step > 0 && step <= 2)) throw InvalidArgument("step must be in (0, 2] voxels");
+  if (!(opacity > 0) || !std::isfinite(opacity)) throw InvalidArgument("opacity must be > 0");
+  if (!(node_scale > 0 && node_scale <= 10)) throw InvalidArgument("node scale must be in (0, 10]");
+  if (surface_opacity != -1 && !(surface_opacity >= 0 && surface_opacity <= 1))
+    throw InvalidArgument("surface opacity must be in [0, 1]");
+  if (window && (!std::isfinite((*window)[0]) || !std::isfinite((*window)[1]) ||
+                 !((*window)[1] > (*window)[0])))
+    throw InvalidArgument("window must be two finite numbers LO,HI with LO < HI");
+}
+
+Rgb colour_ramp(double t) {
+  // Bright on dark backgrounds: blue, cyan, green, yellow, red.
+  static const Rgb k[] = {{0.25f, 0.50f, 1.00f}, {0.10f, 0.85f, 0.95f}, {0.45f, 0.95f, 0.35f},
+                          {1.00f, 0.85f, 0.15f}, {1.00f, 0.30f, 0.20f}};
+  t = std::clamp(t, 0.0, 1.0) * 4.0;
+  const int i = std::min(3, int(t));
+  const float f = float(t - i);
+  return {k[i].r + (k[i + 1].r - k[i].r) * f, k[i].g + (k[i + 1].g - k[i].g) * f,
+          k[i].b + (k[i + 1].b - k[i].b) * f};
+}
+
+void Camera::ray(double px, double py, Vec3& o, Vec3& d) const {
+  const double u = px - width / 2.0, v = py - height / 2.0;
+  if (orthographic) {
+    o = eye + (u / scale) * right - (v / scale) * up;
+    d = forward;
+  } else {
+    o = eye;
+    d = (forward + (u / focal) * right - (v / focal) * up).normalized();
+  }
+}
+
+std::array<double, 3> Camera::project(const Vec3& w) const {
+  if (orthographic) {
+    const Vec3 rel = w - centre;
+    const double x = width / 2.0 + rel.dot(right) * scale;
+    const double y = height / 2.0 - rel.dot(up) * scale;
+    return {x, y, (w - eye).dot(forward)};
+  }
+  const Vec3 rel = w - eye;
+  const double z = rel.dot(forward);
+  if (z <= 1e-9) return {std::nan(""), std::nan(""), -1};
+  return {width / 2.0 + focal * rel.dot(right) / z, height / 2.0 - focal * rel.dot(up) / z, rel.norm()};
+}
+
+namespace {
+
+constexpr int kB = 4;  // block edge, voxels
+
+Grid<float> gaussian(const Grid<float>& in, double sigma) {
+  const int r = int(std::ceil(2.5 * sigma));
+  std::vector<float> w(std::size_t(2 * r + 1));
+  float sum = 0;
+  for (int i = -r; i <= r; ++i) sum += w[std::size_t(i + r)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (auto& x : w) x /= sum;
+  Grid<float> a = in, b(in.geometry(), 0.0f);
+  const Index3 n = in.dims();
+  const std::ptrdiff_t stride[3] = {1, n[0], std::ptrdiff_t(n[0]) * n[1]};
+  for (int axis = 0; axis < 3; ++axis) {
+    tbb::parallel_for(0, n[2], [&](int k) {
+      for (int j = 0; j < n[1]; ++j)
+        for (int i = 0; i < n[0]; ++i) {
+          const int c[3] = {i, j, k};
+          float acc = 0;
+          for (int t = -r; t <= r; ++t) {
+            const int q = c[axis] + t;
+            if (q < 0 || q >= n[axis]) continue;
+            acc += w[std::size_t(t + r)] * a.data()[a.index(i, j, k) + std::ptrdiff_t(t) * stride[axis]];
+          }
+          b(i, j, k) = acc;
+        }
+    });
+    std::swap(a, b);
+  }
+  return a;
+}
+
+inline float trilinear(const Grid<float>& g, const Vec3& p) {
+  const double fx = std::floor(p.x()), fy = std::floor(p.y()), fz = std::floor(p.z());
+  const int x0 = int(fx), y0 = int(fy), z0 = int(fz);
+  const float ax = float(p.x() - fx), ay = float(p.y() - fy), az = float(p.z() - fz);
+  const int nx = g.nx(), ny = g.ny(), nz = g.nz();
+  auto v = [&](int x, int y, int z) -> float {
+    return (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz) ? 0.0f : g(x, y, z);
+  };
+  if (x0 >= 0 && y0 >= 0 && z0 >= 0 && x0 + 1 < nx && y0 + 1 < ny && z0 + 1 < nz) {
+    const float* b = &g(x0, y0, z0);
+    const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * std::size_t(ny);
+    const float c00 = b[0] + (b[1] - b[0]) * ax, c10 = b[sy] + (b[sy + 1] - b[sy]) * ax;
+    const float c01 = b[sz] + (b[sz + 1] - b[sz]) * ax, c11 = b[sz + sy] + (b[sz + sy + 1] - b[sz + sy]) * ax;
+    const float c0 = c00 + (c10 - c00) * ay, c1 = c01 + (c11 - c01) * ay;
+    return c0 + (c1 - c0) * az;
+  }
+  const float c00 = v(x0, y0, z0) + (v(x0 + 1, y0, z0) - v(x0, y0, z0)) * ax;
+  const float c10 = v(x0, y0 + 1, z0) + (v(x0 + 1, y0 + 1, z0) - v(x0, y0 + 1, z0)) * ax;
+  const float c01 = v(x0, y0, z0 + 1) + (v(x0 + 1, y0, z0 + 1) - v(x0, y0, z0 + 1)) * ax;
+  const float c11 = v(x0, y0 + 1, z0 + 1) + (v(x0 + 1, y0 + 1, z0 + 1) - v(x0, y0 + 1, z0 + 1)) * ax;
+  const float c0 = c00 + (c10 - c00) * ay, c1 = c01 + (c11 - c01) * ay;
+  return c0 + (c1 - c0) * az;
+}
+
+Rgb mix(Rgb a, Rgb b, float t) { return {a.r + (b.r - a.r) * t, a.g + (b.g - a.g) * t, a.b + (b.b - a.b) * t}; }
+Rgb scaled(Rgb a, float s) { return {a.r * s, a.g * s, a.b * s}; }
+Rgb add(Rgb a, Rgb b) { return {a.r + b.r, a.g + b.g, a.b + b.b}; }
+Rgb gamma(Rgb a) {
+  auto g = [](float v) { return std::pow(std::clamp(v, 0.0f, 1.0f), 1.0f / 2.2f); };
+  return {g(a.r), g(a.g), g(a.b)};
+}
+
+// Warm transfer function for CT-like data: brown -> orange -> ivory.
+Rgb dvr_colour(float x) {
+  static const Rgb k[] = {{0.55f, 0.12f, 0.08f}, {0.90f, 0.45f, 0.25f}, {0.98f, 0.82f, 0.60f}, {1.0f, 0.98f, 0.94f}};
+  x = std::clamp(x, 0.0f, 1.0f) * 3.0f;
+  const int i = std::min(2, int(x));
+  return mix(k[i], k[i + 1], x - float(i));
+}
+
+}  // namespace
+
+struct VolumeRenderer::Impl {
+  Geometry geom;
+  RenderMode mode;
+  Grid<float> f;       // data as float
+  Grid<float> smooth;  // shaded: smoothed for normals
+  float iso = 0.5f, lo = 0, hi = 1;
+  Index3 nb{};                 // blocks per axis
+  std::vector<float> block_max;  // max over the block grown by one voxel
+  Vec3 box_lo, box_hi;         // index-space box of the visible object (fit = object)
+  Eigen::Matrix3d M, Minv;     // index -> world (linear part)
+  Vec3 origin;
+  mutable std::vector<float> depth;
+
+  float threshold() const {  // a sample below this is invisible
+    return mode == RenderMode::shaded ? iso : lo + 0.02f * (hi - lo);
+  }
+  int block_of(double p, int axis) const {
+    const int n = geom.dims[axis];
+    int v = int(std::floor(p));
+    v = std::clamp(v, 0, n - 1);
+    return v / kB;
+  }
+  float block_value(int bx, int by, int bz) const {
+    return block_max[std::size_t(bx) + std::size_t(nb[0]) * (std::size_t(by) + std::size_t(nb[1]) * bz)];
+  }
+};
+
+VolumeRenderer::VolumeRenderer(const AnyGrid& volume, RenderMode mode, double iso,
+                               std::optional<std::array<double, 2>> window)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.geom = geometry_of(volume);
+  m.geom.validate();
+  m.mode = mode;
+  m.f = convert<float>(volume);
+  m.iso = float(iso);
+  const auto range = value_range(volume);
+  m.lo = float(window ? (*window)[0] : range[0]);
+  m.hi = float(window ? (*window)[1] : range[1]);
+  if (!(m.hi > m.lo)) m.hi = m.lo + 1;
+  const Eigen::Matrix4d A = m.geom.index_to_world_matrix();
+  m.M = A.block<3, 3>(0, 0);
+  m.Minv = m.M.inverse();
+  m.origin = A.block<3, 1>(0, 3);
+  if (mode == RenderMode::shaded) {
+    Grid<float> bin(m.geom, 0.0f);
+    for (std::size_t i = 0; i < bin.size(); ++i) bin.values()[i] = m.f.values()[i] >= m.iso ? 1.0f : 0.0f;
+    m.smooth = gaussian(bin, 1.2);
+  }
+  // Block maxima over each block grown by one voxel on every side.
+  const Index3 n = m.geom.dims;
+  for (int a = 0; a < 3; ++a) m.nb[a] = (n[a] + kB - 1) / kB;
+  m.block_max.assign(std::size_t(m.nb[0]) * m.nb[1] * m.nb[2], -std::numeric_limits<float>::infinity());
+  const float thr = m.threshold();
+  Index3 blo{n[0], n[1], n[2]}, bhi{-1, -1, -1};
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const float v = m.f(i, j, k);
+        if (v >= thr) {
+          blo = {std::min(blo[0], i), std::min(blo[1], j), std::min(blo[2], k)};
+          bhi = {std::max(bhi[0], i), std::max(bhi[1], j), std::max(bhi[2], k)};
+        }
+        // The voxel belongs to its block and to the neighbouring blocks it borders.
+        const int bi[2] = {i / kB, (i % kB == 0 && i > 0) ? i / kB - 1 : (i % kB == kB - 1 && i / kB + 1 < m.nb[0]) ? i / kB + 1 : i / kB};
+        const int bj[2] = {j / kB, (j % kB == 0 && j > 0) ? j / kB - 1 : (j % kB == kB - 1 && j / kB + 1 < m.nb[1]) ? j / kB + 1 : j / kB};
+        const int bk[2] = {k / kB, (k % kB == 0 && k > 0) ? k / kB - 1 : (k % kB == kB - 1 && k / kB + 1 < m.nb[2]) ? k / kB + 1 : k / kB};
+        for (int c = 0; c < 2; ++c)
+          for (int b = 0; b < 2; ++b)
+            for (int a = 0; a < 2; ++a) {
+              float& x = m.block_max[std::size_t(bi[a]) + std::size_t(m.nb[0]) * (std::size_t(bj[b]) + std::size_t(m.nb[1]) * bk[c])];
+              x = std::max(x, v);
+            }
+      }
+  if (bhi[0] < 0) blo = {0, 0, 0}, bhi = {n[0] - 1, n[1] - 1, n[2] - 1};
+  m.box_lo = Vec3(blo[0], blo[1], blo[2]);
+  m.box_hi = Vec3(bhi[0], bhi[1], bhi[2]);
+}
+
+VolumeRenderer::~VolumeRenderer() = default;
+VolumeRenderer::VolumeRenderer(VolumeRenderer&&) noexcept = default;
+
+const std::vector<float>& VolumeRenderer::last_depth() const { return impl_->depth; }
+
+Camera VolumeRenderer::camera(const RenderOptions& opt) const {
+  const Impl& m = *impl_;
+  opt.validate();
+  Vec3 lo = m.box_lo, hi = m.box_hi;
+  if (opt.fit == Fit::grid) {
+    lo = Vec3::Zero();
+    hi = Vec3(m.geom.dims[0] - 1, m.geom.dims[1] - 1, m.geom.dims[2] - 1);
+  }
+  Camera c;
+  c.width = opt.width, c.height = opt.height;
+  c.centre = m.origin + m.M * (0.5 * (lo + hi));
+  // Radius of the fitted box (half its world diagonal, half a voxel beyond the centres).
+  double R = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Vec3 p((corner & 1 ? hi.x() + 0.5 : lo.x() - 0.5), (corner & 2 ? hi.y() + 0.5 : lo.y() - 0.5),
+                 (corner & 4 ? hi.z() + 0.5 : lo.z() - 0.5));
+    R = std::max(R, (m.origin + m.M * p - c.centre).norm());
+  }
+  const double az = opt.azimuth * std::numbers::pi / 180, el = opt.elevation * std::numbers::pi / 180;
+  const Vec3 to_eye(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+  c.forward = -to_eye;
+  c.right = Vec3(-std::sin(az), std::cos(az), 0);
+  c.up = c.right.cross(c.forward).normalized();
+  c.orthographic = opt.projection == Projection::orthographic;
+  const double half = std::min(opt.width, opt.height) / 2.0;
+  if (c.orthographic) {
+    c.scale = opt.scale > 0 ? opt.scale : 0.95 * half / R;
+    c.eye = c.centre - c.forward * (2 * R + 1);
+  } else {
+    const double t = std::tan(opt.fov * std::numbers::pi / 360);
+    c.focal = half / t;
+    c.eye = c.centre - c.forward * (1.05 * R / std::sin(opt.fov * std::numbers::pi / 360));
+  }
+  return c;
+}
+
+Image VolumeRenderer::render(const RenderOptions& opt, Progress& progress) const {
+  opt.validate();
+  const Impl& m = *impl_;
+  const Camera cam = camera(opt);
+  const int W = opt.width, H = opt.height;
+  const Index3 n = m.geom.dims;
+  const float thr = m.threshold();
+  const double h = opt.step;
+  const float inf = std::numeric_limits<float>::infinity();
+
+  std::vector<Rgb> surf(std::size_t(W) * H);
+  std::vector<float> alpha(std::size_t(W) * H, 0.0f);
+  m.depth.assign(std::size_t(W) * H, inf);
+
+  const Vec3 key = (-cam.forward + 0.9 * cam.up - 0.7 * cam.right).normalized();
+  const Vec3 fill = (-cam.forward + 0.8 * cam.right - 0.3 * cam.up).normalized();
+
+  // Casts one ray; returns colour (premultiplied by alpha), alpha and depth (mm).
+  auto cast = [&](double px, double py, Rgb& col, float& a, float& dep) {
+    col = {0, 0, 0}, a = 0, dep = inf;
+    Vec3 ow, dw;
+    cam.ray(px, py, ow, dw);
+    Vec3 o = m.Minv * (ow - m.origin), d = m.Minv * dw;
+    const double k = d.norm();  // index units per mm
+    d /= k;
+    // Clip to the index box [-1, n] (the trilinear support).
+    double t0 = 0, t1 = std::numeric_limits<double>::infinity();
+    for (int ax = 0; ax < 3; ++ax) {
+      const double lo = -1.0, hi = double(n[ax]);
+      if (std::abs(d[ax]) < 1e-12) {
+        if (o[ax] < lo || o[ax] > hi) return;
+        continue;
+      }
+      double ta = (lo - o[ax]) / d[ax], tb = (hi - o[ax]) / d[ax];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+    }
+    if (t0 >= t1) return;
+    float mip = -inf;
+    double t = t0, t_below = t0;
+    while (t <= t1) {
+      const Vec3 p = o + t * d;
+      const int bx = m.block_of(p.x(), 0), by = m.block_of(p.y(), 1), bz = m.block_of(p.z(), 2);
+      const float bmax = m.block_value(bx, by, bz);
+      const bool skip = opt.mode == RenderMode::mip ? bmax <= mip : bmax < thr;
+      if (skip) {
+        // Jump to where the ray leaves this block's cell range.
+        double te = t1 + 1;
+        const int b[3] = {bx, by, bz};
+        for (int ax = 0; ax < 3; ++ax) {
+          if (std::abs(d[ax]) < 1e-12) continue;
+          double lo = b[ax] * kB, hi = (b[ax] + 1) * kB;
+          if (b[ax] == 0) lo = -1.0;
+          if (b[ax] == m.nb[ax] - 1) hi = n[ax];
+          const double edge = d[ax] > 0 ? hi : lo;
+          te = std::min(te, (edge - o[ax]) / d[ax]);
+        }
+        t_below = t;
+        t = std::max(te + 1e-6, t + 1e-6);
+        continue;
+      }
+      const float v = trilinear(m.f, p);
+      if (opt.mode == RenderMode::shaded) {
+        if (v >= m.iso) {
+          double a0 = t_below, a1 = t;  // bisection: a0 below, a1 above
+          for (int it = 0; it < 8; ++it) {
+            const double mid = 0.5 * (a0 + a1);
+            (trilinear(m.f, o + mid * d) >= m.iso ? a1 : a0) = mid;
+          }
+          const Vec3 q = o + a1 * d;
+          Vec3 g(trilinear(m.smooth, q + Vec3(1, 0, 0)) - trilinear(m.smooth, q - Vec3(1, 0, 0)),
+                 trilinear(m.smooth, q + Vec3(0, 1, 0)) - trilinear(m.smooth, q - Vec3(0, 1, 0)),
+                 trilinear(m.smooth, q + Vec3(0, 0, 1)) - trilinear(m.smooth, q - Vec3(0, 0, 1)));
+          Vec3 nw = m.Minv.transpose() * g;
+          nw = nw.norm() > 1e-12 ? Vec3(-nw.normalized()) : Vec3(-dw);
+          if (nw.dot(dw) > 0) nw = -nw;
+          const Vec3 view = -dw;
+          const double dk = std::max(0.0, nw.dot(key)), df = std::max(0.0, nw.dot(fill));
+          const double spec = std::pow(std::max(0.0, nw.dot((key + view).normalized())), 48.0);
+          const double rim = std::pow(1.0 - std::abs(nw.dot(view)), 3.0);
+          const Rgb base = opt.surface_colour;
+          Rgb c = scaled(base, float(0.20 + 0.80 * dk + 0.25 * df));
+          c = add(c, scaled({1, 1, 1}, float(0.35 * spec)));
+          c = add(c, scaled({0.55f, 0.65f, 0.85f}, float(0.22 * rim)));
+          col = gamma(c), a = 1, dep = float(a1 / k);
+          return;
+        }
+        t_below = t;
+      } else if (opt.mode == RenderMode::mip) {
+        mip = std::max(mip, v);
+      } else {
+        const float x = (v - m.lo) / (m.hi - m.lo);
+        if (x > 0.02f) {
+          // Faint soft tissue, denser towards the top of the window (opacity per voxel).
+          const float hard = std::clamp((x - 0.3f) / 0.7f, 0.0f, 1.0f);
+          const float dens = float(opt.opacity) * (0.006f + 0.09f * hard * hard * (3 - 2 * hard));
+          const float sa = 1.0f - std::exp(-dens * float(h));
+          Rgb c = dvr_colour(x);
+          if (sa > 0.004f) {  // light the sample by its gradient (two-sided)
+            const Vec3 gi(trilinear(m.f, p + Vec3(1, 0, 0)) - trilinear(m.f, p - Vec3(1, 0, 0)),
+                          trilinear(m.f, p + Vec3(0, 1, 0)) - trilinear(m.f, p - Vec3(0, 1, 0)),
+                          trilinear(m.f, p + Vec3(0, 0, 1)) - trilinear(m.f, p - Vec3(0, 0, 1)));
+            const Vec3 gw = m.Minv.transpose() * gi;
+            const double gm = gw.norm();
+            const double edge = std::clamp(gm / (0.1 * (m.hi - m.lo)), 0.0, 1.0);
+            if (gm > 0) {
+              const Vec3 nn = gw / gm;
+              const double lit = 0.35 + 0.65 * std::abs(nn.dot(key)) + 0.25 * std::pow(std::abs(nn.dot((key - dw).normalized())), 24.0);
+              c = scaled(c, float(1.0 + edge * (lit - 1.0)));
+            }
+          }
+          const float w = (1 - a) * sa;
+          col = add(col, scaled(c, w));
+          if (a < 0.5f && a + w >= 0.5f) dep = float(t / k);
+          a += w;
+          if (a > 0.99f) break;
+        }
+      }
+      t += h;
+    }
+    if (opt.mode == RenderMode::mip && mip > -inf) {
+      const float x = std::clamp((mip - m.lo) / (m.hi - m.lo), 0.0f, 1.0f);
+      // Fade the faintest values into the background instead of drawing a dark rim.
+      a = std::clamp(x * 6.0f, 0.0f, 1.0f);
+      col = {x * 0.95f, x * 0.97f, x};
+      dep = a > 0 ? float(t0 / k) : inf;
+    }
+    if (opt.mode == RenderMode::dvr && a > 0) {
+      col = scaled(gamma(scaled(col, 1.0f / a)), a);
+    }
+  };
+
+  tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    for (int y = r.begin(); y < r.end(); ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        cast(x + 0.5, y + 0.5, surf[i], alpha[i], m.depth[i]);
+      }
+    progress.update("render", double(r.end()) / H);
+  });
+  // Anti-alias the silhouette of the shaded surface: 4 more samples where coverage changes.
+  if (opt.mode == RenderMode::shaded) {
+    std::vector<char> edge(std::size_t(W) * H, 0);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        const bool hit = alpha[i] > 0;
+        const int nbr[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
+        for (const auto& q : nbr)
+          if (q[0] >= 0 && q[1] >= 0 && q[0] < W && q[1] < H && (alpha[std::size_t(q[1]) * W + q[0]] > 0) != hit)
+            edge[i] = 1;
+      }
+    tbb::parallel_for(0, H, [&](int y) {
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        if (!edge[i]) continue;
+        Rgb acc = scaled(surf[i], alpha[i]);
+        float aa = alpha[i];
+        const double off[4][2] = {{0.25, 0.25}, {0.75, 0.25}, {0.25, 0.75}, {0.75, 0.75}};
+        for (const auto& o2 : off) {
+          Rgb c;
+          float a, d;
+          cast(x + o2[0], y + o2[1], c, a, d);
+          acc = add(acc, scaled(c, a));
+          aa += a;
+        }
+        if (aa > 0) surf[i] = scaled(acc, 1.0f / aa);
+        alpha[i] = aa / 5.0f;
+      }
+    });
+  }
+
+  // Overlay: skeleton nodes and edges with their own depth buffer.
+  std::vector<Rgb> ov(std::size_t(W) * H);
+  std::vector<float> ovd(std::size_t(W) * H, inf);
+  std::vector<float> ova(std::size_t(W) * H, 0.0f);
+  if (opt.skeleton) {
+    const SkeletonTree& t = *opt.skeleton;
+    const double unit = std::max(1.0, std::min(W, H) / 256.0) * opt.node_scale;
+    auto disc = [&](double cx, double cy, double dep, double rad, Rgb c, bool sphere, Rgb ring, double ring_w) {
+      const int x0 = int(std::floor(cx - rad - 1)), x1 = int(std::ceil(cx + rad + 1));
+      const int y0 = int(std::floor(cy - rad - 1)), y1 = int(std::ceil(cy + rad + 1));
+      for (int y = std::max(0, y0); y <= std::min(H - 1, y1); ++y)
+        for (int x = std::max(0, x0); x <= std::min(W - 1, x1); ++x) {
+          const double dx = x + 0.5 - cx, dy = y + 0.5 - cy, rr = std::sqrt(dx * dx + dy * dy);
+          const double cover = std::clamp(rad + 0.5 - rr, 0.0, 1.0);
+          if (cover <= 0) continue;
+          const std::size_t i = std::size_t(y) * W + x;
+          if (dep >= ovd[i] && ova[i] >= 1) continue;
+          Rgb cc = c;
+          if (sphere) {
+            const double nz = std::sqrt(std::max(0.0, 1 - (rr / rad) * (rr / rad)));
+            const double lit = 0.45 + 0.55 * std::max(0.0, (-dx * 0.4 - dy * 0.5) / rad + nz * 0.75);
+            cc = scaled(c, float(lit));
+          }
+          if (ring_w > 0 && rr > rad - ring_w) cc = ring;
+          if (dep < ovd[i]) {
+            ov[i] = cc, ovd[i] = float(dep), ova[i] = std::max(ova[i], float(cover));
+          }
+        }
+    };
+    const auto adj = t.adjacency();
+    double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
+    for (const auto& nd : t.nodes) dmin = std::min(dmin, nd.dt), dmax = std::max(dmax, nd.dt);
+    auto world = [&](const Vec3& idx) { return m.origin + m.M * idx; };
+    if (opt.overlay_edges)
+      for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+        const int p = t.nodes[i].parent;
+        if (p < 0) continue;
+        const auto a = cam.project(world(t.nodes[i].position));
+        const auto b = cam.project(world(t.nodes[std::size_t(p)].position));
+        if (!(a[2] > 0 && b[2] > 0)) continue;
+        const double len = std::hypot(b[0] - a[0], b[1] - a[1]);
+        const int steps = std::max(1, int(len * 2));
+        for (int s = 0; s <= steps; ++s) {
+          const double f = double(s) / steps;
+          disc(a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f + 0.5,
+               0.8 * unit, {0.93f, 0.93f, 0.97f}, false, {}, 0);
+        }
+      }
+    if (opt.overlay_nodes)
+      for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+        const auto q = cam.project(world(t.nodes[i].position));
+        if (!(q[2] > 0)) continue;
+        const bool joint = opt.overlay_joints && adj[i].size() != 2;
+        const Rgb c = colour_ramp(dmax > dmin ? (t.nodes[i].dt - dmin) / (dmax - dmin) : 0.5);
+        disc(q[0], q[1], q[2], (joint ? 2.6 : 1.6) * unit, c, true, {1, 1, 1}, joint ? 0.8 * unit : 0);
+      }
+  }
+
+  // Composite: background, the surface (with its opacity) and the overlay, by depth.
+  const float so = opt.surface_opacity >= 0 ? float(opt.surface_opacity) : (opt.skeleton ? 0.35f : 1.0f);
+  Image img(W, H);
+  for (int y = 0; y < H; ++y) {
+    const Rgb bg = mix(opt.background_top, opt.background_bottom, float(y) / std::max(1, H - 1));
+    for (int x = 0; x < W; ++x) {
+      const std::size_t i = std::size_t(y) * W + x;
+      const float sa = alpha[i] * (opt.mode == RenderMode::shaded ? so : 1.0f);
+      // Surface colour is "straight" for shaded/mip and premultiplied for dvr.
+      const Rgb sc = opt.mode == RenderMode::dvr ? surf[i] : scaled(surf[i], alpha[i]);
+      const Rgb sc_eff = opt.mode == RenderMode::shaded ? scaled(sc, so) : sc;
+      Rgb c = bg;
+      if (ova[i] > 0 && ovd[i] >= m.depth[i]) c = mix(c, ov[i], ova[i]);  // behind the surface
+      c = add(scaled(c, 1 - sa), sc_eff);
+      if (ova[i] > 0 && ovd[i] < m.depth[i]) c = mix(c, ov[i], ova[i]);  // in front
+      img.set(x, y, c);
+    }
+  }
+  return img;
+}
+
+Image render(const AnyGrid& volume, const RenderOptions& opt, Progress& progress) {
+  opt.validate();
+  const VolumeRenderer r(volume, opt.mode, opt.iso, opt.window);
+  return r.render(opt, progress);
+}
+
+}  // namespace voxrig
