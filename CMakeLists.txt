@@ -48,6 +48,9 @@ add_library(voxrig_core
   src/regrow/reconstruct.cpp
   src/generate/shapes.cpp
   src/pose/limb.cpp
+  src/pose/armature.cpp
+  src/pose/pose.cpp
+  src/pose/animation.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)
@@ -71,9 +74,16 @@ target_link_libraries(voxrig_render PUBLIC voxrig_core PRIVATE stb)
 target_include_directories(voxrig_render SYSTEM PRIVATE /usr/include/stb)
 target_compile_options(voxrig_render PRIVATE ${VOXRIG_WARNINGS})
 
+# Interchange with animation tools: BVH (own reader/writer) and glTF 2.0 (tinygltf).
+find_library(TINYGLTF_LIBRARY tinygltf REQUIRED)
+add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp)
+target_link_libraries(voxrig_interchange PUBLIC voxrig_core PRIVATE ${TINYGLTF_LIBRARY})
+target_include_directories(voxrig_interchange SYSTEM PRIVATE /usr/include/stb)
+target_compile_options(voxrig_interchange PRIVATE ${VOXRIG_WARNINGS})
+
 # Whole-pipeline jobs (the demo) on top of the algorithms and the I/O.
-add_library(voxrig_pipeline src/pipeline/demo.cpp src/pipeline/report.cpp src/pipeline/figure.cpp)
-target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_render)
+add_library(voxrig_pipeline src/pipeline/demo.cpp src/pipeline/animate.cpp src/pipeline/report.cpp src/pipeline/figure.cpp)
+target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_render voxrig_interchange)
 target_compile_options(voxrig_pipeline PRIVATE ${VOXRIG_WARNINGS})
 
 # ---- CLI ---------------------------------------------------------------------
@@ -90,6 +100,10 @@ add_executable(voxrig
   apps/voxrig/cmd_render.cpp
   apps/voxrig/cmd_figure.cpp
   apps/voxrig/cmd_report.cpp
+  apps/voxrig/cmd_joints.cpp
+  apps/voxrig/cmd_pose.cpp
+  apps/voxrig/cmd_animate.cpp
+  apps/voxrig/cmd_export.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})

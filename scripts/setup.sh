@@ -10,13 +10,15 @@ build_pkgs=(
   libcli11-dev nlohmann-json3-dev libeigen3-dev
   libopenvdb-dev libboost-iostreams-dev libtbb-dev
   libinsighttoolkit5-dev
-  libstb-dev zlib1g-dev
+  libstb-dev zlib1g-dev libtinygltf-dev
   ffmpeg
 )
 # The tests drive the CLI from bash and read its JSON with Debian's python3; the SciPy
 # comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.
+# blender (headless) imports our VDB sequences, BVH and glb files in the tests; the Khronos
+# glTF validator comes from npm (the package gltf-validator).
 test_pkgs=(
-  python3 python3-numpy python3-scipy
+  python3 python3-numpy python3-scipy blender
 )
 
 want=("${build_pkgs[@]}")
@@ -29,13 +31,23 @@ for p in "${want[@]}"; do
   fi
 done
 
-if ((${#missing[@]} == 0)); then
-  exit 0
+if [[ "${1:-}" == "--test" ]] && ! command -v npm >/dev/null 2>&1; then
+  missing+=(nodejs npm)
 fi
 
-echo "setup: installing ${missing[*]}" >&2
 SUDO=""
 if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+if ((${#missing[@]} > 0)); then
+  echo "setup: installing ${missing[*]}" >&2
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+if [[ "${1:-}" == "--test" ]]; then
+  here=$(cd "$(dirname "$0")/.." && pwd)
+  if [[ ! -d "$here/tests/tools/node_modules/gltf-validator" ]]; then
+    echo "setup: installing the Khronos glTF validator (npm gltf-validator)" >&2
+    npm install --silent --no-audit --no-fund --no-save --prefix "$here/tests/tools" gltf-validator@2.0.0-dev.3.10 >/dev/null
+  fi
+fi

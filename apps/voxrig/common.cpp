@@ -7,6 +7,9 @@
 #include <iostream>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+#include "voxrig/tree/tree_io.hpp"
 
 namespace voxrig::cli {
 
@@ -94,6 +97,22 @@ void TerminalProgress::finish() {
 }
 
 AnyGrid load_volume(const InputOptions& in) { return read_volume(in.path, in.read_options()); }
+
+bool is_tree_path(const std::string& p) { return p.size() > 5 && p.compare(p.size() - 5, 5, ".json") == 0; }
+
+SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
+                             Progress& progress, Timings& t) {
+  if (is_tree_path(in.path)) return t.time("read", [&] { return read_tree(in.path); });
+  so.validate();
+  to.validate();
+  const AnyGrid v = t.time("read", [&] { return load_volume(in); });
+  const Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
+  const ChamferField f = t.time("distance", [&] { return chamfer345_field(m, {.method = so.method}, progress); });
+  if (f.d.empty()) throw InvalidData("'" + in.path + "': the object is empty (no voxel passes the segmentation rule)");
+  const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
+  if (s.voxels.empty()) throw InvalidData("no voxel passes thinness " + std::to_string(so.thinness) + ": lower --thinness");
+  return t.time("tree", [&] { return build_skeleton_tree(s, to, progress); });
+}
 
 nlohmann::json geometry_json(const Geometry& g) {
   return {{"dims", g.dims}, {"spacing", g.spacing}, {"origin", g.origin}, {"direction", g.direction}};

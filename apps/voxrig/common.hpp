@@ -15,6 +15,8 @@
 #include "voxrig/core/segment.hpp"
 #include "voxrig/core/timings.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
 
 namespace voxrig::cli {
 
@@ -59,6 +61,11 @@ class TerminalProgress : public Progress {
   std::chrono::steady_clock::time_point last_;
 };
 
+/// IN as a tree: a TREE.json is read; a volume is segmented, skeletonised and its tree built.
+SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
+                             Progress& progress, Timings& t);
+bool is_tree_path(const std::string& path);
+
 /// Loads a volume with the input options and reports what it read on failure.
 AnyGrid load_volume(const InputOptions& in);
 /// JSON for a geometry.
@@ -77,5 +84,9 @@ void register_demo(CLI::App& app);
 void register_render(CLI::App& app);
 void register_figure(CLI::App& app);
 void register_report(CLI::App& app);
+void register_joints(CLI::App& app);
+void register_pose(CLI::App& app);
+void register_animate(CLI::App& app);
+void register_export(CLI::App& app);
 
 }  // namespace voxrig::cli

@@ -33,6 +33,10 @@ int main(int argc, char** argv) {
   voxrig::cli::register_skeleton(app);
   voxrig::cli::register_reconstruct(app);
   voxrig::cli::register_compare(app);
+  voxrig::cli::register_joints(app);
+  voxrig::cli::register_pose(app);
+  voxrig::cli::register_animate(app);
+  voxrig::cli::register_export(app);
   voxrig::cli::register_render(app);
   voxrig::cli::register_figure(app);
   voxrig::cli::register_report(app);

@@ -12,6 +12,8 @@
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/generate/shapes.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/pipeline/animate.hpp"
 #include "voxrig/pipeline/figure.hpp"
 #include "voxrig/pose/limb.hpp"
 #include "voxrig/render/render.hpp"
@@ -88,22 +90,47 @@ nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
     fo.values = {0.5, 0.75, 0.95};
     write_png(dir / "fig_alpha.png", make_figure(AnyGrid(mask), fo, progress));
   });
-  t.time("video", [&] {
-    if (find_ffmpeg().empty()) {
+  // The paper's Fig. 6: the leg folds into the body over 24 frames, as a VDB sequence for
+  // Blender, the rig as BVH and glTF, and a video of the frames.
+  int fold_frames = 0;
+  std::string bone_name;
+  t.time("animation", [&] {
+    Animation anim;
+    anim.fps = 24;
+    anim.interpolation = Interpolation::smooth;
+    Keyframe k0, k1;
+    k0.time = 0;
+    k1.time = 23.0 / 24.0;
+    LimbRotation lr;
+    lr.joint = {limb.joint, "demo"};
+    lr.child = NodeRef{limb.child, "demo"};
+    lr.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-opt.leg_angle * std::numbers::pi / 180.0, Vec3::UnitX()));
+    k1.pose.rotations.push_back(lr);
+    anim.keys = {k0, k1};
+    const Rig rig = make_rig(rest, anim);
+    const Clip clip = bake(anim, rig);
+    const int hinge = rig.armature.joint_of_node(limb.joint);
+    for (const Joint& jt : rig.armature.joints)
+      if (jt.parent == hinge && jt.edge_child == limb.child) bone_name = jt.name;
+    AnimateOptions ao;
+    ao.render.width = ao.render.height = 384;
+    ao.render.azimuth = 60, ao.render.elevation = 20;
+    ao.render.fit = Fit::grid;  // a fixed camera
+    if (find_ffmpeg().empty())
       video_note = "not written: ffmpeg is missing (apt-get install ffmpeg)";
-      return;
-    }
-    const int frames = 24;
-    encode_video(dir / "leg_fold.mp4", frames, 12, [&](int i) {
-      SkeletonTree f = rest;
-      const double a = -opt.leg_angle * std::numbers::pi / 180.0 * i / (frames - 1);
-      rotate_limb(f, limb.joint, limb.child, Eigen::AngleAxisd(a, Vec3::UnitX()).toRotationMatrix());
-      RenderOptions ro;
-      ro.width = ro.height = 384;
-      ro.azimuth = 60, ro.elevation = 20;
-      ro.fit = Fit::grid;  // a fixed camera for every frame
-      return render(AnyGrid(reconstruct(f)), ro);
-    }, progress);
+    else
+      ao.video = dir / "leg_fold.mp4";
+    fold_frames = animate_to_files(rig, clip, dir / "fold", ao, progress).frames;
+    write_bvh(dir / "rig.bvh", rig, clip);
+    write_gltf(dir / "rig.glb", rig, clip);
+    write_text_file(dir / "fold_animation.json", [&] {
+      nlohmann::json a = {{"format", "voxrig-animation"}, {"version", 1}, {"fps", 24}, {"interpolation", "smooth"}};
+      a["keyframes"] = {{{"time", 0}, {"pose", {{"rotations", nlohmann::json::array()}}}},
+                        {{"time", 23.0 / 24.0},
+                         {"pose", {{"rotations", {{{"joint", limb.joint}, {"child", limb.child}, {"axis", {1, 0, 0}},
+                                                   {"angle", -opt.leg_angle}}}}}}}};
+      return a.dump(1) + "\n";
+    }());
   });
   t.time("report", [&] {
     write_text_file(dir / "report.html",
@@ -126,6 +153,8 @@ nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
                {"nodes", limb_ids.size()}, {"angle_degrees", opt.leg_angle}, {"axis", {1, 0, 0}}};
   j["rest_quality"] = quality_json(q_rest);
   j["posed_voxels"] = count_nonzero(posed_mask);
+  j["animation"] = {{"frames", fold_frames}, {"folder", "fold"}, {"bvh", "rig.bvh"}, {"gltf", "rig.glb"},
+                    {"bone", bone_name}};
   j["timings"] = t.to_json();
 
   std::ostringstream o;
@@ -143,6 +172,7 @@ nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
     << limb.joint << " (" << limb_ids.size() << " limb nodes), " << count_nonzero(posed_mask)
     << " voxels\n"
     << "  pictures          insect.png, insect_tree.png, insect_posed.png, fig_thinness.png, fig_alpha.png\n"
+    << "  animation         " << fold_frames << " frames: fold/frame_0001.vdb ..., rig.bvh, rig.glb, fold_animation.json\n"
     << "  video             " << video_note << "\n"
     << "  report            report.html\n"
     << "  seconds\n";

@@ -31,8 +31,8 @@ void fill_ball(Mask& out, const Ball& b, const BallBox& box, int za, int zb, Bal
   if (z0 > z1) return;
   const double r = b.radius;
   if (box.integer && shape == BallShape::chamfer345) {
-    const int ci = int(b.centre.x()), cj = int(b.centre.y()), ck = int(b.centre.z());
-    const int R = int(r);
+    const int ci = int(std::lround(b.centre.x())), cj = int(std::lround(b.centre.y())), ck = int(std::lround(b.centre.z()));
+    const int R = int(std::lround(r));
     const int ext = (R - 1) / 3;  // 3t < R
     for (int k = z0; k <= z1; ++k) {
       const int v = std::abs(k - ck);
@@ -87,10 +87,10 @@ Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptio
       throw InvalidData("ball " + std::to_string(n) + " has a non-finite centre or radius");
     const double ext = b.radius / 3;
     BallBox bb;
-    bb.integer = b.centre.x() == std::floor(b.centre.x()) && b.centre.y() == std::floor(b.centre.y()) &&
-                 b.centre.z() == std::floor(b.centre.z()) && b.radius == std::floor(b.radius) &&
-                 std::abs(b.centre.x()) < 1e6 && std::abs(b.centre.y()) < 1e6 &&
-                 std::abs(b.centre.z()) < 1e6 && b.radius < 1e6;
+    // Centres within 1e-4 voxel of the lattice (exported and re-imported poses) count as
+    // integer, so round-off never flips a voxel on a ball's exact boundary.
+    auto near_int = [](double v) { return std::abs(v) < 1e6 && std::abs(v - std::round(v)) < 1e-4; };
+    bb.integer = near_int(b.centre.x()) && near_int(b.centre.y()) && near_int(b.centre.z()) && near_int(b.radius);
     const Vec3& c = b.centre;
     const bool outside = b.radius <= 0 || c.x() + ext < 0 || c.y() + ext < 0 || c.z() + ext < 0 ||
                          c.x() - ext > grid.dims[0] - 1 || c.y() - ext > grid.dims[1] - 1 ||
@@ -126,15 +126,28 @@ Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptio
   return out;
 }
 
-std::vector<Ball> balls_of(const SkeletonTree& tree) {
+std::vector<Ball> balls_of(const SkeletonTree& tree, bool fill) {
   std::vector<Ball> b;
   b.reserve(tree.nodes.size());
   for (const auto& n : tree.nodes) b.push_back({n.position, n.dt});
+  if (!fill) return b;
+  for (const auto& n : tree.nodes) {
+    if (n.parent < 0) continue;
+    const TreeNode& p = tree.nodes[std::size_t(n.parent)];
+    const Vec3 rv(n.voxel[0] - p.voxel[0], n.voxel[1] - p.voxel[1], n.voxel[2] - p.voxel[2]);
+    const double rest = rv.norm(), now = (n.position - p.position).norm();
+    if (rest > 2.0 || now <= rest + 0.25) continue;
+    const int k = int(std::ceil(now / 0.5));
+    for (int i = 1; i < k; ++i) {
+      const double f = double(i) / k;
+      b.push_back({p.position + f * (n.position - p.position), p.dt + f * (n.dt - p.dt)});
+    }
+  }
   return b;
 }
 
 Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt, Progress& progress) {
-  const auto b = balls_of(tree);
+  const auto b = balls_of(tree, opt.fill_stretched_edges);
   return regrow(tree.grid, b, opt, progress);
 }
 

@@ -8,6 +8,7 @@
 
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
+#include "../core/json_util.hpp"
 
 namespace voxrig {
 
@@ -50,41 +51,7 @@ json tree_to_json(const SkeletonTree& t) {
   return j;
 }
 
-namespace {
-
-[[noreturn]] void bad(const std::string& src, const std::string& where, const std::string& what) {
-  throw InvalidData(src + ": " + where + ": " + what);
-}
-
-const json& field(const json& o, const char* key, const std::string& src, const std::string& where) {
-  if (!o.is_object()) bad(src, where, "expected an object");
-  auto it = o.find(key);
-  if (it == o.end()) bad(src, where.empty() ? key : where + "." + key, "missing");
-  return *it;
-}
-
-double number(const json& v, const std::string& src, const std::string& where) {
-  if (!v.is_number()) bad(src, where, "expected a number");
-  const double d = v.get<double>();
-  if (!std::isfinite(d)) bad(src, where, "not a finite number");
-  return d;
-}
-
-long long integer(const json& v, const std::string& src, const std::string& where) {
-  if (!v.is_number_integer()) bad(src, where, "expected an integer");
-  return v.get<long long>();
-}
-
-template <std::size_t N>
-std::array<double, N> numbers(const json& v, const std::string& src, const std::string& where) {
-  if (!v.is_array() || v.size() != N) bad(src, where, "expected " + std::to_string(N) + " numbers");
-  std::array<double, N> a{};
-  for (std::size_t i = 0; i < N; ++i)
-    a[i] = number(v[i], src, where + "[" + std::to_string(i) + "]");
-  return a;
-}
-
-}  // namespace
+using namespace json_util;
 
 SkeletonTree tree_from_json(const json& j, const std::string& src) {
   SkeletonTree t;
@@ -180,18 +147,22 @@ void write_tree(const std::filesystem::path& path, const SkeletonTree& tree) {
 }
 
 SkeletonTree read_tree(const std::filesystem::path& path) {
+  return tree_from_json(parse_file(path.string()), path.string());
+}
+
+namespace json_util {
+json parse_file(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
-  if (!f) throw IoError("cannot open '" + path.string() + "'");
+  if (!f) throw IoError("cannot open '" + path + "'");
   std::stringstream ss;
   ss << f.rdbuf();
-  if (f.bad()) throw IoError("cannot read '" + path.string() + "'");
-  json j;
+  if (f.bad()) throw IoError("cannot read '" + path + "'");
   try {
-    j = json::parse(ss.str());
+    return json::parse(ss.str());
   } catch (const json::parse_error& e) {
-    throw InvalidData(path.string() + ": malformed JSON at byte " + std::to_string(e.byte));
+    throw InvalidData(path + ": malformed JSON at byte " + std::to_string(e.byte));
   }
-  return tree_from_json(j, path.string());
 }
+}  // namespace json_util
 
 }  // namespace voxrig

@@ -11,7 +11,9 @@
 //   insect_posed.nrrd/.vdb regrowth of the posed tree (.vdb: Blender's volume import)
 //   insect.png, insect_tree.png, insect_posed.png   pictures (shaded; tree overlaid)
 //   fig_thinness.png, fig_alpha.png                 the paper's Fig. 1 and Fig. 2 as sheets
-//   leg_fold.mp4           the leg folding over 24 frames (needs the ffmpeg program)
+//   fold/frame_0001.vdb .. frame_0024.vdb   the leg folding into the body (the paper's Fig. 6)
+//   rig.bvh, rig.glb, fold_animation.json   the armature with that animation
+//   leg_fold.mp4           the fold rendered (needs the ffmpeg program)
 //   report.html            the self-contained report
 //   summary.txt            sizes, quality, per-stage seconds (also returned as JSON)
 #include <filesystem>

@@ -36,6 +36,10 @@ enum class BallShape { chamfer345, euclidean };
 
 struct RegrowOptions {
   BallShape shape = BallShape::chamfer345;
+  /// Blended joints: along every tree edge between neighbouring skeletal voxels (rest length
+  /// <= 2 voxels) that a pose stretched, add balls interpolated in centre and radius every half
+  /// voxel, so the outside of a bend has no cracks.
+  bool fill_stretched_edges = false;
 };
 
 /// Union of the balls on `grid` as a 0/1 mask. Balls may reach outside the grid (clipped).
@@ -46,8 +50,8 @@ Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptio
 Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt = {},
                  Progress& progress = null_progress());
 
-/// The balls of a tree (position, dt of every node).
-std::vector<Ball> balls_of(const SkeletonTree& tree);
+/// The balls of a tree (position, dt of every node), plus the edge fill when asked.
+std::vector<Ball> balls_of(const SkeletonTree& tree, bool fill_stretched_edges = false);
 
 /// Quality of a regrowth against the reference object (SPEC §4).
 struct Quality {

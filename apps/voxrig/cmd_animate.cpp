@@ -1,0 +1,74 @@
+#include <iostream>
+
+#include "common.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/pipeline/animate.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig::cli {
+
+std::pair<int, int> parse_size(const std::string& s);
+
+void register_animate(CLI::App& app) {
+  struct Opts {
+    InputOptions in;
+    std::string anim, dir, video, size = "512x512";
+    std::vector<double> view;
+    SkeletonOptions so;
+    TreeOptions to;
+    AnimateOptions ao;
+    double tolerance = 2.0, fps = 0;
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("animate", "regrow one volume per frame of an animation (JSON, BVH or glTF)");
+  c->add_option("input", o->in.path, "volume (skeletonised first) or TREE.json")->required();
+  c->add_option("--anim", o->anim, "ANIM.json, rig.bvh or rig.glb/.gltf")->required();
+  c->add_option("-o,--output", o->dir, "output folder: frame_0001.vdb, ...")->required();
+  c->add_option("--format", o->ao.format, "vdb (Blender volume sequence) | nrrd | nii")
+      ->check(CLI::IsMember({"vdb", "nrrd", "nii"}))
+      ->capture_default_str();
+  c->add_flag("--blend", o->ao.blend, "blended joints: no cracks outside bends, no pile-up inside");
+  c->add_option("--render", o->video, "also render the frames to a video (.mp4 or .gif)");
+  c->add_option("--size", o->size, "video frame size WIDTHxHEIGHT");
+  c->add_option("--view", o->view, "video camera AZIMUTH,ELEVATION (degrees)")->delimiter(',')->expected(2);
+  c->add_option("--fps", o->fps, "glTF sampling rate (default: the file's key spacing)");
+  c->add_option("--tolerance", o->tolerance, "armature bend tolerance, mm")->capture_default_str();
+  c->add_option("--thinness", o->so.thinness, "volume input: TP")->capture_default_str();
+  c->add_option("--alpha", o->to.alpha, "volume input: connectivity")->capture_default_str();
+  c->add_flag("--lossless", o->so.lossless, "volume input: lossless skeleton");
+  add_raw_options(c, o->in);
+  add_segment_options(c, o->in);
+  add_switches(c, o->sw);
+  c->callback([o] {
+    o->ao.video = o->video;
+    const auto [w, h] = parse_size(o->size);
+    o->ao.render.width = w, o->ao.render.height = h;
+    o->ao.render.fit = Fit::grid;  // a fixed camera for every frame
+    if (!o->view.empty()) o->ao.render.azimuth = o->view[0], o->ao.render.elevation = o->view[1];
+    if (!o->video.empty()) {
+      const std::string& v = o->video;
+      if (v.size() < 4 || (v.substr(v.size() - 4) != ".mp4" && v.substr(v.size() - 4) != ".gif"))
+        throw InvalidArgument("--render writes an .mp4 or .gif video");
+    }
+    o->ao.validate();
+    TerminalProgress progress(o->sw.quiet);
+    Timings t;
+    const SkeletonTree rest = tree_from_input(o->in, o->so, o->to, progress, t);
+    const ImportedClip ic = t.time("load_animation", [&] { return load_clip(o->anim, rest, o->tolerance, o->fps); });
+    const AnimateResult r = animate_to_files(ic.rig, ic.clip, o->dir, o->ao, progress);
+    for (const auto& [k, v] : r.timings.items()) t.add(k, v);
+    progress.finish();
+    if (o->sw.json) {
+      print_json({{"command", "animate"}, {"input", o->in.path}, {"animation", o->anim}, {"output", o->dir},
+                  {"format", o->ao.format}, {"frames", r.frames}, {"fps", ic.clip.fps},
+                  {"joints", ic.rig.armature.joints.size()}, {"timings", t.to_json()}});
+    } else if (!o->sw.quiet) {
+      std::cerr << r.frames << " frames -> " << o->dir << "/frame_0001." << (o->ao.format == "nii" ? "nii.gz" : o->ao.format)
+                << " ...\n";
+    }
+  });
+}
+
+}  // namespace voxrig::cli

@@ -1,0 +1,53 @@
+#include <cstdio>
+#include <iostream>
+
+#include "common.hpp"
+#include "voxrig/pose/armature.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace voxrig::cli {
+
+void register_joints(CLI::App& app) {
+  struct Opts {
+    std::string tree;
+    ArmatureOptions arm;
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("joints", "list the armature's joints (branch, end and bend nodes)");
+  c->add_option("tree", o->tree, "skeleton-tree file (.json)")->required();
+  c->add_option("--tolerance", o->arm.tolerance, "bend tolerance in mm (Douglas-Peucker)")->capture_default_str();
+  add_switches(c, o->sw);
+  c->callback([o] {
+    const SkeletonTree t = read_tree(o->tree);
+    const Armature a = build_armature(t, o->arm);
+    nlohmann::json js = nlohmann::json::array();
+    for (const Joint& j : a.joints) {
+      const TreeNode& n = t.nodes[std::size_t(j.node)];
+      const Vec3 w = t.grid.index_to_world(n.position);
+      js.push_back({{"name", j.name},
+                    {"kind", to_string(j.kind)},
+                    {"node", j.node},
+                    {"position", {n.position.x(), n.position.y(), n.position.z()}},
+                    {"world", {w.x(), w.y(), w.z()}},
+                    {"radius", n.dt},
+                    {"degree", j.degree},
+                    {"parent", j.parent < 0 ? nlohmann::json(nullptr) : nlohmann::json(a.joints[std::size_t(j.parent)].name)}});
+    }
+    if (o->sw.json) {
+      print_json({{"command", "joints"}, {"tree", o->tree}, {"tolerance", o->arm.tolerance}, {"joints", js}});
+      return;
+    }
+    std::printf("%-14s %-7s %6s %22s %8s %4s  %s\n", "joint", "kind", "node", "position (ijk)", "radius", "deg", "parent");
+    for (const auto& j : js) {
+      const auto& p = j["position"];
+      char pos[64];
+      std::snprintf(pos, sizeof pos, "%.1f %.1f %.1f", p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+      std::printf("%-14s %-7s %6d %22s %8.1f %4d  %s\n", j["name"].get<std::string>().c_str(),
+                  j["kind"].get<std::string>().c_str(), j["node"].get<int>(), pos, j["radius"].get<double>(),
+                  j["degree"].get<int>(), j["parent"].is_null() ? "-" : j["parent"].get<std::string>().c_str());
+    }
+  });
+}
+
+}  // namespace voxrig::cli

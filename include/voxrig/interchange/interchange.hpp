@@ -1,0 +1,47 @@
+#pragma once
+// The armature and its animation in the formats animation tools read: BVH and glTF 2.0.
+//
+// Axes and units (choice): voxrig's world is right-handed, +z up, in mm. BVH files are Y-up in
+// mm: (x, y, z) -> (x, z, -y), one BVH unit per mm (Blender imports them at scale 1: one
+// Blender unit per mm). glTF is Y-up in metres (the glTF convention): the same axis change and
+// mm / 1000.
+//
+// Structure: one BVH joint / glTF node per bone, placed at the bone's head and named after the
+// bone (its tail joint: "end_40"), under a root "root" at the root node; a bone's rotation turns
+// its chain and everything below it. BVH channels: root Xposition Yposition Zposition
+// Zrotation Xrotation Yrotation, other joints Zrotation Xrotation Yrotation (R = Rz Rx Ry), degrees
+// with 10 decimals, every frame. glTF: a skin over the joint nodes with inverse bind matrices, a
+// small proxy mesh (one triangle per bone, weight 1 to its bone) so importers keep the skin, and
+// one animation with a rotation channel per joint (+ root translation), LINEAR (STEP for step
+// interpolation), one key per frame.
+//
+// Import reads files written here or by tools that keep the joint names (Blender re-exports do):
+// the names name the tree nodes, so the armature is rebuilt exactly and checked against the tree
+// (a different armature is an error). BVH: channels in any order, position channels on non-root
+// joints must equal their offsets. glTF: any rest orientation (Blender's bone rolls); each frame's
+// bone transform is node-global x inverse bind, so rest-pose conventions cancel. Rotations
+// round-trip to 1e-9 degree (BVH text) and float precision (glTF, ~1e-7): regrown frames of a
+// re-imported animation match voxel for voxel except, rarely, a voxel on a ball's exact boundary.
+#include <filesystem>
+
+#include "voxrig/pose/animation.hpp"
+
+namespace voxrig {
+
+void write_bvh(const std::filesystem::path& path, const Rig& rig, const Clip& clip);
+void write_gltf(const std::filesystem::path& path, const Rig& rig, const Clip& clip);
+
+struct ImportedClip {
+  Rig rig;
+  Clip clip;
+};
+
+/// @param fps  frame rate for glTF sampling (glTF stores times, not frames); 0 = from the file's
+///             key times (their smallest spacing), or 24
+ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& rest);
+ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& rest, double fps = 0);
+
+/// A rest clip of one frame, for exporting a bare armature.
+Clip rest_clip(const Rig& rig);
+
+}  // namespace voxrig

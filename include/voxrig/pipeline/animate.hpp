@@ -1,0 +1,39 @@
+#pragma once
+// `voxrig animate`: a rig driven by an animation (voxrig JSON, BVH or glTF) regrown frame by
+// frame into a volume sequence, optionally rendered to a video.
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "voxrig/core/progress.hpp"
+#include "voxrig/core/timings.hpp"
+#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/render/render.hpp"
+
+namespace voxrig {
+
+/// Reads an animation by extension: .json (voxrig-animation), .bvh, .glb/.gltf.
+/// @param fps  glTF sampling rate (0 = from the file)
+ImportedClip load_clip(const std::filesystem::path& anim, const SkeletonTree& rest,
+                       double tolerance = 2.0, double fps = 0);
+
+struct AnimateOptions {
+  std::string format = "vdb";      // vdb | nrrd | nii
+  bool blend = false;              // blended joints (skinning near joints + edge fill)
+  std::filesystem::path video;     // optional .mp4/.gif of the frames
+  RenderOptions render;            // camera etc. for the video (fit = grid: a fixed camera)
+  void validate() const;
+};
+
+struct AnimateResult {
+  int frames = 0;
+  Timings timings;
+};
+
+/// Writes DIR/frame_0001.<ext> ... atomically (all frames or none; older frame files of the
+/// same extension are replaced). VDB frames are float fog grids "density" (0..1, background 0)
+/// with the grid's transform, which Blender's volume import plays as a sequence.
+AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const std::filesystem::path& dir,
+                               const AnimateOptions& opt, Progress& progress = null_progress());
+
+}  // namespace voxrig

@@ -1,0 +1,112 @@
+#pragma once
+// Poses: rotations of limbs about joints, radius edits (bulge, pinch, ripple), new limbs, and
+// inverse kinematics (SPEC §5, [gagvani1998] §4-5). docs/pose-format.md documents the file.
+//
+// A rotation names a joint (a joint name or any node id) and optionally a child (a tree
+// neighbour's node id or a joint name below it): the limb from the joint through that child
+// turns about the joint. Without a child every limb below the joint turns (at the root: the
+// whole object). Rotations are local: a child limb turns in its parent's already-rotated frame,
+// so nested limbs compose outward from the root. Axis-angle (degrees), quaternion [w,x,y,z] or
+// Euler angles with an explicit order ("XYZ" = Rx * Ry * Rz, applied right to left) are accepted.
+// Axes are world axes at rest (mm space, +z up for the renderer).
+//
+// Radius edits scale DT: bulge (factor > 1) and pinch (< 1) with a smooth fall-off
+// w = (1 - (d/R)^2)^2 around a node; ripple multiplies by 1 + A sin(2 pi s / L + phase) along the
+// tree path between two nodes (s = arc length, mm); add_limb pulls a new chain of nodes out of a
+// node towards a point, interpolating position and radius.
+//
+// IK (FABRIK [aristidou2011]): moves an end joint towards a target over a chain of N bones,
+// solved after the explicit rotations and turned into bone rotations (so keyframes interpolate
+// it like any other rotation).
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json_fwd.hpp>
+
+#include "voxrig/pose/armature.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig {
+
+/// A joint or node reference as written in a file: a name or a node id.
+struct NodeRef {
+  std::variant<std::string, int> ref;
+  std::string where;  // "file: rotations[2].joint", for errors
+};
+
+struct LimbRotation {
+  NodeRef joint;
+  std::optional<NodeRef> child;
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+};
+
+struct RadiusEdit {
+  enum class Type { scale, bulge, pinch, ripple, add_limb };
+  Type type = Type::scale;
+  NodeRef node;                  // centre (scale/bulge/pinch), start (ripple, add_limb)
+  std::optional<NodeRef> to;     // ripple: end of the path
+  double factor = 1.0;           // scale/bulge/pinch
+  double falloff = 0.0;          // mm; 0 = that node alone
+  double amplitude = 0.0, wavelength = 10.0, phase = 0.0;  // ripple (phase in degrees)
+  Vec3 target = Vec3::Zero();    // add_limb: tip, index space
+  double tip_radius = -1;        // add_limb: chamfer units at the tip; -1 = half the start's
+  double step = 1.0;             // add_limb: spacing of the new nodes, voxels
+};
+
+struct IkGoal {
+  NodeRef end;
+  int chain = 2;                 // bones moved, >= 1
+  Vec3 target = Vec3::Zero();    // world (mm)
+  int iterations = 32;
+};
+
+struct Pose {
+  std::vector<LimbRotation> rotations;
+  Vec3 root_translation = Vec3::Zero();  // mm
+  std::vector<RadiusEdit> edits;
+  std::vector<IkGoal> ik;
+};
+
+/// Parses a pose object; errors name `where` and the field (InvalidData).
+Pose parse_pose(const nlohmann::json& j, const std::string& where);
+Pose read_pose(const std::filesystem::path& path);
+
+/// A rotation from its JSON form (axis+angle, quaternion or euler+order).
+Eigen::Quaterniond parse_rotation(const nlohmann::json& j, const std::string& where);
+
+struct PoseOptions {
+  double tolerance = 2.0;  // armature bend tolerance, mm
+  bool blend = false;      // blend bone transforms near joints (no cracks, no pile-up)
+  double blend_length = 1.0;  // blend zone, in radii of the joint's ball
+};
+
+/// Node ids a pose refers to by number as joints (they become armature joints).
+std::vector<int> referenced_joint_nodes(const Pose& pose);
+
+/// Applies add_limb edits to the rest tree (new nodes appended, parents first).
+SkeletonTree with_new_limbs(const SkeletonTree& rest, const std::vector<RadiusEdit>& edits);
+/// DT after the radius edits other than add_limb, per node (rest positions).
+std::vector<double> edited_radii(const SkeletonTree& tree, const std::vector<RadiusEdit>& edits);
+
+/// Local rotations per joint of the armature for the pose's rotations and IK.
+struct BonePose {
+  std::vector<Eigen::Quaterniond> local;
+  Vec3 root_translation = Vec3::Zero();
+};
+BonePose resolve_pose(const Pose& pose, const SkeletonTree& tree, const Armature& arm);
+
+/// Node positions (index space) for bone poses: rigid, or blended near joints.
+std::vector<Vec3> pose_positions(const SkeletonTree& tree, const Armature& arm, const BonePose& bp,
+                                 const PoseOptions& opt = {});
+
+/// Everything at once: the posed tree (positions and radii moved, new limbs added).
+SkeletonTree apply_pose(const SkeletonTree& rest, const Pose& pose, const PoseOptions& opt = {});
+
+/// Resolves a reference to a node id (names through the armature). Throws InvalidData.
+int resolve_node(const NodeRef& r, const SkeletonTree& tree, const Armature* arm);
+
+}  // namespace voxrig

@@ -1,0 +1,59 @@
+#pragma once
+// Checked reads from JSON documents: every failure is an InvalidData naming the source file and
+// the place ("anim.json: keyframes[2].time: expected a number").
+#include <array>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "voxrig/core/error.hpp"
+
+namespace voxrig::json_util {
+
+using nlohmann::json;
+
+[[noreturn]] inline void bad(const std::string& src, const std::string& where, const std::string& what) {
+  throw InvalidData(src + ": " + where + ": " + what);
+}
+
+inline std::string join(const std::string& where, const std::string& key) {
+  return where.empty() ? key : where + "." + key;
+}
+
+inline const json& field(const json& o, const char* key, const std::string& src, const std::string& where) {
+  if (!o.is_object()) bad(src, where.empty() ? "top level" : where, "expected an object");
+  auto it = o.find(key);
+  if (it == o.end()) bad(src, join(where, key), "missing");
+  return *it;
+}
+
+inline const json* optional_field(const json& o, const char* key) {
+  if (!o.is_object()) return nullptr;
+  auto it = o.find(key);
+  return it == o.end() || it->is_null() ? nullptr : &*it;
+}
+
+inline double number(const json& v, const std::string& src, const std::string& where) {
+  if (!v.is_number()) bad(src, where, "expected a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) bad(src, where, "not a finite number");
+  return d;
+}
+
+inline long long integer(const json& v, const std::string& src, const std::string& where) {
+  if (!v.is_number_integer()) bad(src, where, "expected an integer");
+  return v.get<long long>();
+}
+
+template <std::size_t N>
+std::array<double, N> numbers(const json& v, const std::string& src, const std::string& where) {
+  if (!v.is_array() || v.size() != N) bad(src, where, "expected " + std::to_string(N) + " numbers");
+  std::array<double, N> a{};
+  for (std::size_t i = 0; i < N; ++i) a[i] = number(v[i], src, where + "[" + std::to_string(i) + "]");
+  return a;
+}
+
+/// Parses a whole file as JSON; IoError when unreadable, InvalidData with the byte when malformed.
+json parse_file(const std::string& path);
+
+}  // namespace voxrig::json_util

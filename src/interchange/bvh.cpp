@@ -1,0 +1,283 @@
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <numbers>
+#include <sstream>
+
+#include "voxrig/core/atomic_file.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/interchange/interchange.hpp"
+
+namespace voxrig {
+
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// World (z up) -> BVH (y up).
+Matrix3d axes() {
+  Matrix3d c;
+  c << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  return c;
+}
+
+// Position of each BVH joint (a bone's head) in world mm.
+Vec3 joint_head(const Rig& r, int j) {
+  const Joint& jt = r.armature.joints[std::size_t(j)];
+  return rest_world(r.tree, jt.parent < 0 ? jt.node : r.armature.joints[std::size_t(jt.parent)].node);
+}
+
+void check_exportable(const Rig& r) {
+  for (std::size_t j = 1; j < r.armature.joints.size(); ++j)
+    if (r.armature.joints[j].parent < 0)
+      throw InvalidData("the tree is a forest (threshold culling): export needs a single tree");
+}
+
+// R = Rz(a) Rx(b) Ry(c), the middle angle in [-90, 90] degrees; the identity gives 0 0 0.
+Vec3 euler_zxy(const Matrix3d& R) {
+  const double sb = std::clamp(R(2, 1), -1.0, 1.0);
+  const double b = std::asin(sb);
+  double a, c;
+  if (std::abs(sb) < 1 - 1e-12) {
+    a = std::atan2(-R(0, 1), R(1, 1));
+    c = std::atan2(-R(2, 0), R(2, 2));
+  } else {  // gimbal lock: put everything into a
+    a = std::atan2(R(1, 0), R(0, 0));
+    c = 0;
+  }
+  return Vec3(a, b, c) / kDeg;
+}
+
+}  // namespace
+
+Clip rest_clip(const Rig& rig) {
+  Clip c;
+  c.local.push_back(std::vector<Quaterniond>(rig.armature.joints.size(), Quaterniond::Identity()));
+  c.root.push_back(Vec3::Zero());
+  return c;
+}
+
+void write_bvh(const std::filesystem::path& path, const Rig& r, const Clip& clip) {
+  check_exportable(r);
+  const Armature& arm = r.armature;
+  const Matrix3d C = axes();
+  const auto ch = arm.child_joints();
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(6);
+  o << "HIERARCHY\n";
+  std::vector<int> order;  // depth-first, the order of the MOTION columns
+  auto emit = [&](auto&& self, int j, int depth) -> void {
+    const std::string ind(std::size_t(depth) * 2, ' ');
+    const Vec3 head = joint_head(r, j);
+    const Vec3 off = C * (j == 0 ? head : Vec3(head - joint_head(r, arm.joints[std::size_t(j)].parent)));
+    o << ind << (j == 0 ? "ROOT " : "JOINT ") << arm.joints[std::size_t(j)].name << "\n" << ind << "{\n";
+    o << ind << "  OFFSET " << off.x() << " " << off.y() << " " << off.z() << "\n";
+    o << ind << "  CHANNELS " << (j == 0 ? "6 Xposition Yposition Zposition " : "3 ") << "Zrotation Xrotation Yrotation\n";
+    order.push_back(j);
+    for (int c : ch[std::size_t(j)]) self(self, c, depth + 1);
+    if (ch[std::size_t(j)].empty()) {
+      const Vec3 tail = C * Vec3(rest_world(r.tree, arm.joints[std::size_t(j)].node) - head);
+      o << ind << "  End Site\n" << ind << "  {\n" << ind << "    OFFSET " << tail.x() << " " << tail.y() << " " << tail.z()
+        << "\n" << ind << "  }\n";
+    }
+    o << ind << "}\n";
+  };
+  emit(emit, 0, 0);
+  o << "MOTION\nFrames: " << clip.frames() << "\nFrame Time: " << std::setprecision(8) << 1.0 / clip.fps << "\n";
+  o.precision(10);  // degrees: re-imported poses match to ~1e-10 degree
+  const Vec3 root0 = rest_world(r.tree, arm.joints[0].node);
+  for (int f = 0; f < clip.frames(); ++f) {
+    bool first = true;
+    for (int j : order) {
+      if (j == 0) {
+        const Vec3 p = C * (root0 + clip.root[std::size_t(f)]);
+        o << p.x() << " " << p.y() << " " << p.z();
+        first = false;
+      }
+      const Matrix3d R = C * clip.local[std::size_t(f)][std::size_t(j)].toRotationMatrix() * C.transpose();
+      const Vec3 e = euler_zxy(R);
+      o << (first ? "" : " ") << e[0] << " " << e[1] << " " << e[2];
+      first = false;
+    }
+    o << "\n";
+  }
+  write_text_file(path, o.str());
+}
+
+namespace {
+
+struct BvhJoint {
+  std::string name;
+  int parent = -1;
+  Vec3 offset = Vec3::Zero();
+  std::vector<std::string> channels;
+};
+
+class Tokens {
+ public:
+  Tokens(const std::string& text, std::string src) : src_(std::move(src)) {
+    int line = 1;
+    std::string cur;
+    for (char c : text) {
+      if (c == '\n' || c == ' ' || c == '\t' || c == '\r') {
+        if (!cur.empty()) tok_.push_back({cur, line}), cur.clear();
+        if (c == '\n') ++line;
+      } else {
+        cur += c;
+      }
+    }
+    if (!cur.empty()) tok_.push_back({cur, line});
+  }
+  bool done() const { return i_ >= tok_.size(); }
+  const std::string& peek() const {
+    if (done()) fail("unexpected end of file");
+    return tok_[i_].first;
+  }
+  std::string next() {
+    const std::string& s = peek();
+    ++i_;
+    return s;
+  }
+  void expect(const std::string& s) {
+    if (next() != s) fail("expected '" + s + "'", -1);
+  }
+  double number() {
+    const std::string s = next();
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (end == s.c_str() || *end != '\0' || !std::isfinite(v)) fail("expected a number, got '" + s + "'", -1);
+    return v;
+  }
+  [[noreturn]] void fail(const std::string& what, int back = 0) const {
+    const std::size_t k = std::min(tok_.size() - (tok_.empty() ? 0 : 1), std::size_t(std::max<long>(0, long(i_) + back)));
+    const int line = tok_.empty() ? 1 : tok_[k].second;
+    throw InvalidData(src_ + ": line " + std::to_string(line) + ": " + what);
+  }
+
+ private:
+  std::string src_;
+  std::vector<std::pair<std::string, int>> tok_;
+  std::size_t i_ = 0;
+};
+
+void parse_joint(Tokens& t, std::vector<BvhJoint>& out, int parent) {
+  BvhJoint j;
+  j.name = t.next();
+  j.parent = parent;
+  t.expect("{");
+  t.expect("OFFSET");
+  const double ox = t.number(), oy = t.number(), oz = t.number();  // in file order
+  j.offset = Vec3(ox, oy, oz);
+  t.expect("CHANNELS");
+  const double n = t.number();
+  if (n != 3 && n != 6) t.fail("a joint has 3 or 6 channels", -1);
+  for (int i = 0; i < int(n); ++i) {
+    const std::string c = t.next();
+    if (c != "Xposition" && c != "Yposition" && c != "Zposition" && c != "Xrotation" && c != "Yrotation" && c != "Zrotation")
+      t.fail("unknown channel '" + c + "'", -1);
+    j.channels.push_back(c);
+  }
+  const int me = int(out.size());
+  out.push_back(j);
+  while (t.peek() != "}") {
+    const std::string k = t.next();
+    if (k == "JOINT") {
+      parse_joint(t, out, me);
+    } else if (k == "End") {
+      t.expect("Site");
+      t.expect("{");
+      t.expect("OFFSET");
+      t.number(), t.number(), t.number();
+      t.expect("}");
+    } else {
+      t.fail("expected JOINT, End Site or '}', got '" + k + "'", -1);
+    }
+  }
+  t.expect("}");
+}
+
+}  // namespace
+
+ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& rest) {
+  const std::string src = path.string();
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw IoError("cannot open '" + src + "'");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  Tokens t(ss.str(), src);
+  std::vector<BvhJoint> js;
+  t.expect("HIERARCHY");
+  t.expect("ROOT");
+  parse_joint(t, js, -1);
+  t.expect("MOTION");
+  t.expect("Frames:");
+  const double nf = t.number();
+  if (nf < 1 || nf > 100000 || nf != std::floor(nf)) t.fail("bad frame count", -1);
+  t.expect("Frame");
+  t.expect("Time:");
+  const double ft = t.number();
+  if (!(ft > 0)) t.fail("frame time must be > 0", -1);
+
+  // Rebuild the armature the names describe and check it against the tree.
+  std::vector<std::string> names;
+  std::vector<int> parents, nodes;
+  for (const auto& j : js) {
+    names.push_back(j.name);
+    parents.push_back(j.parent);
+    const int id = node_of_joint_name(j.name, src);
+    if (id >= int(rest.nodes.size()))
+      throw InvalidData(src + ": made for a different armature: joint '" + j.name + "' names a node this tree lacks");
+    if (id >= 0) nodes.push_back(id);
+  }
+  ImportedClip out;
+  out.rig.tree = rest;
+  out.rig.armature = build_armature(rest, {.joint_nodes = nodes, .exact = true});
+  const Armature& arm = out.rig.armature;
+  check_same_armature(arm, names, parents, src);
+  const Matrix3d C = axes();
+  std::vector<int> to_arm(js.size());
+  for (std::size_t i = 0; i < js.size(); ++i) to_arm[i] = arm.find(js[i].name);
+  if (to_arm[0] != 0) throw InvalidData(src + ": made for a different armature: its root is '" + js[0].name + "'");
+  // Offsets must match the tree's geometry.
+  for (std::size_t i = 0; i < js.size(); ++i) {
+    const int j = to_arm[i];
+    const Vec3 head = joint_head(out.rig, j);
+    const Vec3 want = C * (i == 0 ? head : Vec3(head - joint_head(out.rig, arm.joints[std::size_t(j)].parent)));
+    if ((want - js[i].offset).norm() > 1e-3 * std::max(1.0, want.norm()) + 1e-3)
+      throw InvalidData(src + ": made for a different armature: joint '" + js[i].name + "' is offset differently");
+  }
+  out.clip.fps = 1.0 / ft;
+  const Vec3 root0 = rest_world(rest, arm.joints[0].node);
+  for (int fr = 0; fr < int(nf); ++fr) {
+    std::vector<Quaterniond> local(arm.joints.size(), Quaterniond::Identity());
+    Vec3 root_t = Vec3::Zero();
+    for (std::size_t i = 0; i < js.size(); ++i) {
+      Matrix3d R = Matrix3d::Identity();
+      Vec3 pos = js[i].offset;
+      for (const std::string& c : js[i].channels) {
+        const double v = t.number();
+        const Vec3 ax = c[0] == 'X' ? Vec3::UnitX() : c[0] == 'Y' ? Vec3::UnitY() : Vec3::UnitZ();
+        if (c[1] == 'r') R = R * Eigen::AngleAxisd(v * kDeg, ax).toRotationMatrix();
+        else pos[c[0] - 'X'] = v;
+      }
+      if (i == 0) {
+        root_t = C.transpose() * pos - root0;
+      } else if ((pos - js[i].offset).norm() > 1e-3 * std::max(1.0, pos.norm()) + 1e-3) {
+        t.fail("joint '" + js[i].name + "' is translated: voxrig limbs only rotate about their joints", -1);
+      }
+      local[std::size_t(to_arm[i])] = Quaterniond(C.transpose() * R * C).normalized();
+    }
+    out.clip.local.push_back(std::move(local));
+    out.clip.root.push_back(root_t);
+  }
+  if (!t.done()) t.fail("more values than " + std::to_string(int(nf)) + " frames hold");
+  return out;
+}
+
+}  // namespace voxrig

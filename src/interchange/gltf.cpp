@@ -1,0 +1,422 @@
+// glTF 2.0 through tinygltf (Debian's libtinygltf).
+#include <tiny_gltf.h>
+
+#include <cmath>
+#include <cstring>
+#include <map>
+
+#include "voxrig/core/atomic_file.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/interchange/interchange.hpp"
+
+namespace voxrig {
+
+using Eigen::Matrix3d;
+using Eigen::Matrix4d;
+using Eigen::Quaterniond;
+
+namespace {
+
+constexpr double kScale = 0.001;  // mm -> m
+
+Matrix3d axes() {
+  Matrix3d c;
+  c << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  return c;
+}
+Vec3 to_gltf(const Vec3& w) { return kScale * (axes() * w); }
+
+Vec3 joint_head(const Rig& r, int j) {
+  const Joint& jt = r.armature.joints[std::size_t(j)];
+  return rest_world(r.tree, jt.parent < 0 ? jt.node : r.armature.joints[std::size_t(jt.parent)].node);
+}
+
+struct Writer {
+  tinygltf::Model m;
+  std::vector<unsigned char>& data() { return m.buffers[0].data; }
+  // Appends raw bytes as a buffer view (4-byte aligned); returns the view index.
+  int view(const void* p, std::size_t n, int target = 0) {
+    auto& d = data();
+    while (d.size() % 4) d.push_back(0);
+    tinygltf::BufferView v;
+    v.buffer = 0;
+    v.byteOffset = d.size();
+    v.byteLength = n;
+    if (target) v.target = target;
+    d.insert(d.end(), static_cast<const unsigned char*>(p), static_cast<const unsigned char*>(p) + n);
+    m.bufferViews.push_back(v);
+    return int(m.bufferViews.size()) - 1;
+  }
+  int accessor(int view, int comp, int type, std::size_t count, std::vector<double> mn = {}, std::vector<double> mx = {}) {
+    tinygltf::Accessor a;
+    a.bufferView = view;
+    a.componentType = comp;
+    a.type = type;
+    a.count = count;
+    a.minValues = std::move(mn);
+    a.maxValues = std::move(mx);
+    m.accessors.push_back(a);
+    return int(m.accessors.size()) - 1;
+  }
+};
+
+}  // namespace
+
+void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& clip) {
+  const Armature& arm = r.armature;
+  for (std::size_t j = 1; j < arm.joints.size(); ++j)
+    if (arm.joints[j].parent < 0) throw InvalidData("the tree is a forest (threshold culling): export needs a single tree");
+  const std::size_t J = arm.joints.size();
+  Writer w;
+  w.m.asset.version = "2.0";
+  w.m.asset.generator = "voxrig";
+  w.m.buffers.emplace_back();
+  const auto ch = arm.child_joints();
+  // Joint nodes: translation = head - parent's head (glTF axes, metres).
+  for (std::size_t j = 0; j < J; ++j) {
+    tinygltf::Node n;
+    n.name = arm.joints[j].name;
+    const Vec3 head = joint_head(r, int(j));
+    const Vec3 t = j == 0 ? to_gltf(head) : to_gltf(head) - to_gltf(joint_head(r, arm.joints[j].parent));
+    n.translation = {t.x(), t.y(), t.z()};
+    for (int c : ch[j]) n.children.push_back(c);
+    w.m.nodes.push_back(n);
+  }
+  // Proxy mesh: one triangle per bone from its head to its tail (the root: a small one).
+  std::vector<float> pos;
+  std::vector<std::uint16_t> joints;
+  std::vector<float> weights;
+  std::vector<std::uint32_t> idx;
+  const double s = std::min({r.tree.grid.spacing[0], r.tree.grid.spacing[1], r.tree.grid.spacing[2]});
+  for (std::size_t j = 0; j < J; ++j) {
+    const Vec3 head = joint_head(r, int(j));
+    Vec3 tail = rest_world(r.tree, arm.joints[j].node);
+    const double rad = std::max(0.5 * s, r.tree.nodes[std::size_t(arm.joints[j].node)].dt / 3.0 * s * 0.5);
+    if ((tail - head).norm() < 1e-9) tail = head + Vec3(0, 0, rad);
+    const Vec3 d = (tail - head).normalized();
+    Vec3 side = d.cross(Vec3::UnitZ());
+    if (side.norm() < 1e-6) side = d.cross(Vec3::UnitX());
+    side = side.normalized() * rad;
+    for (const Vec3& p : {Vec3(head + side), Vec3(head - side), tail}) {
+      const Vec3 g = to_gltf(p);
+      pos.insert(pos.end(), {float(g.x()), float(g.y()), float(g.z())});
+      joints.insert(joints.end(), {std::uint16_t(j), 0, 0, 0});
+      weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
+      idx.push_back(std::uint32_t(idx.size()));
+    }
+  }
+  std::vector<double> mn(3, 1e300), mx(3, -1e300);
+  for (std::size_t i = 0; i < pos.size(); ++i) mn[i % 3] = std::min(mn[i % 3], double(pos[i])), mx[i % 3] = std::max(mx[i % 3], double(pos[i]));
+  const int a_pos = w.accessor(w.view(pos.data(), pos.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                               TINYGLTF_TYPE_VEC3, pos.size() / 3, mn, mx);
+  const int a_j = w.accessor(w.view(joints.data(), joints.size() * 2, TINYGLTF_TARGET_ARRAY_BUFFER),
+                             TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, joints.size() / 4);
+  const int a_w = w.accessor(w.view(weights.data(), weights.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
+                             TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, weights.size() / 4);
+  const int a_i = w.accessor(w.view(idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
+                             TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, idx.size(),
+                             {0.0}, {double(idx.size() - 1)});
+  tinygltf::Primitive prim;
+  prim.attributes = {{"POSITION", a_pos}, {"JOINTS_0", a_j}, {"WEIGHTS_0", a_w}};
+  prim.indices = a_i;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  tinygltf::Material mat;
+  mat.name = "voxrig-proxy";
+  mat.pbrMetallicRoughness.baseColorFactor = {0.86, 0.63, 0.40, 1.0};
+  w.m.materials.push_back(mat);
+  prim.material = 0;
+  tinygltf::Mesh mesh;
+  mesh.name = "voxrig-proxy";
+  mesh.primitives.push_back(prim);
+  w.m.meshes.push_back(mesh);
+  // Skin with inverse bind matrices (rest globals are translations).
+  std::vector<float> ibm;
+  for (std::size_t j = 0; j < J; ++j) {
+    const Vec3 g = to_gltf(joint_head(r, int(j)));
+    Matrix4d M = Matrix4d::Identity();
+    M.block<3, 1>(0, 3) = -g;
+    for (int c = 0; c < 4; ++c)
+      for (int rr = 0; rr < 4; ++rr) ibm.push_back(float(M(rr, c)));  // column-major
+  }
+  tinygltf::Skin skin;
+  skin.name = "voxrig-armature";
+  for (std::size_t j = 0; j < J; ++j) skin.joints.push_back(int(j));
+  skin.skeleton = 0;
+  skin.inverseBindMatrices = w.accessor(w.view(ibm.data(), ibm.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, J);
+  w.m.skins.push_back(skin);
+  tinygltf::Node mesh_node;
+  mesh_node.name = "voxrig-proxy";
+  mesh_node.mesh = 0;
+  mesh_node.skin = 0;
+  w.m.nodes.push_back(mesh_node);
+  // Animation: one key per frame.
+  std::vector<float> times;
+  for (int f = 0; f < clip.frames(); ++f) times.push_back(float(f / clip.fps));
+  const int a_t = w.accessor(w.view(times.data(), times.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR,
+                             times.size(), {times.front()}, {times.back()});
+  tinygltf::Animation an;
+  an.name = "voxrig";
+  const std::string interp = clip.interpolation == Interpolation::step ? "STEP" : "LINEAR";
+  const Matrix3d C = axes();
+  for (std::size_t j = 0; j < J; ++j) {
+    std::vector<float> q;
+    for (int f = 0; f < clip.frames(); ++f) {
+      Quaterniond g(C * clip.local[std::size_t(f)][j].toRotationMatrix() * C.transpose());
+      g.normalize();
+      q.insert(q.end(), {float(g.x()), float(g.y()), float(g.z()), float(g.w())});
+    }
+    tinygltf::AnimationSampler smp;
+    smp.input = a_t;
+    smp.output = w.accessor(w.view(q.data(), q.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, q.size() / 4);
+    smp.interpolation = interp;
+    an.samplers.push_back(smp);
+    tinygltf::AnimationChannel c;
+    c.sampler = int(an.samplers.size()) - 1;
+    c.target_node = int(j);
+    c.target_path = "rotation";
+    an.channels.push_back(c);
+  }
+  {
+    std::vector<float> tr;
+    const Vec3 head = joint_head(r, 0);
+    for (int f = 0; f < clip.frames(); ++f) {
+      const Vec3 g = to_gltf(head + clip.root[std::size_t(f)]);
+      tr.insert(tr.end(), {float(g.x()), float(g.y()), float(g.z())});
+    }
+    tinygltf::AnimationSampler smp;
+    smp.input = a_t;
+    smp.output = w.accessor(w.view(tr.data(), tr.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, tr.size() / 3);
+    smp.interpolation = interp;
+    an.samplers.push_back(smp);
+    tinygltf::AnimationChannel c;
+    c.sampler = int(an.samplers.size()) - 1;
+    c.target_node = 0;
+    c.target_path = "translation";
+    an.channels.push_back(c);
+  }
+  w.m.animations.push_back(an);
+  w.m.buffers[0].name = "voxrig";
+  tinygltf::Scene scene;
+  scene.name = "voxrig";
+  scene.nodes = {0, int(J)};
+  w.m.scenes.push_back(scene);
+  w.m.defaultScene = 0;
+
+  std::string ext = path.extension().string();
+  const bool binary = ext != ".gltf";
+  AtomicOutput out(path);
+  tinygltf::TinyGLTF io;
+  if (!io.WriteGltfSceneToFile(&w.m, out.path().string(), true, true, !binary, binary))
+    throw IoError("cannot write '" + path.string() + "'");
+  out.commit();
+}
+
+namespace {
+
+// Local TRS of a node at time t from the animation's channels (or its static values).
+struct Trs {
+  Vec3 t = Vec3::Zero();
+  Quaterniond r = Quaterniond::Identity();
+  Vec3 s = Vec3::Ones();
+  Matrix4d matrix() const {
+    Matrix4d m = Matrix4d::Identity();
+    m.block<3, 3>(0, 0) = r.toRotationMatrix() * s.asDiagonal();
+    m.block<3, 1>(0, 3) = t;
+    return m;
+  }
+};
+
+template <class T>
+const T* accessor_data(const tinygltf::Model& m, int idx, int type, const std::string& src, std::size_t* count) {
+  if (idx < 0 || idx >= int(m.accessors.size())) throw InvalidData(src + ": accessor " + std::to_string(idx) + " does not exist");
+  const auto& a = m.accessors[std::size_t(idx)];
+  if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || a.type != type || a.bufferView < 0 || a.sparse.isSparse)
+    throw InvalidData(src + ": accessor " + std::to_string(idx) + " is not a dense float accessor of the expected type");
+  const auto& v = m.bufferViews[std::size_t(a.bufferView)];
+  const auto& b = m.buffers[std::size_t(v.buffer)];
+  const std::size_t comps = std::size_t(tinygltf::GetNumComponentsInType(std::uint32_t(type)));
+  const std::size_t stride = v.byteStride ? v.byteStride : comps * 4;
+  if (stride != comps * 4) throw InvalidData(src + ": interleaved animation data is not supported");
+  if (v.byteOffset + a.byteOffset + a.count * stride > b.data.size()) throw InvalidData(src + ": accessor " + std::to_string(idx) + " runs past its buffer");
+  *count = a.count;
+  return reinterpret_cast<const T*>(b.data.data() + v.byteOffset + a.byteOffset);
+}
+
+}  // namespace
+
+ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& rest, double fps) {
+  const std::string src = path.string();
+  if (!std::filesystem::exists(path)) throw IoError("cannot open '" + src + "'");
+  tinygltf::Model m;
+  tinygltf::TinyGLTF io;
+  std::string err, warn;
+  const bool ok = path.extension() == ".gltf" ? io.LoadASCIIFromFile(&m, &err, &warn, src)
+                                               : io.LoadBinaryFromFile(&m, &err, &warn, src);
+  if (!ok) {
+    const auto nl = err.find('\n');
+    throw InvalidData(src + ": not a readable glTF file" + (err.empty() ? "" : ": " + err.substr(0, nl)));
+  }
+  if (m.skins.empty()) throw InvalidData(src + ": holds no skin (armature)");
+  const tinygltf::Skin& skin = m.skins[0];
+  const std::size_t J = skin.joints.size();
+  std::vector<int> node_parent(m.nodes.size(), -1);
+  for (std::size_t i = 0; i < m.nodes.size(); ++i)
+    for (int c : m.nodes[i].children) {
+      if (c < 0 || c >= int(m.nodes.size())) throw InvalidData(src + ": node " + std::to_string(i) + " has a bad child");
+      node_parent[std::size_t(c)] = int(i);
+    }
+  std::vector<std::string> names;
+  std::vector<int> parents, ids;
+  std::map<int, int> joint_of_gnode;
+  for (std::size_t j = 0; j < J; ++j) joint_of_gnode[skin.joints[j]] = int(j);
+  for (std::size_t j = 0; j < J; ++j) {
+    const int gn = skin.joints[j];
+    if (gn < 0 || gn >= int(m.nodes.size())) throw InvalidData(src + ": skin joint " + std::to_string(j) + " is no node");
+    names.push_back(m.nodes[std::size_t(gn)].name);
+    int p = node_parent[std::size_t(gn)];
+    while (p >= 0 && !joint_of_gnode.count(p)) p = node_parent[std::size_t(p)];
+    parents.push_back(p < 0 ? -1 : joint_of_gnode[p]);
+    const int id = node_of_joint_name(names.back(), src);
+    if (id >= int(rest.nodes.size()))
+      throw InvalidData(src + ": made for a different armature: joint '" + names.back() + "' names a node this tree lacks");
+    if (id >= 0) ids.push_back(id);
+  }
+  ImportedClip out;
+  out.rig.tree = rest;
+  out.rig.armature = build_armature(rest, {.joint_nodes = ids, .exact = true});
+  const Armature& arm = out.rig.armature;
+  check_same_armature(arm, names, parents, src);
+  // Inverse bind matrices.
+  std::vector<Matrix4d> ibm(J, Matrix4d::Identity());
+  if (skin.inverseBindMatrices >= 0) {
+    std::size_t n = 0;
+    const float* d = accessor_data<float>(m, skin.inverseBindMatrices, TINYGLTF_TYPE_MAT4, src, &n);
+    if (n < J) throw InvalidData(src + ": fewer inverse bind matrices than joints");
+    for (std::size_t j = 0; j < J; ++j)
+      for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) ibm[j](r, c) = d[j * 16 + std::size_t(c) * 4 + std::size_t(r)];
+  }
+  // Static TRS of every node.
+  std::vector<Trs> base(m.nodes.size());
+  for (std::size_t i = 0; i < m.nodes.size(); ++i) {
+    const auto& n = m.nodes[i];
+    if (n.matrix.size() == 16) {
+      Matrix4d M;
+      for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) M(r, c) = n.matrix[std::size_t(c * 4 + r)];
+      base[i].t = M.block<3, 1>(0, 3);
+      Matrix3d A = M.block<3, 3>(0, 0);
+      base[i].s = Vec3(A.col(0).norm(), A.col(1).norm(), A.col(2).norm());
+      for (int c = 0; c < 3; ++c) A.col(c) /= base[i].s[c];
+      base[i].r = Quaterniond(A).normalized();
+      continue;
+    }
+    if (n.translation.size() == 3) base[i].t = Vec3(n.translation[0], n.translation[1], n.translation[2]);
+    if (n.rotation.size() == 4) base[i].r = Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]).normalized();
+    if (n.scale.size() == 3) base[i].s = Vec3(n.scale[0], n.scale[1], n.scale[2]);
+  }
+  // Animation channels.
+  struct Channel {
+    int node;
+    std::string path;
+    std::string interp;
+    const float* in;
+    std::size_t n_in;
+    const float* outv;
+    int comps;
+  };
+  std::vector<Channel> chans;
+  double t_end = 0, t_start = 1e300, min_dt = 1e300;
+  if (!m.animations.empty()) {
+    const auto& an = m.animations[0];
+    for (const auto& c : an.channels) {
+      if (c.sampler < 0 || c.sampler >= int(an.samplers.size())) throw InvalidData(src + ": animation channel with a bad sampler");
+      if (c.target_node < 0 || c.target_node >= int(m.nodes.size())) continue;
+      if (c.target_path != "rotation" && c.target_path != "translation" && c.target_path != "scale") continue;
+      const auto& s = an.samplers[std::size_t(c.sampler)];
+      Channel ch;
+      ch.node = c.target_node;
+      ch.path = c.target_path;
+      ch.interp = s.interpolation.empty() ? "LINEAR" : s.interpolation;
+      ch.comps = c.target_path == "rotation" ? 4 : 3;
+      ch.in = accessor_data<float>(m, s.input, TINYGLTF_TYPE_SCALAR, src, &ch.n_in);
+      std::size_t n_out = 0;
+      ch.outv = accessor_data<float>(m, s.output, ch.comps == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, src, &n_out);
+      const std::size_t per = ch.interp == "CUBICSPLINE" ? 3 : 1;
+      if (ch.n_in == 0 || n_out < ch.n_in * per) throw InvalidData(src + ": animation sampler output is shorter than its input");
+      for (std::size_t k = 1; k < ch.n_in; ++k) {
+        if (!(ch.in[k] > ch.in[k - 1])) throw InvalidData(src + ": animation key times are not increasing");
+        min_dt = std::min(min_dt, double(ch.in[k] - ch.in[k - 1]));
+      }
+      t_end = std::max(t_end, double(ch.in[ch.n_in - 1]));
+      t_start = std::min(t_start, double(ch.in[0]));
+      chans.push_back(ch);
+    }
+  }
+  if (fps <= 0) fps = min_dt < 1e300 ? std::clamp(std::round(1.0 / min_dt), 1.0, 1000.0) : 24.0;
+  if (t_start > t_end) t_start = t_end = 0;  // no animation: the rest pose, one frame
+  // Frames run from the first key (Blender starts at frame 1, t = 1/fps) to the last.
+  const int frames = int(std::lround((t_end - t_start) * fps)) + 1;
+  if (frames > 100000) throw InvalidData(src + ": more than 100000 frames");
+  out.clip.fps = fps;
+  const Matrix3d C = axes();
+  Matrix4d A = Matrix4d::Identity();  // world mm -> glTF m
+  A.block<3, 3>(0, 0) = kScale * C;
+  const Matrix4d Ainv = A.inverse();
+  for (int f = 0; f < frames; ++f) {
+    const double time = t_start + f / fps;
+    std::vector<Trs> trs = base;
+    for (const Channel& ch : chans) {
+      std::size_t k = 0;
+      while (k + 1 < ch.n_in && ch.in[k + 1] <= time) ++k;
+      double u = 0;
+      std::size_t k1 = k;
+      if (k + 1 < ch.n_in && time > ch.in[k]) {
+        k1 = k + 1;
+        u = (time - ch.in[k]) / (ch.in[k1] - ch.in[k]);
+      }
+      if (ch.interp == "STEP") u = 0;
+      const std::size_t per = ch.interp == "CUBICSPLINE" ? 3 : 1, off = ch.interp == "CUBICSPLINE" ? 1 : 0;
+      const float* a = ch.outv + (k * per + off) * std::size_t(ch.comps);
+      const float* b = ch.outv + (k1 * per + off) * std::size_t(ch.comps);
+      Trs& x = trs[std::size_t(ch.node)];
+      if (ch.path == "rotation") {
+        Quaterniond qa(a[3], a[0], a[1], a[2]), qb(b[3], b[0], b[1], b[2]);
+        if (qa.dot(qb) < 0) qb.coeffs() = -qb.coeffs();
+        x.r = qa.normalized().slerp(u, qb.normalized()).normalized();
+      } else {
+        const Vec3 va(a[0], a[1], a[2]), vb(b[0], b[1], b[2]);
+        (ch.path == "translation" ? x.t : x.s) = (1 - u) * va + u * vb;
+      }
+    }
+    std::vector<Matrix4d> global(m.nodes.size());
+    std::vector<char> done(m.nodes.size(), 0);
+    auto glob = [&](auto&& self, int i) -> const Matrix4d& {
+      if (!done[std::size_t(i)]) {
+        const int p = node_parent[std::size_t(i)];
+        global[std::size_t(i)] = (p < 0 ? Matrix4d::Identity() : self(self, p)) * trs[std::size_t(i)].matrix();
+        done[std::size_t(i)] = 1;
+      }
+      return global[std::size_t(i)];
+    };
+    BoneTransforms T(arm.joints.size(), Eigen::Isometry3d::Identity());
+    for (std::size_t j = 0; j < J; ++j) {
+      const Matrix4d D = Ainv * glob(glob, skin.joints[j]) * ibm[j] * A;  // world mm
+      Eigen::Isometry3d iso = Eigen::Isometry3d::Identity();
+      Eigen::JacobiSVD<Matrix3d> svd(D.block<3, 3>(0, 0), Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Matrix3d R = svd.matrixU() * svd.matrixV().transpose();  // nearest rotation
+      if (R.determinant() < 0) throw InvalidData(src + ": joint '" + names[j] + "' is mirrored");
+      iso.linear() = R;
+      iso.translation() = D.block<3, 1>(0, 3);
+      T[std::size_t(arm.find(names[j]))] = iso;
+    }
+    std::vector<Quaterniond> local;
+    Vec3 root_t;
+    local_from_transforms(rest, arm, T, local, root_t);
+    out.clip.local.push_back(std::move(local));
+    out.clip.root.push_back(root_t);
+  }
+  return out;
+}
+
+}  // namespace voxrig

@@ -1,0 +1,97 @@
+#include "voxrig/pipeline/animate.hpp"
+
+#include <cstdio>
+#include <system_error>
+
+#include "voxrig/core/atomic_file.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/io/volume_io.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/render/video.hpp"
+
+namespace fs = std::filesystem;
+
+namespace voxrig {
+
+ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double tolerance, double fps) {
+  std::string ext = anim.extension().string();
+  for (auto& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".bvh") return read_bvh(anim, rest);
+  if (ext == ".glb" || ext == ".gltf") return read_gltf(anim, rest, fps);
+  if (ext == ".json") {
+    const Animation a = read_animation(anim);
+    ImportedClip c;
+    c.rig = make_rig(rest, a, tolerance);
+    c.clip = bake(a, c.rig);
+    return c;
+  }
+  throw InvalidArgument("'" + anim.string() + "': an animation is a .json, .bvh, .glb or .gltf file");
+}
+
+void AnimateOptions::validate() const {
+  if (format != "vdb" && format != "nrrd" && format != "nii")
+    throw InvalidArgument("frame format '" + format + "' (use vdb, nrrd or nii)");
+  render.validate();
+}
+
+AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path& dir, const AnimateOptions& opt,
+                               Progress& progress) {
+  opt.validate();
+  if (clip.frames() < 1) throw InvalidData("the animation has no frames");
+  if (!opt.video.empty() && find_ffmpeg().empty())
+    throw IoError("ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)");
+  AnimateResult res;
+  std::error_code ec;
+  const bool created = !fs::exists(dir, ec);
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir, ec)) throw IoError("cannot create output folder '" + dir.string() + "'");
+  const std::string ext = opt.format == "nii" ? ".nii.gz" : "." + opt.format;
+  const PoseOptions po{.blend = opt.blend};
+  const RegrowOptions ro{.fill_stretched_edges = opt.blend};
+  // Stage every frame, then move them in: all frames or none.
+  const fs::path staging = dir / (".voxrig-frames-" + std::to_string(::getpid()));
+  fs::create_directories(staging, ec);
+  if (ec) throw IoError("cannot write into '" + dir.string() + "': " + ec.message());
+  struct Cleanup {
+    fs::path p, dir;
+    bool created;
+    bool ok = false;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(p, e);
+      if (!ok && created) fs::remove(dir, e);
+    }
+  } cleanup{staging, dir, created};
+  std::vector<Mask> keep;  // for the video
+  for (int f = 0; f < clip.frames(); ++f) {
+    progress.check();
+    const SkeletonTree t = res.timings.time("pose", [&] { return frame_tree(rig, clip, f, po); });
+    Mask m = res.timings.time("regrow", [&] { return reconstruct(t, ro); });
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%04d", f + 1);
+    res.timings.time("write", [&] { write_volume(staging / (std::string(name) + ext), AnyGrid(m)); });
+    if (!opt.video.empty()) keep.push_back(std::move(m));
+    progress.update("animate", double(f + 1) / clip.frames());
+  }
+  if (!opt.video.empty()) {
+    res.timings.time("video", [&] {
+      RenderOptions r = opt.render;
+      encode_video(opt.video, clip.frames(), clip.fps, [&](int i) { return render(AnyGrid(keep[std::size_t(i)]), r); }, progress);
+    });
+  }
+  // Replace older frames of this extension, then move the new ones in.
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind("frame_", 0) == 0 && n.size() > ext.size() && n.compare(n.size() - ext.size(), ext.size(), ext) == 0)
+      fs::remove(e.path(), ec);
+  }
+  for (const auto& e : fs::directory_iterator(staging, ec)) {
+    fs::rename(e.path(), dir / e.path().filename(), ec);
+    if (ec) throw IoError("cannot move frames into '" + dir.string() + "': " + ec.message());
+  }
+  cleanup.ok = true;
+  res.frames = clip.frames();
+  return res;
+}
+
+}  // namespace voxrig

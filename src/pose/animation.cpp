@@ -1,0 +1,172 @@
+#include "voxrig/pose/animation.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "../core/json_util.hpp"
+#include "voxrig/core/error.hpp"
+
+namespace voxrig {
+
+using namespace json_util;
+using Eigen::Quaterniond;
+
+Animation parse_animation(const json& j, const std::string& src, const std::filesystem::path& base) {
+  Animation a;
+  if (!j.is_object()) bad(src, "top level", "expected a JSON object");
+  const json& fmt = field(j, "format", src, "");
+  if (!fmt.is_string() || fmt.get<std::string>() != "voxrig-animation")
+    bad(src, "format", "not a voxrig animation (expected \"voxrig-animation\")");
+  if (const json* v = optional_field(j, "version"))
+    if (integer(*v, src, "version") != 1) bad(src, "version", "unsupported version (this voxrig reads 1)");
+  if (const json* f = optional_field(j, "fps")) {
+    a.fps = number(*f, src, "fps");
+    if (!(a.fps > 0 && a.fps <= 1000)) bad(src, "fps", "must be in (0, 1000]");
+  }
+  if (const json* d = optional_field(j, "duration")) {
+    a.duration = number(*d, src, "duration");
+    if (a.duration < 0) bad(src, "duration", "must be >= 0 seconds");
+  }
+  if (const json* in = optional_field(j, "interpolation")) {
+    const std::string s = in->is_string() ? in->get<std::string>() : "";
+    if (s == "linear" || s == "LINEAR") a.interpolation = Interpolation::linear;
+    else if (s == "step" || s == "STEP") a.interpolation = Interpolation::step;
+    else if (s == "smooth" || s == "SMOOTH") a.interpolation = Interpolation::smooth;
+    else bad(src, "interpolation", "use linear, step or smooth");
+  }
+  const json& keys = field(j, "keyframes", src, "");
+  if (!keys.is_array() || keys.empty()) bad(src, "keyframes", "expected a non-empty array");
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const std::string w = "keyframes[" + std::to_string(i) + "]";
+    Keyframe k;
+    k.time = number(field(keys[i], "time", src, w), src, w + ".time");
+    if (k.time < 0) bad(src, w + ".time", "must be >= 0 seconds");
+    if (!a.keys.empty() && k.time <= a.keys.back().time)
+      bad(src, w + ".time", "keyframes out of order: " + std::to_string(k.time) + " s is not after " +
+                                std::to_string(a.keys.back().time) + " s");
+    const json& p = field(keys[i], "pose", src, w);
+    if (p.is_string()) {
+      const std::filesystem::path pp = base / p.get<std::string>();
+      k.pose = read_pose(pp);
+    } else {
+      k.pose = parse_pose(p, src + ": " + w + ".pose");
+    }
+    for (const auto& e : k.pose.edits)
+      if (e.type == RadiusEdit::Type::add_limb)
+        bad(src, w + ".pose.edits", "add_limb changes the tree: put it in the animation's top-level \"edits\"");
+    a.keys.push_back(std::move(k));
+  }
+  if (const json* e = optional_field(j, "edits")) a.edits = parse_pose({{"edits", *e}}, src).edits;
+  return a;
+}
+
+Animation read_animation(const std::filesystem::path& path) {
+  return parse_animation(parse_file(path.string()), path.string(), path.parent_path());
+}
+
+Rig make_rig(const SkeletonTree& rest, const Animation& anim, double tolerance) {
+  Rig r;
+  r.tree = with_new_limbs(rest, anim.edits);
+  ArmatureOptions ao{.tolerance = tolerance};
+  for (const auto& k : anim.keys)
+    for (int id : referenced_joint_nodes(k.pose)) {
+      if (id < 0 || id >= int(r.tree.nodes.size()))
+        throw InvalidData("animation: node " + std::to_string(id) + " is not a node of the tree");
+      ao.extra_joints.push_back(id);
+    }
+  r.armature = build_armature(r.tree, ao);
+  return r;
+}
+
+namespace {
+Quaterniond slerp_short(const Quaterniond& a, Quaterniond b, double t) {
+  if (a.dot(b) < 0) b.coeffs() = -b.coeffs();
+  return a.slerp(t, b).normalized();
+}
+}  // namespace
+
+Clip bake(const Animation& anim, const Rig& rig) {
+  const SkeletonTree& t = rig.tree;
+  const Armature& arm = rig.armature;
+  std::vector<BonePose> key_pose;
+  std::vector<std::vector<double>> key_dt;
+  for (const auto& k : anim.keys) {
+    key_pose.push_back(resolve_pose(k.pose, t, arm));
+    std::vector<RadiusEdit> e = anim.edits;
+    e.insert(e.end(), k.pose.edits.begin(), k.pose.edits.end());
+    key_dt.push_back(edited_radii(t, e));
+  }
+  Clip c;
+  c.fps = anim.fps;
+  c.interpolation = anim.interpolation;
+  const double T = anim.duration >= 0 ? anim.duration : anim.keys.back().time;
+  const int frames = int(std::lround(T * anim.fps)) + 1;
+  if (frames > 100000) throw InvalidData("animation: more than 100000 frames");
+  for (int f = 0; f < frames; ++f) {
+    const double time = f / anim.fps;
+    std::size_t k1 = 0;
+    while (k1 < anim.keys.size() && anim.keys[k1].time < time) ++k1;
+    std::size_t k0 = k1 == 0 ? 0 : k1 - 1;
+    if (k1 >= anim.keys.size()) k1 = k0 = anim.keys.size() - 1;
+    if (k1 < anim.keys.size() && anim.keys[k1].time == time) k0 = k1;
+    double u = 0;
+    if (k1 != k0) u = (time - anim.keys[k0].time) / (anim.keys[k1].time - anim.keys[k0].time);
+    if (anim.interpolation == Interpolation::step) u = 0;
+    if (anim.interpolation == Interpolation::smooth) u = u * u * (3 - 2 * u);
+    std::vector<Quaterniond> local(arm.joints.size());
+    for (std::size_t j = 0; j < local.size(); ++j)
+      local[j] = slerp_short(key_pose[k0].local[j], key_pose[k1].local[j], u);
+    c.local.push_back(std::move(local));
+    c.root.push_back((1 - u) * key_pose[k0].root_translation + u * key_pose[k1].root_translation);
+    std::vector<double> dt(t.nodes.size());
+    for (std::size_t n = 0; n < dt.size(); ++n) dt[n] = (1 - u) * key_dt[k0][n] + u * key_dt[k1][n];
+    c.dt.push_back(std::move(dt));
+  }
+  return c;
+}
+
+SkeletonTree frame_tree(const Rig& rig, const Clip& clip, int frame, const PoseOptions& opt) {
+  if (frame < 0 || frame >= clip.frames()) throw InvalidArgument("frame " + std::to_string(frame) + " out of range");
+  SkeletonTree t = rig.tree;
+  const BonePose bp{clip.local[std::size_t(frame)], clip.root[std::size_t(frame)]};
+  const auto pos = pose_positions(rig.tree, rig.armature, bp, opt);
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    t.nodes[i].position = pos[i];
+    if (!clip.dt.empty()) t.nodes[i].dt = clip.dt[std::size_t(frame)][i];
+  }
+  return t;
+}
+
+int node_of_joint_name(const std::string& name, const std::string& src) {
+  if (name == "root") return -1;
+  const auto us = name.rfind('_');
+  const std::string prefix = us == std::string::npos ? "" : name.substr(0, us);
+  if (prefix != "root" && prefix != "branch" && prefix != "end" && prefix != "bend")
+    throw InvalidData(src + ": joint '" + name + "' is not a voxrig joint name: made for a different armature");
+  try {
+    std::size_t used = 0;
+    const int id = std::stoi(name.substr(us + 1), &used);
+    if (used != name.size() - us - 1 || id < 0) throw std::invalid_argument(name);
+    return id;
+  } catch (const std::logic_error&) {
+    throw InvalidData(src + ": joint '" + name + "' is not a voxrig joint name: made for a different armature");
+  }
+}
+
+void check_same_armature(const Armature& arm, const std::vector<std::string>& names, const std::vector<int>& parents,
+                         const std::string& src) {
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const int j = arm.find(names[i]);
+    if (j < 0) throw InvalidData(src + ": made for a different armature: this tree has no joint '" + names[i] + "'");
+    const std::string want = arm.joints[std::size_t(j)].parent < 0 ? "" : arm.joints[std::size_t(arm.joints[std::size_t(j)].parent)].name;
+    const std::string got = parents[i] < 0 ? "" : names[std::size_t(parents[i])];
+    if (want != got)
+      throw InvalidData(src + ": made for a different armature: joint '" + names[i] + "' hangs from '" + got +
+                        "' there and from '" + want + "' here");
+  }
+  for (const Joint& jt : arm.joints)
+    if (std::find(names.begin(), names.end(), jt.name) == names.end())
+      throw InvalidData(src + ": made for a different armature: it lacks joint '" + jt.name + "'");
+}
+
+}  // namespace voxrig

@@ -1,0 +1,258 @@
+#include "voxrig/pose/armature.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "voxrig/core/error.hpp"
+
+namespace voxrig {
+
+void ArmatureOptions::validate() const {
+  if (!(tolerance > 0) || !std::isfinite(tolerance))
+    throw InvalidArgument("armature tolerance must be a positive length (mm)");
+  if (!(prune >= 0) || !std::isfinite(prune)) throw InvalidArgument("the prune factor must be >= 0");
+}
+
+std::string_view to_string(JointKind k) {
+  switch (k) {
+    case JointKind::root: return "root";
+    case JointKind::branch: return "branch";
+    case JointKind::end: return "end";
+    case JointKind::bend: return "bend";
+    case JointKind::forced: return "joint";
+  }
+  return "?";
+}
+
+Vec3 rest_world(const SkeletonTree& t, int node) {
+  return t.grid.index_to_world(t.nodes[std::size_t(node)].position);
+}
+
+namespace {
+// Douglas-Peucker on a polyline of world points: marks kept vertices (ends always kept).
+void simplify(const std::vector<Vec3>& p, std::size_t a, std::size_t b, double tol, std::vector<char>& keep) {
+  if (b <= a + 1) return;
+  const Vec3 ab = p[b] - p[a];
+  const double L = ab.norm();
+  double best = -1;
+  std::size_t bi = a;
+  for (std::size_t i = a + 1; i < b; ++i) {
+    const double d = L > 1e-12 ? (p[i] - p[a]).cross(ab).norm() / L : (p[i] - p[a]).norm();
+    if (d > best) best = d, bi = i;
+  }
+  if (best > tol) {
+    keep[bi] = 1;
+    simplify(p, a, bi, tol, keep);
+    simplify(p, bi, b, tol, keep);
+  }
+}
+}  // namespace
+
+int Armature::find(const std::string& name) const {
+  if (!name.empty() && std::all_of(name.begin(), name.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return joint_of_node(std::stoi(name));
+  for (std::size_t i = 0; i < joints.size(); ++i)
+    if (joints[i].name == name) return int(i);
+  return -1;
+}
+
+int Armature::joint_of_node(int node) const {
+  for (std::size_t i = 0; i < joints.size(); ++i)
+    if (joints[i].node == node) return int(i);
+  return -1;
+}
+
+std::vector<std::vector<int>> Armature::child_joints() const {
+  std::vector<std::vector<int>> c(joints.size());
+  for (std::size_t i = 1; i < joints.size(); ++i) c[std::size_t(joints[i].parent)].push_back(int(i));
+  return c;
+}
+
+Armature build_armature(const SkeletonTree& t, const ArmatureOptions& opt) {
+  opt.validate();
+  const int n = int(t.nodes.size());
+  if (n == 0) throw InvalidData("the tree has no nodes");
+  const auto children = t.children();
+  const auto adj = t.adjacency();
+  std::vector<char> key(static_cast<std::size_t>(n), 0), pruned(static_cast<std::size_t>(n), 0),
+      forced(static_cast<std::size_t>(n), 0);
+  auto check = [&](int e) {
+    if (e < 0 || e >= n) throw InvalidArgument("joint node " + std::to_string(e) + " is not a node of the tree");
+  };
+  for (int e : opt.extra_joints) check(e), forced[std::size_t(e)] = 1;
+  for (int e : opt.joint_nodes) check(e), forced[std::size_t(e)] = 1;
+  for (int i = 0; i < n; ++i)
+    if (t.nodes[std::size_t(i)].parent < 0) key[std::size_t(i)] = 1;
+  for (int i = 0; i < n; ++i)
+    if (forced[std::size_t(i)]) key[std::size_t(i)] = 1;
+  auto eff_degree = [&](int i) {
+    int d = 0;
+    for (int v : adj[std::size_t(i)]) d += !pruned[std::size_t(v)];
+    return d;
+  };
+  if (!opt.exact) {
+    // Prune spurs: a leaf chain shorter than the radius of the ball where it starts (x prune)
+    // is surface noise of the skeleton, not a limb. Per round, each branch node loses at most
+    // its shortest spur, so the longer of two short branches survives as the continuation.
+    const double mm_per_unit = std::min({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]}) / 3.0;
+    for (bool changed = true; changed;) {
+      changed = false;
+      std::vector<std::pair<double, int>> best(static_cast<std::size_t>(n), {1e300, -1});  // per branch node
+      std::vector<std::vector<int>> chain_of(static_cast<std::size_t>(n));
+      for (int e = 0; e < n; ++e) {
+        if (pruned[std::size_t(e)] || key[std::size_t(e)] || eff_degree(e) != 1) continue;
+        std::vector<int> chain{e};
+        int prev = e, u = e;
+        double len = 0;
+        while (true) {
+          int next = -1;
+          for (int v : adj[std::size_t(u)])
+            if (!pruned[std::size_t(v)] && v != prev) next = v;
+          if (next < 0) break;
+          len += (rest_world(t, next) - rest_world(t, u)).norm();
+          prev = u, u = next;
+          if (eff_degree(u) != 2 || key[std::size_t(u)]) break;
+          chain.push_back(u);
+        }
+        if (eff_degree(u) < 3) continue;  // the chain ends at a root or a forced joint: a limb
+        const double limit = opt.prune * t.nodes[std::size_t(u)].dt * mm_per_unit;
+        if (len < limit && (len < best[std::size_t(u)].first ||
+                            (len == best[std::size_t(u)].first && e < best[std::size_t(u)].second))) {
+          best[std::size_t(u)] = {len, e};
+          chain_of[std::size_t(u)] = chain;
+        }
+      }
+      for (int u = 0; u < n; ++u)
+        if (best[std::size_t(u)].second >= 0 && eff_degree(u) >= 3) {
+          for (int v : chain_of[std::size_t(u)]) pruned[std::size_t(v)] = 1;
+          changed = true;
+        }
+    }
+    for (int i = 0; i < n; ++i) {
+      if (pruned[std::size_t(i)]) continue;
+      const int d = eff_degree(i);
+      if (d >= 3 || d <= 1) key[std::size_t(i)] = 1;
+    }
+    // Bends: Douglas-Peucker on every chain between key nodes.
+    for (int s = 0; s < n; ++s) {
+      if (!key[std::size_t(s)]) continue;
+      for (int c : children[std::size_t(s)]) {
+        if (pruned[std::size_t(c)]) continue;
+        std::vector<int> chain{s};
+        int u = c;
+        while (true) {
+          chain.push_back(u);
+          if (key[std::size_t(u)]) break;
+          int next = -1;
+          for (int v : children[std::size_t(u)])
+            if (!pruned[std::size_t(v)]) next = v;
+          if (next < 0) break;
+          u = next;
+        }
+        std::vector<Vec3> pts;
+        for (int v : chain) pts.push_back(rest_world(t, v));
+        std::vector<char> keep(chain.size(), 0);
+        keep.front() = keep.back() = 1;
+        simplify(pts, 0, chain.size() - 1, opt.tolerance, keep);
+        for (std::size_t i = 1; i + 1 < chain.size(); ++i)
+          if (keep[i]) key[std::size_t(chain[i])] = 1;
+      }
+    }
+  }
+  // First key descendants of every node (bottom-up: children have larger ids).
+  std::vector<int> first_key(static_cast<std::size_t>(n), -1), count(static_cast<std::size_t>(n), 0);
+  for (int i = n - 1; i >= 0; --i) {
+    for (int c : children[std::size_t(i)]) {
+      if (key[std::size_t(c)]) {
+        ++count[std::size_t(i)];
+        first_key[std::size_t(i)] = c;
+      } else {
+        count[std::size_t(i)] += count[std::size_t(c)];
+        if (count[std::size_t(c)] > 0) first_key[std::size_t(i)] = first_key[std::size_t(c)];
+      }
+    }
+  }
+  // Joints in node order (breadth-first); names from the key tree's shape.
+  Armature a;
+  std::vector<int> joint_index(static_cast<std::size_t>(n), -1);
+  for (int i = 0; i < n; ++i) {
+    if (!key[std::size_t(i)]) continue;
+    Joint j;
+    j.node = i;
+    j.degree = int(adj[std::size_t(i)].size());
+    const int p = t.nodes[std::size_t(i)].parent;
+    if (p < 0) {
+      j.kind = JointKind::root;
+      j.name = a.joints.empty() ? "root" : "root_" + std::to_string(i);
+    } else {
+      int u = i, prev = i;
+      while (!key[std::size_t(u)] || u == i) {
+        prev = u;
+        u = t.nodes[std::size_t(u)].parent;
+      }
+      j.parent = joint_index[std::size_t(u)];
+      j.edge_child = prev;
+      j.kind = count[std::size_t(i)] == 0 ? JointKind::end : count[std::size_t(i)] >= 2 ? JointKind::branch : JointKind::bend;
+      j.name = std::string(to_string(j.kind)) + "_" + std::to_string(i);
+    }
+    joint_index[std::size_t(i)] = int(a.joints.size());
+    a.joints.push_back(j);
+  }
+  // Binding: key nodes to their own bone; a node on a chain to the bone of the one key node
+  // below it; spurs and unjointed forks move with the bone of their nearest key ancestor.
+  a.node_bone.assign(static_cast<std::size_t>(n), 0);
+  for (int i = 0; i < n; ++i) {
+    if (key[std::size_t(i)]) {
+      a.node_bone[std::size_t(i)] = joint_index[std::size_t(i)];
+    } else if (count[std::size_t(i)] == 1) {
+      a.node_bone[std::size_t(i)] = joint_index[std::size_t(first_key[std::size_t(i)])];
+    } else {
+      int u = t.nodes[std::size_t(i)].parent;
+      while (!key[std::size_t(u)]) u = t.nodes[std::size_t(u)].parent;
+      a.node_bone[std::size_t(i)] = joint_index[std::size_t(u)];
+    }
+  }
+  return a;
+}
+
+BoneTransforms forward_kinematics(const SkeletonTree& rest, const Armature& arm,
+                                  const std::vector<Eigen::Quaterniond>& local, const Vec3& root_t) {
+  BoneTransforms T(arm.joints.size(), Eigen::Isometry3d::Identity());
+  for (std::size_t j = 0; j < arm.joints.size(); ++j) {
+    const Joint& jt = arm.joints[j];
+    const Eigen::Quaterniond q = j < local.size() ? local[j].normalized() : Eigen::Quaterniond::Identity();
+    Eigen::Isometry3d parent = Eigen::Isometry3d::Identity();
+    Vec3 pivot;
+    if (jt.parent < 0) {
+      pivot = rest_world(rest, jt.node);
+      if (j == 0) parent.translate(root_t);
+    } else {
+      parent = T[std::size_t(jt.parent)];
+      pivot = rest_world(rest, arm.joints[std::size_t(jt.parent)].node);
+    }
+    Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
+    r.translate(pivot);
+    r.rotate(q);
+    r.translate(-pivot);
+    T[j] = parent * r;
+  }
+  return T;
+}
+
+void local_from_transforms(const SkeletonTree& rest, const Armature& arm, const BoneTransforms& T,
+                           std::vector<Eigen::Quaterniond>& local, Vec3& root_t) {
+  local.assign(arm.joints.size(), Eigen::Quaterniond::Identity());
+  root_t = Vec3::Zero();
+  for (std::size_t j = 0; j < arm.joints.size(); ++j) {
+    const Joint& jt = arm.joints[j];
+    const Eigen::Isometry3d rel = jt.parent < 0 ? T[j] : T[std::size_t(jt.parent)].inverse() * T[j];
+    local[j] = Eigen::Quaterniond(rel.rotation()).normalized();
+    if (j == 0) {
+      const Vec3 r = rest_world(rest, jt.node);
+      root_t = T[0] * r - r;
+    }
+  }
+}
+
+}  // namespace voxrig

@@ -1,0 +1,429 @@
+#include "voxrig/pose/pose.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <set>
+
+#include "../core/json_util.hpp"
+#include "voxrig/core/error.hpp"
+
+namespace voxrig {
+
+using namespace json_util;
+using Eigen::Quaterniond;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+NodeRef parse_ref(const json& v, const std::string& src, const std::string& where) {
+  if (v.is_string()) return {v.get<std::string>(), src + ": " + where};
+  if (v.is_number_integer()) return {int(v.get<long long>()), src + ": " + where};
+  bad(src, where, "expected a joint name or a node id");
+}
+
+Vec3 vec3(const json& v, const std::string& src, const std::string& where) {
+  const auto a = numbers<3>(v, src, where);
+  return Vec3(a[0], a[1], a[2]);
+}
+
+}  // namespace
+
+Quaterniond parse_rotation(const json& j, const std::string& src_where) {
+  const std::string src = src_where.substr(0, src_where.find(": "));
+  const std::string where = src_where.find(": ") == std::string::npos ? "" : src_where.substr(src_where.find(": ") + 2);
+  int forms = 0;
+  Quaterniond q = Quaterniond::Identity();
+  if (const json* axis = optional_field(j, "axis")) {
+    ++forms;
+    const Vec3 a = vec3(*axis, src, join(where, "axis"));
+    if (a.norm() < 1e-12) bad(src, join(where, "axis"), "a rotation axis cannot be zero");
+    const double angle = number(field(j, "angle", src, where), src, join(where, "angle"));
+    q = Quaterniond(Eigen::AngleAxisd(angle * kDeg, a.normalized()));
+  }
+  if (const json* qu = optional_field(j, "quaternion")) {
+    ++forms;
+    const auto w = numbers<4>(*qu, src, join(where, "quaternion"));
+    q = Quaterniond(w[0], w[1], w[2], w[3]);
+    if (q.norm() < 1e-12) bad(src, join(where, "quaternion"), "a zero quaternion is no rotation");
+    q.normalize();
+  }
+  if (const json* eu = optional_field(j, "euler")) {
+    ++forms;
+    const auto e = numbers<3>(*eu, src, join(where, "euler"));
+    const json& ord = field(j, "order", src, where);
+    if (!ord.is_string()) bad(src, join(where, "order"), "expected an axis order such as \"XYZ\"");
+    std::string o = ord.get<std::string>();
+    for (auto& c : o) c = char(std::toupper(static_cast<unsigned char>(c)));
+    if (o.size() != 3 || std::set<char>(o.begin(), o.end()) != std::set<char>{'X', 'Y', 'Z'})
+      bad(src, join(where, "order"), "'" + ord.get<std::string>() + "' is not an order of X, Y and Z");
+    q = Quaterniond::Identity();
+    for (int i = 0; i < 3; ++i) {
+      const Vec3 ax = o[std::size_t(i)] == 'X' ? Vec3::UnitX() : o[std::size_t(i)] == 'Y' ? Vec3::UnitY() : Vec3::UnitZ();
+      q = q * Quaterniond(Eigen::AngleAxisd(e[std::size_t(i)] * kDeg, ax));
+    }
+  }
+  if (forms != 1)
+    bad(src, where.empty() ? "rotation" : where,
+        forms == 0 ? "give the rotation as axis+angle, quaternion or euler+order"
+                   : "give only one of axis+angle, quaternion, euler");
+  return q;
+}
+
+Pose parse_pose(const json& j, const std::string& src) {
+  Pose p;
+  if (!j.is_object()) bad(src, "top level", "expected a JSON object");
+  if (const json* f = optional_field(j, "format"))
+    if (!f->is_string() || f->get<std::string>() != "voxrig-pose")
+      bad(src, "format", "not a voxrig pose (expected \"voxrig-pose\")");
+  if (const json* r = optional_field(j, "rotations")) {
+    if (!r->is_array()) bad(src, "rotations", "expected an array");
+    for (std::size_t i = 0; i < r->size(); ++i) {
+      const std::string w = "rotations[" + std::to_string(i) + "]";
+      const json& e = (*r)[i];
+      LimbRotation lr;
+      lr.joint = parse_ref(field(e, "joint", src, w), src, w + ".joint");
+      if (const json* c = optional_field(e, "child")) lr.child = parse_ref(*c, src, w + ".child");
+      lr.rotation = parse_rotation(e, src + ": " + w);
+      p.rotations.push_back(lr);
+    }
+  }
+  if (const json* t = optional_field(j, "root_translation")) p.root_translation = vec3(*t, src, "root_translation");
+  if (const json* e = optional_field(j, "edits")) {
+    if (!e->is_array()) bad(src, "edits", "expected an array");
+    for (std::size_t i = 0; i < e->size(); ++i) {
+      const std::string w = "edits[" + std::to_string(i) + "]";
+      const json& x = (*e)[i];
+      const json& ty = field(x, "type", src, w);
+      if (!ty.is_string()) bad(src, w + ".type", "expected a string");
+      const std::string type = ty.get<std::string>();
+      RadiusEdit r;
+      if (type == "scale" || type == "bulge" || type == "pinch") {
+        r.type = type == "bulge" ? RadiusEdit::Type::bulge : type == "pinch" ? RadiusEdit::Type::pinch : RadiusEdit::Type::scale;
+        r.node = parse_ref(field(x, "node", src, w), src, w + ".node");
+        r.factor = number(field(x, "factor", src, w), src, w + ".factor");
+        if (r.factor <= 0) bad(src, w + ".factor", "must be > 0");
+        if (r.type == RadiusEdit::Type::bulge && r.factor < 1) bad(src, w + ".factor", "a bulge grows: factor >= 1");
+        if (r.type == RadiusEdit::Type::pinch && r.factor > 1) bad(src, w + ".factor", "a pinch shrinks: factor <= 1");
+        if (const json* f = optional_field(x, "falloff")) r.falloff = number(*f, src, w + ".falloff");
+        if (r.falloff < 0) bad(src, w + ".falloff", "must be >= 0 (mm)");
+      } else if (type == "ripple") {
+        r.type = RadiusEdit::Type::ripple;
+        r.node = parse_ref(field(x, "from", src, w), src, w + ".from");
+        r.to = parse_ref(field(x, "to", src, w), src, w + ".to");
+        r.amplitude = number(field(x, "amplitude", src, w), src, w + ".amplitude");
+        if (!(r.amplitude > -1 && r.amplitude < 1)) bad(src, w + ".amplitude", "must be in (-1, 1)");
+        r.wavelength = number(field(x, "wavelength", src, w), src, w + ".wavelength");
+        if (r.wavelength <= 0) bad(src, w + ".wavelength", "must be > 0 (mm)");
+        if (const json* ph = optional_field(x, "phase")) r.phase = number(*ph, src, w + ".phase");
+      } else if (type == "add_limb") {
+        r.type = RadiusEdit::Type::add_limb;
+        r.node = parse_ref(field(x, "from", src, w), src, w + ".from");
+        r.target = vec3(field(x, "to", src, w), src, w + ".to");
+        if (const json* tr = optional_field(x, "tip_radius")) {
+          r.tip_radius = number(*tr, src, w + ".tip_radius");
+          if (r.tip_radius <= 0) bad(src, w + ".tip_radius", "must be > 0");
+        }
+        if (const json* st = optional_field(x, "step")) {
+          r.step = number(*st, src, w + ".step");
+          if (r.step < 0.1 || r.step > 100) bad(src, w + ".step", "must be in [0.1, 100] voxels");
+        }
+      } else {
+        bad(src, w + ".type", "unknown edit '" + type + "' (use scale, bulge, pinch, ripple, add_limb)");
+      }
+      p.edits.push_back(r);
+    }
+  }
+  if (const json* ik = optional_field(j, "ik")) {
+    if (!ik->is_array()) bad(src, "ik", "expected an array");
+    for (std::size_t i = 0; i < ik->size(); ++i) {
+      const std::string w = "ik[" + std::to_string(i) + "]";
+      const json& x = (*ik)[i];
+      IkGoal g;
+      g.end = parse_ref(field(x, "end", src, w), src, w + ".end");
+      if (const json* c = optional_field(x, "chain")) {
+        const long long n = integer(*c, src, w + ".chain");
+        if (n < 1 || n > 64) bad(src, w + ".chain", "must be 1..64 bones");
+        g.chain = int(n);
+      }
+      g.target = vec3(field(x, "target", src, w), src, w + ".target");
+      p.ik.push_back(g);
+    }
+  }
+  for (const auto& [k, v] : j.items())
+    if (k != "format" && k != "version" && k != "rotations" && k != "root_translation" && k != "edits" && k != "ik" &&
+        k != "comment")
+      bad(src, k, "unknown field (a pose has rotations, root_translation, edits, ik)");
+  return p;
+}
+
+Pose read_pose(const std::filesystem::path& path) { return parse_pose(parse_file(path.string()), path.string()); }
+
+int resolve_node(const NodeRef& r, const SkeletonTree& t, const Armature* arm) {
+  if (const int* id = std::get_if<int>(&r.ref)) {
+    if (*id < 0 || *id >= int(t.nodes.size()))
+      throw InvalidData(r.where + ": node " + std::to_string(*id) + " is not a node of the tree (0.." +
+                        std::to_string(t.nodes.size() - 1) + ")");
+    return *id;
+  }
+  const std::string& name = std::get<std::string>(r.ref);
+  if (arm) {
+    const int j = arm->find(name);
+    if (j >= 0) return arm->joints[std::size_t(j)].node;
+  }
+  throw InvalidData(r.where + ": unknown joint '" + name + "' (list them with 'voxrig joints TREE.json')");
+}
+
+std::vector<int> referenced_joint_nodes(const Pose& p) {
+  std::vector<int> out;
+  auto add = [&](const NodeRef& r) {
+    if (const int* id = std::get_if<int>(&r.ref)) out.push_back(*id);
+  };
+  for (const auto& r : p.rotations) add(r.joint);
+  for (const auto& g : p.ik) add(g.end);
+  return out;
+}
+
+SkeletonTree with_new_limbs(const SkeletonTree& rest, const std::vector<RadiusEdit>& edits) {
+  SkeletonTree t = rest;
+  for (const RadiusEdit& e : edits) {
+    if (e.type != RadiusEdit::Type::add_limb) continue;
+    const int from = resolve_node(e.node, t, nullptr);
+    const Vec3 a = t.nodes[std::size_t(from)].position, b = e.target;
+    if (!b.allFinite()) throw InvalidData(e.node.where + ": the new limb's tip is not finite");
+    const double r0 = t.nodes[std::size_t(from)].dt, r1 = e.tip_radius > 0 ? e.tip_radius : 0.5 * r0;
+    const int steps = std::max(1, int(std::ceil((b - a).norm() / e.step)));
+    int parent = from;
+    for (int s = 1; s <= steps; ++s) {
+      const double f = double(s) / steps;
+      TreeNode n;
+      n.position = a + f * (b - a);
+      for (int ax = 0; ax < 3; ++ax)
+        n.voxel[std::size_t(ax)] = std::clamp(int(std::lround(n.position[ax])), 0, t.grid.dims[std::size_t(ax)] - 1);
+      n.dt = r0 + f * (r1 - r0);
+      n.parent = parent;
+      t.nodes.push_back(n);
+      parent = int(t.nodes.size()) - 1;
+    }
+  }
+  return t;
+}
+
+std::vector<double> edited_radii(const SkeletonTree& t, const std::vector<RadiusEdit>& edits) {
+  std::vector<double> dt(t.nodes.size());
+  for (std::size_t i = 0; i < dt.size(); ++i) dt[i] = t.nodes[i].dt;
+  for (const RadiusEdit& e : edits) {
+    if (e.type == RadiusEdit::Type::add_limb) continue;
+    const int c = resolve_node(e.node, t, nullptr);
+    if (e.type == RadiusEdit::Type::ripple) {
+      const int to = resolve_node(*e.to, t, nullptr);
+      // Tree path from c to `to` through their lowest common ancestor.
+      std::vector<int> up_a{c}, up_b{to};
+      while (t.nodes[std::size_t(up_a.back())].parent >= 0) up_a.push_back(t.nodes[std::size_t(up_a.back())].parent);
+      while (t.nodes[std::size_t(up_b.back())].parent >= 0) up_b.push_back(t.nodes[std::size_t(up_b.back())].parent);
+      if (up_a.back() != up_b.back()) throw InvalidData(e.node.where + ": the ripple's ends lie in different components");
+      while (up_a.size() > 1 && up_b.size() > 1 && up_a[up_a.size() - 2] == up_b[up_b.size() - 2]) up_a.pop_back(), up_b.pop_back();
+      std::vector<int> path = up_a;
+      for (std::size_t i = up_b.size() - 1; i-- > 0;) path.push_back(up_b[i]);
+      double s = 0;
+      for (std::size_t i = 0; i < path.size(); ++i) {
+        if (i > 0) s += (rest_world(t, path[i]) - rest_world(t, path[i - 1])).norm();
+        dt[std::size_t(path[i])] *= 1.0 + e.amplitude * std::sin(2 * std::numbers::pi * s / e.wavelength + e.phase * kDeg);
+      }
+      continue;
+    }
+    const Vec3 pc = rest_world(t, c);
+    for (std::size_t i = 0; i < dt.size(); ++i) {
+      double w;
+      if (e.falloff <= 0) {
+        w = int(i) == c ? 1.0 : 0.0;
+      } else {
+        const double d = (rest_world(t, int(i)) - pc).norm() / e.falloff;
+        w = d >= 1 ? 0.0 : (1 - d * d) * (1 - d * d);
+      }
+      dt[i] *= 1.0 + (e.factor - 1.0) * w;
+    }
+  }
+  return dt;
+}
+
+namespace {
+
+// Joints in the subtree of joint j (j included).
+std::vector<int> joint_subtree(const Armature& arm, int j) {
+  const auto ch = arm.child_joints();
+  std::vector<int> out{j};
+  for (std::size_t h = 0; h < out.size(); ++h)
+    for (int c : ch[std::size_t(out[h])]) out.push_back(c);
+  return out;
+}
+
+Vec3 joint_world(const SkeletonTree& t, const Armature& arm, const BoneTransforms& T, int j) {
+  return T[std::size_t(j)] * rest_world(t, arm.joints[std::size_t(j)].node);
+}
+
+// FABRIK on the chain's joint positions, then bone rotations that realise them.
+void solve_ik(const SkeletonTree& t, const Armature& arm, BonePose& bp, const IkGoal& g) {
+  const int end_node = resolve_node(g.end, t, &arm);
+  const int end = arm.joint_of_node(end_node);
+  if (end < 0) throw InvalidData(g.end.where + ": node " + std::to_string(end_node) + " is not a joint");
+  std::vector<int> chain{end};  // end ... top
+  while (int(chain.size()) <= g.chain && arm.joints[std::size_t(chain.back())].parent >= 0)
+    chain.push_back(arm.joints[std::size_t(chain.back())].parent);
+  if (chain.size() < 2) throw InvalidData(g.end.where + ": the root cannot be moved by IK");
+  std::reverse(chain.begin(), chain.end());  // top ... end
+  BoneTransforms T = forward_kinematics(t, arm, bp.local, bp.root_translation);
+  std::vector<Vec3> P;
+  for (int j : chain) P.push_back(joint_world(t, arm, T, j));
+  std::vector<double> len;
+  for (std::size_t i = 0; i + 1 < P.size(); ++i) len.push_back((P[i + 1] - P[i]).norm());
+  const Vec3 base = P.front();
+  double total = 0;
+  for (double l : len) total += l;
+  if ((g.target - base).norm() >= total) {  // out of reach: stretch towards the target
+    const Vec3 dir = (g.target - base).normalized();
+    for (std::size_t i = 1; i < P.size(); ++i) P[i] = P[i - 1] + dir * len[i - 1];
+  } else {
+    for (int it = 0; it < g.iterations; ++it) {
+      P.back() = g.target;
+      for (std::size_t i = P.size() - 1; i-- > 0;) P[i] = P[i + 1] + (P[i] - P[i + 1]).normalized() * len[i];
+      P.front() = base;
+      for (std::size_t i = 1; i < P.size(); ++i) P[i] = P[i - 1] + (P[i] - P[i - 1]).normalized() * len[i - 1];
+      if ((P.back() - g.target).norm() < 1e-6) break;
+    }
+  }
+  // Turn each bone from its current direction to the solved one, top down.
+  for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+    const int bone = chain[i + 1];
+    const Vec3 head = joint_world(t, arm, T, chain[i]);
+    const Vec3 cur = joint_world(t, arm, T, bone) - head, want = P[i + 1] - head;
+    if (cur.norm() < 1e-12 || want.norm() < 1e-12) continue;
+    const Quaterniond d = Quaterniond::FromTwoVectors(cur, want);
+    Eigen::Isometry3d R = Eigen::Isometry3d::Identity();
+    R.translate(head);
+    R.rotate(d);
+    R.translate(-head);
+    for (int j : joint_subtree(arm, bone)) T[std::size_t(j)] = R * T[std::size_t(j)];
+  }
+  local_from_transforms(t, arm, T, bp.local, bp.root_translation);
+}
+
+}  // namespace
+
+BonePose resolve_pose(const Pose& p, const SkeletonTree& t, const Armature& arm) {
+  BonePose bp;
+  bp.local.assign(arm.joints.size(), Quaterniond::Identity());
+  bp.root_translation = p.root_translation;
+  const auto adj = t.adjacency();
+  const auto ch = arm.child_joints();
+  for (const LimbRotation& r : p.rotations) {
+    const int jn = resolve_node(r.joint, t, &arm);
+    const int j = arm.joint_of_node(jn);
+    if (j < 0)
+      throw InvalidData(r.joint.where + ": node " + std::to_string(jn) + " is not a joint of the armature");
+    std::vector<int> bones;
+    if (!r.child) {
+      if (j == 0 || arm.joints[std::size_t(j)].parent < 0) {
+        bones.push_back(j);  // a root turns its whole component
+      } else {
+        bones = ch[std::size_t(j)];
+        if (bones.empty())
+          throw InvalidData(r.joint.where + ": joint '" + arm.joints[std::size_t(j)].name + "' is an end: nothing hangs below it");
+      }
+    } else if (const int* id = std::get_if<int>(&r.child->ref)) {
+      if (*id < 0 || *id >= int(t.nodes.size()))
+        throw InvalidData(r.child->where + ": node " + std::to_string(*id) + " is not a node of the tree");
+      const auto& nb = adj[std::size_t(jn)];
+      if (std::find(nb.begin(), nb.end(), *id) == nb.end())
+        throw InvalidData(r.child->where + ": node " + std::to_string(*id) + " is not adjacent to joint node " + std::to_string(jn));
+      if (t.nodes[std::size_t(jn)].parent == *id)
+        throw InvalidData(r.child->where + ": node " + std::to_string(*id) + " is the parent of node " + std::to_string(jn) +
+                          ": limbs hang away from the root (rotate the parent joint instead)");
+      for (int c : ch[std::size_t(j)])
+        if (arm.joints[std::size_t(c)].edge_child == *id) bones.push_back(c);
+    } else {
+      const int cn = resolve_node(*r.child, t, &arm);
+      int c = arm.joint_of_node(cn);
+      while (c >= 0 && arm.joints[std::size_t(c)].parent != j) c = arm.joints[std::size_t(c)].parent;
+      if (c < 0) throw InvalidData(r.child->where + ": joint '" + std::get<std::string>(r.child->ref) + "' is not below joint '" + arm.joints[std::size_t(j)].name + "'");
+      bones.push_back(c);
+    }
+    for (int b : bones) bp.local[std::size_t(b)] = r.rotation * bp.local[std::size_t(b)];
+  }
+  for (const IkGoal& g : p.ik) solve_ik(t, arm, bp, g);
+  return bp;
+}
+
+std::vector<Vec3> pose_positions(const SkeletonTree& t, const Armature& arm, const BonePose& bp, const PoseOptions& opt) {
+  const BoneTransforms T = forward_kinematics(t, arm, bp.local, bp.root_translation);
+  std::vector<Vec3> out(t.nodes.size());
+  const auto ch = arm.child_joints();
+  const double s = std::min({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]}) / 3.0;  // mm per chamfer unit
+  for (std::size_t n = 0; n < t.nodes.size(); ++n) {
+    const Vec3 p = rest_world(t, int(n));
+    const int b = arm.node_bone[n];
+    Eigen::Isometry3d M = T[std::size_t(b)];
+    if (opt.blend) {
+      // Near the head of its bone a node turns only part of the way (w from 0.5 to 1); near the
+      // tail of a bone with one child bone it already turns part of the way with the child.
+      const Joint& jb = arm.joints[std::size_t(b)];
+      auto partial = [&](int bone, double w) {
+        const Joint& bj = arm.joints[std::size_t(bone)];
+        const Eigen::Isometry3d parent = bj.parent < 0 ? Eigen::Isometry3d::Identity() : T[std::size_t(bj.parent)];
+        const Vec3 h = rest_world(t, arm.joints[std::size_t(bj.parent)].node);
+        Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
+        r.translate(h);
+        r.rotate(Quaterniond::Identity().slerp(w, bp.local[std::size_t(bone)]));
+        r.translate(-h);
+        return parent * r;
+      };
+      if (jb.parent >= 0) {
+        const int head = arm.joints[std::size_t(jb.parent)].node;
+        const double L = opt.blend_length * std::max(1.0, t.nodes[std::size_t(head)].dt) * s;
+        const double d = (p - rest_world(t, head)).norm();
+        if (d < L) {
+          const double u = d / L, w = 0.5 + 0.5 * u * u * (3 - 2 * u);
+          M = partial(b, w);
+        }
+      }
+      if (ch[std::size_t(b)].size() == 1) {
+        const int c = ch[std::size_t(b)].front();
+        const int tail = jb.node;
+        const double L = opt.blend_length * std::max(1.0, t.nodes[std::size_t(tail)].dt) * s;
+        const double d = (p - rest_world(t, tail)).norm();
+        if (d < L && int(n) != tail) {
+          const double u = d / L, w = 0.5 - 0.5 * u * u * (3 - 2 * u);
+          // Transform of the child bone turned by w, applied on top of this bone.
+          const Vec3 h = rest_world(t, tail);
+          Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
+          r.translate(h);
+          r.rotate(Quaterniond::Identity().slerp(w, bp.local[std::size_t(c)]));
+          r.translate(-h);
+          M = M * r;
+        }
+      }
+    }
+    out[n] = t.grid.world_to_index(M * p);
+  }
+  return out;
+}
+
+SkeletonTree apply_pose(const SkeletonTree& rest, const Pose& pose, const PoseOptions& opt) {
+  SkeletonTree t = with_new_limbs(rest, pose.edits);
+  ArmatureOptions ao{.tolerance = opt.tolerance, .extra_joints = referenced_joint_nodes(pose)};
+  for (int id : ao.extra_joints)
+    if (id < 0 || id >= int(t.nodes.size()))
+      throw InvalidData("pose: node " + std::to_string(id) + " is not a node of the tree");
+  const Armature arm = build_armature(t, ao);
+  const BonePose bp = resolve_pose(pose, t, arm);
+  const auto dt = edited_radii(t, pose.edits);
+  const auto pos = pose_positions(t, arm, bp, opt);
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    t.nodes[i].position = pos[i];
+    t.nodes[i].dt = dt[i];
+  }
+  return t;
+}
+
+}  // namespace voxrig
