@@ -41,6 +41,7 @@ add_library(voxrig_core
   src/core/segment.cpp
   src/core/atomic_file.cpp
   src/core/timings.cpp
+  src/core/filter.cpp
   src/dt/chamfer345.cpp
   src/skeleton/thinness.cpp
   src/tree/skeleton_tree.cpp
@@ -51,6 +52,7 @@ add_library(voxrig_core
   src/pose/armature.cpp
   src/pose/pose.cpp
   src/pose/animation.cpp
+  src/pose/elbow.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)

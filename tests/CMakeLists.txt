@@ -18,10 +18,15 @@ voxrig_test(test_tree tree/test_skeleton_tree.cpp tree/test_tree_io.cpp)
 voxrig_test(test_regrow regrow/test_reconstruct.cpp)
 voxrig_test(test_generate generate/test_shapes.cpp)
 voxrig_test(test_io io/test_volume_io.cpp)
-voxrig_test(test_pose pose/test_limb.cpp)
+voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp)
 voxrig_test(test_render render/test_render.cpp)
 
 # The CLI contract, exercised through the real binary.
 add_test(NAME cli_contract
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
+
+# Real clients: Blender headless and the Khronos glTF validator (installed by setup.sh --test).
+add_test(NAME blender_roundtrip
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_blender.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(blender_roundtrip PROPERTIES TIMEOUT 600)

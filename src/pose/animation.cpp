@@ -68,12 +68,13 @@ Rig make_rig(const SkeletonTree& rest, const Animation& anim, double tolerance) 
   Rig r;
   r.tree = with_new_limbs(rest, anim.edits);
   ArmatureOptions ao{.tolerance = tolerance};
-  for (const auto& k : anim.keys)
-    for (int id : referenced_joint_nodes(k.pose)) {
-      if (id < 0 || id >= int(r.tree.nodes.size()))
-        throw InvalidData("animation: node " + std::to_string(id) + " is not a node of the tree");
-      ao.extra_joints.push_back(id);
-    }
+  for (const auto& k : anim.keys) {
+    for (const auto& rot : k.pose.rotations)
+      if (std::holds_alternative<int>(rot.joint.ref)) resolve_node(rot.joint, r.tree, nullptr);  // names the place
+    for (const auto& g : k.pose.ik)
+      if (std::holds_alternative<int>(g.end.ref)) resolve_node(g.end, r.tree, nullptr);
+    for (int id : referenced_joint_nodes(k.pose)) ao.extra_joints.push_back(id);
+  }
   r.armature = build_armature(r.tree, ao);
   return r;
 }

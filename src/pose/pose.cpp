@@ -30,9 +30,7 @@ Vec3 vec3(const json& v, const std::string& src, const std::string& where) {
 
 }  // namespace
 
-Quaterniond parse_rotation(const json& j, const std::string& src_where) {
-  const std::string src = src_where.substr(0, src_where.find(": "));
-  const std::string where = src_where.find(": ") == std::string::npos ? "" : src_where.substr(src_where.find(": ") + 2);
+Quaterniond parse_rotation(const json& j, const std::string& src, const std::string& where) {
   int forms = 0;
   Quaterniond q = Quaterniond::Identity();
   if (const json* axis = optional_field(j, "axis")) {
@@ -85,7 +83,7 @@ Pose parse_pose(const json& j, const std::string& src) {
       LimbRotation lr;
       lr.joint = parse_ref(field(e, "joint", src, w), src, w + ".joint");
       if (const json* c = optional_field(e, "child")) lr.child = parse_ref(*c, src, w + ".child");
-      lr.rotation = parse_rotation(e, src + ": " + w);
+      lr.rotation = parse_rotation(e, src, w);
       p.rotations.push_back(lr);
     }
   }
@@ -358,49 +356,29 @@ BonePose resolve_pose(const Pose& p, const SkeletonTree& t, const Armature& arm)
 std::vector<Vec3> pose_positions(const SkeletonTree& t, const Armature& arm, const BonePose& bp, const PoseOptions& opt) {
   const BoneTransforms T = forward_kinematics(t, arm, bp.local, bp.root_translation);
   std::vector<Vec3> out(t.nodes.size());
-  const auto ch = arm.child_joints();
   const double s = std::min({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]}) / 3.0;  // mm per chamfer unit
   for (std::size_t n = 0; n < t.nodes.size(); ++n) {
     const Vec3 p = rest_world(t, int(n));
     const int b = arm.node_bone[n];
     Eigen::Isometry3d M = T[std::size_t(b)];
     if (opt.blend) {
-      // Near the head of its bone a node turns only part of the way (w from 0.5 to 1); near the
-      // tail of a bone with one child bone it already turns part of the way with the child.
+      // Near the head of its bone a node turns only part of the way: by w(d) = smoothstep(d/L)
+      // of its bone's rotation, d its distance from the head, L the blend length. The chain then
+      // leaves the joint along the parent bone and curves onto the rotated bone, instead of a
+      // kink that piles balls up inside the bend and opens the outside.
       const Joint& jb = arm.joints[std::size_t(b)];
-      auto partial = [&](int bone, double w) {
-        const Joint& bj = arm.joints[std::size_t(bone)];
-        const Eigen::Isometry3d parent = bj.parent < 0 ? Eigen::Isometry3d::Identity() : T[std::size_t(bj.parent)];
-        const Vec3 h = rest_world(t, arm.joints[std::size_t(bj.parent)].node);
-        Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
-        r.translate(h);
-        r.rotate(Quaterniond::Identity().slerp(w, bp.local[std::size_t(bone)]));
-        r.translate(-h);
-        return parent * r;
-      };
       if (jb.parent >= 0) {
         const int head = arm.joints[std::size_t(jb.parent)].node;
         const double L = opt.blend_length * std::max(1.0, t.nodes[std::size_t(head)].dt) * s;
         const double d = (p - rest_world(t, head)).norm();
         if (d < L) {
-          const double u = d / L, w = 0.5 + 0.5 * u * u * (3 - 2 * u);
-          M = partial(b, w);
-        }
-      }
-      if (ch[std::size_t(b)].size() == 1) {
-        const int c = ch[std::size_t(b)].front();
-        const int tail = jb.node;
-        const double L = opt.blend_length * std::max(1.0, t.nodes[std::size_t(tail)].dt) * s;
-        const double d = (p - rest_world(t, tail)).norm();
-        if (d < L && int(n) != tail) {
-          const double u = d / L, w = 0.5 - 0.5 * u * u * (3 - 2 * u);
-          // Transform of the child bone turned by w, applied on top of this bone.
-          const Vec3 h = rest_world(t, tail);
+          const double u = d / L, w = u * u * (3 - 2 * u);
+          const Vec3 h = rest_world(t, head);
           Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
           r.translate(h);
-          r.rotate(Quaterniond::Identity().slerp(w, bp.local[std::size_t(c)]));
+          r.rotate(Quaterniond::Identity().slerp(w, bp.local[std::size_t(b)]));
           r.translate(-h);
-          M = M * r;
+          M = T[std::size_t(jb.parent)] * r;
         }
       }
     }
@@ -411,10 +389,11 @@ std::vector<Vec3> pose_positions(const SkeletonTree& t, const Armature& arm, con
 
 SkeletonTree apply_pose(const SkeletonTree& rest, const Pose& pose, const PoseOptions& opt) {
   SkeletonTree t = with_new_limbs(rest, pose.edits);
+  for (const auto& r : pose.rotations)
+    if (std::holds_alternative<int>(r.joint.ref)) resolve_node(r.joint, t, nullptr);  // names the place
+  for (const auto& g : pose.ik)
+    if (std::holds_alternative<int>(g.end.ref)) resolve_node(g.end, t, nullptr);
   ArmatureOptions ao{.tolerance = opt.tolerance, .extra_joints = referenced_joint_nodes(pose)};
-  for (int id : ao.extra_joints)
-    if (id < 0 || id >= int(t.nodes.size()))
-      throw InvalidData("pose: node " + std::to_string(id) + " is not a node of the tree");
   const Armature arm = build_armature(t, ao);
   const BonePose bp = resolve_pose(pose, t, arm);
   const auto dt = edited_radii(t, pose.edits);

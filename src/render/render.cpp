@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/filter.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
 
@@ -71,34 +72,6 @@ std::array<double, 3> Camera::project(const Vec3& w) const {
 namespace {
 
 constexpr int kB = 4;  // block edge, voxels
-
-Grid<float> gaussian(const Grid<float>& in, double sigma) {
-  const int r = int(std::ceil(2.5 * sigma));
-  std::vector<float> w(std::size_t(2 * r + 1));
-  float sum = 0;
-  for (int i = -r; i <= r; ++i) sum += w[std::size_t(i + r)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
-  for (auto& x : w) x /= sum;
-  Grid<float> a = in, b(in.geometry(), 0.0f);
-  const Index3 n = in.dims();
-  const std::ptrdiff_t stride[3] = {1, n[0], std::ptrdiff_t(n[0]) * n[1]};
-  for (int axis = 0; axis < 3; ++axis) {
-    tbb::parallel_for(0, n[2], [&](int k) {
-      for (int j = 0; j < n[1]; ++j)
-        for (int i = 0; i < n[0]; ++i) {
-          const int c[3] = {i, j, k};
-          float acc = 0;
-          for (int t = -r; t <= r; ++t) {
-            const int q = c[axis] + t;
-            if (q < 0 || q >= n[axis]) continue;
-            acc += w[std::size_t(t + r)] * a.data()[a.index(i, j, k) + std::ptrdiff_t(t) * stride[axis]];
-          }
-          b(i, j, k) = acc;
-        }
-    });
-    std::swap(a, b);
-  }
-  return a;
-}
 
 inline float trilinear(const Grid<float>& g, const Vec3& p) {
   const double fx = std::floor(p.x()), fy = std::floor(p.y()), fz = std::floor(p.z());
@@ -189,7 +162,7 @@ VolumeRenderer::VolumeRenderer(const AnyGrid& volume, RenderMode mode, double is
   if (mode == RenderMode::shaded) {
     Grid<float> bin(m.geom, 0.0f);
     for (std::size_t i = 0; i < bin.size(); ++i) bin.values()[i] = m.f.values()[i] >= m.iso ? 1.0f : 0.0f;
-    m.smooth = gaussian(bin, 1.2);
+    m.smooth = gaussian_blur(bin, 1.2);
   }
   // Block maxima over each block grown by one voxel on every side.
   const Index3 n = m.geom.dims;

@@ -161,6 +161,8 @@ json parse_file(const std::string& path) {
     return json::parse(ss.str());
   } catch (const json::parse_error& e) {
     throw InvalidData(path + ": malformed JSON at byte " + std::to_string(e.byte));
+  } catch (const json::exception& e) {  // e.g. a number too large for a double
+    throw InvalidData(path + ": malformed JSON: " + std::string(e.what()).substr(std::string(e.what()).find(']') + 2));
   }
 }
 }  // namespace json_util

@@ -133,9 +133,78 @@ VOXRIG_FFMPEG=/nonexistent/ffmpeg "$VOXRIG" render insect.nrrd --turntable 4 -o 
 expect_status 2 out.png -- "$VOXRIG" figure thinness insect.nrrd -o out.png --values 5.0
 expect_status 2 out.png -- "$VOXRIG" figure alpha insect.nrrd -o out.png --values 1.2
 
+# articulation (issue #3): joints, pose, animate, export, import
+"$VOXRIG" joints tree.json --json >joints.json && ok || bad "joints --json"
+json_check joints.json 'len(j["joints"])>=9 and all(all(k in x for k in ("name","node","position","world","radius","degree","parent")) for x in j["joints"]) and j["joints"][0]["name"]=="root" and j["joints"][0]["parent"] is None'
+"$VOXRIG" joints tree.json >/dev/null && ok || bad "joints text"
+leg=$($PY -c "import json; j=json.load(open('joints.json'))['joints']; print([x['name'] for x in j if x['kind']=='bend'][0])")
+cat >pose.json <<JSON
+{"format": "voxrig-pose", "rotations": [{"joint": "$leg", "axis": [1, 0, 0], "angle": 40}],
+ "edits": [{"type": "bulge", "node": 0, "factor": 1.3, "falloff": 10}]}
+JSON
+expect_status 0 "" -- "$VOXRIG" pose tree.json --pose pose.json -o posed.json -q
+json_check posed.json 'any(n["position"]!=n["voxel"] for n in j["nodes"]) and j["nodes"][0]["dt"]>0'
+expect_status 0 "" -- "$VOXRIG" reconstruct posed.json -o posed.nrrd -q
+"$VOXRIG" compare rebuilt.nrrd posed.nrrd --json >pc.json && json_check pc.json 'j["missing"]>0 and j["extra"]>0'
+# BVH and glTF carry rotations and root motion (radius edits stay in voxrig's own files).
+printf '{"rotations": [{"joint": "%s", "euler": [10, 20, -30], "order": "ZXY"}], "root_translation": [1, -2, 0.5]}' "$leg" >pose_rot.json
+cat >anim.json <<JSON
+{"format": "voxrig-animation", "version": 1, "fps": 8, "interpolation": "smooth",
+ "keyframes": [{"time": 0, "pose": {}},
+               {"time": 0.5, "pose": "pose_rot.json"},
+               {"time": 1.0, "pose": {"rotations": [{"joint": "$leg", "quaternion": [0.9659258, 0.258819, 0, 0]}]}}]}
+JSON
+expect_status 0 "" -- "$VOXRIG" animate tree.json --anim anim.json -o frames -q
+[[ $(ls frames | grep -c '^frame_[0-9]\{4\}\.vdb$') == 9 ]] && ok || bad "animate wrote $(ls frames | wc -l) frames, want 9"
+"$VOXRIG" info frames/frame_0005.vdb --json >f5.json && json_check f5.json 'j["grid"]["dims"]==[128,128,128] and j["max"]==1.0'
+expect_status 0 "" -- "$VOXRIG" animate insect.nrrd --anim anim.json -o framesn --format nii --render anim.mp4 --size 160x160 -q
+[[ -s framesn/frame_0009.nii.gz && -s anim.mp4 ]] && ok || bad "animate --format nii --render"
+expect_status 0 "" -- "$VOXRIG" export tree.json --anim anim.json -o rig.bvh -q
+expect_status 0 "" -- "$VOXRIG" export tree.json --anim anim.json -o rig.glb -q
+expect_status 0 "" -- "$VOXRIG" export tree.json -o rest.bvh -q
+grep -q "^Frames: 9" rig.bvh && ok || bad "rig.bvh frames"
+expect_status 0 "" -- "$VOXRIG" animate tree.json --anim rig.bvh -o fb --format nrrd -q
+expect_status 0 "" -- "$VOXRIG" animate tree.json --anim rig.glb -o fg --format nrrd -q
+expect_status 0 "" -- "$VOXRIG" animate tree.json --anim anim.json -o fa --format nrrd -q
+for f in 0001 0005 0009; do
+  "$VOXRIG" compare fa/frame_$f.nrrd fb/frame_$f.nrrd --json >rb.json && json_check rb.json 'j["missing"]+j["extra"]<=10'
+  "$VOXRIG" compare fa/frame_$f.nrrd fg/frame_$f.nrrd --json >rg.json && json_check rg.json 'j["missing"]+j["extra"]<=20'
+done
+# bad animation input: a clear message naming the file and the place, no frames
+printf '{"rotations": [{"joint": "knee_77", "axis": [1,0,0], "angle": 5}]}' >p_bad1.json
+expect_status 3 pb.json -- "$VOXRIG" pose tree.json --pose p_bad1.json -o pb.json
+"$VOXRIG" pose tree.json --pose p_bad1.json -o pb.json 2>&1 | grep -q "p_bad1.json: rotations\[0\].joint: unknown joint 'knee_77'" && ok || bad "unknown joint message"
+printf '{"rotations": [{"joint": 0, "child": 300, "axis": [1,0,0], "angle": 5}]}' >p_bad2.json
+expect_status 3 pb.json -- "$VOXRIG" pose tree.json --pose p_bad2.json -o pb.json
+printf '{"rotations": [{"joint": "%s", "axis": [0,0,0], "angle": 5}]}' "$leg" >p_bad3.json
+expect_status 3 pb.json -- "$VOXRIG" pose tree.json --pose p_bad3.json -o pb.json
+printf '{"rotations": [{"joint": "%s", "axis": [1,0,0], "angle": NaN}]}' "$leg" >p_bad4.json
+expect_status 3 pb.json -- "$VOXRIG" pose tree.json --pose p_bad4.json -o pb.json
+printf '{"rotations": [{"joint": "%s", "axis": [1,0,0], "angle": 1e999}]}' "$leg" >p_bad5.json
+expect_status 3 pb.json -- "$VOXRIG" pose tree.json --pose p_bad5.json -o pb.json
+printf '{"format": "voxrig-animation", "keyframes": [{"time": 1, "pose": {}}, {"time": 0.5, "pose": {}}]}' >a_bad1.json
+expect_status 3 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim a_bad1.json -o nof
+"$VOXRIG" animate tree.json --anim a_bad1.json -o nof 2>&1 | grep -q "out of order" && ok || bad "out-of-order message"
+[[ ! -e nof ]] && ok || bad "a failed animate left its folder"
+printf '{"format": "voxrig-animation", "keyframes": [{"time": 0, "pose": {}}, {"time": 1, "pose": {"rotations": [{"joint": "nope", "axis": [1,0,0], "angle": 5}]}}]}' >a_bad2.json
+mkdir -p keep && expect_status 3 keep/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim a_bad2.json -o keep
+"$VOXRIG" skeleton ellipsoid.nrrd -o ell.json -q && "$VOXRIG" export ell.json -o ell.bvh -q && "$VOXRIG" export ell.json -o ell.glb -q
+expect_status 3 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim ell.bvh -o nof
+"$VOXRIG" animate tree.json --anim ell.bvh -o nof 2>&1 | grep -q "different armature" && ok || bad "different armature (bvh)"
+expect_status 3 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim ell.glb -o nof
+head -c 700 rig.bvh >trunc.bvh
+expect_status 3 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim trunc.bvh -o nof
+printf 'glTF not really' >bad.glb
+expect_status 3 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim bad.glb -o nof
+printf '{"format": "voxrig-animation", ' >a_bad3.json
+expect_status 3 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim a_bad3.json -o nof
+expect_status 2 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim anim.json -o nof --format tiff
+expect_status 2 x.fbx -- "$VOXRIG" export tree.json -o x.fbx
+
 # demo
 expect_status 0 "" -- "$VOXRIG" demo -o demo -q
-for f in insect.nrrd insect_tree.json insect_rest.nrrd insect_posed.json insect_posed.nrrd insect_posed.vdb summary.txt; do
+for f in insect.nrrd insect_tree.json insect_rest.nrrd insect_posed.json insect_posed.nrrd insect_posed.vdb summary.txt \
+         rig.bvh rig.glb fold/frame_0001.vdb fold/frame_0024.vdb leg_fold.mp4 report.html insect.png fig_thinness.png fig_alpha.png; do
   [[ -s demo/$f ]] && ok || bad "demo did not write $f"
 done
 "$VOXRIG" demo -o demo2 --json -q >demo.json && json_check demo.json '"timings" in j and j["rest_quality"]["extra"]==0 and j["posed_voxels"]>0'

@@ -15,6 +15,9 @@
 // one animation with a rotation channel per joint (+ root translation), LINEAR (STEP for step
 // interpolation), one key per frame.
 //
+// What travels: bone rotations and root translation. Radius edits (bulge, pinch, ripple) and
+// new limbs are voxrig's own and stay in its animation files.
+//
 // Import reads files written here or by tools that keep the joint names (Blender re-exports do):
 // the names name the tree nodes, so the armature is rebuilt exactly and checked against the tree
 // (a different armature is an error). BVH: channels in any order, position channels on non-root

@@ -75,8 +75,9 @@ struct Pose {
 Pose parse_pose(const nlohmann::json& j, const std::string& where);
 Pose read_pose(const std::filesystem::path& path);
 
-/// A rotation from its JSON form (axis+angle, quaternion or euler+order).
-Eigen::Quaterniond parse_rotation(const nlohmann::json& j, const std::string& where);
+/// A rotation from its JSON form (axis+angle, quaternion or euler+order); errors name
+/// "source: where.field".
+Eigen::Quaterniond parse_rotation(const nlohmann::json& j, const std::string& source, const std::string& where);
 
 struct PoseOptions {
   double tolerance = 2.0;  // armature bend tolerance, mm

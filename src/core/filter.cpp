@@ -1,0 +1,60 @@
+#include "voxrig/core/filter.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <cmath>
+
+namespace voxrig {
+
+Grid<float> gaussian_blur(const Grid<float>& in, double sigma) {
+  const int r = int(std::ceil(2.5 * sigma));
+  std::vector<float> w(std::size_t(2 * r + 1));
+  float sum = 0;
+  for (int i = -r; i <= r; ++i) sum += w[std::size_t(i + r)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (auto& x : w) x /= sum;
+  Grid<float> a = in, b(in.geometry(), 0.0f);
+  const Index3 n = in.dims();
+  const std::ptrdiff_t stride[3] = {1, n[0], std::ptrdiff_t(n[0]) * n[1]};
+  for (int axis = 0; axis < 3; ++axis) {
+    tbb::parallel_for(0, n[2], [&](int k) {
+      for (int j = 0; j < n[1]; ++j)
+        for (int i = 0; i < n[0]; ++i) {
+          const int c[3] = {i, j, k};
+          float acc = 0;
+          const std::size_t base = a.index(i, j, k);
+          for (int t = -r; t <= r; ++t) {
+            const int q = c[axis] + t;
+            if (q < 0 || q >= n[axis]) continue;
+            acc += w[std::size_t(t + r)] * a.data()[std::ptrdiff_t(base) + std::ptrdiff_t(t) * stride[axis]];
+          }
+          b(i, j, k) = acc;
+        }
+    });
+    std::swap(a, b);
+  }
+  return a;
+}
+
+std::size_t boundary_faces(const Mask& m) {
+  std::size_t f = 0;
+  for (int k = 0; k < m.nz(); ++k)
+    for (int j = 0; j < m.ny(); ++j)
+      for (int i = 0; i < m.nx(); ++i) {
+        if (!m(i, j, k)) continue;
+        f += !m.at_or(i - 1, j, k) + !m.at_or(i + 1, j, k) + !m.at_or(i, j - 1, k) + !m.at_or(i, j + 1, k) +
+             !m.at_or(i, j, k - 1) + !m.at_or(i, j, k + 1);
+      }
+  return f;
+}
+
+double roughness(const Mask& m, double sigma) {
+  Grid<float> f(m.geometry(), 0.0f);
+  for (std::size_t i = 0; i < m.size(); ++i) f.values()[i] = m.values()[i] ? 1.0f : 0.0f;
+  const Grid<float> s = gaussian_blur(f, sigma);
+  std::size_t flips = 0;
+  for (std::size_t i = 0; i < m.size(); ++i) flips += (s.values()[i] >= 0.5f) != (m.values()[i] != 0);
+  const std::size_t faces = boundary_faces(m);
+  return faces ? double(flips) / double(faces) : 0.0;
+}
+
+}  // namespace voxrig
