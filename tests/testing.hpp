@@ -5,6 +5,7 @@
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
 
 namespace voxrig::fixtures {
 
@@ -65,6 +66,24 @@ inline Mask ball_mask(int n, double r) {
       for (int i = 0; i < n; ++i)
         m(i, j, k) = (i - c) * (i - c) + (j - c) * (j - c) + (k - c) * (k - c) <= r * r;
   return m;
+}
+
+/// A straight tree of n nodes along +x from (4, 8, 8), radius 6, on a 64x32x32 grid with the
+/// given spacing.
+inline SkeletonTree chain(int n, std::array<double, 3> spacing = {1, 1, 1}) {
+  SkeletonTree t;
+  t.grid.dims = {64, 32, 32};
+  t.grid.spacing = spacing;
+  for (int i = 0; i < n; ++i) {
+    TreeNode nd;
+    nd.voxel = {4 + i, 8, 8};
+    nd.position = Vec3(4 + i, 8, 8);
+    nd.dt = 6;
+    nd.parent = i - 1;
+    t.nodes.push_back(nd);
+  }
+  t.roots = {0};
+  return t;
 }
 
 }  // namespace voxrig::fixtures

@@ -8,29 +8,19 @@
 
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
+#include "common.hpp"
 #include "voxrig/interchange/interchange.hpp"
 
 namespace voxrig {
 
+using interchange::axes;
+using interchange::joint_head;
 using Eigen::Matrix3d;
 using Eigen::Quaterniond;
 
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-// World (z up) -> BVH (y up).
-Matrix3d axes() {
-  Matrix3d c;
-  c << 1, 0, 0, 0, 0, 1, 0, -1, 0;
-  return c;
-}
-
-// Position of each BVH joint (a bone's head) in world mm.
-Vec3 joint_head(const Rig& r, int j) {
-  const Joint& jt = r.armature.joints[std::size_t(j)];
-  return rest_world(r.tree, jt.parent < 0 ? jt.node : r.armature.joints[std::size_t(jt.parent)].node);
-}
 
 void check_exportable(const Rig& r) {
   for (std::size_t j = 1; j < r.armature.joints.size(); ++j)
@@ -226,24 +216,14 @@ ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& res
 
   // Rebuild the armature the names describe and check it against the tree.
   std::vector<std::string> names;
-  std::vector<int> parents, nodes;
-  for (const auto& j : js) {
-    names.push_back(j.name);
-    parents.push_back(j.parent);
-    const int id = node_of_joint_name(j.name, src);
-    if (id >= int(rest.nodes.size()))
-      throw InvalidData(src + ": made for a different armature: joint '" + j.name + "' names a node this tree lacks");
-    if (id >= 0) nodes.push_back(id);
-  }
+  std::vector<int> parents;
+  for (const auto& j : js) names.push_back(j.name), parents.push_back(j.parent);
   ImportedClip out;
-  out.rig.tree = rest;
-  out.rig.armature = build_armature(rest, {.joint_nodes = nodes, .exact = true});
+  out.rig = rig_for_joint_names(rest, names, parents, src);
   const Armature& arm = out.rig.armature;
-  check_same_armature(arm, names, parents, src);
   const Matrix3d C = axes();
   std::vector<int> to_arm(js.size());
   for (std::size_t i = 0; i < js.size(); ++i) to_arm[i] = arm.find(js[i].name);
-  if (to_arm[0] != 0) throw InvalidData(src + ": made for a different armature: its root is '" + js[0].name + "'");
   // Offsets must match the tree's geometry.
   for (std::size_t i = 0; i < js.size(); ++i) {
     const int j = to_arm[i];

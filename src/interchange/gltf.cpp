@@ -7,6 +7,7 @@
 
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
+#include "common.hpp"
 #include "voxrig/interchange/interchange.hpp"
 
 namespace voxrig {
@@ -19,17 +20,10 @@ namespace {
 
 constexpr double kScale = 0.001;  // mm -> m
 
-Matrix3d axes() {
-  Matrix3d c;
-  c << 1, 0, 0, 0, 0, 1, 0, -1, 0;
-  return c;
-}
-Vec3 to_gltf(const Vec3& w) { return kScale * (axes() * w); }
+using interchange::axes;
+using interchange::joint_head;
 
-Vec3 joint_head(const Rig& r, int j) {
-  const Joint& jt = r.armature.joints[std::size_t(j)];
-  return rest_world(r.tree, jt.parent < 0 ? jt.node : r.armature.joints[std::size_t(jt.parent)].node);
-}
+Vec3 to_gltf(const Vec3& w) { return kScale * (axes() * w); }
 
 struct Writer {
   tinygltf::Model m;
@@ -266,7 +260,7 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
       node_parent[std::size_t(c)] = int(i);
     }
   std::vector<std::string> names;
-  std::vector<int> parents, ids;
+  std::vector<int> parents;
   std::map<int, int> joint_of_gnode;
   for (std::size_t j = 0; j < J; ++j) joint_of_gnode[skin.joints[j]] = int(j);
   for (std::size_t j = 0; j < J; ++j) {
@@ -276,16 +270,10 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
     int p = node_parent[std::size_t(gn)];
     while (p >= 0 && !joint_of_gnode.count(p)) p = node_parent[std::size_t(p)];
     parents.push_back(p < 0 ? -1 : joint_of_gnode[p]);
-    const int id = node_of_joint_name(names.back(), src);
-    if (id >= int(rest.nodes.size()))
-      throw InvalidData(src + ": made for a different armature: joint '" + names.back() + "' names a node this tree lacks");
-    if (id >= 0) ids.push_back(id);
   }
   ImportedClip out;
-  out.rig.tree = rest;
-  out.rig.armature = build_armature(rest, {.joint_nodes = ids, .exact = true});
+  out.rig = rig_for_joint_names(rest, names, parents, src);
   const Armature& arm = out.rig.armature;
-  check_same_armature(arm, names, parents, src);
   // Inverse bind matrices.
   std::vector<Matrix4d> ibm(J, Matrix4d::Identity());
   if (skin.inverseBindMatrices >= 0) {

@@ -138,6 +138,8 @@ SkeletonTree frame_tree(const Rig& rig, const Clip& clip, int frame, const PoseO
   return t;
 }
 
+namespace {
+
 int node_of_joint_name(const std::string& name, const std::string& src) {
   if (name == "root") return -1;
   const auto us = name.rfind('_');
@@ -156,6 +158,8 @@ int node_of_joint_name(const std::string& name, const std::string& src) {
 
 void check_same_armature(const Armature& arm, const std::vector<std::string>& names, const std::vector<int>& parents,
                          const std::string& src) {
+  if (names.empty() || parents.front() >= 0 || arm.joints.empty() || names.front() != arm.joints.front().name)
+    throw InvalidData(src + ": made for a different armature: its root is '" + (names.empty() ? "" : names.front()) + "'");
   for (std::size_t i = 0; i < names.size(); ++i) {
     const int j = arm.find(names[i]);
     if (j < 0) throw InvalidData(src + ": made for a different armature: this tree has no joint '" + names[i] + "'");
@@ -168,6 +172,24 @@ void check_same_armature(const Armature& arm, const std::vector<std::string>& na
   for (const Joint& jt : arm.joints)
     if (std::find(names.begin(), names.end(), jt.name) == names.end())
       throw InvalidData(src + ": made for a different armature: it lacks joint '" + jt.name + "'");
+}
+
+}  // namespace
+
+Rig rig_for_joint_names(const SkeletonTree& rest, const std::vector<std::string>& names, const std::vector<int>& parents,
+                        const std::string& src) {
+  std::vector<int> ids;
+  for (const std::string& n : names) {
+    const int id = node_of_joint_name(n, src);
+    if (id >= int(rest.nodes.size()))
+      throw InvalidData(src + ": made for a different armature: joint '" + n + "' names a node this tree lacks");
+    if (id >= 0) ids.push_back(id);
+  }
+  Rig r;
+  r.tree = rest;
+  r.armature = build_armature(rest, {.joint_nodes = ids, .exact = true});
+  check_same_armature(r.armature, names, parents, src);
+  return r;
 }
 
 }  // namespace voxrig

@@ -2,6 +2,7 @@
 
 #include <numbers>
 
+#include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/generate/shapes.hpp"
 #include "voxrig/pose/limb.hpp"
@@ -10,21 +11,7 @@
 using namespace voxrig;
 
 namespace {
-SkeletonTree chain(int n) {
-  SkeletonTree t;
-  t.grid.dims = {32, 32, 32};
-  t.grid.spacing = {1, 1, 2};
-  for (int i = 0; i < n; ++i) {
-    TreeNode nd;
-    nd.voxel = {4 + i, 8, 8};
-    nd.position = Vec3(4 + i, 8, 8);
-    nd.dt = 6;
-    nd.parent = i - 1;
-    t.nodes.push_back(nd);
-  }
-  t.roots = {0};
-  return t;
-}
+SkeletonTree chain(int n) { return fixtures::chain(n, {1, 1, 2}); }
 }  // namespace
 
 TEST(Limb, NodesBeyondTheJoint) {

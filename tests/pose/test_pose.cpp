@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 
+#include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/generate/shapes.hpp"
@@ -32,21 +33,7 @@ const SkeletonTree& insect_tree() {
   static const SkeletonTree t = build_skeleton_tree(extract_skeleton(insect().mask, {.thinness = 2.0}));
   return t;
 }
-// A straight chain of n nodes along +x from (4,8,8).
-SkeletonTree chain(int n) {
-  SkeletonTree t;
-  t.grid.dims = {64, 32, 32};
-  for (int i = 0; i < n; ++i) {
-    TreeNode nd;
-    nd.voxel = {4 + i, 8, 8};
-    nd.position = Vec3(4 + i, 8, 8);
-    nd.dt = 6;
-    nd.parent = i - 1;
-    t.nodes.push_back(nd);
-  }
-  t.roots = {0};
-  return t;
-}
+using fixtures::chain;
 double angle_deg(const Quaterniond& a, const Quaterniond& b) { return a.angularDistance(b) * 180 / std::numbers::pi; }
 }  // namespace
 

@@ -58,13 +58,11 @@ Clip bake(const Animation& anim, const Rig& rig);
 /// The tree at frame f (positions and radii moved).
 SkeletonTree frame_tree(const Rig& rig, const Clip& clip, int frame, const PoseOptions& opt = {});
 
-/// Checks that the rig's joints are exactly `names` with those parents; else InvalidData
-/// "<source>: made for a different armature: ...".
-void check_same_armature(const Armature& arm, const std::vector<std::string>& names,
-                         const std::vector<int>& parents, const std::string& source);
-
-/// Node ids encoded in exported joint names ("bend_12" -> 12); throws for names that are not
-/// voxrig joint names.
-int node_of_joint_name(const std::string& name, const std::string& source);
+/// The rig an exported file describes: joint names encode their tree nodes ("bend_12"), so the
+/// armature is rebuilt exactly from them and checked against `rest` (names and parents, given
+/// as indices into `names`, -1 for the root). Throws InvalidData "<source>: made for a
+/// different armature: ..." when they do not fit this tree.
+Rig rig_for_joint_names(const SkeletonTree& rest, const std::vector<std::string>& names,
+                        const std::vector<int>& parents, const std::string& source);
 
 }  // namespace voxrig
