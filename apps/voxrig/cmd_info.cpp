@@ -19,7 +19,7 @@ void register_info(CLI::App& app) {
   add_switches(c, o->sw);
   c->callback([o] {
     const std::string& p = o->in.path;
-    if (p.size() > 5 && p.substr(p.size() - 5) == ".json") {
+    if (is_tree_path(p)) {
       const SkeletonTree t = read_tree(p);
       std::size_t leaves = 0, branches = 0;
       const auto adj = t.adjacency();

@@ -36,7 +36,8 @@ itk::ImageIOBase::Pointer make_io(VolumeFormat f) {
   throw InvalidArgument("not an ITK format");
 }
 
-// ITK's descriptions span lines; keep the first meaningful one.
+// ITK's descriptions span lines and start "itk::ERROR: NrrdImageIO(0x55..): Method: ": keep
+// the first meaningful line without the class and address.
 std::string one_line(const std::string& s) {
   std::string out;
   for (char c : s) {
@@ -46,7 +47,12 @@ std::string one_line(const std::string& s) {
     }
     out += c;
   }
-  return out;
+  if (out.rfind("itk::ERROR: ", 0) == 0) {
+    const auto close = out.find("): ");
+    if (close != std::string::npos) out = out.substr(close + 3);
+  }
+  while (!out.empty() && (out.back() == ':' || out.back() == ' ')) out.pop_back();
+  return out.empty() ? std::string("ITK could not read it") : out;
 }
 
 VoxelType from_itk(itk::IOComponentEnum c, std::size_t bytes, const std::string& path) {
@@ -149,6 +155,47 @@ void check_meta(const fs::path& path, std::uintmax_t need) {
   if (have < want) truncated(p, have, want);
 }
 
+// Raw-encoded NRRD: the bytes after the header (or in the detached data file) must hold the
+// samples the header promises; checked before anything is allocated.
+void check_nrrd(const fs::path& path, std::uintmax_t need) {
+  std::ifstream f(path, std::ios::binary);
+  std::string line, encoding = "raw", data_file;
+  long long byte_skip = 0;
+  std::uintmax_t header_end = 0;
+  bool first = true;
+  while (std::getline(f, line)) {
+    header_end = std::uintmax_t(f.tellg());
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (first) {
+      first = false;
+      if (line.rfind("NRRD", 0) != 0) return;  // ITK will say what is wrong
+      continue;
+    }
+    if (line.empty()) break;  // end of the header
+    if (line[0] == '#') continue;
+    const auto colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    std::string key = line.substr(0, colon), val = line.substr(colon + 1);
+    while (!val.empty() && (val[0] == ' ' || val[0] == '=')) val.erase(0, 1);
+    if (key == "encoding") encoding = val;
+    if (key == "data file" || key == "datafile") data_file = val;
+    if (key == "byte skip" || key == "byteskip") byte_skip = std::atoll(val.c_str());
+  }
+  if (encoding != "raw" || byte_skip < 0) return;  // compressed or text: teem checks those
+  if (data_file.find(' ') != std::string::npos || data_file == "LIST") return;  // slice lists
+  std::uintmax_t have;
+  if (data_file.empty()) {
+    have = file_size_or_zero(path) - std::min(file_size_or_zero(path), header_end);
+  } else {
+    const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : path.parent_path() / data_file;
+    std::error_code ec;
+    if (!fs::exists(df, ec)) throw InvalidData("'" + path.string() + "': its data file '" + data_file + "' is missing");
+    have = file_size_or_zero(df);
+  }
+  have -= std::min<std::uintmax_t>(have, std::uintmax_t(byte_skip));
+  if (have < need) truncated(path.string(), have, need);
+}
+
 void check_nifti(const fs::path& path, bool gz, std::uintmax_t need) {
   const std::string p = path.string();
   gzFile g = gzopen(p.c_str(), "rb");
@@ -238,6 +285,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   }
   const std::uintmax_t need = std::uintmax_t(g.voxel_count()) * voxel_size(t);
   if (f == VolumeFormat::mha || f == VolumeFormat::mhd) check_meta(path, need);
+  if (f == VolumeFormat::nrrd || f == VolumeFormat::nhdr) check_nrrd(path, need);
   if (f == VolumeFormat::nifti || f == VolumeFormat::nifti_gz) check_nifti(path, f == VolumeFormat::nifti_gz, need);
   AnyGrid out = make_grid(t, g);
   itk::ImageIORegion region(nd);

@@ -62,7 +62,7 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
       if (!ok && created) fs::remove(dir, e);
     }
   } cleanup{staging, dir, created};
-  std::vector<Mask> keep;  // for the video
+  std::vector<Image> pictures;  // for the video: rendered as we go, so volumes are not kept
   for (int f = 0; f < clip.frames(); ++f) {
     progress.check();
     const SkeletonTree t = res.timings.time("pose", [&] { return frame_tree(rig, clip, f, po); });
@@ -70,13 +70,12 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
     char name[32];
     std::snprintf(name, sizeof name, "frame_%04d", f + 1);
     res.timings.time("write", [&] { write_volume(staging / (std::string(name) + ext), AnyGrid(m)); });
-    if (!opt.video.empty()) keep.push_back(std::move(m));
+    if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(m), opt.render)); });
     progress.update("animate", double(f + 1) / clip.frames());
   }
   if (!opt.video.empty()) {
     res.timings.time("video", [&] {
-      RenderOptions r = opt.render;
-      encode_video(opt.video, clip.frames(), clip.fps, [&](int i) { return render(AnyGrid(keep[std::size_t(i)]), r); }, progress);
+      encode_video(opt.video, clip.frames(), clip.fps, [&](int i) { return pictures[std::size_t(i)]; }, progress);
     });
   }
   // Replace older frames of this extension, then move the new ones in.

@@ -157,6 +157,23 @@ TEST_F(VolumeIo, HeaderSizesThatDoNotMatchTheData) {
   EXPECT_THROW(read_volume(dir / "h.mhd"), InvalidData);
 }
 
+TEST_F(VolumeIo, HugeHeadersOverSmallDataAreRejected) {
+  // Four gigabytes promised, six bytes given: a one-line error, no allocation of the promise.
+  std::ofstream(dir / "huge.nrrd") << "NRRD0004\ntype: float\ndimension: 3\nsizes: 1000 1000 1000\nencoding: raw\n\nabcdef";
+  std::ofstream(dir / "huge.nhdr") << "NRRD0004\ntype: float\ndimension: 3\nsizes: 1000 1000 1000\nencoding: raw\ndata file: huge.raw\n\n";
+  std::ofstream(dir / "huge.raw") << "abcdef";
+  for (const char* name : {"huge.nrrd", "huge.nhdr"}) {
+    try {
+      read_volume(dir / name);
+      FAIL() << name;
+    } catch (const InvalidData& e) {
+      const std::string w = e.what();
+      EXPECT_EQ(w.find('\n'), std::string::npos) << w;
+      EXPECT_EQ(w.find("0x"), std::string::npos) << w;  // no ITK object addresses
+    }
+  }
+}
+
 TEST_F(VolumeIo, GarbageIsRejected) {
   for (const char* name : {"g.nrrd", "g.mha", "g.nii", "g.nii.gz", "g.vdb", "g.nhdr", "g.mhd"}) {
     SCOPED_TRACE(name);
