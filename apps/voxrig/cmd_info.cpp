@@ -19,8 +19,9 @@ void register_info(CLI::App& app) {
   add_switches(c, o->sw);
   c->callback([o] {
     const std::string& p = o->in.path;
+    Timings tm;
     if (is_tree_path(p)) {
-      const SkeletonTree t = read_tree(p);
+      const SkeletonTree t = tm.time("read", [&] { return read_tree(p); });
       std::size_t leaves = 0, branches = 0;
       const auto adj = t.adjacency();
       for (const auto& a : adj) leaves += a.size() == 1, branches += a.size() > 2;
@@ -34,7 +35,8 @@ void register_info(CLI::App& app) {
                           {"branch_nodes", branches},
                           {"thinness", t.thinness},
                           {"alpha", t.alpha},
-                          {"lossless", t.lossless}};
+                          {"lossless", t.lossless},
+                          {"timings", tm.to_json()}};
       if (o->sw.json) {
         print_json(j);
       } else {
@@ -46,7 +48,6 @@ void register_info(CLI::App& app) {
       }
       return;
     }
-    Timings tm;
     const AnyGrid v = tm.time("read", [&] { return load_volume(o->in); });
     const Geometry& g = geometry_of(v);
     const auto range = value_range(v);

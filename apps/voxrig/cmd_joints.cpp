@@ -19,8 +19,9 @@ void register_joints(CLI::App& app) {
   c->add_option("--tolerance", o->arm.tolerance, "bend tolerance in mm (Douglas-Peucker)")->capture_default_str();
   add_switches(c, o->sw);
   c->callback([o] {
-    const SkeletonTree t = read_tree(o->tree);
-    const Armature a = build_armature(t, o->arm);
+    Timings tm;
+    const SkeletonTree t = tm.time("read", [&] { return read_tree(o->tree); });
+    const Armature a = tm.time("armature", [&] { return build_armature(t, o->arm); });
     nlohmann::json js = nlohmann::json::array();
     for (const Joint& j : a.joints) {
       const TreeNode& n = t.nodes[std::size_t(j.node)];
@@ -35,7 +36,8 @@ void register_joints(CLI::App& app) {
                     {"parent", j.parent < 0 ? nlohmann::json(nullptr) : nlohmann::json(a.joints[std::size_t(j.parent)].name)}});
     }
     if (o->sw.json) {
-      print_json({{"command", "joints"}, {"tree", o->tree}, {"tolerance", o->arm.tolerance}, {"joints", js}});
+      print_json({{"command", "joints"}, {"tree", o->tree}, {"tolerance", o->arm.tolerance}, {"joints", js},
+                  {"timings", tm.to_json()}});
       return;
     }
     std::printf("%-14s %-7s %6s %22s %8s %4s  %s\n", "joint", "kind", "node", "position (ijk)", "radius", "deg", "parent");
