@@ -303,6 +303,11 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
     if (n.rotation.size() == 4) base[i].r = Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]).normalized();
     if (n.scale.size() == 3) base[i].s = Vec3(n.scale[0], n.scale[1], n.scale[2]);
   }
+  for (std::size_t i = 0; i < base.size(); ++i)
+    if (!base[i].t.allFinite() || !base[i].r.coeffs().allFinite() || !base[i].s.allFinite())
+      throw InvalidData(src + ": nodes[" + std::to_string(i) + "] has a transform that is not finite");
+  for (std::size_t j = 0; j < J; ++j)
+    if (!ibm[j].allFinite()) throw InvalidData(src + ": skins[0].inverseBindMatrices[" + std::to_string(j) + "] is not finite");
   // Animation channels.
   struct Channel {
     int node;
@@ -336,6 +341,12 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
         if (!(ch.in[k] > ch.in[k - 1])) throw InvalidData(src + ": animation key times are not increasing");
         min_dt = std::min(min_dt, double(ch.in[k] - ch.in[k - 1]));
       }
+      for (std::size_t k = 0; k < n_out * std::size_t(ch.comps); ++k)
+        if (!std::isfinite(ch.outv[k]))
+          throw InvalidData(src + ": animations[0].channels[" + std::to_string(chans.size()) + "] (node '" +
+                            m.nodes[std::size_t(ch.node)].name + "', " + ch.path + "): a value is not finite");
+      for (std::size_t k = 0; k < ch.n_in; ++k)
+        if (!std::isfinite(ch.in[k])) throw InvalidData(src + ": animation key times are not finite");
       t_end = std::max(t_end, double(ch.in[ch.n_in - 1]));
       t_start = std::min(t_start, double(ch.in[0]));
       chans.push_back(ch);

@@ -11,6 +11,7 @@
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/filter.hpp"
 #include "voxrig/core/segment.hpp"
+#include "voxrig/pose/armature.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
 
 namespace voxrig {
@@ -437,7 +438,10 @@ Image VolumeRenderer::render(const RenderOptions& opt, Progress& progress) const
           }
         }
     };
-    const auto adj = t.adjacency();
+    // Joints: the armature's (branches, ends and bends after spur pruning), as an animator sees them.
+    std::vector<char> is_joint(t.nodes.size(), 0);
+    if (opt.overlay_joints && !t.nodes.empty())
+      for (const Joint& j : build_armature(t).joints) is_joint[std::size_t(j.node)] = 1;
     double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
     for (const auto& nd : t.nodes) dmin = std::min(dmin, nd.dt), dmax = std::max(dmax, nd.dt);
     auto world = [&](const Vec3& idx) { return m.origin + m.M * idx; };
@@ -460,7 +464,7 @@ Image VolumeRenderer::render(const RenderOptions& opt, Progress& progress) const
       for (std::size_t i = 0; i < t.nodes.size(); ++i) {
         const auto q = cam.project(world(t.nodes[i].position));
         if (!(q[2] > 0)) continue;
-        const bool joint = opt.overlay_joints && adj[i].size() != 2;
+        const bool joint = is_joint[i];
         const Rgb c = colour_ramp(dmax > dmin ? (t.nodes[i].dt - dmin) / (dmax - dmin) : 0.5);
         disc(q[0], q[1], q[2], (joint ? 2.6 : 1.6) * unit, c, true, {1, 1, 1}, joint ? 0.8 * unit : 0);
       }

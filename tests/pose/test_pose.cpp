@@ -318,3 +318,22 @@ TEST(Blend, ElbowKeepsMoreVolumeThanRigidBalls) {
   EXPECT_GT(blended, rigid);
   EXPECT_GT(double(s.blended.faces), double(s.rigid.faces));  // the outside is rounded, not cut
 }
+
+TEST(Interchange, NonFiniteNumbersInAnAnimationAreRejected) {
+  const SkeletonTree& t = insect_tree();
+  const Animation a = leg_animation(t);
+  const Rig rig = make_rig(t, a);
+  const fs::path p = fs::temp_directory_path() / ("voxrig-nan-" + std::to_string(::getpid()) + ".bvh");
+  write_bvh(p, rig, bake(a, rig));
+  std::ifstream in(p);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  text.replace(text.rfind(' ') + 1, std::string::npos, "nan\n");  // the last value of the last frame
+  std::ofstream(p) << text;
+  try {
+    read_bvh(p, t);
+    FAIL();
+  } catch (const InvalidData& e) {
+    EXPECT_NE(std::string(e.what()).find("line"), std::string::npos) << e.what();
+  }
+  fs::remove(p);
+}

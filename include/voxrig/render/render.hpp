@@ -49,7 +49,8 @@ struct RenderOptions {
   double surface_opacity = -1;             // shaded: [0, 1]; -1 = 1, or 0.35 with an overlay
   Rgb surface_colour{0.86f, 0.63f, 0.40f};
   Rgb background_top{0.20f, 0.23f, 0.28f}, background_bottom{0.04f, 0.04f, 0.06f};
-  const SkeletonTree* skeleton = nullptr;  // overlay: nodes coloured by radius, edges, joints
+  const SkeletonTree* skeleton = nullptr;  // overlay: nodes coloured by radius, edges, and the
+                                           // armature's joints ringed
   bool overlay_nodes = true, overlay_edges = true, overlay_joints = true;
   double node_scale = 1.0;                 // overlay node and edge size factor, (0, 10]
   double step = 0.5;                       // ray step, voxels, (0, 2]
