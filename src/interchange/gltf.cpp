@@ -152,6 +152,21 @@ void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& cli
   an.name = "voxrig";
   const std::string interp = clip.interpolation == Interpolation::step ? "STEP" : "LINEAR";
   const Matrix3d C = axes();
+  // One sampler and channel per animated property, one key per frame.
+  auto add_channel = [&](int node, const char* target, const std::vector<float>& values, int type) {
+    const std::size_t comps = type == TINYGLTF_TYPE_VEC4 ? 4 : 3;
+    tinygltf::AnimationSampler smp;
+    smp.input = a_t;
+    smp.output = w.accessor(w.view(values.data(), values.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, type,
+                            values.size() / comps);
+    smp.interpolation = interp;
+    an.samplers.push_back(smp);
+    tinygltf::AnimationChannel c;
+    c.sampler = int(an.samplers.size()) - 1;
+    c.target_node = node;
+    c.target_path = target;
+    an.channels.push_back(c);
+  };
   for (std::size_t j = 0; j < J; ++j) {
     std::vector<float> q;
     for (int f = 0; f < clip.frames(); ++f) {
@@ -159,35 +174,15 @@ void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& cli
       g.normalize();
       q.insert(q.end(), {float(g.x()), float(g.y()), float(g.z()), float(g.w())});
     }
-    tinygltf::AnimationSampler smp;
-    smp.input = a_t;
-    smp.output = w.accessor(w.view(q.data(), q.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, q.size() / 4);
-    smp.interpolation = interp;
-    an.samplers.push_back(smp);
-    tinygltf::AnimationChannel c;
-    c.sampler = int(an.samplers.size()) - 1;
-    c.target_node = int(j);
-    c.target_path = "rotation";
-    an.channels.push_back(c);
+    add_channel(int(j), "rotation", q, TINYGLTF_TYPE_VEC4);
   }
-  {
-    std::vector<float> tr;
-    const Vec3 head = joint_head(r, 0);
-    for (int f = 0; f < clip.frames(); ++f) {
-      const Vec3 g = to_gltf(head + clip.root[std::size_t(f)]);
-      tr.insert(tr.end(), {float(g.x()), float(g.y()), float(g.z())});
-    }
-    tinygltf::AnimationSampler smp;
-    smp.input = a_t;
-    smp.output = w.accessor(w.view(tr.data(), tr.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, tr.size() / 3);
-    smp.interpolation = interp;
-    an.samplers.push_back(smp);
-    tinygltf::AnimationChannel c;
-    c.sampler = int(an.samplers.size()) - 1;
-    c.target_node = 0;
-    c.target_path = "translation";
-    an.channels.push_back(c);
+  std::vector<float> tr;
+  const Vec3 head = joint_head(r, 0);
+  for (int f = 0; f < clip.frames(); ++f) {
+    const Vec3 g = to_gltf(head + clip.root[std::size_t(f)]);
+    tr.insert(tr.end(), {float(g.x()), float(g.y()), float(g.z())});
   }
+  add_channel(0, "translation", tr, TINYGLTF_TYPE_VEC3);
   w.m.animations.push_back(an);
   w.m.buffers[0].name = "voxrig";
   tinygltf::Scene scene;
