@@ -29,6 +29,8 @@ find_package(ZLIB REQUIRED)
 # Designated initialisers leave fields at their defaults on purpose.
 set(VOXRIG_WARNINGS -Wall -Wextra -Werror -Wno-missing-field-initializers -Wno-error=deprecated-declarations)
 if(VOXRIG_SANITIZE)
+  # GCC's -Wmaybe-uninitialized misfires inside Eigen under -fsanitize at low optimisation.
+  list(APPEND VOXRIG_WARNINGS -Wno-maybe-uninitialized)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
