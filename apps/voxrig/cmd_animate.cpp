@@ -8,8 +8,6 @@
 
 namespace voxrig::cli {
 
-std::pair<int, int> parse_size(const std::string& s);
-
 void register_animate(CLI::App& app) {
   struct Opts {
     InputOptions in;
@@ -49,7 +47,7 @@ void register_animate(CLI::App& app) {
     if (!o->view.empty()) o->ao.render.azimuth = o->view[0], o->ao.render.elevation = o->view[1];
     if (!o->video.empty()) {
       const std::string& v = o->video;
-      if (v.size() < 4 || (v.substr(v.size() - 4) != ".mp4" && v.substr(v.size() - 4) != ".gif"))
+      if (!v.ends_with(".mp4") && !v.ends_with(".gif"))
         throw InvalidArgument("--render writes an .mp4 or .gif video");
     }
     o->ao.validate();

@@ -22,8 +22,7 @@ void register_export(CLI::App& app) {
   add_switches(c, o->sw);
   c->callback([o] {
     const std::string& out = o->out;
-    auto ends = [&](const char* e) { return out.size() >= std::strlen(e) && out.compare(out.size() - std::strlen(e), std::strlen(e), e) == 0; };
-    if (!ends(".bvh") && !ends(".glb") && !ends(".gltf")) throw InvalidArgument("'" + out + "': export writes .bvh, .glb or .gltf");
+    if (!out.ends_with(".bvh") && !out.ends_with(".glb") && !out.ends_with(".gltf")) throw InvalidArgument("'" + out + "': export writes .bvh, .glb or .gltf");
     Timings t;
     const SkeletonTree rest = t.time("read", [&] { return read_tree(o->tree); });
     ImportedClip ic;
@@ -34,7 +33,7 @@ void register_export(CLI::App& app) {
       ic = t.time("load_animation", [&] { return load_clip(o->anim, rest, o->tolerance); });
     }
     t.time("write", [&] {
-      if (ends(".bvh")) write_bvh(out, ic.rig, ic.clip);
+      if (out.ends_with(".bvh")) write_bvh(out, ic.rig, ic.clip);
       else write_gltf(out, ic.rig, ic.clip);
     });
     if (o->sw.json)

@@ -37,7 +37,7 @@ void register_figure(CLI::App& app) {
     if (!o->view.empty()) o->fig.azimuth = o->view[0], o->fig.elevation = o->view[1];
     o->fig.rule = o->in.rule();
     o->fig.validate();
-    if (o->out.size() < 4 || o->out.substr(o->out.size() - 4) != ".png")
+    if (!o->out.ends_with(".png"))
       throw InvalidArgument("'" + o->out + "': figures are written as .png");
     TerminalProgress progress(o->sw.quiet);
     Timings t;

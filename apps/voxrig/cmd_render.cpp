@@ -11,12 +11,6 @@
 
 namespace voxrig::cli {
 
-namespace {
-bool ends_with(const std::string& s, const std::string& e) {
-  return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
-}
-}  // namespace
-
 std::pair<int, int> parse_size(const std::string& s) {
   const auto x = s.find_first_of("xX");
   try {
@@ -86,9 +80,9 @@ void register_render(CLI::App& app) {
     ro.overlay_nodes = !o->no_nodes;
     ro.overlay_edges = !o->no_edges;
     if (o->turntable < 0 || o->turntable > 3600) throw InvalidArgument("--turntable must be in 1..3600 frames");
-    const bool video = ends_with(o->out, ".mp4") || ends_with(o->out, ".gif");
+    const bool video = o->out.ends_with(".mp4") || o->out.ends_with(".gif");
     if (o->turntable > 0 && !video) throw InvalidArgument("--turntable writes a video: use an .mp4 or .gif output");
-    if (o->turntable == 0 && !ends_with(o->out, ".png"))
+    if (o->turntable == 0 && !o->out.ends_with(".png"))
       throw InvalidArgument("'" + o->out + "': render writes .png images (or .mp4/.gif with --turntable)");
     ro.validate();
     if (video && find_ffmpeg().empty())
@@ -97,7 +91,7 @@ void register_render(CLI::App& app) {
     Timings t;
     AnyGrid volume;
     SkeletonTree tree, overlay;
-    const bool tree_input = ends_with(o->in.path, ".json");
+    const bool tree_input = is_tree_path(o->in.path);
     if (tree_input) {
       tree = t.time("read", [&] { return read_tree(o->in.path); });
       volume = t.time("regrow", [&] { return AnyGrid(reconstruct(tree, {}, progress)); });

@@ -98,7 +98,7 @@ void TerminalProgress::finish() {
 
 AnyGrid load_volume(const InputOptions& in) { return read_volume(in.path, in.read_options()); }
 
-bool is_tree_path(const std::string& p) { return p.size() > 5 && p.compare(p.size() - 5, 5, ".json") == 0; }
+bool is_tree_path(const std::string& p) { return p.size() > 5 && p.ends_with(".json"); }
 
 SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
                              Progress& progress, Timings& t) {

@@ -65,6 +65,8 @@ class TerminalProgress : public Progress {
 SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
                              Progress& progress, Timings& t);
 bool is_tree_path(const std::string& path);
+/// "WIDTHxHEIGHT" (1..16384 each) for --size; throws InvalidArgument.
+std::pair<int, int> parse_size(const std::string& s);
 
 /// Loads a volume with the input options and reports what it read on failure.
 AnyGrid load_volume(const InputOptions& in);

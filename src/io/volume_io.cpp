@@ -16,19 +16,16 @@ std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   return s;
 }
-bool ends_with(const std::string& s, const std::string& suf) {
-  return s.size() >= suf.size() && s.compare(s.size() - suf.size(), suf.size(), suf) == 0;
-}
 std::optional<VolumeFormat> try_format(const fs::path& p) {
   const std::string n = lower(p.filename().string());
-  if (ends_with(n, ".nii.gz")) return VolumeFormat::nifti_gz;
-  if (ends_with(n, ".nii")) return VolumeFormat::nifti;
-  if (ends_with(n, ".nrrd")) return VolumeFormat::nrrd;
-  if (ends_with(n, ".nhdr")) return VolumeFormat::nhdr;
-  if (ends_with(n, ".mha")) return VolumeFormat::mha;
-  if (ends_with(n, ".mhd")) return VolumeFormat::mhd;
-  if (ends_with(n, ".vdb")) return VolumeFormat::vdb;
-  if (ends_with(n, ".raw")) return VolumeFormat::raw;
+  if (n.ends_with(".nii.gz")) return VolumeFormat::nifti_gz;
+  if (n.ends_with(".nii")) return VolumeFormat::nifti;
+  if (n.ends_with(".nrrd")) return VolumeFormat::nrrd;
+  if (n.ends_with(".nhdr")) return VolumeFormat::nhdr;
+  if (n.ends_with(".mha")) return VolumeFormat::mha;
+  if (n.ends_with(".mhd")) return VolumeFormat::mhd;
+  if (n.ends_with(".vdb")) return VolumeFormat::vdb;
+  if (n.ends_with(".raw")) return VolumeFormat::raw;
   return std::nullopt;
 }
 }  // namespace
