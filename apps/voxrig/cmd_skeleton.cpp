@@ -44,15 +44,7 @@ void register_skeleton(CLI::App& app) {
     o->tree.validate();
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
-    const Mask m = t.time("segment", [&] { return segment(v, o->in.rule()); });
-    const ChamferField f =
-        t.time("distance", [&] { return chamfer345_field(m, {.method = o->skel.method}, progress); });
-    if (f.d.empty()) throw InvalidData("'" + o->in.path + "': the object is empty (no voxel passes the segmentation rule)");
-    const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, o->skel, progress); });
-    if (s.voxels.empty())
-      throw InvalidData("no voxel passes thinness " + std::to_string(o->skel.thinness) +
-                        ": lower --thinness");
+    const Skeleton s = skeleton_from_volume(o->in, o->skel, progress, t);
     const SkeletonTree tree = t.time("tree", [&] { return build_skeleton_tree(s, o->tree, progress); });
     progress.finish();
     t.time("write", [&] { write_tree(o->out, tree); });

@@ -100,17 +100,22 @@ AnyGrid load_volume(const InputOptions& in) { return read_volume(in.path, in.rea
 
 bool is_tree_path(const std::string& p) { return p.size() > 5 && p.ends_with(".json"); }
 
-SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
-                             Progress& progress, Timings& t) {
-  if (is_tree_path(in.path)) return t.time("read", [&] { return read_tree(in.path); });
+Skeleton skeleton_from_volume(const InputOptions& in, const SkeletonOptions& so, Progress& progress, Timings& t) {
   so.validate();
-  to.validate();
   const AnyGrid v = t.time("read", [&] { return load_volume(in); });
   const Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
   const ChamferField f = t.time("distance", [&] { return chamfer345_field(m, {.method = so.method}, progress); });
   if (f.d.empty()) throw InvalidData("'" + in.path + "': the object is empty (no voxel passes the segmentation rule)");
   const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
   if (s.voxels.empty()) throw InvalidData("no voxel passes thinness " + std::to_string(so.thinness) + ": lower --thinness");
+  return s;
+}
+
+SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
+                             Progress& progress, Timings& t) {
+  if (is_tree_path(in.path)) return t.time("read", [&] { return read_tree(in.path); });
+  to.validate();
+  const Skeleton s = skeleton_from_volume(in, so, progress, t);
   return t.time("tree", [&] { return build_skeleton_tree(s, to, progress); });
 }
 
