@@ -23,7 +23,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenVDB REQUIRED)
-find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONRRD ITKIONIFTI ITKIOMeta)
+find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONRRD ITKIONIFTI ITKIOMeta ITKIOGDCM ITKIOTIFF)
 find_package(ZLIB REQUIRED)
 
 # Designated initialisers leave fields at their defaults on purpose.
@@ -45,6 +45,8 @@ add_library(voxrig_core
   src/core/timings.cpp
   src/core/filter.cpp
   src/dt/chamfer345.cpp
+  src/dt/metric.cpp
+  src/dt/euclidean.cpp
   src/skeleton/thinness.cpp
   src/tree/skeleton_tree.cpp
   src/tree/tree_io.cpp
@@ -66,6 +68,7 @@ add_library(voxrig_io
   src/io/itk_io.cpp
   src/io/vdb_io.cpp
   src/io/raw_io.cpp
+  src/io/series_io.cpp
 )
 target_include_directories(voxrig_io PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_io PUBLIC voxrig_core PRIVATE OpenVDB::openvdb ${ITK_LIBRARIES} ZLIB::ZLIB)

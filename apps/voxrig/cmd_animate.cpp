@@ -11,7 +11,7 @@ namespace voxrig::cli {
 void register_animate(CLI::App& app) {
   struct Opts {
     InputOptions in;
-    std::string anim, dir, video, size = "512x512";
+    std::string anim, dir, video, size = "512x512", metric = "chamfer";
     std::vector<double> view;
     SkeletonOptions so;
     TreeOptions to;
@@ -33,7 +33,8 @@ void register_animate(CLI::App& app) {
   c->add_option("--view", o->view, "video camera AZIMUTH,ELEVATION (degrees)")->delimiter(',')->expected(2);
   c->add_option("--fps", o->fps, "glTF sampling rate (default: the file's key spacing)");
   c->add_option("--tolerance", o->tolerance, "armature bend tolerance, mm")->capture_default_str();
-  c->add_option("--thinness", o->so.thinness, "volume input: TP")->capture_default_str();
+  c->add_option("--thinness", o->so.thinness, "volume input: TP in the DT's unit (default: the metric's)");
+  add_metric_option(c, o->metric);
   c->add_option("--alpha", o->to.alpha, "volume input: connectivity")->capture_default_str();
   c->add_flag("--lossless", o->so.lossless, "volume input: lossless skeleton");
   add_raw_options(c, o->in);
@@ -41,6 +42,7 @@ void register_animate(CLI::App& app) {
   add_switches(c, o->sw);
   c->callback([o] {
     o->ao.video = o->video;
+    o->so.metric = parse_metric_kind(o->metric);
     const auto [w, h] = parse_size(o->size);
     o->ao.render.width = w, o->ao.render.height = h;
     o->ao.render.fit = Fit::grid;  // a fixed camera for every frame

@@ -3,21 +3,24 @@
 #include "common.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/dt/euclidean.hpp"
 
 namespace voxrig::cli {
 
 void register_distance(CLI::App& app) {
   struct Opts {
     InputOptions in;
-    std::string out, method = "two-pass";
+    std::string out, method = "two-pass", metric = "chamfer";
     OutputSwitches sw;
   };
   auto o = std::make_shared<Opts>();
-  auto* c = app.add_subcommand("distance", "the <3,4,5> distance transform (uint16, chamfer units)");
+  auto* c = app.add_subcommand("distance",
+                               "distance transform: chamfer (uint16, chamfer units) or euclidean (float32, mm)");
   c->add_option("input", o->in.path, "input volume")->required();
   c->add_option("-o,--output", o->out, "output volume, same geometry")->required();
   c->add_option("--method", o->method, "two-pass (Borgefors, fast) | peel (the paper's)")
       ->check(CLI::IsMember({"two-pass", "peel"}));
+  add_metric_option(c, o->metric);
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
   add_switches(c, o->sw);
@@ -27,17 +30,33 @@ void register_distance(CLI::App& app) {
     Timings t;
     const AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
     const Mask m = t.time("segment", [&] { return segment(v, o->in.rule()); });
-    const Chamfer345Options opt{.method = o->method == "peel" ? DistanceMethod::peel
-                                                               : DistanceMethod::two_pass};
-    const DistanceField d = t.time("distance", [&] { return chamfer345(m, opt, progress); });
-    progress.finish();
-    t.time("write", [&] { write_volume(o->out, AnyGrid(d)); });
-    if (o->sw.json) {
+    const Metric metric = Metric::for_grid(parse_metric_kind(o->metric), m.geometry());
+    nlohmann::json j{{"command", "distance"}, {"input", o->in.path}, {"output", o->out},
+                     {"metric", metric.name()}, {"dt_unit", metric.dt_unit()}, {"dt_unit_mm", metric.unit_mm(m.geometry())}};
+    if (metric.kind == MetricKind::euclidean) {
+      const Grid<float> d = t.time("distance", [&] { return euclidean_distance(m, progress); });
+      progress.finish();
+      t.time("write", [&] { write_volume(o->out, AnyGrid(d)); });
+      float mx = 0;
+      for (auto x : d.values()) mx = std::max(mx, x);
+      j["units"] = "mm";
+      j["max_dt"] = mx;
+      j["grid"] = geometry_json(d.geometry());
+    } else {
+      const Chamfer345Options opt{.method = o->method == "peel" ? DistanceMethod::peel : DistanceMethod::two_pass};
+      const DistanceField d = t.time("distance", [&] { return chamfer_field(m, metric.weights, opt, progress).to_grid(); });
+      progress.finish();
+      t.time("write", [&] { write_volume(o->out, AnyGrid(d)); });
       std::uint16_t mx = 0;
       for (auto x : d.values()) mx = std::max(mx, x);
-      print_json({{"command", "distance"}, {"input", o->in.path}, {"output", o->out},
-                  {"method", o->method}, {"units", "chamfer345"}, {"max_dt", mx},
-                  {"grid", geometry_json(d.geometry())}, {"timings", t.to_json()}});
+      j["method"] = o->method;
+      j["units"] = metric.name();
+      j["max_dt"] = mx;
+      j["grid"] = geometry_json(d.geometry());
+    }
+    if (o->sw.json) {
+      j["timings"] = t.to_json();
+      print_json(j);
     }
   });
 }

@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/tree/tree_io.hpp"
@@ -9,14 +10,16 @@ namespace voxrig::cli {
 
 void register_reconstruct(CLI::App& app) {
   struct Opts {
-    std::string tree, out, ball = "chamfer";
+    std::string tree, out, ball;
     OutputSwitches sw;
   };
   auto o = std::make_shared<Opts>();
   auto* c = app.add_subcommand("reconstruct", "regrow the volume from a skeleton tree (uint8 0/1)");
   c->add_option("tree", o->tree, "skeleton-tree file (.json)")->required();
   c->add_option("-o,--output", o->out, "output volume on the tree's grid")->required();
-  c->add_option("--ball", o->ball, "chamfer (strict <3,4,5> balls, default) | euclidean")
+  c->add_option("--ball", o->ball,
+                "chamfer (the tree's chamfer mask, default for chamfer trees) | euclidean (default and "
+                "only choice for Euclidean trees)")
       ->check(CLI::IsMember({"chamfer", "euclidean"}));
   add_switches(c, o->sw);
   c->callback([o] {
@@ -24,6 +27,8 @@ void register_reconstruct(CLI::App& app) {
     TerminalProgress progress(o->sw.quiet);
     Timings t;
     const SkeletonTree tree = t.time("read", [&] { return read_tree(o->tree); });
+    if (tree.metric.kind == MetricKind::euclidean && o->ball == "chamfer")
+      throw InvalidArgument("'" + o->tree + "' has Euclidean radii (mm): it regrows Euclidean balls only");
     const RegrowOptions opt{.shape = o->ball == "euclidean" ? BallShape::euclidean : BallShape::chamfer345};
     const Mask m = t.time("regrow", [&] { return reconstruct(tree, opt, progress); });
     progress.finish();

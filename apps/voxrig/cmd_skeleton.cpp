@@ -12,7 +12,7 @@ namespace voxrig::cli {
 void register_skeleton(CLI::App& app) {
   struct Opts {
     InputOptions in;
-    std::string out, method = "two-pass";
+    std::string out, method = "two-pass", metric = "chamfer";
     SkeletonOptions skel;
     TreeOptions tree;
     std::optional<double> cull;
@@ -23,8 +23,8 @@ void register_skeleton(CLI::App& app) {
   c->add_option("input", o->in.path, "input volume")->required();
   c->add_option("-o,--output", o->out, "skeleton-tree file (.json)")->required();
   c->add_option("--thinness", o->skel.thinness,
-                "TP in chamfer units, [0, 4.077): higher gives a thinner skeleton")
-      ->capture_default_str();
+                "TP in the DT's unit: chamfer units in [0, 4.077) (default 2), or mm for euclidean "
+                "(default 2/3 of the smallest spacing); higher gives a thinner skeleton");
   c->add_option("--alpha", o->tree.alpha,
                 "connectivity: weight of distance against DT difference, [0, 1]")
       ->capture_default_str();
@@ -32,13 +32,15 @@ void register_skeleton(CLI::App& app) {
               "add the centres of maximal balls: regrowth equals the object exactly");
   c->add_option("--cull", o->cull,
                 "threshold culling: drop edges longer than this (voxels); may leave a forest");
-  c->add_option("--method", o->method, "distance transform: two-pass | peel")
+  c->add_option("--method", o->method, "chamfer distance transform: two-pass | peel")
       ->check(CLI::IsMember({"two-pass", "peel"}));
+  add_metric_option(c, o->metric);
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
   add_switches(c, o->sw);
   c->callback([o] {
     o->skel.method = o->method == "peel" ? DistanceMethod::peel : DistanceMethod::two_pass;
+    o->skel.metric = parse_metric_kind(o->metric);
     o->tree.cull_distance = o->cull;
     o->skel.validate();
     o->tree.validate();
@@ -56,7 +58,10 @@ void register_skeleton(CLI::App& app) {
                   {"skeletal_voxels", s.voxels.size()},
                   {"thinness_voxels", s.thinness_voxels},
                   {"cmb_voxels", s.cmb_voxels},
-                  {"thinness", o->skel.thinness},
+                  {"thinness", s.thinness},
+                  {"metric", s.metric.name()},
+                  {"dt_unit", s.metric.dt_unit()},
+                  {"dt_unit_mm", s.metric.unit_mm(s.grid)},
                   {"alpha", o->tree.alpha},
                   {"lossless", o->skel.lossless},
                   {"components", tree.components()},

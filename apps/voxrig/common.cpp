@@ -15,24 +15,25 @@ namespace voxrig::cli {
 
 ReadOptions InputOptions::read_options() const {
   ReadOptions r;
-  const bool is_raw = format_from_path(path) == VolumeFormat::raw;
+  if (!spacing.empty() && spacing.size() != 3) throw InvalidArgument("--spacing needs three numbers SX,SY,SZ");
+  // Any file with --dims/--type is raw samples, whatever its extension.
+  const bool is_raw = !dims.empty() || !type.empty() || (is_volume_path(path) && format_from_path(path) == VolumeFormat::raw);
   if (!is_raw) {
-    if (!dims.empty() || !type.empty())
-      throw InvalidArgument("--dims and --type apply to .raw input only");
+    if (!spacing.empty()) r.spacing = std::array<double, 3>{spacing[0], spacing[1], spacing[2]};
+    if (big_endian || header_bytes) throw InvalidArgument("--big-endian and --header-bytes apply to raw input (with --dims and --type)");
+    r.series = series;
     return r;
   }
-  if (dims.size() != 3) throw InvalidArgument("a .raw input needs --dims NX,NY,NZ");
-  if (type.empty()) throw InvalidArgument("a .raw input needs --type (uint8, int16, float32, ...)");
+  if (dims.size() != 3) throw InvalidArgument("a raw input needs --dims NX,NY,NZ");
+  if (type.empty()) throw InvalidArgument("a raw input needs --type (uint8, int16, float32, ...)");
   RawLayout L;
   for (int a = 0; a < 3; ++a) {
     if (dims[std::size_t(a)] <= 0) throw InvalidArgument("--dims must be positive");
     L.dims[std::size_t(a)] = dims[std::size_t(a)];
   }
   L.type = parse_voxel_type(type);
-  if (!spacing.empty()) {
-    if (spacing.size() != 3) throw InvalidArgument("--spacing needs three numbers SX,SY,SZ");
+  if (!spacing.empty())
     for (int a = 0; a < 3; ++a) L.spacing[std::size_t(a)] = spacing[std::size_t(a)];
-  }
   L.big_endian = big_endian;
   L.header_bytes = header_bytes;
   r.raw = L;
@@ -46,13 +47,15 @@ SegmentRule InputOptions::rule() const {
 }
 
 void add_raw_options(CLI::App* app, InputOptions& in) {
-  app->add_option("--dims", in.dims, ".raw input: NX,NY,NZ")->delimiter(',')->expected(3);
-  app->add_option("--type", in.type, ".raw input: uint8|int8|uint16|int16|uint32|int32|float32|float64");
-  app->add_option("--spacing", in.spacing, ".raw input: SX,SY,SZ in mm (default 1,1,1)")
+  app->add_option("--dims", in.dims, "raw input (any extension): NX,NY,NZ")->delimiter(',')->expected(3);
+  app->add_option("--type", in.type, "raw input: uint8|int8|uint16|int16|uint32|int32|float32|float64");
+  app->add_option("--spacing", in.spacing,
+                  "SX,SY,SZ in mm: raw input (default 1,1,1) and TIFF stacks; overrides other files' spacing")
       ->delimiter(',')
       ->expected(3);
-  app->add_flag("--big-endian", in.big_endian, ".raw input: samples are big-endian");
-  app->add_option("--header-bytes", in.header_bytes, ".raw input: bytes to skip at the start");
+  app->add_flag("--big-endian", in.big_endian, "raw input: samples are big-endian");
+  app->add_option("--header-bytes", in.header_bytes, "raw input: bytes to skip at the start");
+  app->add_option("--series", in.series, "DICOM folder: the SeriesInstanceUID to read (when it holds several)");
 }
 
 void add_segment_options(CLI::App* app, InputOptions& in) {
@@ -104,11 +107,28 @@ Skeleton skeleton_from_volume(const InputOptions& in, const SkeletonOptions& so,
   so.validate();
   const AnyGrid v = t.time("read", [&] { return load_volume(in); });
   const Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
-  const ChamferField f = t.time("distance", [&] { return chamfer345_field(m, {.method = so.method}, progress); });
-  if (f.d.empty()) throw InvalidData("'" + in.path + "': the object is empty (no voxel passes the segmentation rule)");
-  const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
-  if (s.voxels.empty()) throw InvalidData("no voxel passes thinness " + std::to_string(so.thinness) + ": lower --thinness");
+  const Metric metric = Metric::for_grid(so.metric, m.geometry());
+  so.resolve_thinness(metric);  // refuse a TP at or above the bound before any work
+  const std::string empty = "'" + in.path + "': the object is empty (no voxel passes the segmentation rule)";
+  Skeleton s;
+  if (metric.kind == MetricKind::euclidean) {
+    const EuclideanField f = t.time("distance", [&] { return euclidean_field(m, progress); });
+    if (f.d2.empty()) throw InvalidData(empty);
+    s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
+  } else {
+    const ChamferField f = t.time("distance", [&] { return chamfer_field(m, metric.weights, {.method = so.method}, progress); });
+    if (f.d.empty()) throw InvalidData(empty);
+    s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
+  }
+  if (s.voxels.empty()) throw InvalidData("no voxel passes thinness " + std::to_string(s.thinness) + ": lower --thinness");
   return s;
+}
+
+void add_metric_option(CLI::App* app, std::string& metric) {
+  app->add_option("--metric", metric,
+                  "distance metric: chamfer (<3,4,5>, weights follow anisotropic spacing) | euclidean (exact, mm)")
+      ->check(CLI::IsMember({"chamfer", "euclidean"}))
+      ->capture_default_str();
 }
 
 SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,

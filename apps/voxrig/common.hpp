@@ -28,6 +28,7 @@ struct InputOptions {
   std::vector<double> spacing;   // .raw only
   bool big_endian = false;       // .raw only
   std::size_t header_bytes = 0;  // .raw only
+  std::string series;            // DICOM folder with several series
   std::optional<double> threshold;
   std::optional<double> label;
 
@@ -37,6 +38,8 @@ struct InputOptions {
 
 void add_raw_options(CLI::App* app, InputOptions& in);
 void add_segment_options(CLI::App* app, InputOptions& in);
+/// --metric chamfer|euclidean into `metric`.
+void add_metric_option(CLI::App* app, std::string& metric);
 
 /// Common output switches.
 struct OutputSwitches {

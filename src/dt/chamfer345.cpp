@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
+#include <string>
+#include <vector>
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -131,7 +134,7 @@ inline void scan_backward(u16* cur, int X) {
 }
 
 // The box stored: bounding box of the object grown by one voxel; the outer layer stays 0.
-ChamferField init_field(const Mask& mask, const Box3& b) {
+ChamferField init_field(const Mask& mask, const Box3& b, u16 inf) {
   ChamferField f;
   f.grid = mask.geometry();
   f.offset = {b.lo[0] - 1, b.lo[1] - 1, b.lo[2] - 1};
@@ -148,7 +151,7 @@ ChamferField init_field(const Mask& mask, const Box3& b) {
       }
       const std::uint8_t* src = &mask(b.lo[0], y + f.offset[1], z + f.offset[2]);
       dst[0] = 0;
-      for (int i = 0; i < w; ++i) dst[i + 1] = src[i] ? kInf : 0;
+      for (int i = 0; i < w; ++i) dst[i + 1] = src[i] ? inf : 0;
       dst[X - 1] = 0;
     }
   return f;
@@ -182,48 +185,41 @@ void two_pass(ChamferField& f, Progress& progress) {
   }
 }
 
-void peel(ChamferField& f, Progress& progress) {
-  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
-  u16* d = f.d.data();
+struct Steps {
   std::ptrdiff_t off[26];
-  u16 w[26];
+  int w[26];
   int n = 0;
+};
+Steps steps_of(const ChamferField& f) {
+  Steps s;
+  const int X = f.dims[0], Y = f.dims[1];
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) {
-        const int l1 = std::abs(dx) + std::abs(dy) + std::abs(dz);
-        if (l1 == 0) continue;
-        off[n] = dx + std::ptrdiff_t(X) * (dy + std::ptrdiff_t(Y) * dz);
-        w[n] = u16(2 + l1);  // face 3, edge 4, vertex 5
-        ++n;
+        if (dx == 0 && dy == 0 && dz == 0) continue;
+        s.off[s.n] = dx + std::ptrdiff_t(X) * (dy + std::ptrdiff_t(Y) * dz);
+        s.w[s.n] = f.weights(dx, dy, dz);
+        ++s.n;
       }
-  // Pass 1: boundary voxels get 3/4/5 from their nearest kind of background neighbour.
-  std::vector<std::size_t> front, next;
-  for (int z = 1; z < Z - 1; ++z)
-    for (int y = 1; y < Y - 1; ++y)
-      for (int x = 1; x < X - 1; ++x) {
-        const std::size_t p = x + std::size_t(X) * (y + std::size_t(Y) * z);
-        if (d[p] == 0) continue;
-        u16 best = kInf;
-        for (int q = 0; q < 26; ++q)
-          if (d[p + off[q]] == 0) best = mn(best, w[q]);
-        if (best != kInf) {
-          d[p] = best;
-          front.push_back(p);
-        }
-      }
-  // Pass 2: propagate the boundary inwards until no value changes.
+  return s;
+}
+
+// Label-correcting propagation from a front until nothing changes.
+void propagate(ChamferField& f, std::vector<std::size_t> front, Progress& progress) {
+  u16* d = f.d.data();
+  const Steps st = steps_of(f);
+  std::vector<std::size_t> next;
   std::vector<std::uint8_t> queued(f.d.size(), 0);
   std::size_t rounds = 0;
   while (!front.empty()) {
     next.clear();
     for (std::size_t p : front) {
-      const u16 dp = d[p];
+      const int dp = d[p];
       for (int q = 0; q < 26; ++q) {
-        const std::size_t r = p + off[q];
-        const u16 cand = u16(dp + w[q]);
+        const std::size_t r = p + st.off[q];
+        const int cand = dp + st.w[q];
         if (d[r] > cand) {  // background (0) never changes
-          d[r] = cand;
+          d[r] = u16(cand);
           if (!queued[r]) {
             queued[r] = 1;
             next.push_back(r);
@@ -238,6 +234,73 @@ void peel(ChamferField& f, Progress& progress) {
       progress.update("distance", 0.5);
     }
   }
+}
+
+void peel(ChamferField& f, Progress& progress) {
+  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+  u16* d = f.d.data();
+  const Steps st = steps_of(f);
+  // Pass 1: boundary voxels get the weight of their nearest kind of background neighbour.
+  std::vector<std::size_t> front;
+  for (int z = 1; z < Z - 1; ++z)
+    for (int y = 1; y < Y - 1; ++y)
+      for (int x = 1; x < X - 1; ++x) {
+        const std::size_t p = x + std::size_t(X) * (y + std::size_t(Y) * z);
+        if (d[p] == 0) continue;
+        int best = d[p];
+        for (int q = 0; q < 26; ++q)
+          if (d[p + st.off[q]] == 0) best = std::min(best, st.w[q]);
+        if (best != d[p]) {
+          d[p] = u16(best);
+          front.push_back(p);
+        }
+      }
+  // Pass 2: propagate the boundary inwards until no value changes.
+  propagate(f, std::move(front), progress);
+}
+
+// Two raster passes with any weights (scalar), then a verifying sweep that re-propagates from
+// every voxel whose neighbour could still lower it.
+void two_pass_generic(ChamferField& f, Progress& progress) {
+  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+  u16* d = f.d.data();
+  const Steps st = steps_of(f);
+  // Steps 0..12 come before the centre in raster order (forward half), 13..25 after it.
+  auto sweep = [&](int q0, int q1, int z, int y, int x) {
+    const std::size_t p = x + std::size_t(X) * (y + std::size_t(Y) * z);
+    int m = d[p];
+    if (m == 0) return;
+    for (int q = q0; q < q1; ++q) m = std::min(m, int(d[p + st.off[q]]) + st.w[q]);
+    d[p] = u16(m);
+  };
+  for (int z = 1; z < Z - 1; ++z) {
+    for (int y = 1; y < Y - 1; ++y)
+      for (int x = 1; x < X - 1; ++x) sweep(0, 13, z, y, x);
+    if ((z & 15) == 0) progress.check();
+  }
+  progress.update("distance", 0.4);
+  for (int z = Z - 2; z >= 1; --z) {
+    for (int y = Y - 2; y >= 1; --y)
+      for (int x = X - 2; x >= 1; --x) sweep(13, 26, z, y, x);
+    if ((z & 15) == 0) progress.check();
+  }
+  progress.update("distance", 0.8);
+  std::vector<std::size_t> front;
+  for (int z = 1; z < Z - 1; ++z)
+    for (int y = 1; y < Y - 1; ++y)
+      for (int x = 1; x < X - 1; ++x) {
+        const std::size_t p = x + std::size_t(X) * (y + std::size_t(Y) * z);
+        const int dp = d[p];
+        if (dp == 0) continue;
+        for (int q = 0; q < 26; ++q) {
+          const int dq = d[p + st.off[q]];
+          if (dq > dp + st.w[q]) {
+            front.push_back(p);
+            break;
+          }
+        }
+      }
+  propagate(f, std::move(front), progress);
 }
 
 }  // namespace
@@ -270,18 +333,40 @@ DistanceField ChamferField::to_grid() const {
 }
 
 ChamferField chamfer345_field(const Mask& mask, const Chamfer345Options& opt, Progress& progress) {
+  return chamfer_field(mask, ChamferWeights::borgefors345(), opt, progress);
+}
+
+ChamferField chamfer_field(const Mask& mask, const ChamferWeights& weights, const Chamfer345Options& opt,
+                           Progress& progress) {
   mask.geometry().validate();
   const auto box = bounding_box(mask);
   if (!box) {
     ChamferField empty;
     empty.grid = mask.geometry();
+    empty.weights = weights;
     return empty;
   }
-  ChamferField f = init_field(mask, *box);
-  if (opt.method == DistanceMethod::two_pass)
+  const bool fast = weights.is345();
+  const int maxw = weights.max_weight();
+  // The largest DT: along each axis the background pad is at most half the box away.
+  long bound = std::numeric_limits<long>::max();
+  for (int a = 0; a < 3; ++a) {
+    const int step[3] = {a == 0, a == 1, a == 2};
+    const long half = (box->hi[a] - box->lo[a] + 2) / 2 + 1;
+    bound = std::min(bound, long(weights(step[0], step[1], step[2])) * half);
+  }
+  const u16 inf = fast ? kInf : u16(65535 - maxw - 1);
+  if (bound >= inf)
+    throw InvalidData("the object is too thick for a 16-bit chamfer distance with weights up to " +
+                      std::to_string(maxw) + " (use --metric euclidean)");
+  ChamferField f = init_field(mask, *box, inf);
+  f.weights = weights;
+  if (opt.method == DistanceMethod::peel)
+    peel(f, progress);
+  else if (fast)
     two_pass(f, progress);
   else
-    peel(f, progress);
+    two_pass_generic(f, progress);
   progress.update("distance", 1.0);
   return f;
 }

@@ -16,6 +16,7 @@
 
 #include "voxrig/core/error.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "itk_util.hpp"
 
 namespace fs = std::filesystem;
 
@@ -34,48 +35,6 @@ itk::ImageIOBase::Pointer make_io(VolumeFormat f) {
     default: break;
   }
   throw InvalidArgument("not an ITK format");
-}
-
-// ITK's descriptions span lines and start "itk::ERROR: NrrdImageIO(0x55..): Method: ": keep
-// the first meaningful line without the class and address.
-std::string one_line(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '\n' || c == '\r') {
-      if (!out.empty()) break;
-      continue;
-    }
-    out += c;
-  }
-  if (out.rfind("itk::ERROR: ", 0) == 0) {
-    const auto close = out.find("): ");
-    if (close != std::string::npos) out = out.substr(close + 3);
-  }
-  while (!out.empty() && (out.back() == ':' || out.back() == ' ')) out.pop_back();
-  return out.empty() ? std::string("ITK could not read it") : out;
-}
-
-VoxelType from_itk(itk::IOComponentEnum c, std::size_t bytes, const std::string& path) {
-  using C = itk::IOComponentEnum;
-  switch (c) {
-    case C::UCHAR: return VoxelType::u8;
-    case C::CHAR: return VoxelType::i8;
-    case C::USHORT: return VoxelType::u16;
-    case C::SHORT: return VoxelType::i16;
-    case C::UINT: return VoxelType::u32;
-    case C::INT: return VoxelType::i32;
-    case C::ULONG:
-      if (bytes == 4) return VoxelType::u32;
-      break;
-    case C::LONG:
-      if (bytes == 4) return VoxelType::i32;
-      break;
-    case C::FLOAT: return VoxelType::f32;
-    case C::DOUBLE: return VoxelType::f64;
-    default: break;
-  }
-  throw InvalidData("'" + path + "': voxel type " + itk::ImageIOBase::GetComponentTypeAsString(c) +
-                    " is not supported (use 8/16/32-bit integers or float)");
 }
 
 itk::IOComponentEnum to_itk(VoxelType t) {
@@ -251,7 +210,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
     io->SetFileName(p);
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
-    throw InvalidData("'" + p + "': unreadable header: " + one_line(e.GetDescription()));
+    throw InvalidData("'" + p + "': unreadable header: " + itk_one_line(e.GetDescription()));
   }
   const unsigned nd = io->GetNumberOfDimensions();
   if (nd < 2) throw InvalidData("'" + p + "': needs 2 or 3 dimensions, has " + std::to_string(nd));
@@ -262,7 +221,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   if (io->GetNumberOfComponents() != 1)
     throw InvalidData("'" + p + "': has " + std::to_string(io->GetNumberOfComponents()) +
                       " components per voxel; only scalar volumes are supported");
-  const VoxelType t = from_itk(io->GetComponentType(), io->GetComponentSize(), p);
+  const VoxelType t = itk_voxel_type(io->GetComponentType(), io->GetComponentSize(), p);
   Geometry g;
   for (unsigned a = 0; a < 3; ++a) {
     if (a < nd) {
@@ -297,7 +256,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   try {
     io->Read(data_of(out));
   } catch (const itk::ExceptionObject& e) {
-    throw InvalidData("'" + p + "': pixel data truncated or unreadable: " + one_line(e.GetDescription()));
+    throw InvalidData("'" + p + "': pixel data truncated or unreadable: " + itk_one_line(e.GetDescription()));
   }
   return out;
 }
@@ -327,7 +286,7 @@ void write_itk(const fs::path& staged, const AnyGrid& v, VolumeFormat f, bool co
     io->WriteImageInformation();
     io->Write(data_of(v));
   } catch (const itk::ExceptionObject& e) {
-    throw IoError("cannot write '" + staged.filename().string() + "': " + one_line(e.GetDescription()));
+    throw IoError("cannot write '" + staged.filename().string() + "': " + itk_one_line(e.GetDescription()));
   }
 }
 

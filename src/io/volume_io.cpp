@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <system_error>
 
 #include "voxrig/core/atomic_file.hpp"
@@ -54,20 +55,30 @@ std::string_view to_string(VolumeFormat f) {
 }
 
 AnyGrid read_volume(const fs::path& path, const ReadOptions& opt) {
-  const VolumeFormat f = format_from_path(path);
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw IoError("'" + path.string() + "': no such file");
-  if (fs::is_directory(path, ec)) throw IoError("'" + path.string() + "': is a folder, not a file");
+  const bool folder = fs::is_directory(path, ec);
+  if (!opt.raw && !folder && !is_tiff_path(path)) format_from_path(path);  // unknown extension: usage error
+  if (!fs::exists(path, ec)) throw IoError("'" + path.string() + "': no such file or folder");
   AnyGrid g = [&]() -> AnyGrid {
+    if (opt.raw) {  // --dims/--type given: raw samples whatever the extension
+      if (folder) throw InvalidArgument("'" + path.string() + "': raw input must be a file");
+      return read_raw(path, *opt.raw);
+    }
+    if (folder) return read_folder(path, opt);
+    if (is_tiff_path(path)) return read_tiff(path);
+    const VolumeFormat f = format_from_path(path);
     switch (f) {
       case VolumeFormat::vdb: return read_vdb(path);
       case VolumeFormat::raw:
-        if (!opt.raw)
-          throw InvalidArgument("'" + path.string() + "': a .raw file needs --dims and --type");
-        return read_raw(path, *opt.raw);
+        throw InvalidArgument("'" + path.string() + "': a .raw file needs --dims and --type");
       default: return read_itk(path, f);
     }
   }();
+  if (opt.spacing && !opt.raw) {
+    for (double v : *opt.spacing)
+      if (!std::isfinite(v) || v <= 0) throw InvalidArgument("--spacing must be positive and finite");
+    std::visit([&](auto& x) { x.geometry().spacing = *opt.spacing; }, g);
+  }
   try {
     geometry_of(g).validate();
   } catch (const InvalidData& e) {

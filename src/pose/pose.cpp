@@ -55,7 +55,7 @@ Quaterniond parse_rotation(const json& j, const std::string& src, const std::str
     std::string o = ord.get<std::string>();
     for (auto& c : o) c = char(std::toupper(static_cast<unsigned char>(c)));
     if (o.size() != 3 || std::set<char>(o.begin(), o.end()) != std::set<char>{'X', 'Y', 'Z'})
-      bad(src, join(where, "order"), "'" + ord.get<std::string>() + "' is not an order of X, Y and Z");
+      bad(src, join(where, "order"), std::string("'").append(ord.get<std::string>()).append("' is not an order of X, Y and Z"));
     q = Quaterniond::Identity();
     for (int i = 0; i < 3; ++i) {
       const Vec3 ax = o[std::size_t(i)] == 'X' ? Vec3::UnitX() : o[std::size_t(i)] == 'Y' ? Vec3::UnitY() : Vec3::UnitZ();

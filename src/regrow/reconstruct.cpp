@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <optional>
+
+#include "voxrig/dt/euclidean.hpp"
 
 #include "voxrig/core/error.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
@@ -24,12 +27,94 @@ struct BallBox {
   bool integer;
 };
 
+// What the fill of one metric needs, prepared once per regrowth.
+struct BallKit {
+  Metric metric;
+  BallShape shape;
+  bool native345 = true;               // <3,4,5> closed forms
+  std::optional<ChamferNorm> norm;     // other chamfer masks, real centres
+  ChamferDistanceTable table;          // other chamfer masks, integer centres
+  SquaredSpacing s2{1, 1, 1};          // euclidean
+  std::array<double, 3> ext_per_unit{1.0 / 3, 1.0 / 3, 1.0 / 3};  // half-extent per radius unit
+};
+
+// Integers i with c - T < i < c + T, clipped to [0, n-1]; false when empty.
+inline bool span(double c, double T, int n, int& i0, int& i1) {
+  if (T <= 0) return false;
+  const double lo = std::floor(c - T) + 1, hi = std::ceil(c + T) - 1;
+  if (hi < 0 || lo > n - 1 || lo > hi) return false;
+  i0 = clampi(lo, 0, n - 1), i1 = clampi(hi, 0, n - 1);
+  return true;
+}
+
+// Per-voxel fill for the metrics without a closed-form span: `inside(dx, dy, dz)` with offsets
+// from the centre.
+template <class Inside>
+void fill_box(Mask& out, const Ball& b, const BallKit& kit, int z0, int z1, const Inside& inside) {
+  const int nx = out.nx(), ny = out.ny();
+  const double ex = b.radius * kit.ext_per_unit[0], ey = b.radius * kit.ext_per_unit[1];
+  const int i0 = clampi(std::floor(b.centre.x() - ex), 0, nx - 1), i1 = clampi(std::ceil(b.centre.x() + ex), 0, nx - 1);
+  const int j0 = clampi(std::floor(b.centre.y() - ey), 0, ny - 1), j1 = clampi(std::ceil(b.centre.y() + ey), 0, ny - 1);
+  for (int k = z0; k <= z1; ++k)
+    for (int j = j0; j <= j1; ++j) {
+      std::uint8_t* row = &out(0, j, k);
+      for (int i = i0; i <= i1; ++i)
+        if (!row[i] && inside(i - b.centre.x(), j - b.centre.y(), k - b.centre.z())) row[i] = 1;
+    }
+}
+
+void fill_euclidean(Mask& out, const Ball& b, const BallBox& box, const BallKit& kit, int z0, int z1) {
+  const int nx = out.nx(), ny = out.ny();
+  const auto& s2 = kit.s2;
+  const double r = b.radius, r2 = r * r;
+  const double ey = r * kit.ext_per_unit[1];
+  if (box.integer) {
+    // Exactly the EDT's expression: squared_distance(offset) < r*r.
+    const long ci = std::lround(b.centre.x()), cj = std::lround(b.centre.y()), ck = std::lround(b.centre.z());
+    const int j0 = clampi(double(cj) - std::ceil(ey), 0, ny - 1), j1 = clampi(double(cj) + std::ceil(ey), 0, ny - 1);
+    for (int k = z0; k <= z1; ++k)
+      for (int j = j0; j <= j1; ++j) {
+        if (!(squared_distance(s2, 0, j - cj, k - ck) < r2)) continue;
+        // Widest t with squared_distance(t, ..) < r2: estimate, then settle by the exact test.
+        const double rest = r2 - (s2[1] * double((j - cj) * (j - cj)) + s2[2] * double((k - ck) * (k - ck)));
+        long t = rest > 0 ? long(std::sqrt(rest / s2[0])) : 0;
+        while (t > 0 && !(squared_distance(s2, t, j - cj, k - ck) < r2)) --t;
+        while (squared_distance(s2, t + 1, j - cj, k - ck) < r2) ++t;
+        const long lo = std::max(0L, ci - t), hi = std::min(long(nx - 1), ci + t);
+        if (lo <= hi) std::memset(&out(int(lo), j, k), 1, std::size_t(hi - lo + 1));
+      }
+    return;
+  }
+  const double cx = b.centre.x(), cy = b.centre.y(), cz = b.centre.z();
+  const int j0 = clampi(std::floor(cy - ey), 0, ny - 1), j1 = clampi(std::ceil(cy + ey), 0, ny - 1);
+  for (int k = z0; k <= z1; ++k)
+    for (int j = j0; j <= j1; ++j) {
+      const double q = r2 - s2[1] * (j - cy) * (j - cy) - s2[2] * (k - cz) * (k - cz);
+      int i0, i1;
+      if (q > 0 && span(cx, std::sqrt(q / s2[0]), nx, i0, i1)) std::memset(&out(i0, j, k), 1, std::size_t(i1 - i0 + 1));
+    }
+}
+
 // Fills the part of ball b in slices [za, zb] of out.
-void fill_ball(Mask& out, const Ball& b, const BallBox& box, int za, int zb, BallShape shape) {
+void fill_ball(Mask& out, const Ball& b, const BallBox& box, int za, int zb, const BallKit& kit) {
   const int nx = out.nx(), ny = out.ny();
   const int z0 = std::max(za, box.z0), z1 = std::min(zb, box.z1);
   if (z0 > z1) return;
   const double r = b.radius;
+  const BallShape shape = kit.shape;
+  if (kit.metric.kind == MetricKind::euclidean) return fill_euclidean(out, b, box, kit, z0, z1);
+  if (!kit.native345 && shape == BallShape::chamfer345) {
+    if (box.integer) {
+      const int R = int(std::lround(r));
+      const Index3& e = kit.table.extent();
+      return fill_box(out, b, kit, z0, z1, [&](double dx, double dy, double dz) {
+        const int a = int(std::lround(dx)), c = int(std::lround(dy)), d = int(std::lround(dz));
+        if (std::abs(a) > e[0] || std::abs(c) > e[1] || std::abs(d) > e[2]) return false;
+        return kit.table(a, c, d) < R;
+      });
+    }
+    return fill_box(out, b, kit, z0, z1, [&](double dx, double dy, double dz) { return (*kit.norm)(dx, dy, dz) < r; });
+  }
   if (box.integer && shape == BallShape::chamfer345) {
     const int ci = int(std::lround(b.centre.x())), cj = int(std::lround(b.centre.y())), ck = int(std::lround(b.centre.z()));
     const int R = int(std::lround(r));
@@ -63,12 +148,8 @@ void fill_ball(Mask& out, const Ball& b, const BallBox& box, int za, int zb, Bal
         const double q = ext * ext - u * u - v * v;
         T = q > 0 ? std::sqrt(q) : 0;
       }
-      if (T <= 0) continue;
-      // Integers i with cx - T < i < cx + T.
-      const double lo = std::floor(cx - T) + 1, hi = std::ceil(cx + T) - 1;
-      if (hi < 0 || lo > nx - 1 || lo > hi) continue;
-      const int i0 = clampi(lo, 0, nx - 1), i1 = clampi(hi, 0, nx - 1);
-      std::memset(&out(i0, j, k), 1, std::size_t(i1 - i0 + 1));
+      int i0, i1;
+      if (span(cx, T, nx, i0, i1)) std::memset(&out(i0, j, k), 1, std::size_t(i1 - i0 + 1));
     }
   }
 }
@@ -80,17 +161,49 @@ Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptio
   grid.validate();
   Mask out(grid, 0);
   const int nz = grid.dims[2];
+  BallKit kit;
+  kit.metric = opt.metric;
+  kit.shape = opt.shape;
+  double rmax = 0;
+  for (const Ball& b : balls)
+    if (std::isfinite(b.radius)) rmax = std::max(rmax, b.radius);
+  if (opt.metric.kind == MetricKind::euclidean) {
+    kit.native345 = false;
+    kit.s2 = squared_spacing(grid.spacing);
+    for (int a = 0; a < 3; ++a) kit.ext_per_unit[std::size_t(a)] = 1.0 / grid.spacing[std::size_t(a)];
+  } else if (!opt.metric.weights.is345()) {
+    kit.native345 = false;
+    const ChamferWeights& w = opt.metric.weights;
+    for (int a = 0; a < 3; ++a) kit.ext_per_unit[std::size_t(a)] = 1.0 / w(a == 0, a == 1, a == 2);
+    if (opt.shape == BallShape::chamfer345) {
+      kit.norm.emplace(w);
+      const Index3 e{int(std::min(rmax, 1e6) / w(1, 0, 0)) + 1, int(std::min(rmax, 1e6) / w(0, 1, 0)) + 1,
+                     int(std::min(rmax, 1e6) / w(0, 0, 1)) + 1};
+      if (double(e[0] + 1) * (e[1] + 1) * (e[2] + 1) > double(1 << 27))
+        throw InvalidData("a ball radius of " + std::to_string(rmax) + " chamfer units is too large for this mask");
+      kit.table = ChamferDistanceTable(w, e);
+    } else {
+      // Euclidean balls of radius r chamfer units: |S(q - c)| < r * min(spacing) / 3 mm.
+      kit.metric = Metric::for_grid(MetricKind::euclidean, grid);
+      kit.s2 = squared_spacing(grid.spacing);
+      const double unit = opt.metric.unit_mm(grid);
+      for (int a = 0; a < 3; ++a) kit.s2[std::size_t(a)] /= unit * unit;
+      for (int a = 0; a < 3; ++a) kit.ext_per_unit[std::size_t(a)] = unit / grid.spacing[std::size_t(a)];
+    }
+  }
   std::vector<BallBox> boxes(balls.size());
   for (std::size_t n = 0; n < balls.size(); ++n) {
     const Ball& b = balls[n];
     if (!b.centre.allFinite() || !std::isfinite(b.radius))
       throw InvalidData("ball " + std::to_string(n) + " has a non-finite centre or radius");
-    const double ext = b.radius / 3;
+    const double ext = b.radius * std::max({kit.ext_per_unit[0], kit.ext_per_unit[1], kit.ext_per_unit[2]});
     BallBox bb;
     // Centres within 1e-4 voxel of the lattice (exported and re-imported poses) count as
     // integer, so round-off never flips a voxel on a ball's exact boundary.
     auto near_int = [](double v) { return std::abs(v) < 1e6 && std::abs(v - std::round(v)) < 1e-4; };
-    bb.integer = near_int(b.centre.x()) && near_int(b.centre.y()) && near_int(b.centre.z()) && near_int(b.radius);
+    // (Euclidean radii are real: only the centre decides.)
+    bb.integer = near_int(b.centre.x()) && near_int(b.centre.y()) && near_int(b.centre.z()) &&
+                 (kit.metric.kind == MetricKind::euclidean || near_int(b.radius));
     const Vec3& c = b.centre;
     const bool outside = b.radius <= 0 || c.x() + ext < 0 || c.y() + ext < 0 || c.z() + ext < 0 ||
                          c.x() - ext > grid.dims[0] - 1 || c.y() - ext > grid.dims[1] - 1 ||
@@ -118,7 +231,7 @@ Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptio
         const BallBox& bb = boxes[oi];
         if (bb.z0 > zb) break;
         if (bb.z1 < za) continue;
-        fill_ball(out, balls[oi], bb, za, zb, opt.shape);
+        fill_ball(out, balls[oi], bb, za, zb, kit);
       }
     }
     progress.update("regrow", double(r.end()) * slab / std::max(1, nz));
@@ -148,7 +261,9 @@ std::vector<Ball> balls_of(const SkeletonTree& tree, bool fill) {
 
 Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt, Progress& progress) {
   const auto b = balls_of(tree, opt.fill_stretched_edges);
-  return regrow(tree.grid, b, opt, progress);
+  RegrowOptions o = opt;
+  o.metric = tree.metric;
+  return regrow(tree.grid, b, o, progress);
 }
 
 Quality compare(const Mask& a, const Mask& b) {

@@ -2,39 +2,224 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <string>
+#include <type_traits>
 
 #include "voxrig/core/error.hpp"
 
 namespace voxrig {
 
 void SkeletonOptions::validate() const {
-  if (!std::isfinite(thinness) || thinness < 0 || thinness >= kMaxThinness)
-    throw InvalidArgument("thinness " + std::to_string(thinness) +
-                          " is outside [0, 106/26 = 4.0769): TP >= 106/26 leaves no skeleton");
+  if (thinness && (!std::isfinite(*thinness) || *thinness < 0))
+    throw InvalidArgument("thinness " + std::to_string(*thinness) + " must be a finite number >= 0");
+}
+
+double SkeletonOptions::resolve_thinness(const Metric& m) const {
+  validate();
+  const double tp = thinness ? *thinness : m.default_thinness();
+  const double bound = m.max_thinness();
+  if (tp >= bound) {
+    if (m.kind == MetricKind::chamfer && m.weights.is345())
+      throw InvalidArgument("thinness " + std::to_string(tp) +
+                            " is outside [0, 106/26 = 4.0769): TP >= 106/26 leaves no skeleton");
+    std::ostringstream os;
+    os << "thinness " << tp << " is outside [0, " << bound << ") " << (m.kind == MetricKind::euclidean ? "mm" : "chamfer units")
+       << ": TP >= the mean length of the 26 neighbour steps (" << bound << ") leaves no skeleton";
+    throw InvalidArgument(os.str());
+  }
+  return tp;
 }
 
 namespace {
 
-// Sum of the 3 values x-1, x, x+1 of a row.
-inline int sum3(const std::uint16_t* r, int x) { return int(r[x - 1]) + r[x] + r[x + 1]; }
+// The 26 neighbour offsets in raster order, as (dx, dy, dz).
+struct Neighbours {
+  int d[26][3];
+  Neighbours() {
+    int n = 0;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (dx || dy || dz) d[n][0] = dx, d[n][1] = dy, d[n][2] = dz, ++n;
+  }
+};
+const Neighbours kN;
 
-// Local CMB test on the stored box (x,y,z stored coordinates, interior).
-bool cmb_at(const ChamferField& f, int x, int y, int z) {
+// The one thinness score: 26 * value(centre) minus the sum of the 26 neighbours, over three
+// slices s[0..2] (z-1, z, z+1) of a box X wide, at row offset `o` = x + X*y.
+template <class T>
+auto score_at(const T* const s[3], std::size_t o, std::size_t X) {
+  using A = std::conditional_t<std::is_integral_v<T>, int, double>;
+  A sum = 0;
+  for (int dz = 0; dz < 3; ++dz)
+    for (int dy = -1; dy <= 1; ++dy) {
+      const T* r = s[dz] + std::ptrdiff_t(o) + std::ptrdiff_t(dy) * std::ptrdiff_t(X);
+      sum += A(r[-1]) + A(r[0]) + A(r[1]);
+    }
+  return A(27) * A(s[1][o]) - sum;
+}
+
+// Local CMB test on the <3,4,5> stored box (x,y,z stored coordinates, interior).
+bool cmb345_at(const ChamferField& f, int x, int y, int z) {
   const std::uint16_t* d = f.d.data();
   const std::size_t p = f.index(x, y, z);
   const int dp = d[p];
   const int base = dp == 3 ? 1 : dp;  // Remy & Thiel: radius 3 is equivalent to radius 1
-  for (int dz = -1; dz <= 1; ++dz)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        const int l1 = std::abs(dx) + std::abs(dy) + std::abs(dz);
-        if (l1 == 0) continue;
-        const int dq = d[f.index(x + dx, y + dy, z + dz)];
-        if (dq >= base + 2 + l1) return false;
-      }
+  for (const auto& n : kN.d) {
+    const int l1 = std::abs(n[0]) + std::abs(n[1]) + std::abs(n[2]);
+    if (d[f.index(x + n[0], y + n[1], z + n[2])] >= base + 2 + l1) return false;
+  }
   return true;
+}
+
+// Any chamfer mask: p's strict ball holds the offsets of cost <= r_eff(DT(p)); it lies inside a
+// neighbour q's when r_eff + N(q - p) < DT(q).
+struct ChamferCmb {
+  const ChamferField& f;
+  ChamferDistanceTable table;
+  int exact_below = 0;  // largest_below(r) is exact for r <= this
+  explicit ChamferCmb(const ChamferField& field) : f(field) {
+    Index3 ext;
+    exact_below = 1 << 30;
+    for (int a = 0; a < 3; ++a) {
+      const int w = f.weights(a == 0, a == 1, a == 2);
+      ext[a] = std::max(2, 64 / w + 1);
+      exact_below = std::min(exact_below, w * (ext[a] + 1));
+    }
+    table = ChamferDistanceTable(f.weights, ext);
+  }
+  int r_eff(int r) const { return r <= exact_below ? table.largest_below(r) : r - 1; }
+  bool operator()(int x, int y, int z) const {
+    const std::uint16_t* d = f.d.data();
+    const int re = r_eff(d[f.index(x, y, z)]);
+    for (const auto& n : kN.d)
+      if (d[f.index(x + n[0], y + n[1], z + n[2])] > re + table(n[0], n[1], n[2])) return false;
+    return true;
+  }
+};
+
+// The Euclidean form: p is dropped when DT(p) + |S(q - p)| <= DT(q) for a neighbour q (ball
+// inclusion by the triangle inequality; the verifying fill backs up the floating-point test).
+struct EuclideanCmb {
+  double len[26];
+  explicit EuclideanCmb(const SquaredSpacing& s2) {
+    for (int n = 0; n < 26; ++n) len[n] = std::sqrt(squared_distance(s2, kN.d[n][0], kN.d[n][1], kN.d[n][2]));
+  }
+  bool operator()(const double* const s[3], std::size_t o, std::size_t X) const {
+    const double rp = s[1][o];
+    for (int n = 0; n < 26; ++n) {
+      const double rq = s[1 + kN.d[n][2]][std::ptrdiff_t(o) + kN.d[n][0] + std::ptrdiff_t(kN.d[n][1]) * std::ptrdiff_t(X)];
+      if (rp + len[n] <= rq) return false;
+    }
+    return true;
+  }
+};
+
+struct SliceResult {
+  std::vector<SkeletalVoxel> voxels;
+  std::size_t objects = 0, tp = 0, cmb = 0;
+};
+
+// Scans slice z of a box (three slices of values given) for skeletal voxels.
+template <class T, class Cmb>
+void scan_slice(const T* const s[3], const Index3& dims, const Index3& offset, int z, double limit, bool lossless,
+                const Cmb& cmb_test, SliceResult& out) {
+  const int X = dims[0], Y = dims[1];
+  for (int y = 1; y < Y - 1; ++y) {
+    const T* c = s[1] + std::size_t(y) * X;
+    bool any = false;
+    for (int x = 1; x < X - 1; ++x) any |= c[x] != 0;
+    if (!any) continue;
+    for (int x = 1; x < X - 1; ++x) {
+      if (c[x] == 0) continue;
+      ++out.objects;
+      const std::size_t o = std::size_t(x) + std::size_t(y) * X;
+      const auto sc = score_at(s, o, std::size_t(X));
+      const bool tp = double(sc) > limit;
+      const bool cmb = lossless && cmb_test(s, o, std::size_t(X), x, y, z);
+      out.tp += tp;
+      out.cmb += cmb;
+      if (tp || cmb) out.voxels.push_back({{x + offset[0], y + offset[1], z + offset[2]}, double(c[x]), double(sc), cmb});
+    }
+  }
+}
+
+Skeleton gather(Skeleton s, std::vector<SliceResult>& per_slice) {
+  std::size_t total = 0;
+  for (auto& r : per_slice) {
+    total += r.voxels.size();
+    s.object_voxels += r.objects;
+    s.thinness_voxels += r.tp;
+    s.cmb_voxels += r.cmb;
+  }
+  s.voxels.reserve(total);
+  for (auto& r : per_slice) s.voxels.insert(s.voxels.end(), r.voxels.begin(), r.voxels.end());
+  return s;
+}
+
+// Lossless safety net for metrics without a proven local test: fill the kept balls over the box
+// and add every object voxel they miss. `inside(c, q_offset)` is the metric's strict ball test
+// for the ball of kept voxel c; `ext(c)` its half-extent per axis.
+template <class IsObject, class Inside, class Ext, class Make>
+void cover_missing(Skeleton& s, const Index3& dims, const Index3& offset, const IsObject& is_object,
+                   const Inside& inside, const Ext& ext, const Make& make, Progress& progress) {
+  const int X = dims[0], Y = dims[1], Z = dims[2];
+  std::vector<std::uint8_t> covered(std::size_t(X) * std::size_t(Y) * std::size_t(Z), 0);
+  struct Box {
+    int lo[3], hi[3];
+  };
+  std::vector<Box> boxes(s.voxels.size());
+  std::vector<std::size_t> order(s.voxels.size());
+  for (std::size_t n = 0; n < s.voxels.size(); ++n) {
+    const auto e = ext(s.voxels[n]);
+    for (int a = 0; a < 3; ++a) {
+      const int c = s.voxels[n].voxel[std::size_t(a)] - offset[std::size_t(a)];
+      boxes[n].lo[a] = std::max(1, c - e[std::size_t(a)]);
+      boxes[n].hi[a] = std::min(dims[std::size_t(a)] - 2, c + e[std::size_t(a)]);
+    }
+    order[n] = n;
+  }
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return boxes[a].lo[2] < boxes[b].lo[2] || (boxes[a].lo[2] == boxes[b].lo[2] && a < b);
+  });
+  const int slab = 4;
+  tbb::parallel_for(tbb::blocked_range<int>(0, (Z + slab - 1) / slab), [&](const auto& r) {
+    progress.check();
+    for (int sl = r.begin(); sl < r.end(); ++sl) {
+      const int za = sl * slab, zb = std::min(Z - 1, za + slab - 1);
+      for (std::size_t n : order) {
+        const Box& b = boxes[n];
+        if (b.lo[2] > zb) break;
+        if (b.hi[2] < za) continue;
+        const Index3& c = s.voxels[n].voxel;
+        for (int z = std::max(za, b.lo[2]); z <= std::min(zb, b.hi[2]); ++z)
+          for (int y = b.lo[1]; y <= b.hi[1]; ++y)
+            for (int x = b.lo[0]; x <= b.hi[0]; ++x) {
+              std::uint8_t& cv = covered[std::size_t(x) + std::size_t(X) * (std::size_t(y) + std::size_t(Y) * z)];
+              if (!cv && inside(s.voxels[n], x + offset[0] - c[0], y + offset[1] - c[1], z + offset[2] - c[2])) cv = 1;
+            }
+      }
+    }
+  });
+  std::vector<SkeletalVoxel> added;
+  for (int z = 1; z < Z - 1; ++z)
+    for (int y = 1; y < Y - 1; ++y)
+      for (int x = 1; x < X - 1; ++x) {
+        const std::size_t i = std::size_t(x) + std::size_t(X) * (std::size_t(y) + std::size_t(Y) * z);
+        if (!covered[i] && is_object(i)) added.push_back(make(x, y, z));
+      }
+  if (added.empty()) return;
+  s.cmb_voxels += added.size();
+  s.voxels.insert(s.voxels.end(), added.begin(), added.end());
+  std::sort(s.voxels.begin(), s.voxels.end(), [](const SkeletalVoxel& a, const SkeletalVoxel& b) {
+    return std::tie(a.voxel[2], a.voxel[1], a.voxel[0]) < std::tie(b.voxel[2], b.voxel[1], b.voxel[0]);
+  });
+  s.voxels.erase(std::unique(s.voxels.begin(), s.voxels.end(),
+                             [](const SkeletalVoxel& a, const SkeletalVoxel& b) { return a.voxel == b.voxel; }),
+                 s.voxels.end());
 }
 
 }  // namespace
@@ -44,87 +229,148 @@ bool is_cmb(const ChamferField& f, int i, int j, int k) {
   if (x < 1 || y < 1 || z < 1 || x >= f.dims[0] - 1 || y >= f.dims[1] - 1 || z >= f.dims[2] - 1)
     return false;
   if (f.d[f.index(x, y, z)] == 0) return false;
-  return cmb_at(f, x, y, z);
+  if (f.weights.is345()) return cmb345_at(f, x, y, z);
+  return ChamferCmb(f)(x, y, z);
 }
 
 Skeleton extract_skeleton(const ChamferField& f, const SkeletonOptions& opt, Progress& progress) {
-  opt.validate();
   Skeleton s;
   s.grid = f.grid;
-  s.thinness = opt.thinness;
+  s.metric.kind = MetricKind::chamfer;
+  s.metric.weights = f.weights;
+  s.thinness = opt.resolve_thinness(s.metric);
   s.lossless = opt.lossless;
   if (f.d.empty()) return s;
-  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
-  const double limit = 26.0 * opt.thinness;
-  std::vector<std::vector<SkeletalVoxel>> per_slice(static_cast<std::size_t>(Z));
-  std::vector<std::size_t> objects(static_cast<std::size_t>(Z), 0), tp_count(static_cast<std::size_t>(Z), 0),
-      cmb_count(static_cast<std::size_t>(Z), 0);
+  const int X = f.dims[0], Z = f.dims[2];
+  const double limit = 26.0 * s.thinness;
+  const bool fast = f.weights.is345();
+  std::optional<ChamferCmb> generic;
+  if (!fast && opt.lossless) generic.emplace(f);
+  auto cmb = [&](const std::uint16_t* const*, std::size_t, std::size_t, int x, int y, int z) {
+    return fast ? cmb345_at(f, x, y, z) : (*generic)(x, y, z);
+  };
+  std::vector<SliceResult> per_slice(static_cast<std::size_t>(Z));
   tbb::parallel_for(tbb::blocked_range<int>(1, Z - 1, 2), [&](const tbb::blocked_range<int>& r) {
     progress.check();
-    std::vector<int> score(static_cast<std::size_t>(X));
     for (int z = r.begin(); z < r.end(); ++z) {
-      auto& out = per_slice[std::size_t(z)];
-      for (int y = 1; y < Y - 1; ++y) {
-        const std::uint16_t* c = &f.d[f.index(0, y, z)];
-        // Rows of the 3x3 neighbourhood in y and z.
-        const std::uint16_t* rows[9];
-        int n = 0;
-        for (int dz = -1; dz <= 1; ++dz)
-          for (int dy = -1; dy <= 1; ++dy) rows[n++] = &f.d[f.index(0, y + dy, z + dz)];
-        bool any = false;
-        for (int x = 1; x < X - 1; ++x) any |= c[x] != 0;
-        if (!any) continue;
-        for (int x = 1; x < X - 1; ++x) {
-          int sum = 0;
-          for (int q = 0; q < 9; ++q) sum += sum3(rows[q], x);
-          score[std::size_t(x)] = 27 * int(c[x]) - sum;  // 26*DT - sum over the 26 neighbours
-        }
-        for (int x = 1; x < X - 1; ++x) {
-          if (c[x] == 0) continue;
-          ++objects[std::size_t(z)];
-          const int sc = score[std::size_t(x)];
-          const bool tp = double(sc) > limit;
-          const bool cmb = opt.lossless && cmb_at(f, x, y, z);
-          tp_count[std::size_t(z)] += tp;
-          cmb_count[std::size_t(z)] += cmb;
-          if (tp || cmb)
-            out.push_back({{x + f.offset[0], y + f.offset[1], z + f.offset[2]}, c[x], sc, cmb});
-        }
-      }
+      const std::uint16_t* sl[3] = {&f.d[f.index(0, 0, z - 1)], &f.d[f.index(0, 0, z)], &f.d[f.index(0, 0, z + 1)]};
+      scan_slice(sl, f.dims, f.offset, z, limit, opt.lossless, cmb, per_slice[std::size_t(z)]);
     }
     progress.update("skeleton", double(r.end()) / Z);
   });
-  std::size_t total = 0;
-  for (int z = 0; z < Z; ++z) {
-    total += per_slice[std::size_t(z)].size();
-    s.object_voxels += objects[std::size_t(z)];
-    s.thinness_voxels += tp_count[std::size_t(z)];
-    s.cmb_voxels += cmb_count[std::size_t(z)];
+  s = gather(std::move(s), per_slice);
+  if (opt.lossless && !fast) {
+    int rmax = 0;
+    for (const auto& v : s.voxels) rmax = std::max(rmax, int(v.dt));
+    Index3 ext;
+    for (int a = 0; a < 3; ++a) ext[a] = std::max(1, (rmax - 1) / f.weights(a == 0, a == 1, a == 2));
+    const ChamferDistanceTable table(f.weights, ext);
+    const auto& w = f.weights;
+    cover_missing(
+        s, f.dims, f.offset, [&](std::size_t i) { return f.d[i] != 0; },
+        [&](const SkeletalVoxel& c, int dx, int dy, int dz) {
+          const Index3& e = table.extent();
+          if (std::abs(dx) > e[0] || std::abs(dy) > e[1] || std::abs(dz) > e[2]) return false;
+          return table(dx, dy, dz) < int(c.dt);
+        },
+        [&](const SkeletalVoxel& c) {
+          const int r = int(c.dt);
+          return Index3{(r - 1) / w(1, 0, 0), (r - 1) / w(0, 1, 0), (r - 1) / w(0, 0, 1)};
+        },
+        [&](int x, int y, int z) {
+          const std::uint16_t* sl[3] = {&f.d[f.index(0, 0, z - 1)], &f.d[f.index(0, 0, z)], &f.d[f.index(0, 0, z + 1)]};
+          const std::size_t o = std::size_t(x) + std::size_t(y) * X;
+          return SkeletalVoxel{{x + f.offset[0], y + f.offset[1], z + f.offset[2]}, double(sl[1][o]),
+                               double(score_at(sl, o, std::size_t(X))), true};
+        },
+        progress);
   }
-  s.voxels.reserve(total);
-  for (auto& v : per_slice) s.voxels.insert(s.voxels.end(), v.begin(), v.end());
+  return s;
+}
+
+Skeleton extract_skeleton(const EuclideanField& f, const SkeletonOptions& opt, Progress& progress) {
+  Skeleton s;
+  s.grid = f.grid;
+  s.metric = Metric::for_grid(MetricKind::euclidean, f.grid);
+  s.thinness = opt.resolve_thinness(s.metric);
+  s.lossless = opt.lossless;
+  if (f.d2.empty()) return s;
+  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+  const std::size_t slice = std::size_t(X) * std::size_t(Y);
+  const double limit = 26.0 * s.thinness;
+  const EuclideanCmb cmb_test(f.s2);
+  auto cmb = [&](const double* const* sl, std::size_t o, std::size_t w, int, int, int) { return cmb_test(sl, o, w); };
+  std::vector<SliceResult> per_slice(static_cast<std::size_t>(Z));
+  tbb::parallel_for(tbb::blocked_range<int>(1, Z - 1, 4), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    // EDT (sqrt of the squared field) of three slices, rolled along z.
+    std::vector<double> buf(3 * slice);
+    auto fill = [&](int z, double* dst) {
+      const double* src = &f.d2[f.index(0, 0, z)];
+      for (std::size_t i = 0; i < slice; ++i) dst[i] = std::sqrt(src[i]);
+    };
+    double* sl[3] = {buf.data(), buf.data() + slice, buf.data() + 2 * slice};
+    fill(r.begin() - 1, sl[0]);
+    fill(r.begin(), sl[1]);
+    for (int z = r.begin(); z < r.end(); ++z) {
+      fill(z + 1, sl[2]);
+      const double* csl[3] = {sl[0], sl[1], sl[2]};
+      scan_slice(csl, f.dims, f.offset, z, limit, opt.lossless, cmb, per_slice[std::size_t(z)]);
+      std::rotate(sl, sl + 1, sl + 3);
+    }
+    progress.update("skeleton", double(r.end()) / Z);
+  });
+  s = gather(std::move(s), per_slice);
+  // Radii the ball test can use as they are: r*r never exceeds the exact squared distance.
+  for (auto& v : s.voxels) v.dt = euclidean_radius(f.at2(v.voxel[0], v.voxel[1], v.voxel[2]));
+  if (opt.lossless) {
+    const auto& s2 = f.s2;
+    cover_missing(
+        s, f.dims, f.offset, [&](std::size_t i) { return f.d2[i] != 0; },
+        [&](const SkeletalVoxel& c, int dx, int dy, int dz) {
+          return squared_distance(s2, dx, dy, dz) < c.dt * c.dt;
+        },
+        [&](const SkeletalVoxel& c) {
+          Index3 e;
+          for (int a = 0; a < 3; ++a) e[a] = int(std::ceil(c.dt / f.grid.spacing[std::size_t(a)]));
+          return e;
+        },
+        [&](int x, int y, int z) {
+          double sum = 0;
+          for (const auto& n : kN.d) sum += std::sqrt(f.d2[f.index(x + n[0], y + n[1], z + n[2])]);
+          const double d2 = f.d2[f.index(x, y, z)];
+          return SkeletalVoxel{{x + f.offset[0], y + f.offset[1], z + f.offset[2]}, euclidean_radius(d2),
+                               26 * std::sqrt(d2) - sum, true};
+        },
+        progress);
+  }
   return s;
 }
 
 Skeleton extract_skeleton(const Mask& mask, const SkeletonOptions& opt, Progress& progress) {
   opt.validate();
-  const ChamferField f = chamfer345_field(mask, {.method = opt.method}, progress);
-  return extract_skeleton(f, opt, progress);
+  if (opt.metric == MetricKind::euclidean) {
+    opt.resolve_thinness(Metric::for_grid(MetricKind::euclidean, mask.geometry()));
+    return extract_skeleton(euclidean_field(mask, progress), opt, progress);
+  }
+  const Metric m = Metric::for_grid(MetricKind::chamfer, mask.geometry());
+  opt.resolve_thinness(m);
+  return extract_skeleton(chamfer_field(mask, m.weights, {.method = opt.method}, progress), opt, progress);
 }
 
 Grid<std::int32_t> thinness_score(const ChamferField& f) {
   Grid<std::int32_t> out(f.grid, 0);
   if (f.d.empty()) return out;
-  for (int z = 1; z < f.dims[2] - 1; ++z)
+  const std::size_t X = std::size_t(f.dims[0]);
+  for (int z = 1; z < f.dims[2] - 1; ++z) {
+    const std::uint16_t* sl[3] = {&f.d[f.index(0, 0, z - 1)], &f.d[f.index(0, 0, z)], &f.d[f.index(0, 0, z + 1)]};
     for (int y = 1; y < f.dims[1] - 1; ++y)
       for (int x = 1; x < f.dims[0] - 1; ++x) {
-        const int c = f.d[f.index(x, y, z)];
-        if (c == 0) continue;
-        int sum = 0;
-        for (int dz = -1; dz <= 1; ++dz)
-          for (int dy = -1; dy <= 1; ++dy) sum += sum3(&f.d[f.index(0, y + dy, z + dz)], x);
-        out(x + f.offset[0], y + f.offset[1], z + f.offset[2]) = 27 * c - sum;
+        const std::size_t o = std::size_t(x) + std::size_t(y) * X;
+        if (sl[1][o] == 0) continue;
+        out(x + f.offset[0], y + f.offset[1], z + f.offset[2]) = score_at(sl, o, X);
       }
+  }
   return out;
 }
 

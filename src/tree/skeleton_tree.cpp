@@ -60,11 +60,11 @@ struct UnionFind {
 };
 
 // Weight evaluation shared by every routine: D is (1-alpha)*dt_length*dt, precomputed once.
-struct Metric {
+struct EdgeMetric {
   const std::vector<Vec3>& P;
   std::vector<double> D;
   double alpha;
-  Metric(const MstPoints& pts, double a) : P(pts.position), D(pts.dt.size()), alpha(a) {
+  EdgeMetric(const MstPoints& pts, double a) : P(pts.position), D(pts.dt.size()), alpha(a) {
     const double beta = (1.0 - a) * pts.dt_length;
     for (std::size_t i = 0; i < D.size(); ++i) D[i] = beta * pts.dt[i];
   }
@@ -97,7 +97,7 @@ struct KdNode {
 class KdTree {
  public:
   static constexpr int kLeaf = 8;
-  KdTree(const Metric& m, int n) : m_(m), perm_(static_cast<std::size_t>(n)) {
+  KdTree(const EdgeMetric& m, int n) : m_(m), perm_(static_cast<std::size_t>(n)) {
     std::iota(perm_.begin(), perm_.end(), 0);
     nodes_.reserve(std::size_t(2 * n / kLeaf + 8));
     if (n > 0) build(0, n);
@@ -141,13 +141,13 @@ class KdTree {
     nodes_[std::size_t(id)] = nd;
     return id;
   }
-  const Metric& m_;
+  const EdgeMetric& m_;
   std::vector<int> perm_;
   std::vector<KdNode> nodes_;
 };
 
 // Lower bound of W from point q to any point of the box; also the spatial gap squared.
-inline double box_bound(const Metric& m, int q, const KdNode& nd, double* gap2) {
+inline double box_bound(const EdgeMetric& m, int q, const KdNode& nd, double* gap2) {
   const Vec3& p = m.P[std::size_t(q)];
   double g[3];
   for (int d = 0; d < 3; ++d) {
@@ -181,7 +181,7 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
   if (pts.dt.size() != pts.position.size()) throw InvalidArgument("MST points: size mismatch");
   std::vector<WeightedEdge> result;
   if (n < 2) return result;
-  const Metric m(pts, alpha);
+  const EdgeMetric m(pts, alpha);
   const KdTree kd(m, n);
   const auto& nodes = kd.nodes();
   const auto& perm = kd.perm();
@@ -311,9 +311,10 @@ std::vector<WeightedEdge> prim_complete_graph(const MstPoints& pts, double alpha
 
 MstPoints mst_points(const Skeleton& s) {
   MstPoints p;
-  const bool iso = s.grid.isotropic();
+  const bool euclid = s.metric.kind == MetricKind::euclidean;
+  const bool iso = s.grid.isotropic() && !euclid;
   const auto& sp = s.grid.spacing;
-  p.dt_length = iso ? 1.0 / 3 : std::min({sp[0], sp[1], sp[2]}) / 3;
+  p.dt_length = euclid ? 1.0 : (iso ? 1.0 / 3 : std::min({sp[0], sp[1], sp[2]}) / 3);
   p.position.reserve(s.voxels.size());
   p.dt.reserve(s.voxels.size());
   for (const auto& v : s.voxels) {
@@ -334,6 +335,7 @@ SkeletonTree build_skeleton_tree(const Skeleton& s, const TreeOptions& opt, Prog
 
   SkeletonTree t;
   t.grid = s.grid;
+  t.metric = s.metric;
   t.thinness = s.thinness;
   t.alpha = opt.alpha;
   t.lossless = s.lossless;
@@ -367,7 +369,7 @@ SkeletonTree build_skeleton_tree(const Skeleton& s, const TreeOptions& opt, Prog
     comp_root.push_back(best);
   }
   std::sort(comp_root.begin(), comp_root.end(), [&](int a, int b) {
-    const int da = s.voxels[std::size_t(a)].dt, db = s.voxels[std::size_t(b)].dt;
+    const double da = s.voxels[std::size_t(a)].dt, db = s.voxels[std::size_t(b)].dt;
     return da > db || (da == db && a < b);
   });
   // Breadth-first numbering.

@@ -21,7 +21,11 @@ json tree_to_json(const SkeletonTree& t) {
   const Geometry& g = t.grid;
   j["grid"] = {{"dims", g.dims}, {"spacing", g.spacing}, {"origin", g.origin},
                {"direction", g.direction}};
-  j["metric"] = t.metric;
+  j["metric"] = t.metric.name();
+  j["dt_unit"] = t.metric.dt_unit();
+  j["dt_unit_mm"] = t.metric.unit_mm(t.grid);
+  if (t.metric.kind == MetricKind::chamfer && !t.metric.weights.is345())
+    j["chamfer_weights"] = t.metric.weights.octant_weights();
   j["thinness"] = t.thinness;
   j["alpha"] = t.alpha;
   j["lossless"] = t.lossless;
@@ -78,8 +82,28 @@ SkeletonTree tree_from_json(const json& j, const std::string& src) {
   }
   const json& metric = field(j, "metric", src, "");
   if (!metric.is_string()) bad(src, "metric", "expected a string");
-  t.metric = metric.get<std::string>();
-  if (t.metric != "chamfer345") bad(src, "metric", "unknown metric '" + t.metric + "'");
+  const std::string mname = metric.get<std::string>();
+  if (mname == "chamfer345") {
+    t.metric = Metric::chamfer345();  // also every tree written before other metrics existed
+  } else if (mname == "euclidean") {
+    t.metric = Metric::for_grid(MetricKind::euclidean, t.grid);
+  } else if (mname == "chamfer") {
+    t.metric = Metric::for_grid(MetricKind::chamfer, t.grid);
+    if (auto it = j.find("chamfer_weights"); it != j.end()) {
+      const auto w = numbers<7>(*it, src, "chamfer_weights");
+      std::array<int, 7> o{};
+      for (int k = 0; k < 7; ++k) {
+        if (w[std::size_t(k)] != std::floor(w[std::size_t(k)]) || w[std::size_t(k)] < 1 || w[std::size_t(k)] > 4000)
+          bad(src, "chamfer_weights", "weights must be integers in [1, 4000]");
+        o[std::size_t(k)] = int(w[std::size_t(k)]);
+      }
+      t.metric.weights = ChamferWeights::from_octant_weights(o);
+    }
+  } else {
+    bad(src, "metric", "unknown metric '" + mname + "' (chamfer345, chamfer or euclidean)");
+  }
+  if (auto it = j.find("dt_unit"); it != j.end() && (!it->is_string() || it->get<std::string>() != t.metric.dt_unit()))
+    bad(src, "dt_unit", "must be \"" + t.metric.dt_unit() + "\" for metric " + mname);
   t.thinness = number(field(j, "thinness", src, ""), src, "thinness");
   t.alpha = number(field(j, "alpha", src, ""), src, "alpha");
   if (t.alpha < 0 || t.alpha > 1) bad(src, "alpha", "outside [0, 1]");

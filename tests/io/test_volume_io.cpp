@@ -124,7 +124,10 @@ TEST_F(VolumeIo, MissingAndUnknownFiles) {
   EXPECT_THROW(read_volume(dir / "none.nrrd"), IoError);
   EXPECT_THROW(read_volume(dir / "a.xyz"), InvalidArgument);
   EXPECT_THROW(write_volume(dir / "a.xyz", AnyGrid(Mask(fixtures::dims(2, 2, 2)))), InvalidArgument);
-  EXPECT_THROW(read_volume(dir), InvalidArgument);  // a folder has no volume extension
+  // A folder is a DICOM series or a TIFF stack; one holding neither says so.
+  const auto empty = dir / "no_images";
+  std::filesystem::create_directories(empty);
+  EXPECT_THROW(read_volume(empty), InvalidData);
 }
 
 TEST_F(VolumeIo, TruncatedPixelDataIsRejected) {

@@ -17,6 +17,10 @@
 //    visits each voxel once is wrong on a few % of voxels). O(N * passes) time in the worst case,
 //    O(N) for convex shapes. Kept as the reference; two_pass is the fast path.
 //
+// Other weights (the anisotropic chamfer of metric.hpp) run a scalar form of the same two passes,
+// then one verifying sweep that re-propagates from any voxel a neighbour could still improve
+// (label-correcting, like peel), so the field is the exact cheapest-path distance for any mask.
+//
 // Deviation from the paper: none in the result. The paper stores the object in an octree; we
 // work on the dense bounding box of the object, which is what makes the raster passes fast.
 #include <cstdint>
@@ -24,6 +28,7 @@
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
+#include "voxrig/dt/metric.hpp"
 
 namespace voxrig {
 
@@ -41,6 +46,7 @@ struct ChamferField {
   Index3 offset{0, 0, 0};      // full-grid index of stored voxel (0,0,0) (may be -1)
   Index3 dims{0, 0, 0};        // stored box, x fastest
   VoxelVector<std::uint16_t> d;  // chamfer units, 0 = background
+  ChamferWeights weights = ChamferWeights::borgefors345();  // the mask the field was computed with
 
   std::size_t index(int i, int j, int k) const {
     return std::size_t(i) + std::size_t(dims[0]) * (std::size_t(j) + std::size_t(dims[1]) * k);
@@ -55,6 +61,11 @@ struct ChamferField {
 /// @return the field over the object's bounding box (+1 layer); an empty object gives an empty box
 ChamferField chamfer345_field(const Mask& mask, const Chamfer345Options& opt = {},
                               Progress& progress = null_progress());
+
+/// The chamfer DT with any integer mask (anisotropic weights from ChamferWeights::for_spacing).
+/// Throws InvalidData when the largest possible distance would not fit 16 bits.
+ChamferField chamfer_field(const Mask& mask, const ChamferWeights& weights, const Chamfer345Options& opt = {},
+                           Progress& progress = null_progress());
 
 /// @param[in] mask  nx*ny*nz, x fastest, non-zero = object
 /// @return DT in chamfer units with the mask's geometry

@@ -5,7 +5,12 @@
 //   .mha .mhd              MetaImage (ITK; .mhd keeps its data in a detached .raw)
 //   .nii .nii.gz           NIfTI-1 (ITK)
 //   .vdb                   OpenVDB float grid "density" (fog volume, background 0)
-//   .raw                   headerless samples: the layout (dims, type) must be given
+//   .raw                   headerless samples: the layout (dims, type) must be given; with a
+//                          layout given, any file is read as raw samples
+//   .tif .tiff             TIFF: a multi-page file is a stack of z slices (ITK)
+//   a folder               a DICOM series (slices sorted by position, spacing from the positions,
+//                          origin and direction from the headers; GDCM through ITK), or a folder
+//                          of 2-D TIFF slices sorted by name
 //
 // Every reader fills the geometry (SPEC §0) and every writer keeps it. Writes are atomic: a
 // failure leaves no file behind. Errors: IoError (cannot open or write), InvalidData (malformed
@@ -14,6 +19,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "voxrig/core/grid.hpp"
 
@@ -38,7 +44,10 @@ struct RawLayout {
 };
 
 struct ReadOptions {
-  std::optional<RawLayout> raw;  // required for .raw
+  std::optional<RawLayout> raw;  // required for .raw; when set, any file is read as raw samples
+  /// Replaces the spacing the file states (TIFF has none medical users trust); mm, > 0.
+  std::optional<std::array<double, 3>> spacing;
+  std::string series;  // DICOM folder: the SeriesInstanceUID to read; empty = the only one
 };
 
 struct WriteOptions {
@@ -55,6 +64,19 @@ void write_itk(const std::filesystem::path& staged, const AnyGrid& v, VolumeForm
 AnyGrid read_vdb(const std::filesystem::path& path);
 void write_vdb(const std::filesystem::path& staged, const AnyGrid& v);
 AnyGrid read_raw(const std::filesystem::path& path, const RawLayout& layout);
+bool is_tiff_path(const std::filesystem::path& path);
+AnyGrid read_tiff(const std::filesystem::path& path);
+/// A DICOM series or a folder of TIFF slices.
+AnyGrid read_folder(const std::filesystem::path& dir, const ReadOptions& opt);
+
+/// One DICOM series of a folder.
+struct DicomSeries {
+  std::string uid;          // SeriesInstanceUID
+  std::string description;  // SeriesDescription (may be empty)
+  std::size_t files = 0;
+};
+/// The series a folder holds (empty when it has no DICOM files). Throws IoError.
+std::vector<DicomSeries> list_dicom_series(const std::filesystem::path& dir);
 void write_raw(const std::filesystem::path& staged, const AnyGrid& v);
 
 }  // namespace voxrig

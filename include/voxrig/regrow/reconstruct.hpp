@@ -14,6 +14,12 @@
 // of the offset, which is what keeps moved limbs smooth (choice: the paper does not say).
 // Optional Euclidean balls: |q - c|_2 < r/3.
 //
+// Other metrics (metric.hpp): anisotropic chamfer balls test the exact integer path cost
+// (ChamferDistanceTable) for integer centres and the mask's polyhedral norm for real ones;
+// Euclidean balls are |S(q - c)|_2 < r in mm, ellipsoids in index space, tested for integer
+// centres with the very expression the EDT minimised (squared_distance), so the union over all
+// object voxels is exactly O for every metric and spacing.
+//
 // Complexity: O(sum of ball volumes / span length + output size); parallel over z slabs, each
 // slab owned by one thread, so the result is identical for any thread count.
 #include <cstddef>
@@ -22,6 +28,7 @@
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
+#include "voxrig/dt/metric.hpp"
 
 namespace voxrig {
 
@@ -29,12 +36,16 @@ struct SkeletonTree;
 
 struct Ball {
   Vec3 centre;    // index space
-  double radius;  // chamfer units
+  double radius;  // the metric's DT unit (chamfer units, or mm)
 };
 
 enum class BallShape { chamfer345, euclidean };
 
 struct RegrowOptions {
+  /// The metric the radii are in (reconstruct() takes the tree's own).
+  Metric metric = Metric::chamfer345();
+  /// For chamfer metrics: the mask's balls, or Euclidean balls |q - c|_2 < r/3 (index space).
+  /// Ignored for the Euclidean metric, whose balls are always Euclidean.
   BallShape shape = BallShape::chamfer345;
   /// Blended joints: along every tree edge between neighbouring skeletal voxels (rest length
   /// <= 2 voxels) that a pose stretched, add balls interpolated in centre and radius every half

@@ -1,6 +1,6 @@
 #pragma once
-// Skeletal voxels by the thinness parameter, and the lossless (centres of maximal balls) mode
-// (SPEC §2).
+// Skeletal voxels by the thinness parameter, and the lossless (centres of maximal balls) mode,
+// on any metric of metric.hpp (docs/method.md, "Skeletal voxels").
 //
 // For an object voxel p, MNT(p) = (1/26) sum over its 26 neighbours of DT (0 outside O and the
 // grid); p is skeletal iff MNT(p) < DT(p) - TP, evaluated exactly as the integer score
@@ -12,40 +12,58 @@
 // has DT(q) >= DT(p) + w(q-p), where a DT of 3 counts as 1 (a radius-3 strict ball holds only
 // its centre). The test never drops a true CMB, so regrowth from the result is exactly O.
 //
+// Any metric: the same rule holds with TP in the DT's unit (chamfer units, or mm for the
+// Euclidean DT); the score 26*DT - sum is at most the sum of the 26 step lengths (the DT is
+// 1-Lipschitz), so TP must stay below Metric::max_thinness(). The CMB test generalises: p's strict
+// ball is inside a neighbour q's when r_eff(p) + N(q - p) < DT(q) (integer chamfer, r_eff the
+// largest cost a strict ball of radius DT(p) holds) or DT(p) + |S(q - p)| <= DT(q) (Euclidean);
+// such p are dropped. For every metric but <3,4,5> a verifying fill then adds any object voxel
+// the kept balls miss (none in practice; it keeps "regrowth == O" unconditional).
+//
 // Complexity: O(N) time over the object's bounding box, parallel over z slabs (TBB); memory
 // 4 bytes a voxel of the box for the score when it is kept. Output order is raster (k, j, i), so
 // it is identical for any thread count.
 // Deviation from the paper: the lossless mode is ours; the paper's skeleton is lossy.
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
 #include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/dt/euclidean.hpp"
+#include "voxrig/dt/metric.hpp"
 
 namespace voxrig {
 
-/// 106/26, the thinness score of a ball's centre: TP must stay below it.
+/// 106/26, the thinness score of a ball's centre: TP must stay below it (<3,4,5>).
 inline constexpr double kMaxThinness = 106.0 / 26.0;
 
 struct SkeletonOptions {
-  double thinness = 2.0;  // TP, chamfer units, [0, 106/26)
+  /// TP in the DT's unit: chamfer units, [0, Metric::max_thinness()) (106/26 for <3,4,5>), or
+  /// mm for the Euclidean metric. Unset: Metric::default_thinness() (2 chamfer units, or 2/3 of
+  /// the smallest spacing).
+  std::optional<double> thinness;
   bool lossless = false;  // also keep every centre of a maximal ball: regrowth == O exactly
-  DistanceMethod method = DistanceMethod::two_pass;
-  /// Throws InvalidArgument when thinness is outside [0, 106/26) or not finite.
+  MetricKind metric = MetricKind::chamfer;  // chamfer weights follow the grid's spacing
+  DistanceMethod method = DistanceMethod::two_pass;  // chamfer only
+  /// Throws InvalidArgument when thinness is negative or not finite.
   void validate() const;
+  /// TP for metric m; throws InvalidArgument stating the bound when TP >= m.max_thinness().
+  double resolve_thinness(const Metric& m) const;
 };
 
 struct SkeletalVoxel {
-  Index3 voxel;       // full-grid index
-  std::uint16_t dt;   // chamfer units
-  std::int32_t score; // 26*DT - sum of the 26 neighbours' DT (26 * (DT - MNT))
-  bool cmb;           // a centre of a maximal ball
+  Index3 voxel;   // full-grid index
+  double dt;      // radius in the DT's unit (an integer for chamfer metrics)
+  double score;   // 26*DT - sum of the 26 neighbours' DT (26 * (DT - MNT)); integer for chamfer
+  bool cmb;       // a centre of a maximal ball (or a voxel the lossless check added)
 };
 
 struct Skeleton {
   Geometry grid;
+  Metric metric;        // what dt and thinness are measured in
   double thinness = 2.0;
   bool lossless = false;
   std::size_t object_voxels = 0;
@@ -54,11 +72,13 @@ struct Skeleton {
   std::vector<SkeletalVoxel> voxels;  // raster order (k, j, i)
 };
 
-/// Skeletal voxels of a precomputed field.
+/// Skeletal voxels of a precomputed field (opt.metric is ignored: the field says it).
 Skeleton extract_skeleton(const ChamferField& field, const SkeletonOptions& opt = {},
                           Progress& progress = null_progress());
+Skeleton extract_skeleton(const EuclideanField& field, const SkeletonOptions& opt = {},
+                          Progress& progress = null_progress());
 
-/// DT (opt.method) then the skeletal voxels.
+/// DT (opt.metric on the mask's grid, opt.method) then the skeletal voxels.
 Skeleton extract_skeleton(const Mask& mask, const SkeletonOptions& opt = {},
                           Progress& progress = null_progress());
 

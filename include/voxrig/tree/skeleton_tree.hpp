@@ -2,8 +2,10 @@
 // The skeleton tree: the exact minimum spanning tree of the complete graph on the skeletal
 // voxels (SPEC §3, [gagvani1998] §4).
 //
-// Edge weight W(u,v) = alpha*|u - v|_2 + (1 - alpha)*|DT(u) - DT(v)|/3, lengths in voxels (in mm,
-// with the DT term scaled by the smallest spacing, when the spacing is anisotropic).
+// Edge weight W(u,v) = alpha*|u - v|_2 + (1 - alpha)*|DT(u) - DT(v)| * unit, where unit turns the
+// DT into a length: 1/3 voxel for <3,4,5> on an isotropic grid (lengths in voxels); on an
+// anisotropic grid lengths are in mm and a chamfer unit is min(spacing)/3 mm; the Euclidean DT is
+// already in mm (unit 1, lengths in mm).
 //
 // Algorithm: Boruvka rounds over a 4-D k-d tree of (alpha*x, alpha*y, alpha*z, (1-alpha)*DT/3):
 // W is the norm |dX|_2 + |dD| of those coordinates, so a box's lower bound prunes exactly, and
@@ -40,14 +42,15 @@ struct TreeOptions {
 struct TreeNode {
   Index3 voxel;      // rest voxel (full-grid index)
   Vec3 position;     // current centre, index space (== voxel at rest)
-  double dt = 0;     // radius, chamfer units (integer at rest; pose edits may scale it)
+  double dt = 0;     // radius in the metric's unit (chamfer units: integer at rest; mm for the
+                     // Euclidean metric); pose edits may scale it
   int parent = -1;   // neighbour towards the root, -1 at a root
   bool cmb = false;  // centre of a maximal ball (lossless skeletons)
 };
 
 struct SkeletonTree {
   Geometry grid;
-  std::string metric = "chamfer345";
+  Metric metric;  // what dt is measured in and the balls regrow in
   double thinness = 2.0;
   double alpha = 0.9;
   bool lossless = false;
@@ -71,11 +74,11 @@ struct WeightedEdge {
   double w;
 };
 
-/// Points for the MST: positions in length units and DT in chamfer units.
+/// Points for the MST: positions in length units and DT in its own unit.
 struct MstPoints {
   std::vector<Vec3> position;  // length units (voxels or mm)
-  std::vector<double> dt;      // chamfer units
-  double dt_length = 1.0 / 3;  // length of one chamfer unit
+  std::vector<double> dt;      // the DT's unit
+  double dt_length = 1.0 / 3;  // length of one DT unit
 };
 
 /// W(u,v) exactly as every MST routine here computes it.
@@ -93,7 +96,8 @@ std::vector<WeightedEdge> prim_complete_graph(const MstPoints& points, double al
 SkeletonTree build_skeleton_tree(const Skeleton& skeleton, const TreeOptions& opt = {},
                                  Progress& progress = null_progress());
 
-/// The MST points of a skeleton in the units the tree uses (voxels, or mm if anisotropic).
+/// The MST points of a skeleton in the units the tree uses (voxels for the chamfer metric on an
+/// isotropic grid, mm otherwise).
 MstPoints mst_points(const Skeleton& skeleton);
 
 }  // namespace voxrig

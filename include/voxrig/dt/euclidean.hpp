@@ -1,0 +1,67 @@
+#pragma once
+// The exact Euclidean distance transform on an anisotropic grid.
+//
+// Computes EDT(p) = min over background q of |S (p - q)|_2 in mm (S = diag(spacing)), with every
+// position outside the grid counted as background (the grid is as if padded with one background
+// layer), EDT = 0 on the background.
+//
+// Algorithm: three separable passes over exact squared distances [felzenszwalb2012]: along x the
+// squared distance to the nearest background voxel of the row; along y and then z the lower
+// envelope of parabolas f(q) + s_a^2 (t - q)^2. O(N) time for N voxels of the object's bounding
+// box, rows in parallel (TBB); memory 8 bytes a voxel of that box (squared mm, double).
+//
+// Exactness: each pass takes the minimum of the same floating-point expression the ball tests use
+// (squared_distance() below, summed in x, y, z order), so the field is that expression's exact
+// minimum over the background. The envelope's choice at each sample is confirmed against its two
+// neighbours in the envelope by direct comparison, so rounding in the intersection abscissas can
+// never pick a farther site. Deviation: none from the definition; the paper has no Euclidean DT.
+#include <array>
+#include <cstdint>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+
+namespace voxrig {
+
+/// Squared lengths of the three axis steps, s_a^2 (mm^2).
+using SquaredSpacing = std::array<double, 3>;
+SquaredSpacing squared_spacing(const std::array<double, 3>& spacing);
+
+/// |S d|^2 for an integer offset, in the one order every Euclidean routine uses.
+inline double squared_distance(const SquaredSpacing& s2, long dx, long dy, long dz) {
+  const double x = s2[0] * double(dx * dx);
+  const double y = s2[1] * double(dy * dy);
+  const double z = s2[2] * double(dz * dz);
+  return (x + y) + z;
+}
+
+/// The radius of the strict ball of squared radius d2, chosen so the one ball test
+/// `squared_distance(..) < r * r` holds exactly for the offsets with squared distance < d2 up to
+/// rounding and never for one at d2 (r * r <= d2 in floating point; the largest such r).
+double euclidean_radius(double d2);
+
+/// Squared EDT over the object's bounding box grown by one voxel on each side (the outer layer is
+/// background). Internal currency of the skeleton step.
+struct EuclideanField {
+  Geometry grid;                // geometry of the full input grid
+  Index3 offset{0, 0, 0};       // full-grid index of stored voxel (0,0,0) (may be -1)
+  Index3 dims{0, 0, 0};         // stored box, x fastest
+  SquaredSpacing s2{1, 1, 1};   // squared spacing used
+  VoxelVector<double> d2;       // squared mm, 0 = background
+
+  std::size_t index(int i, int j, int k) const {
+    return std::size_t(i) + std::size_t(dims[0]) * (std::size_t(j) + std::size_t(dims[1]) * std::size_t(k));
+  }
+  /// Squared EDT at a full-grid voxel; 0 outside the stored box.
+  double at2(int i, int j, int k) const;
+  /// EDT in mm over the full grid, float32.
+  Grid<float> to_grid() const;
+};
+
+/// @param[in] mask  nx*ny*nz, x fastest, non-zero = object; its spacing is used
+EuclideanField euclidean_field(const Mask& mask, Progress& progress = null_progress());
+
+/// EDT in mm with the mask's geometry (float32).
+Grid<float> euclidean_distance(const Mask& mask, Progress& progress = null_progress());
+
+}  // namespace voxrig

@@ -1,0 +1,177 @@
+#include "voxrig/dt/euclidean.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <vector>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/core/segment.hpp"
+
+namespace voxrig {
+
+SquaredSpacing squared_spacing(const std::array<double, 3>& s) { return {s[0] * s[0], s[1] * s[1], s[2] * s[2]}; }
+
+double euclidean_radius(double d2) {
+  double r = std::sqrt(d2);
+  while (r > 0 && r * r > d2) r = std::nextafter(r, 0.0);
+  return r;
+}
+
+namespace {
+
+// One line of the lower-envelope pass: out[t] = min over q of f[q] + s2 (t - q)^2, for n samples.
+// v, z are scratch of n and n + 1 entries. Every f is finite (each line holds background).
+struct Envelope {
+  std::vector<int> v;
+  std::vector<double> z, f;
+  void resize(int n) {
+    v.resize(std::size_t(n));
+    z.resize(std::size_t(n) + 1);
+    f.resize(std::size_t(n));
+  }
+  // f must be filled; writes the result back into `out` with the given stride.
+  void run(int n, double s2, double* out, std::ptrdiff_t stride) {
+    const double inf = std::numeric_limits<double>::infinity();
+    auto val = [&](int q, int t) { return f[std::size_t(q)] + s2 * double(long(t - q) * long(t - q)); };
+    int k = 0;
+    v[0] = 0;
+    z[0] = -inf;
+    z[1] = inf;
+    for (int q = 1; q < n; ++q) {
+      const double fq = f[std::size_t(q)] + s2 * double(long(q) * q);
+      double s;
+      for (;;) {  // z[0] = -inf ends the loop at k = 0
+        const int p = v[std::size_t(k)];
+        s = (fq - (f[std::size_t(p)] + s2 * double(long(p) * p))) / (2.0 * s2 * double(q - p));
+        if (s > z[std::size_t(k)]) break;
+        --k;
+      }
+      ++k;
+      v[std::size_t(k)] = q;
+      z[std::size_t(k)] = s;
+      z[std::size_t(k) + 1] = inf;
+    }
+    const int last = k;
+    k = 0;
+    for (int t = 0; t < n; ++t) {
+      while (k < last && z[std::size_t(k) + 1] < t) ++k;
+      // Confirm against the neighbours in the envelope: rounding in z may shift a boundary.
+      double best = val(v[std::size_t(k)], t);
+      if (k > 0) best = std::min(best, val(v[std::size_t(k) - 1], t));
+      if (k < last) best = std::min(best, val(v[std::size_t(k) + 1], t));
+      out[std::ptrdiff_t(t) * stride] = best;
+    }
+  }
+};
+
+}  // namespace
+
+double EuclideanField::at2(int i, int j, int k) const {
+  i -= offset[0], j -= offset[1], k -= offset[2];
+  if (i < 0 || j < 0 || k < 0 || i >= dims[0] || j >= dims[1] || k >= dims[2]) return 0;
+  return d2[index(i, j, k)];
+}
+
+Grid<float> EuclideanField::to_grid() const {
+  Grid<float> out(grid, 0.0f);
+  if (d2.empty()) return out;
+  tbb::parallel_for(1, dims[2] - 1, [&](int z) {
+    for (int y = 1; y < dims[1] - 1; ++y)
+      for (int x = 1; x < dims[0] - 1; ++x)
+        out(x + offset[0], y + offset[1], z + offset[2]) = float(std::sqrt(d2[index(x, y, z)]));
+  });
+  return out;
+}
+
+EuclideanField euclidean_field(const Mask& mask, Progress& progress) {
+  mask.geometry().validate();
+  EuclideanField f;
+  f.grid = mask.geometry();
+  f.s2 = squared_spacing(f.grid.spacing);
+  const auto box = bounding_box(mask);
+  if (!box) return f;
+  const Box3& b = *box;
+  f.offset = {b.lo[0] - 1, b.lo[1] - 1, b.lo[2] - 1};
+  f.dims = {b.hi[0] - b.lo[0] + 3, b.hi[1] - b.lo[1] + 3, b.hi[2] - b.lo[2] + 3};
+  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+  f.d2.resize(std::size_t(X) * std::size_t(Y) * std::size_t(Z));
+  double* d = f.d2.data();
+  const double sx = f.s2[0];
+  // Pass x: squared distance to the nearest background voxel of the row (the pad is background).
+  tbb::parallel_for(tbb::blocked_range<int>(0, Z), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    std::vector<int> dist(static_cast<std::size_t>(X));
+    for (int z = r.begin(); z < r.end(); ++z)
+      for (int y = 0; y < Y; ++y) {
+        double* row = d + (std::size_t(z) * Y + y) * X;
+        const bool border = z == 0 || y == 0 || z == Z - 1 || y == Y - 1;
+        if (border) {
+          std::memset(row, 0, sizeof(double) * std::size_t(X));
+          continue;
+        }
+        const std::uint8_t* src = &mask(b.lo[0], y + f.offset[1], z + f.offset[2]);
+        // Forward: distance to the last background on the left; backward: to the right.
+        int last = 0;  // x = 0 is background
+        dist[0] = 0;
+        for (int x = 1; x < X - 1; ++x) {
+          if (!src[x - 1]) last = x;
+          dist[std::size_t(x)] = x - last;
+        }
+        dist[std::size_t(X) - 1] = 0;
+        last = X - 1;
+        for (int x = X - 2; x >= 1; --x) {
+          if (!src[x - 1]) last = x;
+          dist[std::size_t(x)] = std::min(dist[std::size_t(x)], last - x);
+        }
+        for (int x = 0; x < X; ++x) row[x] = sx * double(long(dist[std::size_t(x)]) * dist[std::size_t(x)]);
+      }
+  });
+  progress.update("distance", 1.0 / 3);
+  // Pass y, slice by slice.
+  tbb::parallel_for(tbb::blocked_range<int>(1, Z - 1), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    Envelope env;
+    env.resize(Y);
+    for (int z = r.begin(); z < r.end(); ++z)
+      for (int x = 1; x < X - 1; ++x) {
+        double* col = d + std::size_t(z) * Y * X + x;
+        bool any = false;
+        for (int y = 0; y < Y; ++y) {
+          const double v = col[std::size_t(y) * X];
+          env.f[std::size_t(y)] = v;
+          any |= v != 0;
+        }
+        if (any) env.run(Y, f.s2[1], col, X);
+      }
+  });
+  progress.update("distance", 2.0 / 3);
+  // Pass z, row by row (x-adjacent columns share cache lines).
+  tbb::parallel_for(tbb::blocked_range<int>(1, Y - 1), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    Envelope env;
+    env.resize(Z);
+    const std::size_t stride = std::size_t(X) * Y;
+    for (int y = r.begin(); y < r.end(); ++y)
+      for (int x = 1; x < X - 1; ++x) {
+        double* col = d + std::size_t(y) * X + x;
+        bool any = false;
+        for (int z = 0; z < Z; ++z) {
+          const double v = col[std::size_t(z) * stride];
+          env.f[std::size_t(z)] = v;
+          any |= v != 0;
+        }
+        if (any) env.run(Z, f.s2[2], col, std::ptrdiff_t(stride));
+      }
+  });
+  progress.update("distance", 1.0);
+  return f;
+}
+
+Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
+  return euclidean_field(mask, progress).to_grid();
+}
+
+}  // namespace voxrig

@@ -1,0 +1,54 @@
+#pragma once
+// Helpers shared by the ITK-based readers (private to src/io).
+#include <itkImageIOBase.h>
+
+#include <string>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/core/grid.hpp"
+
+namespace voxrig {
+
+// ITK's descriptions span lines and start "itk::ERROR: NrrdImageIO(0x55..): Method: ": keep
+// the first meaningful line without the class and address.
+inline std::string itk_one_line(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\n' || c == '\r') {
+      if (!out.empty()) break;
+      continue;
+    }
+    out += c;
+  }
+  if (out.rfind("itk::ERROR: ", 0) == 0) {
+    const auto close = out.find("): ");
+    if (close != std::string::npos) out = out.substr(close + 3);
+  }
+  while (!out.empty() && (out.back() == ':' || out.back() == ' ')) out.pop_back();
+  return out.empty() ? std::string("ITK could not read it") : out;
+}
+
+inline VoxelType itk_voxel_type(itk::IOComponentEnum c, std::size_t bytes, const std::string& path) {
+  using C = itk::IOComponentEnum;
+  switch (c) {
+    case C::UCHAR: return VoxelType::u8;
+    case C::CHAR: return VoxelType::i8;
+    case C::USHORT: return VoxelType::u16;
+    case C::SHORT: return VoxelType::i16;
+    case C::UINT: return VoxelType::u32;
+    case C::INT: return VoxelType::i32;
+    case C::ULONG:
+      if (bytes == 4) return VoxelType::u32;
+      break;
+    case C::LONG:
+      if (bytes == 4) return VoxelType::i32;
+      break;
+    case C::FLOAT: return VoxelType::f32;
+    case C::DOUBLE: return VoxelType::f64;
+    default: break;
+  }
+  throw InvalidData("'" + path + "': voxel type " + itk::ImageIOBase::GetComponentTypeAsString(c) +
+                    " is not supported (use 8/16/32-bit integers or float)");
+}
+
+}  // namespace voxrig

@@ -1,0 +1,274 @@
+// Folders of slices: DICOM series (GDCM through ITK) and TIFF stacks.
+//
+// DICOM: every file of the chosen series is read with GDCMImageIO (which applies the rescale
+// slope and intercept, so CT comes out in Hounsfield units); slices are sorted by the position of
+// their first voxel along the slice normal (not by file name), the z spacing is the distance
+// between successive positions, and the origin and direction come from the first slice's
+// ImagePositionPatient and ImageOrientationPatient (ITK's LPS world). A gap in the positions, a
+// slice of another size or orientation, or a series with one slice are refused with the reason.
+#include <itkGDCMImageIO.h>
+#include <itkGDCMSeriesFileNames.h>
+#include <itkImageIOBase.h>
+#include <itkImageIORegion.h>
+#include <itkTIFFImageIO.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/io/volume_io.hpp"
+#include "itk_util.hpp"
+
+namespace fs = std::filesystem;
+
+namespace voxrig {
+
+bool is_tiff_path(const fs::path& p) {
+  std::string n = p.filename().string();
+  for (auto& c : n) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return n.ends_with(".tif") || n.ends_with(".tiff");
+}
+
+namespace {
+
+struct SliceInfo {
+  std::string file;
+  Index3 dims{1, 1, 1};
+  std::array<double, 3> spacing{1, 1, 1}, origin{0, 0, 0};
+  std::array<double, 9> direction{1, 0, 0, 0, 1, 0, 0, 0, 1};
+  VoxelType type = VoxelType::u8;
+  double along = 0;  // position along the slice normal, mm
+};
+
+// Information of one 2-D (or 3-D) file through an ITK ImageIO.
+SliceInfo slice_info(itk::ImageIOBase* io, const std::string& file) {
+  SliceInfo s;
+  s.file = file;
+  try {
+    if (!io->CanReadFile(file.c_str())) throw InvalidData("'" + file + "': not a readable image");
+    io->SetFileName(file);
+    io->ReadImageInformation();
+  } catch (const itk::ExceptionObject& e) {
+    throw InvalidData("'" + file + "': unreadable header: " + itk_one_line(e.GetDescription()));
+  }
+  const unsigned nd = io->GetNumberOfDimensions();
+  if (io->GetNumberOfComponents() != 1)
+    throw InvalidData("'" + file + "': has " + std::to_string(io->GetNumberOfComponents()) +
+                      " components per voxel (RGB?); only scalar volumes are supported");
+  for (unsigned a = 3; a < nd; ++a)
+    if (io->GetDimensions(a) != 1)
+      throw InvalidData("'" + file + "': has " + std::to_string(nd) + " dimensions; only 3-D scalar volumes are supported");
+  s.type = itk_voxel_type(io->GetComponentType(), io->GetComponentSize(), file);
+  for (unsigned a = 0; a < std::min(nd, 3u); ++a) {
+    const auto n = io->GetDimensions(a);
+    if (n == 0 || n > 1000000) throw InvalidData("'" + file + "': bad dimension " + std::to_string(n));
+    s.dims[a] = int(n);
+    s.spacing[a] = io->GetSpacing(a);
+    s.origin[a] = io->GetOrigin(a);
+    const auto dir = io->GetDirection(a);
+    for (unsigned r = 0; r < 3; ++r) s.direction[3 * r + a] = r < dir.size() ? dir[r] : (r == a);
+  }
+  if (nd == 2) {  // the slice normal completes the frame
+    const Vec3 u(s.direction[0], s.direction[3], s.direction[6]), v(s.direction[1], s.direction[4], s.direction[7]);
+    const Vec3 w = u.cross(v);
+    s.direction[2] = w.x(), s.direction[5] = w.y(), s.direction[8] = w.z();
+  }
+  return s;
+}
+
+void read_pixels(itk::ImageIOBase* io, const SliceInfo& s, void* dst) {
+  const unsigned nd = io->GetNumberOfDimensions();
+  itk::ImageIORegion region(nd);
+  for (unsigned a = 0; a < nd; ++a) {
+    region.SetIndex(a, 0);
+    region.SetSize(a, io->GetDimensions(a));
+  }
+  io->SetIORegion(region);
+  try {
+    io->Read(dst);
+  } catch (const itk::ExceptionObject& e) {
+    throw InvalidData("'" + s.file + "': pixel data unreadable: " + itk_one_line(e.GetDescription()));
+  }
+}
+
+std::string fmt_mm(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+// Stacks equal-sized 2-D slices (already sorted) into one grid.
+template <class Reader>
+AnyGrid stack(const std::vector<SliceInfo>& slices, const Geometry& g, const Reader& read_one) {
+  AnyGrid out = make_grid(slices.front().type, g);
+  const std::size_t bytes = std::size_t(g.dims[0]) * std::size_t(g.dims[1]) * voxel_size(slices.front().type);
+  char* base = std::visit([](auto& x) { return reinterpret_cast<char*>(x.data()); }, out);
+  for (std::size_t k = 0; k < slices.size(); ++k) read_one(slices[k], base + k * bytes);
+  return out;
+}
+
+AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files) {
+  auto io = itk::GDCMImageIO::New();
+  std::vector<SliceInfo> slices;
+  slices.reserve(files.size());
+  for (const auto& f : files) slices.push_back(slice_info(io, f));
+  const SliceInfo& first = slices.front();
+  const std::string d = dir.string();
+  for (const auto& s : slices) {
+    if (s.dims[0] != first.dims[0] || s.dims[1] != first.dims[1] || s.dims[2] != 1)
+      throw InvalidData("'" + d + "': mixed slice sizes in one series (" + std::to_string(first.dims[0]) + "x" +
+                        std::to_string(first.dims[1]) + " and " + std::to_string(s.dims[0]) + "x" +
+                        std::to_string(s.dims[1]) + " in '" + fs::path(s.file).filename().string() + "')");
+    if (s.type != first.type)
+      throw InvalidData("'" + d + "': slices of different voxel types in one series");
+    for (std::size_t i : {0, 3, 6, 1, 4, 7})  // the in-plane axes (columns 0 and 1)
+      if (std::abs(s.direction[i] - first.direction[i]) > 1e-4)
+        throw InvalidData("'" + d + "': slices of different orientations in one series");
+  }
+  const Vec3 normal(first.direction[2], first.direction[5], first.direction[8]);
+  for (auto& s : slices) s.along = normal.dot(Vec3(s.origin[0], s.origin[1], s.origin[2]));
+  std::stable_sort(slices.begin(), slices.end(), [](const SliceInfo& a, const SliceInfo& b) { return a.along < b.along; });
+  Geometry g;
+  g.dims = {first.dims[0], first.dims[1], int(slices.size())};
+  g.spacing = {first.spacing[0], first.spacing[1], 1.0};
+  g.origin = slices.front().origin;
+  g.direction = first.direction;
+  if (slices.size() >= 2) {
+    // The spacing is the most common gap; a larger one is a missing slice.
+    std::vector<double> gaps;
+    for (std::size_t k = 1; k < slices.size(); ++k) gaps.push_back(slices[k].along - slices[k - 1].along);
+    std::vector<double> sorted = gaps;
+    std::sort(sorted.begin(), sorted.end());
+    const double dz = sorted[sorted.size() / 2];
+    if (!(dz > 1e-6))
+      throw InvalidData("'" + d + "': two slices share the position " + fmt_mm(slices.front().along) +
+                        " mm along the normal (duplicate slices?)");
+    for (std::size_t k = 0; k < gaps.size(); ++k) {
+      if (std::abs(gaps[k] - dz) <= 0.01 * dz + 1e-4) continue;
+      if (gaps[k] > dz) {
+        std::string missing;
+        const int n = int(std::lround(gaps[k] / dz)) - 1;
+        for (int m = 1; m <= std::min(n, 5); ++m)
+          missing += (m > 1 ? ", " : "") + fmt_mm(slices[k].along + m * dz);
+        if (n > 5) missing += ", ...";
+        throw InvalidData("'" + d + "': " + std::to_string(std::max(n, 1)) + " slice(s) missing between " +
+                          fmt_mm(slices[k].along) + " and " + fmt_mm(slices[k + 1].along) +
+                          " mm along the normal (expected at " + missing + ")");
+      }
+      throw InvalidData("'" + d + "': uneven slice spacing (" + fmt_mm(gaps[k]) + " mm where the series has " +
+                        fmt_mm(dz) + " mm)");
+    }
+    g.spacing[2] = dz;
+  }
+  return stack(slices, g, [&](const SliceInfo& s, void* dst) {
+    slice_info(io, s.file);
+    read_pixels(io, s, dst);
+  });
+}
+
+AnyGrid read_tiff_folder(const fs::path& dir, const std::vector<fs::path>& files) {
+  auto io = itk::TIFFImageIO::New();
+  std::vector<SliceInfo> slices;
+  for (const auto& f : files) slices.push_back(slice_info(io, f.string()));
+  const SliceInfo& first = slices.front();
+  for (const auto& s : slices) {
+    if (s.dims != first.dims || s.dims[2] != 1)
+      throw InvalidData("'" + dir.string() + "': TIFF slices of different sizes (" + std::to_string(first.dims[0]) + "x" +
+                        std::to_string(first.dims[1]) + " and " + std::to_string(s.dims[0]) + "x" +
+                        std::to_string(s.dims[1]) + "x" + std::to_string(s.dims[2]) + " in '" +
+                        fs::path(s.file).filename().string() + "')");
+    if (s.type != first.type) throw InvalidData("'" + dir.string() + "': TIFF slices of different voxel types");
+  }
+  Geometry g;  // TIFF has no geometry medical users trust: 1 mm unless --spacing
+  g.dims = {first.dims[0], first.dims[1], int(slices.size())};
+  return stack(slices, g, [&](const SliceInfo& s, void* dst) {
+    slice_info(io, s.file);
+    read_pixels(io, s, dst);
+  });
+}
+
+}  // namespace
+
+std::vector<DicomSeries> list_dicom_series(const fs::path& dir) {
+  auto names = itk::GDCMSeriesFileNames::New();
+  names->SetUseSeriesDetails(false);
+  names->SetGlobalWarningDisplay(false);
+  std::vector<DicomSeries> out;
+  try {
+    names->SetDirectory(dir.string());
+    for (const auto& uid : names->GetSeriesUIDs()) {
+      DicomSeries s;
+      s.uid = uid;
+      s.files = names->GetFileNames(uid).size();
+      out.push_back(s);
+    }
+  } catch (const itk::ExceptionObject& e) {
+    throw IoError("'" + dir.string() + "': cannot scan for DICOM files: " + itk_one_line(e.GetDescription()));
+  }
+  // Descriptions from the first file of each series.
+  for (auto& s : out) {
+    auto io = itk::GDCMImageIO::New();
+    try {
+      io->SetFileName(names->GetFileNames(s.uid).front());
+      io->ReadImageInformation();
+      std::string v;
+      if (io->GetValueFromTag("0008|103e", v)) {
+        while (!v.empty() && (v.back() == ' ' || v.back() == '\0')) v.pop_back();
+        s.description = v;
+      }
+    } catch (const itk::ExceptionObject&) {
+    }
+  }
+  return out;
+}
+
+AnyGrid read_folder(const fs::path& dir, const ReadOptions& opt) {
+  std::error_code ec;
+  std::vector<fs::path> tiffs;
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (!e.is_regular_file(ec)) continue;
+    ++files;
+    if (is_tiff_path(e.path())) tiffs.push_back(e.path());
+  }
+  if (ec) throw IoError("'" + dir.string() + "': cannot list the folder: " + ec.message());
+  if (!tiffs.empty() && tiffs.size() == files) {
+    std::sort(tiffs.begin(), tiffs.end());
+    return read_tiff_folder(dir, tiffs);
+  }
+  const auto series = list_dicom_series(dir);
+  if (series.empty())
+    throw InvalidData("'" + dir.string() + "': no DICOM image and no TIFF slices in this folder");
+  auto names = itk::GDCMSeriesFileNames::New();
+  names->SetUseSeriesDetails(false);
+  names->SetDirectory(dir.string());
+  std::string uid = opt.series;
+  if (uid.empty()) {
+    if (series.size() > 1) {
+      std::string list;
+      for (const auto& s : series)
+        list += " " + s.uid + " (" + std::to_string(s.files) + " files" + (s.description.empty() ? "" : ", " + s.description) + ")";
+      throw InvalidArgument("'" + dir.string() + "' holds " + std::to_string(series.size()) +
+                            " DICOM series; choose one with --series UID:" + list);
+    }
+    uid = series.front().uid;
+  } else if (std::none_of(series.begin(), series.end(), [&](const DicomSeries& s) { return s.uid == uid; })) {
+    throw InvalidArgument("'" + dir.string() + "': no DICOM series " + uid);
+  }
+  return read_dicom(dir, names->GetFileNames(uid));
+}
+
+AnyGrid read_tiff(const fs::path& path) {
+  auto io = itk::TIFFImageIO::New();
+  const SliceInfo s = slice_info(io, path.string());
+  Geometry g;  // 1 mm unless --spacing
+  g.dims = s.dims;
+  AnyGrid out = make_grid(s.type, g);
+  read_pixels(io, s, std::visit([](auto& x) -> void* { return x.data(); }, out));
+  return out;
+}
+
+}  // namespace voxrig

@@ -1,0 +1,292 @@
+// The exact Euclidean DT and the anisotropic chamfer metric: brute-force references on seeded
+// random anisotropic volumes, hand-derived thinness landmarks, and lossless regrowth on every
+// metric and spacing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "testing.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/dt/euclidean.hpp"
+#include "voxrig/dt/metric.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+using namespace voxrig;
+using voxrig::fixtures::dims;
+using voxrig::fixtures::random_mask;
+
+namespace {
+
+Mask with_spacing(Mask m, std::array<double, 3> s) {
+  m.geometry().spacing = s;
+  return m;
+}
+
+// min over background lattice points (the grid and a one-voxel pad around it) of the squared
+// distance, by the same expression the EDT minimises.
+double brute_edt2(const Mask& m, int i, int j, int k) {
+  if (!m(i, j, k)) return 0;
+  const auto s2 = squared_spacing(m.geometry().spacing);
+  double best = std::numeric_limits<double>::infinity();
+  for (int z = -1; z <= m.nz(); ++z)
+    for (int y = -1; y <= m.ny(); ++y)
+      for (int x = -1; x <= m.nx(); ++x) {
+        if (m.contains(x, y, z) && m(x, y, z)) continue;
+        best = std::min(best, squared_distance(s2, i - x, j - y, k - z));
+      }
+  return best;
+}
+
+const std::array<double, 3> kSpacings[] = {{1, 1, 1}, {0.957, 0.957, 1.5}, {1, 2, 0.7}, {0.3, 0.5, 2.5}};
+
+}  // namespace
+
+TEST(EuclideanDt, EqualsBruteForceOnRandomAnisotropicVolumes) {
+  unsigned seed = 1;
+  for (const auto& sp : kSpacings)
+    for (int rep = 0; rep < 3; ++rep) {
+      const Mask m = with_spacing(random_mask(13, 11, 9, seed++, 0.7, rep), sp);
+      const EuclideanField f = euclidean_field(m);
+      for (int k = 0; k < m.nz(); ++k)
+        for (int j = 0; j < m.ny(); ++j)
+          for (int i = 0; i < m.nx(); ++i)
+            ASSERT_EQ(f.at2(i, j, k), brute_edt2(m, i, j, k)) << "spacing " << sp[0] << "," << sp[1] << "," << sp[2]
+                                                              << " at " << i << "," << j << "," << k;
+      const Grid<float> g = f.to_grid();
+      EXPECT_NEAR(g(6, 5, 4), std::sqrt(brute_edt2(m, 6, 5, 4)), 1e-5);
+    }
+}
+
+TEST(EuclideanDt, SlabIsDistanceToTheNearerFaceInMm) {
+  Mask m(dims(20, 20, 8));
+  for (int k = 1; k <= 6; ++k)
+    for (int j = 0; j < 20; ++j)
+      for (int i = 0; i < 20; ++i) m(i, j, k) = 1;
+  m.geometry().spacing = {0.5, 0.5, 1.5};
+  const Grid<float> d = euclidean_distance(m);
+  // Near the middle the nearest background is the z faces (1.5 mm a layer), not the x/y border.
+  EXPECT_FLOAT_EQ(d(10, 10, 1), 1.5f);
+  EXPECT_FLOAT_EQ(d(10, 10, 3), 4.5f);
+  EXPECT_FLOAT_EQ(d(10, 10, 6), 1.5f);
+  EXPECT_FLOAT_EQ(d(10, 10, 0), 0.0f);
+  // At the grid's x border the outside counts as background: 0.5 mm.
+  EXPECT_FLOAT_EQ(d(0, 10, 3), 0.5f);
+  EXPECT_EQ(d.geometry(), m.geometry());
+}
+
+TEST(EuclideanDt, EmptyAndFullGrids) {
+  const Mask empty(dims(5, 5, 5));
+  EXPECT_TRUE(euclidean_field(empty).d2.empty());
+  Mask full(dims(5, 5, 5), 1);
+  const Grid<float> d = euclidean_distance(full);
+  EXPECT_FLOAT_EQ(d(2, 2, 2), 3.0f);  // the outside is background
+}
+
+TEST(ChamferWeights, IsotropicKeeps345AndAnisotropicFollowsStepLengths) {
+  EXPECT_TRUE(ChamferWeights::for_spacing({2, 2, 2}).is345());
+  const auto w = ChamferWeights::for_spacing({1, 1, 2});
+  EXPECT_EQ(w(1, 0, 0), 3);
+  EXPECT_EQ(w(0, 0, 1), 6);
+  EXPECT_EQ(w(1, 1, 0), 4);
+  EXPECT_EQ(w(1, 0, 1), 7);  // round(3 sqrt 5)
+  EXPECT_EQ(w(1, 1, 1), 7);  // round(3 sqrt 6)
+  EXPECT_EQ(w(-1, 0, -1), 7);
+}
+
+TEST(ChamferNorm, EqualsThe345ClosedFormAndBoundsPathCosts) {
+  const ChamferNorm n345n(ChamferWeights::borgefors345());
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-9, 9);
+  for (int t = 0; t < 200; ++t) {
+    const double x = u(rng), y = u(rng), z = u(rng);
+    EXPECT_NEAR(n345n(x, y, z), n345(x, y, z), 1e-9);
+  }
+  for (const auto& sp : kSpacings) {
+    const auto w = ChamferWeights::for_spacing(sp);
+    const ChamferNorm n(w);
+    const ChamferDistanceTable table(w, {6, 6, 6});
+    for (int z = -6; z <= 6; ++z)
+      for (int y = -6; y <= 6; ++y)
+        for (int x = -6; x <= 6; ++x) EXPECT_LE(n(x, y, z), table(x, y, z) + 1e-9);
+    EXPECT_EQ(table(1, 0, 0), w(1, 0, 0));
+    EXPECT_EQ(table(2, 0, 0), 2 * w(1, 0, 0));
+  }
+}
+
+TEST(AnisotropicChamfer, TwoPassEqualsPeelAndBruteForce) {
+  unsigned seed = 40;
+  for (const auto& sp : kSpacings) {
+    const auto w = ChamferWeights::for_spacing(sp);
+    const ChamferDistanceTable table(w, {16, 16, 16});
+    for (int rep = 0; rep < 3; ++rep) {
+      const Mask m = with_spacing(random_mask(14, 12, 10, seed++, 0.75, rep), sp);
+      const DistanceField a = chamfer_field(m, w, {.method = DistanceMethod::two_pass}).to_grid();
+      const DistanceField b = chamfer_field(m, w, {.method = DistanceMethod::peel}).to_grid();
+      ASSERT_EQ(a.values(), b.values());
+      for (int k = 0; k < m.nz(); ++k)
+        for (int j = 0; j < m.ny(); ++j)
+          for (int i = 0; i < m.nx(); ++i) {
+            if (!m(i, j, k)) {
+              ASSERT_EQ(a(i, j, k), 0);
+              continue;
+            }
+            int best = std::numeric_limits<int>::max();
+            for (int z = -1; z <= m.nz(); ++z)
+              for (int y = -1; y <= m.ny(); ++y)
+                for (int x = -1; x <= m.nx(); ++x)
+                  if (!m.contains(x, y, z) || !m(x, y, z)) best = std::min(best, table(i - x, j - y, k - z));
+            ASSERT_EQ(a(i, j, k), best) << i << "," << j << "," << k;
+          }
+    }
+  }
+}
+
+// Thinness landmarks of the Euclidean DT, derived by hand (spacing s along the slab's normal):
+// even slab of 4 layers, mid-plane: 26*2s - (9*1 + 8*2 + 9*2)s = 9s; odd slab of 5 layers: 18s;
+// square bar 5x5 (unit spacing), axis: 26*3 - (2*3 + 24*2) = 24; gradient region: 0.
+TEST(EuclideanThinness, SlabBarAndGradientLandmarks) {
+  auto slab = [](int t, double s) {
+    Mask m(dims(30, 30, t + 2));
+    for (int k = 1; k <= t; ++k)
+      for (int j = 0; j < 30; ++j)
+        for (int i = 0; i < 30; ++i) m(i, j, k) = 1;
+    m.geometry().spacing = {1, 1, s};
+    return m;
+  };
+  auto score_at = [](const Mask& m, Index3 v) {
+    const Skeleton s = extract_skeleton(m, {.thinness = 0.0, .metric = MetricKind::euclidean});
+    for (const auto& x : s.voxels)
+      if (x.voxel == v) return x.score;
+    return 0.0;
+  };
+  EXPECT_NEAR(score_at(slab(4, 1.0), {15, 15, 2}), 9.0, 1e-12);
+  EXPECT_NEAR(score_at(slab(4, 0.4), {15, 15, 2}), 9 * 0.4, 1e-12);
+  EXPECT_NEAR(score_at(slab(5, 1.0), {15, 15, 3}), 18.0, 1e-12);
+  EXPECT_NEAR(score_at(slab(5, 0.4), {15, 15, 3}), 18 * 0.4, 1e-12);
+  EXPECT_EQ(score_at(slab(10, 1.0), {15, 15, 2}), 0.0);  // not skeletal at TP 0: score 0
+  Mask bar(dims(30, 9, 9));
+  for (int k = 2; k <= 6; ++k)
+    for (int j = 2; j <= 6; ++j)
+      for (int i = 0; i < 30; ++i) bar(i, j, k) = 1;
+  EXPECT_NEAR(score_at(bar, {15, 4, 4}), 24.0, 1e-12);
+}
+
+// The smallest ball: a centre and its 6 face neighbours. EDT(centre) = sqrt 2 (the nearest
+// background is an edge neighbour), each face neighbour 1: score 26 sqrt 2 - 6.
+TEST(EuclideanThinness, SmallBallCentreAndUpperBound) {
+  Mask m(dims(5, 5, 5));
+  m(2, 2, 2) = 1;
+  m(1, 2, 2) = m(3, 2, 2) = m(2, 1, 2) = m(2, 3, 2) = m(2, 2, 1) = m(2, 2, 3) = 1;
+  const Skeleton s = extract_skeleton(m, {.thinness = 1.0, .metric = MetricKind::euclidean});
+  ASSERT_EQ(s.voxels.size(), 1u);
+  EXPECT_NEAR(s.voxels[0].score, 26 * std::sqrt(2.0) - 6, 1e-12);
+  const Metric e = Metric::for_grid(MetricKind::euclidean, m.geometry());
+  EXPECT_NEAR(e.max_thinness(), (6 + 12 * std::sqrt(2.0) + 8 * std::sqrt(3.0)) / 26, 1e-12);
+  EXPECT_NEAR(e.default_thinness(), 2.0 / 3, 1e-12);
+  try {
+    extract_skeleton(m, {.thinness = 1.5, .metric = MetricKind::euclidean});
+    FAIL() << "TP above the bound must be refused";
+  } catch (const InvalidArgument& err) {
+    EXPECT_NE(std::string(err.what()).find("1.41"), std::string::npos) << err.what();
+  }
+}
+
+TEST(AnisotropicChamfer, ThinnessBoundFollowsTheWeights) {
+  const Metric m = Metric::for_grid(MetricKind::chamfer, dims(4, 4, 4));
+  EXPECT_NEAR(m.max_thinness(), 106.0 / 26, 1e-12);
+  Geometry g = dims(4, 4, 4);
+  g.spacing = {1, 1, 2};
+  const Metric a = Metric::for_grid(MetricKind::chamfer, g);
+  EXPECT_EQ(a.name(), "chamfer");
+  EXPECT_NEAR(a.max_thinness(), a.weights.mean_step(), 1e-12);
+  EXPECT_GT(a.max_thinness(), 106.0 / 26);
+}
+
+// Lossless regrowth equals the object on every metric and spacing; so does the union of the
+// balls of every object voxel.
+TEST(Lossless, RegrowthIsExactOnEveryMetricAndSpacing) {
+  unsigned seed = 100;
+  for (const auto kind : {MetricKind::chamfer, MetricKind::euclidean})
+    for (const auto& sp : kSpacings)
+      for (int rep = 0; rep < 3; ++rep) {
+        const Mask m = with_spacing(random_mask(24, 20, 18, seed++, 0.62, 1 + rep % 2), sp);
+        const Skeleton s = extract_skeleton(m, {.thinness = 0.5, .lossless = true, .metric = kind});
+        std::vector<Ball> balls;
+        for (const auto& v : s.voxels) balls.push_back({Vec3(v.voxel[0], v.voxel[1], v.voxel[2]), v.dt});
+        const Mask r = regrow(m.geometry(), balls, {.metric = s.metric});
+        const Quality q = compare(m, r);
+        EXPECT_EQ(q.missing, 0u) << s.metric.name() << " spacing " << sp[0] << "," << sp[1] << "," << sp[2];
+        EXPECT_EQ(q.extra, 0u) << s.metric.name() << " spacing " << sp[0] << "," << sp[1] << "," << sp[2];
+        EXPECT_LT(s.voxels.size(), s.object_voxels);
+      }
+}
+
+TEST(Lossless, UnionOfAllObjectVoxelBallsIsTheObject) {
+  unsigned seed = 200;
+  for (const auto& sp : kSpacings) {
+    const Mask m = with_spacing(random_mask(20, 18, 16, seed++, 0.65, 1), sp);
+    const EuclideanField f = euclidean_field(m);
+    std::vector<Ball> balls;
+    for (int k = 0; k < m.nz(); ++k)
+      for (int j = 0; j < m.ny(); ++j)
+        for (int i = 0; i < m.nx(); ++i)
+          if (m(i, j, k)) balls.push_back({Vec3(i, j, k), euclidean_radius(f.at2(i, j, k))});
+    const Mask r = regrow(m.geometry(), balls, {.metric = Metric::for_grid(MetricKind::euclidean, m.geometry())});
+    EXPECT_EQ(r.values(), m.values());
+  }
+}
+
+// The same shape voxelised at 1 mm and at 1x1x2 mm: every world position of the coarse
+// skeleton lies within one coarse voxel of the fine skeleton.
+TEST(Resampling, SkeletonsAgreeInWorldCoordinates) {
+  auto capsule = [](std::array<double, 3> sp) {
+    const int nx = int(60 / sp[0]), ny = int(30 / sp[1]), nz = int(30 / sp[2]);
+    Mask m(dims(nx, ny, nz));
+    m.geometry().spacing = sp;
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          const double x = i * sp[0], y = j * sp[1] - 15, z = k * sp[2] - 15;
+          const double cx = std::clamp(x, 15.0, 45.0);
+          m(i, j, k) = (x - cx) * (x - cx) + y * y + z * z < 8.0 * 8.0;
+        }
+    m.geometry().origin = {0, -15, -15};
+    return m;
+  };
+  for (const auto kind : {MetricKind::euclidean, MetricKind::chamfer}) {
+    const Mask fine = capsule({1, 1, 1}), coarse = capsule({1, 1, 2});
+    const double tp_fine = kind == MetricKind::euclidean ? 0.9 : 2.6, tp_coarse = kind == MetricKind::euclidean ? 0.9 : 2.6;
+    const Skeleton a = extract_skeleton(fine, {.thinness = tp_fine, .metric = kind});
+    const Skeleton b = extract_skeleton(coarse, {.thinness = tp_coarse, .metric = kind});
+    ASSERT_FALSE(a.voxels.empty());
+    ASSERT_FALSE(b.voxels.empty());
+    for (const auto& v : b.voxels) {
+      const Vec3 w = coarse.geometry().index_to_world(Vec3(v.voxel[0], v.voxel[1], v.voxel[2]));
+      double best = 1e9;
+      for (const auto& u : a.voxels)
+        best = std::min(best, (fine.geometry().index_to_world(Vec3(u.voxel[0], u.voxel[1], u.voxel[2])) - w).norm());
+      EXPECT_LE(best, 2.0) << "coarse skeletal voxel at " << w.transpose();
+    }
+  }
+}
+
+TEST(EuclideanTree, WeightsAreInMmAndTheRootIsTheDeepestVoxel) {
+  Mask m(dims(40, 16, 12));
+  for (int k = 2; k < 10; ++k)
+    for (int j = 2; j < 14; ++j)
+      for (int i = 2; i < 38; ++i) m(i, j, k) = 1;
+  m.geometry().spacing = {0.5, 0.5, 1.0};
+  const Skeleton s = extract_skeleton(m, {.metric = MetricKind::euclidean});
+  const SkeletonTree t = build_skeleton_tree(s, {.alpha = 0.9});
+  EXPECT_EQ(t.metric.kind, MetricKind::euclidean);
+  double dmax = 0;
+  for (const auto& v : s.voxels) dmax = std::max(dmax, v.dt);
+  EXPECT_EQ(t.nodes[std::size_t(t.root)].dt, dmax);
+  const MstPoints p = mst_points(s);
+  EXPECT_EQ(p.dt_length, 1.0);
+  EXPECT_DOUBLE_EQ(p.position[0].x(), s.voxels[0].voxel[0] * 0.5);
+}
