@@ -111,6 +111,7 @@ add_executable(voxrig
   apps/voxrig/cmd_pose.cpp
   apps/voxrig/cmd_animate.cpp
   apps/voxrig/cmd_export.cpp
+  apps/voxrig/cmd_convert.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})

@@ -17,8 +17,9 @@ build_pkgs=(
 # comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.
 # blender (headless) imports our VDB sequences, BVH and glb files in the tests; the Khronos
 # glTF validator comes from npm (the package gltf-validator).
+# pydicom and tifffile write the DICOM series and TIFF stacks the scan tests read back.
 test_pkgs=(
-  python3 python3-numpy python3-scipy blender
+  python3 python3-numpy python3-scipy python3-pydicom python3-tifffile blender
 )
 
 want=("${build_pkgs[@]}")

@@ -26,6 +26,11 @@ add_test(NAME cli_contract
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
 
+# Real-scan formats and metrics, with scans written by pydicom and tifffile and SciPy's EDT.
+add_test(NAME scans_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/io/test_scans.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(scans_cli PROPERTIES TIMEOUT 600)
+
 # Real clients: Blender headless and the Khronos glTF validator (installed by setup.sh --test).
 add_test(NAME blender_roundtrip
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_blender.sh $<TARGET_FILE:voxrig>)

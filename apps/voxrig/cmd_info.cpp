@@ -48,21 +48,46 @@ void register_info(CLI::App& app) {
       }
       return;
     }
+    const ReadOptions ro = o->in.read_options();
+    const std::string format = source_format(p, ro);
+    nlohmann::json series = nullptr;
+    if (format == "dicom") {
+      const auto list = list_dicom_series(p);
+      series = nlohmann::json::array();
+      for (const auto& s : list) series.push_back({{"uid", s.uid}, {"files", s.files}, {"description", s.description}});
+      if (list.size() > 1 && o->in.series.empty()) {  // list them; the user picks one with --series
+        if (o->sw.json) {
+          print_json({{"input", p}, {"kind", "dicom-folder"}, {"series", series}});
+        } else {
+          std::cout << p << ": " << list.size() << " DICOM series (choose one with --series UID)\n";
+          for (const auto& s : list)
+            std::cout << "  " << s.uid << "  " << s.files << " files" << (s.description.empty() ? "" : "  " + s.description) << "\n";
+        }
+        return;
+      }
+    }
     const AnyGrid v = tm.time("read", [&] { return load_volume(o->in); });
     const Geometry& g = geometry_of(v);
+    const NonFinite nf = non_finite(v);
+    const bool usable = nf.count == 0 || o->in.threshold.has_value();
     const auto range = value_range(v);
-    const Mask m = segment(v, o->in.rule());
+    const Mask m = usable ? segment(v, o->in.rule()) : Mask(g, 0);
     const std::size_t n = count_nonzero(m);
     const auto box = bounding_box(m);
     nlohmann::json j = {{"input", p},
                         {"kind", "volume"},
-                        {"format", to_string(format_from_path(p))},
+                        {"format", format},
                         {"type", to_string(type_of(v))},
                         {"grid", geometry_json(g)},
                         {"voxels", g.voxel_count()},
                         {"min", range[0]},
                         {"max", range[1]},
-                        {"object_voxels", n}};
+                        {"object_voxels", usable ? nlohmann::json(n) : nlohmann::json(nullptr)},
+                        {"non_finite", nf.count}};
+    if (!series.is_null()) {
+      j["series"] = series;
+      j["series_uid"] = o->in.series.empty() ? series[0]["uid"] : nlohmann::json(o->in.series);
+    }
     if (box) j["bounding_box"] = {{"lo", box->lo}, {"hi", box->hi}};
     else j["bounding_box"] = nullptr;
     j["timings"] = tm.to_json();
@@ -70,13 +95,14 @@ void register_info(CLI::App& app) {
       print_json(j);
       return;
     }
-    std::cout << p << ": " << to_string(format_from_path(p)) << ", " << to_string(type_of(v)) << ", "
+    std::cout << p << ": " << format << ", " << to_string(type_of(v)) << ", "
               << g.dims[0] << "x" << g.dims[1] << "x" << g.dims[2] << " voxels\n"
               << "  spacing  " << g.spacing[0] << " " << g.spacing[1] << " " << g.spacing[2] << " mm\n"
               << "  origin   " << g.origin[0] << " " << g.origin[1] << " " << g.origin[2] << " mm\n"
               << "  direction";
     for (double d : g.direction) std::cout << " " << d;
     std::cout << "\n  values   " << range[0] << " .. " << range[1] << "\n"
+              << (nf.count ? "  non-finite " + std::to_string(nf.count) + " voxels (use --threshold)\n" : "")
               << "  object   " << n << " voxels";
     if (box)
       std::cout << " in [" << box->lo[0] << ".." << box->hi[0] << "] x [" << box->lo[1] << ".."

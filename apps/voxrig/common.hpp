@@ -97,5 +97,6 @@ void register_joints(CLI::App& app);
 void register_pose(CLI::App& app);
 void register_animate(CLI::App& app);
 void register_export(CLI::App& app);
+void register_convert(CLI::App& app);
 
 }  // namespace voxrig::cli

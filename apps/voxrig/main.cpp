@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   voxrig::cli::register_pose(app);
   voxrig::cli::register_animate(app);
   voxrig::cli::register_export(app);
+  voxrig::cli::register_convert(app);
   voxrig::cli::register_render(app);
   voxrig::cli::register_figure(app);
   voxrig::cli::register_report(app);

@@ -148,9 +148,18 @@ Grid<T> convert(const AnyGrid& any) {
 std::array<double, 2> value_range(const AnyGrid& any) {
   return std::visit(
       [](const auto& g) -> std::array<double, 2> {
+        using T = typename std::decay_t<decltype(g)>::value_type;
         if (g.size() == 0) return {0.0, 0.0};
-        const auto [mn, mx] = std::minmax_element(g.values().begin(), g.values().end());
-        return {double(*mn), double(*mx)};
+        if constexpr (std::is_floating_point_v<T>) {  // finite values only
+          double mn = std::numeric_limits<double>::infinity(), mx = -mn;
+          for (T v : g.values())
+            if (std::isfinite(v)) mn = std::min(mn, double(v)), mx = std::max(mx, double(v));
+          if (mn > mx) return {0.0, 0.0};
+          return {mn, mx};
+        } else {
+          const auto [mn, mx] = std::minmax_element(g.values().begin(), g.values().end());
+          return {double(*mn), double(*mx)};
+        }
       },
       any);
 }

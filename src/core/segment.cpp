@@ -4,6 +4,10 @@
 #include <tbb/parallel_reduce.h>
 
 #include <cmath>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <string>
 #include <type_traits>
 
 #include "voxrig/core/error.hpp"
@@ -14,7 +18,76 @@ void SegmentRule::validate() const {
   if (!std::isfinite(value)) throw InvalidArgument("segmentation value must be finite");
 }
 
+NonFinite non_finite(const AnyGrid& volume) {
+  return std::visit(
+      [](const auto& g) {
+        using T = typename std::decay_t<decltype(g)>::value_type;
+        NonFinite r;
+        if constexpr (std::is_floating_point_v<T>) {
+          const T* in = g.data();
+          r.count = tbb::parallel_reduce(
+              tbb::blocked_range<std::size_t>(0, g.size(), 1 << 16), std::size_t(0),
+              [&](auto rg, std::size_t acc) {
+                for (std::size_t i = rg.begin(); i < rg.end(); ++i) acc += !std::isfinite(in[i]);
+                return acc;
+              },
+              [](std::size_t a, std::size_t b) { return a + b; });
+          if (r.count) {
+            std::size_t i = 0;
+            while (std::isfinite(in[i])) ++i;
+            const std::size_t nx = std::size_t(g.nx()), ny = std::size_t(g.ny());
+            r.first = {int(i % nx), int((i / nx) % ny), int(i / (nx * ny))};
+          }
+        }
+        return r;
+      },
+      volume);
+}
+
+namespace {
+std::string num(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+}  // namespace
+
 Mask segment(const AnyGrid& volume, const SegmentRule& rule) {
+  rule.validate();
+  if (rule.mode != SegmentRule::Mode::threshold) {
+    const NonFinite nf = non_finite(volume);
+    if (nf.count)
+      throw InvalidData(std::to_string(nf.count) + " voxel(s) hold NaN or infinite values (the first at (" +
+                        std::to_string(nf.first[0]) + ", " + std::to_string(nf.first[1]) + ", " +
+                        std::to_string(nf.first[2]) + ")); use --threshold T to make them background");
+  }
+  Mask m = segment_values(volume, rule);
+  if (rule.mode == SegmentRule::Mode::label && count_nonzero(m) == 0) {
+    // Which labels there are, up to ten, in increasing order.
+    std::set<double> labels;
+    std::visit(
+        [&](const auto& g) {
+          for (auto v : g.values()) {
+            if (labels.size() > 10) break;
+            labels.insert(double(v));
+          }
+        },
+        volume);
+    std::string list;
+    int n = 0;
+    for (double l : labels) {
+      if (n++ == 10) {
+        list += ", ...";
+        break;
+      }
+      list += (n > 1 ? ", " : "") + num(l);
+    }
+    throw InvalidData("label " + num(rule.value) + " is not in the volume; it holds " + list);
+  }
+  return m;
+}
+
+Mask segment_values(const AnyGrid& volume, const SegmentRule& rule) {
   rule.validate();
   return std::visit(
       [&](const auto& g) {
@@ -29,7 +102,11 @@ Mask segment(const AnyGrid& volume, const SegmentRule& rule) {
               for (std::size_t i = r.begin(); i < r.end(); ++i) out[i] = in[i] > T(0);
               break;
             case SegmentRule::Mode::threshold:
-              for (std::size_t i = r.begin(); i < r.end(); ++i) out[i] = double(in[i]) >= v;
+              // Non-finite samples are background under a threshold (+inf included).
+              for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                const double x = double(in[i]);
+                out[i] = x >= v && x < std::numeric_limits<double>::infinity();
+              }
               break;
             case SegmentRule::Mode::label:
               for (std::size_t i = r.begin(); i < r.end(); ++i) out[i] = double(in[i]) == v;

@@ -195,6 +195,23 @@ void check_nifti(const fs::path& path, bool gz, std::uintmax_t need) {
   if (have < offset + need) truncated(p, have, offset + need);
 }
 
+// teem refuses a zero or negative spacing with "Error reading": say which field is wrong.
+void nrrd_spacing_reason(const fs::path& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::string line;
+  for (int n = 0; n < 64 && std::getline(f, line) && !line.empty() && line != "\r"; ++n) {
+    if (line.rfind("spacings:", 0) != 0) continue;
+    std::istringstream is(line.substr(9));
+    std::string tok;
+    while (is >> tok) {
+      char* end = nullptr;
+      const double v = std::strtod(tok.c_str(), &end);
+      if (tok != "nan" && tok != "NaN" && (!std::isfinite(v) || v <= 0))
+        throw InvalidData("'" + path.string() + "': spacing " + tok + " is not a positive, finite length");
+    }
+  }
+}
+
 }  // namespace
 
 AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
@@ -210,6 +227,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
     io->SetFileName(p);
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
+    if (f == VolumeFormat::nrrd || f == VolumeFormat::nhdr) nrrd_spacing_reason(path);
     throw InvalidData("'" + p + "': unreadable header: " + itk_one_line(e.GetDescription()));
   }
   const unsigned nd = io->GetNumberOfDimensions();

@@ -163,10 +163,16 @@ AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files) {
     }
     g.spacing[2] = dz;
   }
-  return stack(slices, g, [&](const SliceInfo& s, void* dst) {
+  AnyGrid out = stack(slices, g, [&](const SliceInfo& s, void* dst) {
     slice_info(io, s.file);
     read_pixels(io, s, dst);
   });
+  // GDCM widens rescaled 16-bit data to 32 bits; CT in Hounsfield units fits 16 again.
+  if (type_of(out) == VoxelType::i32) {
+    const auto r = value_range(out);
+    if (r[0] >= -32768 && r[1] <= 32767) return convert<std::int16_t>(out);
+  }
+  return out;
 }
 
 AnyGrid read_tiff_folder(const fs::path& dir, const std::vector<fs::path>& files) {

@@ -87,6 +87,22 @@ AnyGrid read_volume(const fs::path& path, const ReadOptions& opt) {
   return g;
 }
 
+std::string source_format(const fs::path& path, const ReadOptions& opt) {
+  std::error_code ec;
+  if (opt.raw) return "raw";
+  if (fs::is_directory(path, ec)) {
+    bool any = false, all_tiff = true;
+    for (const auto& e : fs::directory_iterator(path, ec)) {
+      if (!e.is_regular_file(ec)) continue;
+      any = true;
+      all_tiff &= is_tiff_path(e.path());
+    }
+    return any && all_tiff ? "tiff-stack" : "dicom";
+  }
+  if (is_tiff_path(path)) return "tiff";
+  return std::string(to_string(format_from_path(path)));
+}
+
 void write_volume(const fs::path& path, const AnyGrid& v, const WriteOptions& opt) {
   const VolumeFormat f = format_from_path(path);
   geometry_of(v).validate();

@@ -124,7 +124,7 @@ AnyGrid make_grid(VoxelType t, const Geometry& g);
 template <class T>
 Grid<T> convert(const AnyGrid& g);
 
-/// Minimum and maximum value, as double. Empty grids give {0, 0}.
+/// Minimum and maximum of the finite values, as double. Empty (or all non-finite) grids give {0, 0}.
 std::array<double, 2> value_range(const AnyGrid& g);
 
 }  // namespace voxrig

@@ -21,7 +21,20 @@ struct SegmentRule {
 };
 
 /// O as a 0/1 mask with the input's geometry. O(N).
+/// Throws InvalidData for a float volume holding NaN or infinite values (naming how many and the
+/// first voxel) unless the rule is a threshold, which makes them background on purpose; and for a
+/// label the volume does not hold (naming up to ten labels it does hold).
 Mask segment(const AnyGrid& volume, const SegmentRule& rule = {});
+
+/// The rule alone, without the checks above (for callers that made them).
+Mask segment_values(const AnyGrid& volume, const SegmentRule& rule = {});
+
+/// Non-finite samples of a volume (0 for integer types) and the first one in raster order.
+struct NonFinite {
+  std::size_t count = 0;
+  Index3 first{-1, -1, -1};
+};
+NonFinite non_finite(const AnyGrid& volume);
 
 /// Number of non-zero voxels. O(N).
 std::size_t count_nonzero(const Mask& mask);

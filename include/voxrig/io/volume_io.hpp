@@ -55,6 +55,8 @@ struct WriteOptions {
 };
 
 AnyGrid read_volume(const std::filesystem::path& path, const ReadOptions& opt = {});
+/// What read_volume reads `path` as: "nrrd", "nifti", ..., "raw", "tiff", "tiff-stack" or "dicom".
+std::string source_format(const std::filesystem::path& path, const ReadOptions& opt = {});
 void write_volume(const std::filesystem::path& path, const AnyGrid& volume,
                   const WriteOptions& opt = {});
 
