@@ -51,6 +51,7 @@ add_library(voxrig_core
   src/tree/skeleton_tree.cpp
   src/tree/tree_io.cpp
   src/regrow/reconstruct.cpp
+  src/regrow/grey.cpp
   src/generate/shapes.cpp
   src/pose/limb.cpp
   src/pose/armature.cpp

@@ -15,7 +15,7 @@ voxrig_test(test_core core/test_grid.cpp core/test_segment.cpp core/test_atomic_
 voxrig_test(test_dt dt/test_chamfer345.cpp dt/test_euclidean.cpp)
 voxrig_test(test_skeleton skeleton/test_thinness.cpp)
 voxrig_test(test_tree tree/test_skeleton_tree.cpp tree/test_tree_io.cpp)
-voxrig_test(test_regrow regrow/test_reconstruct.cpp)
+voxrig_test(test_regrow regrow/test_reconstruct.cpp regrow/test_grey.cpp)
 voxrig_test(test_generate generate/test_shapes.cpp)
 voxrig_test(test_io io/test_volume_io.cpp)
 voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp)

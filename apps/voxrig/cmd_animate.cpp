@@ -5,13 +5,15 @@
 #include "voxrig/pipeline/animate.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
+#include "voxrig/tree/tree_io.hpp"
 
 namespace voxrig::cli {
 
 void register_animate(CLI::App& app) {
   struct Opts {
     InputOptions in;
-    std::string anim, dir, video, size = "512x512", metric = "chamfer";
+    std::string anim, dir, video, size = "512x512", metric = "chamfer", values;
+    InputOptions rest;
     std::vector<double> view;
     SkeletonOptions so;
     TreeOptions to;
@@ -37,6 +39,12 @@ void register_animate(CLI::App& app) {
   add_metric_option(c, o->metric);
   c->add_option("--alpha", o->to.alpha, "volume input: connectivity")->capture_default_str();
   c->add_flag("--lossless", o->so.lossless, "volume input: lossless skeleton");
+  c->add_option("--values", o->values,
+                "frames keep the input's grey values (its voxel type): inverse (sample the rest volume "
+                "through each node's inverse map) | forward (the paper's: carry rest voxels, average)")
+      ->check(CLI::IsMember({"forward", "inverse"}));
+  c->add_option("--rest", o->rest.path, "with --values and a TREE.json input: the rest-pose grey volume");
+  c->add_option("--background", o->ao.background, "with --values: the value outside the object")->capture_default_str();
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
   add_switches(c, o->sw);
@@ -55,7 +63,25 @@ void register_animate(CLI::App& app) {
     o->ao.validate();
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const SkeletonTree rest = tree_from_input(o->in, o->so, o->to, progress, t);
+    AnyGrid grey;
+    SkeletonTree rest;
+    if (!o->values.empty()) {
+      o->ao.values = o->values == "forward" ? ValueMapping::forward : ValueMapping::inverse;
+      if (is_tree_path(o->in.path)) {
+        if (o->rest.path.empty())
+          throw InvalidArgument("--values with a TREE.json input needs --rest REST_VOLUME (the grey volume)");
+        rest = t.time("read", [&] { return read_tree(o->in.path); });
+        grey = t.time("read_values", [&] { return load_volume(o->rest); });
+      } else {
+        grey = t.time("read", [&] { return load_volume(o->in); });
+        const Skeleton s = skeleton_from_grid(grey, o->in, o->so, progress, t);
+        rest = t.time("tree", [&] { return build_skeleton_tree(s, o->to, progress); });
+      }
+      o->ao.rest = &grey;
+    } else {
+      if (!o->rest.path.empty()) throw InvalidArgument("--rest goes with --values");
+      rest = tree_from_input(o->in, o->so, o->to, progress, t);
+    }
     const ImportedClip ic = t.time("load_animation", [&] { return load_clip(o->anim, rest, o->tolerance, o->fps); });
     const AnimateResult r = animate_to_files(ic.rig, ic.clip, o->dir, o->ao, progress);
     for (const auto& [k, v] : r.timings.items()) t.add(k, v);

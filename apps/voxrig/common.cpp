@@ -106,6 +106,12 @@ bool is_tree_path(const std::string& p) { return p.size() > 5 && p.ends_with(".j
 Skeleton skeleton_from_volume(const InputOptions& in, const SkeletonOptions& so, Progress& progress, Timings& t) {
   so.validate();
   const AnyGrid v = t.time("read", [&] { return load_volume(in); });
+  return skeleton_from_grid(v, in, so, progress, t);
+}
+
+Skeleton skeleton_from_grid(const AnyGrid& v, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
+                            Timings& t) {
+  so.validate();
   const Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
   const Metric metric = Metric::for_grid(so.metric, m.geometry());
   so.resolve_thinness(metric);  // refuse a TP at or above the bound before any work

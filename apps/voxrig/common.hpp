@@ -67,6 +67,9 @@ class TerminalProgress : public Progress {
 /// Reads, segments and skeletonises a volume (DT, then the skeletal voxels), with the timings;
 /// an empty object or an empty skeleton is an InvalidData naming the cause.
 Skeleton skeleton_from_volume(const InputOptions& in, const SkeletonOptions& so, Progress& progress, Timings& t);
+/// The same from a volume already read (in gives the segmentation rule and the name).
+Skeleton skeleton_from_grid(const AnyGrid& v, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
+                            Timings& t);
 
 /// IN as a tree: a TREE.json is read; a volume is segmented, skeletonised and its tree built.
 SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,

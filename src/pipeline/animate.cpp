@@ -32,6 +32,7 @@ void AnimateOptions::validate() const {
   if (format != "vdb" && format != "nrrd" && format != "nii")
     throw InvalidArgument("frame format '" + format + "' (use vdb, nrrd or nii)");
   render.validate();
+  if (values && !rest) throw InvalidArgument("grey-value frames need the rest volume");
 }
 
 AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path& dir, const AnimateOptions& opt,
@@ -66,11 +67,20 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
   for (int f = 0; f < clip.frames(); ++f) {
     progress.check();
     const SkeletonTree t = res.timings.time("pose", [&] { return frame_tree(rig, clip, f, po); });
-    Mask m = res.timings.time("regrow", [&] { return reconstruct(t, ro); });
     char name[32];
     std::snprintf(name, sizeof name, "frame_%04d", f + 1);
-    res.timings.time("write", [&] { write_volume(staging / (std::string(name) + ext), AnyGrid(m)); });
-    if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(m), opt.render)); });
+    const fs::path file = staging / (std::string(name) + ext);
+    if (opt.values) {
+      const GreyOptions go{.mapping = *opt.values, .background = opt.background, .regrow = ro};
+      const AnyGrid v = res.timings.time("values", [&] { return regrow_values(t, *opt.rest, go); });
+      res.timings.time("write", [&] { write_volume(file, v); });
+      if (!opt.video.empty())
+        res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(reconstruct(t, ro)), opt.render)); });
+    } else {
+      Mask m = res.timings.time("regrow", [&] { return reconstruct(t, ro); });
+      res.timings.time("write", [&] { write_volume(file, AnyGrid(m)); });
+      if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(m), opt.render)); });
+    }
     progress.update("animate", double(f + 1) / clip.frames());
   }
   if (!opt.video.empty()) {

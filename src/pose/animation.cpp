@@ -130,11 +130,9 @@ SkeletonTree frame_tree(const Rig& rig, const Clip& clip, int frame, const PoseO
   if (frame < 0 || frame >= clip.frames()) throw InvalidArgument("frame " + std::to_string(frame) + " out of range");
   SkeletonTree t = rig.tree;
   const BonePose bp{clip.local[std::size_t(frame)], clip.root[std::size_t(frame)]};
-  const auto pos = pose_positions(rig.tree, rig.armature, bp, opt);
-  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
-    t.nodes[i].position = pos[i];
-    if (!clip.dt.empty()) t.nodes[i].dt = clip.dt[std::size_t(frame)][i];
-  }
+  apply_transforms(t, pose_transforms(rig.tree, rig.armature, bp, opt));
+  if (!clip.dt.empty())
+    for (std::size_t i = 0; i < t.nodes.size(); ++i) t.nodes[i].dt = clip.dt[std::size_t(frame)][i];
   return t;
 }
 

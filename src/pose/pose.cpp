@@ -354,8 +354,23 @@ BonePose resolve_pose(const Pose& p, const SkeletonTree& t, const Armature& arm)
 }
 
 std::vector<Vec3> pose_positions(const SkeletonTree& t, const Armature& arm, const BonePose& bp, const PoseOptions& opt) {
-  const BoneTransforms T = forward_kinematics(t, arm, bp.local, bp.root_translation);
+  const auto maps = pose_transforms(t, arm, bp, opt);
   std::vector<Vec3> out(t.nodes.size());
+  for (std::size_t n = 0; n < t.nodes.size(); ++n) out[n] = t.grid.world_to_index(maps[n] * rest_world(t, int(n)));
+  return out;
+}
+
+void apply_transforms(SkeletonTree& t, const std::vector<Eigen::Isometry3d>& maps) {
+  for (std::size_t n = 0; n < t.nodes.size(); ++n) {
+    t.nodes[n].position = t.grid.world_to_index(maps[n] * rest_world(t, int(n)));
+    t.nodes[n].rotation = Quaterniond(maps[n].rotation()).normalized();
+  }
+}
+
+std::vector<Eigen::Isometry3d> pose_transforms(const SkeletonTree& t, const Armature& arm, const BonePose& bp,
+                                               const PoseOptions& opt) {
+  const BoneTransforms T = forward_kinematics(t, arm, bp.local, bp.root_translation);
+  std::vector<Eigen::Isometry3d> out(t.nodes.size());
   const double s = std::min({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]}) / 3.0;  // mm per chamfer unit
   for (std::size_t n = 0; n < t.nodes.size(); ++n) {
     const Vec3 p = rest_world(t, int(n));
@@ -382,7 +397,7 @@ std::vector<Vec3> pose_positions(const SkeletonTree& t, const Armature& arm, con
         }
       }
     }
-    out[n] = t.grid.world_to_index(M * p);
+    out[n] = M;
   }
   return out;
 }
@@ -397,11 +412,8 @@ SkeletonTree apply_pose(const SkeletonTree& rest, const Pose& pose, const PoseOp
   const Armature arm = build_armature(t, ao);
   const BonePose bp = resolve_pose(pose, t, arm);
   const auto dt = edited_radii(t, pose.edits);
-  const auto pos = pose_positions(t, arm, bp, opt);
-  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
-    t.nodes[i].position = pos[i];
-    t.nodes[i].dt = dt[i];
-  }
+  apply_transforms(t, pose_transforms(t, arm, bp, opt));
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) t.nodes[i].dt = dt[i];
   return t;
 }
 

@@ -49,6 +49,8 @@ json tree_to_json(const SkeletonTree& t) {
     else
       nj["dt"] = n.dt;
     if (n.cmb) nj["cmb"] = true;
+    if (n.rotation.w() != 1 || n.rotation.x() != 0 || n.rotation.y() != 0 || n.rotation.z() != 0)
+      nj["rotation"] = {n.rotation.w(), n.rotation.x(), n.rotation.y(), n.rotation.z()};
     nodes.push_back(std::move(nj));
   }
   j["nodes"] = std::move(nodes);
@@ -138,6 +140,12 @@ SkeletonTree tree_from_json(const json& j, const std::string& src) {
     if (par < -1 || par >= n || par == i) bad(src, w + ".parent", std::to_string(par) + " is not another node's id");
     nd.parent = int(par);
     if (auto it = nj.find("cmb"); it != nj.end() && it->is_boolean()) nd.cmb = it->get<bool>();
+    if (auto it = nj.find("rotation"); it != nj.end()) {
+      const auto q = numbers<4>(*it, src, w + ".rotation");
+      const double len = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+      if (!(std::abs(len - 1) < 1e-6)) bad(src, w + ".rotation", "not a unit quaternion [w, x, y, z]");
+      nd.rotation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+    }
   }
   // Parent links must form a forest: walk up from every node with memoised depth states.
   std::vector<char> state(nodes.size(), 0);  // 0 unseen, 1 on the current path, 2 done

@@ -8,6 +8,7 @@
 #include "voxrig/core/progress.hpp"
 #include "voxrig/core/timings.hpp"
 #include "voxrig/interchange/interchange.hpp"
+#include "voxrig/regrow/grey.hpp"
 #include "voxrig/render/render.hpp"
 
 namespace voxrig {
@@ -22,6 +23,11 @@ struct AnimateOptions {
   bool blend = false;              // blended joints (skinning near joints + edge fill)
   std::filesystem::path video;     // optional .mp4/.gif of the frames
   RenderOptions render;            // camera etc. for the video (fit = grid: a fixed camera)
+  /// Grey values: frames keep the rest volume's values (its voxel type) by this mapping; unset
+  /// writes 0/1 masks. `rest` must then point to the rest volume, on the tree's grid.
+  std::optional<ValueMapping> values;
+  const AnyGrid* rest = nullptr;
+  double background = 0;           // grey frames: the value outside the object
   void validate() const;
 };
 

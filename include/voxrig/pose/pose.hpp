@@ -100,6 +100,12 @@ struct BonePose {
 };
 BonePose resolve_pose(const Pose& pose, const SkeletonTree& tree, const Armature& arm);
 
+/// The world (mm) rigid map of every node for bone poses: rigid, or blended near joints.
+std::vector<Eigen::Isometry3d> pose_transforms(const SkeletonTree& tree, const Armature& arm, const BonePose& bp,
+                                               const PoseOptions& opt = {});
+/// Moves every node by its map: position (index space) and rotation.
+void apply_transforms(SkeletonTree& tree, const std::vector<Eigen::Isometry3d>& maps);
+
 /// Node positions (index space) for bone poses: rigid, or blended near joints.
 std::vector<Vec3> pose_positions(const SkeletonTree& tree, const Armature& arm, const BonePose& bp,
                                  const PoseOptions& opt = {});

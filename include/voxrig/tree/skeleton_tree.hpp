@@ -26,6 +26,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
 #include "voxrig/skeleton/thinness.hpp"
@@ -46,6 +48,10 @@ struct TreeNode {
                      // Euclidean metric); pose edits may scale it
   int parent = -1;   // neighbour towards the root, -1 at a root
   bool cmb = false;  // centre of a maximal ball (lossless skeletons)
+  /// The rotation of the node's limb in world axes (identity at rest). With the rest centre
+  /// `voxel` and the posed centre `position` it is the node's rigid map
+  /// T(p) = position + R (p - voxel) (in world mm), which grey-value regrowth inverts.
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
 };
 
 struct SkeletonTree {

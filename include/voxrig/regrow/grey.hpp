@@ -1,0 +1,49 @@
+#pragma once
+// Grey-value regrowth: a posed volume that keeps the scan's values (docs/method.md, "Grey
+// values"; the paper's §7 asks for it).
+//
+// Every node n of a posed tree has a rigid map T_n(p) = c'_n + R_n (p - c_n) (rest centre c_n,
+// posed centre c'_n, its limb's rotation R_n, in world mm).
+//  - inverse (ours, the default): every output voxel q of the posed union of balls takes the
+//    rest volume's value, sampled trilinearly, at T_m^-1(q), where m is the node whose posed ball
+//    holds q with the largest margin r_m - N(q - c'_m) (ties: the smallest node id). No holes, no
+//    blur; at the identity pose T_m^-1(q) = q, so it reproduces the rest volume exactly on the
+//    regrown object. Deviation: the trilinear weights cover only corners inside the rest
+//    regrowth (renormalised), so background never bleeds into a moved limb; chamfer balls are
+//    not rotation-invariant, and a sample that lands just outside the rest object with no object
+//    corner steps towards its node's centre until it meets one.
+//  - forward (the paper's): every rest voxel of each rest ball B(n) is carried by T_n to the
+//    nearest output voxel; where several land on one voxel their values are averaged. Rotated
+//    limbs get holes (voxels nothing lands on) and overlaps average neighbouring values.
+// Outside the posed object the output holds the background value. The output has the rest
+// volume's voxel type (integers rounded and saturated).
+//
+// Complexity: inverse O(sum of ball box volumes) for the margins plus O(output) samples, parallel
+// over z slabs (each slab owned by one thread: identical for any thread count); memory 12 bytes a
+// voxel of the posed balls' box. Forward O(sum of rest ball volumes), serial (so the averages
+// are summed in one order), 12 bytes a voxel of the grid.
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+
+namespace voxrig {
+
+struct SkeletonTree;
+
+enum class ValueMapping { inverse, forward };
+
+struct GreyOptions {
+  ValueMapping mapping = ValueMapping::inverse;
+  double background = 0.0;  // outside the posed object, in the volume's units
+  RegrowOptions regrow;     // ball shape and edge fill (the metric is the tree's)
+};
+
+/// The posed grey volume on the tree's grid. Throws InvalidData when `rest` is not on the tree's
+/// grid (dims, spacing, origin, direction).
+AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const GreyOptions& opt = {},
+                      Progress& progress = null_progress());
+
+/// The rest volume sampled trilinearly at a real index (clamped to the grid).
+double sample_trilinear(const AnyGrid& volume, const Vec3& ijk);
+
+}  // namespace voxrig

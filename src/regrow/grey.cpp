@@ -1,0 +1,299 @@
+#include "voxrig/regrow/grey.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <type_traits>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/dt/euclidean.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig {
+
+namespace {
+
+template <class T>
+T saturate(double v) {
+  if constexpr (std::is_integral_v<T>) {
+    if (!std::isfinite(v)) return T(0);
+    v = std::round(v);
+    if (v <= double(std::numeric_limits<T>::min())) return std::numeric_limits<T>::min();
+    if (v >= double(std::numeric_limits<T>::max())) return std::numeric_limits<T>::max();
+    return T(v);
+  } else {
+    return T(v);
+  }
+}
+
+template <class T>
+double trilinear(const Grid<T>& g, const Vec3& p) {
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  int i0[3];
+  double f[3];
+  for (int a = 0; a < 3; ++a) {
+    const double c = std::clamp(p[a], 0.0, double(n[a] - 1));
+    i0[a] = std::min(int(std::floor(c)), std::max(0, n[a] - 2));
+    f[a] = c - i0[a];
+    if (n[a] == 1) i0[a] = 0, f[a] = 0;
+  }
+  auto at = [&](int dx, int dy, int dz) {
+    return double(g(std::min(i0[0] + dx, n[0] - 1), std::min(i0[1] + dy, n[1] - 1), std::min(i0[2] + dz, n[2] - 1)));
+  };
+  // Exact at lattice points: a zero weight never mixes in a neighbour.
+  auto lerp = [](double a, double b, double t) { return t == 0 ? a : (t == 1 ? b : a + t * (b - a)); };
+  const double x00 = lerp(at(0, 0, 0), at(1, 0, 0), f[0]), x10 = lerp(at(0, 1, 0), at(1, 1, 0), f[0]);
+  const double x01 = lerp(at(0, 0, 1), at(1, 0, 1), f[0]), x11 = lerp(at(0, 1, 1), at(1, 1, 1), f[0]);
+  return lerp(lerp(x00, x10, f[1]), lerp(x01, x11, f[1]), f[2]);
+}
+
+// Trilinear over the rest object's voxels only, so background never blurs into the object: the
+// weights of the corners outside `object` are dropped and the rest renormalised. With no object
+// corner the sample steps towards `centre` (a voxel of the object) until it meets one.
+template <class T>
+double sample_object(const Grid<T>& g, const Mask& object, Vec3 p, const Vec3& centre) {
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  for (int attempt = 0; attempt < 64; ++attempt) {
+    int i0[3];
+    double f[3];
+    for (int a = 0; a < 3; ++a) {
+      const double c = std::clamp(p[a], 0.0, double(n[a] - 1));
+      i0[a] = int(std::floor(c));
+      f[a] = c - i0[a];
+    }
+    double sum = 0, wsum = 0;
+    for (int dz = 0; dz <= 1; ++dz)
+      for (int dy = 0; dy <= 1; ++dy)
+        for (int dx = 0; dx <= 1; ++dx) {
+          const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
+          if (w == 0) continue;
+          const int x = i0[0] + dx, y = i0[1] + dy, z = i0[2] + dz;
+          if (x >= n[0] || y >= n[1] || z >= n[2] || !object(x, y, z)) continue;
+          sum += w * double(g(x, y, z));
+          wsum += w;
+        }
+    if (wsum > 0) return wsum == 1 ? sum : sum / wsum;
+    const Vec3 d = centre - p;
+    const double len = d.norm();
+    if (len < 1e-9) break;
+    p += d * std::min(1.0, 0.5 / len);
+  }
+  return double(g(int(centre.x()), int(centre.y()), int(centre.z())));
+}
+
+// The metric's real-valued distance, in radius units, of an index-space offset.
+struct Norm {
+  enum class Kind { n345, polyhedral, euclid } kind = Kind::n345;
+  std::optional<ChamferNorm> poly;
+  SquaredSpacing s2{1, 1, 1};  // euclid: squared length of an index step in radius units
+  Norm(const Metric& m, BallShape shape, const Geometry& g) {
+    if (m.kind == MetricKind::euclidean) {
+      kind = Kind::euclid;
+      s2 = squared_spacing(g.spacing);
+    } else if (shape == BallShape::euclidean) {
+      kind = Kind::euclid;  // |q - c| < r/3 in index units (or r chamfer units of min(spacing)/3 mm)
+      const bool iso = m.weights.is345();
+      const double unit = iso ? 1.0 / 3 : m.unit_mm(g);
+      s2 = iso ? SquaredSpacing{1, 1, 1} : squared_spacing(g.spacing);
+      for (auto& v : s2) v /= unit * unit;
+    } else if (!m.weights.is345()) {
+      kind = Kind::polyhedral;
+      poly.emplace(m.weights);
+    }
+  }
+  double operator()(double dx, double dy, double dz) const {
+    switch (kind) {
+      case Kind::n345: return n345(dx, dy, dz);
+      case Kind::polyhedral: return (*poly)(dx, dy, dz);
+      case Kind::euclid: return std::sqrt(s2[0] * dx * dx + s2[1] * dy * dy + s2[2] * dz * dz);
+    }
+    return 0;
+  }
+  // Half-extent per axis of a ball of radius r, in voxels (a safe bound).
+  Vec3 extent(double r, const Metric& m) const {
+    if (kind == Kind::euclid) return Vec3(r / std::sqrt(s2[0]), r / std::sqrt(s2[1]), r / std::sqrt(s2[2]));
+    if (kind == Kind::polyhedral)
+      return Vec3(r / m.weights(1, 0, 0), r / m.weights(0, 1, 0), r / m.weights(0, 0, 1));
+    return Vec3::Constant(r / 3);
+  }
+};
+
+// Index-space linear part of a node's rotation: L^-1 R L, L = direction * diag(spacing).
+struct NodeMaps {
+  std::vector<Eigen::Matrix3d> fwd, inv;
+  std::vector<char> identity;
+  NodeMaps(const SkeletonTree& t) {
+    const Geometry& g = t.grid;
+    Eigen::Matrix3d D;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) D(r, c) = g.direction[std::size_t(3 * r + c)];
+    const Eigen::Matrix3d L = D * Vec3(g.spacing[0], g.spacing[1], g.spacing[2]).asDiagonal();
+    const Eigen::Matrix3d Li = L.inverse();
+    for (const auto& n : t.nodes) {
+      const bool id = n.rotation.w() == 1 && n.rotation.x() == 0 && n.rotation.y() == 0 && n.rotation.z() == 0;
+      identity.push_back(id);
+      const Eigen::Matrix3d R = n.rotation.normalized().toRotationMatrix();
+      fwd.push_back(id ? Eigen::Matrix3d::Identity() : Eigen::Matrix3d(Li * R * L));
+      inv.push_back(id ? Eigen::Matrix3d::Identity() : Eigen::Matrix3d(Li * R.transpose() * L));
+    }
+  }
+};
+
+Vec3 rest_of(const TreeNode& n) { return Vec3(n.voxel[0], n.voxel[1], n.voxel[2]); }
+
+template <class T>
+Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOptions& opt, Progress& progress) {
+  Grid<T> out(rest.geometry(), saturate<T>(opt.background));
+  const Mask object = reconstruct(t, opt.regrow, progress);
+  SkeletonTree at_rest = t;
+  for (auto& n : at_rest.nodes) n.position = rest_of(n);
+  const Mask rest_object = reconstruct(at_rest, opt.regrow);
+  const Norm norm(t.metric, opt.regrow.shape, t.grid);
+  const NodeMaps maps(t);
+  const int nx = rest.nx(), ny = rest.ny(), nz = rest.nz();
+  struct Box {
+    int lo[3], hi[3];
+  };
+  std::vector<Box> boxes(t.nodes.size());
+  std::vector<std::size_t> order;
+  for (std::size_t n = 0; n < t.nodes.size(); ++n) {
+    const TreeNode& nd = t.nodes[n];
+    const Vec3 e = norm.extent(nd.dt, t.metric);
+    const int dims[3] = {nx, ny, nz};
+    bool empty = !(nd.dt > 0) || !nd.position.allFinite();
+    for (int a = 0; a < 3 && !empty; ++a) {
+      const double lo = std::floor(nd.position[a] - e[a]), hi = std::ceil(nd.position[a] + e[a]);
+      if (hi < 0 || lo > dims[a] - 1) empty = true;
+      boxes[n].lo[a] = int(std::max(0.0, lo));
+      boxes[n].hi[a] = int(std::min(double(dims[a] - 1), hi));
+    }
+    if (!empty) order.push_back(n);
+  }
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return boxes[a].lo[2] < boxes[b].lo[2] || (boxes[a].lo[2] == boxes[b].lo[2] && a < b);
+  });
+  const int slab = 4;
+  tbb::parallel_for(tbb::blocked_range<int>(0, (nz + slab - 1) / slab), [&](const auto& r) {
+    progress.check();
+    std::vector<double> margin;
+    std::vector<int> best;
+    for (int s = r.begin(); s < r.end(); ++s) {
+      const int za = s * slab, zb = std::min(nz - 1, za + slab - 1);
+      const std::size_t plane = std::size_t(nx) * ny;
+      margin.assign(plane * std::size_t(zb - za + 1), -std::numeric_limits<double>::infinity());
+      best.assign(margin.size(), -1);
+      for (std::size_t n : order) {
+        const Box& b = boxes[n];
+        if (b.lo[2] > zb) break;
+        if (b.hi[2] < za) continue;
+        const TreeNode& nd = t.nodes[n];
+        for (int k = std::max(za, b.lo[2]); k <= std::min(zb, b.hi[2]); ++k)
+          for (int j = b.lo[1]; j <= b.hi[1]; ++j) {
+            const std::size_t row = std::size_t(k - za) * plane + std::size_t(j) * nx;
+            const std::uint8_t* in = &object(0, j, k);
+            for (int i = b.lo[0]; i <= b.hi[0]; ++i) {
+              if (!in[i]) continue;
+              const double m = nd.dt - norm(i - nd.position.x(), j - nd.position.y(), k - nd.position.z());
+              double& cur = margin[row + std::size_t(i)];
+              if (m > cur) cur = m, best[row + std::size_t(i)] = int(n);  // nodes come in id order per box start
+              else if (m == cur && int(n) < best[row + std::size_t(i)]) best[row + std::size_t(i)] = int(n);
+            }
+          }
+      }
+      for (int k = za; k <= zb; ++k)
+        for (int j = 0; j < ny; ++j) {
+          const std::uint8_t* in = &object(0, j, k);
+          T* o = &out(0, j, k);
+          const std::size_t row = std::size_t(k - za) * plane + std::size_t(j) * nx;
+          for (int i = 0; i < nx; ++i) {
+            const int m = in[i] ? best[row + std::size_t(i)] : -1;
+            if (m < 0) continue;
+            const TreeNode& nd = t.nodes[std::size_t(m)];
+            const Vec3 q(i, j, k);
+            const Vec3 src = maps.identity[std::size_t(m)] && nd.position == rest_of(nd)
+                                 ? q
+                                 : Vec3(rest_of(nd) + maps.inv[std::size_t(m)] * (q - nd.position));
+            o[i] = saturate<T>(sample_object(rest, rest_object, src, rest_of(nd)));
+          }
+        }
+    }
+    progress.update("values", double(r.end()) * slab / std::max(1, nz));
+  });
+  return out;
+}
+
+template <class T>
+Grid<T> forward_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOptions& opt, Progress& progress) {
+  const Geometry& g = rest.geometry();
+  const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
+  const Norm norm(t.metric, opt.regrow.shape, t.grid);
+  const NodeMaps maps(t);
+  const auto s2 = squared_spacing(g.spacing);
+  std::vector<double> sum(g.voxel_count(), 0.0);
+  std::vector<std::uint32_t> count(g.voxel_count(), 0);
+  for (std::size_t n = 0; n < t.nodes.size(); ++n) {
+    if ((n & 255) == 0) {
+      progress.check();
+      progress.update("values", double(n) / double(t.nodes.size()));
+    }
+    const TreeNode& nd = t.nodes[n];
+    const Vec3 c = rest_of(nd);
+    const Vec3 e = norm.extent(nd.dt, t.metric);
+    const int lo[3] = {std::max(0, int(std::floor(c.x() - e.x()))), std::max(0, int(std::floor(c.y() - e.y()))),
+                       std::max(0, int(std::floor(c.z() - e.z())))};
+    const int hi[3] = {std::min(nx - 1, int(std::ceil(c.x() + e.x()))), std::min(ny - 1, int(std::ceil(c.y() + e.y()))),
+                       std::min(nz - 1, int(std::ceil(c.z() + e.z())))};
+    for (int k = lo[2]; k <= hi[2]; ++k)
+      for (int j = lo[1]; j <= hi[1]; ++j)
+        for (int i = lo[0]; i <= hi[0]; ++i) {
+          const int dx = i - nd.voxel[0], dy = j - nd.voxel[1], dz = k - nd.voxel[2];
+          const bool in = t.metric.kind == MetricKind::euclidean ? squared_distance(s2, dx, dy, dz) < nd.dt * nd.dt
+                                                                 : norm(dx, dy, dz) < nd.dt;
+          if (!in) continue;
+          const Vec3 q = nd.position + maps.fwd[n] * Vec3(dx, dy, dz);
+          const long qi = std::lround(q.x()), qj = std::lround(q.y()), qk = std::lround(q.z());
+          if (qi < 0 || qj < 0 || qk < 0 || qi >= nx || qj >= ny || qk >= nz) continue;
+          const std::size_t o = std::size_t(qi) + std::size_t(nx) * (std::size_t(qj) + std::size_t(ny) * std::size_t(qk));
+          sum[o] += double(rest(i, j, k));
+          ++count[o];
+        }
+  }
+  Grid<T> out(g, saturate<T>(opt.background));
+  T* o = out.data();
+  for (std::size_t i = 0; i < sum.size(); ++i)
+    if (count[i]) o[i] = saturate<T>(sum[i] / count[i]);
+  return out;
+}
+
+}  // namespace
+
+double sample_trilinear(const AnyGrid& volume, const Vec3& ijk) {
+  return std::visit([&](const auto& g) { return trilinear(g, ijk); }, volume);
+}
+
+AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const GreyOptions& opt, Progress& progress) {
+  const Geometry& g = geometry_of(rest);
+  if (g.dims != posed.grid.dims)
+    throw InvalidData("the rest volume is " + std::to_string(g.dims[0]) + "x" + std::to_string(g.dims[1]) + "x" +
+                      std::to_string(g.dims[2]) + " but the tree's grid is " + std::to_string(posed.grid.dims[0]) + "x" +
+                      std::to_string(posed.grid.dims[1]) + "x" + std::to_string(posed.grid.dims[2]));
+  for (int a = 0; a < 3; ++a)
+    if (std::abs(g.spacing[std::size_t(a)] - posed.grid.spacing[std::size_t(a)]) > 1e-6 * posed.grid.spacing[std::size_t(a)] ||
+        std::abs(g.origin[std::size_t(a)] - posed.grid.origin[std::size_t(a)]) > 1e-4)
+      throw InvalidData("the rest volume's spacing or origin differs from the tree's grid");
+  if (!std::isfinite(opt.background)) throw InvalidArgument("the background value must be finite");
+  return std::visit(
+      [&](const auto& r) -> AnyGrid {
+        return opt.mapping == ValueMapping::inverse ? AnyGrid(inverse_map(posed, r, opt, progress))
+                                                    : AnyGrid(forward_map(posed, r, opt, progress));
+      },
+      rest);
+}
+
+}  // namespace voxrig
