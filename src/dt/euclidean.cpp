@@ -67,7 +67,122 @@ struct Envelope {
   }
 };
 
+// The upper envelope max over sites q of h[q] - s2 (t - q)^2 along one line, over the sites with
+// h > 0 only (a site with no positive power cannot win anywhere later), with the winning site.
+struct UpperEnvelope {
+  std::vector<int> v, site;
+  std::vector<double> z, h;
+  void resize(int n) {
+    v.resize(std::size_t(n));
+    site.resize(std::size_t(n));
+    z.resize(std::size_t(n) + 1);
+    h.resize(std::size_t(n));
+  }
+  // Fills out[t] (power) and win[t] (index into the line) for t = 0..n-1; -inf / -1 where no site.
+  void run(int n, double s2, double* out, int* win) {
+    const double inf = std::numeric_limits<double>::infinity();
+    int k = -1;
+    for (int q = 0; q < n; ++q) {
+      if (!(h[std::size_t(q)] > 0)) continue;
+      // In lower-envelope form f = -h.
+      const double fq = -h[std::size_t(q)] + s2 * double(long(q) * q);
+      double s = -inf;
+      while (k >= 0) {
+        const int p = v[std::size_t(k)];
+        s = (fq - (-h[std::size_t(p)] + s2 * double(long(p) * p))) / (2.0 * s2 * double(q - p));
+        if (s > z[std::size_t(k)]) break;
+        --k;
+      }
+      ++k;
+      v[std::size_t(k)] = q;
+      z[std::size_t(k)] = k == 0 ? -inf : s;
+      z[std::size_t(k) + 1] = inf;
+    }
+    if (k < 0) {
+      for (int t = 0; t < n; ++t) out[t] = -inf, win[t] = -1;
+      return;
+    }
+    const int last = k;
+    k = 0;
+    for (int t = 0; t < n; ++t) {
+      while (k < last && z[std::size_t(k) + 1] < t) ++k;
+      int best = v[std::size_t(k)];
+      double val = h[std::size_t(best)] - s2 * double(long(t - best) * long(t - best));
+      for (int d : {-1, 1}) {  // confirm against the neighbours in the envelope
+        const int kk = k + d;
+        if (kk < 0 || kk > last) continue;
+        const int c = v[std::size_t(kk)];
+        const double w = h[std::size_t(c)] - s2 * double(long(t - c) * long(t - c));
+        if (w > val || (w == val && c < best)) val = w, best = c;
+      }
+      out[t] = val;
+      win[t] = best;
+    }
+  }
+};
+
 }  // namespace
+
+std::vector<std::uint8_t> euclidean_medial_axis(const EuclideanField& f, Progress& progress) {
+  std::vector<std::uint8_t> keep(f.d2.size(), 0);
+  if (f.d2.empty()) return keep;
+  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+  const std::size_t N = f.d2.size();
+  std::vector<double> g(N);
+  std::vector<std::uint32_t> src(N);
+  if (N > std::numeric_limits<std::uint32_t>::max()) throw InvalidData("the object's box is too large for the medial axis");
+  // Pass x: each site's own power along its row.
+  tbb::parallel_for(tbb::blocked_range<int>(0, Z), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    UpperEnvelope env;
+    env.resize(X);
+    std::vector<int> win(static_cast<std::size_t>(X));
+    for (int z = r.begin(); z < r.end(); ++z)
+      for (int y = 0; y < Y; ++y) {
+        const std::size_t row = f.index(0, y, z);
+        for (int x = 0; x < X; ++x) env.h[std::size_t(x)] = f.d2[row + std::size_t(x)];
+        env.run(X, f.s2[0], &g[row], win.data());
+        for (int x = 0; x < X; ++x) src[row + std::size_t(x)] = win[std::size_t(x)] < 0 ? 0 : std::uint32_t(row + std::size_t(win[std::size_t(x)]));
+      }
+  });
+  // Passes y and z: the power of the best site of each line, through a column buffer.
+  auto column_pass = [&](int axis) {
+    const int n = axis == 1 ? Y : Z, outer = axis == 1 ? Z : Y;
+    const std::size_t stride = axis == 1 ? std::size_t(X) : std::size_t(X) * Y;
+    tbb::parallel_for(tbb::blocked_range<int>(0, outer), [&](const tbb::blocked_range<int>& r) {
+      progress.check();
+      UpperEnvelope env;
+      env.resize(n);
+      std::vector<double> out(static_cast<std::size_t>(n));
+      std::vector<int> win(static_cast<std::size_t>(n));
+      std::vector<std::uint32_t> s(static_cast<std::size_t>(n));
+      for (int o = r.begin(); o < r.end(); ++o)
+        for (int x = 0; x < X; ++x) {
+          const std::size_t base = axis == 1 ? f.index(x, 0, o) : f.index(x, o, 0);
+          bool any = false;
+          for (int t = 0; t < n; ++t) {
+            env.h[std::size_t(t)] = g[base + std::size_t(t) * stride];
+            s[std::size_t(t)] = src[base + std::size_t(t) * stride];
+            any |= env.h[std::size_t(t)] > 0;
+          }
+          if (!any) continue;
+          env.run(n, f.s2[std::size_t(axis)], out.data(), win.data());
+          for (int t = 0; t < n; ++t) {
+            g[base + std::size_t(t) * stride] = out[std::size_t(t)];
+            src[base + std::size_t(t) * stride] = win[std::size_t(t)] < 0 ? 0 : s[std::size_t(win[std::size_t(t)])];
+          }
+        }
+    });
+  };
+  column_pass(1);
+  progress.update("medial axis", 0.6);
+  column_pass(2);
+  // Every object voxel flags the centre that wins at it.
+  for (std::size_t i = 0; i < N; ++i)
+    if (f.d2[i] > 0 && g[i] > 0) keep[src[i]] = 1;
+  progress.update("medial axis", 1.0);
+  return keep;
+}
 
 double EuclideanField::at2(int i, int j, int k) const {
   i -= offset[0], j -= offset[1], k -= offset[2];

@@ -101,23 +101,6 @@ struct ChamferCmb {
   }
 };
 
-// The Euclidean form: p is dropped when DT(p) + |S(q - p)| <= DT(q) for a neighbour q (ball
-// inclusion by the triangle inequality; the verifying fill backs up the floating-point test).
-struct EuclideanCmb {
-  double len[26];
-  explicit EuclideanCmb(const SquaredSpacing& s2) {
-    for (int n = 0; n < 26; ++n) len[n] = std::sqrt(squared_distance(s2, kN.d[n][0], kN.d[n][1], kN.d[n][2]));
-  }
-  bool operator()(const double* const s[3], std::size_t o, std::size_t X) const {
-    const double rp = s[1][o];
-    for (int n = 0; n < 26; ++n) {
-      const double rq = s[1 + kN.d[n][2]][std::ptrdiff_t(o) + kN.d[n][0] + std::ptrdiff_t(kN.d[n][1]) * std::ptrdiff_t(X)];
-      if (rp + len[n] <= rq) return false;
-    }
-    return true;
-  }
-};
-
 struct SliceResult {
   std::vector<SkeletalVoxel> voxels;
   std::size_t objects = 0, tp = 0, cmb = 0;
@@ -298,8 +281,11 @@ Skeleton extract_skeleton(const EuclideanField& f, const SkeletonOptions& opt, P
   const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
   const std::size_t slice = std::size_t(X) * std::size_t(Y);
   const double limit = 26.0 * s.thinness;
-  const EuclideanCmb cmb_test(f.s2);
-  auto cmb = [&](const double* const* sl, std::size_t o, std::size_t w, int, int, int) { return cmb_test(sl, o, w); };
+  std::vector<std::uint8_t> axis;
+  if (opt.lossless) axis = euclidean_medial_axis(f, progress);
+  auto cmb = [&](const double* const*, std::size_t, std::size_t, int x, int y, int z) {
+    return axis[f.index(x, y, z)] != 0;
+  };
   std::vector<SliceResult> per_slice(static_cast<std::size_t>(Z));
   tbb::parallel_for(tbb::blocked_range<int>(1, Z - 1, 4), [&](const tbb::blocked_range<int>& r) {
     progress.check();

@@ -17,6 +17,7 @@
 // never pick a farther site. Deviation: none from the definition; the paper has no Euclidean DT.
 #include <array>
 #include <cstdint>
+#include <vector>
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
@@ -57,6 +58,14 @@ struct EuclideanField {
   /// EDT in mm over the full grid, float32.
   Grid<float> to_grid() const;
 };
+
+/// The reduced discrete medial axis of the Euclidean DT: flags over the field's box (1 = keep)
+/// marking, for every object voxel x, a ball centre p of largest power r_p^2 - |S(x - p)|^2 at x
+/// (ties to the first in raster order). Every object voxel lies in the ball of the centre that
+/// wins at it, so the flagged balls rebuild the object; the set is that of the power diagram's
+/// non-empty cells restricted to the lattice [coeurjolly2007]. Separable upper envelopes of
+/// parabolas, O(N) time, 12 bytes a voxel of the box.
+std::vector<std::uint8_t> euclidean_medial_axis(const EuclideanField& field, Progress& progress = null_progress());
 
 /// @param[in] mask  nx*ny*nz, x fastest, non-zero = object; its spacing is used
 EuclideanField euclidean_field(const Mask& mask, Progress& progress = null_progress());

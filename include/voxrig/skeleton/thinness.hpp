@@ -14,11 +14,13 @@
 //
 // Any metric: the same rule holds with TP in the DT's unit (chamfer units, or mm for the
 // Euclidean DT); the score 26*DT - sum is at most the sum of the 26 step lengths (the DT is
-// 1-Lipschitz), so TP must stay below Metric::max_thinness(). The CMB test generalises: p's strict
-// ball is inside a neighbour q's when r_eff(p) + N(q - p) < DT(q) (integer chamfer, r_eff the
-// largest cost a strict ball of radius DT(p) holds) or DT(p) + |S(q - p)| <= DT(q) (Euclidean);
-// such p are dropped. For every metric but <3,4,5> a verifying fill then adds any object voxel
-// the kept balls miss (none in practice; it keeps "regrowth == O" unconditional).
+// 1-Lipschitz), so TP must stay below Metric::max_thinness(). Lossless mode on other chamfer
+// masks: p's strict ball is inside a neighbour q's when r_eff(p) + N(q - p) < DT(q) (r_eff the
+// largest cost a strict ball of radius DT(p) holds), and such p are dropped (Remy & Thiel's test
+// is this rule for <3,4,5>). On the Euclidean DT it keeps the reduced discrete medial axis
+// (euclidean_medial_axis: the centres that hold some object voxel with the largest power
+// [coeurjolly2007]). For every metric but <3,4,5> a verifying fill then adds any object voxel the
+// kept balls miss (floating-point ties only; it keeps "regrowth == O" unconditional).
 //
 // Complexity: O(N) time over the object's bounding box, parallel over z slabs (TBB); memory
 // 4 bytes a voxel of the box for the score when it is kept. Output order is raster (k, j, i), so
