@@ -7,7 +7,10 @@ add_executable(voxrig_bench
   bench_regrow.cpp
   bench_pipeline.cpp
   bench_render.cpp
+  bench_scans.cpp
+  bench_support.cpp
 )
 target_link_libraries(voxrig_bench PRIVATE voxrig_pipeline benchmark::benchmark)
 target_include_directories(voxrig_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(voxrig_bench PRIVATE ${VOXRIG_WARNINGS})
+target_compile_definitions(voxrig_bench PRIVATE VOXRIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

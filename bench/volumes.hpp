@@ -54,3 +54,17 @@ inline const MstPoints& points100k() {
 }
 
 }  // namespace voxrig::bench
+
+namespace voxrig::bench {
+
+/// Peak resident memory since the last reset_peak_memory(), in MiB (Linux VmHWM).
+double peak_memory_mib();
+/// Resets the kernel's peak-RSS counter for this process (writes 5 to /proc/self/clear_refs).
+void reset_peak_memory();
+
+/// The skull stand-in: a 256x256x108 head of 0.957x0.957x1.5 mm voxels with a 2-5 voxel thick
+/// shell and a jaw, like the bone of Debian's head CT above 226 HU (used when the real scan is
+/// not there).
+const Mask& skull_like();
+
+}  // namespace voxrig::bench

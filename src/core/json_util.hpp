@@ -55,5 +55,7 @@ std::array<double, N> numbers(const json& v, const std::string& src, const std::
 
 /// Parses a whole file as JSON; IoError when unreadable, InvalidData with the byte when malformed.
 json parse_file(const std::string& path);
+/// Parses JSON text; malformed text is an InvalidData naming `path` and the byte.
+json parse_text(const std::string& text, const std::string& path);
 
 }  // namespace voxrig::json_util

@@ -58,10 +58,11 @@ struct Envelope {
     k = 0;
     for (int t = 0; t < n; ++t) {
       while (k < last && z[std::size_t(k) + 1] < t) ++k;
-      // Confirm against the neighbours in the envelope: rounding in z may shift a boundary.
       double best = val(v[std::size_t(k)], t);
-      if (k > 0) best = std::min(best, val(v[std::size_t(k) - 1], t));
-      if (k < last) best = std::min(best, val(v[std::size_t(k) + 1], t));
+      // Near a boundary of the envelope rounding in z may pick the wrong side: compare directly.
+      const double tol = 1e-7 * (1.0 + std::abs(double(t)));
+      if (k > 0 && t - z[std::size_t(k)] < tol) best = std::min(best, val(v[std::size_t(k) - 1], t));
+      if (k < last && z[std::size_t(k) + 1] - t < tol) best = std::min(best, val(v[std::size_t(k) + 1], t));
       out[std::ptrdiff_t(t) * stride] = best;
     }
   }

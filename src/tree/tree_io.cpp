@@ -1,6 +1,15 @@
 #include "voxrig/tree/tree_io.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <charconv>
+#include <cstdio>
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <string_view>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -14,7 +23,8 @@ namespace voxrig {
 
 using nlohmann::json;
 
-json tree_to_json(const SkeletonTree& t) {
+namespace {
+json header_to_json(const SkeletonTree& t) {
   json j;
   j["format"] = "voxrig-skeleton-tree";
   j["version"] = 1;
@@ -35,6 +45,13 @@ json tree_to_json(const SkeletonTree& t) {
   j["components"] = t.components();
   j["total_weight"] = t.total_weight;
   j["object_voxels"] = t.object_voxels;
+  return j;
+}
+}  // namespace
+
+json tree_to_json(const SkeletonTree& t) {
+  json j = header_to_json(t);
+  const Geometry& g = t.grid;
   json nodes = json::array();
   for (std::size_t i = 0; i < t.nodes.size(); ++i) {
     const TreeNode& n = t.nodes[i];
@@ -59,8 +76,10 @@ json tree_to_json(const SkeletonTree& t) {
 
 using namespace json_util;
 
-SkeletonTree tree_from_json(const json& j, const std::string& src) {
-  SkeletonTree t;
+namespace {
+
+// Everything but the nodes.
+void header_from_json(const json& j, const std::string& src, SkeletonTree& t) {
   if (!j.is_object()) bad(src, "top level", "expected a JSON object");
   const json& fmt = field(j, "format", src, "");
   if (!fmt.is_string() || fmt.get<std::string>() != "voxrig-skeleton-tree")
@@ -114,6 +133,42 @@ SkeletonTree tree_from_json(const json& j, const std::string& src) {
     t.cull_distance = number(*it, src, "cull_distance");
   if (auto it = j.find("object_voxels"); it != j.end() && it->is_number_unsigned())
     t.object_voxels = it->get<std::size_t>();
+}
+
+// Parent links form a forest; roots, the main root and the total weight.
+void finish_tree(const json& j, const std::string& src, SkeletonTree& t) {
+  const long long n = (long long)t.nodes.size();
+  // Parent links must form a forest: walk up from every node with memoised depth states.
+  std::vector<char> state(t.nodes.size(), 0);  // 0 unseen, 1 on the current path, 2 done
+  for (long long i = 0; i < n; ++i) {
+    std::vector<int> path;
+    int u = int(i);
+    while (u >= 0 && state[std::size_t(u)] == 0) {
+      state[std::size_t(u)] = 1;
+      path.push_back(u);
+      u = t.nodes[std::size_t(u)].parent;
+    }
+    if (u >= 0 && state[std::size_t(u)] == 1)
+      bad(src, "nodes[" + std::to_string(u) + "].parent", "the parent links form a cycle");
+    for (int p2 : path) state[std::size_t(p2)] = 2;
+  }
+  for (long long i = 0; i < n; ++i)
+    if (t.nodes[std::size_t(i)].parent < 0) t.roots.push_back(int(i));
+  const long long root = integer(field(j, "root", src, ""), src, "root");
+  if (root < 0 || root >= n || t.nodes[std::size_t(root)].parent != -1)
+    bad(src, "root", "must be the id of a node whose parent is -1");
+  t.root = int(root);
+  // roots[0] is the main root.
+  std::stable_partition(t.roots.begin(), t.roots.end(), [&](int r) { return r == t.root; });
+  if (auto it = j.find("total_weight"); it != j.end() && it->is_number())
+    t.total_weight = it->get<double>();
+}
+
+}  // namespace
+
+SkeletonTree tree_from_json(const json& j, const std::string& src) {
+  SkeletonTree t;
+  header_from_json(j, src, t);
   const json& nodes = field(j, "nodes", src, "");
   if (!nodes.is_array()) bad(src, "nodes", "expected an array");
   if (nodes.empty()) bad(src, "nodes", "the tree has no nodes");
@@ -147,39 +202,363 @@ SkeletonTree tree_from_json(const json& j, const std::string& src) {
       nd.rotation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
     }
   }
-  // Parent links must form a forest: walk up from every node with memoised depth states.
-  std::vector<char> state(nodes.size(), 0);  // 0 unseen, 1 on the current path, 2 done
-  for (long long i = 0; i < n; ++i) {
-    std::vector<int> path;
-    int u = int(i);
-    while (u >= 0 && state[std::size_t(u)] == 0) {
-      state[std::size_t(u)] = 1;
-      path.push_back(u);
-      u = t.nodes[std::size_t(u)].parent;
-    }
-    if (u >= 0 && state[std::size_t(u)] == 1)
-      bad(src, "nodes[" + std::to_string(u) + "].parent", "the parent links form a cycle");
-    for (int p2 : path) state[std::size_t(p2)] = 2;
-  }
-  for (long long i = 0; i < n; ++i)
-    if (t.nodes[std::size_t(i)].parent < 0) t.roots.push_back(int(i));
-  const long long root = integer(field(j, "root", src, ""), src, "root");
-  if (root < 0 || root >= n || t.nodes[std::size_t(root)].parent != -1)
-    bad(src, "root", "must be the id of a node whose parent is -1");
-  t.root = int(root);
-  // roots[0] is the main root.
-  std::stable_partition(t.roots.begin(), t.roots.end(), [&](int r) { return r == t.root; });
-  if (auto it = j.find("total_weight"); it != j.end() && it->is_number())
-    t.total_weight = it->get<double>();
+  finish_tree(j, src, t);
   return t;
 }
 
+namespace {
+
+// ---- Fast text I/O for large trees -------------------------------------------------------
+// Writing: the header through nlohmann (small), the nodes with std::to_chars (shortest
+// round-trip numbers) into one buffer. Reading: the nodes array by a strict hand-written parser
+// (std::from_chars); anything it does not expect falls back to the general reader, which names
+// the problem. Both exceed 100 MB/s (bench/bench_tree_io.cpp).
+
+void put(std::string& out, double v) {
+  char buf[32];
+  if (v == std::floor(v) && std::abs(v) < 1e15) {
+    const auto r = std::to_chars(buf, buf + sizeof buf, static_cast<long long>(v));
+    out.append(buf, r.ptr);
+    return;
+  }
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+void put(std::string& out, long long v) {
+  char buf[24];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+template <class V>
+void put3(std::string& out, const char* key, const V& a, const V& b, const V& c) {
+  out += key;
+  out += '[';
+  put(out, a);
+  out += ", ";
+  put(out, b);
+  out += ", ";
+  put(out, c);
+  out += ']';
+}
+
+void node_lines(const SkeletonTree& t, std::size_t begin, std::size_t end, std::string& out) {
+  out.reserve((end - begin) * 160);
+  for (std::size_t i = begin; i < end; ++i) {
+    const TreeNode& n = t.nodes[i];
+    const Vec3 w = t.grid.index_to_world(n.position);
+    out += "  {\"id\": ";
+    put(out, static_cast<long long>(i));
+    put3(out, ", \"voxel\": ", (long long)n.voxel[0], (long long)n.voxel[1], (long long)n.voxel[2]);
+    put3(out, ", \"position\": ", n.position.x(), n.position.y(), n.position.z());
+    put3(out, ", \"world\": ", w.x(), w.y(), w.z());
+    out += ", \"parent\": ";
+    put(out, static_cast<long long>(n.parent));
+    out += ", \"dt\": ";
+    put(out, n.dt);
+    if (n.cmb) out += ", \"cmb\": true";
+    if (n.rotation.w() != 1 || n.rotation.x() != 0 || n.rotation.y() != 0 || n.rotation.z() != 0) {
+      out += ", \"rotation\": [";
+      put(out, n.rotation.w());
+      for (double c : {n.rotation.x(), n.rotation.y(), n.rotation.z()}) {
+        out += ", ";
+        put(out, c);
+      }
+      out += ']';
+    }
+    out += i + 1 < t.nodes.size() ? "},\n" : "}\n";
+  }
+}
+
+// Writes the nodes array to f: chunks formatted on all cores, a batch at a time, into buffers
+// that are reused (fresh memory costs page faults that dominate otherwise).
+void write_nodes(std::FILE* f, const SkeletonTree& t) {
+  const std::size_t n = t.nodes.size(), chunk = 4096, batch = 32;
+  std::vector<std::string> parts(batch);
+  std::fputs("[\n", f);
+  for (std::size_t b0 = 0; b0 < n; b0 += chunk * batch) {
+    const std::size_t chunks = std::min(batch, (n - b0 + chunk - 1) / chunk);
+    tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+      parts[c].clear();
+      const std::size_t lo = b0 + c * chunk;
+      node_lines(t, lo, std::min(n, lo + chunk), parts[c]);
+    });
+    for (std::size_t c = 0; c < chunks; ++c) std::fwrite(parts[c].data(), 1, parts[c].size(), f);
+  }
+  std::fputs(" ]", f);
+}
+
+struct Cursor {
+  const char* p;
+  const char* end;
+  void ws() {
+    while (p < end && (*p == ' ' || *p == '\n' || *p == '\r' || *p == '\t')) ++p;
+  }
+  bool eat(char c) {
+    ws();
+    if (p < end && *p == c) {
+      ++p;
+      return true;
+    }
+    return false;
+  }
+  bool number(double& v) {
+    ws();
+    const auto r = std::from_chars(p, end, v);
+    if (r.ec != std::errc() || !std::isfinite(v)) return false;
+    p = r.ptr;
+    return true;
+  }
+  bool integer(long long& v) {
+    ws();
+    const auto r = std::from_chars(p, end, v);
+    if (r.ec != std::errc()) return false;
+    if (r.ptr < end && (*r.ptr == '.' || *r.ptr == 'e' || *r.ptr == 'E')) return false;  // not an integer
+    p = r.ptr;
+    return true;
+  }
+  template <std::size_t N>
+  bool integers(std::array<long long, N>& a) {
+    if (!eat('[')) return false;
+    for (std::size_t i = 0; i < N; ++i)
+      if ((i && !eat(',')) || !integer(a[i])) return false;
+    return eat(']');
+  }
+  // An array of numbers whose values are not needed ("world").
+  bool skip_numbers() {
+    if (!eat('[')) return false;
+    while (p < end && *p != ']') {
+      const char ch = *p;
+      if (!((ch >= '0' && ch <= '9') || ch == '-' || ch == '+' || ch == '.' || ch == 'e' || ch == 'E' || ch == ',' ||
+            ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t'))
+        return false;
+      ++p;
+    }
+    return eat(']');
+  }
+  bool key(std::string_view& k) {
+    if (!eat('"')) return false;
+    const char* s = p;
+    while (p < end && *p != '"' && *p != '\\') ++p;
+    if (p >= end || *p != '"') return false;
+    k = std::string_view(s, std::size_t(p - s));
+    ++p;
+    return eat(':');
+  }
+  template <std::size_t N>
+  bool numbers(std::array<double, N>& a) {
+    if (!eat('[')) return false;
+    for (std::size_t i = 0; i < N; ++i)
+      if ((i && !eat(',')) || !number(a[i])) return false;
+    return eat(']');
+  }
+  // Skips any JSON value (for finding the nodes array at the top level).
+  bool skip() {
+    ws();
+    if (p >= end) return false;
+    if (*p == '"') {
+      for (++p; p < end && *p != '"'; ++p)
+        if (*p == '\\') ++p;
+      if (p >= end) return false;
+      ++p;
+      return true;
+    }
+    if (*p == '{' || *p == '[') {
+      const char close = *p == '{' ? '}' : ']';
+      ++p;
+      if (eat(close)) return true;
+      do {
+        if (close == '}') {
+          std::string_view k;
+          if (!key(k)) return false;
+        }
+        if (!skip()) return false;
+      } while (eat(','));
+      return eat(close);
+    }
+    while (p < end && *p != ',' && *p != '}' && *p != ']' && *p != ' ' && *p != '\n' && *p != '\r' && *p != '\t') ++p;
+    return true;
+  }
+};
+
+// Parses the nodes array at c; false on anything the general reader should judge.
+bool fast_nodes(Cursor& c, SkeletonTree& t) {
+  if (!c.eat('[')) return false;
+  std::vector<TreeNode>& nodes = t.nodes;
+  nodes.clear();
+  nodes.reserve(std::size_t(c.end - c.p) / 120 + 16);
+  if (c.eat(']')) return false;  // empty: the general reader says so
+  do {
+    if (!c.eat('{')) return false;
+    TreeNode nd;
+    bool has_id = false, has_voxel = false, has_pos = false, has_dt = false, has_parent = false;
+    double parent = 0;
+    do {
+      std::string_view k;
+      if (!c.key(k)) return false;
+      if (k == "id") {
+        long long v;
+        if (!c.integer(v) || v != (long long)nodes.size()) return false;
+        has_id = true;
+      } else if (k == "voxel") {
+        std::array<long long, 3> v;
+        if (!c.integers(v)) return false;
+        for (int a = 0; a < 3; ++a) {
+          if (v[std::size_t(a)] < 0 || v[std::size_t(a)] >= t.grid.dims[std::size_t(a)]) return false;
+          nd.voxel[std::size_t(a)] = int(v[std::size_t(a)]);
+        }
+        has_voxel = true;
+      } else if (k == "position") {
+        std::array<double, 3> v;
+        if (!c.numbers(v)) return false;
+        nd.position = Vec3(v[0], v[1], v[2]);
+        has_pos = true;
+      } else if (k == "world") {
+        if (!c.skip_numbers()) return false;
+      } else if (k == "dt") {
+        if (!c.number(nd.dt) || nd.dt < 0) return false;
+        has_dt = true;
+      } else if (k == "parent") {
+        long long par;
+        if (!c.integer(par) || par < -1 || par > 2000000000LL) return false;
+        parent = double(par);
+        has_parent = true;
+      } else if (k == "cmb") {
+        c.ws();
+        if (c.end - c.p >= 4 && std::string_view(c.p, 4) == "true") nd.cmb = true, c.p += 4;
+        else if (c.end - c.p >= 5 && std::string_view(c.p, 5) == "false") c.p += 5;
+        else return false;
+      } else if (k == "rotation") {
+        std::array<double, 4> q;
+        if (!c.numbers(q)) return false;
+        const double len = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+        if (!(std::abs(len - 1) < 1e-6)) return false;
+        nd.rotation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+      } else {
+        if (!c.skip()) return false;  // unknown keys are ignored, as by the general reader
+      }
+    } while (c.eat(','));
+    if (!c.eat('}') || !has_id || !has_voxel || !has_pos || !has_dt || !has_parent) return false;
+    nd.parent = int(parent);
+    nodes.push_back(nd);
+  } while (c.eat(','));
+  if (!c.eat(']')) return false;
+  const long long n = (long long)nodes.size();
+  for (long long i = 0; i < n; ++i) {
+    const int par = nodes[std::size_t(i)].parent;
+    if (par >= n || par == i) return false;
+  }
+  return true;
+}
+
+// The file's bytes, mapped read-only (no copy; pages come from the page cache).
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path) {
+    fd_ = ::open(path.c_str(), O_RDONLY);
+    if (fd_ < 0) throw IoError("cannot open '" + path + "'");
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0) {
+      ::close(fd_);
+      throw IoError("cannot read '" + path + "'");
+    }
+    size_ = std::size_t(st.st_size);
+    if (size_ > 0) {
+      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd_, 0);
+      if (p == MAP_FAILED) {
+        ::close(fd_);
+        throw IoError("cannot read '" + path + "'");
+      }
+      data_ = static_cast<const char*>(p);
+    }
+  }
+  ~MappedFile() {
+    if (data_) ::munmap(const_cast<char*>(data_), size_);
+    if (fd_ >= 0) ::close(fd_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::string_view text() const { return {data_ ? data_ : "", size_}; }
+
+ private:
+  int fd_ = -1;
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+};
+
+}  // namespace
+
 void write_tree(const std::filesystem::path& path, const SkeletonTree& tree) {
-  write_text_file(path, tree_to_json(tree).dump(1) + "\n");
+  json h = header_to_json(tree);
+  h["nodes"] = json::array();
+  const std::string text = h.dump(1);
+  const std::string marker = "\"nodes\": []";
+  const auto at = text.rfind(marker) + marker.size() - 2;
+  AtomicOutput out(path);
+  std::FILE* f = std::fopen(out.path().c_str(), "wb");
+  if (!f) throw IoError("cannot open '" + path.string() + "' for writing");
+  std::vector<char> buf(1 << 20);
+  std::setvbuf(f, buf.data(), _IOFBF, buf.size());
+  std::fwrite(text.data(), 1, at, f);
+  write_nodes(f, tree);
+  std::fwrite(text.data() + at + 2, 1, text.size() - at - 2, f);
+  std::fputc('\n', f);
+  const bool failed = std::ferror(f) != 0;
+  if (std::fclose(f) != 0 || failed) throw IoError("cannot write '" + path.string() + "'");
+  out.commit();
 }
 
 SkeletonTree read_tree(const std::filesystem::path& path) {
-  return tree_from_json(parse_file(path.string()), path.string());
+  const std::string src = path.string();
+  if (std::filesystem::is_directory(path)) throw IoError("'" + src + "' is a folder, not a tree file");
+  const MappedFile file(src);
+  const std::string_view text = file.text();
+  // Fast path: find the top-level "nodes" value, parse it by hand, the rest with nlohmann.
+  Cursor c{text.data(), text.data() + text.size()};
+  const char* nodes_begin = nullptr;
+  if (c.eat('{')) {
+    do {
+      std::string_view k;
+      if (!c.key(k)) break;
+      c.ws();
+      if (k == "nodes") {
+        nodes_begin = c.p;
+        break;
+      }
+      if (!c.skip()) break;
+    } while (c.eat(','));
+  }
+  if (nodes_begin) {
+    SkeletonTree t;
+    Cursor nc{nodes_begin, text.data() + text.size()};
+    // The header is needed first (grid dims bound the voxels): parse it with the nodes cut out.
+    Cursor skipper{nodes_begin, text.data() + text.size()};
+    if (skipper.skip()) {
+      std::string header;
+      header.reserve(std::size_t(nodes_begin - text.data()) + std::size_t(text.data() + text.size() - skipper.p) + 2);
+      header.append(text.data(), nodes_begin);
+      header += "[]";
+      header.append(skipper.p, text.data() + text.size());
+      json h;
+      bool parsed = true;
+      try {
+        h = json::parse(header);
+      } catch (const json::exception&) {
+        parsed = false;
+      }
+      if (parsed && h.is_object()) {
+        try {
+          header_from_json(h, src, t);
+        } catch (const InvalidData&) {
+          parsed = false;  // the general reader reports it
+        }
+        if (parsed && fast_nodes(nc, t)) {
+          finish_tree(h, src, t);
+          return t;
+        }
+      }
+    }
+  }
+  return tree_from_json(parse_text(std::string(text), src), src);
 }
 
 namespace json_util {
@@ -189,8 +568,12 @@ json parse_file(const std::string& path) {
   std::stringstream ss;
   ss << f.rdbuf();
   if (f.bad()) throw IoError("cannot read '" + path + "'");
+  return parse_text(ss.str(), path);
+}
+
+json parse_text(const std::string& text, const std::string& path) {
   try {
-    return json::parse(ss.str());
+    return json::parse(text);
   } catch (const json::parse_error& e) {
     throw InvalidData(path + ": malformed JSON at byte " + std::to_string(e.byte));
   } catch (const json::exception& e) {  // e.g. a number too large for a double

@@ -1,0 +1,124 @@
+// Real-scan stages: the Euclidean DT against the chamfer DT, tree files of a million nodes, and
+// the skull CT (read -> skeleton -> tree -> lossless regrowth) with peak memory.
+#include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
+
+#include <filesystem>
+#include <random>
+
+#include "volumes.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/dt/euclidean.hpp"
+#include "voxrig/io/volume_io.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+using namespace voxrig;
+namespace fs = std::filesystem;
+
+// Exact Euclidean DT of the 256^3 ball on one core; items/s = voxels/s. SciPy's
+// distance_transform_edt on the same volume: bench/compare_scipy.py.
+static void BM_Euclidean_Ball256(benchmark::State& st) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  const Mask& m = bench::ball256();
+  for (auto _ : st) benchmark::DoNotOptimize(euclidean_field(m));
+  st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
+}
+BENCHMARK(BM_Euclidean_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+static void BM_Euclidean_Ball256_Anisotropic_2Cores(benchmark::State& st) {
+  static const Mask m = [] {
+    Mask b = bench::ball256();
+    b.geometry().spacing = {0.957, 0.957, 1.5};
+    return b;
+  }();
+  for (auto _ : st) benchmark::DoNotOptimize(euclidean_field(m));
+  st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
+}
+BENCHMARK(BM_Euclidean_Ball256_Anisotropic_2Cores)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The anisotropic chamfer mask (scalar passes + verification) on the same ball.
+static void BM_AnisotropicChamfer_Ball256(benchmark::State& st) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  const Mask& m = bench::ball256();
+  const ChamferWeights w = ChamferWeights::for_spacing({0.957, 0.957, 1.5});
+  for (auto _ : st) benchmark::DoNotOptimize(chamfer_field(m, w));
+  st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
+}
+BENCHMARK(BM_AnisotropicChamfer_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+namespace {
+// A million-node tree: random walk positions in a 512^3 grid, radii and a random parent < id.
+const SkeletonTree& million() {
+  static const SkeletonTree t = [] {
+    SkeletonTree s;
+    s.grid.dims = {512, 512, 512};
+    s.grid.spacing = {0.7, 0.7, 1.2};
+    std::mt19937 rng(1);
+    std::uniform_int_distribution<int> c(0, 511), d(3, 60);
+    s.nodes.resize(1000000);
+    for (std::size_t i = 0; i < s.nodes.size(); ++i) {
+      TreeNode& n = s.nodes[i];
+      n.voxel = {c(rng), c(rng), c(rng)};
+      n.position = Vec3(n.voxel[0], n.voxel[1], n.voxel[2]);
+      n.dt = d(rng);
+      n.cmb = (i % 3) == 0;
+      n.parent = i == 0 ? -1 : int(std::uniform_int_distribution<std::size_t>(0, i - 1)(rng));
+    }
+    s.roots = {0};
+    return s;
+  }();
+  return t;
+}
+}  // namespace
+
+static void BM_TreeFile_Write_1M(benchmark::State& st) {
+  const fs::path p = fs::temp_directory_path() / "voxrig_bench_1m.json";
+  for (auto _ : st) write_tree(p, million());
+  const auto bytes = fs::file_size(p);
+  st.SetBytesProcessed(st.iterations() * int64_t(bytes));
+  st.counters["MB"] = double(bytes) / 1e6;
+}
+BENCHMARK(BM_TreeFile_Write_1M)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+static void BM_TreeFile_Read_1M(benchmark::State& st) {
+  const fs::path p = fs::temp_directory_path() / "voxrig_bench_1m.json";
+  if (!fs::exists(p)) write_tree(p, million());
+  for (auto _ : st) benchmark::DoNotOptimize(read_tree(p));
+  st.SetBytesProcessed(st.iterations() * int64_t(fs::file_size(p)));
+}
+BENCHMARK(BM_TreeFile_Read_1M)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+// The skull: lossless skeleton, exact tree and regrowth on both metrics, 2 cores, from memory
+// (reading the 14 MB raw scan adds ~15 ms). Uses Debian's head CT when setup.sh --test fetched it.
+static void skull_pipeline(benchmark::State& st, MetricKind metric) {
+  static const Mask mask = [] {
+    const fs::path ct = fs::path(VOXRIG_SOURCE_DIR) / "tests/data/debian/cranium/matrix.dat";
+    if (!fs::exists(ct)) return bench::skull_like();
+    RawLayout L;
+    L.dims = {256, 256, 108};
+    L.type = VoxelType::i16;
+    L.spacing = {0.9570312, 0.9570312, 1.5};
+    const auto v = std::get<Grid<std::int16_t>>(read_raw(ct, L));
+    Mask m(v.geometry());
+    for (std::size_t i = 0; i < v.size(); ++i) m.data()[i] = v.data()[i] >= 226;
+    return m;
+  }();
+  std::size_t nodes = 0;
+  bench::reset_peak_memory();
+  for (auto _ : st) {
+    const Skeleton s = extract_skeleton(mask, {.lossless = true, .metric = metric});
+    const SkeletonTree t = build_skeleton_tree(s);
+    benchmark::DoNotOptimize(reconstruct(t));
+    nodes = t.nodes.size();
+  }
+  st.counters["nodes"] = double(nodes);
+  st.counters["peak_MiB"] = bench::peak_memory_mib();
+  st.SetItemsProcessed(st.iterations() * int64_t(mask.size()));
+}
+static void BM_Skull_Lossless_Chamfer(benchmark::State& st) { skull_pipeline(st, MetricKind::chamfer); }
+static void BM_Skull_Lossless_Euclidean(benchmark::State& st) { skull_pipeline(st, MetricKind::euclidean); }
+BENCHMARK(BM_Skull_Lossless_Chamfer)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK(BM_Skull_Lossless_Euclidean)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
