@@ -47,6 +47,26 @@ fi
 
 if [[ "${1:-}" == "--test" ]]; then
   here=$(cd "$(dirname "$0")/.." && pwd)
+  # Real scans from Debian's packages, unpacked into an ignored folder (never committed): the
+  # head CT of invesalius-examples, the MRI head of libvolpack1-dev, the T1 brain and its
+  # skull-strip of insighttoolkit5-examples.
+  data="$here/tests/data/debian"
+  if [[ ! -f "$data/cranium/matrix.dat" || ! -f "$data/brainsmall.den" || ! -f "$data/t1/KmeansTest_T1UCharRaw.nii.gz" ]]; then
+    echo "setup: fetching the test scans (apt-get download invesalius-examples libvolpack1-dev insighttoolkit5-examples)" >&2
+    tmp=$(mktemp -d)
+    fetch() { (cd "$tmp" && apt-get download -qq invesalius-examples libvolpack1-dev insighttoolkit5-examples 2>/dev/null); }
+    fetch || { $SUDO apt-get update -qq && fetch; }
+    for deb in "$tmp"/*.deb; do dpkg-deb -x "$deb" "$tmp/x"; done
+    mkdir -p "$data/cranium" "$data/t1"
+    ex="$tmp/x/usr/share/doc"
+    mkdir -p "$tmp/inv3"
+    tar -xzf "$ex/invesalius-examples/examples/Cranium.inv3" -C "$tmp/inv3"
+    cp "$tmp"/inv3/*/matrix.dat "$tmp"/inv3/*/main.plist "$data/cranium/"
+    cp "$ex/libvolpack1-dev/examples/brainsmall.den" "$data/"
+    cp "$ex/insighttoolkit5-examples/examples/Data/KmeansTest_T1UCharRaw.nii.gz" \
+       "$ex/insighttoolkit5-examples/examples/Data/KmeansTest_T1RawSkullStrip.nii.gz" "$data/t1/"
+    rm -rf "$tmp"
+  fi
   if [[ ! -d "$here/tests/tools/node_modules/gltf-validator" ]]; then
     echo "setup: installing the Khronos glTF validator (npm gltf-validator)" >&2
     npm install --silent --no-audit --no-fund --no-save --prefix "$here/tests/tools" gltf-validator@2.0.0-dev.3.10 >/dev/null

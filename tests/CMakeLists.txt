@@ -31,6 +31,11 @@ add_test(NAME scans_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/io/test_scans.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(scans_cli PROPERTIES TIMEOUT 600)
 
+# Real scans from Debian's packages (scripts/setup.sh --test fetches them).
+add_test(NAME real_scans
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/io/test_real_data.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(real_scans PROPERTIES TIMEOUT 900)
+
 # Real clients: Blender headless and the Khronos glTF validator (installed by setup.sh --test).
 add_test(NAME blender_roundtrip
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_blender.sh $<TARGET_FILE:voxrig>)

@@ -2,7 +2,7 @@
 
 usage: make_scans.py KIND OUT [args]
   ct-volume OUT.npy                 a synthetic CT (int16 HU, 40x32x12): air, soft tissue, bone
-  dicom VOLUME.npy DIR [--uid U] [--missing K] [--mixed K] [--tilt]
+  dicom VOLUME.npy DIR [--uid U] [--missing K] [--mixed K] [--tilt] [--spacing SX,SY,SZ]
                                     one slice a file, names shuffled, positions along the normal
   tiff-multi VOLUME.npy OUT.tif     one multi-page TIFF (z pages)
   tiff-folder VOLUME.npy DIR [--mixed K]
@@ -38,7 +38,7 @@ def orientation(tilt):
     return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])  # columns: axes
 
 
-def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False):
+def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPACING):
     import pydicom
     from pydicom.dataset import Dataset, FileDataset, FileMetaDataset
     from pydicom.uid import ExplicitVRLittleEndian, generate_uid
@@ -68,11 +68,11 @@ def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False):
         ds.SeriesInstanceUID = uid
         ds.SeriesDescription = "synthetic head " + uid[-2:]
         ds.InstanceNumber = n + 1  # deliberately not the slice order
-        pos = np.array(ORIGIN) + R @ np.array([0.0, 0.0, k * SPACING[2]])
+        pos = np.array(ORIGIN) + R @ np.array([0.0, 0.0, k * spacing[2]])
         ds.ImagePositionPatient = [f"{c:.6f}" for c in pos]
         ds.ImageOrientationPatient = [f"{c:.6f}" for c in list(R[:, 0]) + list(R[:, 1])]
-        ds.PixelSpacing = [f"{SPACING[1]}", f"{SPACING[0]}"]  # row spacing (y), column spacing (x)
-        ds.SliceThickness = f"{SPACING[2]}"
+        ds.PixelSpacing = [f"{spacing[1]}", f"{spacing[0]}"]  # row spacing (y), column spacing (x)
+        ds.SliceThickness = f"{spacing[2]}"
         ds.Rows, ds.Columns = sl.shape
         ds.SamplesPerPixel = 1
         ds.PhotometricInterpretation = "MONOCHROME2"
@@ -126,7 +126,8 @@ def main():
         vol = np.load(pos[0])
         write_dicom(vol, pos[1], opt.get("uid", "1.2.826.0.1.3680043.8.498.2.11"),
                     int(opt["missing"]) if "missing" in opt else None,
-                    int(opt["mixed"]) if "mixed" in opt else None, opt.get("tilt", False))
+                    int(opt["mixed"]) if "mixed" in opt else None, opt.get("tilt", False),
+                    tuple(float(v) for v in opt["spacing"].split(",")) if "spacing" in opt else SPACING)
     elif kind == "tiff-multi":
         import tifffile
         tifffile.imwrite(pos[1], np.load(pos[0]))
