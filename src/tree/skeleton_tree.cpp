@@ -1,6 +1,8 @@
 #include "voxrig/tree/skeleton_tree.hpp"
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <atomic>
@@ -160,6 +162,85 @@ inline double box_bound(const EdgeMetric& m, int q, const KdNode& nd, double* ga
   return m.alpha * std::sqrt(*gap2) + gd;
 }
 
+// Phase 1 (exact short-range Kruskal): every edge of the minimum spanning forest of the graph of
+// pairs closer than r whose weight is below alpha*r belongs to the MST of the complete graph (a
+// cycle on which such an edge is the heaviest has only edges shorter than r, so it lies in that
+// graph too). On lattice skeletons r = the diagonal lattice step joins most points at once,
+// leaving Boruvka a few components. Returns the edges added to uf.
+std::vector<Cand> short_range_edges(const EdgeMetric& m, int n, double alpha, double cull2, UnionFind& uf) {
+  std::vector<Cand> out;
+  if (n < 64 || alpha <= 0) return out;
+  // The lattice step along each axis: the smallest positive coordinate gap; r reaches the
+  // 26 neighbours of a lattice point (the diagonal step) and no further than needed.
+  Vec3 step = Vec3::Zero();
+  Vec3 lo = m.P[0], hi = m.P[0];
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> c(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) c[std::size_t(i)] = m.P[std::size_t(i)][a];
+    std::sort(c.begin(), c.end());
+    double gap = std::numeric_limits<double>::infinity();
+    for (int i = 1; i < n; ++i)
+      if (c[std::size_t(i)] > c[std::size_t(i - 1)]) gap = std::min(gap, c[std::size_t(i)] - c[std::size_t(i - 1)]);
+    if (!std::isfinite(gap)) gap = 0;
+    step[a] = gap;
+    lo[a] = c.front(), hi[a] = c.back();
+  }
+  if (step.minCoeff() <= 0) return out;
+  double r = step.norm() * (1 + 1e-9);
+  if (std::isfinite(cull2)) r = std::min(r, std::sqrt(cull2));
+  if (!(r > 0)) return out;
+  // Dense cell grid of side r (skipped when it would be much larger than the point set).
+  Index3 cells;
+  double ncell = 1;
+  for (int a = 0; a < 3; ++a) {
+    cells[a] = int(std::floor((hi[a] - lo[a]) / r)) + 1;
+    ncell *= cells[a];
+  }
+  if (ncell > 16.0 * n + 1024) return out;
+  auto cell_of = [&](int i, int a) { return std::min(cells[a] - 1, int((m.P[std::size_t(i)][a] - lo[a]) / r)); };
+  const std::size_t C = std::size_t(ncell);
+  std::vector<int> start(C + 1, 0), order(static_cast<std::size_t>(n));
+  std::vector<std::size_t> key(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    key[std::size_t(i)] = std::size_t(cell_of(i, 0)) + std::size_t(cells[0]) * (std::size_t(cell_of(i, 1)) + std::size_t(cells[1]) * std::size_t(cell_of(i, 2)));
+    ++start[key[std::size_t(i)] + 1];
+  }
+  for (std::size_t c = 0; c < C; ++c) start[c + 1] += start[c];
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int i = 0; i < n; ++i) order[std::size_t(fill[key[std::size_t(i)]]++)] = i;
+  }
+  const double r2 = r * r, wmax = alpha * r;
+  tbb::enumerable_thread_specific<std::vector<Cand>> local;
+  tbb::parallel_for(tbb::blocked_range<int>(0, n, 1024), [&](const tbb::blocked_range<int>& rg) {
+    auto& mine = local.local();
+    for (int i = rg.begin(); i < rg.end(); ++i) {
+      const int cx = cell_of(i, 0), cy = cell_of(i, 1), cz = cell_of(i, 2);
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int x = cx + dx, y = cy + dy, z = cz + dz;
+            if (x < 0 || y < 0 || z < 0 || x >= cells[0] || y >= cells[1] || z >= cells[2]) continue;
+            const std::size_t c = std::size_t(x) + std::size_t(cells[0]) * (std::size_t(y) + std::size_t(cells[1]) * std::size_t(z));
+            for (int t = start[c]; t < start[c + 1]; ++t) {
+              const int j = order[std::size_t(t)];
+              if (j <= i) continue;
+              const double d2 = m.dist2(i, j);
+              if (d2 > r2 || d2 > cull2) continue;
+              const double w = m.w(i, j);
+              if (w < wmax) mine.push_back(make_cand(w, i, j));
+            }
+          }
+    }
+  });
+  std::vector<Cand> pairs;
+  for (auto& v : local) pairs.insert(pairs.end(), v.begin(), v.end());
+  tbb::parallel_sort(pairs.begin(), pairs.end());
+  for (const Cand& c : pairs)
+    if (uf.unite(c.a, c.b)) out.push_back(c);
+  return out;
+}
+
 void atomic_min(std::atomic<double>& a, double v) {
   double cur = a.load(std::memory_order_relaxed);
   while (v < cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
@@ -188,12 +269,16 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
   const double cull2 = cull ? (*cull) * (*cull) : std::numeric_limits<double>::infinity();
 
   UnionFind uf(n);
+  int components = n;
+  for (const Cand& c : short_range_edges(m, n, alpha, cull2, uf)) {
+    result.push_back({c.a, c.b, c.w});
+    --components;
+  }
   std::vector<int> comp(static_cast<std::size_t>(n));
   std::vector<int> label(nodes.size());
   std::vector<Cand> point_best(static_cast<std::size_t>(n));
   std::vector<Cand> comp_best(static_cast<std::size_t>(n));
   std::vector<std::atomic<double>> bound(static_cast<std::size_t>(n));
-  int components = n;
   for (int round = 0; components > 1; ++round) {
     progress.check();
     for (int i = 0; i < n; ++i) comp[std::size_t(i)] = uf.find(i);

@@ -290,3 +290,25 @@ TEST(EuclideanTree, WeightsAreInMmAndTheRootIsTheDeepestVoxel) {
   EXPECT_EQ(p.dt_length, 1.0);
   EXPECT_DOUBLE_EQ(p.position[0].x(), s.voxels[0].voxel[0] * 0.5);
 }
+
+// Dense lossless skeletons on anisotropic grids (where the short-range Kruskal phase does most of
+// the work) give exactly Prim's tree on the complete graph.
+TEST(EuclideanTree, DenseAnisotropicSkeletonTreeEqualsPrim) {
+  unsigned seed = 300;
+  for (const auto kind : {MetricKind::chamfer, MetricKind::euclidean})
+    for (const auto& sp : kSpacings) {
+      const Mask m = with_spacing(random_mask(18, 16, 14, seed++, 0.6, 1), sp);
+      const Skeleton s = extract_skeleton(m, {.thinness = 0.3, .lossless = true, .metric = kind});
+      const MstPoints p = mst_points(s);
+      ASSERT_GT(p.position.size(), 200u);
+      for (double alpha : {0.5, 0.9, 1.0}) {
+        const auto fast = minimum_spanning_forest(p, alpha);
+        const auto ref = prim_complete_graph(p, alpha);
+        ASSERT_EQ(fast.size(), ref.size());
+        for (std::size_t e = 0; e < ref.size(); ++e) {
+          EXPECT_EQ(fast[e].u, ref[e].u);
+          EXPECT_EQ(fast[e].v, ref[e].v);
+        }
+      }
+    }
+}
