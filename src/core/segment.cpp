@@ -4,6 +4,7 @@
 #include <tbb/parallel_reduce.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <set>
 #include <sstream>
@@ -129,24 +130,37 @@ std::size_t count_nonzero(const Mask& mask) {
       [](std::size_t a, std::size_t b) { return a + b; });
 }
 
+int first_nonzero(const std::uint8_t* p, int n) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p + i, 8);
+    if (w) break;
+  }
+  while (i < n && !p[i]) ++i;
+  return i;
+}
+
+int last_nonzero(const std::uint8_t* p, int n) {
+  int i = n;
+  for (; i - 8 >= 0; i -= 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p + i - 8, 8);
+    if (w) break;
+  }
+  while (i > 0 && !p[i - 1]) --i;
+  return i - 1;
+}
+
 std::optional<Box3> bounding_box(const Mask& mask) {
   Box3 b{{mask.nx(), mask.ny(), mask.nz()}, {-1, -1, -1}};
   const int nx = mask.nx();
   for (int k = 0; k < mask.nz(); ++k)
     for (int j = 0; j < mask.ny(); ++j) {
       const std::uint8_t* row = &mask(0, j, k);
-      int first = -1, last = -1;
-      for (int i = 0; i < nx; ++i)
-        if (row[i]) {
-          first = i;
-          break;
-        }
-      if (first < 0) continue;
-      for (int i = nx - 1; i >= first; --i)
-        if (row[i]) {
-          last = i;
-          break;
-        }
+      const int first = first_nonzero(row, nx);
+      if (first == nx) continue;
+      const int last = last_nonzero(row, nx);
       b.lo = {std::min(b.lo[0], first), std::min(b.lo[1], j), std::min(b.lo[2], k)};
       b.hi = {std::max(b.hi[0], last), std::max(b.hi[1], j), std::max(b.hi[2], k)};
     }

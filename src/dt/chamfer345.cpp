@@ -1,6 +1,7 @@
 #include "voxrig/dt/chamfer345.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -134,13 +135,15 @@ inline void scan_backward(u16* cur, int X) {
 }
 
 // The box stored: bounding box of the object grown by one voxel; the outer layer stays 0.
-ChamferField init_field(const Mask& mask, const Box3& b, u16 inf) {
+// `spans`, when given, receives each row's object range [lo, hi] in stored x (lo > hi: none).
+ChamferField init_field(const Mask& mask, const Box3& b, u16 inf, std::vector<std::array<int, 2>>* spans = nullptr) {
   ChamferField f;
   f.grid = mask.geometry();
   f.offset = {b.lo[0] - 1, b.lo[1] - 1, b.lo[2] - 1};
   f.dims = {b.hi[0] - b.lo[0] + 3, b.hi[1] - b.lo[1] + 3, b.hi[2] - b.lo[2] + 3};
   const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
   f.d.resize(std::size_t(X) * Y * Z);  // uninitialised: every element is written below
+  if (spans) spans->assign(std::size_t(Y) * Z, {1, 0});
   const int w = X - 2;
   for (int z = 0; z < Z; ++z)
     for (int y = 0; y < Y; ++y) {
@@ -153,19 +156,28 @@ ChamferField init_field(const Mask& mask, const Box3& b, u16 inf) {
       dst[0] = 0;
       for (int i = 0; i < w; ++i) dst[i + 1] = src[i] ? inf : 0;
       dst[X - 1] = 0;
+      if (spans) {
+        const int lo = first_nonzero(src, w);
+        if (lo < w) (*spans)[std::size_t(z) * Y + y] = {lo + 1, last_nonzero(src, w) + 1};
+      }
     }
   return f;
 }
 
-void two_pass(ChamferField& f, Progress& progress) {
+// Each row is processed over its object span only: voxels outside it are background, stay 0, and
+// enter the scans as the carry (the row seen from a - 1 to b + 1 is a row of its own).
+void two_pass(ChamferField& f, const std::vector<std::array<int, 2>>& spans, Progress& progress) {
   const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
   u16* d = f.d.data();
   auto row = [&](int y, int z) { return d + (std::size_t(z) * Y + y) * X; };
   for (int z = 1; z < Z - 1; ++z) {
     for (int y = 1; y < Y - 1; ++y) {
-      u16* cur = row(y, z);
-      row_pass(cur, row(y - 1, z - 1), row(y, z - 1), row(y + 1, z - 1), row(y - 1, z), X);
-      scan_forward(cur, X);
+      const auto [a, b] = spans[std::size_t(z) * Y + y];
+      if (a > b) continue;
+      const int o = a - 1, n = b - a + 3;
+      u16* cur = row(y, z) + o;
+      row_pass(cur, row(y - 1, z - 1) + o, row(y, z - 1) + o, row(y + 1, z - 1) + o, row(y - 1, z) + o, n);
+      scan_forward(cur, n);
     }
     if ((z & 15) == 0) {
       progress.check();
@@ -174,9 +186,12 @@ void two_pass(ChamferField& f, Progress& progress) {
   }
   for (int z = Z - 2; z >= 1; --z) {
     for (int y = Y - 2; y >= 1; --y) {
-      u16* cur = row(y, z);
-      row_pass(cur, row(y + 1, z + 1), row(y, z + 1), row(y - 1, z + 1), row(y + 1, z), X);
-      scan_backward(cur, X);
+      const auto [a, b] = spans[std::size_t(z) * Y + y];
+      if (a > b) continue;
+      const int o = a - 1, n = b - a + 3;
+      u16* cur = row(y, z) + o;
+      row_pass(cur, row(y + 1, z + 1) + o, row(y, z + 1) + o, row(y - 1, z + 1) + o, row(y + 1, z) + o, n);
+      scan_backward(cur, n);
     }
     if ((z & 15) == 0) {
       progress.check();
@@ -359,12 +374,14 @@ ChamferField chamfer_field(const Mask& mask, const ChamferWeights& weights, cons
   if (bound >= inf)
     throw InvalidData("the object is too thick for a 16-bit chamfer distance with weights up to " +
                       std::to_string(maxw) + " (use --metric euclidean)");
-  ChamferField f = init_field(mask, *box, inf);
+  std::vector<std::array<int, 2>> spans;
+  const bool spans_needed = fast && opt.method == DistanceMethod::two_pass;
+  ChamferField f = init_field(mask, *box, inf, spans_needed ? &spans : nullptr);
   f.weights = weights;
   if (opt.method == DistanceMethod::peel)
     peel(f, progress);
   else if (fast)
-    two_pass(f, progress);
+    two_pass(f, spans, progress);
   else
     two_pass_generic(f, progress);
   progress.update("distance", 1.0);

@@ -45,4 +45,9 @@ struct Box3 {
 };
 std::optional<Box3> bounding_box(const Mask& mask);
 
+/// Index of the first (last) non-zero byte of p[0..n), or n (-1) when all are zero. Eight bytes
+/// at a time.
+int first_nonzero(const std::uint8_t* p, int n);
+int last_nonzero(const std::uint8_t* p, int n);
+
 }  // namespace voxrig
