@@ -26,7 +26,7 @@ static void BM_Euclidean_Ball256(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(euclidean_field(m));
   st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
 }
-BENCHMARK(BM_Euclidean_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Euclidean_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 static void BM_Euclidean_Ball256_Anisotropic_2Cores(benchmark::State& st) {
   static const Mask m = [] {
@@ -122,3 +122,28 @@ static void BM_Skull_Lossless_Chamfer(benchmark::State& st) { skull_pipeline(st,
 static void BM_Skull_Lossless_Euclidean(benchmark::State& st) { skull_pipeline(st, MetricKind::euclidean); }
 BENCHMARK(BM_Skull_Lossless_Chamfer)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK(BM_Skull_Lossless_Euclidean)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+// 1024^3: the insect scaled 8x (70 million object voxels): chamfer DT, skeleton at TP 2.0, tree
+// and one regrown frame, with the peak resident memory of the whole run (mask included).
+static void BM_Insect1024_Pipeline(benchmark::State& st) {
+  bench::reset_peak_memory();
+  Geometry g;
+  g.dims = {1024, 1024, 1024};
+  Mask big(g);
+  const Mask& s = bench::insect().mask;
+  for (int k = 0; k < 1024; ++k)
+    for (int j = 0; j < 1024; ++j) {
+      std::uint8_t* row = &big(0, j, k);
+      const std::uint8_t* src = &s(0, j / 8, k / 8);
+      for (int i = 0; i < 1024; ++i) row[i] = src[i / 8];
+    }
+  std::size_t nodes = 0;
+  for (auto _ : st) {
+    const SkeletonTree t = build_skeleton_tree(extract_skeleton(big, {.thinness = 2.0}));
+    benchmark::DoNotOptimize(reconstruct(t));
+    nodes = t.nodes.size();
+  }
+  st.counters["nodes"] = double(nodes);
+  st.counters["peak_MiB"] = bench::peak_memory_mib();
+}
+BENCHMARK(BM_Insect1024_Pipeline)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);

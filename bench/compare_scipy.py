@@ -1,9 +1,10 @@
 #!/usr/bin/python3
-"""Distance transform speed: voxrig's <3,4,5> two-pass DT against SciPy's chamfer DT
-(scipy.ndimage.distance_transform_cdt, metric='taxicab') on the same 256^3 ball, in one run.
+"""Distance transform speed against SciPy on the same 256^3 ball, in one run, one core each:
+voxrig's <3,4,5> two-pass DT against scipy.ndimage.distance_transform_cdt (metric='taxicab'), and
+voxrig's exact Euclidean DT against scipy.ndimage.distance_transform_edt with sampling=spacing.
 
 Usage: /usr/bin/python3 bench/compare_scipy.py [build/voxrig_bench]
-Prints both medians (one core each) and the ratio; exits 1 if the ratio is below 2.
+Prints the medians and ratios; exits 1 if the chamfer ratio is below 2 or the Euclidean below 10.
 """
 import json
 import statistics
@@ -23,23 +24,36 @@ ball = ((x - c) ** 2 + (y - c) ** 2 + (z - c) ** 2 <= (n / 2) ** 2).astype(np.ui
 # boundary (outside = background), as voxrig does.
 padded = np.pad(ball, 1)
 
-scipy_times = []
-for _ in range(5):
-    t0 = time.perf_counter()
-    ndimage.distance_transform_cdt(padded, metric="taxicab")
-    scipy_times.append(time.perf_counter() - t0)
-scipy_s = statistics.median(scipy_times)
+def median_time(f, reps=5):
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
 
-out = subprocess.run(
-    [bench, "--benchmark_filter=BM_Chamfer345_TwoPass_Ball256", "--benchmark_repetitions=5",
-     "--benchmark_format=json"], check=True, capture_output=True, text=True).stdout
-runs = [b for b in json.loads(out)["benchmarks"] if b.get("run_type") == "iteration"]
-ours_s = statistics.median(b["real_time"] for b in runs) / 1e3  # ms -> s
+
+def voxrig_median(name):
+    out = subprocess.run(
+        [bench, f"--benchmark_filter={name}", "--benchmark_repetitions=5", "--benchmark_format=json"],
+        check=True, capture_output=True, text=True).stdout
+    runs = [b for b in json.loads(out)["benchmarks"] if b.get("run_type") == "iteration"]
+    return statistics.median(b["real_time"] for b in runs) / 1e3  # ms -> s
+
 
 vox = n ** 3
-ratio = scipy_s / ours_s
 print(f"256^3 ball ({vox} voxels), medians on one core")
-print(f"  voxrig chamfer345 two-pass : {ours_s * 1e3:8.1f} ms  {vox / ours_s / 1e6:7.0f} Mvoxel/s")
-print(f"  scipy cdt taxicab          : {scipy_s * 1e3:8.1f} ms  {vox / scipy_s / 1e6:7.0f} Mvoxel/s")
-print(f"  ratio                      : {ratio:.1f}x")
-sys.exit(0 if ratio >= 2 else 1)
+ok = True
+cdt = median_time(lambda: ndimage.distance_transform_cdt(padded, metric="taxicab"))
+ours = voxrig_median("BM_Chamfer345_TwoPass_Ball256")
+print(f"  voxrig chamfer345 two-pass : {ours * 1e3:8.1f} ms  {vox / ours / 1e6:7.0f} Mvoxel/s")
+print(f"  scipy cdt taxicab          : {cdt * 1e3:8.1f} ms  {vox / cdt / 1e6:7.0f} Mvoxel/s")
+print(f"  ratio                      : {cdt / ours:.1f}x")
+ok &= cdt / ours >= 2
+edt = median_time(lambda: ndimage.distance_transform_edt(padded, sampling=(1.0, 1.0, 1.0)), reps=3)
+ours_e = voxrig_median("BM_Euclidean_Ball256")
+print(f"  voxrig euclidean (exact)   : {ours_e * 1e3:8.1f} ms  {vox / ours_e / 1e6:7.0f} Mvoxel/s")
+print(f"  scipy edt (sampling)       : {edt * 1e3:8.1f} ms  {vox / edt / 1e6:7.0f} Mvoxel/s")
+print(f"  ratio                      : {edt / ours_e:.1f}x")
+ok &= edt / ours_e >= 10
+sys.exit(0 if ok else 1)

@@ -105,13 +105,24 @@ void fill_ball(Mask& out, const Ball& b, const BallBox& box, int za, int zb, con
   if (kit.metric.kind == MetricKind::euclidean) return fill_euclidean(out, b, box, kit, z0, z1);
   if (!kit.native345 && shape == BallShape::chamfer345) {
     if (box.integer) {
+      // Exact path costs; along a row the cost grows with |dx|, so each row is one span.
       const int R = int(std::lround(r));
       const Index3& e = kit.table.extent();
-      return fill_box(out, b, kit, z0, z1, [&](double dx, double dy, double dz) {
-        const int a = int(std::lround(dx)), c = int(std::lround(dy)), d = int(std::lround(dz));
-        if (std::abs(a) > e[0] || std::abs(c) > e[1] || std::abs(d) > e[2]) return false;
-        return kit.table(a, c, d) < R;
-      });
+      const int ci = int(std::lround(b.centre.x())), cj = int(std::lround(b.centre.y())), ck = int(std::lround(b.centre.z()));
+      const int ey = std::min(e[1], (R - 1) / std::max(1, kit.metric.weights(0, 1, 0)));
+      for (int k = z0; k <= z1; ++k) {
+        const int dz = k - ck;
+        if (std::abs(dz) > e[2]) continue;
+        for (int j = std::max(0, cj - ey); j <= std::min(ny - 1, cj + ey); ++j) {
+          const int dy = j - cj;
+          if (kit.table(0, dy, dz) >= R) continue;
+          int t = 0;
+          while (t < e[0] && kit.table(t + 1, dy, dz) < R) ++t;
+          const int i0 = std::max(0, ci - t), i1 = std::min(nx - 1, ci + t);
+          if (i0 <= i1) std::memset(&out(i0, j, k), 1, std::size_t(i1 - i0 + 1));
+        }
+      }
+      return;
     }
     return fill_box(out, b, kit, z0, z1, [&](double dx, double dy, double dz) { return (*kit.norm)(dx, dy, dz) < r; });
   }

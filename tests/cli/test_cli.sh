@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The command contract of issue #2, run through the real binary: every command and flag the
+# The command contract of the core pipeline, run through the real binary: every command and flag the
 # acceptance checks use, the --json summaries, the exit statuses and the no-partial-file rule.
 set -u
 VOXRIG=${1:?usage: test_cli.sh path/to/voxrig}
@@ -97,7 +97,7 @@ expect_status 4 "" -- "$VOXRIG" compare insect.nrrd nothing.nrrd
 "$VOXRIG" generate trachea -o tr.nrrd -q
 expect_status 3 "" -- "$VOXRIG" compare insect.nrrd tr.nrrd
 
-# pictures (issue #4): render, turntables, figure sheets, the report
+# pictures: render, turntables, figure sheets, the report
 expect_status 0 "" -- "$VOXRIG" render insect.nrrd -o r.png -q
 $PY -c "import sys; b=open('r.png','rb').read(); sys.exit(0 if b[:8]==b'\x89PNG\r\n\x1a\n' and len(b)>5000 else 1)" && ok || bad "render wrote no PNG"
 expect_status 0 "" -- "$VOXRIG" render tree.json -o rt.png --view 120,30 --size 320x240 --perspective -q
@@ -133,7 +133,7 @@ VOXRIG_FFMPEG=/nonexistent/ffmpeg "$VOXRIG" render insect.nrrd --turntable 4 -o 
 expect_status 2 out.png -- "$VOXRIG" figure thinness insect.nrrd -o out.png --values 5.0
 expect_status 2 out.png -- "$VOXRIG" figure alpha insect.nrrd -o out.png --values 1.2
 
-# articulation (issue #3): joints, pose, animate, export, import
+# articulation: joints, pose, animate, export, import
 "$VOXRIG" joints tree.json --json >joints.json && ok || bad "joints --json"
 json_check joints.json 'len(j["joints"])>=9 and all(all(k in x for k in ("name","node","position","world","radius","degree","parent")) for x in j["joints"]) and j["joints"][0]["name"]=="root" and j["joints"][0]["parent"] is None'
 "$VOXRIG" joints tree.json >/dev/null && ok || bad "joints text"

@@ -1,5 +1,5 @@
 #pragma once
-// Dense 3-D grids typed by voxel type, with their physical geometry (SPEC §0).
+// Dense 3-D grids typed by voxel type, with their physical geometry (method §0).
 //
 // Layout: nx*ny*nz samples, x fastest: index = i + nx*(j + ny*k).
 // Geometry: world = origin + direction * (spacing ⊙ ijk); origin is the centre of voxel (0,0,0),

@@ -1,5 +1,5 @@
 #pragma once
-// The segmentation rule that turns a grey volume into the object O (SPEC §0), and small mask
+// The segmentation rule that turns a grey volume into the object O (method §0), and small mask
 // utilities (counting, bounding box).
 #include <cstddef>
 #include <optional>

@@ -1,5 +1,5 @@
 #pragma once
-// The <3,4,5> chamfer distance transform (SPEC §1).
+// The <3,4,5> chamfer distance transform (method §1).
 //
 // Computes DT(p) = min over background q of N345(p - q), N345(d) = 3a + b + c for the sorted
 // absolute offsets a >= b >= c, in integer "chamfer units" (a face step is 3). Background and

@@ -12,7 +12,7 @@
 //                          origin and direction from the headers; GDCM through ITK), or a folder
 //                          of 2-D TIFF slices sorted by name
 //
-// Every reader fills the geometry (SPEC §0) and every writer keeps it. Writes are atomic: a
+// Every reader fills the geometry (method §0) and every writer keeps it. Writes are atomic: a
 // failure leaves no file behind. Errors: IoError (cannot open or write), InvalidData (malformed
 // or truncated data, sizes that disagree), InvalidArgument (unknown extension, missing layout).
 #include <array>

@@ -10,7 +10,7 @@
 //
 // Bones: every joint but the root is the tail of exactly one bone, whose head is its parent
 // joint; the bone carries the name of its tail joint. Rotating bone "end_40" rotates the chain
-// from its head to node 40 and everything beyond, about the head (SPEC §5 limb (J, K) with J the
+// from its head to node 40 and everything beyond, about the head (method §5 limb (J, K) with J the
 // head and K the first node of the chain). Every tree node is bound to one bone: the nodes after
 // the head up to and including the tail belong to the bone; the root node belongs to "root".
 //

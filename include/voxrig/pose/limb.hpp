@@ -1,5 +1,5 @@
 #pragma once
-// Limbs of a skeleton tree and their rigid rotation (SPEC §5, [gagvani1998] §4).
+// Limbs of a skeleton tree and their rigid rotation (method §5, [gagvani1998] §4).
 //
 // A limb is named by a joint node J and one of its tree neighbours K: the nodes reached from K
 // once the edge (J, K) is removed. Rotating it by R about J moves each of its nodes to

@@ -1,6 +1,6 @@
 #pragma once
 // Poses: rotations of limbs about joints, radius edits (bulge, pinch, ripple), new limbs, and
-// inverse kinematics (SPEC §5, [gagvani1998] §4-5). docs/pose-format.md documents the file.
+// inverse kinematics (method §5, [gagvani1998] §4-5). docs/pose-format.md documents the file.
 //
 // A rotation names a joint (a joint name or any node id) and optionally a child (a tree
 // neighbour's node id or a joint name below it): the limb from the joint through that child

@@ -1,5 +1,5 @@
 #pragma once
-// Regrowing the volume from balls around the (possibly moved) skeleton (SPEC §4,
+// Regrowing the volume from balls around the (possibly moved) skeleton (method §4,
 // [gagvani1998] §5).
 //
 // Each node n contributes the strict ball B(n) = { q in Z^3 : N345(q - c_n) < r_n } (chamfer
@@ -64,7 +64,7 @@ Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt = {},
 /// The balls of a tree (position, dt of every node), plus the edge fill when asked.
 std::vector<Ball> balls_of(const SkeletonTree& tree, bool fill_stretched_edges = false);
 
-/// Quality of a regrowth against the reference object (SPEC §4).
+/// Quality of a regrowth against the reference object (method §4).
 struct Quality {
   std::size_t object = 0;     // voxels in the reference
   std::size_t rebuilt = 0;    // voxels in the regrowth

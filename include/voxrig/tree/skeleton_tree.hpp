@@ -1,6 +1,6 @@
 #pragma once
 // The skeleton tree: the exact minimum spanning tree of the complete graph on the skeletal
-// voxels (SPEC §3, [gagvani1998] §4).
+// voxels (method §3, [gagvani1998] §4).
 //
 // Edge weight W(u,v) = alpha*|u - v|_2 + (1 - alpha)*|DT(u) - DT(v)| * unit, where unit turns the
 // DT into a length: 1/3 voxel for <3,4,5> on an isotropic grid (lengths in voxels); on an
