@@ -45,13 +45,13 @@ vox = n ** 3
 print(f"256^3 ball ({vox} voxels), medians on one core")
 ok = True
 cdt = median_time(lambda: ndimage.distance_transform_cdt(padded, metric="taxicab"))
-ours = voxrig_median("BM_Chamfer345_TwoPass_Ball256")
+ours = voxrig_median("BM_Chamfer345_TwoPass_Ball256/")
 print(f"  voxrig chamfer345 two-pass : {ours * 1e3:8.1f} ms  {vox / ours / 1e6:7.0f} Mvoxel/s")
 print(f"  scipy cdt taxicab          : {cdt * 1e3:8.1f} ms  {vox / cdt / 1e6:7.0f} Mvoxel/s")
 print(f"  ratio                      : {cdt / ours:.1f}x")
 ok &= cdt / ours >= 2
 edt = median_time(lambda: ndimage.distance_transform_edt(padded, sampling=(1.0, 1.0, 1.0)), reps=3)
-ours_e = voxrig_median("BM_Euclidean_Ball256")
+ours_e = voxrig_median("BM_Euclidean_Ball256/")
 print(f"  voxrig euclidean (exact)   : {ours_e * 1e3:8.1f} ms  {vox / ours_e / 1e6:7.0f} Mvoxel/s")
 print(f"  scipy edt (sampling)       : {edt * 1e3:8.1f} ms  {vox / edt / 1e6:7.0f} Mvoxel/s")
 print(f"  ratio                      : {edt / ours_e:.1f}x")

@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
 #include <limits>
 #include <vector>
@@ -26,41 +27,52 @@ namespace {
 // v, z are scratch of n and n + 1 entries. Every f is finite (each line holds background).
 struct Envelope {
   std::vector<int> v;
-  std::vector<double> z, f;
+  std::vector<double> z, f, g, rec;
   void resize(int n) {
     v.resize(std::size_t(n));
     z.resize(std::size_t(n) + 1);
     f.resize(std::size_t(n));
+    g.resize(std::size_t(n));
+    rec.resize(std::size_t(n) + 1);
+    for (int d = 1; d <= n; ++d) rec[std::size_t(d)] = 1.0 / d;
   }
-  // f must be filled; writes the result back into `out` with the given stride.
+  // f must be filled; writes the result into `out` with the given stride. The sites are the
+  // samples with f > 0 and the two ends of every run of background samples (f == 0): inside a
+  // run the result is 0, beyond it only its ends can be nearest. The abscissas z are only a
+  // guide (a reciprocal table instead of divisions): each result is confirmed against the
+  // neighbouring parabolas by direct comparison wherever a boundary is near.
   void run(int n, double s2, double* out, std::ptrdiff_t stride) {
     const double inf = std::numeric_limits<double>::infinity();
-    auto val = [&](int q, int t) { return f[std::size_t(q)] + s2 * double(long(t - q) * long(t - q)); };
-    int k = 0;
-    v[0] = 0;
-    z[0] = -inf;
-    z[1] = inf;
-    for (int q = 1; q < n; ++q) {
-      const double fq = f[std::size_t(q)] + s2 * double(long(q) * q);
-      double s;
-      for (;;) {  // z[0] = -inf ends the loop at k = 0
+    const double c = 0.5 / s2;
+    int k = -1;
+    for (int q = 0; q < n; ++q) {
+      const double fq = f[std::size_t(q)];
+      if (fq == 0 && q > 0 && q < n - 1 && f[std::size_t(q) - 1] == 0 && f[std::size_t(q) + 1] == 0) continue;
+      const double gq = fq + s2 * double(long(q) * q);
+      g[std::size_t(q)] = gq;
+      double s = -inf;
+      while (k >= 0) {
         const int p = v[std::size_t(k)];
-        s = (fq - (f[std::size_t(p)] + s2 * double(long(p) * p))) / (2.0 * s2 * double(q - p));
+        s = (gq - g[std::size_t(p)]) * c * rec[std::size_t(q - p)];
         if (s > z[std::size_t(k)]) break;
         --k;
       }
       ++k;
       v[std::size_t(k)] = q;
-      z[std::size_t(k)] = s;
+      z[std::size_t(k)] = k == 0 ? -inf : s;
       z[std::size_t(k) + 1] = inf;
     }
     const int last = k;
+    auto val = [&](int q, int t) { return f[std::size_t(q)] + s2 * double(long(t - q) * long(t - q)); };
     k = 0;
     for (int t = 0; t < n; ++t) {
+      if (f[std::size_t(t)] == 0) {
+        out[std::ptrdiff_t(t) * stride] = 0;
+        continue;
+      }
       while (k < last && z[std::size_t(k) + 1] < t) ++k;
       double best = val(v[std::size_t(k)], t);
-      // Near a boundary of the envelope rounding in z may pick the wrong side: compare directly.
-      const double tol = 1e-7 * (1.0 + std::abs(double(t)));
+      const double tol = 1e-6 * (1.0 + std::abs(double(t)));
       if (k > 0 && t - z[std::size_t(k)] < tol) best = std::min(best, val(v[std::size_t(k) - 1], t));
       if (k < last && z[std::size_t(k) + 1] - t < tol) best = std::min(best, val(v[std::size_t(k) + 1], t));
       out[std::ptrdiff_t(t) * stride] = best;
@@ -246,42 +258,47 @@ EuclideanField euclidean_field(const Mask& mask, Progress& progress) {
       }
   });
   progress.update("distance", 1.0 / 3);
-  // Pass y, slice by slice.
-  tbb::parallel_for(tbb::blocked_range<int>(1, Z - 1), [&](const tbb::blocked_range<int>& r) {
-    progress.check();
-    Envelope env;
-    env.resize(Y);
-    for (int z = r.begin(); z < r.end(); ++z)
-      for (int x = 1; x < X - 1; ++x) {
-        double* col = d + std::size_t(z) * Y * X + x;
-        bool any = false;
-        for (int y = 0; y < Y; ++y) {
-          const double v = col[std::size_t(y) * X];
-          env.f[std::size_t(y)] = v;
-          any |= v != 0;
+  // Passes y and z: blocks of 8 neighbouring x columns are gathered into contiguous lines (full
+  // cache lines from each row), enveloped, and scattered back.
+  auto column_pass = [&](int axis) {
+    const int n = axis == 1 ? Y : Z, outer = axis == 1 ? Z : Y;
+    const std::size_t stride = axis == 1 ? std::size_t(X) : std::size_t(X) * Y;
+    constexpr int B = 8;
+    tbb::parallel_for(tbb::blocked_range<int>(1, outer - 1), [&](const tbb::blocked_range<int>& r) {
+      progress.check();
+      Envelope env;
+      env.resize(n);
+      std::vector<double> in(std::size_t(B) * n), res(std::size_t(B) * n);
+      for (int o = r.begin(); o < r.end(); ++o)
+        for (int x0 = 1; x0 < X - 1; x0 += B) {
+          const int w = std::min(B, X - 1 - x0);
+          double* base = d + (axis == 1 ? std::size_t(o) * X * Y : std::size_t(o) * X) + std::size_t(x0);
+          for (int t = 0; t < n; ++t) {
+            const double* src = base + std::size_t(t) * stride;
+            for (int c = 0; c < w; ++c) in[std::size_t(c) * n + std::size_t(t)] = src[c];
+          }
+          for (int c = 0; c < w; ++c) {
+            double* line = &in[std::size_t(c) * n];
+            bool any = false;
+            for (int t = 0; t < n && !any; ++t) any = line[t] != 0;
+            double* out = &res[std::size_t(c) * n];
+            if (!any) {
+              std::fill(out, out + n, 0.0);
+              continue;
+            }
+            std::copy(line, line + n, env.f.begin());
+            env.run(n, f.s2[std::size_t(axis)], out, 1);
+          }
+          for (int t = 0; t < n; ++t) {
+            double* dst = base + std::size_t(t) * stride;
+            for (int c = 0; c < w; ++c) dst[c] = res[std::size_t(c) * n + std::size_t(t)];
+          }
         }
-        if (any) env.run(Y, f.s2[1], col, X);
-      }
-  });
+    });
+  };
+  column_pass(1);
   progress.update("distance", 2.0 / 3);
-  // Pass z, row by row (x-adjacent columns share cache lines).
-  tbb::parallel_for(tbb::blocked_range<int>(1, Y - 1), [&](const tbb::blocked_range<int>& r) {
-    progress.check();
-    Envelope env;
-    env.resize(Z);
-    const std::size_t stride = std::size_t(X) * Y;
-    for (int y = r.begin(); y < r.end(); ++y)
-      for (int x = 1; x < X - 1; ++x) {
-        double* col = d + std::size_t(y) * X + x;
-        bool any = false;
-        for (int z = 0; z < Z; ++z) {
-          const double v = col[std::size_t(z) * stride];
-          env.f[std::size_t(z)] = v;
-          any |= v != 0;
-        }
-        if (any) env.run(Z, f.s2[2], col, std::ptrdiff_t(stride));
-      }
-  });
+  column_pass(2);
   progress.update("distance", 1.0);
   return f;
 }
