@@ -170,5 +170,27 @@ expect_error 2 "outside" big.json -- "$VOXRIG" skeleton ct.nii.gz --threshold 22
 expect_error 2 "Euclidean" eb.nrrd -- "$VOXRIG" reconstruct etree.json -o eb.nrrd --ball chamfer
 expect_error 2 "metric" m.json -- "$VOXRIG" skeleton ct.nii.gz --metric manhattan -o m.json
 
+# ---- grey values ------------------------------------------------------------------------------
+check "grey regrowth at rest" "$VOXRIG" reconstruct etree.json --values ct.nii.gz --background -1024 -o grey.nii.gz -q
+"$VOXRIG" convert grey.nii.gz -o grey.raw -q
+pycheck "identity inverse mapping reproduces the CT on the object" '
+import numpy as np
+v = np.load("ct.npy"); g = np.fromfile("grey.raw", np.int16).reshape(v.shape); o = v >= 226
+assert (g[o] == v[o]).all() and (g[~o] == -1024).all()
+'
+expect_error 3 "grid" bad.nii.gz -- "$VOXRIG" reconstruct etree.json --values nan.nrrd -o bad.nii.gz
+$MK tiff-multi ct.npy other.tif
+expect_error 3 "spacing or origin" bad2.nii.gz -- "$VOXRIG" reconstruct etree.json --values other.tif -o bad2.nii.gz
+expect_error 2 "--values" bad3.nii.gz -- "$VOXRIG" reconstruct etree.json --forward -o bad3.nii.gz
+cat >anim.json <<'JSON'
+{"format": "voxrig-animation", "version": 1, "fps": 2,
+ "keyframes": [{"time": 0, "pose": {}}, {"time": 0.5, "pose": {"rotations": [{"joint": "root", "axis": [0, 0, 1], "angle": 5}]}}]}
+JSON
+for fmt in vdb nii; do
+  check "grey frames as $fmt" "$VOXRIG" animate ct.nii.gz --anim anim.json --values forward --threshold 226 -o frames_$fmt --format $fmt -q
+done
+pycheck "two grey frames each" 'import os; assert sorted(os.listdir("frames_vdb")) == ["frame_0001.vdb", "frame_0002.vdb"] and len(os.listdir("frames_nii")) == 2'
+expect_error 2 "--rest" fr.json -- "$VOXRIG" animate etree.json --anim anim.json --values inverse -o frames_x
+
 echo "scans: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]

@@ -99,3 +99,42 @@ TEST(TreeIo, FileErrors) {
   EXPECT_THROW(read_tree(p), InvalidData);
   fs::remove(p);
 }
+
+// A file written before metrics existed has no dt_unit and says chamfer345: it reads as the
+// <3,4,5> chamfer metric, also on an anisotropic grid (those trees were built in index space).
+TEST(TreeIo, TreesFromBeforeMetricsReadAsChamfer345) {
+  const std::string old = R"({"format": "voxrig-skeleton-tree", "version": 1,
+    "grid": {"dims": [8, 8, 8], "spacing": [1, 1, 2], "origin": [0, 0, 0], "direction": [1,0,0, 0,1,0, 0,0,1]},
+    "metric": "chamfer345", "thinness": 2.0, "alpha": 0.9, "root": 0,
+    "nodes": [{"id": 0, "voxel": [4,4,4], "position": [4,4,4], "dt": 9, "parent": -1},
+              {"id": 1, "voxel": [5,4,4], "position": [5,4,4], "dt": 6, "parent": 0}]})";
+  const SkeletonTree t = tree_from_json(nlohmann::json::parse(old));
+  EXPECT_EQ(t.metric, Metric::chamfer345());
+  EXPECT_EQ(t.metric.name(), "chamfer345");
+  EXPECT_EQ(t.nodes[1].rotation.w(), 1.0);
+  // Through the file reader's fast path too.
+  const fs::path p = fs::temp_directory_path() / "voxrig_old_tree.json";
+  std::ofstream(p) << old;
+  const SkeletonTree u = read_tree(p);
+  EXPECT_EQ(u.metric, Metric::chamfer345());
+  EXPECT_EQ(u.nodes.size(), 2u);
+  fs::remove(p);
+}
+
+TEST(TreeIo, MetricAndUnitRoundTripAndMismatchIsRefused) {
+  SkeletonTree t = small_tree();
+  t.metric = Metric::for_grid(MetricKind::euclidean, t.grid);
+  nlohmann::json j = tree_to_json(t);
+  EXPECT_EQ(j["metric"], "euclidean");
+  EXPECT_EQ(j["dt_unit"], "mm");
+  EXPECT_EQ(tree_from_json(j).metric, t.metric);
+  j["dt_unit"] = "chamfer";
+  EXPECT_THROW(tree_from_json(j), InvalidData);
+  t.metric = Metric::for_grid(MetricKind::chamfer, t.grid);  // 0.5 x 0.5 x 1.25: not 3,4,5
+  j = tree_to_json(t);
+  EXPECT_EQ(j["metric"], "chamfer");
+  EXPECT_EQ(j["chamfer_weights"].size(), 7u);
+  EXPECT_EQ(tree_from_json(j).metric.weights, t.metric.weights);
+  j["metric"] = "manhattan";
+  EXPECT_THROW(tree_from_json(j), InvalidData);
+}
