@@ -110,8 +110,31 @@ AnyGrid stack(const std::vector<SliceInfo>& slices, const Geometry& g, const Rea
   return out;
 }
 
+// GDCM widens rescaled 16-bit data to 32 bits; CT in Hounsfield units fits 16 bits again.
+AnyGrid narrow_to_int16(AnyGrid g) {
+  if (type_of(g) == VoxelType::i32) {
+    const auto r = value_range(g);
+    if (r[0] >= -32768 && r[1] <= 32767) return convert<std::int16_t>(g);
+  }
+  return g;
+}
+
+// A series of one file: a multi-frame (enhanced) object or a single slice, read as it is.
+AnyGrid read_dicom_file(itk::GDCMImageIO* io, const std::string& file) {
+  const SliceInfo s = slice_info(io, file);
+  Geometry g;
+  g.dims = s.dims;
+  g.spacing = s.spacing;
+  g.origin = s.origin;
+  g.direction = s.direction;
+  AnyGrid out = make_grid(s.type, g);
+  read_pixels(io, s, std::visit([](auto& x) -> void* { return x.data(); }, out));
+  return narrow_to_int16(std::move(out));
+}
+
 AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files) {
   auto io = itk::GDCMImageIO::New();
+  if (files.size() == 1) return read_dicom_file(io, files.front());
   std::vector<SliceInfo> slices;
   slices.reserve(files.size());
   for (const auto& f : files) slices.push_back(slice_info(io, f));
@@ -167,12 +190,7 @@ AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files) {
     slice_info(io, s.file);
     read_pixels(io, s, dst);
   });
-  // GDCM widens rescaled 16-bit data to 32 bits; CT in Hounsfield units fits 16 again.
-  if (type_of(out) == VoxelType::i32) {
-    const auto r = value_range(out);
-    if (r[0] >= -32768 && r[1] <= 32767) return convert<std::int16_t>(out);
-  }
-  return out;
+  return narrow_to_int16(std::move(out));
 }
 
 AnyGrid read_tiff_folder(const fs::path& dir, const std::vector<fs::path>& files) {

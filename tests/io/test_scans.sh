@@ -84,6 +84,11 @@ expect_error 2 "--series" sk.json -- "$VOXRIG" skeleton two -o sk.json --thresho
 check "--series picks one" "$VOXRIG" skeleton two --series 1.2.826.0.1.3680043.8.498.2.22 --threshold 226 -o sk.json -q
 expect_error 2 "no DICOM series" sk2.json -- "$VOXRIG" skeleton two --series 9.9 -o sk2.json
 
+# A series of one file (a single slice, or an enhanced multi-frame object) is read as it is.
+mkdir -p one && cp "dcm/$(ls dcm | head -n 1)" one/
+check "one-file series" bash -c "'$VOXRIG' info one --json > one.json"
+pycheck "one slice" 'import json; j = json.load(open("one.json")); assert j["grid"]["dims"] == [40, 32, 1] and j["type"] == "int16", j'
+
 # Broken series.
 $MK dicom ct.npy gap --missing 5
 expect_error 3 "missing" sk3.json -- "$VOXRIG" skeleton gap -o sk3.json --threshold 226
