@@ -27,21 +27,20 @@ namespace {
 // v, z are scratch of n and n + 1 entries. Every f is finite (each line holds background).
 struct Envelope {
   std::vector<int> v;
-  std::vector<double> z, f, g, rec;
+  std::vector<double> z, g, rec;
   void resize(int n) {
     v.resize(std::size_t(n));
     z.resize(std::size_t(n) + 1);
-    f.resize(std::size_t(n));
     g.resize(std::size_t(n));
     rec.resize(std::size_t(n) + 1);
     for (int d = 1; d <= n; ++d) rec[std::size_t(d)] = 1.0 / d;
   }
-  // f must be filled; writes the result into `out` with the given stride. The sites are the
+  // Lower envelope of f[0..n); writes the result into `out` with the given stride. The sites are the
   // samples with f > 0 and the two ends of every run of background samples (f == 0): inside a
   // run the result is 0, beyond it only its ends can be nearest. The abscissas z are only a
   // guide (a reciprocal table instead of divisions): each result is confirmed against the
   // neighbouring parabolas by direct comparison wherever a boundary is near.
-  void run(int n, double s2, double* out, std::ptrdiff_t stride) {
+  void run(int n, double s2, const double* f, double* out, std::ptrdiff_t stride) {
     const double inf = std::numeric_limits<double>::infinity();
     const double c = 0.5 / s2;
     int k = -1;
@@ -273,21 +272,21 @@ EuclideanField euclidean_field(const Mask& mask, Progress& progress) {
         for (int x0 = 1; x0 < X - 1; x0 += B) {
           const int w = std::min(B, X - 1 - x0);
           double* base = d + (axis == 1 ? std::size_t(o) * X * Y : std::size_t(o) * X) + std::size_t(x0);
+          bool any[B] = {};
           for (int t = 0; t < n; ++t) {
             const double* src = base + std::size_t(t) * stride;
-            for (int c = 0; c < w; ++c) in[std::size_t(c) * n + std::size_t(t)] = src[c];
+            for (int c = 0; c < w; ++c) {
+              in[std::size_t(c) * n + std::size_t(t)] = src[c];
+              any[c] |= src[c] != 0;
+            }
           }
           for (int c = 0; c < w; ++c) {
-            double* line = &in[std::size_t(c) * n];
-            bool any = false;
-            for (int t = 0; t < n && !any; ++t) any = line[t] != 0;
             double* out = &res[std::size_t(c) * n];
-            if (!any) {
+            if (!any[c]) {
               std::fill(out, out + n, 0.0);
               continue;
             }
-            std::copy(line, line + n, env.f.begin());
-            env.run(n, f.s2[std::size_t(axis)], out, 1);
+            env.run(n, f.s2[std::size_t(axis)], &in[std::size_t(c) * n], out, 1);
           }
           for (int t = 0; t < n; ++t) {
             double* dst = base + std::size_t(t) * stride;
