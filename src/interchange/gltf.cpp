@@ -85,7 +85,7 @@ void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& cli
   for (std::size_t j = 0; j < J; ++j) {
     const Vec3 head = joint_head(r, int(j));
     Vec3 tail = rest_world(r.tree, arm.joints[j].node);
-    const double rad = std::max(0.5 * s, r.tree.nodes[std::size_t(arm.joints[j].node)].dt / 3.0 * s * 0.5);
+    const double rad = std::max(0.5 * s, r.tree.nodes[std::size_t(arm.joints[j].node)].dt * r.tree.metric.unit_mm(r.tree.grid) * 0.5);
     if ((tail - head).norm() < 1e-9) tail = head + Vec3(0, 0, rad);
     const Vec3 d = (tail - head).normalized();
     Vec3 side = d.cross(Vec3::UnitZ());

@@ -95,7 +95,7 @@ Armature build_armature(const SkeletonTree& t, const ArmatureOptions& opt) {
     // Prune spurs: a leaf chain shorter than the radius of the ball where it starts (x prune)
     // is surface noise of the skeleton, not a limb. Per round, each branch node loses at most
     // its shortest spur, so the longer of two short branches survives as the continuation.
-    const double mm_per_unit = std::min({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]}) / 3.0;
+    const double mm_per_unit = t.metric.unit_mm(t.grid);  // a radius unit in mm (1 for the Euclidean DT)
     for (bool changed = true; changed;) {
       changed = false;
       std::vector<std::pair<double, int>> best(static_cast<std::size_t>(n), {1e300, -1});  // per branch node

@@ -371,7 +371,7 @@ std::vector<Eigen::Isometry3d> pose_transforms(const SkeletonTree& t, const Arma
                                                const PoseOptions& opt) {
   const BoneTransforms T = forward_kinematics(t, arm, bp.local, bp.root_translation);
   std::vector<Eigen::Isometry3d> out(t.nodes.size());
-  const double s = std::min({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]}) / 3.0;  // mm per chamfer unit
+  const double s = t.metric.unit_mm(t.grid);  // mm per radius unit (chamfer unit, or 1 for mm)
   for (std::size_t n = 0; n < t.nodes.size(); ++n) {
     const Vec3 p = rest_world(t, int(n));
     const int b = arm.node_bone[n];

@@ -337,3 +337,41 @@ TEST(Interchange, NonFiniteNumbersInAnAnimationAreRejected) {
   }
   fs::remove(p);
 }
+
+// A Euclidean tree (radii in mm) gives the insect's limbs too: spur pruning and joint blending
+// measure radii in the tree's own unit.
+TEST(Armature, EuclideanTreeFindsTheSameLimbs) {
+  const Metric e = Metric::for_grid(MetricKind::euclidean, insect().mask.geometry());
+  const SkeletonTree t = build_skeleton_tree(extract_skeleton(insect().mask, {.thinness = 0.7, .metric = MetricKind::euclidean}));
+  ASSERT_EQ(t.metric, e);
+  const Armature a = build_armature(t);
+  int ends = 0;
+  for (const auto& j : a.joints) ends += j.kind == JointKind::end;
+  for (const auto& leg : insect().legs) {
+    double best = 1e9;
+    for (const auto& j : a.joints)
+      if (j.kind == JointKind::end) best = std::min(best, (t.nodes[std::size_t(j.node)].position - leg.foot).norm());
+    EXPECT_LT(best, 4.0) << leg.name;
+  }
+  EXPECT_GE(ends, 8);
+  EXPECT_LE(ends, 14);
+}
+
+// Regression: spur pruning measured Euclidean radii (mm) as chamfer units (a third of a voxel),
+// so a 5 mm spur on a limb of radius 6 mm survived the 1.5-radius rule as a joint.
+TEST(Armature, SpurPruningUsesTheTreesRadiusUnit) {
+  SkeletonTree t = fixtures::chain(21);
+  t.metric = Metric::for_grid(MetricKind::euclidean, t.grid);  // radius 6 means 6 mm
+  for (int s = 1; s <= 5; ++s) {
+    TreeNode n;
+    n.voxel = {14, 8 + s, 8};
+    n.position = Vec3(14, 8 + s, 8);
+    n.dt = 3;
+    n.parent = s == 1 ? 10 : int(t.nodes.size()) - 1;
+    t.nodes.push_back(n);
+  }
+  const Armature a = build_armature(t);
+  int ends = 0;
+  for (const auto& j : a.joints) ends += j.kind == JointKind::end;
+  EXPECT_EQ(ends, 1);  // only the chain's far end: the spur is pruned
+}
