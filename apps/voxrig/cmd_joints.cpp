@@ -32,11 +32,13 @@ void register_joints(CLI::App& app) {
                     {"position", {n.position.x(), n.position.y(), n.position.z()}},
                     {"world", {w.x(), w.y(), w.z()}},
                     {"radius", n.dt},
+                    {"radius_mm", n.dt * t.metric.unit_mm(t.grid)},
                     {"degree", j.degree},
                     {"parent", j.parent < 0 ? nlohmann::json(nullptr) : nlohmann::json(a.joints[std::size_t(j.parent)].name)}});
     }
     if (o->sw.json) {
-      print_json({{"command", "joints"}, {"tree", o->tree}, {"tolerance", o->arm.tolerance}, {"joints", js},
+      print_json({{"command", "joints"}, {"tree", o->tree}, {"tolerance", o->arm.tolerance}, {"dt_unit", t.metric.dt_unit()},
+                  {"joints", js},
                   {"timings", tm.to_json()}});
       return;
     }
