@@ -42,7 +42,15 @@ inline double number(const json& v, const std::string& src, const std::string& w
 
 inline long long integer(const json& v, const std::string& src, const std::string& where) {
   if (!v.is_number_integer()) bad(src, where, "expected an integer");
+  // An unsigned value above the signed range would wrap (2^64 - 1 read as -1).
+  if (v.is_number_unsigned() && v.get<unsigned long long>() > 9223372036854775807ULL)
+    bad(src, where, "integer out of range");
   return v.get<long long>();
+}
+
+inline bool boolean(const json& v, const std::string& src, const std::string& where) {
+  if (!v.is_boolean()) bad(src, where, "expected true or false");
+  return v.get<bool>();
 }
 
 template <std::size_t N>

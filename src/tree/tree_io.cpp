@@ -126,13 +126,21 @@ void header_from_json(const json& j, const std::string& src, SkeletonTree& t) {
   if (auto it = j.find("dt_unit"); it != j.end() && (!it->is_string() || it->get<std::string>() != t.metric.dt_unit()))
     bad(src, "dt_unit", "must be \"" + t.metric.dt_unit() + "\" for metric " + mname);
   t.thinness = number(field(j, "thinness", src, ""), src, "thinness");
+  if (t.thinness < 0 || t.thinness >= t.metric.max_thinness())
+    bad(src, "thinness", "outside [0, " + std::to_string(t.metric.max_thinness()) + ") for metric " + t.metric.name());
   t.alpha = number(field(j, "alpha", src, ""), src, "alpha");
   if (t.alpha < 0 || t.alpha > 1) bad(src, "alpha", "outside [0, 1]");
-  if (auto it = j.find("lossless"); it != j.end() && it->is_boolean()) t.lossless = it->get<bool>();
-  if (auto it = j.find("cull_distance"); it != j.end() && !it->is_null())
+  // Optional fields: absent is fine, a wrong type is an error (never silently ignored).
+  if (auto it = j.find("lossless"); it != j.end()) t.lossless = boolean(*it, src, "lossless");
+  if (auto it = j.find("cull_distance"); it != j.end() && !it->is_null()) {
     t.cull_distance = number(*it, src, "cull_distance");
-  if (auto it = j.find("object_voxels"); it != j.end() && it->is_number_unsigned())
-    t.object_voxels = it->get<std::size_t>();
+    if (*t.cull_distance <= 0) bad(src, "cull_distance", "must be a positive length");
+  }
+  if (auto it = j.find("object_voxels"); it != j.end()) {
+    const long long n = integer(*it, src, "object_voxels");
+    if (n < 0) bad(src, "object_voxels", "cannot be negative");
+    t.object_voxels = std::size_t(n);
+  }
 }
 
 // Parent links form a forest; roots, the main root and the total weight.
@@ -160,8 +168,7 @@ void finish_tree(const json& j, const std::string& src, SkeletonTree& t) {
   t.root = int(root);
   // roots[0] is the main root.
   std::stable_partition(t.roots.begin(), t.roots.end(), [&](int r) { return r == t.root; });
-  if (auto it = j.find("total_weight"); it != j.end() && it->is_number())
-    t.total_weight = it->get<double>();
+  if (auto it = j.find("total_weight"); it != j.end()) t.total_weight = number(*it, src, "total_weight");
 }
 
 }  // namespace
@@ -194,7 +201,7 @@ SkeletonTree tree_from_json(const json& j, const std::string& src) {
     const long long par = integer(field(nj, "parent", src, w), src, w + ".parent");
     if (par < -1 || par >= n || par == i) bad(src, w + ".parent", std::to_string(par) + " is not another node's id");
     nd.parent = int(par);
-    if (auto it = nj.find("cmb"); it != nj.end() && it->is_boolean()) nd.cmb = it->get<bool>();
+    if (auto it = nj.find("cmb"); it != nj.end()) nd.cmb = boolean(*it, src, w + ".cmb");
     if (auto it = nj.find("rotation"); it != nj.end()) {
       const auto q = numbers<4>(*it, src, w + ".rotation");
       const double len = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);

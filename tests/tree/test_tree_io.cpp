@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "voxrig/core/error.hpp"
@@ -124,6 +125,7 @@ TEST(TreeIo, TreesFromBeforeMetricsReadAsChamfer345) {
 TEST(TreeIo, MetricAndUnitRoundTripAndMismatchIsRefused) {
   SkeletonTree t = small_tree();
   t.metric = Metric::for_grid(MetricKind::euclidean, t.grid);
+  t.thinness = 0.5;  // mm, inside this metric's range
   nlohmann::json j = tree_to_json(t);
   EXPECT_EQ(j["metric"], "euclidean");
   EXPECT_EQ(j["dt_unit"], "mm");
@@ -137,4 +139,43 @@ TEST(TreeIo, MetricAndUnitRoundTripAndMismatchIsRefused) {
   EXPECT_EQ(tree_from_json(j).metric.weights, t.metric.weights);
   j["metric"] = "manhattan";
   EXPECT_THROW(tree_from_json(j), InvalidData);
+}
+
+namespace {
+// The message of reading `j` after `edit`, through the file reader (fast path and fallback).
+std::string read_error(const std::function<void(nlohmann::json&)>& edit) {
+  const SkeletonTree t = small_tree();
+  nlohmann::json j = tree_to_json(t);
+  edit(j);
+  const fs::path p = fs::temp_directory_path() / "voxrig_bad_tree.json";
+  std::ofstream(p) << j.dump(1);
+  try {
+    read_tree(p);
+  } catch (const InvalidData& e) {
+    fs::remove(p);
+    return e.what();
+  }
+  fs::remove(p);
+  return "";
+}
+}  // namespace
+
+TEST(TreeIo, ParentOfTwoToThe64MinusOneIsNotARoot) {
+  const std::string e = read_error([](nlohmann::json& j) { j["nodes"][3]["parent"] = 18446744073709551615ULL; });
+  EXPECT_NE(e.find("nodes[3].parent"), std::string::npos) << e;
+}
+
+TEST(TreeIo, ThinnessOutsideTheMetricsRangeIsRefused) {
+  EXPECT_NE(read_error([](nlohmann::json& j) { j["thinness"] = 5.0; }).find("thinness"), std::string::npos);
+  EXPECT_NE(read_error([](nlohmann::json& j) { j["thinness"] = -1.0; }).find("thinness"), std::string::npos);
+}
+
+TEST(TreeIo, WronglyTypedOptionalFieldsAreRefusedNotIgnored) {
+  EXPECT_NE(read_error([](nlohmann::json& j) { j["lossless"] = "yes"; }).find("lossless"), std::string::npos);
+  EXPECT_NE(read_error([](nlohmann::json& j) { j["object_voxels"] = -4; }).find("object_voxels"), std::string::npos);
+  EXPECT_NE(read_error([](nlohmann::json& j) { j["object_voxels"] = 1.5; }).find("object_voxels"), std::string::npos);
+  EXPECT_NE(read_error([](nlohmann::json& j) { j["total_weight"] = "heavy"; }).find("total_weight"), std::string::npos);
+  EXPECT_NE(read_error([](nlohmann::json& j) { j["nodes"][2]["cmb"] = 1; }).find("nodes[2].cmb"), std::string::npos);
+  EXPECT_NE(read_error([](nlohmann::json& j) { j["cull_distance"] = 0; }).find("cull_distance"), std::string::npos);
+  EXPECT_EQ(read_error([](nlohmann::json& j) { j.erase("lossless"); }), "");  // absent is fine
 }
