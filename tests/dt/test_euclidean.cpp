@@ -5,6 +5,9 @@
 
 #include <cmath>
 #include <limits>
+#include <tuple>
+
+#include <tbb/global_control.h>
 
 #include "testing.hpp"
 #include "voxrig/core/error.hpp"
@@ -311,4 +314,33 @@ TEST(EuclideanTree, DenseAnisotropicSkeletonTreeEqualsPrim) {
         }
       }
     }
+}
+
+// The same skeleton, tree, regrowth and grey values for 1 and 2 threads, on both metrics and an
+// anisotropic grid (every parallel step owns its slabs or merges in a fixed order).
+TEST(Determinism, IdenticalForOneAndTwoThreads) {
+  const Mask m = with_spacing(random_mask(40, 36, 30, 77, 0.62, 2), {0.957, 0.957, 1.5});
+  for (const auto kind : {MetricKind::chamfer, MetricKind::euclidean}) {
+    auto run = [&](int threads) {
+      tbb::global_control c(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+      const Skeleton s = extract_skeleton(m, {.thinness = 0.4, .lossless = true, .metric = kind});
+      const SkeletonTree t = build_skeleton_tree(s);
+      return std::make_tuple(s, t, reconstruct(t), euclidean_distance(m));
+    };
+    const auto [s1, t1, r1, e1] = run(1);
+    const auto [s2, t2, r2, e2] = run(2);
+    ASSERT_EQ(s1.voxels.size(), s2.voxels.size());
+    for (std::size_t i = 0; i < s1.voxels.size(); ++i) {
+      EXPECT_EQ(s1.voxels[i].voxel, s2.voxels[i].voxel);
+      EXPECT_EQ(s1.voxels[i].dt, s2.voxels[i].dt);
+    }
+    ASSERT_EQ(t1.nodes.size(), t2.nodes.size());
+    for (std::size_t i = 0; i < t1.nodes.size(); ++i) {
+      EXPECT_EQ(t1.nodes[i].voxel, t2.nodes[i].voxel);
+      EXPECT_EQ(t1.nodes[i].parent, t2.nodes[i].parent);
+    }
+    EXPECT_EQ(t1.total_weight, t2.total_weight);
+    EXPECT_EQ(r1.values(), r2.values());
+    EXPECT_EQ(e1.values(), e2.values());
+  }
 }
