@@ -25,6 +25,41 @@ namespace {
 
 // One line of the lower-envelope pass: out[t] = min over q of f[q] + s2 (t - q)^2, for n samples.
 // v, z are scratch of n and n + 1 entries. Every f is finite (each line holds background).
+// Lower envelope of the parabolas f(q) + s2 (t - q)^2 over the sites q in [0, n) that keep(q)
+// accepts: v receives the parabolas, z their boundaries (z[0] = -inf), g scratch; returns the
+// index of the last parabola (-1: no site). The abscissas only guide the callers, which confirm
+// near boundaries by direct comparison (a reciprocal table `rec` replaces the divisions).
+template <class F, class Keep>
+int lower_envelope(int n, double s2, const F& f, const Keep& keep, std::vector<int>& v, std::vector<double>& z,
+                   std::vector<double>& g, const std::vector<double>& rec) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double c = 0.5 / s2;
+  int k = -1;
+  for (int q = 0; q < n; ++q) {
+    if (!keep(q)) continue;
+    const double gq = f(q) + s2 * double(long(q) * q);
+    g[std::size_t(q)] = gq;
+    double s = -inf;
+    while (k >= 0) {
+      const int p = v[std::size_t(k)];
+      s = (gq - g[std::size_t(p)]) * c * rec[std::size_t(q - p)];
+      if (s > z[std::size_t(k)]) break;
+      --k;
+    }
+    ++k;
+    v[std::size_t(k)] = q;
+    z[std::size_t(k)] = k == 0 ? -inf : s;
+    z[std::size_t(k) + 1] = inf;
+  }
+  return k;
+}
+
+std::vector<double> reciprocals(int n) {
+  std::vector<double> r(std::size_t(n) + 1, 0.0);
+  for (int d = 1; d <= n; ++d) r[std::size_t(d)] = 1.0 / d;
+  return r;
+}
+
 struct Envelope {
   std::vector<int> v;
   std::vector<double> z, g, rec;
@@ -32,8 +67,7 @@ struct Envelope {
     v.resize(std::size_t(n));
     z.resize(std::size_t(n) + 1);
     g.resize(std::size_t(n));
-    rec.resize(std::size_t(n) + 1);
-    for (int d = 1; d <= n; ++d) rec[std::size_t(d)] = 1.0 / d;
+    rec = reciprocals(n);
   }
   // Lower envelope of f[0..n); writes the result into `out` with the given stride. The sites are the
   // samples with f > 0 and the two ends of every run of background samples (f == 0): inside a
@@ -41,26 +75,10 @@ struct Envelope {
   // guide (a reciprocal table instead of divisions): each result is confirmed against the
   // neighbouring parabolas by direct comparison wherever a boundary is near.
   void run(int n, double s2, const double* f, double* out, std::ptrdiff_t stride) {
-    const double inf = std::numeric_limits<double>::infinity();
-    const double c = 0.5 / s2;
-    int k = -1;
-    for (int q = 0; q < n; ++q) {
-      const double fq = f[std::size_t(q)];
-      if (fq == 0 && q > 0 && q < n - 1 && f[std::size_t(q) - 1] == 0 && f[std::size_t(q) + 1] == 0) continue;
-      const double gq = fq + s2 * double(long(q) * q);
-      g[std::size_t(q)] = gq;
-      double s = -inf;
-      while (k >= 0) {
-        const int p = v[std::size_t(k)];
-        s = (gq - g[std::size_t(p)]) * c * rec[std::size_t(q - p)];
-        if (s > z[std::size_t(k)]) break;
-        --k;
-      }
-      ++k;
-      v[std::size_t(k)] = q;
-      z[std::size_t(k)] = k == 0 ? -inf : s;
-      z[std::size_t(k) + 1] = inf;
-    }
+    auto keep = [&](int q) {
+      return !(f[std::size_t(q)] == 0 && q > 0 && q < n - 1 && f[std::size_t(q) - 1] == 0 && f[std::size_t(q) + 1] == 0);
+    };
+    int k = lower_envelope(n, s2, [&](int q) { return f[std::size_t(q)]; }, keep, v, z, g, rec);
     const int last = k;
     auto val = [&](int q, int t) { return f[std::size_t(q)] + s2 * double(long(t - q) * long(t - q)); };
     k = 0;
@@ -82,34 +100,21 @@ struct Envelope {
 // The upper envelope max over sites q of h[q] - s2 (t - q)^2 along one line, over the sites with
 // h > 0 only (a site with no positive power cannot win anywhere later), with the winning site.
 struct UpperEnvelope {
-  std::vector<int> v, site;
-  std::vector<double> z, h;
+  std::vector<int> v;
+  std::vector<double> z, h, g, rec;
   void resize(int n) {
     v.resize(std::size_t(n));
-    site.resize(std::size_t(n));
     z.resize(std::size_t(n) + 1);
     h.resize(std::size_t(n));
+    g.resize(std::size_t(n));
+    rec = reciprocals(n);
   }
   // Fills out[t] (power) and win[t] (index into the line) for t = 0..n-1; -inf / -1 where no site.
   void run(int n, double s2, double* out, int* win) {
     const double inf = std::numeric_limits<double>::infinity();
-    int k = -1;
-    for (int q = 0; q < n; ++q) {
-      if (!(h[std::size_t(q)] > 0)) continue;
-      // In lower-envelope form f = -h.
-      const double fq = -h[std::size_t(q)] + s2 * double(long(q) * q);
-      double s = -inf;
-      while (k >= 0) {
-        const int p = v[std::size_t(k)];
-        s = (fq - (-h[std::size_t(p)] + s2 * double(long(p) * p))) / (2.0 * s2 * double(q - p));
-        if (s > z[std::size_t(k)]) break;
-        --k;
-      }
-      ++k;
-      v[std::size_t(k)] = q;
-      z[std::size_t(k)] = k == 0 ? -inf : s;
-      z[std::size_t(k) + 1] = inf;
-    }
+    // The upper envelope of h - s2 (t - q)^2 is the lower envelope of -h + s2 (t - q)^2.
+    int k = lower_envelope(n, s2, [&](int q) { return -h[std::size_t(q)]; },
+                           [&](int q) { return h[std::size_t(q)] > 0; }, v, z, g, rec);
     if (k < 0) {
       for (int t = 0; t < n; ++t) out[t] = -inf, win[t] = -1;
       return;

@@ -265,17 +265,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   if (f == VolumeFormat::nrrd || f == VolumeFormat::nhdr) check_nrrd(path, need);
   if (f == VolumeFormat::nifti || f == VolumeFormat::nifti_gz) check_nifti(path, f == VolumeFormat::nifti_gz, need);
   AnyGrid out = make_grid(t, g);
-  itk::ImageIORegion region(nd);
-  for (unsigned a = 0; a < nd; ++a) {
-    region.SetIndex(a, 0);
-    region.SetSize(a, io->GetDimensions(a));
-  }
-  io->SetIORegion(region);
-  try {
-    io->Read(data_of(out));
-  } catch (const itk::ExceptionObject& e) {
-    throw InvalidData("'" + p + "': pixel data truncated or unreadable: " + itk_one_line(e.GetDescription()));
-  }
+  itk_read_all(io, data_of(out), p, "pixel data truncated or unreadable");
   return out;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Helpers shared by the ITK-based readers (private to src/io).
 #include <itkImageIOBase.h>
+#include <itkImageIORegion.h>
 
 #include <string>
 
@@ -49,6 +50,23 @@ inline VoxelType itk_voxel_type(itk::IOComponentEnum c, std::size_t bytes, const
   }
   throw InvalidData("'" + path + "': voxel type " + itk::ImageIOBase::GetComponentTypeAsString(c) +
                     " is not supported (use 8/16/32-bit integers or float)");
+}
+
+/// Reads every pixel the ImageIO's header describes into dst; InvalidData naming `file` (and
+/// `what` went wrong) on failure.
+inline void itk_read_all(itk::ImageIOBase* io, void* dst, const std::string& file, const std::string& what) {
+  const unsigned nd = io->GetNumberOfDimensions();
+  itk::ImageIORegion region(nd);
+  for (unsigned a = 0; a < nd; ++a) {
+    region.SetIndex(a, 0);
+    region.SetSize(a, io->GetDimensions(a));
+  }
+  io->SetIORegion(region);
+  try {
+    io->Read(dst);
+  } catch (const itk::ExceptionObject& e) {
+    throw InvalidData("'" + file + "': " + what + ": " + itk_one_line(e.GetDescription()));
+  }
 }
 
 }  // namespace voxrig

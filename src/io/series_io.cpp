@@ -78,20 +78,7 @@ SliceInfo slice_info(itk::ImageIOBase* io, const std::string& file) {
   return s;
 }
 
-void read_pixels(itk::ImageIOBase* io, const SliceInfo& s, void* dst) {
-  const unsigned nd = io->GetNumberOfDimensions();
-  itk::ImageIORegion region(nd);
-  for (unsigned a = 0; a < nd; ++a) {
-    region.SetIndex(a, 0);
-    region.SetSize(a, io->GetDimensions(a));
-  }
-  io->SetIORegion(region);
-  try {
-    io->Read(dst);
-  } catch (const itk::ExceptionObject& e) {
-    throw InvalidData("'" + s.file + "': pixel data unreadable: " + itk_one_line(e.GetDescription()));
-  }
-}
+void read_pixels(itk::ImageIOBase* io, const SliceInfo& s, void* dst) { itk_read_all(io, dst, s.file, "pixel data unreadable"); }
 
 std::string fmt_mm(double v) {
   std::ostringstream os;

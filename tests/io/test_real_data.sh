@@ -6,23 +6,10 @@ set -u
 VOXRIG=${1:?usage: test_real_data.sh path/to/voxrig}
 HERE=$(cd "$(dirname "$0")" && pwd)
 DATA="$HERE/../data/debian"
-PY=/usr/bin/python3
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
-pass=0
-fail=0
-ok() { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
-check() {
-  local what=$1
-  shift
-  if "$@"; then ok; else bad "$what"; fi
-}
-pycheck() {
-  local what=$1
-  shift
-  if $PY -c "$@"; then ok; else bad "$what"; fi
-}
+# shellcheck source=../testlib.sh
+source "$HERE/../testlib.sh"
 for f in cranium/matrix.dat brainsmall.den t1/KmeansTest_T1UCharRaw.nii.gz t1/KmeansTest_T1RawSkullStrip.nii.gz; do
   if [[ ! -f $DATA/$f ]]; then
     echo "missing $DATA/$f: run scripts/setup.sh --test (it fetches the scans from Debian's packages)" >&2

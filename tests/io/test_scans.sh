@@ -5,43 +5,11 @@
 set -u
 VOXRIG=${1:?usage: test_scans.sh path/to/voxrig}
 HERE=$(cd "$(dirname "$0")" && pwd)
-PY=/usr/bin/python3
-MK="$PY $HERE/make_scans.py"
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
-pass=0
-fail=0
-ok() { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
-
-# check DESCRIPTION COMMAND...: the command must succeed.
-check() {
-  local what=$1
-  shift
-  if "$@"; then ok; else bad "$what"; fi
-}
-
-# expect_error CODE FRAGMENT OUTPUT -- command...: exit CODE, one line naming FRAGMENT, no OUTPUT.
-expect_error() {
-  local want=$1 frag=$2 out=$3
-  shift 4
-  local err got
-  err=$("$@" 2>&1 >/dev/null)
-  got=$?
-  if [[ $got -ne $want ]]; then bad "exit $got (want $want): $*: $err"; return; fi
-  if [[ $(printf '%s' "$err" | grep -c .) -ne 1 ]]; then bad "error is not one line: $*: $err"; return; fi
-  if ! grep -qi -- "$frag" <<<"$err"; then bad "error lacks '$frag': $*: $err"; return; fi
-  if [[ -n $out && -e $out ]]; then bad "left $out behind: $*"; return; fi
-  ok
-}
-
-# pycheck DESCRIPTION PYTHON...: a Python snippet that exits 0 on success.
-pycheck() {
-  local what=$1
-  shift
-  if $PY -c "$@"; then ok; else bad "$what"; fi
-}
-
+# shellcheck source=../testlib.sh
+source "$HERE/../testlib.sh"
+MK="$PY $HERE/make_scans.py"
 cd "$T" || exit 1
 $MK ct-volume ct.npy || { echo "cannot make the test volume" >&2; exit 1; }
 
