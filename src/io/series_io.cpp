@@ -13,8 +13,10 @@
 #include <itkTIFFImageIO.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <sstream>
 
 #include "voxrig/core/error.hpp"
@@ -119,12 +121,86 @@ AnyGrid read_dicom_file(itk::GDCMImageIO* io, const std::string& file) {
   return narrow_to_int16(std::move(out));
 }
 
+// GDCM fills a truncated uncompressed slice with zeros without a word: the file must hold the
+// pixel bytes its header promises.
+// The transfer syntax UID from a Part 10 file's meta group (explicit VR little endian), or "".
+std::string transfer_syntax(const std::string& file) {
+  std::ifstream f(file, std::ios::binary);
+  char head[132];
+  if (!f.read(head, 132) || std::string(head + 128, 4) != "DICM") return "";
+  for (int n = 0; n < 64; ++n) {
+    unsigned char e[8];
+    if (!f.read(reinterpret_cast<char*>(e), 8)) return "";
+    const int group = e[0] | (e[1] << 8), element = e[2] | (e[3] << 8);
+    if (group != 0x0002) return "";
+    const std::string vr(reinterpret_cast<char*>(e + 4), 2);
+    std::uint32_t len = e[6] | (e[7] << 8);
+    if (vr == "OB" || vr == "OW" || vr == "OF" || vr == "SQ" || vr == "UT" || vr == "UN") {
+      unsigned char l[4];
+      if (!f.read(reinterpret_cast<char*>(l), 4)) return "";
+      len = std::uint32_t(l[0]) | (std::uint32_t(l[1]) << 8) | (std::uint32_t(l[2]) << 16) | (std::uint32_t(l[3]) << 24);
+    }
+    if (len > 4096) return "";
+    std::string value(len, '\0');
+    if (!f.read(value.data(), std::streamsize(len))) return "";
+    if (element == 0x0010) {
+      while (!value.empty() && (value.back() == '\0' || value.back() == ' ')) value.pop_back();
+      return value;
+    }
+  }
+  return "";
+}
+
+void check_dicom_pixels(itk::GDCMImageIO* io, const SliceInfo& s) {
+  const std::string syntax = transfer_syntax(s.file);
+  const bool implicit = syntax == "1.2.840.10008.1.2";
+  const bool raw = implicit || syntax == "1.2.840.10008.1.2.1";
+  if (!raw) return;  // compressed or big-endian: GDCM checks those streams itself
+  std::ifstream f(s.file, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  // The last Pixel Data element (7FE0,0010) and the length it declares.
+  const std::string tag("\xE0\x7F\x10\x00", 4);
+  const auto at = bytes.rfind(tag);
+  if (at == std::string::npos)
+    throw InvalidData("'" + s.file + "': no pixel data element (the file is truncated)");
+  std::size_t p = at + 4;
+  std::uint64_t len = 0;
+  auto u32 = [&](std::size_t o) {
+    return std::uint64_t(std::uint8_t(bytes[o])) | (std::uint64_t(std::uint8_t(bytes[o + 1])) << 8) |
+           (std::uint64_t(std::uint8_t(bytes[o + 2])) << 16) | (std::uint64_t(std::uint8_t(bytes[o + 3])) << 24);
+  };
+  if (implicit) {
+    if (p + 4 > bytes.size()) throw InvalidData("'" + s.file + "': pixel data truncated");
+    len = u32(p), p += 4;
+  } else {
+    if (p + 8 > bytes.size()) throw InvalidData("'" + s.file + "': pixel data truncated");
+    len = u32(p + 4), p += 8;  // VR (OB/OW), two reserved bytes, 32-bit length
+  }
+  if (len == 0xFFFFFFFFu) return;  // undefined length: encapsulated
+  // What the header promises: rows x columns x frames x BitsAllocated / 8 (when GDCM reports it).
+  std::string bits;
+  const long ba = io->GetValueFromTag("0028|0100", bits) ? std::atol(bits.c_str()) : 0;
+  const std::uint64_t need = ba > 0 && ba <= 64 ? std::uint64_t(s.dims[0]) * std::uint64_t(s.dims[1]) *
+                                                      std::uint64_t(s.dims[2]) * std::uint64_t(ba) / 8
+                                                : 0;
+  const std::uint64_t have = bytes.size() - p;
+  if (have < len || len < need)
+    throw InvalidData("'" + s.file + "': pixel data truncated: " + std::to_string(std::min<std::uint64_t>(have, len)) +
+                      " bytes where " + std::to_string(std::max<std::uint64_t>(len, need)) + " are promised");
+}
+
 AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files) {
   auto io = itk::GDCMImageIO::New();
-  if (files.size() == 1) return read_dicom_file(io, files.front());
+  if (files.size() == 1) {
+    check_dicom_pixels(io, slice_info(io, files.front()));
+    return read_dicom_file(io, files.front());
+  }
   std::vector<SliceInfo> slices;
   slices.reserve(files.size());
-  for (const auto& f : files) slices.push_back(slice_info(io, f));
+  for (const auto& f : files) {
+    slices.push_back(slice_info(io, f));
+    check_dicom_pixels(io, slices.back());
+  }
   const SliceInfo& first = slices.front();
   const std::string d = dir.string();
   for (const auto& s : slices) {

@@ -62,6 +62,8 @@ $MK dicom ct.npy gap --missing 5
 expect_error 3 "missing" sk3.json -- "$VOXRIG" skeleton gap -o sk3.json --threshold 226
 $MK dicom ct.npy mixed --mixed 3
 expect_error 3 "mixed slice sizes" sk4.json -- "$VOXRIG" skeleton mixed -o sk4.json
+cp -r dcm trunc && victim="trunc/$(ls trunc | head -n 1)" && head -c 3000 "$victim" >cut && mv cut "$victim"
+expect_error 3 "truncated" tr.json -- "$VOXRIG" skeleton trunc -o tr.json --threshold 226
 mkdir -p empty && echo "not an image" >empty/readme.txt
 expect_error 3 "no DICOM image" sk5.json -- "$VOXRIG" skeleton empty -o sk5.json
 
