@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "voxrig/core/error.hpp"
@@ -348,7 +349,42 @@ AnyGrid read_folder(const fs::path& dir, const ReadOptions& opt) {
   return read_dicom(dir, names->GetFileNames(uid));
 }
 
+namespace {
+// libtiff stops counting pages at a directory offset past the end of the file without a word,
+// so a truncated stack would read as fewer slices: walk the directory chain ourselves.
+void check_tiff_directories(const fs::path& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  unsigned char h[8];
+  if (ec || !f.read(reinterpret_cast<char*>(h), 8)) return;  // ITK says what is wrong
+  const bool le = h[0] == 'I' && h[1] == 'I', be = h[0] == 'M' && h[1] == 'M';
+  if (!le && !be) return;
+  auto u16 = [&](const unsigned char* b) { return le ? unsigned(b[0] | (b[1] << 8)) : unsigned((b[0] << 8) | b[1]); };
+  auto u32 = [&](const unsigned char* b) {
+    return le ? std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24)
+              : (std::uint32_t(b[0]) << 24) | (std::uint32_t(b[1]) << 16) | (std::uint32_t(b[2]) << 8) | std::uint32_t(b[3]);
+  };
+  if (u16(h + 2) != 42) return;  // BigTIFF or not TIFF: left to libtiff
+  std::uint32_t off = u32(h + 4);
+  std::set<std::uint32_t> seen;
+  for (int page = 1; off != 0; ++page) {
+    if (!seen.insert(off).second) throw InvalidData("'" + path.string() + "': TIFF directories form a loop");
+    unsigned char c[2];
+    if (std::uintmax_t(off) + 2 > size || !f.seekg(off) || !f.read(reinterpret_cast<char*>(c), 2))
+      throw InvalidData("'" + path.string() + "': truncated TIFF: page " + std::to_string(page) +
+                        "'s directory lies past the end of the file");
+    const std::uintmax_t next_at = std::uintmax_t(off) + 2 + 12 * std::uintmax_t(u16(c));
+    unsigned char n[4];
+    if (next_at + 4 > size || !f.seekg(std::streamoff(next_at)) || !f.read(reinterpret_cast<char*>(n), 4))
+      throw InvalidData("'" + path.string() + "': truncated TIFF: page " + std::to_string(page) + "'s directory is cut");
+    off = u32(n);
+  }
+}
+}  // namespace
+
 AnyGrid read_tiff(const fs::path& path) {
+  check_tiff_directories(path);
   auto io = itk::TIFFImageIO::New();
   const SliceInfo s = slice_info(io, path.string());
   Geometry g;  // 1 mm unless --spacing

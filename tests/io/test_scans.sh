@@ -82,6 +82,8 @@ v = np.load("ct.npy"); r = np.fromfile("tifs.raw", np.int16).reshape(v.shape); a
 '
 $MK tiff-folder ct.npy tifmix --mixed 4
 expect_error 3 "different sizes" tm.json -- "$VOXRIG" skeleton tifmix -o tm.json
+head -c 20000 ct.tif >cut.tif
+expect_error 3 "truncated TIFF" cut.json -- "$VOXRIG" skeleton cut.tif -o cut.json
 $MK tiff-rgb rgb.tif
 expect_error 3 "components" rgb.json -- "$VOXRIG" skeleton rgb.tif -o rgb.json
 
