@@ -222,6 +222,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   }
   auto io = make_io(f);
   try {
+    const QuietStderr quiet;
     if (!io->CanReadFile(p.c_str()))
       throw InvalidData("'" + p + "': not a valid " + std::string(to_string(f)) + " file");
     io->SetFileName(p);

@@ -3,6 +3,10 @@
 #include <itkImageIOBase.h>
 #include <itkImageIORegion.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cstdio>
 #include <string>
 
 #include "voxrig/core/error.hpp"
@@ -21,8 +25,8 @@ inline std::string itk_one_line(const std::string& s) {
     }
     out += c;
   }
-  if (out.rfind("itk::ERROR: ", 0) == 0) {
-    const auto close = out.find("): ");
+  if (out.rfind("itk::ERROR: ", 0) == 0 || out.rfind("ITK ERROR: ", 0) == 0) {
+    const auto close = out.find("): ");  // "ITK ERROR: TIFFImageIO(0x55..): message"
     if (close != std::string::npos) out = out.substr(close + 3);
   }
   while (!out.empty() && (out.back() == ':' || out.back() == ' ')) out.pop_back();
@@ -52,6 +56,32 @@ inline VoxelType itk_voxel_type(itk::IOComponentEnum c, std::size_t bytes, const
                     " is not supported (use 8/16/32-bit integers or float)");
 }
 
+/// Sends stderr to /dev/null while it lives: ITK, GDCM and libtiff print multi-line warnings
+/// with object addresses; voxrig reports failures as its own one-line errors instead.
+class QuietStderr {
+ public:
+  QuietStderr() {
+    std::fflush(stderr);
+    saved_ = ::dup(2);
+    const int null = ::open("/dev/null", O_WRONLY);
+    if (null >= 0) {
+      ::dup2(null, 2);
+      ::close(null);
+    }
+  }
+  ~QuietStderr() {
+    if (saved_ < 0) return;
+    std::fflush(stderr);
+    ::dup2(saved_, 2);
+    ::close(saved_);
+  }
+  QuietStderr(const QuietStderr&) = delete;
+  QuietStderr& operator=(const QuietStderr&) = delete;
+
+ private:
+  int saved_ = -1;
+};
+
 /// Reads every pixel the ImageIO's header describes into dst; InvalidData naming `file` (and
 /// `what` went wrong) on failure.
 inline void itk_read_all(itk::ImageIOBase* io, void* dst, const std::string& file, const std::string& what) {
@@ -62,6 +92,7 @@ inline void itk_read_all(itk::ImageIOBase* io, void* dst, const std::string& fil
     region.SetSize(a, io->GetDimensions(a));
   }
   io->SetIORegion(region);
+  const QuietStderr quiet;
   try {
     io->Read(dst);
   } catch (const itk::ExceptionObject& e) {

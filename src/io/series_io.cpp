@@ -49,6 +49,7 @@ struct SliceInfo {
 SliceInfo slice_info(itk::ImageIOBase* io, const std::string& file) {
   SliceInfo s;
   s.file = file;
+  const QuietStderr quiet;
   try {
     if (!io->CanReadFile(file.c_str())) throw InvalidData("'" + file + "': not a readable image");
     io->SetFileName(file);
@@ -257,10 +258,15 @@ AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files) {
   return narrow_to_int16(std::move(out));
 }
 
+void check_tiff_directories(const fs::path& path);
+
 AnyGrid read_tiff_folder(const fs::path& dir, const std::vector<fs::path>& files) {
   auto io = itk::TIFFImageIO::New();
   std::vector<SliceInfo> slices;
-  for (const auto& f : files) slices.push_back(slice_info(io, f.string()));
+  for (const auto& f : files) {
+    check_tiff_directories(f);
+    slices.push_back(slice_info(io, f.string()));
+  }
   const SliceInfo& first = slices.front();
   for (const auto& s : slices) {
     if (s.dims != first.dims || s.dims[2] != 1)

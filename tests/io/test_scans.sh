@@ -84,6 +84,10 @@ $MK tiff-folder ct.npy tifmix --mixed 4
 expect_error 3 "different sizes" tm.json -- "$VOXRIG" skeleton tifmix -o tm.json
 head -c 20000 ct.tif >cut.tif
 expect_error 3 "truncated TIFF" cut.json -- "$VOXRIG" skeleton cut.tif -o cut.json
+cp -r tifs tifcut && head -c 1500 tifcut/slice_005.tif >cut && mv cut tifcut/slice_005.tif
+expect_error 3 "slice_005" tc.json -- "$VOXRIG" skeleton tifcut -o tc.json   # one line: libtiff's warnings silenced
+head -c 348 /dev/zero >zeros.nii
+expect_error 3 "nifti" z.json -- "$VOXRIG" skeleton zeros.nii -o z.json     # ITK's multi-line warning silenced
 $MK tiff-rgb rgb.tif
 expect_error 3 "components" rgb.json -- "$VOXRIG" skeleton rgb.tif -o rgb.json
 
