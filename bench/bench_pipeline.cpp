@@ -36,16 +36,7 @@ BENCHMARK(BM_Insect_Pipeline)->Unit(benchmark::kMillisecond)->UseRealTime();
 // 512^3: the insect scaled 4x (8.7 million object voxels): DT, skeleton (TP 2.0), tree, one
 // regrown frame on the full grid.
 static void BM_Insect512_Pipeline(benchmark::State& st) {
-  static const Mask big = [] {
-    Geometry g;
-    g.dims = {512, 512, 512};
-    Mask m(g);
-    const Mask& s = bench::insect().mask;
-    for (int k = 0; k < 512; ++k)
-      for (int j = 0; j < 512; ++j)
-        for (int i = 0; i < 512; ++i) m(i, j, k) = s(i / 4, j / 4, k / 4);
-    return m;
-  }();
+  static const Mask big = bench::scaled_insect(4);
   std::size_t nodes = 0;
   for (auto _ : st) {
     const SkeletonTree t = build_skeleton_tree(extract_skeleton(big, {.thinness = 2.0}));

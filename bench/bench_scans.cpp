@@ -127,16 +127,7 @@ BENCHMARK(BM_Skull_Lossless_Euclidean)->Unit(benchmark::kMillisecond)->UseRealTi
 // and one regrown frame, with the peak resident memory of the whole run (mask included).
 static void BM_Insect1024_Pipeline(benchmark::State& st) {
   bench::reset_peak_memory();
-  Geometry g;
-  g.dims = {1024, 1024, 1024};
-  Mask big(g);
-  const Mask& s = bench::insect().mask;
-  for (int k = 0; k < 1024; ++k)
-    for (int j = 0; j < 1024; ++j) {
-      std::uint8_t* row = &big(0, j, k);
-      const std::uint8_t* src = &s(0, j / 8, k / 8);
-      for (int i = 0; i < 1024; ++i) row[i] = src[i / 8];
-    }
+  const Mask big = bench::scaled_insect(8);
   std::size_t nodes = 0;
   for (auto _ : st) {
     const SkeletonTree t = build_skeleton_tree(extract_skeleton(big, {.thinness = 2.0}));

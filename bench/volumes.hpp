@@ -35,18 +35,27 @@ inline const Mask& trachea() {
   return m;
 }
 
+/// The insect scaled up by an integer factor (nearest neighbour): 128 f voxels a side.
+inline Mask scaled_insect(int f) {
+  const int n = 128 * f;
+  Geometry g;
+  g.dims = {n, n, n};
+  Mask big(g);
+  const Mask& small = insect().mask;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j) {
+      std::uint8_t* row = &big(0, j, k);
+      const std::uint8_t* src = &small(0, j / f, k / f);
+      for (int i = 0; i < n; ++i) row[i] = src[i / f];
+    }
+  return big;
+}
+
 /// 100,000 skeletal nodes: the thick (TP 0.5) skeleton of a 3x-scaled insect, cut to 100k in
 /// raster order - dense medial surfaces and long gaps, like real skeletons.
 inline const MstPoints& points100k() {
   static const MstPoints p = [] {
-    Geometry g;
-    g.dims = {384, 384, 384};
-    const Mask& small = insect().mask;
-    Mask big(g);
-    for (int k = 0; k < 384; ++k)
-      for (int j = 0; j < 384; ++j)
-        for (int i = 0; i < 384; ++i) big(i, j, k) = small(i / 3, j / 3, k / 3);
-    Skeleton s = extract_skeleton(big, {.thinness = 0.5});
+    Skeleton s = extract_skeleton(scaled_insect(3), {.thinness = 0.5});
     if (s.voxels.size() > 100000) s.voxels.resize(100000);
     return mst_points(s);
   }();
