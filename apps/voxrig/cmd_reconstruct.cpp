@@ -49,10 +49,11 @@ void register_reconstruct(CLI::App& app) {
       const AnyGrid rest = t.time("read_values", [&] { return load_volume(o->values); });
       const GreyOptions go{.mapping = o->forward ? ValueMapping::forward : ValueMapping::inverse,
                            .background = o->background, .regrow = opt};
-      const AnyGrid v = t.time("values", [&] { return regrow_values(tree, rest, go, progress); });
+      Mask object;
+      const AnyGrid v = t.time("values", [&] { return regrow_values(tree, rest, go, progress, &object); });
       progress.finish();
       t.time("write", [&] { write_volume(o->out, v); });
-      n = count_nonzero(reconstruct(tree, opt));
+      n = count_nonzero(object);
     } else {
       const Mask m = t.time("regrow", [&] { return reconstruct(tree, opt, progress); });
       progress.finish();

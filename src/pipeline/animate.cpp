@@ -72,10 +72,12 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
     const fs::path file = staging / (std::string(name) + ext);
     if (opt.values) {
       const GreyOptions go{.mapping = *opt.values, .background = opt.background, .regrow = ro};
-      const AnyGrid v = res.timings.time("values", [&] { return regrow_values(t, *opt.rest, go); });
+      Mask object;
+      const AnyGrid v = res.timings.time("values", [&] {
+        return regrow_values(t, *opt.rest, go, null_progress(), opt.video.empty() ? nullptr : &object);
+      });
       res.timings.time("write", [&] { write_volume(file, v); });
-      if (!opt.video.empty())
-        res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(reconstruct(t, ro)), opt.render)); });
+      if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(std::move(object)), opt.render)); });
     } else {
       Mask m = res.timings.time("regrow", [&] { return reconstruct(t, ro); });
       res.timings.time("write", [&] { write_volume(file, AnyGrid(m)); });

@@ -32,27 +32,6 @@ T saturate(double v) {
   }
 }
 
-template <class T>
-double trilinear(const Grid<T>& g, const Vec3& p) {
-  const int n[3] = {g.nx(), g.ny(), g.nz()};
-  int i0[3];
-  double f[3];
-  for (int a = 0; a < 3; ++a) {
-    const double c = std::clamp(p[a], 0.0, double(n[a] - 1));
-    i0[a] = std::min(int(std::floor(c)), std::max(0, n[a] - 2));
-    f[a] = c - i0[a];
-    if (n[a] == 1) i0[a] = 0, f[a] = 0;
-  }
-  auto at = [&](int dx, int dy, int dz) {
-    return double(g(std::min(i0[0] + dx, n[0] - 1), std::min(i0[1] + dy, n[1] - 1), std::min(i0[2] + dz, n[2] - 1)));
-  };
-  // Exact at lattice points: a zero weight never mixes in a neighbour.
-  auto lerp = [](double a, double b, double t) { return t == 0 ? a : (t == 1 ? b : a + t * (b - a)); };
-  const double x00 = lerp(at(0, 0, 0), at(1, 0, 0), f[0]), x10 = lerp(at(0, 1, 0), at(1, 1, 0), f[0]);
-  const double x01 = lerp(at(0, 0, 1), at(1, 0, 1), f[0]), x11 = lerp(at(0, 1, 1), at(1, 1, 1), f[0]);
-  return lerp(lerp(x00, x10, f[1]), lerp(x01, x11, f[1]), f[2]);
-}
-
 // Trilinear over the rest object's voxels only, so background never blurs into the object: the
 // weights of the corners outside `object` are dropped and the rest renormalised. With no object
 // corner the sample steps towards `centre` (a voxel of the object) until it meets one.
@@ -148,9 +127,9 @@ struct NodeMaps {
 Vec3 rest_of(const TreeNode& n) { return Vec3(n.voxel[0], n.voxel[1], n.voxel[2]); }
 
 template <class T>
-Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOptions& opt, Progress& progress) {
+Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOptions& opt, Progress& progress,
+                    const Mask& object) {
   Grid<T> out(rest.geometry(), saturate<T>(opt.background));
-  const Mask object = reconstruct(t, opt.regrow, progress);
   SkeletonTree at_rest = t;
   for (auto& n : at_rest.nodes) n.position = rest_of(n);
   const Mask rest_object = reconstruct(at_rest, opt.regrow);
@@ -273,11 +252,8 @@ Grid<T> forward_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
 
 }  // namespace
 
-double sample_trilinear(const AnyGrid& volume, const Vec3& ijk) {
-  return std::visit([&](const auto& g) { return trilinear(g, ijk); }, volume);
-}
-
-AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const GreyOptions& opt, Progress& progress) {
+AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const GreyOptions& opt, Progress& progress,
+                      Mask* posed_object) {
   const Geometry& g = geometry_of(rest);
   if (g.dims != posed.grid.dims)
     throw InvalidData("the rest volume is " + std::to_string(g.dims[0]) + "x" + std::to_string(g.dims[1]) + "x" +
@@ -288,12 +264,17 @@ AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const Grey
         std::abs(g.origin[std::size_t(a)] - posed.grid.origin[std::size_t(a)]) > 1e-4)
       throw InvalidData("the rest volume's spacing or origin differs from the tree's grid");
   if (!std::isfinite(opt.background)) throw InvalidArgument("the background value must be finite");
-  return std::visit(
+  // The posed union: the inverse mapping fills it, and callers may want it too.
+  Mask object;
+  if (opt.mapping == ValueMapping::inverse || posed_object) object = reconstruct(posed, opt.regrow, progress);
+  AnyGrid out = std::visit(
       [&](const auto& r) -> AnyGrid {
-        return opt.mapping == ValueMapping::inverse ? AnyGrid(inverse_map(posed, r, opt, progress))
+        return opt.mapping == ValueMapping::inverse ? AnyGrid(inverse_map(posed, r, opt, progress, object))
                                                     : AnyGrid(forward_map(posed, r, opt, progress));
       },
       rest);
+  if (posed_object) *posed_object = std::move(object);
+  return out;
 }
 
 }  // namespace voxrig

@@ -40,10 +40,9 @@ struct GreyOptions {
 
 /// The posed grey volume on the tree's grid. Throws InvalidData when `rest` is not on the tree's
 /// grid (dims, spacing, origin, direction).
+/// @param[out] posed_object  when given, receives the posed union of balls (what reconstruct()
+///                           returns), computed once for both
 AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const GreyOptions& opt = {},
-                      Progress& progress = null_progress());
-
-/// The rest volume sampled trilinearly at a real index (clamped to the grid).
-double sample_trilinear(const AnyGrid& volume, const Vec3& ijk);
+                      Progress& progress = null_progress(), Mask* posed_object = nullptr);
 
 }  // namespace voxrig
