@@ -19,6 +19,7 @@ voxrig_test(test_regrow regrow/test_reconstruct.cpp regrow/test_grey.cpp)
 voxrig_test(test_generate generate/test_shapes.cpp)
 voxrig_test(test_io io/test_volume_io.cpp)
 voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp)
+voxrig_test(test_interchange interchange/test_hostile_imports.cpp)
 voxrig_test(test_render render/test_render.cpp)
 
 # The CLI contract, exercised through the real binary.

@@ -156,7 +156,8 @@ class Tokens {
   std::size_t i_ = 0;
 };
 
-void parse_joint(Tokens& t, std::vector<BvhJoint>& out, int parent) {
+// Reads one joint's header (name, OFFSET, CHANNELS) after ROOT or JOINT.
+BvhJoint joint_header(Tokens& t, int parent) {
   BvhJoint j;
   j.name = t.next();
   j.parent = parent;
@@ -173,12 +174,22 @@ void parse_joint(Tokens& t, std::vector<BvhJoint>& out, int parent) {
       t.fail("unknown channel '" + c + "'", -1);
     j.channels.push_back(c);
   }
-  const int me = int(out.size());
-  out.push_back(j);
-  while (t.peek() != "}") {
+  return j;
+}
+
+// The joint hierarchy after ROOT, depth first. Iterative, with the open joints on an explicit
+// stack: a file nested a million joints deep is read (or refused) without deep recursion.
+void parse_hierarchy(Tokens& t, std::vector<BvhJoint>& out) {
+  std::vector<int> open;
+  out.push_back(joint_header(t, -1));
+  open.push_back(0);
+  while (!open.empty()) {
     const std::string k = t.next();
-    if (k == "JOINT") {
-      parse_joint(t, out, me);
+    if (k == "}") {
+      open.pop_back();
+    } else if (k == "JOINT") {
+      out.push_back(joint_header(t, open.back()));
+      open.push_back(int(out.size()) - 1);
     } else if (k == "End") {
       t.expect("Site");
       t.expect("{");
@@ -189,7 +200,6 @@ void parse_joint(Tokens& t, std::vector<BvhJoint>& out, int parent) {
       t.fail("expected JOINT, End Site or '}', got '" + k + "'", -1);
     }
   }
-  t.expect("}");
 }
 
 }  // namespace
@@ -204,7 +214,7 @@ ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& res
   std::vector<BvhJoint> js;
   t.expect("HIERARCHY");
   t.expect("ROOT");
-  parse_joint(t, js, -1);
+  parse_hierarchy(t, js);
   t.expect("MOTION");
   t.expect("Frames:");
   const double nf = t.number();

@@ -1,6 +1,7 @@
 // glTF 2.0 through tinygltf (Debian's libtinygltf).
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -215,25 +216,37 @@ struct Trs {
   }
 };
 
-template <class T>
-const T* accessor_data(const tinygltf::Model& m, int idx, int type, const std::string& src, std::size_t* count) {
-  if (idx < 0 || idx >= int(m.accessors.size())) throw InvalidData(src + ": accessor " + std::to_string(idx) + " does not exist");
+// The float data of an accessor, copied out (the buffer may be unaligned). Every index is
+// checked against its array and every size product against overflow before it is used.
+std::vector<float> accessor_floats(const tinygltf::Model& m, int idx, int type, const std::string& src) {
+  const std::string what = src + ": accessors[" + std::to_string(idx) + "]";
+  if (idx < 0 || std::size_t(idx) >= m.accessors.size()) throw InvalidData(what + " does not exist");
   const auto& a = m.accessors[std::size_t(idx)];
-  if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || a.type != type || a.bufferView < 0 || a.sparse.isSparse)
-    throw InvalidData(src + ": accessor " + std::to_string(idx) + " is not a dense float accessor of the expected type");
+  if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || a.type != type || a.sparse.isSparse)
+    throw InvalidData(what + " is not a dense float accessor of the expected type");
+  if (a.bufferView < 0 || std::size_t(a.bufferView) >= m.bufferViews.size())
+    throw InvalidData(what + " names bufferView " + std::to_string(a.bufferView) + ", which does not exist");
   const auto& v = m.bufferViews[std::size_t(a.bufferView)];
+  if (v.buffer < 0 || std::size_t(v.buffer) >= m.buffers.size())
+    throw InvalidData(what + ": its bufferView names buffer " + std::to_string(v.buffer) + ", which does not exist");
   const auto& b = m.buffers[std::size_t(v.buffer)];
   const std::size_t comps = std::size_t(tinygltf::GetNumComponentsInType(std::uint32_t(type)));
-  const std::size_t stride = v.byteStride ? v.byteStride : comps * 4;
-  if (stride != comps * 4) throw InvalidData(src + ": interleaved animation data is not supported");
-  if (v.byteOffset + a.byteOffset + a.count * stride > b.data.size()) throw InvalidData(src + ": accessor " + std::to_string(idx) + " runs past its buffer");
-  *count = a.count;
-  return reinterpret_cast<const T*>(b.data.data() + v.byteOffset + a.byteOffset);
+  const std::size_t elem = comps * sizeof(float);
+  const std::size_t stride = v.byteStride ? v.byteStride : elem;
+  if (stride != elem) throw InvalidData(what + ": interleaved animation data is not supported");
+  // count * stride and the offsets, each checked: a count near 2^64 must not wrap past the test.
+  const std::size_t size = b.data.size();
+  if (v.byteOffset > size || v.byteLength > size - v.byteOffset || a.byteOffset > v.byteLength)
+    throw InvalidData(what + ": its bufferView runs past buffer " + std::to_string(v.buffer));
+  const std::size_t room = v.byteLength - a.byteOffset;
+  if (a.count > room / elem) throw InvalidData(what + " runs past its bufferView (" + std::to_string(a.count) + " elements)");
+  std::vector<float> out(a.count * comps);
+  if (!out.empty()) std::memcpy(out.data(), b.data.data() + v.byteOffset + a.byteOffset, out.size() * sizeof(float));
+  return out;
 }
 
-}  // namespace
-
-ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& rest, double fps) {
+// The whole file in memory, or one line that says why not.
+tinygltf::Model load_model(const std::filesystem::path& path) {
   const std::string src = path.string();
   if (!std::filesystem::exists(path)) throw IoError("cannot open '" + src + "'");
   tinygltf::Model m;
@@ -245,41 +258,43 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
     const auto nl = err.find('\n');
     throw InvalidData(src + ": not a readable glTF file" + (err.empty() ? "" : ": " + err.substr(0, nl)));
   }
-  if (m.skins.empty()) throw InvalidData(src + ": holds no skin (armature)");
-  const tinygltf::Skin& skin = m.skins[0];
-  const std::size_t J = skin.joints.size();
-  std::vector<int> node_parent(m.nodes.size(), -1);
-  for (std::size_t i = 0; i < m.nodes.size(); ++i)
+  return m;
+}
+
+// Each node's parent (-1: a scene root). Refuses a child index out of range, a node with two
+// parents and a cycle, so that every walk towards the root ends within nodes.size() steps.
+std::vector<int> node_parents(const tinygltf::Model& m, const std::string& src) {
+  const std::size_t N = m.nodes.size();
+  std::vector<int> parent(N, -1);
+  for (std::size_t i = 0; i < N; ++i)
     for (int c : m.nodes[i].children) {
-      if (c < 0 || c >= int(m.nodes.size())) throw InvalidData(src + ": node " + std::to_string(i) + " has a bad child");
-      node_parent[std::size_t(c)] = int(i);
+      if (c < 0 || std::size_t(c) >= N) throw InvalidData(src + ": nodes[" + std::to_string(i) + "] has a child that does not exist");
+      if (parent[std::size_t(c)] >= 0 || std::size_t(c) == i)
+        throw InvalidData(src + ": nodes[" + std::to_string(c) + "] has more than one parent");
+      parent[std::size_t(c)] = int(i);
     }
-  std::vector<std::string> names;
-  std::vector<int> parents;
-  std::map<int, int> joint_of_gnode;
-  for (std::size_t j = 0; j < J; ++j) joint_of_gnode[skin.joints[j]] = int(j);
-  for (std::size_t j = 0; j < J; ++j) {
-    const int gn = skin.joints[j];
-    if (gn < 0 || gn >= int(m.nodes.size())) throw InvalidData(src + ": skin joint " + std::to_string(j) + " is no node");
-    names.push_back(m.nodes[std::size_t(gn)].name);
-    int p = node_parent[std::size_t(gn)];
-    while (p >= 0 && !joint_of_gnode.count(p)) p = node_parent[std::size_t(p)];
-    parents.push_back(p < 0 ? -1 : joint_of_gnode[p]);
+  // With one parent each, every walk towards the root either ends or revisits a node.
+  std::vector<int> state(N, 0);  // 0 unseen, 1 on the current walk, 2 reaches a root
+  for (std::size_t i = 0; i < N; ++i) {
+    std::vector<std::size_t> walk;
+    std::size_t k = i;
+    while (state[k] == 0) {
+      state[k] = 1;
+      walk.push_back(k);
+      if (parent[k] < 0) break;
+      k = std::size_t(parent[k]);
+    }
+    // The walk stopped at a root (state 1, no parent), at a node known to reach one (state 2),
+    // or at a node of this very walk: a cycle.
+    if (state[k] == 1 && parent[k] >= 0)
+      throw InvalidData(src + ": the node hierarchy has a cycle through nodes[" + std::to_string(k) + "]");
+    for (std::size_t w : walk) state[w] = 2;
   }
-  ImportedClip out;
-  out.rig = rig_for_joint_names(rest, names, parents, src);
-  const Armature& arm = out.rig.armature;
-  // Inverse bind matrices.
-  std::vector<Matrix4d> ibm(J, Matrix4d::Identity());
-  if (skin.inverseBindMatrices >= 0) {
-    std::size_t n = 0;
-    const float* d = accessor_data<float>(m, skin.inverseBindMatrices, TINYGLTF_TYPE_MAT4, src, &n);
-    if (n < J) throw InvalidData(src + ": fewer inverse bind matrices than joints");
-    for (std::size_t j = 0; j < J; ++j)
-      for (int c = 0; c < 4; ++c)
-        for (int r = 0; r < 4; ++r) ibm[j](r, c) = d[j * 16 + std::size_t(c) * 4 + std::size_t(r)];
-  }
-  // Static TRS of every node.
+  return parent;
+}
+
+// The static TRS of every node (a matrix is split into T, R, S).
+std::vector<Trs> static_trs(const tinygltf::Model& m, const std::string& src) {
   std::vector<Trs> base(m.nodes.size());
   for (std::size_t i = 0; i < m.nodes.size(); ++i) {
     const auto& n = m.nodes[i];
@@ -292,117 +307,207 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
       base[i].s = Vec3(A.col(0).norm(), A.col(1).norm(), A.col(2).norm());
       for (int c = 0; c < 3; ++c) A.col(c) /= base[i].s[c];
       base[i].r = Quaterniond(A).normalized();
-      continue;
+    } else {
+      if (n.translation.size() == 3) base[i].t = Vec3(n.translation[0], n.translation[1], n.translation[2]);
+      if (n.rotation.size() == 4) base[i].r = Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]).normalized();
+      if (n.scale.size() == 3) base[i].s = Vec3(n.scale[0], n.scale[1], n.scale[2]);
     }
-    if (n.translation.size() == 3) base[i].t = Vec3(n.translation[0], n.translation[1], n.translation[2]);
-    if (n.rotation.size() == 4) base[i].r = Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]).normalized();
-    if (n.scale.size() == 3) base[i].s = Vec3(n.scale[0], n.scale[1], n.scale[2]);
-  }
-  for (std::size_t i = 0; i < base.size(); ++i)
     if (!base[i].t.allFinite() || !base[i].r.coeffs().allFinite() || !base[i].s.allFinite())
       throw InvalidData(src + ": nodes[" + std::to_string(i) + "] has a transform that is not finite");
-  for (std::size_t j = 0; j < J; ++j)
+  }
+  return base;
+}
+
+// The skin's joints: names and parent joints (the nearest ancestor node that is a joint).
+struct SkinJoints {
+  std::vector<int> gnode;  // glTF node of each joint
+  std::vector<std::string> names;
+  std::vector<int> parents;
+};
+
+SkinJoints skin_joints(const tinygltf::Model& m, const std::vector<int>& node_parent, const std::string& src) {
+  if (m.skins.empty()) throw InvalidData(src + ": holds no skin (armature)");
+  const tinygltf::Skin& skin = m.skins[0];
+  SkinJoints s;
+  std::map<int, int> joint_of_gnode;
+  for (std::size_t j = 0; j < skin.joints.size(); ++j) {
+    const int gn = skin.joints[j];
+    if (gn < 0 || std::size_t(gn) >= m.nodes.size()) throw InvalidData(src + ": skin joint " + std::to_string(j) + " is no node");
+    if (!joint_of_gnode.emplace(gn, int(j)).second) throw InvalidData(src + ": skin joint " + std::to_string(j) + " repeats a node");
+    s.gnode.push_back(gn);
+  }
+  for (int gn : s.gnode) {
+    s.names.push_back(m.nodes[std::size_t(gn)].name);
+    int p = node_parent[std::size_t(gn)];
+    while (p >= 0 && !joint_of_gnode.count(p)) p = node_parent[std::size_t(p)];  // ends: no cycles
+    s.parents.push_back(p < 0 ? -1 : joint_of_gnode[p]);
+  }
+  return s;
+}
+
+// Inverse bind matrices (identity when the skin has none).
+std::vector<Matrix4d> inverse_binds(const tinygltf::Model& m, std::size_t J, const std::string& src) {
+  std::vector<Matrix4d> ibm(J, Matrix4d::Identity());
+  const int acc = m.skins[0].inverseBindMatrices;
+  if (acc < 0) return ibm;
+  const std::vector<float> d = accessor_floats(m, acc, TINYGLTF_TYPE_MAT4, src);
+  if (d.size() < J * 16) throw InvalidData(src + ": fewer inverse bind matrices than joints");
+  for (std::size_t j = 0; j < J; ++j) {
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) ibm[j](r, c) = d[j * 16 + std::size_t(c) * 4 + std::size_t(r)];
     if (!ibm[j].allFinite()) throw InvalidData(src + ": skins[0].inverseBindMatrices[" + std::to_string(j) + "] is not finite");
-  // Animation channels.
-  struct Channel {
-    int node;
-    std::string path;
-    std::string interp;
-    const float* in;
-    std::size_t n_in;
-    const float* outv;
-    int comps;
-  };
-  std::vector<Channel> chans;
-  double t_end = 0, t_start = 1e300, min_dt = 1e300;
-  if (!m.animations.empty()) {
-    const auto& an = m.animations[0];
-    for (const auto& c : an.channels) {
-      if (c.sampler < 0 || c.sampler >= int(an.samplers.size())) throw InvalidData(src + ": animation channel with a bad sampler");
-      if (c.target_node < 0 || c.target_node >= int(m.nodes.size())) continue;
-      if (c.target_path != "rotation" && c.target_path != "translation" && c.target_path != "scale") continue;
-      const auto& s = an.samplers[std::size_t(c.sampler)];
-      Channel ch;
-      ch.node = c.target_node;
-      ch.path = c.target_path;
-      ch.interp = s.interpolation.empty() ? "LINEAR" : s.interpolation;
-      ch.comps = c.target_path == "rotation" ? 4 : 3;
-      ch.in = accessor_data<float>(m, s.input, TINYGLTF_TYPE_SCALAR, src, &ch.n_in);
-      std::size_t n_out = 0;
-      ch.outv = accessor_data<float>(m, s.output, ch.comps == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, src, &n_out);
-      const std::size_t per = ch.interp == "CUBICSPLINE" ? 3 : 1;
-      if (ch.n_in == 0 || n_out < ch.n_in * per) throw InvalidData(src + ": animation sampler output is shorter than its input");
-      for (std::size_t k = 1; k < ch.n_in; ++k) {
-        if (!(ch.in[k] > ch.in[k - 1])) throw InvalidData(src + ": animation key times are not increasing");
-        min_dt = std::min(min_dt, double(ch.in[k] - ch.in[k - 1]));
-      }
-      for (std::size_t k = 0; k < n_out * std::size_t(ch.comps); ++k)
-        if (!std::isfinite(ch.outv[k]))
-          throw InvalidData(src + ": animations[0].channels[" + std::to_string(chans.size()) + "] (node '" +
-                            m.nodes[std::size_t(ch.node)].name + "', " + ch.path + "): a value is not finite");
-      for (std::size_t k = 0; k < ch.n_in; ++k)
-        if (!std::isfinite(ch.in[k])) throw InvalidData(src + ": animation key times are not finite");
-      t_end = std::max(t_end, double(ch.in[ch.n_in - 1]));
-      t_start = std::min(t_start, double(ch.in[0]));
-      chans.push_back(ch);
+  }
+  return ibm;
+}
+
+// One animation channel, its key times and values copied out and checked.
+struct Channel {
+  int node;
+  std::string path;
+  std::string interp;
+  std::vector<float> in;
+  std::vector<float> out;
+  int comps;
+};
+
+struct Channels {
+  std::vector<Channel> list;
+  double t_start = 1e300, t_end = 0, min_dt = 1e300;
+};
+
+Channels read_channels(const tinygltf::Model& m, const std::string& src) {
+  Channels cs;
+  if (m.animations.empty()) return cs;
+  const auto& an = m.animations[0];
+  for (const auto& c : an.channels) {
+    if (c.sampler < 0 || std::size_t(c.sampler) >= an.samplers.size()) throw InvalidData(src + ": animation channel with a bad sampler");
+    if (c.target_node < 0 || std::size_t(c.target_node) >= m.nodes.size()) continue;
+    if (c.target_path != "rotation" && c.target_path != "translation" && c.target_path != "scale") continue;
+    const auto& s = an.samplers[std::size_t(c.sampler)];
+    Channel ch;
+    ch.node = c.target_node;
+    ch.path = c.target_path;
+    ch.interp = s.interpolation.empty() ? "LINEAR" : s.interpolation;
+    if (ch.interp != "LINEAR" && ch.interp != "STEP" && ch.interp != "CUBICSPLINE")
+      throw InvalidData(src + ": animation interpolation '" + ch.interp + "' is not LINEAR, STEP or CUBICSPLINE");
+    ch.comps = c.target_path == "rotation" ? 4 : 3;
+    ch.in = accessor_floats(m, s.input, TINYGLTF_TYPE_SCALAR, src);
+    ch.out = accessor_floats(m, s.output, ch.comps == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, src);
+    const std::size_t per = ch.interp == "CUBICSPLINE" ? 3 : 1;
+    const std::size_t n_in = ch.in.size(), n_out = ch.out.size() / std::size_t(ch.comps);
+    if (n_in == 0 || n_out / per < n_in) throw InvalidData(src + ": animation sampler output is shorter than its input");
+    for (std::size_t k = 0; k < n_in; ++k)
+      if (!std::isfinite(ch.in[k])) throw InvalidData(src + ": animation key times are not finite");
+    for (std::size_t k = 1; k < n_in; ++k) {
+      if (!(ch.in[k] > ch.in[k - 1])) throw InvalidData(src + ": animation key times are not increasing");
+      cs.min_dt = std::min(cs.min_dt, double(ch.in[k] - ch.in[k - 1]));
+    }
+    for (float x : ch.out)
+      if (!std::isfinite(x))
+        throw InvalidData(src + ": animations[0].channels[" + std::to_string(cs.list.size()) + "] (node '" +
+                          m.nodes[std::size_t(ch.node)].name + "', " + ch.path + "): a value is not finite");
+    cs.t_end = std::max(cs.t_end, double(ch.in.back()));
+    cs.t_start = std::min(cs.t_start, double(ch.in.front()));
+    cs.list.push_back(std::move(ch));
+  }
+  return cs;
+}
+
+// Applies every channel at `time` to the static TRS.
+void sample_channels(const Channels& cs, double time, std::vector<Trs>& trs) {
+  for (const Channel& ch : cs.list) {
+    const std::size_t n_in = ch.in.size();
+    std::size_t k = std::size_t(std::upper_bound(ch.in.begin(), ch.in.end(), float(time)) - ch.in.begin());
+    k = k == 0 ? 0 : k - 1;
+    while (k + 1 < n_in && ch.in[k + 1] <= time) ++k;  // float rounding of `time`
+    double u = 0;
+    std::size_t k1 = k;
+    if (k + 1 < n_in && time > ch.in[k]) {
+      k1 = k + 1;
+      u = (time - ch.in[k]) / (ch.in[k1] - ch.in[k]);
+    }
+    if (ch.interp == "STEP") u = 0;
+    const std::size_t per = ch.interp == "CUBICSPLINE" ? 3 : 1, off = ch.interp == "CUBICSPLINE" ? 1 : 0;
+    const float* a = ch.out.data() + (k * per + off) * std::size_t(ch.comps);
+    const float* b = ch.out.data() + (k1 * per + off) * std::size_t(ch.comps);
+    Trs& x = trs[std::size_t(ch.node)];
+    if (ch.path == "rotation") {
+      Quaterniond qa(a[3], a[0], a[1], a[2]), qb(b[3], b[0], b[1], b[2]);
+      if (qa.dot(qb) < 0) qb.coeffs() = -qb.coeffs();
+      x.r = qa.normalized().slerp(u, qb.normalized()).normalized();
+    } else {
+      const Vec3 va(a[0], a[1], a[2]), vb(b[0], b[1], b[2]);
+      (ch.path == "translation" ? x.t : x.s) = (1 - u) * va + u * vb;
     }
   }
-  if (fps <= 0) fps = min_dt < 1e300 ? std::clamp(std::round(1.0 / min_dt), 1.0, 1000.0) : 24.0;
+}
+
+// Global matrices of every node, parents first (iterative: no recursion on deep hierarchies).
+std::vector<Matrix4d> global_matrices(const std::vector<int>& parent, const std::vector<Trs>& trs) {
+  const std::size_t N = parent.size();
+  std::vector<Matrix4d> global(N);
+  std::vector<char> done(N, 0);
+  std::vector<std::size_t> chain;
+  for (std::size_t i = 0; i < N; ++i) {
+    std::size_t k = i;
+    while (!done[k]) {
+      chain.push_back(k);
+      if (parent[k] < 0) break;
+      k = std::size_t(parent[k]);
+    }
+    while (!chain.empty()) {
+      const std::size_t c = chain.back();
+      chain.pop_back();
+      if (done[c]) continue;
+      global[c] = (parent[c] < 0 ? Matrix4d::Identity() : global[std::size_t(parent[c])]) * trs[c].matrix();
+      done[c] = 1;
+    }
+  }
+  return global;
+}
+
+}  // namespace
+
+ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& rest, double fps) {
+  const std::string src = path.string();
+  const tinygltf::Model m = load_model(path);
+  const std::vector<int> node_parent = node_parents(m, src);
+  const SkinJoints sj = skin_joints(m, node_parent, src);
+  const std::size_t J = sj.gnode.size();
+  ImportedClip out;
+  out.rig = rig_for_joint_names(rest, sj.names, sj.parents, src);
+  const Armature& arm = out.rig.armature;
+  const std::vector<Matrix4d> ibm = inverse_binds(m, J, src);
+  const std::vector<Trs> base = static_trs(m, src);
+  const Channels cs = read_channels(m, src);
+  if (fps <= 0) fps = cs.min_dt < 1e300 ? std::clamp(std::round(1.0 / cs.min_dt), 1.0, 1000.0) : 24.0;
+  double t_start = cs.t_start, t_end = cs.t_end;
   if (t_start > t_end) t_start = t_end = 0;  // no animation: the rest pose, one frame
   // Frames run from the first key (Blender starts at frame 1, t = 1/fps) to the last.
-  const int frames = int(std::lround((t_end - t_start) * fps)) + 1;
-  if (frames > 100000) throw InvalidData(src + ": more than 100000 frames");
+  const double span = (t_end - t_start) * fps;
+  if (!(span < 100000)) throw InvalidData(src + ": more than 100000 frames");
+  const int frames = int(std::lround(span)) + 1;
   out.clip.fps = fps;
-  const Matrix3d C = axes();
   Matrix4d A = Matrix4d::Identity();  // world mm -> glTF m
-  A.block<3, 3>(0, 0) = kScale * C;
+  A.block<3, 3>(0, 0) = kScale * axes();
   const Matrix4d Ainv = A.inverse();
+  std::vector<int> joint_index(J);
+  for (std::size_t j = 0; j < J; ++j) joint_index[j] = arm.find(sj.names[j]);
   for (int f = 0; f < frames; ++f) {
-    const double time = t_start + f / fps;
     std::vector<Trs> trs = base;
-    for (const Channel& ch : chans) {
-      std::size_t k = 0;
-      while (k + 1 < ch.n_in && ch.in[k + 1] <= time) ++k;
-      double u = 0;
-      std::size_t k1 = k;
-      if (k + 1 < ch.n_in && time > ch.in[k]) {
-        k1 = k + 1;
-        u = (time - ch.in[k]) / (ch.in[k1] - ch.in[k]);
-      }
-      if (ch.interp == "STEP") u = 0;
-      const std::size_t per = ch.interp == "CUBICSPLINE" ? 3 : 1, off = ch.interp == "CUBICSPLINE" ? 1 : 0;
-      const float* a = ch.outv + (k * per + off) * std::size_t(ch.comps);
-      const float* b = ch.outv + (k1 * per + off) * std::size_t(ch.comps);
-      Trs& x = trs[std::size_t(ch.node)];
-      if (ch.path == "rotation") {
-        Quaterniond qa(a[3], a[0], a[1], a[2]), qb(b[3], b[0], b[1], b[2]);
-        if (qa.dot(qb) < 0) qb.coeffs() = -qb.coeffs();
-        x.r = qa.normalized().slerp(u, qb.normalized()).normalized();
-      } else {
-        const Vec3 va(a[0], a[1], a[2]), vb(b[0], b[1], b[2]);
-        (ch.path == "translation" ? x.t : x.s) = (1 - u) * va + u * vb;
-      }
-    }
-    std::vector<Matrix4d> global(m.nodes.size());
-    std::vector<char> done(m.nodes.size(), 0);
-    auto glob = [&](auto&& self, int i) -> const Matrix4d& {
-      if (!done[std::size_t(i)]) {
-        const int p = node_parent[std::size_t(i)];
-        global[std::size_t(i)] = (p < 0 ? Matrix4d::Identity() : self(self, p)) * trs[std::size_t(i)].matrix();
-        done[std::size_t(i)] = 1;
-      }
-      return global[std::size_t(i)];
-    };
+    sample_channels(cs, t_start + f / fps, trs);
+    const std::vector<Matrix4d> global = global_matrices(node_parent, trs);
     BoneTransforms T(arm.joints.size(), Eigen::Isometry3d::Identity());
     for (std::size_t j = 0; j < J; ++j) {
-      const Matrix4d D = Ainv * glob(glob, skin.joints[j]) * ibm[j] * A;  // world mm
+      const Matrix4d D = Ainv * global[std::size_t(sj.gnode[j])] * ibm[j] * A;  // world mm
+      if (!D.allFinite()) throw InvalidData(src + ": joint '" + sj.names[j] + "' has a transform that is not finite");
       Eigen::Isometry3d iso = Eigen::Isometry3d::Identity();
       Eigen::JacobiSVD<Matrix3d> svd(D.block<3, 3>(0, 0), Eigen::ComputeFullU | Eigen::ComputeFullV);
       Matrix3d R = svd.matrixU() * svd.matrixV().transpose();  // nearest rotation
-      if (R.determinant() < 0) throw InvalidData(src + ": joint '" + names[j] + "' is mirrored");
+      if (R.determinant() < 0) throw InvalidData(src + ": joint '" + sj.names[j] + "' is mirrored");
       iso.linear() = R;
       iso.translation() = D.block<3, 1>(0, 3);
-      T[std::size_t(arm.find(names[j]))] = iso;
+      T[std::size_t(joint_index[j])] = iso;
     }
     std::vector<Quaterniond> local;
     Vec3 root_t;
