@@ -44,6 +44,7 @@ add_library(voxrig_core
   src/core/atomic_file.cpp
   src/core/timings.cpp
   src/core/filter.cpp
+  src/core/memory.cpp
   src/dt/chamfer345.cpp
   src/dt/metric.cpp
   src/dt/euclidean.cpp

@@ -7,6 +7,7 @@
 
 #include "common.hpp"
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/memory.hpp"
 
 #ifndef VOXRIG_VERSION
 #define VOXRIG_VERSION "0.1.0"
@@ -24,6 +25,13 @@ int main(int argc, char** argv) {
                " - rig and animate voxel volumes through their skeleton (volume domain only)"};
   app.set_version_flag("--version", VOXRIG_VERSION);
   app.require_subcommand(1, 1);
+  // Global options may follow the subcommand: 'voxrig info x.nrrd --max-memory 2G'.
+  app.fallthrough();
+  std::string max_memory;
+  app.add_option("--max-memory", max_memory,
+                 "memory budget for voxel data (e.g. 8G, 512M); default 90% of RAM. Also VOXRIG_MAX_MEMORY")
+      ->envname("VOXRIG_MAX_MEMORY")
+      ->each([](const std::string& v) { voxrig::set_memory_budget(voxrig::parse_bytes(v)); });
   app.footer(
       "Exit status: 0 success, 2 usage error, 3 bad input data, 4 file I/O failure.\n"
       "Run 'voxrig demo' for the whole pipeline on the built-in insect.");

@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/memory.hpp"
 
 namespace voxrig {
 
@@ -50,7 +51,9 @@ void Geometry::validate() const {
   if (std::abs(dir_matrix(*this).determinant()) < 1e-6)
     throw InvalidData("grid direction matrix is singular");
   // 2^31 voxels is far beyond any volume this machine holds; it keeps int indices safe.
-  if (double(dims[0]) * dims[1] * dims[2] > 4.0e9) throw InvalidData("grid too large");
+  if (double(dims[0]) * dims[1] * dims[2] > 4.0e9)
+    throw InvalidData("a " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) +
+                      " grid has more than 4e9 voxels");
 }
 
 std::string_view to_string(VoxelType t) {
@@ -103,6 +106,10 @@ VoxelType type_of(const AnyGrid& g) {
 }
 
 AnyGrid make_grid(VoxelType t, const Geometry& g) {
+  // Said here with the volume's size and type; the allocator would refuse it anyway.
+  check_memory(grid_bytes(g.dims[0], g.dims[1], g.dims[2], voxel_size(t)),
+               "a " + std::to_string(g.dims[0]) + "x" + std::to_string(g.dims[1]) + "x" + std::to_string(g.dims[2]) + " " +
+                   std::string(to_string(t)) + " volume");
   switch (t) {
     case VoxelType::u8: return Grid<std::uint8_t>(g);
     case VoxelType::i8: return Grid<std::int8_t>(g);

@@ -8,8 +8,10 @@
 
 #include <zlib.h>
 
+#include <charconv>
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -61,7 +63,10 @@ const void* data_of(const AnyGrid& g) {
 
 
 // ITK's MetaImage and NIfTI readers accept truncated pixel data silently (they zero-fill or print
-// to stderr). Check the bytes that are there against what the header promises before reading.
+// to stderr), and teem formats a whole offending header line into a fixed-size message buffer
+// (a 50 MB line aborted the process). So the text headers are scanned here first, with bounded
+// lines and checked numbers, and the bytes that are there are checked against what the header
+// promises, all before ITK reads anything.
 std::uintmax_t file_size_or_zero(const fs::path& p) {
   std::error_code ec;
   const auto n = fs::file_size(p, ec);
@@ -73,116 +78,200 @@ std::uintmax_t file_size_or_zero(const fs::path& p) {
                     " bytes where the header promises " + std::to_string(need));
 }
 
-void check_meta(const fs::path& path, std::uintmax_t need) {
-  std::ifstream f(path, std::ios::binary);
+// The longest header field line passed on to teem or MetaIO; comments may be longer.
+constexpr std::size_t kMaxFieldLine = 1000;
+
+// Reads a text header line by line without ever holding more than kMaxFieldLine characters of
+// one line; `offset()` is where the next line starts.
+class HeaderLines {
+ public:
+  explicit HeaderLines(const fs::path& path) : f_(path, std::ios::binary), path_(path.string()) {}
+  // The next line (without its '\n' or '\r'); false at the end of the file. `long_line` is set
+  // when the line was longer than kMaxFieldLine (its text is then cut).
+  bool next(std::string& line, bool& long_line) {
+    line.clear();
+    long_line = false;
+    std::size_t length = 0;
+    int c;
+    bool any = false;
+    while ((c = f_.get()) != EOF) {
+      any = true;
+      ++offset_;
+      if (c == '\n') break;
+      if (++length <= kMaxFieldLine) line.push_back(char(c));
+      else long_line = true;
+    }
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    ++number_;
+    return any;
+  }
+  std::uintmax_t offset() const { return offset_; }
+  int number() const { return number_; }
+  [[noreturn]] void too_long() const {
+    throw InvalidData("'" + path_ + "': header line " + std::to_string(number_) + " is longer than " +
+                      std::to_string(kMaxFieldLine) + " characters");
+  }
+
+ private:
+  std::ifstream f_;
+  std::string path_;
+  std::uintmax_t offset_ = 0;
+  int number_ = 0;
+};
+
+void trim(std::string& x) {
+  x.erase(0, x.find_first_not_of(" \t\r"));
+  x.erase(x.find_last_not_of(" \t\r") + 1);
+}
+
+// A header field that must be a byte count: digits only, no overflow.
+std::uintmax_t byte_count(const std::string& p, const std::string& key, const std::string& val) {
+  std::uintmax_t v = 0;
+  const auto [end, ec] = std::from_chars(val.data(), val.data() + val.size(), v);
+  if (ec != std::errc() || end != val.data() + val.size())
+    throw InvalidData("'" + p + "': header field '" + key + "' is '" + val.substr(0, 40) + "', not a byte count");
+  return v;
+}
+
+// Size of a detached data file named by a header (relative to the header's folder).
+std::uintmax_t data_file_size(const fs::path& header, const std::string& data_file) {
+  const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : header.parent_path() / data_file;
+  std::error_code ec;
+  if (!fs::is_regular_file(df, ec))
+    throw InvalidData("'" + header.string() + "': its data file '" + data_file + "' is missing");
+  return file_size_or_zero(df);
+}
+
+// What a MetaImage or NRRD header says about where its samples are.
+struct DataPlace {
+  bool applies = false;        // a single raw block we can measure
+  bool compressed = false;     // MetaImage CompressedData
+  std::optional<std::uintmax_t> compressed_size;
+  std::string data_file;       // empty: after the header
+  std::uintmax_t header_end = 0, skip = 0;
+};
+
+DataPlace scan_meta(const fs::path& path) {
+  const std::string p = path.string();
+  HeaderLines h(path);
   std::string line, data_file = "LOCAL";
-  bool compressed = false;
-  long long header_size = 0, compressed_size = -1;
-  std::uintmax_t header_end = 0;
-  while (std::getline(f, line)) {
-    header_end = std::uintmax_t(f.tellg());
+  bool long_line = false;
+  DataPlace d;
+  while (h.next(line, long_line)) {
+    if (long_line) h.too_long();
     const auto eq = line.find('=');
     if (eq == std::string::npos) continue;
     std::string key = line.substr(0, eq), val = line.substr(eq + 1);
-    auto trim = [](std::string& x) {
-      x.erase(0, x.find_first_not_of(" \t\r"));
-      x.erase(x.find_last_not_of(" \t\r") + 1);
-    };
     trim(key), trim(val);
-    if (key == "CompressedData") compressed = (val == "True" || val == "true");
-    if (key == "HeaderSize") header_size = std::atoll(val.c_str());
-    if (key == "CompressedDataSize") compressed_size = std::atoll(val.c_str());
+    if (key == "CompressedData") d.compressed = (val == "True" || val == "true");
+    if (key == "HeaderSize" && val != "-1") d.skip = byte_count(p, key, val);  // -1: data at the end
+    if (key == "CompressedDataSize") d.compressed_size = byte_count(p, key, val);
     if (key == "ElementDataFile") {
       data_file = val;
       break;
     }
   }
-  const std::string p = path.string();
-  std::uintmax_t have;
-  if (data_file == "LOCAL") {
-    have = file_size_or_zero(path) - std::min(file_size_or_zero(path), header_end);
-  } else if (data_file == "LIST" || data_file.find('%') != std::string::npos) {
-    return;  // slice lists: ITK checks each file
-  } else {
-    const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : path.parent_path() / data_file;
-    std::error_code ec;
-    if (!fs::exists(df, ec)) throw InvalidData("'" + p + "': its data file '" + data_file + "' is missing");
-    have = file_size_or_zero(df);
-    if (header_size > 0) have -= std::min<std::uintmax_t>(have, std::uintmax_t(header_size));
-  }
-  const std::uintmax_t want = compressed ? (compressed_size > 0 ? std::uintmax_t(compressed_size) : 1) : need;
-  if (have < want) truncated(p, have, want);
+  d.header_end = h.offset();
+  if (data_file == "LIST" || data_file.find('%') != std::string::npos) return d;  // slice lists: ITK checks each file
+  d.applies = true;
+  if (data_file != "LOCAL") d.data_file = data_file;
+  else d.skip = 0;
+  return d;
 }
 
-// Raw-encoded NRRD: the bytes after the header (or in the detached data file) must hold the
-// samples the header promises; checked before anything is allocated.
-void check_nrrd(const fs::path& path, std::uintmax_t need) {
-  std::ifstream f(path, std::ios::binary);
+// NRRD: every field line bounded (see above).
+DataPlace scan_nrrd(const fs::path& path) {
+  const std::string p = path.string();
+  HeaderLines h(path);
   std::string line, encoding = "raw", data_file;
-  long long byte_skip = 0;
-  std::uintmax_t header_end = 0;
-  bool first = true;
-  while (std::getline(f, line)) {
-    header_end = std::uintmax_t(f.tellg());
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (first) {
-      first = false;
-      if (line.rfind("NRRD", 0) != 0) return;  // ITK will say what is wrong
-      continue;
-    }
-    if (line.empty()) break;  // end of the header
+  bool long_line = false, skip_to_end = false;
+  DataPlace d;
+  if (!h.next(line, long_line) || line.rfind("NRRD", 0) != 0) return d;  // ITK will say what is wrong
+  while (h.next(line, long_line)) {
+    if (line.empty() && !long_line) break;  // end of the header
     if (line[0] == '#') continue;
+    if (long_line && line.find(":=") == std::string::npos) h.too_long();  // key:=value is only stored
     const auto colon = line.find(':');
     if (colon == std::string::npos) continue;
     std::string key = line.substr(0, colon), val = line.substr(colon + 1);
-    while (!val.empty() && (val[0] == ' ' || val[0] == '=')) val.erase(0, 1);
+    if (!val.empty() && val[0] == '=') continue;  // key/value pair
+    trim(val);
     if (key == "encoding") encoding = val;
     if (key == "data file" || key == "datafile") data_file = val;
-    if (key == "byte skip" || key == "byteskip") byte_skip = std::atoll(val.c_str());
+    if (key == "byte skip" || key == "byteskip") {
+      if (val == "-1") skip_to_end = true;
+      else d.skip = byte_count(p, key, val);
+    }
   }
-  if (encoding != "raw" || byte_skip < 0) return;  // compressed or text: teem checks those
-  if (data_file.find(' ') != std::string::npos || data_file == "LIST") return;  // slice lists
-  std::uintmax_t have;
-  if (data_file.empty()) {
-    have = file_size_or_zero(path) - std::min(file_size_or_zero(path), header_end);
-  } else {
-    const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : path.parent_path() / data_file;
-    std::error_code ec;
-    if (!fs::exists(df, ec)) throw InvalidData("'" + path.string() + "': its data file '" + data_file + "' is missing");
-    have = file_size_or_zero(df);
-  }
-  have -= std::min<std::uintmax_t>(have, std::uintmax_t(byte_skip));
-  if (have < need) truncated(path.string(), have, need);
+  d.header_end = h.offset();
+  if (encoding != "raw" || skip_to_end) return d;  // compressed or text: teem checks those
+  if (data_file.find(' ') != std::string::npos || data_file == "LIST") return d;  // slice lists
+  d.data_file = data_file;
+  d.applies = true;
+  return d;
 }
 
+// The bytes that are there against the bytes the header promises.
+void check_data(const fs::path& path, const DataPlace& d, std::uintmax_t need) {
+  if (!d.applies) return;
+  std::uintmax_t have = d.data_file.empty() ? file_size_or_zero(path) - std::min(file_size_or_zero(path), d.header_end)
+                                            : data_file_size(path, d.data_file);
+  have -= std::min(have, d.skip);
+  const std::string p = path.string();
+  if (!d.compressed && have < need) truncated(p, have, need);
+  if (d.compressed && d.compressed_size && *d.compressed_size > have) truncated(p, have, *d.compressed_size);
+  if (d.compressed && have == 0) truncated(p, have, 1);
+}
+
+// NIfTI-1 (348-byte header, vox_offset a float at 108) and NIfTI-2 (540 bytes, an int64 at
+// 168), either byte order, plain or gzipped.
 void check_nifti(const fs::path& path, bool gz, std::uintmax_t need) {
   const std::string p = path.string();
   gzFile g = gzopen(p.c_str(), "rb");
   if (!g) throw IoError("'" + p + "': cannot open for reading");
-  unsigned char hdr[348];
-  const int got = gzread(g, hdr, sizeof hdr);
-  if (got != int(sizeof hdr)) {
+  unsigned char hdr[540];
+  const int got = gzread(g, hdr, 348);
+  if (got != 348) {
     gzclose(g);
     throw InvalidData("'" + p + "': NIfTI header truncated");
   }
-  std::int32_t sizeof_hdr;
-  float vox_offset;
-  std::memcpy(&sizeof_hdr, hdr, 4);
-  std::memcpy(&vox_offset, hdr + 108, 4);
-  if (sizeof_hdr != 348) {  // byte-swapped file
-    auto swap4 = [](void* v) {
-      auto* b = static_cast<unsigned char*>(v);
-      std::swap(b[0], b[3]);
-      std::swap(b[1], b[2]);
-    };
-    swap4(&vox_offset);
+  auto swapped = [](const unsigned char* b, std::size_t n, bool swap) {
+    unsigned char t[8];
+    for (std::size_t i = 0; i < n; ++i) t[i] = swap ? b[n - 1 - i] : b[i];
+    std::uint64_t v = 0;
+    std::memcpy(&v, t, n);
+    return v;
+  };
+  const std::uint32_t s_native = std::uint32_t(swapped(hdr, 4, false)), s_swapped = std::uint32_t(swapped(hdr, 4, true));
+  const bool swap = s_native != 348 && s_native != 540;
+  const std::uint32_t sizeof_hdr = swap ? s_swapped : s_native;
+  std::uintmax_t header = 348, offset = 352;
+  if (sizeof_hdr == 540) {
+    if (gzread(g, hdr + 348, 540 - 348) != 540 - 348) {
+      gzclose(g);
+      throw InvalidData("'" + p + "': NIfTI-2 header truncated");
+    }
+    header = 540;
+    const std::int64_t vo = std::int64_t(swapped(hdr + 168, 8, swap));
+    offset = vo >= 540 ? std::uintmax_t(vo) : 544;
+  } else if (sizeof_hdr == 348) {
+    const std::uint32_t bits = std::uint32_t(swapped(hdr + 108, 4, swap));
+    float vo;
+    std::memcpy(&vo, &bits, 4);
+    offset = (std::isfinite(vo) && vo >= 348 && vo < 1e15f) ? std::uintmax_t(vo) : 352;
+  } else {
+    gzclose(g);
+    return;  // not NIfTI at all: ITK says so
   }
-  const std::uintmax_t offset = (std::isfinite(vox_offset) && vox_offset >= 348) ? std::uintmax_t(vox_offset) : 352;
-  std::uintmax_t have = 348;
+  std::uintmax_t have = header;
   if (gz) {
+    // Decompress to count, never to keep: a gzip bomb costs time bounded by its claim.
     static thread_local std::vector<char> buf(1 << 20);
     int n;
-    while ((n = gzread(g, buf.data(), unsigned(buf.size()))) > 0) have += std::uintmax_t(n);
+    while ((n = gzread(g, buf.data(), unsigned(buf.size()))) > 0) {
+      have += std::uintmax_t(n);
+      if (have >= offset + need) break;
+    }
     int err = 0;
     gzerror(g, &err);
     gzclose(g);
@@ -197,9 +286,10 @@ void check_nifti(const fs::path& path, bool gz, std::uintmax_t need) {
 
 // teem refuses a zero or negative spacing with "Error reading": say which field is wrong.
 void nrrd_spacing_reason(const fs::path& path) {
-  std::ifstream f(path, std::ios::binary);
+  HeaderLines h(path);
   std::string line;
-  for (int n = 0; n < 64 && std::getline(f, line) && !line.empty() && line != "\r"; ++n) {
+  bool long_line = false;
+  while (h.next(line, long_line) && h.number() < 256 && !line.empty()) {
     if (line.rfind("spacings:", 0) != 0) continue;
     std::istringstream is(line.substr(9));
     std::string tok;
@@ -220,6 +310,8 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw IoError("'" + p + "': cannot open for reading");
   }
+  const bool nrrd = f == VolumeFormat::nrrd || f == VolumeFormat::nhdr, meta = f == VolumeFormat::mha || f == VolumeFormat::mhd;
+  const DataPlace place = nrrd ? scan_nrrd(path) : meta ? scan_meta(path) : DataPlace{};
   auto io = make_io(f);
   try {
     const QuietStderr quiet;
@@ -228,7 +320,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
     io->SetFileName(p);
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
-    if (f == VolumeFormat::nrrd || f == VolumeFormat::nhdr) nrrd_spacing_reason(path);
+    if (nrrd) nrrd_spacing_reason(path);
     throw InvalidData("'" + p + "': unreadable header: " + itk_one_line(e.GetDescription()));
   }
   const unsigned nd = io->GetNumberOfDimensions();
@@ -262,8 +354,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
     throw InvalidData("'" + p + "': " + e.what());
   }
   const std::uintmax_t need = std::uintmax_t(g.voxel_count()) * voxel_size(t);
-  if (f == VolumeFormat::mha || f == VolumeFormat::mhd) check_meta(path, need);
-  if (f == VolumeFormat::nrrd || f == VolumeFormat::nhdr) check_nrrd(path, need);
+  check_data(path, place, need);
   if (f == VolumeFormat::nifti || f == VolumeFormat::nifti_gz) check_nifti(path, f == VolumeFormat::nifti_gz, need);
   AnyGrid out = make_grid(t, g);
   itk_read_all(io, data_of(out), p, "pixel data truncated or unreadable");

@@ -1,10 +1,16 @@
 // OpenVDB backend: a float fog-volume grid named "density", background 0, the grid's geometry
 // as a linear index-to-world transform (voxel size = spacing), so Blender and vdb_view place it.
 #include <openvdb/openvdb.h>
+#include <openvdb/tools/Dense.h>
+
+#include <array>
+#include <cstdint>
+#include <limits>
 
 #include <mutex>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/memory.hpp"
 #include "voxrig/io/volume_io.hpp"
 
 namespace fs = std::filesystem;
@@ -92,21 +98,29 @@ AnyGrid read_vdb(const fs::path& path) {
   if (!grid) throw InvalidData("'" + p + "': holds no float grid");
   if (!grid->transform().isLinear()) throw InvalidData("'" + p + "': the grid's transform is not linear");
 
+  // The box: voxrig's own files say their dims; any other file (Blender's, houdini's) is read
+  // over its active voxels' bounding box.
   openvdb::CoordBBox box;
   if (auto meta = grid->getMetadata<openvdb::Vec3IMetadata>("voxrig_dims")) {
     const auto d = meta->value();
+    if (d.x() <= 0 || d.y() <= 0 || d.z() <= 0)
+      throw InvalidData("'" + p + "': voxrig_dims " + std::to_string(d.x()) + "x" + std::to_string(d.y()) + "x" +
+                        std::to_string(d.z()) + " is not a size");
     box = openvdb::CoordBBox(openvdb::Coord(0, 0, 0), openvdb::Coord(d.x() - 1, d.y() - 1, d.z() - 1));
   } else {
     box = grid->evalActiveVoxelBoundingBox();
     if (box.empty()) throw InvalidData("'" + p + "': the grid has no active voxels and no size");
   }
-  const openvdb::Coord lo = box.min(), ext = box.extents();
-  if (ext.x() <= 0 || ext.y() <= 0 || ext.z() <= 0 || double(ext.x()) * ext.y() * ext.z() > 4e9)
-    throw InvalidData("'" + p + "': unreasonable grid extent");
+  const openvdb::Coord lo = box.min();
+  const std::array<std::int64_t, 3> ext = {std::int64_t(box.max().x()) - lo.x() + 1, std::int64_t(box.max().y()) - lo.y() + 1,
+                                           std::int64_t(box.max().z()) - lo.z() + 1};
+  if (ext[0] > std::numeric_limits<int>::max() || ext[1] > std::numeric_limits<int>::max() || ext[2] > std::numeric_limits<int>::max())
+    throw InvalidData("'" + p + "': the grid's extent does not fit an int");
+  check_memory(grid_bytes(ext[0], ext[1], ext[2], sizeof(float)), "'" + p + "': a " + std::to_string(ext[0]) + "x" + std::to_string(ext[1]) + "x" + std::to_string(ext[2]) + " float volume");
   // Geometry from the linear map: columns are direction * spacing.
   const openvdb::math::Mat4d vm = grid->transform().baseMap()->getAffineMap()->getMat4();
   Geometry g;
-  g.dims = {ext.x(), ext.y(), ext.z()};
+  g.dims = {int(ext[0]), int(ext[1]), int(ext[2])};
   for (int c = 0; c < 3; ++c) {
     const Vec3 col(vm(c, 0), vm(c, 1), vm(c, 2));
     const double s = col.norm();
@@ -117,14 +131,10 @@ AnyGrid read_vdb(const fs::path& path) {
   const openvdb::Vec3d o = grid->transform().indexToWorld(lo);
   g.origin = {o.x(), o.y(), o.z()};
   Grid<float> out(g, 0.0f);
-  for (auto it = grid->cbeginValueOn(); it; ++it) {
-    openvdb::CoordBBox vb;
-    it.getBoundingBox(vb);
-    for (auto c = vb.begin(); c; ++c) {
-      const int i = (*c).x() - lo.x(), j = (*c).y() - lo.y(), k = (*c).z() - lo.z();
-      if (out.contains(i, j, k)) out(i, j, k) = *it;
-    }
-  }
+  // OpenVDB fills the clipped box tile by tile (a tile is one value, not its voxels one by one);
+  // LayoutXYZ is x fastest, as our grids are. Inactive voxels read as the grid's background.
+  openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.data());
+  openvdb::tools::copyToDense(*grid, dense);
   return out;
 }
 

@@ -7,6 +7,7 @@
 
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/memory.hpp"
 
 namespace fs = std::filesystem;
 
@@ -60,6 +61,7 @@ AnyGrid read_volume(const fs::path& path, const ReadOptions& opt) {
   if (!opt.raw && !folder && !is_tiff_path(path)) format_from_path(path);  // unknown extension: usage error
   if (!fs::exists(path, ec)) throw IoError("'" + path.string() + "': no such file or folder");
   AnyGrid g = [&]() -> AnyGrid {
+   try {
     if (opt.raw) {  // --dims/--type given: raw samples whatever the extension
       if (folder) throw InvalidArgument("'" + path.string() + "': raw input must be a file");
       return read_raw(path, *opt.raw);
@@ -73,6 +75,11 @@ AnyGrid read_volume(const fs::path& path, const ReadOptions& opt) {
         throw InvalidArgument("'" + path.string() + "': a .raw file needs --dims and --type");
       default: return read_itk(path, f);
     }
+   } catch (const OverBudget& e) {
+    const std::string what = e.what(), name = "'" + path.string() + "'";
+    if (what.rfind(name, 0) == 0) throw;
+    throw OverBudget(name + ": " + what);
+   }
   }();
   if (opt.spacing && !opt.raw) {
     for (double v : *opt.spacing)

@@ -5,12 +5,15 @@
 // page faults on fresh volumes ~500x (they dominated the distance transform of a 256^3 ball).
 // construct() without arguments default-initialises, so code that overwrites every voxel can
 // skip the zero fill; Grid's constructors still fill explicitly unless told not to.
+// Every block is counted against the memory budget (core/memory.hpp) before it is allocated.
 #include <cstddef>
 #include <cstdlib>
 #include <new>
 #include <vector>
 
 #include <sys/mman.h>
+
+#include "voxrig/core/memory.hpp"
 
 namespace voxrig {
 
@@ -22,20 +25,32 @@ struct VoxelAllocator {
   VoxelAllocator(const VoxelAllocator<U>&) noexcept {}
 
   T* allocate(std::size_t n) {
-    if (n > std::size_t(-1) / sizeof(T)) throw std::bad_alloc();
-    std::size_t bytes = n * sizeof(T);
-    constexpr std::size_t kHuge = std::size_t(2) << 20;
-    const bool huge = bytes >= 2 * kHuge;
-    const std::size_t align = huge ? kHuge : 64;
-    bytes = (bytes + align - 1) / align * align;
-    void* p = std::aligned_alloc(align, bytes == 0 ? align : bytes);
-    if (!p) throw std::bad_alloc();
+    if (n > std::size_t(-1) / sizeof(T) - (std::size_t(2) << 20)) throw OverBudget("voxel storage: the size overflows 64 bits");
+    const std::size_t bytes = rounded(n);
+    detail::reserve_voxel_bytes(bytes);
+    void* p = std::aligned_alloc(alignment(n), bytes);
+    if (!p) {
+      detail::release_voxel_bytes(bytes);
+      throw std::bad_alloc();
+    }
 #ifdef MADV_HUGEPAGE
-    if (huge) ::madvise(p, bytes, MADV_HUGEPAGE);
+    if (alignment(n) > 64) ::madvise(p, bytes, MADV_HUGEPAGE);
 #endif
     return static_cast<T*>(p);
   }
-  void deallocate(T* p, std::size_t) noexcept { std::free(p); }
+  void deallocate(T* p, std::size_t n) noexcept {
+    detail::release_voxel_bytes(rounded(n));
+    std::free(p);
+  }
+
+  static std::size_t alignment(std::size_t n) {
+    constexpr std::size_t kHuge = std::size_t(2) << 20;
+    return n * sizeof(T) >= 2 * kHuge ? kHuge : 64;
+  }
+  static std::size_t rounded(std::size_t n) {
+    const std::size_t a = alignment(n), bytes = n * sizeof(T);
+    return bytes == 0 ? a : (bytes + a - 1) / a * a;
+  }
 
   template <class U>
   void construct(U* p) noexcept {
