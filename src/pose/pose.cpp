@@ -1,12 +1,15 @@
 #include "voxrig/pose/pose.hpp"
 
 #include <algorithm>
+#include <charconv>
+#include <cstring>
 #include <cmath>
 #include <numbers>
 #include <set>
 
 #include "../core/json_util.hpp"
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/memory.hpp"
 
 namespace voxrig {
 
@@ -158,40 +161,81 @@ Pose parse_pose(const json& j, const std::string& src) {
 
 Pose read_pose(const std::filesystem::path& path) { return parse_pose(parse_file(path.string()), path.string()); }
 
-int resolve_node(const NodeRef& r, const SkeletonTree& t, const Armature* arm) {
-  if (const int* id = std::get_if<int>(&r.ref)) {
-    if (*id < 0 || *id >= int(t.nodes.size()))
-      throw InvalidData(r.where + ": node " + std::to_string(*id) + " is not a node of the tree (0.." +
-                        std::to_string(t.nodes.size() - 1) + ")");
-    return *id;
+std::optional<int> joint_name_node(const std::string& name) {
+  for (const char* kind : {"root_", "end_", "bend_", "branch_"}) {
+    if (name.rfind(kind, 0) != 0) continue;
+    const std::string digits = name.substr(std::strlen(kind));
+    int id = -1;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), id);
+    if (ec == std::errc() && end == digits.data() + digits.size() && !digits.empty() && id >= 0) return id;
   }
+  return std::nullopt;
+}
+
+int resolve_node(const NodeRef& r, const SkeletonTree& t, const Armature* arm) {
+  auto in_tree = [&](int id) {
+    if (id < 0 || id >= int(t.nodes.size()))
+      throw InvalidData(r.where + ": node " + std::to_string(id) + " is not a node of the tree (0.." +
+                        std::to_string(t.nodes.size() - 1) + ")");
+    return id;
+  };
+  if (const int* id = std::get_if<int>(&r.ref)) return in_tree(*id);
   const std::string& name = std::get<std::string>(r.ref);
   if (arm) {
     const int j = arm->find(name);
     if (j >= 0) return arm->joints[std::size_t(j)].node;
+  } else if (name == "root") {
+    for (std::size_t i = 0; i < t.nodes.size(); ++i)
+      if (t.nodes[i].parent < 0) return int(i);
   }
+  // A name 'voxrig joints' listed carries its node (the armature here may name it differently
+  // when other joints were added); with an armature, that node must be one of its joints.
+  if (const auto id = joint_name_node(name); id && *id < int(t.nodes.size()) && (!arm || arm->joint_of_node(*id) >= 0))
+    return *id;
   throw InvalidData(r.where + ": unknown joint '" + name + "' (list them with 'voxrig joints TREE.json')");
 }
+
+int resolve_edit_node(const NodeRef& r, const SkeletonTree& t) { return resolve_node(r, t, nullptr); }
 
 std::vector<int> referenced_joint_nodes(const Pose& p) {
   std::vector<int> out;
   auto add = [&](const NodeRef& r) {
     if (const int* id = std::get_if<int>(&r.ref)) out.push_back(*id);
+    else if (const auto named = joint_name_node(std::get<std::string>(r.ref))) out.push_back(*named);
   };
-  for (const auto& r : p.rotations) add(r.joint);
+  for (const auto& r : p.rotations) {
+    add(r.joint);
+    if (r.child && std::holds_alternative<std::string>(r.child->ref)) add(*r.child);
+  }
   for (const auto& g : p.ik) add(g.end);
   return out;
 }
 
 SkeletonTree with_new_limbs(const SkeletonTree& rest, const std::vector<RadiusEdit>& edits) {
   SkeletonTree t = rest;
+  const Geometry& g = t.grid;
+  const double unit_mm = t.metric.unit_mm(g);
+  const double diag_mm = Vec3(g.dims[0] * g.spacing[0], g.dims[1] * g.spacing[1], g.dims[2] * g.spacing[2]).norm();
+  std::uint64_t new_nodes = 0;
   for (const RadiusEdit& e : edits) {
     if (e.type != RadiusEdit::Type::add_limb) continue;
-    const int from = resolve_node(e.node, t, nullptr);
+    const int from = resolve_edit_node(e.node, t);
     const Vec3 a = t.nodes[std::size_t(from)].position, b = e.target;
     if (!b.allFinite()) throw InvalidData(e.node.where + ": the new limb's tip is not finite");
+    // The tip must lie in the grid (index space, within half a voxel of its edge): a limb that
+    // leaves it is never regrown there, and a far tip made millions of nodes.
+    for (int ax = 0; ax < 3; ++ax)
+      if (!(b[ax] >= -0.5 && b[ax] <= g.dims[std::size_t(ax)] - 0.5))
+        throw InvalidData(e.node.where + ": the new limb's tip (" + std::to_string(b.x()) + ", " + std::to_string(b.y()) +
+                          ", " + std::to_string(b.z()) + ") lies outside the " + std::to_string(g.dims[0]) + "x" +
+                          std::to_string(g.dims[1]) + "x" + std::to_string(g.dims[2]) + " grid (index space)");
     const double r0 = t.nodes[std::size_t(from)].dt, r1 = e.tip_radius > 0 ? e.tip_radius : 0.5 * r0;
+    if (r1 * unit_mm > diag_mm)
+      throw InvalidData(e.node.where + ": tip_radius " + std::to_string(r1) + " is larger than the whole grid");
     const int steps = std::max(1, int(std::ceil((b - a).norm() / e.step)));
+    new_nodes += std::uint64_t(steps);
+    check_memory(checked_mul(t.nodes.size() + new_nodes, sizeof(TreeNode), "add_limb"),
+                 "the tree with " + std::to_string(new_nodes) + " new limb nodes");
     int parent = from;
     for (int s = 1; s <= steps; ++s) {
       const double f = double(s) / steps;
@@ -213,9 +257,9 @@ std::vector<double> edited_radii(const SkeletonTree& t, const std::vector<Radius
   for (std::size_t i = 0; i < dt.size(); ++i) dt[i] = t.nodes[i].dt;
   for (const RadiusEdit& e : edits) {
     if (e.type == RadiusEdit::Type::add_limb) continue;
-    const int c = resolve_node(e.node, t, nullptr);
+    const int c = resolve_edit_node(e.node, t);
     if (e.type == RadiusEdit::Type::ripple) {
-      const int to = resolve_node(*e.to, t, nullptr);
+      const int to = resolve_edit_node(*e.to, t);
       // Tree path from c to `to` through their lowest common ancestor.
       std::vector<int> up_a{c}, up_b{to};
       while (t.nodes[std::size_t(up_a.back())].parent >= 0) up_a.push_back(t.nodes[std::size_t(up_a.back())].parent);

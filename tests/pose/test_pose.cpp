@@ -375,3 +375,55 @@ TEST(Armature, SpurPruningUsesTheTreesRadiusUnit) {
   for (const auto& j : a.joints) ends += j.kind == JointKind::end;
   EXPECT_EQ(ends, 1);  // only the chain's far end: the spur is pruned
 }
+
+TEST(PoseNames, EditsResolveJointNamesThatJointsLists) {
+  // Edits resolved node ids only: "end_84" was an unknown joint although 'voxrig joints' lists it.
+  const SkeletonTree& t = insect_tree();
+  const Armature arm = build_armature(t);
+  const Joint& end = *std::find_if(arm.joints.begin(), arm.joints.end(), [](const Joint& j) { return j.kind == JointKind::end; });
+  const Joint& bend = *std::find_if(arm.joints.begin(), arm.joints.end(), [](const Joint& j) { return j.kind == JointKind::bend; });
+  const Pose p = parse_pose(json{{"edits",
+                                  {{{"type", "pinch"}, {"node", bend.name}, {"factor", 0.5}},
+                                   {{"type", "ripple"}, {"from", "root"}, {"to", end.name}, {"amplitude", 0.2}, {"wavelength", 8}}}}},
+                            "pose.json");
+  const SkeletonTree posed = apply_pose(t, p);
+  EXPECT_NEAR(posed.nodes[std::size_t(bend.node)].dt, 0.5 * t.nodes[std::size_t(bend.node)].dt, 1e-9);
+  EXPECT_EQ(resolve_edit_node(p.edits[1].to.value(), t), end.node);
+  EXPECT_EQ(resolve_edit_node(p.edits[1].node, t), arm.joints[0].node);
+  const Pose unknown = parse_pose(json{{"edits", {{{"type", "scale"}, {"node", "elbow"}, {"factor", 2}}}}}, "pose.json");
+  EXPECT_THROW(apply_pose(t, unknown), InvalidData);
+  const Pose out_of_range = parse_pose(json{{"edits", {{{"type", "scale"}, {"node", "end_999999"}, {"factor", 2}}}}}, "pose.json");
+  EXPECT_THROW(apply_pose(t, out_of_range), InvalidData);
+}
+
+TEST(PoseNames, RotationNamesSurviveExtraJointsAddedByNodeIds) {
+  // A rotation by node id made that node a joint, which renamed or dropped bends below it: a
+  // name 'voxrig joints' listed became unknown in the same pose file.
+  const SkeletonTree& t = insect_tree();
+  const Armature arm = build_armature(t);
+  for (const Joint& j : arm.joints) {
+    if (j.kind != JointKind::bend || j.parent <= 0) continue;
+    const int above = t.nodes[std::size_t(j.node)].parent;  // a node between j and its parent joint
+    const Pose p = parse_pose(json{{"rotations",
+                                    {{{"joint", above}, {"axis", {1, 0, 0}}, {"angle", 5}},
+                                     {{"joint", j.name}, {"axis", {1, 0, 0}}, {"angle", 5}}}}},
+                              "pose.json");
+    EXPECT_NO_THROW(apply_pose(t, p)) << j.name;
+  }
+}
+
+TEST(PoseLimits, NewLimbEndingOutsideTheGridIsRefusedUpFront) {
+  // A tip at x = 5,000,000 made 5 million nodes and took 7 GB before anything was checked.
+  const SkeletonTree& t = insect_tree();
+  const Pose far = parse_pose(json{{"edits", {{{"type", "add_limb"}, {"from", 0}, {"to", {5000000, 60, 60}}}}}}, "pose.json");
+  try {
+    apply_pose(t, far);
+    FAIL();
+  } catch (const InvalidData& e) {
+    EXPECT_NE(std::string(e.what()).find("outside"), std::string::npos) << e.what();
+  }
+  const Pose fat = parse_pose(json{{"edits", {{{"type", "add_limb"}, {"from", 0}, {"to", {10, 60, 60}}, {"tip_radius", 1e9}}}}}, "pose.json");
+  EXPECT_THROW(apply_pose(t, fat), InvalidData);
+  const Pose fine = parse_pose(json{{"edits", {{{"type", "add_limb"}, {"from", 0}, {"to", {5, 60, 60}}}}}}, "pose.json");
+  EXPECT_GT(apply_pose(t, fine).nodes.size(), t.nodes.size());
+}

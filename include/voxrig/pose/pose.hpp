@@ -88,7 +88,14 @@ struct PoseOptions {
 /// Node ids a pose refers to by number as joints (they become armature joints).
 std::vector<int> referenced_joint_nodes(const Pose& pose);
 
-/// Applies add_limb edits to the rest tree (new nodes appended, parents first).
+/// The node an edit names: an id, or a joint name (root, end_<id>, bend_<id>, branch_<id>,
+/// root_<id>), which carries its node. Throws InvalidData for anything else.
+int resolve_edit_node(const NodeRef& ref, const SkeletonTree& tree);
+/// The node id a joint name carries ("end_84" -> 84); none for "root" or other names.
+std::optional<int> joint_name_node(const std::string& name);
+/// Applies add_limb edits to the rest tree (new nodes appended, parents first). A tip outside
+/// the grid, a tip radius larger than the grid, or more nodes than the memory budget allows is
+/// an InvalidData before any node is made.
 SkeletonTree with_new_limbs(const SkeletonTree& rest, const std::vector<RadiusEdit>& edits);
 /// DT after the radius edits other than add_limb, per node (rest positions).
 std::vector<double> edited_radii(const SkeletonTree& tree, const std::vector<RadiusEdit>& edits);
