@@ -41,3 +41,8 @@ set_tests_properties(real_scans PROPERTIES TIMEOUT 900)
 add_test(NAME blender_roundtrip
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_blender.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(blender_roundtrip PROPERTIES TIMEOUT 600)
+
+# Every example in README.md and docs/ runs (the Debian scans come from scripts/setup.sh --test).
+add_test(NAME doc_examples
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_doc_examples.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(doc_examples PROPERTIES TIMEOUT 900)
