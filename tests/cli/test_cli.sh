@@ -31,6 +31,12 @@ expect_status() {
 json_check() {
   if $PY -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if ($2) else 1)" "$1"; then ok; else bad "json check '$2' on $(cat "$1")"; fi
 }
+# json_cmd OUT EXPR COMMAND...: the command must succeed, and its stdout (saved as OUT) pass EXPR.
+json_cmd() {
+  local out=$1 expr=$2
+  shift 2
+  if "$@" >"$out"; then json_check "$out" "$expr"; else bad "exit $?: $*"; fi
+}
 
 cd "$T" || exit 1
 
@@ -45,8 +51,8 @@ json_check info.json 'j["grid"]["dims"]==[128,128,128] and 50000<=j["object_voxe
 # distance: both methods agree and keep the geometry
 expect_status 0 "" -- "$VOXRIG" distance insect.nrrd -o dt_two.nrrd -q
 expect_status 0 "" -- "$VOXRIG" distance insect.nrrd -o dt_peel.nrrd --method peel -q
-"$VOXRIG" info dt_two.nrrd --json >dti.json && json_check dti.json 'j["type"] in ("uint16","int32") and j["grid"]["dims"]==[128,128,128] and j["max"]>0'
-"$VOXRIG" compare dt_two.nrrd dt_peel.nrrd --json >cmp_dt.json && json_check cmp_dt.json 'j["missing"]==0 and j["extra"]==0'
+json_cmd dti.json 'j["type"] in ("uint16","int32") and j["grid"]["dims"]==[128,128,128] and j["max"]>0' "$VOXRIG" info dt_two.nrrd --json
+json_cmd cmp_dt.json 'j["missing"]==0 and j["extra"]==0' "$VOXRIG" compare dt_two.nrrd dt_peel.nrrd --json
 $PY - <<PYEOF && ok || bad "peel and two-pass differ"
 a=open("dt_two.nrrd","rb").read(); b=open("dt_peel.nrrd","rb").read()
 raise SystemExit(0 if a==b else 1)
@@ -59,12 +65,12 @@ json_check tree.json 'j["format"]=="voxrig-skeleton-tree" and j["version"]==1 an
 
 # reconstruct + compare: TP regrowth is inside the object; lossless regrowth is exact
 expect_status 0 "" -- "$VOXRIG" reconstruct tree.json -o rebuilt.nrrd -q
-"$VOXRIG" compare insect.nrrd rebuilt.nrrd --json >cmp.json && json_check cmp.json 'j["extra"]==0 and j["dice"]>0.85 and all(k in j for k in ("object","missing","extra","dice"))'
+json_cmd cmp.json 'j["extra"]==0 and j["dice"]>0.85 and all(k in j for k in ("object","missing","extra","dice"))' "$VOXRIG" compare insect.nrrd rebuilt.nrrd --json
 "$VOXRIG" skeleton insect.nrrd -o lossless.json --lossless -q && ok || bad "lossless"
 "$VOXRIG" reconstruct lossless.json -o lossless.nii.gz -q && ok || bad "reconstruct nii.gz"
-"$VOXRIG" compare insect.nrrd lossless.nii.gz --json >cmp2.json && json_check cmp2.json 'j["missing"]==0 and j["extra"]==0 and j["dice"]==1'
-"$VOXRIG" info rebuilt.nrrd --json >ri.json && json_check ri.json 'j["type"]=="uint8" and j["max"]==1'
-"$VOXRIG" skeleton insect.nrrd -o culled.json --cull 1.5 --json -q >cull.json && json_check cull.json 'j["components"]>1'
+json_cmd cmp2.json 'j["missing"]==0 and j["extra"]==0 and j["dice"]==1' "$VOXRIG" compare insect.nrrd lossless.nii.gz --json
+json_cmd ri.json 'j["type"]=="uint8" and j["max"]==1' "$VOXRIG" info rebuilt.nrrd --json
+json_cmd cull.json 'j["components"]>1' "$VOXRIG" skeleton insect.nrrd -o culled.json --cull 1.5 --json -q
 
 # every reader: .raw with its layout, .vdb, .mha, threshold and label rules
 "$VOXRIG" generate ellipsoid -o e.raw -q && ok || bad "raw write"
@@ -145,7 +151,23 @@ JSON
 expect_status 0 "" -- "$VOXRIG" pose tree.json --pose pose.json -o posed.json -q
 json_check posed.json 'any(n["position"]!=n["voxel"] for n in j["nodes"]) and j["nodes"][0]["dt"]>0'
 expect_status 0 "" -- "$VOXRIG" reconstruct posed.json -o posed.nrrd -q
-"$VOXRIG" compare rebuilt.nrrd posed.nrrd --json >pc.json && json_check pc.json 'j["missing"]>0 and j["extra"]>0'
+json_cmd pc.json 'j["missing"]>0 and j["extra"]>0' "$VOXRIG" compare rebuilt.nrrd posed.nrrd --json
+# ... and the leg went where a 40 degree turn about x at the joint puts it: every moved node keeps
+# its distance to the joint and turned by 40 degrees about the x axis through it.
+pycheck "posed leg is the 40 degree rotation of the rest leg" "
+import json, math
+t = json.load(open('posed.json')); J = json.load(open('joints.json'))['joints']
+jn = [x for x in J if x['name'] == '$leg'][0]['node']
+c = t['nodes'][jn]['voxel']
+moved = [n for n in t['nodes'] if n['position'] != n['voxel']]
+assert len(moved) > 10, len(moved)
+for n in moved:
+    v = [n['voxel'][k] - c[k] for k in range(3)]; p = [n['position'][k] - c[k] for k in range(3)]
+    assert abs(v[0] - p[0]) < 1e-9, n
+    a = math.degrees(math.atan2(p[2], p[1]) - math.atan2(v[2], v[1]))
+    a = (a + 180) % 360 - 180
+    assert math.hypot(v[1], v[2]) < 1 or abs(a - 40) < 1e-6, (n, a)
+"
 # BVH and glTF carry rotations and root motion (radius edits stay in voxrig's own files).
 printf '{"rotations": [{"joint": "%s", "euler": [10, 20, -30], "order": "ZXY"}], "root_translation": [1, -2, 0.5]}' "$leg" >pose_rot.json
 cat >anim.json <<JSON
@@ -156,7 +178,7 @@ cat >anim.json <<JSON
 JSON
 expect_status 0 "" -- "$VOXRIG" animate tree.json --anim anim.json -o frames -q
 [[ $(ls frames | grep -c '^frame_[0-9]\{4\}\.vdb$') == 9 ]] && ok || bad "animate wrote $(ls frames | wc -l) frames, want 9"
-"$VOXRIG" info frames/frame_0005.vdb --json >f5.json && json_check f5.json 'j["grid"]["dims"]==[128,128,128] and j["max"]==1.0'
+json_cmd f5.json 'j["grid"]["dims"]==[128,128,128] and j["max"]==1.0' "$VOXRIG" info frames/frame_0005.vdb --json
 expect_status 0 "" -- "$VOXRIG" animate insect.nrrd --anim anim.json -o framesn --format nii --render anim.mp4 --size 160x160 -q
 [[ -s framesn/frame_0009.nii.gz && -s anim.mp4 ]] && ok || bad "animate --format nii --render"
 expect_status 0 "" -- "$VOXRIG" export tree.json --anim anim.json -o rig.bvh -q
@@ -167,8 +189,8 @@ expect_status 0 "" -- "$VOXRIG" animate tree.json --anim rig.bvh -o fb --format 
 expect_status 0 "" -- "$VOXRIG" animate tree.json --anim rig.glb -o fg --format nrrd -q
 expect_status 0 "" -- "$VOXRIG" animate tree.json --anim anim.json -o fa --format nrrd -q
 for f in 0001 0005 0009; do
-  "$VOXRIG" compare fa/frame_$f.nrrd fb/frame_$f.nrrd --json >rb.json && json_check rb.json 'j["missing"]+j["extra"]<=10'
-  "$VOXRIG" compare fa/frame_$f.nrrd fg/frame_$f.nrrd --json >rg.json && json_check rg.json 'j["missing"]+j["extra"]<=20'
+  json_cmd rb.json 'j["missing"]==0 and j["extra"]==0' "$VOXRIG" compare fa/frame_$f.nrrd fb/frame_$f.nrrd --json
+  json_cmd rg.json 'j["missing"]==0 and j["extra"]==0' "$VOXRIG" compare fa/frame_$f.nrrd fg/frame_$f.nrrd --json
 done
 # bad animation input: a clear message naming the file and the place, no frames
 printf '{"rotations": [{"joint": "knee_77", "axis": [1,0,0], "angle": 5}]}' >p_bad1.json
@@ -207,7 +229,7 @@ for f in insect.nrrd insect_tree.json insect_rest.nrrd insect_posed.json insect_
          rig.bvh rig.glb fold/frame_0001.vdb fold/frame_0024.vdb leg_fold.mp4 report.html insect.png fig_thinness.png fig_alpha.png; do
   [[ -s demo/$f ]] && ok || bad "demo did not write $f"
 done
-"$VOXRIG" demo -o demo2 --json -q >demo.json && json_check demo.json '"timings" in j and j["rest_quality"]["extra"]==0 and j["posed_voxels"]>0'
+json_cmd demo.json '"timings" in j and j["rest_quality"]["extra"]==0 and j["posed_voxels"]>0' "$VOXRIG" demo -o demo2 --json -q
 
 echo "cli: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]

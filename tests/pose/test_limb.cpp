@@ -51,10 +51,29 @@ TEST(Limb, InsectFrontLeftLegFolds) {
   EXPECT_LT(limb.size(), rest.nodes.size() / 4);
   EXPECT_LT((rest.nodes[std::size_t(c.joint)].position - leg.hip).norm(), 8.0);
   SkeletonTree posed = rest;
-  rotate_limb(posed, c.joint, c.child, Eigen::AngleAxisd(-std::numbers::pi / 3, Vec3::UnitX()).toRotationMatrix());
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(-std::numbers::pi / 3, Vec3::UnitX()).toRotationMatrix();
+  rotate_limb(posed, c.joint, c.child, R);
   const Mask a = reconstruct(rest), b = reconstruct(posed);
   const Quality q = compare(a, b);
   EXPECT_GT(q.missing, 100u);  // the leg moved away ...
   EXPECT_GT(q.extra, 100u);    // ... and grew elsewhere
   EXPECT_GT(q.dice, 0.8);      // the body stayed
+  // ... to where the rotation puts it: the foot node at J + R (foot - J), and the regrown volume
+  // solid there and empty where the foot was.
+  const int foot = nearest_node(rest, leg.foot);
+  const Vec3 J = rest.nodes[std::size_t(c.joint)].position, old_foot = rest.nodes[std::size_t(foot)].position;
+  const Vec3 want = J + R * (old_foot - J);
+  EXPECT_LT((posed.nodes[std::size_t(foot)].position - want).norm(), 1e-9);
+  EXPECT_GT((want - old_foot).norm(), 10.0);  // a real move, not a twitch
+  auto at = [](const Mask& m, const Vec3& p) { return m(int(std::lround(p.x())), int(std::lround(p.y())), int(std::lround(p.z()))) != 0; };
+  EXPECT_TRUE(at(a, old_foot));
+  EXPECT_FALSE(at(b, old_foot));
+  EXPECT_TRUE(at(b, want));
+  EXPECT_FALSE(at(a, want));
+  // Every node of the limb moved rigidly; no node outside it moved.
+  for (std::size_t i = 0; i < rest.nodes.size(); ++i) {
+    const bool in_limb = std::find(limb.begin(), limb.end(), int(i)) != limb.end();
+    const Vec3 p = rest.nodes[i].position, expect = in_limb ? Vec3(J + R * (p - J)) : p;
+    ASSERT_LT((posed.nodes[i].position - expect).norm(), 1e-9) << "node " << i;
+  }
 }

@@ -9,6 +9,7 @@
 #include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
+#include "voxrig/dt/metric.hpp"
 #include "voxrig/generate/shapes.hpp"
 #include "voxrig/interchange/interchange.hpp"
 #include "voxrig/pose/animation.hpp"
@@ -271,13 +272,30 @@ TEST(Interchange, GltfRoundTripIsExactForRotations) {
   write_gltf(p, rig, clip);
   const ImportedClip back = read_gltf(p, t);
   expect_same_clip(clip, back.clip, 2e-4, 1e-3);  // float32 storage
-  // The re-imported animation regrows the same frames (but for rare exact-boundary voxels).
-  for (int f : {0, clip.frames() - 1}) {
-    const Quality q = compare(reconstruct(frame_tree(rig, clip, f)), reconstruct(frame_tree(back.rig, back.clip, f)));
-    EXPECT_LT(q.missing + q.extra, 20u);
-    if (f == 0) {
-      EXPECT_EQ(q.missing + q.extra, 0u);
-    }
+  // The re-imported animation regrows the same frames but for voxels that float32 storage can
+  // flip: those within the norm's Lipschitz bound (sqrt(11) for <3,4,5>) times the largest centre
+  // shift of some ball's boundary. Any other difference is a real error.
+  const ChamferNorm N(ChamferWeights::borgefors345());
+  for (int f = 0; f < clip.frames(); ++f) {
+    const SkeletonTree ta = frame_tree(rig, clip, f), tb = frame_tree(back.rig, back.clip, f);
+    ASSERT_EQ(ta.nodes.size(), tb.nodes.size());
+    double shift = 0;
+    for (std::size_t i = 0; i < ta.nodes.size(); ++i)
+      shift = std::max(shift, (ta.nodes[i].position - tb.nodes[i].position).norm());
+    EXPECT_LT(shift, 1e-3) << "frame " << f;
+    const double eps = std::sqrt(11.0) * shift + 1e-9;
+    const Mask a = reconstruct(ta), b = reconstruct(tb);
+    for (int k = 0; k < a.nz(); ++k)
+      for (int j = 0; j < a.ny(); ++j)
+        for (int i = 0; i < a.nx(); ++i) {
+          if (a(i, j, k) == b(i, j, k)) continue;
+          bool on_boundary = false;
+          for (const TreeNode& n : ta.nodes) {
+            const Vec3 d = Vec3(i, j, k) - n.position;
+            if (std::abs(N(d.x(), d.y(), d.z()) - n.dt) <= eps) on_boundary = true;
+          }
+          EXPECT_TRUE(on_boundary) << "frame " << f << " voxel " << i << "," << j << "," << k << " differs away from every boundary";
+        }
   }
   fs::remove(p);
 }
