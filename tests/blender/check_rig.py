@@ -119,6 +119,10 @@ if a.glb:
             pb.keyframe_insert("location", frame=f)
         scene.frame_start, scene.frame_end = 1, a.edit_frames
         bpy.ops.export_scene.gltf(filepath=a.edit_glb, export_format="GLB", export_animations=True)
-        out["edited"] = {"path": a.edit_glb, "frames": a.edit_frames}
+        # What the exported file holds, read back in an empty scene (not the count asked for).
+        clear()
+        bpy.ops.import_scene.gltf(filepath=a.edit_glb)
+        back = armature_objects()[0]
+        out["edited"] = {"path": a.edit_glb, "frames": action_frames(back), "bones": len(back.data.bones)}
 
 print("RESULT " + json.dumps(out))

@@ -39,7 +39,7 @@ for k in ("bvh", "glb"):
     # The demo turns the leg by -60 degrees about +x: 60 degrees about -x in Blender's world.
     assert abs(rot["angle"] - 60) < 0.01, (k, rot)
     assert rot["axis"][0] < -0.9999, (k, rot)
-assert r["edited"]["frames"] == 10
+assert r["edited"]["frames"] == 10 and r["edited"]["bones"] == joints, r["edited"]
 PYEOF
 
 # The animation keyframed in Blender drives the volume.
@@ -78,10 +78,11 @@ angle = math.degrees(math.acos(max(-1, min(1, (np.trace(R) - 1) / 2))))
 assert frames == 10 and abs(angle - 45) < 0.05, (frames, angle)
 PYEOF
 
-# Khronos validator: no errors in the glb files we write.
-node "$HERE/../tools/validate_gltf.js" demo/rig.glb >val.log 2>&1 && ok || { cat val.log >&2; bad "validator: demo/rig.glb"; }
-"$VOXRIG" export demo/insect_tree.json -o rest.glb -q && node "$HERE/../tools/validate_gltf.js" rest.glb >>val.log 2>&1 && ok || { cat val.log >&2; bad "validator: rest.glb"; }
-grep -q " 0 warnings" val.log && ok || bad "validator warnings: $(cat val.log)"
+# Khronos validator: no errors and no warnings, each file on its own.
+"$VOXRIG" export demo/insect_tree.json -o rest.glb -q || bad "export rest.glb"
+for g in demo/rig.glb rest.glb; do
+  node "$HERE/../tools/validate_gltf.js" --no-warnings "$g" >val.log 2>&1 && ok || { cat val.log >&2; bad "validator: $g"; }
+done
 
 echo "blender: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]
