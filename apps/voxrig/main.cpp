@@ -1,13 +1,17 @@
 // voxrig: rig and animate voxel volumes through their skeleton.
 // main() only parses, dispatches, catches and maps errors to exit codes:
-//   0 success, 2 usage error, 3 bad input data, 4 file I/O failure, 1 internal error.
+//   0 success, 2 usage error, 3 bad input data, 4 file I/O failure, 130 interrupted (SIGINT or
+//   SIGTERM), 1 internal error.
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdio>
 #include <new>
 
 #include "common.hpp"
+#include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
+#include "voxrig/core/progress.hpp"
 
 #ifndef VOXRIG_VERSION
 #define VOXRIG_VERSION "0.1.0"
@@ -15,12 +19,30 @@
 
 namespace {
 int fail(int code, const char* what) {
+  // A step that failed because Ctrl-C killed its helper (ffmpeg) was interrupted, not broken.
+  if (voxrig::stop_requested()) code = 130, what = "interrupted";
   std::fprintf(stderr, "voxrig: error: %s\n", what);
   return code;
+}
+
+// Ctrl-C (SIGINT) and SIGTERM ask the running step to stop at its next check (within a fraction
+// of a second): it unwinds, staged files are removed, earlier outputs stay as they were, and the
+// exit status is 130. A second signal ends the process at once (the default action).
+extern "C" void on_stop_signal(int) { voxrig::request_stop(); }
+
+void install_stop_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
 }
 }  // namespace
 
 int main(int argc, char** argv) {
+  install_stop_handlers();
+  voxrig::enable_input_protection();  // -o may never name a file this command reads
   CLI::App app{"voxrig " VOXRIG_VERSION
                " - rig and animate voxel volumes through their skeleton (volume domain only)"};
   app.set_version_flag("--version", VOXRIG_VERSION);
@@ -33,7 +55,7 @@ int main(int argc, char** argv) {
       ->envname("VOXRIG_MAX_MEMORY")
       ->each([](const std::string& v) { voxrig::set_memory_budget(voxrig::parse_bytes(v)); });
   app.footer(
-      "Exit status: 0 success, 2 usage error, 3 bad input data, 4 file I/O failure.\n"
+      "Exit status: 0 success, 2 usage error, 3 bad input data, 4 file I/O failure, 130 interrupted.\n"
       "Run 'voxrig demo' for the whole pipeline on the built-in insect.");
   voxrig::cli::register_generate(app);
   voxrig::cli::register_info(app);
@@ -68,7 +90,7 @@ int main(int argc, char** argv) {
   } catch (const voxrig::IoError& e) {
     return fail(4, e.what());
   } catch (const voxrig::Cancelled& e) {
-    return fail(130, "cancelled");
+    return fail(130, "interrupted");
   } catch (const std::bad_alloc&) {
     return fail(3, "out of memory: the volume is too large for this machine");
   } catch (const std::exception& e) {

@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <mutex>
+#include <vector>
 #include <fstream>
 #include <string>
 #include <system_error>
@@ -15,11 +17,33 @@ namespace voxrig {
 
 namespace {
 std::atomic<unsigned> g_counter{0};
+std::mutex g_inputs_mu;
+std::vector<fs::path> g_inputs;
+std::atomic<bool> g_protect{false};
+}  // namespace
+
+void enable_input_protection() { g_protect = true; }
+
+void protect_input(const fs::path& path) {
+  if (!g_protect) return;
+  std::lock_guard<std::mutex> lock(g_inputs_mu);
+  g_inputs.push_back(path);
+}
+
+void check_not_input(const fs::path& destination) {
+  std::error_code ec;
+  if (!fs::exists(destination, ec)) return;
+  std::lock_guard<std::mutex> lock(g_inputs_mu);
+  for (const auto& in : g_inputs)
+    if (fs::equivalent(destination, in, ec) && !ec)
+      throw InvalidArgument("refusing to write '" + destination.string() + "': it is an input of this command ('" +
+                            in.string() + "')");
 }
 
 AtomicOutput::AtomicOutput(const fs::path& destination) : destination_(destination) {
   if (destination.filename().empty())
     throw IoError("output path '" + destination.string() + "' names no file");
+  check_not_input(destination);
   fs::path parent = destination.parent_path();
   if (parent.empty()) parent = ".";
   std::error_code ec;

@@ -206,6 +206,7 @@ void parse_hierarchy(Tokens& t, std::vector<BvhJoint>& out) {
 
 ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& rest) {
   const std::string src = path.string();
+  protect_input(path);
   std::ifstream f(path, std::ios::binary);
   if (!f) throw IoError("cannot open '" + src + "'");
   std::stringstream ss;

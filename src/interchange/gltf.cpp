@@ -249,6 +249,7 @@ std::vector<float> accessor_floats(const tinygltf::Model& m, int idx, int type, 
 tinygltf::Model load_model(const std::filesystem::path& path) {
   const std::string src = path.string();
   if (!std::filesystem::exists(path)) throw IoError("cannot open '" + src + "'");
+  protect_input(path);
   tinygltf::Model m;
   tinygltf::TinyGLTF io;
   std::string err, warn;

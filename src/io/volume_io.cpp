@@ -60,6 +60,7 @@ AnyGrid read_volume(const fs::path& path, const ReadOptions& opt) {
   const bool folder = fs::is_directory(path, ec);
   if (!opt.raw && !folder && !is_tiff_path(path)) format_from_path(path);  // unknown extension: usage error
   if (!fs::exists(path, ec)) throw IoError("'" + path.string() + "': no such file or folder");
+  protect_input(path);
   AnyGrid g = [&]() -> AnyGrid {
    try {
     if (opt.raw) {  // --dims/--type given: raw samples whatever the extension

@@ -43,6 +43,7 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
     throw IoError("ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)");
   AnimateResult res;
   std::error_code ec;
+  check_not_input(dir);
   const bool created = !fs::exists(dir, ec);
   fs::create_directories(dir, ec);
   if (!fs::is_directory(dir, ec)) throw IoError("cannot create output folder '" + dir.string() + "'");

@@ -127,7 +127,6 @@ struct VolumeRenderer::Impl {
   Vec3 box_lo, box_hi;         // index-space box of the visible object (fit = object)
   Eigen::Matrix3d M, Minv;     // index -> world (linear part)
   Vec3 origin;
-  mutable std::vector<float> depth;
 
   float threshold() const {  // a sample below this is invisible
     return mode == RenderMode::shaded ? iso : lo + 0.02f * (hi - lo);
@@ -198,8 +197,6 @@ VolumeRenderer::VolumeRenderer(const AnyGrid& volume, RenderMode mode, double is
 VolumeRenderer::~VolumeRenderer() = default;
 VolumeRenderer::VolumeRenderer(VolumeRenderer&&) noexcept = default;
 
-const std::vector<float>& VolumeRenderer::last_depth() const { return impl_->depth; }
-
 Camera VolumeRenderer::camera(const RenderOptions& opt) const {
   const Impl& m = *impl_;
   opt.validate();
@@ -236,259 +233,339 @@ Camera VolumeRenderer::camera(const RenderOptions& opt) const {
   return c;
 }
 
-Image VolumeRenderer::render(const RenderOptions& opt, Progress& progress) const {
-  opt.validate();
-  const Impl& m = *impl_;
-  const Camera cam = camera(opt);
-  const int W = opt.width, H = opt.height;
-  const Index3 n = m.geom.dims;
-  const float thr = m.threshold();
-  const double h = opt.step;
-  const float inf = std::numeric_limits<float>::infinity();
+namespace {
 
-  std::vector<Rgb> surf(std::size_t(W) * H);
-  std::vector<float> alpha(std::size_t(W) * H, 0.0f);
-  m.depth.assign(std::size_t(W) * H, inf);
+// What one ray returns: colour (straight for shaded and mip, premultiplied for dvr), coverage
+// and depth (mm along the ray to the surface, +inf where none).
+struct Sample {
+  Rgb col{0, 0, 0};
+  float a = 0;
+  float depth = std::numeric_limits<float>::infinity();
+};
 
-  const Vec3 key = (-cam.forward + 0.9 * cam.up - 0.7 * cam.right).normalized();
-  const Vec3 fill = (-cam.forward + 0.8 * cam.right - 0.3 * cam.up).normalized();
+// A ray in index space, clipped to the trilinear support [-1, n]; t is in index units.
+struct Ray {
+  Vec3 o, d;        // index-space origin and unit direction
+  Vec3 dw;          // world direction (unit)
+  double k = 1;     // index units per mm along the ray
+  double t0 = 0, t1 = 0;
+};
 
-  // Casts one ray; returns colour (premultiplied by alpha), alpha and depth (mm).
-  auto cast = [&](double px, double py, Rgb& col, float& a, float& dep) {
-    col = {0, 0, 0}, a = 0, dep = inf;
-    Vec3 ow, dw;
-    cam.ray(px, py, ow, dw);
-    Vec3 o = m.Minv * (ow - m.origin), d = m.Minv * dw;
-    const double k = d.norm();  // index units per mm
-    d /= k;
-    // Clip to the index box [-1, n] (the trilinear support).
-    double t0 = 0, t1 = std::numeric_limits<double>::infinity();
+struct Lights {
+  Vec3 key, fill;
+};
+
+// Everything a ray needs, shared by the three modes.
+struct RayContext {
+  const VolumeRenderer::Impl& m;
+  const Camera& cam;
+  const RenderOptions& opt;
+  Lights light;
+};
+
+}  // namespace
+
+// The ray marcher and the three render modes, each a function of its own.
+struct RayCaster {
+  const RayContext& c;
+
+  bool setup(double px, double py, Ray& r) const {
+    const auto& m = c.m;
+    Vec3 ow;
+    c.cam.ray(px, py, ow, r.dw);
+    r.o = m.Minv * (ow - m.origin);
+    r.d = m.Minv * r.dw;
+    r.k = r.d.norm();
+    r.d /= r.k;
+    r.t0 = 0, r.t1 = std::numeric_limits<double>::infinity();
     for (int ax = 0; ax < 3; ++ax) {
-      const double lo = -1.0, hi = double(n[ax]);
-      if (std::abs(d[ax]) < 1e-12) {
-        if (o[ax] < lo || o[ax] > hi) return;
+      const double lo = -1.0, hi = double(m.geom.dims[ax]);
+      if (std::abs(r.d[ax]) < 1e-12) {
+        if (r.o[ax] < lo || r.o[ax] > hi) return false;
         continue;
       }
-      double ta = (lo - o[ax]) / d[ax], tb = (hi - o[ax]) / d[ax];
+      double ta = (lo - r.o[ax]) / r.d[ax], tb = (hi - r.o[ax]) / r.d[ax];
       if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+      r.t0 = std::max(r.t0, ta), r.t1 = std::min(r.t1, tb);
     }
-    if (t0 >= t1) return;
-    float mip = -inf;
-    double t = t0, t_below = t0;
-    while (t <= t1) {
-      const Vec3 p = o + t * d;
-      const int bx = m.block_of(p.x(), 0), by = m.block_of(p.y(), 1), bz = m.block_of(p.z(), 2);
-      const float bmax = m.block_value(bx, by, bz);
-      const bool skip = opt.mode == RenderMode::mip ? bmax <= mip : bmax < thr;
-      if (skip) {
-        // Jump to where the ray leaves this block's cell range.
-        double te = t1 + 1;
-        const int b[3] = {bx, by, bz};
+    return r.t0 < r.t1;
+  }
+
+  // Steps along r every opt.step voxels, jumping over blocks for which skip(block max) holds;
+  // visit(p, t, t_below) sees each other sample (t_below: the previous sample's t) and returns
+  // false to stop.
+  template <class Skip, class Visit>
+  void march(const Ray& r, Skip&& skip, Visit&& visit) const {
+    const auto& m = c.m;
+    const Index3 n = m.geom.dims;
+    double t = r.t0, t_below = r.t0;
+    while (t <= r.t1) {
+      const Vec3 p = r.o + t * r.d;
+      const int b[3] = {m.block_of(p.x(), 0), m.block_of(p.y(), 1), m.block_of(p.z(), 2)};
+      if (skip(m.block_value(b[0], b[1], b[2]))) {
+        double te = r.t1 + 1;  // where the ray leaves this block's cell range
         for (int ax = 0; ax < 3; ++ax) {
-          if (std::abs(d[ax]) < 1e-12) continue;
-          double lo = b[ax] * kB, hi = (b[ax] + 1) * kB;
-          if (b[ax] == 0) lo = -1.0;
-          if (b[ax] == m.nb[ax] - 1) hi = n[ax];
-          const double edge = d[ax] > 0 ? hi : lo;
-          te = std::min(te, (edge - o[ax]) / d[ax]);
+          if (std::abs(r.d[ax]) < 1e-12) continue;
+          const double lo = b[ax] == 0 ? -1.0 : double(b[ax] * kB);
+          const double hi = b[ax] == m.nb[ax] - 1 ? double(n[ax]) : double((b[ax] + 1) * kB);
+          te = std::min(te, ((r.d[ax] > 0 ? hi : lo) - r.o[ax]) / r.d[ax]);
         }
         t_below = t;
         t = std::max(te + 1e-6, t + 1e-6);
         continue;
       }
-      const float v = trilinear(m.f, p);
-      if (opt.mode == RenderMode::shaded) {
-        if (v >= m.iso) {
-          double a0 = t_below, a1 = t;  // bisection: a0 below, a1 above
-          for (int it = 0; it < 8; ++it) {
-            const double mid = 0.5 * (a0 + a1);
-            (trilinear(m.f, o + mid * d) >= m.iso ? a1 : a0) = mid;
-          }
-          const Vec3 q = o + a1 * d;
-          Vec3 g(trilinear(m.smooth, q + Vec3(1, 0, 0)) - trilinear(m.smooth, q - Vec3(1, 0, 0)),
-                 trilinear(m.smooth, q + Vec3(0, 1, 0)) - trilinear(m.smooth, q - Vec3(0, 1, 0)),
-                 trilinear(m.smooth, q + Vec3(0, 0, 1)) - trilinear(m.smooth, q - Vec3(0, 0, 1)));
-          Vec3 nw = m.Minv.transpose() * g;
-          nw = nw.norm() > 1e-12 ? Vec3(-nw.normalized()) : Vec3(-dw);
-          if (nw.dot(dw) > 0) nw = -nw;
-          const Vec3 view = -dw;
-          const double dk = std::max(0.0, nw.dot(key)), df = std::max(0.0, nw.dot(fill));
-          const double spec = std::pow(std::max(0.0, nw.dot((key + view).normalized())), 48.0);
-          const double rim = std::pow(1.0 - std::abs(nw.dot(view)), 3.0);
-          const Rgb base = opt.surface_colour;
-          Rgb c = scaled(base, float(0.20 + 0.80 * dk + 0.25 * df));
-          c = add(c, scaled({1, 1, 1}, float(0.35 * spec)));
-          c = add(c, scaled({0.55f, 0.65f, 0.85f}, float(0.22 * rim)));
-          col = gamma(c), a = 1, dep = float(a1 / k);
-          return;
-        }
-        t_below = t;
-      } else if (opt.mode == RenderMode::mip) {
-        mip = std::max(mip, v);
-      } else {
-        const float x = (v - m.lo) / (m.hi - m.lo);
-        if (x > 0.02f) {
-          // Faint soft tissue, denser towards the top of the window (opacity per voxel).
-          const float hard = std::clamp((x - 0.3f) / 0.7f, 0.0f, 1.0f);
-          const float dens = float(opt.opacity) * (0.006f + 0.09f * hard * hard * (3 - 2 * hard));
-          const float sa = 1.0f - std::exp(-dens * float(h));
-          Rgb c = dvr_colour(x);
-          if (sa > 0.004f) {  // light the sample by its gradient (two-sided)
-            const Vec3 gi(trilinear(m.f, p + Vec3(1, 0, 0)) - trilinear(m.f, p - Vec3(1, 0, 0)),
-                          trilinear(m.f, p + Vec3(0, 1, 0)) - trilinear(m.f, p - Vec3(0, 1, 0)),
-                          trilinear(m.f, p + Vec3(0, 0, 1)) - trilinear(m.f, p - Vec3(0, 0, 1)));
-            const Vec3 gw = m.Minv.transpose() * gi;
-            const double gm = gw.norm();
-            const double edge = std::clamp(gm / (0.1 * (m.hi - m.lo)), 0.0, 1.0);
-            if (gm > 0) {
-              const Vec3 nn = gw / gm;
-              const double lit = 0.35 + 0.65 * std::abs(nn.dot(key)) + 0.25 * std::pow(std::abs(nn.dot((key - dw).normalized())), 24.0);
-              c = scaled(c, float(1.0 + edge * (lit - 1.0)));
+      if (!visit(p, t, t_below)) return;
+      t_below = t;
+      t += c.opt.step;
+    }
+  }
+
+  Vec3 gradient(const Grid<float>& g, const Vec3& q) const {
+    return {trilinear(g, q + Vec3(1, 0, 0)) - trilinear(g, q - Vec3(1, 0, 0)),
+            trilinear(g, q + Vec3(0, 1, 0)) - trilinear(g, q - Vec3(0, 1, 0)),
+            trilinear(g, q + Vec3(0, 0, 1)) - trilinear(g, q - Vec3(0, 0, 1))};
+  }
+
+  // Shaded: the first crossing of the iso-value, refined by bisection, lit by key, fill,
+  // specular and rim terms on the smoothed mask's normal.
+  Sample shaded(const Ray& r) const {
+    const auto& m = c.m;
+    Sample s;
+    const float thr = m.threshold();
+    march(r, [&](float bmax) { return bmax < thr; },
+          [&](const Vec3& p, double t, double t_below) {
+            if (trilinear(m.f, p) < m.iso) return true;
+            double a0 = t_below, a1 = t;  // a0 below the iso-value, a1 above
+            for (int it = 0; it < 8; ++it) {
+              const double mid = 0.5 * (a0 + a1);
+              (trilinear(m.f, r.o + mid * r.d) >= m.iso ? a1 : a0) = mid;
             }
-          }
-          const float w = (1 - a) * sa;
-          col = add(col, scaled(c, w));
-          if (a < 0.5f && a + w >= 0.5f) dep = float(t / k);
-          a += w;
-          if (a > 0.99f) break;
+            Vec3 nw = m.Minv.transpose() * gradient(m.smooth, r.o + a1 * r.d);
+            nw = nw.norm() > 1e-12 ? Vec3(-nw.normalized()) : Vec3(-r.dw);
+            if (nw.dot(r.dw) > 0) nw = -nw;
+            const Vec3 view = -r.dw, key = c.light.key, fill = c.light.fill;
+            const double dk = std::max(0.0, nw.dot(key)), df = std::max(0.0, nw.dot(fill));
+            const double spec = std::pow(std::max(0.0, nw.dot((key + view).normalized())), 48.0);
+            const double rim = std::pow(1.0 - std::abs(nw.dot(view)), 3.0);
+            Rgb col = scaled(c.opt.surface_colour, float(0.20 + 0.80 * dk + 0.25 * df));
+            col = add(col, scaled({1, 1, 1}, float(0.35 * spec)));
+            col = add(col, scaled({0.55f, 0.65f, 0.85f}, float(0.22 * rim)));
+            s = {gamma(col), 1.0f, float(a1 / r.k)};
+            return false;
+          });
+    return s;
+  }
+
+  // Maximum intensity projection over the window, the faintest values faded into the background.
+  Sample mip(const Ray& r) const {
+    const auto& m = c.m;
+    float best = -std::numeric_limits<float>::infinity();
+    march(r, [&](float bmax) { return bmax <= best; },
+          [&](const Vec3& p, double, double) {
+            best = std::max(best, trilinear(m.f, p));
+            return true;
+          });
+    Sample s;
+    if (best == -std::numeric_limits<float>::infinity()) return s;
+    const float x = std::clamp((best - m.lo) / (m.hi - m.lo), 0.0f, 1.0f);
+    s.a = std::clamp(x * 6.0f, 0.0f, 1.0f);
+    s.col = {x * 0.95f, x * 0.97f, x};
+    if (s.a > 0) s.depth = float(r.t0 / r.k);
+    return s;
+  }
+
+  // Direct volume rendering: front-to-back compositing of a bone-and-tissue transfer function,
+  // each sample lit by its (two-sided) gradient; depth where the opacity passes one half.
+  Sample dvr(const Ray& r) const {
+    const auto& m = c.m;
+    const float thr = m.threshold();
+    Sample s;
+    march(r, [&](float bmax) { return bmax < thr; },
+          [&](const Vec3& p, double t, double) {
+            const float x = (trilinear(m.f, p) - m.lo) / (m.hi - m.lo);
+            if (x <= 0.02f) return true;
+            const float hard = std::clamp((x - 0.3f) / 0.7f, 0.0f, 1.0f);
+            const float dens = float(c.opt.opacity) * (0.006f + 0.09f * hard * hard * (3 - 2 * hard));
+            const float sa = 1.0f - std::exp(-dens * float(c.opt.step));
+            Rgb col = dvr_colour(x);
+            if (sa > 0.004f) {
+              const Vec3 gw = m.Minv.transpose() * gradient(m.f, p);
+              const double gm = gw.norm();
+              const double edge = std::clamp(gm / (0.1 * (m.hi - m.lo)), 0.0, 1.0);
+              if (gm > 0) {
+                const Vec3 nn = gw / gm, key = c.light.key;
+                const double lit = 0.35 + 0.65 * std::abs(nn.dot(key)) +
+                                   0.25 * std::pow(std::abs(nn.dot((key - r.dw).normalized())), 24.0);
+                col = scaled(col, float(1.0 + edge * (lit - 1.0)));
+              }
+            }
+            const float w = (1 - s.a) * sa;
+            s.col = add(s.col, scaled(col, w));
+            if (s.a < 0.5f && s.a + w >= 0.5f) s.depth = float(t / r.k);
+            s.a += w;
+            return s.a <= 0.99f;
+          });
+    if (s.a > 0) s.col = scaled(gamma(scaled(s.col, 1.0f / s.a)), s.a);
+    return s;
+  }
+
+  Sample cast(double px, double py) const {
+    Ray r;
+    if (!setup(px, py, r)) return {};
+    switch (c.opt.mode) {
+      case RenderMode::shaded: return shaded(r);
+      case RenderMode::mip: return mip(r);
+      case RenderMode::dvr: return dvr(r);
+    }
+    return {};
+  }
+};
+
+namespace {
+
+// The skeleton overlay: nodes coloured by radius (the armature's joints ringed) and edges, with
+// their own colour, coverage and depth per pixel.
+struct Overlay {
+  std::vector<Rgb> col;
+  std::vector<float> depth, a;
+};
+
+Overlay draw_overlay(const RenderOptions& opt, const Camera& cam, const Eigen::Matrix3d& M, const Vec3& origin) {
+  const int W = opt.width, H = opt.height;
+  Overlay ov{std::vector<Rgb>(std::size_t(W) * H), std::vector<float>(std::size_t(W) * H, std::numeric_limits<float>::infinity()),
+             std::vector<float>(std::size_t(W) * H, 0.0f)};
+  if (!opt.skeleton) return ov;
+  const SkeletonTree& t = *opt.skeleton;
+  const double unit = std::max(1.0, std::min(W, H) / 256.0) * opt.node_scale;
+  auto disc = [&](double cx, double cy, double dep, double rad, Rgb c, bool sphere, Rgb ring, double ring_w) {
+    const int x0 = int(std::floor(cx - rad - 1)), x1 = int(std::ceil(cx + rad + 1));
+    const int y0 = int(std::floor(cy - rad - 1)), y1 = int(std::ceil(cy + rad + 1));
+    for (int y = std::max(0, y0); y <= std::min(H - 1, y1); ++y)
+      for (int x = std::max(0, x0); x <= std::min(W - 1, x1); ++x) {
+        const double dx = x + 0.5 - cx, dy = y + 0.5 - cy, rr = std::sqrt(dx * dx + dy * dy);
+        const double cover = std::clamp(rad + 0.5 - rr, 0.0, 1.0);
+        if (cover <= 0) continue;
+        const std::size_t i = std::size_t(y) * W + x;
+        if (dep >= ov.depth[i] && ov.a[i] >= 1) continue;
+        Rgb cc = c;
+        if (sphere) {
+          const double nz = std::sqrt(std::max(0.0, 1 - (rr / rad) * (rr / rad)));
+          const double lit = 0.45 + 0.55 * std::max(0.0, (-dx * 0.4 - dy * 0.5) / rad + nz * 0.75);
+          cc = scaled(c, float(lit));
         }
+        if (ring_w > 0 && rr > rad - ring_w) cc = ring;
+        if (dep < ov.depth[i]) ov.col[i] = cc, ov.depth[i] = float(dep), ov.a[i] = std::max(ov.a[i], float(cover));
       }
-      t += h;
-    }
-    if (opt.mode == RenderMode::mip && mip > -inf) {
-      const float x = std::clamp((mip - m.lo) / (m.hi - m.lo), 0.0f, 1.0f);
-      // Fade the faintest values into the background instead of drawing a dark rim.
-      a = std::clamp(x * 6.0f, 0.0f, 1.0f);
-      col = {x * 0.95f, x * 0.97f, x};
-      dep = a > 0 ? float(t0 / k) : inf;
-    }
-    if (opt.mode == RenderMode::dvr && a > 0) {
-      col = scaled(gamma(scaled(col, 1.0f / a)), a);
-    }
   };
-
-  tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
-    progress.check();
-    for (int y = r.begin(); y < r.end(); ++y)
-      for (int x = 0; x < W; ++x) {
-        const std::size_t i = std::size_t(y) * W + x;
-        cast(x + 0.5, y + 0.5, surf[i], alpha[i], m.depth[i]);
+  // Joints: the armature's (branches, ends and bends after spur pruning), as an animator sees them.
+  std::vector<char> is_joint(t.nodes.size(), 0);
+  if (opt.overlay_joints && !t.nodes.empty())
+    for (const Joint& j : build_armature(t).joints) is_joint[std::size_t(j.node)] = 1;
+  double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
+  for (const auto& nd : t.nodes) dmin = std::min(dmin, nd.dt), dmax = std::max(dmax, nd.dt);
+  auto world = [&](const Vec3& idx) { return origin + M * idx; };
+  if (opt.overlay_edges)
+    for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+      const int p = t.nodes[i].parent;
+      if (p < 0) continue;
+      const auto a = cam.project(world(t.nodes[i].position));
+      const auto b = cam.project(world(t.nodes[std::size_t(p)].position));
+      if (!(a[2] > 0 && b[2] > 0)) continue;
+      const int steps = std::max(1, int(std::hypot(b[0] - a[0], b[1] - a[1]) * 2));
+      for (int s = 0; s <= steps; ++s) {
+        const double f = double(s) / steps;
+        disc(a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f + 0.5, 0.8 * unit,
+             {0.93f, 0.93f, 0.97f}, false, {}, 0);
       }
-    progress.update("render", double(r.end()) / H);
+    }
+  if (opt.overlay_nodes)
+    for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+      const auto q = cam.project(world(t.nodes[i].position));
+      if (!(q[2] > 0)) continue;
+      const Rgb c = colour_ramp(dmax > dmin ? (t.nodes[i].dt - dmin) / (dmax - dmin) : 0.5);
+      disc(q[0], q[1], q[2], (is_joint[i] ? 2.6 : 1.6) * unit, c, true, {1, 1, 1}, is_joint[i] ? 0.8 * unit : 0);
+    }
+  return ov;
+}
+
+// Anti-aliases the silhouette of the shaded surface: 4 more rays where coverage changes.
+void antialias_silhouette(const RayCaster& rc, int W, int H, std::vector<Sample>& px) {
+  std::vector<char> edge(std::size_t(W) * H, 0);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const std::size_t i = std::size_t(y) * W + x;
+      const bool hit = px[i].a > 0;
+      const int nbr[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
+      for (const auto& q : nbr)
+        if (q[0] >= 0 && q[1] >= 0 && q[0] < W && q[1] < H && (px[std::size_t(q[1]) * W + q[0]].a > 0) != hit) edge[i] = 1;
+    }
+  tbb::parallel_for(0, H, [&](int y) {
+    for (int x = 0; x < W; ++x) {
+      const std::size_t i = std::size_t(y) * W + x;
+      if (!edge[i]) continue;
+      Rgb acc = scaled(px[i].col, px[i].a);
+      float aa = px[i].a;
+      const double off[4][2] = {{0.25, 0.25}, {0.75, 0.25}, {0.25, 0.75}, {0.75, 0.75}};
+      for (const auto& o : off) {
+        const Sample s = rc.cast(x + o[0], y + o[1]);
+        acc = add(acc, scaled(s.col, s.a));
+        aa += s.a;
+      }
+      if (aa > 0) px[i].col = scaled(acc, 1.0f / aa);
+      px[i].a = aa / 5.0f;  // depth stays the centre ray's
+    }
   });
-  // Anti-alias the silhouette of the shaded surface: 4 more samples where coverage changes.
-  if (opt.mode == RenderMode::shaded) {
-    std::vector<char> edge(std::size_t(W) * H, 0);
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        const std::size_t i = std::size_t(y) * W + x;
-        const bool hit = alpha[i] > 0;
-        const int nbr[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
-        for (const auto& q : nbr)
-          if (q[0] >= 0 && q[1] >= 0 && q[0] < W && q[1] < H && (alpha[std::size_t(q[1]) * W + q[0]] > 0) != hit)
-            edge[i] = 1;
-      }
-    tbb::parallel_for(0, H, [&](int y) {
-      for (int x = 0; x < W; ++x) {
-        const std::size_t i = std::size_t(y) * W + x;
-        if (!edge[i]) continue;
-        Rgb acc = scaled(surf[i], alpha[i]);
-        float aa = alpha[i];
-        const double off[4][2] = {{0.25, 0.25}, {0.75, 0.25}, {0.25, 0.75}, {0.75, 0.75}};
-        for (const auto& o2 : off) {
-          Rgb c;
-          float a, d;
-          cast(x + o2[0], y + o2[1], c, a, d);
-          acc = add(acc, scaled(c, a));
-          aa += a;
-        }
-        if (aa > 0) surf[i] = scaled(acc, 1.0f / aa);
-        alpha[i] = aa / 5.0f;
-      }
-    });
-  }
+}
 
-  // Overlay: skeleton nodes and edges with their own depth buffer.
-  std::vector<Rgb> ov(std::size_t(W) * H);
-  std::vector<float> ovd(std::size_t(W) * H, inf);
-  std::vector<float> ova(std::size_t(W) * H, 0.0f);
-  if (opt.skeleton) {
-    const SkeletonTree& t = *opt.skeleton;
-    const double unit = std::max(1.0, std::min(W, H) / 256.0) * opt.node_scale;
-    auto disc = [&](double cx, double cy, double dep, double rad, Rgb c, bool sphere, Rgb ring, double ring_w) {
-      const int x0 = int(std::floor(cx - rad - 1)), x1 = int(std::ceil(cx + rad + 1));
-      const int y0 = int(std::floor(cy - rad - 1)), y1 = int(std::ceil(cy + rad + 1));
-      for (int y = std::max(0, y0); y <= std::min(H - 1, y1); ++y)
-        for (int x = std::max(0, x0); x <= std::min(W - 1, x1); ++x) {
-          const double dx = x + 0.5 - cx, dy = y + 0.5 - cy, rr = std::sqrt(dx * dx + dy * dy);
-          const double cover = std::clamp(rad + 0.5 - rr, 0.0, 1.0);
-          if (cover <= 0) continue;
-          const std::size_t i = std::size_t(y) * W + x;
-          if (dep >= ovd[i] && ova[i] >= 1) continue;
-          Rgb cc = c;
-          if (sphere) {
-            const double nz = std::sqrt(std::max(0.0, 1 - (rr / rad) * (rr / rad)));
-            const double lit = 0.45 + 0.55 * std::max(0.0, (-dx * 0.4 - dy * 0.5) / rad + nz * 0.75);
-            cc = scaled(c, float(lit));
-          }
-          if (ring_w > 0 && rr > rad - ring_w) cc = ring;
-          if (dep < ovd[i]) {
-            ov[i] = cc, ovd[i] = float(dep), ova[i] = std::max(ova[i], float(cover));
-          }
-        }
-    };
-    // Joints: the armature's (branches, ends and bends after spur pruning), as an animator sees them.
-    std::vector<char> is_joint(t.nodes.size(), 0);
-    if (opt.overlay_joints && !t.nodes.empty())
-      for (const Joint& j : build_armature(t).joints) is_joint[std::size_t(j.node)] = 1;
-    double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
-    for (const auto& nd : t.nodes) dmin = std::min(dmin, nd.dt), dmax = std::max(dmax, nd.dt);
-    auto world = [&](const Vec3& idx) { return m.origin + m.M * idx; };
-    if (opt.overlay_edges)
-      for (std::size_t i = 0; i < t.nodes.size(); ++i) {
-        const int p = t.nodes[i].parent;
-        if (p < 0) continue;
-        const auto a = cam.project(world(t.nodes[i].position));
-        const auto b = cam.project(world(t.nodes[std::size_t(p)].position));
-        if (!(a[2] > 0 && b[2] > 0)) continue;
-        const double len = std::hypot(b[0] - a[0], b[1] - a[1]);
-        const int steps = std::max(1, int(len * 2));
-        for (int s = 0; s <= steps; ++s) {
-          const double f = double(s) / steps;
-          disc(a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f + 0.5,
-               0.8 * unit, {0.93f, 0.93f, 0.97f}, false, {}, 0);
-        }
-      }
-    if (opt.overlay_nodes)
-      for (std::size_t i = 0; i < t.nodes.size(); ++i) {
-        const auto q = cam.project(world(t.nodes[i].position));
-        if (!(q[2] > 0)) continue;
-        const bool joint = is_joint[i];
-        const Rgb c = colour_ramp(dmax > dmin ? (t.nodes[i].dt - dmin) / (dmax - dmin) : 0.5);
-        disc(q[0], q[1], q[2], (joint ? 2.6 : 1.6) * unit, c, true, {1, 1, 1}, joint ? 0.8 * unit : 0);
-      }
-  }
-
-  // Composite: background, the surface (with its opacity) and the overlay, by depth.
+// Background, the surface (with its opacity) and the overlay, by depth.
+Image composite(const RenderOptions& opt, const std::vector<Sample>& px, const Overlay& ov) {
+  const int W = opt.width, H = opt.height;
   const float so = opt.surface_opacity >= 0 ? float(opt.surface_opacity) : (opt.skeleton ? 0.35f : 1.0f);
   Image img(W, H);
   for (int y = 0; y < H; ++y) {
     const Rgb bg = mix(opt.background_top, opt.background_bottom, float(y) / std::max(1, H - 1));
     for (int x = 0; x < W; ++x) {
       const std::size_t i = std::size_t(y) * W + x;
-      const float sa = alpha[i] * (opt.mode == RenderMode::shaded ? so : 1.0f);
-      // Surface colour is "straight" for shaded/mip and premultiplied for dvr.
-      const Rgb sc = opt.mode == RenderMode::dvr ? surf[i] : scaled(surf[i], alpha[i]);
+      const Sample& s = px[i];
+      const float sa = s.a * (opt.mode == RenderMode::shaded ? so : 1.0f);
+      const Rgb sc = opt.mode == RenderMode::dvr ? s.col : scaled(s.col, s.a);  // dvr is premultiplied
       const Rgb sc_eff = opt.mode == RenderMode::shaded ? scaled(sc, so) : sc;
       Rgb c = bg;
-      if (ova[i] > 0 && ovd[i] >= m.depth[i]) c = mix(c, ov[i], ova[i]);  // behind the surface
+      if (ov.a[i] > 0 && ov.depth[i] >= s.depth) c = mix(c, ov.col[i], ov.a[i]);  // behind the surface
       c = add(scaled(c, 1 - sa), sc_eff);
-      if (ova[i] > 0 && ovd[i] < m.depth[i]) c = mix(c, ov[i], ova[i]);  // in front
+      if (ov.a[i] > 0 && ov.depth[i] < s.depth) c = mix(c, ov.col[i], ov.a[i]);  // in front
       img.set(x, y, c);
     }
   }
   return img;
+}
+
+}  // namespace
+
+Image VolumeRenderer::render(const RenderOptions& opt, Progress& progress) const { return render(opt, nullptr, progress); }
+
+Image VolumeRenderer::render(const RenderOptions& opt, std::vector<float>* depth, Progress& progress) const {
+  opt.validate();
+  const Impl& m = *impl_;
+  const Camera cam = camera(opt);
+  const int W = opt.width, H = opt.height;
+  const Lights light{(-cam.forward + 0.9 * cam.up - 0.7 * cam.right).normalized(),
+                     (-cam.forward + 0.8 * cam.right - 0.3 * cam.up).normalized()};
+  const RayContext ctx{m, cam, opt, light};
+  const RayCaster rc{ctx};
+  std::vector<Sample> px(std::size_t(W) * H);
+  tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    for (int y = r.begin(); y < r.end(); ++y)
+      for (int x = 0; x < W; ++x) px[std::size_t(y) * W + x] = rc.cast(x + 0.5, y + 0.5);
+    progress.update("render", double(r.end()) / H);
+  });
+  if (opt.mode == RenderMode::shaded) antialias_silhouette(rc, W, H, px);
+  if (depth) {
+    depth->resize(px.size());
+    for (std::size_t i = 0; i < px.size(); ++i) (*depth)[i] = px[i].depth;
+  }
+  return composite(opt, px, draw_overlay(opt, cam, m.M, m.origin));
 }
 
 Image render(const AnyGrid& volume, const RenderOptions& opt, Progress& progress) {

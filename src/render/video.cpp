@@ -2,11 +2,12 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cctype>
-#include <csignal>
+#include <cerrno>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -70,8 +71,11 @@ void encode_video(const fs::path& path, int frames, double fps, const std::funct
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
 
+  // A stream socket, not a pipe: send(MSG_NOSIGNAL) reports a dying encoder as EPIPE without
+  // raising SIGPIPE, so no process-wide signal disposition is touched (other threads of the
+  // host program keep theirs).
   int pipefd[2];
-  if (::pipe(pipefd) != 0) throw IoError("cannot start ffmpeg: no pipe");
+  if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, pipefd) != 0) throw IoError("cannot start ffmpeg: no socket pair");
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_adddup2(&fa, pipefd[0], 0);
@@ -86,10 +90,6 @@ void encode_video(const fs::path& path, int frames, double fps, const std::funct
     ::close(pipefd[1]);
     throw IoError("cannot start ffmpeg (" + ffmpeg.string() + ")");
   }
-  // A dying encoder must not kill us with SIGPIPE.
-  struct sigaction ign {}, old {};
-  ign.sa_handler = SIG_IGN;
-  sigaction(SIGPIPE, &ign, &old);
   bool write_failed = false;
   std::string error;
   try {
@@ -100,7 +100,8 @@ void encode_video(const fs::path& path, int frames, double fps, const std::funct
       const std::uint8_t* p = img.rgb.data();
       std::size_t left = img.rgb.size();
       while (left > 0) {
-        const ssize_t n = ::write(pipefd[1], p, left);
+        const ssize_t n = ::send(pipefd[1], p, left, MSG_NOSIGNAL);
+        if (n < 0 && errno == EINTR) continue;
         if (n <= 0) {
           write_failed = true;
           break;
@@ -113,13 +114,11 @@ void encode_video(const fs::path& path, int frames, double fps, const std::funct
     ::close(pipefd[1]);
     int st;
     ::waitpid(pid, &st, 0);
-    sigaction(SIGPIPE, &old, nullptr);
     throw;
   }
   ::close(pipefd[1]);
   int status = 0;
   ::waitpid(pid, &status, 0);
-  sigaction(SIGPIPE, &old, nullptr);
   if (write_failed || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     std::ifstream f(log);
     std::string line;

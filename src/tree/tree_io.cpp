@@ -517,6 +517,7 @@ void write_tree(const std::filesystem::path& path, const SkeletonTree& tree) {
 SkeletonTree read_tree(const std::filesystem::path& path) {
   const std::string src = path.string();
   if (std::filesystem::is_directory(path)) throw IoError("'" + src + "' is a folder, not a tree file");
+  protect_input(path);
   const MappedFile file(src);
   const std::string_view text = file.text();
   // Fast path: find the top-level "nodes" value, parse it by hand, the rest with nlohmann.
@@ -570,6 +571,7 @@ SkeletonTree read_tree(const std::filesystem::path& path) {
 
 namespace json_util {
 json parse_file(const std::string& path) {
+  protect_input(path);
   std::ifstream f(path, std::ios::binary);
   if (!f) throw IoError("cannot open '" + path + "'");
   std::stringstream ss;

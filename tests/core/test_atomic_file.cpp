@@ -50,3 +50,24 @@ TEST(AtomicOutput, MissingFolderIsAnIoError) {
   EXPECT_THROW(AtomicOutput("/nonexistent-voxrig-folder/x.nrrd"), IoError);
   EXPECT_THROW(write_text_file("/nonexistent-voxrig-folder/x.txt", "x"), IoError);
 }
+
+TEST(AtomicOutput, AProtectedInputIsNeverReplacedNotEvenThroughALink) {
+  // `voxrig convert a.nrrd -o a.nrrd` (or -o a link to it) replaced the input it was reading.
+  const fs::path dir = fs::temp_directory_path() / ("voxrig-protect-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path in = dir / "in.nrrd", link = dir / "link.nrrd", hard = dir / "hard.nrrd", other = dir / "other.nrrd";
+  write_text_file(in, "before protection: allowed");  // (a rename: a new file)
+  fs::create_symlink(in, link);
+  fs::create_hard_link(in, hard);
+  enable_input_protection();
+  protect_input(in);
+  EXPECT_THROW(AtomicOutput{in}, InvalidArgument);
+  EXPECT_THROW(AtomicOutput{link}, InvalidArgument);
+  EXPECT_THROW(AtomicOutput{hard}, InvalidArgument);
+  EXPECT_THROW(write_text_file(dir / "." / "in.nrrd", "x"), InvalidArgument);
+  EXPECT_NO_THROW(write_text_file(other, "another file is fine"));
+  std::ifstream f(in);
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, "before protection: allowed");
+  fs::remove_all(dir);
+}

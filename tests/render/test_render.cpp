@@ -1,8 +1,13 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <atomic>
+#include <csignal>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <thread>
 
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
@@ -34,8 +39,8 @@ TEST(Render, SilhouetteAlongZEqualsTheMaskProjection) {
   const Mask m = generate_insect().mask;
   const VolumeRenderer r{AnyGrid(m), RenderMode::shaded};
   const RenderOptions o = axis_view(-90, 90, m.nx(), m.ny());
-  const Image img = r.render(o);
-  const auto& depth = r.last_depth();
+  std::vector<float> depth;
+  const Image img = r.render(o, &depth);
   int mismatched = 0;
   for (int y = 0; y < m.ny(); ++y)
     for (int x = 0; x < m.nx(); ++x) {
@@ -72,8 +77,8 @@ TEST(Render, SilhouetteAlongZEqualsTheMaskProjection) {
 TEST(Render, SilhouetteAlongXEqualsTheMaskProjection) {
   const Mask m = generate_insect().mask;
   const VolumeRenderer r{AnyGrid(m), RenderMode::shaded};
-  r.render(axis_view(0, 0, m.ny(), m.nz()));
-  const auto& depth = r.last_depth();
+  std::vector<float> depth;
+  r.render(axis_view(0, 0, m.ny(), m.nz()), &depth);
   int mismatched = 0;
   for (int v = 0; v < m.nz(); ++v)
     for (int u = 0; u < m.ny(); ++u) {
@@ -141,9 +146,32 @@ TEST(Render, PerspectiveCentresTheObject) {
   o.projection = Projection::perspective;
   o.width = o.height = 101;
   const VolumeRenderer r{AnyGrid(m), RenderMode::shaded};
-  r.render(o);
-  EXPECT_TRUE(std::isfinite(r.last_depth()[50 * 101 + 50]));
-  EXPECT_FALSE(std::isfinite(r.last_depth()[0]));
+  std::vector<float> depth;
+  r.render(o, &depth);
+  EXPECT_TRUE(std::isfinite(depth[50 * 101 + 50]));
+  EXPECT_FALSE(std::isfinite(depth[0]));
+}
+
+TEST(Render, TwoViewsRenderedAtOnceOnOneRendererMatchTheirSerialRenders) {
+  // render() was const but wrote a mutable depth buffer: two threads rendering on one renderer
+  // raced on it (ThreadSanitizer and ASan builds saw the resize under the other's writes).
+  const Mask m = generate_insect().mask;
+  const VolumeRenderer r{AnyGrid(m), RenderMode::shaded};
+  RenderOptions a, b;
+  a.width = a.height = b.width = 96;
+  b.height = 64;
+  b.azimuth = 120;
+  std::vector<float> da_serial, db_serial;
+  const Image ia = r.render(a, &da_serial), ib = r.render(b, &db_serial);
+  Image pa, pb;
+  std::vector<float> da, db;
+  std::thread ta([&] { pa = r.render(a, &da); });
+  std::thread tb([&] { pb = r.render(b, &db); });
+  ta.join(), tb.join();
+  EXPECT_EQ(pa.rgb, ia.rgb);
+  EXPECT_EQ(pb.rgb, ib.rgb);
+  EXPECT_EQ(da, da_serial);
+  EXPECT_EQ(db, db_serial);
 }
 
 TEST(Render, IdenticalForAnyThreadCount) {
@@ -215,4 +243,42 @@ TEST(Video, EncodesMp4AndGif) {
   }
   EXPECT_EQ(std::distance(fs::directory_iterator(d), fs::directory_iterator()), 2);
   fs::remove_all(d);
+}
+
+namespace {
+std::atomic<int> g_sigpipe_seen{0};
+void count_sigpipe(int) { g_sigpipe_seen.fetch_add(1); }
+}  // namespace
+
+TEST(Video, EncodingLeavesTheProcessSigpipeHandlerAlone) {
+  // encode_video set SIGPIPE to SIG_IGN for the whole process while it ran: another thread of the
+  // host program saw its own handler replaced. Here the encoder dies at once (a stand-in that
+  // reads nothing), so every frame written meets a closed socket.
+  const fs::path dir = fs::temp_directory_path() / ("voxrig-sigpipe-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path fake = dir / "ffmpeg";
+  std::ofstream(fake) << "#!/bin/sh\nexec 0<&-\nsleep 0.3\nexit 1\n";
+  fs::permissions(fake, fs::perms::owner_all);
+  ::setenv("VOXRIG_FFMPEG", fake.c_str(), 1);
+  struct sigaction mine {}, old {};
+  mine.sa_handler = count_sigpipe;
+  sigaction(SIGPIPE, &mine, &old);
+  std::atomic<bool> done{false}, replaced{false};
+  std::thread watch([&] {
+    while (!done) {
+      struct sigaction now {};
+      sigaction(SIGPIPE, nullptr, &now);
+      if (now.sa_handler != count_sigpipe) replaced = true;
+    }
+  });
+  Image img(640, 480);
+  EXPECT_THROW(encode_video(dir / "out.mp4", 50, 24, [&](int) { return img; }), IoError);
+  done = true;
+  watch.join();
+  ::unsetenv("VOXRIG_FFMPEG");
+  sigaction(SIGPIPE, &old, nullptr);
+  EXPECT_FALSE(replaced.load());
+  EXPECT_EQ(g_sigpipe_seen.load(), 0);  // and no SIGPIPE was raised at all
+  EXPECT_FALSE(fs::exists(dir / "out.mp4"));
+  fs::remove_all(dir);
 }

@@ -33,6 +33,16 @@ class AtomicOutput {
   bool committed_ = false;
 };
 
+/// Input protection, for processes that run one command (the CLI turns it on in main()): the
+/// readers mark every file they read with protect_input(), and from then on an AtomicOutput (and
+/// a frame folder) refuses a destination that is one of them, also through a symbolic or hard
+/// link, so that `-o` never replaces what the command reads. Off by default, so a long-lived
+/// host (the editor, the Python module) may rewrite a file it read earlier. Thread-safe.
+void enable_input_protection();
+void protect_input(const std::filesystem::path& path);
+/// Throws InvalidArgument when `destination` is a protected input.
+void check_not_input(const std::filesystem::path& destination);
+
 /// Writes `text` to `path` atomically. Throws IoError.
 void write_text_file(const std::filesystem::path& path, const std::string& text);
 

@@ -18,8 +18,9 @@ class Progress {
   virtual void update(std::string_view stage, double fraction) { (void)stage, (void)fraction; }
   /// Ask the running step to stop at its next check().
   void cancel() noexcept { cancelled_.store(true, std::memory_order_relaxed); }
-  bool cancelled() const noexcept { return cancelled_.load(std::memory_order_relaxed); }
-  /// Throws voxrig::Cancelled when cancel() was called.
+  /// cancel() was called, or the process was asked to stop (request_stop()).
+  bool cancelled() const noexcept;
+  /// Throws voxrig::Cancelled when cancelled().
   void check() const;
 
  private:
@@ -28,5 +29,13 @@ class Progress {
 
 /// The do-nothing hook used when the caller passes none.
 Progress& null_progress();
+
+/// A process-wide stop request, async-signal-safe: the CLI's SIGINT/SIGTERM handler calls it,
+/// and from then on every Progress (null_progress() too) reports cancelled(), so any running
+/// step stops at its next check() and unwinds, removing its staged files.
+void request_stop() noexcept;
+bool stop_requested() noexcept;
+/// Withdraws the request (tests).
+void clear_stop_request() noexcept;
 
 }  // namespace voxrig

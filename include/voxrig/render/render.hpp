@@ -79,14 +79,17 @@ class VolumeRenderer {
                  std::optional<std::array<double, 2>> window = {});
   ~VolumeRenderer();
   VolumeRenderer(VolumeRenderer&&) noexcept;
+  /// Renders one view. Thread-safe: const, with no state written, so views may render at once.
   Image render(const RenderOptions& opt, Progress& progress = null_progress()) const;
+  /// The same, and each pixel's distance (mm) along its ray to the first surface (shaded), the
+  /// half-opacity point (dvr) or the volume (mip) into `depth` (row-major, +inf where none).
+  Image render(const RenderOptions& opt, std::vector<float>* depth, Progress& progress = null_progress()) const;
   /// The camera render(opt) uses.
   Camera camera(const RenderOptions& opt) const;
-  /// Per-pixel distance (mm) to the first surface of the last render(), +inf where none.
-  const std::vector<float>& last_depth() const;
+
+  struct Impl;  // the precomputed state (opaque; public for the ray caster in render.cpp)
 
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
