@@ -46,3 +46,14 @@ set_tests_properties(blender_roundtrip PROPERTIES TIMEOUT 600)
 add_test(NAME doc_examples
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_doc_examples.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(doc_examples PROPERTIES TIMEOUT 900)
+
+# Ctrl-C and SIGTERM during animate and a turntable: exit 130 within a second, nothing staged
+# left, earlier outputs unchanged.
+add_test(NAME cli_interrupt
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_interrupt.py $<TARGET_FILE:voxrig>)
+set_tests_properties(cli_interrupt PROPERTIES TIMEOUT 300)
+
+# Byte-identical outputs for 1 and 2 threads and across runs, for every command that writes.
+add_test(NAME cli_determinism
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_determinism.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(cli_determinism PROPERTIES TIMEOUT 900)

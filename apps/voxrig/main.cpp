@@ -3,9 +3,12 @@
 //   0 success, 2 usage error, 3 bad input data, 4 file I/O failure, 130 interrupted (SIGINT or
 //   SIGTERM), 1 internal error.
 #include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
+
 #include <csignal>
 #include <cstdio>
 #include <new>
+#include <optional>
 
 #include "common.hpp"
 #include "voxrig/core/atomic_file.hpp"
@@ -54,6 +57,14 @@ int main(int argc, char** argv) {
                  "memory budget for voxel data (e.g. 8G, 512M); default 90% of RAM. Also VOXRIG_MAX_MEMORY")
       ->envname("VOXRIG_MAX_MEMORY")
       ->each([](const std::string& v) { voxrig::set_memory_budget(voxrig::parse_bytes(v)); });
+  // Every output is identical for any thread count; --threads 1 makes a run single-threaded.
+  static std::optional<tbb::global_control> threads;
+  app.add_option("--threads", "worker threads (default: all cores). Also VOXRIG_THREADS")
+      ->envname("VOXRIG_THREADS")
+      ->check(CLI::Range(1, 1024))
+      ->each([](const std::string& v) {
+        threads.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(std::stoi(v)));
+      });
   app.footer(
       "Exit status: 0 success, 2 usage error, 3 bad input data, 4 file I/O failure, 130 interrupted.\n"
       "Run 'voxrig demo' for the whole pipeline on the built-in insect.");

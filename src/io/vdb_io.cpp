@@ -4,6 +4,10 @@
 #include <openvdb/tools/Dense.h>
 
 #include <array>
+#include <cctype>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <cstdint>
 #include <limits>
 
@@ -31,6 +35,38 @@ openvdb::math::Transform::Ptr transform_of(const Geometry& g) {
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) vm(r, c) = m(c, r);
   return openvdb::math::Transform::createLinearTransform(vm);
+}
+
+// OpenVDB stamps every file with a random UUID (36 ASCII characters after the 21-byte header
+// start), so two writes of one grid differ. Replace it by one derived from the rest of the file
+// (two FNV-1a hashes, RFC 9562 version 8 "custom"): the same volume gives the same bytes, and
+// different files still get different UUIDs.
+void make_uuid_deterministic(const fs::path& path) {
+  std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  constexpr std::size_t at = 21, n = 36;
+  if (bytes.size() < at + n) return;
+  for (std::size_t i = 0; i < n; ++i) {
+    const char c = bytes[at + i];
+    const bool dash = i == 8 || i == 13 || i == 18 || i == 23;
+    if (dash ? c != '-' : !std::isxdigit(static_cast<unsigned char>(c))) return;  // not the layout we know
+  }
+  std::uint64_t h[2] = {0xcbf29ce484222325ull, 0x84222325cbf29ce4ull};
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    if (i >= at && i < at + n) continue;
+    for (auto& x : h) x = (x ^ static_cast<unsigned char>(bytes[i])) * 0x100000001b3ull;
+  }
+  unsigned char u[16];
+  for (int i = 0; i < 8; ++i) u[i] = std::uint8_t(h[0] >> (8 * i)), u[8 + i] = std::uint8_t(h[1] >> (8 * i));
+  u[6] = std::uint8_t((u[6] & 0x0f) | 0x80);  // version 8
+  u[8] = std::uint8_t((u[8] & 0x3f) | 0x80);  // variant 10
+  char text[37];
+  std::snprintf(text, sizeof text, "%02x%02x%02x%02x-%02x%02x-%02x%02x-%02x%02x-%02x%02x%02x%02x%02x%02x", u[0], u[1], u[2],
+                u[3], u[4], u[5], u[6], u[7], u[8], u[9], u[10], u[11], u[12], u[13], u[14], u[15]);
+  f.clear();
+  f.seekp(std::streamoff(at));
+  f.write(text, std::streamsize(n));
+  if (!f) throw IoError("cannot write '" + path.filename().string() + "'");
 }
 
 }  // namespace
@@ -70,6 +106,7 @@ void write_vdb(const fs::path& staged, const AnyGrid& v) {
       throw IoError("cannot write '" + staged.filename().string() + "': " + e2.what());
     }
   }
+  make_uuid_deterministic(staged);
 }
 
 AnyGrid read_vdb(const fs::path& path) {

@@ -131,8 +131,12 @@ std::string make_report(const AnyGrid& volume, const std::string& name, const Re
     << quality_row("thinness " + num(opt.thinness), s.voxels.size(), q_tp)
     << quality_row("lossless (thinness + centres of maximal balls)", sl.voxels.size(), q_ll) << "</table>\n";
   h << "<h2>Stage timings</h2>\n<table>\n";
-  for (const auto& [stage, sec] : t.items()) h << row(stage, num(sec * 1e3, 4) + " ms");
-  h << row("total", num(t.total() * 1e3, 4) + " ms") << "</table>\n";
+  // Measured times differ run to run: they are the only cells marked class="timing".
+  auto timing_row = [](const std::string& k, double sec) {
+    return "<tr><th>" + esc(k) + "</th><td class=\"timing\">" + num(sec * 1e3, 4) + " ms</td></tr>\n";
+  };
+  for (const auto& [stage, sec] : t.items()) h << timing_row(stage, sec);
+  h << timing_row("total", t.total()) << "</table>\n";
   h << "<p style=\"color:#6b7280\">Written by voxrig.</p>\n</body></html>\n";
   return h.str();
 }

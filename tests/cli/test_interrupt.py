@@ -1,0 +1,107 @@
+"""Ctrl-C and SIGTERM during long commands: the command stops within a second, exits 130,
+removes what it staged and leaves every earlier output byte for byte as it was.
+
+Run: python3 test_interrupt.py path/to/voxrig   (exit 0 when every check passes)
+"""
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+VOXRIG = os.path.abspath(sys.argv[1])
+passed = failed = 0
+
+
+def check(ok, what):
+    global passed, failed
+    if ok:
+        passed += 1
+    else:
+        failed += 1
+        print("FAIL:", what, file=sys.stderr)
+
+
+def run(*args):
+    subprocess.run([VOXRIG, *args, "-q"], check=True, stdout=subprocess.DEVNULL)
+
+
+def digest(path):
+    """Hash of a file, or of a folder's files (names and bytes)."""
+    h = hashlib.sha256()
+    if os.path.isdir(path):
+        for n in sorted(os.listdir(path)):
+            h.update(n.encode())
+            h.update(digest(os.path.join(path, n)).encode())
+    else:
+        h.update(open(path, "rb").read())
+    return h.hexdigest()
+
+
+def staged_leftovers(folder):
+    out = []
+    for root, dirs, files in os.walk(folder):
+        out += [os.path.join(root, n) for n in dirs + files if n.startswith(".voxrig-")]
+    return out
+
+
+def interrupt(name, args, sig, protected, after=1.5):
+    """Starts voxrig ARGS, sends SIG after `after` seconds, checks the exit and the files."""
+    before = {p: digest(p) for p in protected}
+    p = subprocess.Popen([VOXRIG, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    time.sleep(after)
+    check(p.poll() is None, f"{name}: finished before the signal (make the job longer)")
+    sent = time.monotonic()
+    p.send_signal(sig)
+    try:
+        p.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait()
+    took = time.monotonic() - sent
+    err = p.stderr.read().decode()
+    check(p.returncode == 130, f"{name}: exit {p.returncode}, want 130 ({err.strip()})")
+    check(took < 1.0, f"{name}: took {took:.2f} s to stop after {signal.Signals(sig).name}")
+    check(err.strip() == "voxrig: error: interrupted", f"{name}: stderr {err!r}")
+    check(not staged_leftovers("."), f"{name}: left {staged_leftovers('.')}")
+    for path, d in before.items():
+        check(os.path.exists(path) and digest(path) == d, f"{name}: {path} changed")
+
+
+os.chdir(tempfile.mkdtemp())
+run("generate", "insect", "-o", "insect.nrrd")
+run("skeleton", "insect.nrrd", "-o", "tree.json")
+joints = subprocess.run([VOXRIG, "joints", "tree.json", "--json"], check=True, capture_output=True, text=True).stdout
+import json
+
+leg = [j["name"] for j in json.loads(joints)["joints"] if j["kind"] == "bend"][0]
+
+
+def animation(path, seconds):
+    json.dump({"format": "voxrig-animation", "version": 1, "fps": 24,
+               "keyframes": [{"time": 0, "pose": {}},
+                             {"time": seconds, "pose": {"rotations": [{"joint": leg, "axis": [1, 0, 0], "angle": 60}]}}]},
+              open(path, "w"))
+
+
+# Earlier outputs a second run must leave alone when interrupted.
+animation("short.json", 0.1)
+run("animate", "tree.json", "--anim", "short.json", "-o", "frames")
+run("render", "insect.nrrd", "--turntable", "4", "--size", "64x64", "-o", "spin.mp4")
+animation("long.json", 60)  # 1441 frames: minutes of work
+for sig in (signal.SIGINT, signal.SIGTERM):
+    interrupt(f"animate ({signal.Signals(sig).name})", ["animate", "tree.json", "--anim", "long.json", "-o", "frames"], sig,
+              ["frames", "insect.nrrd", "tree.json"])
+    interrupt(f"animate --render ({signal.Signals(sig).name})",
+              ["animate", "tree.json", "--anim", "long.json", "-o", "frames", "--render", "spin.mp4", "--size", "128x128"], sig,
+              ["frames", "spin.mp4"])
+    interrupt(f"turntable ({signal.Signals(sig).name})",
+              ["render", "insect.nrrd", "--turntable", "2000", "--size", "512x512", "-o", "spin.mp4"], sig, ["spin.mp4"])
+    interrupt(f"fresh folder ({signal.Signals(sig).name})", ["animate", "tree.json", "--anim", "long.json", "-o", "new_frames"],
+              sig, [])
+    check(not os.path.exists("new_frames"), "an interrupted animate left the folder it created")
+
+print(f"interrupt: {passed} passed, {failed} failed")
+sys.exit(1 if failed else 0)
