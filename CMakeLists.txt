@@ -16,7 +16,17 @@ option(VOXRIG_BUILD_TESTS "Build the unit tests" ON)
 option(VOXRIG_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(VOXRIG_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB ${CMAKE_SOURCE_DIR}/cmake)
+# OpenVDB ships its FindOpenVDB.cmake module in its own folder (Debian: the multiarch lib dir).
+find_path(VOXRIG_OPENVDB_MODULE_DIR FindOpenVDB.cmake
+          PATH_SUFFIXES lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB lib/cmake/OpenVDB lib64/cmake/OpenVDB
+          DOC "folder holding FindOpenVDB.cmake")
+if(NOT VOXRIG_OPENVDB_MODULE_DIR)
+  message(FATAL_ERROR "FindOpenVDB.cmake not found: install libopenvdb-dev (scripts/setup.sh)")
+endif()
+list(APPEND CMAKE_MODULE_PATH ${VOXRIG_OPENVDB_MODULE_DIR})
+# stb: Debian's libstb-dev puts the headers in include/stb and builds the implementations as libstb.
+find_path(VOXRIG_STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
+find_library(VOXRIG_STB_LIBRARY stb REQUIRED)
 
 find_package(TBB REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -79,15 +89,15 @@ target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS})
 
 # Pictures: the ray caster, PNG (stb), text labels, video through the ffmpeg program.
 add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp)
-target_link_libraries(voxrig_render PUBLIC voxrig_core PRIVATE stb)
-target_include_directories(voxrig_render SYSTEM PRIVATE /usr/include/stb)
+target_link_libraries(voxrig_render PUBLIC voxrig_core PRIVATE ${VOXRIG_STB_LIBRARY})
+target_include_directories(voxrig_render SYSTEM PRIVATE ${VOXRIG_STB_INCLUDE_DIR})
 target_compile_options(voxrig_render PRIVATE ${VOXRIG_WARNINGS})
 
 # Interchange with animation tools: BVH (own reader/writer) and glTF 2.0 (tinygltf).
 find_library(TINYGLTF_LIBRARY tinygltf REQUIRED)
 add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp)
 target_link_libraries(voxrig_interchange PUBLIC voxrig_core PRIVATE ${TINYGLTF_LIBRARY})
-target_include_directories(voxrig_interchange SYSTEM PRIVATE /usr/include/stb)
+target_include_directories(voxrig_interchange SYSTEM PRIVATE ${VOXRIG_STB_INCLUDE_DIR})
 target_compile_options(voxrig_interchange PRIVATE ${VOXRIG_WARNINGS})
 
 # Whole-pipeline jobs (the demo) on top of the algorithms and the I/O.
