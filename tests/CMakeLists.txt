@@ -57,3 +57,8 @@ set_tests_properties(cli_interrupt PROPERTIES TIMEOUT 300)
 add_test(NAME cli_determinism
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_determinism.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(cli_determinism PROPERTIES TIMEOUT 900)
+
+# The bad-input catalogue: malformed files and arguments, their exit codes and messages.
+add_test(NAME bad_input_catalogue
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/catalogue/run_catalogue.py $<TARGET_FILE:voxrig>)
+set_tests_properties(bad_input_catalogue PROPERTIES TIMEOUT 900)

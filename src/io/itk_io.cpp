@@ -17,6 +17,7 @@
 #include <string>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/memory.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "itk_util.hpp"
 
@@ -189,8 +190,9 @@ DataPlace scan_nrrd(const fs::path& path) {
   if (!h.next(line, long_line) || line.rfind("NRRD", 0) != 0) return d;  // ITK will say what is wrong
   while (h.next(line, long_line)) {
     if (line.empty() && !long_line) break;  // end of the header
+    // teem aborts on some overlong lines and fails on others; key:=value pairs it only stores.
+    if (long_line && (line[0] == '#' || line.find(":=") == std::string::npos)) h.too_long();
     if (line[0] == '#') continue;
-    if (long_line && line.find(":=") == std::string::npos) h.too_long();  // key:=value is only stored
     const auto colon = line.find(':');
     if (colon == std::string::npos) continue;
     std::string key = line.substr(0, colon), val = line.substr(colon + 1);
@@ -204,6 +206,8 @@ DataPlace scan_nrrd(const fs::path& path) {
     }
   }
   d.header_end = h.offset();
+  // teem only says "Error reading" about a missing detached file: say which file.
+  if (!data_file.empty() && data_file.find(' ') == std::string::npos && data_file != "LIST") data_file_size(path, data_file);
   if (encoding != "raw" || skip_to_end) return d;  // compressed or text: teem checks those
   if (data_file.find(' ') != std::string::npos || data_file == "LIST") return d;  // slice lists
   d.data_file = data_file;
@@ -221,6 +225,33 @@ void check_data(const fs::path& path, const DataPlace& d, std::uintmax_t need) {
   if (!d.compressed && have < need) truncated(p, have, need);
   if (d.compressed && d.compressed_size && *d.compressed_size > have) truncated(p, have, *d.compressed_size);
   if (d.compressed && have == 0) truncated(p, have, 1);
+}
+
+// sizeof_hdr of a (possibly gzipped, possibly byte-swapped) NIfTI file: 348, 540, or 0.
+std::uint32_t nifti_header_size(const fs::path& path) {
+  gzFile g = gzopen(path.string().c_str(), "rb");
+  if (!g) return 0;
+  unsigned char b[4];
+  const int got = gzread(g, b, 4);
+  gzclose(g);
+  if (got != 4) return 0;
+  const std::uint32_t le = b[0] | (b[1] << 8) | (b[2] << 16) | (std::uint32_t(b[3]) << 24);
+  const std::uint32_t be = b[3] | (b[2] << 8) | (b[1] << 16) | (std::uint32_t(b[0]) << 24);
+  return le == 348 || le == 540 ? le : be == 348 || be == 540 ? be : 0;
+}
+
+// Whether a gzip file decompresses to its end without an error (read in 1 MiB blocks, kept nowhere).
+bool gzip_intact(const fs::path& path) {
+  gzFile g = gzopen(path.string().c_str(), "rb");
+  if (!g) return false;
+  std::vector<char> buf(1 << 20);
+  int n;
+  while ((n = gzread(g, buf.data(), unsigned(buf.size()))) > 0) {
+  }
+  int err = 0;
+  gzerror(g, &err);
+  gzclose(g);
+  return n == 0 && (err == Z_OK || err == Z_STREAM_END);
 }
 
 // NIfTI-1 (348-byte header, vox_offset a float at 108) and NIfTI-2 (540 bytes, an int64 at
@@ -315,8 +346,13 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   auto io = make_io(f);
   try {
     const QuietStderr quiet;
-    if (!io->CanReadFile(p.c_str()))
+    if (!io->CanReadFile(p.c_str())) {
+      if ((f == VolumeFormat::nifti || f == VolumeFormat::nifti_gz) && nifti_header_size(path) == 540)
+        throw InvalidData("'" + p + "': a NIfTI-2 file, which this build's ITK cannot read (save it as NIfTI-1 or NRRD)");
+      if (f == VolumeFormat::nifti_gz && !gzip_intact(path))
+        throw InvalidData("'" + p + "': compressed data is corrupt or truncated");
       throw InvalidData("'" + p + "': not a valid " + std::string(to_string(f)) + " file");
+    }
     io->SetFileName(p);
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
@@ -354,6 +390,10 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
     throw InvalidData("'" + p + "': " + e.what());
   }
   const std::uintmax_t need = std::uintmax_t(g.voxel_count()) * voxel_size(t);
+  // The budget first: a header that claims more than this machine allows is refused before its
+  // data is measured (or, gzipped, decompressed to count).
+  check_memory(need, "'" + p + "': a " + std::to_string(g.dims[0]) + "x" + std::to_string(g.dims[1]) + "x" +
+                         std::to_string(g.dims[2]) + " " + std::string(to_string(t)) + " volume");
   check_data(path, place, need);
   if (f == VolumeFormat::nifti || f == VolumeFormat::nifti_gz) check_nifti(path, f == VolumeFormat::nifti_gz, need);
   AnyGrid out = make_grid(t, g);

@@ -287,6 +287,7 @@ AnyGrid read_tiff_folder(const fs::path& dir, const std::vector<fs::path>& files
 }  // namespace
 
 std::vector<DicomSeries> list_dicom_series(const fs::path& dir) {
+  const QuietStderr quiet;  // GDCM reports every unreadable file on std::cerr, over many lines
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(false);
   names->SetGlobalWarningDisplay(false);
@@ -338,7 +339,10 @@ AnyGrid read_folder(const fs::path& dir, const ReadOptions& opt) {
     throw InvalidData("'" + dir.string() + "': no DICOM image and no TIFF slices in this folder");
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(false);
-  names->SetDirectory(dir.string());
+  {
+    const QuietStderr quiet;
+    names->SetDirectory(dir.string());
+  }
   std::string uid = opt.series;
   if (uid.empty()) {
     if (series.size() > 1) {

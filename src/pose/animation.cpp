@@ -47,7 +47,12 @@ Animation parse_animation(const json& j, const std::string& src, const std::file
     const json& p = field(keys[i], "pose", src, w);
     if (p.is_string()) {
       const std::filesystem::path pp = base / p.get<std::string>();
+      std::error_code ec;
+      if (!std::filesystem::is_regular_file(pp, ec))
+        throw IoError(src + ": " + w + ".pose: cannot open the pose file '" + pp.string() + "'");
       k.pose = read_pose(pp);
+    } else if (!p.is_object()) {
+      bad(src, w + ".pose", "expected a pose object or the path of a pose file");
     } else {
       k.pose = parse_pose(p, src + ": " + w + ".pose");
     }

@@ -1,0 +1,27 @@
+# libFuzzer harnesses: one binary per parser. The whole library is built with ASan, UBSan and
+# comparison tracing (see the top-level VOXRIG_FUZZ option); ITK, GDCM, libtiff, OpenVDB and
+# tinygltf run uninstrumented, so a fault inside them shows as a crash, not as a report.
+function(voxrig_fuzzer name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE voxrig_pipeline)
+  target_compile_definitions(${name} PRIVATE ${ARGN})
+  target_link_libraries(${name} PRIVATE ${VOXRIG_LIBFUZZER} pthread)
+  # A short smoke run of each, from its seed corpus (copied: the run adds inputs to the copy).
+  add_test(NAME ${name}_smoke
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/smoke.sh $<TARGET_FILE:${name}> ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+  set_tests_properties(${name}_smoke PROPERTIES TIMEOUT 120 LABELS fuzz)
+endfunction()
+
+voxrig_fuzzer(fuzz_nrrd fuzz_volume.cpp FUZZ_EXT=".nrrd")
+voxrig_fuzzer(fuzz_mha fuzz_volume.cpp FUZZ_EXT=".mha")
+voxrig_fuzzer(fuzz_nifti fuzz_volume.cpp FUZZ_EXT=".nii")
+voxrig_fuzzer(fuzz_nifti_gz fuzz_volume.cpp FUZZ_EXT=".nii.gz")
+voxrig_fuzzer(fuzz_vdb fuzz_volume.cpp FUZZ_EXT=".vdb")
+voxrig_fuzzer(fuzz_tiff fuzz_volume.cpp FUZZ_EXT=".tif")
+voxrig_fuzzer(fuzz_raw fuzz_raw.cpp)
+voxrig_fuzzer(fuzz_dicom fuzz_dicom.cpp)
+voxrig_fuzzer(fuzz_tree fuzz_json.cpp FUZZ_KIND=0)
+voxrig_fuzzer(fuzz_pose fuzz_json.cpp FUZZ_KIND=1)
+voxrig_fuzzer(fuzz_animation fuzz_json.cpp FUZZ_KIND=2)
+voxrig_fuzzer(fuzz_bvh fuzz_import.cpp FUZZ_EXT=".bvh")
+voxrig_fuzzer(fuzz_gltf fuzz_import.cpp FUZZ_EXT=".glb")

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# smoke.sh FUZZER SEEDS [SECONDS]: runs FUZZER for SECONDS (default 20) from a copy of its seed
+# corpus; fails on any crash, leak-free sanitizer report, timeout or out-of-memory finding.
+set -u
+fuzzer=$1 seeds=$2 secs=${3:-20}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+mkdir "$work/corpus"
+[[ -d $seeds ]] && cp -r "$seeds/." "$work/corpus/"
+cd "$work" || exit 1
+ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  "$fuzzer" -max_total_time="$secs" -use_value_profile=1 -timeout=10 -rss_limit_mb=2048 -max_len=1048576 -print_final_stats=1 corpus \
+  >log.txt 2>&1
+rc=$?
+if [[ $rc -ne 0 ]]; then
+  tail -n 40 log.txt
+  echo "FAIL: $(basename "$fuzzer") found a fault (exit $rc); the input is in crash-*/timeout-*/oom-*:" >&2
+  ls crash-* timeout-* oom-* 2>/dev/null >&2
+  exit 1
+fi
+grep -E '^stat::number_of_executed_units|^stat::new_units_added' log.txt
+echo "$(basename "$fuzzer"): no findings in ${secs} s"
