@@ -17,9 +17,12 @@ build_pkgs=(
 # comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.
 # blender (headless) imports our VDB sequences, BVH and glb files in the tests; the Khronos
 # glTF validator comes from npm (the package gltf-validator).
-# pydicom and tifffile write the DICOM series and TIFF stacks the scan tests read back.
+# pydicom and tifffile write the DICOM series and TIFF stacks the scan tests read back;
+# python3-openvdb writes VDB files the way other programs do (no voxrig metadata, big tiles).
+# libfuzzer-14-dev is libFuzzer's engine for the fuzz harnesses (fuzz/, docs/fuzzing.md).
 test_pkgs=(
-  python3 python3-numpy python3-scipy python3-pydicom python3-tifffile blender
+  python3 python3-numpy python3-scipy python3-pydicom python3-tifffile python3-openvdb blender
+  libfuzzer-14-dev
 )
 
 want=("${build_pkgs[@]}")

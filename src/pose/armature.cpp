@@ -69,97 +69,130 @@ std::vector<std::vector<int>> Armature::child_joints() const {
   return c;
 }
 
+namespace {
+
+// The state build_armature's stages share: which nodes are key (joints) and which are pruned.
+struct KeyNodes {
+  const SkeletonTree& t;
+  std::vector<std::vector<int>> children, adj;
+  std::vector<char> key, pruned;
+  int n;
+
+  explicit KeyNodes(const SkeletonTree& tree)
+      : t(tree), children(tree.children()), adj(tree.adjacency()), key(tree.nodes.size(), 0),
+        pruned(tree.nodes.size(), 0), n(int(tree.nodes.size())) {}
+  int eff_degree(int i) const {
+    int d = 0;
+    for (int v : adj[std::size_t(i)]) d += !pruned[std::size_t(v)];
+    return d;
+  }
+};
+
+// Roots, and the nodes the caller names, are joints whatever the shape.
+void force_joints(KeyNodes& k, const ArmatureOptions& opt) {
+  auto check = [&](int e) {
+    if (e < 0 || e >= k.n) throw InvalidArgument("joint node " + std::to_string(e) + " is not a node of the tree");
+  };
+  for (int e : opt.extra_joints) check(e), k.key[std::size_t(e)] = 1;
+  for (int e : opt.joint_nodes) check(e), k.key[std::size_t(e)] = 1;
+  for (int i = 0; i < k.n; ++i)
+    if (k.t.nodes[std::size_t(i)].parent < 0) k.key[std::size_t(i)] = 1;
+}
+
+// Prunes spurs: a leaf chain shorter than the radius of the ball where it starts (x prune) is
+// surface noise of the skeleton, not a limb. Per round, each branch node loses at most its
+// shortest spur, so the longer of two short branches survives as the continuation.
+void prune_spurs(KeyNodes& k, double prune) {
+  const SkeletonTree& t = k.t;
+  const int n = k.n;
+  const double mm_per_unit = t.metric.unit_mm(t.grid);  // a radius unit in mm (1 for the Euclidean DT)
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<std::pair<double, int>> best(static_cast<std::size_t>(n), {1e300, -1});  // per branch node
+    std::vector<std::vector<int>> chain_of(static_cast<std::size_t>(n));
+    for (int e = 0; e < n; ++e) {
+      if (k.pruned[std::size_t(e)] || k.key[std::size_t(e)] || k.eff_degree(e) != 1) continue;
+      std::vector<int> chain{e};
+      int prev = e, u = e;
+      double len = 0;
+      while (true) {
+        int next = -1;
+        for (int v : k.adj[std::size_t(u)])
+          if (!k.pruned[std::size_t(v)] && v != prev) next = v;
+        if (next < 0) break;
+        len += (rest_world(t, next) - rest_world(t, u)).norm();
+        prev = u, u = next;
+        if (k.eff_degree(u) != 2 || k.key[std::size_t(u)]) break;
+        chain.push_back(u);
+      }
+      if (k.eff_degree(u) < 3) continue;  // the chain ends at a root or a forced joint: a limb
+      const double limit = prune * t.nodes[std::size_t(u)].dt * mm_per_unit;
+      if (len < limit && (len < best[std::size_t(u)].first || (len == best[std::size_t(u)].first && e < best[std::size_t(u)].second))) {
+        best[std::size_t(u)] = {len, e};
+        chain_of[std::size_t(u)] = chain;
+      }
+    }
+    for (int u = 0; u < n; ++u)
+      if (best[std::size_t(u)].second >= 0 && k.eff_degree(u) >= 3) {
+        for (int v : chain_of[std::size_t(u)]) k.pruned[std::size_t(v)] = 1;
+        changed = true;
+      }
+  }
+}
+
+// Branch points and ends of what is left are joints.
+void mark_branches_and_ends(KeyNodes& k) {
+  for (int i = 0; i < k.n; ++i) {
+    if (k.pruned[std::size_t(i)]) continue;
+    const int d = k.eff_degree(i);
+    if (d >= 3 || d <= 1) k.key[std::size_t(i)] = 1;
+  }
+}
+
+// Bends: Douglas-Peucker on every chain between key nodes.
+void mark_bends(KeyNodes& k, double tolerance) {
+  for (int s = 0; s < k.n; ++s) {
+    if (!k.key[std::size_t(s)]) continue;
+    for (int c : k.children[std::size_t(s)]) {
+      if (k.pruned[std::size_t(c)]) continue;
+      std::vector<int> chain{s};
+      int u = c;
+      while (true) {
+        chain.push_back(u);
+        if (k.key[std::size_t(u)]) break;
+        int next = -1;
+        for (int v : k.children[std::size_t(u)])
+          if (!k.pruned[std::size_t(v)]) next = v;
+        if (next < 0) break;
+        u = next;
+      }
+      std::vector<Vec3> pts;
+      for (int v : chain) pts.push_back(rest_world(k.t, v));
+      std::vector<char> keep(chain.size(), 0);
+      keep.front() = keep.back() = 1;
+      simplify(pts, 0, chain.size() - 1, tolerance, keep);
+      for (std::size_t i = 1; i + 1 < chain.size(); ++i)
+        if (keep[i]) k.key[std::size_t(chain[i])] = 1;
+    }
+  }
+}
+
+}  // namespace
+
 Armature build_armature(const SkeletonTree& t, const ArmatureOptions& opt) {
   opt.validate();
   const int n = int(t.nodes.size());
   if (n == 0) throw InvalidData("the tree has no nodes");
-  const auto children = t.children();
-  const auto adj = t.adjacency();
-  std::vector<char> key(static_cast<std::size_t>(n), 0), pruned(static_cast<std::size_t>(n), 0),
-      forced(static_cast<std::size_t>(n), 0);
-  auto check = [&](int e) {
-    if (e < 0 || e >= n) throw InvalidArgument("joint node " + std::to_string(e) + " is not a node of the tree");
-  };
-  for (int e : opt.extra_joints) check(e), forced[std::size_t(e)] = 1;
-  for (int e : opt.joint_nodes) check(e), forced[std::size_t(e)] = 1;
-  for (int i = 0; i < n; ++i)
-    if (t.nodes[std::size_t(i)].parent < 0) key[std::size_t(i)] = 1;
-  for (int i = 0; i < n; ++i)
-    if (forced[std::size_t(i)]) key[std::size_t(i)] = 1;
-  auto eff_degree = [&](int i) {
-    int d = 0;
-    for (int v : adj[std::size_t(i)]) d += !pruned[std::size_t(v)];
-    return d;
-  };
+  KeyNodes k(t);
+  force_joints(k, opt);
   if (!opt.exact) {
-    // Prune spurs: a leaf chain shorter than the radius of the ball where it starts (x prune)
-    // is surface noise of the skeleton, not a limb. Per round, each branch node loses at most
-    // its shortest spur, so the longer of two short branches survives as the continuation.
-    const double mm_per_unit = t.metric.unit_mm(t.grid);  // a radius unit in mm (1 for the Euclidean DT)
-    for (bool changed = true; changed;) {
-      changed = false;
-      std::vector<std::pair<double, int>> best(static_cast<std::size_t>(n), {1e300, -1});  // per branch node
-      std::vector<std::vector<int>> chain_of(static_cast<std::size_t>(n));
-      for (int e = 0; e < n; ++e) {
-        if (pruned[std::size_t(e)] || key[std::size_t(e)] || eff_degree(e) != 1) continue;
-        std::vector<int> chain{e};
-        int prev = e, u = e;
-        double len = 0;
-        while (true) {
-          int next = -1;
-          for (int v : adj[std::size_t(u)])
-            if (!pruned[std::size_t(v)] && v != prev) next = v;
-          if (next < 0) break;
-          len += (rest_world(t, next) - rest_world(t, u)).norm();
-          prev = u, u = next;
-          if (eff_degree(u) != 2 || key[std::size_t(u)]) break;
-          chain.push_back(u);
-        }
-        if (eff_degree(u) < 3) continue;  // the chain ends at a root or a forced joint: a limb
-        const double limit = opt.prune * t.nodes[std::size_t(u)].dt * mm_per_unit;
-        if (len < limit && (len < best[std::size_t(u)].first ||
-                            (len == best[std::size_t(u)].first && e < best[std::size_t(u)].second))) {
-          best[std::size_t(u)] = {len, e};
-          chain_of[std::size_t(u)] = chain;
-        }
-      }
-      for (int u = 0; u < n; ++u)
-        if (best[std::size_t(u)].second >= 0 && eff_degree(u) >= 3) {
-          for (int v : chain_of[std::size_t(u)]) pruned[std::size_t(v)] = 1;
-          changed = true;
-        }
-    }
-    for (int i = 0; i < n; ++i) {
-      if (pruned[std::size_t(i)]) continue;
-      const int d = eff_degree(i);
-      if (d >= 3 || d <= 1) key[std::size_t(i)] = 1;
-    }
-    // Bends: Douglas-Peucker on every chain between key nodes.
-    for (int s = 0; s < n; ++s) {
-      if (!key[std::size_t(s)]) continue;
-      for (int c : children[std::size_t(s)]) {
-        if (pruned[std::size_t(c)]) continue;
-        std::vector<int> chain{s};
-        int u = c;
-        while (true) {
-          chain.push_back(u);
-          if (key[std::size_t(u)]) break;
-          int next = -1;
-          for (int v : children[std::size_t(u)])
-            if (!pruned[std::size_t(v)]) next = v;
-          if (next < 0) break;
-          u = next;
-        }
-        std::vector<Vec3> pts;
-        for (int v : chain) pts.push_back(rest_world(t, v));
-        std::vector<char> keep(chain.size(), 0);
-        keep.front() = keep.back() = 1;
-        simplify(pts, 0, chain.size() - 1, opt.tolerance, keep);
-        for (std::size_t i = 1; i + 1 < chain.size(); ++i)
-          if (keep[i]) key[std::size_t(chain[i])] = 1;
-      }
-    }
+    prune_spurs(k, opt.prune);
+    mark_branches_and_ends(k);
+    mark_bends(k, opt.tolerance);
   }
+  const auto& children = k.children;
+  const auto& adj = k.adj;
+  const auto& key = k.key;
   // First key descendants of every node (bottom-up: children have larger ids).
   std::vector<int> first_key(static_cast<std::size_t>(n), -1), count(static_cast<std::size_t>(n), 0);
   for (int i = n - 1; i >= 0; --i) {

@@ -61,21 +61,26 @@ struct UnionFind {
   }
 };
 
-// Weight evaluation shared by every routine: D is (1-alpha)*dt_length*dt, precomputed once.
+// The one expression of W(u,v) = alpha*|u-v|_2 + |D(u) - D(v)|, D = (1-alpha)*dt_length*dt
+// (method §3). Every routine, the exported edge_weight() too, evaluates exactly this, so the
+// comparisons that make the MST unique see bit-identical weights.
+inline double weight_of(const Vec3& pu, const Vec3& pv, double Du, double Dv, double alpha) {
+  const Vec3 d = pu - pv;
+  return alpha * std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()) + std::abs(Du - Dv);
+}
+
+inline double scaled_dt(const MstPoints& p, double alpha, int u) { return (1.0 - alpha) * p.dt_length * p.dt[std::size_t(u)]; }
+
+// Weight evaluation shared by every routine: D precomputed once.
 struct EdgeMetric {
   const std::vector<Vec3>& P;
   std::vector<double> D;
   double alpha;
   EdgeMetric(const MstPoints& pts, double a) : P(pts.position), D(pts.dt.size()), alpha(a) {
-    const double beta = (1.0 - a) * pts.dt_length;
-    for (std::size_t i = 0; i < D.size(); ++i) D[i] = beta * pts.dt[i];
+    for (std::size_t i = 0; i < D.size(); ++i) D[i] = scaled_dt(pts, a, int(i));
   }
   double dist2(int u, int v) const { return (P[std::size_t(u)] - P[std::size_t(v)]).squaredNorm(); }
-  double w(int u, int v) const {
-    const Vec3 d = P[std::size_t(u)] - P[std::size_t(v)];
-    return alpha * std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()) +
-           std::abs(D[std::size_t(u)] - D[std::size_t(v)]);
-  }
+  double w(int u, int v) const { return weight_of(P[std::size_t(u)], P[std::size_t(v)], D[std::size_t(u)], D[std::size_t(v)], alpha); }
 };
 
 // The strict total order on edges that makes the MST unique.
@@ -250,10 +255,7 @@ void atomic_min(std::atomic<double>& a, double v) {
 }  // namespace
 
 double edge_weight(const MstPoints& p, double alpha, int u, int v) {
-  const Vec3 d = p.position[std::size_t(u)] - p.position[std::size_t(v)];
-  const double beta = (1.0 - alpha) * p.dt_length;
-  return alpha * std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()) +
-         std::abs(beta * p.dt[std::size_t(u)] - beta * p.dt[std::size_t(v)]);
+  return weight_of(p.position[std::size_t(u)], p.position[std::size_t(v)], scaled_dt(p, alpha, u), scaled_dt(p, alpha, v), alpha);
 }
 
 std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double alpha,
