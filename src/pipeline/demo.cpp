@@ -32,69 +32,84 @@ nlohmann::json quality_json(const Quality& q) {
   return {{"object", q.object}, {"rebuilt", q.rebuilt}, {"missing", q.missing},
           {"extra", q.extra}, {"dice", q.dice}};
 }
-}  // namespace
 
-nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
-  std::error_code ec;
-  fs::create_directories(opt.output_dir, ec);
-  if (ec || !fs::is_directory(opt.output_dir))
-    throw IoError("cannot create output folder '" + opt.output_dir.string() + "'");
-  const fs::path dir = opt.output_dir;
+// What the demo's stages hand each other.
+struct Demo {
+  const DemoOptions& opt;
+  Progress& progress;
+  fs::path dir;
   Timings t;
-  const Insect insect = t.time("generate", [] { return generate_insect(); });
-  const Mask& mask = insect.mask;
-  const SkeletonOptions so{.thinness = opt.thinness};
-  const ChamferField f = t.time("distance", [&] { return chamfer345_field(mask, {}, progress); });
-  const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
-  const SkeletonTree rest = t.time("tree", [&] {
-    return build_skeleton_tree(s, {.alpha = opt.alpha}, progress);
-  });
-  const Mask rest_mask = t.time("regrow_rest", [&] { return reconstruct(rest, {}, progress); });
-  const Quality q_rest = compare(mask, rest_mask);
+  Insect insect;
+  Skeleton skeleton;
+  SkeletonTree rest, posed;
+  Mask rest_mask, posed_mask;
+  Quality q_rest;
+  LimbChoice limb;
+  std::vector<int> limb_ids;
+  int fold_frames = 0;
+  std::string bone_name, video_note = "leg_fold.mp4";
+};
 
-  // Fold the front-left leg under the body: rotate about the body axis (+x) at the hip joint.
-  const InsectLeg& leg = insect.legs.front();
-  SkeletonTree posed = rest;
-  const LimbChoice limb = find_limb(rest, leg.hip, leg.foot);
-  const auto limb_ids = limb_nodes(rest, limb.joint, limb.child);
-  t.time("pose", [&] {
-    const double a = -opt.leg_angle * std::numbers::pi / 180.0;  // left leg (+y) swings down and in
-    rotate_limb(posed, limb.joint, limb.child, Eigen::AngleAxisd(a, Vec3::UnitX()).toRotationMatrix());
-  });
-  const Mask posed_mask = t.time("regrow_posed", [&] { return reconstruct(posed, {}, progress); });
+// The insect, its DT, skeleton and tree, and the rest regrowth.
+void build_rest(Demo& d) {
+  d.insect = d.t.time("generate", [] { return generate_insect(); });
+  const Mask& mask = d.insect.mask;
+  const SkeletonOptions so{.thinness = d.opt.thinness};
+  const ChamferField f = d.t.time("distance", [&] { return chamfer345_field(mask, {}, d.progress); });
+  d.skeleton = d.t.time("skeleton", [&] { return extract_skeleton(f, so, d.progress); });
+  d.rest = d.t.time("tree", [&] { return build_skeleton_tree(d.skeleton, {.alpha = d.opt.alpha}, d.progress); });
+  d.rest_mask = d.t.time("regrow_rest", [&] { return reconstruct(d.rest, {}, d.progress); });
+  d.q_rest = compare(mask, d.rest_mask);
+}
 
-  t.time("write", [&] {
-    write_volume(dir / "insect.nrrd", AnyGrid(mask));
-    write_tree(dir / "insect_tree.json", rest);
-    write_volume(dir / "insect_rest.nrrd", AnyGrid(rest_mask));
-    write_tree(dir / "insect_posed.json", posed);
-    write_volume(dir / "insect_posed.nrrd", AnyGrid(posed_mask));
-    write_volume(dir / "insect_posed.vdb", AnyGrid(posed_mask));
+// Folds the front-left leg under the body: a rotation about the body axis (+x) at the hip.
+void pose_leg(Demo& d) {
+  const InsectLeg& leg = d.insect.legs.front();
+  d.posed = d.rest;
+  d.limb = find_limb(d.rest, leg.hip, leg.foot);
+  d.limb_ids = limb_nodes(d.rest, d.limb.joint, d.limb.child);
+  d.t.time("pose", [&] {
+    const double a = -d.opt.leg_angle * std::numbers::pi / 180.0;  // left leg (+y) swings down and in
+    rotate_limb(d.posed, d.limb.joint, d.limb.child, Eigen::AngleAxisd(a, Vec3::UnitX()).toRotationMatrix());
   });
+  d.posed_mask = d.t.time("regrow_posed", [&] { return reconstruct(d.posed, {}, d.progress); });
+}
 
-  // Pictures: the object, its skeleton tree, the posed regrowth, the paper's Fig. 1 and 2
-  // sheets, the leg folding (video) and the report.
-  std::string video_note = "leg_fold.mp4";
-  t.time("pictures", [&] {
+void write_volumes(Demo& d) {
+  d.t.time("write", [&] {
+    write_volume(d.dir / "insect.nrrd", AnyGrid(d.insect.mask));
+    write_tree(d.dir / "insect_tree.json", d.rest);
+    write_volume(d.dir / "insect_rest.nrrd", AnyGrid(d.rest_mask));
+    write_tree(d.dir / "insect_posed.json", d.posed);
+    write_volume(d.dir / "insect_posed.nrrd", AnyGrid(d.posed_mask));
+    write_volume(d.dir / "insect_posed.vdb", AnyGrid(d.posed_mask));
+  });
+}
+
+// The object, its skeleton tree, the posed regrowth, and the paper's Fig. 1 and 2 sheets.
+void write_pictures(Demo& d) {
+  d.t.time("pictures", [&] {
+    const AnyGrid mask(d.insect.mask);
     RenderOptions ro;
-    const VolumeRenderer vr{AnyGrid(mask), RenderMode::shaded};
-    write_png(dir / "insect.png", vr.render(ro, progress));
+    const VolumeRenderer vr{mask, RenderMode::shaded};
+    write_png(d.dir / "insect.png", vr.render(ro, d.progress));
     RenderOptions rt = ro;
-    rt.skeleton = &rest;
-    write_png(dir / "insect_tree.png", vr.render(rt, progress));
-    const VolumeRenderer vp{AnyGrid(posed_mask), RenderMode::shaded};
-    write_png(dir / "insect_posed.png", vp.render(ro, progress));
+    rt.skeleton = &d.rest;
+    write_png(d.dir / "insect_tree.png", vr.render(rt, d.progress));
+    const VolumeRenderer vp{AnyGrid(d.posed_mask), RenderMode::shaded};
+    write_png(d.dir / "insect_posed.png", vp.render(ro, d.progress));
     FigureOptions fo{.kind = FigureKind::thinness, .values = {2.0, 2.6, 2.85}, .panel = 320};
-    write_png(dir / "fig_thinness.png", make_figure(AnyGrid(mask), fo, progress));
+    write_png(d.dir / "fig_thinness.png", make_figure(mask, fo, d.progress));
     fo.kind = FigureKind::alpha;
     fo.values = {0.5, 0.75, 0.95};
-    write_png(dir / "fig_alpha.png", make_figure(AnyGrid(mask), fo, progress));
+    write_png(d.dir / "fig_alpha.png", make_figure(mask, fo, d.progress));
   });
-  // The paper's Fig. 6: the leg folds into the body over 24 frames, as a VDB sequence for
-  // Blender, the rig as BVH and glTF, and a video of the frames.
-  int fold_frames = 0;
-  std::string bone_name;
-  t.time("animation", [&] {
+}
+
+// The paper's Fig. 6: the leg folds into the body over 24 frames, as a VDB sequence for Blender,
+// the rig as BVH and glTF, the animation file and a video of the frames.
+void write_fold_animation(Demo& d) {
+  d.t.time("animation", [&] {
     Animation anim;
     anim.fps = 24;
     anim.interpolation = Interpolation::smooth;
@@ -102,84 +117,110 @@ nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
     k0.time = 0;
     k1.time = 23.0 / 24.0;
     LimbRotation lr;
-    lr.joint = {limb.joint, "demo"};
-    lr.child = NodeRef{limb.child, "demo"};
-    lr.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-opt.leg_angle * std::numbers::pi / 180.0, Vec3::UnitX()));
+    lr.joint = {d.limb.joint, "demo"};
+    lr.child = NodeRef{d.limb.child, "demo"};
+    lr.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-d.opt.leg_angle * std::numbers::pi / 180.0, Vec3::UnitX()));
     k1.pose.rotations.push_back(lr);
     anim.keys = {k0, k1};
-    const Rig rig = make_rig(rest, anim);
+    const Rig rig = make_rig(d.rest, anim);
     const Clip clip = bake(anim, rig);
-    const int hinge = rig.armature.joint_of_node(limb.joint);
+    const int hinge = rig.armature.joint_of_node(d.limb.joint);
     for (const Joint& jt : rig.armature.joints)
-      if (jt.parent == hinge && jt.edge_child == limb.child) bone_name = jt.name;
+      if (jt.parent == hinge && jt.edge_child == d.limb.child) d.bone_name = jt.name;
     AnimateOptions ao;
     ao.render.width = ao.render.height = 384;
     ao.render.azimuth = 60, ao.render.elevation = 20;
     ao.render.fit = Fit::grid;  // a fixed camera
     if (find_ffmpeg().empty())
-      video_note = "not written: ffmpeg is missing (apt-get install ffmpeg)";
+      d.video_note = "not written: ffmpeg is missing (apt-get install ffmpeg)";
     else
-      ao.video = dir / "leg_fold.mp4";
-    fold_frames = animate_to_files(rig, clip, dir / "fold", ao, progress).frames;
-    write_bvh(dir / "rig.bvh", rig, clip);
-    write_gltf(dir / "rig.glb", rig, clip);
-    write_text_file(dir / "fold_animation.json", [&] {
-      nlohmann::json a = {{"format", "voxrig-animation"}, {"version", 1}, {"fps", 24}, {"interpolation", "smooth"}};
-      a["keyframes"] = {{{"time", 0}, {"pose", {{"rotations", nlohmann::json::array()}}}},
-                        {{"time", 23.0 / 24.0},
-                         {"pose", {{"rotations", {{{"joint", limb.joint}, {"child", limb.child}, {"axis", {1, 0, 0}},
-                                                   {"angle", -opt.leg_angle}}}}}}}};
-      return a.dump(1) + "\n";
-    }());
+      ao.video = d.dir / "leg_fold.mp4";
+    d.fold_frames = animate_to_files(rig, clip, d.dir / "fold", ao, d.progress).frames;
+    write_bvh(d.dir / "rig.bvh", rig, clip);
+    write_gltf(d.dir / "rig.glb", rig, clip);
+    nlohmann::json a = {{"format", "voxrig-animation"}, {"version", 1}, {"fps", 24}, {"interpolation", "smooth"}};
+    a["keyframes"] = {{{"time", 0}, {"pose", {{"rotations", nlohmann::json::array()}}}},
+                      {{"time", 23.0 / 24.0},
+                       {"pose", {{"rotations", {{{"joint", d.limb.joint}, {"child", d.limb.child}, {"axis", {1, 0, 0}},
+                                                 {"angle", -d.opt.leg_angle}}}}}}}};
+    write_text_file(d.dir / "fold_animation.json", a.dump(1) + "\n");
   });
-  t.time("report", [&] {
-    write_text_file(dir / "report.html",
-                    make_report(AnyGrid(mask), "insect (voxrig generate insect)",
-                                {.thinness = opt.thinness, .alpha = opt.alpha, .title = "voxrig demo: the synthetic insect"},
-                                progress));
-  });
+}
 
+void write_report(Demo& d) {
+  d.t.time("report", [&] {
+    write_text_file(d.dir / "report.html",
+                    make_report(AnyGrid(d.insect.mask), "insect (voxrig generate insect)",
+                                {.thinness = d.opt.thinness, .alpha = d.opt.alpha, .title = "voxrig demo: the synthetic insect"},
+                                d.progress));
+  });
+}
+
+nlohmann::json summary_json(const Demo& d) {
+  const InsectLeg& leg = d.insect.legs.front();
   nlohmann::json j;
   j["command"] = "demo";
-  j["output_dir"] = dir.string();
-  j["grid"] = {{"dims", mask.geometry().dims}};
-  j["object_voxels"] = s.object_voxels;
-  j["skeletal_voxels"] = s.voxels.size();
-  j["thinness"] = opt.thinness;
-  j["alpha"] = opt.alpha;
-  j["tree"] = {{"nodes", rest.nodes.size()}, {"components", rest.components()},
-               {"root", rest.root}, {"total_weight", rest.total_weight}};
-  j["limb"] = {{"name", leg.name}, {"joint", limb.joint}, {"child", limb.child},
-               {"nodes", limb_ids.size()}, {"angle_degrees", opt.leg_angle}, {"axis", {1, 0, 0}}};
-  j["rest_quality"] = quality_json(q_rest);
-  j["posed_voxels"] = count_nonzero(posed_mask);
-  j["animation"] = {{"frames", fold_frames}, {"folder", "fold"}, {"bvh", "rig.bvh"}, {"gltf", "rig.glb"},
-                    {"bone", bone_name}};
-  j["timings"] = t.to_json();
+  j["output_dir"] = d.dir.string();
+  j["grid"] = {{"dims", d.insect.mask.geometry().dims}};
+  j["object_voxels"] = d.skeleton.object_voxels;
+  j["skeletal_voxels"] = d.skeleton.voxels.size();
+  j["thinness"] = d.opt.thinness;
+  j["alpha"] = d.opt.alpha;
+  j["tree"] = {{"nodes", d.rest.nodes.size()}, {"components", d.rest.components()},
+               {"root", d.rest.root}, {"total_weight", d.rest.total_weight}};
+  j["limb"] = {{"name", leg.name}, {"joint", d.limb.joint}, {"child", d.limb.child},
+               {"nodes", d.limb_ids.size()}, {"angle_degrees", d.opt.leg_angle}, {"axis", {1, 0, 0}}};
+  j["rest_quality"] = quality_json(d.q_rest);
+  j["posed_voxels"] = count_nonzero(d.posed_mask);
+  j["animation"] = {{"frames", d.fold_frames}, {"folder", "fold"}, {"bvh", "rig.bvh"}, {"gltf", "rig.glb"},
+                    {"bone", d.bone_name}};
+  j["timings"] = d.t.to_json();
+  return j;
+}
 
+// summary.txt: what was made, then the measured seconds (the only lines that differ run to run).
+std::string summary_text(const Demo& d) {
+  const Mask& mask = d.insect.mask;
   std::ostringstream o;
   o.setf(std::ios::fixed);
   o.precision(4);
   o << "voxrig demo: the synthetic insect\n"
     << "  grid              " << mask.nx() << " x " << mask.ny() << " x " << mask.nz() << "\n"
-    << "  object voxels     " << s.object_voxels << "\n"
-    << "  skeletal voxels   " << s.voxels.size() << " (thinness " << opt.thinness << ")\n"
-    << "  skeleton tree     " << rest.nodes.size() << " nodes, " << rest.components()
-    << " component(s), alpha " << opt.alpha << ", weight " << rest.total_weight << "\n"
-    << "  rest regrowth     rebuilt " << q_rest.rebuilt << ", missing " << q_rest.missing
-    << ", extra " << q_rest.extra << ", dice " << q_rest.dice << "\n"
-    << "  posed             " << leg.name << " rotated " << opt.leg_angle << " deg about x at node "
-    << limb.joint << " (" << limb_ids.size() << " limb nodes), " << count_nonzero(posed_mask)
-    << " voxels\n"
+    << "  object voxels     " << d.skeleton.object_voxels << "\n"
+    << "  skeletal voxels   " << d.skeleton.voxels.size() << " (thinness " << d.opt.thinness << ")\n"
+    << "  skeleton tree     " << d.rest.nodes.size() << " nodes, " << d.rest.components()
+    << " component(s), alpha " << d.opt.alpha << ", weight " << d.rest.total_weight << "\n"
+    << "  rest regrowth     rebuilt " << d.q_rest.rebuilt << ", missing " << d.q_rest.missing
+    << ", extra " << d.q_rest.extra << ", dice " << d.q_rest.dice << "\n"
+    << "  posed             " << d.insect.legs.front().name << " rotated " << d.opt.leg_angle << " deg about x at node "
+    << d.limb.joint << " (" << d.limb_ids.size() << " limb nodes), " << count_nonzero(d.posed_mask) << " voxels\n"
     << "  pictures          insect.png, insect_tree.png, insect_posed.png, fig_thinness.png, fig_alpha.png\n"
-    << "  animation         " << fold_frames << " frames: fold/frame_0001.vdb ..., rig.bvh, rig.glb, fold_animation.json\n"
-    << "  video             " << video_note << "\n"
+    << "  animation         " << d.fold_frames << " frames: fold/frame_0001.vdb ..., rig.bvh, rig.glb, fold_animation.json\n"
+    << "  video             " << d.video_note << "\n"
     << "  report            report.html\n"
     << "  seconds\n";
-  for (const auto& [name, v] : t.items()) o << "    " << name << std::string(16 - std::min<std::size_t>(15, name.size()), ' ') << v << "\n";
-  o << "    total           " << t.total() << "\n";
-  write_text_file(dir / "summary.txt", o.str());
-  j["summary"] = o.str();
+  for (const auto& [name, v] : d.t.items()) o << "    " << name << std::string(16 - std::min<std::size_t>(15, name.size()), ' ') << v << "\n";
+  o << "    total           " << d.t.total() << "\n";
+  return o.str();
+}
+}  // namespace
+
+nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
+  std::error_code ec;
+  fs::create_directories(opt.output_dir, ec);
+  if (ec || !fs::is_directory(opt.output_dir))
+    throw IoError("cannot create output folder '" + opt.output_dir.string() + "'");
+  Demo d{.opt = opt, .progress = progress, .dir = opt.output_dir};
+  build_rest(d);
+  pose_leg(d);
+  write_volumes(d);
+  write_pictures(d);
+  write_fold_animation(d);
+  write_report(d);
+  nlohmann::json j = summary_json(d);
+  const std::string text = summary_text(d);
+  write_text_file(d.dir / "summary.txt", text);
+  j["summary"] = text;
   return j;
 }
 
