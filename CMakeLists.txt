@@ -61,6 +61,7 @@ if(VOXRIG_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fsanitize-coverage=trace-cmp -fno-sanitize-recover=undefined
                       -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
+  add_compile_definitions(VOXRIG_FUZZ_BUILD)  # third-party stderr stays visible (sanitizer reports)
   set(VOXRIG_BUILD_TESTS OFF)
   set(VOXRIG_BUILD_BENCH OFF)
 endif()

@@ -2,8 +2,10 @@
 # comparison tracing (see the top-level VOXRIG_FUZZ option); ITK, GDCM, libtiff, OpenVDB and
 # tinygltf run uninstrumented, so a fault inside them shows as a crash, not as a report.
 function(voxrig_fuzzer name source)
-  add_executable(${name} ${source})
+  add_executable(${name} ${source} gcc_cmp_stubs.cpp)
   target_link_libraries(${name} PRIVATE voxrig_pipeline)
+  # The libraries call the comparison callbacks the executable defines.
+  target_link_options(${name} PRIVATE -rdynamic)
   target_compile_definitions(${name} PRIVATE ${ARGN})
   target_link_libraries(${name} PRIVATE ${VOXRIG_LIBFUZZER} pthread)
   # A short smoke run of each, from its seed corpus (copied: the run adds inputs to the copy).

@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "fuzz_common.hpp"
+#include "voxrig/core/segment.hpp"
 #include "voxrig/io/volume_io.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -79,16 +79,18 @@ std::uintmax_t file_size_or_zero(const fs::path& p) {
                     " bytes where the header promises " + std::to_string(need));
 }
 
-// The longest header field line passed on to teem or MetaIO; comments may be longer.
-constexpr std::size_t kMaxFieldLine = 1000;
+// The longest header line passed on to teem (NRRD); MetaIO copies keys and values into
+// 255-character buffers with strcpy, so MetaImage lines are held to 255.
+constexpr std::size_t kMaxNrrdLine = 1000, kMaxMetaLine = 255;
 
-// Reads a text header line by line without ever holding more than kMaxFieldLine characters of
-// one line; `offset()` is where the next line starts.
+// Reads a text header line by line without ever holding more than `max_line` characters of one
+// line; `offset()` is where the next line starts.
 class HeaderLines {
  public:
-  explicit HeaderLines(const fs::path& path) : f_(path, std::ios::binary), path_(path.string()) {}
+  HeaderLines(const fs::path& path, std::size_t max_line = kMaxNrrdLine)
+      : f_(path, std::ios::binary), path_(path.string()), max_(max_line) {}
   // The next line (without its '\n' or '\r'); false at the end of the file. `long_line` is set
-  // when the line was longer than kMaxFieldLine (its text is then cut).
+  // when the line was longer than the limit (its text is then cut).
   bool next(std::string& line, bool& long_line) {
     line.clear();
     long_line = false;
@@ -99,7 +101,7 @@ class HeaderLines {
       any = true;
       ++offset_;
       if (c == '\n') break;
-      if (++length <= kMaxFieldLine) line.push_back(char(c));
+      if (++length <= max_) line.push_back(char(c));
       else long_line = true;
     }
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -110,12 +112,13 @@ class HeaderLines {
   int number() const { return number_; }
   [[noreturn]] void too_long() const {
     throw InvalidData("'" + path_ + "': header line " + std::to_string(number_) + " is longer than " +
-                      std::to_string(kMaxFieldLine) + " characters");
+                      std::to_string(max_) + " characters");
   }
 
  private:
   std::ifstream f_;
   std::string path_;
+  std::size_t max_;
   std::uintmax_t offset_ = 0;
   int number_ = 0;
 };
@@ -154,7 +157,7 @@ struct DataPlace {
 
 DataPlace scan_meta(const fs::path& path) {
   const std::string p = path.string();
-  HeaderLines h(path);
+  HeaderLines h(path, kMaxMetaLine);
   std::string line, data_file = "LOCAL";
   bool long_line = false;
   DataPlace d;
@@ -238,6 +241,36 @@ std::uint32_t nifti_header_size(const fs::path& path) {
   const std::uint32_t le = b[0] | (b[1] << 8) | (b[2] << 16) | (std::uint32_t(b[3]) << 24);
   const std::uint32_t be = b[3] | (b[2] << 8) | (b[1] << 16) | (std::uint32_t(b[0]) << 24);
   return le == 348 || le == 540 ? le : be == 348 || be == 540 ? be : 0;
+}
+
+// NIfTI-1 numbers ITK feeds to an SVD that aborts the process on a non-finite value: pixdim,
+// the quaternion and its offsets, the sform rows. Checked before ITK reads the header.
+void check_nifti_numbers(const fs::path& path) {
+  gzFile g = gzopen(path.string().c_str(), "rb");
+  if (!g) return;
+  unsigned char h[348];
+  const int got = gzread(g, h, 348);
+  gzclose(g);
+  if (got != 348) return;  // ITK says what is wrong
+  // Byte order as the NIfTI library decides it: dim[0] must be 1..7 (sizeof_hdr may be wrong).
+  std::int16_t dim0;
+  std::memcpy(&dim0, h + 40, 2);
+  const bool swap = dim0 < 1 || dim0 > 7;
+  auto f32 = [&](int at) {
+    unsigned char b[4];
+    for (int i = 0; i < 4; ++i) b[i] = h[at + (swap ? 3 - i : i)];
+    float v;
+    std::memcpy(&v, b, 4);
+    return v;
+  };
+  const std::pair<int, int> ranges[] = {{76, 108}, {132, 136}, {256, 328}};  // pixdim, slice info, q/sform
+  for (const auto& [lo, hi] : ranges)
+    for (int at = lo; at < hi; at += 4) {
+      const float v = f32(at);
+      if (!std::isfinite(v) || std::abs(v) > 1e15f)
+        throw InvalidData("'" + path.string() + "': the NIfTI header holds a number that is not finite (byte " +
+                          std::to_string(at) + ")");
+    }
 }
 
 // Whether a gzip file decompresses to its end without an error (read in 1 MiB blocks, kept nowhere).
@@ -343,6 +376,7 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   }
   const bool nrrd = f == VolumeFormat::nrrd || f == VolumeFormat::nhdr, meta = f == VolumeFormat::mha || f == VolumeFormat::mhd;
   const DataPlace place = nrrd ? scan_nrrd(path) : meta ? scan_meta(path) : DataPlace{};
+  if (f == VolumeFormat::nifti || f == VolumeFormat::nifti_gz) check_nifti_numbers(path);
   auto io = make_io(f);
   try {
     const QuietStderr quiet;
@@ -368,7 +402,12 @@ AnyGrid read_itk(const fs::path& path, VolumeFormat f) {
   if (io->GetNumberOfComponents() != 1)
     throw InvalidData("'" + p + "': has " + std::to_string(io->GetNumberOfComponents()) +
                       " components per voxel; only scalar volumes are supported");
-  const VoxelType t = itk_voxel_type(io->GetComponentType(), io->GetComponentSize(), p);
+  VoxelType t;
+  try {  // GetComponentSize() throws for a type the header names but ITK does not know
+    t = itk_voxel_type(io->GetComponentType(), io->GetComponentSize(), p);
+  } catch (const itk::ExceptionObject& e) {
+    throw InvalidData("'" + p + "': unreadable header: " + itk_one_line(e.GetDescription()));
+  }
   Geometry g;
   for (unsigned a = 0; a < 3; ++a) {
     if (a < nd) {

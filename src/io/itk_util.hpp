@@ -60,6 +60,9 @@ inline VoxelType itk_voxel_type(itk::IOComponentEnum c, std::size_t bytes, const
 /// with object addresses; voxrig reports failures as its own one-line errors instead.
 class QuietStderr {
  public:
+#ifdef VOXRIG_FUZZ_BUILD
+  QuietStderr() {}  // fuzzing: sanitizer reports must reach the log
+#else
   QuietStderr() {
     std::fflush(stderr);
     saved_ = ::dup(2);
@@ -69,6 +72,7 @@ class QuietStderr {
       ::close(null);
     }
   }
+#endif
   ~QuietStderr() {
     if (saved_ < 0) return;
     std::fflush(stderr);

@@ -18,6 +18,7 @@
 #include <cstring>
 #include <fstream>
 #include <set>
+#include <cstdio>
 #include <sstream>
 
 #include "voxrig/core/error.hpp"
@@ -286,7 +287,81 @@ AnyGrid read_tiff_folder(const fs::path& dir, const std::vector<fs::path>& files
 
 }  // namespace
 
+namespace {
+// GDCM allocates (and zeroes) whatever length a data element claims before it reads the bytes,
+// so a corrupt file claiming a 4 GB element takes seconds and gigabytes (found by fuzzing).
+// Before GDCM sees a Part-10 file ("DICM" after the preamble), walk its elements and refuse one
+// whose defined length runs past the end of the file. Sequences and items are walked into,
+// undefined lengths (0xFFFFFFFF) are left to GDCM; big-endian and deflated syntaxes are not walked.
+void check_dicom_lengths(const fs::path& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::error_code ec;
+  const std::uint64_t size = fs::file_size(path, ec);
+  if (ec || size < 132) return;
+  char magic[4];
+  if (!f.seekg(128) || !f.read(magic, 4) || std::memcmp(magic, "DICM", 4) != 0) return;
+  auto u16 = [](const unsigned char* b) { return unsigned(b[0] | (b[1] << 8)); };
+  auto u32 = [](const unsigned char* b) {
+    return std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24);
+  };
+  std::uint64_t at = 132;
+  bool implicit = false, meta = true;
+  std::string syntax;
+  while (at + 8 <= size) {
+    unsigned char h[12];
+    f.seekg(std::streamoff(at));
+    if (!f.read(reinterpret_cast<char*>(h), 8)) return;
+    const unsigned group = u16(h), element = u16(h + 2);
+    if (meta && group != 2) {  // the meta group ended: the data set's syntax applies
+      meta = false;
+      while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
+      if (syntax == "1.2.840.10008.1.2.2" || syntax == "1.2.840.10008.1.2.1.99") return;  // BE, deflate
+      implicit = syntax == "1.2.840.10008.1.2";
+    }
+    std::uint64_t len, header;
+    if (group == 0xFFFE) {  // item and delimiters: tag + 4-byte length, no VR
+      len = u32(h + 4), header = 8;
+      if (element == 0xE000) len = 0;  // walk into the item
+    } else if (implicit) {
+      len = u32(h + 4), header = 8;
+      if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) return;
+    } else {
+      const char vr[3] = {char(h[4]), char(h[5]), 0};
+      static const char* long_vrs[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
+      bool long_form = false;
+      for (const char* v : long_vrs) long_form |= std::strcmp(vr, v) == 0;
+      if (long_form) {
+        if (at + 12 > size || !f.read(reinterpret_cast<char*>(h + 8), 4)) return;
+        len = u32(h + 8), header = 12;
+        // Encapsulated pixel data holds fragments, not elements: nothing further to walk.
+        if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) return;
+        if (std::strcmp(vr, "SQ") == 0 || len == 0xFFFFFFFFu) len = 0;  // walk into sequences
+      } else {
+        len = u16(h + 6), header = 8;
+      }
+      if (meta && group == 2 && element == 0x10 && len < 256) {
+        syntax.resize(len);
+        if (!f.read(syntax.data(), std::streamsize(len))) return;
+      }
+    }
+    if (len == 0xFFFFFFFFu) len = 0;
+    if (at + header + len > size)
+      throw InvalidData("'" + path.string() + "': truncated or corrupt DICOM: element (" + [&] {
+        char t[16];
+        std::snprintf(t, sizeof t, "%04x,%04x", group, element);
+        return std::string(t);
+      }() + ") claims " + std::to_string(len) + " bytes, more than the file holds");
+    at += header + len;
+  }
+}
+}  // namespace
+
 std::vector<DicomSeries> list_dicom_series(const fs::path& dir) {
+  {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec))
+      if (e.is_regular_file(ec)) check_dicom_lengths(e.path());
+  }
   const QuietStderr quiet;  // GDCM reports every unreadable file on std::cerr, over many lines
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(false);
@@ -385,6 +460,15 @@ void check_tiff_directories(const fs::path& path) {
       throw InvalidData("'" + path.string() + "': truncated TIFF: page " + std::to_string(page) +
                         "'s directory lies past the end of the file");
     const std::uintmax_t next_at = std::uintmax_t(off) + 2 + 12 * std::uintmax_t(u16(c));
+    // ITK 5.2's tag reader copies DateTime (tag 306) as the 20 bytes TIFF prescribes, whatever
+    // the file holds: a shorter one is read past its end (found by fuzzing).
+    for (unsigned e = 0; e < u16(c) && std::uintmax_t(off) + 2 + 12 * (e + 1) <= size; ++e) {
+      unsigned char entry[12];
+      if (!f.seekg(std::streamoff(std::uintmax_t(off) + 2 + 12 * e)) || !f.read(reinterpret_cast<char*>(entry), 12)) break;
+      if (u16(entry) == 306 && u32(entry + 4) != 20)
+        throw InvalidData("'" + path.string() + "': page " + std::to_string(page) + "'s DateTime tag holds " +
+                          std::to_string(u32(entry + 4)) + " characters where TIFF requires 20");
+    }
     unsigned char n[4];
     if (next_at + 4 > size || !f.seekg(std::streamoff(next_at)) || !f.read(reinterpret_cast<char*>(n), 4))
       throw InvalidData("'" + path.string() + "': truncated TIFF: page " + std::to_string(page) + "'s directory is cut");

@@ -14,6 +14,9 @@ VOXRIG = os.path.abspath(sys.argv[1])
 HERE = os.path.dirname(os.path.abspath(__file__))
 work = tempfile.mkdtemp()
 subprocess.run([sys.executable, os.path.join(HERE, "make_bad_inputs.py"), VOXRIG, work], check=True)
+shutil.copytree(os.path.join(HERE, "found"), os.path.join(work, "found"))
+os.makedirs(os.path.join(work, "found_dicom"))  # a series folder holding the corrupt slice
+shutil.copy(os.path.join(HERE, "found", "dicom_huge_element.dcm"), os.path.join(work, "found_dicom"))
 
 cases = []
 for line in open(os.path.join(HERE, "bad_inputs.tsv")):

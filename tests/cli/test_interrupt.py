@@ -13,6 +13,7 @@ import time
 
 VOXRIG = os.path.abspath(sys.argv[1])
 passed = failed = 0
+slowest = 0.0
 
 
 def check(ok, what):
@@ -61,6 +62,8 @@ def interrupt(name, args, sig, protected, after=1.5):
         p.kill()
         p.wait()
     took = time.monotonic() - sent
+    global slowest
+    slowest = max(slowest, took)
     err = p.stderr.read().decode()
     check(p.returncode == 130, f"{name}: exit {p.returncode}, want 130 ({err.strip()})")
     check(took < 1.0, f"{name}: took {took:.2f} s to stop after {signal.Signals(sig).name}")
@@ -103,5 +106,5 @@ for sig in (signal.SIGINT, signal.SIGTERM):
               sig, [])
     check(not os.path.exists("new_frames"), "an interrupted animate left the folder it created")
 
-print(f"interrupt: {passed} passed, {failed} failed")
+print(f"interrupt: {passed} passed, {failed} failed; the slowest stop took {slowest:.3f} s")
 sys.exit(1 if failed else 0)
