@@ -15,7 +15,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 option(VOXRIG_BUILD_TESTS "Build the unit tests" ON)
 option(VOXRIG_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(VOXRIG_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
-option(VOXRIG_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang; the library gets fuzzer coverage)" OFF)
+option(VOXRIG_FUZZ "Build the libFuzzer harnesses in fuzz/ (implies VOXRIG_SANITIZE)" OFF)
 
 # OpenVDB ships its FindOpenVDB.cmake module in its own folder (Debian: the multiarch lib dir).
 find_path(VOXRIG_OPENVDB_MODULE_DIR FindOpenVDB.cmake
@@ -39,31 +39,29 @@ find_package(ZLIB REQUIRED)
 
 # Designated initialisers leave fields at their defaults on purpose.
 set(VOXRIG_WARNINGS -Wall -Wextra -Werror -Wno-missing-field-initializers -Wno-error=deprecated-declarations)
+if(VOXRIG_FUZZ)
+  set(VOXRIG_SANITIZE ON)  # the fuzzers live in the sanitizer build
+endif()
 if(VOXRIG_SANITIZE)
   # GCC's -Wmaybe-uninitialized misfires inside Eigen under -fsanitize at low optimisation.
   list(APPEND VOXRIG_WARNINGS -Wno-maybe-uninitialized)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # trace-cmp: the comparison callbacks libFuzzer turns into value-profile feedback (no-ops in
+  # every other program, see src/core/sanitizer_cov_stubs.cpp), so one build serves the
+  # sanitizer tests and the fuzzers.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+                      -fsanitize-coverage=trace-cmp)
   add_link_options(-fsanitize=address,undefined)
 endif()
-
 if(VOXRIG_FUZZ)
   # libFuzzer harnesses. Debian's ITK 5.2 headers refuse clang ("Unsupported compiler"), so the
-  # fuzz build uses GCC like the rest: ASan + UBSan, and comparison tracing
-  # (-fsanitize-coverage=trace-cmp) that libFuzzer's engine (libfuzzer-14-dev) turns into
-  # value-profile feedback; the harnesses link that engine for main(). See docs/fuzzing.md.
+  # fuzzers are built with GCC like the rest, and link libFuzzer's engine (libfuzzer-14-dev) for
+  # main(). See docs/fuzzing.md.
   file(GLOB VOXRIG_LIBFUZZER_CANDIDATES
        /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-${CMAKE_SYSTEM_PROCESSOR}.a)
   if(NOT VOXRIG_LIBFUZZER_CANDIDATES)
     message(FATAL_ERROR "libFuzzer not found: install libfuzzer-14-dev (scripts/setup.sh --test)")
   endif()
   list(GET VOXRIG_LIBFUZZER_CANDIDATES 0 VOXRIG_LIBFUZZER)
-  list(APPEND VOXRIG_WARNINGS -Wno-maybe-uninitialized)
-  add_compile_options(-fsanitize=address,undefined -fsanitize-coverage=trace-cmp -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer -g)
-  add_link_options(-fsanitize=address,undefined)
-  add_compile_definitions(VOXRIG_FUZZ_BUILD)  # third-party stderr stays visible (sanitizer reports)
-  set(VOXRIG_BUILD_TESTS OFF)
-  set(VOXRIG_BUILD_BENCH OFF)
 endif()
 
 # ---- library ---------------------------------------------------------------
@@ -76,6 +74,7 @@ add_library(voxrig_core
   src/core/timings.cpp
   src/core/filter.cpp
   src/core/memory.cpp
+  $<$<BOOL:${VOXRIG_SANITIZE}>:${CMAKE_SOURCE_DIR}/src/core/sanitizer_cov_stubs.cpp>
   src/dt/chamfer345.cpp
   src/dt/metric.cpp
   src/dt/euclidean.cpp
@@ -147,9 +146,6 @@ add_executable(voxrig
   apps/voxrig/cmd_convert.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
-if(VOXRIG_FUZZ)
-  set_target_properties(voxrig PROPERTIES EXCLUDE_FROM_ALL ON)  # the fuzz build needs only the library
-endif()
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})
 
 if(VOXRIG_BUILD_TESTS)

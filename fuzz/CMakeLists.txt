@@ -1,8 +1,8 @@
-# libFuzzer harnesses: one binary per parser. The whole library is built with ASan, UBSan and
-# comparison tracing (see the top-level VOXRIG_FUZZ option); ITK, GDCM, libtiff, OpenVDB and
-# tinygltf run uninstrumented, so a fault inside them shows as a crash, not as a report.
+# libFuzzer harnesses: one binary per parser, in the sanitizer build (ASan, UBSan and comparison
+# tracing everywhere: see the top-level VOXRIG_SANITIZE and VOXRIG_FUZZ options). ITK, GDCM,
+# libtiff, OpenVDB and tinygltf run uninstrumented, so a fault inside them shows as a crash.
 function(voxrig_fuzzer name source)
-  add_executable(${name} ${source} gcc_cmp_stubs.cpp)
+  add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE voxrig_pipeline)
   # The libraries call the comparison callbacks the executable defines.
   target_link_options(${name} PRIVATE -rdynamic)

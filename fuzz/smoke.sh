@@ -8,7 +8,7 @@ trap 'rm -rf "$work"' EXIT
 mkdir "$work/corpus"
 [[ -d $seeds ]] && cp -r "$seeds/." "$work/corpus/"
 cd "$work" || exit 1
-ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:allocator_may_return_null=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+VOXRIG_LIBRARY_STDERR=1 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:allocator_may_return_null=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   "$fuzzer" -max_total_time="$secs" -use_value_profile=1 -timeout=10 -rss_limit_mb=2048 -max_len=1048576 -print_final_stats=1 corpus \
   >log.txt 2>&1
 rc=$?

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "voxrig/core/error.hpp"
@@ -60,10 +61,10 @@ inline VoxelType itk_voxel_type(itk::IOComponentEnum c, std::size_t bytes, const
 /// with object addresses; voxrig reports failures as its own one-line errors instead.
 class QuietStderr {
  public:
-#ifdef VOXRIG_FUZZ_BUILD
-  QuietStderr() {}  // fuzzing: sanitizer reports must reach the log
-#else
   QuietStderr() {
+    // The fuzzers set VOXRIG_LIBRARY_STDERR=1: a sanitizer report inside a library must reach
+    // their log.
+    if (const char* e = std::getenv("VOXRIG_LIBRARY_STDERR"); e && *e == '1') return;
     std::fflush(stderr);
     saved_ = ::dup(2);
     const int null = ::open("/dev/null", O_WRONLY);
@@ -72,7 +73,6 @@ class QuietStderr {
       ::close(null);
     }
   }
-#endif
   ~QuietStderr() {
     if (saved_ < 0) return;
     std::fflush(stderr);

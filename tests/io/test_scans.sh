@@ -173,5 +173,24 @@ done
 pycheck "two grey frames each" 'import os; assert sorted(os.listdir("frames_vdb")) == ["frame_0001.vdb", "frame_0002.vdb"] and len(os.listdir("frames_nii")) == 2'
 expect_error 2 "--rest" fr.json -- "$VOXRIG" animate etree.json --anim anim.json --values inverse -o frames_x
 
+# A VDB written by another program (pyopenvdb, as Houdini or Blender write them): no voxrig
+# metadata, voxels away from the index origin, a 0.5 mm voxel size, a grid not named density,
+# one constant tile and scattered values. voxrig reads the active bounding box.
+$PY - <<'PYEOF' || bad "pyopenvdb could not write the test file"
+import pyopenvdb as vdb
+g = vdb.FloatGrid()
+g.name = "smoke"
+g.transform = vdb.createLinearTransform(voxelSize=0.5)
+g.fill((10, 20, 30), (17, 27, 37), 2.5)         # one 8^3 tile, active
+acc = g.getAccessor()
+acc.setValueOn((40, 20, 30), 7.0)               # the box's far corner in x
+acc.setValueOn((10, 35, 45), 1.0)
+vdb.write("other.vdb", grids=[g])
+PYEOF
+json_cmd() { local out=$1 expr=$2; shift 2; if "$@" >"$out"; then pycheck "$expr" "import json; j=json.load(open('$out')); assert $expr, j"; else bad "exit $?: $*"; fi; }
+json_cmd other.json 'j["grid"]["dims"] == [31, 16, 16] and j["grid"]["spacing"] == [0.5, 0.5, 0.5] and j["grid"]["origin"] == [5.0, 10.0, 15.0] and j["max"] == 7.0 and j["object_voxels"] == 514' \
+  "$VOXRIG" info other.vdb --json
+check "a VDB from another program skeletonises" "$VOXRIG" skeleton other.vdb --threshold 1 -o other_tree.json -q
+
 echo "scans: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]
