@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <set>
 #include <cstdio>
 #include <sstream>
@@ -453,6 +454,7 @@ void check_tiff_directories(const fs::path& path) {
   if (u16(h + 2) != 42) return;  // BigTIFF or not TIFF: left to libtiff
   std::uint32_t off = u32(h + 4);
   std::set<std::uint32_t> seen;
+  std::map<unsigned, std::uint32_t> first_shape;
   for (int page = 1; off != 0; ++page) {
     if (!seen.insert(off).second) throw InvalidData("'" + path.string() + "': TIFF directories form a loop");
     unsigned char c[2];
@@ -461,14 +463,26 @@ void check_tiff_directories(const fs::path& path) {
                         "'s directory lies past the end of the file");
     const std::uintmax_t next_at = std::uintmax_t(off) + 2 + 12 * std::uintmax_t(u16(c));
     // ITK 5.2's tag reader copies DateTime (tag 306) as the 20 bytes TIFF prescribes, whatever
-    // the file holds: a shorter one is read past its end (found by fuzzing).
+    // the file holds: a shorter one is read past its end. And ITK sizes its row buffer from each
+    // page but copies rows of the first page's size: every page must say the same width,
+    // length, bits, samples and sample format (both found by fuzzing).
+    std::map<unsigned, std::uint32_t> shape;  // tag -> value, for the tags a page's size depends on
     for (unsigned e = 0; e < u16(c) && std::uintmax_t(off) + 2 + 12 * (e + 1) <= size; ++e) {
       unsigned char entry[12];
       if (!f.seekg(std::streamoff(std::uintmax_t(off) + 2 + 12 * e)) || !f.read(reinterpret_cast<char*>(entry), 12)) break;
-      if (u16(entry) == 306 && u32(entry + 4) != 20)
+      const unsigned tag = u16(entry), type = u16(entry + 2);
+      if (tag == 306 && u32(entry + 4) != 20)
         throw InvalidData("'" + path.string() + "': page " + std::to_string(page) + "'s DateTime tag holds " +
                           std::to_string(u32(entry + 4)) + " characters where TIFF requires 20");
+      if ((tag == 256 || tag == 257 || tag == 258 || tag == 277 || tag == 339) && u32(entry + 4) >= 1)
+        shape[tag] = type == 3 ? u16(entry + 8) : u32(entry + 8);
     }
+    if (!shape.count(256) || !shape.count(257))
+      throw InvalidData("'" + path.string() + "': page " + std::to_string(page) + " has no image width or length");
+    if (page == 1) first_shape = shape;
+    else if (shape != first_shape)
+      throw InvalidData("'" + path.string() + "': page " + std::to_string(page) +
+                        " differs from page 1 in size, bits or samples (a stack's pages must agree)");
     unsigned char n[4];
     if (next_at + 4 > size || !f.seekg(std::streamoff(next_at)) || !f.read(reinterpret_cast<char*>(n), 4))
       throw InvalidData("'" + path.string() + "': truncated TIFF: page " + std::to_string(page) + "'s directory is cut");
