@@ -2,7 +2,7 @@
 # tracing everywhere: see the top-level VOXRIG_SANITIZE and VOXRIG_FUZZ options). ITK, GDCM,
 # libtiff, OpenVDB and tinygltf run uninstrumented, so a fault inside them shows as a crash.
 function(voxrig_fuzzer name source)
-  add_executable(${name} ${source})
+  add_executable(${name} ${source} new_limit.cpp)
   target_link_libraries(${name} PRIVATE voxrig_pipeline)
   # The libraries call the comparison callbacks the executable defines.
   target_link_options(${name} PRIVATE -rdynamic)

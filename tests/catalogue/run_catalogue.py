@@ -18,11 +18,15 @@ shutil.copytree(os.path.join(HERE, "found"), os.path.join(work, "found"))
 os.makedirs(os.path.join(work, "found_dicom"))  # a series folder holding the corrupt slice
 shutil.copy(os.path.join(HERE, "found", "dicom_huge_element.dcm"), os.path.join(work, "found_dicom"))
 
-cases = []
+cases, not_run = [], []
 for line in open(os.path.join(HERE, "bad_inputs.tsv")):
     if line.startswith("#") or not line.strip():
         continue
-    name, code, frag, cmd = line.rstrip("\n").split("\t")
+    cols = line.rstrip("\n").split("\t")
+    name, code, frag, cmd = cols[:4]
+    if len(cols) > 4 and cols[4].startswith("not-under-asan") and os.environ.get("VOXRIG_CATALOGUE_ASAN"):
+        not_run.append(f"{name} ({cols[4].split(':', 1)[1].strip()})")
+        continue
     cases.append((name, int(code), frag, cmd))
 # Generated: every required field missing and wrongly typed, for every command that reads it.
 readers = {
@@ -42,7 +46,7 @@ for line in open(os.path.join(work, "json_fields.tsv")):
 
 def limit_memory():
     # 8 GiB of address space: a refused claim must be refused, not allocated and paged.
-    if not os.environ.get("VOXRIG_CATALOGUE_NO_RLIMIT"):
+    if not os.environ.get("VOXRIG_CATALOGUE_ASAN"):
         resource.setrlimit(resource.RLIMIT_AS, (8 << 30, 8 << 30))
 
 
@@ -78,4 +82,6 @@ for name, code, frag, cmd in cases:
         print(f"FAIL: {name}: {cmd}: " + "; ".join(problems), file=sys.stderr)
 shutil.rmtree(work, ignore_errors=True)
 print(f"catalogue: {len(cases) - failed} of {len(cases)} cases behave as listed")
+for n in not_run:
+    print(f"not run in this sanitizer build: {n}")
 sys.exit(1 if failed else 0)
