@@ -328,6 +328,12 @@ void check_dicom_lengths(const fs::path& path) {
       if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) return;
     } else {
       const char vr[3] = {char(h[4]), char(h[5]), 0};
+      // GDCM asserts (abort()) on a VR that is not two capital letters (found by fuzzing).
+      if (vr[0] < 'A' || vr[0] > 'Z' || vr[1] < 'A' || vr[1] > 'Z') {
+        char t[16];
+        std::snprintf(t, sizeof t, "%04x,%04x", group, element);
+        throw InvalidData("'" + path.string() + "': corrupt DICOM: element (" + t + ") has no valid value representation");
+      }
       static const char* long_vrs[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
       bool long_form = false;
       for (const char* v : long_vrs) long_form |= std::strcmp(vr, v) == 0;
@@ -466,19 +472,50 @@ void check_tiff_directories(const fs::path& path) {
     // the file holds: a shorter one is read past its end. And ITK sizes its row buffer from each
     // page but copies rows of the first page's size: every page must say the same width,
     // length, bits, samples and sample format (both found by fuzzing).
-    std::map<unsigned, std::uint32_t> shape;  // tag -> value, for the tags a page's size depends on
+    std::map<unsigned, std::uint32_t> shape, counts;  // tag -> value and count, for the tags a page's size depends on
     for (unsigned e = 0; e < u16(c) && std::uintmax_t(off) + 2 + 12 * (e + 1) <= size; ++e) {
       unsigned char entry[12];
       if (!f.seekg(std::streamoff(std::uintmax_t(off) + 2 + 12 * e)) || !f.read(reinterpret_cast<char*>(entry), 12)) break;
       const unsigned tag = u16(entry), type = u16(entry + 2);
+      // ITK copies ASCII tags with strlen: one that does not end in NUL is read past its end.
+      if (type == 2 && u32(entry + 4) > 0) {
+        const std::uint32_t n = u32(entry + 4);
+        unsigned char last = 0;
+        if (n <= 4) {
+          last = entry[8 + n - 1];
+        } else {
+          const std::uintmax_t at = std::uintmax_t(u32(entry + 8)) + n - 1;
+          char ch = 1;
+          if (at >= size || !f.seekg(std::streamoff(at)) || !f.get(ch))
+            throw InvalidData("'" + path.string() + "': truncated TIFF: page " + std::to_string(page) + "'s tag " +
+                              std::to_string(tag) + " lies past the end of the file");
+          last = static_cast<unsigned char>(ch);
+        }
+        if (last != 0)
+          throw InvalidData("'" + path.string() + "': page " + std::to_string(page) + "'s text tag " + std::to_string(tag) +
+                            " does not end in NUL");
+      }
       if (tag == 306 && u32(entry + 4) != 20)
         throw InvalidData("'" + path.string() + "': page " + std::to_string(page) + "'s DateTime tag holds " +
                           std::to_string(u32(entry + 4)) + " characters where TIFF requires 20");
-      if ((tag == 256 || tag == 257 || tag == 258 || tag == 277 || tag == 339) && u32(entry + 4) >= 1)
+      if (tag == 256 || tag == 257 || tag == 258 || tag == 277 || tag == 339) {
+        // One value each for one sample a voxel (what voxrig reads); BitsPerSample and
+        // SampleFormat hold one per sample. More values make the field an offset that libtiff
+        // and ITK read differently.
+        counts[tag] = u32(entry + 4);
         shape[tag] = type == 3 ? u16(entry + 8) : u32(entry + 8);
+      }
     }
     if (!shape.count(256) || !shape.count(257))
       throw InvalidData("'" + path.string() + "': page " + std::to_string(page) + " has no image width or length");
+    const std::uint32_t spp = shape.count(277) ? shape[277] : 1;
+    if (spp != 1 || (counts.count(258) && counts[258] != 1))
+      throw InvalidData("'" + path.string() + "': has " + std::to_string(std::max<std::uint32_t>(spp, counts[258])) +
+                        " components per voxel (RGB?); only scalar volumes are supported");
+    for (const auto& [tag, n] : counts)
+      if (n != 1)
+        throw InvalidData("'" + path.string() + "': page " + std::to_string(page) + "'s tag " + std::to_string(tag) +
+                          " holds " + std::to_string(n) + " values where one is expected");
     if (page == 1) first_shape = shape;
     else if (shape != first_shape)
       throw InvalidData("'" + path.string() + "': page " + std::to_string(page) +
