@@ -1,7 +1,11 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
+#include <array>
 #include <numeric>
+#include <optional>
+#include <set>
 #include <random>
 
 #include "testing.hpp"
@@ -181,4 +185,105 @@ TEST(SkeletonTree, AnisotropicSpacingUsesMillimetres) {
   ASSERT_EQ(e.size(), 2u);
   EXPECT_EQ(e[0].u, 0);
   EXPECT_EQ(e[0].v, 1);  // the 2 mm edge
+}
+
+namespace {
+// The tree by definition, brute force: Prim's MST on the complete graph under the strict edge
+// order (W, then the smaller, then the larger input index), long edges left out when culling;
+// each component's root the voxel of largest DT, ties to the smaller input (raster) index;
+// components ordered by their roots' (DT desc, index asc); ids breadth-first from each root,
+// neighbours in increasing input index. Returns, per new id, (input index, parent new id).
+std::vector<std::pair<int, int>> reference_tree(const Skeleton& s, double alpha, std::optional<double> cull) {
+  const MstPoints p = mst_points(s);
+  const int n = int(p.position.size());
+  std::vector<std::vector<int>> adj(static_cast<std::size_t>(n));
+  // Kruskal over every pair in the strict order: O(n^2 log n), fine for a few hundred points.
+  struct E {
+    double w;
+    int a, b;
+  };
+  std::vector<E> edges;
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b) {
+      if (cull && (p.position[std::size_t(a)] - p.position[std::size_t(b)]).norm() > *cull) continue;
+      edges.push_back({edge_weight(p, alpha, a, b), a, b});
+    }
+  std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) {
+    return x.w != y.w ? x.w < y.w : x.a != y.a ? x.a < y.a : x.b < y.b;
+  });
+  std::vector<int> uf(static_cast<std::size_t>(n));
+  std::iota(uf.begin(), uf.end(), 0);
+  auto find = [&](int x) {
+    while (uf[std::size_t(x)] != x) x = uf[std::size_t(x)] = uf[std::size_t(uf[std::size_t(x)])];
+    return x;
+  };
+  for (const E& e : edges)
+    if (find(e.a) != find(e.b)) {
+      uf[std::size_t(find(e.a))] = find(e.b);
+      adj[std::size_t(e.a)].push_back(e.b), adj[std::size_t(e.b)].push_back(e.a);
+    }
+  for (auto& a : adj) std::sort(a.begin(), a.end());
+  std::vector<int> roots;
+  std::vector<char> seen(static_cast<std::size_t>(n), 0);
+  for (int i = 0; i < n; ++i) {
+    if (seen[std::size_t(i)]) continue;
+    std::vector<int> comp{i};
+    seen[std::size_t(i)] = 1;
+    for (std::size_t h = 0; h < comp.size(); ++h)
+      for (int v : adj[std::size_t(comp[h])])
+        if (!seen[std::size_t(v)]) seen[std::size_t(v)] = 1, comp.push_back(v);
+    int best = comp[0];
+    for (int u : comp)
+      if (s.voxels[std::size_t(u)].dt > s.voxels[std::size_t(best)].dt ||
+          (s.voxels[std::size_t(u)].dt == s.voxels[std::size_t(best)].dt && u < best))
+        best = u;
+    roots.push_back(best);
+  }
+  std::stable_sort(roots.begin(), roots.end(), [&](int a, int b) {
+    return s.voxels[std::size_t(a)].dt != s.voxels[std::size_t(b)].dt ? s.voxels[std::size_t(a)].dt > s.voxels[std::size_t(b)].dt : a < b;
+  });
+  std::vector<std::pair<int, int>> out;
+  std::vector<int> id(static_cast<std::size_t>(n), -1);
+  for (int r : roots) {
+    std::size_t head = out.size();
+    id[std::size_t(r)] = int(out.size());
+    out.push_back({r, -1});
+    while (head < out.size()) {
+      const int u = out[head].first, uid = int(head);
+      ++head;
+      for (int v : adj[std::size_t(u)])
+        if (id[std::size_t(v)] < 0) id[std::size_t(v)] = int(out.size()), out.push_back({v, uid});
+    }
+  }
+  return out;
+}
+
+Skeleton random_skeleton(unsigned seed, int count) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> c(0, 19), d(3, 6);  // few DT values: many ties
+  std::set<std::array<int, 3>> cells;  // (k, j, i): raster order
+  while (int(cells.size()) < count) cells.insert({c(rng), c(rng), c(rng)});
+  Skeleton s;
+  s.grid = fixtures::dims(20, 20, 20);
+  for (const auto& [k, j, i] : cells) s.voxels.push_back({{i, j, k}, double(3 * d(rng)), 0, false});
+  return s;
+}
+}  // namespace
+
+TEST(SkeletonTree, RootTieBreakIdsAndCulledForestEqualTheBruteForceReference) {
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    const Skeleton s = random_skeleton(seed, 150 + 40 * int(seed));
+    for (const std::optional<double> cull : {std::optional<double>{}, std::optional<double>{2.5}}) {
+      const SkeletonTree t = build_skeleton_tree(s, {.alpha = 0.9, .cull_distance = cull});
+      const auto ref = reference_tree(s, 0.9, cull);
+      ASSERT_EQ(t.nodes.size(), ref.size());
+      for (std::size_t i = 0; i < ref.size(); ++i) {
+        ASSERT_EQ(t.nodes[i].voxel, s.voxels[std::size_t(ref[i].first)].voxel) << "seed " << seed << " id " << i;
+        ASSERT_EQ(t.nodes[i].parent, ref[i].second) << "seed " << seed << " id " << i;
+      }
+      if (cull) {
+        EXPECT_GT(t.components(), 1u) << "seed " << seed;  // the reference makes a forest here
+      }
+    }
+  }
 }
