@@ -33,3 +33,15 @@ expect_error() {
   if [[ -n $out && -e $out ]]; then bad "left $out behind: $*"; return; fi
   ok
 }
+
+# json_check FILE PYTHON_EXPRESSION (j is the parsed object).
+json_check() {
+  if $PY -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if ($2) else 1)" "$1"; then ok; else bad "json check '$2' on $(cat "$1")"; fi
+}
+
+# json_cmd OUT EXPR COMMAND...: the command must succeed, and its stdout (saved as OUT) pass EXPR.
+json_cmd() {
+  local out=$1 expr=$2
+  shift 2
+  if "$@" >"$out"; then json_check "$out" "$expr"; else bad "exit $?: $*"; fi
+}

@@ -3,14 +3,9 @@
 # acceptance checks use, the --json summaries, the exit statuses and the no-partial-file rule.
 set -u
 VOXRIG=${1:?usage: test_cli.sh path/to/voxrig}
-PY=/usr/bin/python3
+source "$(dirname "$0")/../testlib.sh"
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
-pass=0
-fail=0
-
-ok() { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
 
 # expect_status CODE OUTPUT_THAT_MUST_NOT_EXIST -- command...
 expect_status() {
@@ -27,16 +22,6 @@ expect_status() {
   ok
 }
 
-# json_check FILE PYTHON_EXPRESSION (j is the parsed object)
-json_check() {
-  if $PY -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if ($2) else 1)" "$1"; then ok; else bad "json check '$2' on $(cat "$1")"; fi
-}
-# json_cmd OUT EXPR COMMAND...: the command must succeed, and its stdout (saved as OUT) pass EXPR.
-json_cmd() {
-  local out=$1 expr=$2
-  shift 2
-  if "$@" >"$out"; then json_check "$out" "$expr"; else bad "exit $?: $*"; fi
-}
 
 cd "$T" || exit 1
 

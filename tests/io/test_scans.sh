@@ -187,7 +187,6 @@ acc.setValueOn((40, 20, 30), 7.0)               # the box's far corner in x
 acc.setValueOn((10, 35, 45), 1.0)
 vdb.write("other.vdb", grids=[g])
 PYEOF
-json_cmd() { local out=$1 expr=$2; shift 2; if "$@" >"$out"; then pycheck "$expr" "import json; j=json.load(open('$out')); assert $expr, j"; else bad "exit $?: $*"; fi; }
 json_cmd other.json 'j["grid"]["dims"] == [31, 16, 16] and j["grid"]["spacing"] == [0.5, 0.5, 0.5] and j["grid"]["origin"] == [5.0, 10.0, 15.0] and j["max"] == 7.0 and j["object_voxels"] == 514' \
   "$VOXRIG" info other.vdb --json
 check "a VDB from another program skeletonises" "$VOXRIG" skeleton other.vdb --threshold 1 -o other_tree.json -q
