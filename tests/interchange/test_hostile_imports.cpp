@@ -45,13 +45,15 @@ json valid_gltf() {
   return j;
 }
 
-// Reads `j` as a .gltf; returns the error message (empty when it was read).
-std::string read_error(const json& j) {
-  const fs::path p = temp("case.gltf");
-  std::ofstream(p) << j.dump();
+// Writes `text` as NAME, imports it with `read` against the tree; returns the error message
+// (empty when it was read).
+template <class Read>
+std::string import_error(const std::string& name, const std::string& text, Read&& read) {
+  const fs::path p = temp(name);
+  std::ofstream(p) << text;
   std::string msg;
   try {
-    read_gltf(p, tree());
+    read(p, tree());
   } catch (const InvalidData& e) {
     msg = e.what();
   }
@@ -59,20 +61,15 @@ std::string read_error(const json& j) {
   return msg;
 }
 
+std::string read_error(const json& j) {
+  return import_error("case.gltf", j.dump(), [](const fs::path& p, const SkeletonTree& t) { read_gltf(p, t); });
+}
+
 // The accessor the reader always reads: the skin's inverse bind matrices.
 std::size_t ibm_accessor(const json& j) { return j["skins"][0]["inverseBindMatrices"].get<std::size_t>(); }
 
 std::string bvh_error(const std::string& text) {
-  const fs::path p = temp("case.bvh");
-  std::ofstream(p) << text;
-  std::string msg;
-  try {
-    read_bvh(p, tree());
-  } catch (const InvalidData& e) {
-    msg = e.what();
-  }
-  fs::remove(p);
-  return msg;
+  return import_error("case.bvh", text, [](const fs::path& p, const SkeletonTree& t) { read_bvh(p, t); });
 }
 
 }  // namespace
