@@ -299,13 +299,24 @@ void check_dicom_lengths(const fs::path& path) {
   std::error_code ec;
   const std::uint64_t size = fs::file_size(path, ec);
   if (ec || size < 132) return;
-  char magic[4];
-  if (!f.seekg(128) || !f.read(magic, 4) || std::memcmp(magic, "DICM", 4) != 0) return;
   auto u16 = [](const unsigned char* b) { return unsigned(b[0] | (b[1] << 8)); };
   auto u32 = [](const unsigned char* b) {
     return std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24);
   };
-  std::uint64_t at = 132;
+  // A file meta group starts after the 128-byte preamble and "DICM", or, in files written without
+  // the preamble, at byte 0. Either way it is explicit VR little endian by the standard; GDCM
+  // asserts (abort()) on a preamble-less meta group it has to read as implicit (found by fuzzing).
+  std::uint64_t at;
+  {
+    char head[132];
+    if (!f.read(head, 132)) return;
+    if (std::memcmp(head + 128, "DICM", 4) == 0)
+      at = 132;
+    else if (u16(reinterpret_cast<const unsigned char*>(head)) == 0x0002)
+      at = 0;
+    else
+      return;  // no meta group: an ACR-NEMA stream or not DICOM; GDCM decides
+  }
   bool implicit = false, meta = true;
   std::string syntax;
   while (at + 8 <= size) {

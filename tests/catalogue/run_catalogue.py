@@ -15,8 +15,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 work = tempfile.mkdtemp()
 subprocess.run([sys.executable, os.path.join(HERE, "make_bad_inputs.py"), VOXRIG, work], check=True)
 shutil.copytree(os.path.join(HERE, "found"), os.path.join(work, "found"))
-os.makedirs(os.path.join(work, "found_dicom"))  # a series folder holding the corrupt slice
-shutil.copy(os.path.join(HERE, "found", "dicom_huge_element.dcm"), os.path.join(work, "found_dicom"))
+# Each found DICOM file alone in a series folder, found_<name>/, as a reader meets it.
+for name in sorted(os.listdir(os.path.join(HERE, "found"))):
+    if name.endswith(".dcm"):
+        folder = os.path.join(work, "found_" + name[:-4])
+        os.makedirs(folder)
+        shutil.copy(os.path.join(HERE, "found", name), folder)
 
 cases, not_run = [], []
 for line in open(os.path.join(HERE, "bad_inputs.tsv")):
