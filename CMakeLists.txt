@@ -89,6 +89,9 @@ add_library(voxrig_core
   src/pose/pose.cpp
   src/pose/animation.cpp
   src/pose/elbow.cpp
+  src/path/centerline.cpp
+  src/path/network.cpp
+  src/path/path_io.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)
@@ -108,14 +111,14 @@ target_include_directories(voxrig_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS})
 
 # Pictures: the ray caster, PNG (stb), text labels, video through the ffmpeg program.
-add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp)
+add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp src/render/flythrough.cpp)
 target_link_libraries(voxrig_render PUBLIC voxrig_core PRIVATE ${VOXRIG_STB_LIBRARY})
 target_include_directories(voxrig_render SYSTEM PRIVATE ${VOXRIG_STB_INCLUDE_DIR})
 target_compile_options(voxrig_render PRIVATE ${VOXRIG_WARNINGS})
 
 # Interchange with animation tools: BVH (own reader/writer) and glTF 2.0 (tinygltf).
 find_library(TINYGLTF_LIBRARY tinygltf REQUIRED)
-add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp)
+add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp src/interchange/centerlines.cpp)
 target_link_libraries(voxrig_interchange PUBLIC voxrig_core PRIVATE ${TINYGLTF_LIBRARY})
 target_include_directories(voxrig_interchange SYSTEM PRIVATE ${VOXRIG_STB_INCLUDE_DIR})
 target_compile_options(voxrig_interchange PRIVATE ${VOXRIG_WARNINGS})
@@ -131,6 +134,8 @@ add_executable(voxrig
   apps/voxrig/common.cpp
   apps/voxrig/cmd_generate.cpp
   apps/voxrig/cmd_info.cpp
+  apps/voxrig/cmd_path.cpp
+  apps/voxrig/cmd_centerlines.cpp
   apps/voxrig/cmd_distance.cpp
   apps/voxrig/cmd_skeleton.cpp
   apps/voxrig/cmd_reconstruct.cpp

@@ -19,9 +19,10 @@ build_pkgs=(
 # glTF validator comes from npm (the package gltf-validator).
 # pydicom and tifffile write the DICOM series and TIFF stacks the scan tests read back;
 # python3-openvdb writes VDB files the way other programs do (no voxrig metadata, big tiles).
+# python3-vtk9 reads our .vtp files back with VTK's own XML reader.
 # libfuzzer-14-dev is libFuzzer's engine for the fuzz harnesses (fuzz/, docs/fuzzing.md).
 test_pkgs=(
-  python3 python3-numpy python3-scipy python3-pydicom python3-tifffile python3-openvdb blender
+  python3 python3-numpy python3-scipy python3-pydicom python3-tifffile python3-openvdb python3-vtk9 blender
   libfuzzer-14-dev
 )
 

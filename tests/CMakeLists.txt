@@ -20,7 +20,8 @@ voxrig_test(test_generate generate/test_shapes.cpp)
 voxrig_test(test_io io/test_volume_io.cpp)
 voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp)
 voxrig_test(test_interchange interchange/test_hostile_imports.cpp)
-voxrig_test(test_render render/test_render.cpp)
+voxrig_test(test_render render/test_render.cpp render/test_flythrough.cpp)
+voxrig_test(test_path path/test_centerline.cpp interchange/test_centerline_formats.cpp)
 
 # The CLI contract, exercised through the real binary.
 add_test(NAME cli_contract

@@ -2,6 +2,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/path/path_io.hpp"
 #include "voxrig/pose/armature.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
@@ -9,7 +10,7 @@ namespace voxrig::cli {
 
 void register_joints(CLI::App& app) {
   struct Opts {
-    std::string tree;
+    std::string tree, graph;
     ArmatureOptions arm;
     OutputSwitches sw;
   };
@@ -17,11 +18,14 @@ void register_joints(CLI::App& app) {
   auto* c = app.add_subcommand("joints", "list the armature's joints (branch, end and bend nodes)");
   c->add_option("tree", o->tree, "skeleton-tree file (.json)")->required();
   c->add_option("--tolerance", o->arm.tolerance, "bend tolerance in mm (Douglas-Peucker)")->capture_default_str();
+  c->add_option("--graph", o->graph, "also write the junction-and-end graph with branch lengths (.json)");
   add_switches(c, o->sw);
   c->callback([o] {
+    if (!o->graph.empty() && !o->graph.ends_with(".json")) throw InvalidArgument("'" + o->graph + "': the graph is written as JSON (.json)");
     Timings tm;
     const SkeletonTree t = tm.time("read", [&] { return read_tree(o->tree); });
     const Armature a = tm.time("armature", [&] { return build_armature(t, o->arm); });
+    if (!o->graph.empty()) tm.time("graph", [&] { write_graph(o->graph, t, centerline_network(t)); });
     nlohmann::json js = nlohmann::json::array();
     for (const Joint& j : a.joints) {
       const TreeNode& n = t.nodes[std::size_t(j.node)];

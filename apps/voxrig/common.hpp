@@ -101,5 +101,7 @@ void register_pose(CLI::App& app);
 void register_animate(CLI::App& app);
 void register_export(CLI::App& app);
 void register_convert(CLI::App& app);
+void register_path(CLI::App& app);
+void register_centerlines(CLI::App& app);
 
 }  // namespace voxrig::cli

@@ -79,6 +79,8 @@ int main(int argc, char** argv) {
   voxrig::cli::register_animate(app);
   voxrig::cli::register_export(app);
   voxrig::cli::register_convert(app);
+  voxrig::cli::register_path(app);
+  voxrig::cli::register_centerlines(app);
   voxrig::cli::register_render(app);
   voxrig::cli::register_figure(app);
   voxrig::cli::register_report(app);

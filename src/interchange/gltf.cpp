@@ -10,6 +10,7 @@
 #include "voxrig/core/error.hpp"
 #include "common.hpp"
 #include "voxrig/interchange/interchange.hpp"
+#include "voxrig/interchange/centerlines.hpp"
 
 namespace voxrig {
 
@@ -197,6 +198,92 @@ void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& cli
   AtomicOutput out(path);
   tinygltf::TinyGLTF io;
   if (!io.WriteGltfSceneToFile(&w.m, out.path().string(), true, true, !binary, binary))
+    throw IoError("cannot write '" + path.string() + "'");
+  out.commit();
+}
+
+void write_camera_gltf(const std::filesystem::path& path, const Centerline& line, double fov_deg, double aspect,
+                       double fps) {
+  if (line.samples.empty()) throw InvalidArgument("the camera path has no samples");
+  if (!(fov_deg > 0 && fov_deg < 180) || !(aspect > 0) || !(fps > 0)) throw InvalidArgument("camera: bad field of view, aspect or frame rate");
+  const Matrix3d C = axes();
+  Writer w;
+  w.m.asset.version = "2.0";
+  w.m.asset.generator = "voxrig";
+  w.m.buffers.emplace_back();
+  tinygltf::Camera cam;
+  cam.type = "perspective";
+  cam.name = "endoscope";
+  cam.perspective.yfov = fov_deg * M_PI / 180;
+  cam.perspective.aspectRatio = aspect;
+  cam.perspective.znear = 1e-4;  // 0.1 mm
+  cam.perspective.zfar = 10;
+  w.m.cameras.push_back(cam);
+  std::vector<float> times, tr, rot, strip;
+  for (std::size_t i = 0; i < line.samples.size(); ++i) {
+    const PathSample& s = line.samples[i];
+    times.push_back(float(double(i) / fps));
+    const Vec3 g = to_gltf(s.world);
+    tr.insert(tr.end(), {float(g.x()), float(g.y()), float(g.z())});
+    strip.insert(strip.end(), {float(g.x()), float(g.y()), float(g.z())});
+    // A glTF camera looks down its -Z with +Y up: its axes in world are (right, up, -forward).
+    Matrix3d R;
+    R.col(0) = s.forward.cross(s.up).normalized();
+    R.col(1) = s.up;
+    R.col(2) = -s.forward;
+    Quaterniond q(C * R);
+    q.normalize();
+    rot.insert(rot.end(), {float(q.x()), float(q.y()), float(q.z()), float(q.w())});
+  }
+  tinygltf::Node cn;
+  cn.name = "endoscope";
+  cn.camera = 0;
+  cn.translation = {tr[0], tr[1], tr[2]};
+  cn.rotation = {rot[0], rot[1], rot[2], rot[3]};
+  w.m.nodes.push_back(cn);
+  // The path itself, as a line strip.
+  std::vector<double> mn{1e300, 1e300, 1e300}, mx{-1e300, -1e300, -1e300};
+  for (std::size_t i = 0; i < strip.size(); ++i) mn[i % 3] = std::min(mn[i % 3], double(strip[i])), mx[i % 3] = std::max(mx[i % 3], double(strip[i]));
+  const int a_pos = w.accessor(w.view(strip.data(), strip.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                               TINYGLTF_TYPE_VEC3, strip.size() / 3, mn, mx);
+  tinygltf::Primitive prim;
+  prim.attributes["POSITION"] = a_pos;
+  prim.mode = TINYGLTF_MODE_LINE_STRIP;
+  tinygltf::Mesh mesh;
+  mesh.name = "centerline";
+  mesh.primitives.push_back(prim);
+  w.m.meshes.push_back(mesh);
+  tinygltf::Node pn;
+  pn.name = "centerline";
+  pn.mesh = 0;
+  w.m.nodes.push_back(pn);
+  const int a_t = w.accessor(w.view(times.data(), times.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR,
+                             times.size(), {times.front()}, {times.back()});
+  tinygltf::Animation an;
+  an.name = "fly-through";
+  for (int k = 0; k < 2; ++k) {
+    const auto& v = k == 0 ? tr : rot;
+    tinygltf::AnimationSampler smp;
+    smp.input = a_t;
+    smp.output = w.accessor(w.view(v.data(), v.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, k == 0 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_VEC4,
+                            times.size());
+    smp.interpolation = "LINEAR";
+    an.samplers.push_back(smp);
+    tinygltf::AnimationChannel ch;
+    ch.sampler = k;
+    ch.target_node = 0;
+    ch.target_path = k == 0 ? "translation" : "rotation";
+    an.channels.push_back(ch);
+  }
+  w.m.animations.push_back(an);
+  tinygltf::Scene scene;
+  scene.name = "voxrig";
+  scene.nodes = {0, 1};
+  w.m.scenes.push_back(scene);
+  w.m.defaultScene = 0;
+  AtomicOutput out(path);
+  tinygltf::TinyGLTF io;
+  if (!io.WriteGltfSceneToFile(&w.m, out.path().string(), true, true, false, true))
     throw IoError("cannot write '" + path.string() + "'");
   out.commit();
 }

@@ -13,6 +13,7 @@
 #include "voxrig/core/segment.hpp"
 #include "voxrig/pose/armature.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
+#include "trilinear.hpp"
 
 namespace voxrig {
 
@@ -73,30 +74,6 @@ std::array<double, 3> Camera::project(const Vec3& w) const {
 namespace {
 
 constexpr int kB = 4;  // block edge, voxels
-
-inline float trilinear(const Grid<float>& g, const Vec3& p) {
-  const double fx = std::floor(p.x()), fy = std::floor(p.y()), fz = std::floor(p.z());
-  const int x0 = int(fx), y0 = int(fy), z0 = int(fz);
-  const float ax = float(p.x() - fx), ay = float(p.y() - fy), az = float(p.z() - fz);
-  const int nx = g.nx(), ny = g.ny(), nz = g.nz();
-  auto v = [&](int x, int y, int z) -> float {
-    return (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz) ? 0.0f : g(x, y, z);
-  };
-  if (x0 >= 0 && y0 >= 0 && z0 >= 0 && x0 + 1 < nx && y0 + 1 < ny && z0 + 1 < nz) {
-    const float* b = &g(x0, y0, z0);
-    const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * std::size_t(ny);
-    const float c00 = b[0] + (b[1] - b[0]) * ax, c10 = b[sy] + (b[sy + 1] - b[sy]) * ax;
-    const float c01 = b[sz] + (b[sz + 1] - b[sz]) * ax, c11 = b[sz + sy] + (b[sz + sy + 1] - b[sz + sy]) * ax;
-    const float c0 = c00 + (c10 - c00) * ay, c1 = c01 + (c11 - c01) * ay;
-    return c0 + (c1 - c0) * az;
-  }
-  const float c00 = v(x0, y0, z0) + (v(x0 + 1, y0, z0) - v(x0, y0, z0)) * ax;
-  const float c10 = v(x0, y0 + 1, z0) + (v(x0 + 1, y0 + 1, z0) - v(x0, y0 + 1, z0)) * ax;
-  const float c01 = v(x0, y0, z0 + 1) + (v(x0 + 1, y0, z0 + 1) - v(x0, y0, z0 + 1)) * ax;
-  const float c11 = v(x0, y0 + 1, z0 + 1) + (v(x0 + 1, y0 + 1, z0 + 1) - v(x0, y0 + 1, z0 + 1)) * ax;
-  const float c0 = c00 + (c10 - c00) * ay, c1 = c01 + (c11 - c01) * ay;
-  return c0 + (c1 - c0) * az;
-}
 
 Rgb mix(Rgb a, Rgb b, float t) { return {a.r + (b.r - a.r) * t, a.g + (b.g - a.g) * t, a.b + (b.b - a.b) * t}; }
 Rgb scaled(Rgb a, float s) { return {a.r * s, a.g * s, a.b * s}; }

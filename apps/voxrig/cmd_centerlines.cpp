@@ -1,0 +1,56 @@
+#include <cstdio>
+
+#include "common.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/path/network.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace voxrig::cli {
+
+void register_centerlines(CLI::App& app) {
+  struct Opts {
+    std::string tree, out, csv;
+    PathOptions path;
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("centerlines", "every branch of the pruned skeleton tree as centrelines: VTK PolyData "
+                                              "(.vtp) with radii and frames, and a branch table");
+  c->add_option("tree", o->tree, "skeleton-tree file (.json)")->required();
+  c->add_option("-o,--output", o->out, "network file (.vtp)")->required();
+  c->add_option("--csv", o->csv, "also write one row per branch (.csv)");
+  c->add_option("--step", o->path.step, "sample spacing along each branch, mm")->capture_default_str();
+  c->add_option("--clearance", o->path.clearance, "least distance from the wall, fraction of the local radius")->capture_default_str();
+  c->add_option("--smoothing", o->path.smoothing, "smoothing sigma, fraction of the local radius")->capture_default_str();
+  add_switches(c, o->sw);
+  c->callback([o] {
+    o->path.validate();
+    if (!o->out.ends_with(".vtp")) throw InvalidArgument("'" + o->out + "': the network is written as VTK PolyData (.vtp)");
+    if (!o->csv.empty() && !o->csv.ends_with(".csv")) throw InvalidArgument("'" + o->csv + "': the branch table is a .csv file");
+    Timings t;
+    const SkeletonTree tree = t.time("read", [&] { return read_tree(o->tree); });
+    const Network net = t.time("network", [&] { return centerline_network(tree, o->path); });
+    if (net.branches.empty()) throw InvalidData("'" + o->tree + "': the tree has a single node: no branch to write");
+    t.time("write", [&] {
+      write_network_vtp(o->out, net);
+      if (!o->csv.empty()) write_branches_csv(o->csv, net);
+    });
+    double total = 0;
+    std::size_t ends = 0, junctions = 0, samples = 0;
+    for (const auto& b : net.branches) total += b.line.length_mm, samples += b.line.samples.size();
+    for (const auto& v : net.vertices) (v.kind == "end" ? ends : junctions)++;
+    if (o->sw.json) {
+      print_json({{"command", "centerlines"}, {"tree", o->tree}, {"output", o->out}, {"csv", o->csv},
+                  {"branches", net.branches.size()}, {"ends", ends}, {"junctions", junctions}, {"samples", samples},
+                  {"total_length_mm", total}, {"timings", t.to_json()}});
+      return;
+    }
+    if (o->sw.quiet) return;
+    std::printf("%zu branches (%zu ends, %zu junctions), %.1f mm of centreline in %zu samples\n", net.branches.size(), ends,
+                junctions, total, samples);
+    std::printf("  wrote %s%s%s\n", o->out.c_str(), o->csv.empty() ? "" : ", ", o->csv.c_str());
+  });
+}
+
+}  // namespace voxrig::cli

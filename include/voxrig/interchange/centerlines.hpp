@@ -1,0 +1,37 @@
+#pragma once
+// Skeletons and centrelines in the files other tools read.
+//
+//  - SWC (neuron morphology: kimimaro, NEURON, neuTube, Vaa3D): one line per tree node,
+//    "id type x y z radius parent", ids from 1 in the tree's order (a parent before its
+//    children), world coordinates and radius in mm, parent -1 at the root; type 0 (undefined).
+//    A forest writes one root per component.
+//  - VTK PolyData XML (.vtp; ParaView, VTK, 3D Slicer, VMTK), ASCII:
+//      tree:    points = nodes (world mm), one line cell per tree edge; point arrays Radius (mm),
+//               DT (the metric's unit), NodeId, ParentId, Component.
+//      network: one polyline per branch, sampled along its centreline; point arrays Radius and
+//               MaximumInscribedSphereRadius (VMTK's name, the same values, mm), Abscissa and
+//               Abscissas (VMTK's name; mm from the network root), ParallelTransportNormals
+//               (the samples' up vectors), FrenetTangent (the forward vectors); cell arrays
+//               BranchId, ParentBranchId, Length (mm).
+//  - 3D Slicer markups (.mrk.json, schema v1.0.3): one "Curve" per network branch, named
+//    "branch_<id>", control points every sample in LPS millimetres (voxrig's world frame is the
+//    LPS frame ITK reads scans in), with the curve's length and mean radius as measurements.
+//  - Branch table (.csv): one row per branch, the columns of Slicer's centerline table.
+//  - Camera flight (.glb): a glTF 2.0 perspective camera with one translation and rotation key
+//    per path sample, and the path as a line strip (glTF axes: Y up, metres, as write_gltf).
+#include <filesystem>
+
+#include "voxrig/path/network.hpp"
+
+namespace voxrig {
+
+void write_swc(const std::filesystem::path& path, const SkeletonTree& tree);
+void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& tree);
+void write_network_vtp(const std::filesystem::path& path, const Network& net);
+void write_branches_csv(const std::filesystem::path& path, const Network& net);
+void write_markups(const std::filesystem::path& path, const Network& net);
+/// @param fov_deg  vertical field of view; @param aspect  width / height
+void write_camera_gltf(const std::filesystem::path& path, const Centerline& line, double fov_deg, double aspect,
+                       double fps);
+
+}  // namespace voxrig

@@ -1,0 +1,190 @@
+// SWC, VTK PolyData XML, 3D Slicer markups and the branch table.
+#include "voxrig/interchange/centerlines.hpp"
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "voxrig/core/atomic_file.hpp"
+#include "voxrig/core/error.hpp"
+
+namespace voxrig {
+
+namespace {
+
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.9g", v);
+  return b;
+}
+
+// One VTK XML DataArray of `comps` components.
+void data_array(std::ostringstream& o, const char* type, const char* name, int comps, const std::vector<double>& v) {
+  o << "        <DataArray type=\"" << type << "\" Name=\"" << name << "\"";
+  if (comps > 1) o << " NumberOfComponents=\"" << comps << "\"";
+  o << " format=\"ascii\">\n          ";
+  for (std::size_t i = 0; i < v.size(); ++i) o << (i ? " " : "") << num(v[i]);
+  o << "\n        </DataArray>\n";
+}
+
+void points_block(std::ostringstream& o, const std::vector<double>& xyz) {
+  o << "      <Points>\n";
+  data_array(o, "Float64", "Points", 3, xyz);
+  o << "      </Points>\n";
+}
+
+// Lines: connectivity and offsets.
+void lines_block(std::ostringstream& o, const std::vector<double>& conn, const std::vector<double>& offsets) {
+  o << "      <Lines>\n";
+  data_array(o, "Int64", "connectivity", 1, conn);
+  data_array(o, "Int64", "offsets", 1, offsets);
+  o << "      </Lines>\n";
+}
+
+std::string vtp_head(std::size_t points, std::size_t lines) {
+  return "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
+         "header_type=\"UInt64\">\n  <PolyData>\n    <Piece NumberOfPoints=\"" +
+         std::to_string(points) + "\" NumberOfVerts=\"0\" NumberOfLines=\"" + std::to_string(lines) +
+         "\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
+}
+const char* kVtpTail = "    </Piece>\n  </PolyData>\n</VTKFile>\n";
+
+}  // namespace
+
+void write_swc(const std::filesystem::path& path, const SkeletonTree& t) {
+  if (t.nodes.empty()) throw InvalidData("the tree has no nodes: nothing to write as SWC");
+  const double mm = t.metric.unit_mm(t.grid);
+  std::ostringstream o;
+  o << "# SWC written by voxrig: id type x y z radius parent (world mm; type 0 = undefined)\n";
+  o << "# grid " << t.grid.dims[0] << "x" << t.grid.dims[1] << "x" << t.grid.dims[2] << ", spacing " << num(t.grid.spacing[0])
+    << " " << num(t.grid.spacing[1]) << " " << num(t.grid.spacing[2]) << " mm, metric " << t.metric.name() << ", "
+    << t.components() << (t.components() == 1 ? " tree\n" : " trees\n");
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    const TreeNode& n = t.nodes[i];
+    const Vec3 w = t.grid.index_to_world(n.position);
+    o << i + 1 << " 0 " << num(w.x()) << " " << num(w.y()) << " " << num(w.z()) << " " << num(n.dt * mm) << " "
+      << (n.parent < 0 ? -1 : n.parent + 1) << "\n";
+  }
+  write_text_file(path, o.str());
+}
+
+void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& t) {
+  const double mm = t.metric.unit_mm(t.grid);
+  std::vector<double> xyz, radius, dt, id, parent, comp, conn, offsets;
+  std::vector<int> component(t.nodes.size(), 0);
+  for (std::size_t c = 0; c < t.roots.size(); ++c) component[std::size_t(t.roots[c])] = int(c);
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {  // parents come first: inherit the component
+    const TreeNode& n = t.nodes[i];
+    if (n.parent >= 0) component[i] = component[std::size_t(n.parent)];
+    const Vec3 w = t.grid.index_to_world(n.position);
+    xyz.insert(xyz.end(), {w.x(), w.y(), w.z()});
+    radius.push_back(n.dt * mm), dt.push_back(n.dt), id.push_back(double(i)), parent.push_back(n.parent);
+    comp.push_back(component[i]);
+    if (n.parent >= 0) {
+      conn.insert(conn.end(), {double(n.parent), double(i)});
+      offsets.push_back(double(conn.size()));
+    }
+  }
+  std::ostringstream o;
+  o << vtp_head(t.nodes.size(), offsets.size());
+  o << "      <PointData Scalars=\"Radius\">\n";
+  data_array(o, "Float64", "Radius", 1, radius);
+  data_array(o, "Float64", "DT", 1, dt);
+  data_array(o, "Int64", "NodeId", 1, id);
+  data_array(o, "Int64", "ParentId", 1, parent);
+  data_array(o, "Int64", "Component", 1, comp);
+  o << "      </PointData>\n";
+  points_block(o, xyz);
+  lines_block(o, conn, offsets);
+  o << kVtpTail;
+  write_text_file(path, o.str());
+}
+
+void write_network_vtp(const std::filesystem::path& path, const Network& net) {
+  std::vector<double> xyz, radius, abscissa, normals, tangents, conn, offsets, bid, pid, len;
+  std::size_t points = 0;
+  for (const NetworkBranch& b : net.branches) {
+    for (const PathSample& s : b.line.samples) {
+      xyz.insert(xyz.end(), {s.world.x(), s.world.y(), s.world.z()});
+      radius.push_back(s.radius_mm);
+      abscissa.push_back(b.abscissa0 + s.s_mm);
+      normals.insert(normals.end(), {s.up.x(), s.up.y(), s.up.z()});
+      tangents.insert(tangents.end(), {s.forward.x(), s.forward.y(), s.forward.z()});
+      conn.push_back(double(points++));
+    }
+    offsets.push_back(double(conn.size()));
+    bid.push_back(b.id), pid.push_back(b.parent), len.push_back(b.line.length_mm);
+  }
+  std::ostringstream o;
+  o << vtp_head(points, net.branches.size());
+  o << "      <PointData Scalars=\"Radius\" Normals=\"ParallelTransportNormals\">\n";
+  data_array(o, "Float64", "Radius", 1, radius);
+  data_array(o, "Float64", "MaximumInscribedSphereRadius", 1, radius);
+  data_array(o, "Float64", "Abscissa", 1, abscissa);
+  data_array(o, "Float64", "Abscissas", 1, abscissa);
+  data_array(o, "Float64", "ParallelTransportNormals", 3, normals);
+  data_array(o, "Float64", "FrenetTangent", 3, tangents);
+  o << "      </PointData>\n      <CellData Scalars=\"BranchId\">\n";
+  data_array(o, "Int64", "BranchId", 1, bid);
+  data_array(o, "Int64", "ParentBranchId", 1, pid);
+  data_array(o, "Float64", "Length", 1, len);
+  o << "      </CellData>\n";
+  points_block(o, xyz);
+  lines_block(o, conn, offsets);
+  o << kVtpTail;
+  write_text_file(path, o.str());
+}
+
+void write_branches_csv(const std::filesystem::path& path, const Network& net) {
+  std::ostringstream o;
+  o << "id,parent,length_mm,radius_mean_mm,radius_min_mm,radius_max_mm,curvature_per_mm,tortuosity,"
+       "start_x_mm,start_y_mm,start_z_mm,end_x_mm,end_y_mm,end_z_mm\n";
+  for (const NetworkBranch& b : net.branches) {
+    const Centerline& c = b.line;
+    const Vec3 a = c.samples.front().world, e = c.samples.back().world;
+    o << b.id << "," << b.parent << "," << num(c.length_mm) << "," << num(c.mean_radius_mm) << "," << num(c.min_radius_mm)
+      << "," << num(c.max_radius_mm) << "," << num(c.mean_curvature) << "," << num(c.tortuosity()) << "," << num(a.x())
+      << "," << num(a.y()) << "," << num(a.z()) << "," << num(e.x()) << "," << num(e.y()) << "," << num(e.z()) << "\n";
+  }
+  write_text_file(path, o.str());
+}
+
+void write_markups(const std::filesystem::path& path, const Network& net) {
+  if (net.branches.empty()) throw InvalidData("the tree has no branch (a single node): nothing to write as a curve");
+  nlohmann::json markups = nlohmann::json::array();
+  for (const NetworkBranch& b : net.branches) {
+    nlohmann::json cps = nlohmann::json::array();
+    int k = 0;
+    for (const PathSample& s : b.line.samples) {
+      ++k;
+      const Vec3 r = s.forward.cross(s.up);
+      cps.push_back({{"id", std::to_string(k)},
+                     {"label", "branch_" + std::to_string(b.id) + "-" + std::to_string(k)},
+                     {"position", {s.world.x(), s.world.y(), s.world.z()}},
+                     {"orientation", {r.x(), s.up.x(), s.forward.x(), r.y(), s.up.y(), s.forward.y(), r.z(), s.up.z(), s.forward.z()}},
+                     {"selected", true},
+                     {"locked", false},
+                     {"visibility", true},
+                     {"positionStatus", "defined"}});
+    }
+    markups.push_back({{"type", "Curve"},
+                       {"coordinateSystem", "LPS"},
+                       {"coordinateUnits", "mm"},
+                       {"locked", false},
+                       {"fixedNumberOfControlPoints", false},
+                       {"labelFormat", "branch_" + std::to_string(b.id) + "-%d"},
+                       {"lastUsedControlPointNumber", k},
+                       {"name", "branch_" + std::to_string(b.id)},
+                       {"controlPoints", cps},
+                       {"measurements",
+                        {{{"name", "length"}, {"enabled", true}, {"value", b.line.length_mm}, {"units", "mm"}, {"printFormat", "%-#4.4g%s"}},
+                         {{"name", "mean radius"}, {"enabled", true}, {"value", b.line.mean_radius_mm}, {"units", "mm"}, {"printFormat", "%-#4.4g%s"}}}}});
+  }
+  const nlohmann::json j = {
+      {"@schema", "https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/Resources/Schema/markups-schema-v1.0.3.json#"},
+      {"markups", markups}};
+  write_text_file(path, j.dump(1) + "\n");
+}
+
+}  // namespace voxrig

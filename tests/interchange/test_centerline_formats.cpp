@@ -1,0 +1,160 @@
+// SWC, VTP, markups, CSV and the camera glb, read back by small independent parsers.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "testing.hpp"
+#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/path/path_io.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+
+using namespace voxrig;
+namespace fs = std::filesystem;
+
+namespace {
+
+SkeletonTree y_tree() {
+  Mask m(fixtures::dims(48, 48, 12), 0);
+  auto seg = [&](Vec3 a, Vec3 b, double r) {
+    for (int k = 0; k < 12; ++k)
+      for (int j = 0; j < 48; ++j)
+        for (int i = 0; i < 48; ++i) {
+          const Vec3 p(i, j, k), ab = b - a;
+          const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+          if ((p - (a + t * ab)).norm() <= r) m(i, j, k) = 1;
+        }
+  };
+  seg(Vec3(24, 4, 6), Vec3(24, 22, 6), 4);
+  seg(Vec3(24, 22, 6), Vec3(8, 42, 6), 3);
+  seg(Vec3(24, 22, 6), Vec3(40, 42, 6), 3);
+  Geometry g = m.geometry();
+  g.spacing = {0.5, 0.5, 0.5};
+  g.origin = {-10, 20, 5};
+  Mask ms(g, 0);
+  ms.values() = m.values();
+  return build_skeleton_tree(extract_skeleton(ms, {.thinness = 2.0}));
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+struct TempDir {
+  fs::path p = fs::temp_directory_path() / ("voxrig_cf_" + std::to_string(::getpid()));
+  TempDir() { fs::create_directories(p); }
+  ~TempDir() { fs::remove_all(p); }
+};
+
+}  // namespace
+
+TEST(CenterlineFormats, SwcHasOneRootParentsFirstAndWorldRadii) {
+  const SkeletonTree t = y_tree();
+  TempDir d;
+  write_swc(d.p / "t.swc", t);
+  std::istringstream in(slurp(d.p / "t.swc"));
+  std::string line;
+  int roots = 0;
+  long expect_id = 1;
+  std::map<long, int> seen;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream l(line);
+    long id, type, parent;
+    double x, y, z, r;
+    ASSERT_TRUE(l >> id >> type >> x >> y >> z >> r >> parent) << line;
+    EXPECT_EQ(id, expect_id++);
+    if (parent == -1) ++roots;
+    else EXPECT_TRUE(seen.count(parent)) << "parent " << parent << " after child " << id;
+    seen[id] = 1;
+    const TreeNode& n = t.nodes[std::size_t(id - 1)];
+    const Vec3 w = t.grid.index_to_world(n.position);
+    EXPECT_NEAR(x, w.x(), 1e-6);
+    EXPECT_NEAR(y, w.y(), 1e-6);
+    EXPECT_NEAR(z, w.z(), 1e-6);
+    EXPECT_NEAR(r, n.dt * 0.5 / 3, 1e-6);  // chamfer units x spacing / 3
+  }
+  EXPECT_EQ(roots, 1);
+  EXPECT_EQ(std::size_t(expect_id - 1), t.nodes.size());
+}
+
+TEST(CenterlineFormats, NetworkVtpCsvAndMarkupsAgree) {
+  const SkeletonTree t = y_tree();
+  const Network net = centerline_network(t);
+  ASSERT_EQ(net.branches.size(), 3u);
+  TempDir d;
+  write_network_vtp(d.p / "n.vtp", net);
+  const std::string vtp = slurp(d.p / "n.vtp");
+  for (const char* name : {"Radius", "MaximumInscribedSphereRadius", "Abscissa", "ParallelTransportNormals", "BranchId"})
+    EXPECT_NE(vtp.find("Name=\"" + std::string(name) + "\""), std::string::npos) << name;
+  EXPECT_NE(vtp.find("NumberOfLines=\"3\""), std::string::npos);
+  write_branches_csv(d.p / "b.csv", net);
+  std::istringstream csv(slurp(d.p / "b.csv"));
+  std::string head, row;
+  std::getline(csv, head);
+  EXPECT_EQ(head.rfind("id,parent,length_mm,radius_mean_mm,radius_min_mm,radius_max_mm,curvature_per_mm,tortuosity", 0), 0u);
+  int rows = 0;
+  while (std::getline(csv, row)) {
+    double len = std::stod(row.substr(row.find(',', row.find(',') + 1) + 1));
+    EXPECT_NEAR(len, net.branches[std::size_t(rows)].line.length_mm, 1e-6);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 3);
+  write_markups(d.p / "c.mrk.json", net);
+  const auto j = nlohmann::json::parse(slurp(d.p / "c.mrk.json"));
+  ASSERT_EQ(j["markups"].size(), 3u);
+  for (std::size_t b = 0; b < 3; ++b) {
+    const auto& mk = j["markups"][b];
+    EXPECT_EQ(mk["type"], "Curve");
+    EXPECT_EQ(mk["coordinateSystem"], "LPS");
+    EXPECT_EQ(mk["controlPoints"].size(), net.branches[b].line.samples.size());
+    const auto& p0 = mk["controlPoints"][0]["position"];
+    EXPECT_NEAR(p0[0].get<double>(), net.branches[b].line.samples[0].world.x(), 1e-9);
+  }
+  write_graph(d.p / "g.json", t, net);
+  const auto g = nlohmann::json::parse(slurp(d.p / "g.json"));
+  EXPECT_EQ(g["format"], "voxrig-graph");
+  EXPECT_EQ(g["edges"].size(), 3u);
+  EXPECT_EQ(g["vertices"].size(), 4u);
+}
+
+TEST(CenterlineFormats, CameraGlbHoldsOneKeyPerSample) {
+  const SkeletonTree t = y_tree();
+  const auto e = longest_path_ends(t);
+  const Centerline line = path_between(t, e[0], e[1]);
+  TempDir d;
+  write_camera_gltf(d.p / "cam.glb", line, 70, 1.5, 25);
+  const std::string glb = slurp(d.p / "cam.glb");
+  ASSERT_GT(glb.size(), 20u);
+  ASSERT_EQ(glb.substr(0, 4), "glTF");
+  std::uint32_t json_len;
+  std::memcpy(&json_len, glb.data() + 12, 4);
+  const auto j = nlohmann::json::parse(glb.substr(20, json_len));
+  ASSERT_EQ(j["cameras"].size(), 1u);
+  EXPECT_EQ(j["cameras"][0]["type"], "perspective");
+  EXPECT_NEAR(j["cameras"][0]["perspective"]["yfov"].get<double>(), 70 * M_PI / 180, 1e-6);
+  const auto& an = j["animations"][0];
+  ASSERT_EQ(an["channels"].size(), 2u);
+  const int input = an["samplers"][0]["input"];
+  EXPECT_EQ(j["accessors"][std::size_t(input)]["count"].get<std::size_t>(), line.samples.size());
+  EXPECT_NEAR(j["accessors"][std::size_t(input)]["max"][0].get<double>(), (line.samples.size() - 1) / 25.0, 1e-5);
+}
+
+TEST(CenterlineFormats, PathJsonCarriesTheContractFields) {
+  const SkeletonTree t = y_tree();
+  const auto e = longest_path_ends(t);
+  const Centerline line = path_between(t, e[0], e[1]);
+  const auto j = path_to_json(line, 0.5);
+  EXPECT_EQ(j["format"], "voxrig-path");
+  EXPECT_EQ(j["version"], 1);
+  EXPECT_NEAR(j["length_mm"].get<double>(), line.length_mm, 1e-12);
+  ASSERT_EQ(j["samples"].size(), line.samples.size());
+  for (const char* k : {"index", "world", "radius_mm", "s_mm", "forward", "up"}) EXPECT_TRUE(j["samples"][0].contains(k)) << k;
+}
