@@ -63,3 +63,8 @@ set_tests_properties(cli_determinism PROPERTIES TIMEOUT 900)
 add_test(NAME bad_input_catalogue
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/catalogue/run_catalogue.py $<TARGET_FILE:voxrig>)
 set_tests_properties(bad_input_catalogue PROPERTIES TIMEOUT 900)
+
+# Centrelines, networks, exports and fly-throughs through the CLI, read back by VTK and ffprobe.
+add_test(NAME path_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/path/test_path_cli.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(path_cli PROPERTIES TIMEOUT 600)

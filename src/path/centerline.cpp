@@ -281,6 +281,20 @@ std::array<int, 2> longest_path_ends(const SkeletonTree& t) {
     if (len > best_len) best_len = len, best = {a, b};
   }
   auto [a, b] = best;
+  // Thin tails: where the tube ends, the skeleton runs out to the rim in a chain of small balls.
+  // The ends move inwards past nodes of less than 3/4 of the path's median radius.
+  if (a != b) {
+    const auto path = tree_path(t, a, b);
+    std::vector<double> r;
+    for (int v : path) r.push_back(t.nodes[std::size_t(v)].dt);
+    std::vector<double> sorted = r;
+    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+    const double half = 0.75 * sorted[sorted.size() / 2];
+    std::size_t i = 0, j = path.size() - 1;
+    while (i + 1 < j && r[i] < half) ++i;
+    while (j > i + 1 && r[j] < half) --j;
+    a = path[i], b = path[j];
+  }
   const double ra = t.nodes[std::size_t(a)].dt, rb = t.nodes[std::size_t(b)].dt;
   if (rb > ra || (rb == ra && b < a)) std::swap(a, b);
   return {a, b};

@@ -24,7 +24,8 @@
 //     within 25 degrees of it), or a given vector.
 //
 // Choices the method leaves open: the default ends are the two ends of the longest path of the
-// tree after spur pruning (the armature's pruning), starting at the end with the larger radius;
+// tree after spur pruning (the armature's pruning) less their thin tails, starting at the end
+// with the larger radius;
 // point queries pick the nearest tree node in world distance. Tortuosity is VMTK's and Slicer's:
 // length / end-to-end distance - 1 (0 for a straight line).
 //
@@ -116,7 +117,9 @@ std::vector<int> tree_path(const SkeletonTree& tree, int a, int b);
 std::vector<char> pruned_tree_nodes(const SkeletonTree& tree);
 
 /// The two ends of the longest path (arc length in mm) of the pruned tree, over all
-/// components; the end with the larger radius first (ties: the smaller id).
+/// components, each moved inwards past the thin tail where a tube's skeleton runs out to its
+/// rim (nodes of less than 3/4 of the path's median radius); the end with the larger radius
+/// first (ties: the smaller id).
 std::array<int, 2> longest_path_ends(const SkeletonTree& tree);
 
 /// The tree node nearest to an index-space point. Throws InvalidArgument when the point lies
