@@ -7,6 +7,7 @@
 #include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/render/render.hpp"
 #include "voxrig/render/video.hpp"
+#include "voxrig/path/network.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
 namespace voxrig::cli {
@@ -29,7 +30,7 @@ std::pair<int, int> parse_size(const std::string& s) {
 void register_render(CLI::App& app) {
   struct Opts {
     InputOptions in;
-    std::string out, mode = "shaded", size = "512x512", fit = "object", skeleton;
+    std::string out, mode = "shaded", size = "512x512", fit = "object", skeleton, centerlines;
     std::vector<double> view, window;
     bool perspective = false, no_nodes = false, no_edges = false;
     std::optional<double> iso;
@@ -59,8 +60,9 @@ void register_render(CLI::App& app) {
       ->expected(2);
   c->add_option("--opacity", o->ro.opacity, "dvr: opacity scale (default 1)");
   c->add_option("--surface-opacity", o->ro.surface_opacity,
-                "shaded: surface opacity in [0,1] (default 1, 0.35 with a skeleton overlay)");
+                "shaded: surface opacity in [0,1] (default 1, 0.35 with a skeleton or centreline overlay)");
   c->add_option("--skeleton", o->skeleton, "overlay this TREE.json: nodes by radius, edges, joints");
+  c->add_option("--centerlines", o->centerlines, "overlay the centreline network of this TREE.json, coloured by radius");
   c->add_flag("--no-nodes", o->no_nodes, "overlay without node spheres");
   c->add_flag("--no-edges", o->no_edges, "overlay without tree edges");
   c->add_option("--turntable", o->turntable, "render N frames around the object into an .mp4/.gif");
@@ -105,6 +107,18 @@ void register_render(CLI::App& app) {
       if (overlay.grid.dims != geometry_of(volume).dims)
         throw InvalidData("'" + o->skeleton + "' was made on a grid of other dimensions than '" + o->in.path + "'");
       ro.skeleton = &overlay;
+    }
+    std::vector<OverlayCurve> curves;
+    if (!o->centerlines.empty()) {
+      const SkeletonTree ct = read_tree(o->centerlines);
+      if (ct.grid.dims != geometry_of(volume).dims)
+        throw InvalidData("'" + o->centerlines + "' was made on a grid of other dimensions than '" + o->in.path + "'");
+      for (const NetworkBranch& b : centerline_network(ct).branches) {
+        OverlayCurve oc;
+        for (const PathSample& s : b.line.samples) oc.world.push_back(s.world), oc.value.push_back(s.radius_mm);
+        curves.push_back(std::move(oc));
+      }
+      ro.curves = &curves;
     }
     const auto range = value_range(volume);
     ro.iso = o->iso ? *o->iso

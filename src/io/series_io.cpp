@@ -298,7 +298,7 @@ void check_dicom_lengths(const fs::path& path) {
   std::ifstream f(path, std::ios::binary);
   std::error_code ec;
   const std::uint64_t size = fs::file_size(path, ec);
-  if (ec || size < 132) return;
+  if (ec || size < 8) return;
   auto u16 = [](const unsigned char* b) { return unsigned(b[0] | (b[1] << 8)); };
   auto u32 = [](const unsigned char* b) {
     return std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24);
@@ -308,9 +308,10 @@ void check_dicom_lengths(const fs::path& path) {
   // asserts (abort()) on a preamble-less meta group it has to read as implicit (found by fuzzing).
   std::uint64_t at;
   {
-    char head[132];
-    if (!f.read(head, 132)) return;
-    if (std::memcmp(head + 128, "DICM", 4) == 0)
+    char head[132] = {};
+    f.read(head, 132);  // a file shorter than the preamble can still start a meta group
+    f.clear();
+    if (size >= 132 && std::memcmp(head + 128, "DICM", 4) == 0)
       at = 132;
     else if (u16(reinterpret_cast<const unsigned char*>(head)) == 0x0002)
       at = 0;

@@ -12,7 +12,11 @@
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/generate/shapes.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "voxrig/interchange/centerlines.hpp"
 #include "voxrig/interchange/interchange.hpp"
+#include "voxrig/path/network.hpp"
+#include "voxrig/path/path_io.hpp"
+#include "voxrig/render/flythrough.hpp"
 #include "voxrig/pipeline/animate.hpp"
 #include "voxrig/pipeline/figure.hpp"
 #include "voxrig/pose/limb.hpp"
@@ -48,6 +52,11 @@ struct Demo {
   std::vector<int> limb_ids;
   int fold_frames = 0;
   std::string bone_name, video_note = "leg_fold.mp4";
+  // The trachea fly-through.
+  SkeletonTree trachea;
+  Centerline flight;
+  std::size_t branches = 0;
+  std::string fly_note = "trachea_fly.mp4";
 };
 
 // The insect, its DT, skeleton and tree, and the rest regrowth.
@@ -147,6 +156,47 @@ void write_fold_animation(Demo& d) {
   });
 }
 
+// Virtual endoscopy: the built-in trachea's tree (TP 1.5: at 2.0 the main tube, whose axis falls
+// between voxel centres, has no skeletal voxels), its centreline network, and a flight from the
+// top of the trachea down into the left bronchus.
+void write_fly_through(Demo& d) {
+  d.t.time("trachea_tree", [&] {
+    const Mask tr = generate_trachea();
+    d.trachea = build_skeleton_tree(extract_skeleton(tr, {.thinness = 1.5}, d.progress), {.alpha = d.opt.alpha}, d.progress);
+  });
+  d.t.time("centerlines", [&] {
+    const BallSet balls(d.trachea);
+    const int top = node_at(d.trachea, balls, Vec3(255.5, 255.5, 170));
+    const int bronchus = node_at(d.trachea, balls, Vec3(420, 240, 12));
+    PathOptions po;
+    po.step = 1.5;
+    d.flight = path_between(d.trachea, top, bronchus, po);
+    const Network net = centerline_network(d.trachea);
+    d.branches = net.branches.size();
+    write_tree(d.dir / "trachea_tree.json", d.trachea);
+    write_path(d.dir / "trachea_path.json", d.flight, po.step);
+    write_network_vtp(d.dir / "trachea_centerlines.vtp", net);
+    write_branches_csv(d.dir / "trachea_branches.csv", net);
+  });
+  d.t.time("fly_through", [&] {
+    FlyThroughOptions fo;
+    fo.width = 320, fo.height = 240;
+    write_camera_gltf(d.dir / "trachea_camera.glb", d.flight, fo.fov, double(fo.width) / fo.height, fo.fps);
+    const EndoscopyRenderer r(d.trachea, d.flight, fo, d.progress);
+    write_png(d.dir / "trachea_fly.png", r.frame(d.flight.samples.size() / 2));
+    if (find_ffmpeg().empty()) {
+      d.fly_note = "not written: ffmpeg is missing (apt-get install ffmpeg)";
+      return;
+    }
+    const int frames = int(d.flight.samples.size());
+    encode_video(d.dir / "trachea_fly.mp4", frames, fo.fps, [&](int i) {
+      d.progress.check();
+      d.progress.update("fly-through", double(i) / frames);
+      return r.frame(std::size_t(i));
+    }, d.progress);
+  });
+}
+
 void write_report(Demo& d) {
   d.t.time("report", [&] {
     write_text_file(d.dir / "report.html",
@@ -174,6 +224,9 @@ nlohmann::json summary_json(const Demo& d) {
   j["posed_voxels"] = count_nonzero(d.posed_mask);
   j["animation"] = {{"frames", d.fold_frames}, {"folder", "fold"}, {"bvh", "rig.bvh"}, {"gltf", "rig.glb"},
                     {"bone", d.bone_name}};
+  j["fly_through"] = {{"tree_nodes", d.trachea.nodes.size()}, {"branches", d.branches},
+                      {"samples", d.flight.samples.size()}, {"length_mm", d.flight.length_mm},
+                      {"video", d.fly_note}, {"path", "trachea_path.json"}, {"camera", "trachea_camera.glb"}};
   j["timings"] = d.t.to_json();
   return j;
 }
@@ -197,6 +250,9 @@ std::string summary_text(const Demo& d) {
     << "  pictures          insect.png, insect_tree.png, insect_posed.png, fig_thinness.png, fig_alpha.png\n"
     << "  animation         " << d.fold_frames << " frames: fold/frame_0001.vdb ..., rig.bvh, rig.glb, fold_animation.json\n"
     << "  video             " << d.video_note << "\n"
+    << "  fly-through       trachea, " << d.trachea.nodes.size() << " tree nodes, " << d.branches << " branches; "
+    << d.flight.samples.size() << " samples over " << d.flight.length_mm << " mm from the top into the left bronchus: "
+    << d.fly_note << ", trachea_fly.png, trachea_path.json, trachea_camera.glb, trachea_centerlines.vtp, trachea_branches.csv\n"
     << "  report            report.html\n"
     << "  seconds\n";
   for (const auto& [name, v] : d.t.items()) o << "    " << name << std::string(16 - std::min<std::size_t>(15, name.size()), ' ') << v << "\n";
@@ -216,6 +272,7 @@ nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
   write_volumes(d);
   write_pictures(d);
   write_fold_animation(d);
+  write_fly_through(d);
   write_report(d);
   nlohmann::json j = summary_json(d);
   const std::string text = summary_text(d);

@@ -411,8 +411,7 @@ Overlay draw_overlay(const RenderOptions& opt, const Camera& cam, const Eigen::M
   const int W = opt.width, H = opt.height;
   Overlay ov{std::vector<Rgb>(std::size_t(W) * H), std::vector<float>(std::size_t(W) * H, std::numeric_limits<float>::infinity()),
              std::vector<float>(std::size_t(W) * H, 0.0f)};
-  if (!opt.skeleton) return ov;
-  const SkeletonTree& t = *opt.skeleton;
+  if (!opt.skeleton && !opt.curves) return ov;
   const double unit = std::max(1.0, std::min(W, H) / 256.0) * opt.node_scale;
   auto disc = [&](double cx, double cy, double dep, double rad, Rgb c, bool sphere, Rgb ring, double ring_w) {
     const int x0 = int(std::floor(cx - rad - 1)), x1 = int(std::ceil(cx + rad + 1));
@@ -431,9 +430,33 @@ Overlay draw_overlay(const RenderOptions& opt, const Camera& cam, const Eigen::M
           cc = scaled(c, float(lit));
         }
         if (ring_w > 0 && rr > rad - ring_w) cc = ring;
-        if (dep < ov.depth[i]) ov.col[i] = cc, ov.depth[i] = float(dep), ov.a[i] = std::max(ov.a[i], float(cover));
+        if (float(dep) < ov.depth[i] && (float(cover) >= ov.a[i] || !std::isfinite(ov.depth[i])))
+          ov.col[i] = cc, ov.depth[i] = float(dep), ov.a[i] = std::max(ov.a[i], float(cover));
+        else if (float(cover) > ov.a[i])  // a nearer anti-aliased edge does not hide a fuller cover
+          ov.col[i] = cc, ov.depth[i] = std::min(ov.depth[i], float(dep)), ov.a[i] = float(cover);
       }
   };
+  if (opt.curves) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const OverlayCurve& c : *opt.curves)
+      for (double v : c.value) lo = std::min(lo, v), hi = std::max(hi, v);
+    for (const OverlayCurve& c : *opt.curves)
+      for (std::size_t i = 0; i + 1 < c.world.size(); ++i) {
+        const auto a = cam.project(c.world[i]), b = cam.project(c.world[i + 1]);
+        if (!(a[2] > 0 && b[2] > 0)) continue;
+        const int steps = std::max(1, int(std::hypot(b[0] - a[0], b[1] - a[1]) * 2));
+        for (int s = 0; s <= steps; ++s) {
+          const double f = double(s) / steps;
+          const double v = c.value[i] + (c.value[i + 1] - c.value[i]) * f;
+          // In front of the surface, as centreline viewers draw them; nearer curve points still
+          // win over farther ones.
+          disc(a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f - 1e6, 1.3 * unit,
+               colour_ramp(hi > lo ? (v - lo) / (hi - lo) : 0.5), false, {}, 0);
+        }
+      }
+  }
+  if (!opt.skeleton) return ov;
+  const SkeletonTree& t = *opt.skeleton;
   // Joints: the armature's (branches, ends and bends after spur pruning), as an animator sees them.
   std::vector<char> is_joint(t.nodes.size(), 0);
   if (opt.overlay_joints && !t.nodes.empty())
@@ -497,7 +520,7 @@ void antialias_silhouette(const RayCaster& rc, int W, int H, std::vector<Sample>
 // Background, the surface (with its opacity) and the overlay, by depth.
 Image composite(const RenderOptions& opt, const std::vector<Sample>& px, const Overlay& ov) {
   const int W = opt.width, H = opt.height;
-  const float so = opt.surface_opacity >= 0 ? float(opt.surface_opacity) : (opt.skeleton ? 0.35f : 1.0f);
+  const float so = opt.surface_opacity >= 0 ? float(opt.surface_opacity) : (opt.skeleton || opt.curves ? 0.35f : 1.0f);
   Image img(W, H);
   for (int y = 0; y < H; ++y) {
     const Rgb bg = mix(opt.background_top, opt.background_bottom, float(y) / std::max(1, H - 1));

@@ -74,6 +74,14 @@ same framesn animate "$I/tree.json" --anim "$I/anim.json" -o framesn --format nr
 same a.mp4 animate "$I/tree.json" --anim "$I/anim.json" -o fv --format nrrd --render a.mp4 --size 96x96
 same rig.bvh export "$I/tree.json" --anim "$I/anim.json" -o rig.bvh
 same rig.glb export "$I/tree.json" --anim "$I/anim.json" -o rig.glb
+same path.json path "$I/tree.json" -o path.json
+same fly.mp4 path "$I/tree.json" -o fp.json --step 2 --fly-through fly.mp4 --size 96x64
+same cam.glb path "$I/tree.json" -o fc.json --camera cam.glb
+same net.vtp centerlines "$I/tree.json" -o net.vtp --csv net.csv
+same tree.swc export "$I/tree.json" -o tree.swc
+same tree.vtp export "$I/tree.json" -o tree.vtp
+same tree.mrk.json export "$I/tree.json" -o tree.mrk.json
+same graph.json joints "$I/tree.json" --graph graph.json
 same r.png render "$I/insect.nrrd" -o r.png --size 160x120
 same rs.png render "$I/insect.nrrd" -o rs.png --skeleton "$I/tree.json" --size 160x160
 same rd.png render "$I/phantom.nrrd" -o rd.png --mode dvr --perspective --size 128x128

@@ -1,5 +1,6 @@
 #pragma once
-// `voxrig demo`: the paper's pipeline end to end on the built-in insect.
+// `voxrig demo`: the paper's pipeline end to end on the built-in insect, and a fly-through of the
+// built-in trachea.
 //
 // Generates the insect, extracts the skeleton at TP 2.0, builds the tree (alpha 0.9), rotates
 // the front-left leg 60 degrees about its hip joint (folding it under the body), regrows rest and
@@ -14,6 +15,10 @@
 //   fold/frame_0001.vdb .. frame_0024.vdb   the leg folding into the body (the paper's Fig. 6)
 //   rig.bvh, rig.glb, fold_animation.json   the armature with that animation
 //   leg_fold.mp4           the fold rendered (needs the ffmpeg program)
+//   trachea_tree.json, trachea_centerlines.vtp, trachea_branches.csv   the built-in trachea's
+//                          tree (TP 1.5) and its centreline network
+//   trachea_path.json, trachea_camera.glb, trachea_fly.mp4, trachea_fly.png   virtual
+//                          endoscopy: a flight from the top of the trachea into the left bronchus
 //   report.html            the self-contained report
 //   summary.txt            sizes, quality, per-stage seconds (also returned as JSON)
 #include <filesystem>

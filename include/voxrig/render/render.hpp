@@ -22,6 +22,7 @@
 #include <array>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
@@ -34,6 +35,12 @@ struct SkeletonTree;
 enum class RenderMode { shaded, mip, dvr };
 enum class Projection { orthographic, perspective };
 enum class Fit { object, grid };
+
+/// A polyline drawn over the view (a centreline), coloured by a value per point (its radius).
+struct OverlayCurve {
+  std::vector<Vec3> world;     // mm
+  std::vector<double> value;   // one per point
+};
 
 struct RenderOptions {
   RenderMode mode = RenderMode::shaded;
@@ -52,6 +59,9 @@ struct RenderOptions {
   const SkeletonTree* skeleton = nullptr;  // overlay: nodes coloured by radius, edges, and the
                                            // armature's joints ringed
   bool overlay_nodes = true, overlay_edges = true, overlay_joints = true;
+  const std::vector<OverlayCurve>* curves = nullptr;  // overlay: polylines coloured by value
+                                           // (blue = smallest of all curves, red = largest),
+                                           // drawn in front of the surface
   double node_scale = 1.0;                 // overlay node and edge size factor, (0, 10]
   double step = 0.5;                       // ray step, voxels, (0, 2]
   void validate() const;                   // throws InvalidArgument
