@@ -20,9 +20,7 @@ void register_centerlines(CLI::App& app) {
   c->add_option("tree", o->tree, "skeleton-tree file (.json)")->required();
   c->add_option("-o,--output", o->out, "network file (.vtp)")->required();
   c->add_option("--csv", o->csv, "also write one row per branch (.csv)");
-  c->add_option("--step", o->path.step, "sample spacing along each branch, mm")->capture_default_str();
-  c->add_option("--clearance", o->path.clearance, "least distance from the wall, fraction of the local radius")->capture_default_str();
-  c->add_option("--smoothing", o->path.smoothing, "smoothing sigma, fraction of the local radius")->capture_default_str();
+  add_path_options(c, o->path);
   add_switches(c, o->sw);
   c->callback([o] {
     o->path.validate();

@@ -40,11 +40,7 @@ void register_path(CLI::App& app) {
   c->add_option("--from", o->from, "start point X,Y,Z (index space; mm with --world); default: an end of the tree's longest path");
   c->add_option("--to", o->to, "end point X,Y,Z; default: the other end of the longest path");
   c->add_flag("--world", o->world, "--from and --to are world coordinates in mm");
-  c->add_option("--step", o->path.step, "sample spacing along the path, mm")->capture_default_str();
-  c->add_option("--clearance", o->path.clearance, "least distance from the wall, as a fraction of the local radius")
-      ->capture_default_str();
-  c->add_option("--smoothing", o->path.smoothing, "smoothing sigma, as a fraction of the local radius (0 = none)")
-      ->capture_default_str();
+  add_path_options(c, o->path);
   c->add_option("--fly-through", o->video, "also render a fly-through video along the path (.mp4 or .gif), one frame a sample");
   c->add_option("--camera", o->camera, "also write the camera flight as a glTF 2.0 binary (.glb) for Blender");
   c->add_option("--size", o->size, "fly-through frame size WIDTHxHEIGHT")->capture_default_str();
@@ -85,22 +81,11 @@ void register_path(CLI::App& app) {
     if (!o->video.empty()) t.time("fly_through", [&] { write_fly_through(o->video, tree, line, fo, progress); });
     progress.finish();
     if (o->sw.json) {
-      nlohmann::json j = {{"command", "path"},
-                          {"tree", o->tree},
-                          {"output", o->out},
-                          {"from_node", a},
-                          {"to_node", b},
-                          {"samples", line.samples.size()},
-                          {"length_mm", line.length_mm},
-                          {"chord_mm", line.chord_mm},
-                          {"tortuosity", line.tortuosity()},
-                          {"mean_radius_mm", line.mean_radius_mm},
-                          {"min_radius_mm", line.min_radius_mm},
-                          {"max_radius_mm", line.max_radius_mm},
-                          {"max_up_turn_deg", line.max_turn_deg},
-                          {"adjusted_points", line.adjusted},
-                          {"samples_outside_balls", line.outside_balls},
-                          {"timings", t.to_json()}};
+      // The path file's summary fields, without its samples and node list.
+      nlohmann::json j = path_to_json(line, o->path.step);
+      j.erase("samples"), j.erase("nodes"), j.erase("format"), j.erase("version");
+      j.update({{"command", "path"}, {"tree", o->tree}, {"output", o->out}, {"samples", line.samples.size()},
+                {"timings", t.to_json()}});
       if (!o->video.empty()) j["fly_through"] = {{"output", o->video}, {"frames", line.samples.size()}, {"width", fo.width}, {"height", fo.height}};
       if (!o->camera.empty()) j["camera"] = o->camera;
       print_json(j);

@@ -151,4 +151,12 @@ nlohmann::json geometry_json(const Geometry& g) {
 
 void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << std::endl; }
 
+void add_path_options(CLI::App* app, PathOptions& opt) {
+  app->add_option("--step", opt.step, "sample spacing along the centreline, mm")->capture_default_str();
+  app->add_option("--clearance", opt.clearance, "least distance from the wall, as a fraction of the local radius")
+      ->capture_default_str();
+  app->add_option("--smoothing", opt.smoothing, "smoothing sigma, as a fraction of the local radius (0 = none)")
+      ->capture_default_str();
+}
+
 }  // namespace voxrig::cli

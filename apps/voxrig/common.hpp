@@ -15,6 +15,7 @@
 #include "voxrig/core/segment.hpp"
 #include "voxrig/core/timings.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "voxrig/path/centerline.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
 
@@ -40,6 +41,9 @@ void add_raw_options(CLI::App* app, InputOptions& in);
 void add_segment_options(CLI::App* app, InputOptions& in);
 /// --metric chamfer|euclidean into `metric`.
 void add_metric_option(CLI::App* app, std::string& metric);
+
+/// --step, --clearance and --smoothing of the centreline commands.
+void add_path_options(CLI::App* app, PathOptions& opt);
 
 /// Common output switches.
 struct OutputSwitches {
