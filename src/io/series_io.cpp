@@ -372,6 +372,11 @@ void check_dicom_lengths(const fs::path& path) {
       }() + ") claims " + std::to_string(len) + " bytes, more than the file holds");
     at += header + len;
   }
+  // A piece of an element header at the end: GDCM asserts on the VR it cannot read (found by
+  // fuzzing).
+  if (at < size)
+    throw InvalidData("'" + path.string() + "': truncated DICOM: " + std::to_string(size - at) +
+                      " bytes after the last element, too few for an element header");
 }
 }  // namespace
 
