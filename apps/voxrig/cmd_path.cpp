@@ -66,7 +66,8 @@ void register_path(CLI::App& app) {
     {
       const BallSet balls(tree);
       if (o->from.empty()) {
-        std::tie(a, b) = std::pair(longest_path_ends(tree)[0], longest_path_ends(tree)[1]);
+        const auto ends = longest_path_ends(tree);
+        a = ends[0], b = ends[1];
       } else {
         Vec3 p = parse_point(o->from, "--from"), q = parse_point(o->to, "--to");
         if (p == q) throw InvalidArgument("--from and --to are the same point");

@@ -303,18 +303,18 @@ std::array<int, 2> longest_path_ends(const SkeletonTree& t) {
 int node_at(const SkeletonTree& t, const BallSet& balls, const Vec3& index, bool world_units) {
   const Vec3 w = t.grid.index_to_world(index);
   const std::string shown = world_units ? fmt3(w) + " mm" : fmt3(index);
+  auto nearest = [&] {
+    const Index3 v = balls.nearest_inside_voxel(index);
+    const Vec3 vi(v[0], v[1], v[2]);
+    return "; the nearest object voxel is " + (world_units ? fmt3(t.grid.index_to_world(vi)) + " mm" : fmt3(vi));
+  };
   for (int a = 0; a < 3; ++a)
     if (!(index[a] >= -0.5 && index[a] <= t.grid.dims[a] - 0.5)) {
       const auto& d = t.grid.dims;
       throw InvalidArgument("point " + shown + " is outside the grid (" + std::to_string(d[0]) + "x" +
-                            std::to_string(d[1]) + "x" + std::to_string(d[2]) + " voxels)");
+                            std::to_string(d[1]) + "x" + std::to_string(d[2]) + " voxels)" + nearest());
     }
-  if (!balls.voxel_inside(index)) {
-    const Index3 v = balls.nearest_inside_voxel(index);
-    const Vec3 vi(v[0], v[1], v[2]);
-    throw InvalidArgument("point " + shown + " is outside the object; the nearest object voxel is " +
-                          (world_units ? fmt3(t.grid.index_to_world(vi)) + " mm" : fmt3(vi)));
-  }
+  if (!balls.voxel_inside(index)) throw InvalidArgument("point " + shown + " is outside the object" + nearest());
   int best = -1;
   double bd = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < t.nodes.size(); ++i) {

@@ -75,6 +75,7 @@ struct Centerline {
 };
 
 /// The union of a tree's balls, for clearance and inside tests: a spatial hash of the balls.
+/// It refers to the tree, which must outlive it.
 class BallSet {
  public:
   explicit BallSet(const SkeletonTree& tree);
