@@ -155,27 +155,51 @@ struct DataPlace {
   std::uintmax_t header_end = 0, skip = 0;
 };
 
+// MetaImage, read the way MetaIO reads it: a field name runs from the first character that is not
+// a space or a line break to the next '=' or ':' (across line breaks), its value to the end of
+// the line, and the header ends at ElementDataFile. MetaIO copies names into 255-byte buffers
+// with strcpy (found by fuzzing: a name that swallowed the binary data after a broken
+// ElementDataFile line), and values into 255-byte buffers too.
 DataPlace scan_meta(const fs::path& path) {
   const std::string p = path.string();
-  HeaderLines h(path, kMaxMetaLine);
-  std::string line, data_file = "LOCAL";
-  bool long_line = false;
+  std::ifstream f(path, std::ios::binary);
+  std::string data_file = "LOCAL", key, val;
   DataPlace d;
-  while (h.next(line, long_line)) {
-    if (long_line) h.too_long();
-    const auto eq = line.find('=');
-    if (eq == std::string::npos) continue;
-    std::string key = line.substr(0, eq), val = line.substr(eq + 1);
+  int line = 1;
+  std::size_t column = 0;  // characters of the current line so far
+  auto next = [&] {
+    const int c = f.get();
+    if (c == '\n') ++line, column = 0;
+    else if (c != EOF && ++column > kMaxMetaLine)
+      throw InvalidData("'" + p + "': header line " + std::to_string(line) + " is longer than " +
+                        std::to_string(kMaxMetaLine) + " characters");
+    return c;
+  };
+  bool found = false;
+  for (int c = next(); c != EOF; c = next()) {
+    if (c == ' ' || c == '\r' || c == '\n' || c == '\t') continue;
+    key.clear();
+    for (; c != EOF && c != '=' && c != ':'; c = next()) {
+      if (key.size() >= kMaxMetaLine - 1)
+        throw InvalidData("'" + p + "': header line " + std::to_string(line) +
+                          ": a field name longer than 254 characters (no '=' after it)");
+      key.push_back(char(c));
+    }
+    if (c == EOF) break;
+    val.clear();
+    for (c = next(); c != EOF && c != '\n'; c = next()) val.push_back(char(c));
     trim(key), trim(val);
     if (key == "CompressedData") d.compressed = (val == "True" || val == "true");
     if (key == "HeaderSize" && val != "-1") d.skip = byte_count(p, key, val);  // -1: data at the end
     if (key == "CompressedDataSize") d.compressed_size = byte_count(p, key, val);
     if (key == "ElementDataFile") {
       data_file = val;
+      found = true;
       break;
     }
   }
-  d.header_end = h.offset();
+  const auto pos = f.tellg();
+  d.header_end = found && pos >= 0 ? std::uintmax_t(pos) : file_size_or_zero(path);
   if (data_file == "LIST" || data_file.find('%') != std::string::npos) return d;  // slice lists: ITK checks each file
   d.applies = true;
   if (data_file != "LOCAL") d.data_file = data_file;

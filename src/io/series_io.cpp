@@ -364,6 +364,18 @@ void check_dicom_lengths(const fs::path& path) {
       }
     }
     if (len == 0xFFFFFFFFu) len = 0;
+    // Samples per Pixel: DICOM allows 1, 3 and 4, and GDCM asserts on anything else (found by
+    // fuzzing).
+    if (group == 0x0028 && element == 0x0002 && len >= 2 && at + header + 2 <= size) {
+      unsigned char v[2];
+      f.seekg(std::streamoff(at + header));
+      if (f.read(reinterpret_cast<char*>(v), 2)) {
+        const unsigned spp = u16(v);
+        if (spp != 1 && spp != 3 && spp != 4)
+          throw InvalidData("'" + path.string() + "': corrupt DICOM: Samples per Pixel (0028,0002) is " + std::to_string(spp) +
+                            "; DICOM allows 1, 3 or 4");
+      }
+    }
     if (at + header + len > size)
       throw InvalidData("'" + path.string() + "': truncated or corrupt DICOM: element (" + [&] {
         char t[16];
