@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "voxrig/core/error.hpp"
@@ -13,6 +14,13 @@ using namespace voxrig;
 namespace fs = std::filesystem;
 
 namespace {
+
+// A file name of this test process's own: gtest_discover_tests runs every test as a process of its
+// own, in parallel under ctest -j, so a shared name lets one test read another's file.
+fs::path private_temp(const std::string& stem) {
+  return fs::temp_directory_path() / (stem + "-" + std::to_string(::getpid()) + ".json");
+}
+
 SkeletonTree small_tree() {
   const Mask m = generate_ellipsoid();
   Skeleton s = extract_skeleton(m, {.thinness = 2.0});
@@ -95,7 +103,7 @@ TEST(TreeIo, MalformedFilesNameThePlace) {
 
 TEST(TreeIo, FileErrors) {
   EXPECT_THROW(read_tree("/nonexistent/voxrig.json"), IoError);
-  const fs::path p = fs::temp_directory_path() / "voxrig-bad-tree.json";
+  const fs::path p = private_temp("voxrig-bad-tree");
   std::ofstream(p) << "{\"format\": \"voxrig-skeleton-tree\", \"version\": 1, ";
   EXPECT_THROW(read_tree(p), InvalidData);
   fs::remove(p);
@@ -114,7 +122,7 @@ TEST(TreeIo, TreesFromBeforeMetricsReadAsChamfer345) {
   EXPECT_EQ(t.metric.name(), "chamfer345");
   EXPECT_EQ(t.nodes[1].rotation.w(), 1.0);
   // Through the file reader's fast path too.
-  const fs::path p = fs::temp_directory_path() / "voxrig_old_tree.json";
+  const fs::path p = private_temp("voxrig_old_tree");
   std::ofstream(p) << old;
   const SkeletonTree u = read_tree(p);
   EXPECT_EQ(u.metric, Metric::chamfer345());
@@ -147,7 +155,7 @@ std::string read_error(const std::function<void(nlohmann::json&)>& edit) {
   const SkeletonTree t = small_tree();
   nlohmann::json j = tree_to_json(t);
   edit(j);
-  const fs::path p = fs::temp_directory_path() / "voxrig_bad_tree.json";
+  const fs::path p = private_temp("voxrig_bad_tree");
   std::ofstream(p) << j.dump(1);
   try {
     read_tree(p);
