@@ -346,6 +346,12 @@ void check_dicom_lengths(const fs::path& path) {
         std::snprintf(t, sizeof t, "%04x,%04x", group, element);
         throw InvalidData("'" + path.string() + "': corrupt DICOM: element (" + t + ") has no valid value representation");
       }
+      // The file meta group holds no sequences; GDCM asserts on one there (found by fuzzing).
+      if (meta && group == 2 && std::strcmp(vr, "SQ") == 0) {
+        char t[16];
+        std::snprintf(t, sizeof t, "%04x,%04x", group, element);
+        throw InvalidData("'" + path.string() + "': corrupt DICOM: a sequence (" + std::string(t) + ") in the file meta group");
+      }
       static const char* long_vrs[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
       bool long_form = false;
       for (const char* v : long_vrs) long_form |= std::strcmp(vr, v) == 0;
