@@ -79,9 +79,12 @@ std::uintmax_t file_size_or_zero(const fs::path& p) {
                     " bytes where the header promises " + std::to_string(need));
 }
 
-// The longest header line passed on to teem (NRRD); MetaIO copies keys and values into
-// 255-character buffers with strcpy, so MetaImage lines are held to 255.
-constexpr std::size_t kMaxNrrdLine = 1000, kMaxMetaLine = 255;
+// The longest header line passed on to teem (NRRD): teem formats its error messages, which quote
+// the offending line or data file path, into a 1025-byte stack buffer with vsprintf (found by
+// fuzzing: an unknown field of 990 characters smashed the stack), and its longest message text
+// is about 140 characters. MetaIO copies keys and values into 255-character buffers with strcpy,
+// so MetaImage lines are held to 255.
+constexpr std::size_t kMaxNrrdLine = 512, kMaxNrrdPath = 800, kMaxMetaLine = 255;
 
 // Reads a text header line by line without ever holding more than `max_line` characters of one
 // line; `offset()` is where the next line starts.
@@ -215,10 +218,15 @@ DataPlace scan_nrrd(const fs::path& path) {
   bool long_line = false, skip_to_end = false;
   DataPlace d;
   if (!h.next(line, long_line) || line.rfind("NRRD", 0) != 0) return d;  // ITK will say what is wrong
+  if (long_line) h.too_long();
   while (h.next(line, long_line)) {
     if (line.empty() && !long_line) break;  // end of the header
-    // teem aborts on some overlong lines and fails on others; key:=value pairs it only stores.
-    if (long_line && (line[0] == '#' || line.find(":=") == std::string::npos)) h.too_long();
+    // teem quotes a field line it cannot parse in a fixed-size buffer; key:=value pairs it only
+    // stores. A line is a pair the way teem decides it: no known field name before a ": ", so a
+    // long line is let through only when its ":=" comes before any ": ".
+    const auto field_sep = line.find(": "), pair_sep = line.find(":=");
+    const bool pair = pair_sep != std::string::npos && (field_sep == std::string::npos || pair_sep < field_sep);
+    if (long_line && (line[0] == '#' || !pair)) h.too_long();
     if (line[0] == '#') continue;
     const auto colon = line.find(':');
     if (colon == std::string::npos) continue;
@@ -233,6 +241,12 @@ DataPlace scan_nrrd(const fs::path& path) {
     }
   }
   d.header_end = h.offset();
+  if (!data_file.empty()) {
+    const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : path.parent_path() / data_file;
+    if (df.string().size() > kMaxNrrdPath)
+      throw InvalidData("'" + p + "': the path of its data file is longer than " + std::to_string(kMaxNrrdPath) +
+                        " characters");
+  }
   // teem only says "Error reading" about a missing detached file: say which file.
   if (!data_file.empty() && data_file.find(' ') == std::string::npos && data_file != "LIST") data_file_size(path, data_file);
   if (encoding != "raw" || skip_to_end) return d;  // compressed or text: teem checks those
