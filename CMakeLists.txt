@@ -123,9 +123,16 @@ target_link_libraries(voxrig_interchange PUBLIC voxrig_core PRIVATE ${TINYGLTF_L
 target_include_directories(voxrig_interchange SYSTEM PRIVATE ${VOXRIG_STB_INCLUDE_DIR})
 target_compile_options(voxrig_interchange PRIVATE ${VOXRIG_WARNINGS})
 
+# The .vxs codec: skeleton or mask payloads, xz (liblzma) and a CRC-32 (zlib); the anchor sizes
+# it reports use the volume writers.
+find_package(LibLZMA REQUIRED)
+add_library(voxrig_codec src/codec/vxs.cpp)
+target_link_libraries(voxrig_codec PUBLIC voxrig_io PRIVATE LibLZMA::LibLZMA ZLIB::ZLIB)
+target_compile_options(voxrig_codec PRIVATE ${VOXRIG_WARNINGS})
+
 # Whole-pipeline jobs (the demo) on top of the algorithms and the I/O.
 add_library(voxrig_pipeline src/pipeline/demo.cpp src/pipeline/animate.cpp src/pipeline/report.cpp src/pipeline/figure.cpp)
-target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_render voxrig_interchange)
+target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_codec voxrig_render voxrig_interchange)
 target_compile_options(voxrig_pipeline PRIVATE ${VOXRIG_WARNINGS})
 
 # ---- CLI ---------------------------------------------------------------------
@@ -149,6 +156,7 @@ add_executable(voxrig
   apps/voxrig/cmd_animate.cpp
   apps/voxrig/cmd_export.cpp
   apps/voxrig/cmd_convert.cpp
+  apps/voxrig/cmd_compress.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})

@@ -9,6 +9,7 @@ add_executable(voxrig_bench
   bench_render.cpp
   bench_scans.cpp
   bench_path.cpp
+  bench_codec.cpp
   bench_support.cpp
 )
 target_link_libraries(voxrig_bench PRIVATE voxrig_pipeline benchmark::benchmark)

@@ -10,7 +10,7 @@ build_pkgs=(
   libcli11-dev nlohmann-json3-dev libeigen3-dev
   libopenvdb-dev libboost-iostreams-dev libtbb-dev
   libinsighttoolkit5-dev
-  libstb-dev zlib1g-dev libtinygltf-dev
+  libstb-dev zlib1g-dev liblzma-dev libtinygltf-dev
   ffmpeg
 )
 # The tests drive the CLI from bash and read its JSON with Debian's python3; the SciPy

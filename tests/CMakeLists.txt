@@ -8,6 +8,7 @@ function(voxrig_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE voxrig_pipeline voxrig_testing GTest::gtest_main)
   target_compile_options(${name} PRIVATE ${VOXRIG_WARNINGS})
+  target_compile_definitions(${name} PRIVATE VOXRIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
@@ -22,6 +23,7 @@ voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp)
 voxrig_test(test_interchange interchange/test_hostile_imports.cpp)
 voxrig_test(test_render render/test_render.cpp render/test_flythrough.cpp)
 voxrig_test(test_path path/test_centerline.cpp interchange/test_centerline_formats.cpp)
+voxrig_test(test_codec codec/test_vxs.cpp)
 
 # The CLI contract, exercised through the real binary.
 add_test(NAME cli_contract
@@ -68,3 +70,6 @@ set_tests_properties(bad_input_catalogue PROPERTIES TIMEOUT 900)
 add_test(NAME path_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/path/test_path_cli.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(path_cli PROPERTIES TIMEOUT 600)
+add_test(NAME compress_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/codec/test_compress_cli.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(compress_cli PROPERTIES TIMEOUT 300)

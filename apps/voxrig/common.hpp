@@ -107,5 +107,6 @@ void register_export(CLI::App& app);
 void register_convert(CLI::App& app);
 void register_path(CLI::App& app);
 void register_centerlines(CLI::App& app);
+void register_compress(CLI::App& app);  // compress and decompress
 
 }  // namespace voxrig::cli

@@ -79,6 +79,7 @@ int main(int argc, char** argv) {
   voxrig::cli::register_animate(app);
   voxrig::cli::register_export(app);
   voxrig::cli::register_convert(app);
+  voxrig::cli::register_compress(app);
   voxrig::cli::register_path(app);
   voxrig::cli::register_centerlines(app);
   voxrig::cli::register_render(app);

@@ -175,4 +175,34 @@ AnyGrid read_vdb(const fs::path& path) {
   return out;
 }
 
+std::uintmax_t vdb_mask_bytes(const Mask& mask) {
+  init_vdb();
+  const Geometry& g = mask.geometry();
+  auto grid = openvdb::BoolGrid::create(false);
+  grid->setTransform(transform_of(g));
+  auto acc = grid->getAccessor();
+  for (int k = 0; k < g.dims[2]; ++k)
+    for (int j = 0; j < g.dims[1]; ++j) {
+      const auto* row = &mask(0, j, k);
+      for (int i = 0; i < g.dims[0]; ++i)
+        if (row[i]) acc.setValueOn(openvdb::Coord(i, j, k), true);
+    }
+  grid->pruneGrid();
+  const fs::path p = fs::temp_directory_path() /
+                     ("voxrig-vdb-size-" + std::to_string(reinterpret_cast<std::uintptr_t>(grid.get())) + ".vdb");
+  try {
+    openvdb::io::File file(p.string());
+    file.setCompression(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
+    file.write({grid});
+    file.close();
+  } catch (const std::exception& e) {
+    std::error_code ec;
+    fs::remove(p, ec);
+    throw IoError(std::string("cannot write a temporary .vdb: ") + e.what());
+  }
+  const auto n = fs::file_size(p);
+  fs::remove(p);
+  return n;
+}
+
 }  // namespace voxrig

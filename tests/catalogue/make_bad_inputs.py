@@ -192,3 +192,19 @@ if not os.path.lexists(os.path.join(OUT, "link_to_ok.nrrd")):
     os.symlink("ok.nrrd", os.path.join(OUT, "link_to_ok.nrrd"))
 run("generate", "insect", "-o", "insect.nrrd")
 run("skeleton", "insect.nrrd", "-o", "ell_other.json")
+
+# .vxs files: a good one, then damaged copies.
+run("compress", "insect.nrrd", "--lossless", "-o", "good.vxs")
+good = open(os.path.join(OUT, "good.vxs"), "rb").read()
+put("vxs_truncated.vxs", good[: len(good) // 2])
+put("vxs_header_only.vxs", good[:20])
+flipped = bytearray(good)
+flipped[len(good) // 2] ^= 0x10
+put("vxs_flipped.vxs", bytes(flipped))
+newer = bytearray(good)
+newer[8:10] = struct.pack("<H", 7)
+import zlib
+newer[-4:] = struct.pack("<I", zlib.crc32(bytes(newer[:-4])))
+put("vxs_newer.vxs", bytes(newer))
+put("vxs_not.vxs", b"NRRD0004\n" + bytes(100))
+put("vxs_empty.vxs", b"")

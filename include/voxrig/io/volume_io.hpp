@@ -55,6 +55,9 @@ struct WriteOptions {
 };
 
 AnyGrid read_volume(const std::filesystem::path& path, const ReadOptions& opt = {});
+/// Bytes of a mask as OpenVDB stores it most compactly: a pruned bool grid, zip-compressed
+/// (written to a temporary file and measured; for comparisons, not a format voxrig reads).
+std::uintmax_t vdb_mask_bytes(const Mask& mask);
 /// What read_volume reads `path` as: "nrrd", "nifti", ..., "raw", "tiff", "tiff-stack" or "dicom".
 std::string source_format(const std::filesystem::path& path, const ReadOptions& opt = {});
 void write_volume(const std::filesystem::path& path, const AnyGrid& volume,

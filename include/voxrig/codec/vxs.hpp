@@ -1,0 +1,116 @@
+#pragma once
+// The .vxs file: a volume stored as its skeleton, or (where a skeleton does not pay) as its mask,
+// entropy-coded, versioned and checksummed (docs/vxs-format.md has the byte layout).
+//
+// Two payloads:
+//  - skeleton: the skeletal voxels (raster order, linear-index deltas as varints), their radii
+//    (varints for chamfer metrics, float64 for the Euclidean one) and, for lossless skeletons,
+//    the centre-of-maximal-ball flags; with the metric, thinness, alpha and culling the tree was
+//    built with, so decompressing rebuilds the very tree `voxrig skeleton` builds (the MST is
+//    unique and deterministic) and regrows the same object. [gagvani1998] §7 names this use.
+//  - mask: the object voxels themselves as x-runs row by row; a row with as many run ends as the
+//    row before is coded as the shifts of its ends (zigzag varints, mostly 0 and +-1 on smooth
+//    objects), any other row as its run lengths. Exact for any mask.
+//  - bits: the mask as one bit a voxel, for noise, where runs are short and rows unrelated.
+// Lossless mode codes the lossless skeleton (regrowth == O exactly) and both mask payloads and
+// keeps the smallest; lossy mode (a thinness) stores the skeleton only. The body is compressed
+// with LZMA2, xz's coder (liblzma, preset 9: the bodies are kilobytes to a few hundred, where
+// its ratio beats zstd's and zlib's and its speed costs milliseconds), without the .xz
+// container, and the whole file is covered by a CRC-32 (zlib) at its end. The header is a few
+// dozen bytes (geometry fields that hold their defaults are left out).
+//
+// Complexity: O(voxels) for the mask rows, O(n log n) for the tree on decompression; memory one
+// mask plus the coded body. Decoding checks every count, index, run and radius against the
+// grid before it writes, so a hostile file is refused with InvalidData, never read past.
+// Deviations: the paper stores skeletons to compress but gives no format; this one is ours.
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig {
+
+/// The version this build writes and the newest it reads.
+inline constexpr std::uint16_t kVxsVersion = 1;
+
+enum class VxsPayload : std::uint8_t { mask = 1, skeleton = 2, bits = 3 };
+
+struct CompressOptions {
+  bool lossless = false;     // exact: the smaller of the lossless skeleton and the mask
+  SkeletonOptions skeleton;  // thinness and metric of the stored skeleton (lossless is set from above)
+  TreeOptions tree;          // alpha and culling, stored so decompression rebuilds the same tree
+  int preset = 9;            // xz preset, 0..9
+  void validate() const;     // throws InvalidArgument
+};
+
+/// What a .vxs file says about itself.
+struct VxsInfo {
+  std::uint16_t version = kVxsVersion;
+  VxsPayload payload = VxsPayload::mask;
+  bool lossless = false;
+  Geometry grid;
+  Metric metric;
+  double thinness = 2.0;
+  double alpha = 0.9;
+  std::optional<double> cull_distance;
+  std::uint64_t object_voxels = 0;
+  std::uint64_t skeletal_voxels = 0;  // 0 for a mask payload
+  std::uint64_t body_bytes = 0;       // the coded body before xz
+  std::uint64_t file_bytes = 0;
+};
+
+struct Compressed {
+  std::vector<std::uint8_t> bytes;  // the whole file
+  VxsInfo info;
+  /// Sizes of the candidates coded (file bytes; 0 where not coded): lossless mode codes both.
+  std::uint64_t mask_candidate = 0, skeleton_candidate = 0, bits_candidate = 0;
+};
+
+/// Codes a mask (its geometry travels with it).
+Compressed compress(const Mask& mask, const CompressOptions& opt = {}, Progress& progress = null_progress());
+
+struct Decompressed {
+  VxsInfo info;
+  Mask mask;                        // the object (regrown from the skeleton for that payload)
+  std::optional<Skeleton> skeleton; // the stored skeleton (skeleton payload only)
+};
+
+/// Decodes a whole file; throws InvalidData naming the fault (bad magic, truncated, checksum,
+/// newer version, a count or index the grid cannot hold).
+Decompressed decompress(std::span<const std::uint8_t> file, Progress& progress = null_progress());
+/// Reads only the header (after checking the checksum).
+VxsInfo vxs_info(std::span<const std::uint8_t> file);
+
+/// The skeleton tree of a decoded file: the stored skeleton's, or that of the decoded mask
+/// skeletonised with the stored options (both are what `voxrig skeleton` builds from the input).
+SkeletonTree tree_of(const Decompressed& d, Progress& progress = null_progress());
+
+/// File helpers: atomic write; read with a size limit of the memory budget. Throw IoError.
+void write_vxs(const std::filesystem::path& path, const Compressed& c);
+std::vector<std::uint8_t> read_vxs_bytes(const std::filesystem::path& path);
+bool is_vxs_path(const std::filesystem::path& path);
+
+/// The mask payloads alone (uncompressed bodies), for tests and benchmarks.
+std::vector<std::uint8_t> encode_mask_rows(const Mask& mask);
+Mask decode_mask_rows(std::span<const std::uint8_t> body, const Geometry& grid);
+std::vector<std::uint8_t> encode_mask_bits(const Mask& mask);
+Mask decode_mask_bits(std::span<const std::uint8_t> body, const Geometry& grid);
+
+/// Sizes of the same mask in the formats a user would pick instead (bytes).
+struct AnchorSizes {
+  std::uint64_t raw = 0;        // uint8, one byte a voxel
+  std::uint64_t gzip9 = 0;      // gzip -9 of the raw bytes (zlib, gzip wrapper)
+  std::uint64_t xz9 = 0;        // xz -9 of the raw bytes (liblzma, CRC-64 check, as the xz tool)
+  std::uint64_t nrrd_gzip = 0;  // a gzip-encoded .nrrd (ITK's writer)
+  std::uint64_t vdb = 0;        // OpenVDB .vdb: a pruned bool grid, zip-compressed
+};
+AnchorSizes anchor_sizes(const Mask& mask);
+
+}  // namespace voxrig
