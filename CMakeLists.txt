@@ -92,6 +92,8 @@ add_library(voxrig_core
   src/path/centerline.cpp
   src/path/network.cpp
   src/path/path_io.cpp
+  src/morph/smooth.cpp
+  src/model/model.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)
@@ -157,6 +159,8 @@ add_executable(voxrig
   apps/voxrig/cmd_export.cpp
   apps/voxrig/cmd_convert.cpp
   apps/voxrig/cmd_compress.cpp
+  apps/voxrig/cmd_smooth.cpp
+  apps/voxrig/cmd_model.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})

@@ -24,6 +24,8 @@ voxrig_test(test_interchange interchange/test_hostile_imports.cpp)
 voxrig_test(test_render render/test_render.cpp render/test_flythrough.cpp)
 voxrig_test(test_path path/test_centerline.cpp interchange/test_centerline_formats.cpp)
 voxrig_test(test_codec codec/test_vxs.cpp)
+voxrig_test(test_morph morph/test_smooth.cpp)
+voxrig_test(test_model model/test_model.cpp)
 
 # The CLI contract, exercised through the real binary.
 add_test(NAME cli_contract
@@ -73,3 +75,6 @@ set_tests_properties(path_cli PROPERTIES TIMEOUT 600)
 add_test(NAME compress_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/codec/test_compress_cli.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(compress_cli PROPERTIES TIMEOUT 300)
+add_test(NAME model_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/model/test_model_cli.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(model_cli PROPERTIES TIMEOUT 300)

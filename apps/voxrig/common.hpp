@@ -108,5 +108,7 @@ void register_convert(CLI::App& app);
 void register_path(CLI::App& app);
 void register_centerlines(CLI::App& app);
 void register_compress(CLI::App& app);  // compress and decompress
+void register_smooth(CLI::App& app);
+void register_model(CLI::App& app);
 
 }  // namespace voxrig::cli

@@ -80,6 +80,8 @@ int main(int argc, char** argv) {
   voxrig::cli::register_export(app);
   voxrig::cli::register_convert(app);
   voxrig::cli::register_compress(app);
+  voxrig::cli::register_smooth(app);
+  voxrig::cli::register_model(app);
   voxrig::cli::register_path(app);
   voxrig::cli::register_centerlines(app);
   voxrig::cli::register_render(app);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <array>
 #include <set>
 #include <sstream>
 #include <string>
@@ -117,6 +118,65 @@ Mask segment_values(const AnyGrid& volume, const SegmentRule& rule) {
         return m;
       },
       volume);
+}
+
+std::size_t count_components(const Mask& mask, int connectivity) {
+  if (connectivity != 26 && connectivity != 6) throw InvalidArgument("connectivity must be 6 or 26");
+  struct Run {
+    int b, e;  // [b, e)
+  };
+  const int nx = mask.nx(), ny = mask.ny(), nz = mask.nz();
+  std::vector<Run> runs;
+  std::vector<std::size_t> row_start(std::size_t(ny) * std::size_t(nz) + 1, 0);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j) {
+      row_start[std::size_t(j) + std::size_t(ny) * std::size_t(k)] = runs.size();
+      const std::uint8_t* r = &mask(0, j, k);
+      for (int i = 0; i < nx;) {
+        if (!r[i]) {
+          ++i;
+          continue;
+        }
+        int e = i;
+        while (e < nx && r[e]) ++e;
+        runs.push_back({i, e});
+        i = e;
+      }
+    }
+  row_start.back() = runs.size();
+  std::vector<std::size_t> parent(runs.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  auto find = [&](std::size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  std::size_t components = runs.size();
+  auto unite = [&](std::size_t a, std::size_t b) {
+    a = find(a), b = find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b), --components;
+  };
+  const int reach = connectivity == 26 ? 1 : 0;  // diagonal overlap allowed along x
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j) {
+      const std::size_t row = std::size_t(j) + std::size_t(ny) * std::size_t(k);
+      // Earlier neighbour rows: (j-1, k), and with 26-connectivity (j-1..j+1, k-1); with 6 only (j, k-1).
+      const std::array<std::array<int, 2>, 4> rows26 = {{{j - 1, k}, {j - 1, k - 1}, {j, k - 1}, {j + 1, k - 1}}};
+      for (std::size_t q = 0; q < 4; ++q) {
+        const int jj = rows26[q][0], kk = rows26[q][1];
+        if (connectivity == 6 && !(q == 0 || q == 2)) continue;
+        if (jj < 0 || kk < 0 || jj >= ny) continue;
+        const std::size_t other = std::size_t(jj) + std::size_t(ny) * std::size_t(kk);
+        std::size_t a = row_start[row], b = row_start[other];
+        const std::size_t a_end = row_start[row + 1], b_end = row_start[other + 1];
+        while (a < a_end && b < b_end) {
+          // Runs touch when they overlap, or (26) meet at a corner.
+          if (runs[a].b < runs[b].e + reach && runs[b].b < runs[a].e + reach) unite(a, b);
+          if (runs[a].e < runs[b].e) ++a;
+          else ++b;
+        }
+      }
+    }
+  return components;
 }
 
 std::size_t count_nonzero(const Mask& mask) {

@@ -208,3 +208,18 @@ newer[-4:] = struct.pack("<I", zlib.crc32(bytes(newer[:-4])))
 put("vxs_newer.vxs", bytes(newer))
 put("vxs_not.vxs", b"NRRD0004\n" + bytes(100))
 put("vxs_empty.vxs", b"")
+
+# Model files.
+def model(nodes, edges, dims=(16, 16, 16)):
+    return json.dumps({"format": "voxrig-model", "version": 1, "grid": {"dims": list(dims)}, "nodes": nodes, "edges": edges})
+n3 = [{"id": "a", "position": [4, 4, 4], "radius": 2}, {"id": "b", "position": [10, 4, 4], "radius": 2},
+      {"id": "c", "position": [7, 10, 4], "radius": 2}]
+put("model_cycle.json", model(n3, [["a", "b"], ["b", "c"], ["c", "a"]]))
+put("model_self.json", model(n3, [["a", "a"]]))
+put("model_unknown.json", model(n3, [["a", "z"]]))
+put("model_negative.json", model([{"id": "a", "position": [4, 4, 4], "radius": -2}], []))
+put("model_outside.json", model([{"id": "a", "position": [400, 4, 4], "radius": 2}], []))
+put("model_twice.json", model([n3[0], n3[0]], []))
+put("model_zero_dims.json", model(n3, [], dims=(16, 0, 16)))
+put("model_version.json", json.dumps({"format": "voxrig-model", "version": 9, "grid": {"dims": [8, 8, 8]}, "nodes": n3}))
+put("model_ok.json", model(n3, [["a", "b"], ["b", "c"]]))

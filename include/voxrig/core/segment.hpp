@@ -39,6 +39,11 @@ NonFinite non_finite(const AnyGrid& volume);
 /// Number of non-zero voxels. O(N).
 std::size_t count_nonzero(const Mask& mask);
 
+/// Number of connected components of the non-zero voxels, 26-connected (or 6-connected).
+/// Union-find over the x-runs of the rows: O(N) to find the runs, near-linear in their number
+/// after; memory proportional to the runs, not the grid.
+std::size_t count_components(const Mask& mask, int connectivity = 26);
+
 /// Inclusive voxel bounding box of the non-zero voxels; nullopt for an empty mask.
 struct Box3 {
   Index3 lo, hi;  // inclusive
