@@ -2,6 +2,8 @@
 
 #include "volumes.hpp"
 #include "voxrig/codec/vxs.hpp"
+#include "voxrig/model/model.hpp"
+#include "voxrig/morph/smooth.hpp"
 
 using namespace voxrig;
 
@@ -37,3 +39,26 @@ static void BM_Insect_Decompress_Lossy(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(decompress(z.bytes));
 }
 BENCHMARK(BM_Insect_Decompress_Lossy)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// `voxrig smooth` on the insect: the TP-1 skeleton regrown with the radius floor, then the fill
+// of the background's dents by the local test.
+static void BM_Insect_Smooth(benchmark::State& st) {
+  const Mask& m = bench::insect().mask;
+  std::size_t removed = 0;
+  for (auto _ : st) removed = smooth(m).removed;
+  st.counters["removed"] = double(removed);
+}
+BENCHMARK(BM_Insect_Smooth)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// `voxrig model` of the figure in docs/modelling-and-smoothing.md: 12 nodes, 11 round cones.
+static void BM_Model_Figure(benchmark::State& st) {
+  ModelSkeleton f;
+  f.grid.dims = {96, 64, 96};
+  const std::vector<std::pair<Vec3, double>> n = {
+      {{48, 32, 38}, 8}, {{48, 32, 58}, 9}, {{48, 32, 70}, 4}, {{48, 32, 80}, 8}, {{30, 32, 56}, 3.5}, {{16, 32, 46}, 3},
+      {{66, 32, 56}, 3.5}, {{80, 32, 46}, 3}, {{40, 32, 20}, 4.5}, {{38, 36, 4}, 3.5}, {{56, 32, 20}, 4.5}, {{58, 36, 4}, 3.5}};
+  for (std::size_t i = 0; i < n.size(); ++i) f.nodes.push_back({std::to_string(i), n[i].first, n[i].second});
+  f.edges = {{0, 1}, {1, 2}, {2, 3}, {1, 4}, {4, 5}, {1, 6}, {6, 7}, {0, 8}, {8, 9}, {0, 10}, {10, 11}};
+  for (auto _ : st) benchmark::DoNotOptimize(model_volume(f));
+}
+BENCHMARK(BM_Model_Figure)->Unit(benchmark::kMillisecond)->UseRealTime();
