@@ -93,6 +93,7 @@ add_library(voxrig_core
   src/path/network.cpp
   src/path/path_io.cpp
   src/morph/smooth.cpp
+  src/morph/morph.cpp
   src/model/model.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
@@ -161,6 +162,7 @@ add_executable(voxrig
   apps/voxrig/cmd_compress.cpp
   apps/voxrig/cmd_smooth.cpp
   apps/voxrig/cmd_model.cpp
+  apps/voxrig/cmd_morph.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})

@@ -3,6 +3,7 @@
 #include "volumes.hpp"
 #include "voxrig/codec/vxs.hpp"
 #include "voxrig/model/model.hpp"
+#include "voxrig/morph/morph.hpp"
 #include "voxrig/morph/smooth.hpp"
 
 using namespace voxrig;
@@ -62,3 +63,25 @@ static void BM_Model_Figure(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(model_volume(f));
 }
 BENCHMARK(BM_Model_Figure)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// `voxrig morph` without the file I/O: 24 frames from the insect to its copy shifted by 6
+// voxels, lossless skeletons (6,014 nodes a side), pairing included.
+static void BM_Insect_Morph24(benchmark::State& st) {
+  const Mask& a = bench::insect().mask;
+  static const Mask b = [&] {
+    Mask m(a.geometry());
+    for (int k = 0; k < a.nz(); ++k)
+      for (int j = 0; j < a.ny(); ++j)
+        for (int i = 0; i + 6 < a.nx(); ++i) m(i + 6, j, k) = a(i, j, k);
+    return m;
+  }();
+  const SkeletonOptions so{.lossless = true};
+  std::size_t pairs = 0;
+  for (auto _ : st) {
+    const MorphPairing p = pair_nodes(build_skeleton_tree(extract_skeleton(a, so)), build_skeleton_tree(extract_skeleton(b, so)), a, b);
+    for (int f = 0; f < 24; ++f) benchmark::DoNotOptimize(morph_frame(p, f / 23.0));
+    pairs = p.pairs.size();
+  }
+  st.counters["pairs"] = double(pairs);
+}
+BENCHMARK(BM_Insect_Morph24)->Unit(benchmark::kMillisecond)->UseRealTime();

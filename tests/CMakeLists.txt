@@ -24,7 +24,7 @@ voxrig_test(test_interchange interchange/test_hostile_imports.cpp)
 voxrig_test(test_render render/test_render.cpp render/test_flythrough.cpp)
 voxrig_test(test_path path/test_centerline.cpp interchange/test_centerline_formats.cpp)
 voxrig_test(test_codec codec/test_vxs.cpp)
-voxrig_test(test_morph morph/test_smooth.cpp)
+voxrig_test(test_morph morph/test_smooth.cpp morph/test_morph.cpp)
 voxrig_test(test_model model/test_model.cpp)
 
 # The CLI contract, exercised through the real binary.

@@ -35,21 +35,20 @@ void AnimateOptions::validate() const {
   if (values && !rest) throw InvalidArgument("grey-value frames need the rest volume");
 }
 
-AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path& dir, const AnimateOptions& opt,
-                               Progress& progress) {
-  opt.validate();
-  if (clip.frames() < 1) throw InvalidData("the animation has no frames");
-  if (!opt.video.empty() && find_ffmpeg().empty())
-    throw IoError("ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)");
-  AnimateResult res;
+std::string frame_extension(const std::string& format) {
+  if (format != "vdb" && format != "nrrd" && format != "nii")
+    throw InvalidArgument("frame format '" + format + "' (use vdb, nrrd or nii)");
+  return format == "nii" ? ".nii.gz" : "." + format;
+}
+
+void write_frame_files(const fs::path& dir, const std::string& ext, int frames,
+                       const std::function<void(int, const fs::path&)>& write, const std::function<void()>& before_commit,
+                       Progress& progress) {
   std::error_code ec;
   check_not_input(dir);
   const bool created = !fs::exists(dir, ec);
   fs::create_directories(dir, ec);
   if (!fs::is_directory(dir, ec)) throw IoError("cannot create output folder '" + dir.string() + "'");
-  const std::string ext = opt.format == "nii" ? ".nii.gz" : "." + opt.format;
-  const PoseOptions po{.blend = opt.blend};
-  const RegrowOptions ro{.fill_stretched_edges = opt.blend};
   // Stage every frame, then move them in: all frames or none.
   const fs::path staging = dir / (".voxrig-frames-" + std::to_string(::getpid()));
   fs::create_directories(staging, ec);
@@ -64,13 +63,39 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
       if (!ok && created) fs::remove(dir, e);
     }
   } cleanup{staging, dir, created};
-  std::vector<Image> pictures;  // for the video: rendered as we go, so volumes are not kept
-  for (int f = 0; f < clip.frames(); ++f) {
+  for (int f = 0; f < frames; ++f) {
     progress.check();
-    const SkeletonTree t = res.timings.time("pose", [&] { return frame_tree(rig, clip, f, po); });
     char name[32];
     std::snprintf(name, sizeof name, "frame_%04d", f + 1);
-    const fs::path file = staging / (std::string(name) + ext);
+    write(f, staging / (std::string(name) + ext));
+  }
+  if (before_commit) before_commit();
+  // Replace older frames of this extension, then move the new ones in.
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind("frame_", 0) == 0 && n.size() > ext.size() && n.compare(n.size() - ext.size(), ext.size(), ext) == 0)
+      fs::remove(e.path(), ec);
+  }
+  for (const auto& e : fs::directory_iterator(staging, ec)) {
+    fs::rename(e.path(), dir / e.path().filename(), ec);
+    if (ec) throw IoError("cannot move frames into '" + dir.string() + "': " + ec.message());
+  }
+  cleanup.ok = true;
+}
+
+AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path& dir, const AnimateOptions& opt,
+                               Progress& progress) {
+  opt.validate();
+  if (clip.frames() < 1) throw InvalidData("the animation has no frames");
+  if (!opt.video.empty() && find_ffmpeg().empty())
+    throw IoError("ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)");
+  AnimateResult res;
+  const std::string ext = frame_extension(opt.format);
+  const PoseOptions po{.blend = opt.blend};
+  const RegrowOptions ro{.fill_stretched_edges = opt.blend};
+  std::vector<Image> pictures;  // for the video: rendered as we go, so volumes are not kept
+  auto write = [&](int f, const fs::path& file) {
+    const SkeletonTree t = res.timings.time("pose", [&] { return frame_tree(rig, clip, f, po); });
     if (opt.values) {
       const GreyOptions go{.mapping = *opt.values, .background = opt.background, .regrow = ro};
       Mask object;
@@ -85,23 +110,14 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
       if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(m), opt.render)); });
     }
     progress.update("animate", double(f + 1) / clip.frames());
-  }
-  if (!opt.video.empty()) {
+  };
+  auto video = [&] {
+    if (opt.video.empty()) return;
     res.timings.time("video", [&] {
       encode_video(opt.video, clip.frames(), clip.fps, [&](int i) { return pictures[std::size_t(i)]; }, progress);
     });
-  }
-  // Replace older frames of this extension, then move the new ones in.
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const std::string n = e.path().filename().string();
-    if (n.rfind("frame_", 0) == 0 && n.size() > ext.size() && n.compare(n.size() - ext.size(), ext.size(), ext) == 0)
-      fs::remove(e.path(), ec);
-  }
-  for (const auto& e : fs::directory_iterator(staging, ec)) {
-    fs::rename(e.path(), dir / e.path().filename(), ec);
-    if (ec) throw IoError("cannot move frames into '" + dir.string() + "': " + ec.message());
-  }
-  cleanup.ok = true;
+  };
+  write_frame_files(dir, ext, clip.frames(), write, video, progress);
   res.frames = clip.frames();
   return res;
 }

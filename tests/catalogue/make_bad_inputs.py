@@ -223,3 +223,9 @@ put("model_twice.json", model([n3[0], n3[0]], []))
 put("model_zero_dims.json", model(n3, [], dims=(16, 0, 16)))
 put("model_version.json", json.dumps({"format": "voxrig-model", "version": 9, "grid": {"dims": [8, 8, 8]}, "nodes": n3}))
 put("model_ok.json", model(n3, [["a", "b"], ["b", "c"]]))
+
+# Morph inputs: a ball on another grid, correspondence files.
+put("ball_other_grid.nrrd", nrrd("8 8 9", bytes(8 * 8 * 9)))
+put("corr_bad_node.json", json.dumps({"format": "voxrig-correspondence", "pairs": [[0, 99999]]}))
+put("corr_not_pairs.json", json.dumps({"format": "voxrig-correspondence", "pairs": [[0]]}))
+put("corr_negative.json", json.dumps({"pairs": [[-1, 0]]}))

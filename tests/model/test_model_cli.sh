@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# model and smooth through the real binary: the --json contract, a model read back through the
-# NRRD reader against numpy's capsule, smoothing a noisy box read back and counted with numpy.
+# model, smooth and morph through the real binary: the --json contract, a model read back through
+# the NRRD reader against numpy's capsule, smoothing a noisy box read back and counted with numpy,
+# a ball-to-ellipsoid morph whose frames are read back and compared with numpy.
 set -u
 VOXRIG=${1:?usage: test_model_cli.sh path/to/voxrig}
 source "$(dirname "$0")/../testlib.sh"
@@ -57,6 +58,27 @@ cube = np.ones((3, 3, 3), bool)
 ok = not (m & ~nd.binary_dilation(clean, cube)).any() and not (clean & ~nd.binary_dilation(m, cube)).any()
 raise SystemExit(0 if ok else "more than a voxel apart")'
 expect_error 3 "closes a cycle" out.nrrd -- "$VOXRIG" model <(echo '{"grid":{"dims":[8,8,8]},"nodes":[{"position":[1,1,1],"radius":1},{"position":[3,3,3],"radius":1}],"edges":[[0,1],[1,0]]}') -o out.nrrd
+
+# Morph: a ball into an ellipsoid on one grid (in mm, offset: geometry travels to every frame).
+$PY - <<'PY'
+import numpy as np
+z, y, x = np.indices((48, 48, 64)).astype(float)
+ball = ((x - 32) ** 2 + (y - 24) ** 2 + (z - 24) ** 2 < 14 ** 2).astype(np.uint8)
+ell = ((x - 32) ** 2 / 26 ** 2 + (y - 24) ** 2 / 10 ** 2 + (z - 24) ** 2 / 12 ** 2 < 1).astype(np.uint8)
+h = (b"NRRD0004\ntype: uint8\ndimension: 3\nsizes: 64 48 48\nspace: left-posterior-superior\n"
+     b"space directions: (0.5,0,0) (0,0.5,0) (0,0,0.5)\nspace origin: (10,0,-4)\nencoding: raw\n\n")
+open("ball.nrrd", "wb").write(h + ball.tobytes())
+open("ell.nrrd", "wb").write(h + ell.tobytes())
+PY
+json_cmd mo.json 'j["command"] == "morph" and j["frames"] == 6 and j["format"] == "nrrd" and j["lossless"] and j["first_frame_dice_to_a"] == 1.0 and j["last_frame_dice_to_b"] == 1.0 and min(j["successive_dice"]) >= j["dice_a_b"] and j["frame_components"] == [1] * 6 and len(j["frame_voxels"]) == 6' \
+  "$VOXRIG" morph ball.nrrd ell.nrrd --frames 6 -o frames --lossless --json -q
+check "six frames written" test -f frames/frame_0006.nrrd -a ! -e frames/frame_0007.nrrd
+json_cmd c1.json 'j["dice"] == 1.0 and j["extra"] == 0 and j["missing"] == 0' "$VOXRIG" compare ball.nrrd frames/frame_0001.nrrd --json
+json_cmd c6.json 'j["dice"] == 1.0 and j["extra"] == 0 and j["missing"] == 0' "$VOXRIG" compare ell.nrrd frames/frame_0006.nrrd --json
+json_cmd i3.json 'j["grid"]["spacing"] == [0.5, 0.5, 0.5] and j["grid"]["origin"] == [10.0, 0.0, -4.0]' "$VOXRIG" info frames/frame_0003.nrrd --json
+echo '{"format": "voxrig-correspondence", "pairs": [[0, 0]]}' >corr.json
+json_cmd mc.json 'j["user_pairs"] == 1' "$VOXRIG" morph ball.nrrd ell.nrrd --frames 3 -o frames_c --correspondence corr.json --format vdb --json -q
+check "vdb frames" test -f frames_c/frame_0003.vdb
 
 echo "model_cli: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]

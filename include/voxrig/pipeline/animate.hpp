@@ -2,6 +2,7 @@
 // `voxrig animate`: a rig driven by an animation (voxrig JSON, BVH or glTF) regrown frame by
 // frame into a volume sequence, optionally rendered to a video.
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -35,6 +36,16 @@ struct AnimateResult {
   int frames = 0;
   Timings timings;
 };
+
+/// A volume sequence written all or nothing: stages DIR/frame_0001<ext> ... by calling
+/// `write(f, path)` for f = 0 .. frames-1, then `before_commit()` (may be empty), then replaces
+/// the older frames of that extension in DIR and moves the new ones in. A throw anywhere leaves
+/// DIR as it was (and removes it if this call created it).
+void write_frame_files(const std::filesystem::path& dir, const std::string& ext, int frames,
+                       const std::function<void(int, const std::filesystem::path&)>& write,
+                       const std::function<void()>& before_commit, Progress& progress);
+/// The file extension of a frame format: ".vdb", ".nrrd" or ".nii.gz".
+std::string frame_extension(const std::string& format);
 
 /// Writes DIR/frame_0001.<ext> ... atomically (all frames or none; older frame files of the
 /// same extension are replaced). VDB frames are float fog grids "density" (0..1, background 0)
