@@ -51,10 +51,7 @@ void register_compress_only(CLI::App& app) {
     check_not_input(o->out);
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
-    const Mask m = t.time("segment", [&] { return segment(v, o->in.rule()); });
-    if (count_nonzero(m) == 0)
-      throw InvalidData("'" + o->in.path + "': the object is empty (no voxel passes the segmentation rule)");
+    const Mask m = mask_from_input(o->in, t);
     // A TP at or above the metric's bound is refused before any work.
     o->co.skeleton.resolve_thinness(Metric::for_grid(o->co.skeleton.metric, m.geometry()));
     const Compressed z = t.time("compress", [&] { return compress(m, o->co, progress); });

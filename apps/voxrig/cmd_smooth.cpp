@@ -39,10 +39,7 @@ void register_smooth(CLI::App& app) {
     o->so.validate();
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
-    const Mask m = t.time("segment", [&] { return segment(v, o->in.rule()); });
-    if (count_nonzero(m) == 0)
-      throw InvalidData("'" + o->in.path + "': the object is empty (no voxel passes the segmentation rule)");
+    const Mask m = mask_from_input(o->in, t);
     const SmoothResult r = t.time("smooth", [&] { return smooth(m, o->so, progress); });
     progress.finish();
     t.time("write", [&] { write_volume(o->out, AnyGrid(r.mask)); });

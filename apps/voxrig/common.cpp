@@ -109,13 +109,26 @@ Skeleton skeleton_from_volume(const InputOptions& in, const SkeletonOptions& so,
   return skeleton_from_grid(v, in, so, progress, t);
 }
 
+namespace {
+std::string empty_object(const InputOptions& in) {
+  return "'" + in.path + "': the object is empty (no voxel passes the segmentation rule)";
+}
+}  // namespace
+
+Mask mask_from_input(const InputOptions& in, Timings& t) {
+  const AnyGrid v = t.time("read", [&] { return load_volume(in); });
+  Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
+  if (count_nonzero(m) == 0) throw InvalidData(empty_object(in));
+  return m;
+}
+
 Skeleton skeleton_from_grid(const AnyGrid& v, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
                             Timings& t) {
   so.validate();
   const Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
   const Metric metric = Metric::for_grid(so.metric, m.geometry());
   so.resolve_thinness(metric);  // refuse a TP at or above the bound before any work
-  const std::string empty = "'" + in.path + "': the object is empty (no voxel passes the segmentation rule)";
+  const std::string empty = empty_object(in);
   Skeleton s;
   if (metric.kind == MetricKind::euclidean) {
     const EuclideanField f = t.time("distance", [&] { return euclidean_field(m, progress); });

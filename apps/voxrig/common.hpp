@@ -82,6 +82,9 @@ bool is_tree_path(const std::string& path);
 /// "WIDTHxHEIGHT" (1..16384 each) for --size; throws InvalidArgument.
 std::pair<int, int> parse_size(const std::string& s);
 
+/// Reads and segments a volume (timed as "read" and "segment"); an empty object is an
+/// InvalidData naming the input.
+Mask mask_from_input(const InputOptions& in, Timings& t);
 /// Loads a volume with the input options and reports what it read on failure.
 AnyGrid load_volume(const InputOptions& in);
 /// JSON for a geometry.
