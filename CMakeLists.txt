@@ -95,6 +95,7 @@ add_library(voxrig_core
   src/morph/smooth.cpp
   src/morph/morph.cpp
   src/model/model.cpp
+  src/physics/simulate.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)
@@ -163,6 +164,7 @@ add_executable(voxrig
   apps/voxrig/cmd_smooth.cpp
   apps/voxrig/cmd_model.cpp
   apps/voxrig/cmd_morph.cpp
+  apps/voxrig/cmd_simulate.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})

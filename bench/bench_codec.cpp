@@ -5,6 +5,7 @@
 #include "voxrig/model/model.hpp"
 #include "voxrig/morph/morph.hpp"
 #include "voxrig/morph/smooth.hpp"
+#include "voxrig/physics/simulate.hpp"
 
 using namespace voxrig;
 
@@ -85,3 +86,14 @@ static void BM_Insect_Morph24(benchmark::State& st) {
   st.counters["pairs"] = double(pairs);
 }
 BENCHMARK(BM_Insect_Morph24)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// `voxrig simulate` on the insect's tree: 100 frames at 24 fps, gravity, the default springs.
+static void BM_Insect_Simulate100(benchmark::State& st) {
+  static const SkeletonTree t = build_skeleton_tree(extract_skeleton(bench::insect().mask));
+  SimulateOptions o;
+  o.frames = 100;
+  int substeps = 0;
+  for (auto _ : st) substeps = simulate(t, o).substeps;
+  st.counters["substeps"] = double(substeps);
+}
+BENCHMARK(BM_Insect_Simulate100)->Unit(benchmark::kMillisecond)->UseRealTime();

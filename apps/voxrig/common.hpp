@@ -114,5 +114,6 @@ void register_compress(CLI::App& app);  // compress and decompress
 void register_smooth(CLI::App& app);
 void register_model(CLI::App& app);
 void register_morph(CLI::App& app);
+void register_simulate(CLI::App& app);
 
 }  // namespace voxrig::cli

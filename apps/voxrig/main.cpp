@@ -83,6 +83,7 @@ int main(int argc, char** argv) {
   voxrig::cli::register_smooth(app);
   voxrig::cli::register_model(app);
   voxrig::cli::register_morph(app);
+  voxrig::cli::register_simulate(app);
   voxrig::cli::register_path(app);
   voxrig::cli::register_centerlines(app);
   voxrig::cli::register_render(app);

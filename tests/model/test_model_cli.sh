@@ -80,5 +80,15 @@ echo '{"format": "voxrig-correspondence", "pairs": [[0, 0]]}' >corr.json
 json_cmd mc.json 'j["user_pairs"] == 1' "$VOXRIG" morph ball.nrrd ell.nrrd --frames 3 -o frames_c --correspondence corr.json --format vdb --json -q
 check "vdb frames" test -f frames_c/frame_0003.vdb
 
+# Simulate: the insect's legs under gravity, animated back into volumes.
+check "insect" "$VOXRIG" generate insect -o insect.nrrd -q
+check "insect tree" "$VOXRIG" skeleton insect.nrrd -o insect_tree.json -q
+json_cmd sim.json 'j["command"] == "simulate" and j["frames"] == 20 and "root" in j["pinned"] and j["mass_g"] > 10 and j["energy_max"] <= j["energy_first"] + 1e-9 and j["energy_last"] < j["energy_first"]' \
+  "$VOXRIG" simulate insect_tree.json --frames 20 -o sag.json --json -q
+json_cmd anim.json 'j["frames"] == 20' "$VOXRIG" animate insect_tree.json --anim sag.json -o sag_frames --format nrrd --json -q
+check "twenty sagging frames" test -f sag_frames/frame_0020.nrrd
+json_cmd still_summary.json 'j["energy_last"] == 0 and j["energy_max"] == 0' "$VOXRIG" simulate insect_tree.json --frames 10 --gravity 0,0,0 -o still.json --json -q
+json_cmd pin.json 'j["pinned"] == ["root"]' "$VOXRIG" simulate insect_tree.json --frames 5 --pin root --stiffness 0 --damping 0 -o limp.json --json -q
+
 echo "model_cli: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]

@@ -1,0 +1,205 @@
+#include "voxrig/physics/simulate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+
+namespace voxrig {
+
+void SimulateOptions::validate() const {
+  if (frames < 1 || frames > 100000) throw InvalidArgument("--frames must be 1 .. 100000");
+  if (!(std::isfinite(fps) && fps > 0 && fps <= 1000)) throw InvalidArgument("fps must be in (0, 1000]");
+  if (!gravity.allFinite() || gravity.norm() > 1e9) throw InvalidArgument("--gravity must be three finite numbers (mm/s^2)");
+  if (!(std::isfinite(stiffness) && stiffness >= 0 && stiffness <= 1e8))
+    throw InvalidArgument("--stiffness must be a finite number in [0, 1e8] (1/s^2)");
+  if (!(std::isfinite(damping) && damping >= 0 && damping <= 1e6))
+    throw InvalidArgument("--damping must be a finite number in [0, 1e6] (1/s)");
+  if (min_substeps < 1 || min_substeps > 10000) throw InvalidArgument("substeps must be 1 .. 10000");
+}
+
+namespace {
+
+constexpr int kSweeps = 24;  // Gauss-Seidel sweeps over the bones a substep
+
+// A zero-length spring on a bone's vector: U = k/2 |(x_a - x_b) - (rest_a - rest_b)|^2, with
+// equal and opposite forces on the two joints (conservative, momentum-free).
+struct Spring {
+  int a, b;         // the bone's tail and head joints
+  Vec3 rest_offset;  // rest_a - rest_b (mm)
+  double k;         // K x reduced mass (g/s^2)
+};
+
+Eigen::Quaterniond smallest_rotation(const Vec3& from, const Vec3& to) {
+  if (from.norm() == 0 || to.norm() == 0) return Eigen::Quaterniond::Identity();
+  return Eigen::Quaterniond::FromTwoVectors(from, to).normalized();
+}
+
+}  // namespace
+
+Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progress& progress) {
+  opt.validate();
+  if (tree.nodes.empty()) throw InvalidData("the tree has no nodes");
+  Simulation sim;
+  sim.fps = opt.fps;
+  sim.armature = build_armature(tree);
+  const auto& J = sim.armature.joints;
+  const std::size_t n = J.size();
+  const Geometry& g = tree.grid;
+  std::vector<Vec3> rest(n);
+  for (std::size_t j = 0; j < n; ++j) rest[j] = g.index_to_world(tree.nodes[std::size_t(J[j].node)].position);
+
+  // Masses: the regrown volume, shared by ball volume among the bones (the bone ending at joint
+  // j owns the nodes bound to j), half of each bone to each of its two joints.
+  const double voxel_mm3 = g.spacing[0] * g.spacing[1] * g.spacing[2];
+  const double total_g = double(count_nonzero(reconstruct(tree))) * voxel_mm3 * 1e-3;
+  std::vector<double> ball(n, 0.0);
+  double balls = 0;
+  const double unit = tree.metric.unit_mm(g);
+  for (std::size_t i = 0; i < tree.nodes.size(); ++i) {
+    const double r = tree.nodes[i].dt * unit;
+    const double v = r * r * r;
+    const int b = sim.armature.node_bone[i];
+    ball[std::size_t(std::max(b, 0))] += v;
+    balls += v;
+  }
+  sim.mass.assign(n, 0.0);
+  for (std::size_t j = 0; j < n; ++j) {
+    const double m = balls > 0 ? total_g * ball[j] / balls : 0;
+    if (J[j].parent < 0) {
+      sim.mass[j] += m;
+    } else {
+      sim.mass[j] += m / 2;
+      sim.mass[std::size_t(J[j].parent)] += m / 2;
+    }
+  }
+  // A floor of a quarter of the mean: a joint that holds hardly any volume would otherwise be
+  // thousands of times lighter than its neighbours, and the bone projection (inverse-mass
+  // weighted) would barely move the heavy ends, leaving the bones stretched.
+  const double floor_g = std::max(total_g / (4.0 * double(n)), 1e-9);
+  for (double& m : sim.mass) m = std::max(m, floor_g);
+
+  // Pins.
+  sim.pinned.assign(n, false);
+  if (opt.pins.empty()) {  // the trunk: the root and every joint at least half as thick
+    const double r0 = tree.nodes[std::size_t(J[0].node)].dt;
+    for (std::size_t j = 0; j < n; ++j) sim.pinned[j] = j == 0 || tree.nodes[std::size_t(J[j].node)].dt >= 0.5 * r0;
+  }
+  for (const std::string& p : opt.pins) {
+    const int j = sim.armature.find(p);
+    if (j < 0) throw InvalidArgument("--pin '" + p + "': no such joint (voxrig joints lists them)");
+    sim.pinned[std::size_t(j)] = true;
+  }
+  std::vector<double> w(n);  // inverse masses
+  for (std::size_t j = 0; j < n; ++j) w[j] = sim.pinned[j] ? 0 : 1 / sim.mass[j];
+
+  // Springs: one on every bone.
+  std::vector<Spring> springs;
+  for (std::size_t j = 0; j < n; ++j) {
+    const int p = J[j].parent;
+    if (p < 0 || (sim.pinned[j] && sim.pinned[std::size_t(p)])) continue;
+    const double ma = sim.pinned[j] ? 0 : sim.mass[j], mb = sim.pinned[std::size_t(p)] ? 0 : sim.mass[std::size_t(p)];
+    const double mu = ma == 0 ? mb : mb == 0 ? ma : ma * mb / (ma + mb);
+    if (opt.stiffness * mu > 0) springs.push_back({int(j), p, rest[j] - rest[std::size_t(p)], opt.stiffness * mu});
+  }
+  // Bones: joint, parent, rest length.
+  std::vector<std::array<double, 3>> bones;
+  for (std::size_t j = 0; j < n; ++j)
+    if (J[j].parent >= 0) bones.push_back({double(j), double(J[j].parent), (rest[j] - rest[std::size_t(J[j].parent)]).norm()});
+
+  double omega = std::sqrt(opt.stiffness);
+  sim.substeps = std::max(opt.min_substeps, int(std::ceil(omega / (0.25 * opt.fps))));
+  const double h = 1.0 / (opt.fps * sim.substeps);
+
+  std::vector<Vec3> x = rest, prev = rest, acc(n);
+  // Energy at a state `now`, with central velocities (after - before) / 2h.
+  auto energy = [&](const std::vector<Vec3>& now, const std::vector<Vec3>& before, const std::vector<Vec3>& after) {
+    double e = 0;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (sim.pinned[j]) continue;
+      const Vec3 v = (after[j] - before[j]) / (2 * h);
+      e += 0.5 * sim.mass[j] * v.squaredNorm() - sim.mass[j] * opt.gravity.dot(now[j] - rest[j]);
+    }
+    for (const Spring& s : springs)
+      e += 0.5 * s.k * (now[std::size_t(s.a)] - now[std::size_t(s.b)] - s.rest_offset).squaredNorm();
+    return e;
+  };
+  sim.position.push_back(x);
+  sim.energy.push_back(energy(x, x, x));
+  for (int f = 1; f < opt.frames; ++f) {
+    progress.check();
+    for (int s = 0; s < sim.substeps; ++s) {
+      for (std::size_t j = 0; j < n; ++j) acc[j] = sim.pinned[j] ? Vec3::Zero() : opt.gravity;
+      for (const Spring& sp : springs) {
+        const std::size_t a = std::size_t(sp.a), b = std::size_t(sp.b);
+        const Vec3 f = -sp.k * (x[a] - x[b] - sp.rest_offset);
+        acc[a] += w[a] * f;
+        acc[b] -= w[b] * f;
+      }
+      std::vector<Vec3> next(n);
+      for (std::size_t j = 0; j < n; ++j)
+        next[j] = sim.pinned[j] ? x[j] : Vec3(x[j] + (1 - opt.damping * h) * (x[j] - prev[j]) + acc[j] * h * h);
+      for (int sweep = 0; sweep < kSweeps; ++sweep)
+        for (const auto& b : bones) {
+          const std::size_t c = std::size_t(b[0]), p = std::size_t(b[1]);
+          const double wc = w[c], wp = w[p];
+          if (wc + wp == 0) continue;
+          const Vec3 d = next[c] - next[p];
+          const double len = d.norm();
+          if (len == 0) continue;
+          const Vec3 corr = (len - b[2]) / (len * (wc + wp)) * d;
+          next[c] -= wc * corr;
+          next[p] += wp * corr;
+        }
+      if (s + 1 == sim.substeps) sim.energy.push_back(energy(x, prev, next));
+      prev = x;
+      x = next;
+    }
+    sim.position.push_back(x);
+    progress.update("simulate", double(f + 1) / opt.frames);
+  }
+
+  // Rotations: each bone's world rotation from its parent bone's, as the header says.
+  sim.local.assign(sim.position.size(), std::vector<Eigen::Quaterniond>(n, Eigen::Quaterniond::Identity()));
+  for (std::size_t f = 0; f < sim.position.size(); ++f) {
+    const auto& p = sim.position[f];
+    std::vector<Eigen::Quaterniond> world(n, Eigen::Quaterniond::Identity());
+    for (std::size_t j = 0; j < n; ++j) {  // parents before children
+      const int par = J[j].parent;
+      if (par < 0) continue;
+      const Eigen::Quaterniond& wp = world[std::size_t(par)];
+      const Vec3 rest_dir = wp * (rest[j] - rest[std::size_t(par)]);
+      const Vec3 now_dir = p[j] - p[std::size_t(par)];
+      world[j] = (smallest_rotation(rest_dir, now_dir) * wp).normalized();
+      sim.local[f][j] = (wp.conjugate() * world[j]).normalized();
+    }
+    sim.root_translation.push_back(p[0] - rest[0]);
+  }
+  return sim;
+}
+
+nlohmann::json animation_to_json(const Simulation& sim) {
+  const auto& J = sim.armature.joints;
+  nlohmann::json keys = nlohmann::json::array();
+  for (std::size_t f = 0; f < sim.local.size(); ++f) {
+    nlohmann::json rot = nlohmann::json::array();
+    for (std::size_t j = 0; j < J.size(); ++j) {
+      if (J[j].parent < 0) continue;
+      const Eigen::Quaterniond& q = sim.local[f][j];
+      if (q.angularDistance(Eigen::Quaterniond::Identity()) < 1e-12) continue;
+      rot.push_back({{"joint", J[std::size_t(J[j].parent)].name},
+                     {"child", J[j].name},
+                     {"quaternion", {q.w(), q.x(), q.y(), q.z()}}});
+    }
+    nlohmann::json pose = {{"rotations", rot}};
+    const Vec3& t = sim.root_translation[f];
+    if (t.norm() > 0) pose["root_translation"] = {t.x(), t.y(), t.z()};
+    keys.push_back({{"time", double(f) / sim.fps}, {"pose", pose}});
+  }
+  return {{"format", "voxrig-animation"}, {"version", 1}, {"fps", sim.fps}, {"interpolation", "linear"}, {"keyframes", keys}};
+}
+
+}  // namespace voxrig
