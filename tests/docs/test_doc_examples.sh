@@ -37,7 +37,7 @@ for doc in docs:
             script.append(f"echo '--- {doc} example {n}'")
             for line in body.splitlines():
                 line = re.sub(r"^D=tests/data/debian", f"D={root}/tests/data/debian", line)
-                line = re.sub(r"(^|[;&|(]\s*)(build/)?voxrig ", r'\1"$VOXRIG" ', line)
+                line = re.sub(r"(^|[;&|(]\s*|\bdo\s+|\bthen\s+)(build/)?voxrig ", r'\1"$VOXRIG" ', line)
                 script.append(line)
         elif lang not in ("text", ""):
             sys.exit(f"{doc}: unknown block language '{lang}'")
