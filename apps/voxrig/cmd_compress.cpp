@@ -28,7 +28,7 @@ void register_compress_only(CLI::App& app) {
   auto* c = app.add_subcommand(
       "compress",
       "store a volume's object as a .vxs file: its skeleton (lossy, --thinness) or, with --lossless, exactly "
-      "(the smaller of the lossless skeleton and the coded mask)");
+      "(the smallest of the lossless skeleton and two codings of the mask)");
   c->add_option("input", o->in.path, "input volume")->required();
   c->add_option("-o,--output", o->out, "output file (.vxs)")->required();
   auto* lossless = c->add_flag("--lossless", o->co.lossless, "exact: decompression gives the object voxel for voxel");
