@@ -5,13 +5,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <numeric>
-#include <sstream>
 
 #include "../core/json_util.hpp"
-#include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
 #include "voxrig/core/segment.hpp"
@@ -49,8 +46,9 @@ void ModelSkeleton::validate() const {
   }
 }
 
-ModelSkeleton parse_model(const std::string& text, const std::string& src) {
-  const json j = parse_text(text, src);
+namespace {
+
+ModelSkeleton model_from_json(const json& j, const std::string& src) {
   ModelSkeleton m;
   if (const json* f = optional_field(j, "format"); f && (!f->is_string() || f->get<std::string>() != "voxrig-model"))
     bad(src, "format", "expected \"voxrig-model\"");
@@ -121,13 +119,14 @@ ModelSkeleton parse_model(const std::string& text, const std::string& src) {
   return m;
 }
 
+}  // namespace
+
+ModelSkeleton parse_model(const std::string& text, const std::string& source) {
+  return model_from_json(parse_text(text, source), source);
+}
+
 ModelSkeleton read_model(const std::filesystem::path& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw IoError("cannot read '" + path.string() + "': no such file");
-  protect_input(path);
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return parse_model(ss.str(), path.string());
+  return model_from_json(parse_file(path.string()), path.string());
 }
 
 namespace {

@@ -2,12 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
-#include <sstream>
 
 #include "../core/json_util.hpp"
-#include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 
@@ -165,12 +162,7 @@ Mask morph_frame(const MorphPairing& p, double t, Progress& progress) {
 std::vector<std::array<int, 2>> read_correspondence(const std::filesystem::path& path) {
   using namespace json_util;
   const std::string src = path.string();
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw IoError("cannot read '" + src + "': no such file");
-  protect_input(path);
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  const json j = parse_text(ss.str(), src);
+  const json j = parse_file(src);
   if (const json* fm = optional_field(j, "format"); fm && (!fm->is_string() || fm->get<std::string>() != "voxrig-correspondence"))
     bad(src, "format", "expected \"voxrig-correspondence\"");
   const json& pairs = field(j, "pairs", src, "");

@@ -50,7 +50,7 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
   const std::size_t n = J.size();
   const Geometry& g = tree.grid;
   std::vector<Vec3> rest(n);
-  for (std::size_t j = 0; j < n; ++j) rest[j] = g.index_to_world(tree.nodes[std::size_t(J[j].node)].position);
+  for (std::size_t j = 0; j < n; ++j) rest[j] = rest_world(tree, J[j].node);
 
   // Masses: the regrown volume, shared by ball volume among the bones (the bone ending at joint
   // j owns the nodes bound to j), half of each bone to each of its two joints.

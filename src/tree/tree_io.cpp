@@ -573,7 +573,10 @@ namespace json_util {
 json parse_file(const std::string& path) {
   protect_input(path);
   std::ifstream f(path, std::ios::binary);
-  if (!f) throw IoError("cannot open '" + path + "'");
+  if (!f) {
+    std::error_code ec;
+    throw IoError("cannot open '" + path + "'" + (std::filesystem::exists(path, ec) ? "" : ": no such file"));
+  }
   std::stringstream ss;
   ss << f.rdbuf();
   if (f.bad()) throw IoError("cannot read '" + path + "'");
