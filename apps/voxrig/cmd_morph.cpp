@@ -53,21 +53,25 @@ void register_morph(CLI::App& app) {
       throw InvalidData("'" + o->a.path + "' and '" + o->b.path +
                         "' are on different grids (dims, spacing, origin or direction): resample one onto the "
                         "other first (voxrig morph needs one grid)");
-    const Skeleton sa = skeleton_from_grid(va, o->a, o->skel, progress, t);
-    const Skeleton sb = skeleton_from_grid(vb, o->b, o->skel, progress, t);
-    const Mask ma = segment(va, o->a.rule()), mb = segment(vb, o->b.rule());
+    const Mask ma = t.time("segment", [&] { return segment(va, o->a.rule()); });
+    const Mask mb = t.time("segment", [&] { return segment(vb, o->b.rule()); });
+    const Skeleton sa = skeleton_from_mask(ma, o->a, o->skel, progress, t);
+    const Skeleton sb = skeleton_from_mask(mb, o->b, o->skel, progress, t);
     MorphPairing p = t.time("tree", [&] {
       return pair_nodes(build_skeleton_tree(sa, o->tree, progress), build_skeleton_tree(sb, o->tree, progress), ma, mb, user);
     });
     std::vector<std::size_t> voxels, comps;
     std::vector<double> dice;
     Mask prev;
+    Quality first, last;  // the end frames against A and B
     write_frame_files(
         o->dir, ext, o->frames,
         [&](int f, const std::filesystem::path& file) {
           const double s = double(f) / double(o->frames - 1);
           const Mask m = t.time("regrow", [&] { return morph_frame(p, s); });
           if (f > 0) dice.push_back(compare(prev, m).dice);
+          if (f == 0) first = compare(ma, m);
+          if (f + 1 == o->frames) last = compare(mb, m);
           voxels.push_back(count_nonzero(m));
           comps.push_back(count_components(m));
           t.time("write", [&] { write_volume(file, AnyGrid(m)); });
@@ -77,7 +81,6 @@ void register_morph(CLI::App& app) {
         {}, progress);
     progress.finish();
     if (o->sw.json) {
-      const Quality first = compare(ma, morph_frame(p, 0)), last = compare(mb, morph_frame(p, 1));
       print_json({{"command", "morph"},
                   {"a", o->a.path},
                   {"b", o->b.path},

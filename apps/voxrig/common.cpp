@@ -126,6 +126,12 @@ Skeleton skeleton_from_grid(const AnyGrid& v, const InputOptions& in, const Skel
                             Timings& t) {
   so.validate();
   const Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
+  return skeleton_from_mask(m, in, so, progress, t);
+}
+
+Skeleton skeleton_from_mask(const Mask& m, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
+                            Timings& t) {
+  so.validate();
   const Metric metric = Metric::for_grid(so.metric, m.geometry());
   so.resolve_thinness(metric);  // refuse a TP at or above the bound before any work
   const std::string empty = empty_object(in);

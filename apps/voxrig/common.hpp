@@ -75,6 +75,9 @@ Skeleton skeleton_from_volume(const InputOptions& in, const SkeletonOptions& so,
 Skeleton skeleton_from_grid(const AnyGrid& v, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
                             Timings& t);
 
+/// The same from the object already segmented (in gives the name).
+Skeleton skeleton_from_mask(const Mask& m, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
+                            Timings& t);
 /// IN as a tree: a TREE.json is read; a volume is segmented, skeletonised and its tree built.
 SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
                              Progress& progress, Timings& t);
