@@ -16,6 +16,15 @@ option(VOXRIG_BUILD_TESTS "Build the unit tests" ON)
 option(VOXRIG_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(VOXRIG_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(VOXRIG_FUZZ "Build the libFuzzer harnesses in fuzz/ (implies VOXRIG_SANITIZE)" OFF)
+# Unity builds: each header-only dependency (CLI11, nlohmann-json, Eigen, GoogleTest) is compiled
+# once per batch of sources instead of once per source. On two cores this halves the build; the
+# sources stay one file per command and per algorithm. Off for checking that every file includes
+# what it uses.
+option(VOXRIG_UNITY_BUILD "Compile sources in batches (CMake unity build)" ON)
+set(CMAKE_UNITY_BUILD ${VOXRIG_UNITY_BUILD})
+if(NOT DEFINED CMAKE_UNITY_BUILD_BATCH_SIZE)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+endif()
 
 # OpenVDB ships its FindOpenVDB.cmake module in its own folder (Debian: the multiarch lib dir).
 find_path(VOXRIG_OPENVDB_MODULE_DIR FindOpenVDB.cmake
@@ -39,18 +48,29 @@ find_package(ZLIB REQUIRED)
 
 # Designated initialisers leave fields at their defaults on purpose.
 set(VOXRIG_WARNINGS -Wall -Wextra -Werror -Wno-missing-field-initializers -Wno-error=deprecated-declarations)
+if(VOXRIG_UNITY_BUILD)
+  # In a batch every source is an included file, so GCC takes each file-local type for one that
+  # leaks out of a header.
+  list(APPEND VOXRIG_WARNINGS -Wno-subobject-linkage)
+endif()
 if(VOXRIG_FUZZ)
   set(VOXRIG_SANITIZE ON)  # the fuzzers live in the sanitizer build
 endif()
 if(VOXRIG_SANITIZE)
   # GCC's -Wmaybe-uninitialized misfires inside Eigen under -fsanitize at low optimisation.
   list(APPEND VOXRIG_WARNINGS -Wno-maybe-uninitialized)
-  # trace-cmp: the comparison callbacks libFuzzer turns into value-profile feedback (no-ops in
-  # every other program, see src/core/sanitizer_cov_stubs.cpp), so one build serves the
-  # sanitizer tests and the fuzzers.
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
-                      -fsanitize-coverage=trace-cmp)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+# trace-cmp: the comparison callbacks libFuzzer turns into value-profile feedback (no-ops in
+# every other program, see src/core/sanitizer_cov_stubs.cpp), so one build serves the sanitizer
+# tests and the fuzzers. Only the code that reads files is instrumented (the readers, the JSON and
+# interchange parsers, the .vxs decoder): a callback on every comparison of the distance
+# transform, the regrowth or the renderer would slow the sanitizer tests several times over and
+# guide no fuzzer.
+set(VOXRIG_TRACE_CMP)
+if(VOXRIG_FUZZ)
+  set(VOXRIG_TRACE_CMP -fsanitize-coverage=trace-cmp)
 endif()
 if(VOXRIG_FUZZ)
   # libFuzzer harnesses. Debian's ITK 5.2 headers refuse clang ("Unsupported compiler"), so the
@@ -74,7 +94,7 @@ add_library(voxrig_core
   src/core/timings.cpp
   src/core/filter.cpp
   src/core/memory.cpp
-  $<$<BOOL:${VOXRIG_SANITIZE}>:${CMAKE_SOURCE_DIR}/src/core/sanitizer_cov_stubs.cpp>
+  $<$<BOOL:${VOXRIG_FUZZ}>:${CMAKE_SOURCE_DIR}/src/core/sanitizer_cov_stubs.cpp>
   src/dt/chamfer345.cpp
   src/dt/metric.cpp
   src/dt/euclidean.cpp
@@ -100,6 +120,11 @@ add_library(voxrig_core
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)
 target_compile_options(voxrig_core PRIVATE ${VOXRIG_WARNINGS})
+if(VOXRIG_FUZZ)
+  set_source_files_properties(src/tree/tree_io.cpp src/pose/pose.cpp src/pose/animation.cpp
+                              src/model/model.cpp src/morph/morph.cpp
+                              PROPERTIES COMPILE_OPTIONS "${VOXRIG_TRACE_CMP}")
+endif()
 
 # Heavy third-party I/O stays in its own library so its headers never leak.
 add_library(voxrig_io
@@ -110,9 +135,11 @@ add_library(voxrig_io
   src/io/series_io.cpp
 )
 target_include_directories(voxrig_io PUBLIC ${CMAKE_SOURCE_DIR}/include)
+# ITK ships its own copy of Eigen, which cannot share a translation unit with the system Eigen.
+set_target_properties(voxrig_io PROPERTIES UNITY_BUILD OFF)
 target_link_libraries(voxrig_io PUBLIC voxrig_core PRIVATE OpenVDB::openvdb ${ITK_LIBRARIES} ZLIB::ZLIB)
 target_include_directories(voxrig_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
-target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS})
+target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
 
 # Pictures: the ray caster, PNG (stb), text labels, video through the ffmpeg program.
 add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp src/render/flythrough.cpp)
@@ -125,14 +152,14 @@ find_library(TINYGLTF_LIBRARY tinygltf REQUIRED)
 add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp src/interchange/centerlines.cpp)
 target_link_libraries(voxrig_interchange PUBLIC voxrig_core PRIVATE ${TINYGLTF_LIBRARY})
 target_include_directories(voxrig_interchange SYSTEM PRIVATE ${VOXRIG_STB_INCLUDE_DIR})
-target_compile_options(voxrig_interchange PRIVATE ${VOXRIG_WARNINGS})
+target_compile_options(voxrig_interchange PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
 
 # The .vxs codec: skeleton or mask payloads, xz (liblzma) and a CRC-32 (zlib); the anchor sizes
 # it reports use the volume writers.
 find_package(LibLZMA REQUIRED)
 add_library(voxrig_codec src/codec/vxs.cpp)
 target_link_libraries(voxrig_codec PUBLIC voxrig_io PRIVATE LibLZMA::LibLZMA ZLIB::ZLIB)
-target_compile_options(voxrig_codec PRIVATE ${VOXRIG_WARNINGS})
+target_compile_options(voxrig_codec PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
 
 # Whole-pipeline jobs (the demo) on top of the algorithms and the I/O.
 add_library(voxrig_pipeline src/pipeline/demo.cpp src/pipeline/animate.cpp src/pipeline/report.cpp src/pipeline/figure.cpp)

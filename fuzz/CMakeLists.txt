@@ -1,5 +1,6 @@
-# libFuzzer harnesses: one binary per parser, in the sanitizer build (ASan, UBSan and comparison
-# tracing everywhere: see the top-level VOXRIG_SANITIZE and VOXRIG_FUZZ options). ITK, GDCM,
+# libFuzzer harnesses: one binary per parser, in the sanitizer build (ASan and UBSan everywhere,
+# comparison tracing on the code that reads files: see the top-level VOXRIG_SANITIZE and
+# VOXRIG_FUZZ options). ITK, GDCM,
 # libtiff, OpenVDB and tinygltf run uninstrumented, so a fault inside them shows as a crash.
 # voxrig_fuzzer(NAME SOURCE [NO_SMOKE] DEFINITIONS...): NO_SMOKE builds the harness without a
 # CI smoke run (an open finding in a third-party library: docs/fuzzing.md says which).
@@ -15,6 +16,7 @@ function(voxrig_fuzzer name source)
   # The libraries call the comparison callbacks the executable defines.
   target_link_options(${name} PRIVATE -rdynamic)
   target_compile_definitions(${name} PRIVATE ${defs})
+  target_compile_options(${name} PRIVATE ${VOXRIG_TRACE_CMP})
   target_link_libraries(${name} PRIVATE ${VOXRIG_LIBFUZZER} pthread)
   # A short smoke run of each, from its seed corpus (copied: the run adds inputs to the copy).
   if(smoke)

@@ -1,4 +1,4 @@
-// Built only with -DVOXRIG_SANITIZE=ON or -DVOXRIG_FUZZ=ON, where everything is compiled with
+// Built only with -DVOXRIG_FUZZ=ON, where the code that reads files is compiled with
 // -fsanitize-coverage=trace-cmp so that one build serves the sanitizer tests and the fuzzers.
 // The comparison callbacks must exist in every program: these do nothing, and libFuzzer's strong
 // definitions replace them in the fuzz harnesses (which feed them to its value profile). The two

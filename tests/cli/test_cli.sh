@@ -208,13 +208,12 @@ expect_status 3 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim a_bad3.
 expect_status 2 nof/frame_0001.vdb -- "$VOXRIG" animate tree.json --anim anim.json -o nof --format tiff
 expect_status 2 x.fbx -- "$VOXRIG" export tree.json -o x.fbx
 
-# demo
-expect_status 0 "" -- "$VOXRIG" demo -o demo -q
+# demo (once: it is the slowest command, and under the sanitizers the slowest by minutes)
+json_cmd demo.json '"timings" in j and j["rest_quality"]["extra"]==0 and j["posed_voxels"]>0' "$VOXRIG" demo -o demo --json -q
 for f in insect.nrrd insect_tree.json insect_rest.nrrd insect_posed.json insect_posed.nrrd insect_posed.vdb summary.txt \
          rig.bvh rig.glb fold/frame_0001.vdb fold/frame_0024.vdb leg_fold.mp4 report.html insect.png fig_thinness.png fig_alpha.png; do
   [[ -s demo/$f ]] && ok || bad "demo did not write $f"
 done
-json_cmd demo.json '"timings" in j and j["rest_quality"]["extra"]==0 and j["posed_voxels"]>0' "$VOXRIG" demo -o demo2 --json -q
 
 echo "cli: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]

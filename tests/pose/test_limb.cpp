@@ -11,11 +11,11 @@
 using namespace voxrig;
 
 namespace {
-SkeletonTree chain(int n) { return fixtures::chain(n, {1, 1, 2}); }
+SkeletonTree spaced_chain(int n) { return fixtures::chain(n, {1, 1, 2}); }
 }  // namespace
 
 TEST(Limb, NodesBeyondTheJoint) {
-  const SkeletonTree t = chain(6);
+  const SkeletonTree t = spaced_chain(6);
   EXPECT_EQ(limb_nodes(t, 2, 3), (std::vector<int>{3, 4, 5}));
   EXPECT_EQ(limb_nodes(t, 2, 1), (std::vector<int>{1, 0}));
   EXPECT_THROW(limb_nodes(t, 2, 4), InvalidArgument);
@@ -23,7 +23,7 @@ TEST(Limb, NodesBeyondTheJoint) {
 }
 
 TEST(Limb, RotationIsRigidInWorldSpace) {
-  SkeletonTree t = chain(6);
+  SkeletonTree t = spaced_chain(6);
   const Eigen::Matrix3d R = Eigen::AngleAxisd(std::numbers::pi / 2, Vec3::UnitY()).toRotationMatrix();
   rotate_limb(t, 2, 3, R);
   const Geometry& g = t.grid;
