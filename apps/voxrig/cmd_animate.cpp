@@ -67,20 +67,20 @@ void register_animate(CLI::App& app) {
     SkeletonTree rest;
     if (!o->values.empty()) {
       o->ao.values = o->values == "forward" ? ValueMapping::forward : ValueMapping::inverse;
-      if (is_tree_path(o->in.path)) {
+      if (is_tree_file(o->in.path)) {
         if (o->rest.path.empty())
           throw InvalidArgument("--values with a TREE.json input needs --rest REST_VOLUME (the grey volume)");
         rest = t.time("read", [&] { return read_tree(o->in.path); });
-        grey = t.time("read_values", [&] { return load_volume(o->rest); });
+        grey = t.time("read_values", [&] { return read_source(o->rest.source()); });
       } else {
-        grey = t.time("read", [&] { return load_volume(o->in); });
-        const Skeleton s = skeleton_from_grid(grey, o->in, o->so, progress, t);
+        grey = read_source(o->in.source(), &t);
+        const Skeleton s = skeleton_from_grid(grey, o->in.rule(), o->so, progress, &t, o->in.path);
         rest = t.time("tree", [&] { return build_skeleton_tree(s, o->to, progress); });
       }
       o->ao.rest = &grey;
     } else {
       if (!o->rest.path.empty()) throw InvalidArgument("--rest goes with --values");
-      rest = tree_from_input(o->in, o->so, o->to, progress, t);
+      rest = tree_from_source(o->in.source(), o->so, o->to, progress, &t);
     }
     const ImportedClip ic = t.time("load_animation", [&] { return load_clip(o->anim, rest, o->tolerance, o->fps); });
     const AnimateResult r = animate_to_files(ic.rig, ic.clip, o->dir, o->ao, progress);

@@ -22,8 +22,8 @@ void register_compare(CLI::App& app) {
     o->b.threshold = o->a.threshold;
     o->b.label = o->a.label;
     Timings t;
-    const AnyGrid va = t.time("read", [&] { return load_volume(o->a); });
-    const AnyGrid vb = t.time("read", [&] { return load_volume(o->b); });
+    const AnyGrid va = read_source(o->a.source(), &t);
+    const AnyGrid vb = read_source(o->b.source(), &t);
     if (geometry_of(va).dims != geometry_of(vb).dims)
       throw InvalidData("'" + o->a.path + "' and '" + o->b.path + "' have different dimensions");
     const Quality q = t.time("compare", [&] {

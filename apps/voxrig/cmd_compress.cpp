@@ -51,7 +51,7 @@ void register_compress_only(CLI::App& app) {
     check_not_input(o->out);
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const Mask m = mask_from_input(o->in, t);
+    const Mask m = mask_from_source(o->in.source(), &t);
     // A TP at or above the metric's bound is refused before any work.
     o->co.skeleton.resolve_thinness(Metric::for_grid(o->co.skeleton.metric, m.geometry()));
     const Compressed z = t.time("compress", [&] { return compress(m, o->co, progress); });
@@ -101,7 +101,7 @@ void register_decompress(CLI::App& app) {
   c->add_option("-o,--output", o->out, "output volume (.nrrd, .nii.gz, .mha, .vdb, ...) or tree (.json)")->required();
   add_switches(c, o->sw);
   c->callback([o] {
-    const bool tree_out = is_tree_path(o->out);
+    const bool tree_out = is_tree_file(o->out);
     if (!tree_out) format_from_path(o->out);
     TerminalProgress progress(o->sw.quiet);
     Timings t;

@@ -24,7 +24,7 @@ void register_convert(CLI::App& app) {
   c->callback([o] {
     format_from_path(o->out);
     Timings t;
-    AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
+    AnyGrid v = read_source(o->in.source(), &t);
     // With --threshold or --label: the object as a uint8 0/1 mask.
     if (o->in.threshold || o->in.label) v = t.time("segment", [&] { return AnyGrid(segment(v, o->in.rule())); });
     t.time("write", [&] { write_volume(o->out, v); });

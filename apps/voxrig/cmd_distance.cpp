@@ -28,7 +28,7 @@ void register_distance(CLI::App& app) {
     format_from_path(o->out);
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
+    const AnyGrid v = read_source(o->in.source(), &t);
     const Mask m = t.time("segment", [&] { return segment(v, o->in.rule()); });
     const Metric metric = Metric::for_grid(parse_metric_kind(o->metric), m.geometry());
     nlohmann::json j{{"command", "distance"}, {"input", o->in.path}, {"output", o->out},

@@ -41,7 +41,7 @@ void register_figure(CLI::App& app) {
       throw InvalidArgument("'" + o->out + "': figures are written as .png");
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
+    const AnyGrid v = read_source(o->in.source(), &t);
     const Image img = t.time("figure", [&] { return make_figure(v, o->fig, progress); });
     t.time("write", [&] { write_png(o->out, img); });
     progress.finish();

@@ -20,7 +20,7 @@ void register_info(CLI::App& app) {
   c->callback([o] {
     const std::string& p = o->in.path;
     Timings tm;
-    if (is_tree_path(p)) {
+    if (is_tree_file(p)) {
       const SkeletonTree t = tm.time("read", [&] { return read_tree(p); });
       std::size_t leaves = 0, branches = 0;
       const auto adj = t.adjacency();
@@ -66,7 +66,7 @@ void register_info(CLI::App& app) {
         return;
       }
     }
-    const AnyGrid v = tm.time("read", [&] { return load_volume(o->in); });
+    const AnyGrid v = read_source(o->in.source(), &tm);
     const Geometry& g = geometry_of(v);
     const NonFinite nf = non_finite(v);
     const bool usable = nf.count == 0 || o->in.threshold.has_value();

@@ -47,16 +47,16 @@ void register_morph(CLI::App& app) {
     const std::vector<std::array<int, 2>> user =
         o->correspondence.empty() ? std::vector<std::array<int, 2>>{}
                                   : t.time("read", [&] { return read_correspondence(o->correspondence); });
-    const AnyGrid va = t.time("read", [&] { return load_volume(o->a); });
-    const AnyGrid vb = t.time("read", [&] { return load_volume(o->b); });
+    const AnyGrid va = read_source(o->a.source(), &t);
+    const AnyGrid vb = read_source(o->b.source(), &t);
     if (!(geometry_of(va) == geometry_of(vb)))
       throw InvalidData("'" + o->a.path + "' and '" + o->b.path +
                         "' are on different grids (dims, spacing, origin or direction): resample one onto the "
                         "other first (voxrig morph needs one grid)");
     const Mask ma = t.time("segment", [&] { return segment(va, o->a.rule()); });
     const Mask mb = t.time("segment", [&] { return segment(vb, o->b.rule()); });
-    const Skeleton sa = skeleton_from_mask(ma, o->a, o->skel, progress, t);
-    const Skeleton sb = skeleton_from_mask(mb, o->b, o->skel, progress, t);
+    const Skeleton sa = skeleton_from_mask(ma, o->skel, progress, &t, o->a.path);
+    const Skeleton sb = skeleton_from_mask(mb, o->skel, progress, &t, o->b.path);
     MorphPairing p = t.time("tree", [&] {
       return pair_nodes(build_skeleton_tree(sa, o->tree, progress), build_skeleton_tree(sb, o->tree, progress), ma, mb, user);
     });

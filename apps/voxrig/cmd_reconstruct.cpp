@@ -46,7 +46,7 @@ void register_reconstruct(CLI::App& app) {
       throw InvalidArgument("--forward and --background go with --values REST_VOLUME");
     std::size_t n = 0;
     if (!o->values.path.empty()) {
-      const AnyGrid rest = t.time("read_values", [&] { return load_volume(o->values); });
+      const AnyGrid rest = t.time("read_values", [&] { return read_source(o->values.source()); });
       const GreyOptions go{.mapping = o->forward ? ValueMapping::forward : ValueMapping::inverse,
                            .background = o->background, .regrow = opt};
       Mask object;

@@ -93,13 +93,13 @@ void register_render(CLI::App& app) {
     Timings t;
     AnyGrid volume;
     SkeletonTree tree, overlay;
-    const bool tree_input = is_tree_path(o->in.path);
+    const bool tree_input = is_tree_file(o->in.path);
     if (tree_input) {
       tree = t.time("read", [&] { return read_tree(o->in.path); });
       volume = t.time("regrow", [&] { return AnyGrid(reconstruct(tree, {}, progress)); });
       ro.skeleton = &tree;
     } else {
-      volume = t.time("read", [&] { return load_volume(o->in); });
+      volume = read_source(o->in.source(), &t);
       if (o->in.label) volume = segment(volume, o->in.rule());
     }
     if (!o->skeleton.empty()) {

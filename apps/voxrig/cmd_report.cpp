@@ -28,7 +28,7 @@ void register_report(CLI::App& app) {
     o->rep.rule = o->in.rule();
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const AnyGrid v = t.time("read", [&] { return load_volume(o->in); });
+    const AnyGrid v = read_source(o->in.source(), &t);
     const std::string html = t.time("report", [&] { return make_report(v, o->in.path, o->rep, progress); });
     t.time("write", [&] { write_text_file(o->out, html); });
     progress.finish();

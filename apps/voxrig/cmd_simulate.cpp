@@ -30,7 +30,7 @@ void register_simulate(CLI::App& app) {
   c->add_option("--pin", o->so.pins, "joint that does not move (name or node id; repeatable; default the trunk: the root and every joint at least half as thick)");
   add_switches(c, o->sw);
   c->callback([o] {
-    if (!is_tree_path(o->out)) throw InvalidArgument("the output of simulate is an animation .json: '" + o->out + "'");
+    if (!is_tree_file(o->out)) throw InvalidArgument("the output of simulate is an animation .json: '" + o->out + "'");
     if (!o->gravity.empty()) o->so.gravity = Vec3(o->gravity[0], o->gravity[1], o->gravity[2]);
     o->so.validate();
     check_not_input(o->out);

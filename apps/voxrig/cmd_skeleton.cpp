@@ -46,7 +46,7 @@ void register_skeleton(CLI::App& app) {
     o->tree.validate();
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const Skeleton s = skeleton_from_volume(o->in, o->skel, progress, t);
+    const Skeleton s = skeleton_from_source(o->in.source(), o->skel, progress, &t);
     const SkeletonTree tree = t.time("tree", [&] { return build_skeleton_tree(s, o->tree, progress); });
     progress.finish();
     t.time("write", [&] { write_tree(o->out, tree); });

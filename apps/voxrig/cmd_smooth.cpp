@@ -39,7 +39,7 @@ void register_smooth(CLI::App& app) {
     o->so.validate();
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const Mask m = mask_from_input(o->in, t);
+    const Mask m = mask_from_source(o->in.source(), &t);
     const SmoothResult r = t.time("smooth", [&] { return smooth(m, o->so, progress); });
     progress.finish();
     t.time("write", [&] { write_volume(o->out, AnyGrid(r.mask)); });

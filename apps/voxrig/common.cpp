@@ -9,7 +9,6 @@
 #include "voxrig/core/error.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
-#include "voxrig/tree/tree_io.hpp"
 
 namespace voxrig::cli {
 
@@ -99,69 +98,11 @@ void TerminalProgress::finish() {
   stage_.clear();
 }
 
-AnyGrid load_volume(const InputOptions& in) { return read_volume(in.path, in.read_options()); }
-
-bool is_tree_path(const std::string& p) { return p.size() > 5 && p.ends_with(".json"); }
-
-Skeleton skeleton_from_volume(const InputOptions& in, const SkeletonOptions& so, Progress& progress, Timings& t) {
-  so.validate();
-  const AnyGrid v = t.time("read", [&] { return load_volume(in); });
-  return skeleton_from_grid(v, in, so, progress, t);
-}
-
-namespace {
-std::string empty_object(const InputOptions& in) {
-  return "'" + in.path + "': the object is empty (no voxel passes the segmentation rule)";
-}
-}  // namespace
-
-Mask mask_from_input(const InputOptions& in, Timings& t) {
-  const AnyGrid v = t.time("read", [&] { return load_volume(in); });
-  Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
-  if (count_nonzero(m) == 0) throw InvalidData(empty_object(in));
-  return m;
-}
-
-Skeleton skeleton_from_grid(const AnyGrid& v, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
-                            Timings& t) {
-  so.validate();
-  const Mask m = t.time("segment", [&] { return segment(v, in.rule()); });
-  return skeleton_from_mask(m, in, so, progress, t);
-}
-
-Skeleton skeleton_from_mask(const Mask& m, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
-                            Timings& t) {
-  so.validate();
-  const Metric metric = Metric::for_grid(so.metric, m.geometry());
-  so.resolve_thinness(metric);  // refuse a TP at or above the bound before any work
-  const std::string empty = empty_object(in);
-  Skeleton s;
-  if (metric.kind == MetricKind::euclidean) {
-    const EuclideanField f = t.time("distance", [&] { return euclidean_field(m, progress); });
-    if (f.d2.empty()) throw InvalidData(empty);
-    s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
-  } else {
-    const ChamferField f = t.time("distance", [&] { return chamfer_field(m, metric.weights, {.method = so.method}, progress); });
-    if (f.d.empty()) throw InvalidData(empty);
-    s = t.time("skeleton", [&] { return extract_skeleton(f, so, progress); });
-  }
-  if (s.voxels.empty()) throw InvalidData("no voxel passes thinness " + std::to_string(s.thinness) + ": lower --thinness");
-  return s;
-}
-
 void add_metric_option(CLI::App* app, std::string& metric) {
   app->add_option("--metric", metric,
                   "distance metric: chamfer (<3,4,5>, weights follow anisotropic spacing) | euclidean (exact, mm)")
       ->check(CLI::IsMember({"chamfer", "euclidean"}))
       ->capture_default_str();
-}
-
-SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
-                             Progress& progress, Timings& t) {
-  if (is_tree_path(in.path)) return t.time("read", [&] { return read_tree(in.path); });
-  to.validate();
-  const Skeleton s = skeleton_from_volume(in, so, progress, t);
-  return t.time("tree", [&] { return build_skeleton_tree(s, to, progress); });
 }
 
 nlohmann::json geometry_json(const Geometry& g) {

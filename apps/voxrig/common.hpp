@@ -16,6 +16,7 @@
 #include "voxrig/core/timings.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/path/centerline.hpp"
+#include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
 
@@ -35,6 +36,9 @@ struct InputOptions {
 
   ReadOptions read_options() const;
   SegmentRule rule() const;
+  /// The file, its read options and its rule, for the library's read -> tree functions
+  /// (voxrig/pipeline/skeletonize.hpp).
+  VolumeSource source() const { return {path, read_options(), rule()}; }
 };
 
 void add_raw_options(CLI::App* app, InputOptions& in);
@@ -68,28 +72,9 @@ class TerminalProgress : public Progress {
   std::chrono::steady_clock::time_point last_;
 };
 
-/// Reads, segments and skeletonises a volume (DT, then the skeletal voxels), with the timings;
-/// an empty object or an empty skeleton is an InvalidData naming the cause.
-Skeleton skeleton_from_volume(const InputOptions& in, const SkeletonOptions& so, Progress& progress, Timings& t);
-/// The same from a volume already read (in gives the segmentation rule and the name).
-Skeleton skeleton_from_grid(const AnyGrid& v, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
-                            Timings& t);
-
-/// The same from the object already segmented (in gives the name).
-Skeleton skeleton_from_mask(const Mask& m, const InputOptions& in, const SkeletonOptions& so, Progress& progress,
-                            Timings& t);
-/// IN as a tree: a TREE.json is read; a volume is segmented, skeletonised and its tree built.
-SkeletonTree tree_from_input(const InputOptions& in, const SkeletonOptions& so, const TreeOptions& to,
-                             Progress& progress, Timings& t);
-bool is_tree_path(const std::string& path);
 /// "WIDTHxHEIGHT" (1..16384 each) for --size; throws InvalidArgument.
 std::pair<int, int> parse_size(const std::string& s);
 
-/// Reads and segments a volume (timed as "read" and "segment"); an empty object is an
-/// InvalidData naming the input.
-Mask mask_from_input(const InputOptions& in, Timings& t);
-/// Loads a volume with the input options and reports what it read on failure.
-AnyGrid load_volume(const InputOptions& in);
 /// JSON for a geometry.
 nlohmann::json geometry_json(const Geometry& g);
 /// Prints one JSON object on stdout.

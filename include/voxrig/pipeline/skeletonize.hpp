@@ -1,0 +1,64 @@
+#pragma once
+// From a scan to its skeleton tree: read -> segment -> distance transform -> skeletal voxels ->
+// tree, as the one set of functions every front end calls (the voxrig commands, and any program
+// built on the library), with the same checks, the same error messages and the same stage timings.
+//
+// Computes: the object a SegmentRule picks out of a volume; its distance transform on the metric
+// SkeletonOptions names (the <3,4,5> chamfer DT, weights following anisotropic spacing, or the
+// exact Euclidean DT in mm); the skeletal voxels chosen by the thinness parameter
+// (skeleton/thinness.hpp); their skeleton tree, the exact minimum spanning tree
+// (tree/skeleton_tree.hpp). The method and its citations are in docs/method.md.
+// Complexity: that of the stages: O(N) for reading, segmenting and the DT of N voxels, O(N) for
+// the thinness test, O(S log S) for the tree of S skeletal voxels.
+// Deviations: none from the stages. An empty object and an empty skeleton are errors
+// (InvalidData, naming the cause and what to change) instead of empty results, and the thinness is
+// checked against its metric's bound before any work.
+#include <string>
+#include <string_view>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/core/timings.hpp"
+#include "voxrig/io/volume_io.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig {
+
+/// A volume file, how to read it and which of its voxels are the object.
+struct VolumeSource {
+  std::string path;
+  ReadOptions read;
+  SegmentRule rule = SegmentRule::positive();
+};
+
+/// True when `path` names a skeleton-tree file (".json") rather than a volume.
+bool is_tree_file(std::string_view path);
+
+/// The volume as stored (stage "read").
+AnyGrid read_source(const VolumeSource& src, Timings* timings = nullptr);
+
+/// The object as a 0/1 mask (stages "read", "segment"). InvalidData when it is empty.
+Mask mask_from_source(const VolumeSource& src, Timings* timings = nullptr);
+
+/// The skeleton of a mask (stages "distance", "skeleton"). `name` is what the error messages call
+/// the input (a file name). InvalidData for an empty object or when no voxel passes the thinness.
+Skeleton skeleton_from_mask(const Mask& mask, const SkeletonOptions& opt, Progress& progress = null_progress(),
+                            Timings* timings = nullptr, std::string_view name = "the volume");
+
+/// The same after segmenting a volume already read (stage "segment" first).
+Skeleton skeleton_from_grid(const AnyGrid& volume, const SegmentRule& rule, const SkeletonOptions& opt,
+                            Progress& progress = null_progress(), Timings* timings = nullptr,
+                            std::string_view name = "the volume");
+
+/// The same from a file (stage "read" first).
+Skeleton skeleton_from_source(const VolumeSource& src, const SkeletonOptions& opt, Progress& progress = null_progress(),
+                              Timings* timings = nullptr);
+
+/// The skeleton tree of a volume file (stage "tree" last), or, for a tree file, the tree it holds
+/// (stage "read"; the skeleton and tree options are then not used).
+SkeletonTree tree_from_source(const VolumeSource& src, const SkeletonOptions& skeleton, const TreeOptions& tree,
+                              Progress& progress = null_progress(), Timings* timings = nullptr);
+
+}  // namespace voxrig
