@@ -85,6 +85,7 @@ std::uintmax_t file_size_or_zero(const fs::path& p) {
 // is about 140 characters. MetaIO copies keys and values into 255-character buffers with strcpy,
 // so MetaImage lines are held to 255.
 constexpr std::size_t kMaxNrrdLine = 512, kMaxNrrdPath = 800, kMaxMetaLine = 255;
+constexpr int kMaxMetaDims = 10;  // MetaIO's arrays of per-axis values
 
 // Reads a text header line by line without ever holding more than `max_line` characters of one
 // line; `offset()` is where the next line starts.
@@ -195,6 +196,15 @@ DataPlace scan_meta(const fs::path& path) {
     if (key == "CompressedData") d.compressed = (val == "True" || val == "true");
     if (key == "HeaderSize" && val != "-1") d.skip = byte_count(p, key, val);  // -1: data at the end
     if (key == "CompressedDataSize") d.compressed_size = byte_count(p, key, val);
+    // MetaIO keeps per-axis fields in arrays of 10 and reads NDims values into each: a larger
+    // NDims writes past them, and one of 4e16 spun for ever on a failed stream (found by fuzzing).
+    if (key == "NDims") {
+      int n = 0;
+      const auto [end, ec] = std::from_chars(val.data(), val.data() + val.size(), n);
+      if (ec != std::errc() || end != val.data() + val.size() || n < 1 || n > kMaxMetaDims)
+        throw InvalidData("'" + p + "': header field 'NDims' is '" + val.substr(0, 40) +
+                          "', not a number of dimensions from 1 to " + std::to_string(kMaxMetaDims));
+    }
     if (key == "ElementDataFile") {
       data_file = val;
       found = true;

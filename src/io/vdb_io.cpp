@@ -115,7 +115,10 @@ AnyGrid read_vdb(const fs::path& path) {
   openvdb::GridPtrVecPtr grids;
   try {
     openvdb::io::File file(p);
-    file.open();
+    // Without delayed loading: OpenVDB would otherwise read (and decompress) leaf buffers later,
+    // from the worker threads of copyToDense, where a corrupt block crashed the process instead of
+    // throwing here (found by fuzzing).
+    file.open(/*delayLoad=*/false);
     grids = file.getGrids();
     file.close();
   } catch (const openvdb::IoError& e) {
@@ -171,7 +174,11 @@ AnyGrid read_vdb(const fs::path& path) {
   // OpenVDB fills the clipped box tile by tile (a tile is one value, not its voxels one by one);
   // LayoutXYZ is x fastest, as our grids are. Inactive voxels read as the grid's background.
   openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.data());
-  openvdb::tools::copyToDense(*grid, dense);
+  try {
+    openvdb::tools::copyToDense(*grid, dense);
+  } catch (const std::exception& e) {
+    throw InvalidData("'" + p + "': not a readable VDB file (" + std::string(e.what()) + ")");
+  }
   return out;
 }
 
