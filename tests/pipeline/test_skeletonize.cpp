@@ -143,3 +143,24 @@ TEST(Skeletonize, TheTreeOfAVolumeFileIsTheTreeOfItsSkeleton) {
   }
   EXPECT_EQ(stages(t).back(), "tree");
 }
+
+// The call the README shows a program making, on a NIfTI file of a CT-like grey volume.
+TEST(Skeletonize, TheReadmeExample) {
+  const Mask insect = generate_insect().mask;
+  Grid<std::int16_t> ct(insect.geometry(), -1000);
+  for (std::size_t i = 0; i < insect.size(); ++i)
+    if (insect.data()[i]) ct.data()[i] = 700;
+  TempFile f("scan.nii.gz");
+  write_volume(f.path, ct);
+  const std::string path = f.path.string();
+
+  voxrig::Timings t;
+  const voxrig::SkeletonTree tree = voxrig::tree_from_source(
+      {.path = path, .rule = voxrig::SegmentRule::threshold(226)},
+      {.thinness = 2.0}, {.alpha = 0.9}, voxrig::null_progress(), &t);
+
+  const SkeletonTree want = build_skeleton_tree(skeleton_from_mask(insect, {.thinness = 2.0}), {.alpha = 0.9});
+  EXPECT_EQ(tree.nodes.size(), want.nodes.size());
+  EXPECT_EQ(tree.total_weight, want.total_weight);
+  EXPECT_GT(t.get("read"), 0.0);
+}
