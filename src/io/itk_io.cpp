@@ -8,6 +8,7 @@
 
 #include <zlib.h>
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -15,6 +16,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
@@ -159,6 +161,48 @@ struct DataPlace {
   std::uintmax_t header_end = 0, skip = 0;
 };
 
+// A MetaImage slice list "ElementDataFile = PATTERN [MIN [MAX [STEP]]]", checked the way MetaIO
+// reads it: it passes PATTERN to sprintf with the slice number, takes the numbers with atoi, and
+// divides by STEP (when STEP is left out with MAX given, it is (MAX - MIN) / slices, which is 0 for
+// a range shorter than the slices: a division by zero, found by fuzzing). So PATTERN must hold one
+// integer conversion and nothing else sprintf reads, the numbers must be integers, and the step at
+// least 1.
+void check_slice_pattern(const std::string& p, const std::string& val, long long slices) {
+  std::istringstream words(val);
+  std::vector<std::string> w;
+  for (std::string x; words >> x;) w.push_back(x);
+  auto refuse = [&](const std::string& why) {
+    std::string m = "'";
+    m.append(p).append("': ElementDataFile '").append(val, 0, 60).append("' is not a slice list: ").append(why);
+    throw InvalidData(m);
+  };
+  if (w.empty() || w.size() > 4) refuse("the form is PATTERN MIN MAX STEP");
+  int conversions = 0;
+  for (std::size_t i = 0; i < w[0].size(); ++i) {
+    if (w[0][i] != '%') continue;
+    std::size_t j = i + 1;
+    while (j < w[0].size() && std::isdigit(static_cast<unsigned char>(w[0][j]))) ++j;
+    if (j >= w[0].size() || (w[0][j] != 'd' && w[0][j] != 'i' && w[0][j] != 'u'))
+      refuse("its pattern may hold only one %d (with a width, as %03d)");
+    ++conversions;
+    i = j;
+  }
+  if (conversions != 1) refuse("its pattern must hold exactly one %d");
+  std::vector<long long> n;
+  for (std::size_t i = 1; i < w.size(); ++i) {
+    long long v = 0;
+    const auto [end, ec] = std::from_chars(w[i].data(), w[i].data() + w[i].size(), v);
+    if (ec != std::errc() || end != w[i].data() + w[i].size() || v < -1000000000 || v > 1000000000)
+      refuse(std::string("'").append(w[i], 0, 20).append("' is not a slice number"));
+    n.push_back(v);
+  }
+  if (slices < 1) refuse("DimSize must come before it");
+  const long long lo = n.size() >= 1 ? n[0] : 1, hi = n.size() >= 2 ? n[1] : lo + slices - 1;
+  const long long step = n.size() >= 3 ? n[2] : n.size() == 2 ? (hi - lo) / slices : 1;
+  if (step < 1) refuse("its step is " + std::to_string(step) + " (give a step of at least 1 as the fourth value)");
+  if (hi < lo) refuse("its last slice comes before its first");
+}
+
 // MetaImage, read the way MetaIO reads it: a field name runs from the first character that is not
 // a space or a line break to the next '=' or ':' (across line breaks), its value to the end of
 // the line, and the header ends at ElementDataFile. MetaIO copies names into 255-byte buffers
@@ -180,6 +224,7 @@ DataPlace scan_meta(const fs::path& path) {
     return c;
   };
   bool found = false;
+  long long slices = 0;  // the last DimSize value (0: none yet)
   for (int c = next(); c != EOF; c = next()) {
     if (c == ' ' || c == '\r' || c == '\n' || c == '\t') continue;
     key.clear();
@@ -205,7 +250,13 @@ DataPlace scan_meta(const fs::path& path) {
         throw InvalidData("'" + p + "': header field 'NDims' is '" + val.substr(0, 40) +
                           "', not a number of dimensions from 1 to " + std::to_string(kMaxMetaDims));
     }
+    if (key == "DimSize") {
+      std::istringstream in(val);
+      slices = 0;
+      for (long long v; in >> v;) slices = v;
+    }
     if (key == "ElementDataFile") {
+      if (val.find('%') != std::string::npos) check_slice_pattern(p, val, slices);
       data_file = val;
       found = true;
       break;

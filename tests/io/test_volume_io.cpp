@@ -193,3 +193,41 @@ TEST_F(VolumeIo, FailedWritesLeaveNothing) {
   fs::remove(dir / "a.nrrd");
   EXPECT_EQ(entries(dir), 0u);
 }
+
+// MetaImage slice lists: MetaIO hands the pattern to sprintf and divides by the step, which it
+// computes as 0 for "PATTERN MIN MAX" over fewer numbers than slices (a crash found by fuzzing:
+// SIGFPE). Good lists are read slice by slice; the others are refused before MetaIO sees them.
+TEST_F(VolumeIo, MetaImageSliceListsReadAndBadOnesAreRefusedBeforeMetaIO) {
+  for (int z = 1; z <= 6; ++z) {
+    std::ofstream s(dir / ("s_" + std::string(z < 10 ? "00" : "0") + std::to_string(z) + ".raw"), std::ios::binary);
+    for (int i = 0; i < 16; ++i) s.put(char(z));
+  }
+  auto header = [&](const std::string& name, const std::string& data_file) {
+    std::ofstream h(dir / name);
+    h << "ObjectType = Image\nNDims = 3\nDimSize = 4 4 6\nElementType = MET_UCHAR\nElementDataFile = " << data_file
+      << "\n";
+    return dir / name;
+  };
+  for (const std::string list : {"s_%03d.raw 1 6 1", "s_%03d.raw"}) {
+    const AnyGrid v = read_volume(header("good.mhd", list));
+    const auto& g = std::get<Grid<std::uint8_t>>(v);
+    for (int k = 0; k < 6; ++k) EXPECT_EQ(g(1, 2, k), k + 1) << list;
+  }
+  const std::pair<std::string, std::string> bad[] = {
+      {"s_%03d.raw 1 6", "its step is 0"},                 // MetaIO: (6 - 1) / 6 = 0, then a division by it
+      {"s_%03d.raw 1 6 0", "its step is 0"},
+      {"s_%s.raw 1 6 1", "only one %d"},                   // sprintf would read a string
+      {"s_%d_%d.raw 1 6 1", "exactly one %d"},
+      {"s_%03d.raw one 6 1", "not a slice number"},
+      {"s_%03d.raw 6 1 1", "comes before its first"},
+      {"s_%03d.raw 1 6 1 9", "PATTERN MIN MAX STEP"},
+  };
+  for (const auto& [list, want] : bad) {
+    try {
+      (void)read_volume(header("bad.mhd", list));
+      ADD_FAILURE() << list << " was read";
+    } catch (const InvalidData& e) {
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << list << ": " << e.what();
+    }
+  }
+}
