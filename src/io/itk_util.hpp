@@ -1,5 +1,6 @@
 #pragma once
 // Helpers shared by the ITK-based readers (private to src/io).
+#include <new>
 #include <itkImageIOBase.h>
 #include <itkImageIORegion.h>
 
@@ -101,6 +102,11 @@ inline void itk_read_all(itk::ImageIOBase* io, void* dst, const std::string& fil
     io->Read(dst);
   } catch (const itk::ExceptionObject& e) {
     throw InvalidData("'" + file + "': " + what + ": " + itk_one_line(e.GetDescription()));
+  } catch (const std::bad_alloc&) {
+    // The voxels' own buffer is dst, allocated within the memory budget before this call: what the
+    // reader failed to allocate is a buffer its header sized (MetaIO's compressed block, found by
+    // fuzzing), so the file is at fault, not the machine.
+    throw InvalidData("'" + file + "': " + what + ": the reader could not allocate a buffer the header sizes");
   }
 }
 
