@@ -298,7 +298,12 @@ void check_dicom_lengths(const fs::path& path) {
   std::ifstream f(path, std::ios::binary);
   std::error_code ec;
   const std::uint64_t size = fs::file_size(path, ec);
-  if (ec || size < 2) return;  // a file of 2 to 7 bytes can still start a meta group (found by fuzzing)
+  if (ec || size == 0) return;
+  // No element header fits in 1 to 7 bytes; GDCM asserts on such a file, with a meta group or
+  // without (found by fuzzing).
+  if (size < 8)
+    throw InvalidData("'" + path.string() + "': truncated DICOM: " + std::to_string(size) +
+                      " bytes, too few for an element header");
   auto u16 = [](const unsigned char* b) { return unsigned(b[0] | (b[1] << 8)); };
   auto u32 = [](const unsigned char* b) {
     return std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24);
