@@ -312,6 +312,7 @@ void check_dicom_lengths(const fs::path& path) {
   // the preamble, at byte 0. Either way it is explicit VR little endian by the standard; GDCM
   // asserts (abort()) on a preamble-less meta group it has to read as implicit (found by fuzzing).
   std::uint64_t at;
+  bool bare = false, implicit = false;
   {
     char head[132] = {};
     f.read(head, 132);  // a file shorter than the preamble can still start a meta group
@@ -320,10 +321,17 @@ void check_dicom_lengths(const fs::path& path) {
       at = 132;
     else if (u16(reinterpret_cast<const unsigned char*>(head)) == 0x0002)
       at = 0;
+    else if (const unsigned g = u16(reinterpret_cast<const unsigned char*>(head)); g == 0x0000 || g == 0x0008)
+      at = 0, bare = true;  // a data set without a meta group (command or identifying group first)
     else
-      return;  // no meta group: an ACR-NEMA stream or not DICOM; GDCM decides
+      return;  // not DICOM (a TIFF slice, a text file): GDCM finds nothing in it
+    if (bare) {
+      // GDCM reads such a data set as explicit VR when its first element has a VR, else implicit,
+      // and asserts on one it cannot read (found by fuzzing): walk it the same way.
+      implicit = !(head[4] >= 'A' && head[4] <= 'Z' && head[5] >= 'A' && head[5] <= 'Z');
+    }
   }
-  bool implicit = false, meta = true;
+  bool meta = !bare;
   std::string syntax;
   while (at + 8 <= size) {
     unsigned char h[12];
@@ -334,7 +342,9 @@ void check_dicom_lengths(const fs::path& path) {
       meta = false;
       while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
       if (syntax == "1.2.840.10008.1.2.2" || syntax == "1.2.840.10008.1.2.1.99") return;  // BE, deflate
-      implicit = syntax == "1.2.840.10008.1.2";
+      // Without a transfer syntax (an empty meta group) GDCM guesses from the first element.
+      implicit = syntax.empty() ? !(h[4] >= 'A' && h[4] <= 'Z' && h[5] >= 'A' && h[5] <= 'Z')
+                                : syntax == "1.2.840.10008.1.2";
     }
     std::uint64_t len, header;
     if (group == 0xFFFE) {  // item and delimiters: tag + 4-byte length, no VR

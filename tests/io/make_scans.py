@@ -38,7 +38,7 @@ def orientation(tilt):
     return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])  # columns: axes
 
 
-def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPACING):
+def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPACING, bare=False):
     import pydicom
     from pydicom.dataset import Dataset, FileDataset, FileMetaDataset
     from pydicom.uid import ExplicitVRLittleEndian, generate_uid
@@ -84,8 +84,12 @@ def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPA
         ds.RescaleSlope = "1"
         ds.PixelData = (sl.astype(np.int32) + 1024).astype(np.uint16).tobytes()
         ds.is_little_endian = True
-        ds.is_implicit_VR = False
-        ds.save_as(os.path.join(out, f"IM{random.Random(n).randrange(10**6):06d}_{uid[-2:]}_{n}.dcm"), write_like_original=False)
+        ds.is_implicit_VR = bare  # bare: a data set as old scanners wrote it, no preamble, no meta group
+        if bare:
+            ds.file_meta = FileMetaDataset()
+            ds.preamble = None
+        ds.save_as(os.path.join(out, f"IM{random.Random(n).randrange(10**6):06d}_{uid[-2:]}_{n}.dcm"),
+                   write_like_original=bare)
 
 
 def write_nrrd(path, arr, typ, spacing=(1, 1, 1), dims_extra=None):
@@ -111,8 +115,8 @@ def main():
     i = 0
     while i < len(args):
         if args[i].startswith("--"):
-            if args[i] == "--tilt":
-                opt["tilt"] = True
+            if args[i] in ("--tilt", "--bare"):
+                opt[args[i][2:]] = True
                 i += 1
                 continue
             opt[args[i][2:]] = args[i + 1]
@@ -127,7 +131,8 @@ def main():
         write_dicom(vol, pos[1], opt.get("uid", "1.2.826.0.1.3680043.8.498.2.11"),
                     int(opt["missing"]) if "missing" in opt else None,
                     int(opt["mixed"]) if "mixed" in opt else None, opt.get("tilt", False),
-                    tuple(float(v) for v in opt["spacing"].split(",")) if "spacing" in opt else SPACING)
+                    tuple(float(v) for v in opt["spacing"].split(",")) if "spacing" in opt else SPACING,
+                    opt.get("bare", False))
     elif kind == "tiff-multi":
         import tifffile
         tifffile.imwrite(pos[1], np.load(pos[0]))

@@ -34,6 +34,12 @@ import numpy as np
 v = np.load("ct.npy"); r = np.fromfile("ct.raw", np.int16).reshape(v.shape)
 assert (r == v).all()
 '
+# Data sets without a preamble or meta group (implicit VR), which the element walk before GDCM
+# now covers too: read, voxel for voxel.
+$MK dicom ct.npy bare --bare
+check "bare DICOM data sets start with their first element" bash -c "head -c 2 bare/\$(ls bare | head -1) | od -An -tx1 | grep -q '08 00'"
+check "convert bare DICOM to raw" "$VOXRIG" convert bare -o bare.raw -q
+check "bare DICOM voxels equal the volume with a meta group" cmp bare.raw ct.raw
 check "convert DICOM to NIfTI" "$VOXRIG" convert dcm -o ct.nii.gz -q
 check "NIfTI keeps the DICOM geometry" bash -c "'$VOXRIG' info ct.nii.gz --json > ninfo.json"
 pycheck "NIfTI geometry equals the DICOM geometry" '
