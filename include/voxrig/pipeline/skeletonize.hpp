@@ -9,7 +9,7 @@
 // (skeleton/thinness.hpp); their skeleton tree, the exact minimum spanning tree
 // (tree/skeleton_tree.hpp). The method and its citations are in docs/method.md.
 // Complexity: that of the stages: O(N) for reading, segmenting and the DT of N voxels, O(N) for
-// the thinness test, O(S log S) for the tree of S skeletal voxels.
+// the thinness test, O(S log^2 S) typical for the tree of S skeletal voxels.
 // Deviations: none from the stages. An empty object and an empty skeleton are errors
 // (InvalidData, naming the cause and what to change) instead of empty results, and the thinness is
 // checked against its metric's bound before any work.
