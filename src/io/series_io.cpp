@@ -302,8 +302,8 @@ void check_dicom_lengths(const fs::path& path) {
   // No element header fits in 1 to 7 bytes; GDCM asserts on such a file, with a meta group or
   // without (found by fuzzing).
   if (size < 8)
-    throw InvalidData("'" + path.string() + "': truncated DICOM: " + std::to_string(size) +
-                      " bytes, too few for an element header");
+    throw InvalidData("'" + path.string() + "': " + std::to_string(size) +
+                      " bytes, too few for an element header: not a slice (remove it from the folder)");
   auto u16 = [](const unsigned char* b) { return unsigned(b[0] | (b[1] << 8)); };
   auto u32 = [](const unsigned char* b) {
     return std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24);
