@@ -66,8 +66,7 @@ endif()
 # every other program, see src/core/sanitizer_cov_stubs.cpp), so one build serves the sanitizer
 # tests and the fuzzers. Only the code that reads files is instrumented (the readers, the JSON and
 # interchange parsers, the .vxs decoder): a callback on every comparison of the distance
-# transform, the regrowth or the renderer would slow the sanitizer tests several times over and
-# guide no fuzzer.
+# transform, the regrowth or the renderer guides no fuzzer and only slows the sanitizer tests.
 set(VOXRIG_TRACE_CMP)
 if(VOXRIG_FUZZ)
   set(VOXRIG_TRACE_CMP -fsanitize-coverage=trace-cmp)

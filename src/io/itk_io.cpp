@@ -135,10 +135,16 @@ void trim(std::string& x) {
 }
 
 // A header field that must be a byte count: digits only, no overflow.
+// True when all of `s` is one integer of T (std::from_chars), stored in v.
+template <class T>
+bool whole_number(const std::string& s, T& v) {
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  return ec == std::errc() && end == s.data() + s.size();
+}
+
 std::uintmax_t byte_count(const std::string& p, const std::string& key, const std::string& val) {
   std::uintmax_t v = 0;
-  const auto [end, ec] = std::from_chars(val.data(), val.data() + val.size(), v);
-  if (ec != std::errc() || end != val.data() + val.size())
+  if (!whole_number(val, v))
     throw InvalidData("'" + p + "': header field '" + key + "' is '" + val.substr(0, 40) + "', not a byte count");
   return v;
 }
@@ -191,8 +197,7 @@ void check_slice_pattern(const std::string& p, const std::string& val, long long
   std::vector<long long> n;
   for (std::size_t i = 1; i < w.size(); ++i) {
     long long v = 0;
-    const auto [end, ec] = std::from_chars(w[i].data(), w[i].data() + w[i].size(), v);
-    if (ec != std::errc() || end != w[i].data() + w[i].size() || v < -1000000000 || v > 1000000000)
+    if (!whole_number(w[i], v) || v < -1000000000 || v > 1000000000)
       refuse(std::string("'").append(w[i], 0, 20).append("' is not a slice number"));
     n.push_back(v);
   }
@@ -245,8 +250,7 @@ DataPlace scan_meta(const fs::path& path) {
     // NDims writes past them, and one of 4e16 spun for ever on a failed stream (found by fuzzing).
     if (key == "NDims") {
       int n = 0;
-      const auto [end, ec] = std::from_chars(val.data(), val.data() + val.size(), n);
-      if (ec != std::errc() || end != val.data() + val.size() || n < 1 || n > kMaxMetaDims)
+      if (!whole_number(val, n) || n < 1 || n > kMaxMetaDims)
         throw InvalidData("'" + p + "': header field 'NDims' is '" + val.substr(0, 40) +
                           "', not a number of dimensions from 1 to " + std::to_string(kMaxMetaDims));
     }

@@ -311,27 +311,29 @@ void check_dicom_lengths(const fs::path& path) {
   // A file meta group starts after the 128-byte preamble and "DICM", or, in files written without
   // the preamble, at byte 0. Either way it is explicit VR little endian by the standard; GDCM
   // asserts (abort()) on a preamble-less meta group it has to read as implicit (found by fuzzing).
+  // A data set without a meta group (its command or identifying group first) is walked too: GDCM
+  // asserts on one it cannot read (found by fuzzing). It is an empty meta group followed by the
+  // data set, whose syntax is guessed below.
+  auto has_vr = [](const unsigned char* b) { return b[0] >= 'A' && b[0] <= 'Z' && b[1] >= 'A' && b[1] <= 'Z'; };
+  auto tag = [](unsigned group, unsigned element) {
+    char t[16];
+    std::snprintf(t, sizeof t, "%04x,%04x", group, element);
+    return std::string(t);
+  };
   std::uint64_t at;
-  bool bare = false, implicit = false;
   {
-    char head[132] = {};
-    f.read(head, 132);  // a file shorter than the preamble can still start a meta group
+    unsigned char head[132] = {};
+    f.read(reinterpret_cast<char*>(head), 132);  // a file shorter than the preamble can still start a meta group
     f.clear();
+    const unsigned first = u16(head);
     if (size >= 132 && std::memcmp(head + 128, "DICM", 4) == 0)
       at = 132;
-    else if (u16(reinterpret_cast<const unsigned char*>(head)) == 0x0002)
+    else if (first == 0x0002 || first == 0x0000 || first == 0x0008)
       at = 0;
-    else if (const unsigned g = u16(reinterpret_cast<const unsigned char*>(head)); g == 0x0000 || g == 0x0008)
-      at = 0, bare = true;  // a data set without a meta group (command or identifying group first)
     else
       return;  // not DICOM (a TIFF slice, a text file): GDCM finds nothing in it
-    if (bare) {
-      // GDCM reads such a data set as explicit VR when its first element has a VR, else implicit,
-      // and asserts on one it cannot read (found by fuzzing): walk it the same way.
-      implicit = !(head[4] >= 'A' && head[4] <= 'Z' && head[5] >= 'A' && head[5] <= 'Z');
-    }
   }
-  bool meta = !bare;
+  bool implicit = false, meta = true;
   std::string syntax;
   while (at + 8 <= size) {
     unsigned char h[12];
@@ -342,9 +344,9 @@ void check_dicom_lengths(const fs::path& path) {
       meta = false;
       while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
       if (syntax == "1.2.840.10008.1.2.2" || syntax == "1.2.840.10008.1.2.1.99") return;  // BE, deflate
-      // Without a transfer syntax (an empty meta group) GDCM guesses from the first element.
-      implicit = syntax.empty() ? !(h[4] >= 'A' && h[4] <= 'Z' && h[5] >= 'A' && h[5] <= 'Z')
-                                : syntax == "1.2.840.10008.1.2";
+      // Without a transfer syntax (an empty meta group, or none) GDCM reads the data set as
+      // explicit VR when its first element has a VR, else implicit.
+      implicit = syntax.empty() ? !has_vr(h + 4) : syntax == "1.2.840.10008.1.2";
     }
     std::uint64_t len, header;
     if (group == 0xFFFE) {  // item and delimiters: tag + 4-byte length, no VR
@@ -356,17 +358,13 @@ void check_dicom_lengths(const fs::path& path) {
     } else {
       const char vr[3] = {char(h[4]), char(h[5]), 0};
       // GDCM asserts (abort()) on a VR that is not two capital letters (found by fuzzing).
-      if (vr[0] < 'A' || vr[0] > 'Z' || vr[1] < 'A' || vr[1] > 'Z') {
-        char t[16];
-        std::snprintf(t, sizeof t, "%04x,%04x", group, element);
-        throw InvalidData("'" + path.string() + "': corrupt DICOM: element (" + t + ") has no valid value representation");
-      }
+      if (!has_vr(h + 4))
+        throw InvalidData("'" + path.string() + "': corrupt DICOM: element (" + tag(group, element) +
+                          ") has no valid value representation");
       // The file meta group holds no sequences; GDCM asserts on one there (found by fuzzing).
-      if (meta && group == 2 && std::strcmp(vr, "SQ") == 0) {
-        char t[16];
-        std::snprintf(t, sizeof t, "%04x,%04x", group, element);
-        throw InvalidData("'" + path.string() + "': corrupt DICOM: a sequence (" + std::string(t) + ") in the file meta group");
-      }
+      if (meta && group == 2 && std::strcmp(vr, "SQ") == 0)
+        throw InvalidData("'" + path.string() + "': corrupt DICOM: a sequence (" + tag(group, element) +
+                          ") in the file meta group");
       static const char* long_vrs[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
       bool long_form = false;
       for (const char* v : long_vrs) long_form |= std::strcmp(vr, v) == 0;
@@ -398,11 +396,8 @@ void check_dicom_lengths(const fs::path& path) {
       }
     }
     if (at + header + len > size)
-      throw InvalidData("'" + path.string() + "': truncated or corrupt DICOM: element (" + [&] {
-        char t[16];
-        std::snprintf(t, sizeof t, "%04x,%04x", group, element);
-        return std::string(t);
-      }() + ") claims " + std::to_string(len) + " bytes, more than the file holds");
+      throw InvalidData("'" + path.string() + "': truncated or corrupt DICOM: element (" + tag(group, element) +
+                        ") claims " + std::to_string(len) + " bytes, more than the file holds");
     at += header + len;
   }
   // A piece of an element header at the end: GDCM asserts on the VR it cannot read (found by

@@ -112,6 +112,9 @@ void write_vdb(const fs::path& staged, const AnyGrid& v) {
 AnyGrid read_vdb(const fs::path& path) {
   init_vdb();
   const std::string p = path.string();
+  auto unreadable = [&](const std::exception& e) {
+    return InvalidData("'" + p + "': not a readable VDB file (" + std::string(e.what()) + ")");
+  };
   openvdb::GridPtrVecPtr grids;
   try {
     openvdb::io::File file(p);
@@ -124,7 +127,7 @@ AnyGrid read_vdb(const fs::path& path) {
   } catch (const openvdb::IoError& e) {
     throw InvalidData("'" + p + "': not a readable VDB file");
   } catch (const std::exception& e) {
-    throw InvalidData("'" + p + "': not a readable VDB file (" + std::string(e.what()) + ")");
+    throw unreadable(e);
   }
   openvdb::FloatGrid::Ptr grid;
   for (auto& b : *grids)
@@ -177,7 +180,7 @@ AnyGrid read_vdb(const fs::path& path) {
   try {
     openvdb::tools::copyToDense(*grid, dense);
   } catch (const std::exception& e) {
-    throw InvalidData("'" + p + "': not a readable VDB file (" + std::string(e.what()) + ")");
+    throw unreadable(e);
   }
   return out;
 }
