@@ -130,6 +130,7 @@ add_library(voxrig_io
   src/io/volume_io.cpp
   src/io/itk_io.cpp
   src/io/vdb_io.cpp
+  src/io/vdb_walk.cpp
   src/io/raw_io.cpp
   src/io/series_io.cpp
 )
@@ -139,14 +140,6 @@ set_target_properties(voxrig_io PROPERTIES UNITY_BUILD OFF)
 target_link_libraries(voxrig_io PUBLIC voxrig_core PRIVATE OpenVDB::openvdb ${ITK_LIBRARIES} ZLIB::ZLIB)
 target_include_directories(voxrig_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
-if(VOXRIG_SANITIZE)
-  # OpenVDB's tree reader (RootNode::readTopology, compiled here from its headers) reads a tile's
-  # active flag from the file straight into a bool; a byte other than 0 or 1 is undefined
-  # behaviour inside OpenVDB that its code reads as "on". It cannot be checked before OpenVDB
-  # reads it without parsing the whole tree, so UBSan's check of bool loads is off in this file
-  # only (docs/fuzzing.md).
-  set_source_files_properties(src/io/vdb_io.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=bool)
-endif()
 
 # Pictures: the ray caster, PNG (stb), text labels, video through the ffmpeg program.
 add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp src/render/flythrough.cpp)

@@ -16,6 +16,7 @@
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "vdb_walk.hpp"
 
 namespace fs = std::filesystem;
 
@@ -115,29 +116,23 @@ AnyGrid read_vdb(const fs::path& path) {
   auto unreadable = [&](const std::exception& e) {
     return InvalidData("'" + p + "': not a readable VDB file (" + std::string(e.what()) + ")");
   };
-  openvdb::GridPtrVecPtr grids;
+  // Every length, count and flag on the way to the grid's voxels is checked before OpenVDB reads
+  // them, and the tree's memory against the budget (see vdb_walk.hpp): OpenVDB trusts its files.
+  const detail::VdbGridPlan plan = detail::walk_vdb(path);
+  openvdb::FloatGrid::Ptr grid;
   try {
     openvdb::io::File file(p);
     // Without delayed loading: OpenVDB would otherwise read (and decompress) leaf buffers later,
     // from the worker threads of copyToDense, where a corrupt block crashed the process instead of
-    // throwing here (found by fuzzing).
+    // throwing here (found by fuzzing). Only the walked grid is read.
     file.open(/*delayLoad=*/false);
-    grids = file.getGrids();
+    grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(plan.name));
     file.close();
   } catch (const openvdb::IoError& e) {
     throw InvalidData("'" + p + "': not a readable VDB file");
   } catch (const std::exception& e) {
     throw unreadable(e);
   }
-  openvdb::FloatGrid::Ptr grid;
-  for (auto& b : *grids)
-    if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(b); fg && b->getName() == "density") grid = fg;
-  if (!grid)
-    for (auto& b : *grids)
-      if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(b)) {
-        grid = fg;
-        break;
-      }
   if (!grid) throw InvalidData("'" + p + "': holds no float grid");
   if (!grid->transform().isLinear()) throw InvalidData("'" + p + "': the grid's transform is not linear");
 
@@ -173,6 +168,7 @@ AnyGrid read_vdb(const fs::path& path) {
   }
   const openvdb::Vec3d o = grid->transform().indexToWorld(lo);
   g.origin = {o.x(), o.y(), o.z()};
+  g.validate();  // before the allocation: a box of more than 4e9 voxels was filled, then refused
   Grid<float> out(g, 0.0f);
   // OpenVDB fills the clipped box tile by tile (a tile is one value, not its voxels one by one);
   // LayoutXYZ is x fastest, as our grids are. Inactive voxels read as the grid's background.
