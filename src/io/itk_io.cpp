@@ -8,6 +8,7 @@
 
 #include <zlib.h>
 
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -172,16 +173,31 @@ struct DataPlace {
 // divides by STEP (when STEP is left out with MAX given, it is (MAX - MIN) / slices, which is 0 for
 // a range shorter than the slices: a division by zero, found by fuzzing). So PATTERN must hold one
 // integer conversion and nothing else sprintf reads, the numbers must be integers, and the step at
-// least 1.
+// least 1. MetaIO splits the value into words at spaces only and copies each word, unbounded, into
+// 80 bytes (MET_StringToWordArray: a longer word overran the heap, found by fuzzing), so no word
+// may be longer than 79 characters. `val` is the value as MetaIO sees it (up to a NUL byte).
 void check_slice_pattern(const std::string& p, const std::string& val, long long slices) {
-  std::istringstream words(val);
   std::vector<std::string> w;
-  for (std::string x; words >> x;) w.push_back(x);
+  for (std::size_t i = 0; i < val.size();) {
+    if (val[i] == ' ') {
+      ++i;
+      continue;
+    }
+    const auto end = std::min(val.find(' ', i), val.size());
+    w.push_back(val.substr(i, end - i));
+    i = end;
+  }
   auto refuse = [&](const std::string& why) {
     std::string m = "'";
-    m.append(p).append("': ElementDataFile '").append(val, 0, 60).append("' is not a slice list: ").append(why);
+    m.append(p).append("': ElementDataFile '");
+    for (std::size_t i = 0; i < val.size() && i < 60; ++i)
+      m.push_back(std::isprint(static_cast<unsigned char>(val[i])) ? val[i] : '?');
+    m.append(val.size() > 60 ? "...' " : "' ").append("is not a slice list: ").append(why);
     throw InvalidData(m);
   };
+  for (const auto& x : w)
+    if (x.size() > 79)
+      refuse("a word of " + std::to_string(x.size()) + " characters (MetaIO copies each word into 80 bytes)");
   if (w.empty() || w.size() > 4) refuse("the form is PATTERN MIN MAX STEP");
   int conversions = 0;
   for (std::size_t i = 0; i < w[0].size(); ++i) {
@@ -260,6 +276,7 @@ DataPlace scan_meta(const fs::path& path) {
       for (long long v; in >> v;) slices = v;
     }
     if (key == "ElementDataFile") {
+      val.resize(std::min(val.find('\0'), val.size()));  // MetaIO's copy is a C string
       if (val.find('%') != std::string::npos) check_slice_pattern(p, val, slices);
       data_file = val;
       found = true;

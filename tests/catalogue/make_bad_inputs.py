@@ -59,6 +59,9 @@ put("trunc.mha", b"ObjectType = Image\nNDims = 3\nDimSize = 64 64 64\nElementTyp
 put("neg_compressed.mha", b"ObjectType = Image\nNDims = 3\nDimSize = 8 8 8\nCompressedData = True\nCompressedDataSize = -5\n"
     b"ElementType = MET_UCHAR\nElementDataFile = LOCAL\n" + bytes(10))
 put("wrong_magic.mha", b"Hello = World\n" + bytes(64))
+# A slice-list pattern longer than the 80 bytes MetaIO copies each word of the value into.
+put("slice_word_80.mha", b"ObjectType = Image\nNDims = 3\nDimSize = 4 4 2\nElementType = MET_UCHAR\n"
+    b"ElementDataFile = " + b"s" * 90 + b"%03d.raw 1 2 1\n")
 # NIfTI
 put("zeros.nii", bytes(352 + 512))
 put("wrong_magic.nii", b"\x01\x02" * 400)
