@@ -133,52 +133,58 @@ AnyGrid read_vdb(const fs::path& path) {
   } catch (const std::exception& e) {
     throw unreadable(e);
   }
-  if (!grid) throw InvalidData("'" + p + "': holds no float grid");
-  if (!grid->transform().isLinear()) throw InvalidData("'" + p + "': the grid's transform is not linear");
-
-  // The box: voxrig's own files say their dims; any other file (Blender's, houdini's) is read
-  // over its active voxels' bounding box.
-  openvdb::CoordBBox box;
-  if (auto meta = grid->getMetadata<openvdb::Vec3IMetadata>("voxrig_dims")) {
-    const auto d = meta->value();
-    if (d.x() <= 0 || d.y() <= 0 || d.z() <= 0)
-      throw InvalidData("'" + p + "': voxrig_dims " + std::to_string(d.x()) + "x" + std::to_string(d.y()) + "x" +
-                        std::to_string(d.z()) + " is not a size");
-    box = openvdb::CoordBBox(openvdb::Coord(0, 0, 0), openvdb::Coord(d.x() - 1, d.y() - 1, d.z() - 1));
-  } else {
-    box = grid->evalActiveVoxelBoundingBox();
-    if (box.empty()) throw InvalidData("'" + p + "': the grid has no active voxels and no size");
-  }
-  const openvdb::Coord lo = box.min();
-  const std::array<std::int64_t, 3> ext = {std::int64_t(box.max().x()) - lo.x() + 1, std::int64_t(box.max().y()) - lo.y() + 1,
-                                           std::int64_t(box.max().z()) - lo.z() + 1};
-  if (ext[0] > std::numeric_limits<int>::max() || ext[1] > std::numeric_limits<int>::max() || ext[2] > std::numeric_limits<int>::max())
-    throw InvalidData("'" + p + "': the grid's extent does not fit an int");
-  check_memory(grid_bytes(ext[0], ext[1], ext[2], sizeof(float)), "'" + p + "': a " + std::to_string(ext[0]) + "x" + std::to_string(ext[1]) + "x" + std::to_string(ext[2]) + " float volume");
-  // Geometry from the linear map: columns are direction * spacing.
-  const openvdb::math::Mat4d vm = grid->transform().baseMap()->getAffineMap()->getMat4();
-  Geometry g;
-  g.dims = {int(ext[0]), int(ext[1]), int(ext[2])};
-  for (int c = 0; c < 3; ++c) {
-    const Vec3 col(vm(c, 0), vm(c, 1), vm(c, 2));
-    const double s = col.norm();
-    if (!(s > 0)) throw InvalidData("'" + p + "': degenerate voxel size");
-    g.spacing[std::size_t(c)] = s;
-    for (int r = 0; r < 3; ++r) g.direction[std::size_t(3 * r + c)] = col[r] / s;
-  }
-  const openvdb::Vec3d o = grid->transform().indexToWorld(lo);
-  g.origin = {o.x(), o.y(), o.z()};
-  g.validate();  // before the allocation: a box of more than 4e9 voxels was filled, then refused
-  Grid<float> out(g, 0.0f);
-  // OpenVDB fills the clipped box tile by tile (a tile is one value, not its voxels one by one);
-  // LayoutXYZ is x fastest, as our grids are. Inactive voxels read as the grid's background.
-  openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.data());
+  // OpenVDB may still throw while its grid is turned into ours (an affine map from a singular
+  // matrix throws ArithmeticError: found by fuzzing); voxrig's own errors pass through.
   try {
-    openvdb::tools::copyToDense(*grid, dense);
-  } catch (const std::exception& e) {
+    if (!grid) throw InvalidData("'" + p + "': holds no float grid");
+    if (!grid->transform().isLinear()) throw InvalidData("'" + p + "': the grid's transform is not linear");
+
+    // The box: voxrig's own files say their dims; any other file (Blender's, houdini's) is read
+    // over its active voxels' bounding box.
+    openvdb::CoordBBox box;
+    if (auto meta = grid->getMetadata<openvdb::Vec3IMetadata>("voxrig_dims")) {
+      const auto d = meta->value();
+      if (d.x() <= 0 || d.y() <= 0 || d.z() <= 0)
+        throw InvalidData("'" + p + "': voxrig_dims " + std::to_string(d.x()) + "x" + std::to_string(d.y()) + "x" +
+                          std::to_string(d.z()) + " is not a size");
+      box = openvdb::CoordBBox(openvdb::Coord(0, 0, 0), openvdb::Coord(d.x() - 1, d.y() - 1, d.z() - 1));
+    } else {
+      box = grid->evalActiveVoxelBoundingBox();
+      if (box.empty()) throw InvalidData("'" + p + "': the grid has no active voxels and no size");
+    }
+    const openvdb::Coord lo = box.min();
+    const std::array<std::int64_t, 3> ext = {std::int64_t(box.max().x()) - lo.x() + 1, std::int64_t(box.max().y()) - lo.y() + 1,
+                                             std::int64_t(box.max().z()) - lo.z() + 1};
+    if (ext[0] > std::numeric_limits<int>::max() || ext[1] > std::numeric_limits<int>::max() || ext[2] > std::numeric_limits<int>::max())
+      throw InvalidData("'" + p + "': the grid's extent does not fit an int");
+    check_memory(grid_bytes(ext[0], ext[1], ext[2], sizeof(float)), "'" + p + "': a " + std::to_string(ext[0]) + "x" + std::to_string(ext[1]) + "x" + std::to_string(ext[2]) + " float volume");
+    // Geometry from the linear map: columns are direction * spacing.
+    const openvdb::math::Mat4d vm = grid->transform().baseMap()->getAffineMap()->getMat4();
+    Geometry g;
+    g.dims = {int(ext[0]), int(ext[1]), int(ext[2])};
+    for (int c = 0; c < 3; ++c) {
+      const Vec3 col(vm(c, 0), vm(c, 1), vm(c, 2));
+      const double s = col.norm();
+      if (!(s > 0)) throw InvalidData("'" + p + "': degenerate voxel size");
+      g.spacing[std::size_t(c)] = s;
+      for (int r = 0; r < 3; ++r) g.direction[std::size_t(3 * r + c)] = col[r] / s;
+    }
+    const openvdb::Vec3d o = grid->transform().indexToWorld(lo);
+    g.origin = {o.x(), o.y(), o.z()};
+    g.validate();  // before the allocation: a box of more than 4e9 voxels was filled, then refused
+    Grid<float> out(g, 0.0f);
+    // OpenVDB fills the clipped box tile by tile (a tile is one value, not its voxels one by one);
+    // LayoutXYZ is x fastest, as our grids are. Inactive voxels read as the grid's background.
+    openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.data());
+    try {
+      openvdb::tools::copyToDense(*grid, dense);
+    } catch (const std::exception& e) {
+      throw unreadable(e);
+    }
+    return out;
+  } catch (const openvdb::Exception& e) {
     throw unreadable(e);
   }
-  return out;
 }
 
 std::uintmax_t vdb_mask_bytes(const Mask& mask) {

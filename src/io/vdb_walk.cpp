@@ -384,7 +384,9 @@ VdbGridPlan walk_vdb(const fs::path& path) {
   w.compression = r.get<std::uint32_t>("the grid's compression flags");
   walk_metadata(r, "the grid's metadata");
   walk_transform(r);
-  r.skip(4, "the tree's buffer count");
+  const auto buffers_at = r.pos();
+  if (r.get<std::int32_t>("the tree's buffer count") != 1)  // OpenVDB only warns, on stderr
+    r.refuse_at(buffers_at, "a tree with other than one buffer (OpenVDB 2 and later write one)");
   r.skip(sizeof(float), "the tree's background");
   const auto counts_at = r.pos();
   const auto tiles = r.get<std::uint32_t>("the root's tile count");

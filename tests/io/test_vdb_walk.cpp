@@ -215,6 +215,17 @@ TEST_F(VdbWalk, RootCountsTileFlagsAndBlockSizesFromTheFileAreChecked) {
   expect_refused(p, "not on the 4096-voxel grid");
 }
 
+// Found by fuzzing: a scale of 0 in the file's transform made OpenVDB throw ArithmeticError
+// from getAffineMap, outside the reader's error handling: std::terminate.
+TEST_F(VdbWalk, ASingularTransformIsAnErrorOfTheFileNotAnAbort) {
+  write(dir / "good.vdb", {sample_grid("density")}, openvdb::io::COMPRESS_BLOSC);
+  std::string b = bytes_of(dir / "good.vdb");
+  const auto scale = find(b, "UniformScaleMap") + 15;
+  for (int i = 0; i < 3; ++i) poke<double>(b, scale + 8 * std::size_t(i), 0.0);
+  put(dir / "singular.vdb", b);
+  expect_refused(dir / "singular.vdb", "not a readable VDB file");
+}
+
 TEST_F(VdbWalk, AnUncompressedBlockLongerThanItsNodeIsRefused) {
   // OpenVDB reads an uncompressed block of the length the file gives into the node's buffer,
   // and checks the length only afterwards: a longer one would overrun the buffer.
