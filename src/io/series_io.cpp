@@ -369,7 +369,10 @@ void check_dicom_lengths(const fs::path& path) {
       bool long_form = false;
       for (const char* v : long_vrs) long_form |= std::strcmp(vr, v) == 0;
       if (long_form) {
-        if (at + 12 > size || !f.read(reinterpret_cast<char*>(h + 8), 4)) return;
+        // A long-form header cut by the end of the file: GDCM asserts on it as on a cut short one.
+        if (at + 12 > size || !f.read(reinterpret_cast<char*>(h + 8), 4))
+          throw InvalidData("'" + path.string() + "': truncated DICOM: the header of element (" + tag(group, element) +
+                            ") runs past the end of the file");
         len = u32(h + 8), header = 12;
         // Encapsulated pixel data holds fragments, not elements: nothing further to walk.
         if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) return;
@@ -377,7 +380,9 @@ void check_dicom_lengths(const fs::path& path) {
       } else {
         len = u16(h + 6), header = 8;
       }
-      if (meta && group == 2 && element == 0x10 && len < 256) {
+      // The transfer syntax, when the file holds it whole (a cut one is refused below: GDCM
+      // asserted on a meta group that ended inside it, found by fuzzing).
+      if (meta && group == 2 && element == 0x10 && len < 256 && at + header + len <= size) {
         syntax.resize(len);
         if (!f.read(syntax.data(), std::streamsize(len))) return;
       }

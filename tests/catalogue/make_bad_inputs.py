@@ -99,6 +99,10 @@ put("wrong_magic.tif", b"MM\x00\x2b" + bytes(64))
 os.makedirs(os.path.join(OUT, "empty_folder"), exist_ok=True)
 os.makedirs(os.path.join(OUT, "garbage_dicom"), exist_ok=True)
 put("garbage_dicom/a.dcm", b"\x00" * 128 + b"DICM" + b"\xff" * 300)
+# A file that ends 10 bytes into the 12-byte header of a long-form (OB) meta element.
+os.makedirs(os.path.join(OUT, "cut_long_header_dicom"), exist_ok=True)
+put("cut_long_header_dicom/a.dcm", b"\x00" * 128 + b"DICM" + b"\x02\x00\x00\x00UL\x04\x00\x0e\x00\x00\x00"
+    + b"\x02\x00\x01\x00OB\x00\x00")
 put("text.txt", "hello")
 try:
     import pyopenvdb as vdb
