@@ -304,9 +304,12 @@ void check_dicom_lengths(const fs::path& path) {
   if (size < 8)
     throw InvalidData("'" + path.string() + "': " + std::to_string(size) +
                       " bytes, too few for an element header: not a slice (remove it from the folder)");
-  auto u16 = [](const unsigned char* b) { return unsigned(b[0] | (b[1] << 8)); };
-  auto u32 = [](const unsigned char* b) {
-    return std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24);
+  bool big = false;  // the data set's byte order (a file meta group is always little endian)
+  auto u16le = [](const unsigned char* b) { return unsigned(b[0] | (b[1] << 8)); };
+  auto u16 = [&](const unsigned char* b) { return big ? unsigned((b[0] << 8) | b[1]) : u16le(b); };
+  auto u32 = [&](const unsigned char* b) {
+    return big ? (std::uint32_t(b[0]) << 24) | (std::uint32_t(b[1]) << 16) | (std::uint32_t(b[2]) << 8) | std::uint32_t(b[3])
+               : std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24);
   };
   // A file meta group starts after the 128-byte preamble and "DICM", or, in files written without
   // the preamble, at byte 0. Either way it is explicit VR little endian by the standard; GDCM
@@ -320,21 +323,41 @@ void check_dicom_lengths(const fs::path& path) {
     std::snprintf(t, sizeof t, "%04x,%04x", group, element);
     return std::string(t);
   };
-  std::uint64_t at;
+  std::uint64_t at = 0;
+  bool implicit = false, meta = true;
+  std::string syntax;
   {
     unsigned char head[132] = {};
     f.read(reinterpret_cast<char*>(head), 132);  // a file shorter than the preamble can still start a meta group
     f.clear();
-    const unsigned first = u16(head);
-    if (size >= 132 && std::memcmp(head + 128, "DICM", 4) == 0)
+    const unsigned group = u16le(head), element = u16le(head + 2);
+    if (size >= 132 && std::memcmp(head + 128, "DICM", 4) == 0) {
       at = 132;
-    else if (first == 0x0002 || first == 0x0000 || first == 0x0008)
-      at = 0;
-    else
-      return;  // not DICOM (a TIFF slice, a text file): GDCM finds nothing in it
+    } else if (group != 0x0002 && group != 0x0008) {
+      // No preamble and no meta group: the data set's syntax, guessed the way GDCM guesses it
+      // (FileMetaInformation::ReadCompat), so that the walk reads what GDCM will read. GDCM
+      // asserted on such a file that it guessed as explicit big endian (found by fuzzing).
+      meta = false;
+      if (group == 0x0800) {  // ACR-NEMA big endian
+        big = true, implicit = !has_vr(head + 4);
+      } else if (element == 0x0010) {  // a private creator
+        implicit = true;
+      } else if (has_vr(head + 4)) {
+        big = group > 0xff || element > 0xff;
+      } else if (group == 0 && element == 0 && u32(head + 4) == 4) {
+        // GDCM reads past a (0000,0000) element, guesses again from the next one and asserts
+        // that this guess is implicit little endian.
+        implicit = true;
+        const unsigned g2 = u16le(head + 12), e2 = u16le(head + 14);
+        const bool implicit_le = size >= 20 && ((g2 == 0x0008 && !has_vr(head + 16)) ||
+                                                (g2 != 0x0002 && g2 != 0x0008 && g2 != 0x0800 && e2 == 0x0010));
+        if (!implicit_le)
+          throw InvalidData("'" + path.string() + "': corrupt DICOM: a (0000,0000) element not followed by an implicit one");
+      } else {
+        return;  // not DICOM (a TIFF slice, a text file): GDCM gives up on it cleanly
+      }
+    }
   }
-  bool implicit = false, meta = true;
-  std::string syntax;
   while (at + 8 <= size) {
     unsigned char h[12];
     f.seekg(std::streamoff(at));
@@ -343,10 +366,14 @@ void check_dicom_lengths(const fs::path& path) {
     if (meta && group != 2) {  // the meta group ended: the data set's syntax applies
       meta = false;
       while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
-      if (syntax == "1.2.840.10008.1.2.2" || syntax == "1.2.840.10008.1.2.1.99") return;  // BE, deflate
+      if (syntax == "1.2.840.10008.1.2.1.99") return;  // deflated: not walked
       // Without a transfer syntax (an empty meta group, or none) GDCM reads the data set as
       // explicit VR when its first element has a VR, else implicit.
       implicit = syntax.empty() ? !has_vr(h + 4) : syntax == "1.2.840.10008.1.2";
+      if (syntax == "1.2.840.10008.1.2.2") {  // explicit big endian: the tag was read in the meta's order
+        big = true;
+        continue;
+      }
     }
     std::uint64_t len, header;
     if (group == 0xFFFE) {  // item and delimiters: tag + 4-byte length, no VR

@@ -38,10 +38,10 @@ def orientation(tilt):
     return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])  # columns: axes
 
 
-def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPACING, bare=False):
+def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPACING, bare=False, big_endian=False):
     import pydicom
     from pydicom.dataset import Dataset, FileDataset, FileMetaDataset
-    from pydicom.uid import ExplicitVRLittleEndian, generate_uid
+    from pydicom.uid import ExplicitVRBigEndian, ExplicitVRLittleEndian, generate_uid
 
     os.makedirs(out, exist_ok=True)
     R = orientation(tilt)
@@ -57,7 +57,7 @@ def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPA
         meta = FileMetaDataset()
         meta.MediaStorageSOPClassUID = "1.2.840.10008.5.1.4.1.1.2"
         meta.MediaStorageSOPInstanceUID = generate_uid()
-        meta.TransferSyntaxUID = ExplicitVRLittleEndian
+        meta.TransferSyntaxUID = ExplicitVRBigEndian if big_endian else ExplicitVRLittleEndian
         ds = FileDataset(None, {}, file_meta=meta, preamble=b"\0" * 128)
         ds.SOPClassUID = meta.MediaStorageSOPClassUID
         ds.SOPInstanceUID = meta.MediaStorageSOPInstanceUID
@@ -82,8 +82,8 @@ def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPA
         ds.PixelRepresentation = 0
         ds.RescaleIntercept = "-1024"
         ds.RescaleSlope = "1"
-        ds.PixelData = (sl.astype(np.int32) + 1024).astype(np.uint16).tobytes()
-        ds.is_little_endian = True
+        ds.PixelData = (sl.astype(np.int32) + 1024).astype(">u2" if big_endian else "<u2").tobytes()
+        ds.is_little_endian = not big_endian
         ds.is_implicit_VR = bare  # bare: a data set as old scanners wrote it, no preamble, no meta group
         if bare:
             ds.file_meta = FileMetaDataset()
@@ -115,7 +115,7 @@ def main():
     i = 0
     while i < len(args):
         if args[i].startswith("--"):
-            if args[i] in ("--tilt", "--bare"):
+            if args[i] in ("--tilt", "--bare", "--big-endian"):
                 opt[args[i][2:]] = True
                 i += 1
                 continue
@@ -132,7 +132,7 @@ def main():
                     int(opt["missing"]) if "missing" in opt else None,
                     int(opt["mixed"]) if "mixed" in opt else None, opt.get("tilt", False),
                     tuple(float(v) for v in opt["spacing"].split(",")) if "spacing" in opt else SPACING,
-                    opt.get("bare", False))
+                    opt.get("bare", False), opt.get("big-endian", False))
     elif kind == "tiff-multi":
         import tifffile
         tifffile.imwrite(pos[1], np.load(pos[0]))

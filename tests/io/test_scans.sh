@@ -40,6 +40,11 @@ $MK dicom ct.npy bare --bare
 check "bare DICOM data sets start with their first element" bash -c "head -c 2 bare/\$(ls bare | head -1) | od -An -tx1 | grep -q '08 00'"
 check "convert bare DICOM to raw" "$VOXRIG" convert bare -o bare.raw -q
 check "bare DICOM voxels equal the volume with a meta group" cmp bare.raw ct.raw
+# Explicit VR big endian (retired from the standard, still in archives): the element walk reads
+# the data set in that byte order too.
+$MK dicom ct.npy be --big-endian
+check "convert big-endian DICOM to raw" "$VOXRIG" convert be -o be.raw -q
+check "big-endian DICOM voxels equal the little-endian ones" cmp be.raw ct.raw
 check "convert DICOM to NIfTI" "$VOXRIG" convert dcm -o ct.nii.gz -q
 check "NIfTI keeps the DICOM geometry" bash -c "'$VOXRIG' info ct.nii.gz --json > ninfo.json"
 pycheck "NIfTI geometry equals the DICOM geometry" '
