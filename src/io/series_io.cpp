@@ -392,6 +392,31 @@ void check_dicom_lengths(const fs::path& path) {
       if (meta && group == 2 && std::strcmp(vr, "SQ") == 0)
         throw InvalidData("'" + path.string() + "': corrupt DICOM: a sequence (" + tag(group, element) +
                           ") in the file meta group");
+      // GDCM reads the image attributes through typed accessors that assert the element's VR is
+      // the dictionary's (found by fuzzing: Rows stored as UI). Those it reads for a slice:
+      struct Typed {
+        unsigned group, element;
+        const char* vr;
+        const char* name;
+      };
+      static const Typed typed[] = {
+          {0x0018, 0x0050, "DS", "Slice Thickness"},       {0x0018, 0x0088, "DS", "Spacing Between Slices"},
+          {0x0020, 0x0013, "IS", "Instance Number"},       {0x0020, 0x0032, "DS", "Image Position (Patient)"},
+          {0x0020, 0x0037, "DS", "Image Orientation (Patient)"}, {0x0028, 0x0002, "US", "Samples per Pixel"},
+          {0x0028, 0x0004, "CS", "Photometric Interpretation"}, {0x0028, 0x0006, "US", "Planar Configuration"},
+          {0x0028, 0x0008, "IS", "Number of Frames"},      {0x0028, 0x0010, "US", "Rows"},
+          {0x0028, 0x0011, "US", "Columns"},               {0x0028, 0x0030, "DS", "Pixel Spacing"},
+          {0x0028, 0x0034, "IS", "Pixel Aspect Ratio"},    {0x0028, 0x0100, "US", "Bits Allocated"},
+          {0x0028, 0x0101, "US", "Bits Stored"},           {0x0028, 0x0102, "US", "High Bit"},
+          {0x0028, 0x0103, "US", "Pixel Representation"},  {0x0028, 0x1050, "DS", "Window Center"},
+          {0x0028, 0x1051, "DS", "Window Width"},          {0x0028, 0x1052, "DS", "Rescale Intercept"},
+          {0x0028, 0x1053, "DS", "Rescale Slope"},         {0x0028, 0x1054, "LO", "Rescale Type"},
+          {0x0054, 0x0081, "US", "Number of Slices"},
+      };
+      for (const Typed& t : typed)
+        if (group == t.group && element == t.element && std::strcmp(vr, t.vr) != 0)
+          throw InvalidData("'" + path.string() + "': corrupt DICOM: " + t.name + " (" + tag(group, element) +
+                            ") is stored as " + vr + " where DICOM says " + t.vr);
       static const char* long_vrs[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
       bool long_form = false;
       for (const char* v : long_vrs) long_form |= std::strcmp(vr, v) == 0;
