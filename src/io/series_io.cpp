@@ -317,7 +317,17 @@ void check_dicom_lengths(const fs::path& path) {
   // A data set without a meta group (its command or identifying group first) is walked too: GDCM
   // asserts on one it cannot read (found by fuzzing). It is an empty meta group followed by the
   // data set, whose syntax is guessed below.
-  auto has_vr = [](const unsigned char* b) { return b[0] >= 'A' && b[0] <= 'Z' && b[1] >= 'A' && b[1] <= 'Z'; };
+  // A value representation DICOM defines (GDCM's VR::IsValid): two capital letters alone are not
+  // one (found by fuzzing: a meta group whose first VR was "UB", which GDCM then read as implicit
+  // and asserted on).
+  auto has_vr = [](const unsigned char* b) {
+    static const char* const vrs[] = {"AE", "AS", "AT", "CS", "DA", "DS", "DT", "FD", "FL", "IS", "LO",
+                                      "LT", "OB", "OD", "OF", "OL", "OV", "OW", "PN", "SH", "SL", "SQ",
+                                      "SS", "ST", "SV", "TM", "UC", "UI", "UL", "UN", "UR", "US", "UT", "UV"};
+    for (const char* v : vrs)
+      if (b[0] == static_cast<unsigned char>(v[0]) && b[1] == static_cast<unsigned char>(v[1])) return true;
+    return false;
+  };
   auto tag = [](unsigned group, unsigned element) {
     char t[16];
     std::snprintf(t, sizeof t, "%04x,%04x", group, element);
