@@ -467,6 +467,9 @@ void check_dicom_lengths(const fs::path& path) {
                         ") claims " + std::to_string(len) + " bytes, more than the file holds");
     at += header + len;
   }
+  // A file that ends with its meta group: GDCM asserts reading past it (found by fuzzing).
+  if (meta && at == size)
+    throw InvalidData("'" + path.string() + "': truncated DICOM: the file ends after its file meta group, with no data set");
   // A piece of an element header at the end: GDCM asserts on the VR it cannot read (found by
   // fuzzing).
   if (at < size)
