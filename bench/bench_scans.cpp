@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <random>
 
+#include <unistd.h>
+
 #include "volumes.hpp"
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/dt/euclidean.hpp"
@@ -38,6 +40,25 @@ static void BM_Euclidean_Ball256_Anisotropic_2Cores(benchmark::State& st) {
   st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
 }
 BENCHMARK(BM_Euclidean_Ball256_Anisotropic_2Cores)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Reading a VDB: the layout walk, OpenVDB's reader and the copy to a dense grid, for the 256^3
+// ball as a float grid (voxrig's own file: blosc, 19,000 leaves).
+static void BM_ReadVdb_Ball256(benchmark::State& st) {
+  struct File {  // written once, removed at exit
+    fs::path path = fs::temp_directory_path() / ("voxrig-bench-ball256-" + std::to_string(::getpid()) + ".vdb");
+    File() {
+      const Mask& m = bench::ball256();
+      Grid<float> f(m.geometry());
+      for (std::size_t i = 0; i < m.size(); ++i) f.data()[i] = m.data()[i] ? 1.0f : 0.0f;
+      write_volume(path, AnyGrid(std::move(f)));
+    }
+    ~File() { fs::remove(path); }
+  };
+  static const File file;
+  for (auto _ : st) benchmark::DoNotOptimize(read_volume(file.path));
+  st.SetItemsProcessed(st.iterations() * int64_t(bench::ball256().size()));
+}
+BENCHMARK(BM_ReadVdb_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The anisotropic chamfer mask (scalar passes + verification) on the same ball.
 static void BM_AnisotropicChamfer_Ball256(benchmark::State& st) {

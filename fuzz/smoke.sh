@@ -2,9 +2,11 @@
 # smoke.sh FUZZER SEEDS [SECONDS]: runs FUZZER from a copy of its seed corpus, deterministically
 # (a fixed seed and a fixed number of runs, capped at SECONDS, default 25), so that CI repeats
 # the same inputs every time: a regression check, not a search (docs/fuzzing.md has campaigns).
-# Fails on any crash, sanitizer report, timeout or out-of-memory finding.
+# Fails on any crash, sanitizer report, timeout or out-of-memory finding, and keeps the input in
+# the folder it was started from (ctest: the build's fuzz/ folder), or in $FUZZ_KEEP.
 set -u
 fuzzer=$1 seeds=$2 secs=${3:-25}
+keep=${FUZZ_KEEP:-$PWD}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 mkdir "$work/corpus"
@@ -16,8 +18,14 @@ VOXRIG_LIBRARY_STDERR=1 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:allocator_m
 rc=$?
 if [[ $rc -ne 0 ]]; then
   tail -n 40 log.txt
-  echo "FAIL: $(basename "$fuzzer") found a fault (exit $rc); the input is in crash-*/timeout-*/oom-*:" >&2
-  ls crash-* timeout-* oom-* 2>/dev/null >&2
+  found=0
+  for f in crash-* timeout-* oom-* slow-unit-*; do
+    [[ -e $f ]] || continue
+    cp "$f" "$keep/$(basename "$fuzzer")-$f" && found=1
+    echo "input kept: $keep/$(basename "$fuzzer")-$f" >&2
+  done
+  [[ $found == 1 ]] || echo "no input was saved (the fault came before or after any input)" >&2
+  echo "FAIL: $(basename "$fuzzer") found a fault (exit $rc)" >&2
   exit 1
 fi
 grep -E '^stat::number_of_executed_units|^stat::new_units_added' log.txt

@@ -73,7 +73,9 @@ class Reader {
   void skip(std::uint64_t n, const char* what) {
     need(n, what);
     pos_ += n;
-    f_.seekg(std::streamoff(pos_));
+    // A short skip stays inside the stream's buffer (a seek would drop it: one read a leaf).
+    if (n <= 65536) f_.ignore(std::streamsize(n));
+    else f_.seekg(std::streamoff(pos_));
   }
   void seek(std::uint64_t at) {
     pos_ = at;
