@@ -328,6 +328,9 @@ void check_dicom_lengths(const fs::path& path) {
       if (b[0] == static_cast<unsigned char>(v[0]) && b[1] == static_cast<unsigned char>(v[1])) return true;
     return false;
   };
+  // GDCM guesses a syntax from the first element with VR::GetVRType, which also takes "??" (its
+  // name for an invalid VR) as a VR: explicit, then refused by the walk below (found by fuzzing).
+  auto guess_vr = [&](const unsigned char* b) { return has_vr(b) || (b[0] == '?' && b[1] == '?'); };
   auto tag = [](unsigned group, unsigned element) {
     char t[16];
     std::snprintf(t, sizeof t, "%04x,%04x", group, element);
@@ -349,17 +352,17 @@ void check_dicom_lengths(const fs::path& path) {
       // asserted on such a file that it guessed as explicit big endian (found by fuzzing).
       meta = false;
       if (group == 0x0800) {  // ACR-NEMA big endian
-        big = true, implicit = !has_vr(head + 4);
+        big = true, implicit = !guess_vr(head + 4);
       } else if (element == 0x0010) {  // a private creator
         implicit = true;
-      } else if (has_vr(head + 4)) {
+      } else if (guess_vr(head + 4)) {
         big = group > 0xff || element > 0xff;
       } else if (group == 0 && element == 0 && u32(head + 4) == 4) {
         // GDCM reads past a (0000,0000) element, guesses again from the next one and asserts
         // that this guess is implicit little endian.
         implicit = true;
         const unsigned g2 = u16le(head + 12), e2 = u16le(head + 14);
-        const bool implicit_le = size >= 20 && ((g2 == 0x0008 && !has_vr(head + 16)) ||
+        const bool implicit_le = size >= 20 && ((g2 == 0x0008 && !guess_vr(head + 16)) ||
                                                 (g2 != 0x0002 && g2 != 0x0008 && g2 != 0x0800 && e2 == 0x0010));
         if (!implicit_le)
           throw InvalidData("'" + path.string() + "': corrupt DICOM: a (0000,0000) element not followed by an implicit one");
@@ -379,7 +382,7 @@ void check_dicom_lengths(const fs::path& path) {
       if (syntax == "1.2.840.10008.1.2.1.99") return;  // deflated: not walked
       // Without a transfer syntax (an empty meta group, or none) GDCM reads the data set as
       // explicit VR when its first element has a VR, else implicit.
-      implicit = syntax.empty() ? !has_vr(h + 4) : syntax == "1.2.840.10008.1.2";
+      implicit = syntax.empty() ? !guess_vr(h + 4) : syntax == "1.2.840.10008.1.2";
       if (syntax == "1.2.840.10008.1.2.2") {  // explicit big endian: the tag was read in the meta's order
         big = true;
         continue;
