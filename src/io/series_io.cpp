@@ -343,27 +343,33 @@ void check_dicom_lengths(const fs::path& path) {
     unsigned char head[132] = {};
     f.read(reinterpret_cast<char*>(head), 132);  // a file shorter than the preamble can still start a meta group
     f.clear();
-    const unsigned group = u16le(head), element = u16le(head + 2);
-    if (size >= 132 && std::memcmp(head + 128, "DICM", 4) == 0) {
-      at = 132;
-    } else if (group != 0x0002 && group != 0x0008) {
-      // No preamble and no meta group: the data set's syntax, guessed the way GDCM guesses it
-      // (FileMetaInformation::ReadCompat), so that the walk reads what GDCM will read. GDCM
-      // asserted on such a file that it guessed as explicit big endian (found by fuzzing).
+    if (size >= 132 && std::memcmp(head + 128, "DICM", 4) == 0) at = 132;
+    unsigned char e[20] = {};  // the first element (and the start of the second)
+    f.seekg(std::streamoff(at));
+    f.read(reinterpret_cast<char*>(e), sizeof e);
+    f.clear();
+    const unsigned group = u16le(e), element = u16le(e + 2);
+    if (group != 0x0002) {
+      // No meta group, after a preamble or without one: the data set's syntax, guessed the way
+      // GDCM guesses it (FileMetaInformation::ReadCompat), so that the walk reads what GDCM will
+      // read. GDCM asserted on, or allocated for, such files that it guessed as explicit big
+      // endian (found by fuzzing).
       meta = false;
-      if (group == 0x0800) {  // ACR-NEMA big endian
-        big = true, implicit = !guess_vr(head + 4);
+      if (group == 0x0008) {  // identifying group first: little endian
+        implicit = !guess_vr(e + 4);
+      } else if (group == 0x0800) {  // ACR-NEMA big endian
+        big = true, implicit = !guess_vr(e + 4);
       } else if (element == 0x0010) {  // a private creator
         implicit = true;
-      } else if (guess_vr(head + 4)) {
+      } else if (guess_vr(e + 4)) {
         big = group > 0xff || element > 0xff;
-      } else if (group == 0 && element == 0 && u32(head + 4) == 4) {
+      } else if (group == 0 && element == 0 && u32(e + 4) == 4) {
         // GDCM reads past a (0000,0000) element, guesses again from the next one and asserts
         // that this guess is implicit little endian.
         implicit = true;
-        const unsigned g2 = u16le(head + 12), e2 = u16le(head + 14);
-        const bool implicit_le = size >= 20 && ((g2 == 0x0008 && !guess_vr(head + 16)) ||
-                                                (g2 != 0x0002 && g2 != 0x0008 && g2 != 0x0800 && e2 == 0x0010));
+        const unsigned g2 = u16le(e + 12), e2 = u16le(e + 14);
+        const bool implicit_le = at + 20 <= size && ((g2 == 0x0008 && !guess_vr(e + 16)) ||
+                                                     (g2 != 0x0002 && g2 != 0x0008 && g2 != 0x0800 && e2 == 0x0010));
         if (!implicit_le)
           throw InvalidData("'" + path.string() + "': corrupt DICOM: a (0000,0000) element not followed by an implicit one");
       } else {
