@@ -377,6 +377,7 @@ void check_dicom_lengths(const fs::path& path) {
       }
     }
   }
+  bool fragments = false;  // inside encapsulated pixel data: items of bytes, then a delimiter
   while (at + 8 <= size) {
     unsigned char h[12];
     f.seekg(std::streamoff(at));
@@ -395,12 +396,22 @@ void check_dicom_lengths(const fs::path& path) {
       }
     }
     std::uint64_t len, header;
-    if (group == 0xFFFE) {  // item and delimiters: tag + 4-byte length, no VR
+    if (fragments) {
+      // Encapsulated pixel data: fragments (items of bytes) up to a sequence delimiter. GDCM
+      // asserted on anything else there (found by fuzzing).
+      if (group != 0xFFFE || (element != 0xE000 && element != 0xE0DD))
+        throw InvalidData("'" + path.string() + "': corrupt DICOM: element (" + tag(group, element) +
+                          ") inside encapsulated pixel data, where only fragments belong");
+      len = u32(h + 4), header = 8;
+      if (len == 0xFFFFFFFFu)
+        throw InvalidData("'" + path.string() + "': corrupt DICOM: a pixel-data fragment of undefined length");
+      if (element == 0xE0DD) fragments = false;
+    } else if (group == 0xFFFE) {  // item and delimiters: tag + 4-byte length, no VR
       len = u32(h + 4), header = 8;
       if (element == 0xE000) len = 0;  // walk into the item
     } else if (implicit) {
       len = u32(h + 4), header = 8;
-      if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) return;
+      if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) fragments = true, len = 0;
     } else {
       const char vr[3] = {char(h[4]), char(h[5]), 0};
       // GDCM asserts (abort()) on a VR that is not two capital letters (found by fuzzing).
@@ -445,8 +456,8 @@ void check_dicom_lengths(const fs::path& path) {
           throw InvalidData("'" + path.string() + "': truncated DICOM: the header of element (" + tag(group, element) +
                             ") runs past the end of the file");
         len = u32(h + 8), header = 12;
-        // Encapsulated pixel data holds fragments, not elements: nothing further to walk.
-        if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) return;
+        // Encapsulated pixel data holds fragments, not elements: walked as such.
+        if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) fragments = true, len = 0;
         if (std::strcmp(vr, "SQ") == 0 || len == 0xFFFFFFFFu) len = 0;  // walk into sequences
       } else {
         len = u16(h + 6), header = 8;

@@ -38,7 +38,7 @@ def orientation(tilt):
     return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])  # columns: axes
 
 
-def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPACING, bare=False, big_endian=False):
+def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPACING, bare=False, big_endian=False, rle=False):
     import pydicom
     from pydicom.dataset import Dataset, FileDataset, FileMetaDataset
     from pydicom.uid import ExplicitVRBigEndian, ExplicitVRLittleEndian, generate_uid
@@ -85,6 +85,9 @@ def write_dicom(vol, out, uid, missing=None, mixed=None, tilt=False, spacing=SPA
         ds.PixelData = (sl.astype(np.int32) + 1024).astype(">u2" if big_endian else "<u2").tobytes()
         ds.is_little_endian = not big_endian
         ds.is_implicit_VR = bare  # bare: a data set as old scanners wrote it, no preamble, no meta group
+        if rle:  # encapsulated pixel data: RLE Lossless fragments
+            from pydicom.uid import RLELossless
+            ds.compress(RLELossless, (sl.astype(np.int32) + 1024).astype(np.uint16))
         if bare:
             ds.file_meta = FileMetaDataset()
             ds.preamble = None
@@ -115,7 +118,7 @@ def main():
     i = 0
     while i < len(args):
         if args[i].startswith("--"):
-            if args[i] in ("--tilt", "--bare", "--big-endian"):
+            if args[i] in ("--tilt", "--bare", "--big-endian", "--rle"):
                 opt[args[i][2:]] = True
                 i += 1
                 continue
@@ -132,7 +135,7 @@ def main():
                     int(opt["missing"]) if "missing" in opt else None,
                     int(opt["mixed"]) if "mixed" in opt else None, opt.get("tilt", False),
                     tuple(float(v) for v in opt["spacing"].split(",")) if "spacing" in opt else SPACING,
-                    opt.get("bare", False), opt.get("big-endian", False))
+                    opt.get("bare", False), opt.get("big-endian", False), opt.get("rle", False))
     elif kind == "tiff-multi":
         import tifffile
         tifffile.imwrite(pos[1], np.load(pos[0]))

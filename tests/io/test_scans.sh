@@ -45,6 +45,10 @@ check "bare DICOM voxels equal the volume with a meta group" cmp bare.raw ct.raw
 $MK dicom ct.npy be --big-endian
 check "convert big-endian DICOM to raw" "$VOXRIG" convert be -o be.raw -q
 check "big-endian DICOM voxels equal the little-endian ones" cmp be.raw ct.raw
+# Encapsulated (RLE Lossless) pixel data: the walk steps through its fragments.
+$MK dicom ct.npy rle --rle
+check "convert RLE DICOM to raw" "$VOXRIG" convert rle -o rle.raw -q
+check "RLE DICOM voxels equal the uncompressed ones" cmp rle.raw ct.raw
 check "convert DICOM to NIfTI" "$VOXRIG" convert dcm -o ct.nii.gz -q
 check "NIfTI keeps the DICOM geometry" bash -c "'$VOXRIG' info ct.nii.gz --json > ninfo.json"
 pycheck "NIfTI geometry equals the DICOM geometry" '
