@@ -259,7 +259,8 @@ struct Walk {
   Reader& r;
   std::uint32_t compression = 0;
   bool half = false;
-  std::vector<std::array<std::uint64_t, kLeafMaskBytes / 8>> leaf_masks;
+  // Active voxels a leaf, from its topology mask: OpenVDB sizes the leaf's stored values by it.
+  std::vector<std::uint16_t> leaf_active;
   std::uint64_t internal5 = 0, internal4 = 0;
 
   std::vector<std::uint64_t> mask(std::uint64_t bits, const char* what) {
@@ -291,20 +292,24 @@ struct Walk {
       if (log2dim == 5) return internal_topology(4);
       std::array<std::uint64_t, kLeafMaskBytes / 8> m;
       r.bytes(m.data(), kLeafMaskBytes, "a leaf's value mask");
-      leaf_masks.push_back(m);
+      unsigned on = 0;
+      for (auto word : m) on += unsigned(std::popcount(word));
+      leaf_active.push_back(std::uint16_t(on));
     });
   }
 
   // The buffers, in the order the topology gave: per leaf its value mask again, then its values.
+  // OpenVDB counts the stored values with one of the two masks (which one depends on the stream),
+  // so both must count the same.
   void buffers(std::size_t& leaf) {
     std::array<std::uint64_t, kLeafMaskBytes / 8> m;
     const auto at = r.pos();
     r.bytes(m.data(), kLeafMaskBytes, "a leaf's value mask");
-    if (leaf >= leaf_masks.size() || m != leaf_masks[leaf])
-      r.refuse_at(at, "a leaf's value mask differs from the one in the tree's topology");
-    std::uint64_t active = 0;
-    for (auto w : m) active += std::uint64_t(std::popcount(w));
-    walk_values(r, compression, half, Leaf::NUM_VALUES, active, "a leaf's voxel values");
+    unsigned on = 0;
+    for (auto word : m) on += unsigned(std::popcount(word));
+    if (leaf >= leaf_active.size() || on != leaf_active[leaf])
+      r.refuse_at(at, "a leaf's value mask counts other voxels than the one in the tree's topology");
+    walk_values(r, compression, half, Leaf::NUM_VALUES, on, "a leaf's voxel values");
     ++leaf;
   }
 };
@@ -429,7 +434,7 @@ VdbGridPlan walk_vdb(const fs::path& path) {
 
   VdbGridPlan plan;
   plan.name = target->name;
-  plan.leaves = w.leaf_masks.size();
+  plan.leaves = w.leaf_active.size();
   plan.internal_nodes = w.internal5 + w.internal4;
   plan.root_tiles = tiles;
   plan.tree_bytes = w.internal5 * sizeof(Internal5) + w.internal4 * sizeof(Internal4) +
@@ -437,7 +442,7 @@ VdbGridPlan walk_vdb(const fs::path& path) {
   check_memory(plan.tree_bytes, "'" + path.string() + "': its VDB tree (" + std::to_string(plan.leaves) + " leaves)");
 
   // The leaf buffers, in the topology's order (root children in key order, then mask order).
-  for (std::size_t leaf = 0; leaf < w.leaf_masks.size();) w.buffers(leaf);
+  for (std::size_t leaf = 0; leaf < w.leaf_active.size();) w.buffers(leaf);
   if (r.pos() > target->end_pos)
     r.refuse_at(target->end_pos, "the grid's data runs past its end offset");
   return plan;

@@ -23,11 +23,12 @@
 // Deviations (stricter than OpenVDB, never looser): format versions before 222 (OpenVDB 2.0,
 // 2013), files written without grid offsets (a raw stream) and instanced grids are refused; root
 // keys must be aligned, in range, unique and in OpenVDB's own order; a leaf's mask in the buffers
-// must equal its mask in the topology; blocks stored uncompressed must be exactly the node's
-// size; blosc blocks must carry a header whose sizes match. Files OpenVDB writes meet all of it.
+// must count as many active voxels as its mask in the topology; blocks stored uncompressed must
+// be exactly the node's size; blosc blocks must carry a header whose sizes match. Files OpenVDB
+// writes meet all of it.
 //
 // Cost: one pass over the file's structure, O(nodes) small reads and seeks; voxel data is skipped,
-// never decompressed. Memory: one 64-byte mask per leaf.
+// never decompressed. Memory: two bytes per leaf.
 #pragma once
 
 #include <cstdint>
