@@ -311,12 +311,6 @@ void check_dicom_lengths(const fs::path& path) {
     return big ? (std::uint32_t(b[0]) << 24) | (std::uint32_t(b[1]) << 16) | (std::uint32_t(b[2]) << 8) | std::uint32_t(b[3])
                : std::uint32_t(b[0]) | (std::uint32_t(b[1]) << 8) | (std::uint32_t(b[2]) << 16) | (std::uint32_t(b[3]) << 24);
   };
-  // A file meta group starts after the 128-byte preamble and "DICM", or, in files written without
-  // the preamble, at byte 0. Either way it is explicit VR little endian by the standard; GDCM
-  // asserts (abort()) on a preamble-less meta group it has to read as implicit (found by fuzzing).
-  // A data set without a meta group (its command or identifying group first) is walked too: GDCM
-  // asserts on one it cannot read (found by fuzzing). It is an empty meta group followed by the
-  // data set, whose syntax is guessed below.
   // A value representation DICOM defines (GDCM's VR::IsValid): two capital letters alone are not
   // one (found by fuzzing: a meta group whose first VR was "UB", which GDCM then read as implicit
   // and asserted on).
@@ -343,6 +337,10 @@ void check_dicom_lengths(const fs::path& path) {
     unsigned char head[132] = {};
     f.read(reinterpret_cast<char*>(head), 132);  // a file shorter than the preamble can still start a meta group
     f.clear();
+    // A file meta group starts after the 128-byte preamble and "DICM", or, in files written
+    // without the preamble, at byte 0. Either way it is explicit VR little endian by the
+    // standard; GDCM asserts (abort()) on a preamble-less meta group it has to read as implicit
+    // (found by fuzzing).
     if (size >= 132 && std::memcmp(head + 128, "DICM", 4) == 0) at = 132;
     unsigned char e[20] = {};  // the first element (and the start of the second)
     f.seekg(std::streamoff(at));
@@ -414,7 +412,7 @@ void check_dicom_lengths(const fs::path& path) {
       if (group == 0x7FE0 && element == 0x0010 && len == 0xFFFFFFFFu) fragments = true, len = 0;
     } else {
       const char vr[3] = {char(h[4]), char(h[5]), 0};
-      // GDCM asserts (abort()) on a VR that is not two capital letters (found by fuzzing).
+      // GDCM asserts (abort()) on a VR it does not know (found by fuzzing).
       if (!has_vr(h + 4))
         throw InvalidData("'" + path.string() + "': corrupt DICOM: element (" + tag(group, element) +
                           ") has no valid value representation");

@@ -198,39 +198,33 @@ void walk_metadata(Reader& r, const char* what) {
       if (std::uint64_t(leaves) * kLeafMaskBytes > r.size())
         r.refuse_at(count_at, field + " counts " + std::to_string(leaves) + " leaves, more than a file of " +
                                   std::to_string(r.size()) + " bytes can hold");
-      std::uint64_t total = 12;
-      const auto mask_bytes = r.get<std::uint32_t>("delayed-load metadata");
-      if (mask_bytes > 0) {
-        if (mask_bytes > r.left()) r.refuse_at(r.pos(), field + " runs past the end of the file");
-        check_blosc_header(r, mask_bytes, leaves, "delayed-load masks", true);
-        total += mask_bytes;
-      } else {
-        r.skip(leaves, "delayed-load masks");
-        total += leaves;
-      }
-      const auto size_bytes = r.get<std::uint32_t>("delayed-load metadata");
-      if (size_bytes != std::numeric_limits<std::uint32_t>::max()) {
-        if (size_bytes > 0) {
-          if (size_bytes > r.left()) r.refuse_at(r.pos(), field + " runs past the end of the file");
-          check_blosc_header(r, size_bytes, std::uint64_t(leaves) * 8, "delayed-load block sizes", true);
-          total += size_bytes;
-        } else {
-          r.skip(std::uint64_t(leaves) * 8, "delayed-load block sizes");
-          total += std::uint64_t(leaves) * 8;
+      // One array of `n` bytes: blosc-packed when its byte count is not 0, else raw. Returns the
+      // bytes it took.
+      auto array = [&](std::uint32_t packed, std::uint64_t n, const char* name) -> std::uint64_t {
+        if (packed == 0) {
+          r.skip(n, name);
+          return n;
         }
-      }
+        if (packed > r.left()) r.refuse_at(r.pos(), field + " runs past the end of the file");
+        check_blosc_header(r, packed, n, name, true);
+        return packed;
+      };
+      std::uint64_t total = 12;
+      total += array(r.get<std::uint32_t>("delayed-load metadata"), leaves, "delayed-load masks");
+      const auto size_bytes = r.get<std::uint32_t>("delayed-load metadata");
+      if (size_bytes != std::numeric_limits<std::uint32_t>::max())  // the sizes are optional
+        total += array(size_bytes, std::uint64_t(leaves) * 8, "delayed-load block sizes");
       if (total < size) r.skip(size - total, "delayed-load metadata");
       continue;
     }
     if (type != "string" && openvdb::Metadata::isRegisteredType(type)) {
       // A fixed-size value: OpenVDB reads its own size, whatever the size field says.
-      const auto own = openvdb::Metadata::createMetadata(type)->size();
       if (type == "bool") {
         const auto b = r.get<unsigned char>("a bool metadata value");
         if (b > 1) r.refuse_at(value_at + 4, field + " holds " + std::to_string(b) + ", not 0 or 1");
         continue;
       }
-      r.skip(own, "a metadata value");
+      r.skip(openvdb::Metadata::createMetadata(type)->size(), "a metadata value");
       continue;
     }
     // A string, or a type OpenVDB does not know (kept as that many raw bytes).
