@@ -1,13 +1,45 @@
 #pragma once
 // Helpers shared by the tests: small volumes, seeded random volumes, brute-force references.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <cstdint>
+#include <filesystem>
 #include <random>
+#include <string>
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
 
 namespace voxrig::fixtures {
+
+/// A fresh folder of this test alone under the system's temporary folder, removed with the
+/// object. Its name holds the process id and the running test's name: gtest_discover_tests runs
+/// every test as a process of its own, in parallel under ctest -j, so a shared name would let
+/// one test read another's files.
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag = "test") {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = std::filesystem::temp_directory_path() /
+            ("voxrig-" + tag + "-" + std::to_string(::getpid()) + "-" + (info ? info->name() : "main"));
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+  operator const std::filesystem::path&() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
 
 inline Geometry dims(int nx, int ny, int nz) {
   Geometry g;

@@ -3,23 +3,15 @@
 #include <filesystem>
 #include <fstream>
 
+#include "testing.hpp"
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 
 using namespace voxrig;
 namespace fs = std::filesystem;
 
-namespace {
-fs::path fresh_dir(const char* name) {
-  const fs::path d = fs::temp_directory_path() / ("voxrig-test-" + std::string(name) + "-" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-}  // namespace
-
 TEST(AtomicOutput, NothingAppearsUntilCommit) {
-  const fs::path d = fresh_dir("atomic");
+  const fixtures::TempDir d("atomic");
   {
     AtomicOutput out(d / "a.txt");
     std::ofstream(out.path()) << "hello";
@@ -31,11 +23,10 @@ TEST(AtomicOutput, NothingAppearsUntilCommit) {
   EXPECT_TRUE(fs::exists(d / "a.raw"));
   // Only the two files: the staging folder is gone.
   EXPECT_EQ(std::distance(fs::directory_iterator(d), fs::directory_iterator()), 2);
-  fs::remove_all(d);
 }
 
 TEST(AtomicOutput, AbandonedWriteLeavesNothing) {
-  const fs::path d = fresh_dir("abandon");
+  const fixtures::TempDir d("abandon");
   try {
     AtomicOutput out(d / "b.txt");
     std::ofstream(out.path()) << "half";
@@ -43,7 +34,6 @@ TEST(AtomicOutput, AbandonedWriteLeavesNothing) {
   } catch (const std::runtime_error&) {
   }
   EXPECT_TRUE(fs::is_empty(d));
-  fs::remove_all(d);
 }
 
 TEST(AtomicOutput, MissingFolderIsAnIoError) {
@@ -53,8 +43,7 @@ TEST(AtomicOutput, MissingFolderIsAnIoError) {
 
 TEST(AtomicOutput, AProtectedInputIsNeverReplacedNotEvenThroughALink) {
   // `voxrig convert a.nrrd -o a.nrrd` (or -o a link to it) replaced the input it was reading.
-  const fs::path dir = fs::temp_directory_path() / ("voxrig-protect-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fixtures::TempDir dir("protect");
   const fs::path in = dir / "in.nrrd", link = dir / "link.nrrd", hard = dir / "hard.nrrd", other = dir / "other.nrrd";
   write_text_file(in, "before protection: allowed");  // (a rename: a new file)
   fs::create_symlink(in, link);
@@ -69,5 +58,4 @@ TEST(AtomicOutput, AProtectedInputIsNeverReplacedNotEvenThroughALink) {
   std::ifstream f(in);
   std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   EXPECT_EQ(text, "before protection: allowed");
-  fs::remove_all(dir);
 }

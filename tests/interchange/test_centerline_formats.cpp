@@ -47,19 +47,13 @@ std::string slurp(const fs::path& p) {
   return s.str();
 }
 
-struct TempDir {
-  fs::path p = fs::temp_directory_path() / ("voxrig_cf_" + std::to_string(::getpid()));
-  TempDir() { fs::create_directories(p); }
-  ~TempDir() { fs::remove_all(p); }
-};
-
 }  // namespace
 
 TEST(CenterlineFormats, SwcHasOneRootParentsFirstAndWorldRadii) {
   const SkeletonTree t = y_tree();
-  TempDir d;
-  write_swc(d.p / "t.swc", t);
-  std::istringstream in(slurp(d.p / "t.swc"));
+  const fixtures::TempDir d("centerline");
+  write_swc(d / "t.swc", t);
+  std::istringstream in(slurp(d / "t.swc"));
   std::string line;
   int roots = 0;
   long expect_id = 1;
@@ -89,14 +83,14 @@ TEST(CenterlineFormats, NetworkVtpCsvAndMarkupsAgree) {
   const SkeletonTree t = y_tree();
   const Network net = centerline_network(t);
   ASSERT_EQ(net.branches.size(), 3u);
-  TempDir d;
-  write_network_vtp(d.p / "n.vtp", net);
-  const std::string vtp = slurp(d.p / "n.vtp");
+  const fixtures::TempDir d("centerline");
+  write_network_vtp(d / "n.vtp", net);
+  const std::string vtp = slurp(d / "n.vtp");
   for (const char* name : {"Radius", "MaximumInscribedSphereRadius", "Abscissa", "ParallelTransportNormals", "BranchId"})
     EXPECT_NE(vtp.find("Name=\"" + std::string(name) + "\""), std::string::npos) << name;
   EXPECT_NE(vtp.find("NumberOfLines=\"3\""), std::string::npos);
-  write_branches_csv(d.p / "b.csv", net);
-  std::istringstream csv(slurp(d.p / "b.csv"));
+  write_branches_csv(d / "b.csv", net);
+  std::istringstream csv(slurp(d / "b.csv"));
   std::string head, row;
   std::getline(csv, head);
   EXPECT_EQ(head.rfind("id,parent,length_mm,radius_mean_mm,radius_min_mm,radius_max_mm,curvature_per_mm,tortuosity", 0), 0u);
@@ -107,8 +101,8 @@ TEST(CenterlineFormats, NetworkVtpCsvAndMarkupsAgree) {
     ++rows;
   }
   EXPECT_EQ(rows, 3);
-  write_markups(d.p / "c.mrk.json", net);
-  const auto j = nlohmann::json::parse(slurp(d.p / "c.mrk.json"));
+  write_markups(d / "c.mrk.json", net);
+  const auto j = nlohmann::json::parse(slurp(d / "c.mrk.json"));
   ASSERT_EQ(j["markups"].size(), 3u);
   for (std::size_t b = 0; b < 3; ++b) {
     const auto& mk = j["markups"][b];
@@ -118,8 +112,8 @@ TEST(CenterlineFormats, NetworkVtpCsvAndMarkupsAgree) {
     const auto& p0 = mk["controlPoints"][0]["position"];
     EXPECT_NEAR(p0[0].get<double>(), net.branches[b].line.samples[0].world.x(), 1e-9);
   }
-  write_graph(d.p / "g.json", t, net);
-  const auto g = nlohmann::json::parse(slurp(d.p / "g.json"));
+  write_graph(d / "g.json", t, net);
+  const auto g = nlohmann::json::parse(slurp(d / "g.json"));
   EXPECT_EQ(g["format"], "voxrig-graph");
   EXPECT_EQ(g["edges"].size(), 3u);
   EXPECT_EQ(g["vertices"].size(), 4u);
@@ -129,9 +123,9 @@ TEST(CenterlineFormats, CameraGlbHoldsOneKeyPerSample) {
   const SkeletonTree t = y_tree();
   const auto e = longest_path_ends(t);
   const Centerline line = path_between(t, e[0], e[1]);
-  TempDir d;
-  write_camera_gltf(d.p / "cam.glb", line, 70, 1.5, 25);
-  const std::string glb = slurp(d.p / "cam.glb");
+  const fixtures::TempDir d("centerline");
+  write_camera_gltf(d / "cam.glb", line, 70, 1.5, 25);
+  const std::string glb = slurp(d / "cam.glb");
   ASSERT_GT(glb.size(), 20u);
   ASSERT_EQ(glb.substr(0, 4), "glTF");
   std::uint32_t json_len;

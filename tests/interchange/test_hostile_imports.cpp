@@ -6,6 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/generate/shapes.hpp"
 #include "voxrig/interchange/interchange.hpp"
@@ -24,7 +25,8 @@ const SkeletonTree& tree() {
 }
 
 fs::path temp(const std::string& name) {
-  return fs::temp_directory_path() / ("voxrig-hostile-" + std::to_string(::getpid()) + "-" + name);
+  static const fixtures::TempDir dir("hostile");  // one per test process, removed at its end
+  return dir / name;
 }
 
 // A valid glTF (JSON with an embedded buffer) of the rest pose and a two-key clip.

@@ -10,6 +10,7 @@
 #include <iterator>
 #include <random>
 
+#include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
 #include "voxrig/io/volume_io.hpp"
@@ -21,15 +22,9 @@ namespace {
 
 class VdbWalk : public ::testing::Test {
  protected:
-  void SetUp() override {
-    openvdb::initialize();
-    dir = fs::temp_directory_path() / ("voxrig-vdb-" + std::to_string(::getpid()) + "-" +
-                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  void TearDown() override { fs::remove_all(dir); }
-  fs::path dir;
+  void SetUp() override { openvdb::initialize(); }
+  const fixtures::TempDir tmp{"vdb"};
+  const fs::path& dir = tmp.path();
 };
 
 // A grid with leaves of mixed values, an inactive-but-non-background region and a constant

@@ -14,14 +14,8 @@ namespace fs = std::filesystem;
 namespace {
 class VolumeIo : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir = fs::temp_directory_path() / ("voxrig-io-" + std::to_string(::getpid()) + "-" +
-                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  void TearDown() override { fs::remove_all(dir); }
-  fs::path dir;
+  const fixtures::TempDir tmp{"io"};
+  const fs::path& dir = tmp.path();
 };
 
 Geometry odd_geometry() {

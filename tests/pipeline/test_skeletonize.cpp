@@ -20,12 +20,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A file of this process in the temporary folder, removed with the object.
+// A file of this test in a temporary folder, removed with the object.
 struct TempFile {
+  fixtures::TempDir dir{"skeletonize"};
   fs::path path;
-  explicit TempFile(const std::string& name)
-      : path(fs::temp_directory_path() / ("voxrig-skeletonize-" + std::to_string(::getpid()) + "-" + name)) {}
-  ~TempFile() { fs::remove(path); }
+  explicit TempFile(const std::string& name) : path(dir / name) {}
 };
 
 void expect_same(const Skeleton& a, const Skeleton& b) {

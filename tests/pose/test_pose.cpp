@@ -255,12 +255,12 @@ TEST(Interchange, BvhRoundTripIsExactForRotations) {
   const Animation a = leg_animation(t);
   const Rig rig = make_rig(t, a);
   const Clip clip = bake(a, rig);
-  const fs::path p = fs::temp_directory_path() / ("voxrig-rt-" + std::to_string(::getpid()) + ".bvh");
+  const fixtures::TempDir d("bvh");
+  const fs::path p = d / "clip.bvh";
   write_bvh(p, rig, clip);
   const ImportedClip back = read_bvh(p, t);
   ASSERT_EQ(back.rig.armature.joints.size(), rig.armature.joints.size());
   expect_same_clip(clip, back.clip, 1e-7, 1e-7);
-  fs::remove(p);
 }
 
 TEST(Interchange, GltfRoundTripIsExactForRotations) {
@@ -268,7 +268,8 @@ TEST(Interchange, GltfRoundTripIsExactForRotations) {
   const Animation a = leg_animation(t);
   const Rig rig = make_rig(t, a);
   const Clip clip = bake(a, rig);
-  const fs::path p = fs::temp_directory_path() / ("voxrig-rt-" + std::to_string(::getpid()) + ".glb");
+  const fixtures::TempDir d("glb");
+  const fs::path p = d / "clip.glb";
   write_gltf(p, rig, clip);
   const ImportedClip back = read_gltf(p, t);
   expect_same_clip(clip, back.clip, 2e-4, 1e-3);  // float32 storage
@@ -297,14 +298,14 @@ TEST(Interchange, GltfRoundTripIsExactForRotations) {
           EXPECT_TRUE(on_boundary) << "frame " << f << " voxel " << i << "," << j << "," << k << " differs away from every boundary";
         }
   }
-  fs::remove(p);
 }
 
 TEST(Interchange, AnotherArmatureIsRejected) {
   const SkeletonTree& t = insect_tree();
   const Animation a = leg_animation(t);
   const Rig rig = make_rig(t, a);
-  const fs::path p = fs::temp_directory_path() / ("voxrig-other-" + std::to_string(::getpid()) + ".bvh");
+  const fixtures::TempDir d("other-armature");
+  const fs::path p = d / "other.bvh";
   write_bvh(p, rig, bake(a, rig));
   const SkeletonTree other = build_skeleton_tree(extract_skeleton(generate_ellipsoid(), {.thinness = 2.0}));
   try {
@@ -321,11 +322,9 @@ TEST(Interchange, AnotherArmatureIsRejected) {
   } catch (const InvalidData& e) {
     EXPECT_NE(std::string(e.what()).find("line"), std::string::npos) << e.what();
   }
-  fs::remove(p);
-  const fs::path g = fs::temp_directory_path() / ("voxrig-bad-" + std::to_string(::getpid()) + ".glb");
+  const fs::path g = d / "bad.glb";
   std::ofstream(g) << "glTF garbage";
   EXPECT_THROW(read_gltf(g, t), InvalidData);
-  fs::remove(g);
 }
 
 TEST(Blend, ElbowKeepsMoreVolumeThanRigidBalls) {
@@ -341,7 +340,8 @@ TEST(Interchange, NonFiniteNumbersInAnAnimationAreRejected) {
   const SkeletonTree& t = insect_tree();
   const Animation a = leg_animation(t);
   const Rig rig = make_rig(t, a);
-  const fs::path p = fs::temp_directory_path() / ("voxrig-nan-" + std::to_string(::getpid()) + ".bvh");
+  const fixtures::TempDir d("nan");
+  const fs::path p = d / "nan.bvh";
   write_bvh(p, rig, bake(a, rig));
   std::ifstream in(p);
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -353,7 +353,6 @@ TEST(Interchange, NonFiniteNumbersInAnAnimationAreRejected) {
   } catch (const InvalidData& e) {
     EXPECT_NE(std::string(e.what()).find("line"), std::string::npos) << e.what();
   }
-  fs::remove(p);
 }
 
 // A Euclidean tree (radii in mm) gives the insect's limbs too: spur pruning and joint blending

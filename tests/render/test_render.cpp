@@ -9,6 +9,7 @@
 #include <fstream>
 #include <thread>
 
+#include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/generate/shapes.hpp"
@@ -235,14 +236,12 @@ TEST(Video, MissingFfmpegSaysWhichPackage) {
 
 TEST(Video, EncodesMp4AndGif) {
   ASSERT_FALSE(find_ffmpeg().empty()) << "ffmpeg is a dependency: scripts/setup.sh installs it";
-  const fs::path d = fs::temp_directory_path() / ("voxrig-video-" + std::to_string(::getpid()));
-  fs::create_directories(d);
+  const fixtures::TempDir d("video");
   for (const char* name : {"a.mp4", "a.gif"}) {
     encode_video(d / name, 5, 10, [](int i) { return Image(33, 21, {i * 0.2f, 0.5f, 0.2f}); });
     EXPECT_GT(fs::file_size(d / name), 100u) << name;
   }
   EXPECT_EQ(std::distance(fs::directory_iterator(d), fs::directory_iterator()), 2);
-  fs::remove_all(d);
 }
 
 namespace {
@@ -254,8 +253,7 @@ TEST(Video, EncodingLeavesTheProcessSigpipeHandlerAlone) {
   // encode_video set SIGPIPE to SIG_IGN for the whole process while it ran: another thread of the
   // host program saw its own handler replaced. Here the encoder dies at once (a stand-in that
   // reads nothing), so every frame written meets a closed socket.
-  const fs::path dir = fs::temp_directory_path() / ("voxrig-sigpipe-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fixtures::TempDir dir("sigpipe");
   const fs::path fake = dir / "ffmpeg";
   std::ofstream(fake) << "#!/bin/sh\nexec 0<&-\nsleep 0.3\nexit 1\n";
   fs::permissions(fake, fs::perms::owner_all);
@@ -280,5 +278,4 @@ TEST(Video, EncodingLeavesTheProcessSigpipeHandlerAlone) {
   EXPECT_FALSE(replaced.load());
   EXPECT_EQ(g_sigpipe_seen.load(), 0);  // and no SIGPIPE was raised at all
   EXPECT_FALSE(fs::exists(dir / "out.mp4"));
-  fs::remove_all(dir);
 }

@@ -6,6 +6,7 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/generate/shapes.hpp"
 #include "voxrig/tree/tree_io.hpp"
@@ -18,7 +19,8 @@ namespace {
 // A file name of this test process's own: gtest_discover_tests runs every test as a process of its
 // own, in parallel under ctest -j, so a shared name lets one test read another's file.
 fs::path private_temp(const std::string& stem) {
-  return fs::temp_directory_path() / (stem + "-" + std::to_string(::getpid()) + ".json");
+  static const fixtures::TempDir dir("tree-io");  // one per test process, removed at its end
+  return dir / (stem + ".json");
 }
 
 SkeletonTree small_tree() {
