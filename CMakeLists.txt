@@ -133,6 +133,7 @@ add_library(voxrig_io
   src/io/vdb_walk.cpp
   src/io/raw_io.cpp
   src/io/series_io.cpp
+  src/io/isolate.cpp
 )
 target_include_directories(voxrig_io PUBLIC ${CMAKE_SOURCE_DIR}/include)
 # ITK ships its own copy of Eigen, which cannot share a translation unit with the system Eigen.

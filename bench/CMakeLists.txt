@@ -13,6 +13,7 @@ add_executable(voxrig_bench
   bench_support.cpp
 )
 target_link_libraries(voxrig_bench PRIVATE voxrig_pipeline benchmark::benchmark)
-target_include_directories(voxrig_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# ${CMAKE_SOURCE_DIR}/src: the reader-process benchmark measures an internal of the readers.
+target_include_directories(voxrig_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(voxrig_bench PRIVATE ${VOXRIG_WARNINGS})
 target_compile_definitions(voxrig_bench PRIVATE VOXRIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

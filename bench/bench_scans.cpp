@@ -8,6 +8,7 @@
 
 #include <unistd.h>
 
+#include "io/isolate.hpp"
 #include "volumes.hpp"
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/dt/euclidean.hpp"
@@ -40,6 +41,27 @@ static void BM_Euclidean_Ball256_Anisotropic_2Cores(benchmark::State& st) {
   st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
 }
 BENCHMARK(BM_Euclidean_Ball256_Anisotropic_2Cores)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The reader process that DICOM reading runs in (GDCM in a forked child, the volume handed back
+// through a memory file): its fixed cost, and its cost for a 100 MB volume (200 slices of 512^2
+// int16), which the parent reads straight into its own buffer.
+static void BM_ReaderProcess_Empty(benchmark::State& st) {
+  for (auto _ : st) benchmark::DoNotOptimize(detail::run_isolated("bench", [](detail::ChildChannel&) {}));
+}
+BENCHMARK(BM_ReaderProcess_Empty)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+static void BM_ReaderProcess_100MB(benchmark::State& st) {
+  const std::size_t bytes = std::size_t(512) * 512 * 200 * 2;
+  std::vector<char> src(bytes, 7), dst(bytes);
+  for (auto _ : st) {
+    const auto r = detail::run_isolated("bench", [&](detail::ChildChannel& ch) { ch.write(src.data(), bytes); });
+    detail::ResultReader in(r);
+    in.read(dst.data(), bytes);
+    benchmark::DoNotOptimize(dst.data());
+  }
+  st.SetBytesProcessed(st.iterations() * int64_t(bytes));
+}
+BENCHMARK(BM_ReaderProcess_100MB)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Reading a VDB: the layout walk, OpenVDB's reader and the copy to a dense grid, for the 256^3
 // ball as a float grid (voxrig's own file: blosc, 19,000 leaves).

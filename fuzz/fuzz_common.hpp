@@ -7,6 +7,8 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -21,6 +23,13 @@ inline const std::filesystem::path& workdir() {
   static const std::filesystem::path d = [] {
     auto p = std::filesystem::temp_directory_path() / ("voxrig-fuzz-" + std::to_string(::getpid()));
     std::filesystem::create_directories(p);
+    // Removed when the fuzzer exits (a plain buffer: it outlives every static object).
+    static char removed_at_exit[4096];
+    std::snprintf(removed_at_exit, sizeof removed_at_exit, "%s", p.c_str());
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(removed_at_exit, ec);
+    });
     // Voxel storage is bounded well below libFuzzer's -rss_limit_mb, so a header that claims a
     // huge volume must be refused by the budget, not by the fuzzer's out-of-memory kill.
     set_memory_budget(std::uint64_t(512) << 20);

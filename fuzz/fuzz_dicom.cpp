@@ -1,4 +1,7 @@
 // DICOM: the input is one file of a series folder, read as the series (GDCM underneath).
+// GDCM runs in a reader process, as it does for every user, so a crash inside it is an error
+// here and the run goes on: this fuzzes voxrig's own walk and the isolation. To fuzz GDCM
+// itself (and find what the walk should refuse before GDCM sees it), run with VOXRIG_ISOLATE=0.
 #include "fuzz_common.hpp"
 #include "voxrig/io/volume_io.hpp"
 

@@ -24,6 +24,7 @@
 
 #include "voxrig/core/error.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "isolate.hpp"
 #include "itk_util.hpp"
 
 namespace fs = std::filesystem;
@@ -193,15 +194,17 @@ void check_dicom_pixels(itk::GDCMImageIO* io, const SliceInfo& s) {
                       " bytes where " + std::to_string(std::max<std::uint64_t>(len, need)) + " are promised");
 }
 
-AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files) {
+AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files, detail::ChildChannel& ch) {
   auto io = itk::GDCMImageIO::New();
   if (files.size() == 1) {
+    ch.reading("reading it", files.front());
     check_dicom_pixels(io, slice_info(io, files.front()));
     return read_dicom_file(io, files.front());
   }
   std::vector<SliceInfo> slices;
   slices.reserve(files.size());
   for (const auto& f : files) {
+    ch.reading("reading its header", f);
     slices.push_back(slice_info(io, f));
     check_dicom_pixels(io, slices.back());
   }
@@ -254,6 +257,7 @@ AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files) {
     g.spacing[2] = dz;
   }
   AnyGrid out = stack(slices, g, [&](const SliceInfo& s, void* dst) {
+    ch.reading("reading its pixels", s.file);
     slice_info(io, s.file);
     read_pixels(io, s, dst);
   });
@@ -342,6 +346,11 @@ void check_dicom_lengths(const fs::path& path) {
     // standard; GDCM asserts (abort()) on a preamble-less meta group it has to read as implicit
     // (found by fuzzing).
     if (size >= 132 && std::memcmp(head + 128, "DICM", 4) == 0) at = 132;
+    // After "DICM" the file is DICOM to GDCM, whatever follows: too few bytes for an element
+    // header are a cut file, not something GDCM passes over (it asserted, found by fuzzing).
+    if (at == 132 && size - at < 8)
+      throw InvalidData("'" + path.string() + "': truncated DICOM: " + std::to_string(size - at) +
+                        " bytes after the DICM marker, too few for an element header");
     unsigned char e[20] = {};  // the first element (and the start of the second)
     f.seekg(std::streamoff(at));
     f.read(reinterpret_cast<char*>(e), sizeof e);
@@ -376,6 +385,7 @@ void check_dicom_lengths(const fs::path& path) {
     }
   }
   bool fragments = false;  // inside encapsulated pixel data: items of bytes, then a delimiter
+  int bits_allocated = -1;  // the last Bits Allocated seen, -1 before one
   while (at + 8 <= size) {
     unsigned char h[12];
     f.seekg(std::streamoff(at));
@@ -480,6 +490,25 @@ void check_dicom_lengths(const fs::path& path) {
                             "; DICOM allows 1, 3 or 4");
       }
     }
+    // The pixel format: GDCM asserts unless Bits Stored <= Bits Allocated (also when a file has
+    // pixel data but no Bits Allocated) and Pixel Representation is 0 or 1 (found by fuzzing).
+    if (group == 0x0028 && (element == 0x0100 || element == 0x0101 || element == 0x0103) && len >= 2 &&
+        at + header + 2 <= size) {
+      unsigned char v[2];
+      f.seekg(std::streamoff(at + header));
+      if (f.read(reinterpret_cast<char*>(v), 2)) {
+        const unsigned value = u16(v);
+        if (element == 0x0100) bits_allocated = int(value);
+        if (element == 0x0101 && bits_allocated >= 0 && int(value) > bits_allocated)
+          throw InvalidData("'" + path.string() + "': corrupt DICOM: Bits Stored (0028,0101) is " + std::to_string(value) +
+                            ", more than Bits Allocated (" + std::to_string(bits_allocated) + ")");
+        if (element == 0x0103 && value > 1)
+          throw InvalidData("'" + path.string() + "': corrupt DICOM: Pixel Representation (0028,0103) is " +
+                            std::to_string(value) + "; DICOM allows 0 (unsigned) or 1 (signed)");
+      }
+    }
+    if (group == 0x7FE0 && element == 0x0010 && !meta && bits_allocated < 0)
+      throw InvalidData("'" + path.string() + "': corrupt DICOM: pixel data without Bits Allocated (0028,0100)");
     if (at + header + len > size)
       throw InvalidData("'" + path.string() + "': truncated or corrupt DICOM: element (" + tag(group, element) +
                         ") claims " + std::to_string(len) + " bytes, more than the file holds");
@@ -496,33 +525,48 @@ void check_dicom_lengths(const fs::path& path) {
 }
 }  // namespace
 
-std::vector<DicomSeries> list_dicom_series(const fs::path& dir) {
-  {
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator(dir, ec))
-      if (e.is_regular_file(ec)) check_dicom_lengths(e.path());
-  }
+namespace {
+
+// Our own checks of every file of a folder, in this process: they must never crash.
+void check_dicom_folder(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file(ec)) check_dicom_lengths(e.path());
+}
+
+constexpr const char* kScanning = "scanning the folder for DICOM series";
+
+// GDCM's part: the series of a folder and their files. Runs in the reader process.
+struct DicomScan {
+  std::vector<DicomSeries> series;
+  itk::GDCMSeriesFileNames::Pointer names;
+};
+
+DicomScan scan_dicom(const fs::path& dir, detail::ChildChannel& ch) {
+  ch.reading(kScanning, dir.string());
   const QuietStderr quiet;  // GDCM reports every unreadable file on std::cerr, over many lines
-  auto names = itk::GDCMSeriesFileNames::New();
-  names->SetUseSeriesDetails(false);
-  names->SetGlobalWarningDisplay(false);
-  std::vector<DicomSeries> out;
+  DicomScan scan;
+  scan.names = itk::GDCMSeriesFileNames::New();
+  scan.names->SetUseSeriesDetails(false);
+  scan.names->SetGlobalWarningDisplay(false);
   try {
-    names->SetDirectory(dir.string());
-    for (const auto& uid : names->GetSeriesUIDs()) {
+    scan.names->SetDirectory(dir.string());
+    for (const auto& uid : scan.names->GetSeriesUIDs()) {
       DicomSeries s;
       s.uid = uid;
-      s.files = names->GetFileNames(uid).size();
-      out.push_back(s);
+      s.files = scan.names->GetFileNames(uid).size();
+      scan.series.push_back(s);
     }
   } catch (const itk::ExceptionObject& e) {
     throw IoError("'" + dir.string() + "': cannot scan for DICOM files: " + itk_one_line(e.GetDescription()));
   }
   // Descriptions from the first file of each series.
-  for (auto& s : out) {
+  for (auto& s : scan.series) {
+    const std::string first = scan.names->GetFileNames(s.uid).front();
+    ch.reading("reading its series description", first);
     auto io = itk::GDCMImageIO::New();
     try {
-      io->SetFileName(names->GetFileNames(s.uid).front());
+      io->SetFileName(first);
       io->ReadImageInformation();
       std::string v;
       if (io->GetValueFromTag("0008|103e", v)) {
@@ -532,8 +576,127 @@ std::vector<DicomSeries> list_dicom_series(const fs::path& dir) {
     } catch (const itk::ExceptionObject&) {
     }
   }
+  return scan;
+}
+
+void put_series(detail::ChildChannel& ch, const std::vector<DicomSeries>& series) {
+  ch.put(std::uint64_t(series.size()));
+  for (const auto& s : series) {
+    ch.put_string(s.uid);
+    ch.put(std::uint64_t(s.files));
+    ch.put_string(s.description);
+  }
+}
+
+std::vector<DicomSeries> get_series(detail::ResultReader& in) {
+  std::vector<DicomSeries> out(in.get<std::uint64_t>());
+  for (auto& s : out) {
+    s.uid = in.get_string();
+    s.files = std::size_t(in.get<std::uint64_t>());
+    s.description = in.get_string();
+  }
   return out;
 }
+
+void put_grid(detail::ChildChannel& ch, const AnyGrid& g) {
+  const Geometry& geo = geometry_of(g);
+  ch.put(std::uint32_t(type_of(g)));
+  ch.put(geo);
+  std::visit([&](const auto& x) { ch.write(x.data(), x.size() * sizeof(x.data()[0])); }, g);
+}
+
+AnyGrid get_grid(detail::ResultReader& in) {
+  const auto type = VoxelType(in.get<std::uint32_t>());
+  const auto geo = in.get<Geometry>();
+  geo.validate();
+  AnyGrid out = make_grid(type, geo);
+  std::visit([&](auto& x) { in.read(x.data(), x.size() * sizeof(x.data()[0])); }, out);
+  if (!in.done()) throw InvalidData("a reader process handed back a result of the wrong size");
+  return out;
+}
+
+// When GDCM crashed scanning a folder, the file that makes it crash, found by scanning each
+// file alone (in a folder of its own holding a link to it); "" when none does alone.
+// When GDCM crashed scanning a folder: the file that makes it crash, found by scanning each
+// file alone (in a folder of its own holding a link to it), rethrown as that file's error.
+void trace_crash_to_file(const fs::path& dir) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file(ec)) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  if (files.size() > 4096) return;  // a folder that large is named as a whole
+  std::string tmpl = (fs::temp_directory_path(ec) / "voxrig-dicom-XXXXXX").string();
+  if (ec || !::mkdtemp(tmpl.data())) return;
+  const fs::path one(tmpl);
+  struct Cleanup {
+    fs::path p;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(p, e);
+    }
+  } cleanup{one};
+  for (const auto& f : files) {
+    const fs::path link = one / f.filename();
+    fs::create_symlink(fs::absolute(f, ec), link, ec);
+    if (ec) return;
+    try {
+      (void)detail::run_isolated("GDCM", [&](detail::ChildChannel& ch) { (void)scan_dicom(one, ch); });
+    } catch (const detail::ChildCrashed& c) {
+      if (c.phase() == kScanning)
+        throw detail::ChildCrashed("GDCM", c.signal(), c.exit_status(), "scanning it for DICOM series", f.string());
+    } catch (const Cancelled&) {
+      throw;
+    } catch (const Error&) {
+    }
+    fs::remove(link, ec);
+  }
+}
+
+// Runs GDCM's part of reading `dir` in a reader process; a crash while scanning is traced to
+// the file that causes it.
+template <class Work>
+detail::ChildResult isolated_dicom(const fs::path& dir, const Work& work) {
+  try {
+    return detail::run_isolated("GDCM", work);
+  } catch (const detail::ChildCrashed& e) {
+    if (e.phase() == kScanning) trace_crash_to_file(dir);
+    throw;
+  }
+}
+
+}  // namespace
+
+std::vector<DicomSeries> list_dicom_series(const fs::path& dir) {
+  check_dicom_folder(dir);
+  const auto result = isolated_dicom(dir, [&](detail::ChildChannel& ch) { put_series(ch, scan_dicom(dir, ch).series); });
+  detail::ResultReader in(result);
+  return get_series(in);
+}
+
+namespace {
+// Reads the chosen series of `dir`; runs in the reader process.
+void read_dicom_folder(const fs::path& dir, const ReadOptions& opt, detail::ChildChannel& ch) {
+  const DicomScan scan = scan_dicom(dir, ch);
+  const auto& series = scan.series;
+  if (series.empty())
+    throw InvalidData("'" + dir.string() + "': no DICOM image and no TIFF slices in this folder");
+  std::string uid = opt.series;
+  if (uid.empty()) {
+    if (series.size() > 1) {
+      std::string list;
+      for (const auto& s : series)
+        list += " " + s.uid + " (" + std::to_string(s.files) + " files" + (s.description.empty() ? "" : ", " + s.description) + ")";
+      throw InvalidArgument("'" + dir.string() + "' holds " + std::to_string(series.size()) +
+                            " DICOM series; choose one with --series UID:" + list);
+    }
+    uid = series.front().uid;
+  } else if (std::none_of(series.begin(), series.end(), [&](const DicomSeries& s) { return s.uid == uid; })) {
+    throw InvalidArgument("'" + dir.string() + "': no DICOM series " + uid);
+  }
+  put_grid(ch, read_dicom(dir, scan.names->GetFileNames(uid), ch));
+}
+}  // namespace
 
 AnyGrid read_folder(const fs::path& dir, const ReadOptions& opt) {
   std::error_code ec;
@@ -549,29 +712,10 @@ AnyGrid read_folder(const fs::path& dir, const ReadOptions& opt) {
     std::sort(tiffs.begin(), tiffs.end());
     return read_tiff_folder(dir, tiffs);
   }
-  const auto series = list_dicom_series(dir);
-  if (series.empty())
-    throw InvalidData("'" + dir.string() + "': no DICOM image and no TIFF slices in this folder");
-  auto names = itk::GDCMSeriesFileNames::New();
-  names->SetUseSeriesDetails(false);
-  {
-    const QuietStderr quiet;
-    names->SetDirectory(dir.string());
-  }
-  std::string uid = opt.series;
-  if (uid.empty()) {
-    if (series.size() > 1) {
-      std::string list;
-      for (const auto& s : series)
-        list += " " + s.uid + " (" + std::to_string(s.files) + " files" + (s.description.empty() ? "" : ", " + s.description) + ")";
-      throw InvalidArgument("'" + dir.string() + "' holds " + std::to_string(series.size()) +
-                            " DICOM series; choose one with --series UID:" + list);
-    }
-    uid = series.front().uid;
-  } else if (std::none_of(series.begin(), series.end(), [&](const DicomSeries& s) { return s.uid == uid; })) {
-    throw InvalidArgument("'" + dir.string() + "': no DICOM series " + uid);
-  }
-  return read_dicom(dir, names->GetFileNames(uid));
+  check_dicom_folder(dir);
+  const auto result = isolated_dicom(dir, [&](detail::ChildChannel& ch) { read_dicom_folder(dir, opt, ch); });
+  detail::ResultReader in(result);
+  return get_grid(in);
 }
 
 namespace {

@@ -103,6 +103,19 @@ put("garbage_dicom/a.dcm", b"\x00" * 128 + b"DICM" + b"\xff" * 300)
 os.makedirs(os.path.join(OUT, "cut_long_header_dicom"), exist_ok=True)
 put("cut_long_header_dicom/a.dcm", b"\x00" * 128 + b"DICM" + b"\x02\x00\x00\x00UL\x04\x00\x0e\x00\x00\x00"
     + b"\x02\x00\x01\x00OB\x00\x00")
+# An implicit little-endian data set (no meta group) whose Bits Stored exceeds Bits Allocated.
+def implicit(group, element, value):
+    return struct.pack("<HHI", group, element, len(value)) + value
+os.makedirs(os.path.join(OUT, "bits_stored_dicom"), exist_ok=True)
+put("bits_stored_dicom/a.dcm", implicit(0x0008, 0x0060, b"CT") + implicit(0x0028, 0x0010, struct.pack("<H", 2))
+    + implicit(0x0028, 0x0011, struct.pack("<H", 2)) + implicit(0x0028, 0x0100, struct.pack("<H", 8))
+    + implicit(0x0028, 0x0101, struct.pack("<H", 16)) + implicit(0x7FE0, 0x0010, bytes(4)))
+os.makedirs(os.path.join(OUT, "bad_length_dicom"), exist_ok=True)
+put("bad_length_dicom/a.dcm", implicit(0x0008, 0x0060, b"CT") + struct.pack("<HHI", 0x0010, 0x0010, 65282) + b"DOE^J")
+# Bits Allocated, then encapsulated (undefined-length) pixel data holding a Rows element.
+os.makedirs(os.path.join(OUT, "not_fragments_dicom"), exist_ok=True)
+put("not_fragments_dicom/a.dcm", implicit(0x0008, 0x0060, b"CT") + implicit(0x0028, 0x0100, struct.pack("<H", 8))
+    + struct.pack("<HHI", 0x7FE0, 0x0010, 0xFFFFFFFF) + implicit(0x0028, 0x0010, struct.pack("<H", 2)))
 put("text.txt", "hello")
 try:
     import pyopenvdb as vdb
