@@ -73,6 +73,14 @@ class Grid {
   explicit Grid(const Geometry& g, T fill = T{}) : geom_(g), data_(g.voxel_count(), fill) {}
   /// Storage left uninitialised: for code that writes every voxel.
   Grid(const Geometry& g, Uninitialized) : geom_(g), data_(g.voxel_count()) {}
+  /// A grid over `g.voxel_count()` values that the caller owns (x fastest, then y, then z), kept
+  /// alive by `keeper`: nothing is copied. A copy of the grid owns its values.
+  static Grid borrow(const Geometry& g, T* values, std::shared_ptr<const void> keeper) {
+    Grid out;
+    out.geom_ = g;
+    out.data_ = VoxelVector<T>::borrow(values, g.voxel_count(), std::move(keeper));
+    return out;
+  }
 
   const Geometry& geometry() const { return geom_; }
   Geometry& geometry() { return geom_; }
