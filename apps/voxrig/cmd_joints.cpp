@@ -26,20 +26,7 @@ void register_joints(CLI::App& app) {
     const SkeletonTree t = tm.time("read", [&] { return read_tree(o->tree); });
     const Armature a = tm.time("armature", [&] { return build_armature(t, o->arm); });
     if (!o->graph.empty()) tm.time("graph", [&] { write_graph(o->graph, t, centerline_network(t)); });
-    nlohmann::json js = nlohmann::json::array();
-    for (const Joint& j : a.joints) {
-      const TreeNode& n = t.nodes[std::size_t(j.node)];
-      const Vec3 w = t.grid.index_to_world(n.position);
-      js.push_back({{"name", j.name},
-                    {"kind", to_string(j.kind)},
-                    {"node", j.node},
-                    {"position", {n.position.x(), n.position.y(), n.position.z()}},
-                    {"world", {w.x(), w.y(), w.z()}},
-                    {"radius", n.dt},
-                    {"radius_mm", n.dt * t.metric.unit_mm(t.grid)},
-                    {"degree", j.degree},
-                    {"parent", j.parent < 0 ? nlohmann::json(nullptr) : nlohmann::json(a.joints[std::size_t(j.parent)].name)}});
-    }
+    const nlohmann::json js = joints_json(t, a);
     if (o->sw.json) {
       print_json({{"command", "joints"}, {"tree", o->tree}, {"tolerance", o->arm.tolerance}, {"dt_unit", t.metric.dt_unit()},
                   {"joints", js},

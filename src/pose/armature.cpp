@@ -1,5 +1,7 @@
 #include "voxrig/pose/armature.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -288,4 +290,23 @@ void local_from_transforms(const SkeletonTree& rest, const Armature& arm, const 
   }
 }
 
+nlohmann::json joints_json(const SkeletonTree& t, const Armature& a) {
+  nlohmann::json js = nlohmann::json::array();
+  for (const Joint& j : a.joints) {
+    const TreeNode& n = t.nodes[std::size_t(j.node)];
+    const Vec3 w = t.grid.index_to_world(n.position);
+    js.push_back({{"name", j.name},
+                  {"kind", to_string(j.kind)},
+                  {"node", j.node},
+                  {"position", {n.position.x(), n.position.y(), n.position.z()}},
+                  {"world", {w.x(), w.y(), w.z()}},
+                  {"radius", n.dt},
+                  {"radius_mm", n.dt * t.metric.unit_mm(t.grid)},
+                  {"degree", j.degree},
+                  {"parent", j.parent < 0 ? nlohmann::json(nullptr) : nlohmann::json(a.joints[std::size_t(j.parent)].name)}});
+  }
+  return js;
+}
+
 }  // namespace voxrig
+

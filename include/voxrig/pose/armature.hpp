@@ -22,6 +22,7 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <nlohmann/json_fwd.hpp>
 
 #include "voxrig/tree/skeleton_tree.hpp"
 
@@ -61,6 +62,11 @@ struct Armature {
 Armature build_armature(const SkeletonTree& tree, const ArmatureOptions& opt = {});
 
 std::string_view to_string(JointKind k);
+
+/// The joints as JSON, the form `voxrig joints --json` prints and the Python module returns: per
+/// joint its name, kind, node, position (index space), world (mm), radius (the metric's unit),
+/// radius_mm, degree and parent joint name (null at the root).
+nlohmann::json joints_json(const SkeletonTree& tree, const Armature& arm);
 
 /// Rigid transforms of the bones (world space, mm): per joint index, the transform of the nodes
 /// bound to that bone.
