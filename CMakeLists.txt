@@ -16,6 +16,14 @@ option(VOXRIG_BUILD_TESTS "Build the unit tests" ON)
 option(VOXRIG_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(VOXRIG_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(VOXRIG_FUZZ "Build the libFuzzer harnesses in fuzz/ (implies VOXRIG_SANITIZE)" OFF)
+# The Python module (python/): off in the sanitizer build, whose libraries Python cannot load
+# without preloading the sanitizer runtime.
+if(VOXRIG_SANITIZE OR VOXRIG_FUZZ)
+  set(VOXRIG_PYTHON_DEFAULT OFF)
+else()
+  set(VOXRIG_PYTHON_DEFAULT ON)
+endif()
+option(VOXRIG_PYTHON "Build the Python module (import voxrig)" ${VOXRIG_PYTHON_DEFAULT})
 # Unity builds: each header-only dependency (CLI11, nlohmann-json, Eigen, GoogleTest) is compiled
 # once per batch of sources instead of once per source. On two cores this halves the build; the
 # sources stay one file per command and per algorithm. Off for checking that every file includes
@@ -197,6 +205,14 @@ add_executable(voxrig
 target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})
 
+if(VOXRIG_PYTHON)
+  # Debian's interpreter, whatever else is first on PATH (the module is built for one Python).
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  add_subdirectory(python)
+endif()
 if(VOXRIG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -12,6 +12,7 @@ build_pkgs=(
   libinsighttoolkit5-dev
   libstb-dev zlib1g-dev liblzma-dev libtinygltf-dev
   ffmpeg
+  python3-dev pybind11-dev python3-numpy
 )
 # The tests drive the CLI from bash and read its JSON with Debian's python3; the SciPy
 # comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.
@@ -21,9 +22,12 @@ build_pkgs=(
 # python3-openvdb writes VDB files the way other programs do (no voxrig metadata, big tiles).
 # python3-vtk9 reads our .vtp files back with VTK's own XML reader.
 # libfuzzer-14-dev is libFuzzer's engine for the fuzz harnesses (fuzz/, docs/fuzzing.md).
+# The Python module (built with python3-dev and pybind11-dev, for numpy) is tested with pytest,
+# its graph output with networkx; docs/python.md plots with matplotlib.
 test_pkgs=(
   python3 python3-numpy python3-scipy python3-pydicom python3-tifffile python3-openvdb python3-vtk9 blender
   libfuzzer-14-dev
+  python3-pytest python3-networkx python3-matplotlib
 )
 
 want=("${build_pkgs[@]}")

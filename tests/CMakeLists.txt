@@ -84,3 +84,12 @@ set_tests_properties(compress_cli PROPERTIES TIMEOUT 300)
 add_test(NAME model_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/model/test_model_cli.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(model_cli PROPERTIES TIMEOUT 300)
+
+# The Python module (import voxrig) against the CLI, SciPy and its own promises, under pytest.
+if(VOXRIG_PYTHON)
+  add_test(NAME python_module
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_module PROPERTIES
+                       ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;VOXRIG_CLI=$<TARGET_FILE:voxrig>"
+                       TIMEOUT 600)
+endif()

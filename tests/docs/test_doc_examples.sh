@@ -6,6 +6,9 @@
 #            fetches). A block that runs scripts/setup.sh is the README's set-up, which .ci/run
 #            itself executes; it is not run twice.
 #   <!-- file: NAME --> before a ```json block saves the block as NAME for the sh blocks after it.
+#   ```python blocks are run after a document's sh blocks, all of a document's in one Python
+#            process (a notebook: later blocks see what earlier ones made), with the module the
+#            binary under test was built with (PYTHONPATH=<its folder>/python).
 #   ```text  blocks are synopses (placeholders in capitals) and are not run.
 # A document whose ```json block has no file marker fails: every example must be used.
 set -u
@@ -23,7 +26,7 @@ for doc in docs:
     text = open(os.path.join(root, doc)).read()
     d = os.path.join(work, doc.replace("/", "_"))
     os.makedirs(d)
-    script, pending, n = [], None, 0
+    script, pending, n, python = [], None, 0, []
     for m in re.finditer(r"(<!-- file: (\S+) -->\n)?```(\w*)\n(.*?)```", text, re.S):
         name, lang, body = m.group(2), m.group(3), m.group(4)
         if lang == "json":
@@ -39,10 +42,15 @@ for doc in docs:
                 line = re.sub(r"^D=tests/data/debian", f"D={root}/tests/data/debian", line)
                 line = re.sub(r"(^|[;&|(]\s*|\bdo\s+|\bthen\s+)(build/)?voxrig ", r'\1"$VOXRIG" ', line)
                 script.append(line)
+        elif lang == "python":
+            python.append(f"print('--- {doc} python example {len(python) + 1}')\n" + body)
         elif lang not in ("text", ""):
             sys.exit(f"{doc}: unknown block language '{lang}'")
         elif lang == "":
             sys.exit(f"{doc}: an untagged code block (tag it sh, json or text)")
+    if python:
+        open(os.path.join(d, "walk.py"), "w").write("\n".join(python))
+        script.append('PYTHONPATH="$(dirname "$VOXRIG")/python" /usr/bin/python3 walk.py')
     if script:
         open(os.path.join(d, "run.sh"), "w").write("set -euo pipefail\n" + "\n".join(script) + "\n")
 PY

@@ -1,0 +1,543 @@
+// voxrig._voxrig: the Python module's native part, over the same library as the CLI.
+//
+// Arrays are indexed [z, y, x] (x fastest), as voxrig's grids are stored; geometry is given x
+// first (spacing (sx, sy, sz) in mm, as in file headers and the CLI). Arrays come in without a
+// copy (a C-contiguous array of a supported dtype is borrowed for the call) and results go out
+// without one (the array owns the C++ buffer through a capsule). Every heavy call releases the GIL
+// and runs on a worker thread while the calling thread watches for Ctrl-C: a KeyboardInterrupt
+// cancels the step through its progress hook. voxrig's errors become Python exceptions:
+// InvalidArgument and InvalidData are ValueErrors, IoError an OSError, OverBudget a MemoryError.
+// The Python layer (python/voxrig/__init__.py) adds the keyword interface and the docstrings.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
+#include <functional>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/memory.hpp"
+#include "voxrig/core/progress.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/dt/euclidean.hpp"
+#include "voxrig/dt/metric.hpp"
+#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/io/volume_io.hpp"
+#include "voxrig/pipeline/skeletonize.hpp"
+#include "voxrig/pose/armature.hpp"
+#include "voxrig/pose/pose.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/render/render.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace py = pybind11;
+using namespace voxrig;
+
+namespace {
+
+// ---- errors ------------------------------------------------------------------------------------
+
+PyObject* g_error = nullptr;
+PyObject* g_invalid_argument = nullptr;
+PyObject* g_invalid_data = nullptr;
+PyObject* g_io_error = nullptr;
+PyObject* g_over_budget = nullptr;
+
+PyObject* new_exception(py::module_& m, const char* name, PyObject* bases, const char* doc) {
+  const std::string full = std::string("voxrig.") + name;
+  PyObject* e = PyErr_NewExceptionWithDoc(full.c_str(), doc, bases, nullptr);
+  if (!e) throw py::error_already_set();
+  m.add_object(name, py::handle(e));
+  return e;
+}
+
+void register_errors(py::module_& m) {
+  g_error = new_exception(m, "Error", PyExc_Exception, "Base of every voxrig error.");
+  g_invalid_argument = new_exception(m, "InvalidArgument", py::make_tuple(py::handle(g_error), py::handle(PyExc_ValueError)).release().ptr(),
+                                     "A parameter outside its range, or options that contradict each other.");
+  g_invalid_data = new_exception(m, "InvalidData", py::make_tuple(py::handle(g_error), py::handle(PyExc_ValueError)).release().ptr(),
+                                 "Input data that cannot be processed: a malformed file, an empty object.");
+  g_io_error = new_exception(m, "IoError", py::make_tuple(py::handle(g_error), py::handle(PyExc_OSError)).release().ptr(),
+                             "A file that cannot be opened, read or written.");
+  g_over_budget = new_exception(m, "OverBudget",
+                                py::make_tuple(py::handle(g_invalid_data), py::handle(PyExc_MemoryError)).release().ptr(),
+                                "An allocation the memory budget refuses (voxrig.set_memory_budget).");
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const Cancelled&) {
+      PyErr_SetString(PyExc_KeyboardInterrupt, "cancelled");
+    } catch (const OverBudget& e) {
+      PyErr_SetString(g_over_budget, e.what());
+    } catch (const InvalidArgument& e) {
+      PyErr_SetString(g_invalid_argument, e.what());
+    } catch (const InvalidData& e) {
+      PyErr_SetString(g_invalid_data, e.what());
+    } catch (const IoError& e) {
+      PyErr_SetString(g_io_error, e.what());
+    } catch (const Error& e) {
+      PyErr_SetString(g_error, e.what());
+    }
+  });
+}
+
+// ---- calls without the GIL, with Ctrl-C ---------------------------------------------------------
+
+// Long-lived worker threads for the calls below. A thread that has run TBB work before joins
+// its arena at once; a fresh thread a call cost about a millisecond on the insect. One thread is
+// added whenever every one is busy (two Python threads calling at once get two).
+class Workers {
+ public:
+  static Workers& get() {
+    static Workers* w = new Workers;  // never destroyed: its threads wait until the process ends
+    return *w;
+  }
+  void run(std::function<void()> job) {
+    std::lock_guard lock(mu_);
+    jobs_.push_back(std::move(job));
+    if (idle_ == 0) std::thread([this] { loop(); }).detach();
+    cv_.notify_one();
+  }
+
+ private:
+  void loop() {
+    std::unique_lock lock(mu_);
+    for (;;) {
+      ++idle_;
+      cv_.wait(lock, [&] { return !jobs_.empty(); });
+      --idle_;
+      auto job = std::move(jobs_.front());
+      jobs_.pop_front();
+      lock.unlock();
+      job();
+      lock.lock();
+    }
+  }
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::function<void()>> jobs_;
+  int idle_ = 0;
+};
+
+// Runs f(progress) on a worker thread with the GIL released; the calling thread checks Python's
+// signals every 50 ms and cancels the step on a KeyboardInterrupt (or any signal handler that
+// raised), which is then re-raised.
+template <class F>
+auto interruptible(F&& f) {
+  Progress hook;
+  using R = decltype(f(hook));
+  std::optional<R> result;
+  std::exception_ptr error;
+  bool interrupted = false;
+  {
+    py::gil_scoped_release nogil;
+    std::mutex mu;
+    std::condition_variable cv;
+    bool done = false;
+    Workers::get().run([&] {
+      try {
+        result.emplace(f(hook));
+      } catch (...) {
+        error = std::current_exception();
+      }
+      std::lock_guard lock(mu);
+      done = true;
+      cv.notify_all();
+    });
+    std::unique_lock lock(mu);
+    while (!cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return done; })) {
+      if (interrupted) continue;
+      lock.unlock();
+      {
+        py::gil_scoped_acquire gil;
+        if (PyErr_CheckSignals() != 0) interrupted = true;  // the exception stays set
+      }
+      if (interrupted) hook.cancel();
+      lock.lock();
+    }
+  }
+  if (interrupted) throw py::error_already_set();
+  if (error) std::rethrow_exception(error);
+  return std::move(*result);
+}
+
+// ---- geometry ----------------------------------------------------------------------------------
+
+std::array<double, 3> triple(const py::handle& h, const char* what) {
+  const auto v = h.cast<std::vector<double>>();
+  if (v.size() != 3) throw InvalidArgument(std::string(what) + " must have 3 values (x, y, z), not " + std::to_string(v.size()));
+  return {v[0], v[1], v[2]};
+}
+
+Geometry geometry_for(const Index3& dims, const py::object& spacing, const py::object& origin, const py::object& direction) {
+  Geometry g;
+  g.dims = dims;
+  if (!spacing.is_none()) {
+    g.spacing = triple(spacing, "spacing");
+    for (double s : g.spacing)
+      if (!(s > 0) || !std::isfinite(s)) throw InvalidArgument("spacing must be positive and finite (mm), not " + std::to_string(s));
+  }
+  if (!origin.is_none()) g.origin = triple(origin, "origin");
+  if (!direction.is_none()) {
+    std::vector<double> d;
+    py::array_t<double, py::array::c_style | py::array::forcecast> a(direction);
+    d.assign(a.data(), a.data() + a.size());
+    if (d.size() != 9) throw InvalidArgument("direction must be a 3x3 matrix (9 values), not " + std::to_string(d.size()) + " values");
+    std::copy(d.begin(), d.end(), g.direction.begin());
+  }
+  g.validate();
+  return g;
+}
+
+// ---- arrays in: borrowed ------------------------------------------------------------------------
+
+template <class T>
+AnyGrid borrow_as(const py::array& a, const Geometry& g) {
+  auto keeper = std::make_shared<py::object>(a);  // holds the array (freed with the GIL: see below)
+  std::shared_ptr<const void> hold(keeper.get(), [keeper](const void*) mutable {
+    py::gil_scoped_acquire gil;
+    keeper.reset();
+  });
+  return Grid<T>::borrow(g, static_cast<T*>(const_cast<void*>(a.data())), std::move(hold));
+}
+
+Index3 dims_of(const py::array& a) {
+  if (a.ndim() != 3)
+    throw InvalidArgument("expected a 3-D array indexed [z, y, x], not a " + std::to_string(a.ndim()) + "-D one");
+  if (!(a.flags() & py::array::c_style))
+    throw InvalidArgument("the array is not C-contiguous (a view or a transpose?); pass numpy.ascontiguousarray(a)");
+  for (int i = 0; i < 3; ++i)
+    if (a.shape(i) <= 0 || a.shape(i) > (py::ssize_t(1) << 31) - 1)
+      throw InvalidArgument("the array's shape must be positive on every axis");
+  return {int(a.shape(2)), int(a.shape(1)), int(a.shape(0))};
+}
+
+// The array as a grid of its own dtype, without a copy. TypeError for a dtype voxrig has no grid for.
+AnyGrid grid_of(const py::array& a, const Geometry& g) {
+  const char k = a.dtype().kind();
+  const auto n = a.itemsize();
+  if (k == 'b') return borrow_as<std::uint8_t>(a, g);  // numpy bools are bytes of 0 and 1
+  if (k == 'u' && n == 1) return borrow_as<std::uint8_t>(a, g);
+  if (k == 'i' && n == 1) return borrow_as<std::int8_t>(a, g);
+  if (k == 'u' && n == 2) return borrow_as<std::uint16_t>(a, g);
+  if (k == 'i' && n == 2) return borrow_as<std::int16_t>(a, g);
+  if (k == 'u' && n == 4) return borrow_as<std::uint32_t>(a, g);
+  if (k == 'i' && n == 4) return borrow_as<std::int32_t>(a, g);
+  if (k == 'f' && n == 4) return borrow_as<float>(a, g);
+  if (k == 'f' && n == 8) return borrow_as<double>(a, g);
+  throw py::type_error("unsupported dtype " + std::string(py::str(a.dtype())) +
+                       ": voxrig's volumes hold bool, (u)int8, (u)int16, (u)int32, float32 or float64 voxels");
+}
+
+const void* data_of(const AnyGrid& g) {
+  return std::visit([](const auto& x) -> const void* { return x.data(); }, g);
+}
+
+// ---- arrays out: owning the C++ buffer ----------------------------------------------------------
+
+template <class T>
+py::array array_owning(Grid<T>&& grid) {
+  auto* held = new Grid<T>(std::move(grid));
+  py::capsule owner(held, [](void* p) { delete static_cast<Grid<T>*>(p); });
+  const Index3 d = held->dims();
+  return py::array_t<T>({py::ssize_t(d[2]), py::ssize_t(d[1]), py::ssize_t(d[0])}, held->data(), owner);
+}
+
+py::array array_owning(AnyGrid&& g) {
+  return std::visit([](auto&& x) { return array_owning(std::move(x)); }, std::move(g));
+}
+
+// ---- the Volume: a grid and its geometry ----------------------------------------------------------
+
+struct Volume {
+  AnyGrid grid;
+  py::object array;  // the numpy array over grid's buffer (borrowed in, or owning out)
+};
+
+Volume volume_from_array(const py::array& a, const py::object& spacing, const py::object& origin, const py::object& direction) {
+  const Geometry g = geometry_for(dims_of(a), spacing, origin, direction);
+  return Volume{grid_of(a, g), a};
+}
+
+Volume volume_owning(AnyGrid&& g) {
+  Volume v;
+  v.grid = std::move(g);
+  // The array views the Volume's own grid; the Python Volume object keeps both alive (see below).
+  return v;
+}
+
+py::array view_of(Volume& v, py::handle owner) {
+  return std::visit(
+      [&](auto& x) -> py::array {
+        using T = typename std::decay_t<decltype(x)>::value_type;
+        const Index3 d = x.dims();
+        return py::array_t<T>({py::ssize_t(d[2]), py::ssize_t(d[1]), py::ssize_t(d[0])}, x.data(), owner);
+      },
+      v.grid);
+}
+
+py::tuple tuple3(const std::array<double, 3>& a) { return py::make_tuple(a[0], a[1], a[2]); }
+
+// ---- segmentation for the mask-taking calls ----------------------------------------------------------
+
+SegmentRule rule_for(const py::object& threshold, const py::object& label) {
+  if (!threshold.is_none() && !label.is_none()) throw InvalidArgument("give threshold or label, not both");
+  if (!threshold.is_none()) return SegmentRule::threshold(threshold.cast<double>());
+  if (!label.is_none()) return SegmentRule::label(label.cast<double>());
+  return SegmentRule::positive();
+}
+
+// A volume made from a numpy bool array (its bytes are 0 and 1: a mask as it is).
+bool is_bool_volume(const Volume& v) { return v.array && py::array(v.array).dtype().kind() == 'b'; }
+
+// A mask of the array (the array itself when it is bool, or 0/1 uint8, and the rule is the default).
+Mask mask_of(const AnyGrid& g, const SegmentRule& rule, bool is_bool) {
+  if (is_bool && rule.mode == SegmentRule::Mode::positive) {
+    const auto& m = std::get<Mask>(g);
+    return Mask::borrow(m.geometry(), const_cast<std::uint8_t*>(m.data()), std::shared_ptr<const void>(&m, [](const void*) {}));
+  }
+  return segment(g, rule);
+}
+
+// ---- the tree ----------------------------------------------------------------------------------
+
+struct NodeRow {
+  std::int32_t voxel[3];
+  double position[3];
+  double world[3];
+  double dt;
+  double radius_mm;
+  std::int32_t parent;
+  bool cmb;
+};
+
+struct Tree {
+  std::shared_ptr<const SkeletonTree> t;
+};
+
+py::array nodes_of(const SkeletonTree& t) {
+  auto* rows = new std::vector<NodeRow>(t.nodes.size());
+  const double unit = t.metric.unit_mm(t.grid);
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    const TreeNode& n = t.nodes[i];
+    NodeRow& r = (*rows)[i];
+    const Vec3 w = t.grid.index_to_world(n.position);
+    for (int a = 0; a < 3; ++a) r.voxel[a] = n.voxel[std::size_t(a)], r.position[a] = n.position[a], r.world[a] = w[a];
+    r.dt = n.dt, r.radius_mm = n.dt * unit, r.parent = n.parent, r.cmb = n.cmb;
+  }
+  py::capsule owner(rows, [](void* p) { delete static_cast<std::vector<NodeRow>*>(p); });
+  return py::array_t<NodeRow>({py::ssize_t(rows->size())}, rows->data(), owner);
+}
+
+py::object json_to_py(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+nlohmann::json py_to_json(const py::handle& o) {
+  return nlohmann::json::parse(py::module_::import("json").attr("dumps")(o).cast<std::string>());
+}
+
+Tree make_tree(SkeletonTree&& t) { return Tree{std::make_shared<const SkeletonTree>(std::move(t))}; }
+
+// ---- rendering ---------------------------------------------------------------------------------
+
+py::array rgba_owning(const Image& img) {
+  auto* px = new std::vector<std::uint8_t>(std::size_t(img.width) * std::size_t(img.height) * 4);
+  for (std::size_t i = 0, n = std::size_t(img.width) * std::size_t(img.height); i < n; ++i) {
+    std::memcpy(px->data() + 4 * i, img.rgb.data() + 3 * i, 3);
+    (*px)[4 * i + 3] = 255;
+  }
+  py::capsule owner(px, [](void* p) { delete static_cast<std::vector<std::uint8_t>*>(p); });
+  return py::array_t<std::uint8_t>({py::ssize_t(img.height), py::ssize_t(img.width), py::ssize_t(4)}, px->data(), owner);
+}
+
+RenderMode render_mode(const std::string& s) {
+  if (s == "shaded") return RenderMode::shaded;
+  if (s == "mip") return RenderMode::mip;
+  if (s == "dvr") return RenderMode::dvr;
+  throw InvalidArgument("mode must be 'shaded', 'mip' or 'dvr', not '" + s + "'");
+}
+
+MetricKind metric_kind(const std::string& s) { return parse_metric_kind(s); }
+
+}  // namespace
+
+PYBIND11_MODULE(_voxrig, m) {
+  m.doc() = "voxrig's native module (use the voxrig package, which documents every call)";
+  register_errors(m);
+  PYBIND11_NUMPY_DTYPE(NodeRow, voxel, position, world, dt, radius_mm, parent, cmb);
+
+  m.def("set_memory_budget", [](std::uint64_t bytes) { set_memory_budget(bytes); });
+  m.def("memory_budget", [] { return memory_budget(); });
+
+  // Volume -------------------------------------------------------------------------------------
+  py::class_<Volume>(m, "Volume", R"doc(A 3-D array and its geometry.
+
+Volume(array, spacing=None, origin=None, direction=None) wraps a C-contiguous 3-D NumPy array
+indexed [z, y, x] (x fastest) without copying it: voxrig reads the array where it lies.
+spacing=(sx, sy, sz) in mm and origin=(ox, oy, oz) are x first; direction is a 3x3 matrix whose
+columns are the x, y and z axes. Defaults: 1 mm, origin 0, identity.
+
+Attributes: array (the voxels, [z, y, x]; for a Volume voxrig made, a view of its own buffer),
+shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's type name).)doc")
+      .def(py::init([](const py::array& a, const py::object& spacing, const py::object& origin, const py::object& direction) {
+             return volume_from_array(a, spacing, origin, direction);
+           }),
+           py::arg("array"), py::arg("spacing") = py::none(), py::arg("origin") = py::none(), py::arg("direction") = py::none())
+      .def_property_readonly("array", [](py::object self) {
+        Volume& v = self.cast<Volume&>();
+        if (v.array) return v.array;
+        return py::object(view_of(v, self));
+      })
+      .def_property_readonly("spacing", [](const Volume& v) { return tuple3(geometry_of(v.grid).spacing); })
+      .def_property_readonly("origin", [](const Volume& v) { return tuple3(geometry_of(v.grid).origin); })
+      .def_property_readonly("direction", [](const Volume& v) {
+        const auto& d = geometry_of(v.grid).direction;
+        py::array_t<double> out({3, 3});
+        std::copy(d.begin(), d.end(), out.mutable_data());
+        return out;
+      })
+      .def_property_readonly("shape", [](const Volume& v) {
+        const Index3 d = geometry_of(v.grid).dims;
+        return py::make_tuple(d[2], d[1], d[0]);
+      })
+      .def_property_readonly("dtype", [](const Volume& v) { return std::string(to_string(type_of(v.grid))); })
+      .def("_data_pointer", [](const Volume& v) { return reinterpret_cast<std::uintptr_t>(data_of(v.grid)); });
+
+  m.def("read", [](const std::string& path, const std::string& series, const py::object& spacing) {
+    ReadOptions opt;
+    opt.series = series;
+    if (!spacing.is_none()) opt.spacing = triple(spacing, "spacing");
+    return volume_owning(interruptible([&](Progress&) { return read_volume(path, opt); }));
+  }, py::arg("path"), py::arg("series") = "", py::arg("spacing") = py::none());
+
+  m.def("write", [](const std::string& path, const Volume& v, bool compress) {
+    interruptible([&](Progress&) {
+      write_volume(path, v.grid, {.compress = compress});
+      return 0;
+    });
+  }, py::arg("path"), py::arg("volume"), py::arg("compress") = false);
+
+  // distance -----------------------------------------------------------------------------------
+  m.def("distance", [](const Volume& v, const std::string& metric, const py::object& threshold, const py::object& label) {
+    const SegmentRule rule = rule_for(threshold, label);
+    const bool is_bool = is_bool_volume(v);
+    return array_owning(interruptible([&](Progress& p) -> AnyGrid {
+      const Mask mask = mask_of(v.grid, rule, is_bool);
+      const Metric mt = Metric::for_grid(metric_kind(metric), mask.geometry());
+      if (mt.kind == MetricKind::euclidean) return euclidean_distance(mask, p);
+      return chamfer_field(mask, mt.weights, {}, p).to_grid();
+    }));
+  }, py::arg("volume"), py::arg("metric"), py::arg("threshold"), py::arg("label"));
+
+  // skeleton -----------------------------------------------------------------------------------
+  m.def("skeleton", [](const Volume& v, const py::object& thinness, double alpha, bool lossless, const std::string& metric,
+                       const py::object& cull, const py::object& threshold, const py::object& label) {
+    const bool is_bool = is_bool_volume(v);
+    SkeletonOptions so;
+    if (!thinness.is_none()) so.thinness = thinness.cast<double>();
+    so.lossless = lossless;
+    so.metric = metric_kind(metric);
+    TreeOptions to;
+    to.alpha = alpha;
+    if (!cull.is_none()) to.cull_distance = cull.cast<double>();
+    so.validate();
+    to.validate();
+    const SegmentRule rule = rule_for(threshold, label);
+    return make_tree(interruptible([&](Progress& p) {
+      const Mask mask = mask_of(v.grid, rule, is_bool);
+      const Skeleton s = skeleton_from_mask(mask, so, p, nullptr, "the array");
+      return build_skeleton_tree(s, to, p);
+    }));
+  }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("cull_distance"),
+     py::arg("threshold"), py::arg("label"));
+
+  // Tree ---------------------------------------------------------------------------------------
+  py::class_<Tree>(m, "Tree", R"doc(A skeleton tree: the skeletal voxels, joined by the exact minimum spanning tree.
+
+nodes is a structured array, one row per node: voxel (int32 x, y, z: the rest voxel), position
+(float64 x, y, z in index space: the posed centre), world (mm), dt (the radius in the metric's
+unit), radius_mm, parent (-1 at a root) and cmb (a centre of a maximal ball). Also: root, roots,
+metric, dt_unit, unit_mm (mm per unit), thinness, alpha, lossless, object_voxels, total_weight,
+shape (nz, ny, nx), spacing, origin (x first).
+
+Methods: joints(tolerance=2.0), the armature's joints as `voxrig joints --json` lists them;
+pose(pose, tolerance=2.0, blend=False), a new tree, pose a dict in the pose-file vocabulary;
+regrow(ball="chamfer"), the object rebuilt from the balls (a Volume of 0/1 uint8);
+to_json(path); to_swc(path); to_networkx().)doc")
+      .def_property_readonly("nodes", [](const Tree& t) { return nodes_of(*t.t); })
+      .def("__len__", [](const Tree& t) { return t.t->nodes.size(); })
+      .def_property_readonly("root", [](const Tree& t) { return t.t->root; })
+      .def_property_readonly("roots", [](const Tree& t) { return t.t->roots; })
+      .def_property_readonly("metric", [](const Tree& t) { return t.t->metric.name(); })
+      .def_property_readonly("dt_unit", [](const Tree& t) { return t.t->metric.dt_unit(); })
+      .def_property_readonly("unit_mm", [](const Tree& t) { return t.t->metric.unit_mm(t.t->grid); })
+      .def_property_readonly("thinness", [](const Tree& t) { return t.t->thinness; })
+      .def_property_readonly("alpha", [](const Tree& t) { return t.t->alpha; })
+      .def_property_readonly("lossless", [](const Tree& t) { return t.t->lossless; })
+      .def_property_readonly("object_voxels", [](const Tree& t) { return t.t->object_voxels; })
+      .def_property_readonly("total_weight", [](const Tree& t) { return t.t->total_weight; })
+      .def_property_readonly("shape", [](const Tree& t) {
+        const Index3 d = t.t->grid.dims;
+        return py::make_tuple(d[2], d[1], d[0]);
+      })
+      .def_property_readonly("spacing", [](const Tree& t) { return tuple3(t.t->grid.spacing); })
+      .def_property_readonly("origin", [](const Tree& t) { return tuple3(t.t->grid.origin); })
+      .def("joints", [](const Tree& t, double tolerance) {
+        ArmatureOptions ao;
+        ao.tolerance = tolerance;
+        return json_to_py(joints_json(*t.t, build_armature(*t.t, ao)));
+      }, py::arg("tolerance") = 2.0)
+      .def("pose", [](const Tree& t, const py::object& pose, double tolerance, bool blend) {
+        const Pose p = parse_pose(py_to_json(pose), "pose");
+        PoseOptions po;
+        po.tolerance = tolerance;
+        po.blend = blend;
+        return make_tree(interruptible([&](Progress&) { return apply_pose(*t.t, p, po); }));
+      }, py::arg("pose"), py::arg("tolerance") = 2.0, py::arg("blend") = false)
+      .def("regrow", [](const Tree& t, const std::string& ball) {
+        if (t.t->metric.kind == MetricKind::euclidean && ball == "chamfer")
+          throw InvalidArgument("this tree has Euclidean radii (mm): it regrows Euclidean balls only");
+        if (ball != "chamfer" && ball != "euclidean") throw InvalidArgument("ball must be 'chamfer' or 'euclidean', not '" + ball + "'");
+        const RegrowOptions opt{.shape = ball == "euclidean" ? BallShape::euclidean : BallShape::chamfer345};
+        return volume_owning(interruptible([&](Progress& p) { return AnyGrid(reconstruct(*t.t, opt, p)); }));
+      }, py::arg("ball") = "chamfer")
+      .def("to_json", [](const Tree& t, const std::filesystem::path& path) { write_tree(path, *t.t); }, py::arg("path"))
+      .def("to_swc", [](const Tree& t, const std::filesystem::path& path) { write_swc(path, *t.t); }, py::arg("path"))
+      .def("_json", [](const Tree& t) { return json_to_py(tree_to_json(*t.t)); });
+
+  m.def("read_tree", [](const std::string& path) { return make_tree(interruptible([&](Progress&) { return read_tree(path); })); },
+        py::arg("path"));
+
+  // render -------------------------------------------------------------------------------------
+  m.def("render", [](const Volume& v, const py::object& tree, const std::string& mode, int width, int height, double azimuth,
+                     double elevation, double iso, const py::object& window) {
+    RenderOptions o;
+    o.mode = render_mode(mode);
+    o.width = width, o.height = height;
+    o.azimuth = azimuth, o.elevation = elevation;
+    o.iso = iso;
+    if (!window.is_none()) {
+      const auto w = window.cast<std::vector<double>>();
+      if (w.size() != 2) throw InvalidArgument("window must be (low, high)");
+      o.window = std::array<double, 2>{w[0], w[1]};
+    }
+    std::shared_ptr<const SkeletonTree> t;
+    if (!tree.is_none()) t = tree.cast<const Tree&>().t;
+    o.skeleton = t.get();
+    o.validate();
+    return rgba_owning(interruptible([&](Progress& p) { return voxrig::render(v.grid, o, p); }));
+  }, py::arg("volume"), py::arg("tree"), py::arg("mode"), py::arg("width"), py::arg("height"), py::arg("azimuth"),
+     py::arg("elevation"), py::arg("iso"), py::arg("window"));
+}

@@ -1,0 +1,175 @@
+"""voxrig: rig and animate voxel volumes through their skeleton, from Python.
+
+The same library as the ``voxrig`` command: read a scan, compute its distance transform and its
+skeleton tree (an exact minimum spanning tree of the skeletal voxels), pose its limbs, regrow the
+volume from balls around the moved skeleton, and render it.
+
+Conventions, the same in every call:
+
+* Arrays are indexed ``[z, y, x]``: x is the fastest axis, as voxrig stores its grids and as a
+  C-contiguous NumPy array of shape ``(nz, ny, nx)`` holds them.
+* Geometry is given **x first**: ``spacing=(sx, sy, sz)`` in mm, ``origin=(ox, oy, oz)`` (the
+  centre of voxel [0, 0, 0], mm), ``direction`` a 3x3 matrix whose columns are the x, y and z axes
+  in world space. That is the order of file headers and of the CLI's ``--spacing``, and the
+  reverse of SciPy's ``sampling``.
+* Arrays come in without a copy: a C-contiguous bool, (u)int8/16/32, float32 or float64 array is
+  read where it lies (other integer arrays are first turned into a mask by NumPy). Results own
+  their C++ buffer: no copy on the way out either.
+* Radii are in the metric's unit: chamfer units for the <3,4,5> chamfer metric (3 a voxel step,
+  ``Tree.unit_mm`` mm each), mm for the Euclidean metric.
+* Every heavy call releases the GIL and honours Ctrl-C (KeyboardInterrupt) within a tenth of a
+  second.
+* Errors: :class:`InvalidArgument` and :class:`InvalidData` are ``ValueError`` s, :class:`IoError`
+  an ``OSError``, :class:`OverBudget` a ``MemoryError``; a wrong dtype is a ``TypeError``.
+"""
+
+from __future__ import annotations
+
+import os as _os
+
+import numpy as _np
+
+from ._voxrig import (  # noqa: F401  (re-exported)
+    Error,
+    InvalidArgument,
+    InvalidData,
+    IoError,
+    OverBudget,
+    Tree,
+    Volume,
+    memory_budget,
+    set_memory_budget,
+)
+from . import _voxrig
+
+__all__ = [
+    "Volume", "Tree", "read", "write", "read_tree", "distance", "skeleton", "render",
+    "Error", "InvalidArgument", "InvalidData", "IoError", "OverBudget", "memory_budget", "set_memory_budget",
+]
+
+_WIDE_INTS = {"int64", "uint64"}
+
+
+def _volume(data, spacing=None, origin=None, direction=None):
+    """A Volume for `data` (a Volume, or an array with the geometry given)."""
+    if isinstance(data, Volume):
+        if spacing is not None or origin is not None or direction is not None:
+            return Volume(data.array, spacing=spacing if spacing is not None else data.spacing,
+                          origin=origin if origin is not None else data.origin,
+                          direction=direction if direction is not None else data.direction)
+        return data
+    if not isinstance(data, _np.ndarray):
+        raise TypeError(f"expected a NumPy array or a voxrig.Volume, not {type(data).__name__}")
+    return Volume(data, spacing=spacing, origin=origin, direction=direction)
+
+
+def _mask_input(data, spacing, origin, direction, threshold, label):
+    """The Volume a mask-taking call reads, and the rule left for voxrig to apply.
+
+    64-bit integer arrays have no voxrig grid: NumPy turns them into the mask here."""
+    if isinstance(data, _np.ndarray) and data.dtype.name in _WIDE_INTS:
+        if data.ndim != 3:
+            raise InvalidArgument(f"expected a 3-D array indexed [z, y, x], not a {data.ndim}-D one")
+        if not data.flags.c_contiguous:
+            raise InvalidArgument("the array is not C-contiguous (a view or a transpose?); pass numpy.ascontiguousarray(a)")
+        if threshold is not None and label is not None:
+            raise InvalidArgument("give threshold or label, not both")
+        mask = data >= threshold if threshold is not None else (data == label if label is not None else data > 0)
+        return _volume(mask, spacing, origin, direction), None, None
+    return _volume(data, spacing, origin, direction), threshold, label
+
+
+def read(path, *, series: str = "", spacing=None) -> Volume:
+    """Reads a volume file or a folder (a DICOM series, a TIFF stack).
+
+    Any format the CLI reads: NRRD, MetaImage, NIfTI (.nii, .nii.gz), VDB, TIFF, a DICOM folder
+    (``series`` picks one SeriesInstanceUID when the folder holds several). ``spacing=(sx, sy, sz)``
+    (mm, x first) replaces the spacing the file states. The result's ``array`` is indexed
+    ``[z, y, x]`` and owns voxrig's buffer (no copy). Raises IoError, InvalidData, OverBudget.
+    """
+    return _voxrig.read(_os.fspath(path), series, spacing)
+
+
+def write(path, volume, *, spacing=None, origin=None, direction=None, compress: bool = False) -> None:
+    """Writes a Volume (or a 3-D array indexed ``[z, y, x]`` with its geometry, x first).
+
+    The format follows the extension (.nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz, .vdb); the file is
+    written to a temporary name and renamed, so it is complete or absent. ``compress`` gzips NRRD
+    and MetaImage.
+    """
+    _voxrig.write(_os.fspath(path), _volume(volume, spacing, origin, direction), compress)
+
+
+def read_tree(path) -> Tree:
+    """Reads a skeleton-tree file (.json) that ``voxrig skeleton`` or :meth:`Tree.to_json` wrote."""
+    return _voxrig.read_tree(_os.fspath(path))
+
+
+def distance(mask, *, metric: str = "chamfer", spacing=None, origin=None, direction=None,
+             threshold=None, label=None) -> _np.ndarray:
+    """The distance transform of the object in `mask` (an array indexed ``[z, y, x]``, or a Volume).
+
+    The object is the voxels > 0 (or >= ``threshold``, or == ``label``). ``metric="chamfer"``: the
+    <3,4,5> chamfer DT in chamfer units (uint16; weights follow an anisotropic ``spacing``),
+    ``"euclidean"``: the exact Euclidean DT in mm (float32), for ``spacing=(sx, sy, sz)`` (x first).
+    Returns an array of the mask's shape that owns its buffer.
+    """
+    v, threshold, label = _mask_input(mask, spacing, origin, direction, threshold, label)
+    return _voxrig.distance(v, metric, threshold, label)
+
+
+def skeleton(mask, *, thinness=None, alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer",
+             cull_distance=None, spacing=None, origin=None, direction=None, threshold=None, label=None) -> Tree:
+    """The skeleton tree of the object in `mask` (an array indexed ``[z, y, x]``, or a Volume).
+
+    The same as ``voxrig skeleton``: the distance transform on ``metric``, the skeletal voxels whose
+    thinness score exceeds ``thinness`` (the metric's unit; default 2 chamfer units, or 2/3 of the
+    smallest spacing in mm), ``lossless`` to keep every centre of a maximal ball as well (regrowth
+    then rebuilds the object exactly), and the exact minimum spanning tree with connectivity
+    ``alpha`` in [0, 1]. The object is the voxels > 0 (or >= ``threshold``, or == ``label``).
+    Raises InvalidData for an empty object or skeleton, InvalidArgument for a parameter out of range.
+    """
+    v, threshold, label = _mask_input(mask, spacing, origin, direction, threshold, label)
+    return _voxrig.skeleton(v, thinness, alpha, lossless, metric, cull_distance, threshold, label)
+
+
+def render(data, *, mode: str = "shaded", size=(512, 512), azimuth: float = 35.0, elevation: float = 25.0,
+           iso: float = 0.5, window=None, skeleton: Tree | None = None, spacing=None, origin=None,
+           direction=None) -> _np.ndarray:
+    """A picture of a volume (an array indexed ``[z, y, x]`` or a Volume) or of a Tree.
+
+    ``mode``: "shaded" (the iso-surface at ``iso``), "mip" or "dvr" (``window=(low, high)`` the value
+    range, default the data's). A Tree is rendered as its regrown object with the tree drawn over it;
+    ``skeleton=tree`` draws a tree over a volume. ``size=(width, height)`` in pixels. Returns an
+    ``(height, width, 4)`` uint8 RGBA array, row 0 at the top, that owns its buffer.
+    """
+    tree = skeleton
+    if isinstance(data, Tree):
+        tree = data if tree is None else tree
+        v = data.regrow()
+    else:
+        v = _volume(data, spacing, origin, direction)
+    w, h = size
+    return _voxrig.render(v, tree, mode, int(w), int(h), float(azimuth), float(elevation), float(iso), window)
+
+
+def _tree_to_networkx(self):
+    """The tree as a ``networkx.Graph``: one node per tree node (its id), with attributes ``voxel``,
+    ``position`` (index space, x first), ``world`` (mm), ``dt`` (the metric's unit), ``radius_mm``
+    and ``cmb``; one edge per parent link, with ``length_mm`` (world distance of the centres)."""
+    import networkx as nx
+
+    nodes = self.nodes
+    g = nx.Graph(metric=self.metric, dt_unit=self.dt_unit, root=self.root)
+    for i, n in enumerate(nodes):
+        g.add_node(i, voxel=tuple(int(x) for x in n["voxel"]), position=tuple(float(x) for x in n["position"]),
+                   world=tuple(float(x) for x in n["world"]), dt=float(n["dt"]), radius_mm=float(n["radius_mm"]),
+                   cmb=bool(n["cmb"]))
+    for i, n in enumerate(nodes):
+        p = int(n["parent"])
+        if p >= 0:
+            g.add_edge(p, i, length_mm=float(_np.linalg.norm(nodes["world"][i] - nodes["world"][p])))
+    return g
+
+
+Tree.to_networkx = _tree_to_networkx

@@ -1,0 +1,286 @@
+"""The Python module against the CLI, SciPy and its own promises (zero copies, the GIL, errors).
+
+Run by ctest (python_module) with PYTHONPATH at build/python and VOXRIG_CLI the voxrig binary.
+"""
+import json
+import os
+import signal
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+import scipy.ndimage as ndi
+
+import voxrig
+
+CLI = os.environ.get("VOXRIG_CLI", "voxrig")
+
+
+def cli(*args):
+    out = subprocess.run([CLI, *map(str, args), "--json", "-q"], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def ellipsoid(shape=(25, 29, 41), radii=(9, 11, 16)):
+    """A solid ellipsoid, indexed [z, y, x] (odd sizes: its centre is a voxel, so its medial ridge
+    is one voxel thick and passes the default thinness)."""
+    z, y, x = np.indices(shape)
+    c = [(s - 1) / 2 for s in shape]
+    return ((z - c[0]) / radii[0]) ** 2 + ((y - c[1]) / radii[1]) ** 2 + ((x - c[2]) / radii[2]) ** 2 <= 1.0
+
+
+@pytest.fixture(scope="module")
+def insect(tmp_path_factory):
+    """The built-in insect, written by the CLI, and read back by the module."""
+    d = tmp_path_factory.mktemp("insect")
+    path = d / "insect.nrrd"
+    subprocess.run([CLI, "generate", "insect", "-o", str(path), "-q"], check=True)
+    return path
+
+
+# ---- zero copies ---------------------------------------------------------------------------------
+
+def test_an_array_comes_in_without_a_copy():
+    a = np.zeros((5, 6, 7), np.float32)
+    v = voxrig.Volume(a, spacing=(0.5, 0.6, 0.7))
+    assert v._data_pointer() == a.ctypes.data
+    assert v.array is a
+    assert v.shape == (5, 6, 7) and v.spacing == (0.5, 0.6, 0.7) and v.dtype == "float32"
+    a[1, 2, 3] = 9  # the Volume reads the array where it lies
+    assert v.array[1, 2, 3] == 9
+
+
+def test_a_result_owns_the_cpp_buffer(insect):
+    v = voxrig.read(insect)
+    arr = v.array
+    assert arr.__array_interface__["data"][0] == v._data_pointer()
+    assert not arr.flags.owndata and arr.base is not None  # a view of voxrig's own buffer
+    del v  # the array keeps the buffer alive
+    assert arr.sum() > 0
+
+
+def test_results_stay_valid_after_their_inputs_go():
+    m = ellipsoid()
+    d = voxrig.distance(m)
+    del m
+    assert d.dtype == np.uint16 and d.max() > 0
+
+
+# ---- the same answers as the CLI ------------------------------------------------------------------
+
+def test_skeleton_equals_the_cli(insect, tmp_path):
+    t = voxrig.skeleton(voxrig.read(insect), thinness=2.0)
+    j = cli("skeleton", insect, "--thinness", 2.0, "-o", tmp_path / "t.json")
+    assert len(t) == j["skeletal_voxels"]
+    back = voxrig.read_tree(tmp_path / "t.json")
+    assert np.array_equal(back.nodes["voxel"], t.nodes["voxel"])
+    assert np.array_equal(back.nodes["parent"], t.nodes["parent"])
+    assert back.root == t.root
+    # regrowth equals the CLI's reconstruct, voxel for voxel
+    cli("reconstruct", tmp_path / "t.json", "-o", tmp_path / "r.nrrd")
+    assert np.array_equal(voxrig.read(tmp_path / "r.nrrd").array, t.regrow().array)
+
+
+def test_a_tree_written_by_the_module_is_read_by_the_cli(insect, tmp_path):
+    t = voxrig.skeleton(voxrig.read(insect), lossless=True)
+    t.to_json(tmp_path / "m.json")
+    j = cli("joints", tmp_path / "m.json")
+    assert j["joints"] == t.joints()
+    # lossless: the regrowth is the object exactly
+    assert np.array_equal(t.regrow().array, (voxrig.read(insect).array > 0).astype(np.uint8))
+
+
+def test_pose_equals_the_cli(insect, tmp_path):
+    t = voxrig.skeleton(voxrig.read(insect))
+    t.to_json(tmp_path / "t.json")
+    joint = next(j for j in t.joints() if j["kind"] == "branch")
+    child = next(j for j in t.joints() if j["parent"] == joint["name"])
+    pose = {"rotations": [{"joint": joint["name"], "child": child["name"], "axis": [0, 0, 1], "angle": 40}]}
+    (tmp_path / "p.json").write_text(json.dumps(pose))
+    cli("pose", tmp_path / "t.json", "--pose", tmp_path / "p.json", "-o", tmp_path / "posed.json")
+    a = voxrig.read_tree(tmp_path / "posed.json")
+    b = t.pose(pose)
+    assert np.array_equal(a.nodes["position"], b.nodes["position"])
+    assert not np.array_equal(b.nodes["position"], t.nodes["position"])
+
+
+def test_distance_equals_the_cli(insect, tmp_path):
+    for metric in ("chamfer", "euclidean"):
+        cli("distance", insect, "--metric", metric, "-o", tmp_path / f"{metric}.nrrd")
+        mine = voxrig.distance(voxrig.read(insect), metric=metric)
+        assert np.array_equal(voxrig.read(tmp_path / f"{metric}.nrrd").array, mine)
+
+
+# ---- against SciPy --------------------------------------------------------------------------------
+
+def test_euclidean_distance_equals_scipy_with_spacing():
+    rng = np.random.default_rng(7)
+    m = ndi.binary_opening(rng.random((20, 24, 28)) < 0.7, iterations=1)
+    spacing = (0.7, 0.9, 1.6)  # x, y, z
+    mine = voxrig.distance(m, metric="euclidean", spacing=spacing)
+    # SciPy's sampling is per array axis: z, y, x. voxrig treats the outside of the grid as
+    # background, so SciPy gets a one-voxel background border.
+    ref = ndi.distance_transform_edt(np.pad(m, 1), sampling=spacing[::-1])[1:-1, 1:-1, 1:-1]
+    assert mine.dtype == np.float32
+    np.testing.assert_allclose(mine, ref.astype(np.float32), rtol=0, atol=1e-5)
+
+
+def test_chamfer_distance_equals_a_brute_force_reference():
+    m = ellipsoid((9, 10, 11), (3, 4, 5))
+    d = voxrig.distance(m)
+    bg = np.argwhere(~np.pad(m, 1)) - 1
+    for p in np.argwhere(m)[::7]:
+        q = np.abs(bg - p)
+        q.sort(axis=1)  # small, middle, large
+        cost = 5 * q[:, 0] + 4 * (q[:, 1] - q[:, 0]) + 3 * (q[:, 2] - q[:, 1])
+        assert d[tuple(p)] == cost.min()
+
+
+# ---- the tree's views -----------------------------------------------------------------------------
+
+def test_nodes_are_a_structured_array_with_world_positions():
+    v = voxrig.Volume(ellipsoid(), spacing=(0.5, 0.5, 2.0), origin=(10, 20, 30))
+    t = voxrig.skeleton(v)
+    n = t.nodes
+    assert set(n.dtype.names) == {"voxel", "position", "world", "dt", "radius_mm", "parent", "cmb"}
+    i = 3
+    x, y, z = n["voxel"][i]
+    np.testing.assert_allclose(n["world"][i], [10 + 0.5 * x, 20 + 0.5 * y, 30 + 2.0 * z])
+    assert (n["parent"] == -1).sum() == len(t.roots)
+    np.testing.assert_allclose(n["radius_mm"], n["dt"] * t.unit_mm)
+
+
+def test_to_networkx_is_the_tree(tmp_path):
+    t = voxrig.skeleton(ellipsoid())
+    g = t.to_networkx()
+    import networkx as nx
+    assert g.number_of_nodes() == len(t)
+    assert nx.is_forest(g) and nx.number_connected_components(g) == len(t.roots)
+    t.to_swc(tmp_path / "t.swc")
+    rows = [l for l in (tmp_path / "t.swc").read_text().splitlines() if l and not l.startswith("#")]
+    assert len(rows) == len(t)
+
+
+def test_render_gives_rgba_with_the_object_in_the_middle():
+    img = voxrig.render(ellipsoid(), size=(64, 48))
+    assert img.shape == (48, 64, 4) and img.dtype == np.uint8 and (img[..., 3] == 255).all()
+    centre, corner = img[24, 32, :3].astype(int), img[1, 1, :3].astype(int)
+    assert abs(centre - corner).sum() > 60
+    tree_img = voxrig.render(voxrig.skeleton(ellipsoid()), size=(64, 48))
+    assert tree_img.shape == (48, 64, 4)
+
+
+# ---- threads, the GIL and Ctrl-C ------------------------------------------------------------------
+
+def test_two_threads_skeletonise_at_once():
+    m = ellipsoid((41, 49, 65), (16, 20, 28))
+    ref = voxrig.skeleton(m).nodes
+    out, errors = [None, None], []
+
+    def work(i):
+        try:
+            for _ in range(3):
+                out[i] = voxrig.skeleton(m).nodes
+        except Exception as e:  # pragma: no cover - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors
+    for o in out:
+        assert np.array_equal(o, ref)
+
+
+def test_the_gil_is_released_during_a_heavy_call():
+    m = ellipsoid((96, 96, 96), (44, 44, 44))
+    ticks = []
+    stop = threading.Event()
+
+    def ticker():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    th = threading.Thread(target=ticker)
+    th.start()
+    t0 = time.perf_counter()
+    for _ in range(3):
+        voxrig.distance(m, metric="euclidean")
+    t1 = time.perf_counter()
+    stop.set()
+    th.join()
+    during = [t for t in ticks if t0 <= t <= t1]
+    assert len(during) >= 5, "the ticker thread did not run while voxrig worked"
+
+
+def test_ctrl_c_interrupts_a_heavy_call():
+    m = np.ones((160, 160, 160), bool)
+    timer = threading.Timer(0.05, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        for _ in range(200):
+            voxrig.skeleton(m, lossless=True)
+    assert time.perf_counter() - t0 < 5
+
+
+# ---- bad input ----------------------------------------------------------------------------------
+
+def test_bad_arrays_are_clear_python_errors():
+    with pytest.raises(ValueError, match="3-D"):
+        voxrig.skeleton(np.ones((4, 4), bool))
+    with pytest.raises(ValueError, match="3-D"):
+        voxrig.distance(np.ones((2, 3, 4, 5), np.uint8))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        voxrig.distance(np.ones((4, 5, 6), np.uint8).transpose(2, 1, 0))
+    with pytest.raises(TypeError, match="unsupported dtype"):
+        voxrig.distance(np.ones((4, 4, 4), np.complex64))
+    with pytest.raises(TypeError, match="NumPy array"):
+        voxrig.distance([[[1]]])
+    with pytest.raises(ValueError, match="spacing"):
+        voxrig.distance(np.ones((4, 4, 4), bool), spacing=(1, 1))
+    with pytest.raises(ValueError, match="spacing"):
+        voxrig.distance(np.ones((4, 4, 4), bool), spacing=(1, 0, 1))
+    with pytest.raises(voxrig.InvalidData, match="empty"):
+        voxrig.skeleton(np.zeros((4, 4, 4), bool))
+    with pytest.raises(voxrig.InvalidArgument, match="thinness"):
+        voxrig.skeleton(ellipsoid(), thinness=-1)
+    with pytest.raises(voxrig.InvalidArgument, match="metric"):
+        voxrig.distance(ellipsoid(), metric="manhattan")
+
+
+def test_wide_integer_arrays_are_masks():
+    m = ellipsoid().astype(np.int64) * 7
+    assert np.array_equal(voxrig.distance(m), voxrig.distance(m > 0))
+
+
+def test_file_errors_are_os_errors_and_data_errors(tmp_path):
+    with pytest.raises(OSError, match="no such file"):
+        voxrig.read(tmp_path / "missing.nrrd")
+    (tmp_path / "bad.nrrd").write_bytes(b"NRRD0004\ntype: float\n")
+    with pytest.raises(voxrig.InvalidData):
+        voxrig.read(tmp_path / "bad.nrrd")
+    with pytest.raises(voxrig.IoError):
+        voxrig.read_tree(tmp_path / "missing.json")
+
+
+def test_the_memory_budget_is_a_memory_error():
+    old = voxrig.memory_budget()
+    try:
+        voxrig.set_memory_budget(1 << 20)
+        with pytest.raises(MemoryError):
+            voxrig.distance(np.ones((128, 128, 128), bool), metric="euclidean")
+    finally:
+        voxrig.set_memory_budget(old)
+
+
+def test_write_then_read_keeps_the_geometry(tmp_path):
+    a = (np.arange(4 * 5 * 6, dtype=np.int16).reshape(4, 5, 6) - 50)
+    voxrig.write(tmp_path / "a.nrrd", a, spacing=(0.5, 0.75, 2.5), origin=(1, 2, 3))
+    v = voxrig.read(tmp_path / "a.nrrd")
+    assert np.array_equal(v.array, a) and v.spacing == (0.5, 0.75, 2.5) and v.origin == (1, 2, 3)
