@@ -44,7 +44,7 @@ BENCHMARK(BM_Euclidean_Ball256_Anisotropic_2Cores)->Unit(benchmark::kMillisecond
 
 // The reader process that DICOM reading runs in (GDCM in a forked child, the volume handed back
 // through a memory file): its fixed cost, and its cost for a 100 MB volume (200 slices of 512^2
-// int16), which the parent reads straight into its own buffer.
+// int16), which the parent copies straight out of the child's memory.
 static void BM_ReaderProcess_Empty(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(detail::run_isolated("bench", [](detail::ChildChannel&) {}));
 }
@@ -52,9 +52,13 @@ BENCHMARK(BM_ReaderProcess_Empty)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 static void BM_ReaderProcess_100MB(benchmark::State& st) {
   const std::size_t bytes = std::size_t(512) * 512 * 200 * 2;
-  std::vector<char> src(bytes, 7), dst(bytes);
+  std::vector<char> src(bytes, 7);
   for (auto _ : st) {
-    const auto r = detail::run_isolated("bench", [&](detail::ChildChannel& ch) { ch.write(src.data(), bytes); });
+    auto r = detail::run_isolated("bench", [&](detail::ChildChannel& ch) { ch.write_large(src.data(), bytes); });
+    // As a reader does: the destination is allocated once the child has its result.
+    Geometry g;
+    g.dims = {512, 512, 200};
+    Grid<std::int16_t> dst(g, Grid<std::int16_t>::Uninitialized{});
     detail::ResultReader in(r);
     in.read(dst.data(), bytes);
     benchmark::DoNotOptimize(dst.data());

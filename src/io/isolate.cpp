@@ -7,6 +7,7 @@
 #include <sys/mman.h>  // memfd_create
 #include <sys/prctl.h>
 #include <sys/stat.h>
+#include <sys/uio.h>  // process_vm_readv
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +15,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <new>
+#include <utility>
 
 #include "voxrig/core/memory.hpp"
 #include "voxrig/core/progress.hpp"
@@ -95,7 +97,8 @@ bool isolation_on() {
   return !(e && *e == '0');
 }
 
-[[noreturn]] void child_main(int result_fd, int status_fd, const std::function<void(ChildChannel&)>& work) {
+[[noreturn]] void child_main(int result_fd, int status_fd, int release_fd,
+                             const std::function<void(ChildChannel&)>& work) {
   // Die with the parent; let a crash kill this process quietly.
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);
   for (int s : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGTRAP, SIGSYS, SIGINT, SIGTERM}) ::signal(s, SIG_DFL);
@@ -105,12 +108,39 @@ bool isolation_on() {
     const int null = ::open("/dev/null", O_WRONLY);
     if (null >= 0) ::dup2(null, 2), ::close(null);
   }
+  ChildChannel ch(result_fd, status_fd);
   try {
-    ChildChannel ch(result_fd, status_fd);
     work(ch);
+    // The result's full length (the pulled stretches are holes in the file until written back).
+    if (::ftruncate(result_fd, off_t(ch.size())) != 0) throw IoError("cannot size the result");
+    for (const PulledRegion& r : ch.pulled())
+      send_record(status_fd, 'P', std::string(reinterpret_cast<const char*>(&r), sizeof r));
     send_record(status_fd, 'K', "");
   } catch (...) {
     send_current_exception(status_fd);
+    ::_exit(0);
+  }
+  // Wait while the parent copies the pulled stretches out of this process; 'W' asks for them in
+  // the memory file instead; the end of the pipe releases this process.
+  char c;
+  for (;;) {
+    const ssize_t n = ::read(release_fd, &c, 1);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    if (c == 'W') {
+      bool ok = true;
+      for (const PulledRegion& r : ch.pulled()) {
+        const char* p = reinterpret_cast<const char*>(r.address);
+        for (std::uint64_t done = 0; ok && done < r.bytes;) {
+          const ssize_t w = ::pwrite(result_fd, p + done, std::size_t(r.bytes - done), off_t(r.offset + done));
+          if (w < 0 && errno == EINTR) continue;
+          if (w <= 0) ok = false;
+          else done += std::uint64_t(w);
+        }
+      }
+      const char ack = ok ? 'w' : 'x';
+      if (!write_all(status_fd, &ack, 1)) break;
+    }
   }
   ::_exit(0);  // no atexit handlers, no static destructors of the parent's libraries
 }
@@ -149,7 +179,16 @@ struct Fd {
 }  // namespace
 
 void ChildChannel::write(const void* data, std::size_t bytes) {
+  if (!pulled_.empty() && ::lseek(result_, off_t(at_), SEEK_SET) < 0)  // past a hole
+    throw IoError(std::string("cannot hand a result to the parent process: ") + std::strerror(errno));
   if (!write_all(result_, data, bytes)) throw IoError(std::string("cannot hand a result to the parent process: ") + std::strerror(errno));
+  at_ += bytes;
+}
+
+void ChildChannel::write_large(const void* data, std::size_t bytes) {
+  if (status_ < 0) return write(data, bytes);  // in process: nothing to pull from
+  pulled_.push_back({at_, reinterpret_cast<std::uintptr_t>(data), bytes});
+  at_ += bytes;
 }
 
 void ChildChannel::put_string(const std::string& s) {
@@ -161,24 +200,41 @@ void ChildChannel::reading(const std::string& phase, const std::string& file) {
   if (status_ >= 0) send_record(status_, 'R', phase + '\n' + file);
 }
 
-ChildResult::ChildResult(ChildResult&& o) noexcept : fd_(o.fd_), pid_(o.pid_), size_(o.size_) {
-  o.fd_ = -1, o.pid_ = -1, o.size_ = 0;
-}
+ChildResult::ChildResult(ChildResult&& o) noexcept
+    : fd_(std::exchange(o.fd_, -1)), pid_(std::exchange(o.pid_, -1)), release_fd_(std::exchange(o.release_fd_, -1)),
+      ack_fd_(std::exchange(o.ack_fd_, -1)), written_back_(o.written_back_), size_(std::exchange(o.size_, 0)),
+      pulled_(std::move(o.pulled_)) {}
 ChildResult& ChildResult::operator=(ChildResult&& o) noexcept {
   if (this != &o) {
     this->~ChildResult();
-    fd_ = o.fd_, pid_ = o.pid_, size_ = o.size_;
-    o.fd_ = -1, o.pid_ = -1, o.size_ = 0;
+    new (this) ChildResult(std::move(o));
   }
   return *this;
 }
 ChildResult::~ChildResult() {
   if (fd_ >= 0) ::close(fd_);
-  if (pid_ > 0) {  // a child that sent its result and is ending
+  if (release_fd_ >= 0) ::close(release_fd_);  // the child sees the end of the pipe and ends
+  if (ack_fd_ >= 0) ::close(ack_fd_);
+  if (pid_ > 0) {
     int st = 0;
     while (::waitpid(pid_, &st, 0) < 0 && errno == EINTR) {
     }
   }
+}
+
+bool ChildResult::write_back() {
+  if (written_back_) return true;
+  const char w = 'W';
+  char ack = 0;
+  if (release_fd_ < 0 || !write_all(release_fd_, &w, 1)) return false;
+  for (;;) {
+    const ssize_t n = ::read(ack_fd_, &ack, 1);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0 || ack != 'w') return false;
+    break;
+  }
+  written_back_ = true;
+  return true;
 }
 
 ChildResult run_isolated(const std::string& library, const std::function<void(ChildChannel&)>& work) {
@@ -191,16 +247,19 @@ ChildResult run_isolated(const std::string& library, const std::function<void(Ch
     ChildChannel ch(result.fd, -1);
     work(ch);  // errors propagate as they are
   } else {
-    int p[2];
+    int p[2], q[2];
     if (::pipe2(p, O_CLOEXEC) != 0) throw IoError(std::string("cannot create a pipe: ") + std::strerror(errno));
     Fd rd{p[0]}, wr{p[1]};
+    if (::pipe2(q, O_CLOEXEC) != 0) throw IoError(std::string("cannot create a pipe: ") + std::strerror(errno));
+    Fd release_rd{q[0]}, release_wr{q[1]};
     const pid_t pid = ::fork();
     if (pid < 0) throw IoError(std::string("cannot start a reader process: ") + std::strerror(errno));
     if (pid == 0) {
-      ::close(rd.fd);
-      child_main(result.fd, wr.fd, work);
+      ::close(rd.fd), ::close(release_wr.fd);
+      child_main(result.fd, wr.fd, release_rd.fd, work);
     }
     ::close(wr.fd), wr.fd = -1;
+    ::close(release_rd.fd), release_rd.fd = -1;
     auto reap = [&](bool kill_first) {
       if (kill_first) ::kill(pid, SIGKILL);
       int st = 0;
@@ -223,7 +282,11 @@ ChildResult run_isolated(const std::string& library, const std::function<void(Ch
         const char type = status[parsed];
         std::string payload = status.substr(parsed + 5, len);
         parsed += 5 + len;
-        if (type == 'R') {
+        if (type == 'P' && payload.size() == sizeof(PulledRegion)) {
+          PulledRegion r;
+          std::memcpy(&r, payload.data(), sizeof r);
+          out.pulled_.push_back(r);
+        } else if (type == 'R') {
           const auto nl = payload.find('\n');
           phase = payload.substr(0, nl), file = nl == std::string::npos ? "" : payload.substr(nl + 1);
         } else if (type == 'E' || type == 'K') {
@@ -251,7 +314,9 @@ ChildResult run_isolated(const std::string& library, const std::function<void(Ch
       parse();
     }
     if (end == 'K') {
-      out.pid_ = pid;  // reaped with the result, once the caller has read it
+      out.pid_ = pid;  // released and reaped with the result, once the caller has read it
+      out.release_fd_ = release_wr.fd, release_wr.fd = -1;
+      out.ack_fd_ = rd.fd, rd.fd = -1;
     } else {
       const int st = reap(false);
       if (stop_requested()) throw Cancelled();  // Ctrl-C reached the child first
@@ -274,14 +339,49 @@ std::string ResultReader::get_string() {
   return s;
 }
 
-void ResultReader::read(void* dst, std::size_t bytes) {
-  if (bytes > r_.size_ - at_) throw InvalidData("a reader process handed back a short result");
-  char* p = static_cast<char*>(dst);
+void ResultReader::pread_into(char* p, std::size_t bytes) {
   while (bytes > 0) {
     const ssize_t n = ::pread(r_.fd_, p, bytes, off_t(at_));
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) throw IoError(std::string("cannot read a reader's result: ") + std::strerror(errno));
     p += n, at_ += std::uint64_t(n), bytes -= std::size_t(n);
+  }
+}
+
+void ResultReader::read(void* dst, std::size_t bytes) {
+  if (bytes > r_.size_ - at_) throw InvalidData("a reader process handed back a short result");
+  char* p = static_cast<char*>(dst);
+  while (bytes > 0) {
+    // The pulled stretch holding the next byte, or the next one after it.
+    const PulledRegion* in = nullptr;
+    std::uint64_t next = r_.size_;
+    for (const PulledRegion& r : r_.pulled_) {
+      if (at_ >= r.offset && at_ < r.offset + r.bytes) in = &r;
+      else if (r.offset > at_) next = std::min(next, r.offset);
+    }
+    if (!in || r_.written_back_) {
+      const std::size_t k = in ? bytes : std::size_t(std::min<std::uint64_t>(bytes, next - at_));
+      pread_into(p, k);
+      p += k, bytes -= k;
+      continue;
+    }
+    const std::size_t k = std::size_t(std::min<std::uint64_t>(bytes, in->offset + in->bytes - at_));
+    std::size_t done = 0;
+    const char* no_pull = std::getenv("VOXRIG_ISOLATE_NO_PULL");  // tests: take the refused path
+    while (done < k && !(no_pull && *no_pull == '1')) {
+      const iovec local{p + done, k - done};
+      const iovec remote{reinterpret_cast<void*>(in->address + (at_ - in->offset) + done), k - done};
+      const ssize_t n = ::process_vm_readv(r_.pid_, &local, 1, &remote, 1, 0);
+      if (n <= 0) break;
+      done += std::size_t(n);
+    }
+    if (done < k) {
+      // The kernel refused (a seccomp filter, Yama's ptrace scope): the bytes through the file.
+      if (!r_.write_back()) throw IoError("cannot read a reader's result: the reader process did not hand it over");
+      at_ += done, p += done, bytes -= done;
+      continue;
+    }
+    at_ += k, p += k, bytes -= k;
   }
 }
 

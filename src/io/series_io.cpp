@@ -602,7 +602,7 @@ void put_grid(detail::ChildChannel& ch, const AnyGrid& g) {
   const Geometry& geo = geometry_of(g);
   ch.put(std::uint32_t(type_of(g)));
   ch.put(geo);
-  std::visit([&](const auto& x) { ch.write(x.data(), x.size() * sizeof(x.data()[0])); }, g);
+  std::visit([&](const auto& x) { ch.write_large(x.data(), x.size() * sizeof(x.data()[0])); }, g);
 }
 
 AnyGrid get_grid(detail::ResultReader& in) {
@@ -669,7 +669,7 @@ detail::ChildResult isolated_dicom(const fs::path& dir, const Work& work) {
 
 std::vector<DicomSeries> list_dicom_series(const fs::path& dir) {
   check_dicom_folder(dir);
-  const auto result = isolated_dicom(dir, [&](detail::ChildChannel& ch) { put_series(ch, scan_dicom(dir, ch).series); });
+  auto result = isolated_dicom(dir, [&](detail::ChildChannel& ch) { put_series(ch, scan_dicom(dir, ch).series); });
   detail::ResultReader in(result);
   return get_series(in);
 }
@@ -694,7 +694,7 @@ void read_dicom_folder(const fs::path& dir, const ReadOptions& opt, detail::Chil
   } else if (std::none_of(series.begin(), series.end(), [&](const DicomSeries& s) { return s.uid == uid; })) {
     throw InvalidArgument("'" + dir.string() + "': no DICOM series " + uid);
   }
-  put_grid(ch, read_dicom(dir, scan.names->GetFileNames(uid), ch));
+  put_grid(ch, ch.keep(read_dicom(dir, scan.names->GetFileNames(uid), ch)));  // kept: the parent copies it out
 }
 }  // namespace
 
@@ -713,7 +713,7 @@ AnyGrid read_folder(const fs::path& dir, const ReadOptions& opt) {
     return read_tiff_folder(dir, tiffs);
   }
   check_dicom_folder(dir);
-  const auto result = isolated_dicom(dir, [&](detail::ChildChannel& ch) { read_dicom_folder(dir, opt, ch); });
+  auto result = isolated_dicom(dir, [&](detail::ChildChannel& ch) { read_dicom_folder(dir, opt, ch); });
   detail::ResultReader in(result);
   return get_grid(in);
 }

@@ -36,7 +36,7 @@ bool no_children_left() {
 TEST(Isolate, AResultComesBackByteForByte) {
   std::vector<std::uint32_t> big(3'000'000);  // 12 MB: more than any pipe holds
   for (std::size_t i = 0; i < big.size(); ++i) big[i] = std::uint32_t(i * 2654435761u);
-  const auto r = run_isolated("test", [&](ChildChannel& ch) {
+  auto r = run_isolated("test", [&](ChildChannel& ch) {
     ch.put(std::uint64_t(big.size()));
     ch.write(big.data(), big.size() * 4);
     ch.put_string("end");
@@ -51,13 +51,43 @@ TEST(Isolate, AResultComesBackByteForByte) {
   EXPECT_THROW(in.get<char>(), InvalidData);
 }
 
+// A large stretch is copied straight out of the child; where the kernel refuses that, the child
+// writes it to the memory file on request. Either way the bytes and their order are the same.
+TEST(Isolate, LargeStretchesArePulledOrWrittenBack) {
+  std::vector<std::uint16_t> big(5'000'000);
+  for (std::size_t i = 0; i < big.size(); ++i) big[i] = std::uint16_t(i * 40503u);
+  for (const char* mode : {"0", "1"}) {
+    ::setenv("VOXRIG_ISOLATE_NO_PULL", mode, 1);
+    auto r = run_isolated("test", [&](ChildChannel& ch) {
+      ch.put_string("head");
+      const auto& kept = ch.keep(big);  // a copy of the child's own, valid while it waits
+      ch.write_large(kept.data(), kept.size() * 2);
+      ch.put(std::uint32_t(7));
+      ch.write_large(kept.data(), 6);
+      ch.put_string("tail");
+    });
+    detail::ResultReader in(r);
+    EXPECT_EQ(in.get_string(), "head") << mode;
+    std::vector<std::uint16_t> back(big.size());
+    in.read(back.data(), back.size() * 2);
+    EXPECT_EQ(back, big) << mode;
+    EXPECT_EQ(in.get<std::uint32_t>(), 7u);
+    std::uint16_t three[3];
+    in.read(three, 6);
+    EXPECT_EQ(three[2], big[2]);
+    EXPECT_EQ(in.get_string(), "tail");
+    EXPECT_TRUE(in.done());
+  }
+  ::unsetenv("VOXRIG_ISOLATE_NO_PULL");
+}
+
 TEST(Isolate, TheChildIsReapedWithItsResult) {
-  { const auto r = run_isolated("test", [](ChildChannel& ch) { ch.put(1); }); }
+  { auto r = run_isolated("test", [](ChildChannel& ch) { ch.put(1); }); }
   EXPECT_TRUE(no_children_left());
 }
 
 TEST(Isolate, AnEmptyResultIsEmpty) {
-  const auto r = run_isolated("test", [](ChildChannel&) {});
+  auto r = run_isolated("test", [](ChildChannel&) {});
   EXPECT_EQ(r.size(), 0u);
 }
 
@@ -162,7 +192,7 @@ TEST(Isolate, InProcessWhenAskedErrorsPropagateAsTheyAre) {
   ::setenv("VOXRIG_ISOLATE", "0", 1);
   const pid_t me = ::getpid();
   pid_t seen = 0;
-  const auto r = run_isolated("lib", [&](ChildChannel& ch) {
+  auto r = run_isolated("lib", [&](ChildChannel& ch) {
     seen = ::getpid();
     ch.put(42);
   });
