@@ -4,7 +4,9 @@
 # the voxrig libraries beside the module (found through $ORIGIN).
 find_package(pybind11 CONFIG REQUIRED)
 
-pybind11_add_module(_voxrig MODULE src/module.cpp)
+# NO_EXTRAS: no link-time optimisation (the bindings only call into the library; LTO doubled the
+# link on two cores for no measurable gain).
+pybind11_add_module(_voxrig MODULE NO_EXTRAS src/module.cpp)
 target_link_libraries(_voxrig PRIVATE voxrig_pipeline)
 target_compile_options(_voxrig PRIVATE ${VOXRIG_WARNINGS})
 set(VOXRIG_PYTHON_PACKAGE ${CMAKE_BINARY_DIR}/python/voxrig)

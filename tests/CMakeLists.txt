@@ -92,4 +92,7 @@ if(VOXRIG_PYTHON)
   set_tests_properties(python_module PROPERTIES
                        ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;VOXRIG_CLI=$<TARGET_FILE:voxrig>"
                        TIMEOUT 600)
+  # `cmake --install` gives a package that imports from site-packages alone (its libraries beside it).
+  add_test(NAME python_install
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/test_install.sh ${CMAKE_BINARY_DIR} ${Python3_EXECUTABLE})
 endif()
