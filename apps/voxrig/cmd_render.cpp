@@ -120,10 +120,7 @@ void register_render(CLI::App& app) {
       }
       ro.curves = &curves;
     }
-    const auto range = value_range(volume);
-    ro.iso = o->iso ? *o->iso
-                    : o->in.threshold ? *o->in.threshold
-                                      : (range[0] >= 0 && range[1] <= 1) ? 0.5 : 0.5 * (range[0] + range[1]);
+    ro.iso = o->iso ? *o->iso : o->in.threshold ? *o->in.threshold : default_iso(volume);
     const VolumeRenderer r = t.time("prepare", [&] { return VolumeRenderer(volume, ro.mode, ro.iso, ro.window); });
     if (o->turntable > 0) {
       const double az0 = ro.azimuth;

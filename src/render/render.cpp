@@ -574,4 +574,9 @@ Image render(const AnyGrid& volume, const RenderOptions& opt, Progress& progress
   return r.render(opt, progress);
 }
 
+double default_iso(const AnyGrid& volume) {
+  const auto range = value_range(volume);
+  return (range[0] >= 0 && range[1] <= 1) ? 0.5 : 0.5 * (range[0] + range[1]);
+}
+
 }  // namespace voxrig

@@ -103,6 +103,10 @@ class VolumeRenderer {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The iso-value a shaded view uses when none is given: 0.5 for data in [0, 1] (masks), else the
+/// middle of the value range.
+double default_iso(const AnyGrid& volume);
+
 /// One-shot rendering.
 Image render(const AnyGrid& volume, const RenderOptions& opt, Progress& progress = null_progress());
 
