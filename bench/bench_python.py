@@ -4,7 +4,7 @@
 The same work on both sides: the <3,4,5> DT, the skeletal voxels at thinness 2, the skeleton tree
 (alpha 0.9) and one regrown frame, from the insect's mask in memory (a bool view of the volume
 voxrig read: no copy). voxrig's side is BM_Insect_Pipeline; the Python side is
-voxrig.skeleton(mask, thinness=2.0).regrow(), each call releasing the GIL on a worker thread.
+voxrig.skeleton(mask, thinness=2.0).regrow(), each call releasing the GIL.
 
 Usage: PYTHONPATH=build/python /usr/bin/python3 bench/bench_python.py [build]
 Prints both medians and the overhead; exits 1 when it is 5 % or more.

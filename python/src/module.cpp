@@ -3,9 +3,9 @@
 // Arrays are indexed [z, y, x] (x fastest), as voxrig's grids are stored; geometry is given x
 // first (spacing (sx, sy, sz) in mm, as in file headers and the CLI). Arrays come in without a
 // copy (a C-contiguous array of a supported dtype is borrowed for the call) and results go out
-// without one (the array owns the C++ buffer through a capsule). Every heavy call releases the GIL
-// and runs on a worker thread while the calling thread watches for Ctrl-C: a KeyboardInterrupt
-// cancels the step through its progress hook. voxrig's errors become Python exceptions:
+// without one (the array owns the C++ buffer through a capsule). Every heavy call releases the GIL;
+// Ctrl-C stops the running step through voxrig's stop request and raises KeyboardInterrupt (see
+// interruptible()). voxrig's errors become Python exceptions:
 // InvalidArgument and InvalidData are ValueErrors, IoError an OSError, OverBudget a MemoryError.
 // The Python layer (python/voxrig/__init__.py) adds the keyword interface and the docstrings.
 #include <pybind11/numpy.h>
@@ -13,16 +13,13 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
-#include <atomic>
-#include <chrono>
-#include <condition_variable>
 #include <cstring>
-#include <deque>
 #include <functional>
 #include <exception>
-#include <mutex>
 #include <optional>
-#include <thread>
+#include <type_traits>
+
+#include <signal.h>
 
 #include <nlohmann/json.hpp>
 
@@ -97,81 +94,62 @@ void register_errors(py::module_& m) {
 
 // ---- calls without the GIL, with Ctrl-C ---------------------------------------------------------
 
-// Long-lived worker threads for the calls below. A thread that has run TBB work before joins
-// its arena at once; a fresh thread a call cost about a millisecond on the insect. One thread is
-// added whenever every one is busy (two Python threads calling at once get two).
-class Workers {
- public:
-  static Workers& get() {
-    static Workers* w = new Workers;  // never destroyed: its threads wait until the process ends
-    return *w;
-  }
-  void run(std::function<void()> job) {
-    std::lock_guard lock(mu_);
-    jobs_.push_back(std::move(job));
-    if (idle_ == 0) std::thread([this] { loop(); }).detach();
-    cv_.notify_one();
-  }
+// Ctrl-C during a call. Python's own SIGINT handler only marks the signal for the main thread's
+// next bytecode, which a call into voxrig does not reach until it returns; so while a call runs
+// on the main thread, SIGINT also goes to a handler of ours that asks every running voxrig step
+// to stop (request_stop(), async-signal-safe) and then hands the signal on to Python's handler.
+// The step unwinds with voxrig::Cancelled, and the call raises Python's KeyboardInterrupt.
+struct sigaction g_python_sigint {};
 
- private:
-  void loop() {
-    std::unique_lock lock(mu_);
-    for (;;) {
-      ++idle_;
-      cv_.wait(lock, [&] { return !jobs_.empty(); });
-      --idle_;
-      auto job = std::move(jobs_.front());
-      jobs_.pop_front();
-      lock.unlock();
-      job();
-      lock.lock();
-    }
-  }
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<std::function<void()>> jobs_;
-  int idle_ = 0;
-};
+extern "C" void on_sigint_during_call(int sig) {
+  request_stop();
+  if (g_python_sigint.sa_handler != SIG_DFL && g_python_sigint.sa_handler != SIG_IGN) g_python_sigint.sa_handler(sig);
+}
 
-// Runs f(progress) on a worker thread with the GIL released; the calling thread checks Python's
-// signals every 50 ms and cancels the step on a KeyboardInterrupt (or any signal handler that
-// raised), which is then re-raised.
+bool on_main_thread() {
+  static const unsigned long main_id = py::module_::import("threading").attr("main_thread")().attr("ident").cast<unsigned long>();
+  return PyThread_get_thread_ident() == main_id;
+}
+
+// Runs f(progress) with the GIL released (other Python threads run meanwhile; two threads may call
+// voxrig at once) on the calling thread, with Ctrl-C as above on the main thread.
 template <class F>
 auto interruptible(F&& f) {
-  Progress hook;
-  using R = decltype(f(hook));
-  std::optional<R> result;
-  std::exception_ptr error;
-  bool interrupted = false;
-  {
-    py::gil_scoped_release nogil;
-    std::mutex mu;
-    std::condition_variable cv;
-    bool done = false;
-    Workers::get().run([&] {
-      try {
-        result.emplace(f(hook));
-      } catch (...) {
-        error = std::current_exception();
-      }
-      std::lock_guard lock(mu);
-      done = true;
-      cv.notify_all();
-    });
-    std::unique_lock lock(mu);
-    while (!cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return done; })) {
-      if (interrupted) continue;
-      lock.unlock();
-      {
-        py::gil_scoped_acquire gil;
-        if (PyErr_CheckSignals() != 0) interrupted = true;  // the exception stays set
-      }
-      if (interrupted) hook.cancel();
-      lock.lock();
+  Progress& hook = null_progress();  // every Progress reports a stop request
+  bool watching = false;
+  if (on_main_thread()) {
+    struct sigaction current {};
+    ::sigaction(SIGINT, nullptr, &current);
+    // Only over Python's handler: SIGINT ignored, or left to the system, stays so.
+    if (current.sa_handler != SIG_DFL && current.sa_handler != SIG_IGN && current.sa_handler != on_sigint_during_call) {
+      g_python_sigint = current;
+      struct sigaction mine = current;
+      mine.sa_handler = on_sigint_during_call;
+      ::sigaction(SIGINT, &mine, nullptr);
+      watching = true;
     }
   }
-  if (interrupted) throw py::error_already_set();
-  if (error) std::rethrow_exception(error);
+  struct Restore {
+    bool on;
+    ~Restore() {
+      if (on) ::sigaction(SIGINT, &g_python_sigint, nullptr);
+    }
+  } restore{watching};
+  using R = decltype(f(hook));
+  std::optional<R> result;
+  try {
+    py::gil_scoped_release nogil;
+    result.emplace(f(hook));
+  } catch (const Cancelled&) {
+    if (watching && stop_requested()) {
+      clear_stop_request();
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // KeyboardInterrupt (or the user's handler's)
+    }
+    throw;
+  }
+  // A stop that came after the step's last check: the result stands, and Python raises its
+  // KeyboardInterrupt at the next bytecode.
+  if (watching && stop_requested()) clear_stop_request();
   return std::move(*result);
 }
 
@@ -522,12 +500,12 @@ to_json(path); to_swc(path); to_networkx().)doc")
 
   // render -------------------------------------------------------------------------------------
   m.def("render", [](const Volume& v, const py::object& tree, const std::string& mode, int width, int height, double azimuth,
-                     double elevation, double iso, const py::object& window) {
+                     double elevation, const py::object& iso, const py::object& window) {
     RenderOptions o;
     o.mode = render_mode(mode);
     o.width = width, o.height = height;
     o.azimuth = azimuth, o.elevation = elevation;
-    o.iso = iso;
+    o.iso = iso.is_none() ? default_iso(v.grid) : iso.cast<double>();
     if (!window.is_none()) {
       const auto w = window.cast<std::vector<double>>();
       if (w.size() != 2) throw InvalidArgument("window must be (low, high)");

@@ -17,8 +17,8 @@ Conventions, the same in every call:
   their C++ buffer: no copy on the way out either.
 * Radii are in the metric's unit: chamfer units for the <3,4,5> chamfer metric (3 a voxel step,
   ``Tree.unit_mm`` mm each), mm for the Euclidean metric.
-* Every heavy call releases the GIL and honours Ctrl-C (KeyboardInterrupt) within a tenth of a
-  second.
+* Every heavy call releases the GIL and honours Ctrl-C (KeyboardInterrupt) at the running step's
+  next check, a fraction of a second.
 * Errors: :class:`InvalidArgument` and :class:`InvalidData` are ``ValueError`` s, :class:`IoError`
   an ``OSError``, :class:`OverBudget` a ``MemoryError``; a wrong dtype is a ``TypeError``.
 """
@@ -43,11 +43,42 @@ from ._voxrig import (  # noqa: F401  (re-exported)
 from . import _voxrig
 
 __all__ = [
-    "Volume", "Tree", "read", "write", "read_tree", "distance", "skeleton", "render",
+    "Volume", "Geometry", "Tree", "read", "write", "read_tree", "distance", "skeleton", "render",
     "Error", "InvalidArgument", "InvalidData", "IoError", "OverBudget", "memory_budget", "set_memory_budget",
 ]
 
 _WIDE_INTS = {"int64", "uint64"}
+
+
+class Geometry:
+    """Where the voxels are: ``spacing=(sx, sy, sz)`` in mm, ``origin=(ox, oy, oz)`` (the centre of
+    voxel [0, 0, 0], mm) and ``direction`` (3x3, columns the x, y, z axes), all x first.
+
+    Every call that takes an array takes ``geometry=Geometry(...)`` or the same three keywords.
+    ``Geometry.of(volume)`` is a Volume's own."""
+
+    def __init__(self, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), direction=None):
+        self.spacing = tuple(float(x) for x in spacing)
+        self.origin = tuple(float(x) for x in origin)
+        self.direction = _np.eye(3) if direction is None else _np.asarray(direction, dtype=float).reshape(3, 3)
+
+    @staticmethod
+    def of(volume):
+        return Geometry(volume.spacing, volume.origin, volume.direction)
+
+    def __repr__(self):
+        return f"Geometry(spacing={self.spacing}, origin={self.origin}, direction={self.direction.tolist()})"
+
+
+def _geometry(geometry, spacing, origin, direction):
+    """The three geometry keywords, from `geometry` where given (not both)."""
+    if geometry is None:
+        return spacing, origin, direction
+    if spacing is not None or origin is not None or direction is not None:
+        raise InvalidArgument("give geometry= or spacing/origin/direction, not both")
+    if not isinstance(geometry, Geometry):
+        raise TypeError(f"geometry must be a voxrig.Geometry, not {type(geometry).__name__}")
+    return geometry.spacing, geometry.origin, geometry.direction
 
 
 def _volume(data, spacing=None, origin=None, direction=None):
@@ -90,14 +121,14 @@ def read(path, *, series: str = "", spacing=None) -> Volume:
     return _voxrig.read(_os.fspath(path), series, spacing)
 
 
-def write(path, volume, *, spacing=None, origin=None, direction=None, compress: bool = False) -> None:
+def write(path, volume, *, geometry=None, spacing=None, origin=None, direction=None, compress: bool = False) -> None:
     """Writes a Volume (or a 3-D array indexed ``[z, y, x]`` with its geometry, x first).
 
     The format follows the extension (.nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz, .vdb); the file is
     written to a temporary name and renamed, so it is complete or absent. ``compress`` gzips NRRD
     and MetaImage.
     """
-    _voxrig.write(_os.fspath(path), _volume(volume, spacing, origin, direction), compress)
+    _voxrig.write(_os.fspath(path), _volume(volume, *_geometry(geometry, spacing, origin, direction)), compress)
 
 
 def read_tree(path) -> Tree:
@@ -105,7 +136,7 @@ def read_tree(path) -> Tree:
     return _voxrig.read_tree(_os.fspath(path))
 
 
-def distance(mask, *, metric: str = "chamfer", spacing=None, origin=None, direction=None,
+def distance(mask, *, metric: str = "chamfer", geometry=None, spacing=None, origin=None, direction=None,
              threshold=None, label=None) -> _np.ndarray:
     """The distance transform of the object in `mask` (an array indexed ``[z, y, x]``, or a Volume).
 
@@ -114,12 +145,13 @@ def distance(mask, *, metric: str = "chamfer", spacing=None, origin=None, direct
     ``"euclidean"``: the exact Euclidean DT in mm (float32), for ``spacing=(sx, sy, sz)`` (x first).
     Returns an array of the mask's shape that owns its buffer.
     """
-    v, threshold, label = _mask_input(mask, spacing, origin, direction, threshold, label)
+    v, threshold, label = _mask_input(mask, *_geometry(geometry, spacing, origin, direction), threshold, label)
     return _voxrig.distance(v, metric, threshold, label)
 
 
 def skeleton(mask, *, thinness=None, alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer",
-             cull_distance=None, spacing=None, origin=None, direction=None, threshold=None, label=None) -> Tree:
+             cull_distance=None, geometry=None, spacing=None, origin=None, direction=None, threshold=None,
+             label=None) -> Tree:
     """The skeleton tree of the object in `mask` (an array indexed ``[z, y, x]``, or a Volume).
 
     The same as ``voxrig skeleton``: the distance transform on ``metric``, the skeletal voxels whose
@@ -129,28 +161,32 @@ def skeleton(mask, *, thinness=None, alpha: float = 0.9, lossless: bool = False,
     ``alpha`` in [0, 1]. The object is the voxels > 0 (or >= ``threshold``, or == ``label``).
     Raises InvalidData for an empty object or skeleton, InvalidArgument for a parameter out of range.
     """
-    v, threshold, label = _mask_input(mask, spacing, origin, direction, threshold, label)
+    v, threshold, label = _mask_input(mask, *_geometry(geometry, spacing, origin, direction), threshold, label)
     return _voxrig.skeleton(v, thinness, alpha, lossless, metric, cull_distance, threshold, label)
 
 
-def render(data, *, mode: str = "shaded", size=(512, 512), azimuth: float = 35.0, elevation: float = 25.0,
-           iso: float = 0.5, window=None, skeleton: Tree | None = None, spacing=None, origin=None,
-           direction=None) -> _np.ndarray:
+def render(data, *, mode: str = "shaded", view=(35.0, 25.0), size=(512, 512), iso=None, window=None,
+           skeleton: Tree | None = None, geometry=None, spacing=None, origin=None, direction=None) -> _np.ndarray:
     """A picture of a volume (an array indexed ``[z, y, x]`` or a Volume) or of a Tree.
 
-    ``mode``: "shaded" (the iso-surface at ``iso``), "mip" or "dvr" (``window=(low, high)`` the value
-    range, default the data's). A Tree is rendered as its regrown object with the tree drawn over it;
-    ``skeleton=tree`` draws a tree over a volume. ``size=(width, height)`` in pixels. Returns an
-    ``(height, width, 4)`` uint8 RGBA array, row 0 at the top, that owns its buffer.
+    ``mode``: "shaded" (the iso-surface at ``iso``: default 0.5 for data in [0, 1], else the middle of
+    the value range), "mip" or "dvr" (``window=(low, high)`` the value range, default the data's).
+    ``view=(azimuth, elevation)`` in degrees (+z up), as ``voxrig render --view``. A Tree is rendered as its regrown object with the tree drawn
+    over it; ``skeleton=tree`` draws a tree over a volume. ``size=(width, height)`` in pixels.
+    Returns an ``(height, width, 4)`` uint8 RGBA array, row 0 at the top, that owns its buffer.
     """
     tree = skeleton
     if isinstance(data, Tree):
         tree = data if tree is None else tree
         v = data.regrow()
     else:
-        v = _volume(data, spacing, origin, direction)
-    w, h = size
-    return _voxrig.render(v, tree, mode, int(w), int(h), float(azimuth), float(elevation), float(iso), window)
+        v = _volume(data, *_geometry(geometry, spacing, origin, direction))
+    try:
+        azimuth, elevation = (float(x) for x in view)
+        w, h = (int(x) for x in size)
+    except (TypeError, ValueError):
+        raise InvalidArgument("view must be (azimuth, elevation) in degrees and size (width, height) in pixels") from None
+    return _voxrig.render(v, tree, mode, w, h, azimuth, elevation, None if iso is None else float(iso), window)
 
 
 def _tree_to_networkx(self):

@@ -32,6 +32,14 @@ class Volume:
     @property
     def dtype(self) -> str: ...
 
+class Geometry:
+    spacing: tuple[float, float, float]
+    origin: tuple[float, float, float]
+    direction: npt.NDArray[np.float64]
+    def __init__(self, spacing: _Triple = ..., origin: _Triple = ..., direction: npt.ArrayLike | None = ...) -> None: ...
+    @staticmethod
+    def of(volume: Volume) -> Geometry: ...
+
 class Tree:
     """A skeleton tree; `nodes` is a structured array (voxel, position, world, dt, radius_mm, parent, cmb)."""
     @property
@@ -73,17 +81,17 @@ class Tree:
 def memory_budget() -> int: ...
 def set_memory_budget(bytes: int) -> None: ...
 def read(path: _Path, *, series: str = ..., spacing: _Triple | None = ...) -> Volume: ...
-def write(path: _Path, volume: Volume | npt.NDArray[Any], *, spacing: _Triple | None = ..., origin: _Triple | None = ...,
+def write(path: _Path, volume: Volume | npt.NDArray[Any], *, geometry: Geometry | None = ..., spacing: _Triple | None = ..., origin: _Triple | None = ...,
           direction: npt.ArrayLike | None = ..., compress: bool = ...) -> None: ...
 def read_tree(path: _Path) -> Tree: ...
-def distance(mask: Volume | npt.NDArray[Any], *, metric: str = ..., spacing: _Triple | None = ...,
+def distance(mask: Volume | npt.NDArray[Any], *, metric: str = ..., geometry: Geometry | None = ..., spacing: _Triple | None = ...,
              origin: _Triple | None = ..., direction: npt.ArrayLike | None = ..., threshold: float | None = ...,
              label: float | None = ...) -> npt.NDArray[Any]: ...
 def skeleton(mask: Volume | npt.NDArray[Any], *, thinness: float | None = ..., alpha: float = ..., lossless: bool = ...,
-             metric: str = ..., cull_distance: float | None = ..., spacing: _Triple | None = ...,
+             metric: str = ..., cull_distance: float | None = ..., geometry: Geometry | None = ..., spacing: _Triple | None = ...,
              origin: _Triple | None = ..., direction: npt.ArrayLike | None = ..., threshold: float | None = ...,
              label: float | None = ...) -> Tree: ...
-def render(data: Volume | Tree | npt.NDArray[Any], *, mode: str = ..., size: tuple[int, int] = ..., azimuth: float = ...,
-           elevation: float = ..., iso: float = ..., window: tuple[float, float] | None = ..., skeleton: Tree | None = ...,
-           spacing: _Triple | None = ..., origin: _Triple | None = ...,
-           direction: npt.ArrayLike | None = ...) -> npt.NDArray[np.uint8]: ...
+def render(data: Volume | Tree | npt.NDArray[Any], *, mode: str = ..., view: tuple[float, float] = ...,
+           size: tuple[int, int] = ..., iso: float | None = ..., window: tuple[float, float] | None = ...,
+           skeleton: Tree | None = ..., geometry: Geometry | None = ..., spacing: _Triple | None = ...,
+           origin: _Triple | None = ..., direction: npt.ArrayLike | None = ...) -> npt.NDArray[np.uint8]: ...

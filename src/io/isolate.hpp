@@ -23,7 +23,7 @@
 // - VOXRIG_ISOLATE=0 runs `work` in this process instead (same result path, no fork): for
 //   debugging and for fuzzing the library underneath, whose faults must then be seen.
 //
-// Cost: one fork (a few milliseconds) and one copy of the voxels (about 0.15 s for 100 MB here,
+// Cost: one fork (a few milliseconds) and one copy of the voxels (about 0.08 s for 100 MB here,
 // where the memory file took 0.55 s). The child must not use TBB (its worker threads do not
 // survive a fork).
 #include <cstddef>

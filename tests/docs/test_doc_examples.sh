@@ -8,7 +8,8 @@
 #   <!-- file: NAME --> before a ```json block saves the block as NAME for the sh blocks after it.
 #   ```python blocks are run after a document's sh blocks, all of a document's in one Python
 #            process (a notebook: later blocks see what earlier ones made), with the module the
-#            binary under test was built with (PYTHONPATH=<its folder>/python).
+#            binary under test was built with (PYTHONPATH=<its folder>/python); a build without
+#            the module (-DVOXRIG_PYTHON=OFF, the sanitizer build) runs them nowhere and says so.
 #   ```text  blocks are synopses (placeholders in capitals) and are not run.
 # A document whose ```json block has no file marker fails: every example must be used.
 set -u
@@ -49,8 +50,11 @@ for doc in docs:
         elif lang == "":
             sys.exit(f"{doc}: an untagged code block (tag it sh, json or text)")
     if python:
+        # A build without the module (the sanitizer build) runs the sh blocks only, and says so.
         open(os.path.join(d, "walk.py"), "w").write("\n".join(python))
-        script.append('PYTHONPATH="$(dirname "$VOXRIG")/python" /usr/bin/python3 walk.py')
+        script.append('if [[ -f "$(dirname "$VOXRIG")/python/voxrig/__init__.py" ]]; then '
+                      'PYTHONPATH="$(dirname "$VOXRIG")/python" /usr/bin/python3 walk.py; '
+                      'else echo "python examples not run: this build has no Python module" >&2; fi')
     if script:
         open(os.path.join(d, "run.sh"), "w").write("set -euo pipefail\n" + "\n".join(script) + "\n")
 PY

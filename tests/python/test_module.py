@@ -164,12 +164,25 @@ def test_to_networkx_is_the_tree(tmp_path):
 
 
 def test_render_gives_rgba_with_the_object_in_the_middle():
-    img = voxrig.render(ellipsoid(), size=(64, 48))
+    img = voxrig.render(ellipsoid(), size=(64, 48), view=(35, 25))
     assert img.shape == (48, 64, 4) and img.dtype == np.uint8 and (img[..., 3] == 255).all()
     centre, corner = img[24, 32, :3].astype(int), img[1, 1, :3].astype(int)
     assert abs(centre - corner).sum() > 60
     tree_img = voxrig.render(voxrig.skeleton(ellipsoid()), size=(64, 48))
     assert tree_img.shape == (48, 64, 4)
+
+
+def test_render_equals_the_cli(insect, tmp_path):
+    import matplotlib.image
+    for extra, kw in (([], {}), (["--mode", "mip"], {"mode": "mip"})):
+        subprocess.run([CLI, "render", str(insect), "-o", str(tmp_path / "a.png"), "--size", "80x60", "--view", "20,30", "-q", *extra],
+                       check=True)
+        cli_png = np.rint(matplotlib.image.imread(tmp_path / "a.png")[..., :3] * 255).astype(np.uint8)
+        mine = voxrig.render(voxrig.read(insect), size=(80, 60), view=(20, 30), **kw)
+        assert np.array_equal(mine[..., :3], cli_png), kw
+    grey = ellipsoid().astype(np.float32) * 1000 - 200  # default iso: the middle of the range
+    img = voxrig.render(grey, size=(48, 48))
+    assert abs(img[24, 24, :3].astype(int) - img[1, 1, :3].astype(int)).sum() > 60
 
 
 # ---- threads, the GIL and Ctrl-C ------------------------------------------------------------------
@@ -277,6 +290,20 @@ def test_the_memory_budget_is_a_memory_error():
             voxrig.distance(np.ones((128, 128, 128), bool), metric="euclidean")
     finally:
         voxrig.set_memory_budget(old)
+
+
+def test_a_geometry_object_is_the_same_as_the_keywords(tmp_path):
+    g = voxrig.Geometry(spacing=(0.5, 0.75, 2.0), origin=(1, 2, 3))
+    m = ellipsoid()
+    assert np.array_equal(voxrig.distance(m, metric="euclidean", geometry=g),
+                          voxrig.distance(m, metric="euclidean", spacing=(0.5, 0.75, 2.0), origin=(1, 2, 3)))
+    voxrig.write(tmp_path / "g.nrrd", m.astype(np.uint8), geometry=g)
+    back = voxrig.Geometry.of(voxrig.read(tmp_path / "g.nrrd"))
+    assert back.spacing == g.spacing and back.origin == g.origin
+    with pytest.raises(ValueError, match="not both"):
+        voxrig.distance(m, geometry=g, spacing=(1, 1, 1))
+    with pytest.raises(ValueError, match="view"):
+        voxrig.render(m, view=30)
 
 
 def test_write_then_read_keeps_the_geometry(tmp_path):
