@@ -208,6 +208,11 @@ Index3 dims_of(const py::array& a) {
 AnyGrid grid_of(const py::array& a, const Geometry& g) {
   const char k = a.dtype().kind();
   const auto n = a.itemsize();
+  // '=' native, '|' not applicable (one byte), '<' or '>' explicit: only little endian is native here.
+  const char order = a.dtype().byteorder();
+  if (n > 1 && order == '>')
+    throw py::type_error("the array is big-endian (dtype " + std::string(py::str(a.dtype())) +
+                         "); pass a.astype(a.dtype.newbyteorder('='))");
   if (k == 'b') return borrow_as<std::uint8_t>(a, g);  // numpy bools are bytes of 0 and 1
   if (k == 'u' && n == 1) return borrow_as<std::uint8_t>(a, g);
   if (k == 'i' && n == 1) return borrow_as<std::int8_t>(a, g);

@@ -253,6 +253,9 @@ def test_bad_arrays_are_clear_python_errors():
         voxrig.distance(np.ones((4, 5, 6), np.uint8).transpose(2, 1, 0))
     with pytest.raises(TypeError, match="unsupported dtype"):
         voxrig.distance(np.ones((4, 4, 4), np.complex64))
+    with pytest.raises(TypeError, match="big-endian"):
+        voxrig.distance(np.ones((4, 4, 4), ">i2"))
+    assert voxrig.distance(np.ones((4, 4, 4), "<i2")).max() > 0  # little endian is native
     with pytest.raises(TypeError, match="NumPy array"):
         voxrig.distance([[[1]]])
     with pytest.raises(ValueError, match="spacing"):
