@@ -14,7 +14,6 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <cstring>
-#include <functional>
 #include <exception>
 #include <optional>
 #include <type_traits>
@@ -185,7 +184,7 @@ Geometry geometry_for(const Index3& dims, const py::object& spacing, const py::o
 
 template <class T>
 AnyGrid borrow_as(const py::array& a, const Geometry& g) {
-  auto keeper = std::make_shared<py::object>(a);  // holds the array (freed with the GIL: see below)
+  auto keeper = std::make_shared<py::object>(a);  // holds the array; released with the GIL held
   std::shared_ptr<const void> hold(keeper.get(), [keeper](const void*) mutable {
     py::gil_scoped_acquire gil;
     keeper.reset();
@@ -259,7 +258,7 @@ Volume volume_from_array(const py::array& a, const py::object& spacing, const py
 Volume volume_owning(AnyGrid&& g) {
   Volume v;
   v.grid = std::move(g);
-  // The array views the Volume's own grid; the Python Volume object keeps both alive (see below).
+  // Volume.array views this grid, with the Python Volume object as the array's base.
   return v;
 }
 

@@ -58,8 +58,6 @@ void send_current_exception(int fd) {
     send_record(fd, 'E', std::string("C"));
   } catch (const OverBudget& e) {
     send_record(fd, 'E', std::string("B") + e.what());
-  } catch (const ChildCrashed& e) {
-    send_record(fd, 'E', std::string("D") + e.what());
   } catch (const InvalidArgument& e) {
     send_record(fd, 'E', std::string("A") + e.what());
   } catch (const InvalidData& e) {
@@ -85,6 +83,14 @@ void send_current_exception(int fd) {
     case 'M': throw std::bad_alloc();
     default: throw Error(message);
   }
+}
+
+// Waits for the child to end (through interrupted waits); its wait status.
+int wait_child(pid_t pid) {
+  int st = 0;
+  while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
+  }
+  return st;
 }
 
 bool library_stderr() {
@@ -215,11 +221,7 @@ ChildResult::~ChildResult() {
   if (fd_ >= 0) ::close(fd_);
   if (release_fd_ >= 0) ::close(release_fd_);  // the child sees the end of the pipe and ends
   if (ack_fd_ >= 0) ::close(ack_fd_);
-  if (pid_ > 0) {
-    int st = 0;
-    while (::waitpid(pid_, &st, 0) < 0 && errno == EINTR) {
-    }
-  }
+  if (pid_ > 0) wait_child(pid_);
 }
 
 bool ChildResult::write_back() {
@@ -262,14 +264,10 @@ ChildResult run_isolated(const std::string& library, const std::function<void(Ch
     ::close(release_rd.fd), release_rd.fd = -1;
     auto reap = [&](bool kill_first) {
       if (kill_first) ::kill(pid, SIGKILL);
-      int st = 0;
-      while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
-      }
-      return st;
+      return wait_child(pid);
     };
-    // The records: what the child reads now, then its end ('K': the result is complete; 'E': an
-    // error). On 'K' the result is read at once and the child reaped afterwards, so that the
-    // teardown of its memory overlaps the copy.
+    // The records: what the child reads now, the stretches to pull, then its end ('K': the result
+    // is complete, and the child waits until the ChildResult releases it; 'E': an error).
     std::string phase, file;
     char end = 0;
     std::string error;

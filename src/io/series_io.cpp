@@ -478,26 +478,18 @@ void check_dicom_lengths(const fs::path& path) {
       }
     }
     if (len == 0xFFFFFFFFu) len = 0;
-    // Samples per Pixel: DICOM allows 1, 3 and 4, and GDCM asserts on anything else (found by
-    // fuzzing).
-    if (group == 0x0028 && element == 0x0002 && len >= 2 && at + header + 2 <= size) {
-      unsigned char v[2];
-      f.seekg(std::streamoff(at + header));
-      if (f.read(reinterpret_cast<char*>(v), 2)) {
-        const unsigned spp = u16(v);
-        if (spp != 1 && spp != 3 && spp != 4)
-          throw InvalidData("'" + path.string() + "': corrupt DICOM: Samples per Pixel (0028,0002) is " + std::to_string(spp) +
-                            "; DICOM allows 1, 3 or 4");
-      }
-    }
-    // The pixel format: GDCM asserts unless Bits Stored <= Bits Allocated (also when a file has
-    // pixel data but no Bits Allocated) and Pixel Representation is 0 or 1 (found by fuzzing).
-    if (group == 0x0028 && (element == 0x0100 || element == 0x0101 || element == 0x0103) && len >= 2 &&
-        at + header + 2 <= size) {
+    // The pixel format, read as GDCM reads it (US values), on which GDCM asserts otherwise (all
+    // found by fuzzing): Samples per Pixel 1, 3 or 4 (all DICOM allows), Bits Stored <= Bits
+    // Allocated (also: no pixel data without Bits Allocated, below), Pixel Representation 0 or 1.
+    if (group == 0x0028 && (element == 0x0002 || element == 0x0100 || element == 0x0101 || element == 0x0103) &&
+        len >= 2 && at + header + 2 <= size) {
       unsigned char v[2];
       f.seekg(std::streamoff(at + header));
       if (f.read(reinterpret_cast<char*>(v), 2)) {
         const unsigned value = u16(v);
+        if (element == 0x0002 && value != 1 && value != 3 && value != 4)
+          throw InvalidData("'" + path.string() + "': corrupt DICOM: Samples per Pixel (0028,0002) is " + std::to_string(value) +
+                            "; DICOM allows 1, 3 or 4");
         if (element == 0x0100) bits_allocated = int(value);
         if (element == 0x0101 && bits_allocated >= 0 && int(value) > bits_allocated)
           throw InvalidData("'" + path.string() + "': corrupt DICOM: Bits Stored (0028,0101) is " + std::to_string(value) +
@@ -615,10 +607,9 @@ AnyGrid get_grid(detail::ResultReader& in) {
   return out;
 }
 
-// When GDCM crashed scanning a folder, the file that makes it crash, found by scanning each
-// file alone (in a folder of its own holding a link to it); "" when none does alone.
 // When GDCM crashed scanning a folder: the file that makes it crash, found by scanning each
-// file alone (in a folder of its own holding a link to it), rethrown as that file's error.
+// file alone (in a folder of its own holding a link to it), thrown as that file's error; returns
+// when no file crashes it alone (the caller then names the folder).
 void trace_crash_to_file(const fs::path& dir) {
   std::vector<fs::path> files;
   std::error_code ec;
