@@ -347,6 +347,79 @@ DistanceField ChamferField::to_grid() const {
   return out;
 }
 
+std::uint16_t chamfer_unknown(const ChamferWeights& w) { return w.is345() ? kInf : u16(65535 - w.max_weight() - 1); }
+
+void check_chamfer_fits(const ChamferWeights& weights, const Box3& box) {
+  // The largest DT: along each axis the background pad is at most half the box away.
+  long bound = std::numeric_limits<long>::max();
+  for (int a = 0; a < 3; ++a) {
+    const int step[3] = {a == 0, a == 1, a == 2};
+    const long half = (box.hi[a] - box.lo[a] + 2) / 2 + 1;
+    bound = std::min(bound, long(weights(step[0], step[1], step[2])) * half);
+  }
+  if (bound >= chamfer_unknown(weights))
+    throw InvalidData("the object is too thick for a 16-bit chamfer distance with weights up to " +
+                      std::to_string(weights.max_weight()) + " (use the Euclidean metric)");
+}
+
+std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std::uint16_t* out, const ChamferWeights& w) {
+  const int X = dims[0], Y = dims[1], Z = dims[2];
+  const std::size_t n = std::size_t(X) * std::size_t(Y) * std::size_t(Z);
+  std::memcpy(out, in, n * sizeof(u16));
+  if (X < 3 || Y < 3 || Z < 3) return 0;  // no interior
+  const u16 unknown = chamfer_unknown(w);
+  // A field over the block: the halo is its outer layer, which neither sweep writes.
+  ChamferField f;
+  f.dims = dims;
+  f.weights = w;
+  f.d = VoxelVector<u16>::borrow(out, n, nullptr);
+  for (std::size_t i = 0; i < n; ++i)
+    if (out[i] > unknown) out[i] = unknown;  // any larger value means the same: not known yet
+  const bool fast = w.is345();
+  std::vector<std::array<int, 2>> spans;
+  if (fast) {
+    spans.assign(std::size_t(Y) * Z, {1, 0});
+    for (int z = 1; z < Z - 1; ++z)
+      for (int y = 1; y < Y - 1; ++y) {
+        const u16* row = &out[f.index(0, y, z)];
+        int lo = 1, hi = X - 2;
+        while (lo <= hi && row[lo] == 0) ++lo;
+        while (hi >= lo && row[hi] == 0) --hi;
+        spans[std::size_t(z) * Y + y] = {lo, hi};
+      }
+  }
+  const Steps st = steps_of(f);
+  auto generic_pair = [&] {
+    u16* d = out;
+    auto sweep = [&](int q0, int q1, std::size_t p) {
+      int m = d[p];
+      if (m == 0) return;
+      for (int q = q0; q < q1; ++q) m = std::min(m, int(d[p + st.off[q]]) + st.w[q]);
+      d[p] = u16(m);
+    };
+    for (int z = 1; z < Z - 1; ++z)
+      for (int y = 1; y < Y - 1; ++y)
+        for (int x = 1; x < X - 1; ++x) sweep(0, 13, f.index(x, y, z));
+    for (int z = Z - 2; z >= 1; --z)
+      for (int y = Y - 2; y >= 1; --y)
+        for (int x = X - 2; x >= 1; --x) sweep(13, 26, f.index(x, y, z));
+  };
+  // Sweep pairs until one changes nothing: the halo's values then reach every voxel through its
+  // cheapest path inside the block (a pair is exact for <3,4,5>; the repeat is the check).
+  std::vector<u16> before(n);
+  for (;;) {
+    std::memcpy(before.data(), out, n * sizeof(u16));
+    if (fast)
+      two_pass(f, spans, null_progress());
+    else
+      generic_pair();
+    if (std::memcmp(before.data(), out, n * sizeof(u16)) == 0) break;
+  }
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < n; ++i) changed += out[i] != std::min(in[i], unknown);
+  return changed;
+}
+
 ChamferField chamfer345_field(const Mask& mask, const Chamfer345Options& opt, Progress& progress) {
   return chamfer_field(mask, ChamferWeights::borgefors345(), opt, progress);
 }
@@ -362,18 +435,8 @@ ChamferField chamfer_field(const Mask& mask, const ChamferWeights& weights, cons
     return empty;
   }
   const bool fast = weights.is345();
-  const int maxw = weights.max_weight();
-  // The largest DT: along each axis the background pad is at most half the box away.
-  long bound = std::numeric_limits<long>::max();
-  for (int a = 0; a < 3; ++a) {
-    const int step[3] = {a == 0, a == 1, a == 2};
-    const long half = (box->hi[a] - box->lo[a] + 2) / 2 + 1;
-    bound = std::min(bound, long(weights(step[0], step[1], step[2])) * half);
-  }
-  const u16 inf = fast ? kInf : u16(65535 - maxw - 1);
-  if (bound >= inf)
-    throw InvalidData("the object is too thick for a 16-bit chamfer distance with weights up to " +
-                      std::to_string(maxw) + " (use --metric euclidean)");
+  check_chamfer_fits(weights, *box);
+  const u16 inf = chamfer_unknown(weights);
   std::vector<std::array<int, 2>> spans;
   const bool spans_needed = fast && opt.method == DistanceMethod::two_pass;
   ChamferField f = init_field(mask, *box, inf, spans_needed ? &spans : nullptr);

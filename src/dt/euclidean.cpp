@@ -311,4 +311,53 @@ Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
   return euclidean_field(mask, progress).to_grid();
 }
 
+void edt_pass_x(const Index3& dims, const std::uint8_t* mask, double s2x, double* out) {
+  const int X = dims[0];
+  const std::size_t rows = std::size_t(dims[1]) * std::size_t(dims[2]);
+  std::vector<int> dist(static_cast<std::size_t>(X));
+  for (std::size_t r = 0; r < rows; ++r) {
+    const std::uint8_t* src = mask + r * std::size_t(X);
+    double* row = out + r * std::size_t(X);
+    // As euclidean_field's pass x, with the positions -1 and X as the background pad.
+    int last = -1;
+    for (int x = 0; x < X; ++x) {
+      if (!src[x]) last = x;
+      dist[std::size_t(x)] = x - last;
+    }
+    last = X;
+    for (int x = X - 1; x >= 0; --x) {
+      if (!src[x]) last = x;
+      dist[std::size_t(x)] = std::min(dist[std::size_t(x)], last - x);
+    }
+    for (int x = 0; x < X; ++x) row[x] = s2x * double(long(dist[std::size_t(x)]) * dist[std::size_t(x)]);
+  }
+}
+
+void edt_pass_line(const Index3& dims, int axis, double s2, double* d2) {
+  if (axis != 1 && axis != 2) throw InvalidArgument("edt_pass_line: axis must be 1 (y) or 2 (z)");
+  const int X = dims[0], Y = dims[1], Z = dims[2];
+  const int n = axis == 1 ? Y : Z, outer = axis == 1 ? Z : Y;
+  const std::size_t stride = axis == 1 ? std::size_t(X) : std::size_t(X) * std::size_t(Y);
+  // Each line is enveloped with a background sample on either side, as in euclidean_field's box.
+  Envelope env;
+  env.resize(n + 2);
+  std::vector<double> in(std::size_t(n) + 2, 0.0), res(std::size_t(n) + 2);
+  for (int o = 0; o < outer; ++o)
+    for (int x = 0; x < X; ++x) {
+      double* base = d2 + (axis == 1 ? std::size_t(o) * X * Y : std::size_t(o) * X) + std::size_t(x);
+      bool any = false;
+      for (int t = 0; t < n; ++t) {
+        in[std::size_t(t) + 1] = base[std::size_t(t) * stride];
+        any |= in[std::size_t(t) + 1] != 0;
+      }
+      if (!any) continue;  // all background: stays 0
+      env.run(n + 2, s2, in.data(), res.data(), 1);
+      for (int t = 0; t < n; ++t) base[std::size_t(t) * stride] = res[std::size_t(t) + 1];
+    }
+}
+
+void edt_finish(std::size_t n, const double* d2, float* out) {
+  for (std::size_t i = 0; i < n; ++i) out[i] = float(std::sqrt(d2[i]));
+}
+
 }  // namespace voxrig

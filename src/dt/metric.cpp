@@ -42,7 +42,7 @@ ChamferWeights ChamferWeights::for_spacing(const std::array<double, 3>& s) {
     const double len = std::sqrt(std::pow(s[0] * kOctant[k][0], 2) + std::pow(s[1] * kOctant[k][1], 2) +
                                  std::pow(s[2] * kOctant[k][2], 2));
     const double w = std::round(3.0 * len / m);
-    if (w > 4000) throw InvalidData("spacing ratio too large for a chamfer mask (use --metric euclidean)");
+    if (w > 4000) throw InvalidData("spacing ratio too large for a chamfer mask (use the Euclidean metric)");
     o[std::size_t(k)] = int(w);
   }
   return from_octant_weights(o);

@@ -1,5 +1,7 @@
 #include "voxrig/pipeline/skeletonize.hpp"
 
+#include <algorithm>
+#include <tuple>
 #include <utility>
 
 #include "voxrig/core/error.hpp"
@@ -54,7 +56,7 @@ Skeleton skeleton_from_mask(const Mask& m, const SkeletonOptions& so, Progress& 
     s = timed(t, "skeleton", [&] { return extract_skeleton(f, so, progress); });
   }
   if (s.voxels.empty())
-    throw InvalidData("no voxel passes thinness " + std::to_string(s.thinness) + ": lower --thinness");
+    throw InvalidData("no voxel passes thinness " + std::to_string(s.thinness) + ": lower the thinness");
   return s;
 }
 
@@ -77,6 +79,76 @@ SkeletonTree tree_from_source(const VolumeSource& src, const SkeletonOptions& so
   to.validate();
   const Skeleton s = skeleton_from_source(src, so, progress, t);
   return timed(t, "tree", [&] { return build_skeleton_tree(s, to, progress); });
+}
+
+void check_block_options(const Metric& m, const SkeletonOptions& opt) {
+  opt.resolve_thinness(m);
+  if (opt.lossless && !(m.kind == MetricKind::chamfer && m.weights.is345()))
+    throw InvalidArgument("lossless skeletons of chunked volumes need the <3,4,5> chamfer metric on an isotropic grid: on " +
+                          m.name() + " the centres of maximal balls are not a local test");
+}
+
+namespace {
+
+void check_block(const Index3& dims, const SkeletonOptions& opt, const Metric& m) {
+  for (int a = 0; a < 3; ++a)
+    if (dims[std::size_t(a)] < 3) throw InvalidArgument("a block with its halo must be at least 3 voxels on every axis");
+  check_block_options(m, opt);
+}
+
+}  // namespace
+
+Skeleton skeleton_of_block(const Geometry& grid, const Index3& origin, const Index3& dims, const std::uint16_t* d,
+                           const ChamferWeights& weights, const SkeletonOptions& opt) {
+  Metric m;
+  m.kind = MetricKind::chamfer;
+  m.weights = weights;
+  check_block(dims, opt, m);
+  ChamferField f;
+  f.grid = grid;
+  f.offset = {origin[0] - 1, origin[1] - 1, origin[2] - 1};
+  f.dims = dims;
+  f.weights = weights;
+  f.d = VoxelVector<std::uint16_t>::borrow(const_cast<std::uint16_t*>(d), std::size_t(dims[0]) * dims[1] * dims[2], nullptr);
+  return extract_skeleton(f, opt);
+}
+
+Skeleton skeleton_of_block(const Geometry& grid, const Index3& origin, const Index3& dims, const double* d2,
+                           const SkeletonOptions& opt) {
+  check_block(dims, opt, Metric::for_grid(MetricKind::euclidean, grid));
+  EuclideanField f;
+  f.grid = grid;
+  f.offset = {origin[0] - 1, origin[1] - 1, origin[2] - 1};
+  f.dims = dims;
+  f.s2 = squared_spacing(grid.spacing);
+  f.d2 = VoxelVector<double>::borrow(const_cast<double*>(d2), std::size_t(dims[0]) * dims[1] * dims[2], nullptr);
+  return extract_skeleton(f, opt);
+}
+
+Skeleton merge_block_skeletons(std::vector<Skeleton> parts, std::string_view name) {
+  if (parts.empty()) throw InvalidArgument("no blocks to merge");
+  Skeleton s = std::move(parts.front());
+  std::size_t total = s.voxels.size();
+  for (std::size_t i = 1; i < parts.size(); ++i) {
+    const Skeleton& p = parts[i];
+    if (!(p.grid == s.grid) || !(p.metric == s.metric) || p.thinness != s.thinness || p.lossless != s.lossless)
+      throw InvalidArgument("the blocks' skeletons disagree on the grid, the metric or the thinness");
+    total += p.voxels.size();
+  }
+  s.voxels.reserve(total);
+  for (std::size_t i = 1; i < parts.size(); ++i) {
+    Skeleton& p = parts[i];
+    s.object_voxels += p.object_voxels;
+    s.thinness_voxels += p.thinness_voxels;
+    s.cmb_voxels += p.cmb_voxels;
+    s.voxels.insert(s.voxels.end(), p.voxels.begin(), p.voxels.end());
+  }
+  std::sort(s.voxels.begin(), s.voxels.end(), [](const SkeletalVoxel& a, const SkeletalVoxel& b) {
+    return std::tie(a.voxel[2], a.voxel[1], a.voxel[0]) < std::tie(b.voxel[2], b.voxel[1], b.voxel[0]);
+  });
+  if (s.object_voxels == 0) throw InvalidData(empty_object(name));
+  if (s.voxels.empty()) throw InvalidData("no voxel passes thinness " + std::to_string(s.thinness) + ": lower the thinness");
+  return s;
 }
 
 }  // namespace voxrig

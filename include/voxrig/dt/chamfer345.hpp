@@ -28,6 +28,7 @@
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
+#include "voxrig/core/segment.hpp"
 #include "voxrig/dt/metric.hpp"
 
 namespace voxrig {
@@ -71,6 +72,28 @@ ChamferField chamfer_field(const Mask& mask, const ChamferWeights& weights, cons
 /// @return DT in chamfer units with the mask's geometry
 DistanceField chamfer345(const Mask& mask, const Chamfer345Options& opt = {},
                          Progress& progress = null_progress());
+
+// ---- Blocks of a volume held in chunks --------------------------------------------------------
+// A chunked driver (voxrig.dask) computes the chamfer DT by relaxing every block against a
+// one-voxel halo of its neighbours' current values (0 outside the grid: the background pad), and
+// repeats until a round changes nothing. The DT is the cheapest mask path from the background,
+// so the fixed point the rounds reach from `chamfer_unknown` is that DT, voxel for voxel the
+// field chamfer_field() computes. Rounds: about (largest DT in voxels) / (block width) + 2.
+
+/// The value of an object voxel whose distance is not known yet (larger than any distance that
+/// check_chamfer_fits() accepts).
+std::uint16_t chamfer_unknown(const ChamferWeights& w);
+
+/// InvalidData when an object with bounding box `box` may have a distance that does not fit 16
+/// bits with these weights (chamfer_field()'s own check).
+void check_chamfer_fits(const ChamferWeights& w, const Box3& box);
+
+/// One block with its halo, dims = (nx, ny, nz) including the halo, [z][y][x]: `out` = `in` with
+/// every interior object voxel (value > 0) lowered to min over its cheapest paths inside the block
+/// from any voxel of it (the halo's values fixed, values above chamfer_unknown() taken as it).
+/// Returns how many voxels changed. Background (0) stays 0. O(block voxels) per sweep pair;
+/// single-threaded.
+std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std::uint16_t* out, const ChamferWeights& w);
 
 /// The chamfer norm of a real offset: 2 max|d| + sum |d| (equals 3a + b + c).
 inline double n345(double dx, double dy, double dz) {

@@ -73,4 +73,23 @@ EuclideanField euclidean_field(const Mask& mask, Progress& progress = null_progr
 /// EDT in mm with the mask's geometry (float32).
 Grid<float> euclidean_distance(const Mask& mask, Progress& progress = null_progress());
 
+// ---- The three passes one at a time, for volumes held in chunks ---------------------------------
+// A chunked driver (voxrig.dask) runs pass x on blocks that hold whole rows, then pass y on blocks
+// that hold whole y columns, then pass z on whole z columns. Every line is taken over the whole
+// grid with one background position beyond each end (the grid as if padded), so each value is the
+// same floating-point minimum euclidean_field() stores: the driver's field equals it bit for bit,
+// whatever the chunking. Blocks are [z][y][x] (x fastest), dims = (nx, ny, nz) of the block;
+// each pass is O(block voxels), single-threaded (the driver runs blocks in parallel).
+
+/// Pass x: out = s2x * (steps along the row to its nearest background voxel)^2; `mask` non-zero
+/// is object. Every row of the block is a whole row of the grid.
+void edt_pass_x(const Index3& dims, const std::uint8_t* mask, double s2x, double* out);
+
+/// Pass y (axis 1) or z (axis 2), in place: d2(t) <- min over q of d2(q) + s2 (t - q)^2 along the
+/// axis, the background beyond both ends included. Every line of the block along `axis` is whole.
+void edt_pass_line(const Index3& dims, int axis, double s2, double* d2);
+
+/// The EDT in mm of a squared field, as to_grid() rounds it: float(sqrt(d2)).
+void edt_finish(std::size_t n, const double* d2, float* out);
+
 }  // namespace voxrig

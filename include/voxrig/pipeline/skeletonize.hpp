@@ -56,6 +56,32 @@ Skeleton skeleton_from_grid(const AnyGrid& volume, const SegmentRule& rule, cons
 Skeleton skeleton_from_source(const VolumeSource& src, const SkeletonOptions& opt, Progress& progress = null_progress(),
                               Timings* timings = nullptr);
 
+// ---- Volumes held in chunks ----------------------------------------------------------------------
+// The thinness test and the <3,4,5> centre-of-maximal-ball test read a voxel's 26 neighbours only,
+// so a chunked driver (voxrig.dask) runs them block by block on the exact DT with a one-voxel
+// halo, and merges the blocks' voxels: the same Skeleton as skeleton_from_mask(). Lossless mode
+// on other metrics needs the whole volume (its medial axis and its covering check are global) and
+// is refused here.
+
+/// The checks skeleton_of_block() makes, for a driver to make before any work: the thinness
+/// against metric m's bound, and lossless mode only on <3,4,5>. Throws InvalidArgument.
+void check_block_options(const Metric& m, const SkeletonOptions& opt);
+
+/// The skeletal voxels of one block's interior. `dims` include the one-voxel halo (0 where it lies
+/// outside the grid), [z][y][x]; `origin` is the full-grid index of the first interior voxel;
+/// `grid` the whole volume's geometry. Chamfer: `d` in chamfer units computed with `weights`.
+/// Only interior voxels are tested and counted.
+Skeleton skeleton_of_block(const Geometry& grid, const Index3& origin, const Index3& dims, const std::uint16_t* d,
+                           const ChamferWeights& weights, const SkeletonOptions& opt);
+/// The same on the squared Euclidean DT (mm^2), for grid's spacing.
+Skeleton skeleton_of_block(const Geometry& grid, const Index3& origin, const Index3& dims, const double* d2,
+                           const SkeletonOptions& opt);
+
+/// The whole volume's skeleton from its blocks' (in any order; each block's voxels once): voxels in
+/// raster order, counts summed, and skeleton_from_mask()'s errors for an empty object and an empty
+/// skeleton. InvalidArgument when the parts disagree on the grid, metric or thinness.
+Skeleton merge_block_skeletons(std::vector<Skeleton> parts, std::string_view name = "the volume");
+
 /// The skeleton tree of a volume file (stage "tree" last), or, for a tree file, the tree it holds
 /// (stage "read"; the skeleton and tree options are then not used).
 SkeletonTree tree_from_source(const VolumeSource& src, const SkeletonOptions& skeleton, const TreeOptions& tree,
