@@ -14,7 +14,7 @@ set_target_properties(_voxrig PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${VOXRIG_PYTHO
                                          INSTALL_RPATH "$ORIGIN")
 
 # The pure-Python part and the stubs, copied beside the module whenever they change.
-set(VOXRIG_PYTHON_SOURCES __init__.py __init__.pyi py.typed)
+set(VOXRIG_PYTHON_SOURCES __init__.py __init__.pyi py.typed dask.py)
 set(copied)
 foreach(f ${VOXRIG_PYTHON_SOURCES})
   add_custom_command(OUTPUT ${VOXRIG_PYTHON_PACKAGE}/${f}

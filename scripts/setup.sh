@@ -23,11 +23,13 @@ build_pkgs=(
 # python3-vtk9 reads our .vtp files back with VTK's own XML reader.
 # libfuzzer-14-dev is libFuzzer's engine for the fuzz harnesses (fuzz/, docs/fuzzing.md).
 # The Python module (built with python3-dev and pybind11-dev, for numpy) is tested with pytest,
-# its graph output with networkx; docs/python.md plots with matplotlib.
+# its graph output with networkx; docs/python.md plots with matplotlib. voxrig.dask runs on
+# Dask distributed and reads and writes Zarr stores.
 test_pkgs=(
   python3 python3-numpy python3-scipy python3-pydicom python3-tifffile python3-openvdb python3-vtk9 blender
   libfuzzer-14-dev
   python3-pytest python3-networkx python3-matplotlib
+  python3-dask python3-distributed python3-zarr
 )
 
 want=("${build_pkgs[@]}")

@@ -32,7 +32,10 @@
 #include "voxrig/dt/metric.hpp"
 #include "voxrig/interchange/centerlines.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "voxrig/pipeline/animate.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
+#include "voxrig/render/image.hpp"
+#include "voxrig/pose/animation.hpp"
 #include "voxrig/pose/armature.hpp"
 #include "voxrig/pose/pose.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
@@ -353,6 +356,54 @@ RenderMode render_mode(const std::string& s) {
 
 MetricKind metric_kind(const std::string& s) { return parse_metric_kind(s); }
 
+// ---- blocks of chunked volumes (voxrig.dask) ---------------------------------------------------------
+
+// A C-contiguous 3-D array of T as a block: its dims (x, y, z) and data. Blocks come from
+// voxrig.dask, which hands over arrays of the right dtype; anything else is a programming error.
+template <class T>
+std::pair<Index3, const T*> block_of(const py::array& a) {
+  if (!py::isinstance<py::array_t<T>>(a) || a.ndim() != 3 || !(a.flags() & py::array::c_style))
+    throw py::type_error("voxrig block: expected a C-contiguous 3-D array of " + std::string(py::str(py::dtype::of<T>())));
+  return {{int(a.shape(2)), int(a.shape(1)), int(a.shape(0))}, static_cast<const T*>(a.data())};
+}
+
+template <class T>
+py::array_t<T> new_block(const Index3& d) {
+  return py::array_t<T>({py::ssize_t(d[2]), py::ssize_t(d[1]), py::ssize_t(d[0])});
+}
+
+ChamferWeights weights_of(const py::object& o) {
+  const auto v = o.cast<std::vector<int>>();
+  if (v.size() != 7) throw InvalidArgument("chamfer weights: 7 values [x, y, z, xy, xz, yz, xyz]");
+  std::array<int, 7> a{};
+  std::copy(v.begin(), v.end(), a.begin());
+  return ChamferWeights::from_octant_weights(a);
+}
+
+struct SkeletalRow {
+  std::int32_t voxel[3];
+  double dt;
+  double score;
+  bool cmb;
+};
+
+py::tuple skeleton_rows(const Skeleton& s) {
+  py::array_t<SkeletalRow> rows(py::ssize_t(s.voxels.size()));
+  auto* r = rows.mutable_data();
+  for (std::size_t i = 0; i < s.voxels.size(); ++i) {
+    const SkeletalVoxel& v = s.voxels[i];
+    for (int a = 0; a < 3; ++a) r[i].voxel[a] = v.voxel[std::size_t(a)];
+    r[i].dt = v.dt, r[i].score = v.score, r[i].cmb = v.cmb;
+  }
+  return py::make_tuple(rows, s.object_voxels, s.thinness_voxels, s.cmb_voxels);
+}
+
+// An animation a worker evaluates frame by frame: the rig and clip of a file, for one rest tree.
+struct FrameClip {
+  std::shared_ptr<const SkeletonTree> rest;
+  ImportedClip clip;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_voxrig, m) {
@@ -497,10 +548,173 @@ to_json(path); to_swc(path); to_networkx().)doc")
       }, py::arg("ball") = "chamfer")
       .def("to_json", [](const Tree& t, const std::filesystem::path& path) { write_tree(path, *t.t); }, py::arg("path"))
       .def("to_swc", [](const Tree& t, const std::filesystem::path& path) { write_swc(path, *t.t); }, py::arg("path"))
-      .def("_json", [](const Tree& t) { return json_to_py(tree_to_json(*t.t)); });
+      .def("_json", [](const Tree& t) { return json_to_py(tree_to_json(*t.t)); })
+      .def(py::pickle([](const Tree& t) { return py::bytes(tree_to_json(*t.t).dump()); },
+                      [](const py::bytes& b) {
+                        return make_tree(tree_from_json(nlohmann::json::parse(std::string(b)), "a pickled voxrig.Tree"));
+                      }));
 
   m.def("read_tree", [](const std::string& path) { return make_tree(interruptible([&](Progress&) { return read_tree(path); })); },
         py::arg("path"));
+
+  // blocks of chunked volumes (voxrig.dask; not public API) ----------------------------------------
+  PYBIND11_NUMPY_DTYPE(SkeletalRow, voxel, dt, score, cmb);
+  m.def("_edt_pass_x", [](const py::array& mask, double s2x) {
+    const auto [d, p] = block_of<std::uint8_t>(mask);
+    auto out = new_block<double>(d);
+    {
+      py::gil_scoped_release nogil;
+      edt_pass_x(d, p, s2x, out.mutable_data());
+    }
+    return out;
+  });
+  m.def("_edt_pass_line", [](const py::array& d2, int axis, double s2) {
+    const auto [d, p] = block_of<double>(d2);
+    auto out = new_block<double>(d);
+    {
+      py::gil_scoped_release nogil;
+      std::memcpy(out.mutable_data(), p, sizeof(double) * std::size_t(d[0]) * d[1] * d[2]);
+      edt_pass_line(d, axis, s2, out.mutable_data());
+    }
+    return out;
+  });
+  m.def("_edt_finish", [](const py::array& d2) {
+    const auto [d, p] = block_of<double>(d2);
+    auto out = new_block<float>(d);
+    {
+      py::gil_scoped_release nogil;
+      edt_finish(std::size_t(d[0]) * d[1] * d[2], p, out.mutable_data());
+    }
+    return out;
+  });
+  m.def("_chamfer_weights", [](const std::array<double, 3>& spacing) {
+    const auto o = ChamferWeights::for_spacing(spacing).octant_weights();
+    return std::vector<int>(o.begin(), o.end());
+  });
+  m.def("_chamfer_unknown", [](const py::object& w) { return int(chamfer_unknown(weights_of(w))); });
+  m.def("_check_chamfer_fits", [](const py::object& w, const Index3& lo, const Index3& hi) {
+    check_chamfer_fits(weights_of(w), Box3{lo, hi});
+  });
+  m.def("_chamfer_relax", [](const py::array& block, const py::object& w) {
+    const ChamferWeights cw = weights_of(w);
+    const auto [d, p] = block_of<std::uint16_t>(block);
+    auto out = new_block<std::uint16_t>(d);
+    {
+      py::gil_scoped_release nogil;
+      chamfer_relax_block(d, p, out.mutable_data(), cw);
+    }
+    return out;
+  });
+  m.def("_skeleton_block", [](const py::array& block, const Index3& origin, const Index3& dims, const py::object& spacing,
+                              const py::object& origin_mm, const py::object& direction, const py::object& weights,
+                              const py::object& thinness, bool lossless) {
+    const Geometry g = geometry_for(dims, spacing, origin_mm, direction);
+    SkeletonOptions so;
+    if (!thinness.is_none()) so.thinness = thinness.cast<double>();
+    so.lossless = lossless;
+    Skeleton s;
+    if (weights.is_none()) {
+      const auto [bd, p] = block_of<double>(block);
+      py::gil_scoped_release nogil;
+      s = skeleton_of_block(g, origin, bd, p, so);
+    } else {
+      const ChamferWeights cw = weights_of(weights);
+      const auto [bd, p] = block_of<std::uint16_t>(block);
+      py::gil_scoped_release nogil;
+      s = skeleton_of_block(g, origin, bd, p, cw, so);
+    }
+    return skeleton_rows(s);
+  });
+  m.def("_check_block_options", [](const Index3& dims, const py::object& spacing, const py::object& weights,
+                                   const py::object& thinness, bool lossless, double alpha, const py::object& cull) {
+    const Geometry g = geometry_for(dims, spacing, py::none(), py::none());
+    SkeletonOptions so;
+    if (!thinness.is_none()) so.thinness = thinness.cast<double>();
+    so.lossless = lossless;
+    const Metric metric = weights.is_none() ? Metric::for_grid(MetricKind::euclidean, g)
+                                            : Metric{.kind = MetricKind::chamfer, .weights = weights_of(weights)};
+    check_block_options(metric, so);
+    TreeOptions to;
+    to.alpha = alpha;
+    if (!cull.is_none()) to.cull_distance = cull.cast<double>();
+    to.validate();
+  });
+  m.def("_tree_from_blocks", [](const py::list& parts, const Index3& dims, const py::object& spacing, const py::object& origin_mm,
+                                const py::object& direction, const py::object& weights, const py::object& thinness,
+                                bool lossless, double alpha, const py::object& cull, const std::string& name) {
+    const Geometry g = geometry_for(dims, spacing, origin_mm, direction);
+    SkeletonOptions so;
+    if (!thinness.is_none()) so.thinness = thinness.cast<double>();
+    so.lossless = lossless;
+    TreeOptions to;
+    to.alpha = alpha;
+    if (!cull.is_none()) to.cull_distance = cull.cast<double>();
+    to.validate();
+    Metric metric = Metric::for_grid(MetricKind::euclidean, g);
+    if (!weights.is_none()) metric = Metric{.kind = MetricKind::chamfer, .weights = weights_of(weights)};
+    std::vector<Skeleton> blocks;
+    blocks.reserve(parts.size());
+    for (const auto& part : parts) {
+      const auto t = part.cast<py::tuple>();
+      const auto rows = t[0].cast<py::array_t<SkeletalRow, py::array::c_style | py::array::forcecast>>();
+      Skeleton s;
+      s.grid = g;
+      s.metric = metric;
+      s.thinness = so.resolve_thinness(metric);
+      s.lossless = lossless;
+      s.object_voxels = t[1].cast<std::size_t>();
+      s.thinness_voxels = t[2].cast<std::size_t>();
+      s.cmb_voxels = t[3].cast<std::size_t>();
+      s.voxels.resize(std::size_t(rows.size()));
+      const SkeletalRow* r = rows.data();
+      for (std::size_t i = 0; i < s.voxels.size(); ++i)
+        s.voxels[i] = {{r[i].voxel[0], r[i].voxel[1], r[i].voxel[2]}, r[i].dt, r[i].score, r[i].cmb};
+      blocks.push_back(std::move(s));
+    }
+    return make_tree(interruptible([&](Progress& p) {
+      return build_skeleton_tree(merge_block_skeletons(std::move(blocks), name), to, p);
+    }));
+  });
+
+  // animation clips (voxrig.dask's frames) ------------------------------------------------------
+  py::class_<FrameClip>(m, "_Clip")
+      .def(py::init([](const Tree& rest, const std::string& path, double tolerance, double fps) {
+             return FrameClip{rest.t, interruptible([&](Progress&) { return load_clip(path, *rest.t, tolerance, fps); })};
+           }),
+           py::arg("rest"), py::arg("path"), py::arg("tolerance") = 2.0, py::arg("fps") = 0.0)
+      .def_property_readonly("frames", [](const FrameClip& c) { return c.clip.clip.frames(); })
+      .def_property_readonly("fps", [](const FrameClip& c) { return c.clip.clip.fps; })
+      .def("tree", [](const FrameClip& c, int f, bool blend) {
+        if (f < 0 || f >= c.clip.clip.frames())
+          throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " + std::to_string(c.clip.clip.frames()) + " frames");
+        return make_tree(interruptible([&](Progress&) { return frame_tree(c.clip.rig, c.clip.clip, f, {.blend = blend}); }));
+      }, py::arg("frame"), py::arg("blend") = false)
+      .def("write_frame", [](const FrameClip& c, int f, const std::string& path, bool blend) {
+        if (f < 0 || f >= c.clip.clip.frames())
+          throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " + std::to_string(c.clip.clip.frames()) + " frames");
+        interruptible([&](Progress& p) {
+          const SkeletonTree t = frame_tree(c.clip.rig, c.clip.clip, f, {.blend = blend});
+          write_volume(path, AnyGrid(reconstruct(t, {.fill_stretched_edges = blend}, p)));
+          return 0;
+        });
+      }, py::arg("frame"), py::arg("path"), py::arg("blend") = false)
+      .def("render_frame", [](const FrameClip& c, int f, const std::string& path, bool blend, const std::string& mode, int width,
+                              int height, double azimuth, double elevation) {
+        if (f < 0 || f >= c.clip.clip.frames())
+          throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " + std::to_string(c.clip.clip.frames()) + " frames");
+        RenderOptions o;
+        o.mode = render_mode(mode);
+        o.width = width, o.height = height;
+        o.azimuth = azimuth, o.elevation = elevation;
+        o.fit = Fit::grid;  // one camera for every frame
+        o.validate();
+        interruptible([&](Progress& p) {
+          const SkeletonTree t = frame_tree(c.clip.rig, c.clip.clip, f, {.blend = blend});
+          write_png(path, voxrig::render(AnyGrid(reconstruct(t, {.fill_stretched_edges = blend}, p)), o, p));
+          return 0;
+        });
+      }, py::arg("frame"), py::arg("path"), py::arg("blend"), py::arg("mode"), py::arg("width"), py::arg("height"),
+         py::arg("azimuth"), py::arg("elevation"));
 
   // render -------------------------------------------------------------------------------------
   m.def("render", [](const Volume& v, const py::object& tree, const std::string& mode, int width, int height, double azimuth,

@@ -1,0 +1,492 @@
+"""voxrig.dask: exact distance transforms, skeleton trees and animations of volumes held in chunks.
+
+The same results as the in-memory calls of :mod:`voxrig`, voxel for voxel and node for node, for a
+``dask.array.Array`` of any regular or irregular chunking, computed on whatever Dask scheduler is
+active (a ``distributed.Client`` when one is connected, else Dask's local threads).
+
+Conventions are voxrig's: arrays are indexed ``[z, y, x]`` (x fastest); geometry is given x first
+(``spacing=(sx, sy, sz)`` in mm, ``origin``, ``direction``), as keywords or a
+:class:`voxrig.Geometry`.
+
+How each result stays exact across chunks (``docs/scale.md`` has the costs):
+
+* :func:`distance` with ``metric="euclidean"``: the exact EDT is separable. Pass x runs on blocks that
+  hold whole rows, pass y on blocks that hold whole y columns (both in one block when an xy slab
+  fits ``block_bytes``), pass z on whole z columns, with a rechunk between; each pass is voxrig's own
+  line pass over whole lines, so every value is the floating-point number the in-memory EDT stores.
+* ``metric="chamfer"``: the chamfer DT is the cheapest mask path from the background, so every block
+  is relaxed against a one-voxel halo of its neighbours' values, in rounds, until a round changes
+  nothing. Rounds: about (largest radius in voxels) / (chunk width) + 2.
+* :func:`skeleton`: the thinness test (and the <3,4,5> maximal-ball test) reads 26 neighbours, so it
+  runs block by block on the exact DT with a one-voxel halo; the skeletal voxels (a few per cent of
+  the object) are gathered and the exact minimum spanning tree is built on the client.
+* :func:`animate` and :func:`render_frames`: one task a frame on the workers, written into a staging
+  folder (each file complete or absent) and moved in when every frame is done.
+"""
+
+from __future__ import annotations
+
+import math as _math
+import os as _os
+import shutil as _shutil
+import uuid as _uuid
+
+import numpy as _np
+
+import dask as _dask
+import dask.array as _da
+
+from . import Geometry, InvalidArgument, Tree, _geometry, _voxrig
+
+__all__ = ["distance", "skeleton", "animate", "render_frames", "from_zarr", "to_zarr", "last_run"]
+
+#: Largest block (bytes) a pass of the Euclidean DT may hold; slabs above it are split.
+BLOCK_BYTES = 256 * 2**20
+
+#: What the last distance() or skeleton() call did: the passes or rounds it ran.
+last_run: dict = {}
+
+
+# ---- inputs ------------------------------------------------------------------------------------
+
+
+def _check_array(x):
+    if not isinstance(x, _da.Array):
+        raise TypeError(f"expected a dask.array.Array, not {type(x).__name__} (use voxrig.distance for NumPy arrays)")
+    if x.ndim != 3:
+        raise InvalidArgument(f"expected a 3-D array indexed [z, y, x], not a {x.ndim}-D one")
+    for axis, c in zip("zyx", x.chunks):
+        if any(_math.isnan(n) for n in c):
+            raise InvalidArgument(f"the array's chunk sizes along {axis} are unknown (after boolean indexing?);"
+                                  " call x.compute_chunk_sizes() first")
+        if any(n == 0 for n in c):
+            raise InvalidArgument(f"the array has empty chunks along {axis}; rechunk it (x.rechunk(...)) first")
+    if any(n <= 0 for n in x.shape):
+        raise InvalidArgument("the array's shape must be positive on every axis")
+    kind = x.dtype.kind
+    if kind not in "biuf" or x.dtype.itemsize > 8:
+        raise TypeError(f"unsupported dtype {x.dtype}: voxrig's volumes hold bool, integer or float voxels")
+    if x.dtype.itemsize > 1 and x.dtype.byteorder == ">":
+        raise TypeError(f"the array is big-endian (dtype {x.dtype}); use x.astype(x.dtype.newbyteorder('='))")
+
+
+def _spacing(spacing):
+    if spacing is None:
+        return (1.0, 1.0, 1.0)
+    try:
+        s = tuple(float(v) for v in spacing)
+    except TypeError:
+        raise InvalidArgument("spacing must have 3 values (x, y, z)") from None
+    if len(s) != 3:
+        raise InvalidArgument(f"spacing must have 3 values (x, y, z), not {len(s)}")
+    for v in s:
+        if not (v > 0) or not _math.isfinite(v):
+            raise InvalidArgument(f"spacing must be positive and finite (mm), not {v}")
+    return s
+
+
+def _mask(x, threshold, label):
+    """The object as a uint8 0/1 Dask array, by voxrig's rules (> 0, >= threshold, == label; compared in
+    double precision, as voxrig compares)."""
+    if threshold is not None and label is not None:
+        raise InvalidArgument("give threshold or label, not both")
+    if threshold is None and label is None:
+        if x.dtype.kind == "b":
+            return x.astype(_np.uint8)
+        return (x > 0).astype(_np.uint8)
+    wide = x.astype(_np.float64) if x.dtype.kind == "f" or x.dtype.itemsize >= 8 else x
+    m = wide >= float(threshold) if threshold is not None else wide == float(label)
+    return m.astype(_np.uint8)
+
+
+def _dims(x):
+    nz, ny, nx = x.shape
+    return (int(nx), int(ny), int(nz))
+
+
+# ---- the Euclidean DT: three separable passes ------------------------------------------------------
+
+
+def _edt_squared(mask, spacing, block_bytes):
+    """The squared EDT (mm^2, float64) of a 0/1 uint8 array, exact; returns it in z-column chunks."""
+    s2 = [s * s for s in spacing]
+    nz, ny, nx = mask.shape
+    cz, cy, cx = mask.chunks
+    run = {"metric": "euclidean", "passes": 3}
+    plane = 8 * nx * ny
+    if plane <= block_bytes:
+        # Passes x and y together, on slabs of whole xy planes.
+        rows = block_bytes // plane
+        m = mask.rechunk((cz if max(cz) <= rows else rows, -1, -1))
+        d = m.map_blocks(_pass_xy, s2[0], s2[1], dtype=_np.float64)
+        run["rechunks"] = 2
+    else:
+        m = mask.rechunk((cz, cy, -1))
+        d = m.map_blocks(_pass_x, s2[0], dtype=_np.float64)
+        d = d.rechunk((cz, -1, cx))
+        d = d.map_blocks(_pass_line, 1, s2[1], dtype=_np.float64)
+        run["rechunks"] = 3
+    rows = max(1, block_bytes // (8 * nz))
+    d = d.rechunk((-1, cy if max(cy) * max(cx) <= rows else max(1, rows // max(cx)), cx))
+    d = d.map_blocks(_pass_line, 2, s2[2], dtype=_np.float64)
+    return d, run
+
+
+# The block functions the workers run. Module-level Python functions, because Dask pickles its tasks
+# and a native (pybind11) function does not pickle; blocks arrive as views, hence the copies to C order.
+def _pass_x(block, s2x):
+    return _voxrig._edt_pass_x(_np.ascontiguousarray(block), s2x)
+
+
+def _pass_line(block, axis, s2):
+    return _voxrig._edt_pass_line(_np.ascontiguousarray(block), axis, s2)
+
+
+def _pass_xy(block, s2x, s2y):
+    return _voxrig._edt_pass_line(_voxrig._edt_pass_x(_np.ascontiguousarray(block), s2x), 1, s2y)
+
+
+def _finish(block):
+    return _voxrig._edt_finish(_np.ascontiguousarray(block))
+
+
+# ---- the chamfer DT: rounds of halo exchange -----------------------------------------------------------
+
+
+def _weights(spacing):
+    return _voxrig._chamfer_weights(list(spacing))
+
+
+def _bounding_box(mask):
+    """(lo, hi) inclusive, x first, of the object in a 0/1 array, or None when it is empty."""
+    anys = [mask.any(axis=(1, 2)), mask.any(axis=(0, 2)), mask.any(axis=(0, 1))]  # z, y, x
+    z, y, x = _dask.compute(*anys)
+    if not z.any():
+        return None
+    lo = [int(_np.argmax(a)) for a in (x, y, z)]
+    hi = [int(len(a) - 1 - _np.argmax(a[::-1])) for a in (x, y, z)]
+    return lo, hi
+
+
+# The 26 directions to a block's neighbours, (dz, dy, dx).
+_DIRS = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)]
+_EDGE = {-1: 0, 0: slice(None), 1: -1}           # a block's own voxels on the side d
+_HALO = {-1: 0, 0: slice(1, -1), 1: -1}          # the halo's voxels on the side d
+
+
+def _pieces(values):
+    """The block's outer shell, one piece per direction d: what its neighbour at +d reads as halo."""
+    v = values
+    return [_np.ascontiguousarray(v[_EDGE[a], _EDGE[b], _EDGE[c]]) for a, b, c in _DIRS]
+
+
+def _with_halo(values, neighbour_pieces):
+    """values inside a one-voxel halo: the neighbours' shell pieces, 0 (the background pad) past the grid."""
+    nz, ny, nx = values.shape
+    out = _np.zeros((nz + 2, ny + 2, nx + 2), values.dtype)
+    out[1:-1, 1:-1, 1:-1] = values
+    for i, (a, b, c) in enumerate(_DIRS):
+        p = neighbour_pieces[i]
+        if p is not None:
+            out[_HALO[a], _HALO[b], _HALO[c]] = p[_DIRS.index((-a, -b, -c))]
+    return out
+
+
+def _relax_block(values, old_pieces, neighbour_pieces, weights):
+    new = _voxrig._chamfer_relax(_with_halo(values, neighbour_pieces), weights)[1:-1, 1:-1, 1:-1]
+    new = _np.ascontiguousarray(new)
+    pieces = _pieces(new)
+    changed = any(not _np.array_equal(p, q) for p, q in zip(pieces, old_pieces))
+    return new, pieces, changed
+
+
+class _Blocks:
+    """A chunked array as one Delayed per block (values) and per block shell (pieces), for tasks that
+    need a block with its one-voxel halo: a task fetches the 26 neighbours' pieces, never their values."""
+
+    def __init__(self, chunks, values, pieces=None):
+        self.chunks = chunks
+        self.shape = tuple(len(c) for c in chunks)
+        self.values = values  # dict (iz, iy, ix) -> Delayed
+        self.pieces = pieces if pieces is not None else {
+            k: _dask.delayed(_pieces, pure=True)(v) for k, v in values.items()}
+
+    @staticmethod
+    def of(array):
+        d = array.to_delayed()
+        return _Blocks(array.chunks, {k: d[k] for k in _np.ndindex(*d.shape)})
+
+    def neighbours(self, k):
+        out = []
+        for a, b, c in _DIRS:
+            n = (k[0] + a, k[1] + b, k[2] + c)
+            out.append(self.pieces[n] if all(0 <= n[i] < self.shape[i] for i in range(3)) else None)
+        return out
+
+    def array(self, dtype):
+        def block(k):
+            shape = tuple(self.chunks[i][k[i]] for i in range(3))
+            return _da.from_delayed(self.values[k], shape, dtype)
+        nz, ny, nx = self.shape
+        return _da.block([[[block((z, y, x)) for x in range(nx)] for y in range(ny)] for z in range(nz)])
+
+
+def _chamfer(mask, weights):
+    """The chamfer DT (uint16) of a 0/1 uint8 array, exact: blocks relaxed against their neighbours'
+    shells, round after round, only where a neighbour's shell changed, until none changes."""
+    box = _bounding_box(mask)
+    if box is not None:
+        _voxrig._check_chamfer_fits(weights, *box)
+    unknown = _voxrig._chamfer_unknown(weights)
+    start = _Blocks.of(mask.astype(_np.uint16) * _np.uint16(unknown))
+    values, pieces = dict(start.values), dict(start.pieces)
+    dirty = set(values)
+    rounds, relaxed = 0, 0
+    while dirty:
+        rounds += 1
+        relaxed += len(dirty)
+        grid = _Blocks(mask.chunks, values, pieces)
+        new = {k: _dask.delayed(_relax_block, nout=3, pure=True)(values[k], pieces[k], grid.neighbours(k), weights)
+               for k in sorted(dirty)}
+        keys = list(new)
+        persisted = _dask.persist(*[new[k][0] for k in keys], *[new[k][1] for k in keys])
+        flags = _dask.compute(*[new[k][2] for k in keys])
+        for i, k in enumerate(keys):
+            values[k], pieces[k] = persisted[i], persisted[len(keys) + i]
+        dirty = set()
+        for k, changed in zip(keys, flags):
+            if changed:
+                for a, b, c in _DIRS:
+                    n = (k[0] + a, k[1] + b, k[2] + c)
+                    if all(0 <= n[i] < grid.shape[i] for i in range(3)):
+                        dirty.add(n)
+    return _Blocks(mask.chunks, values, pieces), {"metric": "chamfer", "rounds": rounds, "block_relaxations": relaxed}
+
+
+# ---- public calls ----------------------------------------------------------------------------------
+
+
+def distance(x, *, metric: str = "chamfer", geometry=None, spacing=None, origin=None, direction=None,
+             threshold=None, label=None, block_bytes: int = BLOCK_BYTES):
+    """The exact distance transform of the object in a Dask array indexed ``[z, y, x]``.
+
+    Equal voxel for voxel to :func:`voxrig.distance` on the whole array, whatever the chunking:
+    ``metric="chamfer"`` gives uint16 chamfer units (weights follow an anisotropic ``spacing``),
+    ``"euclidean"`` float32 mm. The object is the voxels > 0 (or >= ``threshold``, or == ``label``).
+    The Euclidean result is a lazy Dask array in the input's chunks; the chamfer result is persisted
+    (its rounds compute as they go). ``block_bytes`` caps the blocks the Euclidean passes hold.
+    ``last_run`` says how many passes or rounds ran.
+    """
+    _check_array(x)
+    spacing, _, _ = _geometry(geometry, spacing, origin, direction)
+    spacing = _spacing(spacing)
+    m = _mask(x, threshold, label)
+    last_run.clear()
+    if metric == "euclidean":
+        d2, run = _edt_squared(m, spacing, block_bytes)
+        last_run.update(run)
+        return d2.map_blocks(_finish, dtype=_np.float32).rechunk(x.chunks)
+    if metric != "chamfer":
+        raise InvalidArgument(f"metric must be 'chamfer' or 'euclidean', not '{metric}'")
+    blocks, run = _chamfer(m, _weights(spacing))
+    last_run.update(run)
+    return blocks.array(_np.uint16)
+
+
+def _block_origins(chunks):
+    """(block index (iz, iy, ix), full-grid index (x, y, z) of its first voxel) of every block."""
+    starts = [_np.concatenate([[0], _np.cumsum(c)[:-1]]).astype(int) for c in chunks]  # z, y, x
+    out = []
+    for iz, z in enumerate(starts[0]):
+        for iy, y in enumerate(starts[1]):
+            for ix, xx in enumerate(starts[2]):
+                out.append(((iz, iy, ix), (int(xx), int(y), int(z))))
+    return out
+
+
+def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer",
+             cull_distance=None, geometry=None, spacing=None, origin=None, direction=None, threshold=None,
+             label=None, block_bytes: int = BLOCK_BYTES) -> Tree:
+    """The skeleton tree of the object in a Dask array indexed ``[z, y, x]``.
+
+    Equal to :func:`voxrig.skeleton` on the whole array (the same nodes, parents and weights): the
+    exact DT as in :func:`distance`, the skeletal voxels found block by block with a one-voxel halo
+    of it, and the exact minimum spanning tree built on the client from the gathered voxels.
+    ``lossless=True`` needs the <3,4,5> metric (isotropic spacing): on other metrics the maximal-ball
+    test is global, and the call says so (InvalidArgument).
+    """
+    _check_array(x)
+    spacing, origin, direction = _geometry(geometry, spacing, origin, direction)
+    spacing = _spacing(spacing)
+    if metric not in ("chamfer", "euclidean"):
+        raise InvalidArgument(f"metric must be 'chamfer' or 'euclidean', not '{metric}'")
+    weights = None if metric == "euclidean" else _weights(spacing)
+    dims = _dims(x)
+    # The library's own checks of every option, before any work.
+    _voxrig._check_block_options(list(dims), list(spacing), weights, thinness, lossless, alpha, cull_distance)
+    m = _mask(x, threshold, label)
+    last_run.clear()
+    if weights is None:
+        field, run = _edt_squared(m, spacing, block_bytes)
+        blocks = _Blocks.of(field)
+    else:
+        blocks, run = _chamfer(m, weights)
+    direction = None if direction is None else _np.asarray(direction, dtype=float).reshape(3, 3)
+    parts = [_dask.delayed(_skeleton_block, pure=True)(blocks.values[k], blocks.neighbours(k), list(o), list(dims),
+                                                       list(spacing), None if origin is None else list(origin),
+                                                       direction, weights, thinness, lossless)
+             for k, o in _block_origins(blocks.chunks)]
+    parts = list(_dask.compute(*parts))
+    run["blocks"] = len(parts)
+    run["skeletal_voxels"] = int(sum(len(p[0]) for p in parts))
+    last_run.update(run)
+    return _voxrig._tree_from_blocks(parts, list(dims), list(spacing), None if origin is None else list(origin),
+                                     direction, weights, thinness, lossless, float(alpha), cull_distance, "the array")
+
+
+def _skeleton_block(values, neighbour_pieces, origin, dims, spacing, origin_mm, direction, weights, thinness,
+                    lossless):
+    return _voxrig._skeleton_block(_with_halo(values, neighbour_pieces), origin, dims, spacing, origin_mm, direction,
+                                   weights, thinness, lossless)
+
+
+# ---- Zarr --------------------------------------------------------------------------------------
+
+
+def to_zarr(x, path, *, geometry=None, spacing=None, origin=None, direction=None, component=None, overwrite=False):
+    """Writes a Dask (or NumPy) array indexed ``[z, y, x]`` to a Zarr store, with its geometry in the
+    store's attributes (``voxrig:spacing``, ``voxrig:origin``, ``voxrig:direction``, x first), which
+    :func:`from_zarr` reads back."""
+    import zarr
+
+    if not isinstance(x, _da.Array):
+        x = _da.from_array(_np.asarray(x))
+    spacing, origin, direction = _geometry(geometry, spacing, origin, direction)
+    g = Geometry(_spacing(spacing), origin if origin is not None else (0.0, 0.0, 0.0), direction)
+    _da.to_zarr(x, _os.fspath(path), component=component, overwrite=overwrite)
+    arr = zarr.open(_os.fspath(path), mode="r+", path=component or "")
+    arr.attrs.update({"voxrig:spacing": list(g.spacing), "voxrig:origin": list(g.origin),
+                      "voxrig:direction": g.direction.tolist()})
+
+
+def from_zarr(path, *, component=None):
+    """A Zarr array as ``(dask_array, Geometry)``: the geometry from the attributes :func:`to_zarr`
+    writes (1 mm, origin 0, identity when the store has none), the chunks the store's."""
+    import zarr
+
+    arr = zarr.open(_os.fspath(path), mode="r", path=component or "")
+    a = arr.attrs.asdict()
+    g = Geometry(a.get("voxrig:spacing", (1.0, 1.0, 1.0)), a.get("voxrig:origin", (0.0, 0.0, 0.0)),
+                 a.get("voxrig:direction"))
+    return _da.from_zarr(arr), g
+
+
+# ---- frames on the workers ---------------------------------------------------------------------------
+
+_CLIPS: dict = {}  # per worker process: (tree, animation) -> voxrig._Clip
+
+
+def _clip(tree_bytes, token, animation, stamp, tolerance, fps):
+    # Every task carries the tree itself (its file form, as bytes) rather than depending on a task
+    # that holds it: a frame then never waits on another worker, a lost one included. Each worker
+    # parses it once.
+    key = (token, animation, stamp, tolerance, fps)
+    clip = _CLIPS.get(key)
+    if clip is None:
+        if len(_CLIPS) > 8:
+            _CLIPS.clear()
+        import pickle
+
+        clip = _CLIPS[key] = _voxrig._Clip(pickle.loads(tree_bytes), animation, tolerance, fps)
+    return clip
+
+
+def _write_frame(tree_bytes, token, animation, stamp, tolerance, fps, frame, path, blend):
+    _clip(tree_bytes, token, animation, stamp, tolerance, fps).write_frame(frame, path, blend)
+    return path
+
+
+def _render_frame(tree_bytes, token, animation, stamp, tolerance, fps, frame, path, blend, mode, width, height, az, el):
+    _clip(tree_bytes, token, animation, stamp, tolerance, fps).render_frame(frame, path, blend, mode, width, height, az, el)
+    return path
+
+
+_EXTENSIONS = {"vdb": ".vdb", "nrrd": ".nrrd", "nii": ".nii.gz"}
+
+
+def _frames(tree, animation, out_dir, ext, tolerance, fps, make_task):
+    """Runs one task a frame and moves the frames into out_dir: all of them or none."""
+    if not isinstance(tree, Tree):
+        raise TypeError(f"expected a voxrig.Tree, not {type(tree).__name__}")
+    # Workers read the animation (and the pose files it names) from its path, as the client does.
+    animation = _os.path.abspath(_os.fspath(animation))
+    frames = _voxrig._Clip(tree, animation, float(tolerance), float(fps)).frames  # checked here first
+    st = _os.stat(animation)
+    stamp = (st.st_mtime_ns, st.st_size)
+    out_dir = _os.fspath(out_dir)
+    created = not _os.path.exists(out_dir)
+    _os.makedirs(out_dir, exist_ok=True)
+    staging = _os.path.join(out_dir, f".voxrig-frames-{_uuid.uuid4().hex}")
+    _os.mkdir(staging)
+    try:
+        import hashlib
+        import pickle
+
+        tree_bytes = pickle.dumps(tree)
+        tree_d = (tree_bytes, hashlib.sha1(tree_bytes).hexdigest())
+        tasks = [make_task(tree_d, animation, stamp, float(tolerance), float(fps), f,
+                           _os.path.join(staging, f"frame_{f + 1:04d}{ext}")) for f in range(frames)]
+        _dask.compute(*tasks)
+        for name in _os.listdir(out_dir):
+            if name.startswith("frame_") and name.endswith(ext):
+                _os.remove(_os.path.join(out_dir, name))
+        done = []
+        for f in range(frames):
+            name = f"frame_{f + 1:04d}{ext}"
+            _os.replace(_os.path.join(staging, name), _os.path.join(out_dir, name))
+            done.append(_os.path.join(out_dir, name))
+        return done
+    except BaseException:
+        if created:
+            _shutil.rmtree(out_dir, ignore_errors=True)
+        raise
+    finally:
+        _shutil.rmtree(staging, ignore_errors=True)
+
+
+def animate(tree, animation, out_dir, *, format: str = "vdb", blend: bool = False, tolerance: float = 2.0,
+            fps: float = 0) -> list:
+    """Regrows every frame of an animation (voxrig JSON, BVH or glTF) of `tree` on the workers.
+
+    Writes ``out_dir/frame_0001.vdb`` ... (``format`` "vdb", "nrrd" or "nii"), the same files as
+    ``voxrig animate``: each frame is one task, written into a staging folder inside ``out_dir`` and
+    moved in once every frame is done, so ``out_dir`` holds all the new frames or none (older frames
+    of that format are replaced). A worker lost mid-frame leaves no partial file: Dask reruns its
+    frames on the other workers. The animation (and any pose file it names) and ``out_dir`` must be
+    where every worker can read and write them (a shared file system on a cluster). Returns the frame paths.
+    """
+    if format not in _EXTENSIONS:
+        raise InvalidArgument(f"frame format '{format}' (use vdb, nrrd or nii)")
+
+    def task(tree_d, animation, stamp, tol, fps_, f, path):
+        return _dask.delayed(_write_frame, pure=False)(*tree_d, animation, stamp, tol, fps_, f, path, bool(blend))
+
+    return _frames(tree, animation, out_dir, _EXTENSIONS[format], tolerance, fps, task)
+
+
+def render_frames(tree, animation, out_dir, *, mode: str = "shaded", view=(35.0, 25.0), size=(512, 512),
+                  blend: bool = False, tolerance: float = 2.0, fps: float = 0) -> list:
+    """Renders every frame of an animation of `tree` on the workers: ``out_dir/frame_0001.png`` ...,
+    with one fixed camera (the grid's) as ``voxrig animate --video`` uses; all frames or none, as
+    :func:`animate`. ``view=(azimuth, elevation)`` in degrees, ``size=(width, height)``."""
+    try:
+        az, el = (float(v) for v in view)
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise InvalidArgument("view must be (azimuth, elevation) in degrees and size (width, height) in pixels") from None
+
+    def task(tree_d, animation, stamp, tol, fps_, f, path):
+        return _dask.delayed(_render_frame, pure=False)(*tree_d, animation, stamp, tol, fps_, f, path, bool(blend),
+                                                         mode, w, h, az, el)
+
+    return _frames(tree, animation, out_dir, ".png", tolerance, fps, task)
