@@ -21,6 +21,9 @@ Conventions, the same in every call:
   next check, a fraction of a second.
 * Errors: :class:`InvalidArgument` and :class:`InvalidData` are ``ValueError`` s, :class:`IoError`
   an ``OSError``, :class:`OverBudget` a ``MemoryError``; a wrong dtype is a ``TypeError``.
+
+Volumes held in chunks (Dask arrays, Zarr stores) have the same calls, exact across chunks, in
+:mod:`voxrig.dask`.
 """
 
 from __future__ import annotations

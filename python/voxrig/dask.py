@@ -157,15 +157,13 @@ def _weights(spacing):
     return _voxrig._chamfer_weights(list(spacing))
 
 
-def _bounding_box(mask):
-    """(lo, hi) inclusive, x first, of the object in a 0/1 array, or None when it is empty."""
-    anys = [mask.any(axis=(1, 2)), mask.any(axis=(0, 2)), mask.any(axis=(0, 1))]  # z, y, x
-    z, y, x = _dask.compute(*anys)
-    if not z.any():
+def _block_box(block, origin):
+    """The object's bounding box in one block, full-grid (x, y, z), or None."""
+    zs, ys, xs = (_np.flatnonzero(block.any(axis=a)) for a in ((1, 2), (0, 2), (0, 1)))
+    if zs.size == 0:
         return None
-    lo = [int(_np.argmax(a)) for a in (x, y, z)]
-    hi = [int(len(a) - 1 - _np.argmax(a[::-1])) for a in (x, y, z)]
-    return lo, hi
+    return ([int(xs[0]) + origin[0], int(ys[0]) + origin[1], int(zs[0]) + origin[2]],
+            [int(xs[-1]) + origin[0], int(ys[-1]) + origin[1], int(zs[-1]) + origin[2]])
 
 
 # The 26 directions to a block's neighbours, (dz, dy, dx).
@@ -192,12 +190,14 @@ def _with_halo(values, neighbour_pieces):
     return out
 
 
-def _relax_block(values, old_pieces, neighbour_pieces, weights):
+def _relax_block(values, old_pieces, neighbour_pieces, weights, origin):
+    """The block relaxed against its halo, its shell, and (whether the shell changed, the block's
+    object box when `origin` is given)."""
     new = _voxrig._chamfer_relax(_with_halo(values, neighbour_pieces), weights)[1:-1, 1:-1, 1:-1]
     new = _np.ascontiguousarray(new)
     pieces = _pieces(new)
     changed = any(not _np.array_equal(p, q) for p, q in zip(pieces, old_pieces))
-    return new, pieces, changed
+    return new, pieces, (changed, None if origin is None else _block_box(values, origin))
 
 
 class _Blocks:
@@ -234,11 +234,9 @@ class _Blocks:
 def _chamfer(mask, weights):
     """The chamfer DT (uint16) of a 0/1 uint8 array, exact: blocks relaxed against their neighbours'
     shells, round after round, only where a neighbour's shell changed, until none changes."""
-    box = _bounding_box(mask)
-    if box is not None:
-        _voxrig._check_chamfer_fits(weights, *box)
     unknown = _voxrig._chamfer_unknown(weights)
     start = _Blocks.of(mask.astype(_np.uint16) * _np.uint16(unknown))
+    origins = dict(_block_origins(mask.chunks))
     values, pieces = dict(start.values), dict(start.pieces)
     dirty = set(values)
     rounds, relaxed = 0, 0
@@ -246,15 +244,23 @@ def _chamfer(mask, weights):
         rounds += 1
         relaxed += len(dirty)
         grid = _Blocks(mask.chunks, values, pieces)
-        new = {k: _dask.delayed(_relax_block, nout=3, pure=True)(values[k], pieces[k], grid.neighbours(k), weights)
+        new = {k: _dask.delayed(_relax_block, nout=3, pure=True)(values[k], pieces[k], grid.neighbours(k), weights,
+                                                                 origins[k] if rounds == 1 else None)
                for k in sorted(dirty)}
         keys = list(new)
         persisted = _dask.persist(*[new[k][0] for k in keys], *[new[k][1] for k in keys])
         flags = _dask.compute(*[new[k][2] for k in keys])
         for i, k in enumerate(keys):
             values[k], pieces[k] = persisted[i], persisted[len(keys) + i]
+        if rounds == 1:
+            # The first round also found the object's bounding box: refuse, as chamfer_field does, an
+            # object whose distances may not fit 16 bits (the values so far are clipped, never wrong).
+            boxes = [b for _, b in flags if b is not None]
+            if boxes:
+                _voxrig._check_chamfer_fits(weights, [min(b[0][a] for b in boxes) for a in range(3)],
+                                            [max(b[1][a] for b in boxes) for a in range(3)])
         dirty = set()
-        for k, changed in zip(keys, flags):
+        for k, (changed, _) in zip(keys, flags):
             if changed:
                 for a, b, c in _DIRS:
                     n = (k[0] + a, k[1] + b, k[2] + c)
