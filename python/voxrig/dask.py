@@ -190,7 +190,7 @@ def _with_halo(values, neighbour_pieces):
     return out
 
 
-def _relax_block(values, old_pieces, neighbour_pieces, weights, origin):
+def _relax_block(values, old_pieces, weights, origin, *neighbour_pieces):
     """The block relaxed against its halo, its shell, and (whether the shell changed, the block's
     object box when `origin` is given)."""
     new = _voxrig._chamfer_relax(_with_halo(values, neighbour_pieces), weights)[1:-1, 1:-1, 1:-1]
@@ -244,8 +244,9 @@ def _chamfer(mask, weights):
         rounds += 1
         relaxed += len(dirty)
         grid = _Blocks(mask.chunks, values, pieces)
-        new = {k: _dask.delayed(_relax_block, nout=3, pure=True)(values[k], pieces[k], grid.neighbours(k), weights,
-                                                                 origins[k] if rounds == 1 else None)
+        new = {k: _dask.delayed(_relax_block, nout=3, pure=True)(values[k], pieces[k], weights,
+                                                                 origins[k] if rounds == 1 else None,
+                                                                 *grid.neighbours(k))
                for k in sorted(dirty)}
         keys = list(new)
         persisted = _dask.persist(*[new[k][0] for k in keys], *[new[k][1] for k in keys])
@@ -338,9 +339,10 @@ def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, me
     else:
         blocks, run = _chamfer(m, weights)
     direction = None if direction is None else _np.asarray(direction, dtype=float).reshape(3, 3)
-    parts = [_dask.delayed(_skeleton_block, pure=True)(blocks.values[k], blocks.neighbours(k), list(o), list(dims),
-                                                       list(spacing), None if origin is None else list(origin),
-                                                       direction, weights, thinness, lossless)
+    # Neighbours' shells as arguments of their own (not a list): Dask then adds no task to build a list.
+    parts = [_dask.delayed(_skeleton_block, pure=True)(blocks.values[k], list(o), list(dims), list(spacing),
+                                                       None if origin is None else list(origin), direction, weights,
+                                                       thinness, lossless, *blocks.neighbours(k))
              for k, o in _block_origins(blocks.chunks)]
     parts = list(_dask.compute(*parts))
     run["blocks"] = len(parts)
@@ -350,8 +352,8 @@ def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, me
                                      direction, weights, thinness, lossless, float(alpha), cull_distance, "the array")
 
 
-def _skeleton_block(values, neighbour_pieces, origin, dims, spacing, origin_mm, direction, weights, thinness,
-                    lossless):
+def _skeleton_block(values, origin, dims, spacing, origin_mm, direction, weights, thinness, lossless,
+                    *neighbour_pieces):
     return _voxrig._skeleton_block(_with_halo(values, neighbour_pieces), origin, dims, spacing, origin_mm, direction,
                                    weights, thinness, lossless)
 
