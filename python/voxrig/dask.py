@@ -249,10 +249,13 @@ def _chamfer(mask, weights):
                                                                  *grid.neighbours(k))
                for k in sorted(dirty)}
         keys = list(new)
-        persisted = _dask.persist(*[new[k][0] for k in keys], *[new[k][1] for k in keys])
-        flags = _dask.compute(*[new[k][2] for k in keys])
+        # All three outputs in one persist: a second call for the flags alone would run every block
+        # again (the block's task is released once its persisted outputs are made).
+        n = len(keys)
+        persisted = _dask.persist(*[new[k][i] for i in range(3) for k in keys])
+        flags = _dask.compute(*persisted[2 * n:])
         for i, k in enumerate(keys):
-            values[k], pieces[k] = persisted[i], persisted[len(keys) + i]
+            values[k], pieces[k] = persisted[i], persisted[n + i]
         if rounds == 1:
             # The first round also found the object's bounding box: refuse, as chamfer_field does, an
             # object whose distances may not fit 16 bits (the values so far are clipped, never wrong).
