@@ -84,6 +84,19 @@ def test_a_ball_much_wider_than_its_chunks(client):
                           ndi.distance_transform_edt(np.pad(a, 1), sampling=0.5)[1:-1, 1:-1, 1:-1].astype(np.float32))
 
 
+def test_chamfer_rounds_relaxed_every_block_twice(monkeypatch):
+    """The bug: the round's flags were computed after its values were persisted, so every block ran
+    twice. Counted on Dask's synchronous scheduler: one relaxation a dirty block and round."""
+    calls = []
+    relax = vd._relax_block
+    monkeypatch.setattr(vd, "_relax_block", lambda *a: calls.append(1) or relax(*a))
+    a = ball((48, 48, 48), 20)
+    with dask.config.set(scheduler="sync"):
+        d = vd.distance(da.from_array(a, chunks=12), metric="chamfer")
+        assert np.array_equal(d.compute(), voxrig.distance(a))
+    assert len(calls) == vd.last_run["block_relaxations"]
+
+
 def test_blocks_that_cap_the_euclidean_passes(client):
     a = blobs((30, 40, 50), seed=4)
     x = da.from_array(a, chunks=(8, 8, 8))
