@@ -1,0 +1,189 @@
+// The block pieces of the distance transforms and of the skeletal-voxel test, driven here the way a
+// chunked engine drives them (blocks of a few voxels, a one-voxel halo, rounds until nothing
+// changes), against the whole-volume routines on seeded random volumes: equal bit for bit.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <vector>
+
+#include "testing.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/dt/euclidean.hpp"
+#include "voxrig/pipeline/skeletonize.hpp"
+
+using namespace voxrig;
+using voxrig::fixtures::random_mask;
+
+namespace {
+
+// A copy of the box [lo, lo + n) of a full-grid array (x fastest), with `pad` voxels around it,
+// 0 outside the grid.
+template <class T>
+std::vector<T> cut(const std::vector<T>& full, const Index3& dims, const Index3& lo, const Index3& n, int pad) {
+  const Index3 m{n[0] + 2 * pad, n[1] + 2 * pad, n[2] + 2 * pad};
+  std::vector<T> out(std::size_t(m[0]) * m[1] * m[2], T(0));
+  for (int z = 0; z < m[2]; ++z)
+    for (int y = 0; y < m[1]; ++y)
+      for (int x = 0; x < m[0]; ++x) {
+        const int gx = lo[0] + x - pad, gy = lo[1] + y - pad, gz = lo[2] + z - pad;
+        if (gx < 0 || gy < 0 || gz < 0 || gx >= dims[0] || gy >= dims[1] || gz >= dims[2]) continue;
+        out[std::size_t(x) + std::size_t(m[0]) * (y + std::size_t(m[1]) * z)] =
+            full[std::size_t(gx) + std::size_t(dims[0]) * (gy + std::size_t(dims[1]) * gz)];
+      }
+  return out;
+}
+
+// Block origins of a grid in blocks of `b` (the last ones shorter).
+std::vector<std::pair<Index3, Index3>> blocks(const Index3& dims, const Index3& b) {
+  std::vector<std::pair<Index3, Index3>> out;
+  for (int z = 0; z < dims[2]; z += b[2])
+    for (int y = 0; y < dims[1]; y += b[1])
+      for (int x = 0; x < dims[0]; x += b[0])
+        out.push_back({{x, y, z}, {std::min(b[0], dims[0] - x), std::min(b[1], dims[1] - y), std::min(b[2], dims[2] - z)}});
+  return out;
+}
+
+std::vector<double> chunked_edt2(const Mask& m) {
+  const Index3 d = m.geometry().dims;
+  const auto s2 = squared_spacing(m.geometry().spacing);
+  std::vector<double> f(m.size());
+  edt_pass_x(d, m.data(), s2[0], f.data());  // the whole grid is one block of whole rows
+  // Pass y on blocks of whole y columns, 3 voxels in x and z; pass z likewise.
+  for (int axis : {1, 2}) {
+    const Index3 b = axis == 1 ? Index3{3, d[1], 3} : Index3{3, 3, d[2]};
+    for (const auto& [lo, n] : blocks(d, b)) {
+      std::vector<double> blk = cut(f, d, lo, n, 0);
+      edt_pass_line(n, axis, s2[std::size_t(axis)], blk.data());
+      for (int z = 0; z < n[2]; ++z)
+        for (int y = 0; y < n[1]; ++y)
+          for (int x = 0; x < n[0]; ++x)
+            f[std::size_t(lo[0] + x) + std::size_t(d[0]) * (lo[1] + y + std::size_t(d[1]) * (lo[2] + z))] =
+                blk[std::size_t(x) + std::size_t(n[0]) * (y + std::size_t(n[1]) * z)];
+    }
+  }
+  return f;
+}
+
+std::vector<std::uint16_t> chunked_chamfer(const Mask& m, const ChamferWeights& w, const Index3& b, int* rounds) {
+  const Index3 d = m.geometry().dims;
+  std::vector<std::uint16_t> f(m.size());
+  for (std::size_t i = 0; i < m.size(); ++i) f[i] = m.data()[i] ? chamfer_unknown(w) : 0;
+  *rounds = 0;
+  for (bool changed = true; changed; ++*rounds) {
+    changed = false;
+    std::vector<std::uint16_t> next = f;  // every block reads the previous round (as Dask's tasks do)
+    for (const auto& [lo, n] : blocks(d, b)) {
+      const std::vector<std::uint16_t> in = cut(f, d, lo, n, 1);
+      std::vector<std::uint16_t> out(in.size());
+      const Index3 h{n[0] + 2, n[1] + 2, n[2] + 2};
+      chamfer_relax_block(h, in.data(), out.data(), w);
+      for (int z = 0; z < n[2]; ++z)
+        for (int y = 0; y < n[1]; ++y)
+          for (int x = 0; x < n[0]; ++x) {
+            auto& g = next[std::size_t(lo[0] + x) + std::size_t(d[0]) * (lo[1] + y + std::size_t(d[1]) * (lo[2] + z))];
+            const std::uint16_t v = out[std::size_t(x + 1) + std::size_t(h[0]) * (y + 1 + std::size_t(h[1]) * (z + 1))];
+            changed |= v != g;
+            g = v;
+          }
+    }
+    f.swap(next);
+  }
+  return f;
+}
+
+}  // namespace
+
+TEST(Blockwise, EuclideanPassesOnBlocksEqualTheWholeField) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    Mask m = random_mask(17, 13, 11, seed, 0.7, 2);
+    m.geometry().spacing = {0.7, 1.0, 1.6};
+    const Grid<float> ref = euclidean_distance(m);
+    const std::vector<double> f = chunked_edt2(m);
+    std::vector<float> got(f.size());
+    edt_finish(f.size(), f.data(), got.data());
+    ASSERT_EQ(0, std::memcmp(got.data(), ref.data(), got.size() * sizeof(float))) << "seed " << seed;
+  }
+}
+
+TEST(Blockwise, ChamferRoundsReachTheWholeField) {
+  for (const auto& spacing : {std::array<double, 3>{1, 1, 1}, std::array<double, 3>{0.6, 1.0, 1.5}}) {
+    Mask m = random_mask(19, 14, 12, 7, 0.75, 2);
+    m.geometry().spacing = spacing;
+    const ChamferWeights w = ChamferWeights::for_spacing(spacing);
+    const DistanceField ref = chamfer_field(m, w).to_grid();
+    int rounds = 0;
+    const auto got = chunked_chamfer(m, w, {3, 4, 5}, &rounds);
+    ASSERT_TRUE(std::equal(got.begin(), got.end(), ref.data())) << spacing[0];
+    EXPECT_GE(rounds, 3);  // distances crossed blocks
+  }
+}
+
+TEST(Blockwise, RelaxNeverWritesTheHaloAndReportsChanges) {
+  // A 3x3x3 block: one interior object voxel, halo values 5 and one 0 (background).
+  std::vector<std::uint16_t> in(27, 5), out(27);
+  in[13] = chamfer_unknown(ChamferWeights::borgefors345());
+  in[0] = 0;
+  EXPECT_EQ(1u, chamfer_relax_block({3, 3, 3}, in.data(), out.data(), ChamferWeights::borgefors345()));
+  EXPECT_EQ(5, out[13]);  // the corner's 0 + 5
+  for (int i = 0; i < 27; ++i) {
+    if (i != 13) {
+      EXPECT_EQ(in[std::size_t(i)], out[std::size_t(i)]);
+    }
+  }
+}
+
+TEST(Blockwise, SkeletonFromBlocksEqualsTheWholeOne) {
+  Mask m = random_mask(21, 17, 15, 11, 0.7, 2);
+  for (bool euclid : {false, true}) {
+    for (bool lossless : {false, true}) {
+      if (euclid && lossless) continue;
+      SkeletonOptions so;
+      so.lossless = lossless;
+      so.metric = euclid ? MetricKind::euclidean : MetricKind::chamfer;
+      const Skeleton ref = skeleton_from_mask(m, so);
+      const Index3 d = m.geometry().dims;
+      std::vector<Skeleton> parts;
+      if (euclid) {
+        const auto f = chunked_edt2(m);
+        for (const auto& [lo, n] : blocks(d, {5, 4, 6})) {
+          const auto blk = cut(f, d, lo, n, 1);
+          parts.push_back(skeleton_of_block(m.geometry(), lo, {n[0] + 2, n[1] + 2, n[2] + 2}, blk.data(), so));
+        }
+      } else {
+        int rounds = 0;
+        const auto f = chunked_chamfer(m, ChamferWeights::borgefors345(), {5, 4, 6}, &rounds);
+        for (const auto& [lo, n] : blocks(d, {5, 4, 6})) {
+          const auto blk = cut(f, d, lo, n, 1);
+          parts.push_back(skeleton_of_block(m.geometry(), lo, {n[0] + 2, n[1] + 2, n[2] + 2}, blk.data(),
+                                            ChamferWeights::borgefors345(), so));
+        }
+      }
+      std::reverse(parts.begin(), parts.end());  // any order
+      const Skeleton got = merge_block_skeletons(std::move(parts));
+      ASSERT_EQ(ref.voxels.size(), got.voxels.size()) << euclid << lossless;
+      for (std::size_t i = 0; i < ref.voxels.size(); ++i) {
+        EXPECT_EQ(ref.voxels[i].voxel, got.voxels[i].voxel);
+        EXPECT_EQ(ref.voxels[i].dt, got.voxels[i].dt);
+        EXPECT_EQ(ref.voxels[i].score, got.voxels[i].score);
+        EXPECT_EQ(ref.voxels[i].cmb, got.voxels[i].cmb);
+      }
+      EXPECT_EQ(ref.object_voxels, got.object_voxels);
+      EXPECT_EQ(ref.thinness_voxels, got.thinness_voxels);
+      EXPECT_EQ(ref.cmb_voxels, got.cmb_voxels);
+    }
+  }
+}
+
+TEST(Blockwise, RefusesWhatIsNotLocal) {
+  const Mask m = random_mask(6, 6, 6, 3);
+  SkeletonOptions so;
+  so.lossless = true;
+  EXPECT_THROW(check_block_options(Metric::for_grid(MetricKind::euclidean, m.geometry()), so), InvalidArgument);
+  so.lossless = false;
+  so.thinness = 9;
+  EXPECT_THROW(check_block_options(Metric::chamfer345(), so), InvalidArgument);
+  EXPECT_THROW(merge_block_skeletons({}), InvalidArgument);
+  EXPECT_THROW(edt_pass_line({2, 2, 2}, 0, 1.0, nullptr), InvalidArgument);
+}
