@@ -43,6 +43,12 @@ __all__ = ["distance", "skeleton", "animate", "render_frames", "from_zarr", "to_
 #: Largest block (bytes) a pass of the Euclidean DT may hold; slabs above it are split.
 BLOCK_BYTES = 256 * 2**20
 
+#: The chamfer rounds relax blocks of at least this many voxels a side: an axis chunked finer is
+#: rechunked to it for the rounds (and the result back). Dask spends milliseconds a task, which
+#: would outweigh the ~2 ms a 64^3 block's relaxation takes; 128^3 blocks are 8x fewer tasks and
+#: need fewer rounds. ``relax_edge=None`` relaxes the input's own chunks.
+RELAX_EDGE = 128
+
 #: What the last distance() or skeleton() call did: the passes or rounds it ran.
 last_run: dict = {}
 
@@ -231,9 +237,19 @@ class _Blocks:
         return _da.block([[[block((z, y, x)) for x in range(nx)] for y in range(ny)] for z in range(nz)])
 
 
-def _chamfer(mask, weights):
+def _relax_chunks(chunks, edge):
+    """The chunks the rounds relax: each axis chunked finer than `edge` becomes chunks of `edge`."""
+    if edge is None:
+        return chunks
+    if int(edge) < 1:
+        raise InvalidArgument(f"relax_edge must be a positive number of voxels or None, not {edge}")
+    return tuple(c if min(c) >= edge or len(c) == 1 else int(edge) for c in chunks)
+
+
+def _chamfer(mask, weights, relax_edge=RELAX_EDGE):
     """The chamfer DT (uint16) of a 0/1 uint8 array, exact: blocks relaxed against their neighbours'
     shells, round after round, only where a neighbour's shell changed, until none changes."""
+    mask = mask.rechunk(_relax_chunks(mask.chunks, relax_edge))
     unknown = _voxrig._chamfer_unknown(weights)
     start = _Blocks.of(mask.astype(_np.uint16) * _np.uint16(unknown))
     origins = dict(_block_origins(mask.chunks))
@@ -277,14 +293,15 @@ def _chamfer(mask, weights):
 
 
 def distance(x, *, metric: str = "chamfer", geometry=None, spacing=None, origin=None, direction=None,
-             threshold=None, label=None, block_bytes: int = BLOCK_BYTES):
+             threshold=None, label=None, block_bytes: int = BLOCK_BYTES, relax_edge=RELAX_EDGE):
     """The exact distance transform of the object in a Dask array indexed ``[z, y, x]``.
 
     Equal voxel for voxel to :func:`voxrig.distance` on the whole array, whatever the chunking:
     ``metric="chamfer"`` gives uint16 chamfer units (weights follow an anisotropic ``spacing``),
     ``"euclidean"`` float32 mm. The object is the voxels > 0 (or >= ``threshold``, or == ``label``).
     The Euclidean result is a lazy Dask array in the input's chunks; the chamfer result is persisted
-    (its rounds compute as they go). ``block_bytes`` caps the blocks the Euclidean passes hold.
+    (its rounds compute as they go). ``block_bytes`` caps the blocks the Euclidean passes hold;
+    ``relax_edge`` is the smallest block edge the chamfer rounds relax (see ``RELAX_EDGE``).
     ``last_run`` says how many passes or rounds ran.
     """
     _check_array(x)
@@ -298,9 +315,9 @@ def distance(x, *, metric: str = "chamfer", geometry=None, spacing=None, origin=
         return d2.map_blocks(_finish, dtype=_np.float32).rechunk(x.chunks)
     if metric != "chamfer":
         raise InvalidArgument(f"metric must be 'chamfer' or 'euclidean', not '{metric}'")
-    blocks, run = _chamfer(m, _weights(spacing))
+    blocks, run = _chamfer(m, _weights(spacing), relax_edge)
     last_run.update(run)
-    return blocks.array(_np.uint16)
+    return blocks.array(_np.uint16).rechunk(x.chunks)
 
 
 def _block_origins(chunks):
@@ -316,14 +333,15 @@ def _block_origins(chunks):
 
 def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer",
              cull_distance=None, geometry=None, spacing=None, origin=None, direction=None, threshold=None,
-             label=None, block_bytes: int = BLOCK_BYTES) -> Tree:
+             label=None, block_bytes: int = BLOCK_BYTES, relax_edge=RELAX_EDGE) -> Tree:
     """The skeleton tree of the object in a Dask array indexed ``[z, y, x]``.
 
     Equal to :func:`voxrig.skeleton` on the whole array (the same nodes, parents and weights): the
     exact DT as in :func:`distance`, the skeletal voxels found block by block with a one-voxel halo
     of it, and the exact minimum spanning tree built on the client from the gathered voxels.
     ``lossless=True`` needs the <3,4,5> metric (isotropic spacing): on other metrics the maximal-ball
-    test is global, and the call says so (InvalidArgument).
+    test is global, and the call says so (InvalidArgument). ``block_bytes`` and ``relax_edge`` as
+    in :func:`distance`.
     """
     _check_array(x)
     spacing, origin, direction = _geometry(geometry, spacing, origin, direction)
@@ -340,7 +358,7 @@ def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, me
         field, run = _edt_squared(m, spacing, block_bytes)
         blocks = _Blocks.of(field)
     else:
-        blocks, run = _chamfer(m, weights)
+        blocks, run = _chamfer(m, weights, relax_edge)
     direction = None if direction is None else _np.asarray(direction, dtype=float).reshape(3, 3)
     # Neighbours' shells as arguments of their own (not a list): Dask then adds no task to build a list.
     parts = [_dask.delayed(_skeleton_block, pure=True)(blocks.values[k], list(o), list(dims), list(spacing),

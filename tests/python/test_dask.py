@@ -65,8 +65,9 @@ CHUNKINGS = [
 @pytest.mark.parametrize("spacing", [(1, 1, 1), (0.7, 1.0, 1.9)])
 def test_distance_equals_the_in_memory_one(client, chunks, metric, spacing):
     a = blobs()
-    got = vd.distance(da.from_array(a, chunks=chunks), metric=metric, spacing=spacing)
-    assert isinstance(got, da.Array)
+    # relax_edge=None: the chamfer rounds relax these chunks themselves, not merged ones.
+    got = vd.distance(da.from_array(a, chunks=chunks), metric=metric, spacing=spacing, relax_edge=None)
+    assert isinstance(got, da.Array) and got.chunks == da.from_array(a, chunks=chunks).chunks
     got = got.compute()
     ref = voxrig.distance(a, metric=metric, spacing=spacing)
     assert got.dtype == ref.dtype
@@ -79,7 +80,11 @@ def test_a_ball_much_wider_than_its_chunks(client):
     a = ball((41, 41, 41), 19.5)
     x = da.from_array(a, chunks=9)  # radius 19.5 voxels: distances cross two or three chunks
     for metric in ("chamfer", "euclidean"):
-        assert np.array_equal(vd.distance(x, metric=metric).compute(), voxrig.distance(a, metric=metric))
+        assert np.array_equal(vd.distance(x, metric=metric, relax_edge=None).compute(), voxrig.distance(a, metric=metric))
+    # merged into blocks of 16 for the rounds (fewer tasks), and back to the input's chunks
+    d = vd.distance(x, relax_edge=16)
+    assert vd.last_run["rounds"] >= 2 and d.chunks == x.chunks
+    assert np.array_equal(d.compute(), voxrig.distance(a))
     assert np.array_equal(vd.distance(x, metric="euclidean", spacing=(0.5, 0.5, 0.5)).compute(),
                           ndi.distance_transform_edt(np.pad(a, 1), sampling=0.5)[1:-1, 1:-1, 1:-1].astype(np.float32))
 
@@ -92,7 +97,7 @@ def test_chamfer_rounds_relaxed_every_block_twice(monkeypatch):
     monkeypatch.setattr(vd, "_relax_block", lambda *a: calls.append(1) or relax(*a))
     a = ball((48, 48, 48), 20)
     with dask.config.set(scheduler="sync"):
-        d = vd.distance(da.from_array(a, chunks=12), metric="chamfer")
+        d = vd.distance(da.from_array(a, chunks=12), metric="chamfer", relax_edge=None)
         assert np.array_equal(d.compute(), voxrig.distance(a))
     assert len(calls) == vd.last_run["block_relaxations"]
 
@@ -128,7 +133,8 @@ def test_skeleton_equals_the_in_memory_one(client, metric, spacing, lossless):
     a = blobs(seed=2)
     ref = voxrig.skeleton(a, metric=metric, spacing=spacing, lossless=lossless)
     for chunks in ((10, 13, 16), ((5, 20, 15), (50,), (10, 1, 9, 40))):
-        got = vd.skeleton(da.from_array(a, chunks=chunks), metric=metric, spacing=spacing, lossless=lossless)
+        got = vd.skeleton(da.from_array(a, chunks=chunks), metric=metric, spacing=spacing, lossless=lossless,
+                          relax_edge=None)
         same_tree(got, ref)
     assert vd.last_run["blocks"] > 1
 
@@ -137,7 +143,7 @@ def test_skeleton_of_the_insect_across_many_chunks(client, tmp_path):
     path = tmp_path / "insect.nrrd"
     subprocess.run([CLI, "generate", "insect", "-o", str(path), "-q"], check=True)
     v = voxrig.read(path)
-    got = vd.skeleton(da.from_array(v.array, chunks=24), thinness=2.2, alpha=0.8, spacing=v.spacing)
+    got = vd.skeleton(da.from_array(v.array, chunks=24), relax_edge=None, thinness=2.2, alpha=0.8, spacing=v.spacing)
     subprocess.run([CLI, "skeleton", str(path), "--thinness", "2.2", "--alpha", "0.8", "-o", str(tmp_path / "t.json"),
                     "-q"], check=True)
     same_tree(got, voxrig.read_tree(tmp_path / "t.json"))  # the CLI's tree, through its file
@@ -285,5 +291,7 @@ def test_bad_input_is_refused_with_clear_errors(client):
         vd.skeleton(da.zeros((6, 6, 6), chunks=3, dtype=np.uint8))
     with pytest.raises(ValueError, match="metric"):
         vd.distance(da.from_array(a, chunks=4), metric="manhattan")
+    with pytest.raises(ValueError, match="relax_edge"):
+        vd.distance(da.from_array(a, chunks=4), relax_edge=0)
     with pytest.raises(TypeError, match="big-endian"):
         vd.distance(da.from_array(a.astype(">u2"), chunks=4))
