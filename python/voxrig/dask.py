@@ -58,7 +58,8 @@ last_run: dict = {}
 
 def _check_array(x):
     if not isinstance(x, _da.Array):
-        raise TypeError(f"expected a dask.array.Array, not {type(x).__name__} (for a NumPy array, call voxrig.distance or voxrig.skeleton)")
+        raise TypeError(f"expected a dask.array.Array, not {type(x).__name__}"
+                        " (for a NumPy array, call voxrig.distance or voxrig.skeleton)")
     if x.ndim != 3:
         raise InvalidArgument(f"expected a 3-D array indexed [z, y, x], not a {x.ndim}-D one")
     for axis, c in zip("zyx", x.chunks):
