@@ -276,7 +276,9 @@ void peel(ChamferField& f, Progress& progress) {
 
 // Two raster passes with any weights (scalar), then a verifying sweep that re-propagates from
 // every voxel whose neighbour could still lower it.
-void two_pass_generic(ChamferField& f, Progress& progress) {
+// The forward and the backward sweep of any mask over the box's interior (the outer layer is read,
+// never written).
+void generic_sweeps(ChamferField& f, Progress& progress) {
   const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
   u16* d = f.d.data();
   const Steps st = steps_of(f);
@@ -300,6 +302,13 @@ void two_pass_generic(ChamferField& f, Progress& progress) {
     if ((z & 15) == 0) progress.check();
   }
   progress.update("distance", 0.8);
+}
+
+void two_pass_generic(ChamferField& f, Progress& progress) {
+  generic_sweeps(f, progress);
+  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+  const u16* d = f.d.data();
+  const Steps st = steps_of(f);
   std::vector<std::size_t> front;
   for (int z = 1; z < Z - 1; ++z)
     for (int y = 1; y < Y - 1; ++y)
@@ -388,22 +397,6 @@ std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std
         spans[std::size_t(z) * Y + y] = {lo, hi};
       }
   }
-  const Steps st = steps_of(f);
-  auto generic_pair = [&] {
-    u16* d = out;
-    auto sweep = [&](int q0, int q1, std::size_t p) {
-      int m = d[p];
-      if (m == 0) return;
-      for (int q = q0; q < q1; ++q) m = std::min(m, int(d[p + st.off[q]]) + st.w[q]);
-      d[p] = u16(m);
-    };
-    for (int z = 1; z < Z - 1; ++z)
-      for (int y = 1; y < Y - 1; ++y)
-        for (int x = 1; x < X - 1; ++x) sweep(0, 13, f.index(x, y, z));
-    for (int z = Z - 2; z >= 1; --z)
-      for (int y = Y - 2; y >= 1; --y)
-        for (int x = X - 2; x >= 1; --x) sweep(13, 26, f.index(x, y, z));
-  };
   // Sweep pairs until one changes nothing: the halo's values then reach every voxel through its
   // cheapest path inside the block (a pair is exact for <3,4,5>; the repeat is the check).
   std::vector<u16> before(n);
@@ -412,7 +405,7 @@ std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std
     if (fast)
       two_pass(f, spans, null_progress());
     else
-      generic_pair();
+      generic_sweeps(f, null_progress());
     if (std::memcmp(before.data(), out, n * sizeof(u16)) == 0) break;
   }
   std::size_t changed = 0;

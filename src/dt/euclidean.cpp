@@ -60,6 +60,22 @@ std::vector<double> reciprocals(int n) {
   return r;
 }
 
+// One row of pass x: out[x] = s2x * (steps to the nearest background voxel)^2 for the n voxels of
+// src, the positions -1 and n counted as background (the pad).
+void edt_row(const std::uint8_t* src, int n, double s2x, int* dist, double* out) {
+  int last = -1;
+  for (int x = 0; x < n; ++x) {
+    if (!src[x]) last = x;
+    dist[x] = x - last;
+  }
+  last = n;
+  for (int x = n - 1; x >= 0; --x) {
+    if (!src[x]) last = x;
+    dist[x] = std::min(dist[x], last - x);
+  }
+  for (int x = 0; x < n; ++x) out[x] = s2x * double(long(dist[x]) * dist[x]);
+}
+
 struct Envelope {
   std::vector<int> v;
   std::vector<double> z, g, rec;
@@ -244,21 +260,9 @@ EuclideanField euclidean_field(const Mask& mask, Progress& progress) {
           std::memset(row, 0, sizeof(double) * std::size_t(X));
           continue;
         }
-        const std::uint8_t* src = &mask(b.lo[0], y + f.offset[1], z + f.offset[2]);
-        // Forward: distance to the last background on the left; backward: to the right.
-        int last = 0;  // x = 0 is background
-        dist[0] = 0;
-        for (int x = 1; x < X - 1; ++x) {
-          if (!src[x - 1]) last = x;
-          dist[std::size_t(x)] = x - last;
-        }
-        dist[std::size_t(X) - 1] = 0;
-        last = X - 1;
-        for (int x = X - 2; x >= 1; --x) {
-          if (!src[x - 1]) last = x;
-          dist[std::size_t(x)] = std::min(dist[std::size_t(x)], last - x);
-        }
-        for (int x = 0; x < X; ++x) row[x] = sx * double(long(dist[std::size_t(x)]) * dist[std::size_t(x)]);
+        // The stored row is the mask's row between two pad voxels (background, 0).
+        row[0] = row[X - 1] = 0;
+        edt_row(&mask(b.lo[0], y + f.offset[1], z + f.offset[2]), X - 2, sx, dist.data(), row + 1);
       }
   });
   progress.update("distance", 1.0 / 3);
@@ -315,22 +319,7 @@ void edt_pass_x(const Index3& dims, const std::uint8_t* mask, double s2x, double
   const int X = dims[0];
   const std::size_t rows = std::size_t(dims[1]) * std::size_t(dims[2]);
   std::vector<int> dist(static_cast<std::size_t>(X));
-  for (std::size_t r = 0; r < rows; ++r) {
-    const std::uint8_t* src = mask + r * std::size_t(X);
-    double* row = out + r * std::size_t(X);
-    // As euclidean_field's pass x, with the positions -1 and X as the background pad.
-    int last = -1;
-    for (int x = 0; x < X; ++x) {
-      if (!src[x]) last = x;
-      dist[std::size_t(x)] = x - last;
-    }
-    last = X;
-    for (int x = X - 1; x >= 0; --x) {
-      if (!src[x]) last = x;
-      dist[std::size_t(x)] = std::min(dist[std::size_t(x)], last - x);
-    }
-    for (int x = 0; x < X; ++x) row[x] = s2x * double(long(dist[std::size_t(x)]) * dist[std::size_t(x)]);
-  }
+  for (std::size_t r = 0; r < rows; ++r) edt_row(mask + r * std::size_t(X), X, s2x, dist.data(), out + r * std::size_t(X));
 }
 
 void edt_pass_line(const Index3& dims, int axis, double s2, double* d2) {
