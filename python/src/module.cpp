@@ -398,10 +398,51 @@ py::tuple skeleton_rows(const Skeleton& s) {
   return py::make_tuple(rows, s.object_voxels, s.thinness_voxels, s.cmb_voxels);
 }
 
+// The options every skeleton call reads from its keywords.
+SkeletonOptions skeleton_options(const py::object& thinness, bool lossless) {
+  SkeletonOptions so;
+  if (!thinness.is_none()) so.thinness = thinness.cast<double>();
+  so.lossless = lossless;
+  return so;
+}
+
+TreeOptions tree_options(double alpha, const py::object& cull) {
+  TreeOptions to;
+  to.alpha = alpha;
+  if (!cull.is_none()) to.cull_distance = cull.cast<double>();
+  to.validate();
+  return to;
+}
+
+// The metric of a chunked call: the chamfer mask voxrig.dask chose (its 7 weights), or, with no
+// weights, the Euclidean metric of grid g.
+Metric block_metric(const Geometry& g, const py::object& weights) {
+  if (weights.is_none()) return Metric::for_grid(MetricKind::euclidean, g);
+  return Metric{.kind = MetricKind::chamfer, .weights = weights_of(weights)};
+}
+
+// The camera and picture keywords of the render calls.
+RenderOptions render_options(const std::string& mode, int width, int height, double azimuth, double elevation) {
+  RenderOptions o;
+  o.mode = render_mode(mode);
+  o.width = width, o.height = height;
+  o.azimuth = azimuth, o.elevation = elevation;
+  return o;
+}
+
 // An animation a worker evaluates frame by frame: the rig and clip of a file, for one rest tree.
 struct FrameClip {
   std::shared_ptr<const SkeletonTree> rest;
   ImportedClip clip;
+
+  SkeletonTree tree(int f, bool blend) const {
+    if (f < 0 || f >= clip.clip.frames())
+      throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " +
+                            std::to_string(clip.clip.frames()) + " frames");
+    return frame_tree(clip.rig, clip.clip, f, {.blend = blend});
+  }
+  /// Frame f regrown, as `voxrig animate` regrows it.
+  Mask regrown(int f, bool blend, Progress& p) const { return reconstruct(tree(f, blend), {.fill_stretched_edges = blend}, p); }
 };
 
 }  // namespace
@@ -478,15 +519,10 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
   m.def("skeleton", [](const Volume& v, const py::object& thinness, double alpha, bool lossless, const std::string& metric,
                        const py::object& cull, const py::object& threshold, const py::object& label) {
     const bool is_bool = is_bool_volume(v);
-    SkeletonOptions so;
-    if (!thinness.is_none()) so.thinness = thinness.cast<double>();
-    so.lossless = lossless;
+    SkeletonOptions so = skeleton_options(thinness, lossless);
     so.metric = metric_kind(metric);
-    TreeOptions to;
-    to.alpha = alpha;
-    if (!cull.is_none()) to.cull_distance = cull.cast<double>();
     so.validate();
-    to.validate();
+    const TreeOptions to = tree_options(alpha, cull);
     const SegmentRule rule = rule_for(threshold, label);
     return make_tree(interruptible([&](Progress& p) {
       const Mask mask = mask_of(v.grid, rule, is_bool);
@@ -609,9 +645,7 @@ to_json(path); to_swc(path); to_networkx().)doc")
                               const py::object& origin_mm, const py::object& direction, const py::object& weights,
                               const py::object& thinness, bool lossless) {
     const Geometry g = geometry_for(dims, spacing, origin_mm, direction);
-    SkeletonOptions so;
-    if (!thinness.is_none()) so.thinness = thinness.cast<double>();
-    so.lossless = lossless;
+    const SkeletonOptions so = skeleton_options(thinness, lossless);
     Skeleton s;
     if (weights.is_none()) {
       const auto [bd, p] = block_of<double>(block);
@@ -628,30 +662,16 @@ to_json(path); to_swc(path); to_networkx().)doc")
   m.def("_check_block_options", [](const Index3& dims, const py::object& spacing, const py::object& weights,
                                    const py::object& thinness, bool lossless, double alpha, const py::object& cull) {
     const Geometry g = geometry_for(dims, spacing, py::none(), py::none());
-    SkeletonOptions so;
-    if (!thinness.is_none()) so.thinness = thinness.cast<double>();
-    so.lossless = lossless;
-    const Metric metric = weights.is_none() ? Metric::for_grid(MetricKind::euclidean, g)
-                                            : Metric{.kind = MetricKind::chamfer, .weights = weights_of(weights)};
-    check_block_options(metric, so);
-    TreeOptions to;
-    to.alpha = alpha;
-    if (!cull.is_none()) to.cull_distance = cull.cast<double>();
-    to.validate();
+    check_block_options(block_metric(g, weights), skeleton_options(thinness, lossless));
+    tree_options(alpha, cull);
   });
   m.def("_tree_from_blocks", [](const py::list& parts, const Index3& dims, const py::object& spacing, const py::object& origin_mm,
                                 const py::object& direction, const py::object& weights, const py::object& thinness,
                                 bool lossless, double alpha, const py::object& cull, const std::string& name) {
     const Geometry g = geometry_for(dims, spacing, origin_mm, direction);
-    SkeletonOptions so;
-    if (!thinness.is_none()) so.thinness = thinness.cast<double>();
-    so.lossless = lossless;
-    TreeOptions to;
-    to.alpha = alpha;
-    if (!cull.is_none()) to.cull_distance = cull.cast<double>();
-    to.validate();
-    Metric metric = Metric::for_grid(MetricKind::euclidean, g);
-    if (!weights.is_none()) metric = Metric{.kind = MetricKind::chamfer, .weights = weights_of(weights)};
+    const TreeOptions to = tree_options(alpha, cull);
+    const Metric metric = block_metric(g, weights);
+    const double tp = skeleton_options(thinness, lossless).resolve_thinness(metric);
     std::vector<Skeleton> blocks;
     blocks.reserve(parts.size());
     for (const auto& part : parts) {
@@ -660,7 +680,7 @@ to_json(path); to_swc(path); to_networkx().)doc")
       Skeleton s;
       s.grid = g;
       s.metric = metric;
-      s.thinness = so.resolve_thinness(metric);
+      s.thinness = tp;
       s.lossless = lossless;
       s.object_voxels = t[1].cast<std::size_t>();
       s.thinness_voxels = t[2].cast<std::size_t>();
@@ -685,32 +705,21 @@ to_json(path); to_swc(path); to_networkx().)doc")
       .def_property_readonly("frames", [](const FrameClip& c) { return c.clip.clip.frames(); })
       .def_property_readonly("fps", [](const FrameClip& c) { return c.clip.clip.fps; })
       .def("tree", [](const FrameClip& c, int f, bool blend) {
-        if (f < 0 || f >= c.clip.clip.frames())
-          throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " + std::to_string(c.clip.clip.frames()) + " frames");
-        return make_tree(interruptible([&](Progress&) { return frame_tree(c.clip.rig, c.clip.clip, f, {.blend = blend}); }));
+        return make_tree(interruptible([&](Progress&) { return c.tree(f, blend); }));
       }, py::arg("frame"), py::arg("blend") = false)
       .def("write_frame", [](const FrameClip& c, int f, const std::string& path, bool blend) {
-        if (f < 0 || f >= c.clip.clip.frames())
-          throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " + std::to_string(c.clip.clip.frames()) + " frames");
         interruptible([&](Progress& p) {
-          const SkeletonTree t = frame_tree(c.clip.rig, c.clip.clip, f, {.blend = blend});
-          write_volume(path, AnyGrid(reconstruct(t, {.fill_stretched_edges = blend}, p)));
+          write_volume(path, AnyGrid(c.regrown(f, blend, p)));
           return 0;
         });
       }, py::arg("frame"), py::arg("path"), py::arg("blend") = false)
       .def("render_frame", [](const FrameClip& c, int f, const std::string& path, bool blend, const std::string& mode, int width,
                               int height, double azimuth, double elevation) {
-        if (f < 0 || f >= c.clip.clip.frames())
-          throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " + std::to_string(c.clip.clip.frames()) + " frames");
-        RenderOptions o;
-        o.mode = render_mode(mode);
-        o.width = width, o.height = height;
-        o.azimuth = azimuth, o.elevation = elevation;
+        RenderOptions o = render_options(mode, width, height, azimuth, elevation);
         o.fit = Fit::grid;  // one camera for every frame
         o.validate();
         interruptible([&](Progress& p) {
-          const SkeletonTree t = frame_tree(c.clip.rig, c.clip.clip, f, {.blend = blend});
-          write_png(path, voxrig::render(AnyGrid(reconstruct(t, {.fill_stretched_edges = blend}, p)), o, p));
+          write_png(path, voxrig::render(AnyGrid(c.regrown(f, blend, p)), o, p));
           return 0;
         });
       }, py::arg("frame"), py::arg("path"), py::arg("blend"), py::arg("mode"), py::arg("width"), py::arg("height"),
@@ -719,10 +728,7 @@ to_json(path); to_swc(path); to_networkx().)doc")
   // render -------------------------------------------------------------------------------------
   m.def("render", [](const Volume& v, const py::object& tree, const std::string& mode, int width, int height, double azimuth,
                      double elevation, const py::object& iso, const py::object& window) {
-    RenderOptions o;
-    o.mode = render_mode(mode);
-    o.width = width, o.height = height;
-    o.azimuth = azimuth, o.elevation = elevation;
+    RenderOptions o = render_options(mode, width, height, azimuth, elevation);
     o.iso = iso.is_none() ? default_iso(v.grid) : iso.cast<double>();
     if (!window.is_none()) {
       const auto w = window.cast<std::vector<double>>();

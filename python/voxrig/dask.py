@@ -175,6 +175,7 @@ def _block_box(block, origin):
 
 # The 26 directions to a block's neighbours, (dz, dy, dx).
 _DIRS = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)]
+_OPPOSITE = [_DIRS.index((-a, -b, -c)) for a, b, c in _DIRS]  # the piece a neighbour at d hands back
 _EDGE = {-1: 0, 0: slice(None), 1: -1}           # a block's own voxels on the side d
 _HALO = {-1: 0, 0: slice(1, -1), 1: -1}          # the halo's voxels on the side d
 
@@ -193,7 +194,7 @@ def _with_halo(values, neighbour_pieces):
     for i, (a, b, c) in enumerate(_DIRS):
         p = neighbour_pieces[i]
         if p is not None:
-            out[_HALO[a], _HALO[b], _HALO[c]] = p[_DIRS.index((-a, -b, -c))]
+            out[_HALO[a], _HALO[b], _HALO[c]] = p[_OPPOSITE[i]]
     return out
 
 
@@ -223,12 +224,15 @@ class _Blocks:
         d = array.to_delayed()
         return _Blocks(array.chunks, {k: d[k] for k in _np.ndindex(*d.shape)})
 
-    def neighbours(self, k):
-        out = []
+    def adjacent(self, k):
+        """The index of block k's neighbour in each of the 26 directions, None past the grid."""
         for a, b, c in _DIRS:
             n = (k[0] + a, k[1] + b, k[2] + c)
-            out.append(self.pieces[n] if all(0 <= n[i] < self.shape[i] for i in range(3)) else None)
-        return out
+            yield n if all(0 <= n[i] < self.shape[i] for i in range(3)) else None
+
+    def neighbours(self, k):
+        """The 26 neighbours' shell pieces (Delayed), None past the grid."""
+        return [None if n is None else self.pieces[n] for n in self.adjacent(k)]
 
     def array(self, dtype):
         def block(k):
@@ -283,10 +287,7 @@ def _chamfer(mask, weights, relax_edge=RELAX_EDGE):
         dirty = set()
         for k, (changed, _) in zip(keys, flags):
             if changed:
-                for a, b, c in _DIRS:
-                    n = (k[0] + a, k[1] + b, k[2] + c)
-                    if all(0 <= n[i] < grid.shape[i] for i in range(3)):
-                        dirty.add(n)
+                dirty.update(n for n in grid.adjacent(k) if n is not None)
     return _Blocks(mask.chunks, values, pieces), {"metric": "chamfer", "rounds": rounds, "block_relaxations": relaxed}
 
 
