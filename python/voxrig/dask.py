@@ -36,7 +36,7 @@ import numpy as _np
 import dask as _dask
 import dask.array as _da
 
-from . import Geometry, InvalidArgument, Tree, _geometry, _voxrig
+from . import Geometry, InvalidArgument, InvalidData, IoError, Tree, _geometry, _voxrig
 
 __all__ = ["distance", "skeleton", "animate", "render_frames", "from_zarr", "to_zarr", "last_run"]
 
@@ -402,13 +402,25 @@ def to_zarr(x, path, *, geometry=None, spacing=None, origin=None, direction=None
 
 def from_zarr(path, *, component=None):
     """A Zarr array as ``(dask_array, Geometry)``: the geometry from the attributes :func:`to_zarr`
-    writes (1 mm, origin 0, identity when the store has none), the chunks the store's."""
+    writes (1 mm, origin 0, identity when the store has none), the chunks the store's. Raises
+    IoError for a path that holds no Zarr array, InvalidData for a group or malformed attributes."""
     import zarr
 
-    arr = zarr.open(_os.fspath(path), mode="r", path=component or "")
+    where = _os.fspath(path) + (f" ({component})" if component else "")
+    try:
+        arr = zarr.open(_os.fspath(path), mode="r", path=component or "")
+    except (ValueError, OSError) as e:  # zarr's PathNotFoundError is a ValueError
+        raise IoError(f"'{where}': cannot open it as a Zarr array ({e})") from None
+    if not isinstance(arr, zarr.Array):
+        raise InvalidData(f"'{where}': a Zarr group, not an array (name one with component=)")
     a = arr.attrs.asdict()
-    g = Geometry(a.get("voxrig:spacing", (1.0, 1.0, 1.0)), a.get("voxrig:origin", (0.0, 0.0, 0.0)),
-                 a.get("voxrig:direction"))
+    try:
+        g = Geometry(_spacing(a.get("voxrig:spacing", (1.0, 1.0, 1.0))), a.get("voxrig:origin", (0.0, 0.0, 0.0)),
+                     a.get("voxrig:direction"))
+        if len(g.origin) != 3 or not all(_math.isfinite(v) for v in g.origin) or not _np.isfinite(g.direction).all():
+            raise ValueError("origin must be 3 finite values and direction a finite 3x3 matrix")
+    except (TypeError, ValueError) as e:
+        raise InvalidData(f"'{where}': its voxrig geometry attributes are malformed: {e}") from None
     return _da.from_zarr(arr), g
 
 

@@ -262,6 +262,24 @@ def test_zarr_round_trip_keeps_the_geometry(client, tmp_path):
     same_tree(got, voxrig.skeleton(a, geometry=g, metric="euclidean"))
 
 
+def test_a_hostile_zarr_store_is_refused_at_once(tmp_path):
+    import zarr
+
+    with pytest.raises(OSError, match="cannot open it as a Zarr array"):
+        vd.from_zarr(tmp_path / "missing.zarr")
+    z = zarr.open(str(tmp_path / "bad.zarr"), mode="w", shape=(4, 4, 4), dtype="u1")
+    for key, value, message in (("voxrig:spacing", [1, -2], "spacing"), ("voxrig:spacing", [1, 0, 1], "positive"),
+                                ("voxrig:spacing", "abc", "malformed"), ("voxrig:origin", [0, "x", 0], "malformed"),
+                                ("voxrig:direction", [[1, 0], [0, 1]], "malformed")):
+        z.attrs.clear()
+        z.attrs[key] = value
+        with pytest.raises(ValueError, match=message):
+            vd.from_zarr(tmp_path / "bad.zarr")
+    zarr.open_group(str(tmp_path / "g.zarr"), mode="w")
+    with pytest.raises(ValueError, match="group"):
+        vd.from_zarr(tmp_path / "g.zarr")
+
+
 # ---- bad input -------------------------------------------------------------------------------------
 
 def test_bad_input_is_refused_with_clear_errors(client):
