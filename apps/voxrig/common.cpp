@@ -12,39 +12,6 @@
 
 namespace voxrig::cli {
 
-ReadOptions InputOptions::read_options() const {
-  ReadOptions r;
-  if (!spacing.empty() && spacing.size() != 3) throw InvalidArgument("--spacing needs three numbers SX,SY,SZ");
-  // Any file with --dims/--type is raw samples, whatever its extension.
-  const bool is_raw = !dims.empty() || !type.empty() || (is_volume_path(path) && format_from_path(path) == VolumeFormat::raw);
-  if (!is_raw) {
-    if (!spacing.empty()) r.spacing = std::array<double, 3>{spacing[0], spacing[1], spacing[2]};
-    if (big_endian || header_bytes) throw InvalidArgument("--big-endian and --header-bytes apply to raw input (with --dims and --type)");
-    r.series = series;
-    return r;
-  }
-  if (dims.size() != 3) throw InvalidArgument("a raw input needs --dims NX,NY,NZ");
-  if (type.empty()) throw InvalidArgument("a raw input needs --type (uint8, int16, float32, ...)");
-  RawLayout L;
-  for (int a = 0; a < 3; ++a) {
-    if (dims[std::size_t(a)] <= 0) throw InvalidArgument("--dims must be positive");
-    L.dims[std::size_t(a)] = dims[std::size_t(a)];
-  }
-  L.type = parse_voxel_type(type);
-  if (!spacing.empty())
-    for (int a = 0; a < 3; ++a) L.spacing[std::size_t(a)] = spacing[std::size_t(a)];
-  L.big_endian = big_endian;
-  L.header_bytes = header_bytes;
-  r.raw = L;
-  return r;
-}
-
-SegmentRule InputOptions::rule() const {
-  if (threshold) return SegmentRule::threshold(*threshold);
-  if (label) return SegmentRule::label(*label);
-  return SegmentRule::positive();
-}
-
 void add_raw_options(CLI::App* app, InputOptions& in) {
   app->add_option("--dims", in.dims, "raw input (any extension): NX,NY,NZ")->delimiter(',')->expected(3);
   app->add_option("--type", in.type, "raw input: uint8|int8|uint16|int16|uint32|int32|float32|float64");

@@ -22,23 +22,13 @@
 
 namespace voxrig::cli {
 
-/// Flags every command that reads a volume accepts.
-struct InputOptions {
-  std::string path;
-  std::vector<int> dims;         // .raw only
-  std::string type;              // .raw only
-  std::vector<double> spacing;   // .raw only
-  bool big_endian = false;       // .raw only
-  std::size_t header_bytes = 0;  // .raw only
-  std::string series;            // DICOM folder with several series
-  std::optional<double> threshold;
-  std::optional<double> label;
-
-  ReadOptions read_options() const;
-  SegmentRule rule() const;
-  /// The file, its read options and its rule, for the library's read -> tree functions
-  /// (voxrig/pipeline/skeletonize.hpp).
-  VolumeSource source() const { return {path, read_options(), rule()}; }
+/// Flags every command that reads a volume accepts: the library's SourceRequest, filled by
+/// add_raw_options() and add_segment_options(), and turned into read options and a rule by the
+/// library (voxrig/pipeline/skeletonize.hpp), as the editor and the Python module do.
+struct InputOptions : SourceRequest {
+  ReadOptions read_options() const { return source().read; }
+  SegmentRule rule() const { return source().rule; }
+  VolumeSource source() const { return source_for(*this); }
 };
 
 void add_raw_options(CLI::App* app, InputOptions& in);
@@ -103,5 +93,6 @@ void register_smooth(CLI::App& app);
 void register_model(CLI::App& app);
 void register_morph(CLI::App& app);
 void register_simulate(CLI::App& app);
+void register_edit(CLI::App& app);
 
 }  // namespace voxrig::cli

@@ -280,10 +280,10 @@ py::tuple tuple3(const std::array<double, 3>& a) { return py::make_tuple(a[0], a
 // ---- segmentation for the mask-taking calls ----------------------------------------------------------
 
 SegmentRule rule_for(const py::object& threshold, const py::object& label) {
-  if (!threshold.is_none() && !label.is_none()) throw InvalidArgument("give threshold or label, not both");
-  if (!threshold.is_none()) return SegmentRule::threshold(threshold.cast<double>());
-  if (!label.is_none()) return SegmentRule::label(label.cast<double>());
-  return SegmentRule::positive();
+  SourceRequest req;
+  if (!threshold.is_none()) req.threshold = threshold.cast<double>();
+  if (!label.is_none()) req.label = label.cast<double>();
+  return source_for(req).rule;
 }
 
 // A volume made from a numpy bool array (its bytes are 0 and 1: a mask as it is).
@@ -490,10 +490,13 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
       .def("_data_pointer", [](const Volume& v) { return reinterpret_cast<std::uintptr_t>(data_of(v.grid)); });
 
   m.def("read", [](const std::string& path, const std::string& series, const py::object& spacing) {
-    ReadOptions opt;
-    opt.series = series;
-    if (!spacing.is_none()) opt.spacing = triple(spacing, "spacing");
-    return volume_owning(interruptible([&](Progress&) { return read_volume(path, opt); }));
+    SourceRequest req{.path = path, .series = series};
+    if (!spacing.is_none()) {
+      const auto s = triple(spacing, "spacing");
+      req.spacing.assign(s.begin(), s.end());
+    }
+    const VolumeSource src = source_for(req);  // the same checks as the CLI's and the editor's
+    return volume_owning(interruptible([&](Progress&) { return read_source(src); }));
   }, py::arg("path"), py::arg("series") = "", py::arg("spacing") = py::none());
 
   m.def("write", [](const std::string& path, const Volume& v, bool compress) {

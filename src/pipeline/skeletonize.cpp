@@ -39,25 +39,75 @@ Mask mask_from_source(const VolumeSource& src, Timings* t) {
   return m;
 }
 
-Skeleton skeleton_from_mask(const Mask& m, const SkeletonOptions& so, Progress& progress, Timings* t,
-                            std::string_view name) {
-  so.validate();
-  const Metric metric = Metric::for_grid(so.metric, m.geometry());
-  so.resolve_thinness(metric);  // refuse a TP at or above the bound before any work
-  Skeleton s;
-  if (metric.kind == MetricKind::euclidean) {
-    const EuclideanField f = timed(t, "distance", [&] { return euclidean_field(m, progress); });
-    if (f.d2.empty()) throw InvalidData(empty_object(name));
-    s = timed(t, "skeleton", [&] { return extract_skeleton(f, so, progress); });
-  } else {
-    const ChamferField f =
-        timed(t, "distance", [&] { return chamfer_field(m, metric.weights, {.method = so.method}, progress); });
-    if (f.d.empty()) throw InvalidData(empty_object(name));
-    s = timed(t, "skeleton", [&] { return extract_skeleton(f, so, progress); });
+VolumeSource source_for(const SourceRequest& q) {
+  VolumeSource src;
+  src.path = q.path;
+  ReadOptions& r = src.read;
+  if (!q.spacing.empty() && q.spacing.size() != 3) throw InvalidArgument("the spacing needs three numbers SX,SY,SZ");
+  if (q.threshold && q.label) throw InvalidArgument("give a threshold or a label, not both");
+  src.rule = q.threshold ? SegmentRule::threshold(*q.threshold)
+             : q.label   ? SegmentRule::label(*q.label)
+                         : SegmentRule::positive();
+  // Any file given dims or a type is raw samples, whatever its extension.
+  const bool is_raw = !q.dims.empty() || !q.type.empty() ||
+                      (is_volume_path(q.path) && format_from_path(q.path) == VolumeFormat::raw);
+  if (!is_raw) {
+    if (!q.spacing.empty()) r.spacing = std::array<double, 3>{q.spacing[0], q.spacing[1], q.spacing[2]};
+    if (q.big_endian || q.header_bytes)
+      throw InvalidArgument("big-endian samples and a header size apply to raw input (with its dims and type)");
+    r.series = q.series;
+    return src;
   }
+  if (q.dims.size() != 3) throw InvalidArgument("a raw input needs its dims NX,NY,NZ");
+  if (q.type.empty()) throw InvalidArgument("a raw input needs its sample type (uint8, int16, float32, ...)");
+  RawLayout L;
+  for (std::size_t a = 0; a < 3; ++a) {
+    if (q.dims[a] <= 0) throw InvalidArgument("raw dims must be positive");
+    L.dims[a] = q.dims[a];
+  }
+  L.type = parse_voxel_type(q.type);
+  if (!q.spacing.empty())
+    for (std::size_t a = 0; a < 3; ++a) L.spacing[a] = q.spacing[a];
+  L.big_endian = q.big_endian;
+  L.header_bytes = q.header_bytes;
+  r.raw = L;
+  return src;
+}
+
+ObjectField field_from_mask(Mask m, const SkeletonOptions& so, Progress& progress, Timings* t, std::string_view name) {
+  so.validate();
+  ObjectField f;
+  f.metric = Metric::for_grid(so.metric, m.geometry());
+  if (f.metric.kind == MetricKind::euclidean) {
+    f.euclidean = timed(t, "distance", [&] { return euclidean_field(m, progress); });
+    if (f.euclidean.d2.empty()) throw InvalidData(empty_object(name));
+  } else {
+    f.chamfer = timed(t, "distance",
+                      [&] { return chamfer_field(m, f.metric.weights, {.method = so.method}, progress); });
+    if (f.chamfer.d.empty()) throw InvalidData(empty_object(name));
+  }
+  f.object_voxels = count_nonzero(m);
+  f.mask = std::move(m);
+  return f;
+}
+
+Skeleton skeleton_from_field(const ObjectField& f, const SkeletonOptions& so, Progress& progress, Timings* t) {
+  so.validate();
+  so.resolve_thinness(f.metric);
+  Skeleton s = timed(t, "skeleton", [&] {
+    return f.metric.kind == MetricKind::euclidean ? extract_skeleton(f.euclidean, so, progress)
+                                                  : extract_skeleton(f.chamfer, so, progress);
+  });
   if (s.voxels.empty())
     throw InvalidData("no voxel passes thinness " + std::to_string(s.thinness) + ": lower the thinness");
   return s;
+}
+
+Skeleton skeleton_from_mask(const Mask& m, const SkeletonOptions& so, Progress& progress, Timings* t,
+                            std::string_view name) {
+  so.validate();
+  so.resolve_thinness(Metric::for_grid(so.metric, m.geometry()));  // refuse a TP at or above the bound before any work
+  return skeleton_from_field(field_from_mask(m, so, progress, t, name), so, progress, t);
 }
 
 Skeleton skeleton_from_grid(const AnyGrid& v, const SegmentRule& rule, const SkeletonOptions& so, Progress& progress,

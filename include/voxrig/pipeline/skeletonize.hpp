@@ -13,8 +13,11 @@
 // Deviations: none from the stages. An empty object and an empty skeleton are errors
 // (InvalidData, naming the cause and what to change) instead of empty results, and the thinness is
 // checked against its metric's bound before any work.
+#include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
@@ -41,6 +44,46 @@ AnyGrid read_source(const VolumeSource& src, Timings* timings = nullptr);
 
 /// The object as a 0/1 mask (stages "read", "segment"). InvalidData when it is empty.
 Mask mask_from_source(const VolumeSource& src, Timings* timings = nullptr);
+
+/// What a front end's input flags say about a volume file: the raw layout (only for raw samples),
+/// an explicit spacing, the DICOM series, and the segmentation rule. The CLI, the editor and the
+/// Python module fill one of these and call source_for(), so they accept and refuse the same.
+struct SourceRequest {
+  std::string path;
+  std::vector<int> dims;         // raw samples: NX, NY, NZ
+  std::string type;              // raw samples: uint8, int16, float32, ...
+  std::vector<double> spacing;   // raw samples (default 1,1,1), TIFF stacks, or an override
+  bool big_endian = false;       // raw samples
+  std::size_t header_bytes = 0;  // raw samples
+  std::string series;            // a DICOM folder holding several series
+  std::optional<double> threshold;  // object = value >= threshold
+  std::optional<double> label;      // object = value == label
+};
+
+/// The read options and rule of a request. A file given dims or a type, or named *.raw, is raw
+/// samples and needs both; raw-only fields on another format, a spacing of other than three
+/// numbers, non-positive dims and a threshold together with a label are InvalidArgument.
+VolumeSource source_for(const SourceRequest& req);
+
+/// An object and its distance transform on one metric, kept so that skeletons at many thinness
+/// values (an editor's slider, a sweep) cost only the thinness test each.
+struct ObjectField {
+  Mask mask;
+  Metric metric;
+  std::size_t object_voxels = 0;
+  ChamferField chamfer;      // chamfer metrics
+  EuclideanField euclidean;  // the Euclidean metric
+};
+
+/// The DT of a mask on the metric `opt` names (stage "distance"; opt.thinness is not used).
+/// InvalidData for an empty object.
+ObjectField field_from_mask(Mask mask, const SkeletonOptions& opt, Progress& progress = null_progress(),
+                            Timings* timings = nullptr, std::string_view name = "the volume");
+
+/// The skeleton of a kept field (stage "skeleton"): skeleton_from_mask() without the DT. The
+/// metric is the field's (opt.metric is not used). InvalidData when no voxel passes.
+Skeleton skeleton_from_field(const ObjectField& field, const SkeletonOptions& opt,
+                             Progress& progress = null_progress(), Timings* timings = nullptr);
 
 /// The skeleton of a mask (stages "distance", "skeleton"). `name` is what the error messages call
 /// the input (a file name). InvalidData for an empty object or when no voxel passes the thinness.
