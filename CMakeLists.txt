@@ -175,6 +175,48 @@ add_library(voxrig_pipeline src/pipeline/skeletonize.cpp src/pipeline/demo.cpp s
 target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_codec voxrig_render voxrig_interchange)
 target_compile_options(voxrig_pipeline PRIVATE ${VOXRIG_WARNINGS})
 
+# ---- editor ------------------------------------------------------------------
+# The session and its HTTP server (cpp-httplib: Debian builds it as a shared library); the page is bundled from web/ by
+# esbuild (npm packages pinned by web/package-lock.json, installed by scripts/setup.sh) and
+# embedded in the library, so voxrig edit serves it with nothing fetched at run time.
+# Its header must be compiled with the options the library was (pkg-config's Cflags: TLS, zlib and
+# brotli support), or the two disagree on the classes' layout.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB IMPORTED_TARGET cpp-httplib)
+if(NOT HTTPLIB_FOUND)
+  message(FATAL_ERROR "cpp-httplib not found: install libcpp-httplib-dev (scripts/setup.sh)")
+endif()
+set(VOXRIG_WEB_DIR ${CMAKE_SOURCE_DIR}/web)
+set(VOXRIG_ESBUILD ${VOXRIG_WEB_DIR}/node_modules/.bin/esbuild)
+find_program(VOXRIG_NODE node)
+set(VOXRIG_WEB_ASSETS)
+if(VOXRIG_NODE AND EXISTS ${VOXRIG_ESBUILD} AND EXISTS ${VOXRIG_WEB_DIR}/node_modules/three/package.json)
+  set(VOXRIG_HAVE_WEB 1)
+  enable_language(ASM)
+  file(GLOB VOXRIG_WEB_SOURCES CONFIGURE_DEPENDS ${VOXRIG_WEB_DIR}/src/*.js)
+  add_custom_command(
+    OUTPUT ${CMAKE_BINARY_DIR}/web/app.js
+    COMMAND ${VOXRIG_ESBUILD} ${VOXRIG_WEB_DIR}/src/main.js --bundle --minify --format=esm --target=es2020
+            --outfile=${CMAKE_BINARY_DIR}/web/app.js --log-level=warning
+    DEPENDS ${VOXRIG_WEB_SOURCES} ${VOXRIG_WEB_DIR}/package-lock.json
+    WORKING_DIRECTORY ${VOXRIG_WEB_DIR}
+    COMMENT "Bundling the editor's page (esbuild)")
+  set(VOXRIG_WEB_JS ${CMAKE_BINARY_DIR}/web/app.js)
+  set(VOXRIG_WEB_HTML ${VOXRIG_WEB_DIR}/index.html)
+  configure_file(src/edit/web_assets.S.in ${CMAKE_BINARY_DIR}/web/web_assets.S @ONLY)
+  set_source_files_properties(${CMAKE_BINARY_DIR}/web/web_assets.S PROPERTIES
+                              OBJECT_DEPENDS "${VOXRIG_WEB_JS};${VOXRIG_WEB_HTML}")
+  set(VOXRIG_WEB_ASSETS ${CMAKE_BINARY_DIR}/web/web_assets.S)
+else()
+  set(VOXRIG_HAVE_WEB 0)
+  message(WARNING "web/node_modules is missing: voxrig edit is built without its page (run scripts/setup.sh)")
+endif()
+add_library(voxrig_edit src/edit/session.cpp src/edit/mesh.cpp src/edit/server.cpp ${VOXRIG_WEB_ASSETS})
+target_link_libraries(voxrig_edit PUBLIC voxrig_pipeline PRIVATE OpenVDB::openvdb PkgConfig::HTTPLIB)
+target_compile_definitions(voxrig_edit PRIVATE VOXRIG_HAVE_WEB=${VOXRIG_HAVE_WEB})
+target_compile_options(voxrig_edit PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${VOXRIG_WARNINGS}>)
+set_target_properties(voxrig_edit PROPERTIES UNITY_BUILD OFF)
+
 # ---- CLI ---------------------------------------------------------------------
 add_executable(voxrig
   apps/voxrig/main.cpp
@@ -201,8 +243,9 @@ add_executable(voxrig
   apps/voxrig/cmd_model.cpp
   apps/voxrig/cmd_morph.cpp
   apps/voxrig/cmd_simulate.cpp
+  apps/voxrig/cmd_edit.cpp
 )
-target_link_libraries(voxrig PRIVATE voxrig_pipeline CLI11::CLI11)
+target_link_libraries(voxrig PRIVATE voxrig_pipeline voxrig_edit CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})
 
 if(VOXRIG_PYTHON)

@@ -13,6 +13,7 @@ build_pkgs=(
   libstb-dev zlib1g-dev liblzma-dev libtinygltf-dev
   ffmpeg
   python3-dev pybind11-dev python3-numpy
+  libcpp-httplib-dev
 )
 # The tests drive the CLI from bash and read its JSON with Debian's python3; the SciPy
 # comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.
@@ -24,12 +25,14 @@ build_pkgs=(
 # libfuzzer-14-dev is libFuzzer's engine for the fuzz harnesses (fuzz/, docs/fuzzing.md).
 # The Python module (built with python3-dev and pybind11-dev, for numpy) is tested with pytest,
 # its graph output with networkx; docs/python.md plots with matplotlib. voxrig.dask runs on
-# Dask distributed and reads and writes Zarr stores.
+# Dask distributed and reads and writes Zarr stores. The editor's page is tested in Debian's
+# chromium (headless), driven by the npm package playwright-core (no browser download).
 test_pkgs=(
   python3 python3-numpy python3-scipy python3-pydicom python3-tifffile python3-openvdb python3-vtk9 blender
   libfuzzer-14-dev
   python3-pytest python3-networkx python3-matplotlib
   python3-dask python3-distributed python3-zarr
+  chromium
 )
 
 want=("${build_pkgs[@]}")
@@ -42,7 +45,9 @@ for p in "${want[@]}"; do
   fi
 done
 
-if [[ "${1:-}" == "--test" ]] && ! command -v npm >/dev/null 2>&1; then
+# node and npm build the editor's page (three.js bundled by esbuild); an image that has them
+# keeps its own (Debian's npm must not replace a newer one).
+if ! command -v npm >/dev/null 2>&1; then
   missing+=(nodejs npm)
 fi
 
@@ -55,8 +60,15 @@ if ((${#missing[@]} > 0)); then
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
+here=$(cd "$(dirname "$0")/.." && pwd)
+# The editor's page: npm packages at the versions web/package-lock.json pins (three, esbuild,
+# playwright-core), into web/node_modules, again only when the lock file changed.
+if [[ ! -f "$here/web/node_modules/.package-lock.json" || "$here/web/package-lock.json" -nt "$here/web/node_modules/.package-lock.json" ]]; then
+  echo "setup: installing the editor page's npm packages (npm ci in web/)" >&2
+  (cd "$here/web" && npm ci --silent --no-audit --no-fund >/dev/null)
+fi
+
 if [[ "${1:-}" == "--test" ]]; then
-  here=$(cd "$(dirname "$0")/.." && pwd)
   # Real scans from Debian's packages, unpacked into an ignored folder (never committed): the
   # head CT of invesalius-examples, the MRI head of libvolpack1-dev, the T1 brain and its
   # skull-strip of insighttoolkit5-examples.

@@ -90,6 +90,7 @@ int main(int argc, char** argv) {
   voxrig::cli::register_figure(app);
   voxrig::cli::register_report(app);
   voxrig::cli::register_demo(app);
+  voxrig::cli::register_edit(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,148 @@
+#include "voxrig/edit/mesh.hpp"
+
+#include <Eigen/LU>
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/VolumeToMesh.h>
+
+#include <algorithm>
+#include <cstring>
+#include <mutex>
+
+#include "voxrig/core/error.hpp"
+
+namespace voxrig {
+
+void MeshOptions::validate() const {
+  if (smoothing < 0 || smoothing > 20) throw InvalidArgument("mesh smoothing must be 0..20 rounds");
+  if (!(adaptivity >= 0 && adaptivity <= 1)) throw InvalidArgument("mesh adaptivity must be in [0, 1]");
+}
+
+namespace {
+
+openvdb::math::Transform::Ptr transform_of(const Geometry& g) {
+  const Eigen::Matrix4d m = g.index_to_world_matrix();
+  openvdb::math::Mat4d vm;  // OpenVDB multiplies row vectors: the transpose
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) vm(r, c) = m(c, r);
+  return openvdb::math::Transform::createLinearTransform(vm);
+}
+
+}  // namespace
+
+SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& progress) {
+  opt.validate();
+  static std::once_flag once;
+  std::call_once(once, [] { openvdb::initialize(); });
+  const Geometry& g = mask.geometry();
+  const Index3 d = g.dims;
+  progress.update("mesh", 0.0);
+  // The object voxels as a topology grid, filled slab by slab.
+  openvdb::BoolGrid::Ptr topo = openvdb::BoolGrid::create(false);
+  {
+    auto acc = topo->getAccessor();
+    const std::uint8_t* p = mask.data();
+    for (int k = 0; k < d[2]; ++k) {
+      progress.check();
+      for (int j = 0; j < d[1]; ++j)
+        for (int i = 0; i < d[0]; ++i, ++p)
+          if (*p) acc.setValueOn(openvdb::Coord(i, j, k), true);
+    }
+  }
+  SurfaceMesh out;
+  if (topo->activeVoxelCount() == 0) return out;
+  progress.update("mesh", 0.3);
+  std::vector<openvdb::Vec3s> points;
+  std::vector<openvdb::Vec3I> tris;
+  std::vector<openvdb::Vec4I> quads;
+  {
+    // Marching cubes on the 0/1 mask: inside below 0.5, as volumeToMesh expects of a level set.
+    openvdb::FloatGrid::Ptr fog = openvdb::FloatGrid::create(1.0f);
+    fog->tree().topologyUnion(topo->tree());
+    fog->tree().voxelizeActiveTiles();
+    for (auto it = fog->beginValueOn(); it; ++it) it.setValue(0.0f);
+    openvdb::tools::volumeToMesh(*fog, points, tris, quads, 0.5, opt.adaptivity);
+  }
+  progress.update("mesh", 0.7);
+  if (opt.smoothing > 0) {
+    // Taubin's lambda|mu smoothing over the triangle edges (each edge counted from both of its
+    // triangles, the same weight for all): rounds the voxel stairs off without shrinking.
+    const std::size_t n = points.size();
+    std::vector<openvdb::Vec3f> sum(n);
+    std::vector<float> count(n);
+    auto pass = [&](float f) {
+      std::fill(sum.begin(), sum.end(), openvdb::Vec3f(0.0f));
+      std::fill(count.begin(), count.end(), 0.0f);
+      auto edge = [&](unsigned a, unsigned b) {
+        sum[a] += points[b], sum[b] += points[a];
+        count[a] += 1, count[b] += 1;
+      };
+      for (const auto& t : tris) edge(t[0], t[1]), edge(t[1], t[2]), edge(t[2], t[0]);
+      for (const auto& q : quads) edge(q[0], q[1]), edge(q[1], q[2]), edge(q[2], q[3]), edge(q[3], q[0]);
+      for (std::size_t i = 0; i < n; ++i)
+        if (count[i] > 0) points[i] += f * (sum[i] / count[i] - points[i]);
+    };
+    for (int s = 0; s < opt.smoothing; ++s) {
+      progress.check();
+      pass(0.5f);
+      pass(-0.53f);
+    }
+  }
+  progress.check();
+  // Index space to world; OpenVDB's polygons are wound counter-clockwise seen from outside.
+  const auto xf = transform_of(g);
+  out.vertices.reserve(points.size());
+  for (const auto& p : points) {
+    const openvdb::Vec3d w = xf->indexToWorld(openvdb::Vec3d(p));
+    out.vertices.push_back({float(w.x()), float(w.y()), float(w.z())});
+  }
+  // A left-handed direction matrix mirrors the mesh: keep the normals outward.
+  const bool mirrored = g.index_to_world_matrix().topLeftCorner<3, 3>().determinant() < 0;
+  auto tri = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+    if (mirrored) out.triangles.push_back({a, c, b});
+    else out.triangles.push_back({a, b, c});
+  };
+  out.triangles.reserve(tris.size() + 2 * quads.size());
+  for (const auto& t : tris) tri(t[0], t[1], t[2]);
+  for (const auto& q : quads) {
+    tri(q[0], q[1], q[2]);
+    tri(q[0], q[2], q[3]);
+  }
+  progress.update("mesh", 1.0);
+  return out;
+}
+
+std::string encode_mesh(const SurfaceMesh& m) {
+  std::array<float, 3> lo{0, 0, 0}, hi{0, 0, 0};
+  if (!m.vertices.empty()) {
+    lo = hi = m.vertices[0];
+    for (const auto& v : m.vertices)
+      for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], v[a]), hi[a] = std::max(hi[a], v[a]);
+  }
+  const std::uint32_t nv = std::uint32_t(m.vertices.size()), nt = std::uint32_t(m.triangles.size());
+  const std::size_t pos_bytes = std::size_t(nv) * 6, pad = (4 - pos_bytes % 4) % 4;
+  std::string out(4 + 8 + 24 + pos_bytes + pad + std::size_t(nt) * 12, '\0');
+  char* p = out.data();
+  auto put = [&p](const void* src, std::size_t n) {
+    std::memcpy(p, src, n);  // x86-64 and ARM64 are little-endian, as the format is
+    p += n;
+  };
+  put("VXM1", 4);
+  put(&nv, 4);
+  put(&nt, 4);
+  put(lo.data(), 12);
+  put(hi.data(), 12);
+  for (const auto& v : m.vertices) {
+    std::uint16_t q[3];
+    for (int a = 0; a < 3; ++a) {
+      const float ext = hi[a] - lo[a];
+      const double t = ext > 0 ? double(v[a] - lo[a]) / ext : 0.0;
+      q[a] = std::uint16_t(std::clamp(t, 0.0, 1.0) * 65535.0 + 0.5);
+    }
+    put(q, 6);
+  }
+  p += pad;
+  for (const auto& t : m.triangles) put(t.data(), 12);
+  return out;
+}
+
+}  // namespace voxrig

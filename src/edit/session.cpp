@@ -1,0 +1,680 @@
+#include "voxrig/edit/session.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <unistd.h>
+
+#include "voxrig/core/atomic_file.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/pipeline/animate.hpp"
+#include "voxrig/pose/animation.hpp"
+#include "voxrig/pose/armature.hpp"
+#include "voxrig/pose/limb.hpp"
+#include "voxrig/render/render.hpp"
+#include "voxrig/render/video.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace voxrig {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+constexpr const char* kPoseFormat = "voxrig-pose";
+
+json empty_pose() { return {{"format", kPoseFormat}, {"rotations", json::array()}, {"edits", json::array()}}; }
+
+// Every number in a request must be finite (JSON has no NaN, but 1e999 parses as infinity).
+void check_finite(const json& j, const std::string& where) {
+  if (j.is_number_float() && !std::isfinite(j.get<double>()))
+    throw InvalidArgument("'" + where + "' is not a finite number");
+  if (j.is_object())
+    for (auto it = j.begin(); it != j.end(); ++it) check_finite(it.value(), it.key());
+  if (j.is_array())
+    for (const auto& v : j) check_finite(v, where);
+}
+
+double number_field(const json& j, const char* key, const std::string& op) {
+  if (!j.contains(key) || !j[key].is_number())
+    throw InvalidArgument(op + ": '" + key + "' must be a number");
+  const double v = j[key].get<double>();
+  if (!std::isfinite(v)) throw InvalidArgument(op + ": '" + key + "' is not a finite number");
+  return v;
+}
+
+std::string op_name(const json& op) {
+  if (!op.is_object()) throw InvalidArgument("expected a JSON object");
+  if (!op.contains("op") || !op["op"].is_string()) throw InvalidArgument("'op' must name the operation");
+  return op["op"].get<std::string>();
+}
+
+std::string merge_key(const json& j) {
+  if (j.is_object() && j.contains("merge")) {
+    if (!j["merge"].is_string()) throw InvalidArgument("'merge' must be a string");
+    return j["merge"].get<std::string>();
+  }
+  return {};
+}
+
+// A node reference of a request: a node id of this tree, or a joint name.
+json node_ref(const json& op, const char* key, const SkeletonTree& tree, const std::string& what) {
+  if (!op.contains(key)) throw InvalidArgument(what + ": '" + key + "' is missing");
+  const json& v = op[key];
+  if (v.is_number_integer()) {
+    const long long id = v.get<long long>();
+    if (id < 0 || id >= (long long)tree.nodes.size())
+      throw InvalidArgument(what + ": node " + std::to_string(id) + " does not exist (the tree has " +
+                            std::to_string(tree.nodes.size()) + " nodes, 0.." +
+                            std::to_string(tree.nodes.size() - 1) + ")");
+    return v;
+  }
+  if (v.is_string()) return v;
+  throw InvalidArgument(what + ": '" + key + "' must be a node id or a joint name");
+}
+
+struct Job {
+  int id = 0;
+  std::string format, output;
+  mutable std::mutex mu;
+  std::string state = "running", stage = "starting", error;
+  double fraction = 0;
+  std::thread thread;
+  json to_json() const {
+    std::lock_guard<std::mutex> lock(mu);
+    json j{{"job", id}, {"format", format}, {"output", output}, {"state", state}, {"stage", stage}, {"fraction", fraction}};
+    if (!error.empty()) j["error"] = error;
+    return j;
+  }
+};
+
+class JobProgress : public Progress {
+ public:
+  explicit JobProgress(Job& j) : job_(j) {}
+  void update(std::string_view stage, double fraction) override {
+    std::lock_guard<std::mutex> lock(job_.mu);
+    job_.stage = std::string(stage);
+    job_.fraction = std::clamp(fraction, 0.0, 1.0);
+  }
+
+ private:
+  Job& job_;
+};
+
+}  // namespace
+
+struct EditSession::Impl {
+  mutable std::mutex mu;
+  EditOptions opt;
+  std::string input;
+  bool tree_input = false;
+  std::optional<ObjectField> field;  // volume input
+  Mask object;                       // the object (volume input) or the rest regrowth (tree input)
+  SkeletonTree rest;
+  std::size_t skeletal = 0, thinness_voxels = 0, cmb_voxels = 0;
+  Quality quality;
+  std::optional<double> cull;
+  EditSnapshot cur;
+  std::vector<EditSnapshot> undo, redo;
+  std::string last_merge;
+  long version = 0;
+  std::optional<double> max_thinness;
+  // Caches, valid for `version`.
+  long posed_version = -1;
+  SkeletonTree posed;
+  long posed_mask_version = -1;
+  Mask posed_mask;
+  std::size_t posed_voxels = 0;
+  long anim_version = -1;
+  std::optional<Rig> rig;
+  Clip clip;
+  std::map<std::string, std::pair<long, std::string>> meshes;  // which -> (version, bytes)
+  Mask rest_mask;
+  // Jobs.
+  std::map<int, std::shared_ptr<Job>> jobs;
+  int next_job = 1;
+
+  RegrowOptions regrow_options() const { return {.fill_stretched_edges = opt.pose.blend}; }
+
+  // The skeleton and tree for the snapshot's parameters (volume input).
+  void rebuild(const EditSnapshot& s) {
+    if (!field) return;
+    SkeletonOptions so = opt.skeleton;
+    so.thinness = s.thinness;
+    so.lossless = s.lossless;
+    const Skeleton sk = skeleton_from_field(*field, so);
+    TreeOptions to = opt.tree;
+    to.alpha = s.alpha;
+    SkeletonTree t = build_skeleton_tree(sk, to);
+    Mask m = reconstruct(t, regrow_options());
+    quality = compare(field->mask, m);
+    rest = std::move(t);
+    rest_mask = std::move(m);
+    skeletal = sk.voxels.size();
+    thinness_voxels = sk.thinness_voxels;
+    cmb_voxels = sk.cmb_voxels;
+  }
+
+  bool same_tree(const EditSnapshot& a, const EditSnapshot& b) const {
+    return a.thinness == b.thinness && a.alpha == b.alpha && a.lossless == b.lossless;
+  }
+
+  // Moves to snapshot `next` (rebuilding the tree when its parameters differ).
+  void enter(const EditSnapshot& next) {
+    if (!same_tree(next, cur)) rebuild(next);
+    cur = next;
+    ++version;
+    meshes.erase("posed");
+    meshes.erase("frame");
+  }
+
+  // Records a change: `next` becomes the state, the old one goes on the undo stack unless the
+  // change merges with the previous one.
+  void commit(EditSnapshot next, const std::string& merge) {
+    const EditSnapshot before = cur;
+    enter(next);
+    if (merge.empty() || merge != last_merge) undo.push_back(before);
+    redo.clear();
+    last_merge = merge;
+    if (!same_tree(before, cur)) meshes.erase("rest");
+  }
+
+  Pose parsed_pose(const json& doc) const { return parse_pose(doc, "the pose"); }
+
+  const SkeletonTree& posed_tree() {
+    if (posed_version != version) {
+      posed = apply_pose(rest, parsed_pose(cur.pose), opt.pose);
+      posed_version = version;
+    }
+    return posed;
+  }
+
+  const Mask& posed_regrowth() {
+    if (posed_mask_version != version) {
+      const bool rest_pose = cur.pose.value("rotations", json::array()).empty() &&
+                             cur.pose.value("edits", json::array()).empty() && !cur.pose.contains("root_translation") &&
+                             cur.pose.value("ik", json::array()).empty();
+      posed_mask = rest_pose ? rest_mask : reconstruct(posed_tree(), regrow_options());
+      posed_voxels = count_nonzero(posed_mask);
+      posed_mask_version = version;
+    }
+    return posed_mask;
+  }
+
+  json animation_doc(const EditSnapshot& s) const {
+    json keys = json::array();
+    for (const auto& [t, p] : s.keys) keys.push_back({{"time", t}, {"pose", p}});
+    return {{"format", "voxrig-animation"}, {"version", 1}, {"fps", s.fps}, {"interpolation", "linear"},
+            {"keyframes", keys}};
+  }
+
+  // The rig and clip of the keyframes (or of the current pose alone when there is none).
+  void animation() {
+    if (anim_version == version) return;
+    json doc = animation_doc(cur);
+    if (cur.keys.empty()) doc["keyframes"] = json::array({{{"time", 0}, {"pose", cur.pose}}});
+    const Animation a = parse_animation(doc, "the animation", opt.out_dir);
+    rig = make_rig(rest, a, opt.pose.tolerance);
+    clip = bake(a, *rig);
+    anim_version = version;
+  }
+
+  int frame_at(double time) {
+    animation();
+    if (!std::isfinite(time) || time < 0) throw InvalidArgument("time must be a finite number of seconds >= 0");
+    return std::clamp(int(std::lround(time * clip.fps)), 0, clip.frames() - 1);
+  }
+
+  // Checks a candidate pose document against the tree before it becomes the state.
+  void check_pose(const json& doc) const { (void)apply_pose(rest, parsed_pose(doc), opt.pose); }
+
+  json state_json() {
+    const Geometry& g = rest.grid;
+    json j;
+    j["input"] = input;
+    j["kind"] = tree_input ? "tree" : "volume";
+    j["version"] = version;
+    j["geometry"] = {{"dims", g.dims}, {"spacing", g.spacing}, {"origin", g.origin}, {"direction", g.direction}};
+    j["metric"] = rest.metric.name();
+    j["dt_unit"] = rest.metric.dt_unit();
+    j["dt_unit_mm"] = rest.metric.unit_mm(g);
+    j["params"] = {{"thinness", cur.thinness}, {"alpha", cur.alpha}, {"lossless", cur.lossless},
+                   {"editable", !tree_input}};
+    if (max_thinness) j["params"]["max_thinness"] = *max_thinness;
+    j["counts"] = {{"object_voxels", quality.object}, {"skeletal_voxels", skeletal},
+                   {"thinness_voxels", thinness_voxels}, {"cmb_voxels", cmb_voxels},
+                   {"nodes", rest.nodes.size()}, {"rest_voxels", quality.rebuilt},
+                   {"missing", quality.missing}, {"extra", quality.extra}, {"dice", quality.dice},
+                   {"posed_voxels", count_nonzero(posed_regrowth())}};
+    j["pose"] = cur.pose;
+    json keys = json::array();
+    for (const auto& [t, p] : cur.keys) keys.push_back(t);
+    j["keys"] = keys;
+    j["fps"] = cur.fps;
+    j["undo"] = undo.size();
+    j["redo"] = redo.size();
+    return j;
+  }
+};
+
+EditSession::EditSession(const SourceRequest& in, const EditOptions& opt, Progress& progress)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  opt.mesh.validate();
+  s.opt = opt;
+  s.input = in.path;
+  std::error_code ec;
+  if (!fs::is_directory(opt.out_dir, ec))
+    throw IoError("'" + opt.out_dir.string() + "': the output folder does not exist");
+  s.cur.pose = empty_pose();
+  if (is_tree_file(in.path)) {
+    s.tree_input = true;
+    s.rest = read_tree(in.path);
+    s.object = reconstruct(s.rest, s.regrow_options(), progress);
+    s.rest_mask = s.object;
+    s.quality = compare(s.object, s.rest_mask);
+    s.skeletal = s.rest.nodes.size();
+    s.cur.thinness = s.rest.thinness;
+    s.cur.alpha = s.rest.alpha;
+    s.cur.lossless = s.rest.lossless;
+    return;
+  }
+  const VolumeSource src = source_for(in);
+  opt.skeleton.validate();
+  opt.tree.validate();
+  Mask m = mask_from_source(src);
+  s.field = field_from_mask(std::move(m), opt.skeleton, progress, nullptr, in.path);
+  s.max_thinness = s.field->metric.max_thinness();
+  s.cur.thinness = opt.skeleton.resolve_thinness(s.field->metric);
+  s.cur.alpha = opt.tree.alpha;
+  s.cur.lossless = opt.skeleton.lossless;
+  s.rebuild(s.cur);
+  s.object = s.field->mask;
+}
+
+EditSession::~EditSession() {
+  std::vector<std::shared_ptr<Job>> jobs;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    for (auto& [id, j] : impl_->jobs) jobs.push_back(j);
+  }
+  for (auto& j : jobs)
+    if (j->thread.joinable()) j->thread.join();
+}
+
+json EditSession::state() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->state_json();
+}
+
+json EditSession::tree(const std::string& which, std::optional<double> time) const {
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(s.mu);
+  SkeletonTree frame;
+  const SkeletonTree* t = &s.rest;
+  if (time) {
+    const int f = s.frame_at(*time);
+    frame = frame_tree(*s.rig, s.clip, f, s.opt.pose);
+    t = &frame;
+  } else if (which == "posed") {
+    t = &s.posed_tree();
+  } else if (which != "rest") {
+    throw InvalidArgument("which tree: rest or posed (or a time), not '" + which + "'");
+  }
+  const Geometry& g = t->grid;
+  const double unit = t->metric.unit_mm(g);
+  json pos = json::array(), radius = json::array(), radius_mm = json::array(), parent = json::array();
+  for (const auto& n : t->nodes) {
+    const Vec3 w = g.index_to_world(n.position);
+    pos.push_back(w.x()), pos.push_back(w.y()), pos.push_back(w.z());
+    radius.push_back(n.dt);
+    radius_mm.push_back(n.dt * unit);
+    parent.push_back(n.parent);
+  }
+  // Joints of the rest tree's armature, with the nodes the pose rotates about.
+  ArmatureOptions ao{.tolerance = s.opt.pose.tolerance};
+  ao.extra_joints = referenced_joint_nodes(s.parsed_pose(s.cur.pose));
+  const Armature arm = build_armature(s.rest, ao);
+  json joints = json::array();
+  for (const auto& jt : arm.joints)
+    joints.push_back({{"name", jt.name}, {"kind", std::string(to_string(jt.kind))}, {"node", jt.node},
+                      {"parent", jt.parent < 0 ? json(nullptr) : json(arm.joints[std::size_t(jt.parent)].name)}});
+  return {{"which", time ? "frame" : which}, {"version", s.version}, {"nodes", t->nodes.size()},
+          {"position", pos}, {"radius", radius}, {"radius_mm", radius_mm}, {"parent", parent},
+          {"root", t->root}, {"joints", joints}};
+}
+
+json EditSession::set_skeleton(const json& p) {
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(s.mu);
+  if (!p.is_object()) throw InvalidArgument("expected a JSON object");
+  check_finite(p, "skeleton");
+  if (s.tree_input) throw InvalidArgument("the input is a tree file: its skeleton is fixed (open the volume to choose one)");
+  EditSnapshot next = s.cur;
+  if (p.contains("thinness")) next.thinness = number_field(p, "thinness", "skeleton");
+  if (p.contains("alpha")) next.alpha = number_field(p, "alpha", "skeleton");
+  if (p.contains("lossless")) {
+    if (!p["lossless"].is_boolean()) throw InvalidArgument("skeleton: 'lossless' must be true or false");
+    next.lossless = p["lossless"].get<bool>();
+  }
+  SkeletonOptions{.thinness = next.thinness}.validate();
+  (void)SkeletonOptions{.thinness = next.thinness}.resolve_thinness(s.field->metric);
+  TreeOptions{.alpha = next.alpha}.validate();
+  if (s.same_tree(next, s.cur)) return s.state_json();
+  next.pose = empty_pose();  // node ids belong to one tree
+  next.keys.clear();
+  s.rebuild(next);  // throws before it changes anything (a thinness no voxel passes)
+  const std::string merge = merge_key(p);
+  if (merge.empty() || merge != s.last_merge) s.undo.push_back(s.cur);
+  s.redo.clear();
+  s.last_merge = merge;
+  s.cur = std::move(next);
+  ++s.version;
+  s.meshes.clear();
+  return s.state_json();
+}
+
+json EditSession::edit(const json& op) {
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(s.mu);
+  const std::string name = op_name(op);
+  check_finite(op, name);
+  EditSnapshot next = s.cur;
+  json& pose = next.pose;
+  if (name == "rotate") {
+    json entry;
+    entry["joint"] = node_ref(op, "joint", s.rest, "rotate");
+    if (op.contains("child") && !op["child"].is_null()) entry["child"] = node_ref(op, "child", s.rest, "rotate");
+    for (const char* k : {"axis", "angle", "quaternion", "euler", "order"})
+      if (op.contains(k)) entry[k] = op[k];
+    (void)parse_rotation(entry, "rotate", "");
+    if (entry["joint"].is_number_integer() && entry.contains("child") && entry["child"].is_number_integer())
+      (void)limb_nodes(s.rest, entry["joint"].get<int>(), entry["child"].get<int>());  // a neighbour
+    auto& rots = pose["rotations"];
+    auto same = [&](const json& r) {
+      return r.value("joint", json()) == entry["joint"] && r.value("child", json()) == entry.value("child", json());
+    };
+    auto it = std::find_if(rots.begin(), rots.end(), same);
+    if (it != rots.end()) *it = entry;
+    else rots.push_back(entry);
+  } else if (name == "scale_radius") {
+    const json node = node_ref(op, "node", s.rest, "scale_radius");
+    const double factor = number_field(op, "factor", "scale_radius");
+    if (factor <= 0 || factor > 100) throw InvalidArgument("scale_radius: 'factor' must be in (0, 100]");
+    const double falloff = op.contains("falloff") ? number_field(op, "falloff", "scale_radius") : 0.0;
+    if (falloff < 0) throw InvalidArgument("scale_radius: 'falloff' must be >= 0 mm");
+    auto& edits = pose["edits"];
+    auto it = std::find_if(edits.begin(), edits.end(), [&](const json& e) {
+      const std::string t = e.value("type", "");
+      return (t == "bulge" || t == "pinch") && e.value("node", json()) == node && e.value("falloff", 0.0) == falloff;
+    });
+    double f = factor;
+    if (it != edits.end()) {
+      f *= (*it)["factor"].get<double>();
+      edits.erase(it);
+    }
+    if (std::abs(f - 1.0) > 1e-12)
+      edits.push_back({{"type", f >= 1 ? "bulge" : "pinch"}, {"node", node}, {"factor", f}, {"falloff", falloff}});
+  } else if (name == "translate") {
+    if (!op.contains("root_translation") || !op["root_translation"].is_array() || op["root_translation"].size() != 3)
+      throw InvalidArgument("translate: 'root_translation' must be [x, y, z] (mm)");
+    for (const auto& v : op["root_translation"])
+      if (!v.is_number()) throw InvalidArgument("translate: 'root_translation' must be numbers");
+    pose["root_translation"] = op["root_translation"];
+  } else if (name == "set_pose") {
+    if (!op.contains("pose") || !op["pose"].is_object()) throw InvalidArgument("set_pose: 'pose' must be a pose object");
+    pose = op["pose"];
+    if (!pose.contains("format")) pose["format"] = kPoseFormat;
+  } else if (name == "clear_pose") {
+    pose = empty_pose();
+  } else {
+    throw InvalidArgument("unknown edit '" + name + "' (rotate, scale_radius, translate, set_pose, clear_pose)");
+  }
+  s.check_pose(pose);  // InvalidData for a limb the tree does not have; the state is untouched
+  s.commit(std::move(next), merge_key(op));
+  return s.state_json();
+}
+
+json EditSession::keys(const json& op) {
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(s.mu);
+  const std::string name = op_name(op);
+  check_finite(op, name);
+  EditSnapshot next = s.cur;
+  auto find = [&](double t) {
+    return std::find_if(next.keys.begin(), next.keys.end(), [&](const auto& k) { return std::abs(k.first - t) < 1e-9; });
+  };
+  auto time_of = [&] {
+    const double t = number_field(op, "time", "keys " + name);
+    if (t < 0 || t > 3600) throw InvalidArgument("keys " + name + ": 'time' must be in [0, 3600] seconds");
+    return t;
+  };
+  if (name == "set") {
+    const double t = time_of();
+    auto it = find(t);
+    if (it != next.keys.end()) it->second = next.pose;
+    else next.keys.emplace_back(t, next.pose);
+    std::sort(next.keys.begin(), next.keys.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  } else if (name == "delete") {
+    auto it = find(time_of());
+    if (it == next.keys.end()) throw InvalidArgument("keys delete: no keyframe at that time");
+    next.keys.erase(it);
+  } else if (name == "goto") {
+    auto it = find(time_of());
+    if (it == next.keys.end()) throw InvalidArgument("keys goto: no keyframe at that time");
+    next.pose = it->second;
+  } else if (name == "clear") {
+    next.keys.clear();
+  } else if (name == "fps") {
+    const double f = number_field(op, "fps", "keys fps");
+    if (f < 1 || f > 240) throw InvalidArgument("keys fps: 'fps' must be in [1, 240]");
+    next.fps = f;
+  } else {
+    throw InvalidArgument("unknown keyframe operation '" + name + "' (set, delete, goto, clear, fps)");
+  }
+  s.commit(std::move(next), merge_key(op));
+  return s.state_json();
+}
+
+json EditSession::undo() {
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(s.mu);
+  if (s.undo.empty()) throw InvalidArgument("nothing to undo");
+  EditSnapshot prev = s.undo.back();
+  s.undo.pop_back();
+  s.redo.push_back(s.cur);
+  const bool tree_changes = !s.same_tree(prev, s.cur);
+  s.enter(prev);
+  if (tree_changes) s.meshes.erase("rest");
+  s.last_merge.clear();
+  return s.state_json();
+}
+
+json EditSession::redo() {
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(s.mu);
+  if (s.redo.empty()) throw InvalidArgument("nothing to redo");
+  EditSnapshot next = s.redo.back();
+  s.redo.pop_back();
+  s.undo.push_back(s.cur);
+  const bool tree_changes = !s.same_tree(next, s.cur);
+  s.enter(next);
+  if (tree_changes) s.meshes.erase("rest");
+  s.last_merge.clear();
+  return s.state_json();
+}
+
+std::string EditSession::mesh(const std::string& which, std::optional<double> time) {
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(s.mu);
+  std::string key = which;
+  if (which == "frame") {
+    if (!time) throw InvalidArgument("mesh frame: give the time");
+    key += "@" + std::to_string(s.frame_at(*time));
+  }
+  auto it = s.meshes.find(key);
+  if (it != s.meshes.end() && (which == "object" || it->second.first == s.version)) return it->second.second;
+  std::string bytes;
+  if (which == "object") bytes = encode_mesh(mask_surface(s.object, s.opt.mesh));
+  else if (which == "rest") bytes = encode_mesh(mask_surface(s.rest_mask, s.opt.mesh));
+  else if (which == "posed") bytes = encode_mesh(mask_surface(s.posed_regrowth(), s.opt.mesh));
+  else if (which == "frame") {
+    const SkeletonTree t = frame_tree(*s.rig, s.clip, s.frame_at(*time), s.opt.pose);
+    bytes = encode_mesh(mask_surface(reconstruct(t, s.regrow_options()), s.opt.mesh));
+  } else {
+    throw InvalidArgument("which mesh: object, rest, posed or frame, not '" + which + "'");
+  }
+  if (which == "frame")  // keep the frames of this version only
+    for (auto m = s.meshes.begin(); m != s.meshes.end();)
+      m = m->first.starts_with("frame@") && m->second.first != s.version ? s.meshes.erase(m) : std::next(m);
+  s.meshes[key] = {s.version, bytes};
+  return bytes;
+}
+
+fs::path EditSession::output_path(const std::string& name) const {
+  if (name.empty()) throw InvalidArgument("give a file name");
+  const fs::path p(name);
+  if (p.is_absolute() || p.has_root_name() || p.has_root_directory())
+    throw InvalidArgument("'" + name + "': give a name inside the output folder, not an absolute path");
+  for (const auto& part : p)
+    if (part == "..") throw InvalidArgument("'" + name + "': paths outside the output folder are refused");
+  if (name.find('\0') != std::string::npos) throw InvalidArgument("a file name cannot hold a NUL byte");
+  const fs::path base = fs::weakly_canonical(impl_->opt.out_dir);
+  const fs::path full = fs::weakly_canonical(base / p);
+  // A symbolic link inside the folder may still lead out of it.
+  auto [b, f] = std::mismatch(base.begin(), base.end(), full.begin(), full.end());
+  if (b != base.end()) throw InvalidArgument("'" + name + "': paths outside the output folder are refused");
+  return full;
+}
+
+json EditSession::save(const json& req) {
+  Impl& s = *impl_;
+  if (!req.is_object()) throw InvalidArgument("expected a JSON object");
+  const std::string what = req.value("what", "");
+  if (!req.contains("file") || !req["file"].is_string()) throw InvalidArgument("save: 'file' must be a name");
+  const fs::path path = output_path(req["file"].get<std::string>());
+  if (path.extension() != ".json") throw InvalidArgument("save: a pose or animation is a .json file");
+  json doc;
+  {
+    std::lock_guard<std::mutex> lock(s.mu);
+    if (what == "pose") doc = s.cur.pose;
+    else if (what == "animation") {
+      if (s.cur.keys.empty()) throw InvalidArgument("save animation: there is no keyframe yet (set one first)");
+      doc = s.animation_doc(s.cur);
+    } else {
+      throw InvalidArgument("save: 'what' is pose or animation");
+    }
+  }
+  const std::string text = doc.dump(1) + "\n";
+  write_text_file(path, text);
+  return {{"path", path.string()}, {"bytes", text.size()}};
+}
+
+json EditSession::load(const json& req) {
+  Impl& s = *impl_;
+  if (!req.is_object()) throw InvalidArgument("expected a JSON object");
+  const std::string what = req.value("what", "");
+  if (!req.contains("file") || !req["file"].is_string()) throw InvalidArgument("load: 'file' must be a name");
+  const fs::path path = output_path(req["file"].get<std::string>());
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("'" + path.string() + "': cannot be read");
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  json doc = json::parse(buf.str(), nullptr, false);
+  if (doc.is_discarded()) throw InvalidData("'" + path.string() + "': not valid JSON");
+  std::lock_guard<std::mutex> lock(s.mu);
+  EditSnapshot next = s.cur;
+  if (what == "pose") {
+    (void)parse_pose(doc, path.string());
+    s.check_pose(doc);
+    next.pose = doc;
+  } else if (what == "animation") {
+    const Animation a = parse_animation(doc, path.string(), path.parent_path());
+    (void)make_rig(s.rest, a, s.opt.pose.tolerance);
+    next.keys.clear();
+    for (const auto& k : doc["keyframes"]) {
+      json p = k.contains("pose") ? k["pose"] : json::object();
+      if (!p.is_object()) throw InvalidData("'" + path.string() + "': the editor reads keyframes with inline poses");
+      next.keys.emplace_back(k["time"].get<double>(), p);
+    }
+    next.fps = a.fps;
+    if (!next.keys.empty()) next.pose = next.keys.front().second;
+  } else {
+    throw InvalidArgument("load: 'what' is pose or animation");
+  }
+  s.commit(std::move(next), "");
+  return s.state_json();
+}
+
+json EditSession::start_export(const json& req) {
+  Impl& s = *impl_;
+  if (!req.is_object()) throw InvalidArgument("expected a JSON object");
+  const std::string format = req.value("format", "");
+  static const std::vector<std::string> formats{"bvh", "glb", "vdb", "nrrd", "nii", "mp4", "gif"};
+  if (std::find(formats.begin(), formats.end(), format) == formats.end())
+    throw InvalidArgument("export: 'format' is one of bvh, glb, vdb, nrrd, nii, mp4, gif");
+  if (!req.contains("file") || !req["file"].is_string()) throw InvalidArgument("export: 'file' must be a name");
+  const fs::path path = output_path(req["file"].get<std::string>());
+  const bool folder = format == "vdb" || format == "nrrd" || format == "nii";
+  if (!folder && path.extension() != "." + format)
+    throw InvalidArgument("export: a " + format + " file is named *." + format);
+  if (format == "mp4" || format == "gif")
+    if (find_ffmpeg().empty()) throw IoError("export: videos need the ffmpeg program (Debian package ffmpeg)");
+  // The parent must exist and be writable now, so the page hears at once.
+  std::error_code ec;
+  const fs::path parent = folder ? path.parent_path() : path.parent_path();
+  if (!fs::is_directory(parent, ec)) throw IoError("export: '" + parent.string() + "' is not a folder");
+  if (::access(parent.c_str(), W_OK) != 0) throw IoError("export: '" + parent.string() + "' is not writable");
+  std::lock_guard<std::mutex> lock(s.mu);
+  s.animation();
+  auto job = std::make_shared<Job>();
+  job->id = s.next_job++;
+  job->format = format;
+  job->output = path.string();
+  Rig rig = *s.rig;
+  Clip clip = s.clip;
+  const PoseOptions po = s.opt.pose;
+  job->thread = std::thread([job, rig = std::move(rig), clip = std::move(clip), po, path, format, folder] {
+    JobProgress progress(*job);
+    try {
+      if (format == "bvh") write_bvh(path, rig, clip);
+      else if (format == "glb") write_gltf(path, rig, clip);
+      else if (folder) {
+        AnimateOptions ao;
+        ao.format = format;
+        ao.blend = po.blend;
+        animate_to_files(rig, clip, path, ao, progress);
+      } else {
+        RenderOptions ro;
+        ro.width = 640, ro.height = 480;
+        ro.fit = Fit::grid;  // one camera for every frame
+        encode_video(path, clip.frames(), clip.fps, [&](int f) {
+          const SkeletonTree t = frame_tree(rig, clip, f, po);
+          progress.update("render", double(f) / clip.frames());
+          return render(AnyGrid(reconstruct(t, {.fill_stretched_edges = po.blend})), ro);
+        }, progress);
+      }
+      std::lock_guard<std::mutex> l(job->mu);
+      job->state = "done", job->stage = "done", job->fraction = 1;
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> l(job->mu);
+      job->state = "failed", job->error = e.what();
+    }
+  });
+  s.jobs[job->id] = job;
+  return job->to_json();
+}
+
+json EditSession::job(int id) const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  auto it = impl_->jobs.find(id);
+  if (it == impl_->jobs.end()) throw InvalidArgument("job " + std::to_string(id) + " does not exist");
+  return it->second->to_json();
+}
+
+}  // namespace voxrig
