@@ -96,3 +96,16 @@ if(VOXRIG_PYTHON)
   add_test(NAME python_install
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/test_install.sh ${CMAKE_BINARY_DIR} ${Python3_EXECUTABLE})
 endif()
+
+# The editor: its session and mesh, its HTTP server through a real client, the command, and the
+# page in Debian's chromium driven by playwright-core (npm, web/package-lock.json).
+voxrig_test(test_edit edit/test_session.cpp edit/test_server.cpp)
+target_link_libraries(test_edit PRIVATE voxrig_edit PkgConfig::HTTPLIB)
+add_test(NAME edit_cli
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/edit/test_edit_cli.py $<TARGET_FILE:voxrig>)
+set_tests_properties(edit_cli PROPERTIES TIMEOUT 300)
+if(VOXRIG_HAVE_WEB)
+  add_test(NAME edit_browser COMMAND node --test ${CMAKE_CURRENT_SOURCE_DIR}/web/test_editor.mjs)
+  set_tests_properties(edit_browser PROPERTIES TIMEOUT 600 ENVIRONMENT
+                       "VOXRIG_CLI=$<TARGET_FILE:voxrig>;VOXRIG_WEB_TIMINGS=${CMAKE_BINARY_DIR}/edit_browser_timings.json")
+endif()
