@@ -112,6 +112,17 @@ assert h.startswith("<!DOCTYPE html>")
 assert len(re.findall(r'src="data:image/png;base64,', h)) >= 4
 assert "Dice" in h and "object voxels" in h and "timings" in h.lower()
 assert not re.search(r'src="(?!data:)', h)
+# The thinness sweep: two charts and their numbers, TP 0 .. 4, plain and lossless; the lossless
+# skeleton misses nothing, and the TP 2 row is the report's own skeleton (558 voxels).
+assert h.count("<svg") == 2 and "Thinness sweep" in h
+sweep = h[h.index("Thinness sweep"):]
+rows = re.findall(r"<tr><td>([0-9.]+)</td><td>(\d+)</td><td>(\d+)</td><td>([0-9.e-]+)</td><td>(\d+)</td><td>(\d+)</td><td>([0-9.e-]+)</td></tr>", sweep)
+assert len(rows) == 17, len(rows)
+by_tp = {float(r[0]): r for r in rows}
+assert by_tp[2.0][1] == "558", by_tp[2.0]
+assert all(r[5] == "0" and float(r[6]) == 1 for r in rows)
+counts = [int(r[1]) for r in rows]
+assert counts == sorted(counts, reverse=True) and counts[0] > counts[-1]
 PYEOF
 expect_status 2 out.png -- "$VOXRIG" render insect.nrrd -o out.png --mode xray
 expect_status 2 out.png -- "$VOXRIG" render insect.nrrd -o out.png --size 0x100

@@ -37,7 +37,8 @@ struct ReportOptions {
 
 /// One self-contained HTML page (pictures embedded as PNG data URIs): the volume's facts, the
 /// skeleton and tree for the parameters, the regrowth quality of the TP and lossless skeletons,
-/// and the stage timings.
+/// a thinness sweep (skeletal voxels, missing voxels and Dice against TP from 0 to the bound, for
+/// the plain and lossless skeletons: inline SVG charts and their numbers) and the stage timings.
 std::string make_report(const AnyGrid& volume, const std::string& name, const ReportOptions& opt,
                         Progress& progress = null_progress());
 
