@@ -93,11 +93,11 @@ void surface(benchmark::State& st, const char* name) {
 BENCHMARK_CAPTURE(open_session, insect, "insect")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(thinness_step, insect, "insect")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(rotate_step, insect, "insect")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(surface, insect, "insect")->Args({0, 0})->Args({8, 0})->Args({8, 3})->Args({8, 6})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(surface, insect, "insect")->Args({0, 0})->Args({8, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(open_session, trachea, "trachea")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK_CAPTURE(thinness_step, trachea, "trachea")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
 BENCHMARK_CAPTURE(rotate_step, trachea, "trachea")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
 BENCHMARK_CAPTURE(open_session, skull, "skull")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK_CAPTURE(thinness_step, skull, "skull")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
 BENCHMARK_CAPTURE(rotate_step, skull, "skull")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
-BENCHMARK_CAPTURE(surface, skull, "skull")->Args({8, 0})->Args({8, 3})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK_CAPTURE(surface, skull, "skull")->Args({8, 0})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);

@@ -36,32 +36,57 @@ SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& pro
   const Geometry& g = mask.geometry();
   const Index3 d = g.dims;
   progress.update("mesh", 0.0);
-  // The object voxels as a topology grid, filled slab by slab.
-  openvdb::BoolGrid::Ptr topo = openvdb::BoolGrid::create(false);
-  {
-    auto acc = topo->getAccessor();
-    const std::uint8_t* p = mask.data();
-    for (int k = 0; k < d[2]; ++k) {
-      progress.check();
-      for (int j = 0; j < d[1]; ++j)
-        for (int i = 0; i < d[0]; ++i, ++p)
-          if (*p) acc.setValueOn(openvdb::Coord(i, j, k), true);
-    }
+  // Boundary faces (an object voxel beside background or the grid's edge): marching cubes makes
+  // about two triangles of each, so they say how coarse the mesh must be to fit the budget.
+  const std::uint8_t* m = mask.data();
+  const std::size_t sx = 1, sy = std::size_t(d[0]), sz = sy * std::size_t(d[1]);
+  std::size_t faces = 0;
+  for (int k = 0; k < d[2]; ++k) {
+    progress.check();
+    for (int j = 0; j < d[1]; ++j)
+      for (int i = 0; i < d[0]; ++i) {
+        const std::size_t o = std::size_t(i) * sx + std::size_t(j) * sy + std::size_t(k) * sz;
+        if (!m[o]) continue;
+        faces += (i == 0 || !m[o - sx]) + (i == d[0] - 1 || !m[o + sx]) + (j == 0 || !m[o - sy]) +
+                 (j == d[1] - 1 || !m[o + sy]) + (k == 0 || !m[o - sz]) + (k == d[2] - 1 || !m[o + sz]);
+      }
   }
   SurfaceMesh out;
-  if (topo->activeVoxelCount() == 0) return out;
+  if (faces == 0) return out;
+  int stride = 1;
+  if (opt.max_triangles > 0)
+    while (2.0 * double(faces) / double(stride * stride) > double(opt.max_triangles) && stride < 16) ++stride;
   progress.update("mesh", 0.3);
+  // The field marching cubes polygonises at 0.5, inside below: 1 - the object's share of each
+  // stride^3 block (0 inside, 1 outside at stride 1), on a sparse grid whose background is 1.
+  openvdb::FloatGrid::Ptr fog = openvdb::FloatGrid::create(1.0f);
+  {
+    const Index3 c{(d[0] + stride - 1) / stride, (d[1] + stride - 1) / stride, (d[2] + stride - 1) / stride};
+    std::vector<std::uint16_t> share(std::size_t(c[0]) * std::size_t(c[1]));
+    auto acc = fog->getAccessor();
+    const float cell = float(stride * stride * stride);
+    for (int kc = 0; kc < c[2]; ++kc) {
+      progress.check();
+      std::fill(share.begin(), share.end(), std::uint16_t(0));
+      for (int k = kc * stride; k < std::min(d[2], (kc + 1) * stride); ++k)
+        for (int j = 0; j < d[1]; ++j) {
+          const std::uint8_t* row = m + std::size_t(j) * sy + std::size_t(k) * sz;
+          std::uint16_t* out_row = share.data() + std::size_t(j / stride) * std::size_t(c[0]);
+          for (int i = 0; i < d[0]; ++i) out_row[i / stride] += row[i] != 0;
+        }
+      for (int jc = 0; jc < c[1]; ++jc)
+        for (int ic = 0; ic < c[0]; ++ic)
+          if (const std::uint16_t n = share[std::size_t(ic) + std::size_t(jc) * std::size_t(c[0])])
+            acc.setValueOn(openvdb::Coord(ic, jc, kc), 1.0f - float(n) / cell);
+    }
+  }
   std::vector<openvdb::Vec3s> points;
   std::vector<openvdb::Vec3I> tris;
   std::vector<openvdb::Vec4I> quads;
-  {
-    // Marching cubes on the 0/1 mask: inside below 0.5, as volumeToMesh expects of a level set.
-    openvdb::FloatGrid::Ptr fog = openvdb::FloatGrid::create(1.0f);
-    fog->tree().topologyUnion(topo->tree());
-    fog->tree().voxelizeActiveTiles();
-    for (auto it = fog->beginValueOn(); it; ++it) it.setValue(0.0f);
-    openvdb::tools::volumeToMesh(*fog, points, tris, quads, 0.5, opt.adaptivity);
-  }
+  openvdb::tools::volumeToMesh(*fog, points, tris, quads, 0.5, opt.adaptivity);
+  // Block (I) centres in voxel indices: stride * I + (stride - 1) / 2.
+  if (stride > 1)
+    for (auto& p : points) p = p * float(stride) + openvdb::Vec3s(0.5f * float(stride - 1));
   progress.update("mesh", 0.7);
   if (opt.smoothing > 0) {
     // Taubin's lambda|mu smoothing over the triangle edges (each edge counted from both of its

@@ -242,8 +242,16 @@ TEST(EditSession, UnusableInputsAreRefused) {
 
 TEST(MaskSurface, ClosedOutwardAndTheObjectsVolume) {
   const Mask m = generate_ellipsoid();
-  for (int smoothing : {0, 8}) {
-    const SurfaceMesh s = mask_surface(m, {.smoothing = smoothing});
+  // The marching-cubes surface, smoothed, and (a budget below its size) meshed on 2^3 blocks.
+  const SurfaceMesh full = mask_surface(m);
+  for (const MeshOptions& o : {MeshOptions{.smoothing = 0}, MeshOptions{.smoothing = 8},
+                               MeshOptions{.max_triangles = full.triangles.size() / 3}}) {
+    const int smoothing = o.smoothing;
+    const SurfaceMesh s = mask_surface(m, o);
+    if (o.max_triangles < full.triangles.size()) {
+      EXPECT_LT(s.triangles.size(), full.triangles.size() / 3);
+      EXPECT_GT(s.triangles.size(), full.triangles.size() / 6);
+    }
     ASSERT_FALSE(s.triangles.empty());
     // Outward normals: a positive signed volume, within a few percent of the voxel count.
     const double v = signed_volume(s), n = double(count_nonzero(m));

@@ -6,7 +6,9 @@
 // cubes with shared vertices), quads are split into triangles wound so that normals point out of
 // the object, and `smoothing` rounds of Taubin's lambda|mu smoothing (lambda 0.5, mu -0.53 over the
 // mesh edges [taubin1995]) round the voxel stairs off without shrinking the object.
-// smoothing = 0 keeps the marching-cubes surface.
+// smoothing = 0 keeps the marching-cubes surface. A surface of more boundary faces than the
+// triangle budget allows is polygonised on blocks of stride^3 voxels (the object's share of each,
+// at 0.5): the same surface, coarser, placed where the voxels are.
 // Complexity: O(surface voxels) time and memory, in parallel (TBB).
 // Deviations: none; the mesh is for display, not a measurement (volumes stay voxels).
 //
@@ -34,6 +36,9 @@ struct SurfaceMesh {
 struct MeshOptions {
   int smoothing = 8;  // Taubin smoothing rounds (0 = the marching-cubes surface as it is)
   double adaptivity = 0.0;  // volumeToMesh's: 0 = uniform, up to 1 = large polygons where flat
+  /// About how many triangles at most (0 = no limit): a larger surface is meshed from the
+  /// object's share of 2^3, 3^3, ... voxel blocks instead, for a page to draw it at ease.
+  std::size_t max_triangles = 600000;
   void validate() const;  // smoothing 0..20, adaptivity [0, 1]; throws InvalidArgument
 };
 
