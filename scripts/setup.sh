@@ -32,7 +32,7 @@ test_pkgs=(
   libfuzzer-14-dev
   python3-pytest python3-networkx python3-matplotlib
   python3-dask python3-distributed python3-zarr
-  chromium
+  chromium curl
 )
 
 want=("${build_pkgs[@]}")

@@ -36,22 +36,51 @@ SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& pro
   const Geometry& g = mask.geometry();
   const Index3 d = g.dims;
   progress.update("mesh", 0.0);
-  // Boundary faces (an object voxel beside background or the grid's edge): marching cubes makes
-  // about two triangles of each, so they say how coarse the mesh must be to fit the budget.
   const std::uint8_t* m = mask.data();
   const std::size_t sx = 1, sy = std::size_t(d[0]), sz = sy * std::size_t(d[1]);
-  std::size_t faces = 0;
+  // The object's bounding box, found a machine word at a time (objects are often a small part
+  // of their grid: a trachea in 512x512x181).
+  auto any = [](const std::uint8_t* p, std::size_t n) {
+    std::uint64_t acc = 0;
+    std::size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+      std::uint64_t w;
+      std::memcpy(&w, p + i, 8);
+      acc |= w;
+    }
+    for (; i < n; ++i) acc |= p[i];
+    return acc != 0;
+  };
+  Index3 lo{d[0], d[1], d[2]}, hi{-1, -1, -1};
   for (int k = 0; k < d[2]; ++k) {
     progress.check();
-    for (int j = 0; j < d[1]; ++j)
-      for (int i = 0; i < d[0]; ++i) {
+    if (!any(m + std::size_t(k) * sz, sz)) continue;
+    lo[2] = std::min(lo[2], k), hi[2] = k;
+    for (int j = 0; j < d[1]; ++j) {
+      const std::uint8_t* row = m + std::size_t(j) * sy + std::size_t(k) * sz;
+      if (!any(row, sy)) continue;
+      lo[1] = std::min(lo[1], j), hi[1] = std::max(hi[1], j);
+      int i0 = 0, i1 = d[0] - 1;
+      while (!row[i0]) ++i0;
+      while (!row[i1]) --i1;
+      lo[0] = std::min(lo[0], i0), hi[0] = std::max(hi[0], i1);
+    }
+  }
+  SurfaceMesh out;
+  if (hi[2] < 0) return out;
+  // Boundary faces (an object voxel beside background or the grid's edge): marching cubes makes
+  // about two triangles of each, so they say how coarse the mesh must be to fit the budget.
+  std::size_t faces = 0;
+  for (int k = lo[2]; k <= hi[2]; ++k) {
+    progress.check();
+    for (int j = lo[1]; j <= hi[1]; ++j)
+      for (int i = lo[0]; i <= hi[0]; ++i) {
         const std::size_t o = std::size_t(i) * sx + std::size_t(j) * sy + std::size_t(k) * sz;
         if (!m[o]) continue;
         faces += (i == 0 || !m[o - sx]) + (i == d[0] - 1 || !m[o + sx]) + (j == 0 || !m[o - sy]) +
                  (j == d[1] - 1 || !m[o + sy]) + (k == 0 || !m[o - sz]) + (k == d[2] - 1 || !m[o + sz]);
       }
   }
-  SurfaceMesh out;
   if (faces == 0) return out;
   int stride = 1;
   if (opt.max_triangles > 0)
@@ -61,22 +90,24 @@ SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& pro
   // stride^3 block (0 inside, 1 outside at stride 1), on a sparse grid whose background is 1.
   openvdb::FloatGrid::Ptr fog = openvdb::FloatGrid::create(1.0f);
   {
-    const Index3 c{(d[0] + stride - 1) / stride, (d[1] + stride - 1) / stride, (d[2] + stride - 1) / stride};
-    std::vector<std::uint16_t> share(std::size_t(c[0]) * std::size_t(c[1]));
+    // Blocks are aligned to the grid's origin, so the same voxels always share a block.
+    const Index3 c0{lo[0] / stride, lo[1] / stride, lo[2] / stride}, c1{hi[0] / stride, hi[1] / stride, hi[2] / stride};
+    const std::size_t cw = std::size_t(c1[0] - c0[0] + 1);
+    std::vector<std::uint16_t> share(cw * std::size_t(c1[1] - c0[1] + 1));
     auto acc = fog->getAccessor();
     const float cell = float(stride * stride * stride);
-    for (int kc = 0; kc < c[2]; ++kc) {
+    for (int kc = c0[2]; kc <= c1[2]; ++kc) {
       progress.check();
       std::fill(share.begin(), share.end(), std::uint16_t(0));
-      for (int k = kc * stride; k < std::min(d[2], (kc + 1) * stride); ++k)
-        for (int j = 0; j < d[1]; ++j) {
+      for (int k = std::max(lo[2], kc * stride); k <= std::min(hi[2], (kc + 1) * stride - 1); ++k)
+        for (int j = lo[1]; j <= hi[1]; ++j) {
           const std::uint8_t* row = m + std::size_t(j) * sy + std::size_t(k) * sz;
-          std::uint16_t* out_row = share.data() + std::size_t(j / stride) * std::size_t(c[0]);
-          for (int i = 0; i < d[0]; ++i) out_row[i / stride] += row[i] != 0;
+          std::uint16_t* out_row = share.data() + std::size_t(j / stride - c0[1]) * cw;
+          for (int i = lo[0]; i <= hi[0]; ++i) out_row[i / stride - c0[0]] += row[i] != 0;
         }
-      for (int jc = 0; jc < c[1]; ++jc)
-        for (int ic = 0; ic < c[0]; ++ic)
-          if (const std::uint16_t n = share[std::size_t(ic) + std::size_t(jc) * std::size_t(c[0])])
+      for (int jc = c0[1]; jc <= c1[1]; ++jc)
+        for (int ic = c0[0]; ic <= c1[0]; ++ic)
+          if (const std::uint16_t n = share[std::size_t(ic - c0[0]) + std::size_t(jc - c0[1]) * cw])
             acc.setValueOn(openvdb::Coord(ic, jc, kc), 1.0f - float(n) / cell);
     }
   }
