@@ -43,14 +43,14 @@ EditOptions options() {
 void open_session(benchmark::State& st, const char* name) {
   const SourceRequest src = source(name);
   for (auto _ : st) {
-    EditSession s(src, options());
+    EditSession s(source_for(src), options());
     benchmark::DoNotOptimize(s.state());
   }
 }
 
 // A slider step: the skeleton at another thinness and the tree the page draws.
 void thinness_step(benchmark::State& st, const char* name) {
-  EditSession s(source(name), options());
+  EditSession s(source_for(source(name)), options());
   bool flip = false;
   for (auto _ : st) {
     s.set_skeleton({{"thinness", flip ? 2.0 : 2.6}, {"merge", "bench"}});
@@ -61,7 +61,7 @@ void thinness_step(benchmark::State& st, const char* name) {
 
 // A limb release: the rotation, the regrown object and its surface.
 void rotate_step(benchmark::State& st, const char* name) {
-  EditSession s(source(name), options());
+  EditSession s(source_for(source(name)), options());
   const nlohmann::json tree = s.tree("rest");
   // A limb a third of the way down the tree: a node and its first child.
   const auto& parent = tree["parent"];

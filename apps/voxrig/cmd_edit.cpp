@@ -67,7 +67,7 @@ void register_edit(CLI::App& app) {
       throw IoError("this voxrig was built without the editor's page: run scripts/setup.sh (it installs the "
                     "page's npm packages), then build again");
     TerminalProgress progress(o->sw.quiet);
-    EditSession session(o->in, o->eo, progress);
+    EditSession session(o->in.source(), o->eo, progress);
     progress.finish();
     EditServer server(session, {.port = o->port});
     std::cout << server.url() << std::endl;

@@ -28,7 +28,10 @@ namespace voxrig::cli {
 struct InputOptions : SourceRequest {
   ReadOptions read_options() const { return source().read; }
   SegmentRule rule() const { return source().rule; }
-  VolumeSource source() const { return source_for(*this); }
+  VolumeSource source() const {
+    return source_for(*this, {.dims = "--dims", .type = "--type", .spacing = "--spacing", .big_endian = "--big-endian",
+                              .header_bytes = "--header-bytes", .threshold = "--threshold", .label = "--label"});
+  }
 };
 
 void add_raw_options(CLI::App* app, InputOptions& in);

@@ -164,13 +164,22 @@ struct EditSession::Impl {
     return a.thinness == b.thinness && a.alpha == b.alpha && a.lossless == b.lossless;
   }
 
-  // Moves to snapshot `next` (rebuilding the tree when its parameters differ).
+  // Moves to snapshot `next` (rebuilding the tree when its parameters differ). Every cache but
+  // the input's object mesh is kept for one version, so nothing else needs dropping.
   void enter(const EditSnapshot& next) {
     if (!same_tree(next, cur)) rebuild(next);
     cur = next;
     ++version;
-    meshes.erase("posed");
-    meshes.erase("frame");
+  }
+
+  // Undo (from = undo, to = redo) or redo (the other way round).
+  void step(std::vector<EditSnapshot>& from, std::vector<EditSnapshot>& to, const char* what) {
+    if (from.empty()) throw InvalidArgument(std::string("nothing to ") + what);
+    EditSnapshot target = std::move(from.back());
+    from.pop_back();
+    to.push_back(cur);
+    enter(target);
+    last_merge.clear();
   }
 
   // Records a change: `next` becomes the state, the old one goes on the undo stack unless the
@@ -181,7 +190,6 @@ struct EditSession::Impl {
     if (merge.empty() || merge != last_merge) undo.push_back(before);
     redo.clear();
     last_merge = merge;
-    if (!same_tree(before, cur)) meshes.erase("rest");
   }
 
   Pose parsed_pose(const json& doc) const { return parse_pose(doc, "the pose"); }
@@ -262,19 +270,19 @@ struct EditSession::Impl {
   }
 };
 
-EditSession::EditSession(const SourceRequest& in, const EditOptions& opt, Progress& progress)
+EditSession::EditSession(const VolumeSource& src, const EditOptions& opt, Progress& progress)
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   opt.mesh.validate();
   s.opt = opt;
-  s.input = in.path;
+  s.input = src.path;
   std::error_code ec;
   if (!fs::is_directory(opt.out_dir, ec))
     throw IoError("'" + opt.out_dir.string() + "': the output folder does not exist");
   s.cur.pose = empty_pose();
-  if (is_tree_file(in.path)) {
+  if (is_tree_file(src.path)) {
     s.tree_input = true;
-    s.rest = read_tree(in.path);
+    s.rest = read_tree(src.path);
     s.object = reconstruct(s.rest, s.regrow_options(), progress);
     s.rest_mask = s.object;
     s.quality = compare(s.object, s.rest_mask);
@@ -284,11 +292,10 @@ EditSession::EditSession(const SourceRequest& in, const EditOptions& opt, Progre
     s.cur.lossless = s.rest.lossless;
     return;
   }
-  const VolumeSource src = source_for(in);
   opt.skeleton.validate();
   opt.tree.validate();
   Mask m = mask_from_source(src);
-  s.field = field_from_mask(std::move(m), opt.skeleton, progress, nullptr, in.path);
+  s.field = field_from_mask(std::move(m), opt.skeleton, progress, nullptr, src.path);
   s.max_thinness = s.field->metric.max_thinness();
   s.cur.thinness = opt.skeleton.resolve_thinness(s.field->metric);
   s.cur.alpha = opt.tree.alpha;
@@ -375,7 +382,6 @@ json EditSession::set_skeleton(const json& p) {
   s.last_merge = merge;
   s.cur = std::move(next);
   ++s.version;
-  s.meshes.clear();
   return s.state_json();
 }
 
@@ -482,31 +488,15 @@ json EditSession::keys(const json& op) {
 }
 
 json EditSession::undo() {
-  Impl& s = *impl_;
-  std::lock_guard<std::mutex> lock(s.mu);
-  if (s.undo.empty()) throw InvalidArgument("nothing to undo");
-  EditSnapshot prev = s.undo.back();
-  s.undo.pop_back();
-  s.redo.push_back(s.cur);
-  const bool tree_changes = !s.same_tree(prev, s.cur);
-  s.enter(prev);
-  if (tree_changes) s.meshes.erase("rest");
-  s.last_merge.clear();
-  return s.state_json();
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->step(impl_->undo, impl_->redo, "undo");
+  return impl_->state_json();
 }
 
 json EditSession::redo() {
-  Impl& s = *impl_;
-  std::lock_guard<std::mutex> lock(s.mu);
-  if (s.redo.empty()) throw InvalidArgument("nothing to redo");
-  EditSnapshot next = s.redo.back();
-  s.redo.pop_back();
-  s.undo.push_back(s.cur);
-  const bool tree_changes = !s.same_tree(next, s.cur);
-  s.enter(next);
-  if (tree_changes) s.meshes.erase("rest");
-  s.last_merge.clear();
-  return s.state_json();
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->step(impl_->redo, impl_->undo, "redo");
+  return impl_->state_json();
 }
 
 std::string EditSession::mesh(const std::string& which, std::optional<double> time) {

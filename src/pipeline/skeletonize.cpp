@@ -39,12 +39,12 @@ Mask mask_from_source(const VolumeSource& src, Timings* t) {
   return m;
 }
 
-VolumeSource source_for(const SourceRequest& q) {
+VolumeSource source_for(const SourceRequest& q, const SourceFieldNames& n) {
   VolumeSource src;
   src.path = q.path;
   ReadOptions& r = src.read;
-  if (!q.spacing.empty() && q.spacing.size() != 3) throw InvalidArgument("the spacing needs three numbers SX,SY,SZ");
-  if (q.threshold && q.label) throw InvalidArgument("give a threshold or a label, not both");
+  if (!q.spacing.empty() && q.spacing.size() != 3) throw InvalidArgument(n.spacing + " needs three numbers SX,SY,SZ");
+  if (q.threshold && q.label) throw InvalidArgument("give " + n.threshold + " or " + n.label + ", not both");
   src.rule = q.threshold ? SegmentRule::threshold(*q.threshold)
              : q.label   ? SegmentRule::label(*q.label)
                          : SegmentRule::positive();
@@ -54,15 +54,16 @@ VolumeSource source_for(const SourceRequest& q) {
   if (!is_raw) {
     if (!q.spacing.empty()) r.spacing = std::array<double, 3>{q.spacing[0], q.spacing[1], q.spacing[2]};
     if (q.big_endian || q.header_bytes)
-      throw InvalidArgument("big-endian samples and a header size apply to raw input (with its dims and type)");
+      throw InvalidArgument(n.big_endian + " and " + n.header_bytes + " apply to raw input (with " + n.dims + " and " +
+                            n.type + ")");
     r.series = q.series;
     return src;
   }
-  if (q.dims.size() != 3) throw InvalidArgument("a raw input needs its dims NX,NY,NZ");
-  if (q.type.empty()) throw InvalidArgument("a raw input needs its sample type (uint8, int16, float32, ...)");
+  if (q.dims.size() != 3) throw InvalidArgument("a raw input needs " + n.dims + " NX,NY,NZ");
+  if (q.type.empty()) throw InvalidArgument("a raw input needs " + n.type + " (uint8, int16, float32, ...)");
   RawLayout L;
   for (std::size_t a = 0; a < 3; ++a) {
-    if (q.dims[a] <= 0) throw InvalidArgument("raw dims must be positive");
+    if (q.dims[a] <= 0) throw InvalidArgument(n.dims + " must be positive");
     L.dims[a] = q.dims[a];
   }
   L.type = parse_voxel_type(q.type);

@@ -27,7 +27,7 @@ struct Running {
     write_volume(dir / "insect.nrrd", AnyGrid(generate_insect().mask));
     EditOptions o;
     o.out_dir = dir.path();
-    session = std::make_unique<EditSession>(SourceRequest{.path = (dir / "insect.nrrd").string()}, o);
+    session = std::make_unique<EditSession>(VolumeSource{(dir / "insect.nrrd").string()}, o);
     server = std::make_unique<EditServer>(*session, ServerOptions{.token = "secret-token"});
     thread = std::thread([this] { server->run(); });
   }

@@ -62,7 +62,7 @@ std::pair<int, int> a_limb(const EditSession& s, int child = 10) {
 
 TEST(EditSession, CountsAreThePipelines) {
   InsectFile in;
-  EditSession s({in.file.string()}, in.options());
+  EditSession s(VolumeSource{in.file.string()}, in.options());
   for (double tp : {2.0, 2.6}) {
     for (bool ll : {false, true}) {
       const json st = s.set_skeleton({{"thinness", tp}, {"lossless", ll}});
@@ -82,7 +82,7 @@ TEST(EditSession, CountsAreThePipelines) {
 
 TEST(EditSession, RotationRegrowsWhatApplyPoseAndReconstructGive) {
   InsectFile in;
-  EditSession s({in.file.string()}, in.options());
+  EditSession s(VolumeSource{in.file.string()}, in.options());
   const SkeletonTree rest = build_skeleton_tree(skeleton_from_mask(mask_from_source(VolumeSource{in.file.string()}), {}));
   const auto leg = generate_insect().legs.front();
   const LimbChoice limb = find_limb(rest, leg.hip, leg.foot);
@@ -108,7 +108,7 @@ TEST(EditSession, RotationRegrowsWhatApplyPoseAndReconstructGive) {
 
 TEST(EditSession, UndoRedoAndMergedSteps) {
   InsectFile in;
-  EditSession s({in.file.string()}, in.options());
+  EditSession s(VolumeSource{in.file.string()}, in.options());
   const json rest = s.state();
   // A slider moving: one step.
   for (double tp : {2.1, 2.2, 2.3}) s.set_skeleton({{"thinness", tp}, {"merge", "slider"}});
@@ -142,7 +142,7 @@ TEST(EditSession, UndoRedoAndMergedSteps) {
 
 TEST(EditSession, BadRequestsLeaveTheStateAsItWas) {
   InsectFile in;
-  EditSession s({in.file.string()}, in.options());
+  EditSession s(VolumeSource{in.file.string()}, in.options());
   const json before = s.state();
   EXPECT_THROW(s.edit({{"op", "rotate"}, {"joint", 99999}, {"child", 1}, {"axis", {1, 0, 0}}, {"angle", 5}}), InvalidArgument);
   const auto [j, c] = a_limb(s);
@@ -163,7 +163,7 @@ TEST(EditSession, BadRequestsLeaveTheStateAsItWas) {
 
 TEST(EditSession, FilesStayInTheOutputFolder) {
   InsectFile in;
-  EditSession s({in.file.string()}, in.options());
+  EditSession s(VolumeSource{in.file.string()}, in.options());
   EXPECT_THROW(s.output_path("../x.json"), InvalidArgument);
   EXPECT_THROW(s.output_path("a/../../x.json"), InvalidArgument);
   EXPECT_THROW(s.output_path("/tmp/x.json"), InvalidArgument);
@@ -179,7 +179,7 @@ TEST(EditSession, FilesStayInTheOutputFolder) {
 
 TEST(EditSession, KeyframesSaveAnAnimationTheLibraryReads) {
   InsectFile in;
-  EditSession s({in.file.string()}, in.options());
+  EditSession s(VolumeSource{in.file.string()}, in.options());
   s.keys({{"op", "set"}, {"time", 0}});
   const auto [j, c] = a_limb(s);
   s.edit({{"op", "rotate"}, {"joint", j}, {"child", c}, {"axis", {0, 0, 1}}, {"angle", 30}});
@@ -214,13 +214,25 @@ TEST(EditSession, KeyframesSaveAnAnimationTheLibraryReads) {
   }
   EXPECT_EQ(state["state"], "done") << state.dump();
   EXPECT_TRUE(fs::exists(in.dir / "walk.bvh"));
+  // A video of the 7 frames, through ffmpeg: an MP4 file.
+  const json video = s.start_export({{"format", "mp4"}, {"file", "walk.mp4"}});
+  for (int i = 0; i < 3000; ++i) {
+    state = s.job(video["job"]);
+    if (state["state"] != "running") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(state["state"], "done") << state.dump();
+  std::ifstream mp4(in.dir / "walk.mp4", std::ios::binary);
+  std::string head(12, '\0');
+  mp4.read(head.data(), 12);
+  EXPECT_EQ(head.substr(4, 4), "ftyp");
 }
 
 TEST(EditSession, TreeInputHasAFixedSkeleton) {
   InsectFile in;
   const SkeletonTree rest = build_skeleton_tree(skeleton_from_mask(mask_from_source(VolumeSource{in.file.string()}), {}));
   write_tree(in.dir / "tree.json", rest);
-  EditSession s({(in.dir / "tree.json").string()}, in.options());
+  EditSession s(VolumeSource{(in.dir / "tree.json").string()}, in.options());
   const json st = s.state();
   EXPECT_EQ(st["kind"], "tree");
   EXPECT_EQ(st["params"]["editable"], false);
@@ -232,12 +244,12 @@ TEST(EditSession, UnusableInputsAreRefused) {
   fixtures::TempDir dir("edit");
   EditOptions o;
   o.out_dir = dir.path();
-  EXPECT_THROW(EditSession({(dir / "none.nrrd").string()}, o), IoError);
+  EXPECT_THROW(EditSession(VolumeSource{(dir / "none.nrrd").string()}, o), IoError);
   write_volume(dir / "empty.nrrd", AnyGrid(Mask(Geometry{.dims = {8, 8, 8}})));
-  EXPECT_THROW(EditSession({(dir / "empty.nrrd").string()}, o), InvalidData);
+  EXPECT_THROW(EditSession(VolumeSource{(dir / "empty.nrrd").string()}, o), InvalidData);
   o.out_dir = dir / "missing";
   write_volume(dir / "ball.nrrd", AnyGrid(generate_ellipsoid()));
-  EXPECT_THROW(EditSession({(dir / "ball.nrrd").string()}, o), IoError);
+  EXPECT_THROW(EditSession(VolumeSource{(dir / "ball.nrrd").string()}, o), IoError);
 }
 
 TEST(MaskSurface, ClosedOutwardAndTheObjectsVolume) {

@@ -610,6 +610,13 @@ $('save-pose').onclick = async () => {
 $('save-anim').onclick = async () => {
   try { const r = await editor.save('animation', `${baseName()}_anim.json`); showInfo(`saved ${r.path}`); } catch (e) { showError(e); }
 };
+editor.load = async (what, file) => applied(await post('/api/load', { what, file }));
+$('load-pose').onclick = async () => {
+  try { await editor.load('pose', `${baseName()}_pose.json`); showInfo('pose loaded'); } catch (e) { showError(e); }
+};
+$('load-anim').onclick = async () => {
+  try { await editor.load('animation', `${baseName()}_anim.json`); showInfo('animation loaded'); } catch (e) { showError(e); }
+};
 editor.exportAs = async (format, file) => {
   const bar = $('job'), text = $('jobtext');
   bar.style.display = 'block';

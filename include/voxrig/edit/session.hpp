@@ -67,9 +67,10 @@ struct EditSnapshot {
 
 class EditSession {
  public:
-  /// Reads IN (a volume through `in`, or a tree file) and makes the first skeleton. Throws the
-  /// library's errors (IoError, InvalidData, InvalidArgument) for an input it cannot use.
-  EditSession(const SourceRequest& in, const EditOptions& opt, Progress& progress = null_progress());
+  /// Reads IN (a volume as `in` says, or a tree file: in.path) and makes the first skeleton.
+  /// Throws the library's errors (IoError, InvalidData, InvalidArgument) for an input it cannot
+  /// use. A front end makes `in` with source_for() (pipeline/skeletonize.hpp).
+  EditSession(const VolumeSource& in, const EditOptions& opt, Progress& progress = null_progress());
   ~EditSession();
   EditSession(const EditSession&) = delete;
   EditSession& operator=(const EditSession&) = delete;

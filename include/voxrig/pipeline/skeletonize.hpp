@@ -60,10 +60,18 @@ struct SourceRequest {
   std::optional<double> label;      // object = value == label
 };
 
+/// What a front end calls the request's fields, for its error messages: the CLI's flags
+/// ("--dims"), or the Python module's keywords (the defaults).
+struct SourceFieldNames {
+  std::string dims = "dims", type = "type", spacing = "spacing", big_endian = "big_endian",
+              header_bytes = "header_bytes", threshold = "threshold", label = "label";
+};
+
 /// The read options and rule of a request. A file given dims or a type, or named *.raw, is raw
 /// samples and needs both; raw-only fields on another format, a spacing of other than three
-/// numbers, non-positive dims and a threshold together with a label are InvalidArgument.
-VolumeSource source_for(const SourceRequest& req);
+/// numbers, non-positive dims and a threshold together with a label are InvalidArgument, whose
+/// messages name the fields as `names` does.
+VolumeSource source_for(const SourceRequest& req, const SourceFieldNames& names = {});
 
 /// An object and its distance transform on one metric, kept so that skeletons at many thinness
 /// values (an editor's slider, a sweep) cost only the thinness test each.
