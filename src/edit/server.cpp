@@ -173,7 +173,11 @@ struct EditServer::Impl {
     post("/api/load", [this](const json& b) { return session.load(b); });
     post("/api/export", [this](const json& b) { return session.start_export(b); });
     svr.Get(R"(/api/jobs/(\d+))", [this](const httplib::Request& req, httplib::Response& res) {
-      guarded(res, [&] { send_json(res, session.job(std::stoi(req.matches[1]))); });
+      guarded(res, [&] {
+        const std::string id = req.matches[1];
+        if (id.size() > 9) throw InvalidArgument("job " + id + " does not exist");
+        send_json(res, session.job(std::stoi(id)));
+      });
     });
     svr.set_error_handler([](const httplib::Request&, httplib::Response& res) {
       if (res.status == 404 && res.body.empty()) send_error(res, 404, "no such route (see docs/edit-api.md)");

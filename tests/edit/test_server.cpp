@@ -105,6 +105,12 @@ TEST(EditServer, MalformedJsonGets400WithAMessage) {
   res = c.Get(r.q("/api/mesh?which=frame&time=abc"));
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 400);
+  for (const char* job : {"/api/jobs/7", "/api/jobs/99999999999999999999"}) {
+    res = c.Get(r.q(job));
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 400) << job;
+    EXPECT_NE(res->body.find("does not exist"), std::string::npos);
+  }
 }
 
 TEST(EditServer, PathsOutsideTheFolderAreRefused) {
