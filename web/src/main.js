@@ -67,7 +67,9 @@ scene.add(posedMesh, restMesh);
 
 const skeleton = new THREE.Group();
 scene.add(skeleton);
-const nodeGeo = new THREE.SphereGeometry(1, 12, 8);
+// Low-poly balls (20 triangles): a skull's tree has tens of thousands of nodes.
+const nodeGeo = new THREE.IcosahedronGeometry(1, 0);
+const ringMat = new THREE.MeshBasicMaterial({ color: 0xf2b632, depthTest: false });
 const nodeMat = new THREE.MeshBasicMaterial({ color: 0xffffff, depthTest: false });
 skeleton.renderOrder = 10;  // drawn over the surfaces, like an armature shown in front
 let nodes = null;        // InstancedMesh, one sphere a node
@@ -195,16 +197,12 @@ function drawTree(tree) {
   edges = new THREE.LineSegments(eg, new THREE.LineBasicMaterial({ color: 0xdde3ea, transparent: true, opacity: 0.55, depthTest: false }));
   edges.renderOrder = 11;
   skeleton.add(edges);
-  rings = new THREE.Group();
-  const ringGeo = new THREE.TorusGeometry(nodeScale * 2.2, nodeScale * 0.28, 6, 24);
-  const ringMat = new THREE.MeshBasicMaterial({ color: 0xf2b632, depthTest: false });
-  for (const j of tree.joints) {
-    const r = new THREE.Mesh(ringGeo, ringMat);
-    r.renderOrder = 13;
-    nodePosition(j.node, r.position);
-    r.userData.node = j.node;
-    rings.add(r);
-  }
+  // One draw call for all the rings (a skull has thousands of joints), turned to face the eye.
+  if (rings) rings.geometry.dispose();
+  const ringGeo = new THREE.TorusGeometry(nodeScale * 2.2, nodeScale * 0.28, 4, 20);
+  rings = new THREE.InstancedMesh(ringGeo, ringMat, Math.max(1, tree.joints.length));
+  rings.count = tree.joints.length;
+  rings.renderOrder = 13;
   skeleton.add(rings);
   if (editor.selection.joint >= tree.nodes || editor.selection.child >= tree.nodes) clearSelection(false);
   limbSet = editor.selection.child >= 0 ? new Set(limbNodes(editor.selection.joint, editor.selection.child)) : new Set();
@@ -215,8 +213,10 @@ function drawTree(tree) {
 }
 
 function orientRings() {
-  if (!rings) return;
-  for (const r of rings.children) r.quaternion.copy(camera.quaternion);
+  if (!rings || !editor.tree) return;
+  const m = new THREE.Matrix4(), v = new THREE.Vector3(), one = new THREE.Vector3(1, 1, 1);
+  editor.tree.joints.forEach((j, k) => rings.setMatrixAt(k, m.compose(nodePosition(j.node, v), camera.quaternion, one)));
+  rings.instanceMatrix.needsUpdate = true;
 }
 controls.addEventListener('change', orientRings);
 
