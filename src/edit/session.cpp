@@ -118,7 +118,6 @@ struct EditSession::Impl {
   SkeletonTree rest;
   std::size_t skeletal = 0, thinness_voxels = 0, cmb_voxels = 0;
   Quality quality;
-  std::optional<double> cull;
   EditSnapshot cur;
   std::vector<EditSnapshot> undo, redo;
   std::string last_merge;
@@ -214,6 +213,11 @@ struct EditSession::Impl {
     return posed_mask;
   }
 
+  std::size_t posed_count() {
+    posed_regrowth();
+    return posed_voxels;
+  }
+
   json animation_doc(const EditSnapshot& s) const {
     json keys = json::array();
     for (const auto& [t, p] : s.keys) keys.push_back({{"time", t}, {"pose", p}});
@@ -258,7 +262,7 @@ struct EditSession::Impl {
                    {"thinness_voxels", thinness_voxels}, {"cmb_voxels", cmb_voxels},
                    {"nodes", rest.nodes.size()}, {"rest_voxels", quality.rebuilt},
                    {"missing", quality.missing}, {"extra", quality.extra}, {"dice", quality.dice},
-                   {"posed_voxels", count_nonzero(posed_regrowth())}};
+                   {"posed_voxels", posed_count()}};
     j["pose"] = cur.pose;
     json keys = json::array();
     for (const auto& [t, p] : cur.keys) keys.push_back(t);
