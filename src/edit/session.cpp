@@ -114,7 +114,6 @@ struct EditSession::Impl {
   std::string input;
   bool tree_input = false;
   std::optional<ObjectField> field;  // volume input
-  Mask object;                       // the object (volume input) or the rest regrowth (tree input)
   SkeletonTree rest;
   std::size_t skeletal = 0, thinness_voxels = 0, cmb_voxels = 0;
   Quality quality;
@@ -137,6 +136,9 @@ struct EditSession::Impl {
   // Jobs.
   std::map<int, std::shared_ptr<Job>> jobs;
   int next_job = 1;
+
+  // The object: the input's (volume input), or the rest regrowth (a tree input's never changes).
+  const Mask& object() const { return field ? field->mask : rest_mask; }
 
   RegrowOptions regrow_options() const { return {.fill_stretched_edges = opt.pose.blend}; }
 
@@ -242,8 +244,16 @@ struct EditSession::Impl {
     return std::clamp(int(std::lround(time * clip.fps)), 0, clip.frames() - 1);
   }
 
-  // Checks a candidate pose document against the tree before it becomes the state.
-  void check_pose(const json& doc) const { (void)apply_pose(rest, parsed_pose(doc), opt.pose); }
+  // Applies a candidate pose document to the rest tree (InvalidData for a limb the tree does not
+  // have), before it becomes the state.
+  SkeletonTree checked_pose(const json& doc) const { return apply_pose(rest, parsed_pose(doc), opt.pose); }
+
+  // commit() for a pose change whose posed tree checked_pose() already made: it is the cache.
+  void commit_posed(EditSnapshot next, SkeletonTree posed_tree, const std::string& merge) {
+    commit(std::move(next), merge);
+    posed = std::move(posed_tree);
+    posed_version = version;
+  }
 
   json state_json() {
     const Geometry& g = rest.grid;
@@ -287,9 +297,8 @@ EditSession::EditSession(const VolumeSource& src, const EditOptions& opt, Progre
   if (is_tree_file(src.path)) {
     s.tree_input = true;
     s.rest = read_tree(src.path);
-    s.object = reconstruct(s.rest, s.regrow_options(), progress);
-    s.rest_mask = s.object;
-    s.quality = compare(s.object, s.rest_mask);
+    s.rest_mask = reconstruct(s.rest, s.regrow_options(), progress);
+    s.quality = compare(s.object(), s.rest_mask);
     s.skeletal = s.rest.nodes.size();
     s.cur.thinness = s.rest.thinness;
     s.cur.alpha = s.rest.alpha;
@@ -305,7 +314,6 @@ EditSession::EditSession(const VolumeSource& src, const EditOptions& opt, Progre
   s.cur.alpha = opt.tree.alpha;
   s.cur.lossless = opt.skeleton.lossless;
   s.rebuild(s.cur);
-  s.object = s.field->mask;
 }
 
 EditSession::~EditSession() {
@@ -379,13 +387,9 @@ json EditSession::set_skeleton(const json& p) {
   if (s.same_tree(next, s.cur)) return s.state_json();
   next.pose = empty_pose();  // node ids belong to one tree
   next.keys.clear();
-  s.rebuild(next);  // throws before it changes anything (a thinness no voxel passes)
-  const std::string merge = merge_key(p);
-  if (merge.empty() || merge != s.last_merge) s.undo.push_back(s.cur);
-  s.redo.clear();
-  s.last_merge = merge;
-  s.cur = std::move(next);
-  ++s.version;
+  // commit() rebuilds the tree first, which throws before anything changes (a thinness no
+  // voxel passes).
+  s.commit(std::move(next), merge_key(p));
   return s.state_json();
 }
 
@@ -445,8 +449,8 @@ json EditSession::edit(const json& op) {
   } else {
     throw InvalidArgument("unknown edit '" + name + "' (rotate, scale_radius, translate, set_pose, clear_pose)");
   }
-  s.check_pose(pose);  // InvalidData for a limb the tree does not have; the state is untouched
-  s.commit(std::move(next), merge_key(op));
+  SkeletonTree posed = s.checked_pose(pose);  // throws with the state untouched
+  s.commit_posed(std::move(next), std::move(posed), merge_key(op));
   return s.state_json();
 }
 
@@ -514,7 +518,7 @@ std::string EditSession::mesh(const std::string& which, std::optional<double> ti
   auto it = s.meshes.find(key);
   if (it != s.meshes.end() && (which == "object" || it->second.first == s.version)) return it->second.second;
   std::string bytes;
-  if (which == "object") bytes = encode_mesh(mask_surface(s.object, s.opt.mesh));
+  if (which == "object") bytes = encode_mesh(mask_surface(s.object(), s.opt.mesh));
   else if (which == "rest") bytes = encode_mesh(mask_surface(s.rest_mask, s.opt.mesh));
   else if (which == "posed") bytes = encode_mesh(mask_surface(s.posed_regrowth(), s.opt.mesh));
   else if (which == "frame") {
@@ -584,8 +588,8 @@ json EditSession::load(const json& req) {
   std::lock_guard<std::mutex> lock(s.mu);
   EditSnapshot next = s.cur;
   if (what == "pose") {
-    (void)parse_pose(doc, path.string());
-    s.check_pose(doc);
+    (void)parse_pose(doc, path.string());  // errors name the file
+    (void)s.checked_pose(doc);
     next.pose = doc;
   } else if (what == "animation") {
     const Animation a = parse_animation(doc, path.string(), path.parent_path());

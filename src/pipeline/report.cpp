@@ -60,14 +60,17 @@ struct SweepRow {
   double plain_dice, lossless_dice;
 };
 
+// The object against the regrowth of a skeleton's balls.
+Quality regrowth_quality(const Mask& mask, const Skeleton& s, Progress& progress) {
+  std::vector<Ball> b;
+  b.reserve(s.voxels.size());
+  for (const auto& v : s.voxels) b.push_back({Vec3(v.voxel[0], v.voxel[1], v.voxel[2]), double(v.dt)});
+  return compare(mask, regrow(mask.geometry(), b, {}, progress));
+}
+
 std::vector<SweepRow> thinness_sweep(const Mask& mask, const ChamferField& f, Progress& progress) {
   std::vector<SweepRow> rows;
-  auto regrown = [&](const Skeleton& s) {
-    std::vector<Ball> b;
-    b.reserve(s.voxels.size());
-    for (const auto& v : s.voxels) b.push_back({Vec3(v.voxel[0], v.voxel[1], v.voxel[2]), double(v.dt)});
-    return compare(mask, regrow(mask.geometry(), b, {}, progress));
-  };
+  auto regrown = [&](const Skeleton& s) { return regrowth_quality(mask, s, progress); };
   for (int i = 0; i <= 16; ++i) {
     progress.check();
     const double tp = std::min(0.25 * i, kMaxThinness - 0.01);
@@ -161,10 +164,7 @@ std::string make_report(const AnyGrid& volume, const std::string& name, const Re
   const SkeletonTree tree = t.time("tree", [&] { return build_skeleton_tree(s, {.alpha = opt.alpha}, progress); });
   const Mask rebuilt = t.time("regrow", [&] { return reconstruct(tree, {}, progress); });
   const Skeleton sl = extract_skeleton(f, {.thinness = opt.thinness, .lossless = true}, progress);
-  std::vector<Ball> lb;
-  for (const auto& v : sl.voxels) lb.push_back({Vec3(v.voxel[0], v.voxel[1], v.voxel[2]), double(v.dt)});
-  const Mask lossless = regrow(g, lb, {}, progress);
-  const Quality q_tp = compare(mask, rebuilt), q_ll = compare(mask, lossless);
+  const Quality q_tp = compare(mask, rebuilt), q_ll = regrowth_quality(mask, sl, progress);
   const std::vector<SweepRow> sweep = t.time("sweep", [&] { return thinness_sweep(mask, f, progress); });
   const std::size_t objects = s.object_voxels;
 
