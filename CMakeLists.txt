@@ -123,6 +123,7 @@ add_library(voxrig_core
   src/morph/morph.cpp
   src/model/model.cpp
   src/physics/simulate.cpp
+  src/rig/rig.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)
@@ -222,6 +223,7 @@ add_executable(voxrig
   apps/voxrig/main.cpp
   apps/voxrig/common.cpp
   apps/voxrig/cmd_generate.cpp
+  apps/voxrig/cmd_rig.cpp
   apps/voxrig/cmd_info.cpp
   apps/voxrig/cmd_path.cpp
   apps/voxrig/cmd_centerlines.cpp

@@ -74,6 +74,7 @@ int main(int argc, char** argv) {
   voxrig::cli::register_skeleton(app);
   voxrig::cli::register_reconstruct(app);
   voxrig::cli::register_compare(app);
+  voxrig::cli::register_rig(app);
   voxrig::cli::register_joints(app);
   voxrig::cli::register_pose(app);
   voxrig::cli::register_animate(app);

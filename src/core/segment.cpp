@@ -3,7 +3,9 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <array>
@@ -120,17 +122,13 @@ Mask segment_values(const AnyGrid& volume, const SegmentRule& rule) {
       volume);
 }
 
-std::size_t count_components(const Mask& mask, int connectivity) {
+ComponentMap::ComponentMap(const Mask& mask, int connectivity) : ny_(mask.ny()) {
   if (connectivity != 26 && connectivity != 6) throw InvalidArgument("connectivity must be 6 or 26");
-  struct Run {
-    int b, e;  // [b, e)
-  };
   const int nx = mask.nx(), ny = mask.ny(), nz = mask.nz();
-  std::vector<Run> runs;
-  std::vector<std::size_t> row_start(std::size_t(ny) * std::size_t(nz) + 1, 0);
+  row_start_.assign(std::size_t(ny) * std::size_t(nz) + 1, 0);
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j) {
-      row_start[std::size_t(j) + std::size_t(ny) * std::size_t(k)] = runs.size();
+      row_start_[std::size_t(j) + std::size_t(ny) * std::size_t(k)] = runs_.size();
       const std::uint8_t* r = &mask(0, j, k);
       for (int i = 0; i < nx;) {
         if (!r[i]) {
@@ -139,21 +137,20 @@ std::size_t count_components(const Mask& mask, int connectivity) {
         }
         int e = i;
         while (e < nx && r[e]) ++e;
-        runs.push_back({i, e});
+        runs_.push_back({i, e});
         i = e;
       }
     }
-  row_start.back() = runs.size();
-  std::vector<std::size_t> parent(runs.size());
+  row_start_.back() = runs_.size();
+  std::vector<std::size_t> parent(runs_.size());
   for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = i;
   auto find = [&](std::size_t x) {
     while (parent[x] != x) x = parent[x] = parent[parent[x]];
     return x;
   };
-  std::size_t components = runs.size();
   auto unite = [&](std::size_t a, std::size_t b) {
     a = find(a), b = find(b);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b), --components;
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
   };
   const int reach = connectivity == 26 ? 1 : 0;  // diagonal overlap allowed along x
   for (int k = 0; k < nz; ++k)
@@ -166,18 +163,37 @@ std::size_t count_components(const Mask& mask, int connectivity) {
         if (connectivity == 6 && !(q == 0 || q == 2)) continue;
         if (jj < 0 || kk < 0 || jj >= ny) continue;
         const std::size_t other = std::size_t(jj) + std::size_t(ny) * std::size_t(kk);
-        std::size_t a = row_start[row], b = row_start[other];
-        const std::size_t a_end = row_start[row + 1], b_end = row_start[other + 1];
+        std::size_t a = row_start_[row], b = row_start_[other];
+        const std::size_t a_end = row_start_[row + 1], b_end = row_start_[other + 1];
         while (a < a_end && b < b_end) {
           // Runs touch when they overlap, or (26) meet at a corner.
-          if (runs[a].b < runs[b].e + reach && runs[b].b < runs[a].e + reach) unite(a, b);
-          if (runs[a].e < runs[b].e) ++a;
+          if (runs_[a].b < runs_[b].e + reach && runs_[b].b < runs_[a].e + reach) unite(a, b);
+          if (runs_[a].e < runs_[b].e) ++a;
           else ++b;
         }
       }
     }
-  return components;
+  // Labels 0, 1, 2, ... in order of each component's first run (raster order).
+  label_.assign(runs_.size(), 0);
+  std::vector<std::size_t> id(runs_.size(), SIZE_MAX);
+  for (std::size_t r = 0; r < runs_.size(); ++r) {
+    const std::size_t root = find(r);
+    if (id[root] == SIZE_MAX) id[root] = count_++;
+    label_[r] = id[root];
+  }
 }
+
+std::optional<std::size_t> ComponentMap::label(const Index3& v) const {
+  if (v[1] < 0 || v[2] < 0 || v[1] >= ny_) return std::nullopt;
+  const std::size_t row = std::size_t(v[1]) + std::size_t(ny_) * std::size_t(v[2]);
+  if (row + 1 >= row_start_.size()) return std::nullopt;
+  const auto b = runs_.begin() + std::ptrdiff_t(row_start_[row]), e = runs_.begin() + std::ptrdiff_t(row_start_[row + 1]);
+  const auto it = std::upper_bound(b, e, v[0], [](int x, const Run& r) { return x < r.e; });
+  if (it == e || v[0] < it->b) return std::nullopt;
+  return label_[std::size_t(it - runs_.begin())];
+}
+
+std::size_t count_components(const Mask& mask, int connectivity) { return ComponentMap(mask, connectivity).count(); }
 
 std::size_t count_nonzero(const Mask& mask) {
   const std::uint8_t* d = mask.data();

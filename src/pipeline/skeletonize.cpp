@@ -8,6 +8,7 @@
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/dt/euclidean.hpp"
 #include "voxrig/dt/metric.hpp"
+#include "voxrig/pose/pose.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
 namespace voxrig {
@@ -131,6 +132,44 @@ SkeletonTree tree_from_source(const VolumeSource& src, const SkeletonOptions& so
   const Skeleton s = skeleton_from_source(src, so, progress, t);
   return timed(t, "tree", [&] { return build_skeleton_tree(s, to, progress); });
 }
+
+RestObject rest_object(const ObjectField& f) {
+  RestObject o;
+  o.mask = &f.mask;
+  if (f.metric.kind == MetricKind::euclidean)
+    o.radius = [&f](const Index3& v) { return euclidean_radius(f.euclidean.at2(v[0], v[1], v[2])); };
+  else
+    o.radius = [&f](const Index3& v) { return double(f.chamfer.at(v[0], v[1], v[2])); };
+  return o;
+}
+
+SkeletonTree rig_from_source(const VolumeSource& src, const SkeletonOptions& so, const TreeOptions& to,
+                             const RigOptions& ro, Progress& progress, Timings* t, RigStats* stats) {
+  ro.validate();
+  if (is_tree_file(src.path)) {
+    const SkeletonTree tree = timed(t, "read", [&] { return read_tree(src.path); });
+    return timed(t, "rig", [&] { return build_rig(tree, ro, nullptr, progress, stats); });
+  }
+  so.validate();
+  to.validate();
+  const Mask m = mask_from_source(src, t);
+  so.resolve_thinness(Metric::for_grid(so.metric, m.geometry()));
+  const ObjectField f = field_from_mask(m, so, progress, t, src.path);
+  const Skeleton s = skeleton_from_field(f, so, progress, t);
+  const SkeletonTree tree = timed(t, "tree", [&] { return build_skeleton_tree(s, to, progress); });
+  const RestObject obj = rest_object(f);
+  return timed(t, "rig", [&] { return build_rig(tree, ro, &obj, progress, stats); });
+}
+
+namespace {
+// Label limbs in poses read their label maps through the volume readers.
+const bool label_reader_installed = [] {
+  set_label_reader([](const std::filesystem::path& labels, double label) {
+    return mask_from_source(VolumeSource{labels.string(), {}, SegmentRule::label(label)});
+  });
+  return true;
+}();
+}  // namespace
 
 void check_block_options(const Metric& m, const SkeletonOptions& opt) {
   opt.resolve_thinness(m);

@@ -54,7 +54,7 @@ Animation parse_animation(const json& j, const std::string& src, const std::file
     } else if (!p.is_object()) {
       bad(src, w + ".pose", "expected a pose object or the path of a pose file");
     } else {
-      k.pose = parse_pose(p, src + ": " + w + ".pose");
+      k.pose = parse_pose(p, src + ": " + w + ".pose", base);
     }
     for (const auto& e : k.pose.edits)
       if (e.type == RadiusEdit::Type::add_limb)
@@ -73,7 +73,17 @@ Rig make_rig(const SkeletonTree& rest, const Animation& anim, double tolerance) 
   Rig r;
   r.tree = with_new_limbs(rest, anim.edits);
   ArmatureOptions ao{.tolerance = tolerance};
-  for (const auto& k : anim.keys) {
+  std::optional<Armature> plain;
+  for (const auto& key : anim.keys) {
+    r.poses.push_back(key.pose);
+    Pose& pose = r.poses.back();
+    if (has_places(pose)) {
+      if (!plain) plain = build_armature(r.tree, ao);
+      resolve_places(pose, r.tree, *plain);
+    }
+  }
+  for (const auto& pose : r.poses) {
+    const Keyframe k{0, pose};
     for (const auto& rot : k.pose.rotations)
       if (std::holds_alternative<int>(rot.joint.ref)) resolve_node(rot.joint, r.tree, nullptr);  // names the place
     for (const auto& g : k.pose.ik)
@@ -96,10 +106,11 @@ Clip bake(const Animation& anim, const Rig& rig) {
   const Armature& arm = rig.armature;
   std::vector<BonePose> key_pose;
   std::vector<std::vector<double>> key_dt;
-  for (const auto& k : anim.keys) {
-    key_pose.push_back(resolve_pose(k.pose, t, arm));
+  for (std::size_t ki = 0; ki < anim.keys.size(); ++ki) {
+    const Pose& kp = rig.poses.size() == anim.keys.size() ? rig.poses[ki] : anim.keys[ki].pose;
+    key_pose.push_back(resolve_pose(kp, t, arm));
     std::vector<RadiusEdit> e = anim.edits;
-    e.insert(e.end(), k.pose.edits.begin(), k.pose.edits.end());
+    e.insert(e.end(), kp.edits.begin(), kp.edits.end());
     key_dt.push_back(edited_radii(t, e));
   }
   Clip c;

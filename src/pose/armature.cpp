@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <string>
 
@@ -52,8 +53,11 @@ void simplify(const std::vector<Vec3>& p, std::size_t a, std::size_t b, double t
 }  // namespace
 
 int Armature::find(const std::string& name) const {
-  if (!name.empty() && std::all_of(name.begin(), name.end(), [](char c) { return c >= '0' && c <= '9'; }))
-    return joint_of_node(std::stoi(name));
+  if (!name.empty() && std::all_of(name.begin(), name.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    int id = -1;
+    const auto [end, ec] = std::from_chars(name.data(), name.data() + name.size(), id);
+    return ec == std::errc() && end == name.data() + name.size() ? joint_of_node(id) : -1;
+  }
   for (std::size_t i = 0; i < joints.size(); ++i)
     if (joints[i].name == name) return int(i);
   return -1;
@@ -181,10 +185,38 @@ void mark_bends(KeyNodes& k, double tolerance) {
 
 }  // namespace
 
+namespace {
+Armature build_armature_nodes(const SkeletonTree& t, const ArmatureOptions& opt);
+}  // namespace
+
 Armature build_armature(const SkeletonTree& t, const ArmatureOptions& opt) {
   opt.validate();
+  if (t.nodes.empty()) throw InvalidData("the tree has no nodes");
+  if (t.rig && !opt.exact) {
+    // The rig's joints, then its names, kinds and limits over the same binding.
+    ArmatureOptions ro;
+    ro.exact = true;
+    ro.extra_joints = opt.extra_joints;
+    for (const RigJoint& rj : t.rig->joints) ro.joint_nodes.push_back(rj.node);
+    Armature a = build_armature_nodes(t, ro);
+    std::vector<int> rig_of(t.nodes.size(), -1);
+    for (std::size_t r = 0; r < t.rig->joints.size(); ++r) rig_of[std::size_t(t.rig->joints[r].node)] = int(r);
+    for (Joint& j : a.joints)
+      if (const int r = rig_of[std::size_t(j.node)]; r >= 0) {
+        const RigJoint& rj = t.rig->joints[std::size_t(r)];
+        j.name = rj.name;
+        j.kind = rj.kind == "root" ? JointKind::root : rj.kind == "branch" ? JointKind::branch
+               : rj.kind == "end" ? JointKind::end : JointKind::bend;
+        j.limits = rj.limits;
+      }
+    return a;
+  }
+  return build_armature_nodes(t, opt);
+}
+
+namespace {
+Armature build_armature_nodes(const SkeletonTree& t, const ArmatureOptions& opt) {
   const int n = int(t.nodes.size());
-  if (n == 0) throw InvalidData("the tree has no nodes");
   KeyNodes k(t);
   force_joints(k, opt);
   if (!opt.exact) {
@@ -235,21 +267,29 @@ Armature build_armature(const SkeletonTree& t, const ArmatureOptions& opt) {
     a.joints.push_back(j);
   }
   // Binding: key nodes to their own bone; a node on a chain to the bone of the one key node
-  // below it; spurs and unjointed forks move with the bone of their nearest key ancestor.
+  // below it; a spur (no key node below) rides with the node it hangs from, so a side branch
+  // off a forearm turns with the forearm; unjointed forks move with the bone of their nearest
+  // key ancestor. Parents come first (smaller ids), so one pass suffices.
   a.node_bone.assign(static_cast<std::size_t>(n), 0);
+  std::vector<int> key_above(static_cast<std::size_t>(n), -1);  // nearest key ancestor's joint
   for (int i = 0; i < n; ++i) {
+    const int p = t.nodes[std::size_t(i)].parent;
+    if (p >= 0) key_above[std::size_t(i)] = key[std::size_t(p)] ? joint_index[std::size_t(p)] : key_above[std::size_t(p)];
     if (key[std::size_t(i)]) {
       a.node_bone[std::size_t(i)] = joint_index[std::size_t(i)];
     } else if (count[std::size_t(i)] == 1) {
       a.node_bone[std::size_t(i)] = joint_index[std::size_t(first_key[std::size_t(i)])];
+    } else if (count[std::size_t(i)] == 0 && p >= 0 && !key[std::size_t(p)] && count[std::size_t(p)] == 1) {
+      a.node_bone[std::size_t(i)] = a.node_bone[std::size_t(p)];
+    } else if (count[std::size_t(i)] == 0 && p >= 0 && !key[std::size_t(p)] && count[std::size_t(p)] == 0) {
+      a.node_bone[std::size_t(i)] = a.node_bone[std::size_t(p)];
     } else {
-      int u = t.nodes[std::size_t(i)].parent;
-      while (!key[std::size_t(u)]) u = t.nodes[std::size_t(u)].parent;
-      a.node_bone[std::size_t(i)] = joint_index[std::size_t(u)];
+      a.node_bone[std::size_t(i)] = key_above[std::size_t(i)];
     }
   }
   return a;
 }
+}  // namespace
 
 BoneTransforms forward_kinematics(const SkeletonTree& rest, const Armature& arm,
                                   const std::vector<Eigen::Quaterniond>& local, const Vec3& root_t) {

@@ -10,6 +10,7 @@
 #include "../core/json_util.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
 
 namespace voxrig {
 
@@ -20,15 +21,26 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-NodeRef parse_ref(const json& v, const std::string& src, const std::string& where) {
-  if (v.is_string()) return {v.get<std::string>(), src + ": " + where};
-  if (v.is_number_integer()) return {int(v.get<long long>()), src + ": " + where};
-  bad(src, where, "expected a joint name or a node id");
-}
-
 Vec3 vec3(const json& v, const std::string& src, const std::string& where) {
   const auto a = numbers<3>(v, src, where);
   return Vec3(a[0], a[1], a[2]);
+}
+
+NodeRef parse_ref(const json& v, const std::string& src, const std::string& where) {
+  if (v.is_string()) return {v.get<std::string>(), src + ": " + where, std::nullopt};
+  if (v.is_number_integer()) return {int(v.get<long long>()), src + ": " + where, std::nullopt};
+  if (v.is_object() && v.size() == 1 && v.contains("at"))
+    return {std::string(), src + ": " + where + ".at", vec3(v["at"], src, where + ".at")};
+  bad(src, where, "expected a joint name, a node id or {\"at\": [x, y, z]} (world mm)");
+}
+
+// "joint", or "at": [x, y, z] in its place (world mm).
+NodeRef parse_ref_or_at(const json& e, const char* key, const std::string& src, const std::string& w) {
+  const json* k = optional_field(e, key);
+  const json* at = optional_field(e, "at");
+  if (k && at) bad(src, w, std::string("give either \"") + key + "\" or \"at\", not both");
+  if (at) return {std::string(), src + ": " + w + ".at", vec3(*at, src, w + ".at")};
+  return parse_ref(field(e, key, src, w), src, w + "." + key);
 }
 
 }  // namespace
@@ -72,7 +84,7 @@ Quaterniond parse_rotation(const json& j, const std::string& src, const std::str
   return q;
 }
 
-Pose parse_pose(const json& j, const std::string& src) {
+Pose parse_pose(const json& j, const std::string& src, const std::filesystem::path& base_dir) {
   Pose p;
   if (!j.is_object()) bad(src, "top level", "expected a JSON object");
   if (const json* f = optional_field(j, "format"))
@@ -84,8 +96,34 @@ Pose parse_pose(const json& j, const std::string& src) {
       const std::string w = "rotations[" + std::to_string(i) + "]";
       const json& e = (*r)[i];
       LimbRotation lr;
-      lr.joint = parse_ref(field(e, "joint", src, w), src, w + ".joint");
-      if (const json* c = optional_field(e, "child")) lr.child = parse_ref(*c, src, w + ".child");
+      if (!e.is_object()) bad(src, w, "expected an object");
+      const json* plane = optional_field(e, "plane");
+      const json* label = optional_field(e, "label");
+      if (int(plane != nullptr) + int(label != nullptr) + int(e.contains("joint") || e.contains("at")) != 1)
+        bad(src, w, "name the limb once: a \"joint\" (or \"at\"), a \"plane\" or a \"label\"");
+      if (plane) {
+        if (!plane->is_object()) bad(src, w + ".plane", "expected {\"point\": [x, y, z], \"normal\": [x, y, z]}");
+        PlaneLimb pl;
+        pl.point = vec3(field(*plane, "point", src, w + ".plane"), src, w + ".plane.point");
+        pl.normal = vec3(field(*plane, "normal", src, w + ".plane"), src, w + ".plane.normal");
+        if (!(pl.normal.norm() > 1e-12)) bad(src, w + ".plane.normal", "a plane's normal cannot be zero");
+        pl.normal.normalize();
+        lr.plane = pl;
+        lr.joint = {std::string(), src + ": " + w + ".plane", std::nullopt};
+      } else if (label) {
+        LabelLimb ll;
+        ll.label = number(*label, src, w + ".label");
+        const json& files = field(e, "labels", src, w);
+        if (!files.is_string() || files.get<std::string>().empty())
+          bad(src, w + ".labels", "expected the label map's file name");
+        ll.labels = std::filesystem::path(files.get<std::string>());
+        if (ll.labels.is_relative() && !base_dir.empty()) ll.labels = base_dir / ll.labels;
+        lr.label = ll;
+        lr.joint = {std::string(), src + ": " + w + ".label", std::nullopt};
+      } else {
+        lr.joint = parse_ref_or_at(e, "joint", src, w);
+        if (const json* c = optional_field(e, "child")) lr.child = parse_ref(*c, src, w + ".child");
+      }
       lr.rotation = parse_rotation(e, src, w);
       p.rotations.push_back(lr);
     }
@@ -102,7 +140,7 @@ Pose parse_pose(const json& j, const std::string& src) {
       RadiusEdit r;
       if (type == "scale" || type == "bulge" || type == "pinch") {
         r.type = type == "bulge" ? RadiusEdit::Type::bulge : type == "pinch" ? RadiusEdit::Type::pinch : RadiusEdit::Type::scale;
-        r.node = parse_ref(field(x, "node", src, w), src, w + ".node");
+        r.node = parse_ref_or_at(x, "node", src, w);
         r.factor = number(field(x, "factor", src, w), src, w + ".factor");
         if (r.factor <= 0) bad(src, w + ".factor", "must be > 0");
         if (r.type == RadiusEdit::Type::bulge && r.factor < 1) bad(src, w + ".factor", "a bulge grows: factor >= 1");
@@ -142,7 +180,7 @@ Pose parse_pose(const json& j, const std::string& src) {
       const std::string w = "ik[" + std::to_string(i) + "]";
       const json& x = (*ik)[i];
       IkGoal g;
-      g.end = parse_ref(field(x, "end", src, w), src, w + ".end");
+      g.end = parse_ref_or_at(x, "end", src, w);
       if (const json* c = optional_field(x, "chain")) {
         const long long n = integer(*c, src, w + ".chain");
         if (n < 1 || n > 64) bad(src, w + ".chain", "must be 1..64 bones");
@@ -159,7 +197,9 @@ Pose parse_pose(const json& j, const std::string& src) {
   return p;
 }
 
-Pose read_pose(const std::filesystem::path& path) { return parse_pose(parse_file(path.string()), path.string()); }
+Pose read_pose(const std::filesystem::path& path) {
+  return parse_pose(parse_file(path.string()), path.string(), path.parent_path());
+}
 
 std::optional<int> joint_name_node(const std::string& name) {
   for (const char* kind : {"root_", "end_", "bend_", "branch_"}) {
@@ -179,6 +219,7 @@ int resolve_node(const NodeRef& r, const SkeletonTree& t, const Armature* arm) {
                         std::to_string(t.nodes.size() - 1) + ")");
     return id;
   };
+  if (r.at) throw InvalidData(r.where + ": a joint given by \"at\" must be resolved first (resolve_places)");
   if (const int* id = std::get_if<int>(&r.ref)) return in_tree(*id);
   const std::string& name = std::get<std::string>(r.ref);
   if (arm) {
@@ -305,6 +346,15 @@ Vec3 joint_world(const SkeletonTree& t, const Armature& arm, const BoneTransform
   return T[std::size_t(j)] * rest_world(t, arm.joints[std::size_t(j)].node);
 }
 
+bool free_joint(const JointLimits& l) { return l.cone >= 180 && l.twist_min <= -180 && l.twist_max >= 180; }
+
+void clamp_joint(const SkeletonTree& t, const Armature& arm, BonePose& bp, int j) {
+  const Joint& jt = arm.joints[std::size_t(j)];
+  if (jt.parent < 0 || free_joint(jt.limits)) return;
+  const Vec3 axis = rest_world(t, jt.node) - rest_world(t, arm.joints[std::size_t(jt.parent)].node);
+  bp.local[std::size_t(j)] = clamp_to_limits(bp.local[std::size_t(j)], axis, jt.limits);
+}
+
 // FABRIK on the chain's joint positions, then bone rotations that realise them.
 void solve_ik(const SkeletonTree& t, const Armature& arm, BonePose& bp, const IkGoal& g) {
   const int end_node = resolve_node(g.end, t, &arm);
@@ -349,9 +399,52 @@ void solve_ik(const SkeletonTree& t, const Armature& arm, BonePose& bp, const Ik
     for (int j : joint_subtree(arm, bone)) T[std::size_t(j)] = R * T[std::size_t(j)];
   }
   local_from_transforms(t, arm, T, bp.local, bp.root_translation);
+  // Limits: clamp the chain's bones, then cyclic coordinate descent within them.
+  bool limited = false;
+  for (std::size_t i = 1; i < chain.size(); ++i) limited = limited || !free_joint(arm.joints[std::size_t(chain[i])].limits);
+  if (!limited) return;
+  for (std::size_t i = 1; i < chain.size(); ++i) clamp_joint(t, arm, bp, chain[i]);
+  for (int it = 0; it < 24; ++it) {
+    for (std::size_t i = chain.size() - 1; i >= 1; --i) {
+      const int bone = chain[i], head = arm.joints[std::size_t(bone)].parent;
+      T = forward_kinematics(t, arm, bp.local, bp.root_translation);
+      const Vec3 H = joint_world(t, arm, T, head), E = joint_world(t, arm, T, chain.back());
+      if ((E - H).norm() > 1e-9 && (g.target - H).norm() > 1e-9) {
+        const Quaterniond d = Quaterniond::FromTwoVectors(E - H, g.target - H);
+        const Quaterniond Rh(T[std::size_t(head)].rotation());
+        bp.local[std::size_t(bone)] = ((Rh.conjugate() * d * Rh) * bp.local[std::size_t(bone)]).normalized();
+        clamp_joint(t, arm, bp, bone);
+      }
+      if (i == 1) break;
+    }
+    T = forward_kinematics(t, arm, bp.local, bp.root_translation);
+    if ((joint_world(t, arm, T, chain.back()) - g.target).norm() < 1e-6) break;
+  }
 }
 
 }  // namespace
+
+Quaterniond clamp_to_limits(const Quaterniond& q0, const Vec3& bone, const JointLimits& lim) {
+  if (bone.norm() < 1e-12) return q0;
+  const Vec3 a = bone.normalized();
+  Quaterniond q = q0.normalized();
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  // Swing-twist: q = swing * twist, twist about the bone's rest direction.
+  const double p = q.vec().dot(a);
+  Quaterniond twist(q.w(), p * a.x(), p * a.y(), p * a.z());
+  if (twist.norm() < 1e-12) twist = Quaterniond::Identity();
+  twist.normalize();
+  Quaterniond swing = (q * twist.conjugate()).normalized();
+  double tw = 2 * std::atan2(twist.vec().dot(a), twist.w()) / kDeg;  // degrees
+  if (tw > 180) tw -= 360;
+  if (tw < -180) tw += 360;
+  const double tc = std::clamp(tw, lim.twist_min, lim.twist_max);
+  if (tc != tw) twist = Quaterniond(Eigen::AngleAxisd(tc * kDeg, a));
+  if (swing.w() < 0) swing.coeffs() = -swing.coeffs();
+  const double sw = 2 * std::acos(std::clamp(swing.w(), -1.0, 1.0)) / kDeg;
+  if (sw > lim.cone && sw > 1e-12) swing = Quaterniond::Identity().slerp(lim.cone / sw, swing);
+  return (swing * twist).normalized();
+}
 
 BonePose resolve_pose(const Pose& p, const SkeletonTree& t, const Armature& arm) {
   BonePose bp;
@@ -416,11 +509,12 @@ std::vector<Eigen::Isometry3d> pose_transforms(const SkeletonTree& t, const Arma
   const BoneTransforms T = forward_kinematics(t, arm, bp.local, bp.root_translation);
   std::vector<Eigen::Isometry3d> out(t.nodes.size());
   const double s = t.metric.unit_mm(t.grid);  // mm per radius unit (chamfer unit, or 1 for mm)
+  const bool blend = opt.blend || (t.rig && t.rig->blend);  // a rig says how it bends
   for (std::size_t n = 0; n < t.nodes.size(); ++n) {
     const Vec3 p = rest_world(t, int(n));
     const int b = arm.node_bone[n];
     Eigen::Isometry3d M = T[std::size_t(b)];
-    if (opt.blend) {
+    if (blend) {
       // Near the head of its bone a node turns only part of the way: by w(d) = smoothstep(d/L)
       // of its bone's rotation, d its distance from the head, L the blend length. The chain then
       // leaves the joint along the parent bone and curves onto the rotated bone, instead of a
@@ -446,8 +540,172 @@ std::vector<Eigen::Isometry3d> pose_transforms(const SkeletonTree& t, const Arma
   return out;
 }
 
-SkeletonTree apply_pose(const SkeletonTree& rest, const Pose& pose, const PoseOptions& opt) {
-  SkeletonTree t = with_new_limbs(rest, pose.edits);
+namespace {
+
+LabelReader& label_reader() {
+  static LabelReader r;
+  return r;
+}
+
+std::string mm3(const Vec3& v) {
+  char b[96];
+  std::snprintf(b, sizeof b, "(%.4g, %.4g, %.4g)", v.x(), v.y(), v.z());
+  return b;
+}
+
+// The node a world point names: the nearest joint of the armature, after checking that the
+// point lies in the object (the tree's rest balls).
+int node_at(const SkeletonTree& t, const Armature& arm, const Vec3& world, const std::string& where) {
+  if (!world.allFinite()) throw InvalidData(where + ": the point is not finite");
+  const BallTest test(t.metric, t.grid);
+  const Vec3 pi = t.grid.world_to_index(world);
+  const Index3 q{int(std::lround(std::clamp(pi.x(), -1e6, 1e6))), int(std::lround(std::clamp(pi.y(), -1e6, 1e6))),
+                 int(std::lround(std::clamp(pi.z(), -1e6, 1e6)))};
+  bool inside = false;
+  double best = 1e300;
+  int best_node = 0;
+  const double unit = t.metric.unit_mm(t.grid);
+  for (std::size_t i = 0; i < t.nodes.size() && !inside; ++i) {
+    const TreeNode& n = t.nodes[i];
+    const Ball b{Vec3(n.voxel[0], n.voxel[1], n.voxel[2]), n.dt};
+    if (test.contains(b, q)) inside = true;
+    const double gap = (t.grid.index_to_world(b.centre) - world).norm() - n.dt * unit;
+    if (gap < best) best = gap, best_node = int(i);
+  }
+  if (!inside) {
+    // Walk from the point towards the nearest ball's centre to its first voxel inside.
+    const TreeNode& n = t.nodes[std::size_t(best_node)];
+    const Vec3 c(n.voxel[0], n.voxel[1], n.voxel[2]);
+    const Ball b{c, n.dt};
+    Index3 v = n.voxel;
+    const double len = (pi - c).norm();
+    for (double s = 0; s <= len; s += 0.25) {
+      const Vec3 p = pi + (c - pi) * (s / std::max(len, 1e-12));
+      const Index3 r{int(std::lround(p.x())), int(std::lround(p.y())), int(std::lround(p.z()))};
+      if (test.contains(b, r)) {
+        v = r;
+        break;
+      }
+    }
+    throw InvalidData(where + ": the point " + mm3(world) + " mm lies outside the object; the nearest object voxel is (" +
+                      std::to_string(v[0]) + ", " + std::to_string(v[1]) + ", " + std::to_string(v[2]) + ") at " +
+                      mm3(t.grid.index_to_world(Vec3(v[0], v[1], v[2]))) + " mm");
+  }
+  int jbest = 0;
+  double dbest = 1e300;
+  for (std::size_t j = 0; j < arm.joints.size(); ++j) {
+    const double d = (rest_world(t, arm.joints[j].node) - world).squaredNorm();
+    if (d < dbest) dbest = d, jbest = int(j);
+  }
+  return arm.joints[std::size_t(jbest)].node;
+}
+
+void resolve_ref(NodeRef& r, const SkeletonTree& t, const Armature& arm) {
+  if (!r.at) return;
+  r.ref = node_at(t, arm, *r.at, r.where);
+  r.at.reset();
+}
+
+// The limb a set of nodes forms: the entry node (in the set, parent not) with the most nodes of
+// the set below it. Returns {joint node, child node}.
+std::pair<int, int> limb_of_set(const SkeletonTree& t, const std::vector<char>& in, const std::string& where,
+                                const std::string& what) {
+  const std::size_t n = t.nodes.size();
+  std::vector<long long> count(n, 0);
+  for (std::size_t i = n; i-- > 0;) {  // children have larger ids
+    count[i] += in[i];
+    const int p = t.nodes[i].parent;
+    if (p >= 0 && in[std::size_t(p)] && in[i]) count[std::size_t(p)] += count[i];
+  }
+  int best = -1;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int p = t.nodes[i].parent;
+    if (!in[i]) continue;
+    if (p < 0) continue;
+    if (in[std::size_t(p)]) continue;
+    if (best < 0 || count[i] > count[std::size_t(best)]) best = int(i);
+  }
+  if (best < 0) {
+    for (std::size_t i = 0; i < n; ++i)
+      if (in[i]) throw InvalidData(where + ": " + what + " holds the tree's root: a limb hangs from the rest of the body");
+    throw InvalidData(where + ": " + what + " holds no node of the skeleton");
+  }
+  return {t.nodes[std::size_t(best)].parent, best};
+}
+
+}  // namespace
+
+void set_label_reader(LabelReader reader) { label_reader() = std::move(reader); }
+
+bool has_places(const Pose& p) {
+  for (const auto& r : p.rotations)
+    if (r.joint.at || r.plane || r.label) return true;
+  for (const auto& g : p.ik)
+    if (g.end.at) return true;
+  for (const auto& e : p.edits)
+    if (e.node.at || (e.to && e.to->at)) return true;
+  return false;
+}
+
+void resolve_places(Pose& p, const SkeletonTree& t, const Armature& arm) {
+  for (LimbRotation& r : p.rotations) {
+    if (r.plane) {
+      const PlaneLimb& pl = *r.plane;
+      // Tree edges that cross the plane with the child on the normal's side; the one whose
+      // crossing lies nearest the plane's point.
+      double best = 1e300;
+      int child = -1;
+      bool root_side = false;
+      for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+        const int par = t.nodes[i].parent;
+        if (par < 0) continue;
+        const Vec3 a = rest_world(t, par), b = rest_world(t, int(i));
+        const double da = (a - pl.point).dot(pl.normal), db = (b - pl.point).dot(pl.normal);
+        if ((da > 0) == (db > 0)) continue;
+        const Vec3 x = a + (b - a) * (da / (da - db));
+        const double d = (x - pl.point).norm();
+        if (d < best) best = d, child = int(i), root_side = da > 0;
+      }
+      if (child < 0) throw InvalidData(r.joint.where + ": the plane misses the object (no skeleton edge crosses it)");
+      if (root_side)
+        throw InvalidData(r.joint.where + ": the normal points towards the tree's root; point it at the limb to turn");
+      r.joint.ref = t.nodes[std::size_t(child)].parent;
+      r.child = NodeRef{child, r.joint.where, std::nullopt};
+      r.plane.reset();
+    } else if (r.label) {
+      if (!label_reader()) throw InvalidData(r.joint.where + ": this program cannot read label maps");
+      const Mask m = label_reader()(r.label->labels, r.label->label);
+      if (m.dims() != t.grid.dims)
+        throw InvalidData(r.joint.where + ": the label map '" + r.label->labels.string() + "' is " +
+                          std::to_string(m.nx()) + "x" + std::to_string(m.ny()) + "x" + std::to_string(m.nz()) +
+                          ", the tree's grid " + std::to_string(t.grid.dims[0]) + "x" + std::to_string(t.grid.dims[1]) +
+                          "x" + std::to_string(t.grid.dims[2]));
+      std::vector<char> in(t.nodes.size(), 0);
+      for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+        const Index3& v = t.nodes[i].voxel;
+        in[i] = m(v[0], v[1], v[2]) != 0;
+      }
+      char lab[32];
+      std::snprintf(lab, sizeof lab, "%g", r.label->label);
+      const auto [joint, child] = limb_of_set(t, in, r.joint.where, std::string("label ") + lab);
+      r.joint.ref = joint;
+      r.child = NodeRef{child, r.joint.where, std::nullopt};
+      r.label.reset();
+    } else {
+      resolve_ref(r.joint, t, arm);
+    }
+  }
+  for (IkGoal& g : p.ik) resolve_ref(g.end, t, arm);
+  for (RadiusEdit& e : p.edits) {
+    resolve_ref(e.node, t, arm);
+    if (e.to) resolve_ref(*e.to, t, arm);
+  }
+}
+
+SkeletonTree apply_pose(const SkeletonTree& rest, const Pose& given, const PoseOptions& opt) {
+  SkeletonTree t = with_new_limbs(rest, given.edits);
+  Pose pose = given;
+  if (has_places(pose)) resolve_places(pose, t, build_armature(t, {.tolerance = opt.tolerance}));
   for (const auto& r : pose.rotations)
     if (std::holds_alternative<int>(r.joint.ref)) resolve_node(r.joint, t, nullptr);  // names the place
   for (const auto& g : pose.ik)

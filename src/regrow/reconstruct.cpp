@@ -250,10 +250,85 @@ Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptio
   return out;
 }
 
+BallTest::BallTest(const Metric& m, const Geometry& grid) : metric_(m) {
+  if (m.kind == MetricKind::euclidean) {
+    s2_ = squared_spacing(grid.spacing);
+  } else if (!m.weights.is345()) {
+    norm_ = std::make_shared<ChamferNorm>(m.weights);
+  }
+}
+
+bool BallTest::contains(const Ball& b, const Index3& q) const {
+  constexpr double margin = 1e-6;  // a voxel on the boundary counts as outside: never a false "in"
+  const double dx = q[0] - b.centre.x(), dy = q[1] - b.centre.y(), dz = q[2] - b.centre.z();
+  if (metric_.kind == MetricKind::euclidean)
+    return s2_[0] * dx * dx + s2_[1] * dy * dy + s2_[2] * dz * dz < b.radius * b.radius - margin;
+  if (norm_) return (*norm_)(dx, dy, dz) < b.radius - margin;
+  double a = std::abs(dx), c = std::abs(dy), e = std::abs(dz);  // N345 = 3 max + mid + min
+  if (a < c) std::swap(a, c);
+  if (a < e) std::swap(a, e);
+  return 3 * a + c + e < b.radius - margin;
+}
+
+void add_edge_fill(const BallTest& test, const Geometry& grid, const Ball& a, const Ball& b, std::vector<Ball>& out) {
+  const Vec3 d = b.centre - a.centre;
+  const double longest = d.cwiseAbs().maxCoeff();
+  if (!std::isfinite(longest)) return;
+  const double cap = 4.0 * (grid.dims[0] + grid.dims[1] + grid.dims[2]);  // a limb posed far off the grid
+  const int steps = int(std::ceil(std::min(longest, cap) / 0.5));
+  const double floor_r = test.metric().kind == MetricKind::euclidean ? 1e-3 : 1.0;  // holds its own voxel
+  // The voxels nearest the samples (every half voxel, so consecutive ones touch) that the two
+  // balls hold must follow each other 26-adjacently; where they do not, the samples between get
+  // balls of their own.
+  struct Pending {
+    Index3 q;
+    double f;
+  };
+  std::vector<Pending> pending;
+  std::optional<Index3> prev;
+  auto adjacent = [](const Index3& u, const Index3& v) {
+    return std::abs(u[0] - v[0]) <= 1 && std::abs(u[1] - v[1]) <= 1 && std::abs(u[2] - v[2]) <= 1;
+  };
+  auto flush = [&] {
+    for (const Pending& p : pending)
+      out.push_back({Vec3(p.q[0], p.q[1], p.q[2]), std::max(floor_r, a.radius + p.f * (b.radius - a.radius))});
+    pending.clear();
+  };
+  for (int s = 0; s <= steps; ++s) {
+    const double f = steps == 0 ? 0.0 : double(s) / steps;
+    const Vec3 p = a.centre + f * d;
+    const Index3 q{int(std::lround(p.x())), int(std::lround(p.y())), int(std::lround(p.z()))};
+    if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= grid.dims[0] || q[1] >= grid.dims[1] || q[2] >= grid.dims[2]) continue;
+    if (!pending.empty() && pending.back().q == q) continue;
+    if (test.contains(a, q) || test.contains(b, q)) {
+      if (!pending.empty() && (!prev || !adjacent(*prev, q))) flush();
+      pending.clear();
+      prev = q;
+    } else {
+      pending.push_back({q, f});
+    }
+  }
+  if (!pending.empty()) flush();  // the far centre's own voxel is in neither ball
+}
+
 std::vector<Ball> balls_of(const SkeletonTree& tree, bool fill) {
   std::vector<Ball> b;
   b.reserve(tree.nodes.size());
   for (const auto& n : tree.nodes) b.push_back({n.position, n.dt});
+  if (tree.rig) {
+    // A rig regrows in one piece: every edge but the cuts is covered, voxel by voxel along the
+    // segment between its two centres, by its two balls or by small balls added on the gaps.
+    std::vector<char> cut(tree.nodes.size(), 0);
+    for (int c : tree.rig->cuts) cut[std::size_t(c)] = 1;
+    const BallTest test(tree.metric, tree.grid);
+    const std::size_t n_nodes = tree.nodes.size();
+    for (std::size_t i = 0; i < n_nodes; ++i) {
+      const int p = tree.nodes[i].parent;
+      if (p < 0 || cut[i]) continue;
+      const Ball pa = b[std::size_t(p)], pb = b[i];  // copies: the vector grows
+      add_edge_fill(test, tree.grid, pa, pb, b);
+    }
+  }
   if (!fill) return b;
   for (const auto& n : tree.nodes) {
     if (n.parent < 0) continue;

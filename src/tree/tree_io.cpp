@@ -23,6 +23,24 @@ namespace voxrig {
 
 using nlohmann::json;
 
+json rig_to_json(const TreeRig& r) {
+  json joints = json::array();
+  for (const RigJoint& jt : r.joints)
+    joints.push_back({{"name", jt.name},
+                      {"kind", jt.kind},
+                      {"node", jt.node},
+                      {"parent", jt.parent < 0 ? json(nullptr) : json(r.joints[std::size_t(jt.parent)].name)},
+                      {"significance", jt.significance},
+                      {"limits", {{"cone", jt.limits.cone}, {"twist", {jt.limits.twist_min, jt.limits.twist_max}}}}});
+  return {{"format", "voxrig-rig"},
+          {"significance", r.significance},
+          {"bones", r.bones},
+          {"bend", r.bend},
+          {"blend", r.blend},
+          {"cuts", r.cuts},
+          {"joints", joints}};
+}
+
 namespace {
 json header_to_json(const SkeletonTree& t) {
   json j;
@@ -45,6 +63,7 @@ json header_to_json(const SkeletonTree& t) {
   j["components"] = t.components();
   j["total_weight"] = t.total_weight;
   j["object_voxels"] = t.object_voxels;
+  if (t.rig) j["rig"] = rig_to_json(*t.rig);
   return j;
 }
 }  // namespace
@@ -66,6 +85,7 @@ json tree_to_json(const SkeletonTree& t) {
     else
       nj["dt"] = n.dt;
     if (n.cmb) nj["cmb"] = true;
+    if (n.bridge) nj["bridge"] = true;
     if (n.rotation.w() != 1 || n.rotation.x() != 0 || n.rotation.y() != 0 || n.rotation.z() != 0)
       nj["rotation"] = {n.rotation.w(), n.rotation.x(), n.rotation.y(), n.rotation.z()};
     nodes.push_back(std::move(nj));
@@ -143,6 +163,90 @@ void header_from_json(const json& j, const std::string& src, SkeletonTree& t) {
   }
 }
 
+JointLimits limits_from_json(const json& l, const std::string& src, const std::string& w) {
+  JointLimits lim;
+  if (!l.is_object()) bad(src, w, "expected an object {\"cone\": degrees, \"twist\": [min, max]}");
+  if (const json* c = optional_field(l, "cone")) lim.cone = number(*c, src, w + ".cone");
+  if (const json* tw = optional_field(l, "twist")) {
+    const auto a = numbers<2>(*tw, src, w + ".twist");
+    lim.twist_min = a[0], lim.twist_max = a[1];
+  }
+  if (!(lim.cone >= 0 && lim.cone <= 180))
+    bad(src, w + ".cone", "the cone must be 0 to 180 degrees (a negative cone excludes the rest pose)");
+  if (!(lim.twist_min <= 0 && lim.twist_max >= 0 && lim.twist_min >= -180 && lim.twist_max <= 180))
+    bad(src, w + ".twist", "the twist range must hold 0 (the rest pose) and lie within [-180, 180] degrees");
+  return lim;
+}
+
+TreeRig rig_from_json(const json& r, const std::string& src, const SkeletonTree& t) {
+  TreeRig rig;
+  if (!r.is_object()) bad(src, "rig", "expected an object");
+  if (const json* f = optional_field(r, "format"))
+    if (!f->is_string() || f->get<std::string>() != "voxrig-rig") bad(src, "rig.format", "expected \"voxrig-rig\"");
+  if (const json* v = optional_field(r, "significance")) rig.significance = number(*v, src, "rig.significance");
+  if (const json* v = optional_field(r, "bones")) rig.bones = int(integer(*v, src, "rig.bones"));
+  if (const json* v = optional_field(r, "bend")) rig.bend = number(*v, src, "rig.bend");
+  if (const json* v = optional_field(r, "blend")) rig.blend = boolean(*v, src, "rig.blend");
+  const long long n = (long long)t.nodes.size();
+  if (const json* c = optional_field(r, "cuts")) {
+    if (!c->is_array()) bad(src, "rig.cuts", "expected an array of node ids");
+    for (std::size_t i = 0; i < c->size(); ++i) {
+      const long long id = integer((*c)[i], src, "rig.cuts[" + std::to_string(i) + "]");
+      if (id < 0 || id >= n) bad(src, "rig.cuts[" + std::to_string(i) + "]", std::to_string(id) + " is not a node id");
+      rig.cuts.push_back(int(id));
+    }
+  }
+  const json& js = field(r, "joints", src, "rig");
+  if (!js.is_array() || js.empty()) bad(src, "rig.joints", "expected a non-empty array");
+  std::vector<char> used(t.nodes.size(), 0);
+  for (std::size_t i = 0; i < js.size(); ++i) {
+    const std::string w = "rig.joints[" + std::to_string(i) + "]";
+    const json& jj = js[i];
+    if (!jj.is_object()) bad(src, w, "expected an object");
+    RigJoint jt;
+    const json& name = field(jj, "name", src, w);
+    if (!name.is_string() || name.get<std::string>().empty() || name.get<std::string>().size() > 200)
+      bad(src, w + ".name", "expected a joint name (1 to 200 characters)");
+    jt.name = name.get<std::string>();
+    for (const RigJoint& o : rig.joints)
+      if (o.name == jt.name) bad(src, w + ".name", "'" + jt.name + "' names two joints");
+    const json& kind = field(jj, "kind", src, w);
+    if (!kind.is_string()) bad(src, w + ".kind", "expected root, branch, end or bend");
+    jt.kind = kind.get<std::string>();
+    if (jt.kind != "root" && jt.kind != "branch" && jt.kind != "end" && jt.kind != "bend")
+      bad(src, w + ".kind", "'" + jt.kind + "' is not root, branch, end or bend");
+    const long long node = integer(field(jj, "node", src, w), src, w + ".node");
+    if (node < 0 || node >= n) bad(src, w + ".node", std::to_string(node) + " is not a node id");
+    if (used[std::size_t(node)]) bad(src, w + ".node", "node " + std::to_string(node) + " carries two joints");
+    used[std::size_t(node)] = 1;
+    jt.node = int(node);
+    if (i > 0 && jt.node <= rig.joints.back().node) bad(src, w + ".node", "joints must be listed in node order");
+    const json& par = field(jj, "parent", src, w);
+    if (par.is_null()) {
+      if (t.nodes[std::size_t(node)].parent >= 0) bad(src, w + ".parent", "only a root node's joint has no parent");
+    } else {
+      if (!par.is_string()) bad(src, w + ".parent", "expected the parent joint's name or null");
+      for (std::size_t q = 0; q < rig.joints.size(); ++q)
+        if (rig.joints[q].name == par.get<std::string>()) jt.parent = int(q);
+      if (jt.parent < 0) bad(src, w + ".parent", "'" + par.get<std::string>() + "' is not a joint listed before it");
+      // The parent joint must be the first joint up the tree from this one.
+      int u = t.nodes[std::size_t(node)].parent;
+      while (u >= 0 && !used[std::size_t(u)]) u = t.nodes[std::size_t(u)].parent;
+      if (u != rig.joints[std::size_t(jt.parent)].node)
+        bad(src, w + ".parent", "'" + par.get<std::string>() + "' is not the first joint up the tree from node " + std::to_string(node));
+    }
+    if (const json* s = optional_field(jj, "significance")) jt.significance = number(*s, src, w + ".significance");
+    if (const json* l = optional_field(jj, "limits")) jt.limits = limits_from_json(*l, src, w + ".limits");
+    rig.joints.push_back(std::move(jt));
+  }
+  for (long long i = 0; i < n; ++i)
+    if (t.nodes[std::size_t(i)].parent < 0 && !used[std::size_t(i)])
+      bad(src, "rig.joints", "root node " + std::to_string(i) + " has no joint");
+  if (rig.joints.front().parent >= 0 || rig.joints.front().node != t.root)
+    bad(src, "rig.joints[0]", "the first joint must sit on the tree's root");
+  return rig;
+}
+
 // Parent links form a forest; roots, the main root and the total weight.
 void finish_tree(const json& j, const std::string& src, SkeletonTree& t) {
   const long long n = (long long)t.nodes.size();
@@ -169,6 +273,7 @@ void finish_tree(const json& j, const std::string& src, SkeletonTree& t) {
   // roots[0] is the main root.
   std::stable_partition(t.roots.begin(), t.roots.end(), [&](int r) { return r == t.root; });
   if (auto it = j.find("total_weight"); it != j.end()) t.total_weight = number(*it, src, "total_weight");
+  if (auto it = j.find("rig"); it != j.end() && !it->is_null()) t.rig = rig_from_json(*it, src, t);
 }
 
 }  // namespace
@@ -202,6 +307,7 @@ SkeletonTree tree_from_json(const json& j, const std::string& src) {
     if (par < -1 || par >= n || par == i) bad(src, w + ".parent", std::to_string(par) + " is not another node's id");
     nd.parent = int(par);
     if (auto it = nj.find("cmb"); it != nj.end()) nd.cmb = boolean(*it, src, w + ".cmb");
+    if (auto it = nj.find("bridge"); it != nj.end()) nd.bridge = boolean(*it, src, w + ".bridge");
     if (auto it = nj.find("rotation"); it != nj.end()) {
       const auto q = numbers<4>(*it, src, w + ".rotation");
       const double len = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
@@ -263,6 +369,7 @@ void node_lines(const SkeletonTree& t, std::size_t begin, std::size_t end, std::
     out += ", \"dt\": ";
     put(out, n.dt);
     if (n.cmb) out += ", \"cmb\": true";
+    if (n.bridge) out += ", \"bridge\": true";
     if (n.rotation.w() != 1 || n.rotation.x() != 0 || n.rotation.y() != 0 || n.rotation.z() != 0) {
       out += ", \"rotation\": [";
       put(out, n.rotation.w());
@@ -429,9 +536,10 @@ bool fast_nodes(Cursor& c, SkeletonTree& t) {
         if (!c.integer(par) || par < -1 || par > 2000000000LL) return false;
         parent = double(par);
         has_parent = true;
-      } else if (k == "cmb") {
+      } else if (k == "cmb" || k == "bridge") {
         c.ws();
-        if (c.end - c.p >= 4 && std::string_view(c.p, 4) == "true") nd.cmb = true, c.p += 4;
+        bool& flag = k == "cmb" ? nd.cmb : nd.bridge;
+        if (c.end - c.p >= 4 && std::string_view(c.p, 4) == "true") flag = true, c.p += 4;
         else if (c.end - c.p >= 5 && std::string_view(c.p, 5) == "false") c.p += 5;
         else return false;
       } else if (k == "rotation") {

@@ -3,6 +3,7 @@
 // utilities (counting, bounding box).
 #include <cstddef>
 #include <optional>
+#include <vector>
 
 #include "voxrig/core/grid.hpp"
 
@@ -43,6 +44,27 @@ std::size_t count_nonzero(const Mask& mask);
 /// Union-find over the x-runs of the rows: O(N) to find the runs, near-linear in their number
 /// after; memory proportional to the runs, not the grid.
 std::size_t count_components(const Mask& mask, int connectivity = 26);
+
+/// The connected components of a mask's non-zero voxels as a lookup: which component a voxel
+/// belongs to. Built as count_components() is (x-runs and union-find), so it costs memory in
+/// proportion to the runs; a lookup is a binary search in the voxel's row.
+class ComponentMap {
+ public:
+  explicit ComponentMap(const Mask& mask, int connectivity = 26);
+  std::size_t count() const { return count_; }
+  /// The component of voxel v (0 .. count()-1, numbered in raster order of their first voxel),
+  /// or nullopt when v is background or outside the grid.
+  std::optional<std::size_t> label(const Index3& v) const;
+
+ private:
+  struct Run {
+    int b, e;  // [b, e)
+  };
+  int ny_ = 0;
+  std::vector<Run> runs_;
+  std::vector<std::size_t> row_start_, label_;
+  std::size_t count_ = 0;
+};
 
 /// Inclusive voxel bounding box of the non-zero voxels; nullopt for an empty mask.
 struct Box3 {

@@ -24,6 +24,7 @@
 #include "voxrig/core/segment.hpp"
 #include "voxrig/core/timings.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "voxrig/rig/rig.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
 
@@ -132,6 +133,16 @@ Skeleton skeleton_of_block(const Geometry& grid, const Index3& origin, const Ind
 /// raster order, counts summed, and skeleton_from_mask()'s errors for an empty object and an empty
 /// skeleton. InvalidArgument when the parts disagree on the grid, metric or thinness.
 Skeleton merge_block_skeletons(std::vector<Skeleton> parts, std::string_view name = "the volume");
+
+/// The object a rig bridges through: the field's mask and its rest DT (the metric's unit, as the
+/// tree's radii). The field must outlive the result.
+RestObject rest_object(const ObjectField& field);
+
+/// The rig of a volume file (stages "read" .. "tree", then "rig"), bridged through the object, or
+/// of a tree file (stages "read", "rig"; bridges interpolated between the tree's balls).
+SkeletonTree rig_from_source(const VolumeSource& src, const SkeletonOptions& skeleton, const TreeOptions& tree,
+                             const RigOptions& rig, Progress& progress = null_progress(), Timings* timings = nullptr,
+                             RigStats* stats = nullptr);
 
 /// The skeleton tree of a volume file (stage "tree" last), or, for a tree file, the tree it holds
 /// (stage "read"; the skeleton and tree options are then not used).

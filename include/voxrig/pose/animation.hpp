@@ -40,6 +40,7 @@ Animation read_animation(const std::filesystem::path& path);
 struct Rig {
   SkeletonTree tree;
   Armature armature;
+  std::vector<Pose> poses;  // the keyframes' poses with their places resolved (bake uses them)
 };
 
 /// Per-frame local bone rotations (per armature joint), root translation (mm) and radii.

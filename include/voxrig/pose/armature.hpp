@@ -14,6 +14,9 @@
 // head and K the first node of the chain). Every tree node is bound to one bone: the nodes after
 // the head up to and including the tail belong to the bone; the root node belongs to "root".
 //
+// A tree that carries a rig (voxrig rig) has its armature saved: its joints are the rig's, with
+// the rig's names and limits, and the tolerance and prune options do not apply.
+//
 // Names are stable for a given tree: "root", then "branch_<id>" (two or more bones below),
 // "end_<id>" (none) or "bend_<id>" (one), with the node id, so an exported rig names the nodes it
 // needs to be rebuilt exactly. O(n x pruning rounds) to build.
@@ -37,6 +40,7 @@ struct Joint {
   int parent = -1;  // parent joint index, -1 for the root
   int degree = 0;   // tree degree of the node
   int edge_child = -1;  // first tree node after the head on the way to this joint (-1 at root)
+  JointLimits limits;   // from a rig; free (180 degrees, +-180) otherwise
 };
 
 struct ArmatureOptions {
@@ -59,6 +63,8 @@ struct Armature {
   std::vector<std::vector<int>> child_joints() const;
 };
 
+/// The armature of a tree. A tree that carries a rig (rig/rig.hpp) gives the rig's joints, names,
+/// kinds and limits (plus opt.extra_joints); any other tree gets the joints described above.
 Armature build_armature(const SkeletonTree& tree, const ArmatureOptions& opt = {});
 
 std::string_view to_string(JointKind k);

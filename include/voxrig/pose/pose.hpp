@@ -19,6 +19,7 @@
 // solved after the explicit rotations and turned into bone rotations (so keyframes interpolate
 // it like any other rotation).
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <variant>
@@ -32,16 +33,33 @@
 
 namespace voxrig {
 
-/// A joint or node reference as written in a file: a name or a node id.
+/// A joint or node reference as written in a file: a name, a node id, or a place ("at": world
+/// mm, the nearest joint; resolve_places() turns it into a node id).
 struct NodeRef {
   std::variant<std::string, int> ref;
   std::string where;  // "file: rotations[2].joint", for errors
+  std::optional<Vec3> at;  // world mm
+};
+
+/// A limb given by a cutting plane: the part of the skeleton on the normal's side turns about
+/// the place where the plane meets the skeleton (the tree edge crossing it nearest `point`).
+struct PlaneLimb {
+  Vec3 point = Vec3::Zero(), normal = Vec3::UnitZ();  // world mm; normal non-zero
+};
+
+/// A limb given by a label map: the nodes whose rest voxel holds label `label` in `labels` (a
+/// volume on the tree's grid), jointed where they meet the rest of the tree.
+struct LabelLimb {
+  double label = 0;
+  std::filesystem::path labels;
 };
 
 struct LimbRotation {
   NodeRef joint;
   std::optional<NodeRef> child;
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+  std::optional<PlaneLimb> plane;  // instead of joint and child
+  std::optional<LabelLimb> label;  // instead of joint and child
 };
 
 struct RadiusEdit {
@@ -71,8 +89,24 @@ struct Pose {
   std::vector<IkGoal> ik;
 };
 
-/// Parses a pose object; errors name `where` and the field (InvalidData).
-Pose parse_pose(const nlohmann::json& j, const std::string& where);
+/// Parses a pose object; errors name `where` and the field (InvalidData). Relative label-map
+/// paths are taken from `base_dir` (the pose file's folder).
+Pose parse_pose(const nlohmann::json& j, const std::string& where, const std::filesystem::path& base_dir = {});
+
+/// Reads a label map: the voxels of `labels` equal to `label`, as a mask on the file's grid.
+/// InvalidData for a label the file does not hold. The pipeline library installs the reader
+/// (the volume readers live above this floor); without one, label limbs are refused.
+using LabelReader = std::function<Mask(const std::filesystem::path& labels, double label)>;
+void set_label_reader(LabelReader reader);
+
+/// Turns every place in a pose into node ids, once, before any rotation: "at" to the nearest
+/// joint of `arm` (a point outside the object is an error naming the nearest object voxel), a
+/// plane and a label to the joint node and the child node of the limb they cut out. Throws
+/// InvalidData (naming the place in the file) for a plane that misses the skeleton, a label no
+/// node lies in, or a limb that would hold the root.
+void resolve_places(Pose& pose, const SkeletonTree& tree, const Armature& arm);
+/// True when the pose names any joint or limb by a place.
+bool has_places(const Pose& pose);
 Pose read_pose(const std::filesystem::path& path);
 
 /// A rotation from its JSON form (axis+angle, quaternion or euler+order); errors name
@@ -105,7 +139,14 @@ struct BonePose {
   std::vector<Eigen::Quaterniond> local;
   Vec3 root_translation = Vec3::Zero();
 };
+/// IK keeps to the joints' limits (a rig's): after FABRIK, each bone of the chain is clamped and
+/// cyclic coordinate descent, clamped at every step, brings the end towards the target.
+/// Explicit rotations are the animator's own and are not clamped.
 BonePose resolve_pose(const Pose& pose, const SkeletonTree& tree, const Armature& arm);
+
+/// A local bone rotation clamped to its limits: swing-twist about the bone's rest direction
+/// `bone` (world), the twist clamped to its range and the swing to the cone.
+Eigen::Quaterniond clamp_to_limits(const Eigen::Quaterniond& q, const Vec3& bone, const JointLimits& limits);
 
 /// The world (mm) rigid map of every node for bone poses: rigid, or blended near joints.
 std::vector<Eigen::Isometry3d> pose_transforms(const SkeletonTree& tree, const Armature& arm, const BonePose& bp,

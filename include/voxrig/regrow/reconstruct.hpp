@@ -22,7 +22,9 @@
 //
 // Complexity: O(sum of ball volumes / span length + output size); parallel over z slabs, each
 // slab owned by one thread, so the result is identical for any thread count.
+#include <array>
 #include <cstddef>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -61,8 +63,31 @@ Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptio
 Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt = {},
                  Progress& progress = null_progress());
 
-/// The balls of a tree (position, dt of every node), plus the edge fill when asked.
+/// The balls of a tree (position, dt of every node), plus the edge fill when asked. A tree that
+/// carries a rig also gets the rig's joins: along every edge that is not a cut, each voxel of
+/// the segment between the two centres (sampled every half voxel, rounded) that neither ball
+/// holds gets a ball of its own (radius interpolated, at least the voxel itself), so the
+/// regrowth of a rig has the object's pieces in any pose. At rest the rig's bridges already
+/// cover every edge and nothing is added.
 std::vector<Ball> balls_of(const SkeletonTree& tree, bool fill_stretched_edges = false);
+
+/// Whether a voxel lies in a ball, as regrow() fills it (strict; a voxel within 1e-6 of the
+/// boundary counts as outside, so a "true" is never wrong).
+class BallTest {
+ public:
+  BallTest(const Metric& metric, const Geometry& grid);
+  bool contains(const Ball& b, const Index3& q) const;
+  const Metric& metric() const { return metric_; }
+
+ private:
+  Metric metric_;
+  std::array<double, 3> s2_{1, 1, 1};
+  std::shared_ptr<ChamferNorm> norm_;
+};
+
+/// Appends to `out` the balls that join balls a and b along the segment between their centres
+/// (the rule balls_of() uses for rigs).
+void add_edge_fill(const BallTest& test, const Geometry& grid, const Ball& a, const Ball& b, std::vector<Ball>& out);
 
 /// Quality of a regrowth against the reference object (method §4).
 struct Quality {

@@ -52,6 +52,39 @@ struct TreeNode {
   /// `voxel` and the posed centre `position` it is the node's rigid map
   /// T(p) = position + R (p - voxel) (in world mm), which grey-value regrowth inverts.
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+  /// A bridging ball the rig added where two neighbouring balls did not touch (rig/rig.hpp);
+  /// its voxel is an object voxel and its radius the rest DT there.
+  bool bridge = false;
+};
+
+/// How far a rig joint's bone may turn from its rest direction: a cone about it (swing, degrees)
+/// and a twist range about the bone itself (degrees). The rest pose (no turn) is always inside.
+struct JointLimits {
+  double cone = 180;         // half-angle, [0, 180]
+  double twist_min = -180;   // [-180, 0]
+  double twist_max = 180;    // [0, 180]
+};
+
+/// One joint of a rig, as saved in the tree file: the tail of the bone that hangs from `parent`.
+struct RigJoint {
+  std::string name;          // readable and stable ("root", "left_inf.1", "left_inf.tip")
+  std::string kind;          // root, branch, end or bend
+  int node = -1;             // the tree node it sits on
+  int parent = -1;           // index of the parent joint, -1 at a root
+  double significance = 0;   // of its limb (branch measure) or bend (turning, degrees); 0 at roots
+  JointLimits limits;
+};
+
+/// The rig a tree carries (rig/rig.hpp builds it): the joints an animator poses, which edges
+/// join different pieces of the object (never bridged or filled), and the parameters it was
+/// built with. Joints are in node order, parents first; joints[0] is the main root.
+struct TreeRig {
+  std::vector<RigJoint> joints;
+  std::vector<int> cuts;      // nodes whose edge to their parent crosses between object pieces
+  double significance = 2.0;  // the pruning threshold it was built with
+  int bones = 0;              // the bone budget it was built with (0: none)
+  double bend = 1.0;          // bend tolerance, in radii
+  bool blend = true;          // poses blend the bone transforms near joints
 };
 
 struct SkeletonTree {
@@ -66,6 +99,7 @@ struct SkeletonTree {
   std::vector<int> roots;     // one per component; roots[0] == root
   double total_weight = 0.0;  // sum of W over the tree edges
   std::size_t object_voxels = 0;
+  std::optional<TreeRig> rig;  // present in a rig file (voxrig rig)
 
   std::size_t components() const { return roots.size(); }
   /// Children lists derived from the parents.

@@ -17,6 +17,8 @@
 namespace voxrig {
 
 nlohmann::json tree_to_json(const SkeletonTree& tree);
+/// The "rig" object of a rig file (docs/tree-format.md).
+nlohmann::json rig_to_json(const TreeRig& rig);
 /// Validates every field; errors name `source` and the place ("nodes[12].parent").
 SkeletonTree tree_from_json(const nlohmann::json& j, const std::string& source = "tree");
 

@@ -1,0 +1,70 @@
+#include <iostream>
+
+#include "common.hpp"
+#include "voxrig/pipeline/skeletonize.hpp"
+#include "voxrig/rig/rig.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+namespace voxrig::cli {
+
+void register_rig(CLI::App& app) {
+  struct Opts {
+    InputOptions in;
+    std::string out, metric = "chamfer";
+    SkeletonOptions skel;
+    TreeOptions tree;
+    RigOptions rig;
+    std::optional<int> bones;
+    bool rigid = false;
+    OutputSwitches sw;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* c = app.add_subcommand("rig", "the armature an animator would draw: a few joints, bridged regrowth -> RIG.json");
+  c->add_option("input", o->in.path, "input volume, or a skeleton-tree file (.json)")->required();
+  c->add_option("-o,--output", o->out, "rig file (.json): a tree file that carries the rig")->required();
+  c->add_option("--bones", o->bones, "keep the N most significant bones (N >= 1)");
+  c->add_option("--significance", o->rig.significance,
+                "prune leaf branches that reach less than this many of their radii beyond their parent's ball")
+      ->capture_default_str();
+  c->add_option("--bend", o->rig.bend, "bend tolerance, in radii of the limb (Douglas-Peucker)")->capture_default_str();
+  c->add_option("--bend-angle", o->rig.bend_angle, "degrees a bend turns at least")->capture_default_str();
+  c->add_flag("--rigid", o->rigid, "poses turn bones rigidly (no blending near joints)");
+  c->add_option("--thinness", o->skel.thinness, "TP in the DT's unit (as voxrig skeleton)");
+  c->add_option("--alpha", o->tree.alpha, "connectivity, [0, 1]")->capture_default_str();
+  c->add_flag("--lossless", o->skel.lossless, "add the centres of maximal balls: regrowth equals the object");
+  add_metric_option(c, o->metric);
+  add_raw_options(c, o->in);
+  add_segment_options(c, o->in);
+  add_switches(c, o->sw);
+  c->callback([o] {
+    if (!o->out.ends_with(".json")) throw InvalidArgument("'" + o->out + "': a rig is written as a tree file (.json)");
+    o->rig.bones = o->bones;
+    o->rig.blend = !o->rigid;
+    o->skel.metric = parse_metric_kind(o->metric);
+    o->rig.validate();
+    TerminalProgress progress(o->sw.quiet);
+    Timings t;
+    RigStats st;
+    const SkeletonTree rig = rig_from_source(o->in.source(), o->skel, o->tree, o->rig, progress, &t, &st);
+    progress.finish();
+    t.time("write", [&] { write_tree(o->out, rig); });
+    if (o->sw.json) {
+      print_json({{"command", "rig"},
+                  {"input", o->in.path},
+                  {"output", o->out},
+                  {"nodes", rig.nodes.size()},
+                  {"joints", st.joints},
+                  {"bones", st.bones},
+                  {"bridges", st.bridges},
+                  {"cuts", st.cuts},
+                  {"pruned_branches", st.pruned_branches},
+                  {"significance", o->rig.significance},
+                  {"timings", t.to_json()}});
+    } else if (!o->sw.quiet) {
+      std::cerr << st.joints << " joints, " << st.bones << " bones, " << st.bridges << " bridging balls, "
+                << st.pruned_branches << " branches pruned -> " << o->out << "\n";
+    }
+  });
+}
+
+}  // namespace voxrig::cli

@@ -1,0 +1,80 @@
+#pragma once
+// The rig: the armature an animator would draw on a skeleton tree - a few joints at the limbs'
+// forks, ends, elbows and narrowings - with the tree's nodes bound to its bones, motion limits
+// per joint, and bridging balls so that the regrowth keeps the object's pieces in any pose.
+//
+// Computes, on a rest tree (docs/method.md, "The rig"):
+//  1. Bridges. For every tree edge whose two strict balls leave a voxel of the segment between
+//     their centres uncovered, a chain of bridging nodes along a 26-connected path through the
+//     object (breadth-first, shortest), each an object voxel with the rest DT as radius, chosen
+//     greedily so that consecutive balls cover the segment between them. Strict balls at object
+//     voxels never leave the object, so bridges add no voxel outside it and the rig's Dice is at
+//     least the tree's. An edge whose ends lie in different pieces of the object (26-connected)
+//     is a cut: never bridged, never filled. Given a tree without its volume, a gap of at most
+//     the larger radius is bridged by interpolated balls, a longer one is a cut.
+//  2. Significance pruning. A leaf branch (the chain from an end node to the first node of
+//     degree >= 3) has significance s = (max over its nodes p of |p - b| + r_p - r_b) / rbar: how
+//     far its balls reach beyond the ball of the node b it leaves from, over its mean radius rbar;
+//     lengths in mm, so s is scale-invariant and right on anisotropic grids. The least significant
+//     branch below the threshold is pruned first (a heap; a branch that grows by a merge is
+//     measured again), until every branch left is significant. Pruned nodes ride with the bone
+//     they hang from.
+//  3. Joints: the roots, the forks (degree >= 3) and ends of the pruned tree, and bends on the
+//     chains between them: vertices Douglas-Peucker keeps at a tolerance of `bend` mean radii that
+//     turn by at least `bend_angle` degrees, and narrowings where the mean radius over 1.5 radii
+//     ahead and behind differs by `narrowing` times or more. A bend closer than 1.5 of its radii
+//     to another joint on its chain is dropped (the lower score first).
+//  4. A bone budget (`bones`): the least significant branches go until the forks and ends fit,
+//     then the bends with the largest turn fill what is left.
+//  5. Names, readable and stable: "root", then per chain of bones from a fork or root to the next
+//     fork or end, its world direction (LPS: left/right = +-x, back/front = +-y, up/down = +-z,
+//     the one or two largest components) numbered along the chain, the end ".tip":
+//     "down_left.1", "down_left.tip"; a repeated direction gets "_2", "_3" in node order.
+//  6. Limits: a cone about each bone's rest direction, half-angle the rest angle to the parent
+//     bone less the angle the parent's ball subtends from the joint (at least 5 degrees), so the
+//     limb cannot turn into its parent's ball; twist +-90 degrees. Roots' children are free.
+//
+// Complexity: bridges O(edges x segment + path searches in the object's box around each gapped
+// edge); pruning O(n log n) plus the merged chains' lengths; joints O(n). A lossless 200k-node
+// tree rigs in well under a second (bench/bench_rig.cpp).
+// Deviations: the paper leaves joint choice to the animator's tool; this is ours.
+#include <functional>
+#include <optional>
+
+#include "voxrig/core/grid.hpp"
+#include "voxrig/core/progress.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
+
+namespace voxrig {
+
+struct RigOptions {
+  double significance = 2.0;  // leaf branches below this are pruned (>= 0)
+  std::optional<int> bones;   // keep at most this many bones (>= 1)
+  double bend = 1.0;          // Douglas-Peucker tolerance, in mean radii of the chain (> 0)
+  double bend_angle = 25;     // degrees a bend turns at least, [0, 180)
+  double narrowing = 2.0;     // radius ratio that makes a joint (> 1)
+  bool blend = true;          // poses blend the bone transforms near joints
+  void validate() const;      // throws InvalidArgument
+};
+
+/// The object a rig bridges through: its mask (on the tree's grid) and the rest DT at an
+/// object voxel, in the tree's metric unit.
+struct RestObject {
+  const Mask* mask = nullptr;
+  std::function<double(const Index3&)> radius;
+};
+
+/// What build_rig() did, for summaries.
+struct RigStats {
+  std::size_t joints = 0, bones = 0, bridges = 0, cuts = 0, pruned_branches = 0;
+  std::size_t tree_joints = 0;  // the plain armature's joints of the input tree, for comparison
+};
+
+/// The rigged tree: the input's nodes plus bridges, renumbered breadth-first (parents first),
+/// with `rig` set. The input must be at rest (positions on their voxels); a tree that already
+/// carries a rig is rigged again from its nodes. `object` may be null (a tree file alone).
+/// Throws InvalidArgument for bad options, InvalidData for a posed tree.
+SkeletonTree build_rig(const SkeletonTree& tree, const RigOptions& opt = {}, const RestObject* object = nullptr,
+                       Progress& progress = null_progress(), RigStats* stats = nullptr);
+
+}  // namespace voxrig

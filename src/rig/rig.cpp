@@ -1,0 +1,587 @@
+#include "voxrig/rig/rig.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <numbers>
+#include <queue>
+#include <string>
+#include <vector>
+
+#include "voxrig/core/error.hpp"
+#include "voxrig/core/segment.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
+
+namespace voxrig {
+
+void RigOptions::validate() const {
+  if (!(significance >= 0) || !std::isfinite(significance))
+    throw InvalidArgument("--significance must be a finite number >= 0");
+  if (bones && *bones < 1) throw InvalidArgument("--bones must be at least 1 (a rig has one bone or more)");
+  if (!(bend > 0) || !std::isfinite(bend)) throw InvalidArgument("the bend tolerance must be a positive number of radii");
+  if (!(bend_angle >= 0 && bend_angle < 180)) throw InvalidArgument("the bend angle must be in [0, 180) degrees");
+  if (!(narrowing > 1) || !std::isfinite(narrowing)) throw InvalidArgument("the narrowing ratio must be > 1");
+}
+
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+Vec3 to_vec(const Index3& v) { return Vec3(v[0], v[1], v[2]); }
+
+// ---- 1. Bridges -----------------------------------------------------------------------------
+
+// A 26-connected shortest path of object voxels from a to b inside the box [lo, hi]; empty when
+// none exists there.
+std::vector<Index3> object_path(const Mask& m, const Index3& a, const Index3& b, const Index3& lo, const Index3& hi) {
+  const int bx = hi[0] - lo[0] + 1, by = hi[1] - lo[1] + 1, bz = hi[2] - lo[2] + 1;
+  const std::size_t cells = std::size_t(bx) * std::size_t(by) * std::size_t(bz);
+  std::vector<int> from(cells, -2);  // -2 unseen, -1 start
+  auto id = [&](const Index3& v) { return std::size_t(v[0] - lo[0]) + std::size_t(bx) * (std::size_t(v[1] - lo[1]) + std::size_t(by) * std::size_t(v[2] - lo[2])); };
+  std::deque<Index3> q{a};
+  from[id(a)] = -1;
+  bool found = false;
+  while (!q.empty() && !found) {
+    const Index3 u = q.front();
+    q.pop_front();
+    for (int dz = -1; dz <= 1 && !found; ++dz)
+      for (int dy = -1; dy <= 1 && !found; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const Index3 v{u[0] + dx, u[1] + dy, u[2] + dz};
+          if (v[0] < lo[0] || v[1] < lo[1] || v[2] < lo[2] || v[0] > hi[0] || v[1] > hi[1] || v[2] > hi[2]) continue;
+          const std::size_t iv = id(v);
+          if (from[iv] != -2 || !m(v[0], v[1], v[2])) continue;
+          from[iv] = int(id(u));
+          if (v == b) {
+            found = true;
+            break;
+          }
+          q.push_back(v);
+        }
+  }
+  if (!found) return {};
+  std::vector<Index3> path;
+  for (std::size_t c = id(b);;) {
+    const int k = int(c % std::size_t(bx)), rest = int(c / std::size_t(bx));
+    path.push_back({lo[0] + k, lo[1] + rest % by, lo[2] + rest / by});
+    if (from[c] == -1) break;
+    c = std::size_t(from[c]);
+  }
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
+bool segment_covered(const BallTest& test, const Geometry& g, const Ball& a, const Ball& b) {
+  std::vector<Ball> extra;
+  add_edge_fill(test, g, a, b, extra);
+  return extra.empty();
+}
+
+struct Bridged {
+  std::vector<TreeNode> nodes;  // old nodes first (same ids), then bridges; parents may be larger
+  std::vector<char> cut;        // per node: its edge to the parent is a cut
+};
+
+Bridged add_bridges(const SkeletonTree& t, const RestObject* obj, Progress& progress) {
+  Bridged out;
+  out.nodes = t.nodes;
+  out.cut.assign(t.nodes.size(), 0);
+  const BallTest test(t.metric, t.grid);
+  const Geometry& g = t.grid;
+  std::optional<ComponentMap> pieces;
+  if (obj && obj->mask) pieces.emplace(*obj->mask);
+  const double unit_mm = t.metric.unit_mm(g);
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    if ((i & 1023) == 0) progress.check();
+    const TreeNode& n = t.nodes[i];
+    if (n.parent < 0) continue;
+    const TreeNode& p = t.nodes[std::size_t(n.parent)];
+    const Ball A{to_vec(p.voxel), p.dt}, B{to_vec(n.voxel), n.dt};
+    if (segment_covered(test, g, A, B)) continue;
+    std::vector<Ball> chain;  // bridge balls from p towards n
+    if (pieces) {
+      const auto la = pieces->label(p.voxel), lb = pieces->label(n.voxel);
+      if (!la || !lb || *la != *lb) {
+        out.cut[i] = 1;
+        continue;
+      }
+      // The shortest object path, searched in a box around the edge that grows until it holds one.
+      std::vector<Index3> path;
+      for (int margin = 4;; margin *= 2) {
+        Index3 lo, hi;
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::max(0, std::min(p.voxel[a], n.voxel[a]) - margin);
+          hi[a] = std::min(g.dims[a] - 1, std::max(p.voxel[a], n.voxel[a]) + margin);
+        }
+        path = object_path(*obj->mask, p.voxel, n.voxel, lo, hi);
+        const bool whole = lo == Index3{0, 0, 0} && hi == Index3{g.dims[0] - 1, g.dims[1] - 1, g.dims[2] - 1};
+        if (!path.empty() || whole) break;
+      }
+      if (path.size() < 2) {
+        out.cut[i] = 1;
+        continue;
+      }
+      // Greedy: from the current ball, the farthest path voxel whose ball covers the segment
+      // between them together with the current one.
+      Ball cur = A;
+      std::size_t at = 0;
+      while (true) {
+        if (segment_covered(test, g, cur, B)) break;
+        std::size_t pick = at + 1;
+        for (std::size_t k = path.size() - 2; k > at; --k) {
+          const Ball cand{to_vec(path[k]), obj->radius(path[k])};
+          if (segment_covered(test, g, cur, cand)) {
+            pick = k;
+            break;
+          }
+        }
+        if (pick >= path.size() - 1) break;  // next to n: adjacent voxels, covered
+        cur = Ball{to_vec(path[pick]), obj->radius(path[pick])};
+        chain.push_back(cur);
+        at = pick;
+      }
+    } else {
+      // A tree alone: a short gap is joined by interpolated balls, a long one is a cut.
+      const double len = (g.index_to_world(B.centre) - g.index_to_world(A.centre)).norm();
+      const double gap = len - (A.radius + B.radius) * unit_mm;
+      if (gap > std::max(A.radius, B.radius) * unit_mm) {
+        out.cut[i] = 1;
+        continue;
+      }
+      std::vector<Ball> fill;
+      add_edge_fill(test, g, A, B, fill);
+      // One ball per distinct voxel, in order along the edge.
+      for (const Ball& f : fill)
+        if (chain.empty() || f.centre != chain.back().centre) chain.push_back(f);
+    }
+    int parent = n.parent;
+    for (const Ball& b : chain) {
+      TreeNode bn;
+      bn.voxel = {int(std::lround(b.centre.x())), int(std::lround(b.centre.y())), int(std::lround(b.centre.z()))};
+      bn.position = b.centre;
+      bn.dt = b.radius;
+      bn.parent = parent;
+      bn.bridge = true;
+      out.nodes.push_back(bn);
+      out.cut.push_back(0);
+      parent = int(out.nodes.size()) - 1;
+    }
+    out.nodes[i].parent = parent;
+  }
+  return out;
+}
+
+// Breadth-first renumbering from the roots (in their order), children in raster order of their
+// voxels, so that parents come first, as every tree in voxrig.
+void renumber(SkeletonTree& t, Bridged& b) {
+  const std::size_t n = b.nodes.size();
+  std::vector<std::vector<int>> ch(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (b.nodes[i].parent >= 0) ch[std::size_t(b.nodes[i].parent)].push_back(int(i));
+  auto raster = [&](int x, int y) {
+    const Index3 &a = b.nodes[std::size_t(x)].voxel, &c = b.nodes[std::size_t(y)].voxel;
+    return std::tie(a[2], a[1], a[0], x) < std::tie(c[2], c[1], c[0], y);
+  };
+  for (auto& c : ch) std::sort(c.begin(), c.end(), raster);
+  std::vector<int> order, new_id(n, -1);
+  order.reserve(n);
+  std::vector<int> roots;
+  for (int r : t.roots) roots.push_back(r);
+  for (int r : roots) {
+    std::size_t head = order.size();
+    order.push_back(r);
+    new_id[std::size_t(r)] = int(order.size()) - 1;
+    while (head < order.size()) {
+      const int u = order[head++];
+      for (int c : ch[std::size_t(u)]) {
+        new_id[std::size_t(c)] = int(order.size());
+        order.push_back(c);
+      }
+    }
+  }
+  if (order.size() != n) throw InvalidData("the tree's parent links do not reach every node from its roots");
+  std::vector<TreeNode> nodes(n);
+  std::vector<char> cut(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    nodes[k] = b.nodes[std::size_t(order[k])];
+    if (nodes[k].parent >= 0) nodes[k].parent = new_id[std::size_t(nodes[k].parent)];
+    cut[k] = b.cut[std::size_t(order[k])];
+  }
+  t.nodes = std::move(nodes);
+  for (int& r : t.roots) r = new_id[std::size_t(r)];
+  t.root = t.roots.front();
+  b.cut = std::move(cut);
+}
+
+// ---- 2. Significance pruning ----------------------------------------------------------------
+
+struct Shape {
+  const SkeletonTree& t;
+  std::vector<std::vector<int>> adj;
+  std::vector<Vec3> w;      // world mm
+  std::vector<double> r;    // mm
+  std::vector<char> pruned, root;
+  std::vector<int> deg;     // unpruned neighbours
+
+  explicit Shape(const SkeletonTree& tree) : t(tree), adj(tree.adjacency()) {
+    const std::size_t n = tree.nodes.size();
+    const double u = tree.metric.unit_mm(tree.grid);
+    w.resize(n), r.resize(n), pruned.assign(n, 0), root.assign(n, 0), deg.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      w[i] = tree.grid.index_to_world(tree.nodes[i].position);
+      r[i] = tree.nodes[i].dt * u;
+      root[i] = tree.nodes[i].parent < 0;
+      deg[i] = int(adj[i].size());
+    }
+  }
+  // The leaf chain from end node e: its nodes (e first) and the node it leaves from. False when
+  // the chain runs into another end (a component that is one chain).
+  bool chain(int e, std::vector<int>& nodes, int& base) const {
+    nodes.clear();
+    int prev = -1, u = e;
+    while (true) {
+      nodes.push_back(u);
+      int next = -1;
+      for (int v : adj[std::size_t(u)])
+        if (!pruned[std::size_t(v)] && v != prev) next = v;
+      if (next < 0) return false;
+      prev = u, u = next;
+      if (deg[std::size_t(u)] != 2 || root[std::size_t(u)]) {
+        base = u;
+        return deg[std::size_t(u)] >= 2;
+      }
+    }
+  }
+  double significance(const std::vector<int>& nodes, int base) const {
+    double reach = 0, rs = 0;
+    for (int p : nodes) {
+      reach = std::max(reach, (w[std::size_t(p)] - w[std::size_t(base)]).norm() + r[std::size_t(p)]);
+      rs += r[std::size_t(p)];
+    }
+    const double rbar = std::max(rs / double(nodes.size()), 1e-9);
+    return std::max(0.0, reach - r[std::size_t(base)]) / rbar;
+  }
+  bool is_key(int i) const {
+    return !pruned[std::size_t(i)] && (root[std::size_t(i)] || deg[std::size_t(i)] != 2);
+  }
+};
+
+struct Pruning {
+  std::size_t pruned_branches = 0;
+};
+
+// Prunes leaf branches below `threshold`, then, with a budget, until ends and forks fit it.
+Pruning prune(Shape& s, double threshold, std::optional<int> budget, Progress& progress) {
+  using Item = std::pair<double, int>;  // significance, end node
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> heap;
+  const int n = int(s.t.nodes.size());
+  std::vector<int> nodes;
+  int base = -1;
+  auto push = [&](int e) {
+    if (s.chain(e, nodes, base)) heap.push({s.significance(nodes, base), e});
+  };
+  long long keys = 0, roots = 0;
+  for (int i = 0; i < n; ++i) {
+    keys += s.is_key(i);
+    roots += s.root[std::size_t(i)];
+    if (s.deg[std::size_t(i)] == 1 && !s.root[std::size_t(i)]) push(i);
+  }
+  Pruning out;
+  std::size_t steps = 0;
+  while (!heap.empty()) {
+    if ((++steps & 1023) == 0) progress.check();
+    const auto [sig, e] = heap.top();
+    if (sig >= threshold && (!budget || keys - roots <= *budget)) break;
+    heap.pop();
+    if (s.pruned[std::size_t(e)] || s.deg[std::size_t(e)] != 1) continue;
+    if (!s.chain(e, nodes, base)) continue;
+    const double now = s.significance(nodes, base);
+    if (now != sig) {  // the chain grew by a merge: measured again
+      heap.push({now, e});
+      continue;
+    }
+    for (int v : nodes) s.pruned[std::size_t(v)] = 1;
+    --keys;  // the end
+    --s.deg[std::size_t(base)];
+    ++out.pruned_branches;
+    if (s.deg[std::size_t(base)] == 2 && !s.root[std::size_t(base)]) {
+      --keys;  // no longer a fork: the chains through it merged
+      for (int v : s.adj[std::size_t(base)]) {
+        if (s.pruned[std::size_t(v)]) continue;
+        int prev = base, u = v;
+        while (s.deg[std::size_t(u)] == 2 && !s.root[std::size_t(u)]) {
+          int next = -1;
+          for (int x : s.adj[std::size_t(u)])
+            if (!s.pruned[std::size_t(x)] && x != prev) next = x;
+          prev = u, u = next;
+        }
+        if (s.deg[std::size_t(u)] == 1 && !s.root[std::size_t(u)]) push(u);
+      }
+    }
+  }
+  return out;
+}
+
+// ---- 3. Joints ------------------------------------------------------------------------------
+
+struct Candidate {
+  int node;
+  double score;  // degrees turned (bends), or 90 log2(ratio) (narrowings)
+};
+
+void simplify(const std::vector<Vec3>& p, std::size_t a, std::size_t b, double tol, std::vector<char>& keep) {
+  if (b <= a + 1) return;
+  const Vec3 ab = p[b] - p[a];
+  const double L = ab.norm();
+  double best = -1;
+  std::size_t bi = a;
+  for (std::size_t i = a + 1; i < b; ++i) {
+    const double d = L > 1e-12 ? (p[i] - p[a]).cross(ab).norm() / L : (p[i] - p[a]).norm();
+    if (d > best) best = d, bi = i;
+  }
+  if (best > tol) {
+    keep[bi] = 1;
+    simplify(p, a, bi, tol, keep);
+    simplify(p, bi, b, tol, keep);
+  }
+}
+
+double angle_deg(const Vec3& a, const Vec3& b) {
+  const double na = a.norm(), nb = b.norm();
+  if (na < 1e-12 || nb < 1e-12) return 0;
+  return std::acos(std::clamp(a.dot(b) / (na * nb), -1.0, 1.0)) * kDeg;
+}
+
+// Bends and narrowings on one chain (key node first, key node last), filtered by spacing.
+std::vector<Candidate> chain_bends(const Shape& s, const std::vector<int>& chain, const RigOptions& opt) {
+  const std::size_t m = chain.size();
+  if (m < 3) return {};
+  std::vector<Vec3> pts(m);
+  std::vector<double> arc(m, 0.0), rad(m);
+  double rsum = 0;
+  for (std::size_t i = 0; i < m; ++i) {
+    pts[i] = s.w[std::size_t(chain[i])];
+    rad[i] = s.r[std::size_t(chain[i])];
+    rsum += rad[i];
+    if (i) arc[i] = arc[i - 1] + (pts[i] - pts[i - 1]).norm();
+  }
+  const double rbar = rsum / double(m);
+  // The skeleton is digital: a voxel of wiggle is no bend. Tolerances and arms have a floor of
+  // a few voxels (the largest spacing).
+  const double vox = std::max({s.t.grid.spacing[0], s.t.grid.spacing[1], s.t.grid.spacing[2]});
+  std::vector<Candidate> cand;
+  std::vector<char> keep(m, 0);
+  keep.front() = keep.back() = 1;
+  simplify(pts, 0, m - 1, std::max(opt.bend * rbar, 1.5 * vox), keep);
+  // The turn at a kept vertex, between the chain's directions over arms of 2 radii (at least 3
+  // voxels) before and after it, or to the chain's ends.
+  auto point_at = [&](double a) {
+    a = std::clamp(a, 0.0, arc.back());
+    std::size_t k = std::size_t(std::upper_bound(arc.begin(), arc.end(), a) - arc.begin());
+    if (k == 0) return pts.front();
+    if (k >= m) return pts.back();
+    const double f = (a - arc[k - 1]) / std::max(arc[k] - arc[k - 1], 1e-12);
+    return Vec3(pts[k - 1] + f * (pts[k] - pts[k - 1]));
+  };
+  for (std::size_t i = 1; i + 1 < m; ++i) {
+    if (!keep[i]) continue;
+    const double L = std::max(2 * rad[i], 3 * vox);
+    const double turn = angle_deg(pts[i] - point_at(arc[i] - L), point_at(arc[i] + L) - pts[i]);
+    if (turn >= opt.bend_angle) cand.push_back({chain[i], turn});
+  }
+  // Narrowings: mean radius 1.5 radii behind against ahead.
+  std::size_t lo = 0, hi = 0;
+  double best = 0;
+  std::size_t best_i = 0;
+  for (std::size_t i = 1; i + 1 < m; ++i) {
+    const double L = 1.5 * rad[i];
+    double sb = 0, sa = 0;
+    int nb = 0, na = 0;
+    for (lo = i; lo > 0 && arc[i] - arc[lo - 1] <= L;) --lo;
+    for (hi = i; hi + 1 < m && arc[hi + 1] - arc[i] <= L;) ++hi;
+    for (std::size_t q = lo; q < i; ++q) sb += rad[q], ++nb;
+    for (std::size_t q = i + 1; q <= hi; ++q) sa += rad[q], ++na;
+    if (!nb || !na || lo == 0 || hi == m - 1) continue;  // a full window on both sides only
+    const double ratio = std::max(sb / nb, sa / na) / std::max(std::min(sb / nb, sa / na), 1e-9);
+    if (ratio >= opt.narrowing && ratio > best) best = ratio, best_i = i;
+  }
+  if (best > 0) cand.push_back({chain[best_i], 90 * std::log2(best)});
+  // Spacing: strongest first; each keeps 1.5 of its radii of arc from the accepted ones and the
+  // chain's ends.
+  std::sort(cand.begin(), cand.end(), [](const Candidate& a, const Candidate& b) {
+    return a.score > b.score || (a.score == b.score && a.node < b.node);
+  });
+  std::map<int, std::size_t> at;
+  for (std::size_t i = 0; i < m; ++i) at[chain[i]] = i;
+  std::vector<Vec3> taken{pts.front(), pts.back()};
+  std::vector<Candidate> out;
+  for (const Candidate& c : cand) {
+    const std::size_t i = at[c.node];
+    const double gap = std::max(2 * rad[i], 4 * vox);
+    bool ok = true;
+    for (const Vec3& a : taken) ok = ok && (pts[i] - a).norm() >= gap;
+    if (!ok) continue;
+    taken.push_back(pts[i]);
+    out.push_back(c);
+  }
+  return out;
+}
+
+// ---- 5. Names -------------------------------------------------------------------------------
+
+std::string direction_name(const Vec3& v) {
+  static const char* pos[3] = {"left", "back", "up"}, *neg[3] = {"right", "front", "down"};
+  const double len = v.norm();
+  if (len < 1e-9) return "limb";
+  std::array<int, 3> ax{0, 1, 2};
+  std::sort(ax.begin(), ax.end(), [&](int a, int b) { return std::abs(v[a]) > std::abs(v[b]) || (std::abs(v[a]) == std::abs(v[b]) && a < b); });
+  std::string name = v[ax[0]] >= 0 ? pos[ax[0]] : neg[ax[0]];
+  if (std::abs(v[ax[1]]) >= 0.4 * len) name += std::string("_") + (v[ax[1]] >= 0 ? pos[ax[1]] : neg[ax[1]]);
+  return name;
+}
+
+}  // namespace
+
+SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const RestObject* object, Progress& progress,
+                       RigStats* stats) {
+  opt.validate();
+  if (input.nodes.empty()) throw InvalidData("the tree has no nodes");
+  for (std::size_t i = 0; i < input.nodes.size(); ++i) {
+    const TreeNode& n = input.nodes[i];
+    if ((n.position - to_vec(n.voxel)).norm() > 1e-6)
+      throw InvalidData("node " + std::to_string(i) + " is posed: rig a rest tree (voxrig skeleton's output)");
+  }
+  if (object && object->mask && object->mask->dims() != input.grid.dims)
+    throw InvalidData("the object's grid differs from the tree's");
+  SkeletonTree t = input;
+  t.rig.reset();
+  progress.update("rig", 0.0);
+  // 1. Bridges.
+  Bridged b = add_bridges(t, object, progress);
+  std::size_t bridges = 0;
+  for (std::size_t i = input.nodes.size(); i < b.nodes.size(); ++i) bridges += b.nodes[i].bridge;
+  renumber(t, b);
+  progress.update("rig", 0.4);
+  // 2. Pruning.
+  Shape s(t);
+  const Pruning pr = prune(s, opt.significance, opt.bones, progress);
+  const int n = int(t.nodes.size());
+  std::vector<char> key(std::size_t(n), 0);
+  for (int i = 0; i < n; ++i) key[std::size_t(i)] = s.is_key(i);
+  // 3. Bends on every chain between key nodes (walking down the tree from each key node).
+  const auto children = t.children();
+  std::vector<Candidate> bends;
+  for (int k = 0; k < n; ++k) {
+    if (!key[std::size_t(k)]) continue;
+    for (int c : children[std::size_t(k)]) {
+      if (s.pruned[std::size_t(c)]) continue;
+      std::vector<int> chain{k};
+      int u = c;
+      while (true) {
+        chain.push_back(u);
+        if (key[std::size_t(u)]) break;
+        int next = -1;
+        for (int v : children[std::size_t(u)])
+          if (!s.pruned[std::size_t(v)]) next = v;
+        if (next < 0) break;
+        u = next;
+      }
+      for (const Candidate& cd : chain_bends(s, chain, opt)) bends.push_back(cd);
+    }
+  }
+  // 4. The budget: bends by turn until the bones are spent.
+  long long structural = 0;
+  for (int i = 0; i < n; ++i) structural += key[std::size_t(i)] && !s.root[std::size_t(i)];
+  std::sort(bends.begin(), bends.end(), [](const Candidate& a, const Candidate& c) {
+    return a.score > c.score || (a.score == c.score && a.node < c.node);
+  });
+  if (opt.bones) bends.resize(std::size_t(std::clamp<long long>(*opt.bones - structural, 0, (long long)bends.size())));
+  std::vector<double> bend_score(std::size_t(n), -1);
+  for (const Candidate& c : bends) key[std::size_t(c.node)] = 1, bend_score[std::size_t(c.node)] = c.score;
+  // Joints in node order; parents are the first joint up the tree.
+  TreeRig rig;
+  rig.significance = opt.significance;
+  rig.bones = opt.bones.value_or(0);
+  rig.bend = opt.bend;
+  rig.blend = opt.blend;
+  std::vector<int> joint_of(std::size_t(n), -1);
+  for (int i = 0; i < n; ++i) {
+    if (!key[std::size_t(i)]) continue;
+    RigJoint j;
+    j.node = i;
+    int u = t.nodes[std::size_t(i)].parent;
+    while (u >= 0 && !key[std::size_t(u)]) u = t.nodes[std::size_t(u)].parent;
+    j.parent = u < 0 ? -1 : joint_of[std::size_t(u)];
+    if (j.parent < 0) j.kind = "root";
+    else if (bend_score[std::size_t(i)] >= 0) j.kind = "bend", j.significance = bend_score[std::size_t(i)];
+    else j.kind = s.deg[std::size_t(i)] >= 3 ? "branch" : "end";
+    joint_of[std::size_t(i)] = int(rig.joints.size());
+    rig.joints.push_back(j);
+  }
+  // Significance of ends (their branch's) and forks (their strongest end's).
+  std::vector<int> nodes;
+  int base = -1;
+  for (RigJoint& j : rig.joints)
+    if (j.kind == "end" && s.chain(j.node, nodes, base)) j.significance = s.significance(nodes, base);
+  for (std::size_t q = rig.joints.size(); q-- > 1;) {
+    RigJoint& j = rig.joints[q];
+    if (j.parent < 0) continue;
+    RigJoint& p = rig.joints[std::size_t(j.parent)];
+    if (p.kind == "branch" && j.kind != "bend") p.significance = std::max(p.significance, j.significance);
+  }
+  // 5. Names: chains of bones from a root or fork to the next fork or end.
+  const std::size_t J = rig.joints.size();
+  std::vector<std::vector<int>> jch(J);
+  for (std::size_t q = 1; q < J; ++q)
+    if (rig.joints[q].parent >= 0) jch[std::size_t(rig.joints[q].parent)].push_back(int(q));
+  std::map<std::string, int> used;
+  int roots_named = 0;
+  for (std::size_t q = 0; q < J; ++q) {
+    if (rig.joints[q].parent < 0) rig.joints[q].name = roots_named++ == 0 ? "root" : "root_" + std::to_string(roots_named);
+  }
+  for (std::size_t q = 0; q < J; ++q) {
+    const RigJoint& start = rig.joints[q];
+    if (start.kind != "root" && start.kind != "branch") continue;
+    for (int first : jch[q]) {
+      std::vector<int> seq{first};
+      while (rig.joints[std::size_t(seq.back())].kind == "bend" && jch[std::size_t(seq.back())].size() == 1)
+        seq.push_back(jch[std::size_t(seq.back())].front());
+      const Vec3 v = s.w[std::size_t(rig.joints[std::size_t(seq.back())].node)] - s.w[std::size_t(start.node)];
+      std::string name = direction_name(v);
+      const int k = ++used[name];
+      if (k > 1) name += "_" + std::to_string(k);
+      for (std::size_t m = 0; m < seq.size(); ++m) {
+        RigJoint& j = rig.joints[std::size_t(seq[m])];
+        j.name = name + (m + 1 == seq.size() && j.kind == "end" ? std::string(".tip") : "." + std::to_string(m + 1));
+      }
+    }
+  }
+  // 6. Limits.
+  for (RigJoint& j : rig.joints) {
+    if (j.parent < 0) continue;
+    const RigJoint& h = rig.joints[std::size_t(j.parent)];
+    j.limits.twist_min = -90, j.limits.twist_max = 90;
+    if (h.parent < 0) continue;  // hangs from a root: free swing
+    const RigJoint& p = rig.joints[std::size_t(h.parent)];
+    const Vec3 back = s.w[std::size_t(p.node)] - s.w[std::size_t(h.node)];
+    const Vec3 dir = s.w[std::size_t(j.node)] - s.w[std::size_t(h.node)];
+    const double rest = angle_deg(back, dir);
+    const double subtends = back.norm() > 1e-9 ? std::asin(std::min(1.0, s.r[std::size_t(p.node)] / back.norm())) * kDeg : 90;
+    j.limits.cone = std::clamp(rest - subtends, 5.0, 180.0);
+  }
+  for (int i = 0; i < n; ++i)
+    if (b.cut[std::size_t(i)]) rig.cuts.push_back(i);
+  t.rig = std::move(rig);
+  progress.update("rig", 1.0);
+  if (stats) {
+    stats->joints = t.rig->joints.size();
+    stats->bones = t.rig->joints.size() - t.roots.size();
+    stats->bridges = bridges;
+    stats->cuts = t.rig->cuts.size();
+    stats->pruned_branches = pr.pruned_branches;
+  }
+  return t;
+}
+
+}  // namespace voxrig
