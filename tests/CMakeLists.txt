@@ -31,6 +31,7 @@ voxrig_test(test_codec codec/test_vxs.cpp)
 voxrig_test(test_morph morph/test_smooth.cpp morph/test_morph.cpp)
 voxrig_test(test_model model/test_model.cpp)
 voxrig_test(test_physics physics/test_simulate.cpp)
+voxrig_test(test_rig rig/test_rig.cpp)
 voxrig_test(test_pipeline pipeline/test_skeletonize.cpp pipeline/test_blockwise.cpp)
 
 # The CLI contract, exercised through the real binary.

@@ -13,9 +13,9 @@ void register_generate(CLI::App& app) {
   };
   auto o = std::make_shared<Opts>();
   auto* c = app.add_subcommand("generate", "write a built-in synthetic volume (masks: uint8 0/1)");
-  c->add_option("name", o->name, "insect | ellipsoid | trachea (masks) | phantom (grey float32, 256^3)")
+  c->add_option("name", o->name, "insect | ellipsoid | trachea | figure (masks) | phantom (grey float32, 256^3)")
       ->required()
-      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea", "phantom"}));
+      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea", "figure", "phantom"}));
   c->add_option("-o,--output", o->out, "output volume (.nrrd .nhdr .mha .mhd .nii .nii.gz .vdb .raw)")
       ->required();
   add_switches(c, o->sw);

@@ -33,12 +33,13 @@ void register_joints(CLI::App& app) {
                   {"timings", tm.to_json()}});
       return;
     }
-    std::printf("%-14s %-7s %6s %22s %8s %4s  %s\n", "joint", "kind", "node", "position (ijk)", "radius", "deg", "parent");
+    const std::string unit = "radius (" + std::string(t.metric.kind == MetricKind::euclidean ? "mm" : "chamfer") + ")";
+    std::printf("%-16s %-7s %6s %22s %16s %4s  %s\n", "joint", "kind", "node", "position (ijk)", unit.c_str(), "deg", "parent");
     for (const auto& j : js) {
       const auto& p = j["position"];
       char pos[64];
       std::snprintf(pos, sizeof pos, "%.1f %.1f %.1f", p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
-      std::printf("%-14s %-7s %6d %22s %8.1f %4d  %s\n", j["name"].get<std::string>().c_str(),
+      std::printf("%-16s %-7s %6d %22s %16.1f %4d  %s\n", j["name"].get<std::string>().c_str(),
                   j["kind"].get<std::string>().c_str(), j["node"].get<int>(), pos, j["radius"].get<double>(),
                   j["degree"].get<int>(), j["parent"].is_null() ? "-" : j["parent"].get<std::string>().c_str());
     }

@@ -14,7 +14,6 @@ void register_rig(CLI::App& app) {
     SkeletonOptions skel;
     TreeOptions tree;
     RigOptions rig;
-    std::optional<int> bones;
     bool rigid = false;
     OutputSwitches sw;
   };
@@ -22,7 +21,7 @@ void register_rig(CLI::App& app) {
   auto* c = app.add_subcommand("rig", "the armature an animator would draw: a few joints, bridged regrowth -> RIG.json");
   c->add_option("input", o->in.path, "input volume, or a skeleton-tree file (.json)")->required();
   c->add_option("-o,--output", o->out, "rig file (.json): a tree file that carries the rig")->required();
-  c->add_option("--bones", o->bones, "keep the N most significant bones (N >= 1)");
+  c->add_option("--bones", o->rig.bones, "keep the N most significant bones (N >= 1)")->capture_default_str();
   c->add_option("--significance", o->rig.significance,
                 "prune leaf branches that reach less than this many of their radii beyond their parent's ball")
       ->capture_default_str();
@@ -38,7 +37,6 @@ void register_rig(CLI::App& app) {
   add_switches(c, o->sw);
   c->callback([o] {
     if (!o->out.ends_with(".json")) throw InvalidArgument("'" + o->out + "': a rig is written as a tree file (.json)");
-    o->rig.bones = o->bones;
     o->rig.blend = !o->rigid;
     o->skel.metric = parse_metric_kind(o->metric);
     o->rig.validate();

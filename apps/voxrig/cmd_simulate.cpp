@@ -28,6 +28,9 @@ void register_simulate(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--damping", o->so.damping, "D in 1/s (0: no loss)")->capture_default_str();
   c->add_option("--pin", o->so.pins, "joint that does not move (name or node id; repeatable; default the trunk: the root and every joint at least half as thick)");
+  c->add_option("--ground", o->so.ground,
+                "a ground plane the balls cannot pass, in mm along -gravity (default for rigs: the rest object's lowest point)");
+  c->add_flag("!--no-collisions", o->so.collide, "rigs: no ground, limb-limb contacts or cone limits");
   add_switches(c, o->sw);
   c->callback([o] {
     if (!is_tree_file(o->out)) throw InvalidArgument("the output of simulate is an animation .json: '" + o->out + "'");
@@ -55,6 +58,8 @@ void register_simulate(CLI::App& app) {
                   {"pinned", pins},
                   {"mass_g", total},
                   {"substeps", sim.substeps},
+                  {"collisions", sim.collisions},
+                  {"contacts", sim.contacts},
                   {"energy_first", sim.energy.front()},
                   {"energy_max", *std::max_element(sim.energy.begin(), sim.energy.end())},
                   {"energy_last", sim.energy.back()},

@@ -119,6 +119,71 @@ Insect generate_insect() {
   return out;
 }
 
+Figure generate_figure(std::uint32_t seed) {
+  Shape s;
+  Figure out;
+  const double cx = 63.5, cy = 47.5;
+  const Vec3 pelvis(cx, cy, 62), chest(cx, cy, 100), head(cx, cy, 124);
+  s.capsules.push_back({pelvis, chest, 12, 11});     // torso
+  s.capsules.push_back({chest, head, 5, 5});         // neck
+  s.ellipsoids.push_back({head, Vec3(9, 9, 10)});    // head
+  out.joints.push_back({"head", "end", head + Vec3(0, 0, 10), 9});
+  for (int side = 0; side < 2; ++side) {
+    const double sx = side == 0 ? 1.0 : -1.0;  // left is +x (LPS)
+    const std::string lr = side == 0 ? "_left" : "_right";
+    const Vec3 shoulder(cx + sx * 16, cy, 97), elbow(cx + sx * 34, cy, 76), hand(cx + sx * 36, cy - 26, 70);
+    s.capsules.push_back({shoulder, elbow, 5.5, 5});
+    s.capsules.push_back({elbow, hand, 4.6, 4});
+    out.joints.push_back({"elbow" + lr, "bend", elbow, 5});
+    out.joints.push_back({"hand" + lr, "end", hand, 4});
+    const Vec3 hip(cx + sx * 7, cy, 58), knee(cx + sx * 9, cy - 12, 33), foot(cx + sx * 9, cy + 6, 9);
+    s.capsules.push_back({hip, knee, 7, 6});
+    s.capsules.push_back({knee, foot, 5.6, 4.8});
+    out.joints.push_back({"knee" + lr, "bend", knee, 6});
+    out.joints.push_back({"foot" + lr, "end", foot, 4.8});
+  }
+  // Segmentation noise: small bumps on the surface and dents into it, seeded.
+  std::uint64_t state = 0x9e3779b97f4a7c15ULL ^ seed;
+  auto uni = [&] {
+    state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+    return double(state >> 11) / double(1ULL << 53);
+  };
+  auto surface_point = [&](double depth, double& radius_out) {
+    const Capsule& c = s.capsules[std::size_t(uni() * double(s.capsules.size())) % s.capsules.size()];
+    const double t = 0.15 + 0.7 * uni();
+    const Vec3 axis = (c.b - c.a).normalized();
+    Vec3 any = std::abs(axis.z()) < 0.9 ? Vec3::UnitZ() : Vec3::UnitX();
+    const Vec3 u = axis.cross(any).normalized(), v = axis.cross(u);
+    const double ang = 2 * 3.141592653589793 * uni();
+    const double r = c.ra + t * (c.rb - c.ra);
+    radius_out = r;
+    return Vec3(c.a + t * (c.b - c.a) + (r + depth) * (std::cos(ang) * u + std::sin(ang) * v));
+  };
+  std::vector<Ellipsoid> dents;
+  for (int i = 0; i < 24; ++i) {
+    double r = 0;
+    const double size = 1.2 + 1.3 * uni();
+    const Vec3 p = surface_point(0.3 * size, r);
+    s.ellipsoids.push_back({p, Vec3(size, size, size)});
+  }
+  for (int i = 0; i < 16; ++i) {
+    double r = 0;
+    const double size = 1.5 + 1.5 * uni();
+    const Vec3 p = surface_point(0.4 * size, r);
+    if (size < 0.6 * r) dents.push_back({p, Vec3(size, size, size)});
+  }
+  Geometry g = cube(128, 96, 140);
+  out.mask = rasterise(g, s);
+  for (const Ellipsoid& d : dents) {
+    const Bounds b = bounds(g, d.c - d.r, d.c + d.r);
+    for (int k = b.lo[2]; k <= b.hi[2]; ++k)
+      for (int j = b.lo[1]; j <= b.hi[1]; ++j)
+        for (int i = b.lo[0]; i <= b.hi[0]; ++i)
+          if (inside(d, Vec3(i, j, k))) out.mask(i, j, k) = 0;
+  }
+  return out;
+}
+
 Mask generate_ellipsoid() {
   Shape s;
   s.ellipsoids.push_back({Vec3(47.5, 31.5, 31.5), Vec3(40, 24, 20)});
@@ -178,7 +243,7 @@ Grid<float> generate_phantom(int n) {
 }
 
 const std::vector<std::string>& generator_names() {
-  static const std::vector<std::string> n{"insect", "ellipsoid", "trachea", "phantom"};
+  static const std::vector<std::string> n{"insect", "ellipsoid", "trachea", "figure", "phantom"};
   return n;
 }
 
@@ -186,7 +251,8 @@ Mask generate(const std::string& name) {
   if (name == "insect") return generate_insect().mask;
   if (name == "ellipsoid") return generate_ellipsoid();
   if (name == "trachea") return generate_trachea();
-  throw InvalidArgument("unknown volume '" + name + "' (use insect, ellipsoid or trachea)");
+  if (name == "figure") return generate_figure().mask;
+  throw InvalidArgument("unknown volume '" + name + "' (use insect, ellipsoid, trachea or figure)");
 }
 
 }  // namespace voxrig

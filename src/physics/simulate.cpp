@@ -1,6 +1,7 @@
 #include "voxrig/physics/simulate.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -19,6 +20,7 @@ void SimulateOptions::validate() const {
   if (!(std::isfinite(damping) && damping >= 0 && damping <= 1e6))
     throw InvalidArgument("--damping must be a finite number in [0, 1e6] (1/s)");
   if (min_substeps < 1 || min_substeps > 10000) throw InvalidArgument("substeps must be 1 .. 10000");
+  if (ground && !(std::isfinite(*ground) && std::abs(*ground) < 1e9)) throw InvalidArgument("--ground must be a finite height (mm)");
 }
 
 namespace {
@@ -32,6 +34,36 @@ struct Spring {
   Vec3 rest_offset;  // rest_a - rest_b (mm)
   double k;         // K x reduced mass (g/s^2)
 };
+
+// A collision ball of a bone: at (1 - t) head + t tail, radius r (mm).
+struct BoneBall {
+  int bone;       // the joint index whose bone carries it (its tail)
+  int head;       // the bone's head joint
+  double t, r;
+};
+
+std::vector<BoneBall> bone_balls(const SkeletonTree& tree, const Armature& arm, const std::vector<Vec3>& rest) {
+  constexpr int kBins = 6;
+  const double unit = tree.metric.unit_mm(tree.grid);
+  std::vector<std::array<std::pair<double, double>, kBins>> best(arm.joints.size());  // (r, t) per bin
+  for (auto& b : best) b.fill({-1, 0});
+  for (std::size_t i = 0; i < tree.nodes.size(); ++i) {
+    const int b = arm.node_bone[i];
+    if (b <= 0 || arm.joints[std::size_t(b)].parent < 0) continue;
+    const Vec3 h = rest[std::size_t(arm.joints[std::size_t(b)].parent)], tl = rest[std::size_t(b)];
+    const Vec3 ax = tl - h;
+    if (ax.squaredNorm() < 1e-12) continue;
+    const double t = std::clamp((rest_world(tree, int(i)) - h).dot(ax) / ax.squaredNorm(), 0.0, 1.0);
+    const int bin = std::min(kBins - 1, int(t * kBins));
+    const double r = tree.nodes[i].dt * unit;
+    if (r > best[std::size_t(b)][std::size_t(bin)].first) best[std::size_t(b)][std::size_t(bin)] = {r, t};
+  }
+  std::vector<BoneBall> out;
+  for (std::size_t b = 0; b < best.size(); ++b)
+    for (const auto& [r, t] : best[b])
+      if (r > 0) out.push_back({int(b), arm.joints[b].parent, t, r});
+  return out;
+}
 
 Eigen::Quaterniond smallest_rotation(const Vec3& from, const Vec3& to) {
   if (from.norm() == 0 || to.norm() == 0) return Eigen::Quaterniond::Identity();
@@ -114,6 +146,81 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
   sim.substeps = std::max(opt.min_substeps, int(std::ceil(omega / (0.25 * opt.fps))));
   const double h = 1.0 / (opt.fps * sim.substeps);
 
+  // Contacts and limits.
+  sim.collisions = opt.collide && (tree.rig.has_value() || opt.ground.has_value());
+  std::vector<BoneBall> shapes;
+  std::vector<std::pair<int, int>> pairs;
+  const Vec3 up = opt.gravity.norm() > 0 ? Vec3(-opt.gravity.normalized()) : Vec3::UnitZ();
+  if (sim.collisions) {
+    shapes = bone_balls(tree, sim.armature, rest);
+    auto at = [&](const BoneBall& b, const std::vector<Vec3>& p) {
+      return Vec3((1 - b.t) * p[std::size_t(b.head)] + b.t * p[std::size_t(b.bone)]);
+    };
+    if (opt.ground) {
+      sim.ground = *opt.ground;
+    } else {
+      double low = 1e300;
+      const double unit = tree.metric.unit_mm(g);
+      for (std::size_t i = 0; i < tree.nodes.size(); ++i)
+        low = std::min(low, up.dot(rest_world(tree, int(i))) - tree.nodes[i].dt * unit);
+      sim.ground = low;
+    }
+    for (std::size_t a = 0; a < shapes.size(); ++a)
+      for (std::size_t b = a + 1; b < shapes.size(); ++b) {
+        const BoneBall &A = shapes[a], &B = shapes[b];
+        if (A.bone == B.bone || A.head == B.head || A.head == B.bone || B.head == A.bone) continue;
+        if ((at(A, rest) - at(B, rest)).norm() < A.r + B.r) continue;  // touching at rest: one body
+        pairs.push_back({int(a), int(b)});
+      }
+  }
+  // Each contact moves the two joints of a ball by inverse mass and its place along the bone.
+  auto push = [&](std::vector<Vec3>& p, const std::array<std::pair<int, double>, 4>& g4, int count, const Vec3& dir,
+                  double C) {
+    double denom = 0;
+    for (int q = 0; q < count; ++q) denom += w[std::size_t(g4[std::size_t(q)].first)] * g4[std::size_t(q)].second * g4[std::size_t(q)].second;
+    if (denom <= 0) return;
+    for (int q = 0; q < count; ++q) {
+      const auto [j, gq] = g4[std::size_t(q)];
+      p[std::size_t(j)] -= C * w[std::size_t(j)] * gq / denom * dir;
+    }
+    ++sim.contacts;
+  };
+  auto contacts_and_limits = [&](std::vector<Vec3>& p) {
+    for (const BoneBall& b : shapes) {
+      const Vec3 c = (1 - b.t) * p[std::size_t(b.head)] + b.t * p[std::size_t(b.bone)];
+      const double C = up.dot(c) - b.r - sim.ground;
+      if (C < 0) push(p, {{{b.head, 1 - b.t}, {b.bone, b.t}, {0, 0}, {0, 0}}}, 2, up, C);
+    }
+    for (const auto& [ia, ib] : pairs) {
+      const BoneBall &A = shapes[std::size_t(ia)], &B = shapes[std::size_t(ib)];
+      const Vec3 ca = (1 - A.t) * p[std::size_t(A.head)] + A.t * p[std::size_t(A.bone)];
+      const Vec3 cb = (1 - B.t) * p[std::size_t(B.head)] + B.t * p[std::size_t(B.bone)];
+      const Vec3 d = ca - cb;
+      const double len = d.norm(), C = len - (A.r + B.r);
+      if (C >= 0 || len < 1e-12) continue;
+      push(p, {{{A.head, 1 - A.t}, {A.bone, A.t}, {B.head, -(1 - B.t)}, {B.bone, -B.t}}}, 4, Vec3(d / len), C);
+    }
+    // Cone limits, parents first, in the frame the parent bone has turned to.
+    std::vector<Eigen::Quaterniond> world(n, Eigen::Quaterniond::Identity());
+    for (std::size_t j = 1; j < n; ++j) {
+      const int par = J[j].parent;
+      if (par < 0) continue;
+      const Eigen::Quaterniond& wp = world[std::size_t(par)];
+      const Vec3 rest_dir = wp * (rest[j] - rest[std::size_t(par)]);
+      Vec3 now = p[j] - p[std::size_t(par)];
+      const double cone = J[j].limits.cone * 3.141592653589793 / 180;
+      if (!sim.pinned[j] && J[j].limits.cone < 180 && now.norm() > 1e-12 && rest_dir.norm() > 1e-12) {
+        const double ang = std::acos(std::clamp(now.normalized().dot(rest_dir.normalized()), -1.0, 1.0));
+        if (ang > cone) {
+          const Eigen::Quaterniond back = Eigen::Quaterniond::FromTwoVectors(now, rest_dir);
+          now = Eigen::Quaterniond::Identity().slerp(1 - cone / ang, back) * now;
+          p[j] = p[std::size_t(par)] + now;
+        }
+      }
+      world[j] = (smallest_rotation(rest_dir, now) * wp).normalized();
+    }
+  };
+
   std::vector<Vec3> x = rest, prev = rest, acc(n);
   // Energy at a state `now`, with central velocities (after - before) / 2h.
   auto energy = [&](const std::vector<Vec3>& now, const std::vector<Vec3>& before, const std::vector<Vec3>& after) {
@@ -154,6 +261,7 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
           next[c] -= wc * corr;
           next[p] += wp * corr;
         }
+      if (sim.collisions) contacts_and_limits(next);
       if (s + 1 == sim.substeps) sim.energy.push_back(energy(x, prev, next));
       prev = x;
       x = next;

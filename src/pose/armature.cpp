@@ -343,7 +343,8 @@ nlohmann::json joints_json(const SkeletonTree& t, const Armature& a) {
                   {"radius", n.dt},
                   {"radius_mm", n.dt * t.metric.unit_mm(t.grid)},
                   {"degree", j.degree},
-                  {"parent", j.parent < 0 ? nlohmann::json(nullptr) : nlohmann::json(a.joints[std::size_t(j.parent)].name)}});
+                  {"parent", j.parent < 0 ? nlohmann::json(nullptr) : nlohmann::json(a.joints[std::size_t(j.parent)].name)},
+                  {"limits", {{"cone", j.limits.cone}, {"twist", {j.limits.twist_min, j.limits.twist_max}}}}});
   }
   return js;
 }

@@ -18,7 +18,7 @@ namespace voxrig {
 void RigOptions::validate() const {
   if (!(significance >= 0) || !std::isfinite(significance))
     throw InvalidArgument("--significance must be a finite number >= 0");
-  if (bones && *bones < 1) throw InvalidArgument("--bones must be at least 1 (a rig has one bone or more)");
+  if (bones < 1) throw InvalidArgument("--bones must be at least 1 (a rig has one bone or more)");
   if (!(bend > 0) || !std::isfinite(bend)) throw InvalidArgument("the bend tolerance must be a positive number of radii");
   if (!(bend_angle >= 0 && bend_angle < 180)) throw InvalidArgument("the bend angle must be in [0, 180) degrees");
   if (!(narrowing > 1) || !std::isfinite(narrowing)) throw InvalidArgument("the narrowing ratio must be > 1");
@@ -78,6 +78,31 @@ bool segment_covered(const BallTest& test, const Geometry& g, const Ball& a, con
   return extra.empty();
 }
 
+// Bridging balls along an object path from A's voxel to B's: from the current ball, the farthest
+// path voxel whose ball covers the segment between them together with the current one.
+std::vector<Ball> greedy_chain(const BallTest& test, const Geometry& g, const RestObject& obj, const std::vector<Index3>& path,
+                               const Ball& A, const Ball& B) {
+  std::vector<Ball> chain;
+  Ball cur = A;
+  std::size_t at = 0;
+  while (path.size() >= 2) {
+    if (segment_covered(test, g, cur, B)) break;
+    std::size_t pick = at + 1;
+    for (std::size_t k = path.size() - 2; k > at; --k) {
+      const Ball cand{to_vec(path[k]), obj.radius(path[k])};
+      if (segment_covered(test, g, cur, cand)) {
+        pick = k;
+        break;
+      }
+    }
+    if (pick >= path.size() - 1) break;  // next to B: adjacent voxels, covered
+    cur = Ball{to_vec(path[pick]), obj.radius(path[pick])};
+    chain.push_back(cur);
+    at = pick;
+  }
+  return chain;
+}
+
 struct Bridged {
   std::vector<TreeNode> nodes;  // old nodes first (same ids), then bridges; parents may be larger
   std::vector<char> cut;        // per node: its edge to the parent is a cut
@@ -122,25 +147,7 @@ Bridged add_bridges(const SkeletonTree& t, const RestObject* obj, Progress& prog
         out.cut[i] = 1;
         continue;
       }
-      // Greedy: from the current ball, the farthest path voxel whose ball covers the segment
-      // between them together with the current one.
-      Ball cur = A;
-      std::size_t at = 0;
-      while (true) {
-        if (segment_covered(test, g, cur, B)) break;
-        std::size_t pick = at + 1;
-        for (std::size_t k = path.size() - 2; k > at; --k) {
-          const Ball cand{to_vec(path[k]), obj->radius(path[k])};
-          if (segment_covered(test, g, cur, cand)) {
-            pick = k;
-            break;
-          }
-        }
-        if (pick >= path.size() - 1) break;  // next to n: adjacent voxels, covered
-        cur = Ball{to_vec(path[pick]), obj->radius(path[pick])};
-        chain.push_back(cur);
-        at = pick;
-      }
+      chain = greedy_chain(test, g, *obj, path, A, B);
     } else {
       // A tree alone: a short gap is joined by interpolated balls, a long one is a cut.
       const double len = (g.index_to_world(B.centre) - g.index_to_world(A.centre)).norm();
@@ -170,6 +177,134 @@ Bridged add_bridges(const SkeletonTree& t, const RestObject* obj, Progress& prog
     out.nodes[i].parent = parent;
   }
   return out;
+}
+
+// Within one piece of the object the tree may run through another piece (the spanning tree's
+// path between two parts of a U passes through a speck between them), leaving the piece's nodes
+// in several groups joined only across cuts. Each such group is re-hung, by a bridge chain along
+// the shortest object path, from the piece's main group (the root's, else the largest), so that
+// every piece's nodes are one subtree of uncut edges.
+std::size_t join_groups(const SkeletonTree& t, Bridged& b, const RestObject& obj, Progress& progress) {
+  const Mask& m = *obj.mask;
+  const Geometry& g = t.grid;
+  const ComponentMap pieces(m);
+  const std::size_t n = b.nodes.size();
+  std::vector<int> up(n);
+  for (std::size_t i = 0; i < n; ++i) up[i] = int(i);
+  auto find = [&](int x) {
+    while (up[std::size_t(x)] != x) x = up[std::size_t(x)] = up[std::size_t(up[std::size_t(x)])];
+    return x;
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    if (b.nodes[i].parent >= 0 && !b.cut[i]) up[std::size_t(find(int(i)))] = find(b.nodes[i].parent);
+  // Groups per piece.
+  std::map<std::size_t, std::vector<int>> groups_of;  // piece -> group representatives
+  std::map<int, std::vector<int>> members;
+  for (std::size_t i = 0; i < n; ++i) members[find(int(i))].push_back(int(i));
+  for (const auto& [rep, mem] : members)
+    if (const auto l = pieces.label(b.nodes[std::size_t(mem.front())].voxel)) groups_of[*l].push_back(rep);
+  const BallTest test(t.metric, g);
+  std::size_t added = 0;
+  const int root_group = find(t.root);
+  for (auto& [piece, reps] : groups_of) {
+    if (reps.size() < 2) continue;
+    progress.check();
+    // The main group: the root's, else the largest.
+    std::sort(reps.begin(), reps.end(), [&](int a, int c) {
+      if ((a == root_group) != (c == root_group)) return a == root_group;
+      return members[a].size() > members[c].size() || (members[a].size() == members[c].size() && a < c);
+    });
+    // The search box: the piece's nodes and their balls.
+    Index3 lo{g.dims[0], g.dims[1], g.dims[2]}, hi{-1, -1, -1};
+    double rmax = 0;
+    for (int rep : reps)
+      for (int v : members[rep]) {
+        const Index3& x = b.nodes[std::size_t(v)].voxel;
+        for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], x[a]), hi[a] = std::max(hi[a], x[a]);
+        rmax = std::max(rmax, b.nodes[std::size_t(v)].dt);
+      }
+    const int pad = int(std::ceil(rmax * t.metric.unit_mm(g) / std::min({g.spacing[0], g.spacing[1], g.spacing[2]}))) + 2;
+    for (int a = 0; a < 3; ++a) lo[a] = std::max(0, lo[a] - pad), hi[a] = std::min(g.dims[a] - 1, hi[a] + pad);
+    const int bx = hi[0] - lo[0] + 1, by = hi[1] - lo[1] + 1, bz = hi[2] - lo[2] + 1;
+    auto id = [&](const Index3& v) {
+      return std::size_t(v[0] - lo[0]) + std::size_t(bx) * (std::size_t(v[1] - lo[1]) + std::size_t(by) * std::size_t(v[2] - lo[2]));
+    };
+    const std::size_t cells = std::size_t(bx) * std::size_t(by) * std::size_t(bz);
+    std::vector<int> owner(cells, -1);  // node at a voxel of an attached group
+    for (int v : members[reps.front()]) owner[id(b.nodes[std::size_t(v)].voxel)] = v;
+    for (std::size_t q = 1; q < reps.size(); ++q) {
+      // Breadth-first from the group's voxels to the first voxel of an attached group's node.
+      std::vector<int> from(cells, -2);
+      std::deque<Index3> queue;
+      for (int v : members[reps[q]]) {
+        const Index3& x = b.nodes[std::size_t(v)].voxel;
+        if (from[id(x)] == -2) from[id(x)] = -1, queue.push_back(x);
+      }
+      std::optional<Index3> hit;
+      while (!queue.empty() && !hit) {
+        const Index3 u = queue.front();
+        queue.pop_front();
+        for (int dz = -1; dz <= 1 && !hit; ++dz)
+          for (int dy = -1; dy <= 1 && !hit; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+              const Index3 v{u[0] + dx, u[1] + dy, u[2] + dz};
+              if (v[0] < lo[0] || v[1] < lo[1] || v[2] < lo[2] || v[0] > hi[0] || v[1] > hi[1] || v[2] > hi[2]) continue;
+              const std::size_t iv = id(v);
+              if (from[iv] != -2 || !m(v[0], v[1], v[2])) continue;
+              from[iv] = int(id(u));
+              if (owner[iv] >= 0) {
+                hit = v;
+                break;
+              }
+              queue.push_back(v);
+            }
+      }
+      if (!hit) continue;  // cannot happen inside one piece; left as it is
+      std::vector<Index3> path;  // attached node's voxel ... group's voxel
+      for (std::size_t c = id(*hit);;) {
+        const int k = int(c % std::size_t(bx)), rest = int(c / std::size_t(bx));
+        path.push_back({lo[0] + k, lo[1] + rest % by, lo[2] + rest / by});
+        if (from[c] == -1) break;
+        c = std::size_t(from[c]);
+      }
+      const int h = owner[id(path.front())];
+      int gnode = -1;
+      for (int v : members[reps[q]])
+        if (b.nodes[std::size_t(v)].voxel == path.back()) gnode = v;
+      if (h < 0 || gnode < 0) continue;
+      // Re-root the group at gnode: reverse the parent links up to its top (below the cut).
+      int prev = -1, u = gnode;
+      while (true) {
+        const int par = b.nodes[std::size_t(u)].parent;
+        const bool top = b.cut[std::size_t(u)] || par < 0;
+        b.nodes[std::size_t(u)].parent = prev;
+        b.cut[std::size_t(u)] = 0;
+        if (top) break;
+        prev = u;
+        u = par;
+      }
+      // Hang it from h by the bridge chain.
+      const TreeNode& hn = b.nodes[std::size_t(h)];
+      const TreeNode& gn = b.nodes[std::size_t(gnode)];
+      const std::vector<Ball> chain = greedy_chain(test, g, obj, path, Ball{to_vec(hn.voxel), hn.dt}, Ball{to_vec(gn.voxel), gn.dt});
+      int parent = h;
+      for (const Ball& bl : chain) {
+        TreeNode bn;
+        bn.voxel = {int(std::lround(bl.centre.x())), int(std::lround(bl.centre.y())), int(std::lround(bl.centre.z()))};
+        bn.position = bl.centre;
+        bn.dt = bl.radius;
+        bn.parent = parent;
+        bn.bridge = true;
+        b.nodes.push_back(bn);
+        b.cut.push_back(0);
+        parent = int(b.nodes.size()) - 1;
+        ++added;
+      }
+      b.nodes[std::size_t(gnode)].parent = parent;
+      for (int v : members[reps[q]]) owner[id(b.nodes[std::size_t(v)].voxel)] = v;
+    }
+  }
+  return added;
 }
 
 // Breadth-first renumbering from the roots (in their order), children in raster order of their
@@ -223,15 +358,25 @@ struct Shape {
   std::vector<double> r;    // mm
   std::vector<char> pruned, root;
   std::vector<int> deg;     // unpruned neighbours
+  double floor_mm = 1.0;    // the least radius a significance is measured against: 2 voxels
 
-  explicit Shape(const SkeletonTree& tree) : t(tree), adj(tree.adjacency()) {
+  // Cut edges (between pieces of the object) are no part of any limb: each piece's part of the
+  // tree is pruned as a tree of its own, rooted at the node below the cut.
+  Shape(const SkeletonTree& tree, const std::vector<char>& cut) : t(tree), adj(tree.nodes.size()) {
     const std::size_t n = tree.nodes.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const int p = tree.nodes[i].parent;
+      if (p < 0 || cut[i]) continue;
+      adj[i].push_back(p);
+      adj[std::size_t(p)].push_back(int(i));
+    }
     const double u = tree.metric.unit_mm(tree.grid);
     w.resize(n), r.resize(n), pruned.assign(n, 0), root.assign(n, 0), deg.resize(n);
+    floor_mm = 2 * std::max({tree.grid.spacing[0], tree.grid.spacing[1], tree.grid.spacing[2]});
     for (std::size_t i = 0; i < n; ++i) {
       w[i] = tree.grid.index_to_world(tree.nodes[i].position);
       r[i] = tree.nodes[i].dt * u;
-      root[i] = tree.nodes[i].parent < 0;
+      root[i] = tree.nodes[i].parent < 0 || cut[i];
       deg[i] = int(adj[i].size());
     }
   }
@@ -254,13 +399,9 @@ struct Shape {
     }
   }
   double significance(const std::vector<int>& nodes, int base) const {
-    double reach = 0, rs = 0;
-    for (int p : nodes) {
-      reach = std::max(reach, (w[std::size_t(p)] - w[std::size_t(base)]).norm() + r[std::size_t(p)]);
-      rs += r[std::size_t(p)];
-    }
-    const double rbar = std::max(rs / double(nodes.size()), 1e-9);
-    return std::max(0.0, reach - r[std::size_t(base)]) / rbar;
+    double reach = 0;
+    for (int p : nodes) reach = std::max(reach, (w[std::size_t(p)] - w[std::size_t(base)]).norm() + r[std::size_t(p)]);
+    return std::max(0.0, reach - r[std::size_t(base)]) / std::max(r[std::size_t(base)], floor_mm);
   }
   bool is_key(int i) const {
     return !pruned[std::size_t(i)] && (root[std::size_t(i)] || deg[std::size_t(i)] != 2);
@@ -272,7 +413,7 @@ struct Pruning {
 };
 
 // Prunes leaf branches below `threshold`, then, with a budget, until ends and forks fit it.
-Pruning prune(Shape& s, double threshold, std::optional<int> budget, Progress& progress) {
+Pruning prune(Shape& s, double threshold, int budget, Progress& progress) {
   using Item = std::pair<double, int>;  // significance, end node
   std::priority_queue<Item, std::vector<Item>, std::greater<>> heap;
   const int n = int(s.t.nodes.size());
@@ -284,7 +425,7 @@ Pruning prune(Shape& s, double threshold, std::optional<int> budget, Progress& p
   long long keys = 0, roots = 0;
   for (int i = 0; i < n; ++i) {
     keys += s.is_key(i);
-    roots += s.root[std::size_t(i)];
+    roots += s.t.nodes[std::size_t(i)].parent < 0;
     if (s.deg[std::size_t(i)] == 1 && !s.root[std::size_t(i)]) push(i);
   }
   Pruning out;
@@ -292,7 +433,7 @@ Pruning prune(Shape& s, double threshold, std::optional<int> budget, Progress& p
   while (!heap.empty()) {
     if ((++steps & 1023) == 0) progress.check();
     const auto [sig, e] = heap.top();
-    if (sig >= threshold && (!budget || keys - roots <= *budget)) break;
+    if (sig >= threshold && keys - roots <= budget) break;
     heap.pop();
     if (s.pruned[std::size_t(e)] || s.deg[std::size_t(e)] != 1) continue;
     if (!s.chain(e, nodes, base)) continue;
@@ -359,21 +500,19 @@ std::vector<Candidate> chain_bends(const Shape& s, const std::vector<int>& chain
   if (m < 3) return {};
   std::vector<Vec3> pts(m);
   std::vector<double> arc(m, 0.0), rad(m);
-  double rsum = 0;
   for (std::size_t i = 0; i < m; ++i) {
     pts[i] = s.w[std::size_t(chain[i])];
     rad[i] = s.r[std::size_t(chain[i])];
-    rsum += rad[i];
     if (i) arc[i] = arc[i - 1] + (pts[i] - pts[i - 1]).norm();
   }
-  const double rbar = rsum / double(m);
+  const double rmax = *std::max_element(rad.begin(), rad.end());
   // The skeleton is digital: a voxel of wiggle is no bend. Tolerances and arms have a floor of
   // a few voxels (the largest spacing).
   const double vox = std::max({s.t.grid.spacing[0], s.t.grid.spacing[1], s.t.grid.spacing[2]});
   std::vector<Candidate> cand;
   std::vector<char> keep(m, 0);
   keep.front() = keep.back() = 1;
-  simplify(pts, 0, m - 1, std::max(opt.bend * rbar, 1.5 * vox), keep);
+  simplify(pts, 0, m - 1, std::max(opt.bend * rmax, 1.5 * vox), keep);
   // The turn at a kept vertex, between the chain's directions over arms of 2 radii (at least 3
   // voxels) before and after it, or to the chain's ends.
   auto point_at = [&](double a) {
@@ -459,12 +598,30 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
   progress.update("rig", 0.0);
   // 1. Bridges.
   Bridged b = add_bridges(t, object, progress);
+  if (object && object->mask) join_groups(t, b, *object, progress);
   std::size_t bridges = 0;
   for (std::size_t i = input.nodes.size(); i < b.nodes.size(); ++i) bridges += b.nodes[i].bridge;
   renumber(t, b);
   progress.update("rig", 0.4);
   // 2. Pruning.
-  Shape s(t);
+  Shape s(t, b.cut);
+  // Pieces far smaller than the largest (ball volume under 5 %) get no joints: specks ride with
+  // the bone they hang from.
+  {
+    const std::size_t nn = t.nodes.size();
+    std::vector<int> piece(nn, -1);
+    std::vector<double> vol(nn, 0.0);
+    for (std::size_t i = 0; i < nn; ++i) {
+      piece[i] = s.root[i] ? int(i) : piece[std::size_t(t.nodes[i].parent)];
+      vol[std::size_t(piece[i])] += s.r[i] * s.r[i] * s.r[i];
+    }
+    const double largest = *std::max_element(vol.begin(), vol.end());
+    for (std::size_t i = 0; i < nn; ++i)
+      if (t.nodes[std::size_t(piece[i])].parent >= 0 && vol[std::size_t(piece[i])] < 0.05 * largest) {
+        s.pruned[i] = 1;
+        s.deg[i] = 0;
+      }
+  }
   const Pruning pr = prune(s, opt.significance, opt.bones, progress);
   const int n = int(t.nodes.size());
   std::vector<char> key(std::size_t(n), 0);
@@ -475,7 +632,7 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
   for (int k = 0; k < n; ++k) {
     if (!key[std::size_t(k)]) continue;
     for (int c : children[std::size_t(k)]) {
-      if (s.pruned[std::size_t(c)]) continue;
+      if (s.pruned[std::size_t(c)] || s.root[std::size_t(c)]) continue;  // pruned, or across a cut
       std::vector<int> chain{k};
       int u = c;
       while (true) {
@@ -483,7 +640,7 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
         if (key[std::size_t(u)]) break;
         int next = -1;
         for (int v : children[std::size_t(u)])
-          if (!s.pruned[std::size_t(v)]) next = v;
+          if (!s.pruned[std::size_t(v)] && !s.root[std::size_t(v)]) next = v;
         if (next < 0) break;
         u = next;
       }
@@ -496,13 +653,13 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
   std::sort(bends.begin(), bends.end(), [](const Candidate& a, const Candidate& c) {
     return a.score > c.score || (a.score == c.score && a.node < c.node);
   });
-  if (opt.bones) bends.resize(std::size_t(std::clamp<long long>(*opt.bones - structural, 0, (long long)bends.size())));
+  bends.resize(std::size_t(std::clamp<long long>(opt.bones - structural, 0, (long long)bends.size())));
   std::vector<double> bend_score(std::size_t(n), -1);
   for (const Candidate& c : bends) key[std::size_t(c.node)] = 1, bend_score[std::size_t(c.node)] = c.score;
   // Joints in node order; parents are the first joint up the tree.
   TreeRig rig;
   rig.significance = opt.significance;
-  rig.bones = opt.bones.value_or(0);
+  rig.bones = opt.bones;
   rig.bend = opt.bend;
   rig.blend = opt.blend;
   std::vector<int> joint_of(std::size_t(n), -1);
@@ -515,6 +672,7 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
     j.parent = u < 0 ? -1 : joint_of[std::size_t(u)];
     if (j.parent < 0) j.kind = "root";
     else if (bend_score[std::size_t(i)] >= 0) j.kind = "bend", j.significance = bend_score[std::size_t(i)];
+    else if (s.root[std::size_t(i)]) j.kind = s.deg[std::size_t(i)] >= 1 ? "branch" : "end";  // a piece across a gap
     else j.kind = s.deg[std::size_t(i)] >= 3 ? "branch" : "end";
     joint_of[std::size_t(i)] = int(rig.joints.size());
     rig.joints.push_back(j);
@@ -540,13 +698,14 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
   for (std::size_t q = 0; q < J; ++q) {
     if (rig.joints[q].parent < 0) rig.joints[q].name = roots_named++ == 0 ? "root" : "root_" + std::to_string(roots_named);
   }
+  // A chain runs through bends with one joint below; any other joint starts chains.
+  auto continues = [&](int q) { return rig.joints[std::size_t(q)].kind == "bend" && jch[std::size_t(q)].size() == 1; };
   for (std::size_t q = 0; q < J; ++q) {
     const RigJoint& start = rig.joints[q];
-    if (start.kind != "root" && start.kind != "branch") continue;
+    if (continues(int(q))) continue;
     for (int first : jch[q]) {
       std::vector<int> seq{first};
-      while (rig.joints[std::size_t(seq.back())].kind == "bend" && jch[std::size_t(seq.back())].size() == 1)
-        seq.push_back(jch[std::size_t(seq.back())].front());
+      while (continues(seq.back())) seq.push_back(jch[std::size_t(seq.back())].front());
       const Vec3 v = s.w[std::size_t(rig.joints[std::size_t(seq.back())].node)] - s.w[std::size_t(start.node)];
       std::string name = direction_name(v);
       const int k = ++used[name];

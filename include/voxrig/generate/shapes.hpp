@@ -8,8 +8,10 @@
 //  - trachea: 512x512x181, a tube of radius 11 about 115 slices long that splits into two
 //    bronchi of radius 8 curving down and out, ~120k object voxels (the paper's MRI trachea:
 //    512x512x181, 119,934 voxels).
+//  - figure: a capsule figure with bent elbows and knees and segmentation noise (below).
 //  - phantom: a 256^3 grey (float) volume for the renderer's mip and dvr modes.
 // Shapes are unions of ellipsoids and capsules rasterised at voxel centres.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -29,6 +31,22 @@ struct Insect {
 };
 
 Insect generate_insect();
+
+/// A figure of capsules with known joints, for rigging: 128x96x140, a torso (pelvis at the
+/// bottom), neck and head along +z, arms bent 90 degrees at the elbows (forearms forward, -y),
+/// legs bent at the knees, and seeded segmentation noise (two dozen small bumps on the surface,
+/// a dozen dents into it), like a scan's mask. Left is +x.
+struct FigureJoint {
+  std::string name;  // elbow_left, hand_left, knee_right, foot_right, head, ...
+  std::string kind;  // "bend" (elbows, knees) or "end" (hands, feet, the head's top)
+  Vec3 position;     // index space (= world mm: unit spacing, zero origin)
+  double radius;     // the limb's radius there, voxels
+};
+struct Figure {
+  Mask mask;
+  std::vector<FigureJoint> joints;
+};
+Figure generate_figure(std::uint32_t seed = 1);
 /// A grey test volume (float32, values 0..1000, CT-like): a head-sized ellipsoid shell ("skull",
 /// 1000), soft tissue inside (~300-400) with denser inclusions, smooth boundaries. n^3 voxels.
 Grid<float> generate_phantom(int n = 256);

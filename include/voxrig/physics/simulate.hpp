@@ -24,6 +24,17 @@
 // spring) does not grow; with D > 0 it decays. A system at rest without gravity stays exactly at
 // rest (every force is zero).
 //
+// Collisions and limits (a tree that carries a rig, or any tree given a ground). The skeleton's
+// balls are the collision shapes: each bone keeps up to six of its nodes' balls (the largest in
+// each sixth of its length), carried at their place along the bone between its two joints.
+// After the bone projection of every substep: a ground plane, normal against gravity, at
+// `ground` mm along that normal (default: the rest object's lowest ball, so it stands on it)
+// pushes balls out of it, and balls of bones that share no joint and do not touch at rest push
+// each other apart; each correction is shared by the bone's two joints by inverse mass and the
+// ball's place along the bone (position-based contacts [muller2007]). Then each bone whose
+// joint has a cone limit is turned back into the cone about its rest direction as its parent
+// bone has turned (twist is never invented, so it stays within range).
+//
 // Output. Per frame, each bone's world rotation is the smallest rotation taking its direction at
 // rest, turned by its parent bone's rotation, onto its simulated direction, composed with the
 // parent's (so twist is inherited, never invented); the animation stores the local rotations
@@ -31,6 +42,7 @@
 //
 // Complexity: O(frames x substeps x (joints + springs)); memory O(joints x frames).
 // Deviation: the paper names physics on the skeleton without a method; this one is ours.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,6 +64,8 @@ struct SimulateOptions {
   double stiffness = 10000;            // K, 1/s^2, >= 0
   double damping = 4;                  // D, 1/s, >= 0
   std::vector<std::string> pins;       // joint names or node ids; empty: the trunk (see above)
+  std::optional<double> ground;        // mm along -gravity; default (rigs): the lowest rest ball
+  bool collide = true;                 // rigs: ground and limb-limb contacts, cone limits
   int min_substeps = 8;
   void validate() const;               // throws InvalidArgument for non-finite or out-of-range values
 };
@@ -64,6 +78,9 @@ struct Simulation {
   std::vector<double> energy;               // [frame] kinetic + gravitational + spring, g mm^2/s^2,
                                             // one substep before the frame, central velocities
   int substeps = 0;
+  bool collisions = false;                  // contacts and limits were on
+  double ground = 0;                        // the ground's height (mm along -gravity) when on
+  std::size_t contacts = 0;                 // ball contacts resolved, all substeps
   double fps = 24;
   std::vector<std::vector<Eigen::Quaterniond>> local;  // [frame][joint]: the rotation of the bone ending at
                                                        // that joint, in its parent bone's frame (root: identity)

@@ -71,7 +71,8 @@ std::string_view to_string(JointKind k);
 
 /// The joints as JSON, the form `voxrig joints --json` prints and the Python module returns: per
 /// joint its name, kind, node, position (index space), world (mm), radius (the metric's unit),
-/// radius_mm, degree and parent joint name (null at the root).
+/// radius_mm, degree, parent joint name (null at the root) and limits ({"cone": degrees,
+/// "twist": [min, max]}; free for a tree without a rig).
 nlohmann::json joints_json(const SkeletonTree& tree, const Armature& arm);
 
 /// Rigid transforms of the bones (world space, mm): per joint index, the transform of the nodes

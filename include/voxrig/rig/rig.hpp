@@ -13,19 +13,26 @@
 //     is a cut: never bridged, never filled. Given a tree without its volume, a gap of at most
 //     the larger radius is bridged by interpolated balls, a longer one is a cut.
 //  2. Significance pruning. A leaf branch (the chain from an end node to the first node of
-//     degree >= 3) has significance s = (max over its nodes p of |p - b| + r_p - r_b) / rbar: how
-//     far its balls reach beyond the ball of the node b it leaves from, over its mean radius rbar;
-//     lengths in mm, so s is scale-invariant and right on anisotropic grids. The least significant
+//     degree >= 3) has significance s = (max over its nodes p of |p - b| + r_p - r_b) / r_b: how
+//     far its balls reach beyond the ball of the node b it leaves from, in radii of that ball
+//     (at least 2 voxels: a digital skeleton's one-voxel twigs are no limbs);
+//     lengths in mm, so s is scale-invariant and right on anisotropic grids. A limb reaches
+//     several radii beyond the body it leaves; a bump of the surface a fraction of one. The least significant
 //     branch below the threshold is pruned first (a heap; a branch that grows by a merge is
 //     measured again), until every branch left is significant. Pruned nodes ride with the bone
 //     they hang from.
 //  3. Joints: the roots, the forks (degree >= 3) and ends of the pruned tree, and bends on the
-//     chains between them: vertices Douglas-Peucker keeps at a tolerance of `bend` mean radii that
+//     chains between them: vertices Douglas-Peucker keeps at a tolerance of `bend` times the
+//     chain's largest radius (at least 1.5 voxels) that
 //     turn by at least `bend_angle` degrees, and narrowings where the mean radius over 1.5 radii
 //     ahead and behind differs by `narrowing` times or more. A bend closer than 1.5 of its radii
 //     to another joint on its chain is dropped (the lower score first).
-//  4. A bone budget (`bones`): the least significant branches go until the forks and ends fit,
-//     then the bends with the largest turn fill what is left.
+//  4. A bone budget (`bones`, 48 unless told): the least significant branches go until the
+//     forks and ends fit, then the bends with the largest turn fill what is left. A limbed shape
+//     (a figure, an insect) needs far fewer; a plate-like one (a skull's medial surface) has a
+//     branch everywhere, and the budget keeps those that reach farthest.
+//     Pieces of the object under 5 % of the largest's ball volume get no joints: specks ride
+//     with the bone they hang from.
 //  5. Names, readable and stable: "root", then per chain of bones from a fork or root to the next
 //     fork or end, its world direction (LPS: left/right = +-x, back/front = +-y, up/down = +-z,
 //     the one or two largest components) numbered along the chain, the end ".tip":
@@ -48,9 +55,9 @@
 namespace voxrig {
 
 struct RigOptions {
-  double significance = 2.0;  // leaf branches below this are pruned (>= 0)
-  std::optional<int> bones;   // keep at most this many bones (>= 1)
-  double bend = 1.0;          // Douglas-Peucker tolerance, in mean radii of the chain (> 0)
+  double significance = 1.0;  // leaf branches below this are pruned (>= 0)
+  int bones = 48;             // keep at most this many bones, the most significant (>= 1)
+  double bend = 1.0;          // Douglas-Peucker tolerance, in the chain's largest radius (> 0)
   double bend_angle = 25;     // degrees a bend turns at least, [0, 180)
   double narrowing = 2.0;     // radius ratio that makes a joint (> 1)
   bool blend = true;          // poses blend the bone transforms near joints

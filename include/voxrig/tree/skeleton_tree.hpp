@@ -81,8 +81,8 @@ struct RigJoint {
 struct TreeRig {
   std::vector<RigJoint> joints;
   std::vector<int> cuts;      // nodes whose edge to their parent crosses between object pieces
-  double significance = 2.0;  // the pruning threshold it was built with
-  int bones = 0;              // the bone budget it was built with (0: none)
+  double significance = 1.0;  // the pruning threshold it was built with
+  int bones = 48;             // the bone budget it was built with
   double bend = 1.0;          // bend tolerance, in radii
   bool blend = true;          // poses blend the bone transforms near joints
 };
