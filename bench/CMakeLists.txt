@@ -12,6 +12,7 @@ add_executable(voxrig_bench
   bench_codec.cpp
   bench_support.cpp
   bench_edit.cpp
+  bench_rig.cpp
 )
 target_link_libraries(voxrig_bench PRIVATE voxrig_pipeline voxrig_edit benchmark::benchmark)
 # ${CMAKE_SOURCE_DIR}/src: the reader-process benchmark measures an internal of the readers.

@@ -39,6 +39,11 @@ add_test(NAME cli_contract
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
 
+# The rig through the real binary, on the insect, the figure and Debian's scans.
+add_test(NAME rig_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/rig/test_rig_cli.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(rig_cli PROPERTIES TIMEOUT 600)
+
 # Real-scan formats and metrics, with scans written by pydicom and tifffile and SciPy's EDT.
 add_test(NAME scans_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/io/test_scans.sh $<TARGET_FILE:voxrig>)

@@ -213,6 +213,26 @@ if not os.path.lexists(os.path.join(OUT, "link_to_ok.nrrd")):
 run("generate", "insect", "-o", "insect.nrrd")
 run("skeleton", "insect.nrrd", "-o", "ell_other.json")
 
+# Rigs: joints and limbs by place, limits.
+run("rig", "insect.nrrd", "-o", "rig_ok.json")
+put("at_outside.json", json.dumps({"rotations": [{"at": [1, 1, 1], "axis": [1, 0, 0], "angle": 30}]}))
+put("plane_miss.json", json.dumps({"rotations": [{"plane": {"point": [500, 0, 0], "normal": [1, 0, 0]}, "axis": [1, 0, 0], "angle": 30}]}))
+put("plane_zero.json", json.dumps({"rotations": [{"plane": {"point": [60, 60, 60], "normal": [0, 0, 0]}, "axis": [1, 0, 0], "angle": 30}]}))
+put("label_absent.json", json.dumps({"rotations": [{"label": 5, "labels": "insect.nrrd", "axis": [1, 0, 0], "angle": 30}]}))
+put("label_missing_file.json", json.dumps({"rotations": [{"label": 1, "labels": "no_labels.nrrd", "axis": [1, 0, 0], "angle": 30}]}))
+put("joint_and_plane.json", json.dumps({"rotations": [{"joint": "root", "plane": {"point": [60, 60, 60], "normal": [1, 0, 0]}, "axis": [1, 0, 0], "angle": 30}]}))
+rig = json.load(open(os.path.join(OUT, "rig_ok.json")))
+rig["rig"]["joints"][1]["limits"] = {"cone": -5, "twist": [-10, 10]}
+put("rig_bad_cone.json", json.dumps(rig))
+rig["rig"]["joints"][1]["limits"] = {"cone": 30, "twist": [5, 10]}
+put("rig_bad_twist.json", json.dumps(rig))
+rig["rig"]["joints"][1]["limits"] = {"cone": 30, "twist": [-10, 10]}
+rig["rig"]["joints"][1]["parent"] = "nobody"
+put("rig_bad_parent.json", json.dumps(rig))
+posed = json.load(open(os.path.join(OUT, "ell_other.json")))
+posed["nodes"][3]["position"][0] += 0.5
+put("posed_for_rig.json", json.dumps(posed))
+
 # .vxs files: a good one, then damaged copies.
 run("compress", "insect.nrrd", "--lossless", "-o", "good.vxs")
 good = open(os.path.join(OUT, "good.vxs"), "rb").read()
