@@ -57,6 +57,9 @@ void register_edit(CLI::App& app) {
   add_metric_option(c, o->metric);
   c->add_option("--tolerance", o->eo.pose.tolerance, "armature bend tolerance, mm")->capture_default_str();
   c->add_flag("--blend", o->eo.pose.blend, "blended joints (no cracks, no pile-up)");
+  c->add_flag("--rig", o->eo.rig, "start on the rig (voxrig rig): few joints, regrowth in one piece");
+  c->add_option("--significance", o->eo.rig_options.significance, "the rig's first significance")->capture_default_str();
+  c->add_option("--bones", o->eo.rig_options.bones, "the rig's first bone budget")->capture_default_str();
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
   add_switches(c, o->sw, false);

@@ -1,5 +1,8 @@
 #include "voxrig/edit/session.hpp"
 
+#include "voxrig/core/segment.hpp"
+#include "voxrig/rig/rig.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -115,7 +118,7 @@ struct EditSession::Impl {
   bool tree_input = false;
   std::optional<ObjectField> field;  // volume input
   SkeletonTree rest;
-  std::size_t skeletal = 0, thinness_voxels = 0, cmb_voxels = 0;
+  std::size_t skeletal = 0, thinness_voxels = 0, cmb_voxels = 0, rest_pieces = 0;
   Quality quality;
   EditSnapshot cur;
   std::vector<EditSnapshot> undo, redo;
@@ -152,8 +155,16 @@ struct EditSession::Impl {
     TreeOptions to = opt.tree;
     to.alpha = s.alpha;
     SkeletonTree t = build_skeleton_tree(sk, to);
+    if (s.rig) {
+      const RestObject obj = rest_object(*field);
+      RigOptions ro = opt.rig_options;
+      ro.significance = s.significance;
+      ro.bones = s.bones;
+      t = build_rig(t, ro, &obj);
+    }
     Mask m = reconstruct(t, regrow_options());
     quality = compare(field->mask, m);
+    rest_pieces = count_components(m);
     rest = std::move(t);
     rest_mask = std::move(m);
     skeletal = sk.voxels.size();
@@ -162,7 +173,8 @@ struct EditSession::Impl {
   }
 
   bool same_tree(const EditSnapshot& a, const EditSnapshot& b) const {
-    return a.thinness == b.thinness && a.alpha == b.alpha && a.lossless == b.lossless;
+    return a.thinness == b.thinness && a.alpha == b.alpha && a.lossless == b.lossless && a.rig == b.rig &&
+           (!a.rig || (a.significance == b.significance && a.bones == b.bones));
   }
 
   // Moves to snapshot `next` (rebuilding the tree when its parameters differ). Every cache but
@@ -266,13 +278,16 @@ struct EditSession::Impl {
     j["dt_unit"] = rest.metric.dt_unit();
     j["dt_unit_mm"] = rest.metric.unit_mm(g);
     j["params"] = {{"thinness", cur.thinness}, {"alpha", cur.alpha}, {"lossless", cur.lossless},
+                   {"rig", cur.rig}, {"significance", cur.significance}, {"bones", cur.bones},
                    {"editable", !tree_input}};
     if (max_thinness) j["params"]["max_thinness"] = *max_thinness;
     j["counts"] = {{"object_voxels", quality.object}, {"skeletal_voxels", skeletal},
                    {"thinness_voxels", thinness_voxels}, {"cmb_voxels", cmb_voxels},
                    {"nodes", rest.nodes.size()}, {"rest_voxels", quality.rebuilt},
                    {"missing", quality.missing}, {"extra", quality.extra}, {"dice", quality.dice},
-                   {"posed_voxels", posed_count()}};
+                   {"posed_voxels", posed_count()},
+                   {"joints", rest.rig ? json(rest.rig->joints.size()) : json(nullptr)},
+                   {"pieces", rest_pieces}};
     j["pose"] = cur.pose;
     json keys = json::array();
     for (const auto& [t, p] : cur.keys) keys.push_back(t);
@@ -299,10 +314,13 @@ EditSession::EditSession(const VolumeSource& src, const EditOptions& opt, Progre
     s.rest = read_tree(src.path);
     s.rest_mask = reconstruct(s.rest, s.regrow_options(), progress);
     s.quality = compare(s.object(), s.rest_mask);
+    s.rest_pieces = count_components(s.rest_mask);
     s.skeletal = s.rest.nodes.size();
     s.cur.thinness = s.rest.thinness;
     s.cur.alpha = s.rest.alpha;
     s.cur.lossless = s.rest.lossless;
+    s.cur.rig = s.rest.rig.has_value();
+    if (s.rest.rig) s.cur.significance = s.rest.rig->significance, s.cur.bones = s.rest.rig->bones;
     return;
   }
   opt.skeleton.validate();
@@ -313,6 +331,10 @@ EditSession::EditSession(const VolumeSource& src, const EditOptions& opt, Progre
   s.cur.thinness = opt.skeleton.resolve_thinness(s.field->metric);
   s.cur.alpha = opt.tree.alpha;
   s.cur.lossless = opt.skeleton.lossless;
+  opt.rig_options.validate();
+  s.cur.rig = opt.rig;
+  s.cur.significance = opt.rig_options.significance;
+  s.cur.bones = opt.rig_options.bones;
   s.rebuild(s.cur);
 }
 
@@ -347,10 +369,13 @@ json EditSession::tree(const std::string& which, std::optional<double> time) con
   }
   const Geometry& g = t->grid;
   const double unit = t->metric.unit_mm(g);
-  json pos = json::array(), radius = json::array(), radius_mm = json::array(), parent = json::array();
+  json pos = json::array(), radius = json::array(), radius_mm = json::array(), parent = json::array(),
+       rotation = json::array();
   for (const auto& n : t->nodes) {
     const Vec3 w = g.index_to_world(n.position);
     pos.push_back(w.x()), pos.push_back(w.y()), pos.push_back(w.z());
+    rotation.push_back(n.rotation.w()), rotation.push_back(n.rotation.x()), rotation.push_back(n.rotation.y()),
+        rotation.push_back(n.rotation.z());
     radius.push_back(n.dt);
     radius_mm.push_back(n.dt * unit);
     parent.push_back(n.parent);
@@ -362,10 +387,12 @@ json EditSession::tree(const std::string& which, std::optional<double> time) con
   json joints = json::array();
   for (const auto& jt : arm.joints)
     joints.push_back({{"name", jt.name}, {"kind", std::string(to_string(jt.kind))}, {"node", jt.node},
-                      {"parent", jt.parent < 0 ? json(nullptr) : json(arm.joints[std::size_t(jt.parent)].name)}});
+                      {"parent", jt.parent < 0 ? json(nullptr) : json(arm.joints[std::size_t(jt.parent)].name)},
+                      {"head", jt.parent < 0 ? json(nullptr) : json(arm.joints[std::size_t(jt.parent)].node)},
+                      {"child", jt.edge_child}});
   return {{"which", time ? "frame" : which}, {"version", s.version}, {"nodes", t->nodes.size()},
           {"position", pos}, {"radius", radius}, {"radius_mm", radius_mm}, {"parent", parent},
-          {"root", t->root}, {"joints", joints}};
+          {"rotation", rotation}, {"root", t->root}, {"joints", joints}, {"rig", s.rest.rig.has_value()}};
 }
 
 json EditSession::set_skeleton(const json& p) {
@@ -381,6 +408,17 @@ json EditSession::set_skeleton(const json& p) {
     if (!p["lossless"].is_boolean()) throw InvalidArgument("skeleton: 'lossless' must be true or false");
     next.lossless = p["lossless"].get<bool>();
   }
+  if (p.contains("rig")) {
+    if (!p["rig"].is_boolean()) throw InvalidArgument("skeleton: 'rig' must be true or false");
+    next.rig = p["rig"].get<bool>();
+  }
+  if (p.contains("significance")) next.significance = number_field(p, "significance", "skeleton");
+  if (p.contains("bones")) {
+    const double b = number_field(p, "bones", "skeleton");
+    if (!(b >= 1 && b <= 100000 && b == std::floor(b))) throw InvalidArgument("skeleton: 'bones' must be a whole number from 1 to 100000");
+    next.bones = int(b);
+  }
+  RigOptions{.significance = next.significance, .bones = next.bones}.validate();
   SkeletonOptions{.thinness = next.thinness}.validate();
   (void)SkeletonOptions{.thinness = next.thinness}.resolve_thinness(s.field->metric);
   TreeOptions{.alpha = next.alpha}.validate();

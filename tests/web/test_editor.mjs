@@ -217,3 +217,66 @@ test('a screenshot shows the object where it should be', async () => {
   for (let y = cy - 10; y <= cy + 10; y++) for (let x = cx - 10; x <= cx + 10; x++) near += isObj(x, y) ? 1 : 0;
   assert.ok(near > 300, 'the middle of the object is drawn');
 });
+
+test('on the rig: its bones drawn, sliders for significance and bones, a bone picked and bent, one piece', async () => {
+  const errorsBefore = await page.evaluate(() => window.voxrigEditor.errors.length);
+  await page.locator('#rig').check();
+  await idle();
+  let s = await state();
+  const tp = String(s.params.thinness);
+  const want = JSON.parse(run('rig', 'insect.nrrd', '--thinness', tp, '-o', 'rig.json', '--json'));
+  run('reconstruct', 'rig.json', '-o', 'rig.nrrd', '--quiet');
+  const rebuilt = JSON.parse(run('info', 'rig.nrrd', '--json')).object_voxels;
+  assert.equal(s.params.rig, true);
+  assert.equal(s.counts.joints, want.joints);
+  assert.equal(s.counts.rest_voxels, rebuilt);
+  assert.equal(s.counts.pieces, 1);
+  assert.match(await page.textContent('#c-joints'), new RegExp(`^${want.joints} · 1$`));
+  assert.equal(await page.evaluate(() => window.voxrigEditor.tree.rig), true);
+  // The significance slider: what voxrig rig --significance gives.
+  const want2 = JSON.parse(run('rig', 'insect.nrrd', '--thinness', tp, '--significance', '2', '-o', 'rig2.json', '--json'));
+  await page.locator('#significance').fill('2');
+  await idle();
+  s = await state();
+  assert.equal(s.params.significance, 2);
+  assert.equal(s.counts.joints, want2.joints);
+  // The bone slider caps the bones.
+  await page.locator('#bones').fill('6');
+  await idle();
+  s = await state();
+  assert.ok(s.counts.joints <= 7, `${s.counts.joints} joints for 6 bones`);
+  await page.locator('#bones').fill('48');
+  await idle();
+  // A click on a bone picks its limb: the longest bone's middle, on screen.
+  const bone = await page.evaluate(() => {
+    const e = window.voxrigEditor, t = e.tree;
+    const P = (i) => [t.position[3 * i], t.position[3 * i + 1], t.position[3 * i + 2]];
+    let best = null;
+    for (const j of t.joints) {
+      if (j.head == null || j.child < 0) continue;
+      const a = P(j.head), b = P(j.node), L = Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+      if (!best || L > best.L) best = { L, j, mid: [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2] };
+    }
+    const p = e.project(best.mid);
+    return { x: p.x, y: p.y, head: best.j.head, child: best.j.child };
+  });
+  await page.mouse.click(bone.x, bone.y);
+  const selection = await page.evaluate(() => window.voxrigEditor.selection);
+  assert.equal(selection.joint, bone.head);
+  assert.equal(selection.child, bone.child);
+  // Bent by 40 degrees: the page's regrowth is the CLI's for the same pose, in one piece.
+  await page.evaluate(() => window.voxrigEditor.rotateSelected([0, 0, 1], 40));
+  await idle();
+  s = await state();
+  const pose = { format: 'voxrig-pose', rotations: s.pose.rotations };
+  writeFileSync(join(work, 'rig_pose.json'), JSON.stringify(pose));
+  run('pose', 'rig.json', '--pose', 'rig_pose.json', '-o', 'rig_posed.json', '--quiet');
+  run('reconstruct', 'rig_posed.json', '-o', 'rig_posed.nrrd', '--quiet');
+  const cmp = JSON.parse(run('compare', 'insect.nrrd', 'rig_posed.nrrd', '--json'));
+  assert.equal(s.counts.posed_voxels, cmp.rebuilt);
+  assert.equal(cmp.rebuilt_pieces, 1);
+  await page.evaluate(() => window.voxrigEditor.setView([0.55, -1.0, 0.6]));
+  const png = await page.locator('#view canvas').screenshot({ path: join(work, 'editor_rig.png') });
+  if (process.env.VOXRIG_WEB_RIG_SCREENSHOT) writeFileSync(process.env.VOXRIG_WEB_RIG_SCREENSHOT, png);
+  assert.equal(await page.evaluate(() => window.voxrigEditor.errors.length), errorsBefore);
+});

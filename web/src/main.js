@@ -131,6 +131,7 @@ function rampColor(t, out) {
 
 // ---- the tree ----------------------------------------------------------------------------------
 let children = [];
+let bones = null;
 let limbSet = new Set();
 
 function neighbours(i) {
@@ -197,6 +198,18 @@ function drawTree(tree) {
   edges = new THREE.LineSegments(eg, new THREE.LineBasicMaterial({ color: 0xdde3ea, transparent: true, opacity: 0.55, depthTest: false }));
   edges.renderOrder = 11;
   skeleton.add(edges);
+  // The rig's bones, head to tail: what an animator picks. The tree's nodes and edges are shown
+  // on demand ("full tree"), always for a plain tree.
+  const bseg = [];
+  for (const j of tree.joints) if (j.head != null) bseg.push(...nodePosition(j.head, v).toArray(), ...nodePosition(j.node, v).toArray());
+  const bg = new THREE.BufferGeometry();
+  bg.setAttribute('position', new THREE.Float32BufferAttribute(bseg, 3));
+  bones = new THREE.LineSegments(bg, new THREE.LineBasicMaterial({ color: 0x7fd1ff, depthTest: false, linewidth: 2 }));
+  bones.renderOrder = 12;
+  skeleton.add(bones);
+  const full = !tree.rig || $('show-tree').checked;
+  nodes.visible = full;
+  edges.visible = full;
   // One draw call for all the rings (a skull has thousands of joints), turned to face the eye.
   if (rings) rings.geometry.dispose();
   const ringGeo = new THREE.TorusGeometry(nodeScale * 2.2, nodeScale * 0.28, 4, 20);
@@ -243,14 +256,21 @@ function showState(s) {
   $('c-extra').textContent = fmt(c.extra);
   $('c-dice').textContent = c.dice.toFixed(4);
   $('c-posed').textContent = fmt(c.posed_voxels);
+  $('c-joints').textContent = `${c.joints == null ? '–' : fmt(c.joints)} · ${fmt(c.pieces)}`;
   const p = s.params;
-  for (const id of ['thinness', 'alpha', 'lossless']) $(id).disabled = !p.editable;
+  for (const id of ['thinness', 'alpha', 'lossless', 'rig']) $(id).disabled = !p.editable;
+  for (const id of ['significance', 'bones']) $(id).disabled = !p.editable || !p.rig;
   if (p.max_thinness) $('thinness').max = Math.floor((p.max_thinness - 1e-9) * 100) / 100;
   if (!sliding) {
     $('thinness').value = p.thinness;
     $('alpha').value = p.alpha;
     $('lossless').checked = p.lossless;
+    $('rig').checked = p.rig;
+    $('significance').value = p.significance;
+    $('bones').value = p.bones;
   }
+  $('significance-v').textContent = Number(p.significance).toFixed(2);
+  $('bones-v').textContent = String(p.bones);
   $('thinness-v').textContent = Number(p.thinness).toFixed(2);
   $('alpha-v').textContent = Number(p.alpha).toFixed(2);
   $('undo').disabled = s.undo === 0;
@@ -329,6 +349,17 @@ for (const id of ['thinness', 'alpha']) {
   el.addEventListener('change', () => { sliding = false; });
 }
 $('lossless').addEventListener('change', () => sendSkeleton({ lossless: $('lossless').checked }));
+$('rig').addEventListener('change', () => sendSkeleton({ rig: $('rig').checked }));
+for (const id of ['significance', 'bones']) {
+  const el = $(id);
+  el.addEventListener('pointerdown', () => { sliding = true; });
+  el.addEventListener('pointerup', () => { sliding = false; });
+  el.addEventListener('input', () => {
+    $(`${id}-v`).textContent = id === 'bones' ? el.value : Number(el.value).toFixed(2);
+    sendSkeleton({ [id]: Number(el.value) });
+  });
+  el.addEventListener('change', () => { sliding = false; });
+}
 
 // ---- picking a limb -------------------------------------------------------------------------------
 const sel = $('sel');
@@ -400,11 +431,69 @@ renderer.domElement.addEventListener('pointerup', (e) => {
   down = null;
   if (moved > 4 || e.button !== 0) return;
   if (gizmo.axis) return;  // a click on the gizmo
-  const i = pick(e);
-  if (i >= 0) selectNode(i);
+  const full = !editor.tree.rig || $('show-tree').checked;
+  const i = full ? pick(e) : -1;
+  if (i >= 0) return selectNode(i);
+  const b = pickBone(e);
+  if (b) return selectLimb(b.head, b.child);
+  const s = pickSurface(e);
+  if (s >= 0) selectNode(s);
 });
 
+/// The rig bone drawn nearest the pointer (within 8 px of its segment): {head, child}.
+function pickBone(ev) {
+  if (!editor.tree || !skeleton.visible) return null;
+  const r = renderer.domElement.getBoundingClientRect();
+  const mx = ev.clientX - r.left, my = ev.clientY - r.top;
+  const a = new THREE.Vector3(), b = new THREE.Vector3();
+  let best = null;
+  for (const j of editor.tree.joints) {
+    if (j.head == null || j.child < 0) continue;
+    nodePosition(j.head, a).project(camera);
+    nodePosition(j.node, b).project(camera);
+    const ax = (a.x + 1) / 2 * r.width, ay = (1 - a.y) / 2 * r.height, bx = (b.x + 1) / 2 * r.width, by = (1 - b.y) / 2 * r.height;
+    const dx = bx - ax, dy = by - ay, L2 = dx * dx + dy * dy;
+    const t = L2 > 0 ? Math.max(0, Math.min(1, ((mx - ax) * dx + (my - ay) * dy) / L2)) : 0;
+    const d = Math.hypot(ax + t * dx - mx, ay + t * dy - my);
+    if (d < 8 && (!best || d < best.d)) best = { d, head: j.head, child: j.child };
+  }
+  return best;
+}
+
+/// A click on the surface: the tree node nearest the point it hits becomes the joint (a pose that
+/// turns there makes it one).
+function pickSurface(ev) {
+  const r = renderer.domElement.getBoundingClientRect();
+  const ndc = new THREE.Vector2(((ev.clientX - r.left) / r.width) * 2 - 1, -((ev.clientY - r.top) / r.height) * 2 + 1);
+  const ray = new THREE.Raycaster();
+  ray.setFromCamera(ndc, camera);
+  const hit = ray.intersectObject(posedMesh, false)[0];
+  if (!hit) return -1;
+  let best = -1, dbest = Infinity;
+  const v = new THREE.Vector3();
+  for (let i = 0; i < editor.tree.nodes; i++) {
+    const d = nodePosition(i, v).distanceToSquared(hit.point);
+    if (d < dbest) dbest = d, best = i;
+  }
+  return best;
+}
+
+/// Selects the limb from joint node `joint` through its neighbour `child` at once.
+function selectLimb(joint, child) {
+  editor.selection = { joint, child: -1 };
+  selectNode(child);
+}
+editor.selectLimb = selectLimb;
+
 // ---- bending: the gizmo's rotation is sent as the limb's rotation ---------------------------------
+/// A turn d in posed world axes at joint node `joint`, as a turn in the frame of the joint's own
+/// (parent) bone: R^-1 d R, with R that bone's posed rotation (the joint node's).
+function localTurn(joint, d) {
+  const q = editor.tree.rotation;
+  if (!q) return d.clone();
+  const R = new THREE.Quaternion(q[4 * joint + 1], q[4 * joint + 2], q[4 * joint + 3], q[4 * joint]).normalize();
+  return R.clone().invert().multiply(d).multiply(R);
+}
 function limbRotation(joint, child) {
   const r = (editor.state.pose.rotations || []).find((x) => x.joint === joint && x.child === child);
   if (!r) return new THREE.Quaternion();
@@ -460,8 +549,9 @@ gizmo.addEventListener('dragging-changed', async (e) => {
     pivot.quaternion.identity();
     return;
   }
-  // Released: the final rotation, regrown and drawn.
-  const q = pivot.quaternion.clone().multiply(dragStart);
+  // Released: the final rotation, regrown and drawn. The gizmo turns in the posed world; the
+  // limb's rotation is local to its parent's frame, so the turn is taken into that frame.
+  const q = localTurn(joint, pivot.quaternion).multiply(dragStart);
   pivot.quaternion.identity();
   try {
     while (dragSending) await new Promise((r) => setTimeout(r, 5));
@@ -487,7 +577,7 @@ gizmo.addEventListener('objectChange', () => {
   // ... and the volume regrows while dragging when the server keeps up.
   if (!dragSending && lastEditMs < 150) {
     dragSending = true;
-    const q = pivot.quaternion.clone().multiply(dragStart);
+    const q = localTurn(joint, pivot.quaternion).multiply(dragStart);
     post('/api/edit', { op: 'rotate', joint, child, quaternion: [q.w, q.x, q.y, q.z], merge: `drag-${dragId}` })
       .then((s) => { showState(s); return refreshPosedMesh(); })
       .catch(showError)
@@ -529,6 +619,7 @@ $('clear').onclick = async () => {
 };
 $('show-rest').onchange = () => { restMesh.visible = $('show-rest').checked; requestRender(); };
 $('show-skel').onchange = () => { skeleton.visible = $('show-skel').checked; requestRender(); };
+$('show-tree').onchange = () => { if (editor.tree) drawTree(editor.tree); };
 
 // ---- keyframes -------------------------------------------------------------------------------------
 const scrub = $('scrub');

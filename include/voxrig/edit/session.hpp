@@ -53,6 +53,8 @@ struct EditOptions {
   PoseOptions pose;                  // bend tolerance, blended joints
   MeshOptions mesh;
   std::filesystem::path out_dir = ".";  // where saves and exports go (must exist)
+  bool rig = false;                  // start on the rig (rig/rig.hpp) instead of the plain tree
+  RigOptions rig_options;            // its first significance and bone budget
 };
 
 /// What the session holds at one step of its history.
@@ -60,6 +62,9 @@ struct EditSnapshot {
   double thinness = 2.0;
   double alpha = 0.9;
   bool lossless = false;
+  bool rig = false;           // the tree is the rig of the skeleton tree (bridged, few joints)
+  double significance = 1.0;  // the rig's pruning threshold
+  int bones = 48;             // the rig's bone budget
   nlohmann::json pose;  // a voxrig pose document
   std::vector<std::pair<double, nlohmann::json>> keys;  // time (s) -> pose document, sorted
   double fps = 24;
@@ -81,7 +86,8 @@ class EditSession {
   /// The current tree: rest or posed (or at `time` seconds of the keyframed animation), as flat
   /// arrays: world positions (mm), radii (the metric's unit and mm), parents, joints.
   nlohmann::json tree(const std::string& which = "posed", std::optional<double> time = std::nullopt) const;
-  /// New skeleton parameters {thinness, alpha, lossless, merge}; returns state().
+  /// New skeleton parameters {thinness, alpha, lossless, rig, significance, bones, merge};
+  /// returns state().
   nlohmann::json set_skeleton(const nlohmann::json& params);
   /// One pose operation (see docs/edit-api.md): rotate, scale_radius, translate, set_pose,
   /// clear_pose. Returns state() with the posed regrowth's count.
