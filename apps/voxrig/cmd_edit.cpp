@@ -57,7 +57,8 @@ void register_edit(CLI::App& app) {
   add_metric_option(c, o->metric);
   c->add_option("--tolerance", o->eo.pose.tolerance, "armature bend tolerance, mm")->capture_default_str();
   c->add_flag("--blend", o->eo.pose.blend, "blended joints (no cracks, no pile-up)");
-  c->add_flag("--rig", o->eo.rig, "start on the rig (voxrig rig): few joints, regrowth in one piece");
+  o->eo.rig = true;
+  c->add_flag("!--no-rig", o->eo.rig, "start on the plain skeleton tree instead of its rig (voxrig rig)");
   c->add_option("--significance", o->eo.rig_options.significance, "the rig's first significance")->capture_default_str();
   c->add_option("--bones", o->eo.rig_options.bones, "the rig's first bone budget")->capture_default_str();
   add_raw_options(c, o->in);

@@ -103,6 +103,10 @@ test('the page loads the insect with its counts and no error', async () => {
 });
 
 test('moving the thinness slider from 2.0 to 2.6 shows what voxrig skeleton --thinness 2.6 reports', async () => {
+  // The editor opens on the rig; this and the next tests work on the plain tree.
+  assert.equal((await state()).params.rig, true);
+  await page.locator('#rig').uncheck();
+  await idle();
   const want = JSON.parse(run('skeleton', 'insect.nrrd', '--thinness', '2.6', '-o', 'tp26.json', '--json')).skeletal_voxels;
   for (let tp = 2.0; tp <= 2.6 + 1e-9; tp += 0.05) await page.locator('#thinness').fill(tp.toFixed(2));
   await idle();
