@@ -535,6 +535,30 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
   }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("cull_distance"),
      py::arg("threshold"), py::arg("label"));
 
+  m.def("rig", [](const Volume& v, const py::object& thinness, double alpha, bool lossless, const std::string& metric,
+                  const py::object& threshold, const py::object& label, double significance, int bones, bool blend) {
+    const bool is_bool = is_bool_volume(v);
+    SkeletonOptions so = skeleton_options(thinness, lossless);
+    so.metric = metric_kind(metric);
+    so.validate();
+    const TreeOptions to = tree_options(alpha, py::none());
+    RigOptions ro;
+    ro.significance = significance;
+    ro.bones = bones;
+    ro.blend = blend;
+    ro.validate();
+    const SegmentRule rule = rule_for(threshold, label);
+    return make_tree(interruptible([&](Progress& p) {
+      const Mask mask = mask_of(v.grid, rule, is_bool);
+      so.resolve_thinness(Metric::for_grid(so.metric, mask.geometry()));
+      const ObjectField f = field_from_mask(mask, so, p, nullptr, "the array");
+      const SkeletonTree tree = build_skeleton_tree(skeleton_from_field(f, so, p), to, p);
+      const RestObject obj = rest_object(f);
+      return build_rig(tree, ro, &obj, p);
+    }));
+  }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("threshold"),
+     py::arg("label"), py::arg("significance"), py::arg("bones"), py::arg("blend"));
+
   // Tree ---------------------------------------------------------------------------------------
   py::class_<Tree>(m, "Tree", R"doc(A skeleton tree: the skeletal voxels, joined by the exact minimum spanning tree.
 
@@ -544,7 +568,10 @@ unit), radius_mm, parent (-1 at a root) and cmb (a centre of a maximal ball). Al
 metric, dt_unit, unit_mm (mm per unit), thinness, alpha, lossless, object_voxels, total_weight,
 shape (nz, ny, nx), spacing, origin (x first).
 
-Methods: joints(tolerance=2.0), the armature's joints as `voxrig joints --json` lists them;
+Methods: joints(tolerance=2.0), the armature's joints as `voxrig joints --json` lists them (a
+rig's joints, with their limits, for a rig); rig(significance=1.0, bones=48, blend=True), the rig
+of this tree alone (voxrig rig TREE.json: bridges interpolated; voxrig.rig(mask) bridges through
+the object); is_rig;
 pose(pose, tolerance=2.0, blend=False), a new tree, pose a dict in the pose-file vocabulary;
 regrow(ball="chamfer"), the object rebuilt from the balls (a Volume of 0/1 uint8);
 to_json(path); to_swc(path); to_networkx().)doc")
@@ -560,6 +587,14 @@ to_json(path); to_swc(path); to_networkx().)doc")
       .def_property_readonly("lossless", [](const Tree& t) { return t.t->lossless; })
       .def_property_readonly("object_voxels", [](const Tree& t) { return t.t->object_voxels; })
       .def_property_readonly("total_weight", [](const Tree& t) { return t.t->total_weight; })
+      .def_property_readonly("is_rig", [](const Tree& t) { return t.t->rig.has_value(); })
+      .def("rig", [](const Tree& t, double significance, int bones, bool blend) {
+        RigOptions ro;
+        ro.significance = significance;
+        ro.bones = bones;
+        ro.blend = blend;
+        return make_tree(interruptible([&](Progress& p) { return build_rig(*t.t, ro, nullptr, p); }));
+      }, py::arg("significance") = 1.0, py::arg("bones") = 48, py::arg("blend") = true)
       .def_property_readonly("shape", [](const Tree& t) {
         const Index3 d = t.t->grid.dims;
         return py::make_tuple(d[2], d[1], d[0]);

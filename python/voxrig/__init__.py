@@ -46,7 +46,7 @@ from ._voxrig import (  # noqa: F401  (re-exported)
 from . import _voxrig
 
 __all__ = [
-    "Volume", "Geometry", "Tree", "read", "write", "read_tree", "distance", "skeleton", "render",
+    "Volume", "Geometry", "Tree", "read", "write", "read_tree", "distance", "skeleton", "rig", "render",
     "Error", "InvalidArgument", "InvalidData", "IoError", "OverBudget", "memory_budget", "set_memory_budget",
 ]
 
@@ -166,6 +166,19 @@ def skeleton(mask, *, thinness=None, alpha: float = 0.9, lossless: bool = False,
     """
     v, threshold, label = _mask_input(mask, *_geometry(geometry, spacing, origin, direction), threshold, label)
     return _voxrig.skeleton(v, thinness, alpha, lossless, metric, cull_distance, threshold, label)
+
+
+def rig(mask, *, significance: float = 1.0, bones: int = 48, blend: bool = True, thinness=None, alpha: float = 0.9,
+        lossless: bool = False, metric: str = "chamfer", geometry=None, spacing=None, origin=None, direction=None,
+        threshold=None, label=None) -> Tree:
+    """The rig of the object in `mask`, as ``voxrig rig``: its skeleton tree (the parameters of
+    skeleton()), bridged through the object so that it regrows with the object's pieces, with a few
+    joints at forks, ends and bends: leaf branches that reach less than ``significance`` radii beyond
+    the ball they leave from are pruned, at most ``bones`` bones are kept (the most significant), and
+    poses blend near joints unless ``blend`` is False. ``tree.joints()`` lists them, with limits.
+    """
+    v, threshold, label = _mask_input(mask, *_geometry(geometry, spacing, origin, direction), threshold, label)
+    return _voxrig.rig(v, thinness, alpha, lossless, metric, threshold, label, significance, bones, blend)
 
 
 def render(data, *, mode: str = "shaded", view=(35.0, 25.0), size=(512, 512), iso=None, window=None,

@@ -83,6 +83,25 @@ def test_skeleton_equals_the_cli(insect, tmp_path):
     assert np.array_equal(voxrig.read(tmp_path / "r.nrrd").array, t.regrow().array)
 
 
+def test_rig_equals_the_cli(insect, tmp_path):
+    r = voxrig.rig(voxrig.read(insect), bones=20)
+    j = cli("rig", insect, "--bones", 20, "-o", tmp_path / "rig.json")
+    assert r.is_rig and len(r) == j["nodes"]
+    joints = r.joints()
+    assert len(joints) == j["joints"] and len(joints) <= 21
+    assert all("limits" in x for x in joints) and joints[0]["name"] == "root"
+    back = voxrig.read_tree(tmp_path / "rig.json")
+    assert [x["name"] for x in back.joints()] == [x["name"] for x in joints]
+    # one piece at rest and posed at the first bend, as the CLI regrows it
+    rest = r.regrow().array
+    assert ndi.label(rest, structure=np.ones((3, 3, 3)))[1] == 1
+    bend = next(x for x in joints if x["kind"] == "bend")
+    posed = r.pose({"rotations": [{"at": bend["world"], "axis": [1, 0, 0], "angle": 50}]})
+    assert ndi.label(posed.regrow().array, structure=np.ones((3, 3, 3)))[1] == 1
+    with pytest.raises(voxrig.InvalidArgument):
+        voxrig.rig(voxrig.read(insect), bones=0)
+
+
 def test_a_tree_written_by_the_module_is_read_by_the_cli(insect, tmp_path):
     t = voxrig.skeleton(voxrig.read(insect), lossless=True)
     t.to_json(tmp_path / "m.json")
