@@ -59,6 +59,20 @@ void thinness_step(benchmark::State& st, const char* name) {
   }
 }
 
+// The rig's significance slider: the rig again (bridges, pruning, joints), its regrowth and
+// quality, and the tree sent to the page.
+void significance_step(benchmark::State& st, const char* name) {
+  EditOptions o = options();
+  o.rig = true;
+  EditSession s(source_for(source(name)), o);
+  bool flip = false;
+  for (auto _ : st) {
+    s.set_skeleton({{"significance", flip ? 1.0 : 1.5}, {"merge", "bench"}});
+    benchmark::DoNotOptimize(s.tree("posed").dump());
+    flip = !flip;
+  }
+}
+
 // A limb release: the rotation, the regrown object and its surface.
 void rotate_step(benchmark::State& st, const char* name) {
   EditSession s(source_for(source(name)), options());
@@ -93,6 +107,7 @@ void surface(benchmark::State& st, const char* name) {
 BENCHMARK_CAPTURE(open_session, insect, "insect")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(thinness_step, insect, "insect")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(rotate_step, insect, "insect")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(significance_step, insect, "insect")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(surface, insect, "insect")->Args({0, 0})->Args({8, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(open_session, trachea, "trachea")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK_CAPTURE(thinness_step, trachea, "trachea")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
