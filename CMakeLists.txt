@@ -101,6 +101,7 @@ add_library(voxrig_core
   src/core/timings.cpp
   src/core/filter.cpp
   src/core/memory.cpp
+  src/core/polyline.cpp
   $<$<BOOL:${VOXRIG_FUZZ}>:${CMAKE_SOURCE_DIR}/src/core/sanitizer_cov_stubs.cpp>
   src/dt/chamfer345.cpp
   src/dt/metric.cpp

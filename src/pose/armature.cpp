@@ -8,6 +8,7 @@
 #include <string>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/polyline.hpp"
 
 namespace voxrig {
 
@@ -31,26 +32,6 @@ std::string_view to_string(JointKind k) {
 Vec3 rest_world(const SkeletonTree& t, int node) {
   return t.grid.index_to_world(t.nodes[std::size_t(node)].position);
 }
-
-namespace {
-// Douglas-Peucker on a polyline of world points: marks kept vertices (ends always kept).
-void simplify(const std::vector<Vec3>& p, std::size_t a, std::size_t b, double tol, std::vector<char>& keep) {
-  if (b <= a + 1) return;
-  const Vec3 ab = p[b] - p[a];
-  const double L = ab.norm();
-  double best = -1;
-  std::size_t bi = a;
-  for (std::size_t i = a + 1; i < b; ++i) {
-    const double d = L > 1e-12 ? (p[i] - p[a]).cross(ab).norm() / L : (p[i] - p[a]).norm();
-    if (d > best) best = d, bi = i;
-  }
-  if (best > tol) {
-    keep[bi] = 1;
-    simplify(p, a, bi, tol, keep);
-    simplify(p, bi, b, tol, keep);
-  }
-}
-}  // namespace
 
 int Armature::find(const std::string& name) const {
   if (!name.empty() && std::all_of(name.begin(), name.end(), [](char c) { return c >= '0' && c <= '9'; })) {
@@ -174,9 +155,7 @@ void mark_bends(KeyNodes& k, double tolerance) {
       }
       std::vector<Vec3> pts;
       for (int v : chain) pts.push_back(rest_world(k.t, v));
-      std::vector<char> keep(chain.size(), 0);
-      keep.front() = keep.back() = 1;
-      simplify(pts, 0, chain.size() - 1, tolerance, keep);
+      const std::vector<char> keep = douglas_peucker(pts, tolerance);
       for (std::size_t i = 1; i + 1 < chain.size(); ++i)
         if (keep[i]) k.key[std::size_t(chain[i])] = 1;
     }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/polyline.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 
@@ -32,37 +33,42 @@ Vec3 to_vec(const Index3& v) { return Vec3(v[0], v[1], v[2]); }
 
 // ---- 1. Bridges -----------------------------------------------------------------------------
 
-// A 26-connected shortest path of object voxels from a to b inside the box [lo, hi]; empty when
-// none exists there.
-std::vector<Index3> object_path(const Mask& m, const Index3& a, const Index3& b, const Index3& lo, const Index3& hi) {
+// A 26-connected shortest path of object voxels inside the box [lo, hi], breadth-first from the
+// seeds to the first voxel `goal` accepts (a seed first, that voxel last); empty when none.
+template <class Goal>
+std::vector<Index3> object_bfs(const Mask& m, const std::vector<Index3>& seeds, const Index3& lo, const Index3& hi,
+                               const Goal& goal) {
   const int bx = hi[0] - lo[0] + 1, by = hi[1] - lo[1] + 1, bz = hi[2] - lo[2] + 1;
   const std::size_t cells = std::size_t(bx) * std::size_t(by) * std::size_t(bz);
-  std::vector<int> from(cells, -2);  // -2 unseen, -1 start
-  auto id = [&](const Index3& v) { return std::size_t(v[0] - lo[0]) + std::size_t(bx) * (std::size_t(v[1] - lo[1]) + std::size_t(by) * std::size_t(v[2] - lo[2])); };
-  std::deque<Index3> q{a};
-  from[id(a)] = -1;
-  bool found = false;
-  while (!q.empty() && !found) {
+  std::vector<int> from(cells, -2);  // -2 unseen, -1 a seed
+  auto id = [&](const Index3& v) {
+    return std::size_t(v[0] - lo[0]) + std::size_t(bx) * (std::size_t(v[1] - lo[1]) + std::size_t(by) * std::size_t(v[2] - lo[2]));
+  };
+  std::deque<Index3> q;
+  for (const Index3& s : seeds)
+    if (from[id(s)] == -2) from[id(s)] = -1, q.push_back(s);
+  std::optional<Index3> hit;
+  while (!q.empty() && !hit) {
     const Index3 u = q.front();
     q.pop_front();
-    for (int dz = -1; dz <= 1 && !found; ++dz)
-      for (int dy = -1; dy <= 1 && !found; ++dy)
+    for (int dz = -1; dz <= 1 && !hit; ++dz)
+      for (int dy = -1; dy <= 1 && !hit; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           const Index3 v{u[0] + dx, u[1] + dy, u[2] + dz};
           if (v[0] < lo[0] || v[1] < lo[1] || v[2] < lo[2] || v[0] > hi[0] || v[1] > hi[1] || v[2] > hi[2]) continue;
           const std::size_t iv = id(v);
           if (from[iv] != -2 || !m(v[0], v[1], v[2])) continue;
           from[iv] = int(id(u));
-          if (v == b) {
-            found = true;
+          if (goal(v)) {
+            hit = v;
             break;
           }
           q.push_back(v);
         }
   }
-  if (!found) return {};
+  if (!hit) return {};
   std::vector<Index3> path;
-  for (std::size_t c = id(b);;) {
+  for (std::size_t c = id(*hit);;) {
     const int k = int(c % std::size_t(bx)), rest = int(c / std::size_t(bx));
     path.push_back({lo[0] + k, lo[1] + rest % by, lo[2] + rest / by});
     if (from[c] == -1) break;
@@ -70,6 +76,10 @@ std::vector<Index3> object_path(const Mask& m, const Index3& a, const Index3& b,
   }
   std::reverse(path.begin(), path.end());
   return path;
+}
+
+std::vector<Index3> object_path(const Mask& m, const Index3& a, const Index3& b, const Index3& lo, const Index3& hi) {
+  return object_bfs(m, {a}, lo, hi, [&](const Index3& v) { return v == b; });
 }
 
 bool segment_covered(const BallTest& test, const Geometry& g, const Ball& a, const Ball& b) {
@@ -233,40 +243,13 @@ std::size_t join_groups(const SkeletonTree& t, Bridged& b, const RestObject& obj
     std::vector<int> owner(cells, -1);  // node at a voxel of an attached group
     for (int v : members[reps.front()]) owner[id(b.nodes[std::size_t(v)].voxel)] = v;
     for (std::size_t q = 1; q < reps.size(); ++q) {
-      // Breadth-first from the group's voxels to the first voxel of an attached group's node.
-      std::vector<int> from(cells, -2);
-      std::deque<Index3> queue;
-      for (int v : members[reps[q]]) {
-        const Index3& x = b.nodes[std::size_t(v)].voxel;
-        if (from[id(x)] == -2) from[id(x)] = -1, queue.push_back(x);
-      }
-      std::optional<Index3> hit;
-      while (!queue.empty() && !hit) {
-        const Index3 u = queue.front();
-        queue.pop_front();
-        for (int dz = -1; dz <= 1 && !hit; ++dz)
-          for (int dy = -1; dy <= 1 && !hit; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
-              const Index3 v{u[0] + dx, u[1] + dy, u[2] + dz};
-              if (v[0] < lo[0] || v[1] < lo[1] || v[2] < lo[2] || v[0] > hi[0] || v[1] > hi[1] || v[2] > hi[2]) continue;
-              const std::size_t iv = id(v);
-              if (from[iv] != -2 || !m(v[0], v[1], v[2])) continue;
-              from[iv] = int(id(u));
-              if (owner[iv] >= 0) {
-                hit = v;
-                break;
-              }
-              queue.push_back(v);
-            }
-      }
-      if (!hit) continue;  // cannot happen inside one piece; left as it is
-      std::vector<Index3> path;  // attached node's voxel ... group's voxel
-      for (std::size_t c = id(*hit);;) {
-        const int k = int(c % std::size_t(bx)), rest = int(c / std::size_t(bx));
-        path.push_back({lo[0] + k, lo[1] + rest % by, lo[2] + rest / by});
-        if (from[c] == -1) break;
-        c = std::size_t(from[c]);
-      }
+      // Breadth-first from the group's voxels to the first voxel of an attached group's node:
+      // the path runs from that node's voxel to the group's.
+      std::vector<Index3> seeds;
+      for (int v : members[reps[q]]) seeds.push_back(b.nodes[std::size_t(v)].voxel);
+      std::vector<Index3> path = object_bfs(m, seeds, lo, hi, [&](const Index3& v) { return owner[id(v)] >= 0; });
+      if (path.empty()) continue;  // cannot happen inside one piece; left as it is
+      std::reverse(path.begin(), path.end());
       const int h = owner[id(path.front())];
       int gnode = -1;
       for (int v : members[reps[q]])
@@ -471,22 +454,6 @@ struct Candidate {
   double score;  // degrees turned (bends), or 90 log2(ratio) (narrowings)
 };
 
-void simplify(const std::vector<Vec3>& p, std::size_t a, std::size_t b, double tol, std::vector<char>& keep) {
-  if (b <= a + 1) return;
-  const Vec3 ab = p[b] - p[a];
-  const double L = ab.norm();
-  double best = -1;
-  std::size_t bi = a;
-  for (std::size_t i = a + 1; i < b; ++i) {
-    const double d = L > 1e-12 ? (p[i] - p[a]).cross(ab).norm() / L : (p[i] - p[a]).norm();
-    if (d > best) best = d, bi = i;
-  }
-  if (best > tol) {
-    keep[bi] = 1;
-    simplify(p, a, bi, tol, keep);
-    simplify(p, bi, b, tol, keep);
-  }
-}
 
 double angle_deg(const Vec3& a, const Vec3& b) {
   const double na = a.norm(), nb = b.norm();
@@ -510,9 +477,7 @@ std::vector<Candidate> chain_bends(const Shape& s, const std::vector<int>& chain
   // a few voxels (the largest spacing).
   const double vox = std::max({s.t.grid.spacing[0], s.t.grid.spacing[1], s.t.grid.spacing[2]});
   std::vector<Candidate> cand;
-  std::vector<char> keep(m, 0);
-  keep.front() = keep.back() = 1;
-  simplify(pts, 0, m - 1, std::max(opt.bend * rmax, 1.5 * vox), keep);
+  const std::vector<char> keep = douglas_peucker(pts, std::max(opt.bend * rmax, 1.5 * vox));
   // The turn at a kept vertex, between the chain's directions over arms of 2 radii (at least 3
   // voxels) before and after it, or to the chain's ends.
   auto point_at = [&](double a) {
