@@ -116,6 +116,22 @@ std::vector<Ball> greedy_chain(const BallTest& test, const Geometry& g, const Re
 struct Bridged {
   std::vector<TreeNode> nodes;  // old nodes first (same ids), then bridges; parents may be larger
   std::vector<char> cut;        // per node: its edge to the parent is a cut
+
+  // Appends a chain of bridging nodes below `parent`; returns the last one (or `parent`).
+  int append_chain(int parent, const std::vector<Ball>& chain) {
+    for (const Ball& bl : chain) {
+      TreeNode bn;
+      bn.voxel = {int(std::lround(bl.centre.x())), int(std::lround(bl.centre.y())), int(std::lround(bl.centre.z()))};
+      bn.position = bl.centre;
+      bn.dt = bl.radius;
+      bn.parent = parent;
+      bn.bridge = true;
+      nodes.push_back(bn);
+      cut.push_back(0);
+      parent = int(nodes.size()) - 1;
+    }
+    return parent;
+  }
 };
 
 Bridged add_bridges(const SkeletonTree& t, const RestObject* obj, Progress& progress) {
@@ -172,19 +188,7 @@ Bridged add_bridges(const SkeletonTree& t, const RestObject* obj, Progress& prog
       for (const Ball& f : fill)
         if (chain.empty() || f.centre != chain.back().centre) chain.push_back(f);
     }
-    int parent = n.parent;
-    for (const Ball& b : chain) {
-      TreeNode bn;
-      bn.voxel = {int(std::lround(b.centre.x())), int(std::lround(b.centre.y())), int(std::lround(b.centre.z()))};
-      bn.position = b.centre;
-      bn.dt = b.radius;
-      bn.parent = parent;
-      bn.bridge = true;
-      out.nodes.push_back(bn);
-      out.cut.push_back(0);
-      parent = int(out.nodes.size()) - 1;
-    }
-    out.nodes[i].parent = parent;
+    out.nodes[i].parent = out.append_chain(n.parent, chain);
   }
   return out;
 }
@@ -270,20 +274,8 @@ std::size_t join_groups(const SkeletonTree& t, Bridged& b, const RestObject& obj
       const TreeNode& hn = b.nodes[std::size_t(h)];
       const TreeNode& gn = b.nodes[std::size_t(gnode)];
       const std::vector<Ball> chain = greedy_chain(test, g, obj, path, Ball{to_vec(hn.voxel), hn.dt}, Ball{to_vec(gn.voxel), gn.dt});
-      int parent = h;
-      for (const Ball& bl : chain) {
-        TreeNode bn;
-        bn.voxel = {int(std::lround(bl.centre.x())), int(std::lround(bl.centre.y())), int(std::lround(bl.centre.z()))};
-        bn.position = bl.centre;
-        bn.dt = bl.radius;
-        bn.parent = parent;
-        bn.bridge = true;
-        b.nodes.push_back(bn);
-        b.cut.push_back(0);
-        parent = int(b.nodes.size()) - 1;
-        ++added;
-      }
-      b.nodes[std::size_t(gnode)].parent = parent;
+      b.nodes[std::size_t(gnode)].parent = b.append_chain(h, chain);
+      added += chain.size();
       for (int v : members[reps[q]]) owner[id(b.nodes[std::size_t(v)].voxel)] = v;
     }
   }
