@@ -1,4 +1,5 @@
 #pragma once
+#include <stdexcept>
 // Checked reads from JSON documents: every failure is an InvalidData naming the source file and
 // the place ("anim.json: keyframes[2].time: expected a number").
 #include <array>
@@ -59,6 +60,25 @@ std::array<double, N> numbers(const json& v, const std::string& src, const std::
   std::array<double, N> a{};
   for (std::size_t i = 0; i < N; ++i) a[i] = number(v[i], src, where + "[" + std::to_string(i) + "]");
   return a;
+}
+
+/// JSON nested deeper than this is refused before it is built: no document voxrig reads needs
+/// more than a handful of levels, and 100,000 nested brackets (200 KB) overflowed the stack of the
+/// code that walks a document.
+constexpr int kMaxJsonDepth = 256;
+
+/// Thrown by parse_depth_limited() for JSON nested deeper than kMaxJsonDepth.
+struct TooDeep : std::runtime_error {
+  TooDeep() : std::runtime_error("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels") {}
+};
+
+/// json::parse with the nesting limit; throws json::exception for malformed text, TooDeep.
+inline json parse_depth_limited(const std::string& text) {
+  const json::parser_callback_t limit = [](int depth, json::parse_event_t, json&) {
+    if (depth > kMaxJsonDepth) throw TooDeep();
+    return true;
+  };
+  return json::parse(text, limit);
 }
 
 /// Parses a whole file as JSON; IoError when unreadable, InvalidData with the byte when malformed.

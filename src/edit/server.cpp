@@ -1,5 +1,7 @@
 #include "voxrig/edit/server.hpp"
 
+#include "../core/json_util.hpp"
+
 #include <httplib.h>
 
 #include <chrono>
@@ -57,7 +59,9 @@ void send_error(httplib::Response& res, int status, const std::string& msg) { se
 json body_json(const httplib::Request& req) {
   if (req.body.empty()) return json::object();
   try {
-    return json::parse(req.body);
+    return json_util::parse_depth_limited(req.body);
+  } catch (const json_util::TooDeep& e) {
+    throw InvalidArgument(std::string("malformed JSON: ") + e.what());
   } catch (const json::exception& e) {  // a syntax error, or a number out of range (1e999)
     std::string what = e.what();
     if (auto p = what.find("parse error"); p != std::string::npos) what = what.substr(p);

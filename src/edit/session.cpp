@@ -11,6 +11,7 @@
 
 #include <unistd.h>
 
+#include "../core/json_util.hpp"
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/interchange/interchange.hpp"
@@ -621,8 +622,14 @@ json EditSession::load(const json& req) {
   if (!in) throw IoError("'" + path.string() + "': cannot be read");
   std::ostringstream buf;
   buf << in.rdbuf();
-  json doc = json::parse(buf.str(), nullptr, false);
-  if (doc.is_discarded()) throw InvalidData("'" + path.string() + "': not valid JSON");
+  json doc;
+  try {
+    doc = json_util::parse_depth_limited(buf.str());
+  } catch (const json_util::TooDeep& e) {
+    throw InvalidData("'" + path.string() + "': not valid JSON: " + e.what());
+  } catch (const json::exception&) {
+    throw InvalidData("'" + path.string() + "': not valid JSON");
+  }
   std::lock_guard<std::mutex> lock(s.mu);
   EditSnapshot next = s.cur;
   if (what == "pose") {

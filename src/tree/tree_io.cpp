@@ -657,9 +657,11 @@ SkeletonTree read_tree(const std::filesystem::path& path) {
       json h;
       bool parsed = true;
       try {
-        h = json::parse(header);
+        h = parse_depth_limited(header);
       } catch (const json::exception&) {
         parsed = false;
+      } catch (const TooDeep&) {
+        parsed = false;  // the general reader says so
       }
       if (parsed && h.is_object()) {
         try {
@@ -693,7 +695,9 @@ json parse_file(const std::string& path) {
 
 json parse_text(const std::string& text, const std::string& path) {
   try {
-    return json::parse(text);
+    return parse_depth_limited(text);
+  } catch (const TooDeep& e) {
+    throw InvalidData(path + ": malformed JSON: " + e.what());
   } catch (const json::parse_error& e) {
     throw InvalidData(path + ": malformed JSON at byte " + std::to_string(e.byte));
   } catch (const json::exception& e) {  // e.g. a number too large for a double

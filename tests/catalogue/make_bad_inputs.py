@@ -215,6 +215,8 @@ run("skeleton", "insect.nrrd", "-o", "ell_other.json")
 
 # Rigs: joints and limbs by place, limits.
 run("rig", "insect.nrrd", "-o", "rig_ok.json")
+put("deep_pose.json", '{"rotations": ' + "[" * 100000 + "]" * 100000 + "}")
+put("deep_tree.json", '{"format": "voxrig-skeleton-tree", "x": ' + "[" * 100000 + "]" * 100000 + "}")
 put("at_outside.json", json.dumps({"rotations": [{"at": [1, 1, 1], "axis": [1, 0, 0], "angle": 30}]}))
 put("plane_miss.json", json.dumps({"rotations": [{"plane": {"point": [500, 0, 0], "normal": [1, 0, 0]}, "axis": [1, 0, 0], "angle": 30}]}))
 put("plane_zero.json", json.dumps({"rotations": [{"plane": {"point": [60, 60, 60], "normal": [0, 0, 0]}, "axis": [1, 0, 0], "angle": 30}]}))

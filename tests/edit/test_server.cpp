@@ -113,6 +113,18 @@ TEST(EditServer, MalformedJsonGets400WithAMessage) {
   }
 }
 
+// A request of 100,000 nested arrays (200 KB, under the body cap) ended the server with SIGSEGV
+// and lost the unsaved work: nesting deeper than the JSON readers allow is a 400 at every route.
+TEST(EditServer, DeeplyNestedJsonIsRefusedNotACrash) {
+  Running r;
+  const std::string deep = std::string(R"({"op":"clear_pose","x":)") + std::string(100000, '[') + std::string(100000, ']') + "}";
+  for (const char* route : {"/api/edit", "/api/keys", "/api/skeleton", "/api/save", "/api/load", "/api/export"}) {
+    const json j = r.post(route, deep, 400);
+    EXPECT_NE(j["error"].get<std::string>().find("nested"), std::string::npos) << route << ": " << j.dump();
+  }
+  EXPECT_TRUE(r.post("/api/edit", R"({"op":"clear_pose"})").contains("version")) << "still serving";
+}
+
 TEST(EditServer, PathsOutsideTheFolderAreRefused) {
   Running r;
   for (const char* f : {"../escape.json", "/tmp/escape.json", "a/../../escape.json"}) {
