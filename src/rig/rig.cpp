@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/memory.hpp"
 #include "voxrig/core/polyline.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
@@ -40,6 +41,7 @@ std::vector<Index3> object_bfs(const Mask& m, const std::vector<Index3>& seeds, 
                                const Goal& goal) {
   const int bx = hi[0] - lo[0] + 1, by = hi[1] - lo[1] + 1, bz = hi[2] - lo[2] + 1;
   const std::size_t cells = std::size_t(bx) * std::size_t(by) * std::size_t(bz);
+  check_memory(checked_mul(cells, sizeof(int), "the rig's path search"), "the rig's path search through the object");
   std::vector<int> from(cells, -2);  // -2 unseen, -1 a seed
   auto id = [&](const Index3& v) {
     return std::size_t(v[0] - lo[0]) + std::size_t(bx) * (std::size_t(v[1] - lo[1]) + std::size_t(by) * std::size_t(v[2] - lo[2]));
@@ -244,6 +246,7 @@ std::size_t join_groups(const SkeletonTree& t, Bridged& b, const RestObject& obj
       return std::size_t(v[0] - lo[0]) + std::size_t(bx) * (std::size_t(v[1] - lo[1]) + std::size_t(by) * std::size_t(v[2] - lo[2]));
     };
     const std::size_t cells = std::size_t(bx) * std::size_t(by) * std::size_t(bz);
+    check_memory(checked_mul(cells, sizeof(int), "the rig's piece join"), "the rig's join of a piece's groups");
     std::vector<int> owner(cells, -1);  // node at a voxel of an attached group
     for (int v : members[reps.front()]) owner[id(b.nodes[std::size_t(v)].voxel)] = v;
     for (std::size_t q = 1; q < reps.size(); ++q) {

@@ -6,7 +6,9 @@
 // Computes: for a volume input, its object and distance transform once (pipeline/skeletonize.hpp,
 // ObjectField), then at each change of thinness, alpha or lossless mode the skeleton, its exact
 // skeleton tree and the regrowth quality (skeletal voxels, missing, extra, Dice against the
-// object); for a tree input, the tree as it is. The pose is kept as a voxrig pose document
+// object), and with `rig` on, the rig of that tree (rig/rig.hpp: the significance and bone
+// budget are parameters too, bridged through the object), which `voxrig edit` opens on; for a
+// tree input, the tree as it is (its rig, if it carries one). The pose is kept as a voxrig pose document
 // (docs/pose-format.md), edited by operations (limb rotations, radius edits, translation) and
 // applied with apply_pose(); the posed tree is regrown with reconstruct(), the same calls
 // `voxrig pose` and `voxrig reconstruct` make, so the counts agree voxel for voxel. Keyframes are
