@@ -21,8 +21,8 @@ void RigOptions::validate() const {
   if (!(significance >= 0) || !std::isfinite(significance))
     throw InvalidArgument("--significance must be a finite number >= 0");
   if (bones < 1) throw InvalidArgument("--bones must be at least 1 (a rig has one bone or more)");
-  if (!(bend > 0) || !std::isfinite(bend)) throw InvalidArgument("the bend tolerance must be a positive number of radii");
-  if (!(bend_angle >= 0 && bend_angle < 180)) throw InvalidArgument("the bend angle must be in [0, 180) degrees");
+  if (!(bend > 0) || !std::isfinite(bend)) throw InvalidArgument("--bend must be a positive number of radii");
+  if (!(bend_angle >= 0 && bend_angle < 180)) throw InvalidArgument("--bend-angle must be in [0, 180) degrees");
   if (!(narrowing > 1) || !std::isfinite(narrowing)) throw InvalidArgument("the narrowing ratio must be > 1");
 }
 
