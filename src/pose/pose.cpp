@@ -225,7 +225,11 @@ int resolve_node(const NodeRef& r, const SkeletonTree& t, const Armature* arm) {
   if (arm) {
     const int j = arm->find(name);
     if (j >= 0) return arm->joints[std::size_t(j)].node;
-  } else if (name == "root") {
+  } else if (t.rig) {  // a rig names its joints itself (radius edits resolve without an armature)
+    for (const RigJoint& rj : t.rig->joints)
+      if (rj.name == name) return rj.node;
+  }
+  if (!arm && name == "root") {
     for (std::size_t i = 0; i < t.nodes.size(); ++i)
       if (t.nodes[i].parent < 0) return int(i);
   }

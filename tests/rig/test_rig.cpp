@@ -334,6 +334,15 @@ TEST(Rig, TreeWithoutItsVolumeStillRegrowsInOnePiece) {
   EXPECT_EQ(count_components(reconstruct(t)), 1u);
 }
 
+TEST(Rig, EditsAndRotationsNameRigJointsByTheirNames) {
+  const Rigged& r = figure_rig();
+  const RigJoint& j = r.rig.rig->joints[3];
+  const nlohmann::json doc = {{"edits", {{{"type", "bulge"}, {"node", j.name}, {"factor", 1.5}}}},
+                              {"rotations", {{{"joint", j.name}, {"axis", {0, 0, 1}}, {"angle", 10}}}}};
+  const SkeletonTree posed = apply_pose(r.rig, parse_pose(doc, "pose"));
+  EXPECT_DOUBLE_EQ(posed.nodes[std::size_t(j.node)].dt, 1.5 * r.rig.nodes[std::size_t(j.node)].dt);
+}
+
 TEST(Rig, PosedTreeIsRefused) {
   SkeletonTree t = figure_rig().plain;
   t.nodes[3].position.x() += 0.5;
