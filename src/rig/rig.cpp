@@ -576,8 +576,17 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
       vol[std::size_t(piece[i])] += s.r[i] * s.r[i] * s.r[i];
     }
     const double largest = *std::max_element(vol.begin(), vol.end());
+    // Pieces hanging across a cut, largest first: beyond the bone budget none keeps a joint either.
+    std::vector<int> hanging;
     for (std::size_t i = 0; i < nn; ++i)
-      if (t.nodes[std::size_t(piece[i])].parent >= 0 && vol[std::size_t(piece[i])] < 0.05 * largest) {
+      if (s.root[i] && t.nodes[i].parent >= 0 && vol[i] >= 0.05 * largest) hanging.push_back(int(i));
+    std::sort(hanging.begin(), hanging.end(), [&](int a, int c) {
+      return vol[std::size_t(a)] > vol[std::size_t(c)] || (vol[std::size_t(a)] == vol[std::size_t(c)] && a < c);
+    });
+    std::vector<char> keep_piece(nn, 0);
+    for (std::size_t q = 0; q < hanging.size() && q < std::size_t(opt.bones); ++q) keep_piece[std::size_t(hanging[q])] = 1;
+    for (std::size_t i = 0; i < nn; ++i)
+      if (t.nodes[std::size_t(piece[i])].parent >= 0 && !keep_piece[std::size_t(piece[i])]) {
         s.pruned[i] = 1;
         s.deg[i] = 0;
       }
@@ -609,7 +618,7 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
   }
   // 4. The budget: bends by turn until the bones are spent.
   long long structural = 0;
-  for (int i = 0; i < n; ++i) structural += key[std::size_t(i)] && !s.root[std::size_t(i)];
+  for (int i = 0; i < n; ++i) structural += key[std::size_t(i)] && t.nodes[std::size_t(i)].parent >= 0;
   std::sort(bends.begin(), bends.end(), [](const Candidate& a, const Candidate& c) {
     return a.score > c.score || (a.score == c.score && a.node < c.node);
   });
