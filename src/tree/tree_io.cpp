@@ -466,9 +466,11 @@ struct Cursor {
     return eat(']');
   }
   // Skips any JSON value (for finding the nodes array at the top level).
-  bool skip() {
+  // Skips one value. Nesting past json_util::kMaxJsonDepth gives up (false), so that the general
+  // reader says why: the recursion is bounded (100,000 nested brackets overflowed the stack).
+  bool skip(int depth = 0) {
     ws();
-    if (p >= end) return false;
+    if (p >= end || depth > kMaxJsonDepth) return false;
     if (*p == '"') {
       for (++p; p < end && *p != '"'; ++p)
         if (*p == '\\') ++p;
@@ -485,7 +487,7 @@ struct Cursor {
           std::string_view k;
           if (!key(k)) return false;
         }
-        if (!skip()) return false;
+        if (!skip(depth + 1)) return false;
       } while (eat(','));
       return eat(close);
     }
