@@ -258,10 +258,8 @@ Armature build_armature_nodes(const SkeletonTree& t, const ArmatureOptions& opt)
       a.node_bone[std::size_t(i)] = joint_index[std::size_t(i)];
     } else if (count[std::size_t(i)] == 1) {
       a.node_bone[std::size_t(i)] = joint_index[std::size_t(first_key[std::size_t(i)])];
-    } else if (count[std::size_t(i)] == 0 && p >= 0 && !key[std::size_t(p)] && count[std::size_t(p)] == 1) {
-      a.node_bone[std::size_t(i)] = a.node_bone[std::size_t(p)];
-    } else if (count[std::size_t(i)] == 0 && p >= 0 && !key[std::size_t(p)] && count[std::size_t(p)] == 0) {
-      a.node_bone[std::size_t(i)] = a.node_bone[std::size_t(p)];
+    } else if (count[std::size_t(i)] == 0 && p >= 0 && !key[std::size_t(p)] && count[std::size_t(p)] <= 1) {
+      a.node_bone[std::size_t(i)] = a.node_bone[std::size_t(p)];  // a spur off a chain, or on a spur
     } else {
       a.node_bone[std::size_t(i)] = key_above[std::size_t(i)];
     }

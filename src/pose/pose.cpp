@@ -409,7 +409,7 @@ void solve_ik(const SkeletonTree& t, const Armature& arm, BonePose& bp, const Ik
   if (!limited) return;
   for (std::size_t i = 1; i < chain.size(); ++i) clamp_joint(t, arm, bp, chain[i]);
   for (int it = 0; it < 24; ++it) {
-    for (std::size_t i = chain.size() - 1; i >= 1; --i) {
+    for (std::size_t i = chain.size(); i-- > 1;) {  // from the end's bone up to the top's
       const int bone = chain[i], head = arm.joints[std::size_t(bone)].parent;
       T = forward_kinematics(t, arm, bp.local, bp.root_translation);
       const Vec3 H = joint_world(t, arm, T, head), E = joint_world(t, arm, T, chain.back());
@@ -419,7 +419,6 @@ void solve_ik(const SkeletonTree& t, const Armature& arm, BonePose& bp, const Ik
         bp.local[std::size_t(bone)] = ((Rh.conjugate() * d * Rh) * bp.local[std::size_t(bone)]).normalized();
         clamp_joint(t, arm, bp, bone);
       }
-      if (i == 1) break;
     }
     T = forward_kinematics(t, arm, bp.local, bp.root_translation);
     if ((joint_world(t, arm, T, chain.back()) - g.target).norm() < 1e-6) break;

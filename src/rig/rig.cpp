@@ -299,9 +299,7 @@ void renumber(SkeletonTree& t, Bridged& b) {
   for (auto& c : ch) std::sort(c.begin(), c.end(), raster);
   std::vector<int> order, new_id(n, -1);
   order.reserve(n);
-  std::vector<int> roots;
-  for (int r : t.roots) roots.push_back(r);
-  for (int r : roots) {
+  for (int r : t.roots) {
     std::size_t head = order.size();
     order.push_back(r);
     new_id[std::size_t(r)] = int(order.size()) - 1;

@@ -23,10 +23,10 @@
 //     they hang from.
 //  3. Joints: the roots, the forks (degree >= 3) and ends of the pruned tree, and bends on the
 //     chains between them: vertices Douglas-Peucker keeps at a tolerance of `bend` times the
-//     chain's largest radius (at least 1.5 voxels) that
-//     turn by at least `bend_angle` degrees, and narrowings where the mean radius over 1.5 radii
-//     ahead and behind differs by `narrowing` times or more. A bend closer than 1.5 of its radii
-//     to another joint on its chain is dropped (the lower score first).
+//     chain's largest radius (at least 1.5 voxels) that turn by at least `bend_angle` degrees
+//     over arms of 2 radii (at least 3 voxels), and narrowings where the mean radius over 1.5
+//     radii ahead and behind differs by `narrowing` times or more. A bend closer than 2 of its
+//     radii (at least 4 voxels) to another joint of its chain is dropped (the lower score first).
 //  4. A bone budget (`bones`, 48 unless told): the least significant branches go until the
 //     forks and ends fit, then the bends with the largest turn fill what is left. A limbed shape
 //     (a figure, an insect) needs far fewer; a plate-like one (a skull's medial surface) has a
@@ -74,7 +74,6 @@ struct RestObject {
 /// What build_rig() did, for summaries.
 struct RigStats {
   std::size_t joints = 0, bones = 0, bridges = 0, cuts = 0, pruned_branches = 0;
-  std::size_t tree_joints = 0;  // the plain armature's joints of the input tree, for comparison
 };
 
 /// The rigged tree: the input's nodes plus bridges, renumbered breadth-first (parents first),
