@@ -13,7 +13,7 @@ build_pkgs=(
   libstb-dev zlib1g-dev liblzma-dev libtinygltf-dev
   ffmpeg
   python3-dev pybind11-dev python3-numpy
-  libcpp-httplib-dev
+  libcpp-httplib-dev libminizip-dev
 )
 # The tests drive the CLI from bash and read its JSON with Debian's python3; the SciPy
 # comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.

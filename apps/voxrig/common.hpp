@@ -86,6 +86,7 @@ void register_figure(CLI::App& app);
 void register_report(CLI::App& app);
 void register_joints(CLI::App& app);
 void register_rig(CLI::App& app);
+void register_blender_addon(CLI::App& app);
 void register_pose(CLI::App& app);
 void register_animate(CLI::App& app);
 void register_export(CLI::App& app);

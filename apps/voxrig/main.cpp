@@ -92,6 +92,7 @@ int main(int argc, char** argv) {
   voxrig::cli::register_report(app);
   voxrig::cli::register_demo(app);
   voxrig::cli::register_edit(app);
+  voxrig::cli::register_blender_addon(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -38,6 +38,7 @@
 #include "voxrig/pose/animation.hpp"
 #include "voxrig/pose/armature.hpp"
 #include "voxrig/pose/pose.hpp"
+#include "voxrig/regrow/grey.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/render/render.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
@@ -506,6 +507,26 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
     });
   }, py::arg("path"), py::arg("volume"), py::arg("compress") = false);
 
+  m.def("write_vdb", [](const std::string& path, const std::vector<std::pair<std::string, const Volume*>>& grids,
+                        const Volume* active) {
+    std::optional<Mask> on;
+    if (active) {
+      on = std::visit([](const auto& g) {
+        Mask m(g.geometry(), 0);
+        const auto* src = g.data();
+        auto* dst = m.data();
+        for (std::size_t i = 0, n = g.size(); i < n; ++i) dst[i] = src[i] != 0;
+        return m;
+      }, active->grid);
+    }
+    std::vector<VdbGrid> out;
+    for (const auto& [name, v] : grids) out.push_back({name, &v->grid, on ? &*on : nullptr});
+    interruptible([&](Progress&) {
+      write_vdb_grids(path, out);
+      return 0;
+    });
+  }, py::arg("path"), py::arg("grids"), py::arg("active"));
+
   // distance -----------------------------------------------------------------------------------
   m.def("distance", [](const Volume& v, const std::string& metric, const py::object& threshold, const py::object& label) {
     const SegmentRule rule = rule_for(threshold, label);
@@ -574,6 +595,8 @@ of this tree alone (voxrig rig TREE.json: bridges interpolated; voxrig.rig(mask)
 the object); is_rig;
 pose(pose, tolerance=2.0, blend=False), a new tree, pose a dict in the pose-file vocabulary;
 regrow(ball="chamfer"), the object rebuilt from the balls (a Volume of 0/1 uint8);
+regrow_values(rest, forward=False, background=0.0), the rest volume's grey values carried onto
+this (posed) tree as `voxrig reconstruct --values` carries them, and the object: (values, mask);
 to_json(path); to_swc(path); to_networkx().)doc")
       .def_property_readonly("nodes", [](const Tree& t) { return nodes_of(*t.t); })
       .def("__len__", [](const Tree& t) { return t.t->nodes.size(); })
@@ -620,6 +643,15 @@ to_json(path); to_swc(path); to_networkx().)doc")
         const RegrowOptions opt{.shape = ball == "euclidean" ? BallShape::euclidean : BallShape::chamfer345};
         return volume_owning(interruptible([&](Progress& p) { return AnyGrid(reconstruct(*t.t, opt, p)); }));
       }, py::arg("ball") = "chamfer")
+      .def("regrow_values", [](const Tree& t, const Volume& rest, bool forward, double background) {
+        GreyOptions go{.mapping = forward ? ValueMapping::forward : ValueMapping::inverse, .background = background, .regrow = {}};
+        auto [values, object] = interruptible([&](Progress& p) {
+          Mask obj;
+          AnyGrid v = regrow_values(*t.t, rest.grid, go, p, &obj);
+          return std::pair<AnyGrid, Mask>(std::move(v), std::move(obj));
+        });
+        return py::make_tuple(volume_owning(std::move(values)), volume_owning(AnyGrid(std::move(object))));
+      }, py::arg("rest"), py::arg("forward") = false, py::arg("background") = 0.0)
       .def("to_json", [](const Tree& t, const std::filesystem::path& path) { write_tree(path, *t.t); }, py::arg("path"))
       .def("to_swc", [](const Tree& t, const std::filesystem::path& path) { write_swc(path, *t.t); }, py::arg("path"))
       .def("_json", [](const Tree& t) { return json_to_py(tree_to_json(*t.t)); })

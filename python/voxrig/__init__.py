@@ -46,7 +46,7 @@ from ._voxrig import (  # noqa: F401  (re-exported)
 from . import _voxrig
 
 __all__ = [
-    "Volume", "Geometry", "Tree", "read", "write", "read_tree", "distance", "skeleton", "rig", "render",
+    "Volume", "Geometry", "Tree", "read", "write", "write_vdb", "read_tree", "distance", "skeleton", "rig", "render",
     "Error", "InvalidArgument", "InvalidData", "IoError", "OverBudget", "memory_budget", "set_memory_budget",
 ]
 
@@ -132,6 +132,19 @@ def write(path, volume, *, geometry=None, spacing=None, origin=None, direction=N
     and MetaImage.
     """
     _voxrig.write(_os.fspath(path), _volume(volume, *_geometry(geometry, spacing, origin, direction)), compress)
+
+
+def write_vdb(path, grids, *, active=None) -> None:
+    """Writes several Volumes on one grid as the float grids of one ``.vdb`` file, each named by
+    its key (``{"density": mask, "grey": values}``), with the grid's index-to-world transform.
+
+    A grid's active voxels are its non-zero ones, or, with ``active`` (a Volume on the same grid),
+    exactly the non-zero voxels of ``active`` for every grid (grey values of 0 included).
+    ``{"density": mask}`` alone writes the file ``write("x.vdb", mask)`` and ``voxrig reconstruct
+    -o x.vdb`` write. The file is complete or absent.
+    """
+    items = [(str(k), _volume(v)) for k, v in dict(grids).items()]
+    _voxrig.write_vdb(_os.fspath(path), items, None if active is None else _volume(active))
 
 
 def read_tree(path) -> Tree:

@@ -13,6 +13,7 @@
 
 #include <mutex>
 
+#include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
 #include "voxrig/io/volume_io.hpp"
@@ -72,11 +73,12 @@ void make_uuid_deterministic(const fs::path& path) {
 
 }  // namespace
 
-void write_vdb(const fs::path& staged, const AnyGrid& v) {
-  init_vdb();
+namespace {
+
+openvdb::FloatGrid::Ptr float_grid(const std::string& name, const AnyGrid& v, const Mask* active) {
   const Geometry& g = geometry_of(v);
   auto grid = openvdb::FloatGrid::create(0.0f);
-  grid->setName("density");
+  grid->setName(name);
   grid->setGridClass(openvdb::GRID_FOG_VOLUME);
   grid->setTransform(transform_of(g));
   grid->insertMeta("voxrig_dims", openvdb::Vec3IMetadata(openvdb::Vec3i(g.dims[0], g.dims[1], g.dims[2])));
@@ -86,28 +88,68 @@ void write_vdb(const fs::path& staged, const AnyGrid& v) {
         for (int k = 0; k < g.dims[2]; ++k)
           for (int j = 0; j < g.dims[1]; ++j) {
             const auto* row = &src(0, j, k);
-            for (int i = 0; i < g.dims[0]; ++i)
-              if (row[i] != 0) acc.setValue(openvdb::Coord(i, j, k), float(row[i]));
+            if (active) {
+              const auto* on = &(*active)(0, j, k);
+              for (int i = 0; i < g.dims[0]; ++i)
+                if (on[i] != 0) acc.setValue(openvdb::Coord(i, j, k), float(row[i]));
+            } else {
+              for (int i = 0; i < g.dims[0]; ++i)
+                if (row[i] != 0) acc.setValue(openvdb::Coord(i, j, k), float(row[i]));
+            }
           }
       },
       v);
+  return grid;
+}
+
+void write_grids(const fs::path& staged, const openvdb::GridPtrVec& grids) {
   try {
     openvdb::io::File file(staged.string());
     file.setCompression(openvdb::io::COMPRESS_BLOSC);
-    file.write({grid});
+    file.write(grids);
     file.close();
   } catch (const std::exception& e) {
     // Blosc may be missing in a build; fall back to zip.
     try {
       openvdb::io::File file(staged.string());
       file.setCompression(openvdb::io::COMPRESS_ZIP);
-      file.write({grid});
+      file.write(grids);
       file.close();
     } catch (const std::exception& e2) {
       throw IoError("cannot write '" + staged.filename().string() + "': " + e2.what());
     }
   }
   make_uuid_deterministic(staged);
+}
+
+}  // namespace
+
+void write_vdb(const fs::path& staged, const AnyGrid& v) {
+  init_vdb();
+  write_grids(staged, {float_grid("density", v, nullptr)});
+}
+
+void write_vdb_grids(const fs::path& path, const std::vector<VdbGrid>& grids) {
+  if (grids.empty()) throw InvalidArgument("a VDB file needs at least one grid");
+  const Geometry& g0 = geometry_of(*grids.front().grid);
+  g0.validate();
+  for (std::size_t i = 0; i < grids.size(); ++i) {
+    const VdbGrid& e = grids[i];
+    if (e.name.empty()) throw InvalidArgument("VDB grid " + std::to_string(i) + " has no name");
+    for (std::size_t j = 0; j < i; ++j)
+      if (grids[j].name == e.name) throw InvalidArgument("two VDB grids are named '" + e.name + "'");
+    if (geometry_of(*e.grid) != g0)
+      throw InvalidArgument("VDB grid '" + e.name + "' is not on the grid of '" + grids.front().name + "' (dims, spacing, origin, direction)");
+    if (e.active && e.active->geometry() != g0)
+      throw InvalidArgument("the active voxels of VDB grid '" + e.name + "' are not on its grid");
+  }
+  if (format_from_path(path) != VolumeFormat::vdb) throw InvalidArgument("'" + path.string() + "': several grids go into a .vdb file only");
+  init_vdb();
+  openvdb::GridPtrVec out;
+  for (const VdbGrid& e : grids) out.push_back(float_grid(e.name, *e.grid, e.active));
+  AtomicOutput staged(path);
+  write_grids(staged.path(), out);
+  staged.commit();
 }
 
 AnyGrid read_vdb(const fs::path& path) {

@@ -63,6 +63,18 @@ std::string source_format(const std::filesystem::path& path, const ReadOptions& 
 void write_volume(const std::filesystem::path& path, const AnyGrid& volume,
                   const WriteOptions& opt = {});
 
+/// One float grid of a multi-grid VDB file: `grid`'s voxels as float32, active where `active`
+/// is non-zero when given (values of 0 included), else where the value is non-zero.
+struct VdbGrid {
+  std::string name;
+  const AnyGrid* grid = nullptr;
+  const Mask* active = nullptr;
+};
+/// Writes several fog-volume grids into one .vdb, atomically like write_volume. All grids lie
+/// on one grid (dims, spacing, origin, direction; else InvalidArgument) and carry its
+/// index-to-world transform. {"density", mask} alone writes what write_volume writes.
+void write_vdb_grids(const std::filesystem::path& path, const std::vector<VdbGrid>& grids);
+
 // Backends (used by read_volume/write_volume; exposed for tests).
 AnyGrid read_itk(const std::filesystem::path& path, VolumeFormat f);
 void write_itk(const std::filesystem::path& staged, const AnyGrid& v, VolumeFormat f, bool compress);

@@ -1,0 +1,506 @@
+"""The add-on's work: import a scan as an armature and a volume, regrow the volume from the
+armature's pose, write poses and bakes. Operators and the panel (ui.py) call these.
+
+State. An imported armature object carries its settings in ``obj.voxrig`` (the scan's path and
+reader flags, the rig file, the Volume object, the counts), so a saved .blend file reopens with
+everything needed. What is expensive to rebuild (the rest tree, the rest grey volume) is cached
+in memory per armature and rebuilt from the rig file and the scan when missing.
+
+Files. Each armature has a working folder (``<blend file's folder>/voxrig_<name>/`` once the
+.blend file is saved, else a temporary folder): ``rig.json`` (the rig, a voxrig tree file) and
+``live_NNNNNN.vdb``, the regrown volume. Each regrowth writes a new file name (Blender reloads a
+volume when its path changes) and deletes the previous one.
+"""
+
+import json
+import os
+import shutil
+import tempfile
+import time
+
+import bpy
+import numpy as np
+
+from . import posing
+
+
+class VoxrigError(Exception):
+    """A problem with the user's input, reported in one line in Blender's info area."""
+
+
+_voxrig = None
+
+
+def _preference_dir():
+    addon = bpy.context.preferences.addons.get(__package__)
+    return bpy.path.abspath(addon.preferences.module_dir) if addon and addon.preferences.module_dir else ""
+
+
+def _recorded_dir():
+    """The folder `voxrig blender-addon` recorded in the zip (module_dir.py), if any."""
+    try:
+        from . import module_dir
+    except ImportError:
+        return ""
+    return module_dir.MODULE_DIR or ""
+
+
+def voxrig():
+    """The voxrig Python module: from the add-on's preference, the folder the zip recorded, or
+    Python's own path, in that order."""
+    global _voxrig
+    if _voxrig is not None:
+        return _voxrig
+    import importlib
+    import sys
+    tried = []
+    for d in (_preference_dir(), _recorded_dir()):
+        if d:
+            tried.append(d)
+            if os.path.isfile(os.path.join(d, "voxrig", "__init__.py")) and d not in sys.path:
+                sys.path.insert(0, d)
+    try:
+        _voxrig = importlib.import_module("voxrig")
+    except ImportError as e:
+        where_ = ", ".join(tried) if tried else "Python's path"
+        raise VoxrigError(f"the voxrig Python module is not found (looked in {where_}: {e}); set its folder "
+                          f"in the add-on's preferences (build/python of a voxrig build, or install it with cmake --install)")
+    return _voxrig
+
+
+# ---- per-armature cache ------------------------------------------------------------------------
+
+class _State:
+    def __init__(self):
+        self.tree = None       # the rest tree (a rig)
+        self.joints = None     # tree.joints()
+        self.layout = None     # posing.bone_layout(joints)
+        self.rest = None       # the rest grey volume, for grey inputs
+        self.signature = None  # the pose last regrown
+        self.last_change = 0.0
+        self.last_regrow = 0.0
+        self.timings = {}
+
+
+_STATES = {}
+
+
+def is_voxrig_armature(obj):
+    return obj is not None and obj.type == "ARMATURE" and bool(obj.voxrig.rig_file)
+
+
+def state(obj):
+    """The cache of an imported armature, loaded from its rig file (and scan) when missing."""
+    s = _STATES.get(obj.voxrig.uid)
+    if s is not None and s.tree is not None:
+        return s
+    vr = voxrig()
+    st = obj.voxrig
+    if not os.path.isfile(st.rig_file):
+        raise VoxrigError(f"'{obj.name}': its rig file '{st.rig_file}' is missing (import the scan again)")
+    s = _State()
+    s.tree = vr.read_tree(st.rig_file)
+    s.joints = s.tree.joints()
+    s.layout = posing.bone_layout(s.joints)
+    if st.grey:
+        s.rest = read_source(st.source, st.series)
+    _STATES[st.uid] = s
+    return s
+
+
+def forget(obj):
+    _STATES.pop(obj.voxrig.uid, None)
+
+
+def read_source(path, series=""):
+    vr = voxrig()
+    if not path:
+        raise VoxrigError("no file given")
+    path = bpy.path.abspath(path)
+    if not os.path.exists(path):
+        raise VoxrigError(f"'{path}' does not exist")
+    try:
+        return vr.read(path, series=series)
+    except vr.Error as e:
+        raise VoxrigError(str(e)) from None
+
+
+def _workdir(name):
+    if bpy.data.filepath:
+        d = os.path.join(os.path.dirname(bpy.data.filepath), "voxrig_" + bpy.path.clean_name(name))
+        os.makedirs(d, exist_ok=True)
+        return d
+    return tempfile.mkdtemp(prefix="voxrig-")
+
+
+# ---- import ------------------------------------------------------------------------------------
+
+def import_volume(context, path, *, threshold=None, label=None, series="", thinness=None, metric="chamfer",
+                  use_rig=True, bones=48, significance=1.0):
+    """Reads `path`, rigs it and creates the Armature and the Volume objects. Returns the
+    armature object."""
+    vr = voxrig()
+    t0 = time.perf_counter()
+    vol = read_source(path, series)
+    kw = {"thinness": thinness, "metric": metric, "threshold": threshold, "label": label}
+    try:
+        tree = vr.rig(vol, bones=bones, significance=significance, **kw) if use_rig else vr.skeleton(vol, **kw)
+    except vr.Error as e:
+        raise VoxrigError(str(e)) from None
+    joints = tree.joints()
+    name = bpy.path.display_name_from_filepath(path) or "scan"
+    workdir = _workdir(name)
+    rig_file = os.path.join(workdir, "rig.json")
+    tree.to_json(rig_file)
+
+    arm_data = bpy.data.armatures.new(name + "_rig")
+    arm = bpy.data.objects.new(name + "_rig", arm_data)
+    context.scene.collection.objects.link(arm)
+    arm_data.display_type = "STICK"
+    arm.show_in_front = True
+    _build_bones(context, arm, posing.bone_layout(joints))
+
+    vol_data = bpy.data.volumes.new(name)
+    vol_obj = bpy.data.objects.new(name, vol_data)
+    context.scene.collection.objects.link(vol_obj)
+    vol_obj.parent = arm  # the armature's object transform carries the volume along
+    vol_data.materials.append(_material(name, grey=threshold is not None and label is None))
+
+    st = arm.voxrig
+    st.uid = f"{id(arm):x}-{time.time_ns():x}"
+    st.source = path
+    st.series = series
+    st.grey = threshold is not None and label is None
+    st.rig_file = rig_file
+    st.workdir = workdir
+    st.volume = vol_obj
+    st.object_voxels = int(tree.object_voxels)
+    st.joints = len(joints)
+    st.metric = tree.metric
+    s = _State()
+    s.tree, s.joints, s.layout = tree, joints, posing.bone_layout(joints)
+    s.rest = vol if st.grey else None
+    _STATES[st.uid] = s
+    regrow(arm, force=True)
+    st.import_ms = (time.perf_counter() - t0) * 1e3
+    for o in context.view_layer.objects:
+        o.select_set(False)
+    arm.select_set(True)
+    context.view_layer.objects.active = arm
+    return arm
+
+
+def _build_bones(context, arm, layout):
+    view_layer = context.view_layer
+    previous = view_layer.objects.active
+    if context.object is not None and context.object.mode != "OBJECT":
+        bpy.ops.object.mode_set(mode="OBJECT")
+    view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    try:
+        eb = arm.data.edit_bones
+        for b in layout:
+            e = eb.new(b["name"])
+            e.head = b["head"].tolist()
+            e.tail = b["tail"].tolist()
+        for b in layout:
+            if b["parent"] is not None:
+                e = eb[b["name"]]
+                e.parent = eb[b["parent"]]
+                e.use_connect = b["connect"]
+    finally:
+        bpy.ops.object.mode_set(mode="OBJECT")
+        view_layer.objects.active = previous if previous is not None else arm
+    for i, b in enumerate(layout):
+        pb = arm.pose.bones[b["name"]]
+        pb.rotation_mode = "QUATERNION"
+        # Bones turn about their joint (voxrig's pose); the first root alone also moves the object.
+        pb.lock_location = (i > 0,) * 3
+        pb.lock_scale = (True, True, True)
+
+
+def _material(name, grey):
+    mat = bpy.data.materials.new(name + "_voxrig")
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    vol = nodes.get("Principled Volume") or nodes.new("ShaderNodeVolumePrincipled")
+    for n in list(nodes):
+        if n.type == "BSDF_PRINCIPLED":
+            nodes.remove(n)
+    out = nodes.get("Material Output")
+    mat.node_tree.links.new(vol.outputs["Volume"], out.inputs["Volume"])
+    vol.inputs["Color"].default_value = (0.85, 0.62, 0.42, 1.0)
+    vol.inputs["Density"].default_value = 1.0
+    vol.inputs["Density Attribute"].default_value = "density"
+    return mat
+
+
+# ---- pose --------------------------------------------------------------------------------------
+
+def _pose_bones(obj, depsgraph=None):
+    if depsgraph is not None:
+        ev = obj.evaluated_get(depsgraph)
+        if ev is not None and ev.pose is not None:
+            return ev.pose.bones
+    return obj.pose.bones
+
+
+def check_armature(obj, s):
+    """Raises VoxrigError when the armature lost a bone of the rig or a bone's rest was edited."""
+    bones = obj.data.bones
+    missing = [b["name"] for b in s.layout if b["name"] not in bones]
+    if missing:
+        shown = ", ".join(f"'{m}'" for m in missing[:4]) + (f" and {len(missing) - 4} more" if len(missing) > 4 else "")
+        raise VoxrigError(f"'{obj.name}' has lost the rig's bone{'s' if len(missing) > 1 else ''} {shown} "
+                          f"(renamed or deleted in Blender): rename them back, or import the scan again")
+    heads = {b["name"]: bones[b["name"]].head_local for b in s.layout}
+    tails = {b["name"]: bones[b["name"]].tail_local for b in s.layout}
+    bad = posing.rest_mismatch(s.layout, heads, tails)
+    if bad:
+        raise VoxrigError(f"'{obj.name}': bone '{bad[0]}' was moved in edit mode ({bad[1]:.3g} mm off its joint): "
+                          f"the rig's rest must stay where the scan's skeleton is (undo, or import again)")
+
+
+def current_pose(obj, depsgraph=None):
+    """The armature's pose as a voxrig pose dict."""
+    s = state(obj)
+    check_armature(obj, s)
+    pbs = _pose_bones(obj, depsgraph)
+    D = {}
+    for b in s.layout:
+        pb = pbs[b["name"]]
+        D[b["name"]] = np.array(pb.matrix, dtype=float) @ np.linalg.inv(np.array(pb.bone.matrix_local, dtype=float))
+    return posing.pose_from_deformations(s.joints, D)
+
+
+def signature(obj, depsgraph=None):
+    s = _STATES.get(obj.voxrig.uid)
+    names = [b["name"] for b in s.layout] if s and s.layout else [b.name for b in obj.data.bones]
+    pbs = _pose_bones(obj, depsgraph)
+    try:
+        return np.array([pbs[n].matrix for n in names], dtype=np.float32).tobytes()
+    except KeyError:
+        return b"renamed"
+
+
+def write_pose(obj, path):
+    pose = current_pose(obj)
+    path = bpy.path.abspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(d):
+        raise VoxrigError(f"cannot write '{path}': its folder does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".voxrig-pose-", dir=d)
+    except OSError as e:
+        raise VoxrigError(f"cannot write '{path}': {e.strerror}") from None
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(pose, f, indent=1)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return pose
+
+
+# ---- regrowth ----------------------------------------------------------------------------------
+
+def regrown(obj, pose):
+    """(mask, grey or None) of the armature's scan posed by `pose` (a voxrig pose dict)."""
+    vr = voxrig()
+    s = state(obj)
+    try:
+        posed = s.tree.pose(pose)
+        if s.rest is not None:
+            grey, mask = posed.regrow_values(s.rest)
+            return mask, grey
+        return posed.regrow(ball="euclidean" if s.tree.metric == "euclidean" else "chamfer"), None
+    except vr.Error as e:
+        raise VoxrigError(str(e)) from None
+
+
+def write_vdb(path, mask, grey):
+    vr = voxrig()
+    try:
+        if grey is None:
+            vr.write_vdb(path, {"density": mask})
+        else:
+            vr.write_vdb(path, {"density": mask, "grey": grey}, active=mask)
+    except vr.Error as e:
+        raise VoxrigError(str(e)) from None
+
+
+def regrow(obj, depsgraph=None, force=False):
+    """Regrows the armature's volume from its current pose (when it changed, or `force`).
+    Returns True when it wrote a new volume."""
+    st = obj.voxrig
+    s = state(obj)
+    sig = signature(obj, depsgraph)
+    if not force and sig == s.signature:
+        return False
+    t = {}
+    t0 = time.perf_counter()
+    pose = current_pose(obj, depsgraph)
+    t1 = time.perf_counter()
+    mask, grey = regrown(obj, pose)
+    t2 = time.perf_counter()
+    st.counter += 1
+    path = os.path.join(st.workdir, f"live_{st.counter:06d}.vdb")
+    write_vdb(path, mask, grey)
+    t3 = time.perf_counter()
+    vol = st.volume.data if st.volume is not None else None
+    if vol is None:
+        raise VoxrigError(f"'{obj.name}': its Volume object was deleted (import the scan again)")
+    old = bpy.path.abspath(vol.filepath) if vol.filepath else ""
+    vol.filepath = path
+    vol.grids.load()
+    t4 = time.perf_counter()
+    if old and old != path and os.path.basename(old).startswith("live_") and os.path.dirname(old) == st.workdir:
+        try:
+            os.unlink(old)
+        except OSError:
+            pass
+    st.rebuilt_voxels = int(np.count_nonzero(mask.array))
+    s.signature = sig
+    s.last_regrow = time.perf_counter()
+    t.update(pose=(t1 - t0) * 1e3, regrow=(t2 - t1) * 1e3, write=(t3 - t2) * 1e3, reload=(t4 - t3) * 1e3)
+    t["total"] = (t4 - t0) * 1e3
+    s.timings = t
+    st.last_ms = t["total"]
+    st.error = ""
+    return True
+
+
+# ---- live regrowth: handlers, debounced ----------------------------------------------------------
+
+#: While a bone is dragged, regrow once the pose has rested this long (s) ...
+QUIET = 0.08
+#: ... or at least this often (s), so a long drag still shows the volume following.
+EVERY = 0.3
+
+_pending = set()
+_busy = False
+
+
+def _live_armatures(scene):
+    return [o for o in scene.objects if is_voxrig_armature(o) and o.voxrig.live]
+
+
+def _regrow_reporting(obj, depsgraph=None):
+    global _busy
+    if _busy:
+        return
+    _busy = True
+    try:
+        regrow(obj, depsgraph)
+    except VoxrigError as e:
+        obj.voxrig.error = str(e)
+        print(f"voxrig: {e}")
+    finally:
+        _busy = False
+
+
+def _tick():
+    now = time.perf_counter()
+    for name in list(_pending):
+        obj = bpy.data.objects.get(name)
+        if obj is None or not is_voxrig_armature(obj):
+            _pending.discard(name)
+            continue
+        s = _STATES.get(obj.voxrig.uid)
+        if s is None or now - s.last_change >= QUIET or now - s.last_regrow >= EVERY:
+            _pending.discard(name)
+            _regrow_reporting(obj)
+    return 0.05 if _pending else None
+
+
+@bpy.app.handlers.persistent
+def on_depsgraph_update(scene, depsgraph):
+    if _busy:
+        return
+    touched = {u.id.original.name for u in depsgraph.updates
+               if isinstance(u.id, bpy.types.Object) and u.id.type == "ARMATURE"}
+    if not touched:
+        return
+    for obj in _live_armatures(scene):
+        if obj.name not in touched:
+            continue
+        try:
+            s = state(obj)
+        except VoxrigError as e:
+            obj.voxrig.error = str(e)
+            continue
+        if signature(obj, depsgraph) == s.signature:
+            continue
+        if bpy.app.background:  # no event loop, no dragging: regrow now
+            _regrow_reporting(obj, depsgraph)
+            continue
+        s.last_change = time.perf_counter()
+        if not _pending and not bpy.app.timers.is_registered(_tick):
+            bpy.app.timers.register(_tick, first_interval=QUIET)
+        _pending.add(obj.name)
+
+
+@bpy.app.handlers.persistent
+def on_frame_change(scene, depsgraph=None):
+    if _busy:
+        return
+    for obj in _live_armatures(scene):
+        _regrow_reporting(obj, depsgraph)
+
+
+@bpy.app.handlers.persistent
+def on_load(*_args):
+    _STATES.clear()
+    _pending.clear()
+
+
+HANDLERS = ((bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
+            (bpy.app.handlers.frame_change_post, on_frame_change),
+            (bpy.app.handlers.load_post, on_load))
+
+
+# ---- bake --------------------------------------------------------------------------------------
+
+def bake_steps(context, obj, directory):
+    """A generator that bakes the scene's frame range into `directory` as frame_NNNN.vdb, one
+    frame per step (it yields (done, total)). Frames are staged in a hidden folder inside
+    `directory` and moved in only when every frame is written: all frames or none."""
+    global _busy
+    scene = context.scene
+    directory = bpy.path.abspath(directory)
+    if not directory:
+        raise VoxrigError("no folder given to bake into")
+    try:
+        os.makedirs(directory, exist_ok=True)
+        staging = tempfile.mkdtemp(prefix=f".voxrig-bake-{os.getpid()}-", dir=directory)
+    except OSError as e:
+        raise VoxrigError(f"cannot bake into '{directory}': {e.strerror or e}") from None
+    frames = list(range(scene.frame_start, scene.frame_end + 1, max(1, scene.frame_step)))
+    current = scene.frame_current
+    try:
+        state(obj)
+        for i, f in enumerate(frames):
+            _busy = True
+            try:
+                scene.frame_set(f)
+            finally:
+                _busy = False
+            pose = current_pose(obj, context.evaluated_depsgraph_get())
+            mask, grey = regrown(obj, pose)
+            write_vdb(os.path.join(staging, f"frame_{f:04d}.vdb"), mask, grey)
+            yield i + 1, len(frames)
+        names = sorted(os.listdir(staging))
+        for n in names:
+            os.replace(os.path.join(staging, n), os.path.join(directory, n))
+    except OSError as e:
+        raise VoxrigError(f"cannot bake into '{directory}': {e.strerror or e}") from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)  # after a failure: nothing of this bake is left
+        _busy = True
+        try:
+            scene.frame_set(current)
+        finally:
+            _busy = False
