@@ -58,6 +58,10 @@ set_tests_properties(real_scans PROPERTIES TIMEOUT 900)
 add_test(NAME blender_roundtrip
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_blender.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(blender_roundtrip PROPERTIES TIMEOUT 600)
+# The Blender add-on from its zip: import, live regrowth, regrow = pose + reconstruct, bake, Cycles.
+add_test(NAME blender_addon
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(blender_addon PROPERTIES TIMEOUT 600)
 
 # Every example in README.md and docs/ runs (the Debian scans come from scripts/setup.sh --test).
 add_test(NAME doc_examples

@@ -96,6 +96,12 @@ def state(obj):
         return s
     vr = voxrig()
     st = obj.voxrig
+    if bpy.data.filepath:
+        # A saved file keeps its rig beside it (on_save copies it there after the save, so the
+        # file itself may still name Blender's session folder).
+        kept = _kept_dir(obj)
+        if os.path.isfile(os.path.join(kept, "rig.json")) and os.path.abspath(st.workdir) != os.path.abspath(kept):
+            st.rig_file, st.workdir = os.path.join(kept, "rig.json"), kept
     if not os.path.isfile(st.rig_file):
         raise VoxrigError(f"'{obj.name}': its rig file '{st.rig_file}' is missing (import the scan again)")
     s = _State()
@@ -130,7 +136,9 @@ def _workdir(name):
         d = os.path.join(os.path.dirname(bpy.data.filepath), "voxrig_" + bpy.path.clean_name(name))
         os.makedirs(d, exist_ok=True)
         return d
-    return tempfile.mkdtemp(prefix="voxrig-")
+    # Blender's own session folder, removed when Blender quits; saving the .blend file moves the
+    # folder beside it (on_save).
+    return tempfile.mkdtemp(prefix="voxrig-", dir=bpy.app.tempdir or None)
 
 
 # ---- import ------------------------------------------------------------------------------------
@@ -453,13 +461,54 @@ def on_frame_change(scene, depsgraph=None):
 
 @bpy.app.handlers.persistent
 def on_load(*_args):
+    """A file was opened: forget the cache and regrow every imported armature's volume (its
+    last live file may have gone with the session that wrote it)."""
     _STATES.clear()
     _pending.clear()
+    for obj in bpy.data.objects:
+        if is_voxrig_armature(obj):
+            try:
+                regrow(obj, force=True)
+            except VoxrigError as e:
+                obj.voxrig.error = str(e)
+                print(f"voxrig: {e}")
+
+
+def _kept_dir(obj):
+    """Where an armature's files live once the .blend file is saved: beside it."""
+    return os.path.join(os.path.dirname(bpy.data.filepath), "voxrig_" + bpy.path.clean_name(obj.name))
+
+
+@bpy.app.handlers.persistent
+def on_save(*_args):
+    """After a save: working folders still in Blender's session folder (removed when Blender
+    quits) are copied beside the .blend file, where a reopened file finds them (state())."""
+    tmp = bpy.app.tempdir
+    if not bpy.data.filepath or not tmp:
+        return
+    for obj in bpy.data.objects:
+        st = obj.voxrig if obj.type == "ARMATURE" else None
+        if st is None or not st.rig_file or not os.path.abspath(st.workdir).startswith(os.path.abspath(tmp)):
+            continue
+        dest = _kept_dir(obj)
+        try:
+            os.makedirs(dest, exist_ok=True)
+            shutil.copy2(st.rig_file, os.path.join(dest, "rig.json"))
+            vol = st.volume.data if st.volume is not None else None
+            if vol is not None and vol.filepath and os.path.isfile(bpy.path.abspath(vol.filepath)):
+                shutil.copy2(bpy.path.abspath(vol.filepath), os.path.join(dest, os.path.basename(vol.filepath)))
+                vol.filepath = os.path.join(dest, os.path.basename(vol.filepath))
+        except OSError as e:
+            print(f"voxrig: cannot keep the rig of '{obj.name}' beside the .blend file ({e}); it stays in {st.workdir}")
+            continue
+        st.rig_file = os.path.join(dest, "rig.json")
+        st.workdir = dest
 
 
 HANDLERS = ((bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
             (bpy.app.handlers.frame_change_post, on_frame_change),
-            (bpy.app.handlers.load_post, on_load))
+            (bpy.app.handlers.load_post, on_load),
+            (bpy.app.handlers.save_post, on_save))
 
 
 # ---- bake --------------------------------------------------------------------------------------

@@ -24,8 +24,8 @@ import numpy as np
 
 #: Rotations smaller than this (radians) are written as no rotation at all.
 ANGLE_EPS = 1e-5
-#: Root translations shorter than this (mm) are dropped.
-MOVE_EPS = 1e-6
+#: Root translations shorter than this (mm) are dropped (float32 noise at 100 mm is ~1e-5 mm).
+MOVE_EPS = 1e-4
 #: A bone's rest head or tail may lie this far (mm) from its joint before the armature no longer
 #: matches the rig (Blender keeps bone rest positions in float32).
 REST_TOLERANCE = 1e-3

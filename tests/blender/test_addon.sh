@@ -1,0 +1,93 @@
+#!/usr/bin/env bash
+# The Blender add-on, end to end in Debian's headless Blender: `voxrig blender-addon` writes the
+# zip, Blender installs and enables it, check_addon.py imports the insect and a grey scan, poses
+# them (by hand, keyframes, IK), regrows, exports the pose, bakes 5 frames, imports the bake with
+# Blender's VDB-sequence import and renders it in Cycles. Here the files it wrote are compared
+# with the CLI's: the rig, the rest volume and the posed volume byte for byte, the grey grid value
+# for value.
+set -u
+VOXRIG=${1:?usage: test_addon.sh path/to/voxrig}
+HERE=$(cd "$(dirname "$0")" && pwd)
+BUILD=$(cd "$(dirname "$VOXRIG")" && pwd)
+PY=/usr/bin/python3
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0
+fail=0
+ok() { pass=$((pass + 1)); }
+bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
+command -v blender >/dev/null || { echo "FAIL: blender is not installed (scripts/setup.sh --test installs it)" >&2; exit 1; }
+cd "$T" || exit 1
+
+"$VOXRIG" blender-addon -o voxrig_blender.zip --json >addon.json && ok || bad "blender-addon"
+$PY -c "import json,zipfile; j=json.load(open('addon.json')); z=zipfile.ZipFile('voxrig_blender.zip'); \
+assert sorted(z.namelist())==sorted(j['files']) and 'voxrig_blender/__init__.py' in j['files'], (z.namelist(), j); \
+assert j['module_dir'] and open(j['module_dir']+'/voxrig/__init__.py')" && ok || bad "the zip's files: $(cat addon.json)"
+"$VOXRIG" blender-addon -o again.zip -q && cmp -s voxrig_blender.zip again.zip && ok || bad "the zip is not the same bytes twice"
+
+"$VOXRIG" generate insect -o insect.nrrd -q || exit 1
+# A grey scan: the insect's voxels hold 100 + x, the background 0 (threshold 50).
+PYTHONPATH="$BUILD/python" $PY -c "
+import numpy as np, voxrig
+m = voxrig.read('insect.nrrd').array
+x = np.arange(m.shape[2], dtype=np.float32)[None, None, :]
+voxrig.write('grey.nrrd', (m > 0) * (100.0 + x), spacing=(1.0, 1.0, 1.0))" || { echo "FAIL: grey scan" >&2; exit 1; }
+
+mkdir out
+HOME="$T/home" blender -b --factory-startup --python-exit-code 1 --python "$HERE/check_addon.py" -- \
+  --zip "$T/voxrig_blender.zip" --scan "$T/insect.nrrd" --grey "$T/grey.nrrd:50" --out "$T/out" >blender.log 2>&1 \
+  && ok || { grep -v '^Fra:' blender.log | tail -40 >&2; bad "the add-on in Blender"; }
+grep '^RESULT ' blender.log | sed 's/^RESULT //' >result.json
+[[ -s result.json ]] || { echo "FAIL: no result from Blender" >&2; exit 1; }
+field() { $PY -c "import json,sys; print(json.load(open('result.json'))[sys.argv[1]])" "$1"; }
+
+# The armature is the rig: the joints `voxrig joints` lists, by name, at their places.
+"$VOXRIG" rig insect.nrrd -o rig.json -q && ok || bad "voxrig rig"
+"$VOXRIG" joints rig.json --json -q >joints.json
+$PY - <<'PYEOF' && ok || bad "the armature is not the rig's joints"
+import json
+r = json.load(open("result.json"))
+joints = json.load(open("joints.json"))["joints"]
+assert sorted(r["bones"]) == sorted(j["name"] for j in joints), (r["bones"], [j["name"] for j in joints])
+for j in joints:
+    if j["parent"] is not None:
+        t = r["bone_tails"][j["name"]]
+        assert max(abs(a - b) for a, b in zip(t, j["world"])) < 1e-4, (j["name"], t, j["world"])
+PYEOF
+cmp -s rig.json "$(field rig_file)" && ok || bad "the add-on's rig differs from voxrig rig's"
+
+# The rest volume and the posed one are the CLI's, byte for byte (regrow() = pose + reconstruct).
+"$VOXRIG" reconstruct rig.json -o cli_rest.vdb -q && cmp -s cli_rest.vdb out/rest.vdb && ok || bad "rest volume differs from voxrig reconstruct's"
+"$VOXRIG" pose rig.json --pose out/pose.json -o posed.json -q && "$VOXRIG" reconstruct posed.json -o cli_posed.vdb -q \
+  && ok || bad "voxrig pose/reconstruct of the exported pose"
+"$VOXRIG" compare cli_posed.vdb out/regrow.vdb --json -q >cmp.json
+$PY -c "import json; c=json.load(open('cmp.json')); raise SystemExit(0 if c['missing']==0 and c['extra']==0 and c['object']>1000 else 1)" \
+  && ok || bad "regrow() differs from voxrig pose + reconstruct: $(cat cmp.json)"
+cmp -s cli_posed.vdb out/regrow.vdb && ok || bad "regrow()'s VDB is not the bytes voxrig reconstruct -o x.vdb writes"
+"$VOXRIG" compare cli_rest.vdb cli_posed.vdb --json -q >moved.json
+$PY -c "import json; c=json.load(open('moved.json')); raise SystemExit(0 if c['missing']>300 and c['extra']>300 else 1)" \
+  && ok || bad "the turned bone did not move the volume: $(cat moved.json)"
+
+# The grey scan: density = the regrown voxels, grey = voxrig reconstruct --values at exactly those.
+"$VOXRIG" rig grey.nrrd --threshold 50 -o grey_rig.json -q && cmp -s grey_rig.json "$(field grey_rig_file)" \
+  && ok || bad "the grey scan's rig differs from voxrig rig --threshold 50's"
+"$VOXRIG" reconstruct grey_rig.json --values grey.nrrd -o cli_grey.nrrd -q && "$VOXRIG" reconstruct grey_rig.json -o cli_grey_mask.nrrd -q \
+  && ok || bad "voxrig reconstruct --values"
+PYTHONPATH="$BUILD/python" $PY - <<'PYEOF' && ok || bad "the grey grid is not voxrig reconstruct --values"
+import numpy as np, pyopenvdb, voxrig
+vals = voxrig.read("cli_grey.nrrd").array
+mask = voxrig.read("cli_grey_mask.nrrd").array
+grids = {g.name: g for g in pyopenvdb.readAll("out/grey.vdb")[0]}
+assert sorted(grids) == ["density", "grey"], sorted(grids)
+for name in ("density", "grey"):
+    g = grids[name]
+    assert g.activeVoxelCount() == int(np.count_nonzero(mask)), (name, g.activeVoxelCount(), int(np.count_nonzero(mask)))
+dense = np.zeros(mask.shape[::-1], dtype=np.float32)  # x, y, z
+grids["grey"].copyToArray(dense, ijk=(0, 0, 0))
+got = dense.transpose(2, 1, 0)
+assert np.array_equal(got[mask > 0], vals[mask > 0].astype(np.float32)), "values differ"
+assert got[mask > 0].max() > 150, got[mask > 0].max()
+PYEOF
+
+echo "blender add-on: $pass passed, $fail failed"
+[[ $fail -eq 0 ]]
