@@ -17,8 +17,9 @@ build_pkgs=(
 )
 # The tests drive the CLI from bash and read its JSON with Debian's python3; the SciPy
 # comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.
-# blender (headless) imports our VDB sequences, BVH and glb files in the tests; the Khronos
-# glTF validator comes from npm (the package gltf-validator).
+# blender (headless) imports our VDB sequences, BVH and glb files in the tests and runs the
+# add-on; xvfb gives it the OpenGL context EEVEE renders with; the Khronos glTF validator comes
+# from npm (the package gltf-validator).
 # pydicom and tifffile write the DICOM series and TIFF stacks the scan tests read back;
 # python3-openvdb writes VDB files the way other programs do (no voxrig metadata, big tiles).
 # python3-vtk9 reads our .vtp files back with VTK's own XML reader.
@@ -32,7 +33,7 @@ test_pkgs=(
   libfuzzer-14-dev
   python3-pytest python3-networkx python3-matplotlib
   python3-dask python3-distributed python3-zarr
-  chromium curl
+  chromium curl xvfb xauth
 )
 
 want=("${build_pkgs[@]}")

@@ -190,12 +190,32 @@ def import_volume(context, path, *, threshold=None, label=None, series="", thinn
     s.rest = vol if st.grey else None
     _STATES[st.uid] = s
     regrow(arm, force=True)
+    _fit_scene(context, tree)
     st.import_ms = (time.perf_counter() - t0) * 1e3
     for o in context.view_layer.objects:
         o.select_set(False)
     arm.select_set(True)
     context.view_layer.objects.active = arm
     return arm
+
+
+def _fit_scene(context, tree):
+    """Scans are in mm, one Blender unit each, often hundreds of units across: show lengths in mm
+    and reach far enough for them (EEVEE's volumes stop at volumetric_end, 100 units by default;
+    the viewport clips at 1000)."""
+    scene = context.scene
+    extent = float(max(tree.shape) * max(tree.spacing))
+    reach = 20.0 * extent
+    us = scene.unit_settings
+    if us.system == "METRIC" and us.scale_length == 1.0:
+        us.scale_length = 0.001
+        us.length_unit = "MILLIMETERS"
+    scene.eevee.volumetric_end = max(scene.eevee.volumetric_end, reach)
+    for area in (context.screen.areas if context.screen else ()):
+        for space in area.spaces:
+            if space.type == "VIEW_3D":
+                space.clip_end = max(space.clip_end, reach)
+                space.clip_start = max(space.clip_start, extent * 1e-4)
 
 
 def _build_bones(context, arm, layout):

@@ -229,6 +229,23 @@ if covered:
 check(out["render_covered"] > 0.02, f"the Cycles render shows the object ({out['render_covered']:.3f} of the image)")
 check(covered and abs(cx - 0.5) < 0.2 and abs(cy - 0.5) < 0.2, f"the object is where the camera looks: {out.get('render_centre')}")
 
+# EEVEE (under xvfb-run, which gives Blender the OpenGL context EEVEE needs): the same frame.
+scene.render.engine = "BLENDER_EEVEE"
+scene.eevee.volumetric_tile_size = "2"
+scene.render.filepath = os.path.join(a.out, "eevee.png")
+bpy.ops.render.render(write_still=True)
+img = bpy.data.images.load(scene.render.filepath)
+px = list(img.pixels)
+covered = [i for i in range(w * h) if px[4 * i + 3] > 0.2]
+out["eevee_covered"] = len(covered) / (w * h)
+check(out["eevee_covered"] > 0.02, f"the EEVEE render shows the object ({out['eevee_covered']:.3f} of the image)")
+if covered:
+    ex = sum(i % w for i in covered) / len(covered) / w
+    ey = sum(i // w for i in covered) / len(covered) / h
+    out["eevee_centre"] = [ex, ey]
+    check(abs(ex - 0.5) < 0.2 and abs(ey - 0.5) < 0.2, f"EEVEE: the object is where the camera looks: {out['eevee_centre']}")
+check(scene.eevee.volumetric_end >= 2 * extent, "import made EEVEE's volumes reach the scan")
+
 # A grey scan: a second grid, 'grey', with the scan's values on exactly the regrown voxels.
 if a.grey:
     path, thr = a.grey.rsplit(":", 1)

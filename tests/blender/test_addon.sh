@@ -2,7 +2,7 @@
 # The Blender add-on, end to end in Debian's headless Blender: `voxrig blender-addon` writes the
 # zip, Blender installs and enables it, check_addon.py imports the insect and a grey scan, poses
 # them (by hand, keyframes, IK), regrows, exports the pose, bakes 5 frames, imports the bake with
-# Blender's VDB-sequence import and renders it in Cycles. Here the files it wrote are compared
+# Blender's VDB-sequence import and renders it in Cycles and EEVEE. Here the files it wrote are compared
 # with the CLI's: the rig, the rest volume and the posed volume byte for byte, the grey grid value
 # for value.
 set -u
@@ -17,6 +17,8 @@ fail=0
 ok() { pass=$((pass + 1)); }
 bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
 command -v blender >/dev/null || { echo "FAIL: blender is not installed (scripts/setup.sh --test installs it)" >&2; exit 1; }
+# EEVEE needs an OpenGL context: Xvfb and Mesa's software renderer give it one.
+command -v xvfb-run >/dev/null || { echo "FAIL: xvfb-run is not installed (scripts/setup.sh --test installs xvfb)" >&2; exit 1; }
 cd "$T" || exit 1
 
 "$VOXRIG" blender-addon -o voxrig_blender.zip --json >addon.json && ok || bad "blender-addon"
@@ -34,7 +36,7 @@ x = np.arange(m.shape[2], dtype=np.float32)[None, None, :]
 voxrig.write('grey.nrrd', (m > 0) * (100.0 + x), spacing=(1.0, 1.0, 1.0))" || { echo "FAIL: grey scan" >&2; exit 1; }
 
 mkdir out
-HOME="$T/home" blender -b --factory-startup --python-exit-code 1 --python "$HERE/check_addon.py" -- \
+HOME="$T/home" xvfb-run -a -s "-screen 0 640x480x24" blender -b --factory-startup --python-exit-code 1 --python "$HERE/check_addon.py" -- \
   --zip "$T/voxrig_blender.zip" --scan "$T/insect.nrrd" --grey "$T/grey.nrrd:50" --out "$T/out" >blender.log 2>&1 \
   && ok || { grep -v '^Fra:' blender.log | tail -40 >&2; bad "the add-on in Blender"; }
 grep '^RESULT ' blender.log | sed 's/^RESULT //' >result.json
