@@ -186,6 +186,19 @@ check(not os.path.exists(os.path.join(a.out, "bad_pose.json")), "no pose file wr
 arm.data.bones[bone + "_renamed"].name = bone
 check(bpy.ops.voxrig.regrow() == {"FINISHED"}, "regrow() after the bone got its name back")
 
+# A bone moved in Edit mode: the rig's rest no longer matches the scan; moved back, all is well.
+bpy.context.view_layer.objects.active = arm
+bpy.ops.object.mode_set(mode="EDIT")
+eb = arm.data.edit_bones[bone]
+old_tail = eb.tail.copy()
+eb.tail = old_tail + Vector((0.0, 0.0, 5.0))
+bpy.ops.object.mode_set(mode="OBJECT")
+out["moved_bone"] = expect_error(lambda: bpy.ops.voxrig.regrow(), ["voxrig:", bone, "moved in edit mode"])
+bpy.ops.object.mode_set(mode="EDIT")
+arm.data.edit_bones[bone].tail = old_tail
+bpy.ops.object.mode_set(mode="OBJECT")
+check(bpy.ops.voxrig.regrow() == {"FINISHED"}, "regrow() after the bone went back")
+
 # Cycles: frame 5 of the bake, seen by a camera looking at the object's centre.
 scene.frame_set(5)
 for o in list(scene.objects):

@@ -91,5 +91,20 @@ assert np.array_equal(got[mask > 0], vals[mask > 0].astype(np.float32)), "values
 assert got[mask > 0].max() > 150, got[mask > 0].max()
 PYEOF
 
+# An add-on that finds no voxrig module says where it looked and what to do, and Blender goes on.
+"$VOXRIG" blender-addon -o nomodule.zip --no-module-dir -q && ok || bad "blender-addon --no-module-dir"
+HOME="$T/home2" blender -b --factory-startup --python-exit-code 1 --python-expr "
+import bpy, sys
+bpy.ops.preferences.addon_install(filepath='$T/nomodule.zip', overwrite=True)
+bpy.ops.preferences.addon_enable(module='voxrig_blender')
+try:
+    bpy.ops.voxrig.import_volume(filepath='$T/insect.nrrd')
+    sys.exit(1)
+except RuntimeError as e:
+    msg = str(e)
+    print('MESSAGE', msg)
+    sys.exit(0 if 'voxrig Python module is not found' in msg and 'preferences' in msg else 1)
+" >nomodule.log 2>&1 && ok || { tail -5 nomodule.log >&2; bad "no module: no clear report"; }
+
 echo "blender add-on: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]

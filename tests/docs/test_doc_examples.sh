@@ -10,6 +10,9 @@
 #            process (a notebook: later blocks see what earlier ones made), with the module the
 #            binary under test was built with (PYTHONPATH=<its folder>/python); a build without
 #            the module (-DVOXRIG_PYTHON=OFF, the sanitizer build) runs them nowhere and says so.
+#   <!-- run: blender --> before a ```python block runs it in Debian's headless Blender instead,
+#            after the document's sh blocks, all of a document's in one Blender process with a
+#            fresh profile (HOME in the document's folder) and bpy imported.
 #   ```text  blocks are synopses (placeholders in capitals) and are not run.
 # A document whose ```json block has no file marker fails: every example must be used.
 set -u
@@ -27,9 +30,16 @@ for doc in docs:
     text = open(os.path.join(root, doc)).read()
     d = os.path.join(work, doc.replace("/", "_"))
     os.makedirs(d)
-    script, pending, n, python = [], None, 0, []
-    for m in re.finditer(r"(<!-- file: (\S+) -->\n)?```(\w*)\n(.*?)```", text, re.S):
-        name, lang, body = m.group(2), m.group(3), m.group(4)
+    script, pending, n, python, blender = [], None, 0, [], []
+    for m in re.finditer(r"(<!-- (file|run): (\S+) -->\n)?```(\w*)\n(.*?)```", text, re.S):
+        marker, name, lang, body = m.group(2), m.group(3), m.group(4), m.group(5)
+        if marker == "run":
+            if name != "blender" or lang != "python":
+                sys.exit(f"{doc}: '<!-- run: {name} -->' goes before a python block, and only 'blender' is known")
+            blender.append(f"print('--- {doc} blender example {len(blender) + 1}')\n" + body)
+            continue
+        if marker != "file":
+            name = None
         if lang == "json":
             if not name:
                 sys.exit(f"{doc}: a json block without a <!-- file: NAME --> marker")
@@ -55,6 +65,9 @@ for doc in docs:
         script.append('if [[ -f "$(dirname "$VOXRIG")/python/voxrig/__init__.py" ]]; then '
                       'PYTHONPATH="$(dirname "$VOXRIG")/python" /usr/bin/python3 walk.py; '
                       'else echo "python examples not run: this build has no Python module" >&2; fi')
+    if blender:
+        open(os.path.join(d, "blender_walk.py"), "w").write("import bpy\n" + "\n".join(blender))
+        script.append('HOME="$PWD/home" blender -b --factory-startup --python-exit-code 1 --python blender_walk.py')
     if script:
         open(os.path.join(d, "run.sh"), "w").write("set -euo pipefail\n" + "\n".join(script) + "\n")
 PY
