@@ -3,12 +3,22 @@
 #include "../core/json_util.hpp"
 
 #include <httplib.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <mutex>
 #include <thread>
 #include <cstdio>
+#include <cstring>
 #include <random>
 #include <string_view>
 
@@ -78,12 +88,185 @@ std::optional<double> time_param(const httplib::Request& req) {
   return t;
 }
 
+// ---- connections with deadlines -------------------------------------------------------------
+//
+// httplib's read timeout is per read: a client that sends a header byte every few seconds holds a
+// request thread for ever, and twenty of them held the whole pool. Each connection here runs
+// through DeadlineStream instead of httplib's socket stream, with deadlines per request: the
+// headers within Limits::header of the request's first byte, the whole request within
+// Limits::request, the response written within Limits::response, and at most
+// Limits::max_request_bytes read (a chunked body has no Content-Length for httplib's cap to
+// check). A client past a deadline loses its connection and its thread goes back to the pool.
+
+using Clock = std::chrono::steady_clock;
+
+struct Limits {
+  std::chrono::milliseconds keep_alive{2000};  // idle wait for a connection's next request
+  std::chrono::milliseconds header{3000};
+  std::chrono::milliseconds request{20000};
+  std::chrono::milliseconds response{20000};
+  std::size_t max_request_bytes = (std::size_t(16) << 20) + (std::size_t(64) << 10);
+};
+
+class DeadlineStream final : public httplib::Stream {
+ public:
+  DeadlineStream(socket_t sock, const Limits& limits) : sock_(sock), limits_(limits) {}
+
+  /// Waits up to Limits::keep_alive for the next request's first byte; false when none comes or
+  /// the server stops (`listening` turns invalid).
+  bool next_request(const std::atomic<socket_t>& listening) {
+    const auto until = Clock::now() + limits_.keep_alive;
+    while (listening != INVALID_SOCKET && off_ == end_) {  // a pipelined request may be buffered
+      const auto left = until - Clock::now();
+      if (left <= Clock::duration::zero()) return false;
+      const int ms = int(std::min<long long>(100, std::chrono::duration_cast<std::chrono::milliseconds>(left).count() + 1));
+      pollfd p{sock_, POLLIN, 0};
+      const int r = ::poll(&p, 1, ms);
+      if (r > 0) break;
+      if (r < 0 && errno != EINTR) return false;
+    }
+    if (listening == INVALID_SOCKET) return false;
+    start_ = Clock::now();
+    bytes_ = end_ - off_;  // what the previous request left in the buffer belongs to this one
+    matched_ = 0;
+    header_done_ = false;
+    writing_ = false;
+    return true;
+  }
+
+  bool is_readable() const override { return off_ < end_ || wait(POLLIN, read_deadline()); }
+  bool is_writable() const override { return wait(POLLOUT, write_deadline()); }
+
+  // httplib reads header lines a byte at a time: serve them from a buffer, as its own stream does.
+  ssize_t read(char* ptr, size_t size) override {
+    if (off_ == end_) {
+      if (bytes_ >= limits_.max_request_bytes) return -1;
+      if (!wait(POLLIN, read_deadline())) return -1;
+      ssize_t n;
+      do n = ::recv(sock_, buf_, std::min(sizeof buf_, limits_.max_request_bytes - bytes_), 0);
+      while (n < 0 && errno == EINTR);
+      if (n <= 0) return n;
+      bytes_ += std::size_t(n);
+      off_ = 0;
+      end_ = std::size_t(n);
+    }
+    const std::size_t n = std::min(size, end_ - off_);
+    std::memcpy(ptr, buf_ + off_, n);
+    off_ += n;
+    for (std::size_t i = 0; i < n && !header_done_; ++i) {  // the blank line that ends the headers
+      static constexpr char end[] = "\r\n\r\n";
+      matched_ = ptr[i] == end[matched_] ? matched_ + 1 : (ptr[i] == '\r' ? 1 : 0);
+      header_done_ = matched_ == 4;
+    }
+    return ssize_t(n);
+  }
+
+  ssize_t write(const char* ptr, size_t size) override {
+    if (!writing_) writing_ = true, write_start_ = Clock::now();
+    if (!wait(POLLOUT, write_deadline())) return -1;
+    ssize_t n;
+    do n = ::send(sock_, ptr, size, MSG_NOSIGNAL);
+    while (n < 0 && errno == EINTR);
+    return n;
+  }
+
+  void get_remote_ip_and_port(std::string& ip, int& port) const override { address(::getpeername, ip, port); }
+  void get_local_ip_and_port(std::string& ip, int& port) const override { address(::getsockname, ip, port); }
+  socket_t socket() const override { return sock_; }
+
+ private:
+  Clock::time_point read_deadline() const { return start_ + (header_done_ ? limits_.request : limits_.header); }
+  Clock::time_point write_deadline() const { return (writing_ ? write_start_ : Clock::now()) + limits_.response; }
+
+  bool wait(short events, Clock::time_point until) const {
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()).count();
+      if (left <= 0) return false;
+      pollfd p{sock_, events, 0};
+      const int r = ::poll(&p, 1, int(std::min<long long>(left, 1000)));
+      if (r > 0) return (p.revents & (events | POLLHUP | POLLERR)) != 0;
+      if (r < 0 && errno != EINTR) return false;
+    }
+  }
+
+  template <class F>
+  void address(F get, std::string& ip, int& port) const {
+    sockaddr_storage a{};
+    socklen_t len = sizeof a;
+    ip.clear();
+    port = 0;
+    if (get(sock_, reinterpret_cast<sockaddr*>(&a), &len) != 0) return;
+    char buf[INET6_ADDRSTRLEN] = {};
+    if (a.ss_family == AF_INET) {
+      const auto* v4 = reinterpret_cast<const sockaddr_in*>(&a);
+      ::inet_ntop(AF_INET, &v4->sin_addr, buf, sizeof buf);
+      port = ntohs(v4->sin_port);
+    } else if (a.ss_family == AF_INET6) {
+      const auto* v6 = reinterpret_cast<const sockaddr_in6*>(&a);
+      ::inet_ntop(AF_INET6, &v6->sin6_addr, buf, sizeof buf);
+      port = ntohs(v6->sin6_port);
+    }
+    ip = buf;
+  }
+
+  socket_t sock_;
+  const Limits& limits_;
+  Clock::time_point start_{}, write_start_{};
+  std::size_t bytes_ = 0;  // received in this request
+  char buf_[4096];
+  std::size_t off_ = 0, end_ = 0;
+  int matched_ = 0;
+  bool header_done_ = false, writing_ = false;
+};
+
+// httplib's server with each connection served through a DeadlineStream (httplib's own
+// keep-alive loop, re-done around its protected process_request).
+class GuardedServer final : public httplib::Server {
+ public:
+  Limits limits;
+
+ private:
+  bool process_and_close_socket(socket_t sock) override {
+    bool ok = true;
+    {
+      DeadlineStream strm(sock, limits);
+      for (std::size_t left = keep_alive_max_count_; left > 0 && strm.next_request(svr_sock_); --left) {
+        bool closed = false;
+        ok = process_request(strm, left == 1, closed, nullptr);
+        if (!ok || closed) break;
+      }
+    }
+    ::shutdown(sock, SHUT_RDWR);
+    ::close(sock);
+    return ok;
+  }
+};
+
+// The Host header names this machine's loopback interface (as Jupyter checks it): a page on
+// another name that DNS points at 127.0.0.1 (rebinding) is refused even before its token is.
+bool loopback_host(std::string host) {
+  if (host.empty()) return true;  // HTTP/1.0 without Host: no browser sends that
+  std::transform(host.begin(), host.end(), host.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  std::string name = host;
+  if (host.front() == '[') {  // [::1]:port
+    const auto close = host.find(']');
+    if (close == std::string::npos) return false;
+    name = host.substr(0, close + 1);
+    const std::string rest = host.substr(close + 1);
+    if (!rest.empty() && (rest[0] != ':' || rest.find_first_not_of("0123456789", 1) != std::string::npos)) return false;
+  } else if (const auto colon = host.find(':'); colon != std::string::npos) {
+    name = host.substr(0, colon);
+    if (host.find_first_not_of("0123456789", colon + 1) != std::string::npos) return false;
+  }
+  return name == "127.0.0.1" || name == "localhost" || name == "[::1]";
+}
+
 }  // namespace
 
 struct EditServer::Impl {
   EditSession& session;
   ServerOptions opt;
-  httplib::Server svr;
+  GuardedServer svr;
   int port = 0;
   std::mutex run_mu;
   bool started = false, finished = false, stop_asked = false;
@@ -114,9 +297,22 @@ struct EditServer::Impl {
 
   void routes() {
     svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      if (!loopback_host(req.get_header_value("Host"))) {
+        send_error(res, 403, "this server answers requests for 127.0.0.1 or localhost only, not for Host '" +
+                                 req.get_header_value("Host").substr(0, 100) + "'");
+        res.set_header("Connection", "close");
+        return httplib::Server::HandlerResponse::Handled;
+      }
       std::string t = req.has_param("token") ? req.get_param_value("token") : req.get_header_value("X-Voxrig-Token");
       if (!same_secret(t, opt.token)) {
         send_error(res, 403, "this request does not carry the session's token (open the URL voxrig edit printed)");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      // Bodies come with a Content-Length, which the 16 MiB cap checks before reading; a chunked
+      // body would be read to its end first (the stream's byte cap stops it, this says why).
+      if (req.has_header("Transfer-Encoding")) {
+        send_error(res, 411, "send the body with a Content-Length (chunked bodies are not accepted)");
+        res.set_header("Connection", "close");
         return httplib::Server::HandlerResponse::Handled;
       }
       return httplib::Server::HandlerResponse::Unhandled;
@@ -198,8 +394,11 @@ EditServer::EditServer(EditSession& session, const ServerOptions& opt) : impl_(s
   const int threads = opt.threads;
   s.svr.new_task_queue = [threads] { return new httplib::ThreadPool(std::size_t(threads)); };
   s.svr.set_payload_max_length(std::size_t(16) << 20);
-  s.svr.set_read_timeout(10, 0);
-  s.svr.set_keep_alive_timeout(2);
+  if (opt.header_deadline.count() <= 0 || opt.request_deadline < opt.header_deadline || opt.response_deadline.count() <= 0)
+    throw InvalidArgument("the server's deadlines must be positive, the request's at least the headers'");
+  s.svr.limits.header = opt.header_deadline;
+  s.svr.limits.request = opt.request_deadline;
+  s.svr.limits.response = opt.response_deadline;
   // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, which would let a second server
   // share the port (and take half the page's requests) instead of being refused.
   s.svr.set_socket_options([](socket_t sock) {

@@ -112,6 +112,45 @@ class JobProgress : public Progress {
 
 }  // namespace
 
+namespace {
+
+// A name inside `folder`: relative, no "..", no NUL, each part a legal length, and not leading
+// out through a symbolic link. InvalidArgument otherwise (the server answers 400).
+fs::path inside_folder(const fs::path& folder, const std::string& name) {
+  if (name.empty()) throw InvalidArgument("give a file name");
+  if (name.find('\0') != std::string::npos) throw InvalidArgument("a file name cannot hold a NUL byte");
+  const fs::path p(name);
+  if (p.is_absolute() || p.has_root_name() || p.has_root_directory())
+    throw InvalidArgument("'" + name + "': give a name inside the output folder, not an absolute path");
+  for (const auto& part : p) {
+    if (part == "..") throw InvalidArgument("'" + name + "': paths outside the output folder are refused");
+    if (part.native().size() > 255)
+      throw InvalidArgument("'" + name.substr(0, 40) + "...': a file name is at most 255 bytes (this one has " +
+                            std::to_string(part.native().size()) + ")");
+  }
+  if (name.size() > 1024) throw InvalidArgument("a file name is at most 1024 bytes");
+  const fs::path base = fs::weakly_canonical(folder);
+  std::error_code ec;
+  const fs::path full = fs::weakly_canonical(base / p, ec);
+  if (ec) throw InvalidArgument("'" + name + "': " + ec.message());
+  // A symbolic link inside the folder may still lead out of it.
+  auto [b, f] = std::mismatch(base.begin(), base.end(), full.begin(), full.end());
+  if (b != base.end()) throw InvalidArgument("'" + name + "': paths outside the output folder are refused");
+  return full;
+}
+
+// A pose names label maps by file ("labels"): the editor reads them inside its folder only, so a
+// pose from the page or from a loaded file cannot make it open (or probe) any other file.
+json confined_pose(json pose, const fs::path& folder) {
+  if (!pose.is_object() || !pose.contains("rotations") || !pose["rotations"].is_array()) return pose;
+  for (json& r : pose["rotations"])
+    if (r.is_object() && r.contains("labels") && r["labels"].is_string())
+      r["labels"] = inside_folder(folder, r["labels"].get<std::string>()).string();
+  return pose;
+}
+
+}  // namespace
+
 struct EditSession::Impl {
   mutable std::mutex mu;
   EditOptions opt;
@@ -206,7 +245,7 @@ struct EditSession::Impl {
     last_merge = merge;
   }
 
-  Pose parsed_pose(const json& doc) const { return parse_pose(doc, "the pose"); }
+  Pose parsed_pose(const json& doc) const { return parse_pose(confined_pose(doc, opt.out_dir), "the pose"); }
 
   const SkeletonTree& posed_tree() {
     if (posed_version != version) {
@@ -573,21 +612,7 @@ std::string EditSession::mesh(const std::string& which, std::optional<double> ti
   return bytes;
 }
 
-fs::path EditSession::output_path(const std::string& name) const {
-  if (name.empty()) throw InvalidArgument("give a file name");
-  const fs::path p(name);
-  if (p.is_absolute() || p.has_root_name() || p.has_root_directory())
-    throw InvalidArgument("'" + name + "': give a name inside the output folder, not an absolute path");
-  for (const auto& part : p)
-    if (part == "..") throw InvalidArgument("'" + name + "': paths outside the output folder are refused");
-  if (name.find('\0') != std::string::npos) throw InvalidArgument("a file name cannot hold a NUL byte");
-  const fs::path base = fs::weakly_canonical(impl_->opt.out_dir);
-  const fs::path full = fs::weakly_canonical(base / p);
-  // A symbolic link inside the folder may still lead out of it.
-  auto [b, f] = std::mismatch(base.begin(), base.end(), full.begin(), full.end());
-  if (b != base.end()) throw InvalidArgument("'" + name + "': paths outside the output folder are refused");
-  return full;
-}
+fs::path EditSession::output_path(const std::string& name) const { return inside_folder(impl_->opt.out_dir, name); }
 
 json EditSession::save(const json& req) {
   Impl& s = *impl_;
@@ -637,6 +662,14 @@ json EditSession::load(const json& req) {
     (void)s.checked_pose(doc);
     next.pose = doc;
   } else if (what == "animation") {
+    // Inline poses only (a pose named by file could be any file), their label maps in the folder.
+    if (doc.is_object() && doc.contains("keyframes") && doc["keyframes"].is_array())
+      for (json& k : doc["keyframes"])
+        if (k.is_object() && k.contains("pose")) {
+          if (!k["pose"].is_object())
+            throw InvalidData("'" + path.string() + "': the editor reads keyframes with inline poses");
+          k["pose"] = confined_pose(k["pose"], s.opt.out_dir);
+        }
     const Animation a = parse_animation(doc, path.string(), path.parent_path());
     (void)make_rig(s.rest, a, s.opt.pose.tolerance);
     next.keys.clear();

@@ -2,7 +2,15 @@
 // confinement of files, concurrent edits and a clean stop.
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <chrono>
+#include <fstream>
 #include <thread>
 
 #include "testing.hpp"
@@ -23,12 +31,12 @@ struct Running {
   std::unique_ptr<EditSession> session;
   std::unique_ptr<EditServer> server;
   std::thread thread;
-  Running() {
+  explicit Running(ServerOptions so = {.token = "secret-token"}) {
     write_volume(dir / "insect.nrrd", AnyGrid(generate_insect().mask));
     EditOptions o;
     o.out_dir = dir.path();
     session = std::make_unique<EditSession>(VolumeSource{(dir / "insect.nrrd").string()}, o);
-    server = std::make_unique<EditServer>(*session, ServerOptions{.token = "secret-token"});
+    server = std::make_unique<EditServer>(*session, so);
     thread = std::thread([this] { server->run(); });
   }
   ~Running() {
@@ -52,13 +60,59 @@ struct Running {
   }
 };
 
+// A raw TCP client, for what httplib's client will not send.
+struct Raw {
+  int fd = -1;
+  explicit Raw(int port) {
+    fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(std::uint16_t(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) ::close(fd), fd = -1;
+  }
+  ~Raw() {
+    if (fd >= 0) ::close(fd);
+  }
+  bool send(const std::string& s) const { return ::send(fd, s.data(), s.size(), MSG_NOSIGNAL) == ssize_t(s.size()); }
+  // Everything until the server closes, or `ms` pass.
+  std::string read_all(int ms) const {
+    std::string out;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now()).count();
+      if (left <= 0) break;
+      pollfd p{fd, POLLIN, 0};
+      if (::poll(&p, 1, int(left)) <= 0) break;
+      char buf[4096];
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      if (n <= 0) break;
+      out.append(buf, std::size_t(n));
+    }
+    return out;
+  }
+  // True when the server closed the connection (recv sees the end) within `ms`.
+  bool closed_within(int ms) const {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now()).count();
+      if (left <= 0) return false;
+      pollfd p{fd, POLLIN, 0};
+      if (::poll(&p, 1, int(left)) <= 0) return false;
+      char buf[4096];
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      if (n <= 0) return true;
+    }
+  }
+};
+
 }  // namespace
 
 TEST(EditServer, UrlHasTheTokenAndA127Address) {
   Running r;
   EXPECT_EQ(r.server->url(), "http://127.0.0.1:" + std::to_string(r.server->port()) + "/?token=secret-token");
   EXPECT_GT(r.server->port(), 0);
-  // A token made up by the server is 128 bits of hex, different each time.
+  // A token made up by the server is 256 bits as 64 hex digits, different each time.
   fixtures::TempDir d("server2");
   EditServer a(*r.session), b(*r.session);
   EXPECT_EQ(a.token().size(), 64u);
@@ -189,4 +243,129 @@ TEST(EditServer, StopsWhileClientsAreConnected) {
   const auto t0 = std::chrono::steady_clock::now();
   r.reset();  // stop() and join while the keep-alive connection is open
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+}
+
+// A request for Host: evil.example was served: a page on a name that DNS points at 127.0.0.1
+// could reach the session (the token still stopped it). Only loopback names are answered now.
+TEST(EditServer, HostHeaderOfAnotherNameIsRefused) {
+  Running r;
+  auto c = r.client();
+  const std::string port = std::to_string(r.server->port());
+  for (const std::string& host : std::vector<std::string>{"evil.example", "evil.example:" + port, "127.0.0.1.evil.example", "localhost.evil.example",
+                                 "localhost:80x", "[::1]x", "10.0.0.1:" + port}) {
+    auto res = c.Get(r.q("/api/state"), {{"Host", host}});
+    ASSERT_TRUE(res) << host;
+    EXPECT_EQ(res->status, 403) << host;
+    EXPECT_NE(json::parse(res->body)["error"].get<std::string>().find("127.0.0.1 or localhost"), std::string::npos) << host;
+  }
+  for (const std::string& host : std::vector<std::string>{"127.0.0.1:" + port, "localhost:" + port, "LOCALHOST", "[::1]:" + port, "127.0.0.1"}) {
+    auto res = c.Get(r.q("/api/state"), {{"Host", host}});
+    ASSERT_TRUE(res) << host;
+    EXPECT_EQ(res->status, 200) << host;
+  }
+}
+
+// 1 GiB sent with Transfer-Encoding: chunked took the server to 3.1 GB: httplib's 16 MiB cap reads
+// Content-Length, which a chunked body does not have. Now it is refused before its body is read,
+// and no connection reads more than the cap whatever it claims.
+TEST(EditServer, ChunkedBodyIsRefusedBeforeItIsRead) {
+  Running r;
+  Raw raw(r.server->port());
+  ASSERT_GE(raw.fd, 0);
+  ASSERT_TRUE(raw.send("POST /api/edit?token=secret-token HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                       "Transfer-Encoding: chunked\r\n\r\n"));
+  const std::string chunk = "100000\r\n" + std::string(0x100000, '[') + "\r\n";  // 1 MiB chunks
+  int sent = 0;
+  for (; sent < 64 && raw.send(chunk); ++sent) {
+  }
+  const std::string answer = raw.read_all(3000);
+  EXPECT_NE(answer.find("411"), std::string::npos) << answer.substr(0, 200);
+  EXPECT_NE(answer.find("Content-Length"), std::string::npos);
+  EXPECT_LT(sent, 64) << "the server read a 64 MiB chunked body";
+  EXPECT_TRUE(r.post("/api/edit", R"({"op":"clear_pose"})").contains("version")) << "still serving";
+}
+
+// Twenty sockets trickling a header byte every 5 s held the whole pool: GET /api/state waited
+// 9-60 s. The read timeout was per read; now a request has a deadline, and the pool has room.
+TEST(EditServer, SlowClientsDoNotLockOthersOut) {
+  Running r({.token = "secret-token", .header_deadline = std::chrono::milliseconds(1500)});
+  std::vector<std::unique_ptr<Raw>> slow;
+  for (int i = 0; i < 20; ++i) {
+    slow.push_back(std::make_unique<Raw>(r.server->port()));
+    ASSERT_GE(slow.back()->fd, 0);
+    ASSERT_TRUE(slow.back()->send("G"));
+  }
+  std::atomic<bool> trickling{true};
+  std::thread trickle([&] {
+    while (trickling) {
+      for (auto& s : slow) s->send("E");
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto t0 = std::chrono::steady_clock::now();
+  auto c = r.client();
+  auto res = c.Get(r.q("/api/state"));
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_LT(s, 1.0) << "a normal client waited " << s << " s behind 20 slow ones";
+  // Each slow client loses its connection at its header deadline, though it keeps sending.
+  for (auto& sl : slow) EXPECT_TRUE(sl->closed_within(3000));
+  trickling = false;
+  trickle.join();
+}
+
+// A body trickled byte by byte (its headers on time) ends at the request deadline.
+TEST(EditServer, RequestDeadlineEndsASlowBody) {
+  Running r({.token = "secret-token", .header_deadline = std::chrono::milliseconds(1000),
+             .request_deadline = std::chrono::milliseconds(1500)});
+  Raw raw(r.server->port());
+  ASSERT_TRUE(raw.send("POST /api/edit?token=secret-token HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 1000\r\n\r\n"));
+  const auto t0 = std::chrono::steady_clock::now();
+  bool closed = false;
+  for (int i = 0; i < 40 && !closed; ++i) {
+    raw.send("{");
+    closed = raw.closed_within(100);
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_TRUE(closed) << "a 4 s trickle of a body was still being read";
+  EXPECT_LT(s, 3.5);
+  EXPECT_TRUE(r.post("/api/edit", R"({"op":"clear_pose"})").contains("version")) << "still serving";
+}
+
+// /api/load opened what an animation's keyframe named by absolute path ("malformed JSON at
+// byte 1" for a system file), and told whether a path existed. The editor now reads keyframes
+// with inline poses only, and label maps inside its folder only: both answers are the same for a
+// file that exists and one that does not.
+TEST(EditServer, LoadIsConfinedToTheFolder) {
+  Running r;
+  auto write = [&](const std::string& name, const json& doc) { std::ofstream(r.dir / name) << doc.dump(); };
+  for (const char* target : {"/etc/passwd", "/no/such/file.json"}) {
+    write("anim.json", {{"format", "voxrig-animation"}, {"fps", 24}, {"keyframes", {{{"time", 0}, {"pose", target}}}}});
+    const json j = r.post("/api/load", R"({"what":"animation","file":"anim.json"})", 400);
+    EXPECT_NE(j["error"].get<std::string>().find("inline poses"), std::string::npos) << target << ": " << j.dump();
+  }
+  const json rot = {{"label", 1}, {"labels", "/etc/hostname"}, {"axis", {1, 0, 0}}, {"angle", 10}};
+  for (const char* target : {"/etc/hostname", "/no/such/labels.nrrd", "../labels.nrrd"}) {
+    json pose = {{"format", "voxrig-pose"}, {"rotations", {rot}}};
+    pose["rotations"][0]["labels"] = target;
+    write("pose.json", pose);
+    const json j = r.post("/api/load", R"({"what":"pose","file":"pose.json"})", 400);
+    EXPECT_NE(j["error"].get<std::string>().find("output folder"), std::string::npos) << target << ": " << j.dump();
+    write("anim.json", {{"format", "voxrig-animation"}, {"fps", 24}, {"keyframes", {{{"time", 0}, {"pose", pose}}}}});
+    EXPECT_NE(r.post("/api/load", R"({"what":"animation","file":"anim.json"})", 400)["error"].get<std::string>().find("output folder"),
+              std::string::npos);
+    // The page's own edits go through the same check.
+    EXPECT_TRUE(r.post("/api/edit", json{{"op", "set_pose"}, {"pose", pose}}.dump(), 400).contains("error"));
+  }
+}
+
+// A 300-character file name answered 500 "internal error: filesystem error"; it is the client's
+// mistake, a 400 that says what is wrong.
+TEST(EditServer, OverlongFileNameIs400WithTheReason) {
+  Running r;
+  const json j = r.post("/api/save", json{{"what", "pose"}, {"file", std::string(300, 'a') + ".json"}}.dump(), 400);
+  EXPECT_NE(j["error"].get<std::string>().find("at most 255 bytes"), std::string::npos) << j.dump();
+  EXPECT_TRUE(r.post("/api/export", json{{"format", "glb"}, {"file", std::string(300, 'b') + ".glb"}}.dump(), 400).contains("error"));
 }
