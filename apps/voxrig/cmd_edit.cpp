@@ -67,9 +67,10 @@ void register_edit(CLI::App& app) {
   c->callback([o] {
     o->eo.skeleton.metric = parse_metric_kind(o->metric);
     o->eo.out_dir = o->out;
+    disable_hard_stop();  // Ctrl-C closes the port and lets running exports finish or stop
     if (!edit_page_available())
-      throw IoError("this voxrig was built without the editor's page: run scripts/setup.sh (it installs the "
-                    "page's npm packages), then build again");
+      throw InvalidArgument("this voxrig was built without the editor's page: run scripts/setup.sh (it installs "
+                            "the page's npm packages), then build again");
     TerminalProgress progress(o->sw.quiet);
     EditSession session(o->in.source(), o->eo, progress);
     progress.finish();

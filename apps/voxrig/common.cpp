@@ -1,5 +1,7 @@
 #include "common.hpp"
 
+#include <atomic>
+
 #include <unistd.h>
 
 #include <cmath>
@@ -11,6 +13,13 @@
 #include "voxrig/tree/skeleton_tree.hpp"
 
 namespace voxrig::cli {
+
+namespace {
+std::atomic<bool> g_hard_stop{true};
+}  // namespace
+
+bool hard_stop_enabled() { return g_hard_stop; }
+void disable_hard_stop() { g_hard_stop = false; }
 
 void add_raw_options(CLI::App* app, InputOptions& in) {
   app->add_option("--dims", in.dims, "raw input (any extension): NX,NY,NZ")->delimiter(',')->expected(3);

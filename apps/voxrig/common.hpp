@@ -49,6 +49,12 @@ struct OutputSwitches {
 };
 void add_switches(CLI::App* app, OutputSwitches& s, bool with_json = true);
 
+/// After Ctrl-C, main's watchdog ends a command that has not stopped within 0.6 s (exit 130,
+/// staging removed). A command that stops itself in its own time (the editor, which lets
+/// exports finish) turns that off.
+bool hard_stop_enabled();
+void disable_hard_stop();
+
 /// A progress bar on stderr when it is a terminal and --quiet is off; silent otherwise.
 class TerminalProgress : public Progress {
  public:

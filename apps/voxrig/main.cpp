@@ -5,8 +5,13 @@
 #include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <thread>
 #include <new>
 #include <optional>
 
@@ -33,6 +38,25 @@ int fail(int code, const char* what) {
 // exit status is 130. A second signal ends the process at once (the default action).
 extern "C" void on_stop_signal(int) { voxrig::request_stop(); }
 
+// Some steps run in code that never checks (ITK reading or writing a 512 MB volume, a zip, a
+// codec): they would go on for a minute after Ctrl-C and then replace the output. A watchdog
+// gives the running step 0.6 s to unwind through its own checks; past that it removes this
+// process's staging (after any commit in progress: earlier outputs stay whole) and ends the
+// process with 130. Commands that handle the stop themselves (the editor) turn it off.
+std::atomic<bool> g_finished{false};
+
+void start_stop_watchdog() {
+  std::thread([] {
+    while (!voxrig::stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    if (g_finished || !voxrig::cli::hard_stop_enabled()) return;
+    voxrig::remove_all_staging();
+    static const char msg[] = "voxrig: error: interrupted\n";
+    (void)!::write(2, msg, sizeof msg - 1);
+    ::_exit(130);
+  }).detach();
+}
+
 void install_stop_handlers() {
   struct sigaction sa {};
   sa.sa_handler = on_stop_signal;
@@ -43,8 +67,7 @@ void install_stop_handlers() {
 }
 }  // namespace
 
-int main(int argc, char** argv) {
-  install_stop_handlers();
+int run_cli(int argc, char** argv) {
   voxrig::enable_input_protection();  // -o may never name a file this command reads
   CLI::App app{"voxrig " VOXRIG_VERSION
                " - rig and animate voxel volumes through their skeleton (volume domain only)"};
@@ -118,4 +141,12 @@ int main(int argc, char** argv) {
     return fail(1, e.what());
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  install_stop_handlers();
+  start_stop_watchdog();
+  const int rc = run_cli(argc, argv);
+  g_finished = true;
+  return rc;
 }

@@ -380,7 +380,10 @@ struct EditServer::Impl {
       });
     });
     svr.set_error_handler([](const httplib::Request&, httplib::Response& res) {
-      if (res.status == 404 && res.body.empty()) send_error(res, 404, "no such route (see docs/edit-api.md)");
+      if (!res.body.empty()) return;
+      if (res.status == 404) send_error(res, 404, "no such route (see docs/edit-api.md)");
+      else if (res.status == 413) send_error(res, 413, "the body is over 16 MiB");
+      else if (res.status >= 400) send_error(res, res.status, "malformed HTTP request");
     });
   }
 };

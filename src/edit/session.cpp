@@ -348,6 +348,7 @@ EditSession::EditSession(const VolumeSource& src, const EditOptions& opt, Progre
   std::error_code ec;
   if (!fs::is_directory(opt.out_dir, ec))
     throw IoError("'" + opt.out_dir.string() + "': the output folder does not exist");
+  remove_stale_staging(opt.out_dir);  // what an editor killed with -9 left behind
   s.cur.pose = empty_pose();
   if (is_tree_file(src.path)) {
     s.tree_input = true;

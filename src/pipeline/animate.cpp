@@ -50,9 +50,11 @@ void write_frame_files(const fs::path& dir, const std::string& ext, int frames,
   fs::create_directories(dir, ec);
   if (!fs::is_directory(dir, ec)) throw IoError("cannot create output folder '" + dir.string() + "'");
   // Stage every frame, then move them in: all frames or none.
+  remove_stale_staging(dir);
   const fs::path staging = dir / (".voxrig-frames-" + std::to_string(::getpid()));
   fs::create_directories(staging, ec);
   if (ec) throw IoError("cannot write into '" + dir.string() + "': " + ec.message());
+  register_staging(staging);
   struct Cleanup {
     fs::path p, dir;
     bool created;
@@ -60,6 +62,7 @@ void write_frame_files(const fs::path& dir, const std::string& ext, int frames,
     ~Cleanup() {
       std::error_code e;
       fs::remove_all(p, e);
+      unregister_staging(p);
       if (!ok && created) fs::remove(dir, e);
     }
   } cleanup{staging, dir, created};
@@ -70,6 +73,7 @@ void write_frame_files(const fs::path& dir, const std::string& ext, int frames,
     write(f, staging / (std::string(name) + ext));
   }
   if (before_commit) before_commit();
+  const CommitSection section;  // an interrupt now waits until the frames are all in place
   // Replace older frames of this extension, then move the new ones in.
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "../core/json_util.hpp"
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/memory.hpp"
 
 namespace voxrig {
 
@@ -104,40 +106,68 @@ Quaterniond slerp_short(const Quaterniond& a, Quaterniond b, double t) {
 Clip bake(const Animation& anim, const Rig& rig) {
   const SkeletonTree& t = rig.tree;
   const Armature& arm = rig.armature;
+  // The frame count in double: T * fps of 4294967300 wrapped to 5 frames as an int, and
+  // 4294967295 + 1 to "no frames".
+  const double T = anim.duration >= 0 ? anim.duration : anim.keys.back().time;
+  const double frames_d = std::floor(T * anim.fps + 0.5) + 1;
+  constexpr double kMaxFrames = 100000;
+  if (!(frames_d <= kMaxFrames)) {
+    char b[160];
+    std::snprintf(b, sizeof b, "animation: more than %.0f frames (%.6g s at %.6g fps)", kMaxFrames, T, anim.fps);
+    throw InvalidData(b);
+  }
+  if (!(frames_d >= 1)) throw InvalidData("animation: no frames");
+  const int frames = int(frames_d);
+  // Radii are stored per key and per frame only when some key edits them (they are most of a
+  // baked clip's memory: a double per node). What is stored is charged to the memory budget.
+  bool radius_edits = !anim.edits.empty();
+  for (std::size_t ki = 0; ki < anim.keys.size() && !radius_edits; ++ki) {
+    const Pose& kp = rig.poses.size() == anim.keys.size() ? rig.poses[ki] : anim.keys[ki].pose;
+    radius_edits = !kp.edits.empty();
+  }
+  const std::uint64_t per_pose = std::uint64_t(arm.joints.size()) * sizeof(Quaterniond) + sizeof(Vec3) +
+                                 (radius_edits ? std::uint64_t(t.nodes.size()) * sizeof(double) : 0);
+  check_memory(checked_mul(std::uint64_t(anim.keys.size()) + std::uint64_t(frames), per_pose, "the baked animation"),
+               "an animation of " + std::to_string(anim.keys.size()) + " keyframes and " + std::to_string(frames) +
+                   " frames on " + std::to_string(arm.joints.size()) + " joints");
   std::vector<BonePose> key_pose;
   std::vector<std::vector<double>> key_dt;
+  key_pose.reserve(anim.keys.size());
   for (std::size_t ki = 0; ki < anim.keys.size(); ++ki) {
     const Pose& kp = rig.poses.size() == anim.keys.size() ? rig.poses[ki] : anim.keys[ki].pose;
     key_pose.push_back(resolve_pose(kp, t, arm));
-    std::vector<RadiusEdit> e = anim.edits;
-    e.insert(e.end(), kp.edits.begin(), kp.edits.end());
-    key_dt.push_back(edited_radii(t, e));
+    if (radius_edits) {
+      std::vector<RadiusEdit> e = anim.edits;
+      e.insert(e.end(), kp.edits.begin(), kp.edits.end());
+      key_dt.push_back(edited_radii(t, e));
+    }
   }
   Clip c;
   c.fps = anim.fps;
   c.interpolation = anim.interpolation;
-  const double T = anim.duration >= 0 ? anim.duration : anim.keys.back().time;
-  const int frames = int(std::lround(T * anim.fps)) + 1;
-  if (frames > 100000) throw InvalidData("animation: more than 100000 frames");
+  c.local.reserve(std::size_t(frames));
+  c.root.reserve(std::size_t(frames));
+  // Keyframe times increase and so do frame times: one pass over the keys for all frames.
+  std::size_t k1 = 0;
   for (int f = 0; f < frames; ++f) {
     const double time = f / anim.fps;
-    std::size_t k1 = 0;
     while (k1 < anim.keys.size() && anim.keys[k1].time < time) ++k1;
-    std::size_t k0 = k1 == 0 ? 0 : k1 - 1;
-    if (k1 >= anim.keys.size()) k1 = k0 = anim.keys.size() - 1;
-    if (k1 < anim.keys.size() && anim.keys[k1].time == time) k0 = k1;
+    std::size_t a = k1 == 0 ? 0 : k1 - 1, b = k1;
+    if (b >= anim.keys.size()) b = a = anim.keys.size() - 1;
+    if (b < anim.keys.size() && anim.keys[b].time == time) a = b;
     double u = 0;
-    if (k1 != k0) u = (time - anim.keys[k0].time) / (anim.keys[k1].time - anim.keys[k0].time);
+    if (b != a) u = (time - anim.keys[a].time) / (anim.keys[b].time - anim.keys[a].time);
     if (anim.interpolation == Interpolation::step) u = 0;
     if (anim.interpolation == Interpolation::smooth) u = u * u * (3 - 2 * u);
     std::vector<Quaterniond> local(arm.joints.size());
-    for (std::size_t j = 0; j < local.size(); ++j)
-      local[j] = slerp_short(key_pose[k0].local[j], key_pose[k1].local[j], u);
+    for (std::size_t j = 0; j < local.size(); ++j) local[j] = slerp_short(key_pose[a].local[j], key_pose[b].local[j], u);
     c.local.push_back(std::move(local));
-    c.root.push_back((1 - u) * key_pose[k0].root_translation + u * key_pose[k1].root_translation);
-    std::vector<double> dt(t.nodes.size());
-    for (std::size_t n = 0; n < dt.size(); ++n) dt[n] = (1 - u) * key_dt[k0][n] + u * key_dt[k1][n];
-    c.dt.push_back(std::move(dt));
+    c.root.push_back((1 - u) * key_pose[a].root_translation + u * key_pose[b].root_translation);
+    if (radius_edits) {
+      std::vector<double> dt(t.nodes.size());
+      for (std::size_t n = 0; n < dt.size(); ++n) dt[n] = (1 - u) * key_dt[a][n] + u * key_dt[b][n];
+      c.dt.push_back(std::move(dt));
+    }
   }
   return c;
 }

@@ -67,12 +67,19 @@ struct KeyNodes {
 
   explicit KeyNodes(const SkeletonTree& tree)
       : t(tree), children(tree.children()), adj(tree.adjacency()), key(tree.nodes.size(), 0),
-        pruned(tree.nodes.size(), 0), n(int(tree.nodes.size())) {}
-  int eff_degree(int i) const {
-    int d = 0;
-    for (int v : adj[std::size_t(i)]) d += !pruned[std::size_t(v)];
-    return d;
+        pruned(tree.nodes.size(), 0), n(int(tree.nodes.size())), degree(tree.nodes.size()) {
+    for (std::size_t i = 0; i < degree.size(); ++i) degree[i] = int(adj[i].size());
   }
+  /// Neighbours not pruned: O(1) (kept up to date by prune()).
+  int eff_degree(int i) const { return degree[std::size_t(i)]; }
+  void prune(int v) {
+    if (pruned[std::size_t(v)]) return;
+    pruned[std::size_t(v)] = 1;
+    for (int w : adj[std::size_t(v)]) --degree[std::size_t(w)];
+  }
+
+ private:
+  std::vector<int> degree;
 };
 
 // Roots, and the nodes the caller names, are joints whatever the shape.
@@ -87,16 +94,23 @@ void force_joints(KeyNodes& k, const ArmatureOptions& opt) {
 }
 
 // Prunes spurs: a leaf chain shorter than the radius of the ball where it starts (x prune) is
-// surface noise of the skeleton, not a limb. Per round, each branch node loses at most its
-// shortest spur, so the longer of two short branches survives as the continuation.
+// surface noise of the skeleton, not a limb. Each branch node loses its spurs shortest first
+// while it still branches (three or more neighbours), so the longer of two short branches
+// survives as the continuation. When a node stops branching its chains run on through it: the
+// next round measures them again. Each round is linear in the tree (the degrees are counters),
+// and a round removes every spur it can: a hub of 50,000 spurs once took 50,000 rounds.
 void prune_spurs(KeyNodes& k, double prune) {
   const SkeletonTree& t = k.t;
   const int n = k.n;
   const double mm_per_unit = t.metric.unit_mm(t.grid);  // a radius unit in mm (1 for the Euclidean DT)
+  struct Spur {
+    double len;
+    int leaf, base;
+    std::vector<int> chain;
+  };
   for (bool changed = true; changed;) {
     changed = false;
-    std::vector<std::pair<double, int>> best(static_cast<std::size_t>(n), {1e300, -1});  // per branch node
-    std::vector<std::vector<int>> chain_of(static_cast<std::size_t>(n));
+    std::vector<Spur> spurs;
     for (int e = 0; e < n; ++e) {
       if (k.pruned[std::size_t(e)] || k.key[std::size_t(e)] || k.eff_degree(e) != 1) continue;
       std::vector<int> chain{e};
@@ -105,7 +119,10 @@ void prune_spurs(KeyNodes& k, double prune) {
       while (true) {
         int next = -1;
         for (int v : k.adj[std::size_t(u)])
-          if (!k.pruned[std::size_t(v)] && v != prev) next = v;
+          if (!k.pruned[std::size_t(v)] && v != prev) {
+            next = v;  // u is a leaf or a chain node: there is one way on
+            break;
+          }
         if (next < 0) break;
         len += (rest_world(t, next) - rest_world(t, u)).norm();
         prev = u, u = next;
@@ -113,17 +130,17 @@ void prune_spurs(KeyNodes& k, double prune) {
         chain.push_back(u);
       }
       if (k.eff_degree(u) < 3) continue;  // the chain ends at a root or a forced joint: a limb
-      const double limit = prune * t.nodes[std::size_t(u)].dt * mm_per_unit;
-      if (len < limit && (len < best[std::size_t(u)].first || (len == best[std::size_t(u)].first && e < best[std::size_t(u)].second))) {
-        best[std::size_t(u)] = {len, e};
-        chain_of[std::size_t(u)] = chain;
-      }
+      if (len < prune * t.nodes[std::size_t(u)].dt * mm_per_unit) spurs.push_back({len, e, u, std::move(chain)});
     }
-    for (int u = 0; u < n; ++u)
-      if (best[std::size_t(u)].second >= 0 && k.eff_degree(u) >= 3) {
-        for (int v : chain_of[std::size_t(u)]) k.pruned[std::size_t(v)] = 1;
-        changed = true;
-      }
+    // Per branch node, shortest first (ties: the smaller leaf id), while it still branches.
+    std::sort(spurs.begin(), spurs.end(), [](const Spur& a, const Spur& b) {
+      return a.base != b.base ? a.base < b.base : a.len != b.len ? a.len < b.len : a.leaf < b.leaf;
+    });
+    for (const Spur& sp : spurs) {
+      if (k.eff_degree(sp.base) < 3) continue;
+      for (int v : sp.chain) k.prune(v);
+      changed = true;
+    }
   }
 }
 

@@ -208,6 +208,25 @@ put("unknown_joint.json", json.dumps({"rotations": [{"joint": "knee_77", "axis":
 put("zero_axis.json", json.dumps({"rotations": [{"joint": "root", "axis": [0, 0, 0], "angle": 5}]}))
 put("anim_order.json", json.dumps({"format": "voxrig-animation", "version": 1, "fps": 4,
                                    "keyframes": [{"time": 1, "pose": {}}, {"time": 0.5, "pose": {}}]}))
+# Frame counts past an int: 4294967300 s at 1 fps wrapped to 5 frames; 4294967.295 s at 1000 fps
+# to "no frames".
+put("anim_frames_wrap.json", json.dumps({"format": "voxrig-animation", "version": 1, "fps": 1,
+                                         "keyframes": [{"time": 0, "pose": {}}, {"time": 4294967300, "pose": {}}]}))
+put("anim_frames_uint.json", json.dumps({"format": "voxrig-animation", "version": 1, "fps": 1000,
+                                         "keyframes": [{"time": 0, "pose": {}}, {"time": 4294967.295, "pose": {}}]}))
+# 100,000 keyframes that edit radii: baking them is memory the budget must bound.
+put("anim_many_keys.json", json.dumps({"format": "voxrig-animation", "version": 1, "fps": 999,
+                                       "keyframes": [{"time": i / 1000, "pose": {"edits": [{"type": "scale", "node": 0, "factor": 1.0 + (i % 7) / 100}]}}
+                                                     for i in range(100000)]}))
+# A root with 50,000 one-node branches: `joints` took 50 s (spurs were pruned one per round).
+tree = json.load(open(os.path.join(OUT, "tree.json")))
+hub = [{"id": 0, "voxel": [20, 20, 20], "position": [20, 20, 20], "world": [20, 20, 20], "parent": -1, "dt": 30}]
+for i in range(1, 50001):
+    v = [20 + (i % 3) - 1, 20 + (i // 3 % 3) - 1, 20 + (i // 9 % 3) - 1]
+    hub.append({"id": i, "voxel": v, "position": v, "world": v, "parent": 0, "dt": 3})
+tree["nodes"] = hub
+tree["root"], tree["roots"] = 0, [0]
+put("hub_50k.json", json.dumps(tree))
 if not os.path.lexists(os.path.join(OUT, "link_to_ok.nrrd")):
     os.symlink("ok.nrrd", os.path.join(OUT, "link_to_ok.nrrd"))
 run("generate", "insect", "-o", "insect.nrrd")

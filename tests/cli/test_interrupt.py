@@ -106,5 +106,36 @@ for sig in (signal.SIGINT, signal.SIGTERM):
               sig, [])
     check(not os.path.exists("new_frames"), "an interrupted animate left the folder it created")
 
+# convert and decompress ran on for 84 s after Ctrl-C (ITK writing a 512 MB volume checks
+# nothing), exited 0 and replaced the output. The watchdog now ends them within a second.
+run("generate", "phantom", "-o", "phantom.nrrd")
+run("convert", "phantom.nrrd", "-o", "phantom.nii.gz")  # the earlier output (a few seconds of gzip)
+subprocess.run(["/usr/bin/python3", "-c", """
+import numpy as np, sys
+sys.path.insert(0, sys.argv[1])
+import voxrig
+z, y, x = np.ogrid[:400, :512, :512]
+voxrig.write("ball.nrrd", (((x - 256) ** 2 + (y - 256) ** 2 + ((z - 200) * 1.2) ** 2) < 190 ** 2).astype(np.uint8))
+""", os.path.join(os.path.dirname(VOXRIG), "python")], check=True)
+run("compress", "ball.nrrd", "--lossless", "-o", "ball.vxs")
+run("decompress", "ball.vxs", "-o", "ball.nii.gz")
+for sig in (signal.SIGINT, signal.SIGTERM):
+    interrupt(f"convert ({signal.Signals(sig).name})", ["convert", "phantom.nrrd", "-o", "phantom.nii.gz"], sig,
+              ["phantom.nii.gz", "phantom.nrrd"], after=0.8)
+    interrupt(f"decompress ({signal.Signals(sig).name})", ["decompress", "ball.vxs", "-o", "ball.nii.gz"], sig,
+              ["ball.nii.gz", "ball.vxs"], after=0.6)
+
+# kill -9 left .voxrig-tmp-PID-0/ and .voxrig-frames-PID/ behind for good: the next command that
+# writes into the folder removes the staging of processes that are gone.
+p = subprocess.Popen([VOXRIG, "convert", "phantom.nrrd", "-o", "killed.nii.gz"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+time.sleep(0.8)
+p.kill()
+p.wait()
+os.makedirs(f".voxrig-frames-{p.pid}", exist_ok=True)  # as animate leaves it
+check(bool(staged_leftovers(".")), "kill -9 left no staging to clean (make the job longer)")
+run("generate", "insect", "-o", "after_kill.nrrd")
+check(not staged_leftovers("."), f"stale staging of a dead process stayed: {staged_leftovers('.')}")
+check(not os.path.exists("killed.nii.gz"), "a killed convert left its output")
+
 print(f"interrupt: {passed} passed, {failed} failed; the slowest stop took {slowest:.3f} s")
 sys.exit(1 if failed else 0)

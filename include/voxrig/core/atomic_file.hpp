@@ -43,6 +43,30 @@ void protect_input(const std::filesystem::path& path);
 /// Throws InvalidArgument when `destination` is a protected input.
 void check_not_input(const std::filesystem::path& destination);
 
+/// Staging folders of this process (AtomicOutput's, and a frame sequence's: register_staging),
+/// so that a process ended at once after Ctrl-C can remove them first (remove_all_staging).
+/// Thread-safe.
+void register_staging(const std::filesystem::path& folder);
+void unregister_staging(const std::filesystem::path& folder);
+/// Removes every registered staging folder, after any commit in progress has finished (waiting
+/// up to `wait_ms`): what an interrupted command leaves is its earlier outputs, whole.
+void remove_all_staging(int wait_ms = 2000) noexcept;
+
+/// Held while files move from staging into place (AtomicOutput::commit takes it too), so that
+/// remove_all_staging never ends a process half-way through a commit.
+class CommitSection {
+ public:
+  CommitSection();
+  ~CommitSection();
+  CommitSection(const CommitSection&) = delete;
+  CommitSection& operator=(const CommitSection&) = delete;
+};
+
+/// Removes the staging left in `folder` by voxrig processes that are no longer running (a
+/// kill -9, a power cut): `.voxrig-tmp-PID-N` and `.voxrig-frames-PID` whose PID is not a live
+/// process. Called whenever a new output is staged there. Returns how many it removed.
+int remove_stale_staging(const std::filesystem::path& folder) noexcept;
+
 /// Writes `text` to `path` atomically. Throws IoError.
 void write_text_file(const std::filesystem::path& path, const std::string& text);
 
