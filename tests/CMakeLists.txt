@@ -12,7 +12,7 @@ function(voxrig_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
-voxrig_test(test_core core/test_grid.cpp core/test_segment.cpp core/test_atomic_file.cpp core/test_polyline.cpp)
+voxrig_test(test_core core/test_text.cpp core/test_grid.cpp core/test_segment.cpp core/test_atomic_file.cpp core/test_polyline.cpp)
 voxrig_test(test_dt dt/test_chamfer345.cpp dt/test_euclidean.cpp)
 voxrig_test(test_skeleton skeleton/test_thinness.cpp)
 voxrig_test(test_tree tree/test_skeleton_tree.cpp tree/test_tree_io.cpp)

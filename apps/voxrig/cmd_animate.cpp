@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/pipeline/animate.hpp"
 #include "voxrig/skeleton/thinness.hpp"
@@ -91,7 +92,7 @@ void register_animate(CLI::App& app) {
                   {"format", o->ao.format}, {"frames", r.frames}, {"fps", ic.clip.fps},
                   {"joints", ic.rig.armature.joints.size()}, {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
-      std::cerr << r.frames << " frames -> " << o->dir << "/frame_0001." << (o->ao.format == "nii" ? "nii.gz" : o->ao.format)
+      std::cerr << counted(std::uint64_t(r.frames), "frame") << " -> " << o->dir << "/frame_0001." << (o->ao.format == "nii" ? "nii.gz" : o->ao.format)
                 << " ...\n";
     }
   });

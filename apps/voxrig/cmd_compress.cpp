@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/codec/vxs.hpp"
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
@@ -133,7 +134,7 @@ void register_decompress(CLI::App& app) {
       j["timings"] = t.to_json();
       print_json(j);
     } else if (!o->sw.quiet) {
-      std::cerr << o->in << " -> " << (tree_out ? std::to_string(nodes) + " nodes" : std::to_string(n) + " voxels")
+      std::cerr << o->in << " -> " << (tree_out ? counted(nodes, "node") : counted(n, "voxel"))
                 << " -> " << o->out << "\n";
     }
   });

@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
@@ -40,7 +41,7 @@ void register_info(CLI::App& app) {
       if (o->sw.json) {
         print_json(j);
       } else {
-        std::cout << p << ": skeleton tree, " << t.nodes.size() << " nodes, " << t.components()
+        std::cout << p << ": skeleton tree, " << counted(t.nodes.size(), "node") << ", " << t.components()
                   << " component(s), " << leaves << " leaves, " << branches << " branch nodes\n"
                   << "  grid " << t.grid.dims[0] << "x" << t.grid.dims[1] << "x" << t.grid.dims[2]
                   << ", thinness " << t.thinness << ", alpha " << t.alpha
@@ -98,12 +99,13 @@ void register_info(CLI::App& app) {
     std::cout << p << ": " << format << ", " << to_string(type_of(v)) << ", "
               << g.dims[0] << "x" << g.dims[1] << "x" << g.dims[2] << " voxels\n"
               << "  spacing  " << g.spacing[0] << " " << g.spacing[1] << " " << g.spacing[2] << " mm\n"
-              << "  origin   " << g.origin[0] << " " << g.origin[1] << " " << g.origin[2] << " mm\n"
+              << "  origin   " << no_negative_zero(g.origin[0]) << " " << no_negative_zero(g.origin[1]) << " "
+              << no_negative_zero(g.origin[2]) << " mm\n"
               << "  direction";
-    for (double d : g.direction) std::cout << " " << d;
+    for (double d : g.direction) std::cout << " " << no_negative_zero(d);
     std::cout << "\n  values   " << range[0] << " .. " << range[1] << "\n"
-              << (nf.count ? "  non-finite " + std::to_string(nf.count) + " voxels (use --threshold)\n" : "")
-              << "  object   " << n << " voxels";
+              << (nf.count ? "  non-finite " + counted(nf.count, "voxel") + " (use --threshold)\n" : "")
+              << "  object   " << counted(n, "voxel");
     if (box)
       std::cout << " in [" << box->lo[0] << ".." << box->hi[0] << "] x [" << box->lo[1] << ".."
                 << box->hi[1] << "] x [" << box->lo[2] << ".." << box->hi[2] << "]";

@@ -33,15 +33,19 @@ void register_joints(CLI::App& app) {
                   {"timings", tm.to_json()}});
       return;
     }
-    const std::string unit = "radius (" + std::string(t.metric.kind == MetricKind::euclidean ? "mm" : "chamfer") + ")";
-    std::printf("%-16s %-7s %6s %22s %16s %4s  %s\n", "joint", "kind", "node", "position (ijk)", unit.c_str(), "deg", "parent");
+    // Radii in mm (and, for a chamfer tree, in its chamfer units too: the tree file's unit).
+    const bool chamfer = t.metric.kind != MetricKind::euclidean;
+    std::printf("%-16s %-7s %6s %22s %12s %s%4s  %s\n", "joint", "kind", "node", "position (ijk)", "radius (mm)",
+                chamfer ? "  radius (chamfer units)" : "", "deg", "parent");
     for (const auto& j : js) {
       const auto& p = j["position"];
       char pos[64];
       std::snprintf(pos, sizeof pos, "%.1f %.1f %.1f", p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
-      std::printf("%-16s %-7s %6d %22s %16.1f %4d  %s\n", j["name"].get<std::string>().c_str(),
-                  j["kind"].get<std::string>().c_str(), j["node"].get<int>(), pos, j["radius"].get<double>(),
-                  j["degree"].get<int>(), j["parent"].is_null() ? "-" : j["parent"].get<std::string>().c_str());
+      char chamfer_radius[40] = "";
+      if (chamfer) std::snprintf(chamfer_radius, sizeof chamfer_radius, "  %21.1f", j["radius"].get<double>());
+      std::printf("%-16s %-7s %6d %22s %12.2f %s%4d  %s\n", j["name"].get<std::string>().c_str(),
+                  j["kind"].get<std::string>().c_str(), j["node"].get<int>(), pos, j["radius_mm"].get<double>(),
+                  chamfer_radius, j["degree"].get<int>(), j["parent"].is_null() ? "-" : j["parent"].get<std::string>().c_str());
     }
   });
 }

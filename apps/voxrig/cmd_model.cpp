@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/model/model.hpp"
 
@@ -39,7 +40,8 @@ void register_model(CLI::App& app) {
                   {"grid", geometry_json(v.geometry())},
                   {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
-      std::cerr << m.nodes.size() << " nodes, " << m.edges.size() << " edges -> " << n << " voxels -> " << o->out << "\n";
+      std::cerr << counted(m.nodes.size(), "node") << ", " << counted(m.edges.size(), "edge") << " -> " << counted(n, "voxel")
+                << " -> " << o->out << "\n";
     }
   });
 }

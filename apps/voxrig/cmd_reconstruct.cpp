@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/regrow/grey.hpp"
@@ -64,7 +65,7 @@ void register_reconstruct(CLI::App& app) {
       print_json({{"command", "reconstruct"}, {"input", o->tree}, {"output", o->out},
                   {"nodes", tree.nodes.size()}, {"rebuilt_voxels", n}, {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
-      std::cerr << tree.nodes.size() << " balls -> " << n << " voxels -> " << o->out << "\n";
+      std::cerr << counted(tree.nodes.size(), "ball") << " -> " << counted(n, "voxel") << " -> " << o->out << "\n";
     }
   });
 }

@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/rig/rig.hpp"
 #include "voxrig/tree/tree_io.hpp"
@@ -59,8 +60,9 @@ void register_rig(CLI::App& app) {
                   {"significance", o->rig.significance},
                   {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
-      std::cerr << st.joints << " joints, " << st.bones << " bones, " << st.bridges << " bridging balls, "
-                << st.pruned_branches << " branches pruned -> " << o->out << "\n";
+      std::cerr << counted(std::uint64_t(st.joints), "joint") << ", " << counted(std::uint64_t(st.bones), "bone") << ", "
+                << counted(std::uint64_t(st.bridges), "bridging ball") << ", "
+                << counted(std::uint64_t(st.pruned_branches), "branch", "branches") << " pruned -> " << o->out << "\n";
     }
   });
 }

@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/physics/simulate.hpp"
@@ -65,7 +66,8 @@ void register_simulate(CLI::App& app) {
                   {"energy_last", sim.energy.back()},
                   {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
-      std::cerr << sim.armature.joints.size() << " joints, " << o->so.frames << " frames -> " << o->out << "\n";
+      std::cerr << counted(sim.armature.joints.size(), "joint") << ", " << counted(std::uint64_t(o->so.frames), "frame") << " -> "
+                << o->out << "\n";
     }
   });
 }

@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/morph/smooth.hpp"
@@ -59,7 +60,7 @@ void register_smooth(CLI::App& app) {
                   {"components_after", r.components_after},
                   {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
-      std::cerr << r.voxels_before << " voxels -> " << r.voxels_after << " (+" << r.added << " -" << r.removed
+      std::cerr << counted(std::uint64_t(r.voxels_before), "voxel") << " -> " << r.voxels_after << " (+" << r.added << " -" << r.removed
                 << "), components " << r.components_before << " -> " << r.components_after << " -> " << o->out
                 << "\n";
     }

@@ -488,7 +488,25 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
         return py::make_tuple(d[2], d[1], d[0]);
       })
       .def_property_readonly("dtype", [](const Volume& v) { return std::string(to_string(type_of(v.grid))); })
-      .def("_data_pointer", [](const Volume& v) { return reinterpret_cast<std::uintptr_t>(data_of(v.grid)); });
+      .def("_data_pointer", [](const Volume& v) { return reinterpret_cast<std::uintptr_t>(data_of(v.grid)); })
+      // NumPy's array protocol: np.asarray(volume) is volume.array (no copy), np.asarray(volume,
+      // dtype) a converted copy; DLPack hands the same buffer to other array libraries.
+      .def("__array__", [](py::object self, const py::object& dtype, const py::object& copy) {
+        py::object a = self.attr("array");
+        if (!dtype.is_none()) return a.attr("astype")(dtype, py::arg("copy") = copy.is_none() ? py::bool_(false) : copy);
+        if (!copy.is_none() && copy.cast<bool>()) return a.attr("copy")();
+        return a;
+      }, py::arg("dtype") = py::none(), py::arg("copy") = py::none())
+      .def("__dlpack__", [](py::object self, const py::kwargs& kw) { return self.attr("array").attr("__dlpack__")(**kw); })
+      .def("__dlpack_device__", [](py::object self) { return self.attr("array").attr("__dlpack_device__")(); })
+      .def("__len__", [](const Volume& v) { return geometry_of(v.grid).dims[2]; })
+      .def("__repr__", [](const Volume& v) {
+        const Geometry& g = geometry_of(v.grid);
+        char b[200];
+        std::snprintf(b, sizeof b, "voxrig.Volume(shape=(%d, %d, %d), dtype='%s', spacing=(%g, %g, %g))", g.dims[2], g.dims[1],
+                      g.dims[0], std::string(to_string(type_of(v.grid))).c_str(), g.spacing[0], g.spacing[1], g.spacing[2]);
+        return std::string(b);
+      });
 
   m.def("read", [](const std::string& path, const std::string& series, const py::object& spacing) {
     SourceRequest req{.path = path, .series = series};

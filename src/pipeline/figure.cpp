@@ -1,3 +1,4 @@
+#include "voxrig/core/text.hpp"
 #include "voxrig/pipeline/figure.hpp"
 
 #include <cmath>
@@ -55,7 +56,7 @@ Image make_figure(const AnyGrid& volume, const FigureOptions& opt, Progress& pro
     ro.surface_opacity = opt.kind == FigureKind::alpha ? 0.18 : 0.28;
     panels.push_back(renderer.render(ro, progress));
     if (opt.kind == FigureKind::thinness)
-      captions.push_back("TP " + fmt(v, 2) + ": " + std::to_string(s.voxels.size()) + " voxels");
+      captions.push_back("TP " + fmt(v, 2) + ": " + counted(s.voxels.size(), "voxel"));
     else
       captions.push_back("alpha " + fmt(v, 2) + ": weight " + fmt(t.total_weight, 1));
   }

@@ -226,5 +226,11 @@ for f in insect.nrrd insect_tree.json insect_rest.nrrd insect_posed.json insect_
   [[ -s demo/$f ]] && ok || bad "demo did not write $f"
 done
 
+# info printed "direction 1 -0 -0 -0 1 -0 0 0 1" for a NIfTI (its RAS to LPS flip negates zeros).
+"$VOXRIG" generate ellipsoid -o e.nrrd -q && "$VOXRIG" convert e.nrrd -o e.nii -q
+"$VOXRIG" info e.nii | grep -q -- "direction 1 0 0 0 1 0 0 0 1$" && ok || bad "info prints -0: $("$VOXRIG" info e.nii | grep direction)"
+# joints showed radii without a unit: the table's radius is in mm (and chamfer units beside it).
+"$VOXRIG" skeleton e.nrrd -o e_tree.json -q && "$VOXRIG" joints e_tree.json | head -1 | grep -q "radius (mm)" && ok || bad "joints: no radius unit"
+
 echo "cli: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]

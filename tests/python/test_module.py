@@ -52,6 +52,21 @@ def test_an_array_comes_in_without_a_copy():
     assert v.array[1, 2, 3] == 9
 
 
+def test_np_asarray_of_a_volume_is_its_array_not_a_0d_object(insect):
+    # np.asarray(volume) gave a 0-d object array: the Volume now speaks NumPy's array protocol.
+    v = voxrig.read(insect)
+    a = np.asarray(v)
+    assert a.shape == v.shape and a.dtype == np.uint8
+    assert a.__array_interface__["data"][0] == v._data_pointer()  # no copy
+    f = np.asarray(v, dtype=np.float32)
+    assert f.dtype == np.float32 and np.array_equal(f, a)
+    assert np.array(v, copy=True).__array_interface__["data"][0] != v._data_pointer()
+    assert int(np.sum(v)) == int(a.sum()) and len(v) == v.shape[0]
+    assert "shape=(128, 128, 128)" in repr(v) and "uint8" in repr(v)
+    d = np.from_dlpack(v)  # DLPack: the same buffer for other array libraries
+    assert d.__array_interface__["data"][0] == v._data_pointer()
+
+
 def test_a_result_owns_the_cpp_buffer(insect):
     v = voxrig.read(insect)
     arr = v.array

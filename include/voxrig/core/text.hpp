@@ -1,0 +1,21 @@
+#pragma once
+// Small text helpers for messages: counts with their nouns, numbers without "-0".
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+namespace voxrig {
+
+/// "1 voxel", "0 voxels", "2 voxels": `n` and its noun, plural unless n is 1. `many` is the
+/// plural when it is not `one` + "s".
+inline std::string counted(std::uint64_t n, std::string_view one, std::string_view many = {}) {
+  std::string out = std::to_string(n) + " ";
+  if (n == 1) return out.append(one);
+  if (!many.empty()) return out.append(many);
+  return out.append(one).append("s");
+}
+
+/// x, with -0 printed as 0 (a direction cosine of -0.0 is a 0).
+inline double no_negative_zero(double x) { return x == 0 ? 0.0 : x; }
+
+}  // namespace voxrig
