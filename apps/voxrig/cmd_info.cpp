@@ -89,6 +89,14 @@ void register_info(CLI::App& app) {
       j["series"] = series;
       j["series_uid"] = o->in.series.empty() ? series[0]["uid"] : nlohmann::json(o->in.series);
     }
+    // An integer volume of few distinct values is a label map (or a mask): its labels, sorted,
+    // with their voxel counts (text: the first ones; --json: all of them).
+    const auto labels = label_counts(v, 10000);
+    j["labels"] = nullptr;
+    if (labels) {
+      j["labels"] = nlohmann::json::array();
+      for (const auto& l : *labels) j["labels"].push_back({{"label", l.label}, {"voxels", l.voxels}});
+    }
     if (box) j["bounding_box"] = {{"lo", box->lo}, {"hi", box->hi}};
     else j["bounding_box"] = nullptr;
     j["timings"] = tm.to_json();
@@ -110,6 +118,13 @@ void register_info(CLI::App& app) {
       std::cout << " in [" << box->lo[0] << ".." << box->hi[0] << "] x [" << box->lo[1] << ".."
                 << box->hi[1] << "] x [" << box->lo[2] << ".." << box->hi[2] << "]";
     std::cout << "\n";
+    if (labels) {
+      std::cout << "  labels   " << labels->size() << " present:";
+      for (std::size_t i = 0; i < labels->size() && i < 12; ++i)
+        std::cout << (i ? ", " : " ") << (*labels)[i].label << " (" << counted((*labels)[i].voxels, "voxel") << ")";
+      if (labels->size() > 12) std::cout << ", ... " << labels->back().label << " (--json lists all)";
+      std::cout << "\n";
+    }
   });
 }
 

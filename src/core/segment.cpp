@@ -13,6 +13,7 @@
 #include <sstream>
 #include <string>
 #include <type_traits>
+#include <unordered_map>
 
 #include "voxrig/core/error.hpp"
 
@@ -67,28 +68,54 @@ Mask segment(const AnyGrid& volume, const SegmentRule& rule) {
   }
   Mask m = segment_values(volume, rule);
   if (rule.mode == SegmentRule::Mode::label && count_nonzero(m) == 0) {
-    // Which labels there are, up to ten, in increasing order.
-    std::set<double> labels;
-    std::visit(
-        [&](const auto& g) {
-          for (auto v : g.values()) {
-            if (labels.size() > 10) break;
-            labels.insert(double(v));
-          }
-        },
-        volume);
-    std::string list;
-    int n = 0;
-    for (double l : labels) {
-      if (n++ == 10) {
-        list += ", ...";
-        break;
-      }
-      list += (n > 1 ? ", " : "") + num(l);
-    }
-    throw InvalidData("label " + num(rule.value) + " is not in the volume; it holds " + list);
+    const auto labels = label_counts(volume);
+    if (!labels) throw InvalidData("label " + num(rule.value) + " is not in the volume (it is not a label map: a float volume, or over 100000 distinct values)");
+    throw InvalidData("label " + num(rule.value) + " is not in the volume; it holds " + describe_labels(*labels) +
+                      " (voxrig info lists them with their voxel counts)");
   }
   return m;
+}
+
+std::optional<std::vector<LabelCount>> label_counts(const AnyGrid& volume, std::size_t max_labels) {
+  return std::visit(
+      [&](const auto& g) -> std::optional<std::vector<LabelCount>> {
+        using T = typename std::decay_t<decltype(g)>::value_type;
+        std::vector<LabelCount> out;
+        if constexpr (std::is_floating_point_v<T>) {
+          return std::nullopt;
+        } else if constexpr (sizeof(T) <= 2) {
+          constexpr long lo = long(std::numeric_limits<T>::min());
+          std::vector<std::uint64_t> table(std::size_t(long(std::numeric_limits<T>::max()) - lo + 1), 0);
+          const T* d = g.data();
+          for (std::size_t i = 0, n = g.size(); i < n; ++i) ++table[std::size_t(long(d[i]) - lo)];
+          for (std::size_t i = 0; i < table.size(); ++i)
+            if (table[i]) out.push_back({double(long(i) + lo), table[i]});
+          if (out.size() > max_labels) return std::nullopt;
+        } else {
+          std::unordered_map<T, std::uint64_t> counts;
+          const T* d = g.data();
+          for (std::size_t i = 0, n = g.size(); i < n; ++i)
+            if (++counts[d[i]] == 1 && counts.size() > max_labels) return std::nullopt;
+          for (const auto& [v, c] : counts) out.push_back({double(v), c});
+          std::sort(out.begin(), out.end(), [](const LabelCount& a, const LabelCount& b) { return a.label < b.label; });
+        }
+        return out;
+      },
+      volume);
+}
+
+std::string describe_labels(const std::vector<LabelCount>& labels, std::size_t shown) {
+  if (labels.empty()) return "no labels";
+  std::string s = std::to_string(labels.size()) + (labels.size() == 1 ? " label" : " labels");
+  if (labels.size() > 1) s += " from " + num(labels.front().label) + " to " + num(labels.back().label);
+  s += ": ";
+  const std::size_t head = labels.size() <= shown ? labels.size() : shown - shown / 3, tail = labels.size() <= shown ? 0 : shown / 3;
+  for (std::size_t i = 0; i < head; ++i) s += (i ? ", " : "") + num(labels[i].label);
+  if (tail) {
+    s += ", ...";
+    for (std::size_t i = labels.size() - tail; i < labels.size(); ++i) s += ", " + num(labels[i].label);
+  }
+  return s;
 }
 
 Mask segment_values(const AnyGrid& volume, const SegmentRule& rule) {

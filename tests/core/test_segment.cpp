@@ -57,3 +57,26 @@ TEST(ComponentMap, LabelsEveryVoxelOfAPieceAlikeAndAgreesWithTheCount) {
     EXPECT_FALSE(cm.label({0, 13, 0}).has_value());
   }
 }
+
+// `--label 117` on an atlas listed "0, 93, 94, 101, ...": the first labels met in memory order.
+// The message now gives how many labels there are, their range, and the smallest and largest.
+TEST(Segment, AbsentLabelListsTheLabelsPresentSortedWithTheirRange) {
+  Grid<std::uint16_t> g(Geometry{.dims = {8, 8, 8}}, 0);
+  const std::uint16_t order[] = {93, 94, 101, 250, 3, 1, 2, 400, 117 + 1, 60, 61, 62, 63, 64, 65};
+  for (std::size_t i = 0; i < std::size(order); ++i) g.data()[i * 7] = order[i];
+  try {
+    (void)segment(AnyGrid(g), SegmentRule::label(117));
+    FAIL() << "no error";
+  } catch (const InvalidData& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("16 labels from 0 to 400: 0, 1, 2, 3,"), std::string::npos) << m;
+    EXPECT_NE(m.find("250, 400"), std::string::npos) << m;
+  }
+  const auto labels = label_counts(AnyGrid(g));
+  ASSERT_TRUE(labels);
+  ASSERT_EQ(labels->size(), 16u);
+  EXPECT_EQ(labels->front().label, 0);
+  EXPECT_EQ(labels->front().voxels, 512u - 15u);
+  EXPECT_EQ(labels->back().label, 400);
+  EXPECT_FALSE(label_counts(AnyGrid(Grid<float>(Geometry{.dims = {2, 2, 2}}, 0.f))));
+}

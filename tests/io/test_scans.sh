@@ -123,7 +123,7 @@ expect_error 3 "spacing" spn.json -- "$VOXRIG" skeleton spn.nrrd -o spn.json
 $MK nrrd-4d four.nrrd
 expect_error 3 "4 dimensions" four.json -- "$VOXRIG" skeleton four.nrrd -o four.json
 "$VOXRIG" convert ct.nii.gz -o ctu.nrrd -q
-expect_error 3 "label 5 is not in the volume; it holds -1000" lab2.json -- "$VOXRIG" skeleton ctu.nrrd --label 5 -o lab2.json
+expect_error 3 "labels from -1000" lab2.json -- "$VOXRIG" skeleton ctu.nrrd --label 5 -o lab2.json
 
 # ---- metrics ------------------------------------------------------------------------------
 # Euclidean DT in mm against SciPy on the padded volume.

@@ -2,7 +2,9 @@
 // The segmentation rule that turns a grey volume into the object O (method §0), and small mask
 // utilities (counting, bounding box).
 #include <cstddef>
+#include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "voxrig/core/grid.hpp"
@@ -24,11 +26,24 @@ struct SegmentRule {
 /// O as a 0/1 mask with the input's geometry. O(N).
 /// Throws InvalidData for a float volume holding NaN or infinite values (naming how many and the
 /// first voxel) unless the rule is a threshold, which makes them background on purpose; and for a
-/// label the volume does not hold (naming up to ten labels it does hold).
+/// label the volume does not hold (naming how many it holds, their range and some of them).
 Mask segment(const AnyGrid& volume, const SegmentRule& rule = {});
 
 /// The rule alone, without the checks above (for callers that made them).
 Mask segment_values(const AnyGrid& volume, const SegmentRule& rule = {});
+
+/// The distinct values of an integer volume with their voxel counts, in increasing order: the
+/// labels of a label map. nullopt for a float volume, or when there are more than `max_labels`
+/// distinct values (not a label map). O(N): a counting table for 8- and 16-bit voxels, a hash
+/// map otherwise.
+struct LabelCount {
+  double label;
+  std::uint64_t voxels;
+};
+std::optional<std::vector<LabelCount>> label_counts(const AnyGrid& volume, std::size_t max_labels = 100000);
+
+/// "49 labels from 0 to 116: 0, 1, 2, 3, 4, 5, ..., 112, 113, 116" (at most `shown` of them).
+std::string describe_labels(const std::vector<LabelCount>& labels, std::size_t shown = 12);
 
 /// Non-finite samples of a volume (0 for integer types) and the first one in raster order.
 struct NonFinite {
