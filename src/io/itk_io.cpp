@@ -154,8 +154,13 @@ std::uintmax_t byte_count(const std::string& p, const std::string& key, const st
 std::uintmax_t data_file_size(const fs::path& header, const std::string& data_file) {
   const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : header.parent_path() / data_file;
   std::error_code ec;
-  if (!fs::is_regular_file(df, ec))
+  const fs::file_status st = fs::status(df, ec);
+  if (!fs::exists(st))
     throw InvalidData("'" + header.string() + "': its data file '" + data_file + "' is missing");
+  if (!fs::is_regular_file(st))
+    throw InvalidData("'" + header.string() + "': its data file '" + data_file + "' is not a regular file (" +
+                      (fs::is_directory(st) ? "a folder" : fs::is_character_file(st) || fs::is_block_file(st) ? "a device" :
+                       fs::is_fifo(st) ? "a pipe" : "a special file") + ")");
   return file_size_or_zero(df);
 }
 
@@ -350,6 +355,59 @@ void check_data(const fs::path& path, const DataPlace& d, std::uintmax_t need) {
   if (d.compressed && have == 0) truncated(p, have, 1);
 }
 
+// Decompresses a gzip file to count its bytes, never to keep them, and returns how many it holds
+// (zlib's gzread ignores what follows the last member, so a damaged or appended-to file read as
+// whole). Members may follow one another (gzip's concatenation); anything else after the last is
+// InvalidData, as is a corrupt or truncated stream. Stops counting at `enough` bytes past the
+// header unless trailing bytes are still to be checked: a gzip bomb costs time bounded by its
+// claim.
+std::uintmax_t gzip_scan(const fs::path& path, std::uintmax_t enough) {
+  const std::string p = path.string();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("cannot open '" + p + "'");
+  static thread_local std::vector<unsigned char> ibuf(1 << 16), obuf(1 << 20);
+  z_stream z{};
+  if (inflateInit2(&z, 16 + MAX_WBITS) != Z_OK) throw IoError("'" + p + "': zlib could not start");
+  std::uintmax_t out = 0;
+  bool member_done = false, any = false, plenty = false;
+  auto fail = [&](const std::string& why) {
+    inflateEnd(&z);
+    throw InvalidData("'" + p + "': " + why);
+  };
+  for (;;) {
+    if (z.avail_in == 0) {
+      in.read(reinterpret_cast<char*>(ibuf.data()), std::streamsize(ibuf.size()));
+      z.next_in = ibuf.data();
+      z.avail_in = unsigned(in.gcount());
+      if (z.avail_in == 0) break;  // end of file
+    }
+    if (member_done) {
+      // What follows a finished member must be another member.
+      if (z.next_in[0] != 0x1f || (z.avail_in > 1 && z.next_in[1] != 0x8b))
+        fail("bytes follow the end of the compressed data (a damaged file, or something appended to it)");
+      inflateReset(&z);
+      member_done = false;
+    }
+    z.next_out = obuf.data();
+    z.avail_out = unsigned(obuf.size());
+    const int r = inflate(&z, Z_NO_FLUSH);
+    out += obuf.size() - z.avail_out;
+    any = true;
+    if (r == Z_STREAM_END) {
+      member_done = true;
+      continue;
+    }
+    if (r != Z_OK && r != Z_BUF_ERROR) fail("compressed data is corrupt or truncated");
+    if (out > enough + (std::uintmax_t(1) << 30)) {  // far past what the header claims: enough said
+      plenty = true;
+      break;
+    }
+  }
+  inflateEnd(&z);
+  if (!any || (!member_done && !plenty)) throw InvalidData("'" + p + "': compressed data is corrupt or truncated");
+  return out;
+}
+
 // sizeof_hdr of a (possibly gzipped, possibly byte-swapped) NIfTI file: 348, 540, or 0.
 std::uint32_t nifti_header_size(const fs::path& path) {
   gzFile g = gzopen(path.string().c_str(), "rb");
@@ -449,18 +507,8 @@ void check_nifti(const fs::path& path, bool gz, std::uintmax_t need) {
   }
   std::uintmax_t have = header;
   if (gz) {
-    // Decompress to count, never to keep: a gzip bomb costs time bounded by its claim.
-    static thread_local std::vector<char> buf(1 << 20);
-    int n;
-    while ((n = gzread(g, buf.data(), unsigned(buf.size()))) > 0) {
-      have += std::uintmax_t(n);
-      if (have >= offset + need) break;
-    }
-    int err = 0;
-    gzerror(g, &err);
     gzclose(g);
-    if (n < 0 || (err != Z_OK && err != Z_STREAM_END))
-      throw InvalidData("'" + p + "': compressed data is corrupt or truncated");
+    have = gzip_scan(path, offset + need);
   } else {
     gzclose(g);
     have = file_size_or_zero(path);
@@ -474,6 +522,15 @@ void nrrd_spacing_reason(const fs::path& path) {
   std::string line;
   bool long_line = false;
   while (h.next(line, long_line) && h.number() < 256 && !line.empty()) {
+    // teem also fails on a non-finite origin or direction with nothing but "Error reading".
+    for (const char* field : {"space origin:", "space directions:"}) {
+      if (line.rfind(field, 0) != 0) continue;
+      std::string v = line.substr(std::strlen(field));
+      for (char& c : v) c = char(std::tolower(static_cast<unsigned char>(c)));
+      if (v.find("nan") != std::string::npos || v.find("inf") != std::string::npos)
+        throw InvalidData("'" + path.string() + "': its " + std::string(field, std::strlen(field) - 1) +
+                          " holds a value that is not a finite number (" + line.substr(std::strlen(field)).substr(0, 60) + ")");
+    }
     if (line.rfind("spacings:", 0) != 0) continue;
     std::istringstream is(line.substr(9));
     std::string tok;

@@ -208,6 +208,13 @@ put("unknown_joint.json", json.dumps({"rotations": [{"joint": "knee_77", "axis":
 put("zero_axis.json", json.dumps({"rotations": [{"joint": "root", "axis": [0, 0, 0], "angle": 5}]}))
 put("anim_order.json", json.dumps({"format": "voxrig-animation", "version": 1, "fps": 4,
                                    "keyframes": [{"time": 1, "pose": {}}, {"time": 0.5, "pose": {}}]}))
+# A detached data file that is a device; a .nii.gz with bytes after its gzip stream; a NaN origin.
+put("data_dev_zero.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: /dev/zero\n")
+run("convert", "ok.nrrd", "-o", "trailing.nii.gz")
+with open(os.path.join(OUT, "trailing.nii.gz"), "ab") as f:
+    f.write(b"appended garbage")
+put("nan_origin.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nspace: left-posterior-superior\nsizes: 2 2 2\n"
+    "space directions: (1,0,0) (0,1,0) (0,0,1)\nspace origin: (nan,0,0)\nencoding: raw\n\n" + "\0" * 8)
 # Frame counts past an int: 4294967300 s at 1 fps wrapped to 5 frames; 4294967.295 s at 1000 fps
 # to "no frames".
 put("anim_frames_wrap.json", json.dumps({"format": "voxrig-animation", "version": 1, "fps": 1,
