@@ -153,7 +153,8 @@ target_include_directories(voxrig_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
 
 # Pictures: the ray caster, PNG (stb), text labels, video through the ffmpeg program.
-add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp src/render/flythrough.cpp)
+add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp src/render/flythrough.cpp
+            src/render/slice.cpp)
 target_link_libraries(voxrig_render PUBLIC voxrig_core PRIVATE ${VOXRIG_STB_LIBRARY})
 target_include_directories(voxrig_render SYSTEM PRIVATE ${VOXRIG_STB_INCLUDE_DIR})
 target_compile_options(voxrig_render PRIVATE ${VOXRIG_WARNINGS})

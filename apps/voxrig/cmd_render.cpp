@@ -5,7 +5,9 @@
 #include "common.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
+#include "voxrig/core/segment.hpp"
 #include "voxrig/render/render.hpp"
+#include "voxrig/render/slice.hpp"
 #include "voxrig/render/video.hpp"
 #include "voxrig/path/network.hpp"
 #include "voxrig/tree/tree_io.hpp"
@@ -34,12 +36,50 @@ void register_render(CLI::App& app) {
     std::vector<double> view, window;
     bool perspective = false, no_nodes = false, no_edges = false;
     std::optional<double> iso;
-    int turntable = 0;
+    int turntable = 0, montage = 0;
+    std::string slice, slice_mm, axis = "z";
     double fps = 24;
     RenderOptions ro;
     OutputSwitches sw;
   };
   auto o = std::make_shared<Opts>();
+  // --slice / --slice-mm / --montage: grey sections with the object's outline, no ray casting.
+  auto render_slices = [](const Opts& o) {
+    if (int(!o.slice.empty()) + int(!o.slice_mm.empty()) + int(o.montage > 0) > 1)
+      throw InvalidArgument("--slice, --slice-mm and --montage exclude each other");
+    if (!o.out.ends_with(".png")) throw InvalidArgument("'" + o.out + "': slices are written as .png images");
+    Timings t;
+    AnyGrid volume;
+    std::optional<Mask> object;
+    if (is_tree_file(o.in.path)) {
+      const SkeletonTree tree = t.time("read", [&] { return read_tree(o.in.path); });
+      object = t.time("regrow", [&] { return reconstruct(tree); });
+      volume = AnyGrid(*object);
+    } else {
+      volume = read_source(o.in.source(), &t);
+      // The outline: the object the flags pick, or a mask's own voxels.
+      if (o.in.threshold || o.in.label) object = segment(volume, o.in.rule());
+      else if (type_of(volume) == VoxelType::u8 && value_range(volume)[1] <= 1) object = segment(volume, {});
+    }
+    SliceOptions so;
+    const auto [w, h] = parse_size(o.size);
+    so.width = w, so.height = h;
+    if (!o.window.empty()) so.window = std::array<double, 2>{o.window[0], o.window[1]};
+    Image img;
+    const Mask* outline = object ? &*object : nullptr;
+    if (o.montage) {
+      so.axis = o.axis[0] - 'x';
+      img = t.time("render", [&] { return render_montage(volume, outline, o.montage, so); });
+    } else {
+      parse_slice(o.slice.empty() ? o.slice_mm : o.slice, !o.slice_mm.empty(), geometry_of(volume), so);
+      img = t.time("render", [&] { return render_slice(volume, outline, so); });
+    }
+    t.time("write", [&] { write_png(o.out, img); });
+    if (o.sw.json)
+      print_json({{"command", "render"}, {"input", o.in.path}, {"output", o.out}, {"mode", o.montage ? "montage" : "slice"},
+                  {"axis", std::string(1, char('x' + so.axis))}, {"slice", o.montage ? nlohmann::json(nullptr) : nlohmann::json(so.index)},
+                  {"size", {w, h}}, {"timings", t.to_json()}});
+  };
   auto* c = app.add_subcommand("render", "ray-cast a volume or a skeleton tree to a PNG, MP4 or GIF");
   c->add_option("input", o->in.path, "volume, or TREE.json (its regrowth with the tree overlaid)")->required();
   c->add_option("-o,--output", o->out, "out.png, or spin.mp4 / spin.gif with --turntable")->required();
@@ -67,10 +107,15 @@ void register_render(CLI::App& app) {
   c->add_flag("--no-edges", o->no_edges, "overlay without tree edges");
   c->add_option("--turntable", o->turntable, "render N frames around the object into an .mp4/.gif");
   c->add_option("--fps", o->fps, "frames per second of videos (default 24)");
+  c->add_option("--slice", o->slice, "AXIS=INDEX (x=, y= or z=): a windowed grey slice with the object's outline");
+  c->add_option("--slice-mm", o->slice_mm, "AXIS=MM: the slice nearest that world coordinate (mm)");
+  c->add_option("--montage", o->montage, "N evenly spaced slices along --axis in a grid");
+  c->add_option("--axis", o->axis, "the montage's axis (default z)")->check(CLI::IsMember({"x", "y", "z"}));
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
   add_switches(c, o->sw);
-  c->callback([o] {
+  c->callback([o, render_slices] {
+    if (!o->slice.empty() || !o->slice_mm.empty() || o->montage) return render_slices(*o);
     RenderOptions& ro = o->ro;
     ro.mode = o->mode == "mip" ? RenderMode::mip : o->mode == "dvr" ? RenderMode::dvr : RenderMode::shaded;
     const auto [w, h] = parse_size(o->size);
