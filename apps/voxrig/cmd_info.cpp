@@ -52,7 +52,7 @@ void register_info(CLI::App& app) {
     const ReadOptions ro = o->in.read_options();
     const std::string format = source_format(p, ro);
     nlohmann::json series = nullptr;
-    if (format == "dicom") {
+    if (format == "dicom" && std::filesystem::is_directory(p)) {
       const auto list = list_dicom_series(p);
       series = nlohmann::json::array();
       for (const auto& s : list) series.push_back({{"uid", s.uid}, {"files", s.files}, {"description", s.description}});
@@ -118,7 +118,13 @@ void register_info(CLI::App& app) {
       std::cout << " in [" << box->lo[0] << ".." << box->hi[0] << "] x [" << box->lo[1] << ".."
                 << box->hi[1] << "] x [" << box->lo[2] << ".." << box->hi[2] << "]";
     std::cout << "\n";
-    if (labels) {
+    // Over 64 values that fill their whole range read as a grey image: say so in one line.
+    const bool grey_like = labels && labels->size() > 64 &&
+                           labels->back().label - labels->front().label + 1 == double(labels->size());
+    if (grey_like) {
+      std::cout << "  distinct " << labels->size() << " values, every one from " << labels->front().label << " to "
+                << labels->back().label << " (a grey image; if it is a label map, --json lists them with voxel counts)\n";
+    } else if (labels) {
       std::cout << "  labels   " << labels->size() << " present:";
       for (std::size_t i = 0; i < labels->size() && i < 12; ++i)
         std::cout << (i ? ", " : " ") << (*labels)[i].label << " (" << counted((*labels)[i].voxels, "voxel") << ")";

@@ -12,8 +12,12 @@
 #include <itkImageIORegion.h>
 #include <itkTIFFImageIO.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cctype>
 #include <cstdlib>
+#include <functional>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -114,8 +118,24 @@ AnyGrid narrow_to_int16(AnyGrid g) {
 }
 
 // A series of one file: a multi-frame (enhanced) object or a single slice, read as it is.
-AnyGrid read_dicom_file(itk::GDCMImageIO* io, const std::string& file) {
+// GDCM gives a multi-frame image without spatial positions (an angiogram, a cine) its Frame Time
+// (ms between frames) as z spacing: Debian's 00191113.dcm read as 83 mm slices. Such a file is
+// refused unless --spacing says what the frames are apart.
+AnyGrid read_dicom_file(itk::GDCMImageIO* io, const std::string& file, bool spacing_given) {
   const SliceInfo s = slice_info(io, file);
+  if (s.dims[2] > 1 && !spacing_given) {
+    std::string frame_time, position;
+    const bool has_time = io->GetValueFromTag("0018|1063", frame_time);
+    const bool has_position = io->GetValueFromTag("0020|0032", position) || io->GetValueFromTag("0020|0037", position);
+    const double ft = has_time ? std::atof(frame_time.c_str()) : 0;
+    if (has_time && !has_position && std::abs(ft - s.spacing[2]) < 1e-6 * std::max(1.0, ft)) {
+      char b[64];
+      std::snprintf(b, sizeof b, "%g", ft);
+      throw InvalidData("'" + file + "': a multi-frame image of " + std::to_string(s.dims[2]) +
+                        " frames without spatial positions: GDCM gives its Frame Time (" + b +
+                        " ms) as the z spacing, so the frames' spacing is unknown; give it with --spacing SX,SY,SZ");
+    }
+  }
   Geometry g;
   g.dims = s.dims;
   g.spacing = s.spacing;
@@ -194,12 +214,12 @@ void check_dicom_pixels(itk::GDCMImageIO* io, const SliceInfo& s) {
                       " bytes where " + std::to_string(std::max<std::uint64_t>(len, need)) + " are promised");
 }
 
-AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files, detail::ChildChannel& ch) {
+AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files, detail::ChildChannel& ch, bool spacing_given) {
   auto io = itk::GDCMImageIO::New();
   if (files.size() == 1) {
     ch.reading("reading it", files.front());
     check_dicom_pixels(io, slice_info(io, files.front()));
-    return read_dicom_file(io, files.front());
+    return read_dicom_file(io, files.front(), spacing_given);
   }
   std::vector<SliceInfo> slices;
   slices.reserve(files.size());
@@ -685,9 +705,52 @@ void read_dicom_folder(const fs::path& dir, const ReadOptions& opt, detail::Chil
   } else if (std::none_of(series.begin(), series.end(), [&](const DicomSeries& s) { return s.uid == uid; })) {
     throw InvalidArgument("'" + dir.string() + "': no DICOM series " + uid);
   }
-  put_grid(ch, ch.keep(read_dicom(dir, scan.names->GetFileNames(uid), ch)));  // kept: the parent copies it out
+  put_grid(ch, ch.keep(read_dicom(dir, scan.names->GetFileNames(uid), ch, opt.spacing.has_value())));  // kept: the parent copies it out
 }
 }  // namespace
+
+bool is_dicom_path(const fs::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".dcm" || ext == ".dicom";
+}
+
+AnyGrid read_dicom_file(const fs::path& file, const ReadOptions& opt) {
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) throw IoError("'" + file.string() + "': not a readable file");
+  // A private folder holding a link to the file: the series machinery reads folders. Its name
+  // is replaced by the file's in every message.
+  const fs::path dir = fs::temp_directory_path() / ("voxrig-dcm-" + std::to_string(::getpid()) + "-" +
+                                                    std::to_string(std::hash<std::string>{}(file.string()) % 1000000007u));
+  fs::remove_all(dir, ec);
+  fs::create_directories(dir, ec);
+  if (ec) throw IoError("cannot make a temporary folder for '" + file.string() + "': " + ec.message());
+  struct Gone {
+    fs::path d;
+    ~Gone() {
+      std::error_code e;
+      fs::remove_all(d, e);
+    }
+  } gone{dir};
+  fs::create_symlink(fs::absolute(file), dir / file.filename(), ec);
+  if (ec) throw IoError("'" + file.string() + "': cannot link it for reading: " + ec.message());
+  auto rename = [&](std::string m) {  // the link, then the folder, become the file's own name
+    for (const std::string& from : {(dir / file.filename()).string(), dir.string()})
+      for (std::size_t p; (p = m.find(from)) != std::string::npos;) m.replace(p, from.size(), file.string());
+    return m;
+  };
+  try {
+    return read_folder(dir, opt);
+  } catch (const OverBudget& e) {
+    throw OverBudget(rename(e.what()));
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument(rename(e.what()));
+  } catch (const InvalidData& e) {
+    throw InvalidData(rename(e.what()));
+  } catch (const IoError& e) {
+    throw IoError(rename(e.what()));
+  }
+}
 
 AnyGrid read_folder(const fs::path& dir, const ReadOptions& opt) {
   std::error_code ec;

@@ -58,7 +58,8 @@ std::string_view to_string(VolumeFormat f) {
 AnyGrid read_volume(const fs::path& path, const ReadOptions& opt) {
   std::error_code ec;
   const bool folder = fs::is_directory(path, ec);
-  if (!opt.raw && !folder && !is_tiff_path(path)) format_from_path(path);  // unknown extension: usage error
+  const bool dicom_file = !opt.raw && !folder && is_dicom_path(path);
+  if (!opt.raw && !folder && !dicom_file && !is_tiff_path(path)) format_from_path(path);  // unknown extension: usage error
   if (!fs::exists(path, ec)) throw IoError("'" + path.string() + "': no such file or folder");
   protect_input(path);
   AnyGrid g = [&]() -> AnyGrid {
@@ -68,6 +69,7 @@ AnyGrid read_volume(const fs::path& path, const ReadOptions& opt) {
       return read_raw(path, *opt.raw);
     }
     if (folder) return read_folder(path, opt);
+    if (dicom_file) return read_dicom_file(path, opt);
     if (is_tiff_path(path)) return read_tiff(path);
     const VolumeFormat f = format_from_path(path);
     switch (f) {
@@ -108,6 +110,7 @@ std::string source_format(const fs::path& path, const ReadOptions& opt) {
     return any && all_tiff ? "tiff-stack" : "dicom";
   }
   if (is_tiff_path(path)) return "tiff";
+  if (is_dicom_path(path)) return "dicom";
   return std::string(to_string(format_from_path(path)));
 }
 

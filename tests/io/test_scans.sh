@@ -72,6 +72,23 @@ mkdir -p one && cp "dcm/$(ls dcm | head -n 1)" one/
 check "one-file series" bash -c "'$VOXRIG' info one --json > one.json"
 pycheck "one slice" 'import json; j = json.load(open("one.json")); assert j["grid"]["dims"] == [40, 32, 1] and j["type"] == "int16", j'
 
+# A single .dcm file was "unknown volume extension": it reads as a series of its own, and its
+# errors name it, not a temporary folder.
+check "a single .dcm file" bash -c "'$VOXRIG' info \"dcm/$(ls dcm | head -n 1)\" --json > onefile.json"
+pycheck "one slice from the file" 'import json; j = json.load(open("onefile.json")); assert j["grid"]["dims"] == [40, 32, 1] and j["format"] == "dicom", j'
+head -c 3000 "dcm/$(ls dcm | head -n 1)" > cut.dcm
+"$VOXRIG" info cut.dcm 2>cut.err; grep -q "cut.dcm" cut.err && ! grep -q "voxrig-dcm-" cut.err && ok || bad "a broken .dcm's error names a temporary folder: $(cat cut.err)"
+# Debian's GDCM angiogram (multi-frame, no spatial positions) read as 4 slices 83 mm apart: its
+# Frame Time in ms. It is refused, naming the reason, unless --spacing gives the spacing.
+ANGIO=/usr/share/doc/libgdcm3.0/examples/00191113.dcm
+if [[ -f $ANGIO ]]; then
+  expect_error 3 "Frame Time (83 ms)" an.json -- "$VOXRIG" skeleton "$ANGIO" -o an.json --threshold 100
+  check "the angiogram with --spacing" bash -c "'$VOXRIG' info '$ANGIO' --spacing 0.3,0.3,1 --json > an.json"
+  pycheck "its spacing is the one given" 'import json; j = json.load(open("an.json")); assert j["grid"]["spacing"] == [0.3, 0.3, 1.0], j'
+else
+  bad "GDCM's example $ANGIO is missing (Debian's libgdcm3.0, pulled in by libinsighttoolkit5-dev)"
+fi
+
 # Broken series.
 $MK dicom ct.npy gap --missing 5
 expect_error 3 "missing" sk3.json -- "$VOXRIG" skeleton gap -o sk3.json --threshold 226

@@ -8,6 +8,7 @@
 //   .raw                   headerless samples: the layout (dims, type) must be given; with a
 //                          layout given, any file is read as raw samples
 //   .tif .tiff             TIFF: a multi-page file is a stack of z slices (ITK)
+//   .dcm .dicom            one DICOM file (a slice or a multi-frame image) as a series of its own
 //   a folder               a DICOM series (slices sorted by position, spacing from the positions,
 //                          origin and direction from the headers; GDCM through ITK), or a folder
 //                          of 2-D TIFF slices sorted by name
@@ -83,6 +84,11 @@ void write_vdb(const std::filesystem::path& staged, const AnyGrid& v);
 AnyGrid read_raw(const std::filesystem::path& path, const RawLayout& layout);
 bool is_tiff_path(const std::filesystem::path& path);
 AnyGrid read_tiff(const std::filesystem::path& path);
+/// A .dcm or .dicom file name.
+bool is_dicom_path(const std::filesystem::path& path);
+/// One DICOM file read as a series of its own (a single slice, or a multi-frame image), through
+/// the same walk and reader process as a folder's series.
+AnyGrid read_dicom_file(const std::filesystem::path& file, const ReadOptions& opt);
 /// A DICOM series or a folder of TIFF slices.
 AnyGrid read_folder(const std::filesystem::path& dir, const ReadOptions& opt);
 
