@@ -13,7 +13,10 @@ namespace voxrig::cli {
 void register_animate(CLI::App& app) {
   struct Opts {
     InputOptions in;
-    std::string anim, dir, video, size = "512x512", metric = "chamfer", values;
+    std::string anim, dir, video, size = "512x512", metric = "chamfer", values, mode, fit = "object", slice, slice_mm,
+        axis = "z";
+    std::vector<double> window;
+    int montage = 0;
     InputOptions rest;
     std::vector<double> view;
     SkeletonOptions so;
@@ -34,6 +37,16 @@ void register_animate(CLI::App& app) {
   c->add_option("--render", o->video, "also render the frames to a video (.mp4 or .gif)");
   c->add_option("--size", o->size, "video frame size WIDTHxHEIGHT");
   c->add_option("--view", o->view, "video camera AZIMUTH,ELEVATION (degrees)")->delimiter(',')->expected(2);
+  c->add_option("--mode", o->mode, "video: shaded | mip | dvr, as render draws them (default dvr with --values, else shaded)")
+      ->check(CLI::IsMember({"shaded", "mip", "dvr"}));
+  c->add_option("--window", o->window, "video, mip/dvr and slices: LO,HI values (default: the rest volume's range)")
+      ->delimiter(',')->expected(2);
+  c->add_option("--fit", o->fit, "video camera: frame every frame's object (default, one fixed camera) or the grid")
+      ->check(CLI::IsMember({"object", "grid"}));
+  c->add_option("--slice", o->slice, "video: AXIS=INDEX, one grey slice of each frame with the object's outline");
+  c->add_option("--slice-mm", o->slice_mm, "video: AXIS=MM, the slice nearest that world coordinate");
+  c->add_option("--montage", o->montage, "video: N evenly spaced slices of each frame along --axis");
+  c->add_option("--axis", o->axis, "the montage's axis (default z)")->check(CLI::IsMember({"x", "y", "z"}));
   c->add_option("--fps", o->fps, "glTF sampling rate (default: the file's key spacing)");
   c->add_option("--tolerance", o->tolerance, "armature bend tolerance, mm")->capture_default_str();
   c->add_option("--thinness", o->so.thinness, "volume input: TP in the DT's unit (default: the metric's)");
@@ -54,8 +67,19 @@ void register_animate(CLI::App& app) {
     o->so.metric = parse_metric_kind(o->metric);
     const auto [w, h] = parse_size(o->size);
     o->ao.render.width = w, o->ao.render.height = h;
-    o->ao.render.fit = Fit::grid;  // a fixed camera for every frame
+    o->ao.render.fit = o->fit == "grid" ? Fit::grid : Fit::object;  // either way one camera for every frame
     if (!o->view.empty()) o->ao.render.azimuth = o->view[0], o->ao.render.elevation = o->view[1];
+    const std::string mode = !o->mode.empty() ? o->mode : !o->values.empty() ? "dvr" : "shaded";
+    o->ao.render.mode = mode == "mip" ? RenderMode::mip : mode == "dvr" ? RenderMode::dvr : RenderMode::shaded;
+    if (!o->window.empty()) {
+      if (!(o->window[1] > o->window[0])) throw InvalidArgument("--window LO,HI needs HI > LO");
+      o->ao.render.window = std::array<double, 2>{o->window[0], o->window[1]};
+    }
+    if (int(!o->slice.empty()) + int(!o->slice_mm.empty()) + int(o->montage > 0) > 1)
+      throw InvalidArgument("--slice, --slice-mm and --montage exclude each other");
+    const bool slices = !o->slice.empty() || !o->slice_mm.empty() || o->montage > 0;
+    if (slices && o->video.empty()) throw InvalidArgument("--slice, --slice-mm and --montage draw the --render video");
+    if (!o->video.empty() && !o->mode.empty() && slices) throw InvalidArgument("--mode is for ray-cast videos, not slices");
     if (!o->video.empty()) {
       const std::string& v = o->video;
       if (!v.ends_with(".mp4") && !v.ends_with(".gif"))
@@ -82,6 +106,20 @@ void register_animate(CLI::App& app) {
     } else {
       if (!o->rest.path.empty()) throw InvalidArgument("--rest goes with --values");
       rest = tree_from_source(o->in.source(), o->so, o->to, progress, &t);
+    }
+    if (slices) {
+      SliceOptions so;
+      so.width = w, so.height = h;
+      if (o->ao.render.window) so.window = o->ao.render.window;
+      else if (o->ao.rest) {
+        const auto r = value_range(*o->ao.rest);
+        so.window = std::array<double, 2>{std::max(r[0], o->ao.background), r[1]};  // the background shows black
+      }
+      if (so.window && !((*so.window)[1] > (*so.window)[0])) so.window.reset();
+      if (o->montage > 0) so.axis = o->axis[0] - 'x';
+      else parse_slice(o->slice.empty() ? o->slice_mm : o->slice, !o->slice_mm.empty(), rest.grid, so);
+      o->ao.slice = so;
+      o->ao.montage = o->montage;
     }
     const ImportedClip ic = t.time("load_animation", [&] { return load_clip(o->anim, rest, o->tolerance, o->fps); });
     const AnimateResult r = animate_to_files(ic.rig, ic.clip, o->dir, o->ao, progress);

@@ -33,6 +33,8 @@ void AnimateOptions::validate() const {
     throw InvalidArgument("frame format '" + format + "' (use vdb, nrrd or nii)");
   render.validate();
   if (values && !rest) throw InvalidArgument("grey-value frames need the rest volume");
+  if (slice) slice->validate();
+  if (montage < 0 || (montage > 0 && !slice)) throw InvalidArgument("a montage needs its slice options");
 }
 
 std::string frame_extension(const std::string& format) {
@@ -98,6 +100,39 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
   const PoseOptions po{.blend = opt.blend};
   const RegrowOptions ro{.fill_stretched_edges = opt.blend};
   std::vector<Image> pictures;  // for the video: rendered as we go, so volumes are not kept
+  // One camera for the whole video: the union over the frames of the posed balls (index space),
+  // or the grid; a window fixed to the rest volume's values.
+  RenderOptions camera = opt.render;
+  if (!opt.video.empty() && !opt.slice && opt.montage == 0) {
+    if (camera.fit == Fit::object && !camera.frame_box) {
+      const Geometry& g = rig.tree.grid;
+      Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+      const double unit = rig.tree.metric.unit_mm(g);
+      const double mm_per_voxel = std::min({g.spacing[0], g.spacing[1], g.spacing[2]});
+      for (int f = 0; f < clip.frames(); ++f) {
+        const SkeletonTree t = frame_tree(rig, clip, f, po);
+        for (const TreeNode& n : t.nodes) {
+          const double r = std::isfinite(n.dt) ? n.dt * unit / mm_per_voxel : 0.0;
+          lo = lo.cwiseMin(n.position - Vec3::Constant(r));
+          hi = hi.cwiseMax(n.position + Vec3::Constant(r));
+        }
+      }
+      const Vec3 top(g.dims[0] - 1, g.dims[1] - 1, g.dims[2] - 1);
+      if (lo.x() <= hi.x()) camera.frame_box = std::array<Vec3, 2>{lo.cwiseMax(Vec3::Zero()), hi.cwiseMin(top)};
+    }
+    if (opt.values && !camera.window) {
+      // From the background (what surrounds the posed object) up, so that it stays clear.
+      const auto r = value_range(*opt.rest);
+      const double lo = std::max(r[0], opt.background);
+      if (r[1] > lo) camera.window = std::array<double, 2>{lo, r[1]};
+    }
+  }
+  // The picture of a frame: what is shown (the grey frame or the mask) and the object's outline.
+  auto picture = [&](const AnyGrid& shown, const Mask& object) {
+    if (opt.montage > 0) return render_montage(shown, &object, opt.montage, *opt.slice);
+    if (opt.slice) return render_slice(shown, &object, *opt.slice);
+    return render(shown, camera);
+  };
   auto write = [&](int f, const fs::path& file) {
     const SkeletonTree t = res.timings.time("pose", [&] { return frame_tree(rig, clip, f, po); });
     if (opt.values) {
@@ -107,11 +142,12 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
         return regrow_values(t, *opt.rest, go, null_progress(), opt.video.empty() ? nullptr : &object);
       });
       res.timings.time("write", [&] { write_volume(file, v); });
-      if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(std::move(object)), opt.render)); });
+      // The grey values the frame holds, as `render` draws a grey volume (not the mask's surface).
+      if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(picture(v, object)); });
     } else {
       Mask m = res.timings.time("regrow", [&] { return reconstruct(t, ro); });
       res.timings.time("write", [&] { write_volume(file, AnyGrid(m)); });
-      if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(render(AnyGrid(m), opt.render)); });
+      if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(picture(AnyGrid(m), m)); });
     }
     progress.update("animate", double(f + 1) / clip.frames());
   };

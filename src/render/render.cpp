@@ -182,6 +182,7 @@ Camera VolumeRenderer::camera(const RenderOptions& opt) const {
     lo = Vec3::Zero();
     hi = Vec3(m.geom.dims[0] - 1, m.geom.dims[1] - 1, m.geom.dims[2] - 1);
   }
+  if (opt.frame_box) lo = (*opt.frame_box)[0], hi = (*opt.frame_box)[1];
   Camera c;
   c.width = opt.width, c.height = opt.height;
   c.centre = m.origin + m.M * (0.5 * (lo + hi));

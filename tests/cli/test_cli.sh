@@ -177,6 +177,32 @@ expect_status 0 "" -- "$VOXRIG" animate tree.json --anim anim.json -o frames -q
 json_cmd f5.json 'j["grid"]["dims"]==[128,128,128] and j["max"]==1.0' "$VOXRIG" info frames/frame_0005.vdb --json
 expect_status 0 "" -- "$VOXRIG" animate insect.nrrd --anim anim.json -o framesn --format nii --render anim.mp4 --size 160x160 -q
 [[ -s framesn/frame_0009.nii.gz && -s anim.mp4 ]] && ok || bad "animate --format nii --render"
+# animate --render framed the whole grid, so a small structure filled a few pixels, and drew a
+# grey animation's mask instead of its grey values. It now frames the object (one camera for
+# every frame) and draws grey frames as render does (dvr); --fit grid and slices remain.
+/usr/bin/python3 -c "
+import numpy as np, sys, os
+sys.path.insert(0, os.path.join(os.path.dirname(sys.argv[1]), 'python'))
+import voxrig
+z, y, x = np.ogrid[:128, :128, :128]
+voxrig.write('small.nrrd', (((x - 30) ** 2 + (y - 40) ** 2 + (z - 50) ** 2 < 64) | (((x - 30) ** 2 + (y - 40) ** 2 < 9) & (z > 50) & (z < 75))).astype(np.uint8))
+" "$VOXRIG"
+echo '{"format":"voxrig-animation","version":1,"fps":4,"keyframes":[{"time":0,"pose":{}},{"time":0.5,"pose":{}}]}' > still.json
+"$VOXRIG" animate small.nrrd --anim still.json -o framesg --render fit_grid.mp4 --fit grid --size 160x160 -q &&
+  "$VOXRIG" animate small.nrrd --anim still.json -o frameso --render fit_object.mp4 --size 160x160 -q &&
+  "$VOXRIG" animate insect.nrrd --anim anim.json -o framesv --values inverse --render grey.mp4 --size 160x160 -q &&
+  "$VOXRIG" animate insect.nrrd --anim anim.json -o framess --render slices.mp4 --montage 4 --size 320x160 -q && ok || bad "animate --render with render's options"
+for v in fit_grid fit_object grey slices; do ffmpeg -loglevel error -y -i $v.mp4 -vf "select=eq(n\,0)" -vframes 1 $v.png; done
+/usr/bin/python3 - <<'PYEOF' && ok || bad "animate --render framing: $(cat framing.txt)"
+from PIL import Image
+def covered(path):  # pixels that differ from the background's dark gradient
+    im = Image.open(path).convert("RGB")
+    return sum(1 for p in im.getdata() if max(p) > 90) / (im.width * im.height)
+g, o, v, s = (covered(f + ".png") for f in ("fit_grid", "fit_object", "grey", "slices"))
+open("framing.txt", "w").write(f"grid {g:.3f} object {o:.3f} grey {v:.3f} slices {s:.3f}")
+assert o > 4 * g and o > 0.05, (g, o)
+assert v > 0.02 and s > 0.01, (v, s)
+PYEOF
 expect_status 0 "" -- "$VOXRIG" export tree.json --anim anim.json -o rig.bvh -q
 expect_status 0 "" -- "$VOXRIG" export tree.json --anim anim.json -o rig.glb -q
 expect_status 0 "" -- "$VOXRIG" export tree.json -o rest.bvh -q

@@ -11,6 +11,7 @@
 #include "voxrig/interchange/interchange.hpp"
 #include "voxrig/regrow/grey.hpp"
 #include "voxrig/render/render.hpp"
+#include "voxrig/render/slice.hpp"
 
 namespace voxrig {
 
@@ -23,7 +24,15 @@ struct AnimateOptions {
   std::string format = "vdb";      // vdb | nrrd | nii
   bool blend = false;              // blended joints (skinning near joints + edge fill)
   std::filesystem::path video;     // optional .mp4/.gif of the frames
-  RenderOptions render;            // camera etc. for the video (fit = grid: a fixed camera)
+  /// The video's pictures, as `voxrig render` draws them: mode, window, view, size. The camera
+  /// is fixed for the whole video: with fit = object it frames every frame's posed object (the
+  /// union of their balls), with fit = grid the grid. Grey frames (`values`) are drawn from their
+  /// grey values (the CLI's default mode for them is dvr), with the window fixed to the rest
+  /// volume's value range unless one is given.
+  RenderOptions render;
+  /// Instead of ray casting: one slice of each frame (render/slice.hpp), or `montage` slices of it.
+  std::optional<SliceOptions> slice;
+  int montage = 0;
   /// Grey values: frames keep the rest volume's values (its voxel type) by this mapping; unset
   /// writes 0/1 masks. `rest` must then point to the rest volume, on the tree's grid.
   std::optional<ValueMapping> values;

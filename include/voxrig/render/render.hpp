@@ -50,6 +50,9 @@ struct RenderOptions {
   double fov = 30.0;                       // degrees, perspective only, (0, 170)
   double scale = 0.0;                      // pixels per mm, orthographic; 0 = fit the view
   Fit fit = Fit::object;
+  /// When set, the camera frames this index-space box (lo, hi voxel centres) instead of the
+  /// object's or the grid's: a fixed camera for every frame of an animation.
+  std::optional<std::array<Vec3, 2>> frame_box;
   double iso = 0.5;                        // shaded: iso-value in the volume's units
   std::optional<std::array<double, 2>> window;  // mip/dvr value range; default: data min..max
   double opacity = 1.0;                    // dvr: opacity scale (> 0)
