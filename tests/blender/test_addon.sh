@@ -9,13 +9,9 @@ set -u
 VOXRIG=${1:?usage: test_addon.sh path/to/voxrig}
 HERE=$(cd "$(dirname "$0")" && pwd)
 BUILD=$(cd "$(dirname "$VOXRIG")" && pwd)
-PY=/usr/bin/python3
+source "$HERE/../testlib.sh"
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
-pass=0
-fail=0
-ok() { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
 command -v blender >/dev/null || { echo "FAIL: blender is not installed (scripts/setup.sh --test installs it)" >&2; exit 1; }
 # EEVEE needs an OpenGL context: Xvfb and Mesa's software renderer give it one.
 command -v xvfb-run >/dev/null || { echo "FAIL: xvfb-run is not installed (scripts/setup.sh --test installs xvfb)" >&2; exit 1; }
