@@ -533,6 +533,22 @@ HANDLERS = ((bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
 
 # ---- bake --------------------------------------------------------------------------------------
 
+def _remove_stale_bakes(directory):
+    """Staging folders of bakes whose Blender is no longer running (killed mid-bake)."""
+    for name in os.listdir(directory):
+        if not name.startswith(".voxrig-bake-"):
+            continue
+        pid = name[len(".voxrig-bake-"):].split("-", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(os.path.join(directory, name), ignore_errors=True)
+        except OSError:
+            pass  # alive, or not ours to judge
+
+
 def bake_steps(context, obj, directory):
     """A generator that bakes the scene's frame range into `directory` as frame_NNNN.vdb, one
     frame per step (it yields (done, total)). Frames are staged in a hidden folder inside
@@ -544,6 +560,7 @@ def bake_steps(context, obj, directory):
         raise VoxrigError("no folder given to bake into")
     try:
         os.makedirs(directory, exist_ok=True)
+        _remove_stale_bakes(directory)
         staging = tempfile.mkdtemp(prefix=f".voxrig-bake-{os.getpid()}-", dir=directory)
     except OSError as e:
         raise VoxrigError(f"cannot bake into '{directory}': {e.strerror or e}") from None

@@ -17,7 +17,6 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
-#include <functional>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -720,11 +719,11 @@ AnyGrid read_dicom_file(const fs::path& file, const ReadOptions& opt) {
   if (!fs::is_regular_file(file, ec)) throw IoError("'" + file.string() + "': not a readable file");
   // A private folder holding a link to the file: the series machinery reads folders. Its name
   // is replaced by the file's in every message.
-  const fs::path dir = fs::temp_directory_path() / ("voxrig-dcm-" + std::to_string(::getpid()) + "-" +
-                                                    std::to_string(std::hash<std::string>{}(file.string()) % 1000000007u));
-  fs::remove_all(dir, ec);
-  fs::create_directories(dir, ec);
-  if (ec) throw IoError("cannot make a temporary folder for '" + file.string() + "': " + ec.message());
+  // mkdtemp: a fresh folder only this user can enter, whose name another local user cannot
+  // guess or plant in advance.
+  std::string templ = (fs::temp_directory_path() / "voxrig-dcm-XXXXXX").string();
+  if (!::mkdtemp(templ.data())) throw IoError("cannot make a temporary folder for '" + file.string() + "'");
+  const fs::path dir = templ;
   struct Gone {
     fs::path d;
     ~Gone() {

@@ -124,6 +124,29 @@ void write_grids(const fs::path& staged, const openvdb::GridPtrVec& grids) {
 
 }  // namespace
 
+namespace {
+
+// OpenVDB's message in voxrig's words, on one line: "RuntimeError: Expected to decompress 2048
+// bytes, got -1 bytes" becomes "a compressed block is corrupt (2048 bytes expected)".
+std::string vdb_reason(const std::exception& e) {
+  std::string m = e.what();
+  for (char& c : m)
+    if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+  // Its exception class names ("RuntimeError: ", "IoError: ", ...) say nothing to a user.
+  if (const auto colon = m.find("Error: "); colon != std::string::npos && colon < 24 &&
+                                            m.find_first_of(" ", 0) >= colon)
+    m = m.substr(colon + 7);
+  if (m.rfind("Expected to decompress ", 0) == 0) {
+    const std::string n = m.substr(23, m.find(' ', 23) - 23);
+    return "a compressed block is corrupt (" + n + " bytes expected, none could be decompressed)";
+  }
+  if (m.find("nearly singular matrix") != std::string::npos) return "its transform is singular (a voxel of zero size)";
+  if (m.size() > 200) m = m.substr(0, 200) + "...";
+  return m.empty() ? "OpenVDB gave no reason" : m;
+}
+
+}  // namespace
+
 void write_vdb(const fs::path& staged, const AnyGrid& v) {
   init_vdb();
   write_grids(staged, {float_grid("density", v, nullptr)});
@@ -155,9 +178,7 @@ void write_vdb_grids(const fs::path& path, const std::vector<VdbGrid>& grids) {
 AnyGrid read_vdb(const fs::path& path) {
   init_vdb();
   const std::string p = path.string();
-  auto unreadable = [&](const std::exception& e) {
-    return InvalidData("'" + p + "': not a readable VDB file (" + std::string(e.what()) + ")");
-  };
+  auto unreadable = [&](const std::exception& e) { return InvalidData("'" + p + "': not a readable VDB file: " + vdb_reason(e)); };
   // Every length, count and flag on the way to the grid's voxels is checked before OpenVDB reads
   // them, and the tree's memory against the budget (see vdb_walk.hpp): OpenVDB trusts its files.
   const detail::VdbGridPlan plan = detail::walk_vdb(path);

@@ -161,6 +161,7 @@ out["frame3_voxels"] = arm.voxrig.rebuilt_voxels
 
 # Bake, and Blender's own VDB-sequence import of it.
 bake_dir = os.path.join(a.out, "bake")
+os.makedirs(os.path.join(bake_dir, ".voxrig-bake-999999999-x"))  # a killed Blender's staging: removed
 check(bpy.ops.voxrig.bake(directory=bake_dir) == {"FINISHED"}, "bake()")
 files = sorted(os.listdir(bake_dir))
 out["bake_files"] = files
