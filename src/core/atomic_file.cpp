@@ -15,6 +15,7 @@
 #include <system_error>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/progress.hpp"
 
 namespace fs = std::filesystem;
 
@@ -132,6 +133,9 @@ AtomicOutput::~AtomicOutput() {
 void AtomicOutput::commit() {
   if (committed_) return;
   const CommitSection section;
+  // Ctrl-C came while this output was being written: the earlier output stays (a command that
+  // finished its last step a moment after the signal must not replace it either).
+  if (stop_requested()) throw Cancelled();
   std::error_code ec;
   fs::path parent = destination_.parent_path();
   if (parent.empty()) parent = ".";

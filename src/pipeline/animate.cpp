@@ -76,6 +76,7 @@ void write_frame_files(const fs::path& dir, const std::string& ext, int frames,
   }
   if (before_commit) before_commit();
   const CommitSection section;  // an interrupt now waits until the frames are all in place
+  if (stop_requested()) throw Cancelled();  // ... or, come before, keeps the earlier frames
   // Replace older frames of this extension, then move the new ones in.
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();

@@ -24,7 +24,8 @@ class AtomicOutput {
   std::filesystem::path path() const { return staging_ / destination_.filename(); }
   /// The staging folder, for writers that add side files (detached data).
   const std::filesystem::path& staging() const { return staging_; }
-  /// Moves every staged file into the destination folder. Throws IoError.
+  /// Moves every staged file into the destination folder. Throws IoError, or Cancelled when the
+  /// process was asked to stop (request_stop()): an interrupted command replaces nothing.
   void commit();
 
  private:
