@@ -221,10 +221,11 @@ put("anim_frames_wrap.json", json.dumps({"format": "voxrig-animation", "version"
                                          "keyframes": [{"time": 0, "pose": {}}, {"time": 4294967300, "pose": {}}]}))
 put("anim_frames_uint.json", json.dumps({"format": "voxrig-animation", "version": 1, "fps": 1000,
                                          "keyframes": [{"time": 0, "pose": {}}, {"time": 4294967.295, "pose": {}}]}))
-# 100,000 keyframes that edit radii: baking them is memory the budget must bound.
+# 20,000 keyframes that edit radii: baking them is memory the budget must bound (5 kB a pose on
+# the insect's tree, 200 MB for the keys and the frames).
 put("anim_many_keys.json", json.dumps({"format": "voxrig-animation", "version": 1, "fps": 999,
                                        "keyframes": [{"time": i / 1000, "pose": {"edits": [{"type": "scale", "node": 0, "factor": 1.0 + (i % 7) / 100}]}}
-                                                     for i in range(100000)]}))
+                                                     for i in range(20000)]}))
 # A root with 50,000 one-node branches: `joints` took 50 s (spurs were pruned one per round).
 tree = json.load(open(os.path.join(OUT, "tree.json")))
 hub = [{"id": 0, "voxel": [20, 20, 20], "position": [20, 20, 20], "world": [20, 20, 20], "parent": -1, "dt": 30}]

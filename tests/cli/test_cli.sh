@@ -180,13 +180,13 @@ expect_status 0 "" -- "$VOXRIG" animate insect.nrrd --anim anim.json -o framesn 
 # animate --render framed the whole grid, so a small structure filled a few pixels, and drew a
 # grey animation's mask instead of its grey values. It now frames the object (one camera for
 # every frame) and draws grey frames as render does (dvr); --fit grid and slices remain.
+# (NumPy writes the NRRD itself: the sanitizer build has no Python module.)
 /usr/bin/python3 -c "
-import numpy as np, sys, os
-sys.path.insert(0, os.path.join(os.path.dirname(sys.argv[1]), 'python'))
-import voxrig
+import numpy as np
 z, y, x = np.ogrid[:128, :128, :128]
-voxrig.write('small.nrrd', (((x - 30) ** 2 + (y - 40) ** 2 + (z - 50) ** 2 < 64) | (((x - 30) ** 2 + (y - 40) ** 2 < 9) & (z > 50) & (z < 75))).astype(np.uint8))
-" "$VOXRIG"
+m = (((x - 30) ** 2 + (y - 40) ** 2 + (z - 50) ** 2 < 64) | (((x - 30) ** 2 + (y - 40) ** 2 < 9) & (z > 50) & (z < 75))).astype(np.uint8)
+open('small.nrrd', 'wb').write(b'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 128 128 128\nencoding: raw\n\n' + m.tobytes())
+"
 echo '{"format":"voxrig-animation","version":1,"fps":4,"keyframes":[{"time":0,"pose":{}},{"time":0.5,"pose":{}}]}' > still.json
 "$VOXRIG" animate small.nrrd --anim still.json -o framesg --render fit_grid.mp4 --fit grid --size 160x160 -q &&
   "$VOXRIG" animate small.nrrd --anim still.json -o frameso --render fit_object.mp4 --size 160x160 -q &&
