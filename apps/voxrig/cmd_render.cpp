@@ -80,7 +80,7 @@ void register_render(CLI::App& app) {
                   {"axis", std::string(1, char('x' + so.axis))}, {"slice", o.montage ? nlohmann::json(nullptr) : nlohmann::json(so.index)},
                   {"size", {w, h}}, {"timings", t.to_json()}});
   };
-  auto* c = app.add_subcommand("render", "ray-cast a volume or a skeleton tree to a PNG, MP4 or GIF");
+  auto* c = app.add_subcommand("render", "ray-cast a volume or a skeleton tree to a PNG, MP4 or GIF, or draw grey slices of it (--slice, --montage)");
   c->add_option("input", o->in.path, "volume, or TREE.json (its regrowth with the tree overlaid)")->required();
   c->add_option("-o,--output", o->out, "out.png, or spin.mp4 / spin.gif with --turntable")->required();
   c->add_option("--mode", o->mode, "shaded (iso-surface) | mip | dvr (emission-absorption)")
