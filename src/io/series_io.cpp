@@ -120,7 +120,7 @@ AnyGrid narrow_to_int16(AnyGrid g) {
 // GDCM gives a multi-frame image without spatial positions (an angiogram, a cine) its Frame Time
 // (ms between frames) as z spacing: Debian's 00191113.dcm read as 83 mm slices. Such a file is
 // refused unless --spacing says what the frames are apart.
-AnyGrid read_dicom_file(itk::GDCMImageIO* io, const std::string& file, bool spacing_given) {
+AnyGrid read_one_file_series(itk::GDCMImageIO* io, const std::string& file, bool spacing_given) {
   const SliceInfo s = slice_info(io, file);
   if (s.dims[2] > 1 && !spacing_given) {
     std::string frame_time, position;
@@ -218,7 +218,7 @@ AnyGrid read_dicom(const fs::path& dir, const std::vector<std::string>& files, d
   if (files.size() == 1) {
     ch.reading("reading it", files.front());
     check_dicom_pixels(io, slice_info(io, files.front()));
-    return read_dicom_file(io, files.front(), spacing_given);
+    return read_one_file_series(io, files.front(), spacing_given);
   }
   std::vector<SliceInfo> slices;
   slices.reserve(files.size());
