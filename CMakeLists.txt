@@ -200,7 +200,7 @@ target_link_libraries(voxrig_codec PUBLIC voxrig_io PRIVATE LibLZMA::LibLZMA ZLI
 target_compile_options(voxrig_codec PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
 
 # Whole-pipeline jobs (the demo) on top of the algorithms and the I/O.
-add_library(voxrig_pipeline src/pipeline/skeletonize.cpp src/pipeline/demo.cpp src/pipeline/animate.cpp src/pipeline/report.cpp src/pipeline/figure.cpp)
+add_library(voxrig_pipeline src/pipeline/skeletonize.cpp src/pipeline/labels.cpp src/pipeline/demo.cpp src/pipeline/animate.cpp src/pipeline/report.cpp src/pipeline/figure.cpp)
 target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_codec voxrig_render voxrig_interchange)
 target_compile_options(voxrig_pipeline PRIVATE ${VOXRIG_WARNINGS})
 

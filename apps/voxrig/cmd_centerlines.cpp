@@ -4,20 +4,62 @@
 #include "voxrig/core/error.hpp"
 #include "voxrig/interchange/centerlines.hpp"
 #include "voxrig/path/network.hpp"
+#include "voxrig/pipeline/labels.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
 namespace voxrig::cli {
 
+namespace {
+
+struct Opts {
+  std::string tree, out, csv;
+  PathOptions path;
+  OutputSwitches sw;
+};
+
+// Every label of a label folder into one network file.
+void label_centerlines(const Opts& o, Timings& t) {
+  if (!o.csv.empty()) throw InvalidArgument("--csv takes one tree; a label folder's branches are in the .vtp's cells");
+  const LabelFolder folder = t.time("read", [&] { return read_label_folder(o.tree); });
+  std::vector<std::pair<std::int64_t, Network>> nets;
+  std::size_t branches = 0, single = 0, skipped = 0;
+  for (const LabelTree& l : folder.labels) {
+    if (!l.skipped.empty()) {
+      ++skipped;
+      continue;
+    }
+    const SkeletonTree tree = t.time("read", [&] { return read_label_tree(folder, l); });
+    Network net = t.time("network", [&] { return centerline_network(tree, o.path); });
+    if (net.branches.empty()) {
+      ++single;
+      continue;
+    }
+    branches += net.branches.size();
+    nets.emplace_back(l.entry.label, std::move(net));
+  }
+  if (nets.empty()) throw InvalidData("'" + o.tree + "': no label's tree has a branch: nothing to write");
+  t.time("write", [&] { write_label_networks_vtp(o.out, nets); });
+  if (o.sw.json) {
+    print_json({{"command", "centerlines"}, {"tree", o.tree}, {"output", o.out}, {"labels", nets.size()},
+                {"single_node_labels", single}, {"skipped_labels", skipped}, {"branches", branches},
+                {"timings", t.to_json()}});
+  } else if (!o.sw.quiet) {
+    std::printf("%zu labels, %zu branches", nets.size(), branches);
+    if (single) std::printf(" (%zu labels with a single node left out)", single);
+    std::printf("\n  wrote %s\n", o.out.c_str());
+  }
+}
+
+}  // namespace
+
 void register_centerlines(CLI::App& app) {
-  struct Opts {
-    std::string tree, out, csv;
-    PathOptions path;
-    OutputSwitches sw;
-  };
   auto o = std::make_shared<Opts>();
   auto* c = app.add_subcommand("centerlines", "every branch of the pruned skeleton tree as centrelines: VTK PolyData "
                                               "(.vtp) with radii and frames, and a branch table");
-  c->add_option("tree", o->tree, "skeleton-tree file (.json)")->required();
+  c->add_option("tree", o->tree,
+                "skeleton-tree file (.json), or a label folder (skeleton/rig --all-labels): one .vtp for all its labels, "
+                "with a Label array")
+      ->required();
   c->add_option("-o,--output", o->out, "network file (.vtp)")->required();
   c->add_option("--csv", o->csv, "also write one row per branch (.csv)");
   add_path_options(c, o->path);
@@ -27,6 +69,7 @@ void register_centerlines(CLI::App& app) {
     if (!o->out.ends_with(".vtp")) throw InvalidArgument("'" + o->out + "': the network is written as VTK PolyData (.vtp)");
     if (!o->csv.empty() && !o->csv.ends_with(".csv")) throw InvalidArgument("'" + o->csv + "': the branch table is a .csv file");
     Timings t;
+    if (is_label_folder(o->tree)) return label_centerlines(*o, t);
     const SkeletonTree tree = t.time("read", [&] { return read_tree(o->tree); });
     const Network net = t.time("network", [&] { return centerline_network(tree, o->path); });
     if (net.branches.empty()) throw InvalidData("'" + o->tree + "': the tree has a single node: no branch to write");

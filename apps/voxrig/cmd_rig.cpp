@@ -16,12 +16,14 @@ void register_rig(CLI::App& app) {
     TreeOptions tree;
     RigOptions rig;
     bool rigid = false;
+    LabelFlags labels;
     OutputSwitches sw;
   };
   auto o = std::make_shared<Opts>();
   auto* c = app.add_subcommand("rig", "the armature an animator would draw: a few joints, bridged regrowth -> RIG.json");
   c->add_option("input", o->in.path, "input volume, or a skeleton-tree file (.json)")->required();
-  c->add_option("-o,--output", o->out, "rig file (.json): a tree file that carries the rig")->required();
+  c->add_option("-o,--output", o->out, "rig file (.json): a tree file that carries the rig; a folder with --all-labels")
+      ->required();
   c->add_option("--bones", o->rig.bones, "keep the N most significant bones (N >= 1)")->capture_default_str();
   c->add_option("--significance", o->rig.significance,
                 "prune leaf branches that reach less than this many of their radii beyond their parent's ball")
@@ -35,12 +37,20 @@ void register_rig(CLI::App& app) {
   add_metric_option(c, o->metric);
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
+  add_label_flags(c, o->labels, o->in);
   add_switches(c, o->sw);
   c->callback([o] {
-    if (!o->out.ends_with(".json")) throw InvalidArgument("'" + o->out + "': a rig is written as a tree file (.json)");
     o->rig.blend = !o->rigid;
     o->skel.metric = parse_metric_kind(o->metric);
     o->rig.validate();
+    if (o->labels.on()) {
+      LabelMapOptions lo;
+      lo.skeleton = o->skel;
+      lo.tree = o->tree;
+      lo.rig = o->rig;
+      return run_label_folder("rig", o->in, o->out, o->labels, lo, o->sw);
+    }
+    if (!o->out.ends_with(".json")) throw InvalidArgument("'" + o->out + "': a rig is written as a tree file (.json)");
     TerminalProgress progress(o->sw.quiet);
     Timings t;
     RigStats st;

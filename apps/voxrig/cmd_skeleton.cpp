@@ -16,12 +16,13 @@ void register_skeleton(CLI::App& app) {
     SkeletonOptions skel;
     TreeOptions tree;
     std::optional<double> cull;
+    LabelFlags labels;
     OutputSwitches sw;
   };
   auto o = std::make_shared<Opts>();
   auto* c = app.add_subcommand("skeleton", "skeletal voxels and the skeleton tree -> TREE.json");
   c->add_option("input", o->in.path, "input volume")->required();
-  c->add_option("-o,--output", o->out, "skeleton-tree file (.json)")->required();
+  c->add_option("-o,--output", o->out, "skeleton-tree file (.json), or a folder with --all-labels")->required();
   c->add_option("--thinness", o->skel.thinness,
                 "TP in the DT's unit: chamfer units in [0, 4.077) (default 2), or mm for euclidean "
                 "(default 2/3 of the smallest spacing); higher gives a thinner skeleton");
@@ -37,11 +38,18 @@ void register_skeleton(CLI::App& app) {
   add_metric_option(c, o->metric);
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
+  add_label_flags(c, o->labels, o->in);
   add_switches(c, o->sw);
   c->callback([o] {
     o->skel.method = o->method == "peel" ? DistanceMethod::peel : DistanceMethod::two_pass;
     o->skel.metric = parse_metric_kind(o->metric);
     o->tree.cull_distance = o->cull;
+    if (o->labels.on()) {
+      LabelMapOptions lo;
+      lo.skeleton = o->skel;
+      lo.tree = o->tree;
+      return run_label_folder("skeleton", o->in, o->out, o->labels, lo, o->sw);
+    }
     o->skel.validate();
     o->tree.validate();
     TerminalProgress progress(o->sw.quiet);

@@ -8,7 +8,9 @@
 #include <cstdio>
 #include <iostream>
 
+#include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
 
@@ -38,6 +40,60 @@ void add_segment_options(CLI::App* app, InputOptions& in) {
   auto* l = app->add_option("--label", in.label, "object = value == L");
   t->excludes(l);
   l->excludes(t);
+}
+
+void add_label_flags(CLI::App* app, LabelFlags& f, InputOptions& in) {
+  (void)in;
+  auto* all = app->add_flag("--all-labels", f.all,
+                            "every label of a label map (0 is background): -o is a folder that gets label_<L>.json "
+                            "for each and labels.json");
+  auto* list = app->add_option("--labels", f.list, "only these labels, as 3,7-12 (implies --all-labels)");
+  app->add_option("--max-labels", f.max_labels, "refuse a label map with more labels than this")->capture_default_str();
+  for (auto* o : {all, list}) o->excludes("--label")->excludes("--threshold");
+}
+
+void run_label_folder(const std::string& command, const InputOptions& in, const std::string& out, LabelFlags flags,
+                      LabelMapOptions opt, const OutputSwitches& sw) {
+  if (!flags.list.empty()) opt.labels = LabelSet::parse(flags.list);
+  opt.max_labels = flags.max_labels;
+  opt.validate();
+  if (is_tree_file(in.path)) throw InvalidArgument("--all-labels reads a label map, not a tree file: '" + in.path + "'");
+  if (out.ends_with(".json")) throw InvalidArgument("with --all-labels, -o is a folder: '" + out + "'");
+  check_not_input(out);
+  TerminalProgress progress(sw.quiet);
+  Timings t;
+  VolumeSource src = in.source();
+  const AnyGrid volume = read_source(src, &t);
+  const LabelFolder folder = write_label_folder(out, volume, opt, progress, &t);
+  progress.finish();
+  std::size_t written = 0, nodes = 0, joints = 0;
+  for (const auto& l : folder.labels)
+    if (l.skipped.empty()) ++written, nodes += l.nodes, joints += l.joints;
+  const std::size_t skipped = folder.labels.size() - written;
+  if (sw.json) {
+    nlohmann::json labels = nlohmann::json::array();
+    for (const auto& l : folder.labels) {
+      nlohmann::json e = {{"label", l.entry.label}, {"voxels", l.entry.voxels}, {"nodes", l.nodes}, {"pieces", l.pieces}};
+      if (opt.rig) e["joints"] = l.joints;
+      if (!l.skipped.empty()) e["skipped"] = l.skipped;
+      labels.push_back(std::move(e));
+    }
+    print_json({{"command", command},
+                {"input", in.path},
+                {"output", out},
+                {"labels", folder.labels.size()},
+                {"written", written},
+                {"skipped", skipped},
+                {"nodes", nodes},
+                {"index", (std::filesystem::path(out) / "labels.json").string()},
+                {"per_label", std::move(labels)},
+                {"timings", t.to_json()}});
+  } else if (!sw.quiet) {
+    std::cerr << counted(std::uint64_t(folder.labels.size()), "label") << " -> " << counted(std::uint64_t(written), "tree")
+              << " (" << counted(std::uint64_t(opt.rig ? joints : nodes), opt.rig ? "joint" : "node") << ")";
+    if (skipped) std::cerr << ", " << skipped << " skipped (see labels.json)";
+    std::cerr << " -> " << out << "\n";
+  }
 }
 
 void add_switches(CLI::App* app, OutputSwitches& s, bool with_json) {

@@ -16,6 +16,7 @@
 #include "voxrig/core/timings.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/path/centerline.hpp"
+#include "voxrig/pipeline/labels.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
@@ -70,6 +71,19 @@ class TerminalProgress : public Progress {
   int last_percent_ = -1;
   std::chrono::steady_clock::time_point last_;
 };
+
+/// --all-labels, --labels and --max-labels of `skeleton` and `rig`.
+struct LabelFlags {
+  bool all = false;
+  std::string list;  // "3,7-12"
+  std::size_t max_labels = 65535;
+  bool on() const { return all || !list.empty(); }
+};
+void add_label_flags(CLI::App* app, LabelFlags& f, InputOptions& in);
+/// Every label's tree (or rig, when opt.rig is set) into the folder `out`, and the summary
+/// (--json, or one line on stderr).
+void run_label_folder(const std::string& command, const InputOptions& in, const std::string& out, LabelFlags flags,
+                      LabelMapOptions opt, const OutputSwitches& sw);
 
 /// "WIDTHxHEIGHT" (1..16384 each) for --size; throws InvalidArgument.
 std::pair<int, int> parse_size(const std::string& s);

@@ -33,6 +33,7 @@
 #include "voxrig/interchange/centerlines.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/pipeline/animate.hpp"
+#include "voxrig/pipeline/labels.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/render/image.hpp"
 #include "voxrig/pose/animation.hpp"
@@ -573,6 +574,36 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
     }));
   }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("cull_distance"),
      py::arg("threshold"), py::arg("label"));
+
+  m.def("skeleton_labels", [](const Volume& v, const py::object& thinness, double alpha, bool lossless,
+                              const std::string& metric, const py::object& cull, const py::object& labels,
+                              std::size_t max_labels, bool rig, double significance, int bones, bool blend) {
+    LabelMapOptions lo;
+    lo.skeleton = skeleton_options(thinness, lossless);
+    lo.skeleton.metric = metric_kind(metric);
+    lo.tree = tree_options(alpha, cull);
+    if (!labels.is_none()) lo.labels = LabelSet::parse(py::str(labels).cast<std::string>());
+    lo.max_labels = max_labels;
+    if (rig) {
+      RigOptions ro;
+      ro.significance = significance;
+      ro.bones = bones;
+      ro.blend = blend;
+      lo.rig = ro;
+    }
+    lo.validate();
+    auto trees = interruptible([&](Progress& p) { return label_trees(v.grid, lo, p); });
+    py::dict out;
+    py::dict skipped;
+    for (auto& [label, t] : trees) {
+      if (t.skipped.empty())
+        out[py::int_(label)] = make_tree(std::move(t.tree));
+      else
+        skipped[py::int_(label)] = t.skipped;
+    }
+    return py::make_tuple(out, skipped);
+  }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("cull_distance"),
+     py::arg("labels"), py::arg("max_labels"), py::arg("rig"), py::arg("significance"), py::arg("bones"), py::arg("blend"));
 
   m.def("rig", [](const Volume& v, const py::object& thinness, double alpha, bool lossless, const std::string& metric,
                   const py::object& threshold, const py::object& label, double significance, int bones, bool blend) {

@@ -46,7 +46,7 @@ from ._voxrig import (  # noqa: F401  (re-exported)
 from . import _voxrig
 
 __all__ = [
-    "Volume", "Geometry", "Tree", "read", "write", "write_vdb", "read_tree", "distance", "skeleton", "rig", "render",
+    "Volume", "Geometry", "Tree", "read", "write", "write_vdb", "read_tree", "distance", "skeleton", "skeleton_labels", "rig", "render",
     "Error", "InvalidArgument", "InvalidData", "IoError", "OverBudget", "memory_budget", "set_memory_budget",
 ]
 
@@ -179,6 +179,32 @@ def skeleton(mask, *, thinness=None, alpha: float = 0.9, lossless: bool = False,
     """
     v, threshold, label = _mask_input(mask, *_geometry(geometry, spacing, origin, direction), threshold, label)
     return _voxrig.skeleton(v, thinness, alpha, lossless, metric, cull_distance, threshold, label)
+
+
+def skeleton_labels(labels, *, thinness=None, alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer",
+                    cull_distance=None, only=None, max_labels: int = 65535, rig: bool = False,
+                    significance: float = 1.0, bones: int = 48, blend: bool = True, geometry=None, spacing=None,
+                    origin=None, direction=None, skipped: dict | None = None) -> dict:
+    """The skeleton tree of every label of a label map (an integer array indexed ``[z, y, x]``, or a
+    Volume; 0 is background), as ``voxrig skeleton LABELS --all-labels``: a dict label -> Tree, each
+    equal node for node to ``skeleton(labels, label=L)`` with the same parameters. ``only`` picks
+    some, as a string ("3,7-12") or an iterable of labels. ``rig=True`` gives each label's rig (the
+    parameters of rig()). Labels whose skeleton is empty at this thinness are left out; pass a dict
+    as ``skipped`` to receive label -> reason. Raises InvalidArgument for a float array, more than
+    ``max_labels`` labels, or labels in ``only`` that the map does not hold.
+    """
+    if isinstance(labels, _np.ndarray) and labels.dtype.name in _WIDE_INTS:
+        raise InvalidArgument(f"label maps of {labels.dtype.name} have no voxrig grid: convert to uint32 or int32")
+    v = _volume(labels, *_geometry(geometry, spacing, origin, direction))
+    if only is not None and not isinstance(only, str):
+        only = ",".join(str(int(x)) for x in only)
+        if not only:
+            raise InvalidArgument("only= names no label")
+    trees, why = _voxrig.skeleton_labels(v, thinness, alpha, lossless, metric, cull_distance, only, max_labels, rig,
+                                         significance, bones, blend)
+    if skipped is not None:
+        skipped.update(why)
+    return trees
 
 
 def rig(mask, *, significance: float = 1.0, bones: int = 48, blend: bool = True, thinness=None, alpha: float = 0.9,

@@ -1,6 +1,6 @@
 # Type stubs of the voxrig package. Arrays are indexed [z, y, x] (x fastest); geometry is x first.
 from os import PathLike
-from typing import Any, Sequence
+from typing import Any, Iterable, Sequence
 
 import networkx
 import numpy as np
@@ -100,6 +100,12 @@ def skeleton(mask: Volume | npt.NDArray[Any], *, thinness: float | None = ..., a
              metric: str = ..., cull_distance: float | None = ..., geometry: Geometry | None = ..., spacing: _Triple | None = ...,
              origin: _Triple | None = ..., direction: npt.ArrayLike | None = ..., threshold: float | None = ...,
              label: float | None = ...) -> Tree: ...
+def skeleton_labels(labels: Volume | npt.NDArray[Any], *, thinness: float | None = ..., alpha: float = ...,
+                    lossless: bool = ..., metric: str = ..., cull_distance: float | None = ...,
+                    only: str | Iterable[int] | None = ..., max_labels: int = ..., rig: bool = ...,
+                    significance: float = ..., bones: int = ..., blend: bool = ..., geometry: Geometry | None = ...,
+                    spacing: _Triple | None = ..., origin: _Triple | None = ..., direction: npt.ArrayLike | None = ...,
+                    skipped: dict[int, str] | None = ...) -> dict[int, Tree]: ...
 def rig(mask: Volume | npt.NDArray[Any], *, significance: float = ..., bones: int = ..., blend: bool = ...,
         thinness: float | None = ..., alpha: float = ..., lossless: bool = ..., metric: str = ...,
         geometry: Geometry | None = ..., spacing: _Triple | None = ..., origin: _Triple | None = ...,

@@ -1,6 +1,7 @@
 // SWC, VTK PolyData XML, 3D Slicer markups and the branch table.
 #include "voxrig/interchange/centerlines.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -101,23 +102,37 @@ void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& t) {
   write_text_file(path, o.str());
 }
 
-void write_network_vtp(const std::filesystem::path& path, const Network& net) {
-  std::vector<double> xyz, radius, abscissa, normals, tangents, conn, offsets, bid, pid, len;
-  std::size_t points = 0;
-  for (const NetworkBranch& b : net.branches) {
-    for (const PathSample& s : b.line.samples) {
-      xyz.insert(xyz.end(), {s.world.x(), s.world.y(), s.world.z()});
-      radius.push_back(s.radius_mm);
-      abscissa.push_back(b.abscissa0 + s.s_mm);
-      normals.insert(normals.end(), {s.up.x(), s.up.y(), s.up.z()});
-      tangents.insert(tangents.end(), {s.forward.x(), s.forward.y(), s.forward.z()});
-      conn.push_back(double(points++));
+namespace {
+
+// The networks as one PolyData; with `labelled`, point and cell arrays "Label" and branch ids
+// made unique across the networks (each network's ids moved past the previous one's).
+void write_networks_vtp(const std::filesystem::path& path, const std::vector<std::pair<std::int64_t, const Network*>>& nets,
+                        bool labelled) {
+  std::vector<double> xyz, radius, abscissa, normals, tangents, conn, offsets, bid, pid, len, plabel, clabel;
+  std::size_t points = 0, cells = 0;
+  int first_id = 0;
+  for (const auto& [label, net] : nets) {
+    int top = -1;
+    for (const NetworkBranch& b : net->branches) {
+      for (const PathSample& s : b.line.samples) {
+        xyz.insert(xyz.end(), {s.world.x(), s.world.y(), s.world.z()});
+        radius.push_back(s.radius_mm);
+        abscissa.push_back(b.abscissa0 + s.s_mm);
+        normals.insert(normals.end(), {s.up.x(), s.up.y(), s.up.z()});
+        tangents.insert(tangents.end(), {s.forward.x(), s.forward.y(), s.forward.z()});
+        conn.push_back(double(points++));
+        plabel.push_back(double(label));
+      }
+      offsets.push_back(double(conn.size()));
+      bid.push_back(first_id + b.id), pid.push_back(b.parent < 0 ? -1 : first_id + b.parent), len.push_back(b.line.length_mm);
+      clabel.push_back(double(label));
+      top = std::max(top, b.id);
+      ++cells;
     }
-    offsets.push_back(double(conn.size()));
-    bid.push_back(b.id), pid.push_back(b.parent), len.push_back(b.line.length_mm);
+    first_id += top + 1;
   }
   std::ostringstream o;
-  o << vtp_head(points, net.branches.size());
+  o << vtp_head(points, cells);
   o << "      <PointData Scalars=\"Radius\" Normals=\"ParallelTransportNormals\">\n";
   data_array(o, "Float64", "Radius", 1, radius);
   data_array(o, "Float64", "MaximumInscribedSphereRadius", 1, radius);
@@ -125,15 +140,29 @@ void write_network_vtp(const std::filesystem::path& path, const Network& net) {
   data_array(o, "Float64", "Abscissas", 1, abscissa);
   data_array(o, "Float64", "ParallelTransportNormals", 3, normals);
   data_array(o, "Float64", "FrenetTangent", 3, tangents);
+  if (labelled) data_array(o, "Int64", "Label", 1, plabel);
   o << "      </PointData>\n      <CellData Scalars=\"BranchId\">\n";
   data_array(o, "Int64", "BranchId", 1, bid);
   data_array(o, "Int64", "ParentBranchId", 1, pid);
   data_array(o, "Float64", "Length", 1, len);
+  if (labelled) data_array(o, "Int64", "Label", 1, clabel);
   o << "      </CellData>\n";
   points_block(o, xyz);
   lines_block(o, conn, offsets);
   o << kVtpTail;
   write_text_file(path, o.str());
+}
+
+}  // namespace
+
+void write_network_vtp(const std::filesystem::path& path, const Network& net) {
+  write_networks_vtp(path, {{0, &net}}, false);
+}
+
+void write_label_networks_vtp(const std::filesystem::path& path, const std::vector<std::pair<std::int64_t, Network>>& nets) {
+  std::vector<std::pair<std::int64_t, const Network*>> list;
+  for (const auto& [label, net] : nets) list.push_back({label, &net});
+  write_networks_vtp(path, list, true);
 }
 
 void write_branches_csv(const std::filesystem::path& path, const Network& net) {

@@ -604,14 +604,16 @@ class MappedFile {
 
 }  // namespace
 
-void write_tree(const std::filesystem::path& path, const SkeletonTree& tree) {
+namespace {
+
+// The file at `file`; errors name `path`.
+void write_tree_to(const std::filesystem::path& file, const std::filesystem::path& path, const SkeletonTree& tree) {
   json h = header_to_json(tree);
   h["nodes"] = json::array();
   const std::string text = h.dump(1);
   const std::string marker = "\"nodes\": []";
   const auto at = text.rfind(marker) + marker.size() - 2;
-  AtomicOutput out(path);
-  std::FILE* f = std::fopen(out.path().c_str(), "wb");
+  std::FILE* f = std::fopen(file.c_str(), "wb");
   if (!f) throw IoError("cannot open '" + path.string() + "' for writing");
   std::vector<char> buf(1 << 20);
   std::setvbuf(f, buf.data(), _IOFBF, buf.size());
@@ -621,8 +623,17 @@ void write_tree(const std::filesystem::path& path, const SkeletonTree& tree) {
   std::fputc('\n', f);
   const bool failed = std::ferror(f) != 0;
   if (std::fclose(f) != 0 || failed) throw IoError("cannot write '" + path.string() + "'");
+}
+
+}  // namespace
+
+void write_tree(const std::filesystem::path& path, const SkeletonTree& tree) {
+  AtomicOutput out(path);
+  write_tree_to(out.path(), path, tree);
   out.commit();
 }
+
+void write_tree_in_place(const std::filesystem::path& path, const SkeletonTree& tree) { write_tree_to(path, path, tree); }
 
 SkeletonTree read_tree(const std::filesystem::path& path) {
   const std::string src = path.string();

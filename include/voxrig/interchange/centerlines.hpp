@@ -13,13 +13,19 @@
 //               Abscissas (VMTK's name; mm from the network root), ParallelTransportNormals
 //               (the samples' up vectors), FrenetTangent (the forward vectors); cell arrays
 //               BranchId, ParentBranchId, Length (mm).
+//    label networks: the networks of several labels in one file, the same arrays plus "Label"
+//               (point and cell, Int64); branch ids run on across the labels, so they stay
+//               unique (ParentBranchId follows).
 //  - 3D Slicer markups (.mrk.json, schema v1.0.3): one "Curve" per network branch, named
 //    "branch_<id>", control points every sample in LPS millimetres (voxrig's world frame is the
 //    LPS frame ITK reads scans in), with the curve's length and mean radius as measurements.
 //  - Branch table (.csv): one row per branch, the columns of Slicer's centerline table.
 //  - Camera flight (.glb): a glTF 2.0 perspective camera with one translation and rotation key
 //    per path sample, and the path as a line strip (glTF axes: Y up, metres, as write_gltf).
+#include <cstdint>
 #include <filesystem>
+#include <utility>
+#include <vector>
 
 #include "voxrig/path/network.hpp"
 
@@ -28,6 +34,7 @@ namespace voxrig {
 void write_swc(const std::filesystem::path& path, const SkeletonTree& tree);
 void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& tree);
 void write_network_vtp(const std::filesystem::path& path, const Network& net);
+void write_label_networks_vtp(const std::filesystem::path& path, const std::vector<std::pair<std::int64_t, Network>>& nets);
 void write_branches_csv(const std::filesystem::path& path, const Network& net);
 void write_markups(const std::filesystem::path& path, const Network& net);
 /// @param fov_deg  vertical field of view; @param aspect  width / height

@@ -24,6 +24,9 @@ SkeletonTree tree_from_json(const nlohmann::json& j, const std::string& source =
 
 /// Atomic write. Throws IoError.
 void write_tree(const std::filesystem::path& path, const SkeletonTree& tree);
+/// Writes straight to `path`, for a writer that stages a whole folder itself (AtomicOutput's
+/// staging()). Throws IoError.
+void write_tree_in_place(const std::filesystem::path& path, const SkeletonTree& tree);
 /// Throws IoError (unreadable) or InvalidData (malformed, naming the file and the place).
 SkeletonTree read_tree(const std::filesystem::path& path);
 
