@@ -32,7 +32,7 @@ voxrig_test(test_morph morph/test_smooth.cpp morph/test_morph.cpp)
 voxrig_test(test_model model/test_model.cpp)
 voxrig_test(test_physics physics/test_simulate.cpp)
 voxrig_test(test_rig rig/test_rig.cpp)
-voxrig_test(test_pipeline pipeline/test_skeletonize.cpp pipeline/test_blockwise.cpp)
+voxrig_test(test_pipeline pipeline/test_skeletonize.cpp pipeline/test_blockwise.cpp pipeline/test_labels.cpp)
 
 # The CLI contract, exercised through the real binary.
 add_test(NAME cli_contract
@@ -119,3 +119,8 @@ if(VOXRIG_HAVE_WEB)
   set_tests_properties(edit_browser PROPERTIES TIMEOUT 600 ENVIRONMENT
                        "VOXRIG_CLI=$<TARGET_FILE:voxrig>;VOXRIG_WEB_TIMINGS=${CMAKE_BINARY_DIR}/edit_browser_timings.json")
 endif()
+
+# Label maps through the real binary: every label at once against each alone, labels carried.
+add_test(NAME labels_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_labels_cli.sh $<TARGET_FILE:voxrig>)
+set_tests_properties(labels_cli PROPERTIES TIMEOUT 600)

@@ -59,6 +59,9 @@ void register_animate(CLI::App& app) {
       ->check(CLI::IsMember({"forward", "inverse"}));
   c->add_option("--rest", o->rest.path, "with --values and a TREE.json input: the rest-pose grey volume");
   c->add_option("--background", o->ao.background, "with --values: the value outside the object")->capture_default_str();
+  c->add_flag("--labels", o->ao.labels,
+              "with --values inverse: the input is a label map, carried without blending (each voxel the label of its "
+              "nearest rest voxel)");
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
   add_switches(c, o->sw);
@@ -90,6 +93,8 @@ void register_animate(CLI::App& app) {
     Timings t;
     AnyGrid grey;
     SkeletonTree rest;
+    if (o->ao.labels && o->values != "inverse")
+      throw InvalidArgument("--labels goes with --values inverse (the forward map averages labels)");
     if (!o->values.empty()) {
       o->ao.values = o->values == "forward" ? ValueMapping::forward : ValueMapping::inverse;
       if (is_tree_file(o->in.path)) {

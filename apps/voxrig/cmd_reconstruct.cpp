@@ -14,7 +14,7 @@ void register_reconstruct(CLI::App& app) {
   struct Opts {
     std::string tree, out, ball;
     InputOptions values;  // the rest volume for grey values
-    bool forward = false;
+    bool forward = false, labels = false;
     double background = 0;
     OutputSwitches sw;
   };
@@ -32,6 +32,10 @@ void register_reconstruct(CLI::App& app) {
   c->add_flag("--forward", o->forward,
               "with --values: the paper's forward mapping (rest voxels carried to the pose, averaged) "
               "instead of sampling the rest volume through each node's inverse map");
+  c->add_flag("--labels", o->labels,
+              "with --values LABELS: a label map, carried without blending (each voxel the label of its nearest rest "
+              "voxel under the inverse map)")
+      ->excludes("--forward");
   c->add_option("--background", o->background, "with --values: the value outside the object")->capture_default_str();
   add_raw_options(c, o->values);
   add_switches(c, o->sw);
@@ -43,13 +47,13 @@ void register_reconstruct(CLI::App& app) {
     if (tree.metric.kind == MetricKind::euclidean && o->ball == "chamfer")
       throw InvalidArgument("'" + o->tree + "' has Euclidean radii (mm): it regrows Euclidean balls only");
     const RegrowOptions opt{.shape = o->ball == "euclidean" ? BallShape::euclidean : BallShape::chamfer345};
-    if (o->values.path.empty() && (o->forward || o->background != 0))
-      throw InvalidArgument("--forward and --background go with --values REST_VOLUME");
+    if (o->values.path.empty() && (o->forward || o->labels || o->background != 0))
+      throw InvalidArgument("--forward, --labels and --background go with --values REST_VOLUME");
     std::size_t n = 0;
     if (!o->values.path.empty()) {
       const AnyGrid rest = t.time("read_values", [&] { return read_source(o->values.source()); });
       const GreyOptions go{.mapping = o->forward ? ValueMapping::forward : ValueMapping::inverse,
-                           .background = o->background, .regrow = opt};
+                           .background = o->background, .labels = o->labels, .regrow = opt};
       Mask object;
       const AnyGrid v = t.time("values", [&] { return regrow_values(tree, rest, go, progress, &object); });
       progress.finish();

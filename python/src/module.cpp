@@ -644,8 +644,9 @@ of this tree alone (voxrig rig TREE.json: bridges interpolated; voxrig.rig(mask)
 the object); is_rig;
 pose(pose, tolerance=2.0, blend=False), a new tree, pose a dict in the pose-file vocabulary;
 regrow(ball="chamfer"), the object rebuilt from the balls (a Volume of 0/1 uint8);
-regrow_values(rest, forward=False, background=0.0), the rest volume's grey values carried onto
-this (posed) tree as `voxrig reconstruct --values` carries them, and the object: (values, mask);
+regrow_values(rest, forward=False, background=0.0, labels=False), the rest volume's grey values carried onto
+this (posed) tree as `voxrig reconstruct --values` carries them (labels=True: a label map, carried
+without blending, as --labels), and the object: (values, mask);
 to_json(path); to_swc(path); to_networkx().)doc")
       .def_property_readonly("nodes", [](const Tree& t) { return nodes_of(*t.t); })
       .def("__len__", [](const Tree& t) { return t.t->nodes.size(); })
@@ -692,15 +693,16 @@ to_json(path); to_swc(path); to_networkx().)doc")
         const RegrowOptions opt{.shape = ball == "euclidean" ? BallShape::euclidean : BallShape::chamfer345};
         return volume_owning(interruptible([&](Progress& p) { return AnyGrid(reconstruct(*t.t, opt, p)); }));
       }, py::arg("ball") = "chamfer")
-      .def("regrow_values", [](const Tree& t, const Volume& rest, bool forward, double background) {
-        GreyOptions go{.mapping = forward ? ValueMapping::forward : ValueMapping::inverse, .background = background, .regrow = {}};
+      .def("regrow_values", [](const Tree& t, const Volume& rest, bool forward, double background, bool labels) {
+        GreyOptions go{.mapping = forward ? ValueMapping::forward : ValueMapping::inverse, .background = background,
+                       .labels = labels, .regrow = {}};
         auto [values, object] = interruptible([&](Progress& p) {
           Mask obj;
           AnyGrid v = regrow_values(*t.t, rest.grid, go, p, &obj);
           return std::pair<AnyGrid, Mask>(std::move(v), std::move(obj));
         });
         return py::make_tuple(volume_owning(std::move(values)), volume_owning(AnyGrid(std::move(object))));
-      }, py::arg("rest"), py::arg("forward") = false, py::arg("background") = 0.0)
+      }, py::arg("rest"), py::arg("forward") = false, py::arg("background") = 0.0, py::arg("labels") = false)
       .def("to_json", [](const Tree& t, const std::filesystem::path& path) { write_tree(path, *t.t); }, py::arg("path"))
       .def("to_swc", [](const Tree& t, const std::filesystem::path& path) { write_swc(path, *t.t); }, py::arg("path"))
       .def("_json", [](const Tree& t) { return json_to_py(tree_to_json(*t.t)); })

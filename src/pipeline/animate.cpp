@@ -137,7 +137,7 @@ AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path&
   auto write = [&](int f, const fs::path& file) {
     const SkeletonTree t = res.timings.time("pose", [&] { return frame_tree(rig, clip, f, po); });
     if (opt.values) {
-      const GreyOptions go{.mapping = *opt.values, .background = opt.background, .regrow = ro};
+      const GreyOptions go{.mapping = *opt.values, .background = opt.background, .labels = opt.labels, .regrow = ro};
       Mask object;
       const AnyGrid v = res.timings.time("values", [&] {
         return regrow_values(t, *opt.rest, go, null_progress(), opt.video.empty() ? nullptr : &object);

@@ -7,6 +7,8 @@
 #include <atomic>
 #include <charconv>
 #include <cstdio>
+#include <cstdlib>
+#include <memory>
 #include <fstream>
 #include <limits>
 #include <mutex>
@@ -147,17 +149,7 @@ Mask box_mask(const LabelRuns& L, const Geometry& grid) {
   return m;
 }
 
-// A tree's voxels and rest positions moved by `delta`, onto `grid` (exact: rest positions are
-// integers).
-SkeletonTree shifted(SkeletonTree t, const Index3& delta, const Geometry& grid) {
-  t.grid = grid;
-  for (TreeNode& n : t.nodes) {
-    for (int a = 0; a < 3; ++a) n.voxel[std::size_t(a)] += delta[std::size_t(a)];
-    n.position += Vec3(delta[0], delta[1], delta[2]);
-  }
-  return t;
-}
-
+// A skeleton's voxels moved by `delta`, onto `grid`.
 Skeleton shifted(Skeleton s, const Index3& delta, const Geometry& grid) {
   s.grid = grid;
   for (SkeletalVoxel& v : s.voxels)
@@ -174,7 +166,6 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
   const Mask m = box_mask(L, grid);
   out.pieces = count_components(m);
   const Index3 lo = L.entry.box.lo;
-  const Index3 back = {-lo[0], -lo[1], -lo[2]};
   try {
     const ObjectField f = field_from_mask(m, opt.skeleton, progress, nullptr, "label " + std::to_string(L.entry.label));
     const Skeleton s = skeleton_from_field(f, opt.skeleton, progress, nullptr);
@@ -182,10 +173,24 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
     // The tree is built on full-grid indexes: the very input `--label L` gives the MST.
     SkeletonTree tree = build_skeleton_tree(shifted(s, lo, grid), opt.tree, progress);
     if (opt.rig) {
-      // The rig bridges through the object, which is held over the box only: rig in box
-      // coordinates, then move back.
-      const RestObject obj = rest_object(f);
-      tree = shifted(build_rig(shifted(std::move(tree), back, m.geometry()), *opt.rig, &obj, progress), lo, grid);
+      // The rig bridges through the object on the whole grid (its paths and pieces, in full-grid
+      // indexes, so that its arithmetic is the whole-grid rig's to the last bit). The mask is
+      // zero pages but for the label's box (calloc maps them lazily), and the radii are the box
+      // field's, moved.
+      const std::size_t n = grid.voxel_count();
+      std::shared_ptr<std::uint8_t> zeros(static_cast<std::uint8_t*>(std::calloc(n, 1)), std::free);
+      if (!zeros) throw OverBudget("cannot map a " + format_bytes(n) + " mask for label " + std::to_string(L.entry.label));
+      Mask full = Mask::borrow(grid, zeros.get(), zeros);
+      for (const Run& r : L.runs)
+        std::fill_n(full.data() + full.index(r.x0, int(r.row % std::uint32_t(grid.dims[1])), int(r.row / std::uint32_t(grid.dims[1]))),
+                    r.len, std::uint8_t(1));
+      RestObject obj;
+      obj.mask = &full;
+      if (f.metric.kind == MetricKind::euclidean)
+        obj.radius = [&f, lo](const Index3& v) { return euclidean_radius(f.euclidean.at2(v[0] - lo[0], v[1] - lo[1], v[2] - lo[2])); };
+      else
+        obj.radius = [&f, lo](const Index3& v) { return double(f.chamfer.at(v[0] - lo[0], v[1] - lo[1], v[2] - lo[2])); };
+      tree = build_rig(tree, *opt.rig, &obj, progress);
     }
     out.nodes = tree.nodes.size();
     out.joints = tree.rig ? tree.rig->joints.size() : 0;

@@ -66,6 +66,39 @@ double sample_object(const Grid<T>& g, const Mask& object, Vec3 p, const Vec3& c
   return double(g(int(centre.x()), int(centre.y()), int(centre.z())));
 }
 
+// Labels: the value of the object voxel among the 8 corners with the largest trilinear weight (the
+// nearest one in each axis when it is an object voxel; ties to the lower index), never a blend.
+// With no object corner the sample steps towards `centre` as above.
+template <class T>
+T sample_label(const Grid<T>& g, const Mask& object, Vec3 p, const Vec3& centre) {
+  const int n[3] = {g.nx(), g.ny(), g.nz()};
+  for (int attempt = 0; attempt < 64; ++attempt) {
+    int i0[3];
+    double f[3];
+    for (int a = 0; a < 3; ++a) {
+      const double c = std::clamp(p[a], 0.0, double(n[a] - 1));
+      i0[a] = int(std::floor(c));
+      f[a] = c - i0[a];
+    }
+    double best = -1;
+    T value{};
+    for (int dz = 0; dz <= 1; ++dz)
+      for (int dy = 0; dy <= 1; ++dy)
+        for (int dx = 0; dx <= 1; ++dx) {
+          const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
+          const int x = i0[0] + dx, y = i0[1] + dy, z = i0[2] + dz;
+          if (w <= best || x >= n[0] || y >= n[1] || z >= n[2] || !object(x, y, z)) continue;
+          best = w, value = g(x, y, z);
+        }
+    if (best >= 0) return value;
+    const Vec3 d = centre - p;
+    const double len = d.norm();
+    if (len < 1e-9) break;
+    p += d * std::min(1.0, 0.5 / len);
+  }
+  return g(int(centre.x()), int(centre.y()), int(centre.z()));
+}
+
 // The metric's real-valued distance, in radius units, of an index-space offset.
 struct Norm {
   enum class Kind { n345, polyhedral, euclid } kind = Kind::n345;
@@ -198,7 +231,8 @@ Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
             const Vec3 src = maps.identity[std::size_t(m)] && nd.position == rest_of(nd)
                                  ? q
                                  : Vec3(rest_of(nd) + maps.inv[std::size_t(m)] * (q - nd.position));
-            o[i] = saturate<T>(sample_object(rest, rest_object, src, rest_of(nd)));
+            o[i] = opt.labels ? sample_label(rest, rest_object, src, rest_of(nd))
+                              : saturate<T>(sample_object(rest, rest_object, src, rest_of(nd)));
           }
         }
     }
@@ -264,6 +298,8 @@ AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const Grey
         std::abs(g.origin[std::size_t(a)] - posed.grid.origin[std::size_t(a)]) > 1e-4)
       throw InvalidData("the rest volume's spacing or origin differs from the tree's grid");
   if (!std::isfinite(opt.background)) throw InvalidArgument("the background value must be finite");
+  if (opt.labels && opt.mapping == ValueMapping::forward)
+    throw InvalidArgument("labels are carried by the inverse map; the forward map averages values");
   // The posed union: the inverse mapping fills it, and callers may want it too.
   Mask object;
   if (opt.mapping == ValueMapping::inverse || posed_object) object = reconstruct(posed, opt.regrow, progress);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 
 #include "testing.hpp"
 #include "voxrig/core/error.hpp"
@@ -156,4 +157,58 @@ TEST(GreyValues, PosedTreeFromAPoseCarriesRotations) {
   const SkeletonTree q = apply_pose(t, p);
   EXPECT_EQ(q.nodes[5].rotation.w(), 1.0);
   EXPECT_NEAR(q.nodes[15].rotation.angularDistance(Quaterniond(Eigen::AngleAxisd(M_PI / 4, Vec3::UnitZ()))), 0, 1e-12);
+}
+
+namespace {
+
+// A label map of stripes: labels 3, 8, 13, ... along x inside a bar, 0 outside.
+Grid<std::uint16_t> striped_bar() {
+  Grid<std::uint16_t> g(dims(64, 40, 24), 0);
+  for (int k = 8; k < 16; ++k)
+    for (int j = 16; j < 24; ++j)
+      for (int i = 4; i < 60; ++i) g(i, j, k) = std::uint16_t(3 + 5 * (i / 5));
+  return g;
+}
+
+}  // namespace
+
+TEST(GreyValues, LabelsAtIdentityFromALosslessTreeGiveTheLabelMapBack) {
+  const auto g = striped_bar();
+  Mask obj(g.geometry(), 0);
+  for (std::size_t i = 0; i < g.size(); ++i) obj.data()[i] = g.data()[i] != 0;
+  for (const auto metric : {MetricKind::chamfer, MetricKind::euclidean}) {
+    const SkeletonTree t = build_skeleton_tree(extract_skeleton(obj, {.thinness = 1.0, .lossless = true, .metric = metric}));
+    const auto out = std::get<Grid<std::uint16_t>>(regrow_values(t, AnyGrid(g), {.labels = true}));
+    EXPECT_EQ(out.values(), g.values()) << t.metric.name();
+  }
+}
+
+// Trilinear sampling blends neighbouring labels into values the map never held; the label mode
+// never does, and every label still visible keeps its place.
+TEST(GreyValues, PosedLabelsAreLabelsOfTheInput) {
+  const auto g = striped_bar();
+  Mask obj(g.geometry(), 0);
+  for (std::size_t i = 0; i < g.size(); ++i) obj.data()[i] = g.data()[i] != 0;
+  SkeletonTree t = build_skeleton_tree(extract_skeleton(obj, {.thinness = 1.0, .lossless = true}));
+  const Quaterniond q(Eigen::AngleAxisd(37 * M_PI / 180, Vec3::UnitZ()));
+  const Vec3 J(32, 20, 12);
+  for (auto& n : t.nodes)
+    if (n.voxel[0] > 32) {
+      n.position = J + q * (Vec3(n.voxel[0], n.voxel[1], n.voxel[2]) - J);
+      n.rotation = q;
+    }
+  std::set<std::uint16_t> input(g.data(), g.data() + g.size());
+  const auto lab = std::get<Grid<std::uint16_t>>(regrow_values(t, AnyGrid(g), {.labels = true}));
+  const auto blend = std::get<Grid<std::uint16_t>>(regrow_values(t, AnyGrid(g), {}));
+  std::set<std::uint16_t> got(lab.data(), lab.data() + lab.size()), blended(blend.data(), blend.data() + blend.size());
+  for (auto v : got) EXPECT_TRUE(input.count(v)) << "label " << v << " was not in the input";
+  EXPECT_EQ(got, input);  // every stripe is still visible
+  std::size_t foreign = 0;
+  for (auto v : blended) foreign += !input.count(v);
+  EXPECT_GT(foreign, 0u);  // what the label mode prevents
+  // The unmoved half is the input, voxel for voxel.
+  for (int k = 0; k < 24; ++k)
+    for (int j = 0; j < 40; ++j)
+      for (int i = 0; i < 28; ++i) ASSERT_EQ(lab(i, j, k), g(i, j, k)) << i << "," << j << "," << k;
+  EXPECT_THROW(regrow_values(t, AnyGrid(g), {.mapping = ValueMapping::forward, .labels = true}), InvalidArgument);
 }

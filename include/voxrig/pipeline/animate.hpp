@@ -38,6 +38,7 @@ struct AnimateOptions {
   std::optional<ValueMapping> values;
   const AnyGrid* rest = nullptr;
   double background = 0;           // grey frames: the value outside the object
+  bool labels = false;             // grey frames of a label map: labels carried, never blended
   void validate() const;
 };
 

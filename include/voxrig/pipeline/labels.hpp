@@ -11,6 +11,8 @@
 // outside its box a label has none of its voxels, so the DT, the thinness test and the
 // centres of maximal balls computed on the box are those of the whole grid; the skeletal voxels
 // are moved back to full-grid indexes before the tree is built, so the tree is the whole-grid one.
+// A rig bridges through its object on the whole grid: its mask is then allocated for the whole
+// grid but left as untouched zero pages outside the box, so it costs the box's memory.
 // Labels run in parallel (TBB), largest box first; each holds one box-sized mask and field while
 // it runs, so memory is the runs (12 bytes a run) plus a few boxes, not a copy per label.
 //

@@ -15,6 +15,10 @@
 //  - forward (the paper's): every rest voxel of each rest ball B(n) is carried by T_n to the
 //    nearest output voxel; where several land on one voxel their values are averaged. Rotated
 //    limbs get holes (voxels nothing lands on) and overlaps average neighbouring values.
+// Labels (GreyOptions::labels, inverse only): a label map is carried without blending: each output
+// voxel takes the label of the rest object voxel nearest T_m^-1(q) (of the 8 around it, the one
+// with the largest trilinear weight), so a posed label map holds only labels of the input, and at
+// the identity pose it is the rest map on the regrown object.
 // Outside the posed object the output holds the background value. The output has the rest
 // volume's voxel type (integers rounded and saturated).
 //
@@ -35,6 +39,7 @@ enum class ValueMapping { inverse, forward };
 struct GreyOptions {
   ValueMapping mapping = ValueMapping::inverse;
   double background = 0.0;  // outside the posed object, in the volume's units
+  bool labels = false;       // nearest object voxel's value, never a blend (inverse only)
   RegrowOptions regrow;     // ball shape and edge fill (the metric is the tree's)
 };
 

@@ -1,0 +1,274 @@
+// Every label at once: each label's tree (and rig) equal node for node to that label segmented and
+// skeletonised alone, on seeded random label maps of every integer type, both metrics, isotropic
+// and not; the label folder; the selection syntax; and the refusals.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <set>
+#include <string>
+
+#include "testing.hpp"
+#include "voxrig/core/error.hpp"
+#include "voxrig/pipeline/labels.hpp"
+#include "voxrig/pipeline/skeletonize.hpp"
+#include "voxrig/rig/rig.hpp"
+#include "voxrig/tree/tree_io.hpp"
+
+using namespace voxrig;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Voronoi cells of `cells` random seeds, numbered first + step * i, cut to a ball (0 outside),
+// plus a two-piece label (two separate cubes) and a label on the grid's border.
+template <class T>
+Grid<T> voronoi(Index3 dims, int cells, unsigned seed, long first, long step, std::array<double, 3> spacing = {1, 1, 1}) {
+  Geometry g;
+  g.dims = dims;
+  g.spacing = spacing;
+  g.origin = {-3.5, 2.25, 10};
+  Grid<T> out(g);
+  std::mt19937 rng(seed);
+  std::vector<Vec3> seeds;
+  for (int c = 0; c < cells; ++c)
+    seeds.emplace_back(std::uniform_real_distribution<double>(0, dims[0])(rng),
+                       std::uniform_real_distribution<double>(0, dims[1])(rng),
+                       std::uniform_real_distribution<double>(0, dims[2])(rng));
+  const Vec3 centre(dims[0] / 2.0, dims[1] / 2.0, dims[2] / 2.0);
+  const double r = 0.45 * std::min({dims[0], dims[1], dims[2]});
+  for (int k = 0; k < dims[2]; ++k)
+    for (int j = 0; j < dims[1]; ++j)
+      for (int i = 0; i < dims[0]; ++i) {
+        const Vec3 p(i, j, k);
+        if ((p - centre).norm() > r) continue;
+        int best = 0;
+        for (int c = 1; c < cells; ++c)
+          if ((p - seeds[std::size_t(c)]).squaredNorm() < (p - seeds[std::size_t(best)]).squaredNorm()) best = c;
+        out(i, j, k) = T(first + step * best);
+      }
+  const T two = T(first + step * cells), edge = T(first + step * (cells + 1));
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) out(i, j, k) = two, out(dims[0] - 1 - i, dims[1] - 1 - j, k) = two;
+  for (int k = 0; k < dims[2]; ++k)
+    for (int i = 4; i < 8; ++i) out(i, 0, k) = edge, out(i, 1, k) = edge;
+  return out;
+}
+
+void expect_same_tree(const SkeletonTree& a, const SkeletonTree& b, const std::string& what) {
+  ASSERT_EQ(a.nodes.size(), b.nodes.size()) << what;
+  EXPECT_EQ(a.grid, b.grid) << what;
+  EXPECT_EQ(a.roots, b.roots) << what;
+  EXPECT_EQ(a.root, b.root) << what;
+  EXPECT_EQ(a.total_weight, b.total_weight) << what;
+  EXPECT_EQ(a.object_voxels, b.object_voxels) << what;
+  for (std::size_t n = 0; n < a.nodes.size(); ++n) {
+    EXPECT_EQ(a.nodes[n].voxel, b.nodes[n].voxel) << what << " node " << n;
+    EXPECT_EQ(a.nodes[n].position, b.nodes[n].position) << what << " node " << n;
+    EXPECT_EQ(a.nodes[n].dt, b.nodes[n].dt) << what << " node " << n;
+    EXPECT_EQ(a.nodes[n].parent, b.nodes[n].parent) << what << " node " << n;
+    EXPECT_EQ(a.nodes[n].cmb, b.nodes[n].cmb) << what << " node " << n;
+    EXPECT_EQ(a.nodes[n].bridge, b.nodes[n].bridge) << what << " node " << n;
+  }
+  ASSERT_EQ(a.rig.has_value(), b.rig.has_value()) << what;
+  if (a.rig) {
+    ASSERT_EQ(a.rig->joints.size(), b.rig->joints.size()) << what;
+    for (std::size_t j = 0; j < a.rig->joints.size(); ++j) {
+      EXPECT_EQ(a.rig->joints[j].name, b.rig->joints[j].name) << what;
+      EXPECT_EQ(a.rig->joints[j].node, b.rig->joints[j].node) << what;
+    }
+    EXPECT_EQ(a.rig->cuts, b.rig->cuts) << what;
+  }
+}
+
+// The tree (or rig) of label L segmented alone on the whole grid.
+SkeletonTree alone(const AnyGrid& v, std::int64_t label, const LabelMapOptions& opt) {
+  const Mask m = segment(v, SegmentRule::label(double(label)));
+  if (!opt.rig) return build_skeleton_tree(skeleton_from_mask(m, opt.skeleton), opt.tree);
+  SkeletonOptions so = opt.skeleton;
+  const ObjectField f = field_from_mask(m, so);
+  const SkeletonTree tree = build_skeleton_tree(skeleton_from_field(f, so), opt.tree);
+  const RestObject obj = rest_object(f);
+  return build_rig(tree, *opt.rig, &obj);
+}
+
+void check_all_equal(const AnyGrid& v, const LabelMapOptions& opt, const std::string& what) {
+  const auto trees = label_trees(v, opt);
+  const auto counts = label_counts(v);
+  ASSERT_TRUE(counts);
+  std::size_t expected = 0;
+  for (const auto& c : *counts) expected += c.label != 0;
+  ASSERT_EQ(trees.size(), expected) << what;
+  for (const auto& [label, t] : trees) {
+    ASSERT_TRUE(t.skipped.empty()) << what << " label " << label << ": " << t.skipped;
+    expect_same_tree(t.tree, alone(v, label, opt), what + " label " + std::to_string(label));
+    EXPECT_EQ(t.nodes, t.tree.nodes.size());
+  }
+}
+
+}  // namespace
+
+TEST(LabelTrees, EachLabelEqualsItsOwnSkeletonOnEveryIntegerType) {
+  LabelMapOptions opt;
+  check_all_equal(AnyGrid(voronoi<std::uint8_t>({30, 26, 22}, 9, 1, 1, 1)), opt, "uint8");
+  check_all_equal(AnyGrid(voronoi<std::uint16_t>({28, 30, 24}, 11, 2, 1000, 7)), opt, "uint16");
+  check_all_equal(AnyGrid(voronoi<std::uint32_t>({26, 24, 30}, 8, 3, 100000, 100003)), opt, "uint32");
+  check_all_equal(AnyGrid(voronoi<std::int16_t>({24, 24, 24}, 7, 4, -20, 3)), opt, "int16 with negative labels");
+  check_all_equal(AnyGrid(voronoi<std::int32_t>({24, 22, 26}, 7, 5, -70000, 9000)), opt, "int32");
+}
+
+TEST(LabelTrees, EqualOnEuclideanAnisotropicLosslessAndCulled) {
+  const AnyGrid v(voronoi<std::uint16_t>({30, 28, 18}, 10, 6, 1, 2, {0.8, 0.8, 2.0}));
+  LabelMapOptions opt;
+  opt.skeleton.metric = MetricKind::euclidean;
+  check_all_equal(v, opt, "euclidean 0.8x0.8x2");
+  opt.skeleton.metric = MetricKind::chamfer;
+  check_all_equal(v, opt, "anisotropic chamfer");
+  opt.skeleton.lossless = true;
+  check_all_equal(v, opt, "lossless chamfer");
+  opt.skeleton.metric = MetricKind::euclidean;
+  check_all_equal(v, opt, "lossless euclidean");
+  opt.skeleton.lossless = false;
+  opt.tree.cull_distance = 3.0;
+  opt.tree.alpha = 0.5;
+  check_all_equal(v, opt, "culled, alpha 0.5");
+}
+
+TEST(LabelTrees, RigsEqualEachLabelsOwnRig) {
+  const AnyGrid v(voronoi<std::uint8_t>({34, 30, 26}, 8, 7, 2, 5));
+  LabelMapOptions opt;
+  opt.rig = RigOptions{};
+  check_all_equal(v, opt, "rig");
+  opt.rig->blend = false;
+  opt.rig->bones = 3;
+  opt.skeleton.metric = MetricKind::euclidean;
+  check_all_equal(v, opt, "rigid euclidean rig of 3 bones");
+}
+
+TEST(LabelTrees, BoxesCountsAndPieces) {
+  const auto g = voronoi<std::uint8_t>({30, 26, 22}, 6, 8, 10, 10);
+  const AnyGrid v(g);
+  const auto entries = label_entries(v);
+  const auto counts = *label_counts(v);
+  ASSERT_EQ(entries.size() + 1, counts.size());  // 0 is not a label
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    EXPECT_EQ(double(entries[i].label), counts[i + 1].label);
+    EXPECT_EQ(entries[i].voxels, counts[i + 1].voxels);
+    const auto box = bounding_box(segment(v, SegmentRule::label(double(entries[i].label))));
+    ASSERT_TRUE(box);
+    EXPECT_EQ(entries[i].box.lo, box->lo);
+    EXPECT_EQ(entries[i].box.hi, box->hi);
+  }
+  const auto trees = label_trees(v, {});
+  EXPECT_EQ(trees.at(70).pieces, 2u);  // the two cubes
+  EXPECT_EQ(trees.at(70).tree.components(), 1u);  // one tree spans them
+  EXPECT_EQ(trees.at(80).entry.box.lo[1], 0);  // on the border
+}
+
+TEST(LabelTrees, SelectionPicksSomeAndRefusesAbsentLabels) {
+  const AnyGrid v(voronoi<std::uint16_t>({24, 24, 24}, 6, 9, 3, 3));  // labels 3, 6, ..., 18, 21, 24
+  LabelMapOptions opt;
+  opt.labels = LabelSet::parse("3,7-12,24");
+  const auto t = label_trees(v, opt);
+  std::set<std::int64_t> got;
+  for (const auto& [l, _] : t) got.insert(l);
+  EXPECT_EQ(got, (std::set<std::int64_t>{3, 9, 12, 24}));
+  opt.labels = LabelSet::parse("3,5");
+  try {
+    label_trees(v, opt);
+    FAIL() << "an absent label was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("(5)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("8 labels from 3 to 24"), std::string::npos) << e.what();
+  }
+  opt.labels = LabelSet::parse("100-200");
+  EXPECT_THROW(label_trees(v, opt), InvalidArgument);
+}
+
+TEST(LabelTrees, Refusals) {
+  Geometry g;
+  g.dims = {8, 8, 8};
+  Grid<float> f(g, 1.0f);
+  try {
+    label_trees(AnyGrid(f), {});
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("float32"), std::string::npos) << e.what();
+  }
+  Grid<std::uint16_t> many(g);
+  for (std::size_t i = 0; i < many.size(); ++i) many.data()[i] = std::uint16_t(i + 1);  // 512 labels
+  LabelMapOptions opt;
+  opt.max_labels = 511;
+  EXPECT_THROW(label_trees(AnyGrid(many), opt), InvalidArgument);
+  opt.max_labels = 512;
+  EXPECT_EQ(label_trees(AnyGrid(many), opt).size(), 512u);
+  EXPECT_THROW(label_trees(AnyGrid(Grid<std::uint8_t>(g)), {}), InvalidData);  // background only
+  opt.max_labels = 0;
+  EXPECT_THROW(opt.validate(), InvalidArgument);
+}
+
+TEST(LabelTrees, ALabelWithNoSkeletalVoxelIsSkippedWithTheReason) {
+  Geometry g;
+  g.dims = {17, 17, 17};
+  Grid<std::uint8_t> v(g);
+  for (int k = 0; k < 17; ++k)
+    for (int j = 0; j < 17; ++j)
+      for (int i = 0; i < 17; ++i) v(i, j, k) = (i - 8) * (i - 8) + (j - 8) * (j - 8) + (k - 8) * (k - 8) <= 36;  // a ball
+  v(0, 16, 16) = 2;  // one voxel: score 26 * 3 = 78, not above 26 * 3
+  LabelMapOptions opt;
+  opt.skeleton.thinness = 3.0;
+  const auto t = label_trees(AnyGrid(v), opt);
+  EXPECT_TRUE(t.at(1).skipped.empty()) << t.at(1).skipped;
+  EXPECT_NE(t.at(2).skipped.find("no voxel passes thinness"), std::string::npos) << t.at(2).skipped;
+  EXPECT_TRUE(t.at(2).tree.nodes.empty());
+}
+
+TEST(LabelSet, Syntax) {
+  const LabelSet s = LabelSet::parse("3, 7-12,-5,-9--7");
+  for (std::int64_t l : {3, 7, 10, 12, -5, -9, -8, -7}) EXPECT_TRUE(s.contains(l)) << l;
+  for (std::int64_t l : {2, 4, 6, 13, -6, -10, 0}) EXPECT_FALSE(s.contains(l)) << l;
+  for (const char* bad : {"", "7-", "a", "3,,4", "12-7", "1.5", "3;4"}) EXPECT_THROW(LabelSet::parse(bad), InvalidArgument) << bad;
+}
+
+TEST(LabelFolder, WritesEveryLabelAndReadsBack) {
+  fixtures::TempDir tmp("labels");
+  const AnyGrid v(voronoi<std::uint16_t>({26, 24, 22}, 7, 10, 5, 5));
+  const fs::path dir = tmp / "out";
+  Timings t;
+  const LabelFolder w = write_label_folder(dir, v, {}, null_progress(), &t);
+  EXPECT_GT(t.get("skeletons"), 0);
+  EXPECT_GT(t.get("write"), 0);
+  ASSERT_TRUE(is_label_folder(dir));
+  const LabelFolder r = read_label_folder(dir);
+  ASSERT_EQ(r.labels.size(), w.labels.size());
+  for (std::size_t i = 0; i < r.labels.size(); ++i) {
+    EXPECT_EQ(r.labels[i].entry.label, w.labels[i].entry.label);
+    EXPECT_EQ(r.labels[i].entry.voxels, w.labels[i].entry.voxels);
+    EXPECT_EQ(r.labels[i].nodes, w.labels[i].nodes);
+    EXPECT_EQ(r.labels[i].pieces, w.labels[i].pieces);
+    const SkeletonTree tree = read_label_tree(r, r.labels[i]);
+    expect_same_tree(tree, alone(v, r.labels[i].entry.label, {}), "folder label " + std::to_string(r.labels[i].entry.label));
+  }
+  // No staging is left, and every file is one of the index's.
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    ++files;
+    EXPECT_EQ(e.path().extension(), ".json") << e.path();
+  }
+  EXPECT_EQ(files, r.labels.size() + 1);
+}
+
+TEST(LabelFolder, ARefusedRunLeavesNoFolder) {
+  fixtures::TempDir tmp("labels");
+  const AnyGrid v(voronoi<std::uint8_t>({16, 16, 16}, 4, 11, 1, 1));
+  LabelMapOptions opt;
+  opt.labels = LabelSet::parse("99");
+  EXPECT_THROW(write_label_folder(tmp / "never", v, opt), InvalidArgument);
+  EXPECT_FALSE(fs::exists(tmp / "never"));
+  Geometry g;
+  g.dims = {4, 4, 4};
+  EXPECT_THROW(write_label_folder(tmp / "float", AnyGrid(Grid<double>(g, 1.0)), {}), InvalidArgument);
+  EXPECT_FALSE(fs::exists(tmp / "float"));
+  EXPECT_THROW(read_label_folder(tmp / "none"), IoError);
+}
