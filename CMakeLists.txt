@@ -195,7 +195,7 @@ target_compile_options(voxrig_interchange PRIVATE "$<$<COMPILE_LANGUAGE:CXX>:${V
 # The .vxs codec: skeleton or mask payloads, xz (liblzma) and a CRC-32 (zlib); the anchor sizes
 # it reports use the volume writers.
 find_package(LibLZMA REQUIRED)
-add_library(voxrig_codec src/codec/vxs.cpp)
+add_library(voxrig_codec src/codec/vxs.cpp src/codec/label_coder.cpp)
 target_link_libraries(voxrig_codec PUBLIC voxrig_io PRIVATE LibLZMA::LibLZMA ZLIB::ZLIB)
 target_compile_options(voxrig_codec PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
 

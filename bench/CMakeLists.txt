@@ -13,6 +13,7 @@ add_executable(voxrig_bench
   bench_support.cpp
   bench_edit.cpp
   bench_rig.cpp
+  bench_labels.cpp
 )
 target_link_libraries(voxrig_bench PRIVATE voxrig_pipeline voxrig_edit benchmark::benchmark)
 # ${CMAKE_SOURCE_DIR}/src: the reader-process benchmark measures an internal of the readers.

@@ -13,7 +13,7 @@ namespace voxrig::cli {
 namespace {
 
 std::string payload_name(VxsPayload p) {
-  return p == VxsPayload::mask ? "mask" : p == VxsPayload::bits ? "bits" : "skeleton";
+  return p == VxsPayload::mask ? "mask" : p == VxsPayload::bits ? "bits" : p == VxsPayload::labels ? "labels" : "skeleton";
 }
 
 void register_compress_only(CLI::App& app) {
@@ -29,7 +29,8 @@ void register_compress_only(CLI::App& app) {
   auto* c = app.add_subcommand(
       "compress",
       "store a volume's object as a .vxs file: its skeleton (lossy, --thinness) or, with --lossless, exactly "
-      "(the smallest of the lossless skeleton and two codings of the mask)");
+      "(the smallest of the lossless skeleton and three codings of the mask); --lossless keeps a label map's "
+      "labels (any integer volume that is not 0/1, unless --threshold or --label picks an object)");
   c->add_option("input", o->in.path, "input volume")->required();
   c->add_option("-o,--output", o->out, "output file (.vxs)")->required();
   auto* lossless = c->add_flag("--lossless", o->co.lossless, "exact: decompression gives the object voxel for voxel");
@@ -52,10 +53,15 @@ void register_compress_only(CLI::App& app) {
     check_not_input(o->out);
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const Mask m = mask_from_source(o->in.source(), &t);
+    const VolumeSource src = o->in.source();
+    const AnyGrid volume = read_source(src, &t);
+    // A label map (no rule given) keeps its labels; otherwise the rule's object is stored.
+    const bool labels = o->co.lossless && !o->in.threshold && !o->in.label && keeps_labels(volume);
+    Mask m;
+    if (!labels) m = object_of(volume, src, &t);
     // A TP at or above the metric's bound is refused before any work.
-    o->co.skeleton.resolve_thinness(Metric::for_grid(o->co.skeleton.metric, m.geometry()));
-    const Compressed z = t.time("compress", [&] { return compress(m, o->co, progress); });
+    o->co.skeleton.resolve_thinness(Metric::for_grid(o->co.skeleton.metric, geometry_of(volume)));
+    const Compressed z = t.time("compress", [&] { return labels ? compress_labels(volume, o->co, progress) : compress(m, o->co, progress); });
     progress.finish();
     t.time("write", [&] { write_vxs(o->out, z); });
     if (o->sw.json) {
@@ -70,9 +76,12 @@ void register_compress_only(CLI::App& app) {
                           {"skeletal_voxels", z.info.skeletal_voxels},
                           {"thinness", z.info.thinness},
                           {"metric", z.info.metric.name()},
-                          {"grid", geometry_json(m.geometry())}};
-      if (z.info.lossless) j["candidates"] = {{"mask", z.mask_candidate}, {"bits", z.bits_candidate}, {"skeleton", z.skeleton_candidate}};
-      if (!o->no_anchors) {
+                          {"grid", geometry_json(geometry_of(volume))}};
+      if (z.info.lossless)
+        j["candidates"] = {{"mask", z.mask_candidate}, {"bits", z.bits_candidate}, {"skeleton", z.skeleton_candidate},
+                           {"labels", z.labels_candidate}};
+      if (labels) j["type"] = std::string(to_string(z.info.type));
+      if (!o->no_anchors && !labels) {
         const AnchorSizes a = t.time("anchors", [&] { return anchor_sizes(m); });
         j["anchors"] = {{"raw", a.raw}, {"gzip9", a.gzip9}, {"xz9", a.xz9}, {"nrrd_gzip", a.nrrd_gzip}, {"vdb", a.vdb}};
         const double smallest = double(std::min({a.gzip9, a.xz9, a.nrrd_gzip, a.vdb}));
@@ -96,8 +105,8 @@ void register_decompress(CLI::App& app) {
   };
   auto o = std::make_shared<Opts>();
   auto* c = app.add_subcommand("decompress",
-                               "regrow a .vxs file into a volume (uint8 0/1 on its grid), or its skeleton tree "
-                               "(-o TREE.json)");
+                               "regrow a .vxs file into a volume (uint8 0/1 on its grid; a label map's labels in its "
+                               "voxel type), or its skeleton tree (-o TREE.json)");
   c->add_option("input", o->in, "a .vxs file")->required();
   c->add_option("-o,--output", o->out, "output volume (.nrrd, .nii.gz, .mha, .vdb, ...) or tree (.json)")->required();
   add_switches(c, o->sw);
@@ -121,7 +130,7 @@ void register_decompress(CLI::App& app) {
       t.time("write", [&] { write_tree(o->out, tree); });
     } else {
       progress.finish();
-      t.time("write", [&] { write_volume(o->out, AnyGrid(d.mask)); });
+      t.time("write", [&] { write_volume(o->out, d.labels ? *d.labels : AnyGrid(d.mask)); });
     }
     const std::size_t n = count_nonzero(d.mask);
     if (o->sw.json) {
@@ -130,6 +139,7 @@ void register_decompress(CLI::App& app) {
                           {"lossless", d.info.lossless}, {"payload", payload_name(d.info.payload)},
                           {"rebuilt_voxels", n},         {"object_voxels", d.info.object_voxels},
                           {"grid", geometry_json(d.info.grid)}};
+      if (d.labels) j["type"] = std::string(to_string(d.info.type));
       if (tree_out) j["nodes"] = nodes;
       j["timings"] = t.to_json();
       print_json(j);

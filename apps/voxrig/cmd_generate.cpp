@@ -9,13 +9,20 @@ namespace voxrig::cli {
 void register_generate(CLI::App& app) {
   struct Opts {
     std::string name, out;
+    int size = 128, cells = 200;
+    std::uint32_t seed = 1;
     OutputSwitches sw;
   };
   auto o = std::make_shared<Opts>();
   auto* c = app.add_subcommand("generate", "write a built-in synthetic volume (masks: uint8 0/1)");
-  c->add_option("name", o->name, "insect | ellipsoid | trachea | figure (masks) | phantom (grey float32, 256^3)")
+  c->add_option("name", o->name,
+                "insect | ellipsoid | trachea | figure (masks) | phantom (grey float32, 256^3) | labels (a dense uint16 "
+                "label map: --cells cells grown from seeded random seeds in --size^3)")
       ->required()
-      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea", "figure", "phantom"}));
+      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea", "figure", "phantom", "labels"}));
+  c->add_option("--size", o->size, "labels: voxels a side")->capture_default_str();
+  c->add_option("--cells", o->cells, "labels: number of labels")->capture_default_str();
+  c->add_option("--seed", o->seed, "labels: random seed")->capture_default_str();
   c->add_option("-o,--output", o->out, "output volume (.nrrd .nhdr .mha .mhd .nii .nii.gz .vdb .raw)")
       ->required();
   add_switches(c, o->sw);
@@ -23,6 +30,7 @@ void register_generate(CLI::App& app) {
     format_from_path(o->out);  // fail on a bad extension before the work
     Timings t;
     const AnyGrid v = t.time("generate", [&] {
+      if (o->name == "labels") return AnyGrid(generate_labels(o->size, o->cells, o->seed));
       return o->name == "phantom" ? AnyGrid(generate_phantom()) : AnyGrid(generate(o->name));
     });
     t.time("write", [&] { write_volume(o->out, v); });

@@ -15,6 +15,7 @@
 
 #include <unistd.h>
 
+#include "voxrig/codec/label_coder.hpp"
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
@@ -205,6 +206,7 @@ void put_header(Writer& w, const VxsInfo& in, const Lengths& len) {
                        (g.origin != std::array<double, 3>{0, 0, 0} ? kOrigin : 0) | (identity(g.direction) ? 0 : kDirection) |
                        (euclid ? kEuclidean : 0) | (weights ? kWeights : 0) | (params ? kParams : 0);
   w.put<std::uint8_t>(flags);
+  if (in.version >= 2 && in.payload == VxsPayload::labels) w.put<std::uint8_t>(std::uint8_t(in.type));
   for (int d : g.dims) w.varint(std::uint64_t(d));
   if (flags & kSpacing) for (double x : g.spacing) w.put<double>(x);
   if (flags & kOrigin) for (double x : g.origin) w.put<double>(x);
@@ -228,6 +230,11 @@ VxsInfo read_header(std::span<const std::uint8_t> file, Lengths& len, std::size_
   in.payload = VxsPayload(r.get<std::uint8_t>());
   flags = r.get<std::uint8_t>();
   if (in.version > kVxsVersion) return in;  // its layout may differ: say so, not more
+  if (in.version >= 2 && in.payload == VxsPayload::labels) {
+    const std::uint8_t t = r.get<std::uint8_t>();
+    if (t > std::uint8_t(VoxelType::i32)) throw InvalidData("corrupt .vxs header: labels of an unknown or float voxel type");
+    in.type = VoxelType(t);
+  }
   for (int& d : in.grid.dims) {
     const std::uint64_t v = r.varint();
     d = v > std::uint64_t(std::numeric_limits<int>::max()) ? -1 : int(v);
@@ -288,7 +295,8 @@ VxsInfo parse_header(std::span<const std::uint8_t> file, Lengths& len, std::size
   if (len.packed != have) throw InvalidData("corrupt .vxs file: bytes after its body");
   if (in.version == 0) throw InvalidData("corrupt .vxs header: version 0");
   const auto payload = std::uint8_t(in.payload);
-  if (payload < 1 || payload > 3) throw InvalidData("corrupt .vxs header: unknown payload kind " + std::to_string(payload));
+  if (payload < 1 || payload > 4) throw InvalidData("corrupt .vxs header: unknown payload kind " + std::to_string(payload));
+  if (in.payload == VxsPayload::labels && in.version < 2) throw InvalidData("corrupt .vxs header: labels in a version 1 file");
   in.lossless = flags & kLossless;
   try {
     in.grid.validate();
@@ -308,7 +316,12 @@ VxsInfo parse_header(std::span<const std::uint8_t> file, Lengths& len, std::size
   if (!std::isfinite(in.alpha) || in.alpha < 0 || in.alpha > 1) throw InvalidData("corrupt .vxs header: alpha out of range");
   if (in.cull_distance && (!std::isfinite(*in.cull_distance) || *in.cull_distance <= 0))
     throw InvalidData("corrupt .vxs header: culling distance out of range");
-  if (len.dict < 4096) throw InvalidData("corrupt .vxs header: dictionary size out of range");
+  if (in.payload == VxsPayload::labels) {
+    // Stored as coded: no LZMA2 stage.
+    if (len.dict != 0 || len.packed != in.body_bytes) throw InvalidData("corrupt .vxs header: a labels body must be stored");
+  } else if (len.dict < 4096) {
+    throw InvalidData("corrupt .vxs header: dictionary size out of range");
+  }
   const std::uint64_t voxels = in.grid.voxel_count();
   if (in.object_voxels > voxels || in.skeletal_voxels > in.object_voxels)
     throw InvalidData("corrupt .vxs header: more object or skeletal voxels than the grid holds");
@@ -320,8 +333,10 @@ VxsInfo parse_header(std::span<const std::uint8_t> file, Lengths& len, std::size
 Compressed finish(VxsInfo info, const std::vector<std::uint8_t>& body, int preset) {
   info.body_bytes = body.size();
   Lengths len;
-  len.dict = dict_for(body.size(), preset);
-  const std::vector<std::uint8_t> packed = lzma2_encode(body, preset, len.dict);
+  const bool stored = info.payload == VxsPayload::labels;
+  if (stored) info.version = 2;
+  len.dict = stored ? 0 : dict_for(body.size(), preset);
+  const std::vector<std::uint8_t> packed = stored ? body : lzma2_encode(body, preset, len.dict);
   len.packed = packed.size();
   Writer w;
   put_header(w, info, len);
@@ -553,11 +568,57 @@ Compressed compress(const Mask& mask, const CompressOptions& opt, Progress& prog
       bits = b.bytes.size();
       if (bits < rows) m = std::move(b);
     }
+    // The context-modelled coder of label maps, on the mask's two values.
+    mk.payload = VxsPayload::labels;
+    Compressed l = finish(mk, encode_labels(mask, progress), opt.preset);
+    const std::uint64_t labels = l.bytes.size();
+    if (labels < m.bytes.size()) m = std::move(l);
     if (m.bytes.size() <= best.bytes.size()) best = std::move(m);
-    best.skeleton_candidate = sk, best.mask_candidate = rows, best.bits_candidate = bits;
+    best.skeleton_candidate = sk, best.mask_candidate = rows, best.bits_candidate = bits, best.labels_candidate = labels;
   }
   progress.update("code", 1.0);
   return best;
+}
+
+bool keeps_labels(const AnyGrid& volume, std::size_t max_values) {
+  if (std::holds_alternative<Grid<float>>(volume) || std::holds_alternative<Grid<double>>(volume)) return false;
+  const auto counts = label_counts(volume, max_values);
+  if (!counts) return false;
+  for (const LabelCount& c : *counts)
+    if (c.label != 0 && c.label != 1) return true;
+  return false;
+}
+
+Compressed compress_labels(const AnyGrid& labels, const CompressOptions& opt, Progress& progress) {
+  opt.validate();
+  if (!opt.lossless) throw InvalidArgument("a label map is compressed losslessly (--lossless)");
+  const Geometry& g = geometry_of(labels);
+  g.validate();
+  VxsInfo info;
+  info.payload = VxsPayload::labels;
+  info.version = 2;
+  info.type = type_of(labels);
+  if (info.type == VoxelType::f32 || info.type == VoxelType::f64)
+    throw InvalidArgument("labels are integers; this volume holds " + std::string(to_string(info.type)) + " values");
+  info.grid = g;
+  info.lossless = true;
+  info.alpha = opt.tree.alpha;
+  info.cull_distance = opt.tree.cull_distance;
+  const Metric metric = Metric::for_grid(opt.skeleton.metric, g);
+  info.metric = metric;
+  info.thinness = opt.skeleton.resolve_thinness(metric);
+  info.object_voxels = std::visit(
+      [](const auto& v) {
+        std::uint64_t n = 0;
+        for (std::size_t i = 0; i < v.size(); ++i) n += v.data()[i] != 0;
+        return n;
+      },
+      labels);
+  progress.update("code", 0.0);
+  Compressed c = finish(info, encode_labels(labels, progress), opt.preset);
+  c.labels_candidate = c.bytes.size();
+  progress.update("code", 1.0);
+  return c;
 }
 
 VxsInfo vxs_info(std::span<const std::uint8_t> file) {
@@ -574,12 +635,27 @@ Decompressed decompress(std::span<const std::uint8_t> file, Progress& progress) 
   const VxsInfo& in = d.info;
   // Bounds on the body before allocating it: a mask row costs at most 1 + 10 bytes a run end.
   const std::uint64_t rows = std::uint64_t(in.grid.dims[1]) * std::uint64_t(in.grid.dims[2]);
-  const std::uint64_t bound = in.payload == VxsPayload::mask   ? rows * 10 + in.grid.voxel_count() * 10 + 16
-                              : in.payload == VxsPayload::bits ? (in.grid.voxel_count() + 7) / 8
-                                                               : in.skeletal_voxels * 20 + 16;
+  const std::uint64_t bound = in.payload == VxsPayload::mask     ? rows * 10 + in.grid.voxel_count() * 10 + 16
+                              : in.payload == VxsPayload::bits   ? (in.grid.voxel_count() + 7) / 8
+                              : in.payload == VxsPayload::labels ? in.body_bytes  // stored: its length was checked
+                                                                 : in.skeletal_voxels * 20 + 16;
   if (in.body_bytes > bound) throw InvalidData("corrupt .vxs header: a body larger than its grid allows");
   check_memory(grid_bytes(in.grid.dims[0], in.grid.dims[1], in.grid.dims[2], 1), "the decompressed volume");
   progress.update("decompress", 0.0);
+  if (in.payload == VxsPayload::labels) {
+    d.labels = decode_labels(file.subspan(at, len.packed), in.grid, in.type, progress);
+    d.mask = Mask(in.grid);
+    std::visit(
+        [&](const auto& v) {
+          std::uint8_t* m = d.mask.data();
+          for (std::size_t i = 0; i < v.size(); ++i) m[i] = v.data()[i] != 0;
+        },
+        *d.labels);
+    if (count_nonzero(d.mask) != in.object_voxels)
+      throw InvalidData("corrupt .vxs file: its labels hold a different number of object voxels than its header states");
+    progress.update("decompress", 1.0);
+    return d;
+  }
   const std::vector<std::uint8_t> body = lzma2_decode(file.subspan(at, len.packed), in.body_bytes, len.dict);
   progress.check();
   if (in.payload != VxsPayload::skeleton) {

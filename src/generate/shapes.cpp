@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <random>
 #include <cmath>
 
 #include "voxrig/core/error.hpp"
@@ -242,8 +243,46 @@ Grid<float> generate_phantom(int n) {
   return g;
 }
 
+Grid<std::uint16_t> generate_labels(int n, int cells, std::uint32_t seed) {
+  if (n < 1 || n > 2048) throw InvalidArgument("a label map's size must be in [1, 2048]");
+  const std::size_t total = std::size_t(n) * std::size_t(n) * std::size_t(n);
+  if (cells < 1 || cells > 65535 || std::size_t(cells) > total)
+    throw InvalidArgument("the number of cells must be in [1, 65535] and at most the voxels");
+  Geometry g;
+  g.dims = {n, n, n};
+  Grid<std::uint16_t> out(g, 0);
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, total - 1);
+  std::vector<std::uint32_t> front, next;
+  for (int c = 1; c <= cells;) {
+    const std::size_t at = pick(rng);
+    if (out.data()[at]) continue;
+    out.data()[at] = std::uint16_t(c++);
+    front.push_back(std::uint32_t(at));
+  }
+  const std::size_t nx = std::size_t(n), plane = nx * nx;
+  while (!front.empty()) {
+    next.clear();
+    for (const std::uint32_t v : front) {
+      const std::size_t i = v % nx, j = (v / nx) % nx, k = v / plane;
+      const std::uint16_t l = out.data()[v];
+      auto visit = [&](std::size_t w) {
+        if (!out.data()[w]) out.data()[w] = l, next.push_back(std::uint32_t(w));
+      };
+      if (i > 0) visit(v - 1);
+      if (i + 1 < nx) visit(v + 1);
+      if (j > 0) visit(v - nx);
+      if (j + 1 < nx) visit(v + nx);
+      if (k > 0) visit(v - plane);
+      if (k + 1 < nx) visit(v + plane);
+    }
+    front.swap(next);
+  }
+  return out;
+}
+
 const std::vector<std::string>& generator_names() {
-  static const std::vector<std::string> n{"insect", "ellipsoid", "trachea", "figure", "phantom"};
+  static const std::vector<std::string> n{"insect", "ellipsoid", "trachea", "figure", "phantom", "labels"};
   return n;
 }
 

@@ -33,12 +33,13 @@ AnyGrid read_source(const VolumeSource& src, Timings* t) {
   return timed(t, "read", [&] { return read_volume(src.path, src.read); });
 }
 
-Mask mask_from_source(const VolumeSource& src, Timings* t) {
-  const AnyGrid v = read_source(src, t);
-  Mask m = timed(t, "segment", [&] { return segment(v, src.rule); });
+Mask object_of(const AnyGrid& volume, const VolumeSource& src, Timings* t) {
+  Mask m = timed(t, "segment", [&] { return segment(volume, src.rule); });
   if (count_nonzero(m) == 0) throw InvalidData(empty_object(src.path));
   return m;
 }
+
+Mask mask_from_source(const VolumeSource& src, Timings* t) { return object_of(read_source(src, t), src, t); }
 
 VolumeSource source_for(const SourceRequest& q, const SourceFieldNames& n) {
   VolumeSource src;

@@ -12,9 +12,13 @@
 //    row before is coded as the shifts of its ends (zigzag varints, mostly 0 and +-1 on smooth
 //    objects), any other row as its run lengths. Exact for any mask.
 //  - bits: the mask as one bit a voxel, for noise, where runs are short and rows unrelated.
-// Lossless mode codes the lossless skeleton (regrowth == O exactly) and both mask payloads and
-// keeps the smallest; lossy mode (a thinness) stores the skeleton only. The body is compressed
-// with LZMA2, xz's coder (liblzma, preset 9: the bodies are kilobytes to a few hundred, where
+//  - labels: every voxel's value, for label maps (and masks): codec/label_coder.hpp's context
+//    model and arithmetic coder, with the voxel type, so that decompression gives the volume
+//    back in its type. Version 2 (files of the other payloads stay version 1).
+// Lossless mode codes the lossless skeleton (regrowth == O exactly), both mask payloads and the
+// labels payload of the mask, and keeps the smallest; compress_labels() keeps a label map's
+// values; lossy mode (a thinness) stores the skeleton only. The body is compressed
+// (but for labels, whose arithmetic-coded body is stored as it is) with LZMA2, xz's coder (liblzma, preset 9: the bodies are kilobytes to a few hundred, where
 // its ratio beats zstd's and zlib's and its speed costs milliseconds), without the .xz
 // container, and the whole file is covered by a CRC-32 (zlib) at its end. The header is a few
 // dozen bytes (geometry fields that hold their defaults are left out).
@@ -37,10 +41,11 @@
 
 namespace voxrig {
 
-/// The version this build writes and the newest it reads.
-inline constexpr std::uint16_t kVxsVersion = 1;
+/// The newest version this build writes and reads (2: the labels payload; the others are
+/// written as version 1).
+inline constexpr std::uint16_t kVxsVersion = 2;
 
-enum class VxsPayload : std::uint8_t { mask = 1, skeleton = 2, bits = 3 };
+enum class VxsPayload : std::uint8_t { mask = 1, skeleton = 2, bits = 3, labels = 4 };
 
 struct CompressOptions {
   bool lossless = false;     // exact: the smaller of the lossless skeleton and the mask
@@ -62,6 +67,7 @@ struct VxsInfo {
   std::optional<double> cull_distance;
   std::uint64_t object_voxels = 0;
   std::uint64_t skeletal_voxels = 0;  // 0 for a mask payload
+  VoxelType type = VoxelType::u8;     // of the volume a labels payload holds (u8 otherwise)
   std::uint64_t body_bytes = 0;       // the coded body before xz
   std::uint64_t file_bytes = 0;
 };
@@ -70,16 +76,26 @@ struct Compressed {
   std::vector<std::uint8_t> bytes;  // the whole file
   VxsInfo info;
   /// Sizes of the candidates coded (file bytes; 0 where not coded): lossless mode codes both.
-  std::uint64_t mask_candidate = 0, skeleton_candidate = 0, bits_candidate = 0;
+  std::uint64_t mask_candidate = 0, skeleton_candidate = 0, bits_candidate = 0, labels_candidate = 0;
 };
 
 /// Codes a mask (its geometry travels with it).
 Compressed compress(const Mask& mask, const CompressOptions& opt = {}, Progress& progress = null_progress());
 
+/// Codes every value of an integer volume, exactly (the labels payload): a label map, in its
+/// voxel type. The object (what tree_of() skeletonises) is its non-zero voxels. InvalidArgument
+/// for a float volume; opt.lossless must be set.
+Compressed compress_labels(const AnyGrid& labels, const CompressOptions& opt = {}, Progress& progress = null_progress());
+
+/// True when `volume` is an integer volume whose values are not just 0 and 1 (and it has at
+/// most `max_values` of them): what `voxrig compress --lossless` keeps value for value.
+bool keeps_labels(const AnyGrid& volume, std::size_t max_values = 65535);
+
 struct Decompressed {
   VxsInfo info;
   Mask mask;                        // the object (regrown from the skeleton for that payload)
   std::optional<Skeleton> skeleton; // the stored skeleton (skeleton payload only)
+  std::optional<AnyGrid> labels;    // the volume, in its type (labels payload only)
 };
 
 /// Decodes a whole file; throws InvalidData naming the fault (bad magic, truncated, checksum,

@@ -51,6 +51,12 @@ Figure generate_figure(std::uint32_t seed = 1);
 /// 1000), soft tissue inside (~300-400) with denser inclusions, smooth boundaries. n^3 voxels.
 Grid<float> generate_phantom(int n = 256);
 Mask generate_ellipsoid();
+/// A dense label map (uint16, labels 1..cells, no background): `cells` seeds at seeded random
+/// places in an n^3 grid, each voxel labelled with the seed whose 6-connected front reached it
+/// first (a breadth-first flood from all seeds at once, ties to the earlier seed in raster order
+/// of arrival): compact cells of about n^3 / cells voxels, like a dense segmentation. O(n^3).
+/// Throws InvalidArgument unless 1 <= cells <= min(65535, n^3) and 1 <= n <= 2048.
+Grid<std::uint16_t> generate_labels(int n = 128, int cells = 200, std::uint32_t seed = 1);
 Mask generate_trachea();
 
 /// The generator names `voxrig generate` accepts.

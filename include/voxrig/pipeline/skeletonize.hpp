@@ -45,6 +45,8 @@ AnyGrid read_source(const VolumeSource& src, Timings* timings = nullptr);
 
 /// The object as a 0/1 mask (stages "read", "segment"). InvalidData when it is empty.
 Mask mask_from_source(const VolumeSource& src, Timings* timings = nullptr);
+/// The same for the source's volume already read (stage "segment").
+Mask object_of(const AnyGrid& volume, const VolumeSource& src, Timings* timings = nullptr);
 
 /// What a front end's input flags say about a volume file: the raw layout (only for raw samples),
 /// an explicit spacing, the DICOM series, and the segmentation rule. The CLI, the editor and the
