@@ -182,22 +182,23 @@ struct SlabCoder {
     const int xl = x > 0 ? x - 1 : 0, xr = x + 1 < nx ? x + 1 : x;
     const T ll = x > 1 ? cur[x - 2] : c;
     const std::array<T, 9> nb = {U[x], B[x], U[xr], BD[x], U[xl], B[xr], BU[x], B[xl], ll};
-    std::array<T, 9> cand{};
-    int n = 0;
-    for (const T v : nb) {
-      if (v == c) continue;
-      bool seen = false;
-      for (int i = 0; i < n; ++i) seen |= cand[std::size_t(i)] == v;
-      if (!seen) cand[std::size_t(n++)] = v;
-    }
     const T v = D ? T{} : cur[x];
-    for (int i = 0; i < n; ++i) {
-      int count = 0;
-      for (const T w : nb) count += w == cand[std::size_t(i)];
-      if (coder.bit(m.same_as[std::size_t(i)][std::size_t(std::min(count, 4) - 1)], D ? 0 : v == cand[std::size_t(i)])) {
-        if constexpr (D) cur[x] = cand[std::size_t(i)];
+    // The distinct neighbours other than c, in this order, each asked in turn (most often the
+    // first one answers).
+    int asked = 0;
+    for (int i = 0; i < 9; ++i) {
+      const T w = nb[std::size_t(i)];
+      if (w == c) continue;
+      bool seen = false;
+      for (int j = 0; j < i; ++j) seen |= nb[std::size_t(j)] == w;
+      if (seen) continue;
+      int count = 1;
+      for (int j = i + 1; j < 9; ++j) count += nb[std::size_t(j)] == w;
+      if (coder.bit(m.same_as[std::size_t(asked)][std::size_t(std::min(count, 4) - 1)], D ? 0 : v == w)) {
+        if constexpr (D) cur[x] = w;
         return;
       }
+      ++asked;
     }
     // A label none of the neighbours holds: its palette index.
     const std::size_t idx = D ? 0 : pal.index(v);
@@ -298,11 +299,13 @@ struct SlabCoder {
   }
 };
 
-// Slices a slab holds: about 1 Mvoxel, at least 16 slices (depends on the grid only).
+// Slices a slab holds (depends on the grid only): about 1 Mvoxel, at least 16 slices, but no
+// more than a quarter of the grid's, so that small volumes decode on several cores.
 int slab_slices(const Index3& dims) {
-  const std::uint64_t plane = std::uint64_t(dims[0]) * std::uint64_t(dims[1]);
-  const std::uint64_t want = std::max<std::uint64_t>((std::uint64_t(1) << 20) / std::max<std::uint64_t>(plane, 1), 16);
-  return int(std::clamp<std::uint64_t>(want, 1, std::uint64_t(dims[2])));
+  const std::uint64_t plane = std::max<std::uint64_t>(std::uint64_t(dims[0]) * std::uint64_t(dims[1]), 1);
+  const std::uint64_t nz = std::uint64_t(dims[2]);
+  const std::uint64_t want = std::max<std::uint64_t>(std::min((nz + 3) / 4, (std::uint64_t(1) << 20) / plane), 16);
+  return int(std::clamp<std::uint64_t>(want, 1, nz));
 }
 
 void put_varint(std::vector<std::uint8_t>& out, std::uint64_t v) {

@@ -334,7 +334,7 @@ Compressed finish(VxsInfo info, const std::vector<std::uint8_t>& body, int prese
   info.body_bytes = body.size();
   Lengths len;
   const bool stored = info.payload == VxsPayload::labels;
-  if (stored) info.version = 2;
+  info.version = stored ? 2 : 1;  // the older payloads keep the layout older readers know
   len.dict = stored ? 0 : dict_for(body.size(), preset);
   const std::vector<std::uint8_t> packed = stored ? body : lzma2_encode(body, preset, len.dict);
   len.packed = packed.size();

@@ -28,7 +28,7 @@ PY
 for v in insect trachea blob; do
   slack=0
   [[ $v == blob ]] && slack=120
-  json_cmd $v.c.json 'j["command"] == "compress" and j["lossless"] and j["bytes"] > 0 and j["payload"] in ("mask", "bits", "skeleton") and all(k in j["anchors"] for k in ("gzip9", "xz9", "nrrd_gzip", "vdb", "raw")) and j["bytes"] - '$slack' < min(j["anchors"][k] for k in ("gzip9", "xz9")) and j["bytes"] < min(j["anchors"][k] for k in ("nrrd_gzip", "vdb"))' \
+  json_cmd $v.c.json 'j["command"] == "compress" and j["lossless"] and j["bytes"] > 0 and j["payload"] in ("mask", "bits", "skeleton", "labels") and all(k in j["anchors"] for k in ("gzip9", "xz9", "nrrd_gzip", "vdb", "raw")) and j["bytes"] - '$slack' < min(j["anchors"][k] for k in ("gzip9", "xz9")) and j["bytes"] < min(j["anchors"][k] for k in ("nrrd_gzip", "vdb"))' \
     "$VOXRIG" compress $v.nrrd --lossless -o $v.vxs --json -q
   check "$v.vxs is the size --json states" $PY -c "import json,os,sys; sys.exit(os.path.getsize('$v.vxs') != json.load(open('$v.c.json'))['bytes'])"
   check "decompress $v" "$VOXRIG" decompress $v.vxs -o $v.back.nrrd -q
@@ -58,6 +58,60 @@ check "the lossless file rebuilds the lossless skeleton tree" cmp -s ll_tree.jso
 head -c 100 insect.vxs >cut.vxs
 expect_error 3 "truncated" out.nrrd -- "$VOXRIG" decompress cut.vxs -o out.nrrd
 expect_error 2 "excludes" out.vxs -- "$VOXRIG" compress insect.nrrd --lossless --thinness 2 -o out.vxs
+
+
+# Label maps keep their labels: uint8, uint16 and uint32, label 0 present or absent, back voxel for
+# voxel in their type; under 70 % of xz -9e of the raw voxels even at this small size.
+$PY - <<'PY'
+import numpy as np
+rng = np.random.default_rng(11)
+z, y, x = np.indices((34, 30, 38))
+seeds = rng.random((24, 3)) * (34, 30, 38)
+d = np.full(z.shape, np.inf); cell = np.zeros(z.shape, np.int64)
+for i, s in enumerate(seeds):
+    dd = (z - s[0]) ** 2 + (y - s[1]) ** 2 + (x - s[2]) ** 2
+    m = dd < d; d[m] = dd[m]; cell[m] = i
+def nrrd(name, a, t):
+    h = (f"NRRD0004\ntype: {t}\ndimension: 3\nsizes: {a.shape[2]} {a.shape[1]} {a.shape[0]}\n"
+         "space: left-posterior-superior\nspace directions: (0.8,0,0) (0,0.8,0) (0,0,2.5)\nspace origin: (3,-4,5)\n"
+         "encoding: raw\nendian: little\n\n")
+    open(name, "wb").write(h.encode() + a.tobytes())
+ball = ((x - 19) / 17) ** 2 + ((y - 15) / 14) ** 2 + ((z - 17) / 16) ** 2 <= 1
+nrrd("lab8.nrrd", np.where(ball, cell * 9 + 3, 0).astype(np.uint8), "uint8")            # 0 present
+nrrd("lab16.nrrd", (cell * 1000 + 17).astype(np.uint16), "uint16")                         # no 0
+nrrd("lab32.nrrd", np.where(ball, cell * 150000000 + 1, 0).astype(np.uint32), "uint32")   # 0 present, wide values
+nrrd("lab32n.nrrd", (cell.astype(np.uint32) * 7 + 4000000000).astype(np.uint32), "uint32")  # no 0
+PY
+for v in lab8 lab16 lab32 lab32n; do
+  json_cmd $v.c.json 'j["payload"] == "labels" and j["lossless"] and j["type"] in ("uint8", "uint16", "uint32")' \
+    "$VOXRIG" compress $v.nrrd --lossless -o $v.vxs --json -q
+  json_cmd $v.d.json 'j["payload"] == "labels" and j["version"] == 2 and j["type"] == json.load(open("'$v'.c.json"))["type"]' \
+    "$VOXRIG" decompress $v.vxs -o $v.back.nrrd --json -q
+  pycheck "$v: labels back voxel for voxel, in their type, on their grid" "
+import sys, gzip, lzma, os, re, numpy as np
+T = {'uint8': np.uint8, 'unsigned char': np.uint8, 'uint16': np.uint16, 'unsigned short': np.uint16,
+     'uint32': np.uint32, 'unsigned int': np.uint32}
+def rd(f):
+    b = open(f, 'rb').read(); h, _, d = b.partition(b'\\n\\n'); h = h.decode()
+    ty = T[re.search(r'type: *(.*)', h).group(1).strip()]
+    sp = [float(x) for x in re.findall(r'[-0-9.e]+', re.search(r'space directions:(.*)', h).group(1))]
+    org = [float(x) for x in re.findall(r'[-0-9.e]+', re.search(r'space origin:(.*)', h).group(1))]
+    return np.frombuffer(gzip.decompress(d) if 'encoding: gzip' in h else d, ty), sp + org
+a, ga = rd('$v.nrrd'); b, gb = rd('$v.back.nrrd')
+xz = len(lzma.compress(a.tobytes(), preset=9 | lzma.PRESET_EXTREME))
+sys.exit(not (a.dtype == b.dtype and np.array_equal(a, b) and np.allclose(ga, gb, rtol=0, atol=1e-12) and os.path.getsize('$v.vxs') < 0.7 * xz))"
+done
+# A 0/1 mask stays an object (the mask payloads or the labels coder, whichever is smallest);
+# --threshold or --label picks an object out of a label map.
+json_cmd lab8obj.json 'j["payload"] in ("mask", "bits", "skeleton", "labels") and "type" not in j' \
+  "$VOXRIG" compress lab8.nrrd --lossless --label 30 -o lab8obj.vxs --json -q
+json_cmd lab8objd.json 'j["object_voxels"] > 0' "$VOXRIG" decompress lab8obj.vxs -o lab8obj.nrrd --json -q
+pycheck "a label picked out decompresses to that label's mask (uint8 0/1)" "
+import sys, gzip, numpy as np
+def rd(f):
+    b = open(f, 'rb').read(); h, _, d = b.partition(b'\\n\\n')
+    return np.frombuffer(gzip.decompress(d) if b'encoding: gzip' in h else d, np.uint8)
+sys.exit(not np.array_equal(rd('lab8obj.nrrd'), (rd('lab8.nrrd') == 30).astype(np.uint8)))"
 
 echo "compress_cli: $pass passed, $fail failed"
 [[ $fail -eq 0 ]]

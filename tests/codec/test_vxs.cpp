@@ -195,7 +195,7 @@ TEST(Vxs, ATruncatedFileIsRefusedAsTruncated) {
 TEST(Vxs, ANewerVersionIsRefusedByName) {
   const Compressed z = lossless(generate("ellipsoid"));
   auto b = z.bytes;
-  b[8] = 2, b[9] = 0;  // version 2 (little-endian u16 after the signature), checksum made right
+  b[8] = 3, b[9] = 0;  // version 3 (little-endian u16 after the signature), checksum made right
   const std::uint32_t crc = [&] {
     const auto f = b;
     // The CRC-32 of zlib over everything before the last four bytes.
@@ -211,7 +211,7 @@ TEST(Vxs, ANewerVersionIsRefusedByName) {
     decompress(b);
     FAIL() << "read";
   } catch (const InvalidData& e) {
-    EXPECT_NE(std::string(e.what()).find("version 2 is newer"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("version 3 is newer"), std::string::npos) << e.what();
   }
 }
 
