@@ -33,6 +33,7 @@
 #include "voxrig/interchange/centerlines.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/pipeline/animate.hpp"
+#include "voxrig/codec/vxs.hpp"
 #include "voxrig/pipeline/labels.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/render/image.hpp"
@@ -525,6 +526,35 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
       return 0;
     });
   }, py::arg("path"), py::arg("volume"), py::arg("compress") = false);
+
+  m.def("compress", [](const Volume& v, bool lossless, const py::object& thinness, const std::string& metric,
+                       const py::object& threshold, const py::object& label) {
+    CompressOptions co;
+    co.lossless = lossless;
+    co.skeleton = skeleton_options(thinness, false);
+    co.skeleton.metric = metric_kind(metric);
+    co.validate();
+    const bool is_bool = is_bool_volume(v);
+    const bool labels = lossless && threshold.is_none() && label.is_none() && !is_bool && keeps_labels(v.grid);
+    const SegmentRule rule = rule_for(threshold, label);
+    const Compressed c = interruptible([&](Progress& p) {
+      if (labels) return compress_labels(v.grid, co, p);
+      const Mask mask = mask_of(v.grid, rule, is_bool);
+      if (count_nonzero(mask) == 0) throw InvalidData("the object is empty: nothing to compress");
+      return compress(mask, co, p);
+    });
+    return py::bytes(reinterpret_cast<const char*>(c.bytes.data()), c.bytes.size());
+  }, py::arg("volume"), py::arg("lossless"), py::arg("thinness"), py::arg("metric"), py::arg("threshold"), py::arg("label"));
+
+  m.def("decompress", [](const py::bytes& data) {
+    const std::string_view b = data;
+    const std::span<const std::uint8_t> bytes(reinterpret_cast<const std::uint8_t*>(b.data()), b.size());
+    return volume_owning(interruptible([&](Progress& p) -> AnyGrid {
+      Decompressed d = decompress(bytes, p);
+      if (d.labels) return std::move(*d.labels);
+      return AnyGrid(std::move(d.mask));
+    }));
+  }, py::arg("data"));
 
   m.def("write_vdb", [](const std::string& path, const std::vector<std::pair<std::string, const Volume*>>& grids,
                         const Volume* active) {

@@ -46,7 +46,7 @@ from ._voxrig import (  # noqa: F401  (re-exported)
 from . import _voxrig
 
 __all__ = [
-    "Volume", "Geometry", "Tree", "read", "write", "write_vdb", "read_tree", "distance", "skeleton", "skeleton_labels", "rig", "render",
+    "Volume", "Geometry", "Tree", "read", "write", "write_vdb", "compress", "decompress", "read_tree", "distance", "skeleton", "skeleton_labels", "rig", "render",
     "Error", "InvalidArgument", "InvalidData", "IoError", "OverBudget", "memory_budget", "set_memory_budget",
 ]
 
@@ -132,6 +132,27 @@ def write(path, volume, *, geometry=None, spacing=None, origin=None, direction=N
     and MetaImage.
     """
     _voxrig.write(_os.fspath(path), _volume(volume, *_geometry(geometry, spacing, origin, direction)), compress)
+
+
+def compress(volume, *, lossless: bool = True, thinness=None, metric: str = "chamfer", threshold=None, label=None,
+             geometry=None, spacing=None, origin=None, direction=None) -> bytes:
+    """The ``.vxs`` bytes of a volume, as ``voxrig compress`` writes them.
+
+    ``lossless`` (the default here) keeps a label map's labels (any integer volume that is not
+    0/1, unless ``threshold`` or ``label`` picks an object) and a mask exactly; ``lossless=False``
+    stores the object's skeleton at ``thinness``. ``decompress`` gives the volume back.
+    """
+    v, threshold, label = _mask_input(volume, *_geometry(geometry, spacing, origin, direction), threshold, label)
+    return _voxrig.compress(v, lossless, thinness, metric, threshold, label)
+
+
+def decompress(data) -> Volume:
+    """The volume of ``.vxs`` bytes (or a path to a ``.vxs`` file): a label map in its voxel type,
+    else the object as a 0/1 uint8 Volume. Raises InvalidData for a damaged file."""
+    if isinstance(data, (str, _os.PathLike)):
+        with open(data, "rb") as f:
+            data = f.read()
+    return _voxrig.decompress(bytes(data))
 
 
 def write_vdb(path, grids, *, active=None) -> None:

@@ -101,6 +101,10 @@ def skeleton(mask: Volume | npt.NDArray[Any], *, thinness: float | None = ..., a
              metric: str = ..., cull_distance: float | None = ..., geometry: Geometry | None = ..., spacing: _Triple | None = ...,
              origin: _Triple | None = ..., direction: npt.ArrayLike | None = ..., threshold: float | None = ...,
              label: float | None = ...) -> Tree: ...
+def compress(volume: Volume | npt.NDArray[Any], *, lossless: bool = ..., thinness: float | None = ..., metric: str = ...,
+             threshold: float | None = ..., label: float | None = ..., geometry: Geometry | None = ...,
+             spacing: _Triple | None = ..., origin: _Triple | None = ..., direction: npt.ArrayLike | None = ...) -> bytes: ...
+def decompress(data: bytes | str | PathLike[str]) -> Volume: ...
 def skeleton_labels(labels: Volume | npt.NDArray[Any], *, thinness: float | None = ..., alpha: float = ...,
                     lossless: bool = ..., metric: str = ..., cull_distance: float | None = ...,
                     only: str | Iterable[int] | None = ..., max_labels: int = ..., rig: bool = ...,

@@ -425,7 +425,7 @@ std::vector<std::uint8_t> encode_labels(const AnyGrid& volume, Progress& progres
 
 AnyGrid decode_labels(std::span<const std::uint8_t> body, const Geometry& grid, VoxelType type, Progress& progress) {
   check_memory(grid_bytes(grid.dims[0], grid.dims[1], grid.dims[2], voxel_size(type)), "the decompressed label volume");
-  AnyGrid out = make_grid(type, grid);
+  AnyGrid out = make_grid(type, grid, false);  // every voxel is decoded, or it throws
   std::visit(
       [&](auto& g) {
         using T = typename std::decay_t<decltype(g)>::value_type;

@@ -2,6 +2,7 @@
 #include "voxrig/codec/vxs.hpp"
 
 #include <lzma.h>
+#include <tbb/parallel_for.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -644,11 +645,16 @@ Decompressed decompress(std::span<const std::uint8_t> file, Progress& progress) 
   progress.update("decompress", 0.0);
   if (in.payload == VxsPayload::labels) {
     d.labels = decode_labels(file.subspan(at, len.packed), in.grid, in.type, progress);
-    d.mask = Mask(in.grid);
+    d.mask = Mask(in.grid, Mask::Uninitialized{});
     std::visit(
         [&](const auto& v) {
           std::uint8_t* m = d.mask.data();
-          for (std::size_t i = 0; i < v.size(); ++i) m[i] = v.data()[i] != 0;
+          const auto* src = v.data();
+          tbb::parallel_for(tbb::blocked_range<std::size_t>(0, v.size(), 1 << 18), [&](const auto& r) {
+            std::uint8_t* __restrict out = m + r.begin();
+            const auto* __restrict in = src + r.begin();
+            for (std::size_t i = 0, n = r.size(); i < n; ++i) out[i] = in[i] != 0;
+          });
         },
         *d.labels);
     if (count_nonzero(d.mask) != in.object_voxels)

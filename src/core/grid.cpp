@@ -105,20 +105,20 @@ VoxelType type_of(const AnyGrid& g) {
   return std::visit([](const auto& x) { return std::decay_t<decltype(x)>::type; }, g);
 }
 
-AnyGrid make_grid(VoxelType t, const Geometry& g) {
+AnyGrid make_grid(VoxelType t, const Geometry& g, bool zero) {
   // Said here with the volume's size and type; the allocator would refuse it anyway.
   check_memory(grid_bytes(g.dims[0], g.dims[1], g.dims[2], voxel_size(t)),
                "a " + std::to_string(g.dims[0]) + "x" + std::to_string(g.dims[1]) + "x" + std::to_string(g.dims[2]) + " " +
                    std::string(to_string(t)) + " volume");
   switch (t) {
-    case VoxelType::u8: return Grid<std::uint8_t>(g);
-    case VoxelType::i8: return Grid<std::int8_t>(g);
-    case VoxelType::u16: return Grid<std::uint16_t>(g);
-    case VoxelType::i16: return Grid<std::int16_t>(g);
-    case VoxelType::u32: return Grid<std::uint32_t>(g);
-    case VoxelType::i32: return Grid<std::int32_t>(g);
-    case VoxelType::f32: return Grid<float>(g);
-    case VoxelType::f64: return Grid<double>(g);
+    case VoxelType::u8: return zero ? Grid<std::uint8_t>(g) : Grid<std::uint8_t>(g, Grid<std::uint8_t>::Uninitialized{});
+    case VoxelType::i8: return zero ? Grid<std::int8_t>(g) : Grid<std::int8_t>(g, Grid<std::int8_t>::Uninitialized{});
+    case VoxelType::u16: return zero ? Grid<std::uint16_t>(g) : Grid<std::uint16_t>(g, Grid<std::uint16_t>::Uninitialized{});
+    case VoxelType::i16: return zero ? Grid<std::int16_t>(g) : Grid<std::int16_t>(g, Grid<std::int16_t>::Uninitialized{});
+    case VoxelType::u32: return zero ? Grid<std::uint32_t>(g) : Grid<std::uint32_t>(g, Grid<std::uint32_t>::Uninitialized{});
+    case VoxelType::i32: return zero ? Grid<std::int32_t>(g) : Grid<std::int32_t>(g, Grid<std::int32_t>::Uninitialized{});
+    case VoxelType::f32: return zero ? Grid<float>(g) : Grid<float>(g, Grid<float>::Uninitialized{});
+    case VoxelType::f64: return zero ? Grid<double>(g) : Grid<double>(g, Grid<double>::Uninitialized{});
   }
   throw InvalidArgument("unknown voxel type");
 }

@@ -125,8 +125,9 @@ using AnyGrid = std::variant<Grid<std::uint8_t>, Grid<std::int8_t>, Grid<std::ui
 
 const Geometry& geometry_of(const AnyGrid& g);
 VoxelType type_of(const AnyGrid& g);
-/// An empty (zero-filled) grid of the given type and geometry.
-AnyGrid make_grid(VoxelType t, const Geometry& g);
+/// An empty (zero-filled) grid of the given type and geometry; `zero` false leaves the storage
+/// uninitialised, for a writer of every voxel.
+AnyGrid make_grid(VoxelType t, const Geometry& g, bool zero = true);
 
 /// Converts any grid to another voxel type with a saturating, rounding cast.
 template <class T>
