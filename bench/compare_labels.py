@@ -12,8 +12,10 @@ tissue classes of the T1 (quartiles inside the brain), bands of the head CT (inv
 air, fat, soft tissue, bone, dense bone), the CT's bone mask and the brain mask, the built-in
 insect and trachea masks, and a dense generated label map of 200 labels (generate labels).
 Each row: bytes of crackle (Markov orders 0 and 5, the smaller), crackle + xz -9e, and voxrig
-compress --lossless; the speeds are Mvoxel/s (the fastest of --reps runs, one process each for
-voxrig, as a user runs it; its in-process "compress" and "decompress" timings are used).
+compress --lossless (the bytes of the CLI's file); the speeds are Mvoxel/s, the fastest of --reps
+runs in one process for both: crackle's driver, and voxrig.compress / voxrig.decompress of the
+Python module (the same library calls, the .vxs bytes in memory; decompress builds the object mask
+besides the labels).
 """
 import argparse
 import json
@@ -22,6 +24,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 
@@ -97,6 +100,9 @@ def main():
     ap.add_argument("--json", help="also write the rows here")
     a = ap.parse_args()
     voxrig = os.path.abspath(a.voxrig)
+    sys.path.insert(0, os.path.join(os.path.dirname(voxrig), "python"))
+    global vx
+    import voxrig as vx
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         comp = None
@@ -108,16 +114,18 @@ def main():
             n = v.size
             path = os.path.join(tmp, "v.nrrd")
             nrrd_u8(path, v)
+            c = run_json([voxrig, "compress", path, "--lossless", "-o", os.path.join(tmp, "v.vxs"), "--json", "-q",
+                          "--no-anchors"])
+            size = c["bytes"]
             best_c = best_d = 1e30
-            size = 0
             for _ in range(a.reps):
-                c = run_json([voxrig, "compress", path, "--lossless", "-o", os.path.join(tmp, "v.vxs"), "--json", "-q",
-                              "--no-anchors"])
-                d = run_json([voxrig, "decompress", os.path.join(tmp, "v.vxs"), "-o", os.path.join(tmp, "back.nrrd"),
-                              "--json", "-q"])
-                best_c = min(best_c, c["timings"]["compress"])
-                best_d = min(best_d, d["timings"]["decompress"])
-                size = c["bytes"]
+                t0 = time.perf_counter()
+                z = vx.compress(v)
+                t1 = time.perf_counter()
+                back = vx.decompress(z)
+                t2 = time.perf_counter()
+                best_c, best_d = min(best_c, t1 - t0), min(best_d, t2 - t1)
+            assert len(z) == size and np.array_equal(back.array, v), name
             row = {"volume": name, "voxels": n, "labels": int(len(np.unique(v))), "voxrig_bytes": size,
                    "voxrig_payload": c["payload"], "voxrig_compress_mvox_s": n / best_c * 1e-6,
                    "voxrig_decompress_mvox_s": n / best_d * 1e-6}

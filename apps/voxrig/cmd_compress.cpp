@@ -40,6 +40,9 @@ void register_compress_only(CLI::App& app) {
   c->add_option("--alpha", o->co.tree.alpha, "connectivity of the tree decompression rebuilds, [0, 1]")
       ->capture_default_str();
   c->add_option("--cull", o->cull, "threshold culling of that tree (voxels)");
+  c->add_flag("--try-skeleton", o->co.lossless_skeleton,
+              "with --lossless: also code the lossless skeleton (slow, and rarely the smallest)")
+      ->needs(lossless);
   c->add_flag("--no-anchors", o->no_anchors, "with --json: skip measuring gzip, xz, NRRD and VDB sizes");
   add_metric_option(c, o->metric);
   add_raw_options(c, o->in);

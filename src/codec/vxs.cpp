@@ -541,18 +541,25 @@ Compressed compress(const Mask& mask, const CompressOptions& opt, Progress& prog
   info.object_voxels = object;
   SkeletonOptions so = opt.skeleton;
   so.lossless = opt.lossless;
-  progress.update("skeleton", 0.0);
-  const Skeleton s = extract_skeleton(mask, so, progress);
-  if (s.voxels.empty())
-    throw InvalidData("the skeleton is empty at thinness " + std::to_string(s.thinness) + ": lower --thinness");
-  info.metric = s.metric;
-  info.thinness = s.thinness;
-  progress.check();
-  VxsInfo sk = info;
-  sk.payload = VxsPayload::skeleton;
-  sk.skeletal_voxels = s.voxels.size();
-  Compressed best = finish(sk, encode_skeleton(s), opt.preset);
-  best.skeleton_candidate = best.bytes.size();
+  Compressed best;
+  if (!opt.lossless || opt.lossless_skeleton) {
+    progress.update("skeleton", 0.0);
+    const Skeleton s = extract_skeleton(mask, so, progress);
+    if (s.voxels.empty())
+      throw InvalidData("the skeleton is empty at thinness " + std::to_string(s.thinness) + ": lower --thinness");
+    info.metric = s.metric;
+    info.thinness = s.thinness;
+    progress.check();
+    VxsInfo sk = info;
+    sk.payload = VxsPayload::skeleton;
+    sk.skeletal_voxels = s.voxels.size();
+    best = finish(sk, encode_skeleton(s), opt.preset);
+    best.skeleton_candidate = best.bytes.size();
+  } else {
+    // What tree_of() skeletonises the decoded mask with.
+    info.metric = Metric::for_grid(so.metric, mask.geometry());
+    info.thinness = so.resolve_thinness(info.metric);
+  }
   progress.update("code", 0.5);
   if (opt.lossless) {
     VxsInfo mk = info;
@@ -574,7 +581,7 @@ Compressed compress(const Mask& mask, const CompressOptions& opt, Progress& prog
     Compressed l = finish(mk, encode_labels(mask, progress), opt.preset);
     const std::uint64_t labels = l.bytes.size();
     if (labels < m.bytes.size()) m = std::move(l);
-    if (m.bytes.size() <= best.bytes.size()) best = std::move(m);
+    if (best.bytes.empty() || m.bytes.size() <= best.bytes.size()) best = std::move(m);
     best.skeleton_candidate = sk, best.mask_candidate = rows, best.bits_candidate = bits, best.labels_candidate = labels;
   }
   progress.update("code", 1.0);

@@ -204,10 +204,21 @@ TEST(VxsLabels, AMaskTakesTheSmallestCandidateLabelsIncluded) {
   const Mask m = blobs<std::uint8_t>({30, 30, 30}, {0, 1}, 20, 0.02);
   CompressOptions opt;
   opt.lossless = true;
-  const Compressed c = compress(m, opt);
+  Compressed c = compress(m, opt);
   EXPECT_GT(c.labels_candidate, 0u);
-  EXPECT_EQ(c.bytes.size(), std::min({c.labels_candidate, c.mask_candidate, c.skeleton_candidate,
-                                      c.bits_candidate ? c.bits_candidate : ~std::uint64_t(0)}));
+  EXPECT_EQ(c.skeleton_candidate, 0u);  // not tried unless asked
+  auto smallest = [](const Compressed& z) {
+    std::uint64_t s = ~std::uint64_t(0);
+    for (std::uint64_t x : {z.labels_candidate, z.mask_candidate, z.skeleton_candidate, z.bits_candidate})
+      if (x) s = std::min(s, x);
+    return s;
+  };
+  EXPECT_EQ(c.bytes.size(), smallest(c));
+  opt.lossless_skeleton = true;
+  const Compressed with = compress(m, opt);
+  EXPECT_GT(with.skeleton_candidate, 0u);
+  EXPECT_EQ(with.bytes.size(), smallest(with));
+  EXPECT_LE(with.bytes.size(), c.bytes.size());
   const Decompressed d = decompress(c.bytes);
   EXPECT_EQ(d.mask.values(), m.values());
 }

@@ -15,8 +15,8 @@
 //  - labels: every voxel's value, for label maps (and masks): codec/label_coder.hpp's context
 //    model and arithmetic coder, with the voxel type, so that decompression gives the volume
 //    back in its type. Version 2 (files of the other payloads stay version 1).
-// Lossless mode codes the lossless skeleton (regrowth == O exactly), both mask payloads and the
-// labels payload of the mask, and keeps the smallest; compress_labels() keeps a label map's
+// Lossless mode codes both mask payloads and the labels payload of the mask (and, when asked, the
+// lossless skeleton: regrowth == O exactly), and keeps the smallest; compress_labels() keeps a label map's
 // values; lossy mode (a thinness) stores the skeleton only. The body is compressed
 // (but for labels, whose arithmetic-coded body is stored as it is) with LZMA2, xz's coder (liblzma, preset 9: the bodies are kilobytes to a few hundred, where
 // its ratio beats zstd's and zlib's and its speed costs milliseconds), without the .xz
@@ -48,7 +48,10 @@ inline constexpr std::uint16_t kVxsVersion = 2;
 enum class VxsPayload : std::uint8_t { mask = 1, skeleton = 2, bits = 3, labels = 4 };
 
 struct CompressOptions {
-  bool lossless = false;     // exact: the smaller of the lossless skeleton and the mask
+  bool lossless = false;     // exact: the smallest coding of the mask
+  /// Lossless mode: also code the lossless skeleton (the slowest candidate, and on every volume
+  /// measured larger than the labels coding of the mask; its tree is rebuilt from the mask anyway).
+  bool lossless_skeleton = false;
   SkeletonOptions skeleton;  // thinness and metric of the stored skeleton (lossless is set from above)
   TreeOptions tree;          // alpha and culling, stored so decompression rebuilds the same tree
   int preset = 9;            // xz preset, 0..9
