@@ -3,6 +3,7 @@
 
 #include <lzma.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -562,24 +563,32 @@ Compressed compress(const Mask& mask, const CompressOptions& opt, Progress& prog
   }
   progress.update("code", 0.5);
   if (opt.lossless) {
-    VxsInfo mk = info;
-    mk.payload = VxsPayload::mask;
-    const std::vector<std::uint8_t> rows_body = encode_mask_rows(mask);
-    Compressed m = finish(mk, rows_body, opt.preset);
-    const std::uint64_t sk = best.skeleton_candidate, rows = m.bytes.size();
-    // One bit a voxel pays only where runs are short (noise): its body is voxels/8 bytes, the
-    // rows' about one byte a run end. Skip coding it where the rows are far smaller.
-    std::uint64_t bits = 0;
-    if (rows_body.size() * 4 > (mask.size() + 7) / 8) {
-      mk.payload = VxsPayload::bits;
-      Compressed b = finish(mk, encode_mask_bits(mask), opt.preset);
-      bits = b.bytes.size();
-      if (bits < rows) m = std::move(b);
-    }
-    // The context-modelled coder of label maps, on the mask's two values.
-    mk.payload = VxsPayload::labels;
-    Compressed l = finish(mk, encode_labels(mask, progress), opt.preset);
-    const std::uint64_t labels = l.bytes.size();
+    // The row coding (with its bit-plane alternative) and the context-modelled labels coding of
+    // the mask's two values, side by side; the smallest is kept.
+    Compressed m, l;
+    std::uint64_t rows = 0, bits = 0;
+    tbb::parallel_invoke(
+        [&] {
+          VxsInfo mk = info;
+          mk.payload = VxsPayload::mask;
+          const std::vector<std::uint8_t> rows_body = encode_mask_rows(mask);
+          m = finish(mk, rows_body, opt.preset);
+          rows = m.bytes.size();
+          // One bit a voxel pays only where runs are short (noise): its body is voxels/8 bytes,
+          // the rows' about one byte a run end. Skip coding it where the rows are far smaller.
+          if (rows_body.size() * 4 > (mask.size() + 7) / 8) {
+            mk.payload = VxsPayload::bits;
+            Compressed b = finish(mk, encode_mask_bits(mask), opt.preset);
+            bits = b.bytes.size();
+            if (bits < rows) m = std::move(b);
+          }
+        },
+        [&] {
+          VxsInfo mk = info;
+          mk.payload = VxsPayload::labels;
+          l = finish(mk, encode_labels(mask, progress), opt.preset);
+        });
+    const std::uint64_t sk = best.skeleton_candidate, labels = l.bytes.size();
     if (labels < m.bytes.size()) m = std::move(l);
     if (best.bytes.empty() || m.bytes.size() <= best.bytes.size()) best = std::move(m);
     best.skeleton_candidate = sk, best.mask_candidate = rows, best.bits_candidate = bits, best.labels_candidate = labels;
