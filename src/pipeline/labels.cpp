@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <charconv>
 #include <cstdio>
@@ -149,6 +150,48 @@ Mask box_mask(const LabelRuns& L, const Geometry& grid) {
   return m;
 }
 
+// 26-connected pieces of a label from its runs (raster order), by union-find: each run joins
+// the runs of the four rows before it ((y-1, z), and y-1, y, y+1 of z-1) that overlap it or touch
+// it diagonally. O(runs).
+std::size_t pieces_of(const LabelRuns& L, int ny) {
+  const std::vector<Run>& runs = L.runs;
+  const Box3& b = L.entry.box;
+  const int by = b.hi[1] - b.lo[1] + 1, bz = b.hi[2] - b.lo[2] + 1;
+  // First run of each row of the box (rows in box raster order), runs.size() past the end.
+  std::vector<std::uint32_t> first(std::size_t(by) * std::size_t(bz) + 1, std::uint32_t(runs.size()));
+  auto row_of = [&](const Run& r) {
+    const int y = int(r.row % std::uint32_t(ny)) - b.lo[1], z = int(r.row / std::uint32_t(ny)) - b.lo[2];
+    return std::size_t(y) + std::size_t(by) * std::size_t(z);
+  };
+  for (std::size_t i = runs.size(); i-- > 0;) first[row_of(runs[i])] = std::uint32_t(i);
+  for (std::size_t r = first.size() - 1; r-- > 0;) first[r] = std::min(first[r], first[r + 1]);
+  std::vector<std::uint32_t> up(runs.size());
+  for (std::size_t i = 0; i < up.size(); ++i) up[i] = std::uint32_t(i);
+  auto find = [&](std::uint32_t x) {
+    while (up[x] != x) x = up[x] = up[up[x]];
+    return x;
+  };
+  std::size_t pieces = runs.size();
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const std::size_t row = row_of(runs[i]);
+    const int y = int(row % std::size_t(by)), z = int(row / std::size_t(by));
+    const int a0 = runs[i].x0 - 1, a1 = runs[i].x0 + runs[i].len;  // touching: [x0 - 1, x0 + len]
+    const std::array<std::array<int, 2>, 4> near = {{{y - 1, z}, {y - 1, z - 1}, {y, z - 1}, {y + 1, z - 1}}};
+    for (const auto& [yy, zz] : near) {
+      if (yy < 0 || zz < 0 || yy >= by) continue;
+      const std::size_t nr = std::size_t(yy) + std::size_t(by) * std::size_t(zz);
+      for (std::uint32_t k = first[nr]; k < first[nr + 1]; ++k) {
+        const Run& o = runs[k];
+        if (o.x0 > a1) break;
+        if (o.x0 + o.len - 1 < a0) continue;
+        const std::uint32_t p = find(std::uint32_t(i)), q = find(k);
+        if (p != q) up[p] = q, --pieces;
+      }
+    }
+  }
+  return pieces;
+}
+
 // A skeleton's voxels moved by `delta`, onto `grid`.
 Skeleton shifted(Skeleton s, const Index3& delta, const Geometry& grid) {
   s.grid = grid;
@@ -164,7 +207,7 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
   LabelTree out;
   out.entry = L.entry;
   const Mask m = box_mask(L, grid);
-  out.pieces = count_components(m);
+  out.pieces = pieces_of(L, grid.dims[1]);
   const Index3 lo = L.entry.box.lo;
   try {
     const ObjectField f = field_from_mask(m, opt.skeleton, progress, nullptr, "label " + std::to_string(L.entry.label));

@@ -104,6 +104,7 @@ void check_all_equal(const AnyGrid& v, const LabelMapOptions& opt, const std::st
     ASSERT_TRUE(t.skipped.empty()) << what << " label " << label << ": " << t.skipped;
     expect_same_tree(t.tree, alone(v, label, opt), what + " label " + std::to_string(label));
     EXPECT_EQ(t.nodes, t.tree.nodes.size());
+    EXPECT_EQ(t.pieces, count_components(segment(v, SegmentRule::label(double(label))))) << what << " label " << label;
   }
 }
 
@@ -184,6 +185,21 @@ TEST(LabelTrees, SelectionPicksSomeAndRefusesAbsentLabels) {
   }
   opt.labels = LabelSet::parse("100-200");
   EXPECT_THROW(label_trees(v, opt), InvalidArgument);
+}
+
+// Pieces from the runs against the voxel-by-voxel count, on speckled labels (many pieces, diagonal
+// contacts, pieces touching only at a corner).
+TEST(LabelTrees, PiecesMatchTheComponentCount) {
+  Geometry g;
+  g.dims = {23, 19, 17};
+  Grid<std::uint8_t> v(g);
+  std::mt19937 rng(21);
+  for (std::size_t i = 0; i < v.size(); ++i) v.data()[i] = std::uint8_t(rng() % 100 < 30 ? 1 + rng() % 3 : 0);
+  const auto t = label_trees(AnyGrid(v), {});
+  for (const auto& [label, lt] : t) {
+    EXPECT_EQ(lt.pieces, count_components(segment(AnyGrid(v), SegmentRule::label(double(label))))) << label;
+    EXPECT_GT(lt.pieces, 1u);
+  }
 }
 
 TEST(LabelTrees, Refusals) {

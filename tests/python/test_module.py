@@ -348,3 +348,72 @@ def test_write_then_read_keeps_the_geometry(tmp_path):
     voxrig.write(tmp_path / "a.nrrd", a, spacing=(0.5, 0.75, 2.5), origin=(1, 2, 3))
     v = voxrig.read(tmp_path / "a.nrrd")
     assert np.array_equal(v.array, a) and v.spacing == (0.5, 0.75, 2.5) and v.origin == (1, 2, 3)
+
+
+def _cells(n=40, cells=24, seed=3):
+    rng = np.random.default_rng(seed)
+    z, y, x = np.indices((n, n - 4, n + 4))
+    seeds = rng.random((cells, 3)) * z.shape
+    d = np.full(z.shape, np.inf)
+    lab = np.zeros(z.shape, np.uint16)
+    for i, s in enumerate(seeds):
+        dd = (z - s[0]) ** 2 + (y - s[1]) ** 2 + (x - s[2]) ** 2
+        m = dd < d
+        d[m], lab[m] = dd[m], 10 + 3 * i
+    lab[(x - 22) ** 2 + (y - 18) ** 2 + (z - 20) ** 2 > 18 ** 2] = 0
+    return lab
+
+
+def test_skeleton_labels_equals_each_label_alone_and_the_cli(tmp_path):
+    lab = _cells()
+    trees = voxrig.skeleton_labels(lab, spacing=(0.9, 0.9, 1.6))
+    present = sorted(int(v) for v in np.unique(lab) if v)
+    assert sorted(trees) == present
+    for l in present[:6]:
+        alone = voxrig.skeleton(lab, label=l, spacing=(0.9, 0.9, 1.6))
+        assert np.array_equal(trees[l].nodes, alone.nodes), l
+    voxrig.write(tmp_path / "lab.nrrd", lab, spacing=(0.9, 0.9, 1.6))
+    j = cli("skeleton", tmp_path / "lab.nrrd", "--all-labels", "-o", tmp_path / "out")
+    assert j["labels"] == len(present)
+    t = voxrig.read_tree(tmp_path / "out" / f"label_{present[3]}.json")
+    assert np.array_equal(t.nodes, trees[present[3]].nodes)
+    some = voxrig.skeleton_labels(lab, only=f"{present[0]},{present[1]}-{present[2]}", rig=True)
+    assert sorted(some) == present[:3] and all(some[l].is_rig for l in some)
+    with pytest.raises(voxrig.InvalidArgument, match="not in the volume"):
+        voxrig.skeleton_labels(lab, only=[1, 2])
+    with pytest.raises(voxrig.InvalidArgument, match="float32"):
+        voxrig.skeleton_labels(lab.astype(np.float32))
+    with pytest.raises(voxrig.InvalidArgument, match="more than 5 labels"):
+        voxrig.skeleton_labels(lab, max_labels=5)
+
+
+def test_compress_keeps_labels_in_their_type():
+    for dtype in (np.uint8, np.uint16, np.int32):
+        lab = (_cells() % 200).astype(dtype)
+        z = voxrig.compress(lab, spacing=(0.7, 0.7, 2.0))
+        back = voxrig.decompress(z)
+        assert back.array.dtype == dtype and np.array_equal(back.array, lab)
+        assert back.spacing == (0.7, 0.7, 2.0)
+        assert len(z) < lab.nbytes / 20
+    mask = (_cells() > 0).astype(np.uint8)
+    assert np.array_equal(voxrig.decompress(voxrig.compress(mask)).array, mask)
+    obj = voxrig.decompress(voxrig.compress(_cells(), label=13))
+    assert obj.array.dtype == np.uint8 and np.array_equal(obj.array, (_cells() == 13).astype(np.uint8))
+    with pytest.raises(voxrig.InvalidData):
+        voxrig.decompress(b"\x89VXS\r\n\x1a\n" + bytes(20))
+
+
+def test_regrow_values_labels_never_blend():
+    lab = _cells()
+    tree = voxrig.skeleton((lab > 0).astype(np.uint8), lossless=True)
+    same, _ = tree.regrow_values(voxrig.Volume(lab), labels=True)
+    assert np.array_equal(same.array, lab)
+    # Turn the limb below a joint: trilinear sampling would make values no label has; the label
+    # mode gives only labels of the input.
+    joint = next(j["name"] for j in tree.joints() if j["kind"] in ("branch", "bend"))
+    t2 = tree.pose({"format": "voxrig-pose", "rotations": [{"joint": joint, "axis": [0, 0, 1], "angle": 35}]})
+    moved, _ = t2.regrow_values(voxrig.Volume(lab), labels=True)
+    assert set(np.unique(moved.array)) <= set(np.unique(lab))
+    assert not np.array_equal(moved.array, lab)
+    with pytest.raises(voxrig.InvalidArgument):
+        t2.regrow_values(voxrig.Volume(lab), forward=True, labels=True)
