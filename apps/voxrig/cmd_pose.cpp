@@ -1,14 +1,19 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/core/atomic_file.hpp"
 #include "voxrig/pose/pose.hpp"
+#include "voxrig/regrow/grey.hpp"
+#include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
 namespace voxrig::cli {
 
 void register_pose(CLI::App& app) {
   struct Opts {
-    std::string tree, pose, out;
+    std::string tree, pose, out, volume;
+    InputOptions values;  // the rest volume whose values the posed volume carries
+    bool labels = false;
     PoseOptions po;
     OutputSwitches sw;
   };
@@ -19,17 +24,42 @@ void register_pose(CLI::App& app) {
   c->add_option("-o,--output", o->out, "posed tree file (.json)")->required();
   c->add_option("--tolerance", o->po.tolerance, "armature bend tolerance, mm")->capture_default_str();
   c->add_flag("--blend", o->po.blend, "blend bone transforms near joints (no cracks, no pile-up)");
+  c->add_option("--volume", o->volume, "also write the posed volume (uint8 0/1, or the --values carried onto it)");
+  c->add_option("--values", o->values.path, "with --volume: the rest volume whose grey values (inverse map) it carries")
+      ->needs("--volume");
+  c->add_flag("--labels", o->labels, "with --values LABELS: a label map, carried without blending (nearest rest voxel)")
+      ->needs("--values");
+  add_raw_options(c, o->values);
   add_switches(c, o->sw);
   c->callback([o] {
+    if (!o->volume.empty()) {
+      format_from_path(o->volume);  // a bad extension fails before the work
+      check_not_input(o->volume);
+    }
     Timings t;
     const SkeletonTree rest = t.time("read", [&] { return read_tree(o->tree); });
     const Pose p = t.time("read", [&] { return read_pose(o->pose); });
     const SkeletonTree posed = t.time("pose", [&] { return apply_pose(rest, p, o->po); });
+    std::size_t voxels = 0;
+    if (!o->volume.empty()) {
+      AnyGrid v;
+      if (!o->values.path.empty()) {
+        const AnyGrid rest_values = read_source(o->values.source(), &t);
+        Mask object;
+        v = t.time("values", [&] { return regrow_values(posed, rest_values, {.labels = o->labels}, null_progress(), &object); });
+        voxels = count_nonzero(object);
+      } else {
+        Mask m = t.time("regrow", [&] { return reconstruct(posed); });
+        voxels = count_nonzero(m);
+        v = AnyGrid(std::move(m));
+      }
+      t.time("write", [&] { write_volume(o->volume, v); });
+    }
     t.time("write", [&] { write_tree(o->out, posed); });
     if (o->sw.json)
       print_json({{"command", "pose"}, {"tree", o->tree}, {"pose", o->pose}, {"output", o->out},
                   {"nodes", posed.nodes.size()}, {"added_nodes", posed.nodes.size() - rest.nodes.size()},
-                  {"timings", t.to_json()}});
+                  {"volume", o->volume}, {"rebuilt_voxels", voxels}, {"timings", t.to_json()}});
   });
 }
 

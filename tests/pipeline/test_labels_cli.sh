@@ -92,6 +92,19 @@ moved = (rd(frames[-1]) != rd('labels.nrrd')).sum() if frames else 0
 ok = len(frames) == 4 and all(set(rd(f).tolist()) <= inp for f in frames) and moved > 1000
 sys.exit(not ok)"
 
+# pose --volume --values --labels: the posed label map beside the posed tree.
+echo '{"format": "voxrig-pose", "rotations": [{"label": 61, "labels": "labels.nrrd", "axis": [1, 0, 0], "angle": 50}]}' >p61.json
+json_cmd pose.json 'j["rebuilt_voxels"] > 20000 and j["volume"] == "posed.nrrd"' \
+  "$VOXRIG" pose union.json --pose p61.json -o posed.json --volume posed.nrrd --values labels.nrrd --labels
+pycheck "pose --labels: only input labels, and the limb moved" "
+import sys, gzip, numpy as np
+def rd(f):
+    b = open(f, 'rb').read(); h, _, d = b.partition(b'\\n\\n')
+    return np.frombuffer(gzip.decompress(d) if b'encoding: gzip' in h else d, np.uint16)
+a, b = rd('labels.nrrd'), rd('posed.nrrd')
+sys.exit(not (set(b.tolist()) <= set(a.tolist()) and (a != b).sum() > 1000))"
+expect_error 2 "requires --values" p4.json -- "$VOXRIG" pose union.json --pose p61.json -o p4.json --labels
+
 # Refusals: one line, exit 2, nothing left.
 expect_error 2 "float32" nof -- "$VOXRIG" skeleton grey.nrrd --all-labels -o nof
 expect_error 2 "more than 500 labels" nof -- "$VOXRIG" skeleton many.nrrd --all-labels --max-labels 500 -o nof
