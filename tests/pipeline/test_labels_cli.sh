@@ -95,7 +95,7 @@ sys.exit(not ok)"
 # pose --volume --values --labels: the posed label map beside the posed tree.
 echo '{"format": "voxrig-pose", "rotations": [{"label": 61, "labels": "labels.nrrd", "axis": [1, 0, 0], "angle": 50}]}' >p61.json
 json_cmd pose.json 'j["rebuilt_voxels"] > 20000 and j["volume"] == "posed.nrrd"' \
-  "$VOXRIG" pose union.json --pose p61.json -o posed.json --volume posed.nrrd --values labels.nrrd --labels
+  "$VOXRIG" pose union.json --pose p61.json -o posed.json --volume posed.nrrd --values labels.nrrd --labels --json -q
 pycheck "pose --labels: only input labels, and the limb moved" "
 import sys, gzip, numpy as np
 def rd(f):
