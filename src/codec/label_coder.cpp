@@ -63,6 +63,7 @@ class Encoder {
   void finish() {
     for (int i = 0; i < 5; ++i) shift_low();
   }
+  static constexpr std::size_t overrun() { return 0; }
 
  private:
   void shift_low() {
@@ -227,6 +228,11 @@ struct SlabCoder {
         const T* BD = z > z0 && y + 1 < ny ? cur - plane + nx : B;
         const T* BU = z > z0 && y > 0 ? cur - plane - nx : B;
         row(cur, U, B, BD, BU);
+        // A stream that ran dry is damage: stop now, not after decoding the rest of a huge grid
+        // from zeros.
+        if constexpr (D) {
+          if (coder.overrun() > 8) corrupt("a slab's bytes end before its voxels");
+        }
       }
     }
   }
