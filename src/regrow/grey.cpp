@@ -32,71 +32,74 @@ T saturate(double v) {
   }
 }
 
-// Trilinear over the rest object's voxels only, so background never blurs into the object: the
-// weights of the corners outside `object` are dropped and the rest renormalised. With no object
-// corner the sample steps towards `centre` (a voxel of the object) until it meets one.
-template <class T>
-double sample_object(const Grid<T>& g, const Mask& object, Vec3 p, const Vec3& centre) {
-  const int n[3] = {g.nx(), g.ny(), g.nz()};
+// The walk both samplers share: `at(p)` looks at the object corners of the cell around p (the
+// clamped position, as corners(p, f) hands them over) and answers, or nullopt when it found no
+// object corner; then the sample steps towards `centre` (a voxel of the object), half a voxel at
+// a time, until it meets one. After 64 steps, or at the centre, the centre's value.
+template <class T, class At, class R = typename std::invoke_result_t<At&, const Vec3&>::value_type>
+R sample_towards(const Grid<T>& g, Vec3 p, const Vec3& centre, At&& at) {
   for (int attempt = 0; attempt < 64; ++attempt) {
-    int i0[3];
-    double f[3];
-    for (int a = 0; a < 3; ++a) {
-      const double c = std::clamp(p[a], 0.0, double(n[a] - 1));
-      i0[a] = int(std::floor(c));
-      f[a] = c - i0[a];
-    }
-    double sum = 0, wsum = 0;
-    for (int dz = 0; dz <= 1; ++dz)
-      for (int dy = 0; dy <= 1; ++dy)
-        for (int dx = 0; dx <= 1; ++dx) {
-          const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
-          if (w == 0) continue;
-          const int x = i0[0] + dx, y = i0[1] + dy, z = i0[2] + dz;
-          if (x >= n[0] || y >= n[1] || z >= n[2] || !object(x, y, z)) continue;
-          sum += w * double(g(x, y, z));
-          wsum += w;
-        }
-    if (wsum > 0) return wsum == 1 ? sum : sum / wsum;
+    if (const auto v = at(p)) return *v;
     const Vec3 d = centre - p;
     const double len = d.norm();
     if (len < 1e-9) break;
     p += d * std::min(1.0, 0.5 / len);
   }
-  return double(g(int(centre.x()), int(centre.y()), int(centre.z())));
+  return R(g(int(centre.x()), int(centre.y()), int(centre.z())));
+}
+
+// Calls f(x, y, z, w) for each of the 8 corners of the cell around p (clamped to the grid) that
+// lies in the grid and in `object`, w its trilinear weight (0 included).
+template <class F>
+void object_corners(const Mask& object, const Vec3& p, F&& f) {
+  const int n[3] = {object.nx(), object.ny(), object.nz()};
+  int i0[3];
+  double fr[3];
+  for (int a = 0; a < 3; ++a) {
+    const double c = std::clamp(p[a], 0.0, double(n[a] - 1));
+    i0[a] = int(std::floor(c));
+    fr[a] = c - i0[a];
+  }
+  for (int dz = 0; dz <= 1; ++dz)
+    for (int dy = 0; dy <= 1; ++dy)
+      for (int dx = 0; dx <= 1; ++dx) {
+        const double w = (dx ? fr[0] : 1 - fr[0]) * (dy ? fr[1] : 1 - fr[1]) * (dz ? fr[2] : 1 - fr[2]);
+        const int x = i0[0] + dx, y = i0[1] + dy, z = i0[2] + dz;
+        if (x >= n[0] || y >= n[1] || z >= n[2] || !object(x, y, z)) continue;
+        f(x, y, z, w);
+      }
+}
+
+// Trilinear over the rest object's voxels only, so background never blurs into the object: the
+// weights of the corners outside `object` are dropped and the rest renormalised.
+template <class T>
+double sample_object(const Grid<T>& g, const Mask& object, const Vec3& p, const Vec3& centre) {
+  return sample_towards(g, p, centre, [&](const Vec3& q) -> std::optional<double> {
+    double sum = 0, wsum = 0;
+    object_corners(object, q, [&](int x, int y, int z, double w) {
+      if (w == 0) return;
+      sum += w * double(g(x, y, z));
+      wsum += w;
+    });
+    if (!(wsum > 0)) return std::nullopt;
+    return wsum == 1 ? sum : sum / wsum;
+  });
 }
 
 // Labels: the value of the object voxel among the 8 corners with the largest trilinear weight (the
-// nearest one in each axis when it is an object voxel; ties to the lower index), never a blend.
-// With no object corner the sample steps towards `centre` as above.
+// nearest one in each axis when it is an object voxel; ties to the first in z, y, x order), never
+// a blend.
 template <class T>
-T sample_label(const Grid<T>& g, const Mask& object, Vec3 p, const Vec3& centre) {
-  const int n[3] = {g.nx(), g.ny(), g.nz()};
-  for (int attempt = 0; attempt < 64; ++attempt) {
-    int i0[3];
-    double f[3];
-    for (int a = 0; a < 3; ++a) {
-      const double c = std::clamp(p[a], 0.0, double(n[a] - 1));
-      i0[a] = int(std::floor(c));
-      f[a] = c - i0[a];
-    }
+T sample_label(const Grid<T>& g, const Mask& object, const Vec3& p, const Vec3& centre) {
+  return sample_towards(g, p, centre, [&](const Vec3& q) -> std::optional<T> {
     double best = -1;
     T value{};
-    for (int dz = 0; dz <= 1; ++dz)
-      for (int dy = 0; dy <= 1; ++dy)
-        for (int dx = 0; dx <= 1; ++dx) {
-          const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
-          const int x = i0[0] + dx, y = i0[1] + dy, z = i0[2] + dz;
-          if (w <= best || x >= n[0] || y >= n[1] || z >= n[2] || !object(x, y, z)) continue;
-          best = w, value = g(x, y, z);
-        }
-    if (best >= 0) return value;
-    const Vec3 d = centre - p;
-    const double len = d.norm();
-    if (len < 1e-9) break;
-    p += d * std::min(1.0, 0.5 / len);
-  }
-  return g(int(centre.x()), int(centre.y()), int(centre.z()));
+    object_corners(object, q, [&](int x, int y, int z, double w) {
+      if (w > best) best = w, value = g(x, y, z);
+    });
+    if (best < 0) return std::nullopt;
+    return value;
+  });
 }
 
 // The metric's real-valued distance, in radius units, of an index-space offset.
