@@ -34,6 +34,19 @@ Grid<std::int16_t> grey_object(int n, unsigned seed, std::array<double, 3> spaci
   return g;
 }
 
+// The bar's tree with the half beyond x = 32 bent by 37 degrees about z (about the joint at
+// (32, 20, 12)).
+SkeletonTree bent_bar(SkeletonTree t) {
+  const Quaterniond q(Eigen::AngleAxisd(37 * M_PI / 180, Vec3::UnitZ()));
+  const Vec3 J(32, 20, 12);
+  for (auto& n : t.nodes)
+    if (n.voxel[0] > 32) {
+      n.position = J + q * (Vec3(n.voxel[0], n.voxel[1], n.voxel[2]) - J);
+      n.rotation = q;
+    }
+  return t;
+}
+
 SkeletonTree lossless_tree(const Grid<std::int16_t>& g, MetricKind metric) {
   const Mask m = segment(AnyGrid(g), SegmentRule::threshold(1));
   Mask obj = m;
@@ -104,15 +117,7 @@ TEST(GreyValues, ForwardLeavesHolesInverseDoesNot) {
   Mask obj(g.geometry(), 0);
   for (std::size_t i = 0; i < g.size(); ++i) obj.data()[i] = g.data()[i] != 0;
   const SkeletonTree rest = build_skeleton_tree(extract_skeleton(obj, {.thinness = 1.0, .lossless = true}));
-  // Bend the half beyond x = 32 by 37 degrees about z.
-  SkeletonTree t = rest;
-  const Quaterniond q(Eigen::AngleAxisd(37 * M_PI / 180, Vec3::UnitZ()));
-  const Vec3 J(32, 20, 12);
-  for (auto& n : t.nodes)
-    if (n.voxel[0] > 32) {
-      n.position = J + q * (Vec3(n.voxel[0], n.voxel[1], n.voxel[2]) - J);
-      n.rotation = q;
-    }
+  const SkeletonTree t = bent_bar(rest);
   const Mask posed = reconstruct(t);
   const auto inv = std::get<Grid<std::int16_t>>(regrow_values(t, AnyGrid(g), {}));
   const auto fwd = std::get<Grid<std::int16_t>>(regrow_values(t, AnyGrid(g), {.mapping = ValueMapping::forward}));
@@ -189,14 +194,7 @@ TEST(GreyValues, PosedLabelsAreLabelsOfTheInput) {
   const auto g = striped_bar();
   Mask obj(g.geometry(), 0);
   for (std::size_t i = 0; i < g.size(); ++i) obj.data()[i] = g.data()[i] != 0;
-  SkeletonTree t = build_skeleton_tree(extract_skeleton(obj, {.thinness = 1.0, .lossless = true}));
-  const Quaterniond q(Eigen::AngleAxisd(37 * M_PI / 180, Vec3::UnitZ()));
-  const Vec3 J(32, 20, 12);
-  for (auto& n : t.nodes)
-    if (n.voxel[0] > 32) {
-      n.position = J + q * (Vec3(n.voxel[0], n.voxel[1], n.voxel[2]) - J);
-      n.rotation = q;
-    }
+  const SkeletonTree t = bent_bar(build_skeleton_tree(extract_skeleton(obj, {.thinness = 1.0, .lossless = true})));
   std::set<std::uint16_t> input(g.data(), g.data() + g.size());
   const auto lab = std::get<Grid<std::uint16_t>>(regrow_values(t, AnyGrid(g), {.labels = true}));
   const auto blend = std::get<Grid<std::uint16_t>>(regrow_values(t, AnyGrid(g), {}));
