@@ -363,21 +363,6 @@ Palette<T> make_palette(std::vector<T> values) {
 
 }  // namespace
 
-std::vector<std::int64_t> palette_of(const AnyGrid& volume) {
-  return std::visit(
-      [](const auto& g) -> std::vector<std::int64_t> {
-        using T = typename std::decay_t<decltype(g)>::value_type;
-        if constexpr (std::is_floating_point_v<T>) {
-          throw InvalidArgument("labels are integers; this volume holds " + std::string(to_string(type_of(AnyGrid(g)))));
-        } else {
-          std::vector<std::int64_t> out;
-          for (const T v : distinct(g)) out.push_back(std::int64_t(v));
-          return out;
-        }
-      },
-      volume);
-}
-
 namespace {
 
 template <class T>

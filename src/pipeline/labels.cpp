@@ -406,7 +406,7 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
   folder.dir = dir;
   folder.rig = opt.rig.has_value();
   double write_s = 0;
-  const auto entries = label_trees(
+  label_trees(
       volume, opt,
       [&](LabelTree&& t) {
         Timings w;
@@ -417,7 +417,6 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
         folder.labels.push_back(std::move(summary));
       },
       progress, timings);
-  (void)entries;
   std::sort(folder.labels.begin(), folder.labels.end(),
             [](const LabelTree& a, const LabelTree& b) { return a.entry.label < b.entry.label; });
   Timings w;

@@ -32,10 +32,6 @@
 
 namespace voxrig {
 
-/// The distinct values of an integer volume in increasing order (a palette). InvalidArgument for
-/// a float volume.
-std::vector<std::int64_t> palette_of(const AnyGrid& volume);
-
 /// Codes an integer volume. InvalidArgument for a float one.
 std::vector<std::uint8_t> encode_labels(const AnyGrid& volume, Progress& progress = null_progress());
 /// The same for a mask, without a copy.
