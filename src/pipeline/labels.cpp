@@ -299,7 +299,7 @@ std::vector<LabelEntry> label_trees(const AnyGrid& volume, const LabelMapOptions
   std::vector<LabelRuns> all = timings ? timings->time("label_runs", pass) : pass();
   std::uint64_t run_bytes = 0, runs = 0;
   for (const auto& L : all) run_bytes += L.runs.capacity() * sizeof(Run), runs += L.runs.size();
-  check_memory(run_bytes, "the label map's " + counted(runs, "run"));
+  check_memory(run_bytes, "the label map's run list (" + counted(runs, "run") + ")");
   std::vector<LabelRuns> picked;
   if (opt.labels) {
     std::vector<LabelCount> counts;
