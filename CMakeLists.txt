@@ -99,7 +99,7 @@ add_library(voxrig_core
   src/core/segment.cpp
   src/core/atomic_file.cpp
   src/core/timings.cpp
-  src/core/filter.cpp
+  src/core/text.cpp
   src/core/memory.cpp
   src/core/polyline.cpp
   $<$<BOOL:${VOXRIG_FUZZ}>:${CMAKE_SOURCE_DIR}/src/core/sanitizer_cov_stubs.cpp>
@@ -116,11 +116,12 @@ add_library(voxrig_core
   src/pose/armature.cpp
   src/pose/pose.cpp
   src/pose/animation.cpp
-  src/pose/elbow.cpp
   src/path/centerline.cpp
   src/path/network.cpp
   src/path/path_io.cpp
-  src/morph/smooth.cpp
+  src/path/centerline_formats.cpp
+  src/filter/filter.cpp
+  src/filter/smooth.cpp
   src/morph/morph.cpp
   src/model/model.cpp
   src/physics/simulate.cpp
@@ -142,7 +143,10 @@ add_library(voxrig_io
   src/io/vdb_io.cpp
   src/io/vdb_walk.cpp
   src/io/raw_io.cpp
-  src/io/series_io.cpp
+  src/io/slice_stack.cpp
+  src/io/dicom_lengths.cpp
+  src/io/dicom_io.cpp
+  src/io/tiff_io.cpp
   src/io/isolate.cpp
 )
 target_include_directories(voxrig_io PUBLIC ${CMAKE_SOURCE_DIR}/include)
@@ -182,7 +186,7 @@ string(APPEND addon_asm "  .section .note.GNU-stack,\"\",@progbits\n")
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/blender/addon_assets.S CONTENT "${addon_asm}")
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/blender/addon_files.inc CONTENT "${addon_table}")
 set_source_files_properties(${CMAKE_BINARY_DIR}/blender/addon_assets.S PROPERTIES OBJECT_DEPENDS "${addon_deps}")
-add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp src/interchange/centerlines.cpp
+add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp
             src/interchange/blender_addon.cpp ${CMAKE_BINARY_DIR}/blender/addon_assets.S)
 target_link_libraries(voxrig_interchange PUBLIC voxrig_core PRIVATE ${TINYGLTF_LIBRARY} PkgConfig::MINIZIP)
 target_include_directories(voxrig_interchange PRIVATE ${CMAKE_BINARY_DIR}/blender)
@@ -199,10 +203,16 @@ add_library(voxrig_codec src/codec/vxs.cpp src/codec/label_coder.cpp)
 target_link_libraries(voxrig_codec PUBLIC voxrig_io PRIVATE LibLZMA::LibLZMA ZLIB::ZLIB)
 target_compile_options(voxrig_codec PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
 
-# Whole-pipeline jobs (the demo) on top of the algorithms and the I/O.
-add_library(voxrig_pipeline src/pipeline/skeletonize.cpp src/pipeline/labels.cpp src/pipeline/demo.cpp src/pipeline/animate.cpp src/pipeline/report.cpp src/pipeline/figure.cpp)
+# The method's steps end to end (read -> segment -> DT -> skeleton -> tree -> rig, label maps,
+# animation to frames and video), on top of the algorithms and the I/O.
+add_library(voxrig_pipeline src/pipeline/skeletonize.cpp src/pipeline/labels.cpp src/pipeline/animate.cpp)
 target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_codec voxrig_render voxrig_interchange)
 target_compile_options(voxrig_pipeline PRIVATE ${VOXRIG_WARNINGS})
+
+# Showcases built from the pipeline's steps: the demo, the report and the figure sheets.
+add_library(voxrig_showcase src/showcase/demo.cpp src/showcase/report.cpp src/showcase/figure.cpp)
+target_link_libraries(voxrig_showcase PUBLIC voxrig_pipeline)
+target_compile_options(voxrig_showcase PRIVATE ${VOXRIG_WARNINGS})
 
 # ---- editor ------------------------------------------------------------------
 # The session and its HTTP server (cpp-httplib: Debian builds it as a shared library); the page is bundled from web/ by
@@ -276,7 +286,7 @@ add_executable(voxrig
   apps/voxrig/cmd_edit.cpp
   apps/voxrig/cmd_blender_addon.cpp
 )
-target_link_libraries(voxrig PRIVATE voxrig_pipeline voxrig_edit CLI11::CLI11)
+target_link_libraries(voxrig PRIVATE voxrig_showcase voxrig_edit CLI11::CLI11)
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})
 
 if(VOXRIG_PYTHON)

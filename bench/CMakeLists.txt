@@ -14,8 +14,9 @@ add_executable(voxrig_bench
   bench_edit.cpp
   bench_rig.cpp
   bench_labels.cpp
+  elbow_study.cpp
 )
-target_link_libraries(voxrig_bench PRIVATE voxrig_pipeline voxrig_edit benchmark::benchmark)
+target_link_libraries(voxrig_bench PRIVATE voxrig_showcase voxrig_edit benchmark::benchmark)
 # ${CMAKE_SOURCE_DIR}/src: the reader-process benchmark measures an internal of the readers.
 target_include_directories(voxrig_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(voxrig_bench PRIVATE ${VOXRIG_WARNINGS})

@@ -4,7 +4,7 @@
 #include "voxrig/codec/vxs.hpp"
 #include "voxrig/model/model.hpp"
 #include "voxrig/morph/morph.hpp"
-#include "voxrig/morph/smooth.hpp"
+#include "voxrig/filter/smooth.hpp"
 #include "voxrig/physics/simulate.hpp"
 
 using namespace voxrig;

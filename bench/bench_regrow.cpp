@@ -68,7 +68,7 @@ static void BM_Insect_ArmaturePoseAndRegrow(benchmark::State& st) {
 BENCHMARK(BM_Insect_ArmaturePoseAndRegrow)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Blended joints against rigid balls on a 90-degree capsule elbow (counters: the figures).
-#include "voxrig/pose/elbow.hpp"
+#include "elbow_study.hpp"
 
 static void BM_Elbow90_RigidVsBlended(benchmark::State& st) {
   ElbowStudy s;

@@ -24,8 +24,9 @@ struct Case {
 Case make_case(const Mask& m, bool lossless) {
   SkeletonOptions so;
   so.lossless = lossless;
-  Case c{field_from_mask(m, so), {}};
-  c.tree = build_skeleton_tree(skeleton_from_field(c.field, so));
+  const ResolvedSkeleton rs = so.resolve(m.geometry());
+  Case c{field_from_mask(m, rs), {}};
+  c.tree = build_skeleton_tree(skeleton_from_field(c.field, rs));
   return c;
 }
 

@@ -10,6 +10,8 @@
 
 #include "io/isolate.hpp"
 #include "volumes.hpp"
+#include "voxrig/io/dicom_io.hpp"
+#include "voxrig/io/raw_io.hpp"
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/dt/euclidean.hpp"
 #include "voxrig/io/volume_io.hpp"

@@ -3,6 +3,7 @@
 // here and the run goes on: this fuzzes voxrig's own walk and the isolation. To fuzz GDCM
 // itself (and find what the walk should refuse before GDCM sees it), run with VOXRIG_ISOLATE=0.
 #include "fuzz_common.hpp"
+#include "voxrig/io/dicom_io.hpp"
 #include "voxrig/io/volume_io.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -2,7 +2,8 @@
 // armature the seeds were exported from.
 #include "fuzz_common.hpp"
 #include "voxrig/generate/shapes.hpp"
-#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/interchange/bvh.hpp"
+#include "voxrig/interchange/gltf.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 
 #ifndef FUZZ_EXT

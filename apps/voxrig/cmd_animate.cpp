@@ -33,7 +33,7 @@ void register_animate(CLI::App& app) {
   c->add_option("--format", o->ao.format, "vdb (Blender volume sequence) | nrrd | nii")
       ->check(CLI::IsMember({"vdb", "nrrd", "nii"}))
       ->capture_default_str();
-  c->add_flag("--blend", o->ao.blend, "blended joints: no cracks outside bends, no pile-up inside");
+  c->add_flag("--blend", o->ao.pose.blend, "blended joints: no cracks outside bends, no pile-up inside");
   c->add_option("--render", o->video, "also render the frames to a video (.mp4 or .gif)");
   c->add_option("--size", o->size, "video frame size WIDTHxHEIGHT");
   c->add_option("--view", o->view, "video camera AZIMUTH,ELEVATION (degrees)")->delimiter(',')->expected(2);

@@ -2,7 +2,7 @@
 
 #include "common.hpp"
 #include "voxrig/core/error.hpp"
-#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/path/centerline_formats.hpp"
 #include "voxrig/path/network.hpp"
 #include "voxrig/pipeline/labels.hpp"
 #include "voxrig/tree/tree_io.hpp"

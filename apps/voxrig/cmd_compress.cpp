@@ -62,8 +62,6 @@ void register_compress_only(CLI::App& app) {
     const bool labels = o->co.lossless && !o->in.threshold && !o->in.label && keeps_labels(volume);
     Mask m;
     if (!labels) m = object_of(volume, src, &t);
-    // A TP at or above the metric's bound is refused before any work.
-    o->co.skeleton.resolve_thinness(Metric::for_grid(o->co.skeleton.metric, geometry_of(volume)));
     const Compressed z = t.time("compress", [&] { return labels ? compress_labels(volume, o->co, progress) : compress(m, o->co, progress); });
     progress.finish();
     t.time("write", [&] { write_vxs(o->out, z); });

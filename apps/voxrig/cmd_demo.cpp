@@ -1,7 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
-#include "voxrig/pipeline/demo.hpp"
+#include "voxrig/showcase/demo.hpp"
 
 namespace voxrig::cli {
 

@@ -2,7 +2,7 @@
 
 #include "common.hpp"
 #include "voxrig/core/error.hpp"
-#include "voxrig/pipeline/figure.hpp"
+#include "voxrig/showcase/figure.hpp"
 
 namespace voxrig::cli {
 
@@ -22,8 +22,8 @@ void register_figure(CLI::App& app) {
   c->add_option("-o,--output", o->out, "fig.png")->required();
   c->add_option("--values", o->fig.values, "comma-separated TP or alpha values (default 2.0,2.6,2.85 / 0.5,0.75,0.95)")
       ->delimiter(',');
-  c->add_option("--thinness", o->fig.thinness, "TP for alpha sheets")->capture_default_str();
-  c->add_option("--alpha", o->fig.alpha, "alpha for thinness sheets")->capture_default_str();
+  c->add_option("--thinness", o->fig.skeleton.thinness, "TP for alpha sheets (default 2)");
+  c->add_option("--alpha", o->fig.tree.alpha, "alpha for thinness sheets")->capture_default_str();
   c->add_option("--panel", o->fig.panel, "panel edge in pixels")->capture_default_str();
   c->add_option("--view", o->view, "AZIMUTH,ELEVATION in degrees")->delimiter(',')->expected(2);
   add_raw_options(c, o->in);

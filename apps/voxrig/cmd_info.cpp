@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "voxrig/io/dicom_io.hpp"
 #include "voxrig/core/text.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/tree/tree_io.hpp"

@@ -3,7 +3,8 @@
 
 #include "common.hpp"
 #include "voxrig/core/error.hpp"
-#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/interchange/gltf.hpp"
+#include "voxrig/path/centerline_formats.hpp"
 #include "voxrig/path/centerline.hpp"
 #include "voxrig/path/path_io.hpp"
 #include "voxrig/render/flythrough.hpp"

@@ -14,72 +14,129 @@
 
 namespace voxrig::cli {
 
-std::pair<int, int> parse_size(const std::string& s) {
-  const auto x = s.find_first_of("xX");
-  try {
-    if (x == std::string::npos) throw std::invalid_argument("x");
-    std::size_t a = 0, b = 0;
-    const long w = std::stol(s.substr(0, x), &a), h = std::stol(s.substr(x + 1), &b);
-    if (a != x || b != s.size() - x - 1) throw std::invalid_argument("x");
-    if (w < 1 || h < 1 || w > 16384 || h > 16384)
-      throw InvalidArgument("--size " + s + ": width and height must be in 1..16384");
-    return {int(w), int(h)};
-  } catch (const std::logic_error&) {
-    throw InvalidArgument("--size must be WIDTHxHEIGHT, e.g. 512x512 (got '" + s + "')");
+namespace {
+
+struct RenderArgs {
+  InputOptions in;
+  std::string out, mode = "shaded", size = "512x512", fit = "object", skeleton, centerlines;
+  std::vector<double> view, window;
+  bool perspective = false, no_nodes = false, no_edges = false;
+  std::optional<double> iso;
+  int turntable = 0, montage = 0;
+  std::string slice, slice_mm, axis = "z";
+  double fps = 24;
+  RenderOptions ro;
+  OutputSwitches sw;
+};
+
+// --slice / --slice-mm / --montage: grey sections with the object's outline, no ray casting.
+void render_slices(const RenderArgs& o) {
+  if (int(!o.slice.empty()) + int(!o.slice_mm.empty()) + int(o.montage > 0) > 1)
+    throw InvalidArgument("--slice, --slice-mm and --montage exclude each other");
+  if (!o.out.ends_with(".png")) throw InvalidArgument("'" + o.out + "': slices are written as .png images");
+  Timings t;
+  AnyGrid volume;
+  std::optional<Mask> object;
+  if (is_tree_file(o.in.path)) {
+    const SkeletonTree tree = t.time("read", [&] { return read_tree(o.in.path); });
+    object = t.time("regrow", [&] { return reconstruct(tree); });
+    volume = AnyGrid(*object);
+  } else {
+    volume = read_source(o.in.source(), &t);
+    // The outline: the object the flags pick, or a mask's own voxels.
+    if (o.in.threshold || o.in.label) object = segment(volume, o.in.rule());
+    else if (type_of(volume) == VoxelType::u8 && value_range(volume)[1] <= 1) object = segment(volume, {});
   }
+  SliceOptions so;
+  const auto [w, h] = parse_size(o.size);
+  so.width = w, so.height = h;
+  if (!o.window.empty()) so.window = std::array<double, 2>{o.window[0], o.window[1]};
+  Image img;
+  const Mask* outline = object ? &*object : nullptr;
+  if (o.montage) {
+    so.axis = o.axis[0] - 'x';
+    img = t.time("render", [&] { return render_montage(volume, outline, o.montage, so); });
+  } else {
+    parse_slice(o.slice.empty() ? o.slice_mm : o.slice, !o.slice_mm.empty(), geometry_of(volume), so);
+    img = t.time("render", [&] { return render_slice(volume, outline, so); });
+  }
+  t.time("write", [&] { write_png(o.out, img); });
+  if (o.sw.json)
+    print_json({{"command", "render"}, {"input", o.in.path}, {"output", o.out}, {"mode", o.montage ? "montage" : "slice"},
+                {"axis", std::string(1, char('x' + so.axis))}, {"slice", o.montage ? nlohmann::json(nullptr) : nlohmann::json(so.index)},
+                {"size", {w, h}}, {"timings", t.to_json()}});
 }
 
-void register_render(CLI::App& app) {
-  struct Opts {
-    InputOptions in;
-    std::string out, mode = "shaded", size = "512x512", fit = "object", skeleton, centerlines;
-    std::vector<double> view, window;
-    bool perspective = false, no_nodes = false, no_edges = false;
-    std::optional<double> iso;
-    int turntable = 0, montage = 0;
-    std::string slice, slice_mm, axis = "z";
-    double fps = 24;
-    RenderOptions ro;
-    OutputSwitches sw;
-  };
-  auto o = std::make_shared<Opts>();
-  // --slice / --slice-mm / --montage: grey sections with the object's outline, no ray casting.
-  auto render_slices = [](const Opts& o) {
-    if (int(!o.slice.empty()) + int(!o.slice_mm.empty()) + int(o.montage > 0) > 1)
-      throw InvalidArgument("--slice, --slice-mm and --montage exclude each other");
-    if (!o.out.ends_with(".png")) throw InvalidArgument("'" + o.out + "': slices are written as .png images");
-    Timings t;
-    AnyGrid volume;
-    std::optional<Mask> object;
-    if (is_tree_file(o.in.path)) {
-      const SkeletonTree tree = t.time("read", [&] { return read_tree(o.in.path); });
-      object = t.time("regrow", [&] { return reconstruct(tree); });
-      volume = AnyGrid(*object);
-    } else {
-      volume = read_source(o.in.source(), &t);
-      // The outline: the object the flags pick, or a mask's own voxels.
-      if (o.in.threshold || o.in.label) object = segment(volume, o.in.rule());
-      else if (type_of(volume) == VoxelType::u8 && value_range(volume)[1] <= 1) object = segment(volume, {});
-    }
-    SliceOptions so;
-    const auto [w, h] = parse_size(o.size);
-    so.width = w, so.height = h;
-    if (!o.window.empty()) so.window = std::array<double, 2>{o.window[0], o.window[1]};
-    Image img;
-    const Mask* outline = object ? &*object : nullptr;
-    if (o.montage) {
-      so.axis = o.axis[0] - 'x';
-      img = t.time("render", [&] { return render_montage(volume, outline, o.montage, so); });
-    } else {
-      parse_slice(o.slice.empty() ? o.slice_mm : o.slice, !o.slice_mm.empty(), geometry_of(volume), so);
-      img = t.time("render", [&] { return render_slice(volume, outline, so); });
-    }
+// A ray-cast picture, or a turntable video of --turntable frames.
+void render_picture(RenderArgs& o) {
+  RenderOptions& ro = o.ro;
+  ro.mode = o.mode == "mip" ? RenderMode::mip : o.mode == "dvr" ? RenderMode::dvr : RenderMode::shaded;
+  const auto [w, h] = parse_size(o.size);
+  ro.width = w, ro.height = h;
+  if (!o.view.empty()) ro.azimuth = o.view[0], ro.elevation = o.view[1];
+  ro.projection = o.perspective ? Projection::perspective : Projection::orthographic;
+  ro.fit = o.fit == "grid" ? Fit::grid : Fit::object;
+  if (!o.window.empty()) ro.window = std::array<double, 2>{o.window[0], o.window[1]};
+  ro.overlay_nodes = !o.no_nodes;
+  ro.overlay_edges = !o.no_edges;
+  if (o.turntable < 0 || o.turntable > 3600) throw InvalidArgument("--turntable must be in 1..3600 frames");
+  const bool video = o.out.ends_with(".mp4") || o.out.ends_with(".gif");
+  if (o.turntable > 0 && !video) throw InvalidArgument("--turntable writes a video: use an .mp4 or .gif output");
+  if (o.turntable == 0 && !o.out.ends_with(".png"))
+    throw InvalidArgument("'" + o.out + "': render writes .png images (or .mp4/.gif with --turntable)");
+  ro.validate();
+  if (video) require_ffmpeg();
+  TerminalProgress progress(o.sw.quiet);
+  Timings t;
+  AnyGrid volume;
+  SkeletonTree tree, overlay;
+  const bool tree_input = is_tree_file(o.in.path);
+  if (tree_input) {
+    tree = t.time("read", [&] { return read_tree(o.in.path); });
+    volume = t.time("regrow", [&] { return AnyGrid(reconstruct(tree, {}, progress)); });
+    ro.skeleton = &tree;
+  } else {
+    volume = read_source(o.in.source(), &t);
+    if (o.in.label) volume = segment(volume, o.in.rule());
+  }
+  if (!o.skeleton.empty()) {
+    overlay = read_tree(o.skeleton);
+    check_overlay_grid(overlay.grid, geometry_of(volume), o.skeleton, o.in.path);
+    ro.skeleton = &overlay;
+  }
+  std::vector<OverlayCurve> curves;
+  if (!o.centerlines.empty()) {
+    const SkeletonTree ct = read_tree(o.centerlines);
+    check_overlay_grid(ct.grid, geometry_of(volume), o.centerlines, o.in.path);
+    curves = network_curves(centerline_network(ct));
+    ro.curves = &curves;
+  }
+  ro.iso = o.iso ? *o.iso : o.in.threshold ? *o.in.threshold : default_iso(volume);
+  const VolumeRenderer r = t.time("prepare", [&] { return VolumeRenderer(volume, ro.mode, ro.iso, ro.window); });
+  if (o.turntable > 0) {
+    const double az0 = ro.azimuth;
+    t.time("render", [&] {
+      encode_video(o.out, o.turntable, o.fps, [&](int i) {
+        RenderOptions f = ro;
+        f.azimuth = az0 + 360.0 * i / o.turntable;
+        return r.render(f);
+      }, progress);
+    });
+  } else {
+    const Image img = t.time("render", [&] { return r.render(ro, progress); });
     t.time("write", [&] { write_png(o.out, img); });
-    if (o.sw.json)
-      print_json({{"command", "render"}, {"input", o.in.path}, {"output", o.out}, {"mode", o.montage ? "montage" : "slice"},
-                  {"axis", std::string(1, char('x' + so.axis))}, {"slice", o.montage ? nlohmann::json(nullptr) : nlohmann::json(so.index)},
-                  {"size", {w, h}}, {"timings", t.to_json()}});
-  };
+  }
+  progress.finish();
+  if (o.sw.json)
+    print_json({{"command", "render"}, {"input", o.in.path}, {"output", o.out}, {"mode", o.mode},
+                {"size", {ro.width, ro.height}}, {"frames", std::max(1, o.turntable)},
+                {"timings", t.to_json()}});
+}
+
+}  // namespace
+
+void register_render(CLI::App& app) {
+  auto o = std::make_shared<RenderArgs>();
   auto* c = app.add_subcommand("render", "ray-cast a volume or a skeleton tree to a PNG, MP4 or GIF, or draw grey slices of it (--slice, --montage)");
   c->add_option("input", o->in.path, "volume, or TREE.json (its regrowth with the tree overlaid)")->required();
   c->add_option("-o,--output", o->out, "out.png, or spin.mp4 / spin.gif with --turntable")->required();
@@ -114,77 +171,9 @@ void register_render(CLI::App& app) {
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
   add_switches(c, o->sw);
-  c->callback([o, render_slices] {
+  c->callback([o] {
     if (!o->slice.empty() || !o->slice_mm.empty() || o->montage) return render_slices(*o);
-    RenderOptions& ro = o->ro;
-    ro.mode = o->mode == "mip" ? RenderMode::mip : o->mode == "dvr" ? RenderMode::dvr : RenderMode::shaded;
-    const auto [w, h] = parse_size(o->size);
-    ro.width = w, ro.height = h;
-    if (!o->view.empty()) ro.azimuth = o->view[0], ro.elevation = o->view[1];
-    ro.projection = o->perspective ? Projection::perspective : Projection::orthographic;
-    ro.fit = o->fit == "grid" ? Fit::grid : Fit::object;
-    if (!o->window.empty()) ro.window = std::array<double, 2>{o->window[0], o->window[1]};
-    ro.overlay_nodes = !o->no_nodes;
-    ro.overlay_edges = !o->no_edges;
-    if (o->turntable < 0 || o->turntable > 3600) throw InvalidArgument("--turntable must be in 1..3600 frames");
-    const bool video = o->out.ends_with(".mp4") || o->out.ends_with(".gif");
-    if (o->turntable > 0 && !video) throw InvalidArgument("--turntable writes a video: use an .mp4 or .gif output");
-    if (o->turntable == 0 && !o->out.ends_with(".png"))
-      throw InvalidArgument("'" + o->out + "': render writes .png images (or .mp4/.gif with --turntable)");
-    ro.validate();
-    if (video && find_ffmpeg().empty())
-      throw IoError("ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)");
-    TerminalProgress progress(o->sw.quiet);
-    Timings t;
-    AnyGrid volume;
-    SkeletonTree tree, overlay;
-    const bool tree_input = is_tree_file(o->in.path);
-    if (tree_input) {
-      tree = t.time("read", [&] { return read_tree(o->in.path); });
-      volume = t.time("regrow", [&] { return AnyGrid(reconstruct(tree, {}, progress)); });
-      ro.skeleton = &tree;
-    } else {
-      volume = read_source(o->in.source(), &t);
-      if (o->in.label) volume = segment(volume, o->in.rule());
-    }
-    if (!o->skeleton.empty()) {
-      overlay = read_tree(o->skeleton);
-      if (overlay.grid.dims != geometry_of(volume).dims)
-        throw InvalidData("'" + o->skeleton + "' was made on a grid of other dimensions than '" + o->in.path + "'");
-      ro.skeleton = &overlay;
-    }
-    std::vector<OverlayCurve> curves;
-    if (!o->centerlines.empty()) {
-      const SkeletonTree ct = read_tree(o->centerlines);
-      if (ct.grid.dims != geometry_of(volume).dims)
-        throw InvalidData("'" + o->centerlines + "' was made on a grid of other dimensions than '" + o->in.path + "'");
-      for (const NetworkBranch& b : centerline_network(ct).branches) {
-        OverlayCurve oc;
-        for (const PathSample& s : b.line.samples) oc.world.push_back(s.world), oc.value.push_back(s.radius_mm);
-        curves.push_back(std::move(oc));
-      }
-      ro.curves = &curves;
-    }
-    ro.iso = o->iso ? *o->iso : o->in.threshold ? *o->in.threshold : default_iso(volume);
-    const VolumeRenderer r = t.time("prepare", [&] { return VolumeRenderer(volume, ro.mode, ro.iso, ro.window); });
-    if (o->turntable > 0) {
-      const double az0 = ro.azimuth;
-      t.time("render", [&] {
-        encode_video(o->out, o->turntable, o->fps, [&](int i) {
-          RenderOptions f = ro;
-          f.azimuth = az0 + 360.0 * i / o->turntable;
-          return r.render(f);
-        }, progress);
-      });
-    } else {
-      const Image img = t.time("render", [&] { return r.render(ro, progress); });
-      t.time("write", [&] { write_png(o->out, img); });
-    }
-    progress.finish();
-    if (o->sw.json)
-      print_json({{"command", "render"}, {"input", o->in.path}, {"output", o->out}, {"mode", o->mode},
-                  {"size", {ro.width, ro.height}}, {"frames", std::max(1, o->turntable)},
-                  {"timings", t.to_json()}});
+    render_picture(*o);
   });
 }
 

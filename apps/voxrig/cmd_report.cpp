@@ -3,7 +3,7 @@
 #include "common.hpp"
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
-#include "voxrig/pipeline/figure.hpp"
+#include "voxrig/showcase/report.hpp"
 
 namespace voxrig::cli {
 
@@ -18,8 +18,8 @@ void register_report(CLI::App& app) {
   auto* c = app.add_subcommand("report", "one self-contained HTML page: facts, pictures, quality, timings");
   c->add_option("input", o->in.path, "input volume")->required();
   c->add_option("-o,--output", o->out, "report.html")->required();
-  c->add_option("--thinness", o->rep.thinness, "TP in chamfer units")->capture_default_str();
-  c->add_option("--alpha", o->rep.alpha, "connectivity parameter")->capture_default_str();
+  c->add_option("--thinness", o->rep.skeleton.thinness, "TP in chamfer units (default 2)");
+  c->add_option("--alpha", o->rep.tree.alpha, "connectivity parameter")->capture_default_str();
   c->add_option("--title", o->rep.title, "page title");
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);

@@ -4,7 +4,7 @@
 #include "voxrig/core/text.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
-#include "voxrig/morph/smooth.hpp"
+#include "voxrig/filter/smooth.hpp"
 
 namespace voxrig::cli {
 

@@ -151,4 +151,19 @@ void add_path_options(CLI::App* app, PathOptions& opt) {
       ->capture_default_str();
 }
 
+std::pair<int, int> parse_size(const std::string& s) {
+  const auto x = s.find_first_of("xX");
+  try {
+    if (x == std::string::npos) throw std::invalid_argument("x");
+    std::size_t a = 0, b = 0;
+    const long w = std::stol(s.substr(0, x), &a), h = std::stol(s.substr(x + 1), &b);
+    if (a != x || b != s.size() - x - 1) throw std::invalid_argument("x");
+    if (w < 1 || h < 1 || w > 16384 || h > 16384)
+      throw InvalidArgument("--size " + s + ": width and height must be in 1..16384");
+    return {int(w), int(h)};
+  } catch (const std::logic_error&) {
+    throw InvalidArgument("--size must be WIDTHxHEIGHT, e.g. 512x512 (got '" + s + "')");
+  }
+}
+
 }  // namespace voxrig::cli

@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "voxrig/io/vdb_io.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/memory.hpp"
@@ -30,7 +31,7 @@
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/dt/euclidean.hpp"
 #include "voxrig/dt/metric.hpp"
-#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/path/centerline_formats.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/pipeline/animate.hpp"
 #include "voxrig/codec/vxs.hpp"
@@ -438,14 +439,22 @@ struct FrameClip {
   std::shared_ptr<const SkeletonTree> rest;
   ImportedClip clip;
 
+  /// The options `voxrig animate [--blend]` poses and regrows a frame with.
+  static AnimateOptions options(bool blend) {
+    AnimateOptions o;
+    o.pose.blend = blend;
+    return o;
+  }
   SkeletonTree tree(int f, bool blend) const {
     if (f < 0 || f >= clip.clip.frames())
       throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " +
                             std::to_string(clip.clip.frames()) + " frames");
-    return frame_tree(clip.rig, clip.clip, f, {.blend = blend});
+    return frame_tree(clip.rig, clip.clip, f, options(blend).pose);
   }
-  /// Frame f regrown, as `voxrig animate` regrows it.
-  Mask regrown(int f, bool blend, Progress& p) const { return reconstruct(tree(f, blend), {.fill_stretched_edges = blend}, p); }
+  /// Frame f regrown, as `voxrig animate` regrows it (the pipeline's frame path).
+  RegrownFrame regrown(int f, bool blend, Progress& p) const {
+    return regrow_frame(clip.rig, clip.clip, f, options(blend), false, p);
+  }
 };
 
 }  // namespace
@@ -650,9 +659,9 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
     const SegmentRule rule = rule_for(threshold, label);
     return make_tree(interruptible([&](Progress& p) {
       const Mask mask = mask_of(v.grid, rule, is_bool);
-      so.resolve_thinness(Metric::for_grid(so.metric, mask.geometry()));
-      const ObjectField f = field_from_mask(mask, so, p, nullptr, "the array");
-      const SkeletonTree tree = build_skeleton_tree(skeleton_from_field(f, so, p), to, p);
+      const ResolvedSkeleton rs = so.resolve(mask.geometry());  // the one check, before the DT
+      const ObjectField f = field_from_mask(mask, rs, p, nullptr, "the array");
+      const SkeletonTree tree = build_skeleton_tree(skeleton_from_field(f, rs, p), to, p);
       const RestObject obj = rest_object(f);
       return build_rig(tree, ro, &obj, p);
     }));
@@ -822,7 +831,7 @@ to_json(path); to_swc(path); to_networkx().)doc")
     const Geometry g = geometry_for(dims, spacing, origin_mm, direction);
     const TreeOptions to = tree_options(alpha, cull);
     const Metric metric = block_metric(g, weights);
-    const double tp = skeleton_options(thinness, lossless).resolve_thinness(metric);
+    const double tp = skeleton_options(thinness, lossless).resolve(metric).thinness;
     std::vector<Skeleton> blocks;
     blocks.reserve(parts.size());
     for (const auto& part : parts) {
@@ -860,17 +869,18 @@ to_json(path); to_swc(path); to_networkx().)doc")
       }, py::arg("frame"), py::arg("blend") = false)
       .def("write_frame", [](const FrameClip& c, int f, const std::string& path, bool blend) {
         interruptible([&](Progress& p) {
-          write_volume(path, AnyGrid(c.regrown(f, blend, p)));
+          write_volume(path, c.regrown(f, blend, p).volume);
           return 0;
         });
       }, py::arg("frame"), py::arg("path"), py::arg("blend") = false)
       .def("render_frame", [](const FrameClip& c, int f, const std::string& path, bool blend, const std::string& mode, int width,
                               int height, double azimuth, double elevation) {
-        RenderOptions o = render_options(mode, width, height, azimuth, elevation);
-        o.fit = Fit::grid;  // one camera for every frame
-        o.validate();
+        AnimateOptions ao = FrameClip::options(blend);
+        ao.render = render_options(mode, width, height, azimuth, elevation);
+        ao.render.fit = Fit::grid;  // one camera for every frame
+        ao.render.validate();
         interruptible([&](Progress& p) {
-          write_png(path, voxrig::render(AnyGrid(c.regrown(f, blend, p)), o, p));
+          write_png(path, frame_picture(c.regrown(f, blend, p), ao, ao.render, p));
           return 0;
         });
       }, py::arg("frame"), py::arg("path"), py::arg("blend"), py::arg("mode"), py::arg("width"), py::arg("height"),

@@ -1,4 +1,5 @@
 // The .vxs codec (see vxs.hpp; the byte layout is in docs/vxs-format.md).
+#include "voxrig/io/vdb_io.hpp"
 #include "voxrig/codec/vxs.hpp"
 
 #include <lzma.h>
@@ -382,12 +383,7 @@ Skeleton decode_skeleton(std::span<const std::uint8_t> body, const VxsInfo& in) 
   const std::uint64_t n = in.skeletal_voxels, voxels = in.grid.voxel_count();
   if (n == 0) r.fail("no skeletal voxels");
   if (n > body.size()) r.fail("more skeletal voxels than its body can hold");
-  Skeleton s;
-  s.grid = in.grid;
-  s.metric = in.metric;
-  s.thinness = in.thinness;
-  s.lossless = in.lossless;
-  s.object_voxels = in.object_voxels;
+  Skeleton s = in.skeleton_header();
   s.voxels.resize(n);
   const auto nx = std::uint64_t(in.grid.dims[0]), ny = std::uint64_t(in.grid.dims[1]);
   std::uint64_t at = 0;
@@ -534,32 +530,23 @@ Compressed compress(const Mask& mask, const CompressOptions& opt, Progress& prog
   mask.geometry().validate();
   const std::size_t object = count_nonzero(mask);
   if (object == 0) throw InvalidData("the object is empty: nothing to compress");
-  VxsInfo info;
-  info.grid = mask.geometry();
-  info.lossless = opt.lossless;
-  info.alpha = opt.tree.alpha;
-  info.cull_distance = opt.tree.cull_distance;
-  info.object_voxels = object;
   SkeletonOptions so = opt.skeleton;
   so.lossless = opt.lossless;
+  const ResolvedSkeleton r = so.resolve(mask.geometry());  // also what tree_of() skeletonises the decoded mask with
+  VxsInfo info;
+  static_cast<Provenance&>(info) = Provenance::of(mask.geometry(), r, opt.tree, object);
   Compressed best;
   if (!opt.lossless || opt.lossless_skeleton) {
     progress.update("skeleton", 0.0);
-    const Skeleton s = extract_skeleton(mask, so, progress);
+    const Skeleton s = extract_skeleton(mask, r, progress);
     if (s.voxels.empty())
       throw InvalidData("the skeleton is empty at thinness " + std::to_string(s.thinness) + ": lower --thinness");
-    info.metric = s.metric;
-    info.thinness = s.thinness;
     progress.check();
     VxsInfo sk = info;
     sk.payload = VxsPayload::skeleton;
     sk.skeletal_voxels = s.voxels.size();
     best = finish(sk, encode_skeleton(s), opt.preset);
     best.skeleton_candidate = best.bytes.size();
-  } else {
-    // What tree_of() skeletonises the decoded mask with.
-    info.metric = Metric::for_grid(so.metric, mask.geometry());
-    info.thinness = so.resolve_thinness(info.metric);
   }
   progress.update("code", 0.5);
   if (opt.lossless) {
@@ -617,20 +604,16 @@ Compressed compress_labels(const AnyGrid& labels, const CompressOptions& opt, Pr
   info.type = type_of(labels);
   if (info.type == VoxelType::f32 || info.type == VoxelType::f64)
     throw InvalidArgument("labels are integers; this volume holds " + std::string(to_string(info.type)) + " values");
-  info.grid = g;
-  info.lossless = true;
-  info.alpha = opt.tree.alpha;
-  info.cull_distance = opt.tree.cull_distance;
-  const Metric metric = Metric::for_grid(opt.skeleton.metric, g);
-  info.metric = metric;
-  info.thinness = opt.skeleton.resolve_thinness(metric);
-  info.object_voxels = std::visit(
+  SkeletonOptions so = opt.skeleton;
+  so.lossless = true;
+  const std::uint64_t objects = std::visit(
       [](const auto& v) {
         std::uint64_t n = 0;
         for (std::size_t i = 0; i < v.size(); ++i) n += v.data()[i] != 0;
         return n;
       },
       labels);
+  static_cast<Provenance&>(info) = Provenance::of(g, so.resolve(g), opt.tree, objects);
   progress.update("code", 0.0);
   Compressed c = finish(info, encode_labels(labels, progress), opt.preset);
   c.labels_candidate = c.bytes.size();
@@ -695,10 +678,11 @@ Decompressed decompress(std::span<const std::uint8_t> file, Progress& progress) 
 }
 
 SkeletonTree tree_of(const Decompressed& d, Progress& progress) {
-  const TreeOptions to{.alpha = d.info.alpha, .cull_distance = d.info.cull_distance};
+  const TreeOptions to = d.info.tree_options();
   if (d.skeleton) return build_skeleton_tree(*d.skeleton, to, progress);
-  const SkeletonOptions so{.thinness = d.info.thinness, .lossless = d.info.lossless, .metric = d.info.metric.kind};
-  return build_skeleton_tree(extract_skeleton(d.mask, so, progress), to, progress);
+  const SkeletonOptions so = d.info.skeleton_options();
+  const ResolvedSkeleton r = so.resolve(d.mask.geometry());
+  return build_skeleton_tree(extract_skeleton(d.mask, r, progress), to, progress);
 }
 
 void write_vxs(const fs::path& path, const Compressed& c) {

@@ -14,7 +14,8 @@
 #include "../core/json_util.hpp"
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
-#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/interchange/bvh.hpp"
+#include "voxrig/interchange/gltf.hpp"
 #include "voxrig/pipeline/animate.hpp"
 #include "voxrig/pose/animation.hpp"
 #include "voxrig/pose/armature.hpp"
@@ -188,13 +189,8 @@ struct EditSession::Impl {
   // The skeleton and tree for the snapshot's parameters (volume input).
   void rebuild(const EditSnapshot& s) {
     if (!field) return;
-    SkeletonOptions so = opt.skeleton;
-    so.thinness = s.thinness;
-    so.lossless = s.lossless;
-    const Skeleton sk = skeleton_from_field(*field, so);
-    TreeOptions to = opt.tree;
-    to.alpha = s.alpha;
-    SkeletonTree t = build_skeleton_tree(sk, to);
+    const Skeleton sk = skeleton_from_field(*field, s.skeleton);
+    SkeletonTree t = build_skeleton_tree(sk, s.tree);
     if (s.rig) {
       const RestObject obj = rest_object(*field);
       RigOptions ro = opt.rig_options;
@@ -213,7 +209,8 @@ struct EditSession::Impl {
   }
 
   bool same_tree(const EditSnapshot& a, const EditSnapshot& b) const {
-    return a.thinness == b.thinness && a.alpha == b.alpha && a.lossless == b.lossless && a.rig == b.rig &&
+    return a.skeleton.thinness == b.skeleton.thinness && a.tree.alpha == b.tree.alpha &&
+           a.skeleton.lossless == b.skeleton.lossless && a.rig == b.rig &&
            (!a.rig || (a.significance == b.significance && a.bones == b.bones));
   }
 
@@ -317,7 +314,7 @@ struct EditSession::Impl {
     j["metric"] = rest.metric.name();
     j["dt_unit"] = rest.metric.dt_unit();
     j["dt_unit_mm"] = rest.metric.unit_mm(g);
-    j["params"] = {{"thinness", cur.thinness}, {"alpha", cur.alpha}, {"lossless", cur.lossless},
+    j["params"] = {{"thinness", cur.skeleton.thinness}, {"alpha", cur.tree.alpha}, {"lossless", cur.skeleton.lossless},
                    {"rig", cur.rig}, {"significance", cur.significance}, {"bones", cur.bones},
                    {"editable", !tree_input}};
     if (max_thinness) j["params"]["max_thinness"] = *max_thinness;
@@ -357,21 +354,21 @@ EditSession::EditSession(const VolumeSource& src, const EditOptions& opt, Progre
     s.quality = compare(s.object(), s.rest_mask);
     s.rest_pieces = count_components(s.rest_mask);
     s.skeletal = s.rest.nodes.size();
-    s.cur.thinness = s.rest.thinness;
-    s.cur.alpha = s.rest.alpha;
-    s.cur.lossless = s.rest.lossless;
+    s.cur.skeleton.metric = s.rest.metric;
+    s.cur.skeleton.thinness = s.rest.thinness;
+    s.cur.skeleton.lossless = s.rest.lossless;
+    s.cur.tree = s.rest.tree_options();
     s.cur.rig = s.rest.rig.has_value();
     if (s.rest.rig) s.cur.significance = s.rest.rig->significance, s.cur.bones = s.rest.rig->bones;
     return;
   }
-  opt.skeleton.validate();
+  opt.skeleton.validate();  // before the file is read
   opt.tree.validate();
   Mask m = mask_from_source(src);
-  s.field = field_from_mask(std::move(m), opt.skeleton, progress, nullptr, src.path);
+  s.cur.skeleton = opt.skeleton.resolve(m.geometry());  // the one check of the first options
+  s.cur.tree = opt.tree;
+  s.field = field_from_mask(std::move(m), s.cur.skeleton, progress, nullptr, src.path);
   s.max_thinness = s.field->metric.max_thinness();
-  s.cur.thinness = opt.skeleton.resolve_thinness(s.field->metric);
-  s.cur.alpha = opt.tree.alpha;
-  s.cur.lossless = opt.skeleton.lossless;
   opt.rig_options.validate();
   s.cur.rig = opt.rig;
   s.cur.significance = opt.rig_options.significance;
@@ -443,11 +440,12 @@ json EditSession::set_skeleton(const json& p) {
   check_finite(p, "skeleton");
   if (s.tree_input) throw InvalidArgument("the input is a tree file: its skeleton is fixed (open the volume to choose one)");
   EditSnapshot next = s.cur;
-  if (p.contains("thinness")) next.thinness = number_field(p, "thinness", "skeleton");
-  if (p.contains("alpha")) next.alpha = number_field(p, "alpha", "skeleton");
+  SkeletonOptions so = next.skeleton.options();
+  if (p.contains("thinness")) so.thinness = number_field(p, "thinness", "skeleton");
+  if (p.contains("alpha")) next.tree.alpha = number_field(p, "alpha", "skeleton");
   if (p.contains("lossless")) {
     if (!p["lossless"].is_boolean()) throw InvalidArgument("skeleton: 'lossless' must be true or false");
-    next.lossless = p["lossless"].get<bool>();
+    so.lossless = p["lossless"].get<bool>();
   }
   if (p.contains("rig")) {
     if (!p["rig"].is_boolean()) throw InvalidArgument("skeleton: 'rig' must be true or false");
@@ -460,9 +458,8 @@ json EditSession::set_skeleton(const json& p) {
     next.bones = int(b);
   }
   RigOptions{.significance = next.significance, .bones = next.bones}.validate();
-  SkeletonOptions{.thinness = next.thinness}.validate();
-  (void)SkeletonOptions{.thinness = next.thinness}.resolve_thinness(s.field->metric);
-  TreeOptions{.alpha = next.alpha}.validate();
+  next.skeleton = so.resolve(s.field->metric);  // the one check of a change
+  next.tree.validate();
   if (s.same_tree(next, s.cur)) return s.state_json();
   next.pose = empty_pose();  // node ids belong to one tree
   next.keys.clear();
@@ -701,7 +698,7 @@ json EditSession::start_export(const json& req) {
   if (!folder && path.extension() != "." + format)
     throw InvalidArgument("export: a " + format + " file is named *." + format);
   if (format == "mp4" || format == "gif")
-    if (find_ffmpeg().empty()) throw IoError("export: videos need the ffmpeg program (Debian package ffmpeg)");
+    require_ffmpeg();
   // The parent must exist and be writable now, so the page hears at once.
   std::error_code ec;
   const fs::path parent = folder ? path.parent_path() : path.parent_path();
@@ -721,20 +718,19 @@ json EditSession::start_export(const json& req) {
     try {
       if (format == "bvh") write_bvh(path, rig, clip);
       else if (format == "glb") write_gltf(path, rig, clip);
-      else if (folder) {
+      else {
+        // The frames (a folder) or the video, through the pipeline's animation path.
         AnimateOptions ao;
-        ao.format = format;
-        ao.blend = po.blend;
-        animate_to_files(rig, clip, path, ao, progress);
-      } else {
-        RenderOptions ro;
-        ro.width = 640, ro.height = 480;
-        ro.fit = Fit::grid;  // one camera for every frame
-        encode_video(path, clip.frames(), clip.fps, [&](int f) {
-          const SkeletonTree t = frame_tree(rig, clip, f, po);
-          progress.update("render", double(f) / clip.frames());
-          return render(AnyGrid(reconstruct(t, {.fill_stretched_edges = po.blend})), ro);
-        }, progress);
+        ao.pose = po;
+        if (folder) {
+          ao.format = format;
+          animate_to_files(rig, clip, path, ao, progress);
+        } else {
+          ao.video = path;
+          ao.render.width = 640, ao.render.height = 480;
+          ao.render.fit = Fit::grid;  // one camera for every frame
+          animate_to_video(rig, clip, ao, progress);
+        }
       }
       std::lock_guard<std::mutex> l(job->mu);
       job->state = "done", job->stage = "done", job->fraction = 1;

@@ -9,7 +9,7 @@
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "common.hpp"
-#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/interchange/bvh.hpp"
 
 namespace voxrig {
 
@@ -44,13 +44,6 @@ Vec3 euler_zxy(const Matrix3d& R) {
 }
 
 }  // namespace
-
-Clip rest_clip(const Rig& rig) {
-  Clip c;
-  c.local.push_back(std::vector<Quaterniond>(rig.armature.joints.size(), Quaterniond::Identity()));
-  c.root.push_back(Vec3::Zero());
-  return c;
-}
 
 void write_bvh(const std::filesystem::path& path, const Rig& r, const Clip& clip) {
   check_exportable(r);

@@ -2,7 +2,7 @@
 // Shared by the BVH and glTF backends: the axis change and where a bone's joint sits.
 #include <Eigen/Core>
 
-#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/pose/animation.hpp"
 
 namespace voxrig::interchange {
 

@@ -9,8 +9,7 @@
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "common.hpp"
-#include "voxrig/interchange/interchange.hpp"
-#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/interchange/gltf.hpp"
 
 namespace voxrig {
 

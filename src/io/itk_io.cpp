@@ -21,7 +21,7 @@
 
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
-#include "voxrig/io/volume_io.hpp"
+#include "voxrig/io/itk_io.hpp"
 #include "itk_util.hpp"
 
 namespace fs = std::filesystem;

@@ -4,7 +4,7 @@
 #include <system_error>
 
 #include "voxrig/core/error.hpp"
-#include "voxrig/io/volume_io.hpp"
+#include "voxrig/io/raw_io.hpp"
 
 namespace fs = std::filesystem;
 

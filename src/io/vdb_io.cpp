@@ -16,7 +16,7 @@
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
-#include "voxrig/io/volume_io.hpp"
+#include "voxrig/io/vdb_io.hpp"
 #include "vdb_walk.hpp"
 
 namespace fs = std::filesystem;

@@ -8,6 +8,11 @@
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
+#include "voxrig/io/dicom_io.hpp"
+#include "voxrig/io/itk_io.hpp"
+#include "voxrig/io/raw_io.hpp"
+#include "voxrig/io/tiff_io.hpp"
+#include "voxrig/io/vdb_io.hpp"
 
 namespace fs = std::filesystem;
 
@@ -124,6 +129,23 @@ void write_volume(const fs::path& path, const AnyGrid& v, const WriteOptions& op
     default: write_itk(out.path(), v, f, opt.compress); break;
   }
   out.commit();
+}
+
+AnyGrid read_folder(const fs::path& dir, const ReadOptions& opt) {
+  std::error_code ec;
+  std::vector<fs::path> tiffs;
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (!e.is_regular_file(ec)) continue;
+    ++files;
+    if (is_tiff_path(e.path())) tiffs.push_back(e.path());
+  }
+  if (ec) throw IoError("'" + dir.string() + "': cannot list the folder: " + ec.message());
+  if (!tiffs.empty() && tiffs.size() == files) {
+    std::sort(tiffs.begin(), tiffs.end());
+    return read_tiff_folder(dir, tiffs);
+  }
+  return read_dicom_series(dir, opt);
 }
 
 }  // namespace voxrig

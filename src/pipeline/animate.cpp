@@ -5,6 +5,7 @@
 
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/timings.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/render/video.hpp"
@@ -90,75 +91,103 @@ void write_frame_files(const fs::path& dir, const std::string& ext, int frames,
   cleanup.ok = true;
 }
 
+const Mask& RegrownFrame::mask() const { return object.size() == 0 ? std::get<Mask>(volume) : object; }
+
+RegrownFrame regrow_frame(const Rig& rig, const Clip& clip, int f, const AnimateOptions& opt, bool with_object,
+                          Progress& progress, Timings* timings) {
+  if (f < 0 || f >= clip.frames())
+    throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " + std::to_string(clip.frames()) +
+                          " frames");
+  const SkeletonTree t = timed(timings, "pose", [&] { return frame_tree(rig, clip, f, opt.pose); });
+  const RegrowOptions ro{.fill_stretched_edges = opt.pose.blend};
+  RegrownFrame out;
+  if (opt.values) {
+    const GreyOptions go{.mapping = *opt.values, .background = opt.background, .labels = opt.labels, .regrow = ro};
+    out.volume = timed(timings, "values", [&] {
+      return regrow_values(t, *opt.rest, go, progress, with_object ? &out.object : nullptr);
+    });
+  } else {
+    out.volume = timed(timings, "regrow", [&] { return AnyGrid(reconstruct(t, ro, progress)); });
+  }
+  return out;
+}
+
+RenderOptions animation_camera(const Rig& rig, const Clip& clip, const AnimateOptions& opt) {
+  RenderOptions camera = opt.render;
+  if (opt.slice || opt.montage > 0) return camera;
+  if (camera.fit == Fit::object && !camera.frame_box) {
+    const Geometry& g = rig.tree.grid;
+    Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+    const double unit = rig.tree.metric.unit_mm(g);
+    const double mm_per_voxel = std::min({g.spacing[0], g.spacing[1], g.spacing[2]});
+    for (int f = 0; f < clip.frames(); ++f) {
+      const SkeletonTree t = frame_tree(rig, clip, f, opt.pose);
+      for (const TreeNode& n : t.nodes) {
+        const double r = std::isfinite(n.dt) ? n.dt * unit / mm_per_voxel : 0.0;
+        lo = lo.cwiseMin(n.position - Vec3::Constant(r));
+        hi = hi.cwiseMax(n.position + Vec3::Constant(r));
+      }
+    }
+    const Vec3 top(g.dims[0] - 1, g.dims[1] - 1, g.dims[2] - 1);
+    if (lo.x() <= hi.x()) camera.frame_box = std::array<Vec3, 2>{lo.cwiseMax(Vec3::Zero()), hi.cwiseMin(top)};
+  }
+  if (opt.values && !camera.window) {
+    // From the background (what surrounds the posed object) up, so that it stays clear.
+    const auto r = value_range(*opt.rest);
+    const double lo = std::max(r[0], opt.background);
+    if (r[1] > lo) camera.window = std::array<double, 2>{lo, r[1]};
+  }
+  return camera;
+}
+
+Image frame_picture(const RegrownFrame& frame, const AnimateOptions& opt, const RenderOptions& camera, Progress& progress) {
+  // Grey frames are drawn from the grey values they hold (not the mask's surface).
+  if (opt.montage > 0) return render_montage(frame.volume, &frame.mask(), opt.montage, *opt.slice);
+  if (opt.slice) return render_slice(frame.volume, &frame.mask(), *opt.slice);
+  return render(frame.volume, camera, progress);
+}
+
 AnimateResult animate_to_files(const Rig& rig, const Clip& clip, const fs::path& dir, const AnimateOptions& opt,
                                Progress& progress) {
   opt.validate();
   if (clip.frames() < 1) throw InvalidData("the animation has no frames");
-  if (!opt.video.empty() && find_ffmpeg().empty())
-    throw IoError("ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)");
+  const bool video = !opt.video.empty();
+  if (video) require_ffmpeg();
   AnimateResult res;
   const std::string ext = frame_extension(opt.format);
-  const PoseOptions po{.blend = opt.blend};
-  const RegrowOptions ro{.fill_stretched_edges = opt.blend};
-  std::vector<Image> pictures;  // for the video: rendered as we go, so volumes are not kept
-  // One camera for the whole video: the union over the frames of the posed balls (index space),
-  // or the grid; a window fixed to the rest volume's values.
-  RenderOptions camera = opt.render;
-  if (!opt.video.empty() && !opt.slice && opt.montage == 0) {
-    if (camera.fit == Fit::object && !camera.frame_box) {
-      const Geometry& g = rig.tree.grid;
-      Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
-      const double unit = rig.tree.metric.unit_mm(g);
-      const double mm_per_voxel = std::min({g.spacing[0], g.spacing[1], g.spacing[2]});
-      for (int f = 0; f < clip.frames(); ++f) {
-        const SkeletonTree t = frame_tree(rig, clip, f, po);
-        for (const TreeNode& n : t.nodes) {
-          const double r = std::isfinite(n.dt) ? n.dt * unit / mm_per_voxel : 0.0;
-          lo = lo.cwiseMin(n.position - Vec3::Constant(r));
-          hi = hi.cwiseMax(n.position + Vec3::Constant(r));
-        }
-      }
-      const Vec3 top(g.dims[0] - 1, g.dims[1] - 1, g.dims[2] - 1);
-      if (lo.x() <= hi.x()) camera.frame_box = std::array<Vec3, 2>{lo.cwiseMax(Vec3::Zero()), hi.cwiseMin(top)};
-    }
-    if (opt.values && !camera.window) {
-      // From the background (what surrounds the posed object) up, so that it stays clear.
-      const auto r = value_range(*opt.rest);
-      const double lo = std::max(r[0], opt.background);
-      if (r[1] > lo) camera.window = std::array<double, 2>{lo, r[1]};
-    }
-  }
-  // The picture of a frame: what is shown (the grey frame or the mask) and the object's outline.
-  auto picture = [&](const AnyGrid& shown, const Mask& object) {
-    if (opt.montage > 0) return render_montage(shown, &object, opt.montage, *opt.slice);
-    if (opt.slice) return render_slice(shown, &object, *opt.slice);
-    return render(shown, camera);
-  };
+  std::vector<Image> pictures;  // for the video: drawn as we go, so volumes are not kept
+  const RenderOptions camera = video ? animation_camera(rig, clip, opt) : opt.render;
   auto write = [&](int f, const fs::path& file) {
-    const SkeletonTree t = res.timings.time("pose", [&] { return frame_tree(rig, clip, f, po); });
-    if (opt.values) {
-      const GreyOptions go{.mapping = *opt.values, .background = opt.background, .labels = opt.labels, .regrow = ro};
-      Mask object;
-      const AnyGrid v = res.timings.time("values", [&] {
-        return regrow_values(t, *opt.rest, go, null_progress(), opt.video.empty() ? nullptr : &object);
-      });
-      res.timings.time("write", [&] { write_volume(file, v); });
-      // The grey values the frame holds, as `render` draws a grey volume (not the mask's surface).
-      if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(picture(v, object)); });
-    } else {
-      Mask m = res.timings.time("regrow", [&] { return reconstruct(t, ro); });
-      res.timings.time("write", [&] { write_volume(file, AnyGrid(m)); });
-      if (!opt.video.empty()) res.timings.time("render", [&] { pictures.push_back(picture(AnyGrid(m), m)); });
-    }
+    const RegrownFrame frame = regrow_frame(rig, clip, f, opt, video, null_progress(), &res.timings);
+    res.timings.time("write", [&] { write_volume(file, frame.volume); });
+    if (video) res.timings.time("render", [&] { pictures.push_back(frame_picture(frame, opt, camera)); });
     progress.update("animate", double(f + 1) / clip.frames());
   };
-  auto video = [&] {
-    if (opt.video.empty()) return;
+  auto encode = [&] {
+    if (!video) return;
     res.timings.time("video", [&] {
       encode_video(opt.video, clip.frames(), clip.fps, [&](int i) { return pictures[std::size_t(i)]; }, progress);
     });
   };
-  write_frame_files(dir, ext, clip.frames(), write, video, progress);
+  write_frame_files(dir, ext, clip.frames(), write, encode, progress);
+  res.frames = clip.frames();
+  return res;
+}
+
+AnimateResult animate_to_video(const Rig& rig, const Clip& clip, const AnimateOptions& opt, Progress& progress) {
+  opt.validate();
+  if (clip.frames() < 1) throw InvalidData("the animation has no frames");
+  if (opt.video.empty()) throw InvalidArgument("animate_to_video needs the video's path");
+  require_ffmpeg();
+  AnimateResult res;
+  const RenderOptions camera = animation_camera(rig, clip, opt);
+  res.timings.time("video", [&] {
+    encode_video(opt.video, clip.frames(), clip.fps, [&](int f) {
+      const RegrownFrame frame = regrow_frame(rig, clip, f, opt, true, null_progress(), &res.timings);
+      progress.update("render", double(f) / clip.frames());
+      return res.timings.time("render", [&] { return frame_picture(frame, opt, camera); });
+    }, progress);
+  });
   res.frames = clip.frames();
   return res;
 }

@@ -203,15 +203,16 @@ Skeleton shifted(Skeleton s, const Index3& delta, const Geometry& grid) {
 std::int64_t key(std::int64_t v) { return v; }
 std::int64_t key(const LabelRuns& L) { return L.entry.label; }
 
-LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOptions& opt, Progress& progress) {
+LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOptions& opt, const ResolvedSkeleton& r,
+                    Progress& progress) {
   LabelTree out;
   out.entry = L.entry;
   const Mask m = box_mask(L, grid);
   out.pieces = pieces_of(L, grid.dims[1]);
   const Index3 lo = L.entry.box.lo;
   try {
-    const ObjectField f = field_from_mask(m, opt.skeleton, progress, nullptr, "label " + std::to_string(L.entry.label));
-    const Skeleton s = skeleton_from_field(f, opt.skeleton, progress, nullptr);
+    const ObjectField f = field_from_mask(m, r, progress, nullptr, "label " + std::to_string(L.entry.label));
+    const Skeleton s = skeleton_from_field(f, r, progress, nullptr);
     out.skeletal_voxels = s.voxels.size();
     // The tree is built on full-grid indexes: the very input `--label L` gives the MST.
     SkeletonTree tree = build_skeleton_tree(shifted(s, lo, grid), opt.tree, progress);
@@ -294,7 +295,7 @@ std::vector<LabelEntry> label_trees(const AnyGrid& volume, const LabelMapOptions
                                     const std::function<void(LabelTree&&)>& sink, Progress& progress, Timings* timings) {
   opt.validate();
   const Geometry& grid = geometry_of(volume);
-  opt.skeleton.resolve_thinness(Metric::for_grid(opt.skeleton.metric, grid));
+  const ResolvedSkeleton r = opt.skeleton.resolve(grid);  // every label's box has the grid's spacing
   auto pass = [&] { return collect(volume, opt.max_labels, true); };
   std::vector<LabelRuns> all = timings ? timings->time("label_runs", pass) : pass();
   std::uint64_t run_bytes = 0, runs = 0;
@@ -345,7 +346,7 @@ std::vector<LabelEntry> label_trees(const AnyGrid& volume, const LabelMapOptions
     tbb::parallel_for(std::size_t(0), n, [&](std::size_t k) {
       progress.check();
       LabelRuns& L = picked[order[k]];
-      LabelTree t = one_label(L, grid, opt, null_progress());
+      LabelTree t = one_label(L, grid, opt, r, null_progress());
       std::vector<Run>().swap(L.runs);  // its runs are no longer needed
       {
         const std::lock_guard<std::mutex> lock(sink_mu);
@@ -387,7 +388,7 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
   opt.validate();
   // Checks before the folder is made, so a refused run leaves nothing.
   const Geometry& grid = geometry_of(volume);
-  opt.skeleton.resolve_thinness(Metric::for_grid(opt.skeleton.metric, grid));
+  const ResolvedSkeleton r = opt.skeleton.resolve(grid);
   if (std::holds_alternative<Grid<float>>(volume) || std::holds_alternative<Grid<double>>(volume))
     throw InvalidArgument(type_refusal(volume));
   // A folder this call makes is removed again when it fails (a refused label list, Ctrl-C).
@@ -421,12 +422,12 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
             [](const LabelTree& a, const LabelTree& b) { return a.entry.label < b.entry.label; });
   Timings w;
   w.time("write", [&] {
-    const Metric m = Metric::for_grid(opt.skeleton.metric, grid);
+    const Metric& m = r.metric;
     nlohmann::json j = {{"format", "voxrig-labels"},
                         {"version", 1},
                         {"grid", {{"dims", grid.dims}, {"spacing", grid.spacing}, {"origin", grid.origin}, {"direction", grid.direction}}},
                         {"metric", m.name()},
-                        {"thinness", opt.skeleton.resolve_thinness(m)},
+                        {"thinness", r.thinness},
                         {"alpha", opt.tree.alpha},
                         {"lossless", opt.skeleton.lossless},
                         {"rig", folder.rig}};

@@ -14,13 +14,6 @@
 namespace voxrig {
 namespace {
 
-// Runs f as `stage` of `t` when the caller keeps timings.
-template <class F>
-auto timed(Timings* t, const std::string& stage, F&& f) {
-  if (t) return t->time(stage, std::forward<F>(f));
-  return f();
-}
-
 std::string empty_object(std::string_view name) {
   return "'" + std::string(name) + "': the object is empty (no voxel passes the segmentation rule)";
 }
@@ -77,30 +70,14 @@ VolumeSource source_for(const SourceRequest& q, const SourceFieldNames& n) {
   return src;
 }
 
-ObjectField field_from_mask(Mask m, const SkeletonOptions& so, Progress& progress, Timings* t, std::string_view name) {
-  so.validate();
-  ObjectField f;
-  f.metric = Metric::for_grid(so.metric, m.geometry());
-  if (f.metric.kind == MetricKind::euclidean) {
-    f.euclidean = timed(t, "distance", [&] { return euclidean_field(m, progress); });
-    if (f.euclidean.d2.empty()) throw InvalidData(empty_object(name));
-  } else {
-    f.chamfer = timed(t, "distance",
-                      [&] { return chamfer_field(m, f.metric.weights, {.method = so.method}, progress); });
-    if (f.chamfer.d.empty()) throw InvalidData(empty_object(name));
-  }
-  f.object_voxels = count_nonzero(m);
-  f.mask = std::move(m);
+ObjectField field_from_mask(Mask m, const ResolvedSkeleton& so, Progress& progress, Timings* t, std::string_view name) {
+  ObjectField f = timed(t, "distance", [&] { return distance_field(std::move(m), so, progress); });
+  if (f.object_voxels == 0) throw InvalidData(empty_object(name));
   return f;
 }
 
-Skeleton skeleton_from_field(const ObjectField& f, const SkeletonOptions& so, Progress& progress, Timings* t) {
-  so.validate();
-  so.resolve_thinness(f.metric);
-  Skeleton s = timed(t, "skeleton", [&] {
-    return f.metric.kind == MetricKind::euclidean ? extract_skeleton(f.euclidean, so, progress)
-                                                  : extract_skeleton(f.chamfer, so, progress);
-  });
+Skeleton skeleton_from_field(const ObjectField& f, const ResolvedSkeleton& so, Progress& progress, Timings* t) {
+  Skeleton s = timed(t, "skeleton", [&] { return extract_skeleton(f, so, progress); });
   if (s.voxels.empty())
     throw InvalidData("no voxel passes thinness " + std::to_string(s.thinness) + ": lower the thinness");
   return s;
@@ -108,22 +85,23 @@ Skeleton skeleton_from_field(const ObjectField& f, const SkeletonOptions& so, Pr
 
 Skeleton skeleton_from_mask(const Mask& m, const SkeletonOptions& so, Progress& progress, Timings* t,
                             std::string_view name) {
-  so.validate();
-  so.resolve_thinness(Metric::for_grid(so.metric, m.geometry()));  // refuse a TP at or above the bound before any work
-  return skeleton_from_field(field_from_mask(m, so, progress, t, name), so, progress, t);
+  // The one check: a TP at or above the bound is refused before any work.
+  const ResolvedSkeleton r = so.resolve(m.geometry());
+  return skeleton_from_field(field_from_mask(m, r, progress, t, name), r, progress, t);
 }
 
 Skeleton skeleton_from_grid(const AnyGrid& v, const SegmentRule& rule, const SkeletonOptions& so, Progress& progress,
                             Timings* t, std::string_view name) {
-  so.validate();
+  so.validate();  // before the segmentation; skeleton_from_mask() resolves on the grid
   const Mask m = timed(t, "segment", [&] { return segment(v, rule); });
   return skeleton_from_mask(m, so, progress, t, name);
 }
 
 Skeleton skeleton_from_source(const VolumeSource& src, const SkeletonOptions& so, Progress& progress, Timings* t) {
-  so.validate();
+  so.validate();  // before the file is read
   const AnyGrid v = read_source(src, t);
-  return skeleton_from_grid(v, src.rule, so, progress, t, src.path);
+  const Mask m = timed(t, "segment", [&] { return segment(v, src.rule); });
+  return skeleton_from_mask(m, so, progress, t, src.path);
 }
 
 SkeletonTree tree_from_source(const VolumeSource& src, const SkeletonOptions& so, const TreeOptions& to,
@@ -154,9 +132,9 @@ SkeletonTree rig_from_source(const VolumeSource& src, const SkeletonOptions& so,
   so.validate();
   to.validate();
   const Mask m = mask_from_source(src, t);
-  so.resolve_thinness(Metric::for_grid(so.metric, m.geometry()));
-  const ObjectField f = field_from_mask(m, so, progress, t, src.path);
-  const Skeleton s = skeleton_from_field(f, so, progress, t);
+  const ResolvedSkeleton r = so.resolve(m.geometry());
+  const ObjectField f = field_from_mask(m, r, progress, t, src.path);
+  const Skeleton s = skeleton_from_field(f, r, progress, t);
   const SkeletonTree tree = timed(t, "tree", [&] { return build_skeleton_tree(s, to, progress); });
   const RestObject obj = rest_object(f);
   return timed(t, "rig", [&] { return build_rig(tree, ro, &obj, progress, stats); });
@@ -172,19 +150,20 @@ const bool label_reader_installed = [] {
 }();
 }  // namespace
 
-void check_block_options(const Metric& m, const SkeletonOptions& opt) {
-  opt.resolve_thinness(m);
+ResolvedSkeleton check_block_options(const Metric& m, const SkeletonOptions& opt) {
+  const ResolvedSkeleton r = opt.resolve(m);
   if (opt.lossless && !(m.kind == MetricKind::chamfer && m.weights.is345()))
     throw InvalidArgument("lossless skeletons of chunked volumes need the <3,4,5> chamfer metric on an isotropic grid: on " +
                           m.name() + " the centres of maximal balls are not a local test");
+  return r;
 }
 
 namespace {
 
-void check_block(const Index3& dims, const SkeletonOptions& opt, const Metric& m) {
+ResolvedSkeleton check_block(const Index3& dims, const SkeletonOptions& opt, const Metric& m) {
   for (int a = 0; a < 3; ++a)
     if (dims[std::size_t(a)] < 3) throw InvalidArgument("a block with its halo must be at least 3 voxels on every axis");
-  check_block_options(m, opt);
+  return check_block_options(m, opt);
 }
 
 }  // namespace
@@ -194,26 +173,26 @@ Skeleton skeleton_of_block(const Geometry& grid, const Index3& origin, const Ind
   Metric m;
   m.kind = MetricKind::chamfer;
   m.weights = weights;
-  check_block(dims, opt, m);
+  const ResolvedSkeleton r = check_block(dims, opt, m);
   ChamferField f;
   f.grid = grid;
   f.offset = {origin[0] - 1, origin[1] - 1, origin[2] - 1};
   f.dims = dims;
   f.weights = weights;
   f.d = VoxelVector<std::uint16_t>::borrow(const_cast<std::uint16_t*>(d), std::size_t(dims[0]) * dims[1] * dims[2], nullptr);
-  return extract_skeleton(f, opt);
+  return extract_skeleton(f, r);
 }
 
 Skeleton skeleton_of_block(const Geometry& grid, const Index3& origin, const Index3& dims, const double* d2,
                            const SkeletonOptions& opt) {
-  check_block(dims, opt, Metric::for_grid(MetricKind::euclidean, grid));
+  const ResolvedSkeleton r = check_block(dims, opt, Metric::for_grid(MetricKind::euclidean, grid));
   EuclideanField f;
   f.grid = grid;
   f.offset = {origin[0] - 1, origin[1] - 1, origin[2] - 1};
   f.dims = dims;
   f.s2 = squared_spacing(grid.spacing);
   f.d2 = VoxelVector<double>::borrow(const_cast<double*>(d2), std::size_t(dims[0]) * dims[1] * dims[2], nullptr);
-  return extract_skeleton(f, opt);
+  return extract_skeleton(f, r);
 }
 
 Skeleton merge_block_skeletons(std::vector<Skeleton> parts, std::string_view name) {

@@ -236,4 +236,11 @@ Rig rig_for_joint_names(const SkeletonTree& rest, const std::vector<std::string>
   return r;
 }
 
+Clip rest_clip(const Rig& rig) {
+  Clip c;
+  c.local.push_back(std::vector<Quaterniond>(rig.armature.joints.size(), Quaterniond::Identity()));
+  c.root.push_back(Vec3::Zero());
+  return c;
+}
+
 }  // namespace voxrig

@@ -12,7 +12,7 @@
 
 #include "trilinear.hpp"
 #include "voxrig/core/error.hpp"
-#include "voxrig/core/filter.hpp"
+#include "voxrig/filter/filter.hpp"
 #include "voxrig/dt/euclidean.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/render/render.hpp"

@@ -1,4 +1,5 @@
 #include "voxrig/render/render.hpp"
+#include "voxrig/path/network.hpp"
 
 #include <tbb/parallel_for.h>
 
@@ -9,7 +10,7 @@
 #include <numbers>
 
 #include "voxrig/core/error.hpp"
-#include "voxrig/core/filter.hpp"
+#include "voxrig/filter/filter.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/pose/armature.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
@@ -578,6 +579,22 @@ Image render(const AnyGrid& volume, const RenderOptions& opt, Progress& progress
 double default_iso(const AnyGrid& volume) {
   const auto range = value_range(volume);
   return (range[0] >= 0 && range[1] <= 1) ? 0.5 : 0.5 * (range[0] + range[1]);
+}
+
+std::vector<OverlayCurve> network_curves(const Network& net) {
+  std::vector<OverlayCurve> curves;
+  curves.reserve(net.branches.size());
+  for (const NetworkBranch& b : net.branches) {
+    OverlayCurve oc;
+    for (const PathSample& s : b.line.samples) oc.world.push_back(s.world), oc.value.push_back(s.radius_mm);
+    curves.push_back(std::move(oc));
+  }
+  return curves;
+}
+
+void check_overlay_grid(const Geometry& overlay, const Geometry& volume, std::string_view what, std::string_view on) {
+  if (overlay.dims != volume.dims)
+    throw InvalidData("'" + std::string(what) + "' was made on a grid of other dimensions than '" + std::string(on) + "'");
 }
 
 }  // namespace voxrig

@@ -38,6 +38,10 @@ fs::path find_ffmpeg() {
   return {};
 }
 
+void require_ffmpeg() {
+  if (find_ffmpeg().empty()) throw IoError(std::string(kFfmpegMissing));
+}
+
 void encode_video(const fs::path& path, int frames, double fps, const std::function<Image(int)>& frame,
                   Progress& progress) {
   std::string ext = path.extension().string();
@@ -46,9 +50,8 @@ void encode_video(const fs::path& path, int frames, double fps, const std::funct
     throw InvalidArgument("'" + path.string() + "': a video must end in .mp4 or .gif");
   if (frames < 1) throw InvalidArgument("a video needs at least one frame");
   if (!(fps > 0 && fps <= 240)) throw InvalidArgument("frame rate must be in (0, 240]");
+  require_ffmpeg();
   const fs::path ffmpeg = find_ffmpeg();
-  if (ffmpeg.empty())
-    throw IoError("ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)");
   AtomicOutput out(path);
   const Image first = frame(0);
   const int W = first.width, H = first.height;

@@ -9,6 +9,7 @@
 #include <type_traits>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/segment.hpp"
 
 namespace voxrig {
 
@@ -17,7 +18,9 @@ void SkeletonOptions::validate() const {
     throw InvalidArgument("thinness " + std::to_string(*thinness) + " must be a finite number >= 0");
 }
 
-double SkeletonOptions::resolve_thinness(const Metric& m) const {
+ResolvedSkeleton SkeletonOptions::resolve(const Geometry& grid) const { return resolve(Metric::for_grid(metric, grid)); }
+
+ResolvedSkeleton SkeletonOptions::resolve(const Metric& m) const {
   validate();
   const double tp = thinness ? *thinness : m.default_thinness();
   const double bound = m.max_thinness();
@@ -30,8 +33,22 @@ double SkeletonOptions::resolve_thinness(const Metric& m) const {
        << ": TP >= the mean length of the 26 neighbour steps (" << bound << ") leaves no skeleton";
     throw InvalidArgument(os.str());
   }
-  return tp;
+  ResolvedSkeleton r;
+  r.metric = m;
+  r.thinness = tp;
+  r.lossless = lossless;
+  r.method = method;
+  return r;
 }
+
+Metric metric_of(const ChamferField& f) {
+  Metric m;
+  m.kind = MetricKind::chamfer;
+  m.weights = f.weights;
+  return m;
+}
+
+Metric metric_of(const EuclideanField& f) { return Metric::for_grid(MetricKind::euclidean, f.grid); }
 
 namespace {
 
@@ -217,11 +234,18 @@ bool is_cmb(const ChamferField& f, int i, int j, int k) {
 }
 
 Skeleton extract_skeleton(const ChamferField& f, const SkeletonOptions& opt, Progress& progress) {
+  return extract_skeleton(f, opt.resolve(metric_of(f)), progress);
+}
+
+Skeleton extract_skeleton(const EuclideanField& f, const SkeletonOptions& opt, Progress& progress) {
+  return extract_skeleton(f, opt.resolve(metric_of(f)), progress);
+}
+
+Skeleton extract_skeleton(const ChamferField& f, const ResolvedSkeleton& opt, Progress& progress) {
   Skeleton s;
   s.grid = f.grid;
-  s.metric.kind = MetricKind::chamfer;
-  s.metric.weights = f.weights;
-  s.thinness = opt.resolve_thinness(s.metric);
+  s.metric = metric_of(f);
+  s.thinness = opt.thinness;
   s.lossless = opt.lossless;
   if (f.d.empty()) return s;
   const int X = f.dims[0], Z = f.dims[2];
@@ -271,11 +295,11 @@ Skeleton extract_skeleton(const ChamferField& f, const SkeletonOptions& opt, Pro
   return s;
 }
 
-Skeleton extract_skeleton(const EuclideanField& f, const SkeletonOptions& opt, Progress& progress) {
+Skeleton extract_skeleton(const EuclideanField& f, const ResolvedSkeleton& opt, Progress& progress) {
   Skeleton s;
   s.grid = f.grid;
-  s.metric = Metric::for_grid(MetricKind::euclidean, f.grid);
-  s.thinness = opt.resolve_thinness(s.metric);
+  s.metric = metric_of(f);
+  s.thinness = opt.thinness;
   s.lossless = opt.lossless;
   if (f.d2.empty()) return s;
   const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
@@ -333,15 +357,38 @@ Skeleton extract_skeleton(const EuclideanField& f, const SkeletonOptions& opt, P
   return s;
 }
 
+namespace {
+// The DT of `m` on the resolved metric, into f (the one dispatch over the metrics).
+void compute_field(ObjectField& f, const Mask& m, const ResolvedSkeleton& opt, Progress& progress) {
+  f.metric = opt.metric;
+  if (f.metric.kind == MetricKind::euclidean) f.euclidean = euclidean_field(m, progress);
+  else f.chamfer = chamfer_field(m, f.metric.weights, {.method = opt.method}, progress);
+  f.object_voxels = count_nonzero(m);
+}
+}  // namespace
+
+ObjectField distance_field(Mask m, const ResolvedSkeleton& opt, Progress& progress) {
+  ObjectField f;
+  compute_field(f, m, opt, progress);
+  f.mask = std::move(m);
+  return f;
+}
+
 Skeleton extract_skeleton(const Mask& mask, const SkeletonOptions& opt, Progress& progress) {
-  opt.validate();
-  if (opt.metric == MetricKind::euclidean) {
-    opt.resolve_thinness(Metric::for_grid(MetricKind::euclidean, mask.geometry()));
-    return extract_skeleton(euclidean_field(mask, progress), opt, progress);
-  }
-  const Metric m = Metric::for_grid(MetricKind::chamfer, mask.geometry());
-  opt.resolve_thinness(m);
-  return extract_skeleton(chamfer_field(mask, m.weights, {.method = opt.method}, progress), opt, progress);
+  return extract_skeleton(mask, opt.resolve(mask.geometry()), progress);
+}
+
+Skeleton extract_skeleton(const Mask& mask, const ResolvedSkeleton& r, Progress& progress) {
+  ObjectField f;  // without a copy of the mask
+  compute_field(f, mask, r, progress);
+  return extract_skeleton(f, r, progress);
+}
+
+Skeleton extract_skeleton(const ObjectField& f, const ResolvedSkeleton& opt, Progress& progress) {
+  if (!(opt.metric == f.metric))
+    throw InvalidArgument("the skeleton options were resolved on " + opt.metric.name() + ", the field is on " + f.metric.name());
+  return f.metric.kind == MetricKind::euclidean ? extract_skeleton(f.euclidean, opt, progress)
+                                                : extract_skeleton(f.chamfer, opt, progress);
 }
 
 Grid<std::int32_t> thinness_score(const ChamferField& f) {

@@ -16,6 +16,47 @@
 
 namespace voxrig {
 
+Provenance Provenance::of(const Skeleton& s, const TreeOptions& tree) {
+  Provenance p;
+  p.grid = s.grid;
+  p.metric = s.metric;
+  p.thinness = s.thinness;
+  p.alpha = tree.alpha;
+  p.lossless = s.lossless;
+  p.cull_distance = tree.cull_distance;
+  p.object_voxels = s.object_voxels;
+  return p;
+}
+
+Provenance Provenance::of(const Geometry& grid, const ResolvedSkeleton& skeleton, const TreeOptions& tree,
+                          std::uint64_t objects) {
+  Provenance p;
+  p.grid = grid;
+  p.metric = skeleton.metric;
+  p.thinness = skeleton.thinness;
+  p.alpha = tree.alpha;
+  p.lossless = skeleton.lossless;
+  p.cull_distance = tree.cull_distance;
+  p.object_voxels = objects;
+  return p;
+}
+
+SkeletonOptions Provenance::skeleton_options() const {
+  return {.thinness = thinness, .lossless = lossless, .metric = metric.kind};
+}
+
+TreeOptions Provenance::tree_options() const { return {.alpha = alpha, .cull_distance = cull_distance}; }
+
+Skeleton Provenance::skeleton_header() const {
+  Skeleton s;
+  s.grid = grid;
+  s.metric = metric;
+  s.thinness = thinness;
+  s.lossless = lossless;
+  s.object_voxels = object_voxels;
+  return s;
+}
+
 void TreeOptions::validate() const {
   if (!std::isfinite(alpha) || alpha < 0 || alpha > 1)
     throw InvalidArgument("alpha " + std::to_string(alpha) + " is outside [0, 1]");
@@ -421,13 +462,7 @@ SkeletonTree build_skeleton_tree(const Skeleton& s, const TreeOptions& opt, Prog
   const auto edges = minimum_spanning_forest(pts, opt.alpha, opt.cull_distance, progress);
 
   SkeletonTree t;
-  t.grid = s.grid;
-  t.metric = s.metric;
-  t.thinness = s.thinness;
-  t.alpha = opt.alpha;
-  t.lossless = s.lossless;
-  t.cull_distance = opt.cull_distance;
-  t.object_voxels = s.object_voxels;
+  static_cast<Provenance&>(t) = Provenance::of(s, opt);
   std::vector<std::vector<int>> adj(static_cast<std::size_t>(n));
   for (const auto& e : edges) {
     adj[std::size_t(e.u)].push_back(e.v);

@@ -6,6 +6,8 @@
 #include <random>
 
 #include "testing.hpp"
+#include "voxrig/io/raw_io.hpp"
+#include "voxrig/io/vdb_io.hpp"
 #include "voxrig/codec/vxs.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"

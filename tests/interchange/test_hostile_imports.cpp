@@ -9,7 +9,8 @@
 #include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/generate/shapes.hpp"
-#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/interchange/bvh.hpp"
+#include "voxrig/interchange/gltf.hpp"
 #include "voxrig/pose/animation.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 

@@ -14,6 +14,7 @@
 
 #include "io/isolate.hpp"
 #include "testing.hpp"
+#include "voxrig/io/dicom_io.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"

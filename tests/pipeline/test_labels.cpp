@@ -86,7 +86,7 @@ void expect_same_tree(const SkeletonTree& a, const SkeletonTree& b, const std::s
 SkeletonTree alone(const AnyGrid& v, std::int64_t label, const LabelMapOptions& opt) {
   const Mask m = segment(v, SegmentRule::label(double(label)));
   if (!opt.rig) return build_skeleton_tree(skeleton_from_mask(m, opt.skeleton), opt.tree);
-  SkeletonOptions so = opt.skeleton;
+  const ResolvedSkeleton so = opt.skeleton.resolve(m.geometry());
   const ObjectField f = field_from_mask(m, so);
   const SkeletonTree tree = build_skeleton_tree(skeleton_from_field(f, so), opt.tree);
   const RestObject obj = rest_object(f);

@@ -31,8 +31,9 @@ struct Rigged {
 Rigged rig_of_mask(const Mask& m, const RigOptions& ro = {}, const SkeletonOptions& so = {}) {
   Rigged r;
   r.mask = m;
-  const ObjectField f = field_from_mask(m, so);
-  r.plain = build_skeleton_tree(skeleton_from_field(f, so));
+  const ResolvedSkeleton rs = so.resolve(m.geometry());
+  const ObjectField f = field_from_mask(m, rs);
+  r.plain = build_skeleton_tree(skeleton_from_field(f, rs));
   const RestObject obj = rest_object(f);
   r.rig = build_rig(r.plain, ro, &obj, null_progress(), &r.stats);
   return r;

@@ -59,16 +59,11 @@ struct CompressOptions {
 };
 
 /// What a .vxs file says about itself.
-struct VxsInfo {
+/// The source record (Provenance: grid, metric, thinness, alpha, lossless, culling, object
+/// voxels) the file keeps for tree_of(), and the file's own fields.
+struct VxsInfo : Provenance {
   std::uint16_t version = kVxsVersion;
   VxsPayload payload = VxsPayload::mask;
-  bool lossless = false;
-  Geometry grid;
-  Metric metric;
-  double thinness = 2.0;
-  double alpha = 0.9;
-  std::optional<double> cull_distance;
-  std::uint64_t object_voxels = 0;
   std::uint64_t skeletal_voxels = 0;  // 0 for a mask payload
   VoxelType type = VoxelType::u8;     // of the volume a labels payload holds (u8 otherwise)
   std::uint64_t body_bytes = 0;       // the coded body before xz

@@ -1,8 +1,10 @@
 #pragma once
-// Small text helpers for messages: counts with their nouns, numbers without "-0".
+// Small text helpers: counts with their nouns and numbers without "-0" (for messages), and Base64
+// (for data URIs).
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace voxrig {
 
@@ -17,5 +19,8 @@ inline std::string counted(std::uint64_t n, std::string_view one, std::string_vi
 
 /// x, with -0 printed as 0 (a direction cosine of -0.0 is a 0).
 inline double no_negative_zero(double x) { return x == 0 ? 0.0 : x; }
+
+/// Base64 of bytes (RFC 4648, with padding).
+std::string base64(const std::vector<std::uint8_t>& bytes);
 
 }  // namespace voxrig

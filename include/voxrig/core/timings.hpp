@@ -39,4 +39,11 @@ class Timings {
   std::vector<std::pair<std::string, double>> items_;
 };
 
+/// Runs f as `stage` of `t` when the caller keeps timings (t may be null).
+template <class F>
+auto timed(Timings* t, const std::string& stage, F&& f) {
+  if (t) return t->time(stage, std::forward<F>(f));
+  return f();
+}
+
 }  // namespace voxrig

@@ -61,9 +61,10 @@ struct EditOptions {
 
 /// What the session holds at one step of its history.
 struct EditSnapshot {
-  double thinness = 2.0;
-  double alpha = 0.9;
-  bool lossless = false;
+  /// The skeleton's options as resolved on the session's metric (checked once, where a change
+  /// enters), and the tree's alpha and culling.
+  ResolvedSkeleton skeleton;
+  TreeOptions tree;
   bool rig = false;           // the tree is the rig of the skeleton tree (bridged, few joints)
   double significance = 1.0;  // the rig's pruning threshold
   int bones = 48;             // the rig's bone budget

@@ -56,50 +56,15 @@ struct WriteOptions {
 };
 
 AnyGrid read_volume(const std::filesystem::path& path, const ReadOptions& opt = {});
-/// Bytes of a mask as OpenVDB stores it most compactly: a pruned bool grid, zip-compressed
-/// (written to a temporary file and measured; for comparisons, not a format voxrig reads).
-std::uintmax_t vdb_mask_bytes(const Mask& mask);
 /// What read_volume reads `path` as: "nrrd", "nifti", ..., "raw", "tiff", "tiff-stack" or "dicom".
 std::string source_format(const std::filesystem::path& path, const ReadOptions& opt = {});
 void write_volume(const std::filesystem::path& path, const AnyGrid& volume,
                   const WriteOptions& opt = {});
 
-/// One float grid of a multi-grid VDB file: `grid`'s voxels as float32, active where `active`
-/// is non-zero when given (values of 0 included), else where the value is non-zero.
-struct VdbGrid {
-  std::string name;
-  const AnyGrid* grid = nullptr;
-  const Mask* active = nullptr;
-};
-/// Writes several fog-volume grids into one .vdb, atomically like write_volume. All grids lie
-/// on one grid (dims, spacing, origin, direction; else InvalidArgument) and carry its
-/// index-to-world transform. {"density", mask} alone writes what write_volume writes.
-void write_vdb_grids(const std::filesystem::path& path, const std::vector<VdbGrid>& grids);
-
-// Backends (used by read_volume/write_volume; exposed for tests).
-AnyGrid read_itk(const std::filesystem::path& path, VolumeFormat f);
-void write_itk(const std::filesystem::path& staged, const AnyGrid& v, VolumeFormat f, bool compress);
-AnyGrid read_vdb(const std::filesystem::path& path);
-void write_vdb(const std::filesystem::path& staged, const AnyGrid& v);
-AnyGrid read_raw(const std::filesystem::path& path, const RawLayout& layout);
-bool is_tiff_path(const std::filesystem::path& path);
-AnyGrid read_tiff(const std::filesystem::path& path);
-/// A .dcm or .dicom file name.
-bool is_dicom_path(const std::filesystem::path& path);
-/// One DICOM file read as a series of its own (a single slice, or a multi-frame image), through
-/// the same walk and reader process as a folder's series.
-AnyGrid read_dicom_file(const std::filesystem::path& file, const ReadOptions& opt);
-/// A DICOM series or a folder of TIFF slices.
+/// A DICOM series or a folder of TIFF slices (every file a .tif/.tiff): read_volume of a folder.
 AnyGrid read_folder(const std::filesystem::path& dir, const ReadOptions& opt);
 
-/// One DICOM series of a folder.
-struct DicomSeries {
-  std::string uid;          // SeriesInstanceUID
-  std::string description;  // SeriesDescription (may be empty)
-  std::size_t files = 0;
-};
-/// The series a folder holds (empty when it has no DICOM files). Throws IoError.
-std::vector<DicomSeries> list_dicom_series(const std::filesystem::path& dir);
-void write_raw(const std::filesystem::path& staged, const AnyGrid& v);
+// The backends read_volume and write_volume choose from: io/itk_io.hpp (NRRD, MetaImage, NIfTI),
+// io/vdb_io.hpp, io/raw_io.hpp, io/tiff_io.hpp and io/dicom_io.hpp.
 
 }  // namespace voxrig

@@ -1,6 +1,12 @@
 #pragma once
 // `voxrig animate`: a rig driven by an animation (voxrig JSON, BVH or glTF) regrown frame by
-// frame into a volume sequence, optionally rendered to a video.
+// frame into a volume sequence, optionally rendered to a video. The one path from an animation to
+// pictures and video: the CLI, the editor's exports and the Python module's frames all pose,
+// regrow and draw a frame with regrow_frame() and frame_picture(), and encode with
+// animate_to_files() or animate_to_video().
+// Complexity: per frame, the pose (O(nodes)), the regrowth (O(sum of ball volumes)) and, for a
+// video, one picture (O(pixels x ray steps)); frames are regrown one at a time, so memory is one
+// frame's volume plus the video's pictures.
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -8,7 +14,9 @@
 
 #include "voxrig/core/progress.hpp"
 #include "voxrig/core/timings.hpp"
-#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/interchange/bvh.hpp"
+#include "voxrig/interchange/gltf.hpp"
+#include "voxrig/pose/pose.hpp"
 #include "voxrig/regrow/grey.hpp"
 #include "voxrig/render/render.hpp"
 #include "voxrig/render/slice.hpp"
@@ -22,7 +30,9 @@ ImportedClip load_clip(const std::filesystem::path& anim, const SkeletonTree& re
 
 struct AnimateOptions {
   std::string format = "vdb";      // vdb | nrrd | nii
-  bool blend = false;              // blended joints (skinning near joints + edge fill)
+  /// How a frame is posed: blended joints (skinning near joints, and the regrowth's edge fill
+  /// along stretched edges), their blend length and the bend tolerance.
+  PoseOptions pose;
   std::filesystem::path video;     // optional .mp4/.gif of the frames
   /// The video's pictures, as `voxrig render` draws them: mode, window, view, size. The camera
   /// is fixed for the whole video: with fit = object it frames every frame's posed object (the
@@ -56,6 +66,36 @@ void write_frame_files(const std::filesystem::path& dir, const std::string& ext,
                        const std::function<void()>& before_commit, Progress& progress);
 /// The file extension of a frame format: ".vdb", ".nrrd" or ".nii.gz".
 std::string frame_extension(const std::string& format);
+
+/// One frame regrown: what a frame file holds (grey values in the rest volume's type, or the
+/// 0/1 mask) and, for grey frames when asked for, their object (the outline slices draw).
+struct RegrownFrame {
+  AnyGrid volume;
+  Mask object;  // grey frames only; for mask frames the volume is the object
+  /// The object: `object` for grey frames, the volume itself for mask frames.
+  const Mask& mask() const;
+};
+
+/// Frame f posed (opt.pose) and regrown as a frame file holds it (stages "pose", then "values"
+/// or "regrow" in `timings`). `with_object`: grey frames also return their object.
+RegrownFrame regrow_frame(const Rig& rig, const Clip& clip, int f, const AnimateOptions& opt, bool with_object = false,
+                          Progress& progress = null_progress(), Timings* timings = nullptr);
+
+/// The camera every picture of an animation is drawn with: opt.render, framing with fit = object
+/// the union of every frame's posed balls, and for grey frames a window from the background up to
+/// the rest volume's largest value (unless one is given). Unchanged for slices and montages.
+RenderOptions animation_camera(const Rig& rig, const Clip& clip, const AnimateOptions& opt);
+
+/// A frame's picture as `voxrig animate --video` draws it: its slice or montage (opt.slice,
+/// opt.montage) with the object's outline, or the ray-cast volume through `camera`.
+Image frame_picture(const RegrownFrame& frame, const AnimateOptions& opt, const RenderOptions& camera,
+                    Progress& progress = null_progress());
+
+/// The video opt.video of the animation alone (no volume files): each frame regrown, drawn and
+/// dropped in turn, then encoded (stages "pose", "regrow"/"values", "render", "video").
+/// IoError before any work when ffmpeg is missing.
+AnimateResult animate_to_video(const Rig& rig, const Clip& clip, const AnimateOptions& opt,
+                               Progress& progress = null_progress());
 
 /// Writes DIR/frame_0001.<ext> ... atomically (all frames or none; older frame files of the
 /// same extension are replaced). VDB frames are float fog grids "density" (0..1, background 0)

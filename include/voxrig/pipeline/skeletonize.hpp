@@ -12,7 +12,9 @@
 // the thinness test, O(S log^2 S) typical for the tree of S skeletal voxels.
 // Deviations: none from the stages. An empty object and an empty skeleton are errors
 // (InvalidData, naming the cause and what to change) instead of empty results, and the thinness is
-// checked against its metric's bound before any work.
+// checked against its metric's bound before any work. Options are checked once, where they enter:
+// the functions taking SkeletonOptions resolve them (SkeletonOptions::resolve) and hand the
+// ResolvedSkeleton to the steps, which check nothing again.
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -76,28 +78,20 @@ struct SourceFieldNames {
 /// messages name the fields as `names` does.
 VolumeSource source_for(const SourceRequest& req, const SourceFieldNames& names = {});
 
-/// An object and its distance transform on one metric, kept so that skeletons at many thinness
-/// values (an editor's slider, a sweep) cost only the thinness test each.
-struct ObjectField {
-  Mask mask;
-  Metric metric;
-  std::size_t object_voxels = 0;
-  ChamferField chamfer;      // chamfer metrics
-  EuclideanField euclidean;  // the Euclidean metric
-};
-
-/// The DT of a mask on the metric `opt` names (stage "distance"; opt.thinness is not used).
-/// InvalidData for an empty object.
-ObjectField field_from_mask(Mask mask, const SkeletonOptions& opt, Progress& progress = null_progress(),
+/// The DT of a mask on the resolved options' metric (distance_field(), stage "distance";
+/// opt.thinness is not used). InvalidData for an empty object. Resolve with SkeletonOptions::resolve(mask.geometry()).
+ObjectField field_from_mask(Mask mask, const ResolvedSkeleton& opt, Progress& progress = null_progress(),
                             Timings* timings = nullptr, std::string_view name = "the volume");
 
-/// The skeleton of a kept field (stage "skeleton"): skeleton_from_mask() without the DT. The
-/// metric is the field's (opt.metric is not used). InvalidData when no voxel passes.
-Skeleton skeleton_from_field(const ObjectField& field, const SkeletonOptions& opt,
+/// The skeleton of a kept field (stage "skeleton"): skeleton_from_mask() without the DT, at the
+/// resolved TP; InvalidArgument when `opt` was resolved on another metric than the field's.
+/// InvalidData when no voxel passes.
+Skeleton skeleton_from_field(const ObjectField& field, const ResolvedSkeleton& opt,
                              Progress& progress = null_progress(), Timings* timings = nullptr);
 
-/// The skeleton of a mask (stages "distance", "skeleton"). `name` is what the error messages call
-/// the input (a file name). InvalidData for an empty object or when no voxel passes the thinness.
+/// The skeleton of a mask (stages "distance", "skeleton"): the options resolved once on the mask's
+/// grid, then the DT and the thinness test. `name` is what the error messages call the input (a
+/// file name). InvalidData for an empty object or when no voxel passes the thinness.
 Skeleton skeleton_from_mask(const Mask& mask, const SkeletonOptions& opt, Progress& progress = null_progress(),
                             Timings* timings = nullptr, std::string_view name = "the volume");
 
@@ -117,9 +111,10 @@ Skeleton skeleton_from_source(const VolumeSource& src, const SkeletonOptions& op
 // on other metrics needs the whole volume (its medial axis and its covering check are global) and
 // is refused here.
 
-/// The checks skeleton_of_block() makes, for a driver to make before any work: the thinness
-/// against metric m's bound, and lossless mode only on <3,4,5>. Throws InvalidArgument.
-void check_block_options(const Metric& m, const SkeletonOptions& opt);
+/// The checks skeleton_of_block() makes, for a driver to make before any work: the options
+/// resolved on metric m (the thinness against its bound), and lossless mode only on <3,4,5>.
+/// Throws InvalidArgument.
+ResolvedSkeleton check_block_options(const Metric& m, const SkeletonOptions& opt);
 
 /// The skeletal voxels of one block's interior. `dims` include the one-voxel halo (0 where it lies
 /// outside the grid), [z][y][x]; `origin` is the full-grid index of the first interior voxel;

@@ -66,4 +66,13 @@ SkeletonTree frame_tree(const Rig& rig, const Clip& clip, int frame, const PoseO
 Rig rig_for_joint_names(const SkeletonTree& rest, const std::vector<std::string>& names,
                         const std::vector<int>& parents, const std::string& source);
 
+/// A rig and a clip read from a file (interchange/bvh.hpp, interchange/gltf.hpp).
+struct ImportedClip {
+  Rig rig;
+  Clip clip;
+};
+
+/// A rest clip of one frame, for exporting a bare armature.
+Clip rest_clip(const Rig& rig);
+
 }  // namespace voxrig

@@ -22,6 +22,7 @@
 #include <array>
 #include <memory>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "voxrig/core/grid.hpp"
@@ -41,6 +42,16 @@ struct OverlayCurve {
   std::vector<Vec3> world;     // mm
   std::vector<double> value;   // one per point
 };
+
+struct Network;
+
+/// The branches of a centreline network (path/network.hpp) as overlay curves: their samples'
+/// world positions, valued by radius (mm).
+std::vector<OverlayCurve> network_curves(const Network& net);
+
+/// InvalidData unless an overlay made on grid `overlay` fits a volume on grid `volume`: the same
+/// dims. `what` names the overlay's file, `on` the volume's.
+void check_overlay_grid(const Geometry& overlay, const Geometry& volume, std::string_view what, std::string_view on);
 
 struct RenderOptions {
   RenderMode mode = RenderMode::shaded;

@@ -6,14 +6,23 @@
 // place only when ffmpeg succeeded.
 #include <filesystem>
 #include <functional>
+#include <string_view>
 
 #include "voxrig/core/progress.hpp"
 #include "voxrig/render/image.hpp"
 
 namespace voxrig {
 
-/// Path of the ffmpeg program, or empty when it is not installed.
+/// Path of the ffmpeg program (VOXRIG_FFMPEG, else the first on PATH), or empty when it is not
+/// installed.
 std::filesystem::path find_ffmpeg();
+
+/// What every front end says when ffmpeg is missing.
+inline constexpr std::string_view kFfmpegMissing =
+    "ffmpeg not found: install the Debian package 'ffmpeg' (apt-get install ffmpeg)";
+
+/// IoError(kFfmpegMissing) unless ffmpeg is installed: the check made before any work.
+void require_ffmpeg();
 
 /// Encodes `frames` images produced by `frame(i)` (all of one size) at `fps`.
 /// Throws IoError when ffmpeg is missing (naming the package) or fails; InvalidArgument for an

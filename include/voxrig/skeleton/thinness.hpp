@@ -42,6 +42,8 @@ namespace voxrig {
 /// 106/26, the thinness score of a ball's centre: TP must stay below it (<3,4,5>).
 inline constexpr double kMaxThinness = 106.0 / 26.0;
 
+struct ResolvedSkeleton;
+
 struct SkeletonOptions {
   /// TP in the DT's unit: chamfer units, [0, Metric::max_thinness()) (106/26 for <3,4,5>), or
   /// mm for the Euclidean metric. Unset: Metric::default_thinness() (2 chamfer units, or 2/3 of
@@ -50,10 +52,29 @@ struct SkeletonOptions {
   bool lossless = false;  // also keep every centre of a maximal ball: regrowth == O exactly
   MetricKind metric = MetricKind::chamfer;  // chamfer weights follow the grid's spacing
   DistanceMethod method = DistanceMethod::two_pass;  // chamfer only
-  /// Throws InvalidArgument when thinness is negative or not finite.
+  /// Throws InvalidArgument when thinness is negative or not finite: the check that needs no
+  /// grid, made before a file is read.
   void validate() const;
-  /// TP for metric m; throws InvalidArgument stating the bound when TP >= m.max_thinness().
-  double resolve_thinness(const Metric& m) const;
+  /// The one check of these options where they enter the library: validate(), then TP for
+  /// metric m (its default when unset), InvalidArgument stating the bound when TP >=
+  /// m.max_thinness(). Every step below takes the result and checks nothing again.
+  ResolvedSkeleton resolve(const Metric& m) const;
+  /// The same on the metric `metric` names for `grid` (chamfer weights follow its spacing).
+  ResolvedSkeleton resolve(const Geometry& grid) const;
+};
+
+/// SkeletonOptions checked and resolved for one metric: what the skeleton steps take. Made by
+/// SkeletonOptions::resolve() (not an aggregate, so braced options always mean SkeletonOptions).
+struct ResolvedSkeleton {
+  ResolvedSkeleton() = default;
+  Metric metric;          // the DT's metric, on the grid
+  double thinness = 2.0;  // TP in the metric's unit, in [0, metric.max_thinness())
+  bool lossless = false;
+  DistanceMethod method = DistanceMethod::two_pass;  // chamfer only
+  /// The options that resolve to this (thinness set).
+  SkeletonOptions options() const {
+    return {.thinness = thinness, .lossless = lossless, .metric = metric.kind, .method = method};
+  }
 };
 
 struct SkeletalVoxel {
@@ -74,15 +95,46 @@ struct Skeleton {
   std::vector<SkeletalVoxel> voxels;  // raster order (k, j, i)
 };
 
-/// Skeletal voxels of a precomputed field (opt.metric is ignored: the field says it).
+/// Skeletal voxels of a precomputed field at the resolved TP (its metric is the field's: the
+/// chamfer weights it was computed with, or the Euclidean metric).
+Skeleton extract_skeleton(const ChamferField& field, const ResolvedSkeleton& opt, Progress& progress = null_progress());
+Skeleton extract_skeleton(const EuclideanField& field, const ResolvedSkeleton& opt, Progress& progress = null_progress());
+/// The same for options not yet resolved: resolved once on the field's metric (opt.metric is
+/// ignored: the field says it). For the whole path from a mask, see skeleton_from_mask()
+/// (pipeline/skeletonize.hpp).
 Skeleton extract_skeleton(const ChamferField& field, const SkeletonOptions& opt = {},
                           Progress& progress = null_progress());
 Skeleton extract_skeleton(const EuclideanField& field, const SkeletonOptions& opt = {},
                           Progress& progress = null_progress());
 
-/// DT (opt.metric on the mask's grid, opt.method) then the skeletal voxels.
-Skeleton extract_skeleton(const Mask& mask, const SkeletonOptions& opt = {},
-                          Progress& progress = null_progress());
+/// The metric of a field: its chamfer weights, or the Euclidean metric of its grid.
+Metric metric_of(const ChamferField& field);
+Metric metric_of(const EuclideanField& field);
+
+/// An object and its distance transform on one metric, kept so that skeletons at many thinness
+/// values (an editor's slider, a sweep) cost only the thinness test each.
+struct ObjectField {
+  Mask mask;
+  Metric metric;
+  std::size_t object_voxels = 0;
+  ChamferField chamfer;      // chamfer metrics
+  EuclideanField euclidean;  // the Euclidean metric
+};
+
+/// The DT of a mask on the resolved options' metric (opt.method for chamfer metrics); empty
+/// fields for an empty object.
+ObjectField distance_field(Mask mask, const ResolvedSkeleton& opt, Progress& progress = null_progress());
+
+/// Skeletal voxels of an object's field (its metric must be opt's; else InvalidArgument).
+Skeleton extract_skeleton(const ObjectField& field, const ResolvedSkeleton& opt, Progress& progress = null_progress());
+
+/// The DT then the skeletal voxels of a mask: the options resolved once on its grid, then the
+/// path above (distance_field, extract_skeleton), with no copy of the mask. An empty object or
+/// skeleton is an empty result; skeleton_from_mask() (pipeline/skeletonize.hpp) is this path
+/// with stage timings and errors for them.
+Skeleton extract_skeleton(const Mask& mask, const SkeletonOptions& opt = {}, Progress& progress = null_progress());
+/// The same for options already resolved (on the mask's metric).
+Skeleton extract_skeleton(const Mask& mask, const ResolvedSkeleton& opt, Progress& progress = null_progress());
 
 /// 26 * (DT - MNT) for every voxel of the full grid (0 on background): thresholding it at
 /// 26*TP gives the skeleton for any TP, which is what a thinness slider needs.

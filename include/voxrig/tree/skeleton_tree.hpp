@@ -22,6 +22,7 @@
 // Root (choice): the vertex of largest DT, ties to the smallest (k, j, i). Node ids: breadth-first
 // from the root, children in raster order, so a parent's id is always smaller than its child's
 // and id 0 is the root. Further components follow, each rooted the same way.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -87,18 +88,36 @@ struct TreeRig {
   bool blend = true;          // poses blend the bone transforms near joints
 };
 
-struct SkeletonTree {
+/// What a skeleton tree, and a .vxs file, record about their source: the grid, the metric the
+/// radii are measured in, the skeleton's thinness and mode, the tree's alpha and culling, and the
+/// object's size. One struct, so that a tree, a file's header and the options that rebuild them
+/// are copied as one.
+struct Provenance {
   Geometry grid;
   Metric metric;  // what dt is measured in and the balls regrow in
   double thinness = 2.0;
   double alpha = 0.9;
   bool lossless = false;
   std::optional<double> cull_distance;
+  std::uint64_t object_voxels = 0;
+
+  /// Of a skeleton and the tree options its tree is spanned with.
+  static Provenance of(const Skeleton& s, const TreeOptions& tree);
+  /// Of resolved skeleton options and tree options, for an object of `objects` voxels on `grid`.
+  static Provenance of(const Geometry& grid, const ResolvedSkeleton& skeleton, const TreeOptions& tree,
+                       std::uint64_t objects);
+  /// The options that rebuild the same skeleton and tree from the object.
+  SkeletonOptions skeleton_options() const;
+  TreeOptions tree_options() const;
+  /// An empty skeleton carrying this record's grid, metric, thinness, mode and object size.
+  Skeleton skeleton_header() const;
+};
+
+struct SkeletonTree : Provenance {
   int root = 0;
   std::vector<TreeNode> nodes;
   std::vector<int> roots;     // one per component; roots[0] == root
   double total_weight = 0.0;  // sum of W over the tree edges
-  std::size_t object_voxels = 0;
   std::optional<TreeRig> rig;  // present in a rig file (voxrig rig)
 
   std::size_t components() const { return roots.size(); }

@@ -26,13 +26,15 @@
 #include <nlohmann/json.hpp>
 
 #include "voxrig/core/progress.hpp"
+#include "voxrig/skeleton/thinness.hpp"
+#include "voxrig/tree/skeleton_tree.hpp"
 
 namespace voxrig {
 
 struct DemoOptions {
   std::filesystem::path output_dir = "demo-out";
-  double thinness = 2.0;     // chamfer units
-  double alpha = 0.9;        // [0, 1]
+  SkeletonOptions skeleton{.thinness = 2.0};  // on the <3,4,5> chamfer DT
+  TreeOptions tree;
   double leg_angle = 60.0;   // degrees
 };
 

@@ -9,7 +9,8 @@
 #include <sstream>
 
 #include "testing.hpp"
-#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/interchange/gltf.hpp"
+#include "voxrig/path/centerline_formats.hpp"
 #include "voxrig/path/path_io.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 

@@ -6,8 +6,9 @@
 #include <vector>
 
 #include "voxrig/core/error.hpp"
+#include "voxrig/core/text.hpp"
 #include "voxrig/core/timings.hpp"
-#include "voxrig/pipeline/figure.hpp"
+#include "voxrig/showcase/report.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/render/render.hpp"
 #include "voxrig/skeleton/thinness.hpp"
@@ -151,19 +152,23 @@ std::string sweep_svg(const std::vector<SweepRow>& rows, std::size_t object, dou
 
 std::string make_report(const AnyGrid& volume, const std::string& name, const ReportOptions& opt,
                         Progress& progress) {
-  SkeletonOptions{.thinness = opt.thinness}.validate();
-  TreeOptions{.alpha = opt.alpha}.validate();
+  opt.skeleton.validate();
+  opt.tree.validate();
   Timings t;
   const Geometry& g = geometry_of(volume);
   const auto range = value_range(volume);
   const Mask mask = t.time("segment", [&] { return segment(volume, opt.rule); });
   const ChamferField f = t.time("distance", [&] { return chamfer345_field(mask, {}, progress); });
   if (f.d.empty()) throw InvalidData("'" + name + "': the object is empty");
-  const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, {.thinness = opt.thinness}, progress); });
+  const ResolvedSkeleton r = opt.skeleton.resolve(metric_of(f));
+  ResolvedSkeleton rl = r;
+  rl.lossless = true;
+  const double tp = r.thinness;
+  const Skeleton s = t.time("skeleton", [&] { return extract_skeleton(f, r, progress); });
   if (s.voxels.empty()) throw InvalidData("no skeletal voxel at this thinness: lower it");
-  const SkeletonTree tree = t.time("tree", [&] { return build_skeleton_tree(s, {.alpha = opt.alpha}, progress); });
+  const SkeletonTree tree = t.time("tree", [&] { return build_skeleton_tree(s, opt.tree, progress); });
   const Mask rebuilt = t.time("regrow", [&] { return reconstruct(tree, {}, progress); });
-  const Skeleton sl = extract_skeleton(f, {.thinness = opt.thinness, .lossless = true}, progress);
+  const Skeleton sl = extract_skeleton(f, rl, progress);
   const Quality q_tp = compare(mask, rebuilt), q_ll = regrowth_quality(mask, sl, progress);
   const std::vector<SweepRow> sweep = t.time("sweep", [&] { return thinness_sweep(mask, f, progress); });
   const std::size_t objects = s.object_voxels;
@@ -202,8 +207,8 @@ std::string make_report(const AnyGrid& volume, const std::string& name, const Re
     << ".pics{display:flex;flex-wrap:wrap;gap:1em}figure{margin:0}figure img{display:block;border-radius:4px}"
        "figcaption{color:#9aa4b2;font-size:.9em;margin-top:.3em}\n"
     << "code{background:#22252b;padding:.1em .3em;border-radius:3px}\n</style></head><body>\n";
-  h << "<h1>" << esc(opt.title) << "</h1>\n<p><code>" << esc(name) << "</code> &mdash; thinness " << num(opt.thinness)
-    << ", alpha " << num(opt.alpha) << ". Method: Gagvani, Kenchammana-Hosekote &amp; Silver, "
+  h << "<h1>" << esc(opt.title) << "</h1>\n<p><code>" << esc(name) << "</code> &mdash; thinness " << num(tp)
+    << ", alpha " << num(opt.tree.alpha) << ". Method: Gagvani, Kenchammana-Hosekote &amp; Silver, "
     << "<em>Volume Animation using the Skeleton Tree</em> (IEEE VolVis 1998).</p>\n";
   h << "<h2>Volume</h2>\n<table>\n"
     << row("dimensions", std::to_string(g.dims[0]) + " x " + std::to_string(g.dims[1]) + " x " + std::to_string(g.dims[2]))
@@ -225,14 +230,14 @@ std::string make_report(const AnyGrid& volume, const std::string& name, const Re
   h << "</div>\n";
   h << "<h2>Regrowth quality</h2>\n<table><tr><th>skeleton</th><th>balls</th><th>object</th><th>rebuilt</th>"
        "<th>missing</th><th>extra</th><th>Dice</th></tr>\n"
-    << quality_row("thinness " + num(opt.thinness), s.voxels.size(), q_tp)
+    << quality_row("thinness " + num(tp), s.voxels.size(), q_tp)
     << quality_row("lossless (thinness + centres of maximal balls)", sl.voxels.size(), q_ll) << "</table>\n";
   h << "<h2>Thinness sweep</h2>\n<p>The skeletons the thinness parameter gives, from the thickest (TP 0) to the "
        "thinnest: how many skeletal voxels each keeps, how many object voxels its balls miss, and the Dice overlap of "
        "its regrowth with the object, for the plain skeleton and the lossless one (which adds the centres of maximal "
        "balls, so it misses none). The dashed yellow line is this report's TP; <code>voxrig edit</code> shows the same "
        "as a slider.</p>\n<div class=\"pics\">\n"
-    << sweep_svg(sweep, objects, opt.thinness) << "</div>\n<details><summary>the numbers</summary><table><tr><th>TP</th>"
+    << sweep_svg(sweep, objects, tp) << "</div>\n<details><summary>the numbers</summary><table><tr><th>TP</th>"
        "<th>skeletal</th><th>missing</th><th>Dice</th><th>lossless skeletal</th><th>missing</th><th>Dice</th></tr>\n";
   for (const auto& r : sweep)
     h << "<tr><td>" << num(r.tp, 3) << "</td><td>" << r.plain << "</td><td>" << r.plain_missing << "</td><td>"

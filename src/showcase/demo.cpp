@@ -1,4 +1,4 @@
-#include "voxrig/pipeline/demo.hpp"
+#include "voxrig/showcase/demo.hpp"
 
 #include <cmath>
 #include <numbers>
@@ -12,13 +12,16 @@
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/generate/shapes.hpp"
 #include "voxrig/io/volume_io.hpp"
-#include "voxrig/interchange/centerlines.hpp"
-#include "voxrig/interchange/interchange.hpp"
+#include "voxrig/path/centerline_formats.hpp"
+#include "voxrig/interchange/bvh.hpp"
+#include "voxrig/interchange/gltf.hpp"
 #include "voxrig/path/network.hpp"
 #include "voxrig/path/path_io.hpp"
 #include "voxrig/render/flythrough.hpp"
 #include "voxrig/pipeline/animate.hpp"
-#include "voxrig/pipeline/figure.hpp"
+#include "voxrig/pipeline/skeletonize.hpp"
+#include "voxrig/showcase/figure.hpp"
+#include "voxrig/showcase/report.hpp"
 #include "voxrig/pose/limb.hpp"
 #include "voxrig/render/render.hpp"
 #include "voxrig/render/video.hpp"
@@ -63,10 +66,10 @@ struct Demo {
 void build_rest(Demo& d) {
   d.insect = d.t.time("generate", [] { return generate_insect(); });
   const Mask& mask = d.insect.mask;
-  const SkeletonOptions so{.thinness = d.opt.thinness};
+  const SkeletonOptions& so = d.opt.skeleton;
   const ChamferField f = d.t.time("distance", [&] { return chamfer345_field(mask, {}, d.progress); });
   d.skeleton = d.t.time("skeleton", [&] { return extract_skeleton(f, so, d.progress); });
-  d.rest = d.t.time("tree", [&] { return build_skeleton_tree(d.skeleton, {.alpha = d.opt.alpha}, d.progress); });
+  d.rest = d.t.time("tree", [&] { return build_skeleton_tree(d.skeleton, d.opt.tree, d.progress); });
   d.rest_mask = d.t.time("regrow_rest", [&] { return reconstruct(d.rest, {}, d.progress); });
   d.q_rest = compare(mask, d.rest_mask);
 }
@@ -141,7 +144,7 @@ void write_fold_animation(Demo& d) {
     ao.render.azimuth = 60, ao.render.elevation = 20;
     ao.render.fit = Fit::grid;  // a fixed camera
     if (find_ffmpeg().empty())
-      d.video_note = "not written: ffmpeg is missing (apt-get install ffmpeg)";
+      d.video_note = "not written: " + std::string(kFfmpegMissing);
     else
       ao.video = d.dir / "leg_fold.mp4";
     d.fold_frames = animate_to_files(rig, clip, d.dir / "fold", ao, d.progress).frames;
@@ -162,7 +165,7 @@ void write_fold_animation(Demo& d) {
 void write_fly_through(Demo& d) {
   d.t.time("trachea_tree", [&] {
     const Mask tr = generate_trachea();
-    d.trachea = build_skeleton_tree(extract_skeleton(tr, {.thinness = 1.5}, d.progress), {.alpha = d.opt.alpha}, d.progress);
+    d.trachea = build_skeleton_tree(skeleton_from_mask(tr, {.thinness = 1.5}, d.progress), d.opt.tree, d.progress);
   });
   d.t.time("centerlines", [&] {
     const BallSet balls(d.trachea);
@@ -185,7 +188,7 @@ void write_fly_through(Demo& d) {
     const EndoscopyRenderer r(d.trachea, d.flight, fo, d.progress);
     write_png(d.dir / "trachea_fly.png", r.frame(d.flight.samples.size() / 2));
     if (find_ffmpeg().empty()) {
-      d.fly_note = "not written: ffmpeg is missing (apt-get install ffmpeg)";
+      d.fly_note = "not written: " + std::string(kFfmpegMissing);
       return;
     }
     const int frames = int(d.flight.samples.size());
@@ -201,7 +204,7 @@ void write_report(Demo& d) {
   d.t.time("report", [&] {
     write_text_file(d.dir / "report.html",
                     make_report(AnyGrid(d.insect.mask), "insect (voxrig generate insect)",
-                                {.thinness = d.opt.thinness, .alpha = d.opt.alpha, .title = "voxrig demo: the synthetic insect"},
+                                {.skeleton = d.opt.skeleton, .tree = d.opt.tree, .title = "voxrig demo: the synthetic insect"},
                                 d.progress));
   });
 }
@@ -214,8 +217,8 @@ nlohmann::json summary_json(const Demo& d) {
   j["grid"] = {{"dims", d.insect.mask.geometry().dims}};
   j["object_voxels"] = d.skeleton.object_voxels;
   j["skeletal_voxels"] = d.skeleton.voxels.size();
-  j["thinness"] = d.opt.thinness;
-  j["alpha"] = d.opt.alpha;
+  j["thinness"] = d.skeleton.thinness;
+  j["alpha"] = d.opt.tree.alpha;
   j["tree"] = {{"nodes", d.rest.nodes.size()}, {"components", d.rest.components()},
                {"root", d.rest.root}, {"total_weight", d.rest.total_weight}};
   j["limb"] = {{"name", leg.name}, {"joint", d.limb.joint}, {"child", d.limb.child},
@@ -240,9 +243,9 @@ std::string summary_text(const Demo& d) {
   o << "voxrig demo: the synthetic insect\n"
     << "  grid              " << mask.nx() << " x " << mask.ny() << " x " << mask.nz() << "\n"
     << "  object voxels     " << d.skeleton.object_voxels << "\n"
-    << "  skeletal voxels   " << d.skeleton.voxels.size() << " (thinness " << d.opt.thinness << ")\n"
+    << "  skeletal voxels   " << d.skeleton.voxels.size() << " (thinness " << d.skeleton.thinness << ")\n"
     << "  skeleton tree     " << d.rest.nodes.size() << " nodes, " << d.rest.components()
-    << " component(s), alpha " << d.opt.alpha << ", weight " << d.rest.total_weight << "\n"
+    << " component(s), alpha " << d.opt.tree.alpha << ", weight " << d.rest.total_weight << "\n"
     << "  rest regrowth     rebuilt " << d.q_rest.rebuilt << ", missing " << d.q_rest.missing
     << ", extra " << d.q_rest.extra << ", dice " << d.q_rest.dice << "\n"
     << "  posed             " << d.insect.legs.front().name << " rotated " << d.opt.leg_angle << " deg about x at node "

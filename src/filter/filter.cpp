@@ -1,4 +1,4 @@
-#include "voxrig/core/filter.hpp"
+#include "voxrig/filter/filter.hpp"
 
 #include <tbb/parallel_for.h>
 

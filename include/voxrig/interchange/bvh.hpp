@@ -1,5 +1,6 @@
 #pragma once
-// The armature and its animation in the formats animation tools read: BVH and glTF 2.0.
+// The armature and its animation in BVH, the motion-capture text format animation tools read
+// (Blender, MotionBuilder, Maya); glTF 2.0 is interchange/gltf.hpp, which shares these conventions.
 //
 // Axes and units (choice): voxrig's world is right-handed, +z up, in mm. BVH files are Y-up in
 // mm: (x, y, z) -> (x, z, -y), one BVH unit per mm (Blender imports them at scale 1: one
@@ -32,19 +33,8 @@
 namespace voxrig {
 
 void write_bvh(const std::filesystem::path& path, const Rig& rig, const Clip& clip);
-void write_gltf(const std::filesystem::path& path, const Rig& rig, const Clip& clip);
 
-struct ImportedClip {
-  Rig rig;
-  Clip clip;
-};
-
-/// @param fps  frame rate for glTF sampling (glTF stores times, not frames); 0 = from the file's
-///             key times (their smallest spacing), or 24
+/// Reads a BVH file written here or by a tool that kept the joint names, onto `rest`.
 ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& rest);
-ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& rest, double fps = 0);
-
-/// A rest clip of one frame, for exporting a bare armature.
-Clip rest_clip(const Rig& rig);
 
 }  // namespace voxrig

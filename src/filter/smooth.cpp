@@ -1,4 +1,4 @@
-#include "voxrig/morph/smooth.hpp"
+#include "voxrig/filter/smooth.hpp"
 
 #include <tbb/parallel_for.h>
 
@@ -24,7 +24,7 @@ void SmoothOptions::validate() const {
 namespace {
 
 // The object regrown from its skeletal voxels of radius above `floor`.
-Mask regrow_thinner(const Mask& m, const SkeletonOptions& so, double floor, Progress& progress) {
+Mask regrow_thinner(const Mask& m, const ResolvedSkeleton& so, double floor, Progress& progress) {
   if (count_nonzero(m) == 0) return m;
   const Skeleton s = extract_skeleton(m, so, progress);
   std::vector<Ball> balls;
@@ -109,7 +109,8 @@ SmoothResult smooth(const Mask& mask, const SmoothOptions& opt, Progress& progre
   // built-in ellipsoid), at TP 1 a few surface voxels (2%).
   SkeletonOptions so{.thinness = opt.thinness, .metric = opt.metric};
   if (!so.thinness) so.thinness = metric.default_thinness() / 2;
-  r.thinness = so.resolve_thinness(metric);
+  const ResolvedSkeleton rs = so.resolve(metric);  // the one check; every round reuses it
+  r.thinness = rs.thinness;
   // Default floor: the DT of a surface voxel under a one-voxel bump, which the bump moves from a
   // face step to an edge step (4 chamfer units, or sqrt(s_a^2 + s_b^2) mm); that voxel's ball
   // then reaches the bump, so balls up to that radius are dropped.
@@ -121,7 +122,7 @@ SmoothResult smooth(const Mask& mask, const SmoothOptions& opt, Progress& progre
   r.min_radius = opt.min_radius.value_or(one_voxel);
   r.components_before = count_components(mask);
   progress.update("smooth", 0.0);
-  Mask out = regrow_thinner(mask, so, r.min_radius, progress);
+  Mask out = regrow_thinner(mask, rs, r.min_radius, progress);
   progress.check();
   if (opt.fill && metric.kind == MetricKind::chamfer && !opt.fill_by_regrowth) {
     fill_chamfer(out, metric, r.min_radius, progress);
@@ -129,7 +130,7 @@ SmoothResult smooth(const Mask& mask, const SmoothOptions& opt, Progress& progre
     // The background, padded so that the grid's border is not a surface of it.
     const int pad = 2 * fill_reach(metric, out.geometry(), r.min_radius) + 1;
     const Mask bg = padded_background(out, pad);
-    SkeletonOptions fill = so;
+    ResolvedSkeleton fill = rs;  // the padded background has the mask's spacing, so its metric
     fill.lossless = true;  // exact but for the thin parts: fills dents, never adds surface noise
     const Mask bg_smooth = regrow_thinner(bg, fill, r.min_radius, progress);
     for (int k = 0; k < out.nz(); ++k)

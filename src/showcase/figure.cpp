@@ -1,5 +1,5 @@
 #include "voxrig/core/text.hpp"
-#include "voxrig/pipeline/figure.hpp"
+#include "voxrig/showcase/figure.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -17,8 +17,8 @@ void FigureOptions::validate() const {
     if (kind == FigureKind::thinness) SkeletonOptions{.thinness = v}.validate();
     else TreeOptions{.alpha = v}.validate();
   }
-  SkeletonOptions{.thinness = thinness}.validate();
-  TreeOptions{.alpha = alpha}.validate();
+  skeleton.validate();
+  tree.validate();
   if (panel < 64 || panel > 4096) throw InvalidArgument("panel size must be in 64..4096 pixels");
   rule.validate();
 }
@@ -37,12 +37,13 @@ Image make_figure(const AnyGrid& volume, const FigureOptions& opt, Progress& pro
   const ChamferField f = chamfer345_field(mask, {}, progress);
   if (f.d.empty()) throw InvalidData("the object is empty: nothing to draw");
   const VolumeRenderer renderer{AnyGrid(mask), RenderMode::shaded};
+  const ResolvedSkeleton r = opt.skeleton.resolve(metric_of(f));
   std::vector<Image> panels;
   std::vector<std::string> captions;
   for (double v : opt.values) {
     progress.check();
-    const double tp = opt.kind == FigureKind::thinness ? v : opt.thinness;
-    const double al = opt.kind == FigureKind::alpha ? v : opt.alpha;
+    const double tp = opt.kind == FigureKind::thinness ? v : r.thinness;
+    const double al = opt.kind == FigureKind::alpha ? v : opt.tree.alpha;
     const Skeleton s = extract_skeleton(f, {.thinness = tp}, progress);
     if (s.voxels.empty()) throw InvalidData("no skeletal voxel at thinness " + fmt(tp, 2));
     const SkeletonTree t = build_skeleton_tree(s, {.alpha = al}, progress);
@@ -61,24 +62,9 @@ Image make_figure(const AnyGrid& volume, const FigureOptions& opt, Progress& pro
       captions.push_back("alpha " + fmt(v, 2) + ": weight " + fmt(t.total_weight, 1));
   }
   const std::string title = opt.kind == FigureKind::thinness
-                                ? "Skeletal voxels for increasing thinness (alpha " + fmt(opt.alpha, 2) + ")"
-                                : "Skeleton trees for increasing alpha (TP " + fmt(opt.thinness, 2) + ")";
+                                ? "Skeletal voxels for increasing thinness (alpha " + fmt(opt.tree.alpha, 2) + ")"
+                                : "Skeleton trees for increasing alpha (TP " + fmt(r.thinness, 2) + ")";
   return make_sheet(panels, captions, title);
-}
-
-std::string base64(const std::vector<std::uint8_t>& b) {
-  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((b.size() + 2) / 3 * 4);
-  for (std::size_t i = 0; i < b.size(); i += 3) {
-    const unsigned v = unsigned(b[i]) << 16 | (i + 1 < b.size() ? unsigned(b[i + 1]) << 8 : 0u) |
-                       (i + 2 < b.size() ? unsigned(b[i + 2]) : 0u);
-    out += t[(v >> 18) & 63];
-    out += t[(v >> 12) & 63];
-    out += i + 1 < b.size() ? t[(v >> 6) & 63] : '=';
-    out += i + 2 < b.size() ? t[v & 63] : '=';
-  }
-  return out;
 }
 
 }  // namespace voxrig

@@ -1,9 +1,10 @@
-#include "voxrig/pose/elbow.hpp"
+#include "elbow_study.hpp"
 
 #include <cmath>
 
-#include "voxrig/core/filter.hpp"
+#include "voxrig/filter/filter.hpp"
 #include "voxrig/core/segment.hpp"
+#include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/pose/limb.hpp"
 #include "voxrig/pose/pose.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
@@ -27,7 +28,7 @@ ElbowStudy elbow_study(double angle, double thinness, bool lossless) {
         const double t = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
         m(i, j, k) = (p - (a + t * (b - a))).norm() <= 9.0;
       }
-  const SkeletonTree rest = build_skeleton_tree(extract_skeleton(m, {.thinness = thinness, .lossless = lossless}));
+  const SkeletonTree rest = build_skeleton_tree(skeleton_from_mask(m, {.thinness = thinness, .lossless = lossless}));
   const LimbChoice c = find_limb(rest, Vec3(48, 32, 32), b);
   Pose pose;
   LimbRotation r;

@@ -8,7 +8,7 @@
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/generate/shapes.hpp"
-#include "voxrig/morph/smooth.hpp"
+#include "voxrig/filter/smooth.hpp"
 
 using namespace voxrig;
 

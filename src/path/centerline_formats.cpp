@@ -1,5 +1,5 @@
 // SWC, VTK PolyData XML, 3D Slicer markups and the branch table.
-#include "voxrig/interchange/centerlines.hpp"
+#include "voxrig/path/centerline_formats.hpp"
 
 #include <algorithm>
 #include <cstdio>

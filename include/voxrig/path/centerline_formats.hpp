@@ -20,8 +20,7 @@
 //    "branch_<id>", control points every sample in LPS millimetres (voxrig's world frame is the
 //    LPS frame ITK reads scans in), with the curve's length and mean radius as measurements.
 //  - Branch table (.csv): one row per branch, the columns of Slicer's centerline table.
-//  - Camera flight (.glb): a glTF 2.0 perspective camera with one translation and rotation key
-//    per path sample, and the path as a line strip (glTF axes: Y up, metres, as write_gltf).
+//  - Camera flights (.glb) are written by write_camera_gltf() (interchange/gltf.hpp).
 #include <cstdint>
 #include <filesystem>
 #include <utility>
@@ -37,8 +36,5 @@ void write_network_vtp(const std::filesystem::path& path, const Network& net);
 void write_label_networks_vtp(const std::filesystem::path& path, const std::vector<std::pair<std::int64_t, Network>>& nets);
 void write_branches_csv(const std::filesystem::path& path, const Network& net);
 void write_markups(const std::filesystem::path& path, const Network& net);
-/// @param fov_deg  vertical field of view; @param aspect  width / height
-void write_camera_gltf(const std::filesystem::path& path, const Centerline& line, double fov_deg, double aspect,
-                       double fps);
 
 }  // namespace voxrig
