@@ -459,14 +459,10 @@ struct FrameClip {
 
 }  // namespace
 
-PYBIND11_MODULE(_voxrig, m) {
-  m.doc() = "voxrig's native module (use the voxrig package, which documents every call)";
-  register_errors(m);
-  PYBIND11_NUMPY_DTYPE(NodeRow, voxel, position, world, dt, radius_mm, parent, cmb);
+namespace {
 
-  m.def("set_memory_budget", [](std::uint64_t bytes) { set_memory_budget(bytes); });
-  m.def("memory_budget", [] { return memory_budget(); });
-
+// The Volume class, reading and writing volumes.
+void bind_volume(py::module_& m) {
   // Volume -------------------------------------------------------------------------------------
   py::class_<Volume>(m, "Volume", R"doc(A 3-D array and its geometry.
 
@@ -584,7 +580,10 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
       return 0;
     });
   }, py::arg("path"), py::arg("grids"), py::arg("active"));
+}
 
+// Distance transforms, skeletons, trees and rigs of volumes.
+void bind_distance_and_skeleton(py::module_& m) {
   // distance -----------------------------------------------------------------------------------
   m.def("distance", [](const Volume& v, const std::string& metric, const py::object& threshold, const py::object& label) {
     const SegmentRule rule = rule_for(threshold, label);
@@ -667,7 +666,10 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
     }));
   }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("threshold"),
      py::arg("label"), py::arg("significance"), py::arg("bones"), py::arg("blend"));
+}
 
+// The Tree class and tree files.
+void bind_tree(py::module_& m) {
   // Tree ---------------------------------------------------------------------------------------
   py::class_<Tree>(m, "Tree", R"doc(A skeleton tree: the skeletal voxels, joined by the exact minimum spanning tree.
 
@@ -752,7 +754,10 @@ to_json(path); to_swc(path); to_networkx().)doc")
 
   m.def("read_tree", [](const std::string& path) { return make_tree(interruptible([&](Progress&) { return read_tree(path); })); },
         py::arg("path"));
+}
 
+// The block steps voxrig.dask runs on chunked volumes.
+void bind_blocks(py::module_& m) {
   // blocks of chunked volumes (voxrig.dask; not public API) ----------------------------------------
   PYBIND11_NUMPY_DTYPE(SkeletalRow, voxel, dt, score, cmb);
   m.def("_edt_pass_x", [](const py::array& mask, double s2x) {
@@ -855,7 +860,10 @@ to_json(path); to_swc(path); to_networkx().)doc")
       return build_skeleton_tree(merge_block_skeletons(std::move(blocks), name), to, p);
     }));
   });
+}
 
+// Animation clips frame by frame.
+void bind_clips(py::module_& m) {
   // animation clips (voxrig.dask's frames) ------------------------------------------------------
   py::class_<FrameClip>(m, "_Clip")
       .def(py::init([](const Tree& rest, const std::string& path, double tolerance, double fps) {
@@ -885,7 +893,10 @@ to_json(path); to_swc(path); to_networkx().)doc")
         });
       }, py::arg("frame"), py::arg("path"), py::arg("blend"), py::arg("mode"), py::arg("width"), py::arg("height"),
          py::arg("azimuth"), py::arg("elevation"));
+}
 
+// Pictures.
+void bind_render(py::module_& m) {
   // render -------------------------------------------------------------------------------------
   m.def("render", [](const Volume& v, const py::object& tree, const std::string& mode, int width, int height, double azimuth,
                      double elevation, const py::object& iso, const py::object& window) {
@@ -903,4 +914,22 @@ to_json(path); to_swc(path); to_networkx().)doc")
     return rgba_owning(interruptible([&](Progress& p) { return voxrig::render(v.grid, o, p); }));
   }, py::arg("volume"), py::arg("tree"), py::arg("mode"), py::arg("width"), py::arg("height"), py::arg("azimuth"),
      py::arg("elevation"), py::arg("iso"), py::arg("window"));
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_voxrig, m) {
+  m.doc() = "voxrig's native module (use the voxrig package, which documents every call)";
+  register_errors(m);
+  PYBIND11_NUMPY_DTYPE(NodeRow, voxel, position, world, dt, radius_mm, parent, cmb);
+
+  m.def("set_memory_budget", [](std::uint64_t bytes) { set_memory_budget(bytes); });
+  m.def("memory_budget", [] { return memory_budget(); });
+
+  bind_volume(m);
+  bind_distance_and_skeleton(m);
+  bind_tree(m);
+  bind_blocks(m);
+  bind_clips(m);
+  bind_render(m);
 }

@@ -29,17 +29,23 @@ openvdb::math::Transform::Ptr transform_of(const Geometry& g) {
 
 }  // namespace
 
-SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& progress) {
-  opt.validate();
-  static std::once_flag once;
-  std::call_once(once, [] { openvdb::initialize(); });
-  const Geometry& g = mask.geometry();
-  const Index3 d = g.dims;
-  progress.update("mesh", 0.0);
-  const std::uint8_t* m = mask.data();
-  const std::size_t sx = 1, sy = std::size_t(d[0]), sz = sy * std::size_t(d[1]);
-  // The object's bounding box, found a machine word at a time (objects are often a small part
-  // of their grid: a trachea in 512x512x181).
+namespace {
+
+// A mask's data and strides, for the passes below.
+struct MaskView {
+  const std::uint8_t* m;
+  Index3 d;
+  std::size_t sx, sy, sz;
+  explicit MaskView(const Mask& mask)
+      : m(mask.data()), d(mask.geometry().dims), sx(1), sy(std::size_t(d[0])), sz(sy * std::size_t(d[1])) {}
+};
+
+// The object's bounding box [lo, hi] (hi[2] < 0 when it is empty), found a machine word at a time
+// (objects are often a small part of their grid: a trachea in 512x512x181).
+std::array<Index3, 2> object_box(const MaskView& v, Progress& progress) {
+  const std::uint8_t* m = v.m;
+  const Index3& d = v.d;
+  const std::size_t sy = v.sy, sz = v.sz;
   auto any = [](const std::uint8_t* p, std::size_t n) {
     std::uint64_t acc = 0;
     std::size_t i = 0;
@@ -66,10 +72,16 @@ SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& pro
       lo[0] = std::min(lo[0], i0), hi[0] = std::max(hi[0], i1);
     }
   }
-  SurfaceMesh out;
-  if (hi[2] < 0) return out;
-  // Boundary faces (an object voxel beside background or the grid's edge): marching cubes makes
-  // about two triangles of each, so they say how coarse the mesh must be to fit the budget.
+  return {lo, hi};
+}
+
+// Boundary faces (an object voxel beside background or the grid's edge) in the box: marching
+// cubes makes about two triangles of each, so they say how coarse the mesh must be to fit the
+// budget.
+std::size_t boundary_faces_in(const MaskView& v, const Index3& lo, const Index3& hi, Progress& progress) {
+  const std::uint8_t* m = v.m;
+  const Index3& d = v.d;
+  const std::size_t sx = v.sx, sy = v.sy, sz = v.sz;
   std::size_t faces = 0;
   for (int k = lo[2]; k <= hi[2]; ++k) {
     progress.check();
@@ -81,13 +93,14 @@ SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& pro
                  (j == d[1] - 1 || !m[o + sy]) + (k == 0 || !m[o - sz]) + (k == d[2] - 1 || !m[o + sz]);
       }
   }
-  if (faces == 0) return out;
-  int stride = 1;
-  if (opt.max_triangles > 0)
-    while (2.0 * double(faces) / double(stride * stride) > double(opt.max_triangles) && stride < 16) ++stride;
-  progress.update("mesh", 0.3);
-  // The field marching cubes polygonises at 0.5, inside below: 1 - the object's share of each
-  // stride^3 block (0 inside, 1 outside at stride 1), on a sparse grid whose background is 1.
+  return faces;
+}
+
+// The field marching cubes polygonises at 0.5, inside below: 1 - the object's share of each
+// stride^3 block (0 inside, 1 outside at stride 1), on a sparse grid whose background is 1.
+openvdb::FloatGrid::Ptr block_field(const MaskView& v, const Index3& lo, const Index3& hi, int stride, Progress& progress) {
+  const std::uint8_t* m = v.m;
+  const std::size_t sy = v.sy, sz = v.sz;
   openvdb::FloatGrid::Ptr fog = openvdb::FloatGrid::create(1.0f);
   {
     // Blocks are aligned to the grid's origin, so the same voxels always share a block.
@@ -111,40 +124,40 @@ SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& pro
             acc.setValueOn(openvdb::Coord(ic, jc, kc), 1.0f - float(n) / cell);
     }
   }
-  std::vector<openvdb::Vec3s> points;
-  std::vector<openvdb::Vec3I> tris;
-  std::vector<openvdb::Vec4I> quads;
-  openvdb::tools::volumeToMesh(*fog, points, tris, quads, 0.5, opt.adaptivity);
-  // Block (I) centres in voxel indices: stride * I + (stride - 1) / 2.
-  if (stride > 1)
-    for (auto& p : points) p = p * float(stride) + openvdb::Vec3s(0.5f * float(stride - 1));
-  progress.update("mesh", 0.7);
-  if (opt.smoothing > 0) {
-    // Taubin's lambda|mu smoothing over the triangle edges (each edge counted from both of its
-    // triangles, the same weight for all): rounds the voxel stairs off without shrinking.
-    const std::size_t n = points.size();
-    std::vector<openvdb::Vec3f> sum(n);
-    std::vector<float> count(n);
-    auto pass = [&](float f) {
-      std::fill(sum.begin(), sum.end(), openvdb::Vec3f(0.0f));
-      std::fill(count.begin(), count.end(), 0.0f);
-      auto edge = [&](unsigned a, unsigned b) {
-        sum[a] += points[b], sum[b] += points[a];
-        count[a] += 1, count[b] += 1;
-      };
-      for (const auto& t : tris) edge(t[0], t[1]), edge(t[1], t[2]), edge(t[2], t[0]);
-      for (const auto& q : quads) edge(q[0], q[1]), edge(q[1], q[2]), edge(q[2], q[3]), edge(q[3], q[0]);
-      for (std::size_t i = 0; i < n; ++i)
-        if (count[i] > 0) points[i] += f * (sum[i] / count[i] - points[i]);
+  return fog;
+}
+
+// Taubin's lambda|mu smoothing over the triangle edges (each edge counted from both of its
+// triangles, the same weight for all): rounds the voxel stairs off without shrinking.
+void taubin_smooth(std::vector<openvdb::Vec3s>& points, const std::vector<openvdb::Vec3I>& tris,
+                   const std::vector<openvdb::Vec4I>& quads, int rounds, Progress& progress) {
+  const std::size_t n = points.size();
+  std::vector<openvdb::Vec3f> sum(n);
+  std::vector<float> count(n);
+  auto pass = [&](float f) {
+    std::fill(sum.begin(), sum.end(), openvdb::Vec3f(0.0f));
+    std::fill(count.begin(), count.end(), 0.0f);
+    auto edge = [&](unsigned a, unsigned b) {
+      sum[a] += points[b], sum[b] += points[a];
+      count[a] += 1, count[b] += 1;
     };
-    for (int s = 0; s < opt.smoothing; ++s) {
-      progress.check();
-      pass(0.5f);
-      pass(-0.53f);
-    }
+    for (const auto& t : tris) edge(t[0], t[1]), edge(t[1], t[2]), edge(t[2], t[0]);
+    for (const auto& q : quads) edge(q[0], q[1]), edge(q[1], q[2]), edge(q[2], q[3]), edge(q[3], q[0]);
+    for (std::size_t i = 0; i < n; ++i)
+      if (count[i] > 0) points[i] += f * (sum[i] / count[i] - points[i]);
+  };
+  for (int s = 0; s < rounds; ++s) {
+    progress.check();
+    pass(0.5f);
+    pass(-0.53f);
   }
-  progress.check();
-  // Index space to world; OpenVDB's polygons are wound counter-clockwise seen from outside.
+}
+
+// The mesh in world mm, from OpenVDB's index-space polygons (wound counter-clockwise seen from
+// outside; a left-handed direction matrix mirrors them, so they are turned to keep the normals
+// outward).
+void to_world(SurfaceMesh& out, const Geometry& g, const std::vector<openvdb::Vec3s>& points,
+              const std::vector<openvdb::Vec3I>& tris, const std::vector<openvdb::Vec4I>& quads) {
   const auto xf = transform_of(g);
   out.vertices.reserve(points.size());
   for (const auto& p : points) {
@@ -163,6 +176,38 @@ SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& pro
     tri(q[0], q[1], q[2]);
     tri(q[0], q[2], q[3]);
   }
+}
+
+}  // namespace
+
+SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& progress) {
+  opt.validate();
+  static std::once_flag once;
+  std::call_once(once, [] { openvdb::initialize(); });
+  const Geometry& g = mask.geometry();
+  progress.update("mesh", 0.0);
+  const MaskView v(mask);
+  const auto [lo, hi] = object_box(v, progress);
+  SurfaceMesh out;
+  if (hi[2] < 0) return out;
+  const std::size_t faces = boundary_faces_in(v, lo, hi, progress);
+  if (faces == 0) return out;
+  int stride = 1;
+  if (opt.max_triangles > 0)
+    while (2.0 * double(faces) / double(stride * stride) > double(opt.max_triangles) && stride < 16) ++stride;
+  progress.update("mesh", 0.3);
+  const openvdb::FloatGrid::Ptr fog = block_field(v, lo, hi, stride, progress);
+  std::vector<openvdb::Vec3s> points;
+  std::vector<openvdb::Vec3I> tris;
+  std::vector<openvdb::Vec4I> quads;
+  openvdb::tools::volumeToMesh(*fog, points, tris, quads, 0.5, opt.adaptivity);
+  // Block (I) centres in voxel indices: stride * I + (stride - 1) / 2.
+  if (stride > 1)
+    for (auto& p : points) p = p * float(stride) + openvdb::Vec3s(0.5f * float(stride - 1));
+  progress.update("mesh", 0.7);
+  if (opt.smoothing > 0) taubin_smooth(points, tris, quads, opt.smoothing, progress);
+  progress.check();
+  to_world(out, g, points, tris, quads);
   progress.update("mesh", 1.0);
   return out;
 }

@@ -57,17 +57,13 @@ struct Writer {
 
 }  // namespace
 
-void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& clip) {
+namespace {
+
+// The joint nodes: translation = head - parent's head (glTF axes, metres).
+void add_joint_nodes(Writer& w, const Rig& r) {
   const Armature& arm = r.armature;
-  for (std::size_t j = 1; j < arm.joints.size(); ++j)
-    if (arm.joints[j].parent < 0) throw InvalidData("the tree is a forest (threshold culling): export needs a single tree");
   const std::size_t J = arm.joints.size();
-  Writer w;
-  w.m.asset.version = "2.0";
-  w.m.asset.generator = "voxrig";
-  w.m.buffers.emplace_back();
   const auto ch = arm.child_joints();
-  // Joint nodes: translation = head - parent's head (glTF axes, metres).
   for (std::size_t j = 0; j < J; ++j) {
     tinygltf::Node n;
     n.name = arm.joints[j].name;
@@ -77,7 +73,13 @@ void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& cli
     for (int c : ch[j]) n.children.push_back(c);
     w.m.nodes.push_back(n);
   }
-  // Proxy mesh: one triangle per bone from its head to its tail (the root: a small one).
+}
+
+// The proxy mesh: one triangle per bone from its head to its tail (the root: a small one), each
+// weighted 1 to its bone, so that importers keep the skin.
+void add_proxy_mesh(Writer& w, const Rig& r) {
+  const Armature& arm = r.armature;
+  const std::size_t J = arm.joints.size();
   std::vector<float> pos;
   std::vector<std::uint16_t> joints;
   std::vector<float> weights;
@@ -124,7 +126,11 @@ void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& cli
   mesh.name = "voxrig-proxy";
   mesh.primitives.push_back(prim);
   w.m.meshes.push_back(mesh);
-  // Skin with inverse bind matrices (rest globals are translations).
+}
+
+// The skin with its inverse bind matrices (rest globals are translations), and the mesh's node.
+void add_skin(Writer& w, const Rig& r) {
+  const std::size_t J = r.armature.joints.size();
   std::vector<float> ibm;
   for (std::size_t j = 0; j < J; ++j) {
     const Vec3 g = to_gltf(joint_head(r, int(j)));
@@ -144,7 +150,11 @@ void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& cli
   mesh_node.mesh = 0;
   mesh_node.skin = 0;
   w.m.nodes.push_back(mesh_node);
-  // Animation: one key per frame.
+}
+
+// The animation: a rotation channel per joint and the root's translation, one key per frame.
+void add_animation(Writer& w, const Rig& r, const Clip& clip) {
+  const std::size_t J = r.armature.joints.size();
   std::vector<float> times;
   for (int f = 0; f < clip.frames(); ++f) times.push_back(float(f / clip.fps));
   const int a_t = w.accessor(w.view(times.data(), times.size() * 4), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR,
@@ -185,6 +195,23 @@ void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& cli
   }
   add_channel(0, "translation", tr, TINYGLTF_TYPE_VEC3);
   w.m.animations.push_back(an);
+}
+
+}  // namespace
+
+void write_gltf(const std::filesystem::path& path, const Rig& r, const Clip& clip) {
+  const Armature& arm = r.armature;
+  for (std::size_t j = 1; j < arm.joints.size(); ++j)
+    if (arm.joints[j].parent < 0) throw InvalidData("the tree is a forest (threshold culling): export needs a single tree");
+  const std::size_t J = arm.joints.size();
+  Writer w;
+  w.m.asset.version = "2.0";
+  w.m.asset.generator = "voxrig";
+  w.m.buffers.emplace_back();
+  add_joint_nodes(w, r);
+  add_proxy_mesh(w, r);
+  add_skin(w, r);
+  add_animation(w, r, clip);
   w.m.buffers[0].name = "voxrig";
   tinygltf::Scene scene;
   scene.name = "voxrig";

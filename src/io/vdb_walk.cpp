@@ -316,9 +316,11 @@ struct Descriptor {
 
 }  // namespace
 
-VdbGridPlan walk_vdb(const fs::path& path) {
-  Reader r(path);
-  // Archive::readHeader.
+namespace {
+
+// Archive::readHeader: the magic number, a version OpenVDB reads, grid offsets, the file's
+// metadata. Returns the format version.
+std::uint32_t walk_header(Reader& r, const fs::path& path) {
   if (r.size() < 8 || r.get<std::int64_t>("the magic number") != openvdb::OPENVDB_MAGIC)
     throw InvalidData("'" + path.string() + "': not a readable VDB file (no VDB magic number)");
   const auto version = r.get<std::uint32_t>("the format version");
@@ -333,8 +335,11 @@ VdbGridPlan walk_vdb(const fs::path& path) {
     r.refuse("written as a stream without grid offsets (write it with a File, as Blender and Houdini do)");
   r.skip(36, "the file's UUID");
   walk_metadata(r, "the file's metadata");
+  return version;
+}
 
-  // File::readGridDescriptors: each descriptor, then a jump to the end of its grid.
+// File::readGridDescriptors: each descriptor, then a jump to the end of its grid.
+std::vector<Descriptor> walk_descriptors(Reader& r, std::uint32_t version) {
   const auto count_at = r.pos();
   const auto count = r.get<std::int32_t>("the grid count");
   if (count < 0 || std::uint64_t(count) * 36 > r.left())
@@ -361,9 +366,13 @@ VdbGridPlan walk_vdb(const fs::path& path) {
     grids.push_back(d);
     r.seek(d.end_pos);
   }
+  return grids;
+}
 
-  // The grid voxrig reads: by name, the way File::readGrid(name) finds it (the first descriptor of
-  // that name), so the grid walked is the grid OpenVDB reads.
+// The grid voxrig reads: "density" if readable, else the first readable float grid, found by name
+// the way File::readGrid(name) finds it (the first descriptor of that name), so the grid walked
+// is the grid OpenVDB reads.
+const Descriptor& target_grid(const std::vector<Descriptor>& grids, const fs::path& path) {
   auto first_named = [&](const std::string& name) {
     return std::find_if(grids.begin(), grids.end(), [&](const Descriptor& d) { return d.name == name; });
   };
@@ -377,25 +386,12 @@ VdbGridPlan walk_vdb(const fs::path& path) {
   for (const auto& d : grids)
     if (!target && readable(d)) target = &d;
   if (!target) throw InvalidData("'" + path.string() + "': holds no float grid");
+  return *target;
+}
 
-  // Archive::readGrid for that grid.
-  r.seek(target->grid_pos);
-  Walk w{r};
-  w.half = target->half;
-  w.compression = r.get<std::uint32_t>("the grid's compression flags");
-  walk_metadata(r, "the grid's metadata");
-  walk_transform(r);
-  const auto buffers_at = r.pos();
-  if (r.get<std::int32_t>("the tree's buffer count") != 1)  // OpenVDB only warns, on stderr
-    r.refuse_at(buffers_at, "a tree with other than one buffer (OpenVDB 2 and later write one)");
-  r.skip(sizeof(float), "the tree's background");
-  const auto counts_at = r.pos();
-  const auto tiles = r.get<std::uint32_t>("the root's tile count");
-  const auto children = r.get<std::uint32_t>("the root's child count");
-  if (std::uint64_t(tiles) * 17 + std::uint64_t(children) * (12 + 2 * 4096) > r.left())
-    r.refuse_at(counts_at, std::to_string(tiles) + " root tiles and " + std::to_string(children) +
-                               " root children cannot fit the " + std::to_string(r.left()) + " bytes left");
-  // Root keys: aligned to the 4096-voxel child size, in range, unique, in OpenVDB's order.
+// The root's tiles and children: keys aligned to the 4096-voxel child size, in range, unique, in
+// OpenVDB's order; each child's internal topology walked.
+void walk_root(Reader& r, Walk& w, std::uint32_t tiles, std::uint32_t children) {
   using Key = std::tuple<std::int32_t, std::int32_t, std::int32_t>;
   std::set<Key> tile_keys;
   auto key = [&](const char* what) {
@@ -425,6 +421,36 @@ VdbGridPlan walk_vdb(const fs::path& path) {
     last = k;
     w.internal_topology(5);
   }
+}
+
+}  // namespace
+
+VdbGridPlan walk_vdb(const fs::path& path) {
+  Reader r(path);
+  const std::uint32_t version = walk_header(r, path);
+
+  const std::vector<Descriptor> grids = walk_descriptors(r, version);
+
+  const Descriptor* target = &target_grid(grids, path);
+
+  // Archive::readGrid for that grid.
+  r.seek(target->grid_pos);
+  Walk w{r};
+  w.half = target->half;
+  w.compression = r.get<std::uint32_t>("the grid's compression flags");
+  walk_metadata(r, "the grid's metadata");
+  walk_transform(r);
+  const auto buffers_at = r.pos();
+  if (r.get<std::int32_t>("the tree's buffer count") != 1)  // OpenVDB only warns, on stderr
+    r.refuse_at(buffers_at, "a tree with other than one buffer (OpenVDB 2 and later write one)");
+  r.skip(sizeof(float), "the tree's background");
+  const auto counts_at = r.pos();
+  const auto tiles = r.get<std::uint32_t>("the root's tile count");
+  const auto children = r.get<std::uint32_t>("the root's child count");
+  if (std::uint64_t(tiles) * 17 + std::uint64_t(children) * (12 + 2 * 4096) > r.left())
+    r.refuse_at(counts_at, std::to_string(tiles) + " root tiles and " + std::to_string(children) +
+                               " root children cannot fit the " + std::to_string(r.left()) + " bytes left");
+  walk_root(r, w, tiles, children);
 
   VdbGridPlan plan;
   plan.name = target->name;

@@ -351,154 +351,198 @@ std::vector<Vec3> rotation_minimising_up(std::span<const Vec3> x, std::span<cons
   return r;
 }
 
+namespace {
+
+// Points along a line with their radii (mm) and, once computed, their arc length (mm).
+struct LinePoints {
+  std::vector<Vec3> p;
+  std::vector<double> r, s;
+};
+
+// 1. The node polyline, world mm (coincident posed nodes once; a path of zero length twice).
+LinePoints node_polyline(const SkeletonTree& t, std::span<const int> nodes) {
+  const double mm_per_unit = t.metric.unit_mm(t.grid);
+  LinePoints n;
+  for (int id : nodes) {
+    const Vec3 w = t.grid.index_to_world(t.nodes[std::size_t(id)].position);
+    if (!n.p.empty() && (w - n.p.back()).norm() < 1e-9) continue;  // coincident posed nodes
+    n.p.push_back(w);
+    n.r.push_back(t.nodes[std::size_t(id)].dt * mm_per_unit);
+  }
+  if (n.p.size() < 2) {  // every node at one place: a path of zero length
+    n.p.push_back(n.p.back());
+    n.r.push_back(n.r.back());
+  }
+  return n;
+}
+
+// 2. Densified every h mm, with arc lengths.
+LinePoints densified(const LinePoints& n, double h) {
+  LinePoints d;
+  for (std::size_t i = 0; i + 1 < n.p.size(); ++i) {
+    const double len = (n.p[i + 1] - n.p[i]).norm();
+    const int k = std::max(1, int(std::ceil(len / h)));
+    for (int j = 0; j < k; ++j) {
+      const double f = double(j) / k;
+      d.p.push_back(n.p[i] + f * (n.p[i + 1] - n.p[i]));
+      d.r.push_back(n.r[i] + f * (n.r[i + 1] - n.r[i]));
+    }
+  }
+  d.p.push_back(n.p.back());
+  d.r.push_back(n.r.back());
+  d.s.resize(d.p.size());
+  d.s[0] = 0;
+  for (std::size_t i = 1; i < d.p.size(); ++i) d.s[i] = d.s[i - 1] + (d.p[i] - d.p[i - 1]).norm();
+  return d;
+}
+
+// Gaussian smoothing over arc length (sigma = smoothing x the local radius). Beyond the ends the
+// polyline is continued by point reflection (2 P_end - P), which keeps both ends exactly where
+// they are and a straight stretch straight up to its end. Arc lengths are not recomputed.
+LinePoints smoothed(const LinePoints& raw, double smoothing, double h) {
+  LinePoints sm{raw.p, raw.r, {}};
+  const std::size_t N = raw.p.size();
+  const double L = raw.s.back();
+  auto value = [&](long j, Vec3& p, double& r, double& at) {
+    if (j < 0) {
+      const std::size_t q = std::size_t(std::min<long>(-j, long(N) - 1));
+      p = 2 * raw.p[0] - raw.p[q], r = raw.r[q], at = -raw.s[q];
+    } else if (j >= long(N)) {
+      const std::size_t q = std::size_t(std::max<long>(2 * (long(N) - 1) - j, 0));
+      p = 2 * raw.p[N - 1] - raw.p[q], r = raw.r[q], at = 2 * L - raw.s[q];
+    } else {
+      p = raw.p[std::size_t(j)], r = raw.r[std::size_t(j)], at = raw.s[std::size_t(j)];
+    }
+  };
+  if (smoothing <= 0) return sm;
+  for (std::size_t i = 1; i + 1 < N; ++i) {
+    const double sigma = smoothing * raw.r[i];
+    if (sigma < h / 2) continue;
+    Vec3 acc = Vec3::Zero(), p;
+    double ar = 0, wsum = 0, r, at;
+    for (long j = long(i);; --j) {
+      value(j, p, r, at);
+      if (raw.s[i] - at > 3 * sigma || j < -long(N)) break;
+      const double d = (raw.s[i] - at) / sigma, wgt = std::exp(-0.5 * d * d);
+      acc += wgt * p, ar += wgt * r, wsum += wgt;
+    }
+    for (long j = long(i) + 1;; ++j) {
+      value(j, p, r, at);
+      if (at - raw.s[i] > 3 * sigma || j > 2 * long(N)) break;
+      const double d = (at - raw.s[i]) / sigma, wgt = std::exp(-0.5 * d * d);
+      acc += wgt * p, ar += wgt * r, wsum += wgt;
+    }
+    sm.p[i] = acc / wsum, sm.r[i] = ar / wsum;
+  }
+  return sm;
+}
+
+// 3. Clearance: a smoothed point too close to the wall is pulled back towards the node polyline
+// (bisection). Where the polyline itself runs outside the balls (a sparse skeleton: consecutive
+// nodes further apart than their radii), the balls say nothing about the wall and the polyline
+// between two nodes of the tube is kept. Returns the points moved; sets sm's arc lengths.
+std::size_t keep_clearance(const BallSet& balls, const LinePoints& raw, LinePoints& sm, double clearance) {
+  std::size_t adjusted = 0;
+  for (std::size_t i = 0; i < sm.p.size(); ++i) {
+    const double need = clearance * sm.r[i];
+    if (balls.clearance(sm.p[i]) >= need) continue;
+    ++adjusted;
+    if (balls.clearance(raw.p[i]) < need) {
+      sm.p[i] = raw.p[i];
+      continue;
+    }
+    double lo = 0, hi = 1;  // fraction of the way from raw to smoothed
+    for (int it = 0; it < 20; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (balls.clearance(raw.p[i] + mid * (sm.p[i] - raw.p[i])) >= need ? lo : hi) = mid;
+    }
+    sm.p[i] = raw.p[i] + lo * (sm.p[i] - raw.p[i]);
+  }
+  sm.s.assign(sm.p.size(), 0.0);
+  for (std::size_t i = 1; i < sm.p.size(); ++i) sm.s[i] = sm.s[i - 1] + (sm.p[i] - sm.p[i - 1]).norm();
+  return adjusted;
+}
+
+// 4. Resampled every step mm; the last sample on the end node.
+LinePoints resampled(const LinePoints& sm, double step) {
+  const double Ls = sm.s.back();
+  const int m = std::max(1, int(std::ceil(Ls / step - 1e-9)));
+  LinePoints x;
+  std::size_t j = 0;
+  for (int k = 0; k <= m; ++k) {
+    const double at = k == m ? Ls : k * step;
+    while (j + 2 < sm.s.size() && sm.s[j + 1] < at) ++j;
+    const double span = sm.s[j + 1] - sm.s[j];
+    const double f = span > 0 ? std::clamp((at - sm.s[j]) / span, 0.0, 1.0) : 0.0;
+    x.p.push_back(sm.p[j] + f * (sm.p[j + 1] - sm.p[j]));
+    x.r.push_back(sm.r[j] + f * (sm.r[j + 1] - sm.r[j]));
+    x.s.push_back(at);
+  }
+  if (Ls == 0) x.p.resize(1), x.r.resize(1), x.s.resize(1);
+  return x;
+}
+
+// Tangents: central differences over +-half the local radius (at least one sample), so the frame
+// follows the tube rather than the voxel-scale wobble left in the samples.
+std::vector<Vec3> tangents(const LinePoints& x, double step) {
+  const auto& X = x.p;
+  std::vector<Vec3> T(X.size());
+  for (std::size_t k = 0; k < X.size(); ++k) {
+    const std::size_t w = std::max<std::size_t>(1, std::size_t(std::lround(0.5 * x.r[k] / step)));
+    const Vec3 d = X[std::min(k + w, X.size() - 1)] - X[k > w ? k - w : 0];
+    T[k] = d.norm() > 1e-12 ? d.normalized() : (k > 0 ? T[k - 1] : Vec3(0, 0, -1));
+  }
+  if (X.size() >= 2 && (X.back() - X.front()).norm() > 0 && T[0] == Vec3(0, 0, -1)) T[0] = (X[1] - X[0]).normalized();
+  return T;
+}
+
+// The samples and the line's figures (lengths, radii, curvature, largest turn of the up vector).
+void fill_samples(Centerline& c, const Geometry& grid, const LinePoints& x, const std::vector<Vec3>& T,
+                  const std::vector<Vec3>& U) {
+  const auto& X = x.p;
+  c.samples.resize(X.size());
+  double rsum = 0, ksum = 0;
+  c.min_radius_mm = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < X.size(); ++k) {
+    PathSample& p = c.samples[k];
+    p.world = X[k], p.index = grid.world_to_index(X[k]), p.radius_mm = x.r[k], p.s_mm = x.s[k];
+    p.forward = T[k], p.up = U[k];
+    rsum += x.r[k];
+    c.min_radius_mm = std::min(c.min_radius_mm, x.r[k]);
+    c.max_radius_mm = std::max(c.max_radius_mm, x.r[k]);
+    if (k > 0) {
+      const double ds = x.s[k] - x.s[k - 1];
+      if (ds > 0) ksum += (T[k] - T[k - 1]).norm() / ds;
+      c.max_turn_deg = std::max(c.max_turn_deg, std::acos(std::clamp(U[k].dot(U[k - 1]), -1.0, 1.0)) * 180 / M_PI);
+    }
+  }
+  c.chord_mm = (X.back() - X.front()).norm();
+  c.mean_radius_mm = rsum / double(X.size());
+  c.mean_curvature = X.size() > 1 ? ksum / double(X.size() - 1) : 0;
+}
+
+}  // namespace
+
 Centerline centerline(const SkeletonTree& t, const BallSet& balls, std::span<const int> nodes, const PathOptions& opt,
                       const std::optional<Vec3>& initial_up) {
   opt.validate();
   if (nodes.size() < 2) throw InvalidArgument("a centreline needs at least two nodes");
   Centerline c;
   c.nodes.assign(nodes.begin(), nodes.end());
-  const double mm_per_unit = t.metric.unit_mm(t.grid);
   const double smin = std::min({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]});
-  // 1. The node polyline, world mm.
-  std::vector<Vec3> P;
-  std::vector<double> R;
-  for (int id : nodes) {
-    const Vec3 w = t.grid.index_to_world(t.nodes[std::size_t(id)].position);
-    if (!P.empty() && (w - P.back()).norm() < 1e-9) continue;  // coincident posed nodes
-    P.push_back(w);
-    R.push_back(t.nodes[std::size_t(id)].dt * mm_per_unit);
-  }
-  if (P.size() < 2) {  // every node at one place: a path of zero length
-    P.push_back(P.back());
-    R.push_back(R.back());
-  }
-  // 2. Densified every h mm.
   const double h = std::min(opt.step, smin) / 2;
-  std::vector<Vec3> raw;
-  std::vector<double> rr, s;
-  for (std::size_t i = 0; i + 1 < P.size(); ++i) {
-    const double len = (P[i + 1] - P[i]).norm();
-    const int k = std::max(1, int(std::ceil(len / h)));
-    for (int j = 0; j < k; ++j) {
-      const double f = double(j) / k;
-      raw.push_back(P[i] + f * (P[i + 1] - P[i]));
-      rr.push_back(R[i] + f * (R[i + 1] - R[i]));
-    }
-  }
-  raw.push_back(P.back());
-  rr.push_back(R.back());
-  s.resize(raw.size());
-  s[0] = 0;
-  for (std::size_t i = 1; i < raw.size(); ++i) s[i] = s[i - 1] + (raw[i] - raw[i - 1]).norm();
-  const double L = s.back();
-  // Gaussian smoothing over arc length. Beyond the ends the polyline is continued by point
-  // reflection (2 P_end - P), which keeps both ends exactly where they are and a straight
-  // stretch straight up to its end.
-  std::vector<Vec3> sm(raw);
-  std::vector<double> sr(rr);
-  const std::size_t N = raw.size();
-  auto value = [&](long j, Vec3& p, double& r, double& at) {
-    if (j < 0) {
-      const std::size_t q = std::size_t(std::min<long>(-j, long(N) - 1));
-      p = 2 * raw[0] - raw[q], r = rr[q], at = -s[q];
-    } else if (j >= long(N)) {
-      const std::size_t q = std::size_t(std::max<long>(2 * (long(N) - 1) - j, 0));
-      p = 2 * raw[N - 1] - raw[q], r = rr[q], at = 2 * L - s[q];
-    } else {
-      p = raw[std::size_t(j)], r = rr[std::size_t(j)], at = s[std::size_t(j)];
-    }
-  };
-  if (opt.smoothing > 0)
-    for (std::size_t i = 1; i + 1 < N; ++i) {
-      const double sigma = opt.smoothing * rr[i];
-      if (sigma < h / 2) continue;
-      Vec3 acc = Vec3::Zero(), p;
-      double ar = 0, wsum = 0, r, at;
-      for (long j = long(i);; --j) {
-        value(j, p, r, at);
-        if (s[i] - at > 3 * sigma || j < -long(N)) break;
-        const double d = (s[i] - at) / sigma, wgt = std::exp(-0.5 * d * d);
-        acc += wgt * p, ar += wgt * r, wsum += wgt;
-      }
-      for (long j = long(i) + 1;; ++j) {
-        value(j, p, r, at);
-        if (at - s[i] > 3 * sigma || j > 2 * long(N)) break;
-        const double d = (at - s[i]) / sigma, wgt = std::exp(-0.5 * d * d);
-        acc += wgt * p, ar += wgt * r, wsum += wgt;
-      }
-      sm[i] = acc / wsum, sr[i] = ar / wsum;
-    }
-  // 3. Clearance: a smoothed point too close to the wall is pulled back towards the node
-  // polyline (bisection). Where the polyline itself runs outside the balls (a sparse skeleton:
-  // consecutive nodes further apart than their radii), the balls say nothing about the wall
-  // and the polyline between two nodes of the tube is kept.
-  for (std::size_t i = 0; i < sm.size(); ++i) {
-    const double need = opt.clearance * sr[i];
-    if (balls.clearance(sm[i]) >= need) continue;
-    ++c.adjusted;
-    if (balls.clearance(raw[i]) < need) {
-      sm[i] = raw[i];
-      continue;
-    }
-    double lo = 0, hi = 1;  // fraction of the way from raw to smoothed
-    for (int it = 0; it < 20; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      (balls.clearance(raw[i] + mid * (sm[i] - raw[i])) >= need ? lo : hi) = mid;
-    }
-    sm[i] = raw[i] + lo * (sm[i] - raw[i]);
-  }
-  std::vector<double> ss(sm.size(), 0.0);
-  for (std::size_t i = 1; i < sm.size(); ++i) ss[i] = ss[i - 1] + (sm[i] - sm[i - 1]).norm();
-  const double Ls = ss.back();
-  // 4. Resampled every step mm; the last sample on the end node.
-  const int m = std::max(1, int(std::ceil(Ls / opt.step - 1e-9)));
-  std::vector<Vec3> X;
-  std::vector<double> Rs, S;
-  std::size_t j = 0;
-  for (int k = 0; k <= m; ++k) {
-    const double at = k == m ? Ls : k * opt.step;
-    while (j + 2 < ss.size() && ss[j + 1] < at) ++j;
-    const double span = ss[j + 1] - ss[j];
-    const double f = span > 0 ? std::clamp((at - ss[j]) / span, 0.0, 1.0) : 0.0;
-    X.push_back(sm[j] + f * (sm[j + 1] - sm[j]));
-    Rs.push_back(sr[j] + f * (sr[j + 1] - sr[j]));
-    S.push_back(at);
-  }
-  if (Ls == 0) X.resize(1), Rs.resize(1), S.resize(1);
+  const LinePoints raw = densified(node_polyline(t, nodes), h);
+  LinePoints sm = smoothed(raw, opt.smoothing, h);
+  c.adjusted = keep_clearance(balls, raw, sm, opt.clearance);
+  const LinePoints x = resampled(sm, opt.step);
   // Samples whose voxel no ball holds: where the skeleton is sparser than its radii.
-  for (const Vec3& x : X) c.outside_balls += !balls.voxel_inside(t.grid.world_to_index(x));
-  // Tangents: central differences over +-half the local radius (at least one sample), so the
-  // frame follows the tube rather than the voxel-scale wobble left in the samples; then the
-  // rotation-minimising up vectors.
-  std::vector<Vec3> T(X.size());
-  for (std::size_t k = 0; k < X.size(); ++k) {
-    const std::size_t w = std::max<std::size_t>(1, std::size_t(std::lround(0.5 * Rs[k] / opt.step)));
-    const Vec3 d = X[std::min(k + w, X.size() - 1)] - X[k > w ? k - w : 0];
-    T[k] = d.norm() > 1e-12 ? d.normalized() : (k > 0 ? T[k - 1] : Vec3(0, 0, -1));
-  }
-  if (X.size() >= 2 && (X.back() - X.front()).norm() > 0 && T[0] == Vec3(0, 0, -1)) T[0] = (X[1] - X[0]).normalized();
+  for (const Vec3& p : x.p) c.outside_balls += !balls.voxel_inside(t.grid.world_to_index(p));
+  // The frame: tangents, then the rotation-minimising up vectors.
+  const std::vector<Vec3> T = tangents(x, opt.step);
   const Vec3 up0 = initial_up ? *initial_up : default_up(T[0]);
-  const auto U = rotation_minimising_up(X, T, up0);
-  c.samples.resize(X.size());
-  double rsum = 0, ksum = 0;
-  c.min_radius_mm = std::numeric_limits<double>::infinity();
-  for (std::size_t k = 0; k < X.size(); ++k) {
-    PathSample& p = c.samples[k];
-    p.world = X[k], p.index = t.grid.world_to_index(X[k]), p.radius_mm = Rs[k], p.s_mm = S[k];
-    p.forward = T[k], p.up = U[k];
-    rsum += Rs[k];
-    c.min_radius_mm = std::min(c.min_radius_mm, Rs[k]);
-    c.max_radius_mm = std::max(c.max_radius_mm, Rs[k]);
-    if (k > 0) {
-      const double ds = S[k] - S[k - 1];
-      if (ds > 0) ksum += (T[k] - T[k - 1]).norm() / ds;
-      c.max_turn_deg = std::max(c.max_turn_deg, std::acos(std::clamp(U[k].dot(U[k - 1]), -1.0, 1.0)) * 180 / M_PI);
-    }
-  }
-  c.length_mm = Ls;
-  c.chord_mm = (X.back() - X.front()).norm();
-  c.mean_radius_mm = rsum / double(X.size());
-  c.mean_curvature = X.size() > 1 ? ksum / double(X.size() - 1) : 0;
+  const auto U = rotation_minimising_up(x.p, T, up0);
+  fill_samples(c, t.grid, x, T, U);
+  c.length_mm = sm.s.back();
   return c;
 }
 

@@ -72,20 +72,14 @@ Eigen::Quaterniond smallest_rotation(const Vec3& from, const Vec3& to) {
 
 }  // namespace
 
-Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progress& progress) {
-  opt.validate();
-  if (tree.nodes.empty()) throw InvalidData("the tree has no nodes");
-  Simulation sim;
-  sim.fps = opt.fps;
-  sim.armature = build_armature(tree);
-  const auto& J = sim.armature.joints;
-  const std::size_t n = J.size();
-  const Geometry& g = tree.grid;
-  std::vector<Vec3> rest(n);
-  for (std::size_t j = 0; j < n; ++j) rest[j] = rest_world(tree, J[j].node);
+namespace {
 
-  // Masses: the regrown volume, shared by ball volume among the bones (the bone ending at joint
-  // j owns the nodes bound to j), half of each bone to each of its two joints.
+// The joints' masses (g): the regrown volume, shared by ball volume among the bones (the bone
+// ending at joint j owns the nodes bound to j), half of each bone to each of its two joints.
+void assign_masses(Simulation& sim, const SkeletonTree& tree) {
+  const std::size_t n = sim.armature.joints.size();
+  const auto& J = sim.armature.joints;
+  const Geometry& g = tree.grid;
   const double voxel_mm3 = g.spacing[0] * g.spacing[1] * g.spacing[2];
   const double total_g = double(count_nonzero(reconstruct(tree))) * voxel_mm3 * 1e-3;
   std::vector<double> ball(n, 0.0);
@@ -113,8 +107,13 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
   // weighted) would barely move the heavy ends, leaving the bones stretched.
   const double floor_g = std::max(total_g / (4.0 * double(n)), 1e-9);
   for (double& m : sim.mass) m = std::max(m, floor_g);
+}
 
-  // Pins.
+// The pinned joints: the trunk (the root and every joint at least half as thick) unless pins are
+// named.
+void assign_pins(Simulation& sim, const SkeletonTree& tree, const SimulateOptions& opt) {
+  const std::size_t n = sim.armature.joints.size();
+  const auto& J = sim.armature.joints;
   sim.pinned.assign(n, false);
   if (opt.pins.empty()) {  // the trunk: the root and every joint at least half as thick
     const double r0 = tree.nodes[std::size_t(J[0].node)].dt;
@@ -125,10 +124,12 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
     if (j < 0) throw InvalidArgument("--pin '" + p + "': no such joint (voxrig joints lists them)");
     sim.pinned[std::size_t(j)] = true;
   }
-  std::vector<double> w(n);  // inverse masses
-  for (std::size_t j = 0; j < n; ++j) w[j] = sim.pinned[j] ? 0 : 1 / sim.mass[j];
+}
 
-  // Springs: one on every bone.
+// One spring on every bone with a free end, of stiffness x the reduced mass.
+std::vector<Spring> bone_springs(const Simulation& sim, const std::vector<Vec3>& rest, const SimulateOptions& opt) {
+  const std::size_t n = sim.armature.joints.size();
+  const auto& J = sim.armature.joints;
   std::vector<Spring> springs;
   for (std::size_t j = 0; j < n; ++j) {
     const int p = J[j].parent;
@@ -137,20 +138,23 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
     const double mu = ma == 0 ? mb : mb == 0 ? ma : ma * mb / (ma + mb);
     if (opt.stiffness * mu > 0) springs.push_back({int(j), p, rest[j] - rest[std::size_t(p)], opt.stiffness * mu});
   }
-  // Bones: joint, parent, rest length.
-  std::vector<std::array<double, 3>> bones;
-  for (std::size_t j = 0; j < n; ++j)
-    if (J[j].parent >= 0) bones.push_back({double(j), double(J[j].parent), (rest[j] - rest[std::size_t(J[j].parent)]).norm()});
+  return springs;
+}
 
-  double omega = std::sqrt(opt.stiffness);
-  sim.substeps = std::max(opt.min_substeps, int(std::ceil(omega / (0.25 * opt.fps))));
-  const double h = 1.0 / (opt.fps * sim.substeps);
-
-  // Contacts and limits.
-  sim.collisions = opt.collide && (tree.rig.has_value() || opt.ground.has_value());
+// What collides: the bones' balls, the pairs of balls apart at rest, and the ground's normal.
+struct Contacts {
   std::vector<BoneBall> shapes;
   std::vector<std::pair<int, int>> pairs;
-  const Vec3 up = opt.gravity.norm() > 0 ? Vec3(-opt.gravity.normalized()) : Vec3::UnitZ();
+  Vec3 up;
+};
+
+Contacts contacts_of(Simulation& sim, const SkeletonTree& tree, const std::vector<Vec3>& rest, const SimulateOptions& opt) {
+  const Geometry& g = tree.grid;
+  Contacts k;
+  auto& shapes = k.shapes;
+  auto& pairs = k.pairs;
+  k.up = opt.gravity.norm() > 0 ? Vec3(-opt.gravity.normalized()) : Vec3::UnitZ();
+  const Vec3& up = k.up;
   if (sim.collisions) {
     shapes = bone_balls(tree, sim.armature, rest);
     auto at = [&](const BoneBall& b, const std::vector<Vec3>& p) {
@@ -173,6 +177,17 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
         pairs.push_back({int(a), int(b)});
       }
   }
+  return k;
+}
+
+// The contacts (ground and limb against limb) and the cone limits applied to positions p.
+void apply_contacts_and_limits(std::vector<Vec3>& p, const Contacts& k, Simulation& sim, const std::vector<double>& w,
+                               const std::vector<Vec3>& rest) {
+  const std::size_t n = sim.armature.joints.size();
+  const auto& J = sim.armature.joints;
+  const auto& shapes = k.shapes;
+  const auto& pairs = k.pairs;
+  const Vec3& up = k.up;
   // Each contact moves the two joints of a ball by inverse mass and its place along the bone.
   auto push = [&](std::vector<Vec3>& p, const std::array<std::pair<int, double>, 4>& g4, int count, const Vec3& dir,
                   double C) {
@@ -185,42 +200,93 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
     }
     ++sim.contacts;
   };
-  auto contacts_and_limits = [&](std::vector<Vec3>& p) {
-    for (const BoneBall& b : shapes) {
-      const Vec3 c = (1 - b.t) * p[std::size_t(b.head)] + b.t * p[std::size_t(b.bone)];
-      const double C = up.dot(c) - b.r - sim.ground;
-      if (C < 0) push(p, {{{b.head, 1 - b.t}, {b.bone, b.t}, {0, 0}, {0, 0}}}, 2, up, C);
+  for (const BoneBall& b : shapes) {
+    const Vec3 c = (1 - b.t) * p[std::size_t(b.head)] + b.t * p[std::size_t(b.bone)];
+    const double C = up.dot(c) - b.r - sim.ground;
+    if (C < 0) push(p, {{{b.head, 1 - b.t}, {b.bone, b.t}, {0, 0}, {0, 0}}}, 2, up, C);
+  }
+  for (const auto& [ia, ib] : pairs) {
+    const BoneBall &A = shapes[std::size_t(ia)], &B = shapes[std::size_t(ib)];
+    const Vec3 ca = (1 - A.t) * p[std::size_t(A.head)] + A.t * p[std::size_t(A.bone)];
+    const Vec3 cb = (1 - B.t) * p[std::size_t(B.head)] + B.t * p[std::size_t(B.bone)];
+    const Vec3 d = ca - cb;
+    const double len = d.norm(), C = len - (A.r + B.r);
+    if (C >= 0 || len < 1e-12) continue;
+    push(p, {{{A.head, 1 - A.t}, {A.bone, A.t}, {B.head, -(1 - B.t)}, {B.bone, -B.t}}}, 4, Vec3(d / len), C);
+  }
+  // Cone limits, parents first, in the frame the parent bone has turned to.
+  std::vector<Eigen::Quaterniond> world(n, Eigen::Quaterniond::Identity());
+  for (std::size_t j = 1; j < n; ++j) {
+    const int par = J[j].parent;
+    if (par < 0) continue;
+    const Eigen::Quaterniond& wp = world[std::size_t(par)];
+    const Vec3 rest_dir = wp * (rest[j] - rest[std::size_t(par)]);
+    Vec3 now = p[j] - p[std::size_t(par)];
+    const double cone = J[j].limits.cone * 3.141592653589793 / 180;
+    if (!sim.pinned[j] && J[j].limits.cone < 180 && now.norm() > 1e-12 && rest_dir.norm() > 1e-12) {
+      const double ang = std::acos(std::clamp(now.normalized().dot(rest_dir.normalized()), -1.0, 1.0));
+      if (ang > cone) {
+        const Eigen::Quaterniond back = Eigen::Quaterniond::FromTwoVectors(now, rest_dir);
+        now = Eigen::Quaterniond::Identity().slerp(1 - cone / ang, back) * now;
+        p[j] = p[std::size_t(par)] + now;
+      }
     }
-    for (const auto& [ia, ib] : pairs) {
-      const BoneBall &A = shapes[std::size_t(ia)], &B = shapes[std::size_t(ib)];
-      const Vec3 ca = (1 - A.t) * p[std::size_t(A.head)] + A.t * p[std::size_t(A.bone)];
-      const Vec3 cb = (1 - B.t) * p[std::size_t(B.head)] + B.t * p[std::size_t(B.bone)];
-      const Vec3 d = ca - cb;
-      const double len = d.norm(), C = len - (A.r + B.r);
-      if (C >= 0 || len < 1e-12) continue;
-      push(p, {{{A.head, 1 - A.t}, {A.bone, A.t}, {B.head, -(1 - B.t)}, {B.bone, -B.t}}}, 4, Vec3(d / len), C);
-    }
-    // Cone limits, parents first, in the frame the parent bone has turned to.
+    world[j] = (smallest_rotation(rest_dir, now) * wp).normalized();
+  }
+}
+
+// Each bone's world rotation from its parent bone's, frame by frame, and the root's translation.
+void bone_rotations(Simulation& sim, const std::vector<Vec3>& rest) {
+  const std::size_t n = sim.armature.joints.size();
+  const auto& J = sim.armature.joints;
+  sim.local.assign(sim.position.size(), std::vector<Eigen::Quaterniond>(n, Eigen::Quaterniond::Identity()));
+  for (std::size_t f = 0; f < sim.position.size(); ++f) {
+    const auto& p = sim.position[f];
     std::vector<Eigen::Quaterniond> world(n, Eigen::Quaterniond::Identity());
-    for (std::size_t j = 1; j < n; ++j) {
+    for (std::size_t j = 0; j < n; ++j) {  // parents before children
       const int par = J[j].parent;
       if (par < 0) continue;
       const Eigen::Quaterniond& wp = world[std::size_t(par)];
       const Vec3 rest_dir = wp * (rest[j] - rest[std::size_t(par)]);
-      Vec3 now = p[j] - p[std::size_t(par)];
-      const double cone = J[j].limits.cone * 3.141592653589793 / 180;
-      if (!sim.pinned[j] && J[j].limits.cone < 180 && now.norm() > 1e-12 && rest_dir.norm() > 1e-12) {
-        const double ang = std::acos(std::clamp(now.normalized().dot(rest_dir.normalized()), -1.0, 1.0));
-        if (ang > cone) {
-          const Eigen::Quaterniond back = Eigen::Quaterniond::FromTwoVectors(now, rest_dir);
-          now = Eigen::Quaterniond::Identity().slerp(1 - cone / ang, back) * now;
-          p[j] = p[std::size_t(par)] + now;
-        }
-      }
-      world[j] = (smallest_rotation(rest_dir, now) * wp).normalized();
+      const Vec3 now_dir = p[j] - p[std::size_t(par)];
+      world[j] = (smallest_rotation(rest_dir, now_dir) * wp).normalized();
+      sim.local[f][j] = (wp.conjugate() * world[j]).normalized();
     }
-  };
+    sim.root_translation.push_back(p[0] - rest[0]);
+  }
+}
 
+}  // namespace
+
+Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progress& progress) {
+  opt.validate();
+  if (tree.nodes.empty()) throw InvalidData("the tree has no nodes");
+  Simulation sim;
+  sim.fps = opt.fps;
+  sim.armature = build_armature(tree);
+  const auto& J = sim.armature.joints;
+  const std::size_t n = J.size();
+  std::vector<Vec3> rest(n);
+  for (std::size_t j = 0; j < n; ++j) rest[j] = rest_world(tree, J[j].node);
+
+  assign_masses(sim, tree);
+  assign_pins(sim, tree, opt);
+  std::vector<double> w(n);  // inverse masses
+  for (std::size_t j = 0; j < n; ++j) w[j] = sim.pinned[j] ? 0 : 1 / sim.mass[j];
+
+  const std::vector<Spring> springs = bone_springs(sim, rest, opt);
+  // Bones: joint, parent, rest length.
+  std::vector<std::array<double, 3>> bones;
+  for (std::size_t j = 0; j < n; ++j)
+    if (J[j].parent >= 0) bones.push_back({double(j), double(J[j].parent), (rest[j] - rest[std::size_t(J[j].parent)]).norm()});
+
+  double omega = std::sqrt(opt.stiffness);
+  sim.substeps = std::max(opt.min_substeps, int(std::ceil(omega / (0.25 * opt.fps))));
+  const double h = 1.0 / (opt.fps * sim.substeps);
+
+  // Contacts and limits.
+  sim.collisions = opt.collide && (tree.rig.has_value() || opt.ground.has_value());
+  const Contacts contacts = sim.collisions ? contacts_of(sim, tree, rest, opt) : Contacts{};
   std::vector<Vec3> x = rest, prev = rest, acc(n);
   // Energy at a state `now`, with central velocities (after - before) / 2h.
   auto energy = [&](const std::vector<Vec3>& now, const std::vector<Vec3>& before, const std::vector<Vec3>& after) {
@@ -261,7 +327,7 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
           next[c] -= wc * corr;
           next[p] += wp * corr;
         }
-      if (sim.collisions) contacts_and_limits(next);
+      if (sim.collisions) apply_contacts_and_limits(next, contacts, sim, w, rest);
       if (s + 1 == sim.substeps) sim.energy.push_back(energy(x, prev, next));
       prev = x;
       x = next;
@@ -270,22 +336,7 @@ Simulation simulate(const SkeletonTree& tree, const SimulateOptions& opt, Progre
     progress.update("simulate", double(f + 1) / opt.frames);
   }
 
-  // Rotations: each bone's world rotation from its parent bone's, as the header says.
-  sim.local.assign(sim.position.size(), std::vector<Eigen::Quaterniond>(n, Eigen::Quaterniond::Identity()));
-  for (std::size_t f = 0; f < sim.position.size(); ++f) {
-    const auto& p = sim.position[f];
-    std::vector<Eigen::Quaterniond> world(n, Eigen::Quaterniond::Identity());
-    for (std::size_t j = 0; j < n; ++j) {  // parents before children
-      const int par = J[j].parent;
-      if (par < 0) continue;
-      const Eigen::Quaterniond& wp = world[std::size_t(par)];
-      const Vec3 rest_dir = wp * (rest[j] - rest[std::size_t(par)]);
-      const Vec3 now_dir = p[j] - p[std::size_t(par)];
-      world[j] = (smallest_rotation(rest_dir, now_dir) * wp).normalized();
-      sim.local[f][j] = (wp.conjugate() * world[j]).normalized();
-    }
-    sim.root_translation.push_back(p[0] - rest[0]);
-  }
+  bone_rotations(sim, rest);
   return sim;
 }
 
