@@ -12,8 +12,9 @@ function(voxrig_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
-voxrig_test(test_core core/test_text.cpp core/test_grid.cpp core/test_segment.cpp core/test_atomic_file.cpp core/test_polyline.cpp)
-voxrig_test(test_dt dt/test_chamfer345.cpp dt/test_euclidean.cpp)
+voxrig_test(test_core core/test_text.cpp core/test_grid.cpp core/test_segment.cpp core/test_atomic_file.cpp core/test_polyline.cpp
+            core/test_memory.cpp core/test_allocator.cpp core/test_error.cpp core/test_progress.cpp core/test_timings.cpp)
+voxrig_test(test_dt dt/test_chamfer345.cpp dt/test_euclidean.cpp dt/test_metric.cpp)
 voxrig_test(test_skeleton skeleton/test_thinness.cpp)
 voxrig_test(test_tree tree/test_skeleton_tree.cpp tree/test_tree_io.cpp)
 voxrig_test(test_regrow regrow/test_reconstruct.cpp regrow/test_grey.cpp)
@@ -24,11 +25,13 @@ target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR}/src)
 voxrig_test(test_vdb io/test_vdb_walk.cpp)
 target_link_libraries(test_vdb PRIVATE OpenVDB::openvdb)
 # The blended-joints study lives with the benchmarks; its figures are tested here.
-voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp ${CMAKE_SOURCE_DIR}/bench/elbow_study.cpp)
+voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp pose/test_armature.cpp pose/test_animation.cpp
+            ${CMAKE_SOURCE_DIR}/bench/elbow_study.cpp)
 target_include_directories(test_pose PRIVATE ${CMAKE_SOURCE_DIR}/bench)
-voxrig_test(test_interchange interchange/test_hostile_imports.cpp)
-voxrig_test(test_render render/test_render.cpp render/test_flythrough.cpp render/test_slice.cpp)
-voxrig_test(test_path path/test_centerline.cpp path/test_centerline_formats.cpp)
+voxrig_test(test_interchange interchange/test_bvh.cpp interchange/test_gltf.cpp)
+voxrig_test(test_render render/test_render.cpp render/test_flythrough.cpp render/test_slice.cpp render/test_image.cpp
+            render/test_video.cpp)
+voxrig_test(test_path path/test_centerline.cpp path/test_centerline_formats.cpp path/test_network.cpp path/test_path_io.cpp)
 voxrig_test(test_codec codec/test_vxs.cpp codec/test_label_coder.cpp)
 voxrig_test(test_morph morph/test_morph.cpp)
 voxrig_test(test_filter filter/test_smooth.cpp)
@@ -112,7 +115,7 @@ endif()
 
 # The editor: its session and mesh, its HTTP server through a real client, the command, and the
 # page in Debian's chromium driven by playwright-core (npm, web/package-lock.json).
-voxrig_test(test_edit edit/test_session.cpp edit/test_server.cpp)
+voxrig_test(test_edit edit/test_session.cpp edit/test_server.cpp edit/test_mesh.cpp)
 target_link_libraries(test_edit PRIVATE voxrig_edit PkgConfig::HTTPLIB)
 add_test(NAME edit_cli
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/edit/test_edit_cli.py $<TARGET_FILE:voxrig>)

@@ -21,3 +21,14 @@ TEST(Text, NegativeZeroPrintsAsZero) {
   s << no_negative_zero(-0.0) << " " << no_negative_zero(-1.5) << " " << no_negative_zero(0.25);
   EXPECT_EQ(s.str(), "0 -1.5 0.25");
 }
+
+TEST(Text, Base64OfEveryPaddingLength) {
+  // RFC 4648's test vectors.
+  auto b64 = [](std::string s) { return base64(std::vector<std::uint8_t>(s.begin(), s.end())); };
+  EXPECT_EQ(b64(""), "");
+  EXPECT_EQ(b64("f"), "Zg==");
+  EXPECT_EQ(b64("fo"), "Zm8=");
+  EXPECT_EQ(b64("foo"), "Zm9v");
+  EXPECT_EQ(b64("foobar"), "Zm9vYmFy");
+  EXPECT_EQ(base64({0xff, 0xfe, 0x00}), "//4A");
+}

@@ -89,37 +89,6 @@ TEST(EuclideanDt, EmptyAndFullGrids) {
   EXPECT_FLOAT_EQ(d(2, 2, 2), 3.0f);  // the outside is background
 }
 
-TEST(ChamferWeights, IsotropicKeeps345AndAnisotropicFollowsStepLengths) {
-  EXPECT_TRUE(ChamferWeights::for_spacing({2, 2, 2}).is345());
-  const auto w = ChamferWeights::for_spacing({1, 1, 2});
-  EXPECT_EQ(w(1, 0, 0), 3);
-  EXPECT_EQ(w(0, 0, 1), 6);
-  EXPECT_EQ(w(1, 1, 0), 4);
-  EXPECT_EQ(w(1, 0, 1), 7);  // round(3 sqrt 5)
-  EXPECT_EQ(w(1, 1, 1), 7);  // round(3 sqrt 6)
-  EXPECT_EQ(w(-1, 0, -1), 7);
-}
-
-TEST(ChamferNorm, EqualsThe345ClosedFormAndBoundsPathCosts) {
-  const ChamferNorm n345n(ChamferWeights::borgefors345());
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> u(-9, 9);
-  for (int t = 0; t < 200; ++t) {
-    const double x = u(rng), y = u(rng), z = u(rng);
-    EXPECT_NEAR(n345n(x, y, z), n345(x, y, z), 1e-9);
-  }
-  for (const auto& sp : kSpacings) {
-    const auto w = ChamferWeights::for_spacing(sp);
-    const ChamferNorm n(w);
-    const ChamferDistanceTable table(w, {6, 6, 6});
-    for (int z = -6; z <= 6; ++z)
-      for (int y = -6; y <= 6; ++y)
-        for (int x = -6; x <= 6; ++x) EXPECT_LE(n(x, y, z), table(x, y, z) + 1e-9);
-    EXPECT_EQ(table(1, 0, 0), w(1, 0, 0));
-    EXPECT_EQ(table(2, 0, 0), 2 * w(1, 0, 0));
-  }
-}
-
 TEST(AnisotropicChamfer, TwoPassEqualsPeelAndBruteForce) {
   unsigned seed = 40;
   for (const auto& sp : kSpacings) {
@@ -196,17 +165,6 @@ TEST(EuclideanThinness, SmallBallCentreAndUpperBound) {
   } catch (const InvalidArgument& err) {
     EXPECT_NE(std::string(err.what()).find("1.41"), std::string::npos) << err.what();
   }
-}
-
-TEST(AnisotropicChamfer, ThinnessBoundFollowsTheWeights) {
-  const Metric m = Metric::for_grid(MetricKind::chamfer, dims(4, 4, 4));
-  EXPECT_NEAR(m.max_thinness(), 106.0 / 26, 1e-12);
-  Geometry g = dims(4, 4, 4);
-  g.spacing = {1, 1, 2};
-  const Metric a = Metric::for_grid(MetricKind::chamfer, g);
-  EXPECT_EQ(a.name(), "chamfer");
-  EXPECT_NEAR(a.max_thinness(), a.weights.mean_step(), 1e-12);
-  EXPECT_GT(a.max_thinness(), 106.0 / 26);
 }
 
 // Lossless regrowth equals the object on every metric and spacing; so does the union of the

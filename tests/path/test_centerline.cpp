@@ -5,6 +5,7 @@
 #include <functional>
 #include <numbers>
 
+#include "path_fixtures.hpp"
 #include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/dt/euclidean.hpp"
@@ -14,29 +15,10 @@
 
 using namespace voxrig;
 
+using fixtures::tree_of;
+using fixtures::tube;
+
 namespace {
-
-// Voxels within r of the polyline through `pts` (a tube with round caps).
-Mask tube(const Geometry& g, const std::vector<Vec3>& pts, double r) {
-  Mask m(g, 0);
-  for (int k = 0; k < g.dims[2]; ++k)
-    for (int j = 0; j < g.dims[1]; ++j)
-      for (int i = 0; i < g.dims[0]; ++i) {
-        const Vec3 p(i, j, k);
-        double best = 1e30;
-        for (std::size_t s = 0; s + 1 < pts.size(); ++s) {
-          const Vec3 ab = pts[s + 1] - pts[s];
-          const double t = std::clamp((p - pts[s]).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
-          best = std::min(best, (p - (pts[s] + t * ab)).norm());
-        }
-        m(i, j, k) = best <= r;
-      }
-  return m;
-}
-
-SkeletonTree tree_of(const Mask& m, double tp = 2.0) {
-  return build_skeleton_tree(extract_skeleton(m, {.thinness = tp}));
-}
 
 void expect_frames_orthonormal(const Centerline& c) {
   for (const PathSample& s : c.samples) {
@@ -222,33 +204,3 @@ TEST(Centerline, ForestPointsInDifferentComponentsAreRefused) {
   }
 }
 
-TEST(Network, YShapeHasThreeBranchesOneJunction) {
-  // A thick stem splitting into two thinner arms: the stem's end is the network's root.
-  const Geometry g = fixtures::dims(64, 64, 16);
-  Mask m = tube(g, {Vec3(32, 6, 8), Vec3(32, 30, 8)}, 5);
-  for (const auto& arm : {std::vector<Vec3>{Vec3(32, 30, 8), Vec3(12, 56, 8)}, std::vector<Vec3>{Vec3(32, 30, 8), Vec3(52, 56, 8)}}) {
-    const Mask a = tube(g, arm, 3.5);
-    for (std::size_t i = 0; i < m.size(); ++i) m.values()[i] |= a.values()[i];
-  }
-  const SkeletonTree t = tree_of(m);
-  const Network net = centerline_network(t);
-  ASSERT_EQ(net.branches.size(), 3u);
-  int ends = 0, junctions = 0;
-  for (const auto& v : net.vertices) (v.kind == "end" ? ends : junctions)++;
-  EXPECT_EQ(ends, 3);
-  EXPECT_EQ(junctions, 1);
-  ASSERT_EQ(net.roots.size(), 1u);
-  const Vec3 root = t.nodes[std::size_t(net.vertices[std::size_t(net.roots[0])].node)].position;
-  EXPECT_LT(root.y(), 16) << "the root is the stem's end (the thickest end)";
-  EXPECT_EQ(net.branches[0].parent, -1);
-  EXPECT_EQ(net.branches[1].parent, 0);
-  EXPECT_EQ(net.branches[2].parent, 0);
-  // Children start where the parent ends, abscissae run on, frames too.
-  for (int k = 1; k <= 2; ++k) {
-    const auto& b = net.branches[std::size_t(k)];
-    EXPECT_NEAR(b.abscissa0, net.branches[0].line.length_mm, 1e-9);
-    EXPECT_LE((b.line.samples.front().world - net.branches[0].line.samples.back().world).norm(), 1e-9);
-    EXPECT_GT(b.line.samples.front().up.dot(net.branches[0].line.samples.back().up), 0.5);
-    expect_inside(m, b.line);
-  }
-}

@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "path_fixtures.hpp"
 #include "testing.hpp"
-#include "voxrig/interchange/gltf.hpp"
 #include "voxrig/path/centerline_formats.hpp"
 #include "voxrig/path/path_io.hpp"
 #include "voxrig/skeleton/thinness.hpp"
@@ -17,38 +17,8 @@
 using namespace voxrig;
 namespace fs = std::filesystem;
 
-namespace {
-
-SkeletonTree y_tree() {
-  Mask m(fixtures::dims(48, 48, 12), 0);
-  auto seg = [&](Vec3 a, Vec3 b, double r) {
-    for (int k = 0; k < 12; ++k)
-      for (int j = 0; j < 48; ++j)
-        for (int i = 0; i < 48; ++i) {
-          const Vec3 p(i, j, k), ab = b - a;
-          const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
-          if ((p - (a + t * ab)).norm() <= r) m(i, j, k) = 1;
-        }
-  };
-  seg(Vec3(24, 4, 6), Vec3(24, 22, 6), 4);
-  seg(Vec3(24, 22, 6), Vec3(8, 42, 6), 3);
-  seg(Vec3(24, 22, 6), Vec3(40, 42, 6), 3);
-  Geometry g = m.geometry();
-  g.spacing = {0.5, 0.5, 0.5};
-  g.origin = {-10, 20, 5};
-  Mask ms(g, 0);
-  ms.values() = m.values();
-  return build_skeleton_tree(extract_skeleton(ms, {.thinness = 2.0}));
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-}  // namespace
+using fixtures::slurp;
+using fixtures::y_tree;
 
 TEST(CenterlineFormats, SwcHasOneRootParentsFirstAndWorldRadii) {
   const SkeletonTree t = y_tree();
@@ -120,36 +90,3 @@ TEST(CenterlineFormats, NetworkVtpCsvAndMarkupsAgree) {
   EXPECT_EQ(g["vertices"].size(), 4u);
 }
 
-TEST(CenterlineFormats, CameraGlbHoldsOneKeyPerSample) {
-  const SkeletonTree t = y_tree();
-  const auto e = longest_path_ends(t);
-  const Centerline line = path_between(t, e[0], e[1]);
-  const fixtures::TempDir d("centerline");
-  write_camera_gltf(d / "cam.glb", line, 70, 1.5, 25);
-  const std::string glb = slurp(d / "cam.glb");
-  ASSERT_GT(glb.size(), 20u);
-  ASSERT_EQ(glb.substr(0, 4), "glTF");
-  std::uint32_t json_len;
-  std::memcpy(&json_len, glb.data() + 12, 4);
-  const auto j = nlohmann::json::parse(glb.substr(20, json_len));
-  ASSERT_EQ(j["cameras"].size(), 1u);
-  EXPECT_EQ(j["cameras"][0]["type"], "perspective");
-  EXPECT_NEAR(j["cameras"][0]["perspective"]["yfov"].get<double>(), 70 * M_PI / 180, 1e-6);
-  const auto& an = j["animations"][0];
-  ASSERT_EQ(an["channels"].size(), 2u);
-  const int input = an["samplers"][0]["input"];
-  EXPECT_EQ(j["accessors"][std::size_t(input)]["count"].get<std::size_t>(), line.samples.size());
-  EXPECT_NEAR(j["accessors"][std::size_t(input)]["max"][0].get<double>(), (line.samples.size() - 1) / 25.0, 1e-5);
-}
-
-TEST(CenterlineFormats, PathJsonCarriesTheContractFields) {
-  const SkeletonTree t = y_tree();
-  const auto e = longest_path_ends(t);
-  const Centerline line = path_between(t, e[0], e[1]);
-  const auto j = path_to_json(line, 0.5);
-  EXPECT_EQ(j["format"], "voxrig-path");
-  EXPECT_EQ(j["version"], 1);
-  EXPECT_NEAR(j["length_mm"].get<double>(), line.length_mm, 1e-12);
-  ASSERT_EQ(j["samples"].size(), line.samples.size());
-  for (const char* k : {"index", "world", "radius_mm", "s_mm", "forward", "up"}) EXPECT_TRUE(j["samples"][0].contains(k)) << k;
-}

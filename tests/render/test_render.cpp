@@ -208,74 +208,8 @@ TEST(Render, BadOptions) {
   EXPECT_THROW(o.validate(), InvalidArgument);
 }
 
-TEST(Image, PngAndText) {
-  Image img(40, 20, {0, 0, 0});
-  const int w = draw_text(img, 1, 1, "TP 2.0", {1, 1, 1}, 1);
-  EXPECT_GT(w, 10);
-  int lit = 0;
-  for (auto b : img.rgb) lit += b > 0;
-  EXPECT_GT(lit, 20);
-  const auto png = encode_png(img);
-  ASSERT_GT(png.size(), 8u);
-  EXPECT_EQ(png[1], 'P');
-  EXPECT_EQ(png[2], 'N');
-  EXPECT_EQ(png[3], 'G');
-}
-
-TEST(Video, MissingFfmpegSaysWhichPackage) {
-  ::setenv("VOXRIG_FFMPEG", "/nonexistent/ffmpeg", 1);
-  try {
-    encode_video("/tmp/x.mp4", 2, 24, [](int) { return Image(16, 16); });
-    FAIL();
-  } catch (const IoError& e) {
-    EXPECT_NE(std::string(e.what()).find("apt-get install ffmpeg"), std::string::npos);
-  }
-  ::unsetenv("VOXRIG_FFMPEG");
-  EXPECT_THROW(encode_video("/tmp/x.avi", 2, 24, [](int) { return Image(16, 16); }), InvalidArgument);
-}
-
-TEST(Video, EncodesMp4AndGif) {
-  ASSERT_FALSE(find_ffmpeg().empty()) << "ffmpeg is a dependency: scripts/setup.sh installs it";
-  const fixtures::TempDir d("video");
-  for (const char* name : {"a.mp4", "a.gif"}) {
-    encode_video(d / name, 5, 10, [](int i) { return Image(33, 21, {i * 0.2f, 0.5f, 0.2f}); });
-    EXPECT_GT(fs::file_size(d / name), 100u) << name;
-  }
-  EXPECT_EQ(std::distance(fs::directory_iterator(d), fs::directory_iterator()), 2);
-}
-
 namespace {
 std::atomic<int> g_sigpipe_seen{0};
 void count_sigpipe(int) { g_sigpipe_seen.fetch_add(1); }
 }  // namespace
 
-TEST(Video, EncodingLeavesTheProcessSigpipeHandlerAlone) {
-  // encode_video set SIGPIPE to SIG_IGN for the whole process while it ran: another thread of the
-  // host program saw its own handler replaced. Here the encoder dies at once (a stand-in that
-  // reads nothing), so every frame written meets a closed socket.
-  const fixtures::TempDir dir("sigpipe");
-  const fs::path fake = dir / "ffmpeg";
-  std::ofstream(fake) << "#!/bin/sh\nexec 0<&-\nsleep 0.3\nexit 1\n";
-  fs::permissions(fake, fs::perms::owner_all);
-  ::setenv("VOXRIG_FFMPEG", fake.c_str(), 1);
-  struct sigaction mine {}, old {};
-  mine.sa_handler = count_sigpipe;
-  sigaction(SIGPIPE, &mine, &old);
-  std::atomic<bool> done{false}, replaced{false};
-  std::thread watch([&] {
-    while (!done) {
-      struct sigaction now {};
-      sigaction(SIGPIPE, nullptr, &now);
-      if (now.sa_handler != count_sigpipe) replaced = true;
-    }
-  });
-  Image img(640, 480);
-  EXPECT_THROW(encode_video(dir / "out.mp4", 50, 24, [&](int) { return img; }), IoError);
-  done = true;
-  watch.join();
-  ::unsetenv("VOXRIG_FFMPEG");
-  sigaction(SIGPIPE, &old, nullptr);
-  EXPECT_FALSE(replaced.load());
-  EXPECT_EQ(g_sigpipe_seen.load(), 0);  // and no SIGPIPE was raised at all
-  EXPECT_FALSE(fs::exists(dir / "out.mp4"));
-}
