@@ -19,7 +19,8 @@ voxrig_test(test_skeleton skeleton/test_thinness.cpp)
 voxrig_test(test_tree tree/test_skeleton_tree.cpp tree/test_tree_io.cpp)
 voxrig_test(test_regrow regrow/test_reconstruct.cpp regrow/test_grey.cpp)
 voxrig_test(test_generate generate/test_shapes.cpp)
-voxrig_test(test_io io/test_volume_io.cpp io/test_isolate.cpp)
+voxrig_test(test_io io/test_volume_io.cpp io/test_isolate.cpp io/test_itk_io.cpp io/test_raw_io.cpp io/test_vdb_io.cpp
+            io/test_tiff_io.cpp io/test_dicom_io.cpp)
 target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR}/src)
 # Writes VDB files in every layout OpenVDB has, and hostile variants of them.
 voxrig_test(test_vdb io/test_vdb_walk.cpp)
