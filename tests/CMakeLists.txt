@@ -29,17 +29,18 @@ target_link_libraries(test_vdb PRIVATE OpenVDB::openvdb)
 voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp pose/test_armature.cpp pose/test_animation.cpp
             ${CMAKE_SOURCE_DIR}/bench/elbow_study.cpp)
 target_include_directories(test_pose PRIVATE ${CMAKE_SOURCE_DIR}/bench)
-voxrig_test(test_interchange interchange/test_bvh.cpp interchange/test_gltf.cpp)
+voxrig_test(test_interchange interchange/test_bvh.cpp interchange/test_gltf.cpp interchange/test_blender_addon.cpp)
+target_link_libraries(test_interchange PRIVATE ZLIB::ZLIB)
 voxrig_test(test_render render/test_render.cpp render/test_flythrough.cpp render/test_slice.cpp render/test_image.cpp
             render/test_video.cpp)
 voxrig_test(test_path path/test_centerline.cpp path/test_centerline_formats.cpp path/test_network.cpp path/test_path_io.cpp)
 voxrig_test(test_codec codec/test_vxs.cpp codec/test_label_coder.cpp)
 voxrig_test(test_morph morph/test_morph.cpp)
-voxrig_test(test_filter filter/test_smooth.cpp)
+voxrig_test(test_filter filter/test_smooth.cpp filter/test_filter.cpp)
 voxrig_test(test_model model/test_model.cpp)
 voxrig_test(test_physics physics/test_simulate.cpp)
 voxrig_test(test_rig rig/test_rig.cpp)
-voxrig_test(test_pipeline pipeline/test_skeletonize.cpp pipeline/test_blockwise.cpp pipeline/test_labels.cpp)
+voxrig_test(test_pipeline pipeline/test_skeletonize.cpp pipeline/test_blockwise.cpp pipeline/test_labels.cpp pipeline/test_animate.cpp)
 
 # The CLI contract, exercised through the real binary.
 add_test(NAME cli_contract
@@ -131,3 +132,6 @@ endif()
 add_test(NAME labels_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_labels_cli.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(labels_cli PROPERTIES TIMEOUT 600)
+
+# The showcases: the demo, the figure sheets and the report.
+voxrig_test(test_showcase showcase/test_demo.cpp showcase/test_figure.cpp showcase/test_report.cpp)
