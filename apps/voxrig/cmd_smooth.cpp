@@ -22,7 +22,7 @@ void register_smooth(CLI::App& app) {
                                "one-voxel dents and holes (uint8 0/1 on the input's grid)");
   c->add_option("input", o->in.path, "input volume")->required();
   c->add_option("-o,--output", o->out, "output volume")->required();
-  c->add_option("--thinness", o->so.thinness,
+  c->add_option("--thinness", o->so.skeleton.thinness,
                 "strength: TP of the skeleton regrown, in the DT's unit (default 1 chamfer unit, or 1/3 of the "
                 "smallest spacing for euclidean); higher removes more");
   c->add_option("--min-radius", o->so.min_radius,
@@ -35,7 +35,7 @@ void register_smooth(CLI::App& app) {
   add_switches(c, o->sw);
   c->callback([o] {
     format_from_path(o->out);
-    o->so.metric = parse_metric_kind(o->metric);
+    o->so.skeleton.metric = parse_metric_kind(o->metric);
     o->so.fill = !o->no_fill;
     o->so.validate();
     TerminalProgress progress(o->sw.quiet);
@@ -50,7 +50,7 @@ void register_smooth(CLI::App& app) {
                   {"output", o->out},
                   {"thinness", r.thinness},
                   {"min_radius", r.min_radius},
-                  {"metric", Metric::for_grid(o->so.metric, m.geometry()).name()},
+                  {"metric", Metric::for_grid(o->so.skeleton.metric, m.geometry()).name()},
                   {"fill", o->so.fill},
                   {"voxels_before", r.voxels_before},
                   {"voxels_after", r.voxels_after},

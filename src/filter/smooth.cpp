@@ -15,8 +15,7 @@
 namespace voxrig {
 
 void SmoothOptions::validate() const {
-  if (thinness && (!std::isfinite(*thinness) || *thinness < 0))
-    throw InvalidArgument("--thinness must be a finite number >= 0");
+  skeleton.validate();
   if (min_radius && (!std::isfinite(*min_radius) || *min_radius < 0))
     throw InvalidArgument("--min-radius must be a finite number >= 0");
 }
@@ -103,11 +102,12 @@ SmoothResult smooth(const Mask& mask, const SmoothOptions& opt, Progress& progre
   SmoothResult r;
   r.voxels_before = count_nonzero(mask);
   if (r.voxels_before == 0) throw InvalidData("the object is empty: nothing to smooth");
-  const Metric metric = Metric::for_grid(opt.metric, mask.geometry());
+  const Metric metric = Metric::for_grid(opt.skeleton.metric, mask.geometry());
   // Default TP: half the skeleton's default (1 chamfer unit, or 1/3 of the smallest spacing in
   // mm): at the skeleton's TP 2 regrowth loses whole layers of a smooth object (39% of the
   // built-in ellipsoid), at TP 1 a few surface voxels (2%).
-  SkeletonOptions so{.thinness = opt.thinness, .metric = opt.metric};
+  SkeletonOptions so = opt.skeleton;
+  so.lossless = false;
   if (!so.thinness) so.thinness = metric.default_thinness() / 2;
   const ResolvedSkeleton rs = so.resolve(metric);  // the one check; every round reuses it
   r.thinness = rs.thinness;

@@ -177,8 +177,8 @@ TEST(Smooth, WithoutFillOnlyRemoves) {
 
 TEST(Smooth, BadOptionsAndEmptyObjectsAreRefused) {
   const Mask m = generate_ellipsoid();
-  EXPECT_THROW(smooth(m, {.thinness = -1}), InvalidArgument);
-  EXPECT_THROW(smooth(m, {.thinness = 5}), InvalidArgument);
+  EXPECT_THROW(smooth(m, {.skeleton = {.thinness = -1}}), InvalidArgument);
+  EXPECT_THROW(smooth(m, {.skeleton = {.thinness = 5}}), InvalidArgument);
   EXPECT_THROW(smooth(m, {.min_radius = std::nan("")}), InvalidArgument);
   EXPECT_THROW(smooth(Mask(fixtures::dims(8, 8, 8))), InvalidData);
 }

@@ -25,14 +25,16 @@
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
 #include "voxrig/dt/metric.hpp"
+#include "voxrig/skeleton/thinness.hpp"
 
 namespace voxrig {
 
 struct SmoothOptions {
-  std::optional<double> thinness;   // TP in the DT's unit; unset: 1 chamfer unit (or 1/3 spacing):
-                                    // the strength, higher removes more of the surface
+  /// The skeleton regrown: its metric, and its TP in the DT's unit, the strength (higher removes
+  /// more of the surface); unset: half the metric's default (1 chamfer unit, or 1/3 of the
+  /// smallest spacing). Its lossless flag is not used (the fill is always lossless).
+  SkeletonOptions skeleton;
   std::optional<double> min_radius; // skeletal voxels with DT <= this are dropped; unset: an edge step
-  MetricKind metric = MetricKind::chamfer;
   bool fill = true;                 // also smooth the background (fill dents and holes)
   /// The fill by regrowing the background's balls, as defined (slow on large grids). Chamfer
   /// metrics otherwise use an equivalent local test (smooth.cpp); the tests compare the two.
