@@ -540,60 +540,39 @@ std::string direction_name(const Vec3& v) {
 
 }  // namespace
 
-SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const RestObject* object, Progress& progress,
-                       RigStats* stats) {
-  opt.validate();
-  if (input.nodes.empty()) throw InvalidData("the tree has no nodes");
-  for (std::size_t i = 0; i < input.nodes.size(); ++i) {
-    const TreeNode& n = input.nodes[i];
-    if ((n.position - to_vec(n.voxel)).norm() > 1e-6)
-      throw InvalidData("node " + std::to_string(i) + " is posed: rig a rest tree (voxrig skeleton's output)");
+namespace {
+
+// Pieces far smaller than the largest (ball volume under 5 %) get no joints: specks ride with the
+// bone they hang from. Pieces hanging across a cut, largest first: beyond the bone budget none
+// keeps a joint either.
+void prune_small_pieces(Shape& s, const SkeletonTree& t, int bones) {
+  const std::size_t nn = t.nodes.size();
+  std::vector<int> piece(nn, -1);
+  std::vector<double> vol(nn, 0.0);
+  for (std::size_t i = 0; i < nn; ++i) {
+    piece[i] = s.root[i] ? int(i) : piece[std::size_t(t.nodes[i].parent)];
+    vol[std::size_t(piece[i])] += s.r[i] * s.r[i] * s.r[i];
   }
-  if (object && object->mask && object->mask->dims() != input.grid.dims)
-    throw InvalidData("the object's grid differs from the tree's");
-  SkeletonTree t = input;
-  t.rig.reset();
-  progress.update("rig", 0.0);
-  // 1. Bridges.
-  Bridged b = add_bridges(t, object, progress);
-  if (object && object->mask) join_groups(t, b, *object, progress);
-  std::size_t bridges = 0;
-  for (std::size_t i = input.nodes.size(); i < b.nodes.size(); ++i) bridges += b.nodes[i].bridge;
-  renumber(t, b);
-  progress.update("rig", 0.4);
-  // 2. Pruning.
-  Shape s(t, b.cut);
-  // Pieces far smaller than the largest (ball volume under 5 %) get no joints: specks ride with
-  // the bone they hang from.
-  {
-    const std::size_t nn = t.nodes.size();
-    std::vector<int> piece(nn, -1);
-    std::vector<double> vol(nn, 0.0);
-    for (std::size_t i = 0; i < nn; ++i) {
-      piece[i] = s.root[i] ? int(i) : piece[std::size_t(t.nodes[i].parent)];
-      vol[std::size_t(piece[i])] += s.r[i] * s.r[i] * s.r[i];
+  const double largest = *std::max_element(vol.begin(), vol.end());
+  std::vector<int> hanging;
+  for (std::size_t i = 0; i < nn; ++i)
+    if (s.root[i] && t.nodes[i].parent >= 0 && vol[i] >= 0.05 * largest) hanging.push_back(int(i));
+  std::sort(hanging.begin(), hanging.end(), [&](int a, int c) {
+    return vol[std::size_t(a)] > vol[std::size_t(c)] || (vol[std::size_t(a)] == vol[std::size_t(c)] && a < c);
+  });
+  std::vector<char> keep_piece(nn, 0);
+  for (std::size_t q = 0; q < hanging.size() && q < std::size_t(bones); ++q) keep_piece[std::size_t(hanging[q])] = 1;
+  for (std::size_t i = 0; i < nn; ++i)
+    if (t.nodes[std::size_t(piece[i])].parent >= 0 && !keep_piece[std::size_t(piece[i])]) {
+      s.pruned[i] = 1;
+      s.deg[i] = 0;
     }
-    const double largest = *std::max_element(vol.begin(), vol.end());
-    // Pieces hanging across a cut, largest first: beyond the bone budget none keeps a joint either.
-    std::vector<int> hanging;
-    for (std::size_t i = 0; i < nn; ++i)
-      if (s.root[i] && t.nodes[i].parent >= 0 && vol[i] >= 0.05 * largest) hanging.push_back(int(i));
-    std::sort(hanging.begin(), hanging.end(), [&](int a, int c) {
-      return vol[std::size_t(a)] > vol[std::size_t(c)] || (vol[std::size_t(a)] == vol[std::size_t(c)] && a < c);
-    });
-    std::vector<char> keep_piece(nn, 0);
-    for (std::size_t q = 0; q < hanging.size() && q < std::size_t(opt.bones); ++q) keep_piece[std::size_t(hanging[q])] = 1;
-    for (std::size_t i = 0; i < nn; ++i)
-      if (t.nodes[std::size_t(piece[i])].parent >= 0 && !keep_piece[std::size_t(piece[i])]) {
-        s.pruned[i] = 1;
-        s.deg[i] = 0;
-      }
-  }
-  const Pruning pr = prune(s, opt.significance, opt.bones, progress);
+}
+
+// Bend candidates on every chain between key nodes (walking down the tree from each key node).
+std::vector<Candidate> rig_bend_candidates(const Shape& s, const SkeletonTree& t, const std::vector<char>& key,
+                                           const RigOptions& opt) {
   const int n = int(t.nodes.size());
-  std::vector<char> key(std::size_t(n), 0);
-  for (int i = 0; i < n; ++i) key[std::size_t(i)] = s.is_key(i);
-  // 3. Bends on every chain between key nodes (walking down the tree from each key node).
   const auto children = t.children();
   std::vector<Candidate> bends;
   for (int k = 0; k < n; ++k) {
@@ -614,16 +593,30 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
       for (const Candidate& cd : chain_bends(s, chain, opt)) bends.push_back(cd);
     }
   }
-  // 4. The budget: bends by turn until the bones are spent.
+  return bends;
+}
+
+// The budget: bends by turn until the bones are spent; the chosen bends become key nodes.
+// Returns each node's bend score (-1 for none).
+std::vector<double> spend_bone_budget(std::vector<Candidate> bends, std::vector<char>& key, const SkeletonTree& t,
+                                      int bones) {
+  const int n = int(t.nodes.size());
   long long structural = 0;
   for (int i = 0; i < n; ++i) structural += key[std::size_t(i)] && t.nodes[std::size_t(i)].parent >= 0;
   std::sort(bends.begin(), bends.end(), [](const Candidate& a, const Candidate& c) {
     return a.score > c.score || (a.score == c.score && a.node < c.node);
   });
-  bends.resize(std::size_t(std::clamp<long long>(opt.bones - structural, 0, (long long)bends.size())));
+  bends.resize(std::size_t(std::clamp<long long>(bones - structural, 0, (long long)bends.size())));
   std::vector<double> bend_score(std::size_t(n), -1);
   for (const Candidate& c : bends) key[std::size_t(c.node)] = 1, bend_score[std::size_t(c.node)] = c.score;
-  // Joints in node order; parents are the first joint up the tree.
+  return bend_score;
+}
+
+// Joints in node order (parents are the first joint up the tree), their kinds, and the
+// significance of ends (their branch's) and forks (their strongest end's).
+TreeRig rig_joints(const Shape& s, const SkeletonTree& t, const std::vector<char>& key,
+                   const std::vector<double>& bend_score, const RigOptions& opt) {
+  const int n = int(t.nodes.size());
   TreeRig rig;
   rig.significance = opt.significance;
   rig.bones = opt.bones;
@@ -655,7 +648,12 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
     RigJoint& p = rig.joints[std::size_t(j.parent)];
     if (p.kind == "branch" && j.kind != "bend") p.significance = std::max(p.significance, j.significance);
   }
-  // 5. Names: chains of bones from a root or fork to the next fork or end.
+  return rig;
+}
+
+// Names: chains of bones from a root or fork to the next fork or end, after the direction
+// they run in.
+void name_rig_joints(TreeRig& rig, const Shape& s) {
   const std::size_t J = rig.joints.size();
   std::vector<std::vector<int>> jch(J);
   for (std::size_t q = 1; q < J; ++q)
@@ -676,14 +674,21 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
       const Vec3 v = s.w[std::size_t(rig.joints[std::size_t(seq.back())].node)] - s.w[std::size_t(start.node)];
       std::string name = direction_name(v);
       const int k = ++used[name];
-      if (k > 1) name += "_" + std::to_string(k);
+      // Appended piece by piece: GCC 12 takes "_" + std::to_string(k) here for an overlapping copy
+      // (a false -Wrestrict).
+      if (k > 1) name.append(1, '_').append(std::to_string(k));
       for (std::size_t m = 0; m < seq.size(); ++m) {
         RigJoint& j = rig.joints[std::size_t(seq[m])];
-        j.name = name + (m + 1 == seq.size() && j.kind == "end" ? std::string(".tip") : "." + std::to_string(m + 1));
+        j.name = name;
+        if (m + 1 == seq.size() && j.kind == "end") j.name.append(".tip");
+        else j.name.append(1, '.').append(std::to_string(m + 1));
       }
     }
   }
-  // 6. Limits.
+}
+
+// Limits: twist +-90 degrees, and a swing cone that keeps a bone out of its grandparent's ball.
+void limit_rig_joints(TreeRig& rig, const Shape& s) {
   for (RigJoint& j : rig.joints) {
     if (j.parent < 0) continue;
     const RigJoint& h = rig.joints[std::size_t(j.parent)];
@@ -696,6 +701,47 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
     const double subtends = back.norm() > 1e-9 ? std::asin(std::min(1.0, s.r[std::size_t(p.node)] / back.norm())) * kDeg : 90;
     j.limits.cone = std::clamp(rest - subtends, 5.0, 180.0);
   }
+}
+
+}  // namespace
+
+SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const RestObject* object, Progress& progress,
+                       RigStats* stats) {
+  opt.validate();
+  if (input.nodes.empty()) throw InvalidData("the tree has no nodes");
+  for (std::size_t i = 0; i < input.nodes.size(); ++i) {
+    const TreeNode& n = input.nodes[i];
+    if ((n.position - to_vec(n.voxel)).norm() > 1e-6)
+      throw InvalidData("node " + std::to_string(i) + " is posed: rig a rest tree (voxrig skeleton's output)");
+  }
+  if (object && object->mask && object->mask->dims() != input.grid.dims)
+    throw InvalidData("the object's grid differs from the tree's");
+  SkeletonTree t = input;
+  t.rig.reset();
+  progress.update("rig", 0.0);
+  // 1. Bridges.
+  Bridged b = add_bridges(t, object, progress);
+  if (object && object->mask) join_groups(t, b, *object, progress);
+  std::size_t bridges = 0;
+  for (std::size_t i = input.nodes.size(); i < b.nodes.size(); ++i) bridges += b.nodes[i].bridge;
+  renumber(t, b);
+  progress.update("rig", 0.4);
+  // 2. Pruning.
+  Shape s(t, b.cut);
+  prune_small_pieces(s, t, opt.bones);
+  const Pruning pr = prune(s, opt.significance, opt.bones, progress);
+  const int n = int(t.nodes.size());
+  std::vector<char> key(std::size_t(n), 0);
+  for (int i = 0; i < n; ++i) key[std::size_t(i)] = s.is_key(i);
+  // 3. Bends on every chain between key nodes.
+  std::vector<Candidate> bends = rig_bend_candidates(s, t, key, opt);
+  // 4. The budget.
+  const std::vector<double> bend_score = spend_bone_budget(std::move(bends), key, t, opt.bones);
+  TreeRig rig = rig_joints(s, t, key, bend_score, opt);
+  // 5. Names.
+  name_rig_joints(rig, s);
+  // 6. Limits.
+  limit_rig_joints(rig, s);
   for (int i = 0; i < n; ++i)
     if (b.cut[std::size_t(i)]) rig.cuts.push_back(i);
   t.rig = std::move(rig);
