@@ -358,18 +358,19 @@ Skeleton extract_skeleton(const EuclideanField& f, const ResolvedSkeleton& opt, 
 }
 
 namespace {
-// The DT of `m` on the resolved metric, into f (the one dispatch over the metrics).
+// The DT of `m` on the resolved metric, into f (the one dispatch over the metrics). The object's
+// voxels are not counted: the skeleton counts them in its own scan.
 void compute_field(ObjectField& f, const Mask& m, const ResolvedSkeleton& opt, Progress& progress) {
   f.metric = opt.metric;
   if (f.metric.kind == MetricKind::euclidean) f.euclidean = euclidean_field(m, progress);
   else f.chamfer = chamfer_field(m, f.metric.weights, {.method = opt.method}, progress);
-  f.object_voxels = count_nonzero(m);
 }
 }  // namespace
 
 ObjectField distance_field(Mask m, const ResolvedSkeleton& opt, Progress& progress) {
   ObjectField f;
   compute_field(f, m, opt, progress);
+  f.object_voxels = count_nonzero(m);
   f.mask = std::move(m);
   return f;
 }
