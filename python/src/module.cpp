@@ -515,6 +515,10 @@ shape (nz, ny, nx), spacing, origin (x first), direction (3x3), dtype (voxrig's 
         return std::string(b);
       });
 
+}
+
+// Reading, writing and compressing volumes.
+void bind_volume_files(py::module_& m) {
   m.def("read", [](const std::string& path, const std::string& series, const py::object& spacing) {
     SourceRequest req{.path = path, .series = series};
     if (!spacing.is_none()) {
@@ -927,6 +931,7 @@ PYBIND11_MODULE(_voxrig, m) {
   m.def("memory_budget", [] { return memory_budget(); });
 
   bind_volume(m);
+  bind_volume_files(m);
   bind_distance_and_skeleton(m);
   bind_tree(m);
   bind_blocks(m);
