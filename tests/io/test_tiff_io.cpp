@@ -96,7 +96,7 @@ TEST(TiffIo, FolderOfSlicesIsStackedInNameOrder) {
 TEST(TiffIo, ACutPageChainIsRefusedNotReadAsFewerSlices) {
   const fixtures::TempDir d("tiff_cut");
   std::vector<std::uint8_t> b = tiff(4, 3, 4, pattern);
-  b.resize(b.size() - 12 - 40);  // into the last page's directory
+  b.erase(b.end() - (12 + 40), b.end());  // into the last page's directory
   write(d / "cut.tif", b);
   try {
     (void)read_tiff(d / "cut.tif");
