@@ -66,7 +66,7 @@ struct SkeletonOptions {
 /// SkeletonOptions checked and resolved for one metric: what the skeleton steps take. Made by
 /// SkeletonOptions::resolve() (not an aggregate, so braced options always mean SkeletonOptions).
 struct ResolvedSkeleton {
-  ResolvedSkeleton() = default;
+  explicit ResolvedSkeleton() = default;  // so that `{}` too means SkeletonOptions
   Metric metric;          // the DT's metric, on the grid
   double thinness = 2.0;  // TP in the metric's unit, in [0, metric.max_thinness())
   bool lossless = false;
