@@ -33,12 +33,7 @@ ResolvedSkeleton SkeletonOptions::resolve(const Metric& m) const {
        << ": TP >= the mean length of the 26 neighbour steps (" << bound << ") leaves no skeleton";
     throw InvalidArgument(os.str());
   }
-  ResolvedSkeleton r;
-  r.metric = m;
-  r.thinness = tp;
-  r.lossless = lossless;
-  r.method = method;
-  return r;
+  return ResolvedSkeleton(m, tp, lossless, method);
 }
 
 Metric metric_of(const ChamferField& f) {

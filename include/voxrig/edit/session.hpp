@@ -63,7 +63,7 @@ struct EditOptions {
 struct EditSnapshot {
   /// The skeleton's options as resolved on the session's metric (checked once, where a change
   /// enters), and the tree's alpha and culling.
-  ResolvedSkeleton skeleton;
+  ResolvedSkeleton skeleton{Metric{}, 2.0, false, DistanceMethod::two_pass};
   TreeOptions tree;
   bool rig = false;           // the tree is the rig of the skeleton tree (bridged, few joints)
   double significance = 1.0;  // the rig's pruning threshold

@@ -64,9 +64,11 @@ struct SkeletonOptions {
 };
 
 /// SkeletonOptions checked and resolved for one metric: what the skeleton steps take. Made by
-/// SkeletonOptions::resolve() (not an aggregate, so braced options always mean SkeletonOptions).
+/// SkeletonOptions::resolve(). It has no default constructor and is not an aggregate, so braced
+/// options (`{}` and `{.thinness = 2}`) always mean SkeletonOptions.
 struct ResolvedSkeleton {
-  explicit ResolvedSkeleton() = default;  // so that `{}` too means SkeletonOptions
+  ResolvedSkeleton(const Metric& m, double tp, bool ll, DistanceMethod dm)
+      : metric(m), thinness(tp), lossless(ll), method(dm) {}
   Metric metric;          // the DT's metric, on the grid
   double thinness = 2.0;  // TP in the metric's unit, in [0, metric.max_thinness())
   bool lossless = false;
