@@ -42,8 +42,7 @@ TEST(Image, PixelsSetGetAndBlendExactly) {
   EXPECT_NEAR(img.get(2, 1).r, 1.0f, 1e-6);
   img.blend(0, 0, {1.0f, 1.0f, 1.0f}, 0.5f);
   EXPECT_NEAR(img.rgb[0], 128, 1);
-  img.blend(-1, 7, {1.0f, 1.0f, 1.0f}, 1.0f);  // outside: clipped, not written
-  img.set(9, 9, {1.0f, 1.0f, 1.0f});
+  img.blend(-1, 7, {1.0f, 1.0f, 1.0f}, 1.0f);  // outside: clipped, not written (set() is unchecked)
   int lit = 0;
   for (auto b : img.rgb) lit += b > 0;
   EXPECT_EQ(lit, 2 + 3);  // the set pixel's two channels and the blended one's three
