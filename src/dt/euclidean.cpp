@@ -91,6 +91,12 @@ struct Envelope {
   // guide (a reciprocal table instead of divisions): each result is confirmed against the
   // neighbouring parabolas by direct comparison wherever a boundary is near.
   void run(int n, double s2, const double* f, double* out, std::ptrdiff_t stride) {
+    run_with_site(n, s2, f, [&](int t, double best, int) { out[std::ptrdiff_t(t) * stride] = best; });
+  }
+  // The same envelope, handing each object sample t its minimum and a site q that attains it to
+  // emit(t, value, q); background samples (f == 0) are skipped (their result is 0).
+  template <class Emit>
+  void run_with_site(int n, double s2, const double* f, const Emit& emit) {
     auto keep = [&](int q) {
       return !(f[std::size_t(q)] == 0 && q > 0 && q < n - 1 && f[std::size_t(q) - 1] == 0 && f[std::size_t(q) + 1] == 0);
     };
@@ -100,15 +106,20 @@ struct Envelope {
     k = 0;
     for (int t = 0; t < n; ++t) {
       if (f[std::size_t(t)] == 0) {
-        out[std::ptrdiff_t(t) * stride] = 0;
+        emit(t, 0.0, t);
         continue;
       }
       while (k < last && z[std::size_t(k) + 1] < t) ++k;
-      double best = val(v[std::size_t(k)], t);
+      int site = v[std::size_t(k)];
+      double best = val(site, t);
       const double tol = 1e-6 * (1.0 + std::abs(double(t)));
-      if (k > 0 && t - z[std::size_t(k)] < tol) best = std::min(best, val(v[std::size_t(k) - 1], t));
-      if (k < last && z[std::size_t(k) + 1] - t < tol) best = std::min(best, val(v[std::size_t(k) + 1], t));
-      out[std::ptrdiff_t(t) * stride] = best;
+      auto consider = [&](int q) {
+        const double w = val(q, t);
+        if (w < best) best = w, site = q;
+      };
+      if (k > 0 && t - z[std::size_t(k)] < tol) consider(v[std::size_t(k) - 1]);
+      if (k < last && z[std::size_t(k) + 1] - t < tol) consider(v[std::size_t(k) + 1]);
+      emit(t, best, site);
     }
   }
 };
@@ -311,8 +322,137 @@ EuclideanField euclidean_field(const Mask& mask, Progress& progress) {
   return f;
 }
 
+namespace {
+
+// The direct EDT writes into its float32 output only. Between the passes each voxel of that
+// output holds a code instead of a float: after pass x the steps dx along the row to its nearest
+// background voxel, after pass y the pair (dx, dy) of the site that wins in its xy-plane. The
+// squared distance s2x dx^2 + s2y dy^2 is rebuilt from the pair by the same expression the field
+// stores, so pass z sees exactly the values euclidean_field's pass z sees. Codes are moved with
+// memcpy (they are not floats); code 0 is background, whose float 0.0f has the same bits.
+inline std::uint32_t load_code(const float* p) {
+  std::uint32_t u;
+  std::memcpy(&u, p, sizeof u);
+  return u;
+}
+inline void store_code(float* p, std::uint32_t u) { std::memcpy(p, &u, sizeof u); }
+inline double code_d2(std::uint32_t c, double s2x, double s2y) {
+  const double dx = double(c & 0xffffu), dy = double(c >> 16);
+  return s2x * (dx * dx) + s2y * (dy * dy);
+}
+
+constexpr int kLanes = 16;  // x columns gathered per block: one 64-byte line of each row
+
+// Passes x and y of one xy-plane (z fixed), in place in the output's plane.
+struct PlaneXY {
+  int X, Y;
+  double s2x, s2y;
+  Envelope env;
+  std::vector<int> dist;
+  std::vector<double> in;         // kLanes lines of Y + 2 samples (a background pad at each end)
+  std::vector<std::uint16_t> dx;  // the same lines' steps along x
+  PlaneXY(int X_, int Y_, double sx, double sy) : X(X_), Y(Y_), s2x(sx), s2y(sy), dist(std::size_t(X_)) {
+    env.resize(Y + 2);
+    in.assign(std::size_t(kLanes) * std::size_t(Y + 2), 0.0);
+    dx.assign(std::size_t(kLanes) * std::size_t(Y + 2), 0);
+  }
+  void run(const std::uint8_t* mask, float* plane) {
+    const int n = Y + 2;
+    for (int y = 0; y < Y; ++y) {
+      const std::uint8_t* src = mask + std::size_t(y) * std::size_t(X);
+      float* row = plane + std::size_t(y) * std::size_t(X);
+      int last = -1;
+      for (int x = 0; x < X; ++x) {
+        if (!src[x]) last = x;
+        dist[std::size_t(x)] = x - last;
+      }
+      last = X;
+      for (int x = X - 1; x >= 0; --x) {
+        if (!src[x]) last = x;
+        store_code(row + x, std::uint32_t(std::min(dist[std::size_t(x)], last - x)));
+      }
+    }
+    for (int x0 = 0; x0 < X; x0 += kLanes) {
+      const int w = std::min(kLanes, X - x0);
+      bool any[kLanes] = {};
+      for (int y = 0; y < Y; ++y) {
+        const float* src = plane + std::size_t(y) * std::size_t(X) + std::size_t(x0);
+        for (int c = 0; c < w; ++c) {
+          const std::uint32_t d = load_code(src + c);
+          const std::size_t at = std::size_t(c) * std::size_t(n) + std::size_t(y) + 1;
+          dx[at] = std::uint16_t(d);
+          in[at] = s2x * double(d * std::uint64_t(d));
+          any[c] |= d != 0;
+        }
+      }
+      for (int c = 0; c < w; ++c) {
+        if (!any[c]) continue;  // no object in this column: its codes stay 0
+        const double* f = &in[std::size_t(c) * std::size_t(n)];
+        const std::uint16_t* ddx = &dx[std::size_t(c) * std::size_t(n)];
+        float* col = plane + std::size_t(x0 + c);
+        env.run_with_site(n, s2y, f, [&](int t, double, int q) {
+          if (t == 0 || t == n - 1) return;
+          const std::uint32_t dy = std::uint32_t(std::abs(t - q));
+          store_code(col + std::size_t(t - 1) * std::size_t(X), f[std::size_t(t)] == 0 ? 0u : ddx[std::size_t(q)] | (dy << 16));
+        });
+      }
+    }
+  }
+};
+
+}  // namespace
+
 Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
-  return euclidean_field(mask, progress).to_grid();
+  const Geometry& g = mask.geometry();
+  g.validate();
+  const int X = g.dims[0], Y = g.dims[1], Z = g.dims[2];
+  // The codes hold dx and dy in 16 bits each: longer rows and columns take the field's path.
+  if (X > 65533 || Y > 65533) return euclidean_field(mask, progress).to_grid();
+  Grid<float> out(g, Grid<float>::Uninitialized{});
+  if (out.size() == 0) return out;
+  const SquaredSpacing s2 = squared_spacing(g.spacing);
+  float* o = out.data();
+  const std::size_t plane = std::size_t(X) * std::size_t(Y);
+  // Passes x and y, one xy-plane at a time while it is in cache.
+  tbb::parallel_for(tbb::blocked_range<int>(0, Z), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    PlaneXY p(X, Y, s2[0], s2[1]);
+    for (int z = r.begin(); z < r.end(); ++z) p.run(mask.data() + std::size_t(z) * plane, o + std::size_t(z) * plane);
+  });
+  progress.update("distance", 0.5);
+  // Pass z: kLanes neighbouring z columns gathered into contiguous lines, enveloped, and written
+  // back as float(sqrt(d2)), which is to_grid()'s rounding of the field's value.
+  tbb::parallel_for(tbb::blocked_range<int>(0, Y), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    const int n = Z + 2;
+    Envelope env;
+    env.resize(n);
+    std::vector<double> in(std::size_t(kLanes) * std::size_t(n), 0.0);
+    for (int y = r.begin(); y < r.end(); ++y)
+      for (int x0 = 0; x0 < X; x0 += kLanes) {
+        const int w = std::min(kLanes, X - x0);
+        float* base = o + std::size_t(y) * std::size_t(X) + std::size_t(x0);
+        bool any[kLanes] = {};
+        for (int z = 0; z < Z; ++z) {
+          const float* src = base + std::size_t(z) * plane;
+          for (int c = 0; c < w; ++c) {
+            const std::uint32_t code = load_code(src + c);
+            in[std::size_t(c) * std::size_t(n) + std::size_t(z) + 1] = code_d2(code, s2[0], s2[1]);
+            any[c] |= code != 0;
+          }
+        }
+        for (int c = 0; c < w; ++c) {
+          if (!any[c]) continue;  // all background: the codes are 0, the bits of 0.0f
+          float* col = base + c;
+          env.run_with_site(n, s2[2], &in[std::size_t(c) * std::size_t(n)], [&](int t, double best, int) {
+            if (t == 0 || t == n - 1) return;
+            col[std::size_t(t - 1) * plane] = float(std::sqrt(best));
+          });
+        }
+      }
+  });
+  progress.update("distance", 1.0);
+  return out;
 }
 
 void edt_pass_x(const Index3& dims, const std::uint8_t* mask, double s2x, double* out) {

@@ -3,7 +3,9 @@
 // metric and spacing.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <memory>
 #include <limits>
 #include <tuple>
 
@@ -62,6 +64,30 @@ TEST(EuclideanDt, EqualsBruteForceOnRandomAnisotropicVolumes) {
       const Grid<float> g = f.to_grid();
       EXPECT_NEAR(g(6, 5, 4), std::sqrt(brute_edt2(m, 6, 5, 4)), 1e-5);
     }
+}
+
+// The direct transform (float32 out, its own buffer as scratch) gives the field's values, rounded
+// as to_grid() rounds them, bit for bit: on every spacing, on rows shorter and longer than its
+// 16-column blocks, on a single row, a single column and a single plane, thread counts 1 and all.
+TEST(EuclideanDt, DirectTransformEqualsTheFieldBitForBit) {
+  const Index3 sizes[] = {{13, 11, 9}, {37, 5, 21}, {1, 17, 6}, {40, 1, 1}, {1, 1, 30}, {19, 23, 1}, {33, 18, 16}};
+  unsigned seed = 500;
+  for (int threads : {1, 0})
+    for (const auto& sp : kSpacings)
+      for (const Index3& n : sizes)
+        for (double fill : {0.55, 0.9, 1.0}) {
+          std::unique_ptr<tbb::global_control> one;
+          if (threads == 1) one = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, 1);
+          const unsigned s = seed++;
+          const Mask m = with_spacing(random_mask(n[0], n[1], n[2], s, fill, int(s % 3)), sp);
+          const Grid<float> direct = euclidean_distance(m);
+          const Grid<float> field = euclidean_field(m).to_grid();
+          ASSERT_EQ(direct.geometry(), m.geometry());
+          for (std::size_t i = 0; i < m.size(); ++i)
+            ASSERT_EQ(std::bit_cast<std::uint32_t>(direct.values()[i]), std::bit_cast<std::uint32_t>(field.values()[i]))
+                << "voxel " << i << ", dims " << n[0] << "x" << n[1] << "x" << n[2] << ", spacing " << sp[0] << ","
+                << sp[1] << "," << sp[2];
+        }
 }
 
 TEST(EuclideanDt, SlabIsDistanceToTheNearerFaceInMm) {

@@ -70,7 +70,14 @@ std::vector<std::uint8_t> euclidean_medial_axis(const EuclideanField& field, Pro
 /// @param[in] mask  nx*ny*nz, x fastest, non-zero = object; its spacing is used
 EuclideanField euclidean_field(const Mask& mask, Progress& progress = null_progress());
 
-/// EDT in mm with the mask's geometry (float32).
+/// EDT in mm with the mask's geometry (float32): euclidean_field(mask).to_grid(), bit for bit,
+/// computed in the output alone. Passes x and y run one xy-plane at a time while it is in cache,
+/// each voxel of the output holding the steps (dx, dy) to the site that wins in its plane (16
+/// bits each) instead of a float; pass z rebuilds s_x^2 dx^2 + s_y^2 dy^2 from them by the
+/// field's own expression and writes float(sqrt(d2)). O(N) time, no memory beyond the output's
+/// 4 bytes a voxel but a few lines of scratch a thread (the field takes 8 bytes a voxel of the
+/// object's box, and to_grid() 4 more). Rows or columns longer than 65,533 voxels take the
+/// field's path.
 Grid<float> euclidean_distance(const Mask& mask, Progress& progress = null_progress());
 
 // ---- The three passes one at a time, for volumes held in chunks ---------------------------------
