@@ -1,4 +1,5 @@
 #include <iostream>
+#include <utility>
 
 #include "common.hpp"
 #include "voxrig/core/error.hpp"
@@ -28,31 +29,32 @@ void register_distance(CLI::App& app) {
     format_from_path(o->out);
     TerminalProgress progress(o->sw.quiet);
     Timings t;
-    const AnyGrid v = read_source(o->in.source(), &t);
-    const Mask m = t.time("segment", [&] { return segment(v, o->in.rule()); });
+    AnyGrid v = read_source(o->in.source(), &t);
+    // The mask alone is needed from here: the volume becomes it (or is freed once it is made).
+    const Mask m = t.time("segment", [&] { return segment(std::move(v), o->in.rule()); });
     const Metric metric = Metric::for_grid(parse_metric_kind(o->metric), m.geometry());
     nlohmann::json j{{"command", "distance"}, {"input", o->in.path}, {"output", o->out},
                      {"metric", metric.name()}, {"dt_unit", metric.dt_unit()}, {"dt_unit_mm", metric.unit_mm(m.geometry())}};
     if (metric.kind == MetricKind::euclidean) {
-      const Grid<float> d = t.time("distance", [&] { return euclidean_distance(m, progress); });
+      Grid<float> d = t.time("distance", [&] { return euclidean_distance(m, progress); });
       progress.finish();
-      t.time("write", [&] { write_volume(o->out, AnyGrid(d)); });
       float mx = 0;
       for (auto x : d.values()) mx = std::max(mx, x);
       j["units"] = "mm";
       j["max_dt"] = mx;
       j["grid"] = geometry_json(d.geometry());
+      t.time("write", [&] { write_volume(o->out, AnyGrid(std::move(d))); });  // moved: no copy of the field
     } else {
       const Chamfer345Options opt{.method = o->method == "peel" ? DistanceMethod::peel : DistanceMethod::two_pass};
-      const DistanceField d = t.time("distance", [&] { return chamfer_field(m, metric.weights, opt, progress).to_grid(); });
+      DistanceField d = t.time("distance", [&] { return chamfer_field(m, metric.weights, opt, progress).to_grid(); });
       progress.finish();
-      t.time("write", [&] { write_volume(o->out, AnyGrid(d)); });
       std::uint16_t mx = 0;
       for (auto x : d.values()) mx = std::max(mx, x);
       j["method"] = o->method;
       j["units"] = metric.name();
       j["max_dt"] = mx;
       j["grid"] = geometry_json(d.geometry());
+      t.time("write", [&] { write_volume(o->out, AnyGrid(std::move(d))); });
     }
     if (o->sw.json) {
       j["timings"] = t.to_json();

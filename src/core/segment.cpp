@@ -14,6 +14,7 @@
 #include <string>
 #include <type_traits>
 #include <unordered_map>
+#include <utility>
 
 #include "voxrig/core/error.hpp"
 
@@ -118,35 +119,92 @@ std::string describe_labels(const std::vector<LabelCount>& labels, std::size_t s
   return s;
 }
 
+namespace {
+
+// The rule on one run of voxels, out[i] = rule(in[i]); out may be in itself (in-place masks of
+// uint8 volumes). For integer voxels the double comparisons become exact integer ones (every
+// value of a voxel type up to 32 bits is exact in double): x >= T is x >= ceil(T), x == L is
+// false unless L is an integer of the type's range. Plain loops, so the compiler vectorises them.
+template <class T>
+void apply_rule(const T* in, std::uint8_t* out, std::size_t n, const SegmentRule& rule) {
+  const double v = rule.value;
+  if constexpr (std::is_integral_v<T>) {
+    constexpr double lo = double(std::numeric_limits<T>::min()), hi = double(std::numeric_limits<T>::max());
+    switch (rule.mode) {
+      case SegmentRule::Mode::positive:
+        for (std::size_t i = 0; i < n; ++i) out[i] = std::uint8_t(in[i] > T(0));
+        return;
+      case SegmentRule::Mode::threshold: {
+        const double c = std::ceil(v);
+        if (c > hi) {
+          std::memset(out, 0, n);
+          return;
+        }
+        const T t = c <= lo ? std::numeric_limits<T>::min() : T(c);
+        for (std::size_t i = 0; i < n; ++i) out[i] = std::uint8_t(in[i] >= t);
+        return;
+      }
+      case SegmentRule::Mode::label: {
+        if (v != std::floor(v) || v < lo || v > hi) {
+          std::memset(out, 0, n);
+          return;
+        }
+        const T l = T(v);
+        for (std::size_t i = 0; i < n; ++i) out[i] = std::uint8_t(in[i] == l);
+        return;
+      }
+    }
+  } else {
+    switch (rule.mode) {
+      case SegmentRule::Mode::positive:
+        for (std::size_t i = 0; i < n; ++i) out[i] = std::uint8_t(in[i] > T(0));
+        return;
+      case SegmentRule::Mode::threshold:
+        // Non-finite samples are background under a threshold (+inf included).
+        for (std::size_t i = 0; i < n; ++i) {
+          const double x = double(in[i]);
+          out[i] = std::uint8_t(x >= v && x < std::numeric_limits<double>::infinity());
+        }
+        return;
+      case SegmentRule::Mode::label:
+        for (std::size_t i = 0; i < n; ++i) out[i] = std::uint8_t(double(in[i]) == v);
+        return;
+    }
+  }
+}
+
+template <class T>
+void apply_rule_parallel(const T* in, std::uint8_t* out, std::size_t n, const SegmentRule& rule) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 18),
+                    [&](auto r) { apply_rule(in + r.begin(), out + r.begin(), r.size(), rule); });
+}
+
+}  // namespace
+
 Mask segment_values(const AnyGrid& volume, const SegmentRule& rule) {
   rule.validate();
   return std::visit(
       [&](const auto& g) {
-        using T = typename std::decay_t<decltype(g)>::value_type;
-        Mask m(g.geometry());
-        const T* in = g.data();
-        std::uint8_t* out = m.data();
-        const double v = rule.value;
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, g.size(), 1 << 16), [&](auto r) {
-          switch (rule.mode) {
-            case SegmentRule::Mode::positive:
-              for (std::size_t i = r.begin(); i < r.end(); ++i) out[i] = in[i] > T(0);
-              break;
-            case SegmentRule::Mode::threshold:
-              // Non-finite samples are background under a threshold (+inf included).
-              for (std::size_t i = r.begin(); i < r.end(); ++i) {
-                const double x = double(in[i]);
-                out[i] = x >= v && x < std::numeric_limits<double>::infinity();
-              }
-              break;
-            case SegmentRule::Mode::label:
-              for (std::size_t i = r.begin(); i < r.end(); ++i) out[i] = double(in[i]) == v;
-              break;
-          }
-        });
+        Mask m(g.geometry(), Mask::Uninitialized{});  // every voxel is written
+        apply_rule_parallel(g.data(), m.data(), g.size(), rule);
         return m;
       },
       volume);
+}
+
+Mask segment(AnyGrid&& volume, const SegmentRule& rule) {
+  if (auto* u8 = std::get_if<Grid<std::uint8_t>>(&volume); u8 && rule.mode != SegmentRule::Mode::label) {
+    // A uint8 volume under a positive or threshold rule becomes its own mask: no second buffer.
+    // (A label's checks read the volume again, so labels take the copying path.)
+    rule.validate();
+    Mask m = std::move(*u8);
+    volume = AnyGrid{};
+    apply_rule_parallel(m.data(), m.data(), m.size(), rule);
+    return m;
+  }
+  Mask m = segment(std::as_const(volume), rule);
+  volume = AnyGrid{};  // released before the caller's next allocation
+  return m;
 }
 
 ComponentMap::ComponentMap(const Mask& mask, int connectivity) : ny_(mask.ny()) {

@@ -1,5 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+#include <random>
+#include <utility>
+
 #include "testing.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
@@ -79,4 +84,69 @@ TEST(Segment, AbsentLabelListsTheLabelsPresentSortedWithTheirRange) {
   EXPECT_EQ(labels->front().voxels, 512u - 15u);
   EXPECT_EQ(labels->back().label, 400);
   EXPECT_FALSE(label_counts(AnyGrid(Grid<float>(Geometry{.dims = {2, 2, 2}}, 0.f))));
+}
+
+namespace {
+
+// Every voxel type, random values over its whole range (its extremes included), each rule
+// against its definition in double: value > 0, value >= T (and finite), value == L.
+template <class T>
+void rules_equal_their_definition(unsigned seed) {
+  using L = std::numeric_limits<T>;
+  std::mt19937_64 rng(seed);
+  Geometry g;
+  g.dims = {37, 5, 3};
+  Grid<T> a(g);
+  for (auto& v : a.values()) {
+    if constexpr (std::is_integral_v<T>) v = T(std::uniform_int_distribution<long long>(L::min(), L::max())(rng));
+    else v = T(std::uniform_real_distribution<double>(-300, 300)(rng));
+  }
+  a.values()[0] = L::lowest(), a.values()[1] = L::max(), a.values()[2] = T(0), a.values()[3] = T(1);
+  const double lo = double(L::lowest()), hi = double(L::max());
+  const double values[] = {lo - 1, lo, lo + 0.5, -0.5, 0, 0.5, 1, 2.5, hi - 0.5, hi, hi + 1, 1e300, -1e300, double(a.values()[7])};
+  for (const double t : values)
+    for (const SegmentRule rule : {SegmentRule::positive(), SegmentRule::threshold(t), SegmentRule::label(t)}) {
+      const Mask m = segment_values(AnyGrid(a), rule);
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        const double x = double(a.values()[i]);
+        const bool want = rule.mode == SegmentRule::Mode::positive    ? x > 0
+                          : rule.mode == SegmentRule::Mode::threshold ? x >= t && std::isfinite(x)
+                                                                      : x == t;
+        ASSERT_EQ(m.values()[i], want ? 1 : 0) << "value " << x << ", rule value " << t << ", mode " << int(rule.mode);
+      }
+    }
+}
+
+}  // namespace
+
+TEST(Segment, IntegerComparisonsEqualTheDefinitionOnEveryType) {
+  rules_equal_their_definition<std::uint8_t>(1);
+  rules_equal_their_definition<std::int8_t>(2);
+  rules_equal_their_definition<std::uint16_t>(3);
+  rules_equal_their_definition<std::int16_t>(4);
+  rules_equal_their_definition<std::uint32_t>(5);
+  rules_equal_their_definition<std::int32_t>(6);
+  rules_equal_their_definition<float>(7);
+  rules_equal_their_definition<double>(8);
+}
+
+TEST(Segment, ConsumingOverloadEqualsTheCopyAndLeavesTheVolumeEmpty) {
+  Geometry g;
+  g.dims = {9, 4, 3};
+  g.spacing = {0.5, 1, 2};
+  Grid<std::uint8_t> u8(g);
+  Grid<std::int16_t> i16(g);
+  for (std::size_t i = 0; i < u8.size(); ++i) u8.values()[i] = std::uint8_t(i * 37 % 251), i16.values()[i] = std::int16_t(i % 2 ? -int(i * 37 % 251) : int(i * 37 % 251));
+  // 74 is voxel 2's value in both; the odd voxels of the int16 volume are negative.
+  for (const SegmentRule rule : {SegmentRule::positive(), SegmentRule::threshold(100), SegmentRule::label(74), SegmentRule::threshold(-20.5)})
+    for (const AnyGrid& v : {AnyGrid(u8), AnyGrid(i16)}) {
+      const Mask copy = segment(v, rule);
+      AnyGrid consumed = v;
+      const Mask in_place = segment(std::move(consumed), rule);
+      EXPECT_EQ(in_place.values(), copy.values());
+      EXPECT_EQ(in_place.geometry(), g);
+      EXPECT_EQ(geometry_of(consumed).voxel_count(), 0u);  // the volume's buffer is gone
+    }
+  // A label the volume lacks still names the labels it holds (the checks read the volume).
+  EXPECT_THROW((void)segment(AnyGrid(u8), SegmentRule::label(252)), InvalidData);
 }

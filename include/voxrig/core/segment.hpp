@@ -29,6 +29,11 @@ struct SegmentRule {
 /// label the volume does not hold (naming how many it holds, their range and some of them).
 Mask segment(const AnyGrid& volume, const SegmentRule& rule = {});
 
+/// The same, consuming the volume: a uint8 volume under a positive or threshold rule is turned
+/// into the mask in place (no second buffer), any other is released once its mask is made, so
+/// a caller that needs only the mask holds one buffer, not two. `volume` is left empty.
+Mask segment(AnyGrid&& volume, const SegmentRule& rule = {});
+
 /// The rule alone, without the checks above (for callers that made them).
 Mask segment_values(const AnyGrid& volume, const SegmentRule& rule = {});
 
