@@ -446,9 +446,6 @@ struct FrameClip {
     return o;
   }
   SkeletonTree tree(int f, bool blend) const {
-    if (f < 0 || f >= clip.clip.frames())
-      throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " +
-                            std::to_string(clip.clip.frames()) + " frames");
     return frame_tree(clip.rig, clip.clip, f, options(blend).pose);
   }
   /// Frame f regrown, as `voxrig animate` regrows it (the pipeline's frame path).

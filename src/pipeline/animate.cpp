@@ -95,9 +95,6 @@ const Mask& RegrownFrame::mask() const { return object.size() == 0 ? std::get<Ma
 
 RegrownFrame regrow_frame(const Rig& rig, const Clip& clip, int f, const AnimateOptions& opt, bool with_object,
                           Progress& progress, Timings* timings) {
-  if (f < 0 || f >= clip.frames())
-    throw InvalidArgument("frame " + std::to_string(f) + " is outside the animation's " + std::to_string(clip.frames()) +
-                          " frames");
   const SkeletonTree t = timed(timings, "pose", [&] { return frame_tree(rig, clip, f, opt.pose); });
   const RegrowOptions ro{.fill_stretched_edges = opt.pose.blend};
   RegrownFrame out;

@@ -173,7 +173,9 @@ Clip bake(const Animation& anim, const Rig& rig) {
 }
 
 SkeletonTree frame_tree(const Rig& rig, const Clip& clip, int frame, const PoseOptions& opt) {
-  if (frame < 0 || frame >= clip.frames()) throw InvalidArgument("frame " + std::to_string(frame) + " out of range");
+  if (frame < 0 || frame >= clip.frames())
+    throw InvalidArgument("frame " + std::to_string(frame) + " is outside the animation's " +
+                          std::to_string(clip.frames()) + " frames");
   SkeletonTree t = rig.tree;
   const BonePose bp{clip.local[std::size_t(frame)], clip.root[std::size_t(frame)]};
   apply_transforms(t, pose_transforms(rig.tree, rig.armature, bp, opt));

@@ -56,7 +56,7 @@ struct Clip {
 Rig make_rig(const SkeletonTree& rest, const Animation& anim, double tolerance = 2.0);
 Clip bake(const Animation& anim, const Rig& rig);
 
-/// The tree at frame f (positions and radii moved).
+/// The tree at frame f (positions and radii moved). InvalidArgument when f is outside the clip.
 SkeletonTree frame_tree(const Rig& rig, const Clip& clip, int frame, const PoseOptions& opt = {});
 
 /// The rig an exported file describes: joint names encode their tree nodes ("bend_12"), so the
