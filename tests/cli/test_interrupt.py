@@ -122,8 +122,10 @@ run("decompress", "ball.vxs", "-o", "ball.nii.gz")
 for sig in (signal.SIGINT, signal.SIGTERM):
     interrupt(f"convert ({signal.Signals(sig).name})", ["convert", "phantom.nrrd", "-o", "phantom.nii.gz"], sig,
               ["phantom.nii.gz", "phantom.nrrd"], after=0.8)
+    # The whole decompress takes about 0.55 s on a fast machine (0.03 s decoding, the rest ITK's
+    # gzip write), so the signal comes at 0.25 s, in the middle of the write.
     interrupt(f"decompress ({signal.Signals(sig).name})", ["decompress", "ball.vxs", "-o", "ball.nii.gz"], sig,
-              ["ball.nii.gz", "ball.vxs"], after=0.6)
+              ["ball.nii.gz", "ball.vxs"], after=0.25)
 
 # kill -9 left .voxrig-tmp-PID-0/ and .voxrig-frames-PID/ behind for good: the next command that
 # writes into the folder removes the staging of processes that are gone.
