@@ -21,3 +21,8 @@ target_link_libraries(voxrig_bench PRIVATE voxrig_showcase voxrig_edit benchmark
 target_include_directories(voxrig_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(voxrig_bench PRIVATE ${VOXRIG_WARNINGS})
 target_compile_definitions(voxrig_bench PRIVATE VOXRIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# One step on a raw volume, timed as the peers' drivers time theirs (bench/compare_peers.py).
+add_executable(voxrig_peer_driver peer_driver.cpp)
+target_link_libraries(voxrig_peer_driver PRIVATE voxrig_core)
+target_compile_options(voxrig_peer_driver PRIVATE ${VOXRIG_WARNINGS})

@@ -13,6 +13,7 @@
 #include "voxrig/io/dicom_io.hpp"
 #include "voxrig/io/raw_io.hpp"
 #include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/core/segment.hpp"
 #include "voxrig/dt/euclidean.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
@@ -43,6 +44,59 @@ static void BM_Euclidean_Ball256_Anisotropic_2Cores(benchmark::State& st) {
   st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
 }
 BENCHMARK(BM_Euclidean_Ball256_Anisotropic_2Cores)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The EDT in mm to a float32 grid, what `voxrig distance --metric euclidean` writes: the direct
+// transform, whose only buffer is its output (bench/compare_peers.py times it beside seung-lab's
+// edt). Then the same volume as the field the skeleton step uses, rounded to float32 after.
+static void BM_Euclidean_Distance_Ball256(benchmark::State& st) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  const Mask& m = bench::ball256();
+  for (auto _ : st) benchmark::DoNotOptimize(euclidean_distance(m));
+  st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
+}
+BENCHMARK(BM_Euclidean_Distance_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+
+static void BM_Euclidean_FieldToGrid_Ball256(benchmark::State& st) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  const Mask& m = bench::ball256();
+  for (auto _ : st) benchmark::DoNotOptimize(euclidean_field(m).to_grid());
+  st.SetItemsProcessed(st.iterations() * int64_t(m.size()));
+}
+BENCHMARK(BM_Euclidean_FieldToGrid_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The segmentation rule at 256^3 on one core: uint8 > 0 into a new mask, int16 >= 226 (a CT's
+// bone), and uint8 > 0 in place (the consuming overload the distance command uses).
+static void BM_Segment_U8_Ball256(benchmark::State& st) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  const AnyGrid v(bench::ball256());
+  for (auto _ : st) benchmark::DoNotOptimize(segment_values(v));
+  st.SetBytesProcessed(st.iterations() * int64_t(geometry_of(v).voxel_count()));
+}
+BENCHMARK(BM_Segment_U8_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+static void BM_Segment_I16_Threshold_Ball256(benchmark::State& st) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  static const AnyGrid v = [] {
+    const Mask& b = bench::ball256();
+    Grid<std::int16_t> g(b.geometry());
+    for (std::size_t i = 0; i < b.size(); ++i) g.values()[i] = std::int16_t(b.values()[i] ? 400 + int(i % 97) : -1000 + int(i % 53));
+    return AnyGrid(std::move(g));
+  }();
+  for (auto _ : st) benchmark::DoNotOptimize(segment_values(v, SegmentRule::threshold(226)));
+  st.SetItemsProcessed(st.iterations() * int64_t(geometry_of(v).voxel_count()));
+}
+BENCHMARK(BM_Segment_I16_Threshold_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+static void BM_Segment_U8_InPlace_Ball256(benchmark::State& st) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  Mask m = bench::ball256();
+  for (auto _ : st) {
+    m = segment(AnyGrid(std::move(m)));  // the same buffer each round (a mask stays itself)
+    benchmark::DoNotOptimize(m.data());
+  }
+  st.SetBytesProcessed(st.iterations() * int64_t(m.size()));
+}
+BENCHMARK(BM_Segment_U8_InPlace_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The reader process that DICOM reading runs in (GDCM in a forked child, the volume handed back
 // through a memory file): its fixed cost, and its cost for a 100 MB volume (200 slices of 512^2
