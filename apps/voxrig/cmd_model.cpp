@@ -1,4 +1,5 @@
 #include <iostream>
+#include <utility>
 
 #include "common.hpp"
 #include "voxrig/core/text.hpp"
@@ -24,10 +25,12 @@ void register_model(CLI::App& app) {
     TerminalProgress progress(o->sw.quiet);
     Timings t;
     const ModelSkeleton m = t.time("read", [&] { return read_model(o->in); });
-    const Mask v = t.time("model", [&] { return model_volume(m, progress); });
+    Mask v = t.time("model", [&] { return model_volume(m, progress); });
     progress.finish();
-    t.time("write", [&] { write_volume(o->out, AnyGrid(v)); });
     const std::size_t n = count_nonzero(v);
+    const std::size_t components = o->sw.json ? count_components(v) : 0;
+    const Geometry grid = v.geometry();
+    t.time("write", [&] { write_volume(o->out, AnyGrid(std::move(v))); });  // moved: v is empty from here
     if (o->sw.json) {
       print_json({{"command", "model"},
                   {"input", o->in},
@@ -36,8 +39,8 @@ void register_model(CLI::App& app) {
                   {"edges", m.edges.size()},
                   {"units", m.in_mm ? "mm" : "voxels"},
                   {"object_voxels", n},
-                  {"components", count_components(v)},
-                  {"grid", geometry_json(v.geometry())},
+                  {"components", components},
+                  {"grid", geometry_json(grid)},
                   {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
       std::cerr << counted(m.nodes.size(), "node") << ", " << counted(m.edges.size(), "edge") << " -> " << counted(n, "voxel")

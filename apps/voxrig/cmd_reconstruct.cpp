@@ -1,4 +1,5 @@
 #include <iostream>
+#include <utility>
 
 #include "common.hpp"
 #include "voxrig/core/text.hpp"
@@ -60,10 +61,10 @@ void register_reconstruct(CLI::App& app) {
       t.time("write", [&] { write_volume(o->out, v); });
       n = count_nonzero(object);
     } else {
-      const Mask m = t.time("regrow", [&] { return reconstruct(tree, opt, progress); });
+      Mask m = t.time("regrow", [&] { return reconstruct(tree, opt, progress); });
       progress.finish();
-      t.time("write", [&] { write_volume(o->out, AnyGrid(m)); });
       n = count_nonzero(m);
+      t.time("write", [&] { write_volume(o->out, AnyGrid(std::move(m))); });  // moved: no copy
     }
     if (o->sw.json) {
       print_json({{"command", "reconstruct"}, {"input", o->tree}, {"output", o->out},
