@@ -48,10 +48,21 @@ def staged_leftovers(folder):
     return out
 
 
-def interrupt(name, args, sig, protected, after=1.5):
-    """Starts voxrig ARGS, sends SIG after `after` seconds, checks the exit and the files."""
+def writing(pid):
+    """True once process PID has begun to write an output (its staging in this folder exists)."""
+    return any(n.startswith(f".voxrig-tmp-{pid}-") for n in os.listdir("."))
+
+
+def interrupt(name, args, sig, protected, after=1.5, when_writing=False):
+    """Starts voxrig ARGS, sends SIG after `after` seconds, checks the exit and the files.
+    when_writing: send it `after` seconds after the process has begun to write its output instead
+    (for jobs of well under a second, whose start alone takes longer on a loaded machine)."""
     before = {p: digest(p) for p in protected}
     p = subprocess.Popen([VOXRIG, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    if when_writing:
+        deadline = time.monotonic() + 10
+        while p.poll() is None and not writing(p.pid) and time.monotonic() < deadline:
+            time.sleep(0.002)
     time.sleep(after)
     check(p.poll() is None, f"{name}: finished before the signal (make the job longer)")
     sent = time.monotonic()
@@ -122,10 +133,11 @@ run("decompress", "ball.vxs", "-o", "ball.nii.gz")
 for sig in (signal.SIGINT, signal.SIGTERM):
     interrupt(f"convert ({signal.Signals(sig).name})", ["convert", "phantom.nrrd", "-o", "phantom.nii.gz"], sig,
               ["phantom.nii.gz", "phantom.nrrd"], after=0.8)
-    # The whole decompress takes about 0.55 s on a fast machine (0.03 s decoding, the rest ITK's
-    # gzip write), so the signal comes at 0.25 s, in the middle of the write.
+    # The whole decompress takes about 0.55 s on a fast machine (0.03 s decoding, then ITK's gzip
+    # write) and its start alone can take 0.3 s on a loaded one (a fixed delay was either after
+    # the end or before the handlers), so the signal comes 0.1 s into the write.
     interrupt(f"decompress ({signal.Signals(sig).name})", ["decompress", "ball.vxs", "-o", "ball.nii.gz"], sig,
-              ["ball.nii.gz", "ball.vxs"], after=0.25)
+              ["ball.nii.gz", "ball.vxs"], after=0.1, when_writing=True)
 
 # kill -9 left .voxrig-tmp-PID-0/ and .voxrig-frames-PID/ behind for good: the next command that
 # writes into the folder removes the staging of processes that are gone.
