@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "voxrig/core/error.hpp"
@@ -167,7 +168,8 @@ struct UpperEnvelope {
 
 }  // namespace
 
-std::vector<std::uint8_t> euclidean_medial_axis(const EuclideanField& f, Progress& progress) {
+std::vector<std::uint8_t> euclidean_medial_axis(const EuclideanField& f, Progress& progress,
+                                                std::vector<std::uint32_t>* winners) {
   std::vector<std::uint8_t> keep(f.d2.size(), 0);
   if (f.d2.empty()) return keep;
   const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
@@ -225,6 +227,7 @@ std::vector<std::uint8_t> euclidean_medial_axis(const EuclideanField& f, Progres
   for (std::size_t i = 0; i < N; ++i)
     if (f.d2[i] > 0 && g[i] > 0) keep[src[i]] = 1;
   progress.update("medial axis", 1.0);
+  if (winners) *winners = std::move(src);
   return keep;
 }
 

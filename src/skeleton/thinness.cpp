@@ -6,7 +6,11 @@
 #include <cmath>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <type_traits>
+#include <unordered_map>
+#include <utility>
+#include <vector>
 
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
@@ -155,6 +159,28 @@ Skeleton gather(Skeleton s, std::vector<SliceResult>& per_slice) {
   return s;
 }
 
+// Adds the centres a lossless safety net found (counted as maximal balls), in raster order, once.
+void add_centres(Skeleton& s, std::vector<SkeletalVoxel> added) {
+  if (added.empty()) return;
+  s.cmb_voxels += added.size();
+  s.voxels.insert(s.voxels.end(), added.begin(), added.end());
+  std::sort(s.voxels.begin(), s.voxels.end(), [](const SkeletalVoxel& a, const SkeletalVoxel& b) {
+    return std::tie(a.voxel[2], a.voxel[1], a.voxel[0]) < std::tie(b.voxel[2], b.voxel[1], b.voxel[0]);
+  });
+  s.voxels.erase(std::unique(s.voxels.begin(), s.voxels.end(),
+                             [](const SkeletalVoxel& a, const SkeletalVoxel& b) { return a.voxel == b.voxel; }),
+                 s.voxels.end());
+}
+
+// The skeletal voxel of the Euclidean field's box voxel (x, y, z) that a safety net adds: its
+// ball radius and its thinness score.
+SkeletalVoxel euclidean_centre(const EuclideanField& f, int x, int y, int z) {
+  double sum = 0;
+  for (const auto& n : kN.d) sum += std::sqrt(f.d2[f.index(x + n[0], y + n[1], z + n[2])]);
+  const double d2 = f.d2[f.index(x, y, z)];
+  return SkeletalVoxel{{x + f.offset[0], y + f.offset[1], z + f.offset[2]}, euclidean_radius(d2), 26 * std::sqrt(d2) - sum, true};
+}
+
 // Lossless safety net for metrics without a proven local test: fill the kept balls over the box
 // and add every object voxel they miss. `inside(c, q_offset)` is the metric's strict ball test
 // for the ball of kept voxel c; `ext(c)` its half-extent per axis.
@@ -206,15 +232,73 @@ void cover_missing(Skeleton& s, const Index3& dims, const Index3& offset, const 
         const std::size_t i = std::size_t(x) + std::size_t(X) * (std::size_t(y) + std::size_t(Y) * z);
         if (!covered[i] && is_object(i)) added.push_back(make(x, y, z));
       }
-  if (added.empty()) return;
-  s.cmb_voxels += added.size();
-  s.voxels.insert(s.voxels.end(), added.begin(), added.end());
-  std::sort(s.voxels.begin(), s.voxels.end(), [](const SkeletalVoxel& a, const SkeletalVoxel& b) {
-    return std::tie(a.voxel[2], a.voxel[1], a.voxel[0]) < std::tie(b.voxel[2], b.voxel[1], b.voxel[0]);
+  add_centres(s, std::move(added));
+}
+
+// The Euclidean lossless safety net without filling any ball. The medial axis names, for every
+// object voxel x, the centre w(x) whose power wins at x; that centre is kept, so x is covered
+// when w(x)'s strict ball holds it, which is the case for all but the rare voxels where the ball
+// radius (the largest double r with r*r <= d2) falls just short of the power test. Those few are
+// tested against every kept ball whose box holds them, exactly as cover_missing() would test
+// them, so the centres added are the same, in O(N + rare * kept) instead of the sum of the kept
+// balls' volumes (which was seconds on fat objects).
+void cover_missing_euclidean(Skeleton& s, const EuclideanField& f, const std::vector<std::uint32_t>& winner,
+                             Progress& progress) {
+  const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+  auto box_index = [&](const Index3& v) {
+    return f.index(v[0] - f.offset[0], v[1] - f.offset[1], v[2] - f.offset[2]);
+  };
+  std::unordered_map<std::size_t, std::uint32_t> kept;  // box index -> index into s.voxels
+  kept.reserve(s.voxels.size() * 2);
+  for (std::size_t n = 0; n < s.voxels.size(); ++n) kept.emplace(box_index(s.voxels[n].voxel), std::uint32_t(n));
+  auto covers = [&](const SkeletalVoxel& c, int x, int y, int z) {
+    const int dx = x + f.offset[0] - c.voxel[0], dy = y + f.offset[1] - c.voxel[1], dz = z + f.offset[2] - c.voxel[2];
+    return squared_distance(f.s2, dx, dy, dz) < c.dt * c.dt;
+  };
+  std::vector<std::vector<Index3>> rare(static_cast<std::size_t>(Z));
+  tbb::parallel_for(tbb::blocked_range<int>(1, Z - 1), [&](const tbb::blocked_range<int>& r) {
+    progress.check();
+    for (int z = r.begin(); z < r.end(); ++z)
+      for (int y = 1; y < Y - 1; ++y)
+        for (int x = 1; x < X - 1; ++x) {
+          const std::size_t i = f.index(x, y, z);
+          if (f.d2[i] == 0) continue;
+          const auto w = kept.find(winner[i]);
+          if (w == kept.end() || !covers(s.voxels[w->second], x, y, z)) rare[std::size_t(z)].push_back({x, y, z});
+        }
   });
-  s.voxels.erase(std::unique(s.voxels.begin(), s.voxels.end(),
-                             [](const SkeletalVoxel& a, const SkeletalVoxel& b) { return a.voxel == b.voxel; }),
-                 s.voxels.end());
+  std::size_t rare_count = 0;
+  for (const auto& plane : rare) rare_count += plane.size();
+  if (double(rare_count) * double(s.voxels.size()) > 4e8) {  // not rare after all: fill the balls
+    cover_missing(
+        s, f.dims, f.offset, [&](std::size_t i) { return f.d2[i] != 0; },
+        [&](const SkeletalVoxel& c, int dx, int dy, int dz) { return squared_distance(f.s2, dx, dy, dz) < c.dt * c.dt; },
+        [&](const SkeletalVoxel& c) {
+          Index3 e;
+          for (int a = 0; a < 3; ++a) e[a] = int(std::ceil(c.dt / f.grid.spacing[std::size_t(a)]));
+          return e;
+        },
+        [&](int x, int y, int z) { return euclidean_centre(f, x, y, z); }, progress);
+    return;
+  }
+  std::vector<SkeletalVoxel> added;
+  for (const auto& plane : rare)
+    for (const Index3& q : plane) {
+      bool covered = false;
+      for (const SkeletalVoxel& c : s.voxels) {
+        // The box cover_missing() fills for c: ceil(r / spacing) voxels each way.
+        bool in_box = true;
+        for (int a = 0; a < 3 && in_box; ++a)
+          in_box = std::abs(q[std::size_t(a)] + f.offset[std::size_t(a)] - c.voxel[std::size_t(a)]) <=
+                   int(std::ceil(c.dt / f.grid.spacing[std::size_t(a)]));
+        if (in_box && covers(c, q[0], q[1], q[2])) {
+          covered = true;
+          break;
+        }
+      }
+      if (!covered) added.push_back(euclidean_centre(f, q[0], q[1], q[2]));
+    }
+  add_centres(s, std::move(added));
 }
 
 }  // namespace
@@ -301,7 +385,8 @@ Skeleton extract_skeleton(const EuclideanField& f, const ResolvedSkeleton& opt, 
   const std::size_t slice = std::size_t(X) * std::size_t(Y);
   const double limit = 26.0 * s.thinness;
   std::vector<std::uint8_t> axis;
-  if (opt.lossless) axis = euclidean_medial_axis(f, progress);
+  std::vector<std::uint32_t> winner;
+  if (opt.lossless) axis = euclidean_medial_axis(f, progress, &winner);
   auto cmb = [&](const double* const*, std::size_t, std::size_t, int x, int y, int z) {
     return axis[f.index(x, y, z)] != 0;
   };
@@ -328,27 +413,7 @@ Skeleton extract_skeleton(const EuclideanField& f, const ResolvedSkeleton& opt, 
   s = gather(std::move(s), per_slice);
   // Radii the ball test can use as they are: r*r never exceeds the exact squared distance.
   for (auto& v : s.voxels) v.dt = euclidean_radius(f.at2(v.voxel[0], v.voxel[1], v.voxel[2]));
-  if (opt.lossless) {
-    const auto& s2 = f.s2;
-    cover_missing(
-        s, f.dims, f.offset, [&](std::size_t i) { return f.d2[i] != 0; },
-        [&](const SkeletalVoxel& c, int dx, int dy, int dz) {
-          return squared_distance(s2, dx, dy, dz) < c.dt * c.dt;
-        },
-        [&](const SkeletalVoxel& c) {
-          Index3 e;
-          for (int a = 0; a < 3; ++a) e[a] = int(std::ceil(c.dt / f.grid.spacing[std::size_t(a)]));
-          return e;
-        },
-        [&](int x, int y, int z) {
-          double sum = 0;
-          for (const auto& n : kN.d) sum += std::sqrt(f.d2[f.index(x + n[0], y + n[1], z + n[2])]);
-          const double d2 = f.d2[f.index(x, y, z)];
-          return SkeletalVoxel{{x + f.offset[0], y + f.offset[1], z + f.offset[2]}, euclidean_radius(d2),
-                               26 * std::sqrt(d2) - sum, true};
-        },
-        progress);
-  }
+  if (opt.lossless) cover_missing_euclidean(s, f, winner, progress);
   return s;
 }
 

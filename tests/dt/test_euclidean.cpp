@@ -227,6 +227,48 @@ TEST(Lossless, UnionOfAllObjectVoxelBallsIsTheObject) {
   }
 }
 
+// The Euclidean lossless skeleton, by its definition, on seeded random and fat volumes of every
+// spacing: the medial axis and the thinness voxels, plus exactly the object voxels that none of
+// their strict balls holds (tested here ball by ball). The safety net finds those through the
+// axis' winners instead of filling every ball; a fat ball took seconds that way.
+TEST(Lossless, EuclideanSafetyNetAddsExactlyTheVoxelsNoKeptBallHolds) {
+  unsigned seed = 900;
+  for (const auto& sp : kSpacings)
+    for (int rep = 0; rep < 3; ++rep) {
+      Mask m = with_spacing(random_mask(22, 19, 17, seed++, rep == 2 ? 0.95 : 0.66, 1 + rep % 2), sp);
+      if (rep == 2)  // a fat ball, the case that was slow
+        for (int k = 0; k < m.nz(); ++k)
+          for (int j = 0; j < m.ny(); ++j)
+            for (int i = 0; i < m.nx(); ++i) m(i, j, k) = (i - 11) * (i - 11) + (j - 9) * (j - 9) + (k - 8) * (k - 8) < 64;
+      // A TP in mm that keeps some thinness voxels on every spacing (its range ends below the
+      // mean neighbour step, 1.4 mm at the smallest spacing here).
+      const Skeleton s = extract_skeleton(m, {.thinness = 0.2, .lossless = true, .metric = MetricKind::euclidean});
+      const EuclideanField f = euclidean_field(m);
+      const std::vector<std::uint8_t> axis = euclidean_medial_axis(f);
+      const auto s2 = squared_spacing(sp);
+      std::vector<const SkeletalVoxel*> base, added;
+      for (const auto& v : s.voxels) {
+        const bool on_axis = axis[f.index(v.voxel[0] - f.offset[0], v.voxel[1] - f.offset[1], v.voxel[2] - f.offset[2])] != 0;
+        (on_axis || v.score > 26 * s.thinness ? base : added).push_back(&v);
+      }
+      auto held = [&](const std::vector<const SkeletalVoxel*>& balls, int i, int j, int k) {
+        for (const SkeletalVoxel* c : balls)
+          if (squared_distance(s2, i - c->voxel[0], j - c->voxel[1], k - c->voxel[2]) < c->dt * c->dt) return true;
+        return false;
+      };
+      std::size_t want = 0;
+      for (int k = 0; k < m.nz(); ++k)
+        for (int j = 0; j < m.ny(); ++j)
+          for (int i = 0; i < m.nx(); ++i) {
+            if (!m(i, j, k)) continue;
+            ASSERT_TRUE(held(base, i, j, k) || held(added, i, j, k)) << "object voxel " << i << "," << j << "," << k << " uncovered";
+            want += !held(base, i, j, k);
+          }
+      EXPECT_EQ(added.size(), want);  // each added voxel is one no kept ball held, and all of them
+      for (const SkeletalVoxel* v : added) EXPECT_FALSE(held(base, v->voxel[0], v->voxel[1], v->voxel[2]));
+    }
+}
+
 // The same shape voxelised at 1 mm and at 1x1x2 mm: every world position of the coarse
 // skeleton lies within one coarse voxel of the fine skeleton.
 TEST(Resampling, SkeletonsAgreeInWorldCoordinates) {

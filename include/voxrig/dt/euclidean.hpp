@@ -64,8 +64,10 @@ struct EuclideanField {
 /// (ties to the first in raster order). Every object voxel lies in the ball of the centre that
 /// wins at it, so the flagged balls rebuild the object; the set is that of the power diagram's
 /// non-empty cells restricted to the lattice [coeurjolly2007]. Separable upper envelopes of
-/// parabolas, O(N) time, 12 bytes a voxel of the box.
-std::vector<std::uint8_t> euclidean_medial_axis(const EuclideanField& field, Progress& progress = null_progress());
+/// parabolas, O(N) time, 12 bytes a voxel of the box. `winners`, when given, receives for every
+/// object voxel of the box the box index of the centre that wins at it (what it flagged).
+std::vector<std::uint8_t> euclidean_medial_axis(const EuclideanField& field, Progress& progress = null_progress(),
+                                                std::vector<std::uint32_t>* winners = nullptr);
 
 /// @param[in] mask  nx*ny*nz, x fastest, non-zero = object; its spacing is used
 EuclideanField euclidean_field(const Mask& mask, Progress& progress = null_progress());
