@@ -101,6 +101,7 @@ add_library(voxrig_core
   src/core/timings.cpp
   src/core/text.cpp
   src/core/memory.cpp
+  src/core/plugin.cpp
   src/core/polyline.cpp
   $<$<BOOL:${VOXRIG_FUZZ}>:${CMAKE_SOURCE_DIR}/src/core/sanitizer_cov_stubs.cpp>
   src/dt/chamfer345.cpp
@@ -128,7 +129,7 @@ add_library(voxrig_core
   src/rig/rig.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
-target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb)
+target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb PRIVATE ${CMAKE_DL_LIBS})
 target_compile_options(voxrig_core PRIVATE ${VOXRIG_WARNINGS})
 if(VOXRIG_FUZZ)
   set_source_files_properties(src/tree/tree_io.cpp src/pose/pose.cpp src/pose/animation.cpp
@@ -136,25 +137,46 @@ if(VOXRIG_FUZZ)
                               PROPERTIES COMPILE_OPTIONS "${VOXRIG_TRACE_CMP}")
 endif()
 
-# Heavy third-party I/O stays in its own library so its headers never leak.
+# File formats. voxrig_io links no third-party reader: ITK, GDCM and OpenVDB live in backend
+# libraries loaded on first use (core/plugin.hpp), so a process that reads none of their formats
+# (voxrig --version, a raw file) never loads them.
 add_library(voxrig_io
   src/io/volume_io.cpp
   src/io/itk_io.cpp
   src/io/vdb_io.cpp
-  src/io/vdb_walk.cpp
   src/io/raw_io.cpp
-  src/io/slice_stack.cpp
   src/io/dicom_lengths.cpp
   src/io/dicom_io.cpp
   src/io/tiff_io.cpp
   src/io/isolate.cpp
 )
 target_include_directories(voxrig_io PUBLIC ${CMAKE_SOURCE_DIR}/include)
-# ITK ships its own copy of Eigen, which cannot share a translation unit with the system Eigen.
-set_target_properties(voxrig_io PROPERTIES UNITY_BUILD OFF)
-target_link_libraries(voxrig_io PUBLIC voxrig_core PRIVATE OpenVDB::openvdb ${ITK_LIBRARIES} ZLIB::ZLIB)
-target_include_directories(voxrig_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+target_link_libraries(voxrig_io PUBLIC voxrig_core)
 target_compile_options(voxrig_io PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
+
+# The backends: shared libraries no voxrig library links; each is found beside libvoxrig_core.so
+# and loaded by dlopen (core/plugin.hpp). --as-needed keeps each to the third-party libraries it
+# calls (ITK_LIBRARIES names all of ITK, GDCM's reader included).
+function(voxrig_backend name)
+  add_library(${name} SHARED ${ARGN})
+  target_compile_options(${name} PRIVATE ${VOXRIG_WARNINGS} ${VOXRIG_TRACE_CMP})
+  target_link_options(${name} PRIVATE -Wl,--as-needed)
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src/io)
+endfunction()
+voxrig_backend(voxrig_itk src/io/backend_itk.cpp)
+target_link_libraries(voxrig_itk PRIVATE voxrig_io ${ITK_LIBRARIES} ZLIB::ZLIB)
+voxrig_backend(voxrig_series src/io/backend_dicom.cpp src/io/backend_tiff.cpp src/io/slice_stack.cpp)
+target_link_libraries(voxrig_series PRIVATE voxrig_io ${ITK_LIBRARIES})
+voxrig_backend(voxrig_openvdb src/io/backend_openvdb.cpp src/io/vdb_walk.cpp)
+target_link_libraries(voxrig_openvdb PUBLIC voxrig_io PRIVATE OpenVDB::openvdb)
+voxrig_backend(voxrig_mesh src/edit/backend_mesh.cpp)
+target_link_libraries(voxrig_mesh PRIVATE voxrig_core OpenVDB::openvdb)
+target_include_directories(voxrig_mesh PRIVATE ${CMAKE_SOURCE_DIR}/src/edit)
+# ITK ships its own copy of Eigen, which cannot share a translation unit with the system Eigen.
+set_target_properties(voxrig_itk voxrig_series PROPERTIES UNITY_BUILD OFF)
+target_include_directories(voxrig_itk SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+target_include_directories(voxrig_series SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+set(VOXRIG_BACKENDS voxrig_itk voxrig_series voxrig_openvdb voxrig_mesh)
 
 # Pictures: the ray caster, PNG (stb), text labels, video through the ffmpeg program.
 add_library(voxrig_render src/render/image.cpp src/render/render.cpp src/render/video.cpp src/render/flythrough.cpp
@@ -251,7 +273,7 @@ else()
   message(WARNING "web/node_modules is missing: voxrig edit is built without its page (run scripts/setup.sh)")
 endif()
 add_library(voxrig_edit src/edit/session.cpp src/edit/mesh.cpp src/edit/server.cpp ${VOXRIG_WEB_ASSETS})
-target_link_libraries(voxrig_edit PUBLIC voxrig_pipeline PRIVATE OpenVDB::openvdb PkgConfig::HTTPLIB)
+target_link_libraries(voxrig_edit PUBLIC voxrig_pipeline PRIVATE PkgConfig::HTTPLIB)
 target_compile_definitions(voxrig_edit PRIVATE VOXRIG_HAVE_WEB=${VOXRIG_HAVE_WEB})
 target_compile_options(voxrig_edit PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${VOXRIG_WARNINGS}>)
 set_target_properties(voxrig_edit PROPERTIES UNITY_BUILD OFF)
@@ -287,6 +309,7 @@ add_executable(voxrig
   apps/voxrig/cmd_blender_addon.cpp
 )
 target_link_libraries(voxrig PRIVATE voxrig_showcase voxrig_edit CLI11::CLI11)
+add_dependencies(voxrig ${VOXRIG_BACKENDS})  # loaded at run time, so built with it
 target_compile_options(voxrig PRIVATE ${VOXRIG_WARNINGS})
 
 if(VOXRIG_PYTHON)

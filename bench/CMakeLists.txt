@@ -17,6 +17,7 @@ add_executable(voxrig_bench
   elbow_study.cpp
 )
 target_link_libraries(voxrig_bench PRIVATE voxrig_showcase voxrig_edit benchmark::benchmark)
+add_dependencies(voxrig_bench ${VOXRIG_BACKENDS})
 # ${CMAKE_SOURCE_DIR}/src: the reader-process benchmark measures an internal of the readers.
 target_include_directories(voxrig_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(voxrig_bench PRIVATE ${VOXRIG_WARNINGS})

@@ -13,6 +13,7 @@ function(voxrig_fuzzer name source)
   endif()
   add_executable(${name} ${source} new_limit.cpp)
   target_link_libraries(${name} PRIVATE voxrig_pipeline)
+  add_dependencies(${name} ${VOXRIG_BACKENDS})
   # The libraries call the comparison callbacks the executable defines.
   target_link_options(${name} PRIVATE -rdynamic)
   target_compile_definitions(${name} PRIVATE ${defs})

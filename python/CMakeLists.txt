@@ -8,6 +8,7 @@ find_package(pybind11 CONFIG REQUIRED)
 # link on two cores for no measurable gain).
 pybind11_add_module(_voxrig MODULE NO_EXTRAS src/module.cpp)
 target_link_libraries(_voxrig PRIVATE voxrig_pipeline)
+add_dependencies(_voxrig ${VOXRIG_BACKENDS})  # loaded at run time, from beside libvoxrig_core.so
 target_compile_options(_voxrig PRIVATE ${VOXRIG_WARNINGS})
 set(VOXRIG_PYTHON_PACKAGE ${CMAKE_BINARY_DIR}/python/voxrig)
 set_target_properties(_voxrig PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${VOXRIG_PYTHON_PACKAGE}
@@ -27,9 +28,9 @@ add_custom_target(voxrig_python ALL DEPENDS ${copied} _voxrig)
 execute_process(COMMAND ${Python3_EXECUTABLE} -c "import sysconfig; print(sysconfig.get_path('purelib', 'posix_prefix', {'base': ''}).lstrip('/'))"
                 OUTPUT_VARIABLE VOXRIG_PYTHON_SITE OUTPUT_STRIP_TRAILING_WHITESPACE)
 set(VOXRIG_PYTHON_INSTALL_DIR "${VOXRIG_PYTHON_SITE}/voxrig" CACHE STRING "where cmake --install puts the voxrig package (relative to the prefix)")
-set_target_properties(voxrig_core voxrig_io voxrig_render voxrig_interchange voxrig_codec voxrig_pipeline
+set_target_properties(voxrig_core voxrig_io voxrig_render voxrig_interchange voxrig_codec voxrig_pipeline ${VOXRIG_BACKENDS}
                       PROPERTIES INSTALL_RPATH "$ORIGIN")
-install(TARGETS _voxrig voxrig_core voxrig_io voxrig_render voxrig_interchange voxrig_codec voxrig_pipeline
+install(TARGETS _voxrig voxrig_core voxrig_io voxrig_render voxrig_interchange voxrig_codec voxrig_pipeline ${VOXRIG_BACKENDS}
         LIBRARY DESTINATION ${VOXRIG_PYTHON_INSTALL_DIR})
 foreach(f ${VOXRIG_PYTHON_SOURCES})
   install(FILES voxrig/${f} DESTINATION ${VOXRIG_PYTHON_INSTALL_DIR})

@@ -7,12 +7,13 @@ target_include_directories(voxrig_testing INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 function(voxrig_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE voxrig_showcase voxrig_testing GTest::gtest_main)
+  add_dependencies(${name} ${VOXRIG_BACKENDS})  # loaded at run time (core/plugin.hpp)
   target_compile_options(${name} PRIVATE ${VOXRIG_WARNINGS})
   target_compile_definitions(${name} PRIVATE VOXRIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
-voxrig_test(test_core core/test_text.cpp core/test_grid.cpp core/test_segment.cpp core/test_atomic_file.cpp core/test_polyline.cpp
+voxrig_test(test_core core/test_plugin.cpp core/test_text.cpp core/test_grid.cpp core/test_segment.cpp core/test_atomic_file.cpp core/test_polyline.cpp
             core/test_memory.cpp core/test_allocator.cpp core/test_error.cpp core/test_progress.cpp core/test_timings.cpp)
 voxrig_test(test_dt dt/test_chamfer345.cpp dt/test_euclidean.cpp dt/test_metric.cpp)
 voxrig_test(test_skeleton skeleton/test_thinness.cpp)
@@ -24,7 +25,8 @@ voxrig_test(test_io io/test_volume_io.cpp io/test_isolate.cpp io/test_itk_io.cpp
 target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR}/src)
 # Writes VDB files in every layout OpenVDB has, and hostile variants of them.
 voxrig_test(test_vdb io/test_vdb_walk.cpp)
-target_link_libraries(test_vdb PRIVATE OpenVDB::openvdb)
+target_link_libraries(test_vdb PRIVATE voxrig_openvdb OpenVDB::openvdb)
+target_include_directories(test_vdb PRIVATE ${CMAKE_SOURCE_DIR}/src)
 # The blended-joints study lives with the benchmarks; its figures are tested here.
 voxrig_test(test_pose pose/test_limb.cpp pose/test_pose.cpp pose/test_armature.cpp pose/test_animation.cpp
             ${CMAKE_SOURCE_DIR}/bench/elbow_study.cpp)

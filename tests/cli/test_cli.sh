@@ -29,6 +29,17 @@ cd "$T" || exit 1
 for v in insect ellipsoid; do
   expect_status 0 "" -- "$VOXRIG" generate $v -o $v.nrrd -q
 done
+
+# The format backends load on first use: --version loads none of ITK, GDCM and OpenVDB; info of
+# a NRRD loads ITK's readers, not GDCM or OpenVDB; a .vdb loads OpenVDB.
+loaded() { LD_DEBUG=libs "$@" 2>&1 >/dev/null | grep -E 'calling init: .*lib(ITK|itk|gdcm|openvdb)' | sed -E 's/.*\/(lib[A-Za-z]+).*/\1/' | sort -u | tr '\n' ' '; }
+v=$(loaded "$VOXRIG" --version)
+if [[ -z $v ]]; then ok; else bad "--version loaded $v"; fi
+v=$(loaded "$VOXRIG" info insect.nrrd)
+if [[ $v == *ITK* && $v != *gdcm* && $v != *openvdb* ]]; then ok; else bad "info of a NRRD loaded '$v'"; fi
+"$VOXRIG" convert insect.nrrd -o insect_backend.vdb -q
+v=$(loaded "$VOXRIG" info insect_backend.vdb)
+if [[ $v == *openvdb* && $v != *gdcm* ]]; then ok; else bad "info of a VDB loaded '$v'"; fi
 "$VOXRIG" info insect.nrrd --json >info.json && ok || bad "info --json"
 json_check info.json 'j["grid"]["dims"]==[128,128,128] and 50000<=j["object_voxels"]<=56000 and j["type"]=="uint8"'
 "$VOXRIG" info insect.nrrd >/dev/null && ok || bad "info text"

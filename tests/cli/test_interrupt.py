@@ -131,8 +131,9 @@ voxrig.write("ball.nrrd", (((x - 256) ** 2 + (y - 256) ** 2 + ((z - 200) * 1.2) 
 run("compress", "ball.nrrd", "--lossless", "-o", "ball.vxs")
 run("decompress", "ball.vxs", "-o", "ball.nii.gz")
 for sig in (signal.SIGINT, signal.SIGTERM):
+    # About 0.75 s in all on a fast machine, nearly all of it ITK's gzip write.
     interrupt(f"convert ({signal.Signals(sig).name})", ["convert", "phantom.nrrd", "-o", "phantom.nii.gz"], sig,
-              ["phantom.nii.gz", "phantom.nrrd"], after=0.8)
+              ["phantom.nii.gz", "phantom.nrrd"], after=0.2, when_writing=True)
     # The whole decompress takes about 0.55 s on a fast machine (0.03 s decoding, then ITK's gzip
     # write) and its start alone can take 0.3 s on a loaded one (a fixed delay was either after
     # the end or before the handlers), so the signal comes 0.1 s into the write.
@@ -142,7 +143,10 @@ for sig in (signal.SIGINT, signal.SIGTERM):
 # kill -9 left .voxrig-tmp-PID-0/ and .voxrig-frames-PID/ behind for good: the next command that
 # writes into the folder removes the staging of processes that are gone.
 p = subprocess.Popen([VOXRIG, "convert", "phantom.nrrd", "-o", "killed.nii.gz"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-time.sleep(0.8)
+deadline = time.monotonic() + 10
+while p.poll() is None and not writing(p.pid) and time.monotonic() < deadline:
+    time.sleep(0.002)
+time.sleep(0.2)  # into the write (the whole convert takes about 0.75 s on a fast machine)
 p.kill()
 p.wait()
 os.makedirs(f".voxrig-frames-{p.pid}", exist_ok=True)  # as animate leaves it
