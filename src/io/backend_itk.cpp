@@ -2,9 +2,17 @@
 // type without templating the whole pipeline.
 #include <itkImageIOBase.h>
 #include <itkImageIORegion.h>
+// One source, three backends (libvoxrig_itk_nrrd.so, _meta, _nifti): each is built with the
+// one VOXRIG_ITK_<FORMAT> that names its format, so it links only that ITK reader.
+#if VOXRIG_ITK_META
 #include <itkMetaImageIO.h>
+#endif
+#if VOXRIG_ITK_NIFTI
 #include <itkNiftiImageIO.h>
+#endif
+#if VOXRIG_ITK_NRRD
 #include <itkNrrdImageIO.h>
+#endif
 
 #include <zlib.h>
 
@@ -33,12 +41,18 @@ namespace {
 
 itk::ImageIOBase::Pointer make_io(VolumeFormat f) {
   switch (f) {
+#if VOXRIG_ITK_NRRD
     case VolumeFormat::nrrd:
     case VolumeFormat::nhdr: return itk::NrrdImageIO::New().GetPointer();
+#endif
+#if VOXRIG_ITK_META
     case VolumeFormat::mha:
     case VolumeFormat::mhd: return itk::MetaImageIO::New().GetPointer();
+#endif
+#if VOXRIG_ITK_NIFTI
     case VolumeFormat::nifti:
     case VolumeFormat::nifti_gz: return itk::NiftiImageIO::New().GetPointer();
+#endif
     default: break;
   }
   throw InvalidArgument("not an ITK format");

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "voxrig/core/error.hpp"
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/plugin.hpp"
 #include "voxrig/io/dicom_io.hpp"
@@ -14,7 +15,8 @@
 
 namespace voxrig::detail {
 
-/// libvoxrig_itk.so, entry voxrig_itk_io: NRRD, MetaImage and NIfTI.
+/// libvoxrig_itk_nrrd.so, libvoxrig_itk_meta.so, libvoxrig_itk_nifti.so, entry voxrig_itk_io: NRRD,
+/// MetaImage and NIfTI, one each.
 struct ItkTable {
   AnyGrid (*read)(const std::filesystem::path&, VolumeFormat);
   void (*write)(const std::filesystem::path&, const AnyGrid&, VolumeFormat, bool);
@@ -37,7 +39,19 @@ struct VdbTable {
   void (*write_grids)(const std::filesystem::path&, const std::vector<VdbGrid>&);
 };
 
-inline const ItkTable& itk_backend() { return backend_functions<ItkTable>("itk", "itk_io"); }
+/// The ITK backend of format f: libvoxrig_itk_nrrd.so, _meta or _nifti.
+inline const ItkTable& itk_backend(VolumeFormat f) {
+  switch (f) {
+    case VolumeFormat::nrrd:
+    case VolumeFormat::nhdr: return backend_functions<ItkTable>("itk_nrrd", "itk_io");
+    case VolumeFormat::mha:
+    case VolumeFormat::mhd: return backend_functions<ItkTable>("itk_meta", "itk_io");
+    case VolumeFormat::nifti:
+    case VolumeFormat::nifti_gz: return backend_functions<ItkTable>("itk_nifti", "itk_io");
+    default: break;
+  }
+  throw InvalidArgument("not a format of ITK's readers");
+}
 inline const SeriesTable& series_backend() { return backend_functions<SeriesTable>("series", "series_io"); }
 inline const VdbTable& vdb_backend() { return backend_functions<VdbTable>("openvdb", "openvdb_io"); }
 

@@ -13,11 +13,11 @@
 using namespace voxrig;
 
 TEST(Plugin, TableIsLoadedOnceAndRecorded) {
-  const void* a = backend_table("itk", "itk_io");
+  const void* a = backend_table("itk_nrrd", "itk_io");
   ASSERT_NE(a, nullptr);
-  EXPECT_EQ(backend_table("itk", "itk_io"), a);
+  EXPECT_EQ(backend_table("itk_nrrd", "itk_io"), a);
   const auto names = loaded_backends();
-  EXPECT_EQ(std::count(names.begin(), names.end(), "itk"), 1);
+  EXPECT_EQ(std::count(names.begin(), names.end(), "itk_nrrd"), 1);
 }
 
 TEST(Plugin, ConcurrentFirstLoadsGiveOneTable) {
@@ -38,7 +38,7 @@ TEST(Plugin, MissingLibraryOrEntryIsAnIoErrorNamingIt) {
     EXPECT_NE(std::string(e.what()).find("libvoxrig_no_such_backend.so"), std::string::npos) << e.what();
   }
   try {
-    (void)backend_table("itk", "no_such_entry");
+    (void)backend_table("itk_nrrd", "no_such_entry");
     FAIL() << "no error";
   } catch (const IoError& e) {
     EXPECT_NE(std::string(e.what()).find("voxrig_no_such_entry"), std::string::npos) << e.what();
