@@ -98,6 +98,28 @@ static void BM_Segment_U8_InPlace_Ball256(benchmark::State& st) {
 }
 BENCHMARK(BM_Segment_U8_InPlace_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The lossless skeleton of a fat object: a ball of radius 72 in 160^3 at 1x1x2 mm, Euclidean
+// (the medial axis and its safety net, which checks each voxel against the ball that wins at it)
+// and weighted chamfer (whose safety net fills every kept ball).
+static const Mask& fat_ball() {
+  static const Mask m = [] {
+    Geometry g;
+    g.dims = {160, 160, 160};
+    g.spacing = {1, 1, 2};
+    Mask b(g);
+    for (int k = 0; k < 160; ++k)
+      for (int j = 0; j < 160; ++j)
+        for (int i = 0; i < 160; ++i) b(i, j, k) = (i - 79.5) * (i - 79.5) + (j - 79.5) * (j - 79.5) + (k - 79.5) * (k - 79.5) <= 72.0 * 72.0;
+    return b;
+  }();
+  return m;
+}
+static void BM_Skeleton_Lossless_Euclidean_FatBall(benchmark::State& st) {
+  for (auto _ : st) benchmark::DoNotOptimize(extract_skeleton(fat_ball(), {.lossless = true, .metric = MetricKind::euclidean}));
+  st.SetItemsProcessed(st.iterations() * int64_t(fat_ball().size()));
+}
+BENCHMARK(BM_Skeleton_Lossless_Euclidean_FatBall)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // The reader process that DICOM reading runs in (GDCM in a forked child, the volume handed back
 // through a memory file): its fixed cost, and its cost for a 100 MB volume (200 slices of 512^2
 // int16), which the parent copies straight out of the child's memory.
