@@ -227,6 +227,15 @@ class GuardedServer final : public httplib::Server {
  public:
   Limits limits;
 
+  // httplib listens with a backlog of 5 connections (its compiled-in default). A page opens
+  // up to 6 at once and a script more, and every connection past the 5th had its handshake
+  // dropped by the kernel (counted in ListenOverflows), then waited a second or more for a
+  // retransmitted SYN-ACK: a burst of 64 took 1.7 s with 169 drops. listen() on the bound
+  // socket again sets the backlog to the system's maximum.
+  void widen_backlog() {
+    if (::listen(svr_sock_, SOMAXCONN) != 0) throw IoError("cannot listen on 127.0.0.1: " + std::string(std::strerror(errno)));
+  }
+
  private:
   bool process_and_close_socket(socket_t sock) override {
     bool ok = true;
@@ -422,6 +431,7 @@ ServerImpl* make_server(EditSession& session, const ServerOptions& opt) {
       throw IoError("cannot listen on 127.0.0.1:" + std::to_string(opt.port) + " (is it in use?)");
     s.port = opt.port;
   }
+  s.svr.widen_backlog();
   return impl.release();
 }
 

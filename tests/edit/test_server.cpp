@@ -11,6 +11,9 @@
 #include <atomic>
 #include <chrono>
 #include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 #include <thread>
 
 #include "testing.hpp"
@@ -368,4 +371,57 @@ TEST(EditServer, OverlongFileNameIs400WithTheReason) {
   const json j = r.post("/api/save", json{{"what", "pose"}, {"file", std::string(300, 'a') + ".json"}}.dump(), 400);
   EXPECT_NE(j["error"].get<std::string>().find("at most 255 bytes"), std::string::npos) << j.dump();
   EXPECT_TRUE(r.post("/api/export", json{{"format", "glb"}, {"file", std::string(300, 'b') + ".glb"}}.dump(), 400).contains("error"));
+}
+
+namespace {
+
+// The kernel's count of connections dropped because a listener's accept queue was full
+// (TcpExt ListenOverflows in /proc/net/netstat, for the whole machine).
+long listen_overflows() {
+  std::ifstream in("/proc/net/netstat");
+  std::string keys, values;
+  while (std::getline(in, keys) && std::getline(in, values)) {
+    if (keys.rfind("TcpExt:", 0) != 0) continue;
+    std::istringstream k(keys), v(values);
+    std::string key, value;
+    while (k >> key && v >> value)
+      if (key == "ListenOverflows") return std::stol(value);
+  }
+  return -1;
+}
+
+}  // namespace
+
+// httplib listens with a backlog of 5: of 64 connections opened at once (a page opens 6, a
+// script more) the kernel dropped the handshakes past the queue, and those clients waited a
+// second or more for a retransmitted SYN-ACK (a fuzz run stalled past its 5 s on one). The
+// server widens its backlog, so none is dropped.
+TEST(EditServer, BurstOfConnectionsIsNotDroppedByTheListenBacklog) {
+  Running r;
+  const long before = listen_overflows();
+  ASSERT_GE(before, 0) << "no TcpExt ListenOverflows in /proc/net/netstat";
+  std::vector<int> fds;
+  for (int i = 0; i < 64; ++i) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(std::uint16_t(r.server->port()));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    (void)::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);  // in progress, all at once
+    fds.push_back(fd);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::string get = "GET " + r.q("/api/state") + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+  int answered = 0;
+  for (const int fd : fds) {
+    pollfd w{fd, POLLOUT, 0};
+    if (::poll(&w, 1, 20000) == 1 && ::send(fd, get.data(), get.size(), MSG_NOSIGNAL) == ssize_t(get.size())) {
+      pollfd p{fd, POLLIN, 0};
+      char buf[16] = {};
+      if (::poll(&p, 1, 20000) == 1 && ::recv(fd, buf, 12, 0) == 12 && std::string(buf, 12) == "HTTP/1.1 200") ++answered;
+    }
+    ::close(fd);
+  }
+  EXPECT_EQ(answered, 64);
+  EXPECT_EQ(listen_overflows() - before, 0) << "handshakes dropped at the listener";
 }
