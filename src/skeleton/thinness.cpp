@@ -127,16 +127,35 @@ template <class T, class Cmb>
 void scan_slice(const T* const s[3], const Index3& dims, const Index3& offset, int z, double limit, bool lossless,
                 const Cmb& cmb_test, SliceResult& out) {
   const int X = dims[0], Y = dims[1];
+  // Integer fields: the 27-voxel sums of a row, separably (nine contiguous column loads, which
+  // vectorise, then a 3-wide sum), instead of 27 scattered loads a voxel: the same integers.
+  // Real fields keep score_at's order of additions, which the scores' rounding depends on.
+  thread_local std::vector<int> column;
+  if constexpr (std::is_integral_v<T>) column.resize(std::size_t(X));
   for (int y = 1; y < Y - 1; ++y) {
     const T* c = s[1] + std::size_t(y) * X;
     bool any = false;
     for (int x = 1; x < X - 1; ++x) any |= c[x] != 0;
     if (!any) continue;
+    if constexpr (std::is_integral_v<T>) {
+      const std::size_t row = std::size_t(y) * std::size_t(X);
+      const T* r[9];
+      for (int dz = 0; dz < 3; ++dz)
+        for (int dy = -1; dy <= 1; ++dy) r[dz * 3 + dy + 1] = s[dz] + row + std::ptrdiff_t(dy) * std::ptrdiff_t(X);
+      int* col = column.data();
+      for (int x = 0; x < X; ++x)
+        col[x] = int(r[0][x]) + int(r[1][x]) + int(r[2][x]) + int(r[3][x]) + int(r[4][x]) + int(r[5][x]) + int(r[6][x]) +
+                 int(r[7][x]) + int(r[8][x]);
+    }
     for (int x = 1; x < X - 1; ++x) {
       if (c[x] == 0) continue;
       ++out.objects;
       const std::size_t o = std::size_t(x) + std::size_t(y) * X;
-      const auto sc = score_at(s, o, std::size_t(X));
+      auto sc = decltype(score_at(s, o, std::size_t(X))){};
+      if constexpr (std::is_integral_v<T>)
+        sc = 27 * int(c[x]) - (column[std::size_t(x) - 1] + column[std::size_t(x)] + column[std::size_t(x) + 1]);
+      else
+        sc = score_at(s, o, std::size_t(X));
       const bool tp = double(sc) > limit;
       const bool cmb = lossless && cmb_test(s, o, std::size_t(X), x, y, z);
       out.tp += tp;
