@@ -127,35 +127,44 @@ template <class T, class Cmb>
 void scan_slice(const T* const s[3], const Index3& dims, const Index3& offset, int z, double limit, bool lossless,
                 const Cmb& cmb_test, SliceResult& out) {
   const int X = dims[0], Y = dims[1];
-  // Integer fields: the 27-voxel sums of a row, separably (nine contiguous column loads, which
-  // vectorise, then a 3-wide sum), instead of 27 scattered loads a voxel: the same integers.
-  // Real fields keep score_at's order of additions, which the scores' rounding depends on.
+  // Dense rows of integer fields: the 27-voxel sums of the row's object span, separably (nine
+  // contiguous column loads, which vectorise, then a 3-wide sum), instead of 27 scattered loads
+  // a voxel: the same integers. Real fields keep score_at's order of additions, which the
+  // scores' rounding depends on.
   thread_local std::vector<int> column;
   if constexpr (std::is_integral_v<T>) column.resize(std::size_t(X));
   for (int y = 1; y < Y - 1; ++y) {
     const T* c = s[1] + std::size_t(y) * X;
-    bool any = false;
-    for (int x = 1; x < X - 1; ++x) any |= c[x] != 0;
-    if (!any) continue;
+    int first = X, last = 0, count = 0;
+    for (int x = 1; x < X - 1; ++x)
+      if (c[x] != 0) first = std::min(first, x), last = x, ++count;
+    if (count == 0) continue;
+    // Dense rows only: a sparse one costs less by score_at's 27 loads a voxel.
+    bool by_columns = false;
     if constexpr (std::is_integral_v<T>) {
-      const std::size_t row = std::size_t(y) * std::size_t(X);
-      const T* r[9];
-      for (int dz = 0; dz < 3; ++dz)
-        for (int dy = -1; dy <= 1; ++dy) r[dz * 3 + dy + 1] = s[dz] + row + std::ptrdiff_t(dy) * std::ptrdiff_t(X);
-      int* col = column.data();
-      for (int x = 0; x < X; ++x)
-        col[x] = int(r[0][x]) + int(r[1][x]) + int(r[2][x]) + int(r[3][x]) + int(r[4][x]) + int(r[5][x]) + int(r[6][x]) +
-                 int(r[7][x]) + int(r[8][x]);
+      by_columns = 3 * count >= last - first + 3;
+      if (by_columns) {
+        const std::size_t row = std::size_t(y) * std::size_t(X);
+        const T* r[9];
+        for (int dz = 0; dz < 3; ++dz)
+          for (int dy = -1; dy <= 1; ++dy) r[dz * 3 + dy + 1] = s[dz] + row + std::ptrdiff_t(dy) * std::ptrdiff_t(X);
+        int* col = column.data();
+        for (int x = first - 1; x <= last + 1; ++x)
+          col[x] = int(r[0][x]) + int(r[1][x]) + int(r[2][x]) + int(r[3][x]) + int(r[4][x]) + int(r[5][x]) + int(r[6][x]) +
+                   int(r[7][x]) + int(r[8][x]);
+      }
     }
-    for (int x = 1; x < X - 1; ++x) {
+    for (int x = first; x <= last; ++x) {
       if (c[x] == 0) continue;
       ++out.objects;
       const std::size_t o = std::size_t(x) + std::size_t(y) * X;
       auto sc = decltype(score_at(s, o, std::size_t(X))){};
-      if constexpr (std::is_integral_v<T>)
-        sc = 27 * int(c[x]) - (column[std::size_t(x) - 1] + column[std::size_t(x)] + column[std::size_t(x) + 1]);
-      else
+      if constexpr (std::is_integral_v<T>) {
+        if (by_columns) sc = 27 * int(c[x]) - (column[std::size_t(x) - 1] + column[std::size_t(x)] + column[std::size_t(x) + 1]);
+        else sc = score_at(s, o, std::size_t(X));
+      } else {
         sc = score_at(s, o, std::size_t(X));
+      }
       const bool tp = double(sc) > limit;
       const bool cmb = lossless && cmb_test(s, o, std::size_t(X), x, y, z);
       out.tp += tp;
