@@ -394,8 +394,7 @@ long listen_overflows() {
 
 // httplib listens with a backlog of 5: of 64 connections opened at once (a page opens 6, a
 // script more) the kernel dropped the handshakes past the queue, and those clients waited a
-// second or more for a retransmitted SYN-ACK (a fuzz run stalled past its 5 s on one). The
-// server widens its backlog, so none is dropped.
+// second or more for a retransmitted SYN-ACK. The server widens its backlog, so none is dropped.
 TEST(EditServer, BurstOfConnectionsIsNotDroppedByTheListenBacklog) {
   Running r;
   const long before = listen_overflows();
