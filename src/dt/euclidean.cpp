@@ -63,7 +63,8 @@ std::vector<double> reciprocals(int n) {
 
 // One row of pass x: out[x] = s2x * (steps to the nearest background voxel)^2 for the n voxels of
 // src, the positions -1 and n counted as background (the pad).
-void edt_row(const std::uint8_t* src, int n, double s2x, int* dist, double* out) {
+// dist[x] = steps along the row to its nearest background voxel (the pad at -1 and n included).
+void row_steps(const std::uint8_t* src, int n, int* dist) {
   int last = -1;
   for (int x = 0; x < n; ++x) {
     if (!src[x]) last = x;
@@ -74,6 +75,10 @@ void edt_row(const std::uint8_t* src, int n, double s2x, int* dist, double* out)
     if (!src[x]) last = x;
     dist[x] = std::min(dist[x], last - x);
   }
+}
+
+void edt_row(const std::uint8_t* src, int n, double s2x, int* dist, double* out) {
+  row_steps(src, n, dist);
   for (int x = 0; x < n; ++x) out[x] = s2x * double(long(dist[x]) * dist[x]);
 }
 
@@ -339,9 +344,9 @@ inline std::uint32_t load_code(const float* p) {
   return u;
 }
 inline void store_code(float* p, std::uint32_t u) { std::memcpy(p, &u, sizeof u); }
-inline double code_d2(std::uint32_t c, double s2x, double s2y) {
-  const double dx = double(c & 0xffffu), dy = double(c >> 16);
-  return s2x * (dx * dx) + s2y * (dy * dy);
+// squared_distance() of the code's offset: (s2x dx^2 + s2y dy^2) + 0, the field's pass-y value.
+inline double code_d2(std::uint32_t c, const SquaredSpacing& s2) {
+  return squared_distance(s2, long(c & 0xffffu), long(c >> 16), 0);
 }
 
 constexpr int kLanes = 16;  // x columns gathered per block: one 64-byte line of each row
@@ -362,18 +367,9 @@ struct PlaneXY {
   void run(const std::uint8_t* mask, float* plane) {
     const int n = Y + 2;
     for (int y = 0; y < Y; ++y) {
-      const std::uint8_t* src = mask + std::size_t(y) * std::size_t(X);
+      row_steps(mask + std::size_t(y) * std::size_t(X), X, dist.data());
       float* row = plane + std::size_t(y) * std::size_t(X);
-      int last = -1;
-      for (int x = 0; x < X; ++x) {
-        if (!src[x]) last = x;
-        dist[std::size_t(x)] = x - last;
-      }
-      last = X;
-      for (int x = X - 1; x >= 0; --x) {
-        if (!src[x]) last = x;
-        store_code(row + x, std::uint32_t(std::min(dist[std::size_t(x)], last - x)));
-      }
+      for (int x = 0; x < X; ++x) store_code(row + x, std::uint32_t(dist[std::size_t(x)]));
     }
     for (int x0 = 0; x0 < X; x0 += kLanes) {
       const int w = std::min(kLanes, X - x0);
@@ -440,7 +436,7 @@ Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
           const float* src = base + std::size_t(z) * plane;
           for (int c = 0; c < w; ++c) {
             const std::uint32_t code = load_code(src + c);
-            in[std::size_t(c) * std::size_t(n) + std::size_t(z) + 1] = code_d2(code, s2[0], s2[1]);
+            in[std::size_t(c) * std::size_t(n) + std::size_t(z) + 1] = code_d2(code, s2);
             any[c] |= code != 0;
           }
         }
