@@ -158,13 +158,11 @@ void scan_slice(const T* const s[3], const Index3& dims, const Index3& offset, i
       if (c[x] == 0) continue;
       ++out.objects;
       const std::size_t o = std::size_t(x) + std::size_t(y) * X;
-      auto sc = decltype(score_at(s, o, std::size_t(X))){};
-      if constexpr (std::is_integral_v<T>) {
-        if (by_columns) sc = 27 * int(c[x]) - (column[std::size_t(x) - 1] + column[std::size_t(x)] + column[std::size_t(x) + 1]);
-        else sc = score_at(s, o, std::size_t(X));
-      } else {
-        sc = score_at(s, o, std::size_t(X));
-      }
+      const auto sc = [&] {
+        if constexpr (std::is_integral_v<T>)
+          if (by_columns) return 27 * int(c[x]) - (column[std::size_t(x) - 1] + column[std::size_t(x)] + column[std::size_t(x) + 1]);
+        return score_at(s, o, std::size_t(X));
+      }();
       const bool tp = double(sc) > limit;
       const bool cmb = lossless && cmb_test(s, o, std::size_t(X), x, y, z);
       out.tp += tp;
@@ -279,9 +277,16 @@ void cover_missing_euclidean(Skeleton& s, const EuclideanField& f, const std::ve
   std::unordered_map<std::size_t, std::uint32_t> kept;  // box index -> index into s.voxels
   kept.reserve(s.voxels.size() * 2);
   for (std::size_t n = 0; n < s.voxels.size(); ++n) kept.emplace(box_index(s.voxels[n].voxel), std::uint32_t(n));
+  // The strict ball test of kept voxel c at an offset, and the half-extent of c's box per axis:
+  // cover_missing()'s own, which the fallback below hands it.
+  auto inside = [&](const SkeletalVoxel& c, int dx, int dy, int dz) { return squared_distance(f.s2, dx, dy, dz) < c.dt * c.dt; };
+  auto ext = [&](const SkeletalVoxel& c) {
+    Index3 e;
+    for (int a = 0; a < 3; ++a) e[a] = int(std::ceil(c.dt / f.grid.spacing[std::size_t(a)]));
+    return e;
+  };
   auto covers = [&](const SkeletalVoxel& c, int x, int y, int z) {
-    const int dx = x + f.offset[0] - c.voxel[0], dy = y + f.offset[1] - c.voxel[1], dz = z + f.offset[2] - c.voxel[2];
-    return squared_distance(f.s2, dx, dy, dz) < c.dt * c.dt;
+    return inside(c, x + f.offset[0] - c.voxel[0], y + f.offset[1] - c.voxel[1], z + f.offset[2] - c.voxel[2]);
   };
   std::vector<std::vector<Index3>> rare(static_cast<std::size_t>(Z));
   tbb::parallel_for(tbb::blocked_range<int>(1, Z - 1), [&](const tbb::blocked_range<int>& r) {
@@ -299,13 +304,7 @@ void cover_missing_euclidean(Skeleton& s, const EuclideanField& f, const std::ve
   for (const auto& plane : rare) rare_count += plane.size();
   if (double(rare_count) * double(s.voxels.size()) > 4e8) {  // not rare after all: fill the balls
     cover_missing(
-        s, f.dims, f.offset, [&](std::size_t i) { return f.d2[i] != 0; },
-        [&](const SkeletalVoxel& c, int dx, int dy, int dz) { return squared_distance(f.s2, dx, dy, dz) < c.dt * c.dt; },
-        [&](const SkeletalVoxel& c) {
-          Index3 e;
-          for (int a = 0; a < 3; ++a) e[a] = int(std::ceil(c.dt / f.grid.spacing[std::size_t(a)]));
-          return e;
-        },
+        s, f.dims, f.offset, [&](std::size_t i) { return f.d2[i] != 0; }, inside, ext,
         [&](int x, int y, int z) { return euclidean_centre(f, x, y, z); }, progress);
     return;
   }
@@ -314,11 +313,11 @@ void cover_missing_euclidean(Skeleton& s, const EuclideanField& f, const std::ve
     for (const Index3& q : plane) {
       bool covered = false;
       for (const SkeletalVoxel& c : s.voxels) {
-        // The box cover_missing() fills for c: ceil(r / spacing) voxels each way.
+        // Within the box cover_missing() fills for c.
+        const Index3 e = ext(c);
         bool in_box = true;
         for (int a = 0; a < 3 && in_box; ++a)
-          in_box = std::abs(q[std::size_t(a)] + f.offset[std::size_t(a)] - c.voxel[std::size_t(a)]) <=
-                   int(std::ceil(c.dt / f.grid.spacing[std::size_t(a)]));
+          in_box = std::abs(q[std::size_t(a)] + f.offset[std::size_t(a)] - c.voxel[std::size_t(a)]) <= e[std::size_t(a)];
         if (in_box && covers(c, q[0], q[1], q[2])) {
           covered = true;
           break;
