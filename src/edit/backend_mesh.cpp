@@ -2,6 +2,7 @@
 // mask's blocks as a fog volume, OpenVDB's volume-to-mesh, Taubin smoothing, world coordinates.
 #include "voxrig/edit/mesh.hpp"
 #include "mesh_backend.hpp"
+#include "vdb_common.hpp"
 
 #include <Eigen/LU>
 #include <openvdb/openvdb.h>
@@ -9,23 +10,10 @@
 
 #include <algorithm>
 #include <cstring>
-#include <mutex>
 
 #include "voxrig/core/error.hpp"
 
 namespace voxrig::backend {
-
-namespace {
-
-openvdb::math::Transform::Ptr transform_of(const Geometry& g) {
-  const Eigen::Matrix4d m = g.index_to_world_matrix();
-  openvdb::math::Mat4d vm;  // OpenVDB multiplies row vectors: the transpose
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) vm(r, c) = m(c, r);
-  return openvdb::math::Transform::createLinearTransform(vm);
-}
-
-}  // namespace
 
 namespace {
 
@@ -156,7 +144,7 @@ void taubin_smooth(std::vector<openvdb::Vec3s>& points, const std::vector<openvd
 // outward).
 void to_world(SurfaceMesh& out, const Geometry& g, const std::vector<openvdb::Vec3s>& points,
               const std::vector<openvdb::Vec3I>& tris, const std::vector<openvdb::Vec4I>& quads) {
-  const auto xf = transform_of(g);
+  const auto xf = detail::vdb_transform(g);
   out.vertices.reserve(points.size());
   for (const auto& p : points) {
     const openvdb::Vec3d w = xf->indexToWorld(openvdb::Vec3d(p));
@@ -179,8 +167,7 @@ void to_world(SurfaceMesh& out, const Geometry& g, const std::vector<openvdb::Ve
 }  // namespace
 
 SurfaceMesh mask_surface(const Mask& mask, const MeshOptions& opt, Progress& progress) {
-  static std::once_flag once;
-  std::call_once(once, [] { openvdb::initialize(); });
+  detail::init_vdb();
   const Geometry& g = mask.geometry();
   progress.update("mesh", 0.0);
   const MaskView v(mask);

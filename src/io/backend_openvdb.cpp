@@ -11,13 +11,13 @@
 #include <cstdint>
 #include <limits>
 
-#include <mutex>
 
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
 #include "voxrig/io/vdb_io.hpp"
 #include "backends.hpp"
+#include "vdb_common.hpp"
 #include "vdb_walk.hpp"
 
 namespace fs = std::filesystem;
@@ -26,19 +26,7 @@ namespace voxrig::backend {
 
 namespace {
 
-void init_vdb() {
-  static std::once_flag once;
-  std::call_once(once, [] { openvdb::initialize(); });
-}
-
-openvdb::math::Transform::Ptr transform_of(const Geometry& g) {
-  const Eigen::Matrix4d m = g.index_to_world_matrix();
-  // OpenVDB multiplies row vectors (p' = p * M): store the transpose.
-  openvdb::math::Mat4d vm;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) vm(r, c) = m(c, r);
-  return openvdb::math::Transform::createLinearTransform(vm);
-}
+using detail::init_vdb;
 
 // OpenVDB stamps every file with a random UUID (36 ASCII characters after the 21-byte header
 // start), so two writes of one grid differ. Replace it by one derived from the rest of the file
@@ -81,7 +69,7 @@ openvdb::FloatGrid::Ptr float_grid(const std::string& name, const AnyGrid& v, co
   auto grid = openvdb::FloatGrid::create(0.0f);
   grid->setName(name);
   grid->setGridClass(openvdb::GRID_FOG_VOLUME);
-  grid->setTransform(transform_of(g));
+  grid->setTransform(detail::vdb_transform(g));
   grid->insertMeta("voxrig_dims", openvdb::Vec3IMetadata(openvdb::Vec3i(g.dims[0], g.dims[1], g.dims[2])));
   std::visit(
       [&](const auto& src) {
@@ -255,7 +243,7 @@ std::uintmax_t vdb_mask_bytes(const Mask& mask) {
   init_vdb();
   const Geometry& g = mask.geometry();
   auto grid = openvdb::BoolGrid::create(false);
-  grid->setTransform(transform_of(g));
+  grid->setTransform(detail::vdb_transform(g));
   auto acc = grid->getAccessor();
   for (int k = 0; k < g.dims[2]; ++k)
     for (int j = 0; j < g.dims[1]; ++j) {
