@@ -28,16 +28,11 @@ import time
 
 import numpy as np
 
+import peers
+from peers import nrrd_u8
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 DATA = os.path.join(HERE, "..", "tests", "data", "debian")
-
-
-def nrrd_u8(path, a, spacing=(1, 1, 1)):
-    h = (f"NRRD0004\ntype: uint8\ndimension: 3\nsizes: {a.shape[2]} {a.shape[1]} {a.shape[0]}\n"
-         f"space: left-posterior-superior\nspace directions: ({spacing[0]},0,0) (0,{spacing[1]},0) (0,0,{spacing[2]})\n"
-         "encoding: raw\n\n")
-    with open(path, "wb") as f:
-        f.write(h.encode() + np.ascontiguousarray(a, np.uint8).tobytes())
 
 
 def read_back(voxrig, path, tmp):
@@ -107,8 +102,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         comp = None
         if a.peers:
-            out = os.path.join(tmp, "peers")
-            subprocess.run(["bash", os.path.join(a.peers, "build.sh"), out], check=True, capture_output=True)
+            out = peers.build(a.peers, tmp)
             comp = os.path.join(out, "comp")
         for name, v in volumes(voxrig, tmp).items():
             n = v.size
@@ -134,8 +128,8 @@ def main():
                 v.tofile(raw)
                 res = subprocess.run([comp, raw, str(v.shape[2]), str(v.shape[1]), str(v.shape[0]), str(a.reps),
                                       os.path.join(tmp, "peer")], check=True, capture_output=True, text=True).stdout
-                peers = [json.loads(l) for l in res.splitlines() if l.startswith("{")]
-                cr = [p for p in peers if p["codec"].startswith("crackle")]
+                results = [json.loads(l) for l in res.splitlines() if l.startswith("{")]
+                cr = [p for p in results if p["codec"].startswith("crackle")]
                 best = min(cr, key=lambda p: p["bytes"])
                 xz = min(len(lzma.compress(open(os.path.join(tmp, "peer." + p["codec"]), "rb").read(),
                                            preset=9 | lzma.PRESET_EXTREME)) for p in cr)

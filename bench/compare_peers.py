@@ -32,19 +32,14 @@ import time
 
 import numpy as np
 
+import peers
+from peers import nrrd_u8
+
 
 def ball(n):
     c = (n - 1) / 2
     z, y, x = np.ogrid[:n, :n, :n]
     return (((x - c) ** 2 + (y - c) ** 2 + (z - c) ** 2) <= (0.45 * n) ** 2).astype(np.uint8)
-
-
-def nrrd_u8(path, a, spacing):
-    h = (f"NRRD0004\ntype: uint8\ndimension: 3\nsizes: {a.shape[2]} {a.shape[1]} {a.shape[0]}\n"
-         f"space: left-posterior-superior\nspace directions: ({spacing[0]},0,0) (0,{spacing[1]},0) (0,0,{spacing[2]})\n"
-         "encoding: raw\n\n")
-    with open(path, "wb") as f:
-        f.write(h.encode() + np.ascontiguousarray(a, np.uint8).tobytes())
 
 
 def run_json(cmd):
@@ -82,8 +77,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         peer_edt = None
         if a.peers:
-            out = os.path.join(tmp, "peers")
-            subprocess.run(["bash", os.path.join(a.peers, "build.sh"), out], check=True, capture_output=True)
+            out = peers.build(a.peers, tmp)
             peer_edt = os.path.join(out, "edt")
         print("| row | voxrig | seung-lab edt | ratio |")
         print("|---|---|---|---|")
