@@ -10,6 +10,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <memory>
 #include <thread>
@@ -51,16 +52,29 @@ void exchange(int port, const std::string& request) {
   a.sin_port = htons(std::uint16_t(port));
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
-    (void)::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
+    for (std::size_t sent = 0; sent < request.size();) {  // a signal may cut a send short
+      const ssize_t n = ::send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;  // the server closed first: what it answers is still read below
+      sent += std::size_t(n);
+    }
     ::shutdown(fd, SHUT_WR);  // the request ends here: the server need not wait for more
+    // libFuzzer's -timeout watchdog is a SIGALRM every second: poll() and recv() then end early
+    // with EINTR, which is no answer from the server. Only the deadline's passing is a hang.
     char buf[65536];
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
     for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now()).count();
       pollfd p{fd, POLLIN, 0};
-      if (::poll(&p, 1, 5000) <= 0) {
+      const int r = left > 0 ? ::poll(&p, 1, int(left)) : 0;
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) {
         std::fprintf(stderr, "the server neither answered nor closed within 5 s\n");
         std::abort();
       }
-      if (::recv(fd, buf, sizeof buf, 0) <= 0) break;
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
     }
   }
   ::close(fd);
