@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -128,48 +129,76 @@ void scan_slice(const T* const s[3], const Index3& dims, const Index3& offset, i
                 const Cmb& cmb_test, SliceResult& out) {
   const int X = dims[0], Y = dims[1];
   // Dense rows of integer fields: the 27-voxel sums of the row's object span, separably (nine
-  // contiguous column loads, which vectorise, then a 3-wide sum), instead of 27 scattered loads
-  // a voxel: the same integers. Real fields keep score_at's order of additions, which the
-  // scores' rounding depends on.
-  thread_local std::vector<int> column;
-  if constexpr (std::is_integral_v<T>) column.resize(std::size_t(X));
+  // contiguous column loads, then a 3-wide sum), and the scores, the object count and the
+  // test against the limit in one branch-free pass over the span, which vectorises; only the
+  // rare voxels that pass are visited again. The same integers as score_at, and for an integer
+  // score, score > limit exactly when score > floor(limit). Real fields keep score_at's order
+  // of additions, which the scores' rounding depends on.
+  thread_local std::vector<int> column_tls, score_tls;
+  std::vector<int>& column = column_tls;  // one TLS look-up a slice, not one a row
+  std::vector<int>& score = score_tls;
+  [[maybe_unused]] const bool none_pass = !(limit < 2147483647.0);  // NaN too: nothing is above it
+  [[maybe_unused]] const int int_limit = none_pass ? 0 : limit < -2147483648.0 ? INT_MIN : int(std::floor(limit));
+  if constexpr (std::is_integral_v<T>) column.resize(std::size_t(X)), score.resize(std::size_t(X));
+  std::size_t objects = 0, tps = 0, cmbs = 0;
   for (int y = 1; y < Y - 1; ++y) {
     const T* c = s[1] + std::size_t(y) * X;
     int first = X, last = 0, count = 0;
-    for (int x = 1; x < X - 1; ++x)
-      if (c[x] != 0) first = std::min(first, x), last = x, ++count;
-    if (count == 0) continue;
-    // Dense rows only: a sparse one costs less by score_at's 27 loads a voxel.
-    bool by_columns = false;
+    if constexpr (std::is_integral_v<T>) {  // the span by bytes, eight at a time; then a branch-free count
+      const auto* bytes = reinterpret_cast<const std::uint8_t*>(c + 1);
+      const int n = (X - 2) * int(sizeof(T));
+      const int lo = first_nonzero(bytes, n);
+      if (lo == n) continue;
+      first = 1 + lo / int(sizeof(T)), last = 1 + last_nonzero(bytes, n) / int(sizeof(T));
+      for (int x = first; x <= last; ++x) count += c[x] != 0;
+    } else {
+      for (int x = 1; x < X - 1; ++x)
+        if (c[x] != 0) first = std::min(first, x), last = x, ++count;
+      if (count == 0) continue;
+    }
+    objects += std::size_t(count);
+    auto keep = [&](int x, double sc, bool tp, bool cmb) {
+      tps += tp;
+      cmbs += cmb;
+      if (tp || cmb) out.voxels.push_back({{x + offset[0], y + offset[1], z + offset[2]}, double(c[x]), sc, cmb});
+    };
     if constexpr (std::is_integral_v<T>) {
-      by_columns = 3 * count >= last - first + 3;
-      if (by_columns) {
+      // Dense rows only: a sparse one costs less by score_at's 27 loads a voxel.
+      if (3 * count >= last - first + 3) {
         const std::size_t row = std::size_t(y) * std::size_t(X);
         const T* r[9];
         for (int dz = 0; dz < 3; ++dz)
           for (int dy = -1; dy <= 1; ++dy) r[dz * 3 + dy + 1] = s[dz] + row + std::ptrdiff_t(dy) * std::ptrdiff_t(X);
         int* col = column.data();
+        int* sc = score.data();
         for (int x = first - 1; x <= last + 1; ++x)
           col[x] = int(r[0][x]) + int(r[1][x]) + int(r[2][x]) + int(r[3][x]) + int(r[4][x]) + int(r[5][x]) + int(r[6][x]) +
                    int(r[7][x]) + int(r[8][x]);
+        int passing = 0;
+        for (int x = first; x <= last; ++x) {
+          sc[x] = 27 * int(c[x]) - (col[x - 1] + col[x] + col[x + 1]);
+          passing += (c[x] != 0) & (sc[x] > int_limit);
+        }
+        if (none_pass) passing = 0;
+        if (passing == 0 && !lossless) continue;
+        for (int x = first; x <= last; ++x) {
+          if (c[x] == 0) continue;
+          const bool tp = !none_pass && sc[x] > int_limit;
+          keep(x, double(sc[x]), tp, lossless && cmb_test(s, std::size_t(x) + row, std::size_t(X), x, y, z));
+        }
+        continue;
       }
     }
     for (int x = first; x <= last; ++x) {
       if (c[x] == 0) continue;
-      ++out.objects;
       const std::size_t o = std::size_t(x) + std::size_t(y) * X;
-      const auto sc = [&] {
-        if constexpr (std::is_integral_v<T>)
-          if (by_columns) return 27 * int(c[x]) - (column[std::size_t(x) - 1] + column[std::size_t(x)] + column[std::size_t(x) + 1]);
-        return score_at(s, o, std::size_t(X));
-      }();
-      const bool tp = double(sc) > limit;
-      const bool cmb = lossless && cmb_test(s, o, std::size_t(X), x, y, z);
-      out.tp += tp;
-      out.cmb += cmb;
-      if (tp || cmb) out.voxels.push_back({{x + offset[0], y + offset[1], z + offset[2]}, double(c[x]), double(sc), cmb});
+      const auto sc = score_at(s, o, std::size_t(X));
+      keep(x, double(sc), double(sc) > limit, lossless && cmb_test(s, o, std::size_t(X), x, y, z));
     }
   }
+  out.objects += objects;
+  out.tp += tps;
+  out.cmb += cmbs;
 }
 
 Skeleton gather(Skeleton s, std::vector<SliceResult>& per_slice) {

@@ -177,3 +177,55 @@ TEST(Skeleton, CmbLookupTableMatchesBruteForceOnBalls) {
     EXPECT_EQ(disagreements, 0) << "r " << r;
   }
 }
+
+// The scan's dense-row path (column sums, branch-free scores and counts) against the score
+// written out from its definition, voxel by voxel: random masks from sparse to nearly full, so
+// that both the dense and the sparse rows are taken, limits that fall exactly on a score (TP =
+// score / 26) and between scores, anisotropic weights, and the lossless centres.
+TEST(Skeleton, DenseRowScanEqualsTheScoreByDefinitionOnRandomMasks) {
+  for (unsigned seed = 1; seed <= 6; ++seed)
+    for (const double p : {0.25, 0.6, 0.9})
+      for (const std::array<double, 3> sp : {std::array<double, 3>{1, 1, 1}, std::array<double, 3>{1, 1, 2.5}}) {
+        Mask m = fixtures::random_mask(37, 23, 19, seed * 7 + unsigned(p * 10), p, seed % 3);
+        m.geometry().spacing = sp;
+        const ChamferField f = chamfer_field(m, ChamferWeights::for_spacing(sp));
+        const int X = f.dims[0], Y = f.dims[1], Z = f.dims[2];
+        auto d = [&](int x, int y, int z) { return int(f.d[f.index(x, y, z)]); };
+        for (const double tp : {0.0, 27.0 / 26.0, 1.3, 2.0, 54.0 / 26.0, 2.85}) {
+          if (tp >= metric_of(f).max_thinness()) continue;
+          for (const bool lossless : {false, true}) {
+            if (lossless && !f.weights.is345()) continue;  // other masks add a safety net's centres
+            const Skeleton s = extract_skeleton(f, ResolvedSkeleton(metric_of(f), tp, lossless, DistanceMethod::two_pass));
+            std::vector<SkeletalVoxel> want;
+            std::size_t objects = 0, tps = 0, cmbs = 0;
+            for (int z = 1; z < Z - 1; ++z)
+              for (int y = 1; y < Y - 1; ++y)
+                for (int x = 1; x < X - 1; ++x) {
+                  if (d(x, y, z) == 0) continue;
+                  ++objects;
+                  int sum = 0;
+                  for (int dz = -1; dz <= 1; ++dz)
+                    for (int dy = -1; dy <= 1; ++dy)
+                      for (int dx = -1; dx <= 1; ++dx) sum += d(x + dx, y + dy, z + dz);
+                  const int score = 27 * d(x, y, z) - sum;
+                  const Index3 v{x + f.offset[0], y + f.offset[1], z + f.offset[2]};
+                  const bool t = double(score) > 26.0 * tp, c = lossless && is_cmb(f, v[0], v[1], v[2]);
+                  tps += t, cmbs += c;
+                  if (t || c) want.push_back({v, double(d(x, y, z)), double(score), c});
+                }
+            const std::string at = "seed " + std::to_string(seed) + " p " + std::to_string(p) + " z spacing " +
+                                   std::to_string(sp[2]) + " TP " + std::to_string(tp) + (lossless ? " lossless" : "");
+            EXPECT_EQ(s.object_voxels, objects) << at;
+            EXPECT_EQ(s.thinness_voxels, tps) << at;
+            EXPECT_EQ(s.cmb_voxels, cmbs) << at;
+            ASSERT_EQ(s.voxels.size(), want.size()) << at;
+            for (std::size_t i = 0; i < want.size(); ++i) {
+              EXPECT_EQ(s.voxels[i].voxel, want[i].voxel) << at;
+              EXPECT_EQ(s.voxels[i].dt, want[i].dt) << at;
+              EXPECT_EQ(s.voxels[i].score, want[i].score) << at;
+              EXPECT_EQ(s.voxels[i].cmb, want[i].cmb) << at;
+            }
+          }
+        }
+      }
+}
