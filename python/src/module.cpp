@@ -293,11 +293,26 @@ SegmentRule rule_for(const py::object& threshold, const py::object& label) {
 // A volume made from a numpy bool array (its bytes are 0 and 1: a mask as it is).
 bool is_bool_volume(const Volume& v) { return v.array && py::array(v.array).dtype().kind() == 'b'; }
 
-// A mask of the array (the array itself when it is bool, or 0/1 uint8, and the rule is the default).
+// Whether every byte is 0 or 1 (a uint8 array that is already a mask), 64 at a time.
+bool zero_one(const std::uint8_t* d, std::size_t n) {
+  std::size_t i = 0;
+  for (; i + 64 <= n; i += 64) {
+    std::uint8_t high = 0;
+    for (std::size_t j = 0; j < 64; ++j) high |= d[i + j];
+    if (high > 1) return false;
+  }
+  for (; i < n; ++i)
+    if (d[i] > 1) return false;
+  return true;
+}
+
+// A mask of the array: the array itself, without a copy, when it is bool or 0/1 uint8 and the
+// rule is the default (the mask segment() would make equals it).
 Mask mask_of(const AnyGrid& g, const SegmentRule& rule, bool is_bool) {
-  if (is_bool && rule.mode == SegmentRule::Mode::positive) {
-    const auto& m = std::get<Mask>(g);
-    return Mask::borrow(m.geometry(), const_cast<std::uint8_t*>(m.data()), std::shared_ptr<const void>(&m, [](const void*) {}));
+  if (rule.mode == SegmentRule::Mode::positive) {
+    const auto* m = std::get_if<Mask>(&g);
+    if (m && (is_bool || zero_one(m->data(), m->size())))
+      return Mask::borrow(m->geometry(), const_cast<std::uint8_t*>(m->data()), std::shared_ptr<const void>(m, [](const void*) {}));
   }
   return segment(g, rule);
 }
@@ -545,9 +560,7 @@ void bind_volume_files(py::module_& m) {
     const SegmentRule rule = rule_for(threshold, label);
     const Compressed c = interruptible([&](Progress& p) {
       if (labels) return compress_labels(v.grid, co, p);
-      const Mask mask = mask_of(v.grid, rule, is_bool);
-      if (count_nonzero(mask) == 0) throw InvalidData("the object is empty: nothing to compress");
-      return compress(mask, co, p);
+      return compress(mask_of(v.grid, rule, is_bool), co, p);  // it refuses an empty object
     });
     return py::bytes(reinterpret_cast<const char*>(c.bytes.data()), c.bytes.size());
   }, py::arg("volume"), py::arg("lossless"), py::arg("thinness"), py::arg("metric"), py::arg("threshold"), py::arg("label"));
