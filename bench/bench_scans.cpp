@@ -164,6 +164,52 @@ static void BM_ReadVdb_Ball256(benchmark::State& st) {
 }
 BENCHMARK(BM_ReadVdb_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// NRRD files at 512^3, read and written by `voxrig` (header, samples, the atomic rename): a
+// uint8 mask (134 MB) and the float32 distances `voxrig distance` writes (537 MB), raw, to the
+// page cache; bytes/s = voxel bytes. The gzip rows are for scale (zlib's deflate at its
+// default level). Files live in the temporary folder and are removed at exit.
+namespace {
+const AnyGrid& nrrd_volume(bool f32) {
+  static const AnyGrid mask = [] {
+    Geometry g;
+    g.dims = {512, 512, 512};
+    g.spacing = {0.8, 0.8, 1.5};
+    Mask b(g, Mask::Uninitialized{});
+    std::uint8_t* d = b.data();
+    for (int k = 0; k < 512; ++k)
+      for (int j = 0; j < 512; ++j)
+        for (int i = 0; i < 512; ++i, ++d) *d = (i - 255.5) * (i - 255.5) + (j - 255.5) * (j - 255.5) + (k - 255.5) * (k - 255.5) <= 230.0 * 230.0;
+    return AnyGrid(std::move(b));
+  }();
+  static const AnyGrid dist = [] { return AnyGrid(euclidean_distance(std::get<Mask>(mask))); }();
+  return f32 ? dist : mask;
+}
+struct TempFile {
+  fs::path path;
+  explicit TempFile(const std::string& name) : path(fs::temp_directory_path() / ("voxrig-bench-" + std::to_string(::getpid()) + "-" + name)) {}
+  ~TempFile() { fs::remove(path); }
+};
+std::int64_t volume_bytes(const AnyGrid& v) { return std::int64_t(geometry_of(v).voxel_count() * voxel_size(type_of(v))); }
+}  // namespace
+
+static void BM_WriteNrrd_512(benchmark::State& st) {
+  const AnyGrid& v = nrrd_volume(st.range(0) == 1);
+  const TempFile file("write.nrrd");
+  const WriteOptions opt{.compress = st.range(1) == 1};
+  for (auto _ : st) write_volume(file.path, v, opt);
+  st.SetBytesProcessed(st.iterations() * volume_bytes(v));
+}
+BENCHMARK(BM_WriteNrrd_512)->ArgNames({"f32", "gzip"})->Args({0, 0})->Args({1, 0})->Args({0, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+static void BM_ReadNrrd_512(benchmark::State& st) {
+  const AnyGrid& v = nrrd_volume(st.range(0) == 1);
+  const TempFile file("read.nrrd");
+  write_volume(file.path, v, WriteOptions{.compress = st.range(1) == 1});
+  for (auto _ : st) benchmark::DoNotOptimize(read_volume(file.path));
+  st.SetBytesProcessed(st.iterations() * volume_bytes(v));
+}
+BENCHMARK(BM_ReadNrrd_512)->ArgNames({"f32", "gzip"})->Args({0, 0})->Args({1, 0})->Args({0, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // The anisotropic chamfer mask (scalar passes + verification) on the same ball.
 static void BM_AnisotropicChamfer_Ball256(benchmark::State& st) {
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
