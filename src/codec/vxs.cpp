@@ -143,14 +143,10 @@ std::uint32_t dict_for(std::size_t n, int preset) {
 
 // Raw LZMA2 (xz's coder without the .xz container, whose index and footer would cost ~60 bytes
 // a file): our header holds the dictionary size and our CRC-32 covers the bytes.
-// The match finder looks for matches up to 64 bytes long, not the 273 of presets 7 to 9: on
-// these bodies (varints of run ends and radii) the longer search took 1.6-1.9x the time for the
-// same bytes, or within 0.1 %, on every mask of the tests and benchmarks.
 std::vector<std::uint8_t> lzma2_encode(std::span<const std::uint8_t> in, int preset, std::uint32_t dict) {
   lzma_options_lzma o;
   lzma_lzma_preset(&o, std::uint32_t(preset));
   o.dict_size = dict;
-  o.nice_len = std::min<std::uint32_t>(o.nice_len, 64);
   const lzma_filter filters[2] = {{LZMA_FILTER_LZMA2, &o}, {LZMA_VLI_UNKNOWN, nullptr}};
   std::vector<std::uint8_t> out(in.size() + in.size() / 16 + 1024);
   std::size_t pos = 0;

@@ -18,9 +18,8 @@
 // Lossless mode codes both mask payloads and the labels payload of the mask (and, when asked, the
 // lossless skeleton: regrowth == O exactly), and keeps the smallest; compress_labels() keeps a label map's
 // values; lossy mode (a thinness) stores the skeleton only. The body is compressed
-// (but for labels, whose arithmetic-coded body is stored as it is) with LZMA2, xz's coder (liblzma, preset 9 with matches
-// searched up to 64 bytes, not 273: the bodies are kilobytes to a few hundred, where its ratio beats zstd's and zlib's
-// and its speed costs milliseconds), without the .xz
+// (but for labels, whose arithmetic-coded body is stored as it is) with LZMA2, xz's coder (liblzma, preset 9: the bodies are kilobytes to a few hundred, where
+// its ratio beats zstd's and zlib's and its speed costs milliseconds), without the .xz
 // container, and the whole file is covered by a CRC-32 (zlib) at its end. The header is a few
 // dozen bytes (geometry fields that hold their defaults are left out).
 //
