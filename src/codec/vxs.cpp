@@ -551,23 +551,29 @@ Compressed compress(const Mask& mask, const CompressOptions& opt, Progress& prog
   progress.update("code", 0.5);
   if (opt.lossless) {
     // The row coding (with its bit-plane alternative) and the context-modelled labels coding of
-    // the mask's two values, side by side; the smallest is kept.
-    Compressed m, l;
-    std::uint64_t rows = 0, bits = 0;
+    // the mask's two values, side by side; the smallest is kept. The labels body is stored as it
+    // is, but the rows (and bits) bodies go through LZMA2, which at preset 9 took 48 of the
+    // 53 ms of the head CT's bone mask. So each is first packed at preset 1 (hc4, about 6x
+    // faster): where the labels body is under kHopeless of that size, preset 9 cannot close the gap
+    // (it came within 0.85-0.92 of preset 1 on every mask measured) and is skipped; elsewhere the
+    // body is coded at the options' preset as before and the smallest file wins.
+    constexpr double kHopeless = 0.7;
+    std::vector<std::uint8_t> rows_body, bits_body;
+    std::size_t rows_quick = 0, bits_quick = 0;
+    Compressed l;
+    const bool estimate = opt.preset > 1 && !opt.every_candidate;
+    auto quick = [&](const std::vector<std::uint8_t>& body) {
+      return estimate ? lzma2_encode(body, 1, dict_for(body.size(), 1)).size() : 0;
+    };
     tbb::parallel_invoke(
         [&] {
-          VxsInfo mk = info;
-          mk.payload = VxsPayload::mask;
-          const std::vector<std::uint8_t> rows_body = encode_mask_rows(mask);
-          m = finish(mk, rows_body, opt.preset);
-          rows = m.bytes.size();
+          rows_body = encode_mask_rows(mask);
+          rows_quick = quick(rows_body);
           // One bit a voxel pays only where runs are short (noise): its body is voxels/8 bytes,
           // the rows' about one byte a run end. Skip coding it where the rows are far smaller.
           if (rows_body.size() * 4 > (mask.size() + 7) / 8) {
-            mk.payload = VxsPayload::bits;
-            Compressed b = finish(mk, encode_mask_bits(mask), opt.preset);
-            bits = b.bytes.size();
-            if (bits < rows) m = std::move(b);
+            bits_body = encode_mask_bits(mask);
+            bits_quick = quick(bits_body);
           }
         },
         [&] {
@@ -575,9 +581,24 @@ Compressed compress(const Mask& mask, const CompressOptions& opt, Progress& prog
           mk.payload = VxsPayload::labels;
           l = finish(mk, encode_labels(mask, progress), opt.preset);
         });
-    const std::uint64_t sk = best.skeleton_candidate, labels = l.bytes.size();
-    if (labels < m.bytes.size()) m = std::move(l);
-    if (best.bytes.empty() || m.bytes.size() <= best.bytes.size()) best = std::move(m);
+    const std::uint64_t labels = l.bytes.size();
+    const auto hopeless = [&](std::size_t quick_size) { return estimate && double(labels) < kHopeless * double(quick_size); };
+    // Chosen in the order the candidates always were: the rows, the bits where strictly smaller, the labels where strictly smaller.
+    std::optional<Compressed> m;
+    std::uint64_t rows = 0, bits = 0;
+    const auto consider = [&](const std::vector<std::uint8_t>& body, std::size_t quick_size, VxsPayload payload, std::uint64_t& size) {
+      if (body.empty() || hopeless(quick_size)) return;
+      VxsInfo mk = info;
+      mk.payload = payload;
+      Compressed c = finish(mk, body, opt.preset);
+      size = c.bytes.size();
+      if (!m || c.bytes.size() < m->bytes.size()) m = std::move(c);
+    };
+    consider(rows_body, rows_quick, VxsPayload::mask, rows);
+    consider(bits_body, bits_quick, VxsPayload::bits, bits);
+    if (!m || labels < m->bytes.size()) m = std::move(l);
+    const std::uint64_t sk = best.skeleton_candidate;
+    if (best.bytes.empty() || m->bytes.size() <= best.bytes.size()) best = std::move(*m);
     best.skeleton_candidate = sk, best.mask_candidate = rows, best.bits_candidate = bits, best.labels_candidate = labels;
   }
   progress.update("code", 1.0);

@@ -237,3 +237,47 @@ TEST(Vxs, HostileRowBodiesAreRefusedNotReadPast) {
 TEST(Vxs, EmptyObjectIsRefused) {
   EXPECT_THROW(compress(Mask(fixtures::dims(8, 8, 8))), InvalidData);
 }
+
+// Lossless mode skips coding the rows and bits at the full preset where a quick packing shows
+// the labels body far smaller. The skip must never change the file: on seeded noise, blobs and
+// stripes of every density, the built-in volumes and the skull CT's bone mask, it is byte for
+// byte the file that coding every candidate gives.
+TEST(Vxs, SkippingHopelessCandidatesNeverChangesTheFile) {
+  std::vector<std::pair<std::string, Mask>> cases;
+  for (unsigned seed = 1; seed <= 8; ++seed)
+    for (const double p : {0.03, 0.2, 0.5, 0.8}) {
+      const Index3 d{18 + int(seed) * 7, 15 + int(seed) * 5, 9 + int(seed) * 4};
+      const std::string at = " seed " + std::to_string(seed) + " p " + std::to_string(p);
+      cases.emplace_back("noise" + at, noise(d, seed * 17 + unsigned(p * 100), p));
+      cases.emplace_back("blobs" + at, random_mask(d[0], d[1], d[2], seed * 19 + unsigned(p * 100), p, 2));
+      Mask stripes(fixtures::dims(d[0], d[1], d[2]));
+      for (int k = 0; k < d[2]; ++k)
+        for (int j = 0; j < d[1]; ++j)
+          for (int i = 0; i < d[0]; ++i) stripes(i, j, k) = (i / (1 + int(seed % 4)) + j / 3 + k) % 4 == 0;
+      cases.emplace_back("stripes" + at, std::move(stripes));
+    }
+  cases.emplace_back("insect", generate("insect"));
+  cases.emplace_back("trachea", generate("trachea"));
+  const auto ct = std::filesystem::path(VOXRIG_SOURCE_DIR) / "tests/data/debian/cranium/matrix.dat";
+  if (std::filesystem::exists(ct)) {
+    RawLayout L;
+    L.dims = {256, 256, 108};
+    L.type = VoxelType::i16;
+    cases.emplace_back("skull CT bone", segment(read_raw(ct, L), SegmentRule::threshold(226)));
+  }
+  std::size_t skipped = 0;
+  for (const auto& [name, m] : cases) {
+    if (count_nonzero(m) == 0) continue;
+    SCOPED_TRACE(name);
+    CompressOptions o;
+    o.lossless = true;
+    const Compressed quick = compress(m, o);
+    o.every_candidate = true;
+    const Compressed every = compress(m, o);
+    EXPECT_EQ(quick.bytes, every.bytes) << "rows " << every.mask_candidate << ", bits " << every.bits_candidate
+                                        << ", labels " << every.labels_candidate;
+    EXPECT_GT(every.mask_candidate, 0u);
+    skipped += quick.mask_candidate == 0;
+  }
+  EXPECT_GT(skipped, cases.size() / 4);  // the skip is taken (else the test checks nothing)
+}

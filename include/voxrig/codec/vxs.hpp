@@ -55,6 +55,11 @@ struct CompressOptions {
   SkeletonOptions skeleton;  // thinness and metric of the stored skeleton (lossless is set from above)
   TreeOptions tree;          // alpha and culling, stored so decompression rebuilds the same tree
   int preset = 9;            // xz preset, 0..9
+  /// Lossless mode packs the rows and bits bodies at preset 1 first and skips their coding at
+  /// `preset` where the labels body is under 0.7 of that (it cannot win there: preset 9 came
+  /// within 0.85-0.92 of preset 1 on every mask measured). True codes every candidate at
+  /// `preset`: the same file wherever the skip was right (the tests check it), slower.
+  bool every_candidate = false;
   void validate() const;     // throws InvalidArgument
 };
 
@@ -73,7 +78,8 @@ struct VxsInfo : Provenance {
 struct Compressed {
   std::vector<std::uint8_t> bytes;  // the whole file
   VxsInfo info;
-  /// Sizes of the candidates coded (file bytes; 0 where not coded): lossless mode codes both.
+  /// Sizes of the candidates coded (file bytes; 0 where not coded or skipped, see
+  /// CompressOptions::every_candidate).
   std::uint64_t mask_candidate = 0, skeleton_candidate = 0, bits_candidate = 0, labels_candidate = 0;
 };
 
