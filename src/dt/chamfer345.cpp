@@ -397,16 +397,23 @@ std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std
         spans[std::size_t(z) * Y + y] = {lo, hi};
       }
   }
-  // Sweep pairs until one changes nothing: the halo's values then reach every voxel through its
-  // cheapest path inside the block (a pair is exact for <3,4,5>; the repeat is the check).
-  std::vector<u16> before(n);
-  for (;;) {
-    std::memcpy(before.data(), out, n * sizeof(u16));
-    if (fast)
-      two_pass(f, spans, null_progress());
-    else
+  // For <3,4,5> one sweep pair is exact: a cheapest path can be taken monotone in each axis (its
+  // steps share the signs of its displacement), so its steps reorder, inside the box of its ends,
+  // into those the forward sweep follows and then those the backward sweep follows; from any
+  // sources with any values. (A second pair here only confirmed it, and with its copy of the block
+  // it took more time than the first; tests/pipeline/test_blockwise.cpp checks against Dijkstra.)
+  // Other weights: sweep pairs until one changes nothing, the copy for the check in a buffer kept
+  // by the thread, so a round of blocks does not map fresh pages for it each time.
+  if (fast) {
+    two_pass(f, spans, null_progress());
+  } else {
+    thread_local std::vector<u16> before;
+    before.resize(n);
+    for (;;) {
+      std::memcpy(before.data(), out, n * sizeof(u16));
       generic_sweeps(f, null_progress());
-    if (std::memcmp(before.data(), out, n * sizeof(u16)) == 0) break;
+      if (std::memcmp(before.data(), out, n * sizeof(u16)) == 0) break;
+    }
   }
   std::size_t changed = 0;
   for (std::size_t i = 0; i < n; ++i) changed += out[i] != std::min(in[i], unknown);

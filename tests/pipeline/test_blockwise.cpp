@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <queue>
+#include <random>
 #include <cstring>
 #include <vector>
 
@@ -186,4 +188,53 @@ TEST(Blockwise, RefusesWhatIsNotLocal) {
   EXPECT_THROW(check_block_options(Metric::chamfer345(), so), InvalidArgument);
   EXPECT_THROW(merge_block_skeletons({}), InvalidArgument);
   EXPECT_THROW(edt_pass_line({2, 2, 2}, 0, 1.0, nullptr), InvalidArgument);
+}
+
+// One block's relaxation by its definition: every interior voxel's value lowered to the cheapest
+// path (mask steps) from any voxel of the block, halo included, whose values stay fixed; values
+// above chamfer_unknown() count as it. Dijkstra over the block, against chamfer_relax_block, on
+// random blocks with random halo and interior values (background 0, some known, the rest
+// unknown), for the <3,4,5> mask (whose one sweep pair is exact) and anisotropic weights.
+TEST(Blockwise, RelaxIsTheCheapestPathFromAnyVoxelOfTheBlock) {
+  for (const auto& spacing : {std::array<double, 3>{1, 1, 1}, std::array<double, 3>{0.6, 1.0, 1.5}})
+    for (unsigned seed = 1; seed <= 12; ++seed) {
+      const ChamferWeights w = ChamferWeights::for_spacing(spacing);
+      const std::uint16_t unknown = chamfer_unknown(w);
+      std::mt19937 rng(seed);
+      const Index3 h{4 + int(rng() % 7), 4 + int(rng() % 6), 4 + int(rng() % 5)};
+      const int X = h[0], Y = h[1], Z = h[2];
+      const std::size_t n = std::size_t(X) * Y * Z;
+      std::vector<std::uint16_t> in(n), out(n);
+      auto halo = [&](int x, int y, int z) { return x == 0 || y == 0 || z == 0 || x == X - 1 || y == Y - 1 || z == Z - 1; };
+      for (int z = 0; z < Z; ++z)
+        for (int y = 0; y < Y; ++y)
+          for (int x = 0; x < X; ++x) {
+            const std::size_t i = std::size_t(x) + std::size_t(X) * (y + std::size_t(Y) * z);
+            const unsigned r = rng() % 10;
+            in[i] = r == 0 ? 0 : halo(x, y, z) ? std::uint16_t(rng() % 200) : r < 3 ? std::uint16_t(rng() % 300)
+                  : r == 3 ? std::uint16_t(unknown + 7) : unknown;
+          }
+      chamfer_relax_block(h, in.data(), out.data(), w);
+      std::vector<int> d(n);
+      for (std::size_t i = 0; i < n; ++i) d[i] = std::min<int>(in[i], unknown);
+      using Item = std::pair<int, std::size_t>;
+      std::priority_queue<Item, std::vector<Item>, std::greater<>> q;
+      for (std::size_t i = 0; i < n; ++i) q.push({d[i], i});
+      while (!q.empty()) {
+        const auto [v, i] = q.top();
+        q.pop();
+        if (v != d[i]) continue;
+        const int x = int(i % X), y = int(i / X % Y), z = int(i / (std::size_t(X) * Y));
+        for (int dz = -1; dz <= 1; ++dz)
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+              const int a = x + dx, b = y + dy, c = z + dz;
+              if ((!dx && !dy && !dz) || a < 0 || b < 0 || c < 0 || a >= X || b >= Y || c >= Z || halo(a, b, c)) continue;
+              const std::size_t j = std::size_t(a) + std::size_t(X) * (b + std::size_t(Y) * c);
+              if (d[j] > v + w(dx, dy, dz)) d[j] = v + w(dx, dy, dz), q.push({d[j], j});
+            }
+      }
+      for (std::size_t i = 0; i < n; ++i)
+        ASSERT_EQ(int(out[i]), d[i]) << "spacing " << spacing[2] << " seed " << seed << " voxel " << i;
+    }
 }
