@@ -8,7 +8,6 @@
 #include <zlib.h>
 
 #include <algorithm>
-#include <atomic>
 #include <array>
 #include <bit>
 #include <cmath>
@@ -568,56 +567,44 @@ Compressed compress(const Mask& mask, const CompressOptions& opt, Progress& prog
     // (it came within 0.85-0.92 of preset 1 on every mask measured) and is skipped; elsewhere the
     // body is coded at the options' preset as before and the smallest file wins.
     constexpr double kHopeless = 0.7;
-    const bool estimate = opt.preset > 1 && !opt.every_candidate;
-    // The labels body's file size once it is coded (-1 before): the rows task codes a body at
-    // `preset` unless the labels are already known to make it hopeless. Which of the two happens
-    // depends on timing, the file never does: a hopeless candidate is dropped below even when it
-    // was coded, so every run chooses by the same rule.
-    std::atomic<std::int64_t> labels_known{-1};
-    const auto hopeless = [&](std::int64_t labels, std::size_t quick_size) {
-      return estimate && labels >= 0 && double(labels) < kHopeless * double(quick_size);
-    };
-    struct Candidate {
-      std::size_t quick = 0;
-      std::optional<Compressed> coded;
-    };
-    Candidate rows_c, bits_c;
+    std::vector<std::uint8_t> rows_body, bits_body;
+    std::size_t rows_quick = 0, bits_quick = 0;
     Compressed l;
-    const auto code = [&](const std::vector<std::uint8_t>& body, VxsPayload payload, Candidate& c) {
-      c.quick = estimate ? lzma2_encode(body, 1, dict_for(body.size(), 1)).size() : 0;
-      if (hopeless(labels_known.load(), c.quick)) return;
-      VxsInfo mk = info;
-      mk.payload = payload;
-      c.coded = finish(mk, body, opt.preset);
+    const bool estimate = opt.preset > 1 && !opt.every_candidate;
+    auto quick = [&](const std::vector<std::uint8_t>& body) {
+      return estimate ? lzma2_encode(body, 1, dict_for(body.size(), 1)).size() : 0;
     };
     tbb::parallel_invoke(
         [&] {
-          const std::vector<std::uint8_t> rows_body = encode_mask_rows(mask);
-          code(rows_body, VxsPayload::mask, rows_c);
+          rows_body = encode_mask_rows(mask);
+          rows_quick = quick(rows_body);
           // One bit a voxel pays only where runs are short (noise): its body is voxels/8 bytes,
           // the rows' about one byte a run end. Skip coding it where the rows are far smaller.
-          if (rows_body.size() * 4 > (mask.size() + 7) / 8) code(encode_mask_bits(mask), VxsPayload::bits, bits_c);
+          if (rows_body.size() * 4 > (mask.size() + 7) / 8) {
+            bits_body = encode_mask_bits(mask);
+            bits_quick = quick(bits_body);
+          }
         },
         [&] {
           VxsInfo mk = info;
           mk.payload = VxsPayload::labels;
           l = finish(mk, encode_labels(mask, progress), opt.preset);
-          labels_known = std::int64_t(l.bytes.size());
         });
     const std::uint64_t labels = l.bytes.size();
-    // A candidate the rule drops is dropped whether or not it was coded; one it keeps that the
-    // rows task skipped cannot exist (the rule only skips with the labels' size known).
-    const auto kept = [&](Candidate& c) -> std::optional<Compressed>& {
-      if (hopeless(std::int64_t(labels), c.quick)) c.coded.reset();
-      return c.coded;
+    const auto hopeless = [&](std::size_t quick_size) { return estimate && double(labels) < kHopeless * double(quick_size); };
+    // Chosen in the order the candidates always were: the rows, the bits where strictly smaller, the labels where strictly smaller.
+    std::optional<Compressed> m;
+    std::uint64_t rows = 0, bits = 0;
+    const auto consider = [&](const std::vector<std::uint8_t>& body, std::size_t quick_size, VxsPayload payload, std::uint64_t& size) {
+      if (body.empty() || hopeless(quick_size)) return;
+      VxsInfo mk = info;
+      mk.payload = payload;
+      Compressed c = finish(mk, body, opt.preset);
+      size = c.bytes.size();
+      if (!m || c.bytes.size() < m->bytes.size()) m = std::move(c);
     };
-    // Chosen in the order the candidates always were: the rows, the bits where strictly smaller,
-    // the labels where strictly smaller.
-    std::optional<Compressed>& r = kept(rows_c);
-    std::optional<Compressed>& b = kept(bits_c);
-    const std::uint64_t rows = r ? r->bytes.size() : 0, bits = b ? b->bytes.size() : 0;
-    std::optional<Compressed> m = std::move(r);
-    if (b && (!m || b->bytes.size() < m->bytes.size())) m = std::move(b);
+    consider(rows_body, rows_quick, VxsPayload::mask, rows);
+    consider(bits_body, bits_quick, VxsPayload::bits, bits);
     if (!m || labels < m->bytes.size()) m = std::move(l);
     const std::uint64_t sk = best.skeleton_candidate;
     if (best.bytes.empty() || m->bytes.size() <= best.bytes.size()) best = std::move(*m);
