@@ -147,18 +147,26 @@ BENCHMARK(BM_ReaderProcess_100MB)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Reading a VDB: the layout walk, OpenVDB's reader and the copy to a dense grid, for the 256^3
 // ball as a float grid (voxrig's own file: blosc, 19,000 leaves).
+namespace {
+// A file in the temporary folder, named for this process, removed when the benchmark ends.
+struct TempFile {
+  fs::path path;
+  TempFile(const TempFile&) = delete;
+  explicit TempFile(const std::string& name) : path(fs::temp_directory_path() / ("voxrig-bench-" + std::to_string(::getpid()) + "-" + name)) {}
+  ~TempFile() { fs::remove(path); }
+};
+}  // namespace
+
 static void BM_ReadVdb_Ball256(benchmark::State& st) {
-  struct File {  // written once, removed at exit
-    fs::path path = fs::temp_directory_path() / ("voxrig-bench-ball256-" + std::to_string(::getpid()) + ".vdb");
-    File() {
-      const Mask& m = bench::ball256();
-      Grid<float> f(m.geometry());
-      for (std::size_t i = 0; i < m.size(); ++i) f.data()[i] = m.data()[i] ? 1.0f : 0.0f;
-      write_volume(path, AnyGrid(std::move(f)));
-    }
-    ~File() { fs::remove(path); }
-  };
-  static const File file;
+  static const TempFile file("ball256.vdb");
+  static const bool written = [] {  // once
+    const Mask& m = bench::ball256();
+    Grid<float> f(m.geometry());
+    for (std::size_t i = 0; i < m.size(); ++i) f.data()[i] = m.data()[i] ? 1.0f : 0.0f;
+    write_volume(file.path, AnyGrid(std::move(f)));
+    return true;
+  }();
+  (void)written;
   for (auto _ : st) benchmark::DoNotOptimize(read_volume(file.path));
   st.SetItemsProcessed(st.iterations() * int64_t(bench::ball256().size()));
 }
@@ -171,24 +179,13 @@ BENCHMARK(BM_ReadVdb_Ball256)->Unit(benchmark::kMillisecond)->UseRealTime();
 namespace {
 const AnyGrid& nrrd_volume(bool f32) {
   static const AnyGrid mask = [] {
-    Geometry g;
-    g.dims = {512, 512, 512};
-    g.spacing = {0.8, 0.8, 1.5};
-    Mask b(g, Mask::Uninitialized{});
-    std::uint8_t* d = b.data();
-    for (int k = 0; k < 512; ++k)
-      for (int j = 0; j < 512; ++j)
-        for (int i = 0; i < 512; ++i, ++d) *d = (i - 255.5) * (i - 255.5) + (j - 255.5) * (j - 255.5) + (k - 255.5) * (k - 255.5) <= 230.0 * 230.0;
+    Mask b = bench::ball512();
+    b.geometry().spacing = {0.8, 0.8, 1.5};
     return AnyGrid(std::move(b));
   }();
   static const AnyGrid dist = [] { return AnyGrid(euclidean_distance(std::get<Mask>(mask))); }();
   return f32 ? dist : mask;
 }
-struct TempFile {
-  fs::path path;
-  explicit TempFile(const std::string& name) : path(fs::temp_directory_path() / ("voxrig-bench-" + std::to_string(::getpid()) + "-" + name)) {}
-  ~TempFile() { fs::remove(path); }
-};
 std::int64_t volume_bytes(const AnyGrid& v) { return std::int64_t(geometry_of(v).voxel_count() * voxel_size(type_of(v))); }
 }  // namespace
 

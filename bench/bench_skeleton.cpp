@@ -24,15 +24,7 @@ BENCHMARK(BM_Insect_Lossless)->Unit(benchmark::kMillisecond)->UseRealTime();
 // radius 230: 51 M object voxels); bytes/s = voxels of the grid a second.
 static void BM_Thinness_Ball512_OneCore(benchmark::State& st) {
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
-  static const ChamferField f = [] {
-    Geometry g;
-    g.dims = {512, 512, 512};
-    Mask b(g);
-    for (int k = 0; k < 512; ++k)
-      for (int j = 0; j < 512; ++j)
-        for (int i = 0; i < 512; ++i) b(i, j, k) = (i - 255.5) * (i - 255.5) + (j - 255.5) * (j - 255.5) + (k - 255.5) * (k - 255.5) <= 230.0 * 230.0;
-    return chamfer345_field(b);
-  }();
+  static const ChamferField f = chamfer345_field(bench::ball512());
   for (auto _ : st) benchmark::DoNotOptimize(extract_skeleton(f, SkeletonOptions{.thinness = 2.0}));
   st.SetBytesProcessed(st.iterations() * int64_t(512) * 512 * 512);
 }

@@ -25,6 +25,22 @@ inline const Mask& ball256() {
   return m;
 }
 
+// A ball of radius 230 in 512^3 (isotropic; callers set their own spacing on a copy).
+inline const Mask& ball512() {
+  static const Mask m = [] {
+    Geometry g;
+    g.dims = {512, 512, 512};
+    Mask b(g, Mask::Uninitialized{});
+    std::uint8_t* d = b.data();
+    for (int k = 0; k < 512; ++k)
+      for (int j = 0; j < 512; ++j)
+        for (int i = 0; i < 512; ++i, ++d)
+          *d = (i - 255.5) * (i - 255.5) + (j - 255.5) * (j - 255.5) + (k - 255.5) * (k - 255.5) <= 230.0 * 230.0;
+    return b;
+  }();
+  return m;
+}
+
 inline const Insect& insect() {
   static const Insect in = generate_insect();
   return in;
