@@ -103,6 +103,7 @@ add_library(voxrig_core
   src/core/memory.cpp
   src/core/plugin.cpp
   src/core/polyline.cpp
+  src/core/block_halo.cpp
   $<$<BOOL:${VOXRIG_FUZZ}>:${CMAKE_SOURCE_DIR}/src/core/sanitizer_cov_stubs.cpp>
   src/dt/chamfer345.cpp
   src/dt/metric.cpp

@@ -12,6 +12,7 @@
 #define VOXRIG_X86 1
 #endif
 
+#include "voxrig/core/block_halo.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/segment.hpp"
 
@@ -371,11 +372,13 @@ void check_chamfer_fits(const ChamferWeights& weights, const Box3& box) {
                       std::to_string(weights.max_weight()) + " (use the Euclidean metric)");
 }
 
-std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std::uint16_t* out, const ChamferWeights& w) {
+namespace {
+
+// The relaxation of a block with its halo, in place (values above chamfer_unknown() taken as it).
+void relax_in_place(const Index3& dims, u16* out, const ChamferWeights& w) {
   const int X = dims[0], Y = dims[1], Z = dims[2];
   const std::size_t n = std::size_t(X) * std::size_t(Y) * std::size_t(Z);
-  std::memcpy(out, in, n * sizeof(u16));
-  if (X < 3 || Y < 3 || Z < 3) return 0;  // no interior
+  if (X < 3 || Y < 3 || Z < 3) return;  // no interior
   const u16 unknown = chamfer_unknown(w);
   // A field over the block: the halo is its outer layer, which neither sweep writes.
   ChamferField f;
@@ -415,9 +418,87 @@ std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std
       if (std::memcmp(before.data(), out, n * sizeof(u16)) == 0) break;
     }
   }
+}
+
+}  // namespace
+
+std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std::uint16_t* out, const ChamferWeights& w) {
+  const std::size_t n = std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]);
+  std::memcpy(out, in, n * sizeof(u16));
+  if (dims[0] < 3 || dims[1] < 3 || dims[2] < 3) return 0;  // no interior
+  relax_in_place(dims, out, w);
+  const u16 unknown = chamfer_unknown(w);
   std::size_t changed = 0;
   for (std::size_t i = 0; i < n; ++i) changed += out[i] != std::min(in[i], unknown);
   return changed;
+}
+
+namespace {
+
+// The block's halo buffer of the calling thread, (nx+2) (ny+2) (nz+2) values: reused by the
+// rounds' blocks, so a block maps no fresh pages for it.
+std::vector<u16>& halo_buffer(const Index3& dims) {
+  thread_local std::vector<u16> buf;
+  buf.resize(std::size_t(dims[0] + 2) * std::size_t(dims[1] + 2) * std::size_t(dims[2] + 2));
+  return buf;
+}
+
+}  // namespace
+
+std::optional<Box3> chamfer_block_start(const Index3& dims, const std::uint8_t* mask, const std::array<bool, 6>& at_grid_edge,
+                                        const ChamferWeights& w, std::uint16_t* out) {
+  const int X = dims[0], Y = dims[1], Z = dims[2];
+  const Index3 p{X + 2, Y + 2, Z + 2};
+  std::vector<u16>& buf = halo_buffer(dims);
+  const u16 unknown = chamfer_unknown(w);
+  std::optional<Box3> box;
+  auto at = [&](int x, int y, int z) -> u16& { return buf[(std::size_t(z) * p[1] + std::size_t(y)) * p[0] + std::size_t(x)]; };
+  auto halo = [&](int x, int y, int z) -> u16 {  // 0 past the grid, unknown toward a neighbour
+    const bool past = (x == 0 && at_grid_edge[0]) || (x == X + 1 && at_grid_edge[1]) || (y == 0 && at_grid_edge[2]) ||
+                      (y == Y + 1 && at_grid_edge[3]) || (z == 0 && at_grid_edge[4]) || (z == Z + 1 && at_grid_edge[5]);
+    return past ? 0 : unknown;
+  };
+  for (int z = 0; z < p[2]; ++z)
+    for (int y = 0; y < p[1]; ++y) {
+      if (z == 0 || y == 0 || z == Z + 1 || y == Y + 1) {
+        for (int x = 0; x < p[0]; ++x) at(x, y, z) = halo(x, y, z);
+        continue;
+      }
+      at(0, y, z) = halo(0, y, z);
+      at(X + 1, y, z) = halo(X + 1, y, z);
+      const std::uint8_t* m = mask + (std::size_t(z - 1) * Y + std::size_t(y - 1)) * X;
+      u16* row = &at(1, y, z);
+      for (int x = 0; x < X; ++x) row[x] = m[x] ? unknown : 0;
+      const int lo = first_nonzero(m, X);
+      if (lo < X) {
+        const Box3 b{{lo, y - 1, z - 1}, {last_nonzero(m, X), y - 1, z - 1}};
+        if (!box) box = b;
+        for (int a = 0; a < 3; ++a) box->lo[a] = std::min(box->lo[a], b.lo[a]), box->hi[a] = std::max(box->hi[a], b.hi[a]);
+      }
+    }
+  relax_in_place(p, buf.data(), w);
+  for (int z = 0; z < Z; ++z)
+    for (int y = 0; y < Y; ++y)
+      std::memcpy(out + (std::size_t(z) * Y + std::size_t(y)) * X, &at(1, y + 1, z + 1), std::size_t(X) * sizeof(u16));
+  return box;
+}
+
+bool chamfer_block_relax(const Index3& dims, const std::uint16_t* values, const std::array<const std::uint16_t*, 26>& shells,
+                         const std::array<Index3, 26>& neighbour_dims, const ChamferWeights& w, std::uint16_t* out) {
+  const int X = dims[0], Y = dims[1], Z = dims[2];
+  std::vector<u16>& buf = halo_buffer(dims);
+  block_with_halo(dims, values, shells, neighbour_dims, u16(0), buf.data());
+  const Index3 p{X + 2, Y + 2, Z + 2};
+  relax_in_place(p, buf.data(), w);
+  auto row = [&](int y, int z) { return &buf[((std::size_t(z) + 1) * p[1] + std::size_t(y) + 1) * p[0] + 1]; };
+  bool changed = false;
+  for (int z = 0; z < Z && !changed; ++z)
+    for (int y = 0; y < Y && !changed; ++y)
+      changed = std::memcmp(row(y, z), values + (std::size_t(z) * Y + std::size_t(y)) * X, std::size_t(X) * sizeof(u16)) != 0;
+  if (!changed) return false;
+  for (int z = 0; z < Z; ++z)
+    for (int y = 0; y < Y; ++y) std::memcpy(out + (std::size_t(z) * Y + std::size_t(y)) * X, row(y, z), std::size_t(X) * sizeof(u16));
+  return true;
 }
 
 ChamferField chamfer345_field(const Mask& mask, const Chamfer345Options& opt, Progress& progress) {

@@ -344,6 +344,9 @@ inline std::uint32_t load_code(const float* p) {
   return u;
 }
 inline void store_code(float* p, std::uint32_t u) { std::memcpy(p, &u, sizeof u); }
+// The chunked driver keeps the codes in an array of their own (edt_codes_xy, edt_z_from_codes).
+inline std::uint32_t load_code(const std::uint32_t* p) { return *p; }
+inline void store_code(std::uint32_t* p, std::uint32_t u) { *p = u; }
 // squared_distance() of the code's offset: (s2x dx^2 + s2y dy^2) + 0, the field's pass-y value.
 inline double code_d2(std::uint32_t c, const SquaredSpacing& s2) {
   return squared_distance(s2, long(c & 0xffffu), long(c >> 16), 0);
@@ -351,7 +354,8 @@ inline double code_d2(std::uint32_t c, const SquaredSpacing& s2) {
 
 constexpr int kLanes = 16;  // x columns gathered per block: one 64-byte line of each row
 
-// Passes x and y of one xy-plane (z fixed), in place in the output's plane.
+// Passes x and y of one xy-plane (z fixed), the codes written into `plane` (the output's plane, or
+// an array of codes).
 struct PlaneXY {
   int X, Y;
   double s2x, s2y;
@@ -364,18 +368,19 @@ struct PlaneXY {
     in.assign(std::size_t(kLanes) * std::size_t(Y + 2), 0.0);
     dx.assign(std::size_t(kLanes) * std::size_t(Y + 2), 0);
   }
-  void run(const std::uint8_t* mask, float* plane) {
+  template <class Code>
+  void run(const std::uint8_t* mask, Code* plane) {
     const int n = Y + 2;
     for (int y = 0; y < Y; ++y) {
       row_steps(mask + std::size_t(y) * std::size_t(X), X, dist.data());
-      float* row = plane + std::size_t(y) * std::size_t(X);
+      Code* row = plane + std::size_t(y) * std::size_t(X);
       for (int x = 0; x < X; ++x) store_code(row + x, std::uint32_t(dist[std::size_t(x)]));
     }
     for (int x0 = 0; x0 < X; x0 += kLanes) {
       const int w = std::min(kLanes, X - x0);
       bool any[kLanes] = {};
       for (int y = 0; y < Y; ++y) {
-        const float* src = plane + std::size_t(y) * std::size_t(X) + std::size_t(x0);
+        const Code* src = plane + std::size_t(y) * std::size_t(X) + std::size_t(x0);
         for (int c = 0; c < w; ++c) {
           const std::uint32_t d = load_code(src + c);
           const std::size_t at = std::size_t(c) * std::size_t(n) + std::size_t(y) + 1;
@@ -388,7 +393,7 @@ struct PlaneXY {
         if (!any[c]) continue;  // no object in this column: its codes stay 0
         const double* f = &in[std::size_t(c) * std::size_t(n)];
         const std::uint16_t* ddx = &dx[std::size_t(c) * std::size_t(n)];
-        float* col = plane + std::size_t(x0 + c);
+        Code* col = plane + std::size_t(x0 + c);
         env.run_with_site(n, s2y, f, [&](int t, double, int q) {
           if (t == 0 || t == n - 1) return;
           const std::uint32_t dy = std::uint32_t(std::abs(t - q));
@@ -399,6 +404,53 @@ struct PlaneXY {
   }
 };
 
+
+// Pass z over whole z columns: kLanes neighbouring columns gathered into contiguous lines of
+// code_d2(code), enveloped, and each object voxel's minimum d2 handed to emit(index, d2). `codes`
+// may be the array emit writes (euclidean_distance's output): a group of columns is read whole
+// before any of it is written.
+struct PassZ {
+  int X, Y, Z;
+  SquaredSpacing s2;
+  Envelope env;
+  std::vector<double> in;
+  PassZ(int X_, int Y_, int Z_, const SquaredSpacing& s) : X(X_), Y(Y_), Z(Z_), s2(s) {
+    env.resize(Z + 2);
+    in.assign(std::size_t(kLanes) * std::size_t(Z + 2), 0.0);
+  }
+  bool emit_background = false;  // also hand over the columns that hold no object (else left as they are)
+  template <class Code, class Emit>
+  void run(const Code* codes, int y0, int y1, const Emit& emit) {
+    const int n = Z + 2;
+    const std::size_t plane = std::size_t(X) * std::size_t(Y);
+    for (int y = y0; y < y1; ++y)
+      for (int x0 = 0; x0 < X; x0 += kLanes) {
+        const int w = std::min(kLanes, X - x0);
+        const std::size_t base = std::size_t(y) * std::size_t(X) + std::size_t(x0);
+        bool any[kLanes] = {};
+        for (int z = 0; z < Z; ++z) {
+          const Code* src = codes + base + std::size_t(z) * plane;
+          for (int c = 0; c < w; ++c) {
+            const std::uint32_t code = load_code(src + c);
+            in[std::size_t(c) * std::size_t(n) + std::size_t(z) + 1] = code_d2(code, s2);
+            any[c] |= code != 0;
+          }
+        }
+        for (int c = 0; c < w; ++c) {
+          const std::size_t col = base + std::size_t(c);
+          if (!any[c]) {  // all background: the codes are 0, the bits of 0.0f
+            if (emit_background)
+              for (int z = 0; z < Z; ++z) emit(col + std::size_t(z) * plane, 0.0);
+            continue;
+          }
+          env.run_with_site(n, s2[2], &in[std::size_t(c) * std::size_t(n)], [&](int t, double best, int) {
+            if (t == 0 || t == n - 1) return;
+            emit(col + std::size_t(t - 1) * plane, best);
+          });
+        }
+      }
+  }
+};
 }  // namespace
 
 Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
@@ -419,39 +471,35 @@ Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
     for (int z = r.begin(); z < r.end(); ++z) p.run(mask.data() + std::size_t(z) * plane, o + std::size_t(z) * plane);
   });
   progress.update("distance", 0.5);
-  // Pass z: kLanes neighbouring z columns gathered into contiguous lines, enveloped, and written
-  // back as float(sqrt(d2)), which is to_grid()'s rounding of the field's value.
+  // Pass z, in place: the codes become float(sqrt(d2)), to_grid()'s rounding of the field's value.
   tbb::parallel_for(tbb::blocked_range<int>(0, Y), [&](const tbb::blocked_range<int>& r) {
     progress.check();
-    const int n = Z + 2;
-    Envelope env;
-    env.resize(n);
-    std::vector<double> in(std::size_t(kLanes) * std::size_t(n), 0.0);
-    for (int y = r.begin(); y < r.end(); ++y)
-      for (int x0 = 0; x0 < X; x0 += kLanes) {
-        const int w = std::min(kLanes, X - x0);
-        float* base = o + std::size_t(y) * std::size_t(X) + std::size_t(x0);
-        bool any[kLanes] = {};
-        for (int z = 0; z < Z; ++z) {
-          const float* src = base + std::size_t(z) * plane;
-          for (int c = 0; c < w; ++c) {
-            const std::uint32_t code = load_code(src + c);
-            in[std::size_t(c) * std::size_t(n) + std::size_t(z) + 1] = code_d2(code, s2);
-            any[c] |= code != 0;
-          }
-        }
-        for (int c = 0; c < w; ++c) {
-          if (!any[c]) continue;  // all background: the codes are 0, the bits of 0.0f
-          float* col = base + c;
-          env.run_with_site(n, s2[2], &in[std::size_t(c) * std::size_t(n)], [&](int t, double best, int) {
-            if (t == 0 || t == n - 1) return;
-            col[std::size_t(t - 1) * plane] = float(std::sqrt(best));
-          });
-        }
-      }
+    PassZ z(X, Y, Z, s2);
+    z.run(static_cast<const float*>(o), r.begin(), r.end(), [o](std::size_t i, double d2) { o[i] = float(std::sqrt(d2)); });
   });
   progress.update("distance", 1.0);
   return out;
+}
+
+void edt_codes_xy(const Index3& dims, const std::uint8_t* mask, const SquaredSpacing& s2, std::uint32_t* codes) {
+  const int X = dims[0], Y = dims[1], Z = dims[2];
+  if (X > 65533 || Y > 65533) throw InvalidArgument("edt_codes_xy: rows and columns of at most 65,533 voxels");
+  const std::size_t plane = std::size_t(X) * std::size_t(Y);
+  if (plane == 0) return;
+  PlaneXY p(X, Y, s2[0], s2[1]);
+  for (int z = 0; z < Z; ++z) p.run(mask + std::size_t(z) * plane, codes + std::size_t(z) * plane);
+}
+
+void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, float* out) {
+  PassZ z(dims[0], dims[1], dims[2], s2);
+  z.emit_background = true;
+  z.run(codes, 0, dims[1], [out](std::size_t i, double d2) { out[i] = float(std::sqrt(d2)); });
+}
+
+void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, double* d2) {
+  PassZ z(dims[0], dims[1], dims[2], s2);
+  z.emit_background = true;
+  z.run(codes, 0, dims[1], [d2](std::size_t i, double v) { d2[i] = v; });
 }
 
 void edt_pass_x(const Index3& dims, const std::uint8_t* mask, double s2x, double* out) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "testing.hpp"
+#include "voxrig/core/block_halo.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/dt/euclidean.hpp"
@@ -45,6 +46,69 @@ std::vector<std::pair<Index3, Index3>> blocks(const Index3& dims, const Index3& 
       for (int x = 0; x < dims[0]; x += b[0])
         out.push_back({{x, y, z}, {std::min(b[0], dims[0] - x), std::min(b[1], dims[1] - y), std::min(b[2], dims[2] - z)}});
   return out;
+}
+
+
+std::size_t at(const Index3& d, int x, int y, int z) { return std::size_t(x) + std::size_t(d[0]) * (y + std::size_t(d[1]) * z); }
+
+// The blocks of a grid cut at the given boundaries per axis (x, y, z): (block index, origin, dims).
+struct Tiling {
+  std::array<std::vector<int>, 3> cuts;  // starts of the blocks along each axis, then the grid's end
+  Index3 count() const { return {int(cuts[0].size()) - 1, int(cuts[1].size()) - 1, int(cuts[2].size()) - 1}; }
+  Index3 origin(const Index3& k) const { return {cuts[0][std::size_t(k[0])], cuts[1][std::size_t(k[1])], cuts[2][std::size_t(k[2])]}; }
+  Index3 dims(const Index3& k) const {
+    Index3 o;
+    for (int a = 0; a < 3; ++a) o[a] = cuts[std::size_t(a)][std::size_t(k[a]) + 1] - cuts[std::size_t(a)][std::size_t(k[a])];
+    return o;
+  }
+  std::vector<Index3> all() const {
+    std::vector<Index3> out;
+    const Index3 c = count();
+    for (int z = 0; z < c[2]; ++z)
+      for (int y = 0; y < c[1]; ++y)
+        for (int x = 0; x < c[0]; ++x) out.push_back({x, y, z});
+    return out;
+  }
+  std::size_t index(const Index3& k) const { return at(count(), k[0], k[1], k[2]); }
+};
+
+// Every block's values (cut from a full grid) and shell.
+template <class T>
+struct Tiled {
+  std::vector<std::vector<T>> values, shells;
+};
+template <class T>
+Tiled<T> tile(const std::vector<T>& full, const Index3& d, const Tiling& t) {
+  Tiled<T> out;
+  for (const Index3& k : t.all()) {
+    out.values.push_back(cut(full, d, t.origin(k), t.dims(k), 0));
+    out.shells.emplace_back(block_shell_size(t.dims(k)));
+    block_shell(t.dims(k), out.values.back().data(), out.shells.back().data());
+  }
+  return out;
+}
+
+// Block k's neighbours' shells and dims, nullptr past the grid.
+template <class T>
+std::pair<std::array<const T*, 26>, std::array<Index3, 26>> neighbours(const Tiled<T>& b, const Tiling& t, const Index3& k) {
+  std::array<const T*, 26> s{};
+  std::array<Index3, 26> nd{};
+  const Index3 c = t.count();
+  for (int i = 0; i < 26; ++i) {
+    const Index3 dir = halo_direction(i);
+    const Index3 n{k[0] + dir[0], k[1] + dir[1], k[2] + dir[2]};
+    if (n[0] < 0 || n[1] < 0 || n[2] < 0 || n[0] >= c[0] || n[1] >= c[1] || n[2] >= c[2]) continue;
+    s[std::size_t(i)] = b.shells[t.index(n)].data();
+    nd[std::size_t(i)] = t.dims(n);
+  }
+  return {s, nd};
+}
+
+// Irregular cuts of [0, n): blocks of 1 to 5 voxels.
+std::vector<int> random_cuts(int n, std::mt19937& rng) {
+  std::vector<int> c{0};
+  while (c.back() < n) c.push_back(std::min(n, c.back() + 1 + int(rng() % 5)));
+  return c;
 }
 
 std::vector<double> chunked_edt2(const Mask& m) {
@@ -119,6 +183,131 @@ TEST(Blockwise, ChamferRoundsReachTheWholeField) {
     const auto got = chunked_chamfer(m, w, {3, 4, 5}, &rounds);
     ASSERT_TRUE(std::equal(got.begin(), got.end(), ref.data())) << spacing[0];
     EXPECT_GE(rounds, 3);  // distances crossed blocks
+  }
+}
+
+TEST(Blockwise, ShellsRebuildTheHaloTheWholeGridHolds) {
+  std::mt19937 rng(5);
+  const Index3 d{13, 9, 11};
+  std::vector<std::uint16_t> full(std::size_t(d[0]) * d[1] * d[2]);
+  for (auto& v : full) v = std::uint16_t(1 + rng() % 60000);  // 0 only past the grid
+  std::vector<double> fulld(full.begin(), full.end());
+  for (auto& v : fulld) v += 0.25;
+  for (int trial = 0; trial < 6; ++trial) {
+    const Tiling t{{random_cuts(d[0], rng), random_cuts(d[1], rng), random_cuts(d[2], rng)}};
+    const Tiled<std::uint16_t> b = tile(full, d, t);
+    const Tiled<double> bd = tile(fulld, d, t);
+    for (const Index3& k : t.all()) {
+      const Index3 n = t.dims(k);
+      const std::vector<std::uint16_t> want = cut(full, d, t.origin(k), n, 1);
+      std::vector<std::uint16_t> got(want.size(), 7);
+      const auto [s, nd] = neighbours(b, t, k);
+      block_with_halo(n, b.values[t.index(k)].data(), s, nd, std::uint16_t(0), got.data());
+      ASSERT_EQ(want, got) << "block " << k[0] << "," << k[1] << "," << k[2] << " of trial " << trial;
+      const std::vector<double> wantd = cut(fulld, d, t.origin(k), n, 1);
+      std::vector<double> gotd(wantd.size());
+      const auto [sd, ndd] = neighbours(bd, t, k);
+      block_with_halo(n, bd.values[t.index(k)].data(), sd, ndd, 0.0, gotd.data());
+      ASSERT_EQ(wantd, gotd);
+    }
+  }
+}
+
+TEST(Blockwise, ChamferStartAndShellRoundsReachTheWholeField) {
+  std::mt19937 rng(9);
+  for (const auto& spacing : {std::array<double, 3>{1, 1, 1}, std::array<double, 3>{0.6, 1.0, 1.5}}) {
+    for (unsigned seed : {3u, 4u}) {
+      Mask m = random_mask(19, 14, 12, seed, 0.8, 2);
+      m.geometry().spacing = spacing;
+      const Index3 d = m.geometry().dims;
+      const ChamferWeights w = ChamferWeights::for_spacing(spacing);
+      const DistanceField ref = chamfer_field(m, w).to_grid();
+      const Tiling t{{random_cuts(d[0], rng), random_cuts(d[1], rng), random_cuts(d[2], rng)}};
+      const std::vector<std::uint8_t> mask(m.data(), m.data() + m.size());
+      // Round one: each block from its own mask, the halo unknown toward its neighbours.
+      Tiled<std::uint16_t> b;
+      Box3 box{{d[0], d[1], d[2]}, {-1, -1, -1}};
+      for (const Index3& k : t.all()) {
+        const Index3 n = t.dims(k), o = t.origin(k);
+        const std::vector<std::uint8_t> mk = cut(mask, d, o, n, 0);
+        const Index3 c = t.count();
+        const std::array<bool, 6> edge{k[0] == 0, k[0] == c[0] - 1, k[1] == 0, k[1] == c[1] - 1, k[2] == 0, k[2] == c[2] - 1};
+        std::vector<std::uint16_t> v(mk.size());
+        if (const auto bb = chamfer_block_start(n, mk.data(), edge, w, v.data()))
+          for (int a = 0; a < 3; ++a) box.lo[a] = std::min(box.lo[a], o[a] + bb->lo[a]), box.hi[a] = std::max(box.hi[a], o[a] + bb->hi[a]);
+        for (std::size_t i = 0; i < v.size(); ++i) ASSERT_EQ(mk[i] == 0, v[i] == 0);  // background alone is 0
+        b.values.push_back(std::move(v));
+        b.shells.emplace_back(block_shell_size(n));
+        block_shell(n, b.values.back().data(), b.shells.back().data());
+      }
+      const Box3 whole = *bounding_box(m);
+      EXPECT_TRUE(whole.lo == box.lo && whole.hi == box.hi);
+      // Rounds on every block until none changes; each reads the previous round's shells.
+      int rounds = 1;
+      for (bool changed = true; changed; ++rounds) {
+        ASSERT_LT(rounds, 100);
+        changed = false;
+        Tiled<std::uint16_t> next = b;
+        for (const Index3& k : t.all()) {
+          const std::size_t i = t.index(k);
+          const auto [s, nd] = neighbours(b, t, k);
+          std::vector<std::uint16_t> out(b.values[i].size(), 0xabcd);
+          if (chamfer_block_relax(t.dims(k), b.values[i].data(), s, nd, w, out.data())) {
+            ASSERT_NE(out, b.values[i]);
+            next.values[i] = out;
+            block_shell(t.dims(k), out.data(), next.shells[i].data());
+            changed = true;
+          } else {
+            ASSERT_TRUE(std::all_of(out.begin(), out.end(), [](std::uint16_t v) { return v == 0xabcd; }));  // untouched
+          }
+        }
+        b = std::move(next);
+      }
+      EXPECT_GE(rounds, 3);
+      for (const Index3& k : t.all()) {
+        const Index3 n = t.dims(k), o = t.origin(k);
+        for (int z = 0; z < n[2]; ++z)
+          for (int y = 0; y < n[1]; ++y)
+            for (int x = 0; x < n[0]; ++x)
+              ASSERT_EQ(ref(o[0] + x, o[1] + y, o[2] + z), b.values[t.index(k)][at(n, x, y, z)]) << spacing[2] << " seed " << seed;
+      }
+    }
+  }
+}
+
+TEST(Blockwise, EuclideanCodesOnSlabsAndColumnsEqualTheDirectTransform) {
+  for (unsigned seed : {1u, 2u}) {
+    Mask m = random_mask(17, 13, 11, seed, 0.75, 2);
+    m.geometry().spacing = {0.7, 1.0, 1.6};
+    const Index3 d = m.geometry().dims;
+    const auto s2 = squared_spacing(m.geometry().spacing);
+    const Grid<float> ref = euclidean_distance(m);
+    const EuclideanField field = euclidean_field(m);
+    // Passes x and y on slabs of 4 planes, into one array of codes.
+    std::vector<std::uint32_t> codes(m.size());
+    const std::size_t plane = std::size_t(d[0]) * d[1];
+    for (int z = 0; z < d[2]; z += 4)
+      edt_codes_xy({d[0], d[1], std::min(4, d[2] - z)}, m.data() + std::size_t(z) * plane, s2, codes.data() + std::size_t(z) * plane);
+    // Pass z on whole z columns of 3 x 2 voxels.
+    for (int y = 0; y < d[1]; y += 2)
+      for (int x = 0; x < d[0]; x += 3) {
+        const Index3 n{std::min(3, d[0] - x), std::min(2, d[1] - y), d[2]};
+        std::vector<std::uint32_t> col(std::size_t(n[0]) * n[1] * n[2]);
+        for (int z = 0; z < n[2]; ++z)
+          for (int j = 0; j < n[1]; ++j)
+            for (int i = 0; i < n[0]; ++i) col[at(n, i, j, z)] = codes[at(d, x + i, y + j, z)];
+        std::vector<float> got(col.size(), -1.0f);
+        std::vector<double> got2(col.size(), -1.0);
+        edt_z_from_codes(n, col.data(), s2, got.data());
+        edt_z_from_codes(n, col.data(), s2, got2.data());
+        for (int z = 0; z < n[2]; ++z)
+          for (int j = 0; j < n[1]; ++j)
+            for (int i = 0; i < n[0]; ++i) {
+              const float want = ref(x + i, y + j, z);
+              ASSERT_EQ(0, std::memcmp(&want, &got[at(n, i, j, z)], sizeof want)) << seed;  // bit for bit
+              ASSERT_EQ(field.at2(x + i, y + j, z), got2[at(n, i, j, z)]);
+            }
+      }
   }
 }
 

@@ -23,7 +23,9 @@
 //
 // Deviation from the paper: none in the result. The paper stores the object in an octree; we
 // work on the dense bounding box of the object, which is what makes the raster passes fast.
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "voxrig/core/grid.hpp"
@@ -94,6 +96,22 @@ void check_chamfer_fits(const ChamferWeights& w, const Box3& box);
 /// Returns how many voxels changed. Background (0) stays 0. O(block voxels) per sweep pair;
 /// single-threaded.
 std::size_t chamfer_relax_block(const Index3& dims, const std::uint16_t* in, std::uint16_t* out, const ChamferWeights& w);
+
+/// The first round's block, from its mask alone (dims without a halo, non-zero = object): out <-
+/// the block's cheapest paths from its own background and from the background pad past the grid,
+/// on the sides `at_grid_edge` names (x-low, x-high, y-low, y-high, z-low, z-high); toward its
+/// neighbours the halo is chamfer_unknown(). Each value is the DT or above it, as the rounds
+/// need, and the second round relaxes every block against its neighbours' shells. Returns the
+/// block's object box in block coordinates (nullopt: no object), for check_chamfer_fits().
+std::optional<Box3> chamfer_block_start(const Index3& dims, const std::uint8_t* mask, const std::array<bool, 6>& at_grid_edge,
+                                        const ChamferWeights& w, std::uint16_t* out);
+
+/// A later round's block (dims without a halo): relaxed against the halo block_with_halo() builds
+/// from its 26 neighbours' shells (core/block_halo.hpp; nullptr past the grid, the background pad).
+/// Writes `out` and returns true when some voxel changed; returns false, `out` untouched, when
+/// none did. The halo lives in a buffer the thread keeps: no fresh pages a block.
+bool chamfer_block_relax(const Index3& dims, const std::uint16_t* values, const std::array<const std::uint16_t*, 26>& shells,
+                         const std::array<Index3, 26>& neighbour_dims, const ChamferWeights& w, std::uint16_t* out);
 
 /// The chamfer norm of a real offset: 2 max|d| + sum |d| (equals 3a + b + c).
 inline double n345(double dx, double dy, double dz) {

@@ -83,12 +83,25 @@ EuclideanField euclidean_field(const Mask& mask, Progress& progress = null_progr
 Grid<float> euclidean_distance(const Mask& mask, Progress& progress = null_progress());
 
 // ---- The three passes one at a time, for volumes held in chunks ---------------------------------
-// A chunked driver (voxrig.dask) runs pass x on blocks that hold whole rows, then pass y on blocks
-// that hold whole y columns, then pass z on whole z columns. Every line is taken over the whole
+// A chunked driver (voxrig.dask) runs passes x and y on slabs of whole xy-planes (edt_codes_xy),
+// then pass z on whole z columns of the codes (edt_z_from_codes). Where a plane is too large for
+// one block, it runs pass x on blocks that hold whole rows, then pass y on blocks that hold whole y
+// columns, then pass z on whole z columns, on the squared field (edt_pass_x, edt_pass_line). Every line is taken over the whole
 // grid with one background position beyond each end (the grid as if padded), so each value is the
 // same floating-point minimum euclidean_field() stores: the driver's field equals it bit for bit,
 // whatever the chunking. Blocks are [z][y][x] (x fastest), dims = (nx, ny, nz) of the block;
 // each pass is O(block voxels), single-threaded (the driver runs blocks in parallel).
+
+/// Passes x and y of euclidean_distance() on a slab of whole xy-planes: codes[i] = dx | dy << 16,
+/// the steps to the site that wins at voxel i in its plane (0 for background). 4 bytes a voxel,
+/// half the squared field's 8, for the driver to move between the passes. Rows and columns of at
+/// most 65,533 voxels (InvalidArgument beyond; the driver then takes the passes below).
+void edt_codes_xy(const Index3& dims, const std::uint8_t* mask, const SquaredSpacing& s2, std::uint32_t* codes);
+
+/// Pass z of euclidean_distance() on whole z columns of those codes: the EDT in mm, bit for bit
+/// the in-memory one's (float(sqrt(d2))), or the squared field d2 itself, euclidean_field()'s value.
+void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, float* out);
+void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, double* d2);
 
 /// Pass x: out = s2x * (steps along the row to its nearest background voxel)^2; `mask` non-zero
 /// is object. Every row of the block is a whole row of the grid.
