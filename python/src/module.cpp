@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "voxrig/io/vdb_io.hpp"
+#include "voxrig/core/block_halo.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/memory.hpp"
@@ -389,6 +390,44 @@ std::pair<Index3, const T*> block_of(const py::array& a) {
 template <class T>
 py::array_t<T> new_block(const Index3& d) {
   return py::array_t<T>({py::ssize_t(d[2]), py::ssize_t(d[1]), py::ssize_t(d[0])});
+}
+
+
+// The 26 neighbours' shells (None past the grid) and their block dims, as voxrig.dask hands them.
+template <class T>
+struct Halo {
+  std::array<const T*, 26> shells{};
+  std::array<Index3, 26> dims{};
+  std::vector<py::array_t<T>> keep;  // the arrays the pointers point into
+};
+
+template <class T>
+Halo<T> halo_of(const Index3& d, const py::sequence& neighbour_dims, const py::sequence& shells) {
+  if (py::len(shells) != 26 || py::len(neighbour_dims) != 26)
+    throw py::type_error("voxrig block: expected the 26 neighbours' shells and dims");
+  Halo<T> h;
+  for (int i = 0; i < 26; ++i) {
+    const py::object s = shells[std::size_t(i)], nd = neighbour_dims[std::size_t(i)];
+    if (s.is_none()) continue;
+    const Index3 n = nd.cast<Index3>();
+    const Index3 c = halo_direction(i);
+    for (int a = 0; a < 3; ++a)
+      if (n[a] < 1 || (c[a] == 0 && n[a] != d[a])) throw py::type_error("voxrig block: a neighbour's dims do not fit the block");
+    auto arr = py::array_t<T, py::array::c_style>::ensure(s);
+    if (!arr || std::size_t(arr.size()) != block_shell_size(n))
+      throw py::type_error("voxrig block: a neighbour's shell has the wrong type or size");
+    h.shells[std::size_t(i)] = arr.data();
+    h.dims[std::size_t(i)] = n;
+    h.keep.push_back(std::move(arr));
+  }
+  return h;
+}
+
+template <class T>
+py::array_t<T> shell_of(const Index3& d, const T* values) {
+  py::array_t<T> out(py::ssize_t(block_shell_size(d)));
+  block_shell(d, values, out.mutable_data());
+  return out;
 }
 
 ChamferWeights weights_of(const py::object& o) {
@@ -774,6 +813,64 @@ to_json(path); to_swc(path); to_networkx().)doc")
 void bind_blocks(py::module_& m) {
   // blocks of chunked volumes (voxrig.dask; not public API) ----------------------------------------
   PYBIND11_NUMPY_DTYPE(SkeletalRow, voxel, dt, score, cmb);
+  m.def("_edt_codes_xy", [](const py::array& mask, const SquaredSpacing& s2) {
+    const auto [d, p] = block_of<std::uint8_t>(mask);
+    auto out = new_block<std::uint32_t>(d);
+    {
+      py::gil_scoped_release nogil;
+      edt_codes_xy(d, p, s2, out.mutable_data());
+    }
+    return out;
+  });
+  m.def("_edt_z_from_codes", [](const py::array& codes, const SquaredSpacing& s2, bool squared) -> py::array {
+    const auto [d, p] = block_of<std::uint32_t>(codes);
+    if (squared) {
+      auto out = new_block<double>(d);
+      py::gil_scoped_release nogil;
+      edt_z_from_codes(d, p, s2, out.mutable_data());
+      return out;
+    }
+    auto out = new_block<float>(d);
+    py::gil_scoped_release nogil;
+    edt_z_from_codes(d, p, s2, out.mutable_data());
+    return out;
+  });
+  m.def("_shell", [](const py::array& block) -> py::array {
+    if (py::isinstance<py::array_t<double>>(block)) {
+      const auto [d, p] = block_of<double>(block);
+      return shell_of(d, p);
+    }
+    const auto [d, p] = block_of<std::uint16_t>(block);
+    return shell_of(d, p);
+  });
+  m.def("_chamfer_start", [](const py::array& mask, const std::array<bool, 6>& at_grid_edge, const py::object& w) {
+    const ChamferWeights cw = weights_of(w);
+    const auto [d, p] = block_of<std::uint8_t>(mask);
+    auto out = new_block<std::uint16_t>(d);
+    std::optional<Box3> box;
+    {
+      py::gil_scoped_release nogil;
+      box = chamfer_block_start(d, p, at_grid_edge, cw, out.mutable_data());
+    }
+    auto shell = shell_of(d, out.data());
+    return py::make_tuple(out, shell, box ? py::object(py::make_tuple(box->lo, box->hi)) : py::object(py::none()));
+  });
+  m.def("_chamfer_round", [](const py::array& values, const py::object& w, const py::sequence& neighbour_dims,
+                             const py::sequence& shells) {
+    const ChamferWeights cw = weights_of(w);
+    const auto [d, p] = block_of<std::uint16_t>(values);
+    const Halo<std::uint16_t> h = halo_of<std::uint16_t>(d, neighbour_dims, shells);
+    auto out = new_block<std::uint16_t>(d);  // its pages are only touched when the block changes
+    bool changed;
+    {
+      py::gil_scoped_release nogil;
+      changed = chamfer_block_relax(d, p, h.shells, h.dims, cw, out.mutable_data());
+    }
+    if (!changed) return py::make_tuple(values, shell_of(d, p), false);
+    auto before = shell_of(d, p), after = shell_of(d, out.data());
+    const bool shell_changed = std::memcmp(before.data(), after.data(), sizeof(std::uint16_t) * std::size_t(after.size())) != 0;
+    return py::make_tuple(out, after, shell_changed);
+  });
   m.def("_edt_pass_x", [](const py::array& mask, double s2x) {
     const auto [d, p] = block_of<std::uint8_t>(mask);
     auto out = new_block<double>(d);
@@ -810,31 +907,29 @@ void bind_blocks(py::module_& m) {
   m.def("_check_chamfer_fits", [](const py::object& w, const Index3& lo, const Index3& hi) {
     check_chamfer_fits(weights_of(w), Box3{lo, hi});
   });
-  m.def("_chamfer_relax", [](const py::array& block, const py::object& w) {
-    const ChamferWeights cw = weights_of(w);
-    const auto [d, p] = block_of<std::uint16_t>(block);
-    auto out = new_block<std::uint16_t>(d);
-    {
-      py::gil_scoped_release nogil;
-      chamfer_relax_block(d, p, out.mutable_data(), cw);
-    }
-    return out;
-  });
   m.def("_skeleton_block", [](const py::array& block, const Index3& origin, const Index3& dims, const py::object& spacing,
                               const py::object& origin_mm, const py::object& direction, const py::object& weights,
-                              const py::object& thinness, bool lossless) {
+                              const py::object& thinness, bool lossless, const py::sequence& neighbour_dims,
+                              const py::sequence& shells) {
     const Geometry g = geometry_for(dims, spacing, origin_mm, direction);
     const SkeletonOptions so = skeleton_options(thinness, lossless);
+    // The block inside its halo (0, the background pad, past the grid), then its skeletal voxels.
+    auto run = [&](auto zero, auto&& with_weights) {
+      using T = decltype(zero);
+      const auto [bd, p] = block_of<T>(block);
+      const Halo<T> h = halo_of<T>(bd, neighbour_dims, shells);
+      const Index3 pd{bd[0] + 2, bd[1] + 2, bd[2] + 2};
+      std::vector<T> padded(std::size_t(pd[0]) * std::size_t(pd[1]) * std::size_t(pd[2]));
+      py::gil_scoped_release nogil;
+      block_with_halo(bd, p, h.shells, h.dims, zero, padded.data());
+      return with_weights(pd, padded.data());
+    };
     Skeleton s;
     if (weights.is_none()) {
-      const auto [bd, p] = block_of<double>(block);
-      py::gil_scoped_release nogil;
-      s = skeleton_of_block(g, origin, bd, p, so);
+      s = run(0.0, [&](const Index3& pd, const double* d2) { return skeleton_of_block(g, origin, pd, d2, so); });
     } else {
       const ChamferWeights cw = weights_of(weights);
-      const auto [bd, p] = block_of<std::uint16_t>(block);
-      py::gil_scoped_release nogil;
-      s = skeleton_of_block(g, origin, bd, p, cw, so);
+      s = run(std::uint16_t(0), [&](const Index3& pd, const std::uint16_t* d) { return skeleton_of_block(g, origin, pd, d, cw, so); });
     }
     return skeleton_rows(s);
   });

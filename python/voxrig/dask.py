@@ -114,43 +114,55 @@ def _dims(x):
 # ---- the Euclidean DT: three separable passes ------------------------------------------------------
 
 
-def _edt_squared(mask, spacing, block_bytes):
-    """The squared EDT (mm^2, float64) of a 0/1 uint8 array, exact; returns it in z-column chunks."""
+def _edt(mask, spacing, block_bytes, squared):
+    """The exact EDT of a 0/1 uint8 array, in z-column chunks: float32 mm, or (squared) the float64
+    squared field the skeleton's test reads. Passes x and y run on slabs of whole xy-planes and
+    leave each voxel's integer steps (dx, dy) in 4 bytes, which move to the z columns of pass z."""
     s2 = [s * s for s in spacing]
     nz, ny, nx = mask.shape
     cz, cy, cx = mask.chunks
-    run = {"metric": "euclidean", "passes": 3}
-    plane = 8 * nx * ny
-    if plane <= block_bytes:
-        # Passes x and y together, on slabs of whole xy planes.
+    plane = 5 * nx * ny  # a slab's mask and codes, a plane
+    if plane <= block_bytes and nx <= 65533 and ny <= 65533:
         rows = block_bytes // plane
         m = mask.rechunk((cz if max(cz) <= rows else rows, -1, -1))
-        d = m.map_blocks(_pass_xy, s2[0], s2[1], dtype=_np.float64)
-        run["rechunks"] = 2
-    else:
-        m = mask.rechunk((cz, cy, -1))
-        d = m.map_blocks(_pass_x, s2[0], dtype=_np.float64)
-        d = d.rechunk((cz, -1, cx))
-        d = d.map_blocks(_pass_line, 1, s2[1], dtype=_np.float64)
-        run["rechunks"] = 3
+        codes = m.map_blocks(_codes_xy, s2, dtype=_np.uint32)
+        item = 8 if squared else 4
+        # The z columns keep the input's (y, x) chunks where they fit block_bytes, so that the result
+        # goes back to the input's chunks by splitting alone.
+        cols = max(1, block_bytes // ((4 + item) * nz))
+        d = codes.rechunk((-1, cy if max(cy) * max(cx) <= cols else max(1, cols // max(cx)), cx))
+        out = d.map_blocks(_z_from_codes, s2, squared, dtype=_np.float64 if squared else _np.float32)
+        return out, {"metric": "euclidean", "passes": 2, "rechunks": 2}
+    # A plane too large for one block (or lines too long for 16-bit steps): the squared field
+    # (8 bytes a voxel) through three passes.
+    m = mask.rechunk((cz, cy, -1))
+    d = m.map_blocks(_pass_x, s2[0], dtype=_np.float64)
+    d = d.rechunk((cz, -1, cx))
+    d = d.map_blocks(_pass_line, 1, s2[1], dtype=_np.float64)
     rows = max(1, block_bytes // (8 * nz))
     d = d.rechunk((-1, cy if max(cy) * max(cx) <= rows else max(1, rows // max(cx)), cx))
     d = d.map_blocks(_pass_line, 2, s2[2], dtype=_np.float64)
-    return d, run
+    if not squared:
+        d = d.map_blocks(_finish, dtype=_np.float32)
+    return d, {"metric": "euclidean", "passes": 3, "rechunks": 3}
 
 
 # The block functions the workers run. Module-level Python functions, because Dask pickles its tasks
 # and a native (pybind11) function does not pickle; blocks arrive as views, hence the copies to C order.
+def _codes_xy(block, s2):
+    return _voxrig._edt_codes_xy(_np.ascontiguousarray(block), s2)
+
+
+def _z_from_codes(block, s2, squared):
+    return _voxrig._edt_z_from_codes(_np.ascontiguousarray(block), s2, squared)
+
+
 def _pass_x(block, s2x):
     return _voxrig._edt_pass_x(_np.ascontiguousarray(block), s2x)
 
 
 def _pass_line(block, axis, s2):
     return _voxrig._edt_pass_line(_np.ascontiguousarray(block), axis, s2)
-
-
-def _pass_xy(block, s2x, s2y):
-    return _voxrig._edt_pass_line(_voxrig._edt_pass_x(_np.ascontiguousarray(block), s2x), 1, s2y)
 
 
 def _finish(block):
@@ -164,65 +176,45 @@ def _weights(spacing):
     return _voxrig._chamfer_weights(list(spacing))
 
 
-def _block_box(block, origin):
-    """The object's bounding box in one block, full-grid (x, y, z), or None."""
-    zs, ys, xs = (_np.flatnonzero(block.any(axis=a)) for a in ((1, 2), (0, 2), (0, 1)))
-    if zs.size == 0:
-        return None
-    return ([int(xs[0]) + origin[0], int(ys[0]) + origin[1], int(zs[0]) + origin[2]],
-            [int(xs[-1]) + origin[0], int(ys[-1]) + origin[1], int(zs[-1]) + origin[2]])
-
-
-# The 26 directions to a block's neighbours, (dz, dy, dx).
+# The 26 directions to a block's neighbours, (dz, dy, dx) in raster order: the order of the shells
+# the block functions take (core/block_halo.hpp).
 _DIRS = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)]
-_OPPOSITE = [_DIRS.index((-a, -b, -c)) for a, b, c in _DIRS]  # the piece a neighbour at d hands back
-_EDGE = {-1: 0, 0: slice(None), 1: -1}           # a block's own voxels on the side d
-_HALO = {-1: 0, 0: slice(1, -1), 1: -1}          # the halo's voxels on the side d
 
 
-def _pieces(values):
-    """The block's outer shell, one piece per direction d: what its neighbour at +d reads as halo."""
-    v = values
-    return [_np.ascontiguousarray(v[_EDGE[a], _EDGE[b], _EDGE[c]]) for a, b, c in _DIRS]
+def _shell(values):
+    return _voxrig._shell(_np.ascontiguousarray(values))
 
 
-def _with_halo(values, neighbour_pieces):
-    """values inside a one-voxel halo: the neighbours' shell pieces, 0 (the background pad) past the grid."""
-    nz, ny, nx = values.shape
-    out = _np.zeros((nz + 2, ny + 2, nx + 2), values.dtype)
-    out[1:-1, 1:-1, 1:-1] = values
-    for i, (a, b, c) in enumerate(_DIRS):
-        p = neighbour_pieces[i]
-        if p is not None:
-            out[_HALO[a], _HALO[b], _HALO[c]] = p[_OPPOSITE[i]]
-    return out
+def _start_block(mask, at_grid_edge, weights):
+    """Round one: the block's chamfer DT from its own mask, (values, shell, object box or None)."""
+    return _voxrig._chamfer_start(_np.ascontiguousarray(mask), at_grid_edge, weights)
 
 
-def _relax_block(values, old_pieces, weights, origin, *neighbour_pieces):
-    """The block relaxed against its halo, its shell, and (whether the shell changed, the block's
-    object box when `origin` is given)."""
-    new = _voxrig._chamfer_relax(_with_halo(values, neighbour_pieces), weights)[1:-1, 1:-1, 1:-1]
-    new = _np.ascontiguousarray(new)
-    pieces = _pieces(new)
-    changed = any(not _np.array_equal(p, q) for p, q in zip(pieces, old_pieces))
-    return new, pieces, (changed, None if origin is None else _block_box(values, origin))
+def _round_block(values, weights, neighbour_dims, *shells):
+    """A later round: the block relaxed against its neighbours' shells, (values, shell, whether the
+    shell changed); an unchanged block is handed back as it came, without a copy."""
+    return _voxrig._chamfer_round(values, weights, neighbour_dims, shells)
 
 
 class _Blocks:
-    """A chunked array as one Delayed per block (values) and per block shell (pieces), for tasks that
-    need a block with its one-voxel halo: a task fetches the 26 neighbours' pieces, never their values."""
+    """A chunked array as one Delayed per block (values) and per block shell, for tasks that need a
+    block with its one-voxel halo: a task fetches the 26 neighbours' shells, never their values."""
 
-    def __init__(self, chunks, values, pieces=None):
+    def __init__(self, chunks, values, shells=None):
         self.chunks = chunks
         self.shape = tuple(len(c) for c in chunks)
         self.values = values  # dict (iz, iy, ix) -> Delayed
-        self.pieces = pieces if pieces is not None else {
-            k: _dask.delayed(_pieces, pure=True)(v) for k, v in values.items()}
+        self.shells = shells if shells is not None else {
+            k: _dask.delayed(_shell, pure=True)(v) for k, v in values.items()}
 
     @staticmethod
     def of(array):
         d = array.to_delayed()
         return _Blocks(array.chunks, {k: d[k] for k in _np.ndindex(*d.shape)})
+
+    def dims(self, k):
+        """Block k's dims (x, y, z)."""
+        return (self.chunks[2][k[2]], self.chunks[1][k[1]], self.chunks[0][k[0]])
 
     def adjacent(self, k):
         """The index of block k's neighbour in each of the 26 directions, None past the grid."""
@@ -230,9 +222,11 @@ class _Blocks:
             n = (k[0] + a, k[1] + b, k[2] + c)
             yield n if all(0 <= n[i] < self.shape[i] for i in range(3)) else None
 
-    def neighbours(self, k):
-        """The 26 neighbours' shell pieces (Delayed), None past the grid."""
-        return [None if n is None else self.pieces[n] for n in self.adjacent(k)]
+    def halo(self, k):
+        """What block k's task takes for its halo: the 26 neighbours' dims and shells (Delayed), None
+        past the grid."""
+        near = list(self.adjacent(k))
+        return [None if n is None else self.dims(n) for n in near], [None if n is None else self.shells[n] for n in near]
 
     def array(self, dtype):
         def block(k):
@@ -252,43 +246,50 @@ def _relax_chunks(chunks, edge):
 
 
 def _chamfer(mask, weights, relax_edge=RELAX_EDGE):
-    """The chamfer DT (uint16) of a 0/1 uint8 array, exact: blocks relaxed against their neighbours'
-    shells, round after round, only where a neighbour's shell changed, until none changes."""
+    """The chamfer DT (uint16) of a 0/1 uint8 array, exact: each block's own DT first, then blocks
+    relaxed against their neighbours' shells, round after round, only where a neighbour's shell
+    changed, until none changes. Each task is one call into the library."""
     mask = mask.rechunk(_relax_chunks(mask.chunks, relax_edge))
-    unknown = _voxrig._chamfer_unknown(weights)
-    start = _Blocks.of(mask.astype(_np.uint16) * _np.uint16(unknown))
+    m = _Blocks.of(mask)
     origins = dict(_block_origins(mask.chunks))
-    values, pieces = dict(start.values), dict(start.pieces)
-    dirty = set(values)
-    rounds, relaxed = 0, 0
+    keys = sorted(m.values)
+
+    def run(tasks):
+        # All three outputs in one persist: a second call for the flags alone would run every block
+        # again (the block's task is released once its persisted outputs are made).
+        n = len(tasks)
+        persisted = _dask.persist(*[tasks[k][i] for i in range(3) for k in tasks])
+        flags = _dask.compute(*persisted[2 * n:])
+        for i, k in enumerate(tasks):
+            values[k], shells[k] = persisted[i], persisted[n + i]
+        return dict(zip(tasks, flags))
+
+    values, shells = {}, {}
+    edges = {k: [k[2] == 0, k[2] == m.shape[2] - 1, k[1] == 0, k[1] == m.shape[1] - 1, k[0] == 0, k[0] == m.shape[0] - 1]
+             for k in keys}
+    boxes = run({k: _dask.delayed(_start_block, nout=3, pure=True)(m.values[k], edges[k], weights) for k in keys})
+    # Refuse, as chamfer_field does, an object whose distances may not fit 16 bits (the values so far
+    # are upper bounds, never wrong).
+    found = [(origins[k], b) for k, b in boxes.items() if b is not None]
+    if found:
+        _voxrig._check_chamfer_fits(weights, [min(o[a] + b[0][a] for o, b in found) for a in range(3)],
+                                    [max(o[a] + b[1][a] for o, b in found) for a in range(3)])
+    # Round one saw no neighbour: round two relaxes every block against its neighbours' shells.
+    dirty, rounds, relaxed = set(keys), 1, len(keys)
     while dirty:
         rounds += 1
         relaxed += len(dirty)
-        grid = _Blocks(mask.chunks, values, pieces)
-        new = {k: _dask.delayed(_relax_block, nout=3, pure=True)(values[k], pieces[k], weights,
-                                                                 origins[k] if rounds == 1 else None,
-                                                                 *grid.neighbours(k))
-               for k in sorted(dirty)}
-        keys = list(new)
-        # All three outputs in one persist: a second call for the flags alone would run every block
-        # again (the block's task is released once its persisted outputs are made).
-        n = len(keys)
-        persisted = _dask.persist(*[new[k][i] for i in range(3) for k in keys])
-        flags = _dask.compute(*persisted[2 * n:])
-        for i, k in enumerate(keys):
-            values[k], pieces[k] = persisted[i], persisted[n + i]
-        if rounds == 1:
-            # The first round also found the object's bounding box: refuse, as chamfer_field does, an
-            # object whose distances may not fit 16 bits (the values so far are clipped, never wrong).
-            boxes = [b for _, b in flags if b is not None]
-            if boxes:
-                _voxrig._check_chamfer_fits(weights, [min(b[0][a] for b in boxes) for a in range(3)],
-                                            [max(b[1][a] for b in boxes) for a in range(3)])
+        grid = _Blocks(mask.chunks, values, shells)
+        tasks = {}
+        for k in sorted(dirty):
+            dims, near = grid.halo(k)
+            tasks[k] = _dask.delayed(_round_block, nout=3, pure=True)(values[k], weights, dims, *near)
+        changed = run(tasks)
         dirty = set()
-        for k, (changed, _) in zip(keys, flags):
-            if changed:
+        for k, c in changed.items():
+            if c:
                 dirty.update(n for n in grid.adjacent(k) if n is not None)
-    return _Blocks(mask.chunks, values, pieces), {"metric": "chamfer", "rounds": rounds, "block_relaxations": relaxed}
+    return _Blocks(mask.chunks, values, shells), {"metric": "chamfer", "rounds": rounds, "block_relaxations": relaxed}
 
 
 # ---- public calls ----------------------------------------------------------------------------------
@@ -312,9 +313,9 @@ def distance(x, *, metric: str = "chamfer", geometry=None, spacing=None, origin=
     m = _mask(x, threshold, label)
     last_run.clear()
     if metric == "euclidean":
-        d2, run = _edt_squared(m, spacing, block_bytes)
+        d, run = _edt(m, spacing, block_bytes, squared=False)
         last_run.update(run)
-        return d2.map_blocks(_finish, dtype=_np.float32).rechunk(x.chunks)
+        return d.rechunk(x.chunks)
     if metric != "chamfer":
         raise InvalidArgument(f"metric must be 'chamfer' or 'euclidean', not '{metric}'")
     blocks, run = _chamfer(m, _weights(spacing), relax_edge)
@@ -357,7 +358,7 @@ def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, me
     m = _mask(x, threshold, label)
     last_run.clear()
     if weights is None:
-        field, run = _edt_squared(m, spacing, block_bytes)
+        field, run = _edt(m, spacing, block_bytes, squared=True)
         blocks = _Blocks.of(field)
     else:
         blocks, run = _chamfer(m, weights, relax_edge)
@@ -365,7 +366,7 @@ def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, me
     # Neighbours' shells as arguments of their own (not a list): Dask then adds no task to build a list.
     parts = [_dask.delayed(_skeleton_block, pure=True)(blocks.values[k], list(o), list(dims), list(spacing),
                                                        None if origin is None else list(origin), direction, weights,
-                                                       thinness, lossless, *blocks.neighbours(k))
+                                                       thinness, lossless, blocks.halo(k)[0], *blocks.halo(k)[1])
              for k, o in _block_origins(blocks.chunks)]
     parts = list(_dask.compute(*parts))
     run["blocks"] = len(parts)
@@ -375,10 +376,10 @@ def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, me
                                      direction, weights, thinness, lossless, float(alpha), cull_distance, "the array")
 
 
-def _skeleton_block(values, origin, dims, spacing, origin_mm, direction, weights, thinness, lossless,
-                    *neighbour_pieces):
-    return _voxrig._skeleton_block(_with_halo(values, neighbour_pieces), origin, dims, spacing, origin_mm, direction,
-                                   weights, thinness, lossless)
+def _skeleton_block(values, origin, dims, spacing, origin_mm, direction, weights, thinness, lossless, neighbour_dims,
+                    *shells):
+    return _voxrig._skeleton_block(_np.ascontiguousarray(values), origin, dims, spacing, origin_mm, direction, weights,
+                                   thinness, lossless, neighbour_dims, shells)
 
 
 # ---- Zarr --------------------------------------------------------------------------------------

@@ -93,8 +93,9 @@ def test_chamfer_rounds_relaxed_every_block_twice(monkeypatch):
     """The bug: the round's flags were computed after its values were persisted, so every block ran
     twice. Counted on Dask's synchronous scheduler: one relaxation a dirty block and round."""
     calls = []
-    relax = vd._relax_block
-    monkeypatch.setattr(vd, "_relax_block", lambda *a: calls.append(1) or relax(*a))
+    start, relax = vd._start_block, vd._round_block
+    monkeypatch.setattr(vd, "_start_block", lambda *a: calls.append(1) or start(*a))
+    monkeypatch.setattr(vd, "_round_block", lambda *a: calls.append(1) or relax(*a))
     a = ball((48, 48, 48), 20)
     with dask.config.set(scheduler="sync"):
         d = vd.distance(da.from_array(a, chunks=12), metric="chamfer", relax_edge=None)
@@ -105,9 +106,16 @@ def test_chamfer_rounds_relaxed_every_block_twice(monkeypatch):
 def test_blocks_that_cap_the_euclidean_passes(client):
     a = blobs((30, 40, 50), seed=4)
     x = da.from_array(a, chunks=(8, 8, 8))
-    got = vd.distance(x, metric="euclidean", spacing=(1.2, 0.8, 1.0), block_bytes=8 * 40 * 50 - 1)
+    ref = voxrig.distance(a, metric="euclidean", spacing=(1.2, 0.8, 1.0))
+    # By default passes x and y run on xy slabs and hand pass z 4-byte steps.
+    got = vd.distance(x, metric="euclidean", spacing=(1.2, 0.8, 1.0))
+    assert vd.last_run["passes"] == 2 and np.array_equal(got.compute(), ref)
+    # Slabs of 3 planes (and z columns of 8 x 3 voxels) under a small cap: still bit for bit.
+    got = vd.distance(x, metric="euclidean", spacing=(1.2, 0.8, 1.0), block_bytes=5 * 40 * 50 * 3)
+    assert vd.last_run["passes"] == 2 and np.array_equal(got.compute(), ref)
+    got = vd.distance(x, metric="euclidean", spacing=(1.2, 0.8, 1.0), block_bytes=5 * 40 * 50 - 1)
     assert vd.last_run["rechunks"] == 3  # a whole xy slab does not fit: x and y passes apart
-    assert np.array_equal(got.compute(), voxrig.distance(a, metric="euclidean", spacing=(1.2, 0.8, 1.0)))
+    assert np.array_equal(got.compute(), ref)
 
 
 def test_segmentation_rules_match(client):
