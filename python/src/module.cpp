@@ -903,7 +903,6 @@ void bind_blocks(py::module_& m) {
     const auto o = ChamferWeights::for_spacing(spacing).octant_weights();
     return std::vector<int>(o.begin(), o.end());
   });
-  m.def("_chamfer_unknown", [](const py::object& w) { return int(chamfer_unknown(weights_of(w))); });
   m.def("_check_chamfer_fits", [](const py::object& w, const Index3& lo, const Index3& hi) {
     check_chamfer_fits(weights_of(w), Box3{lo, hi});
   });

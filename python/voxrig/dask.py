@@ -93,13 +93,14 @@ def _spacing(spacing):
 
 
 def _mask(x, threshold, label):
-    """The object as a uint8 0/1 Dask array, by voxrig's rules (> 0, >= threshold, == label; compared in
-    double precision, as voxrig compares)."""
+    """The object as a Dask array whose non-zero voxels are the object, by voxrig's rules (> 0,
+    >= threshold, == label; compared in double precision, as voxrig compares): a bool or uint8 array
+    as it is (no task a block), any other a uint8 0/1 one. The block functions read it through _u8."""
     if threshold is not None and label is not None:
         raise InvalidArgument("give threshold or label, not both")
     if threshold is None and label is None:
-        if x.dtype.kind == "b":
-            return x.astype(_np.uint8)
+        if x.dtype.kind == "b" or x.dtype == _np.uint8:
+            return x
         return (x > 0).astype(_np.uint8)
     wide = x.astype(_np.float64) if x.dtype.kind == "f" or x.dtype.itemsize >= 8 else x
     m = wide >= float(threshold) if threshold is not None else wide == float(label)
@@ -115,7 +116,7 @@ def _dims(x):
 
 
 def _edt(mask, spacing, block_bytes, squared):
-    """The exact EDT of a 0/1 uint8 array, in z-column chunks: float32 mm, or (squared) the float64
+    """The exact EDT of a mask (_mask), in z-column chunks: float32 mm, or (squared) the float64
     squared field the skeleton's test reads. Passes x and y run on slabs of whole xy-planes and
     leave each voxel's integer steps (dx, dy) in 4 bytes, which move to the z columns of pass z."""
     s2 = [s * s for s in spacing]
@@ -149,8 +150,14 @@ def _edt(mask, spacing, block_bytes, squared):
 
 # The block functions the workers run. Module-level Python functions, because Dask pickles its tasks
 # and a native (pybind11) function does not pickle; blocks arrive as views, hence the copies to C order.
+def _u8(mask):
+    """A mask block (bool or uint8, non-zero = object) as the C-contiguous uint8 array the library reads."""
+    b = _np.ascontiguousarray(mask)
+    return b.view(_np.uint8) if b.dtype == _np.bool_ else b
+
+
 def _codes_xy(block, s2):
-    return _voxrig._edt_codes_xy(_np.ascontiguousarray(block), s2)
+    return _voxrig._edt_codes_xy(_u8(block), s2)
 
 
 def _z_from_codes(block, s2, squared):
@@ -158,7 +165,7 @@ def _z_from_codes(block, s2, squared):
 
 
 def _pass_x(block, s2x):
-    return _voxrig._edt_pass_x(_np.ascontiguousarray(block), s2x)
+    return _voxrig._edt_pass_x(_u8(block), s2x)
 
 
 def _pass_line(block, axis, s2):
@@ -187,7 +194,7 @@ def _shell(values):
 
 def _start_block(mask, at_grid_edge, weights):
     """Round one: the block's chamfer DT from its own mask, (values, shell, object box or None)."""
-    return _voxrig._chamfer_start(_np.ascontiguousarray(mask), at_grid_edge, weights)
+    return _voxrig._chamfer_start(_u8(mask), at_grid_edge, weights)
 
 
 def _round_block(values, weights, neighbour_dims, *shells):
@@ -246,7 +253,7 @@ def _relax_chunks(chunks, edge):
 
 
 def _chamfer(mask, weights, relax_edge=RELAX_EDGE):
-    """The chamfer DT (uint16) of a 0/1 uint8 array, exact: each block's own DT first, then blocks
+    """The chamfer DT (uint16) of a mask (_mask), exact: each block's own DT first, then blocks
     relaxed against their neighbours' shells, round after round, only where a neighbour's shell
     changed, until none changes. Each task is one call into the library."""
     mask = mask.rechunk(_relax_chunks(mask.chunks, relax_edge))

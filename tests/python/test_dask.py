@@ -126,6 +126,14 @@ def test_segmentation_rules_match(client):
     assert np.array_equal(vd.distance(x, threshold=t).compute(), voxrig.distance(g, threshold=t))
     lab = (g > t).astype(np.int16) * 3
     assert np.array_equal(vd.distance(da.from_array(lab, chunks=9), label=3).compute(), voxrig.distance(lab, label=3))
+    # The default rule (> 0) on 1-byte arrays, which the blocks read as they are: uint8 values above
+    # 1 are object, int8 negatives are background.
+    u8 = (rng.integers(0, 4, g.shape) * (g > t)).astype(np.uint8)
+    i8 = np.where(g > t, 1, -1).astype(np.int8) * rng.integers(1, 100, g.shape).astype(np.int8)
+    for a in (u8, i8, u8.astype(bool)):
+        for metric in ("chamfer", "euclidean"):
+            got = vd.distance(da.from_array(a, chunks=(7, 9, 28)), metric=metric).compute()
+            assert np.array_equal(got, voxrig.distance(a, metric=metric)), (a.dtype, metric)
 
 
 # ---- skeleton: the same tree -----------------------------------------------------------------------------
