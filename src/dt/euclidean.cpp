@@ -406,21 +406,23 @@ struct PlaneXY {
 
 
 // Pass z over whole z columns: kLanes neighbouring columns gathered into contiguous lines of
-// code_d2(code), enveloped, and each object voxel's minimum d2 handed to emit(index, d2). `codes`
-// may be the array emit writes (euclidean_distance's output): a group of columns is read whole
-// before any of it is written.
+// code_d2(code), enveloped into a buffer, and written back a z-plane row at a time (one cache line
+// of each plane, written whole) as put(d2): the plane stride is often a large power of two, and
+// writing the lanes one column at a time would miss the cache on each voxel. Groups of columns
+// with no object are skipped: `out` must hold zeros there (the codes' own array, in place: code
+// 0 has the bits of 0.0f). `codes` may be `out` itself: a group is read whole before it is written.
 struct PassZ {
   int X, Y, Z;
   SquaredSpacing s2;
   Envelope env;
-  std::vector<double> in;
+  std::vector<double> in, res;
   PassZ(int X_, int Y_, int Z_, const SquaredSpacing& s) : X(X_), Y(Y_), Z(Z_), s2(s) {
     env.resize(Z + 2);
     in.assign(std::size_t(kLanes) * std::size_t(Z + 2), 0.0);
+    res.assign(std::size_t(kLanes) * std::size_t(Z + 2), 0.0);
   }
-  bool emit_background = false;  // also hand over the columns that hold no object (else left as they are)
-  template <class Code, class Emit>
-  void run(const Code* codes, int y0, int y1, const Emit& emit) {
+  template <class Code, class Out, class Put>
+  void run(const Code* codes, Out* out, int y0, int y1, const Put& put) {
     const int n = Z + 2;
     const std::size_t plane = std::size_t(X) * std::size_t(Y);
     for (int y = y0; y < y1; ++y)
@@ -436,21 +438,25 @@ struct PassZ {
             any[c] |= code != 0;
           }
         }
+        bool some = false;
         for (int c = 0; c < w; ++c) {
-          const std::size_t col = base + std::size_t(c);
-          if (!any[c]) {  // all background: the codes are 0, the bits of 0.0f
-            if (emit_background)
-              for (int z = 0; z < Z; ++z) emit(col + std::size_t(z) * plane, 0.0);
+          double* r = &res[std::size_t(c) * std::size_t(n)];
+          if (!any[c]) {
+            std::fill(r, r + n, 0.0);
             continue;
           }
-          env.run_with_site(n, s2[2], &in[std::size_t(c) * std::size_t(n)], [&](int t, double best, int) {
-            if (t == 0 || t == n - 1) return;
-            emit(col + std::size_t(t - 1) * plane, best);
-          });
+          some = true;
+          env.run(n, s2[2], &in[std::size_t(c) * std::size_t(n)], r, 1);
+        }
+        if (!some) continue;  // all background: out holds zeros there
+        for (int z = 0; z < Z; ++z) {
+          Out* dst = out + base + std::size_t(z) * plane;
+          for (int c = 0; c < w; ++c) dst[c] = put(res[std::size_t(c) * std::size_t(n) + std::size_t(z) + 1]);
         }
       }
   }
 };
+
 }  // namespace
 
 Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
@@ -475,7 +481,7 @@ Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
   tbb::parallel_for(tbb::blocked_range<int>(0, Y), [&](const tbb::blocked_range<int>& r) {
     progress.check();
     PassZ z(X, Y, Z, s2);
-    z.run(static_cast<const float*>(o), r.begin(), r.end(), [o](std::size_t i, double d2) { o[i] = float(std::sqrt(d2)); });
+    z.run(static_cast<const float*>(o), o, r.begin(), r.end(), [](double d2) { return float(std::sqrt(d2)); });
   });
   progress.update("distance", 1.0);
   return out;
@@ -491,15 +497,16 @@ void edt_codes_xy(const Index3& dims, const std::uint8_t* mask, const SquaredSpa
 }
 
 void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, float* out) {
+  // Zeros first, in one sequential pass: columns that hold no object are then skipped, as in place.
+  std::memset(out, 0, sizeof(float) * std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]));
   PassZ z(dims[0], dims[1], dims[2], s2);
-  z.emit_background = true;
-  z.run(codes, 0, dims[1], [out](std::size_t i, double d2) { out[i] = float(std::sqrt(d2)); });
+  z.run(codes, out, 0, dims[1], [](double d2) { return float(std::sqrt(d2)); });
 }
 
 void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, double* d2) {
+  std::memset(d2, 0, sizeof(double) * std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]));
   PassZ z(dims[0], dims[1], dims[2], s2);
-  z.emit_background = true;
-  z.run(codes, 0, dims[1], [d2](std::size_t i, double v) { d2[i] = v; });
+  z.run(codes, d2, 0, dims[1], [](double v) { return v; });
 }
 
 void edt_pass_x(const Index3& dims, const std::uint8_t* mask, double s2x, double* out) {
