@@ -822,17 +822,34 @@ void bind_blocks(py::module_& m) {
     }
     return out;
   });
-  m.def("_edt_z_from_codes", [](const py::array& codes, const SquaredSpacing& s2, bool squared) -> py::array {
-    const auto [d, p] = block_of<std::uint32_t>(codes);
+  m.def("_edt_z_from_codes", [](const py::sequence& pieces, const SquaredSpacing& s2, bool squared) -> py::array {
+    // Whole z columns held by the slabs' pieces, in z order: views (x contiguous) or copies.
+    std::vector<py::array_t<std::uint32_t>> keep;
+    std::vector<CodeSlab> slabs;
+    Index3 d{0, 0, 0};
+    for (const auto& item : pieces) {
+      if (!py::isinstance<py::array_t<std::uint32_t>>(item)) throw py::type_error("voxrig block: expected uint32 pieces");
+      auto arr = py::reinterpret_borrow<py::array_t<std::uint32_t>>(item);
+      constexpr py::ssize_t w = sizeof(std::uint32_t);
+      if (arr.ndim() != 3 || arr.strides(2) != w || arr.strides(1) % w || arr.strides(0) % w)
+        throw py::type_error("voxrig block: expected 3-D uint32 pieces, x contiguous");
+      const Index3 n{int(arr.shape(2)), int(arr.shape(1)), int(arr.shape(0))};
+      if (slabs.empty()) d = {n[0], n[1], 0};
+      if (n[0] != d[0] || n[1] != d[1]) throw py::type_error("voxrig block: the pieces of a column differ in y or x");
+      slabs.push_back({arr.data(), n[2], arr.strides(1) / w, arr.strides(0) / w});
+      keep.push_back(std::move(arr));
+      d[2] += n[2];
+    }
+    if (slabs.empty()) throw py::type_error("voxrig block: no pieces");
     if (squared) {
       auto out = new_block<double>(d);
       py::gil_scoped_release nogil;
-      edt_z_from_codes(d, p, s2, out.mutable_data());
+      edt_z_from_codes(d, slabs, s2, out.mutable_data());
       return out;
     }
     auto out = new_block<float>(d);
     py::gil_scoped_release nogil;
-    edt_z_from_codes(d, p, s2, out.mutable_data());
+    edt_z_from_codes(d, slabs, s2, out.mutable_data());
     return out;
   });
   m.def("_shell", [](const py::array& block) -> py::array {

@@ -10,13 +10,15 @@ Conventions are voxrig's: arrays are indexed ``[z, y, x]`` (x fastest); geometry
 
 How each result stays exact across chunks (``docs/scale.md`` has the costs):
 
-* :func:`distance` with ``metric="euclidean"``: the exact EDT is separable. Pass x runs on blocks that
-  hold whole rows, pass y on blocks that hold whole y columns (both in one block when an xy slab
-  fits ``block_bytes``), pass z on whole z columns, with a rechunk between; each pass is voxrig's own
-  line pass over whole lines, so every value is the floating-point number the in-memory EDT stores.
-* ``metric="chamfer"``: the chamfer DT is the cheapest mask path from the background, so every block
-  is relaxed against a one-voxel halo of its neighbours' values, in rounds, until a round changes
-  nothing. Rounds: about (largest radius in voxels) / (chunk width) + 2.
+* :func:`distance` with ``metric="euclidean"``: the exact EDT is separable. Passes x and y run on slabs
+  of whole xy-planes and leave each voxel's integer steps (dx, dy) in 4 bytes; each task of pass z
+  reads whole z columns of them from the slabs' pieces, and rebuilds every squared distance by the
+  in-memory transform's own expression, so every value is the floating-point number the in-memory
+  EDT stores. (Planes too large for ``block_bytes`` take three passes over the float64 field.)
+* ``metric="chamfer"``: the chamfer DT is the cheapest mask path from the background. Round one is
+  each block's own DT; every later round relaxes a block against a one-voxel halo built from its 26
+  neighbours' shells (their faces), until a round changes no shell. Rounds: about (largest radius
+  in voxels) / (block width) + 2.
 * :func:`skeleton`: the thinness test (and the <3,4,5> maximal-ball test) reads 26 neighbours, so it
   runs block by block on the exact DT with a one-voxel halo; the skeletal voxels (a few per cent of
   the object) are gathered and the exact minimum spanning tree is built on the client.
@@ -44,10 +46,12 @@ __all__ = ["distance", "skeleton", "animate", "render_frames", "from_zarr", "to_
 BLOCK_BYTES = 256 * 2**20
 
 #: The chamfer rounds relax blocks of at least this many voxels a side: an axis chunked finer is
-#: rechunked to it for the rounds (and the result back). Dask spends milliseconds a task, which
-#: would outweigh the ~2 ms a 64^3 block's relaxation takes; 128^3 blocks are 8x fewer tasks and
-#: need fewer rounds. ``relax_edge=None`` relaxes the input's own chunks.
-RELAX_EDGE = 128
+#: rechunked to it for the rounds (and the result back). Dask spends milliseconds a task (about 4 ms
+#: of wall time for each of a round's tasks on two shared cores), and a round is a trip to the client:
+#: a 256^3 block (33 MB of uint16) takes about 30 ms to relax, and 256 voxels a side usually need
+#: two rounds where 128 need four (512^3 in 128^3 chunks: 2.6-3.1 s with 128, 1.1-1.9 s with 256).
+#: ``relax_edge=None`` relaxes the input's own chunks.
+RELAX_EDGE = 256
 
 #: What the last distance() or skeleton() call did: the passes or rounds it ran.
 last_run: dict = {}
@@ -129,11 +133,23 @@ def _edt(mask, spacing, block_bytes, squared):
         codes = m.map_blocks(_codes_xy, s2, dtype=_np.uint32)
         item = 8 if squared else 4
         # The z columns keep the input's (y, x) chunks where they fit block_bytes, so that the result
-        # goes back to the input's chunks by splitting alone.
+        # goes back to the input's chunks by splitting alone. Each column's task reads its pieces of
+        # the slabs as they are (views where they are local): no concatenated copy of the steps.
         cols = max(1, block_bytes // ((4 + item) * nz))
-        d = codes.rechunk((-1, cy if max(cy) * max(cx) <= cols else max(1, cols // max(cx)), cx))
-        out = d.map_blocks(_z_from_codes, s2, squared, dtype=_np.float64 if squared else _np.float32)
-        return out, {"metric": "euclidean", "passes": 2, "rechunks": 2}
+        ycuts = cy if max(cy) * max(cx) <= cols else _cuts(ny, max(1, cols // max(cx)))
+        slabs = codes.to_delayed().ravel().tolist()
+        ys, xs = _np.cumsum((0,) + tuple(ycuts)), _np.cumsum((0,) + tuple(cx))
+        dtype = _np.float64 if squared else _np.float32
+        rows = []
+        for j in range(len(ycuts)):
+            row = []
+            for i in range(len(cx)):
+                y, x = slice(int(ys[j]), int(ys[j + 1])), slice(int(xs[i]), int(xs[i + 1]))
+                pieces = [_dask.delayed(_piece, pure=True)(sl, y, x) for sl in slabs]
+                col = _dask.delayed(_z_from_codes, pure=True)(s2, squared, *pieces)
+                row.append(_da.from_delayed(col, (nz, y.stop - y.start, x.stop - x.start), dtype))
+            rows.append(row)
+        return _da.block([rows]), {"metric": "euclidean", "passes": 2, "rechunks": 2}
     # A plane too large for one block (or lines too long for 16-bit steps): the squared field
     # (8 bytes a voxel) through three passes.
     m = mask.rechunk((cz, cy, -1))
@@ -160,8 +176,18 @@ def _codes_xy(block, s2):
     return _voxrig._edt_codes_xy(_u8(block), s2)
 
 
-def _z_from_codes(block, s2, squared):
-    return _voxrig._edt_z_from_codes(_np.ascontiguousarray(block), s2, squared)
+def _piece(slab, y, x):
+    """A z column's piece of a slab of steps: a view (distributed copies it only to send it)."""
+    return slab[:, y, x]
+
+
+def _z_from_codes(s2, squared, *pieces):
+    return _voxrig._edt_z_from_codes(pieces, s2, squared)
+
+
+def _cuts(n, width):
+    """[0, n) in chunks of `width`, the last shorter."""
+    return (width,) * (n // width) + ((n % width,) if n % width else ())
 
 
 def _pass_x(block, s2x):

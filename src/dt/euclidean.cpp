@@ -371,8 +371,15 @@ struct PlaneXY {
   template <class Code>
   void run(const std::uint8_t* mask, Code* plane) {
     const int n = Y + 2;
+    int first = 0;  // the first row with object
+    while (first < Y && first_nonzero(mask + std::size_t(first) * std::size_t(X), X) == X) ++first;
+    if (first == Y) {  // no object in the plane: every code is 0
+      std::memset(static_cast<void*>(plane), 0, std::size_t(X) * std::size_t(Y) * sizeof(Code));
+      return;
+    }
     for (int y = 0; y < Y; ++y) {
-      row_steps(mask + std::size_t(y) * std::size_t(X), X, dist.data());
+      const std::uint8_t* m = mask + std::size_t(y) * std::size_t(X);
+      row_steps(m, X, dist.data());
       Code* row = plane + std::size_t(y) * std::size_t(X);
       for (int x = 0; x < X; ++x) store_code(row + x, std::uint32_t(dist[std::size_t(x)]));
     }
@@ -410,7 +417,8 @@ struct PlaneXY {
 // of each plane, written whole) as put(d2): the plane stride is often a large power of two, and
 // writing the lanes one column at a time would miss the cache on each voxel. Groups of columns
 // with no object are skipped: `out` must hold zeros there (the codes' own array, in place: code
-// 0 has the bits of 0.0f). `codes` may be `out` itself: a group is read whole before it is written.
+// 0 has the bits of 0.0f). `row(z, y)` points at the codes of row y of plane z (x = 0, x fastest);
+// they may be `out` itself: a group is read whole before it is written.
 struct PassZ {
   int X, Y, Z;
   SquaredSpacing s2;
@@ -421,8 +429,8 @@ struct PassZ {
     in.assign(std::size_t(kLanes) * std::size_t(Z + 2), 0.0);
     res.assign(std::size_t(kLanes) * std::size_t(Z + 2), 0.0);
   }
-  template <class Code, class Out, class Put>
-  void run(const Code* codes, Out* out, int y0, int y1, const Put& put) {
+  template <class Row, class Out, class Put>
+  void run(const Row& row, Out* out, int y0, int y1, const Put& put) {
     const int n = Z + 2;
     const std::size_t plane = std::size_t(X) * std::size_t(Y);
     for (int y = y0; y < y1; ++y)
@@ -431,7 +439,7 @@ struct PassZ {
         const std::size_t base = std::size_t(y) * std::size_t(X) + std::size_t(x0);
         bool any[kLanes] = {};
         for (int z = 0; z < Z; ++z) {
-          const Code* src = codes + base + std::size_t(z) * plane;
+          const auto* src = row(z, y) + x0;
           for (int c = 0; c < w; ++c) {
             const std::uint32_t code = load_code(src + c);
             in[std::size_t(c) * std::size_t(n) + std::size_t(z) + 1] = code_d2(code, s2);
@@ -481,7 +489,8 @@ Grid<float> euclidean_distance(const Mask& mask, Progress& progress) {
   tbb::parallel_for(tbb::blocked_range<int>(0, Y), [&](const tbb::blocked_range<int>& r) {
     progress.check();
     PassZ z(X, Y, Z, s2);
-    z.run(static_cast<const float*>(o), o, r.begin(), r.end(), [](double d2) { return float(std::sqrt(d2)); });
+    auto row = [o, plane, X](int zz, int y) -> const float* { return o + std::size_t(zz) * plane + std::size_t(y) * std::size_t(X); };
+    z.run(row, o, r.begin(), r.end(), [](double d2) { return float(std::sqrt(d2)); });
   });
   progress.update("distance", 1.0);
   return out;
@@ -496,17 +505,51 @@ void edt_codes_xy(const Index3& dims, const std::uint8_t* mask, const SquaredSpa
   for (int z = 0; z < Z; ++z) p.run(mask + std::size_t(z) * plane, codes + std::size_t(z) * plane);
 }
 
+namespace {
+
+template <class Out, class Put>
+void z_from_slabs(const Index3& dims, const std::vector<CodeSlab>& slabs, const SquaredSpacing& s2, Out* out, const Put& put) {
+  // Each plane's codes: the slab that holds it, and that slab's strides.
+  std::vector<const CodeSlab*> of(std::size_t(std::max(dims[2], 0)), nullptr);
+  int z = 0;
+  for (const CodeSlab& sl : slabs)
+    for (int k = 0; k < sl.nz; ++k, ++z) {
+      if (z >= dims[2]) throw InvalidArgument("edt_z_from_codes: the slabs hold more planes than the columns");
+      of[std::size_t(z)] = &sl;
+    }
+  if (z != dims[2]) throw InvalidArgument("edt_z_from_codes: the slabs hold fewer planes than the columns");
+  std::vector<int> first(of.size());  // the plane's index within its slab
+  for (std::size_t k = 0, at = 0; k < of.size(); ++k) {
+    if (k > 0 && of[k] != of[k - 1]) at = k;
+    first[k] = int(k - at);
+  }
+  std::memset(out, 0, sizeof(Out) * std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]));
+  auto row = [&](int zz, int y) {
+    const CodeSlab& sl = *of[std::size_t(zz)];
+    return sl.data + std::ptrdiff_t(first[std::size_t(zz)]) * sl.stride_z + std::ptrdiff_t(y) * sl.stride_y;
+  };
+  PassZ p(dims[0], dims[1], dims[2], s2);
+  p.run(row, out, 0, dims[1], put);
+}
+
+}  // namespace
+
+void edt_z_from_codes(const Index3& dims, const std::vector<CodeSlab>& slabs, const SquaredSpacing& s2, float* out) {
+  z_from_slabs(dims, slabs, s2, out, [](double d2) { return float(std::sqrt(d2)); });
+}
+
+void edt_z_from_codes(const Index3& dims, const std::vector<CodeSlab>& slabs, const SquaredSpacing& s2, double* d2) {
+  z_from_slabs(dims, slabs, s2, d2, [](double v) { return v; });
+}
+
 void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, float* out) {
-  // Zeros first, in one sequential pass: columns that hold no object are then skipped, as in place.
-  std::memset(out, 0, sizeof(float) * std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]));
-  PassZ z(dims[0], dims[1], dims[2], s2);
-  z.run(codes, out, 0, dims[1], [](double d2) { return float(std::sqrt(d2)); });
+  const std::ptrdiff_t sy = dims[0], sz = std::ptrdiff_t(dims[0]) * dims[1];
+  edt_z_from_codes(dims, {CodeSlab{codes, dims[2], sy, sz}}, s2, out);
 }
 
 void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, double* d2) {
-  std::memset(d2, 0, sizeof(double) * std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]));
-  PassZ z(dims[0], dims[1], dims[2], s2);
-  z.run(codes, d2, 0, dims[1], [](double v) { return v; });
+  const std::ptrdiff_t sy = dims[0], sz = std::ptrdiff_t(dims[0]) * dims[1];
+  edt_z_from_codes(dims, {CodeSlab{codes, dims[2], sy, sz}}, s2, d2);
 }
 
 void edt_pass_x(const Index3& dims, const std::uint8_t* mask, double s2x, double* out) {

@@ -280,11 +280,14 @@ TEST(Blockwise, EuclideanCodesOnSlabsAndColumnsEqualTheDirectTransform) {
     Mask m = random_mask(17, 13, 11, seed, 0.75, 2);
     m.geometry().spacing = {0.7, 1.0, 1.6};
     const Index3 d = m.geometry().dims;
+    for (int y = 0; y < d[1]; ++y)
+      for (int x = 0; x < d[0]; ++x) m(x, y, 5) = 0;  // an empty plane
+    for (int x = 0; x < d[0]; ++x) m(x, 3, 2) = m(x, 4, 2) = 0;  // and empty rows
     const auto s2 = squared_spacing(m.geometry().spacing);
     const Grid<float> ref = euclidean_distance(m);
     const EuclideanField field = euclidean_field(m);
-    // Passes x and y on slabs of 4 planes, into one array of codes.
-    std::vector<std::uint32_t> codes(m.size());
+    // Passes x and y on slabs of 4 planes, into one array of codes (over what was there).
+    std::vector<std::uint32_t> codes(m.size(), 0xdeadbeefu);
     const std::size_t plane = std::size_t(d[0]) * d[1];
     for (int z = 0; z < d[2]; z += 4)
       edt_codes_xy({d[0], d[1], std::min(4, d[2] - z)}, m.data() + std::size_t(z) * plane, s2, codes.data() + std::size_t(z) * plane);
@@ -300,6 +303,13 @@ TEST(Blockwise, EuclideanCodesOnSlabsAndColumnsEqualTheDirectTransform) {
         std::vector<double> got2(col.size(), -1.0);
         edt_z_from_codes(n, col.data(), s2, got.data());
         edt_z_from_codes(n, col.data(), s2, got2.data());
+        // The same column read in place from the slabs (views with the whole grid's strides).
+        std::vector<CodeSlab> slabs;
+        for (int z = 0; z < d[2]; z += 4)
+          slabs.push_back({codes.data() + at(d, x, y, z), std::min(4, d[2] - z), d[0], std::ptrdiff_t(plane)});
+        std::vector<float> from_slabs(col.size(), -1.0f);
+        edt_z_from_codes(n, slabs, s2, from_slabs.data());
+        ASSERT_EQ(0, std::memcmp(from_slabs.data(), got.data(), got.size() * sizeof(float)));
         for (int z = 0; z < n[2]; ++z)
           for (int j = 0; j < n[1]; ++j)
             for (int i = 0; i < n[0]; ++i) {

@@ -113,6 +113,9 @@ def test_blocks_that_cap_the_euclidean_passes(client):
     # Slabs of 3 planes (and z columns of 8 x 3 voxels) under a small cap: still bit for bit.
     got = vd.distance(x, metric="euclidean", spacing=(1.2, 0.8, 1.0), block_bytes=5 * 40 * 50 * 3)
     assert vd.last_run["passes"] == 2 and np.array_equal(got.compute(), ref)
+    # Slabs of one plane, and z columns narrower than the input's chunks (6 x 8 voxels).
+    got = vd.distance(x, metric="euclidean", spacing=(1.2, 0.8, 1.0), block_bytes=12000)
+    assert vd.last_run["passes"] == 2 and got.chunks == x.chunks and np.array_equal(got.compute(), ref)
     got = vd.distance(x, metric="euclidean", spacing=(1.2, 0.8, 1.0), block_bytes=5 * 40 * 50 - 1)
     assert vd.last_run["rechunks"] == 3  # a whole xy slab does not fit: x and y passes apart
     assert np.array_equal(got.compute(), ref)
@@ -164,7 +167,7 @@ def test_skeleton_of_the_insect_across_many_chunks(client, tmp_path):
                     "-q"], check=True)
     same_tree(got, voxrig.read_tree(tmp_path / "t.json"))  # the CLI's tree, through its file
     # a lossless skeleton regrows the object exactly
-    lossless = vd.skeleton(da.from_array(v.array, chunks=24), lossless=True)
+    lossless = vd.skeleton(da.from_array(v.array, chunks=24), lossless=True, relax_edge=None)
     assert np.array_equal(lossless.regrow().array, (v.array > 0).astype(np.uint8))
 
 

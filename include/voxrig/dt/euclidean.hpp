@@ -17,6 +17,7 @@
 // never pick a farther site. Deviation: none from the definition; the paper has no Euclidean DT.
 #include <array>
 #include <cstdint>
+#include <cstddef>
 #include <vector>
 
 #include "voxrig/core/grid.hpp"
@@ -102,6 +103,18 @@ void edt_codes_xy(const Index3& dims, const std::uint8_t* mask, const SquaredSpa
 /// the in-memory one's (float(sqrt(d2))), or the squared field d2 itself, euclidean_field()'s value.
 void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, float* out);
 void edt_z_from_codes(const Index3& dims, const std::uint32_t* codes, const SquaredSpacing& s2, double* d2);
+
+/// The codes of whole z columns as the slabs of passes x and y left them, without gathering them
+/// into one array first: `nz` planes at `data`, x fastest (stride 1), rows `stride_y` and planes
+/// `stride_z` codes apart (a view into a slab's array, or a copy of its piece).
+struct CodeSlab {
+  const std::uint32_t* data;
+  int nz;
+  std::ptrdiff_t stride_y, stride_z;
+};
+/// Pass z on columns of dims (nx, ny, nz) held by slabs in z order whose planes add up to nz.
+void edt_z_from_codes(const Index3& dims, const std::vector<CodeSlab>& slabs, const SquaredSpacing& s2, float* out);
+void edt_z_from_codes(const Index3& dims, const std::vector<CodeSlab>& slabs, const SquaredSpacing& s2, double* d2);
 
 /// Pass x: out = s2x * (steps along the row to its nearest background voxel)^2; `mask` non-zero
 /// is object. Every row of the block is a whole row of the grid.
