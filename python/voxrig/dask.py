@@ -116,7 +116,7 @@ def _dims(x):
     return (int(nx), int(ny), int(nz))
 
 
-# ---- the Euclidean DT: three separable passes ------------------------------------------------------
+# ---- the Euclidean DT: separable passes ----------------------------------------------------------------
 
 
 def _edt(mask, spacing, block_bytes, squared):
@@ -397,10 +397,12 @@ def skeleton(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, me
         blocks, run = _chamfer(m, weights, relax_edge)
     direction = None if direction is None else _np.asarray(direction, dtype=float).reshape(3, 3)
     # Neighbours' shells as arguments of their own (not a list): Dask then adds no task to build a list.
-    parts = [_dask.delayed(_skeleton_block, pure=True)(blocks.values[k], list(o), list(dims), list(spacing),
-                                                       None if origin is None else list(origin), direction, weights,
-                                                       thinness, lossless, blocks.halo(k)[0], *blocks.halo(k)[1])
-             for k, o in _block_origins(blocks.chunks)]
+    parts = []
+    for k, o in _block_origins(blocks.chunks):
+        near_dims, near = blocks.halo(k)
+        parts.append(_dask.delayed(_skeleton_block, pure=True)(blocks.values[k], list(o), list(dims), list(spacing),
+                                                               None if origin is None else list(origin), direction,
+                                                               weights, thinness, lossless, near_dims, *near))
     parts = list(_dask.compute(*parts))
     run["blocks"] = len(parts)
     run["skeletal_voxels"] = int(sum(len(p[0]) for p in parts))
