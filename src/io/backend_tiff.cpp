@@ -70,6 +70,17 @@ void check_tiff_directories(const fs::path& path) {
       unsigned char entry[12];
       if (!f.seekg(std::streamoff(std::uintmax_t(off) + 2 + 12 * e)) || !f.read(reinterpret_cast<char*>(entry), 12)) break;
       const unsigned tag = u16(entry), type = u16(entry + 2);
+      // Every value must lie in the file: libtiff sizes its buffers from the entry's count, and
+      // a count of a billion made ITK's libtiff allocate gigabytes before it read a byte (found by
+      // fuzzing). Types beyond TIFF 6.0's twelve (and IFD, 13) have no size to check: refused.
+      static constexpr unsigned kTypeBytes[14] = {0, 1, 1, 2, 4, 8, 1, 1, 2, 4, 8, 4, 8, 4};
+      if (type == 0 || type > 13)
+        throw InvalidData("'" + path.string() + "': page " + std::to_string(page) + "'s tag " + std::to_string(tag) +
+                          " has an unknown value type " + std::to_string(type));
+      const std::uintmax_t bytes = std::uintmax_t(u32(entry + 4)) * kTypeBytes[type];
+      if (bytes > 4 && std::uintmax_t(u32(entry + 8)) + bytes > size)
+        throw InvalidData("'" + path.string() + "': truncated TIFF: page " + std::to_string(page) + "'s tag " +
+                          std::to_string(tag) + " claims " + std::to_string(bytes) + " bytes past the end of the file");
       // ITK copies ASCII tags with strlen: one that does not end in NUL is read past its end.
       if (type == 2 && u32(entry + 4) > 0) {
         const std::uint32_t n = u32(entry + 4);

@@ -112,3 +112,31 @@ TEST(TiffIo, NamesAreTiffByExtensionInAnyCase) {
   EXPECT_FALSE(is_tiff_path("a.tif.gz"));
   EXPECT_FALSE(is_tiff_path("tif"));
 }
+
+// The bug (found by fuzzing): an entry with a count of a billion made ITK's libtiff allocate
+// gigabytes in CanReadFile, before a byte of it was read. Every entry's values must now lie in the
+// file, and a value type TIFF does not define is refused.
+TEST(TiffIo, AnEntryClaimingGigabytesIsRefusedBeforeLibtiffAllocates) {
+  const fixtures::TempDir d("tiff_count");
+  auto refused = [&](std::vector<std::uint8_t> b, const std::string& want) {
+    write(d / "bad.tif", b);
+    try {
+      (void)read_tiff(d / "bad.tif");
+      ADD_FAILURE() << "read a TIFF whose entry says " << want;
+    } catch (const InvalidData& e) {
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+    }
+  };
+  const std::vector<std::uint8_t> good = tiff(4, 3, 1, pattern);
+  write(d / "good.tif", good);
+  EXPECT_NO_THROW((void)read_tiff(d / "good.tif"));
+  const std::size_t entry = 10 + 12 * 8;  // the first page's StripByteCounts (279, LONG)
+  ASSERT_EQ(good[entry], 279 & 0xff);
+  std::vector<std::uint8_t> huge = good;
+  const std::uint8_t billion[4] = {0x00, 0xca, 0x9a, 0x3b};  // 1,000,000,000, little-endian
+  std::copy(billion, billion + 4, huge.begin() + std::ptrdiff_t(entry + 4));
+  refused(huge, "claims 4000000000 bytes past the end of the file");
+  std::vector<std::uint8_t> odd = good;
+  odd[entry + 2] = 0x65, odd[entry + 3] = 0x22;  // type 8805
+  refused(odd, "unknown value type 8805");
+}
