@@ -128,6 +128,7 @@ add_library(voxrig_core
   src/model/model.cpp
   src/physics/simulate.cpp
   src/rig/rig.cpp
+  src/rig/template.cpp
 )
 target_include_directories(voxrig_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(voxrig_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json TBB::tbb PRIVATE ${CMAKE_DL_LIBS})

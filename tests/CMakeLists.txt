@@ -53,6 +53,11 @@ set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
 add_test(NAME rig_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/rig/test_rig_cli.sh $<TARGET_FILE:voxrig>)
 set_tests_properties(rig_cli PROPERTIES TIMEOUT 600)
+# Template rigs on characters made from Rigify's metarigs, against the metarigs' joints.
+add_test(NAME rig_templates
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/rig/test_templates.py $<TARGET_FILE:voxrig>
+                 ${CMAKE_CURRENT_BINARY_DIR}/rig_templates)
+set_tests_properties(rig_templates PROPERTIES TIMEOUT 600)
 
 # Real-scan formats and metrics, with scans written by pydicom and tifffile and SciPy's EDT.
 add_test(NAME scans_cli

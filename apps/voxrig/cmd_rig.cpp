@@ -4,6 +4,7 @@
 #include "voxrig/core/text.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/rig/rig.hpp"
+#include "voxrig/rig/template.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
 namespace voxrig::cli {
@@ -16,6 +17,7 @@ void register_rig(CLI::App& app) {
     TreeOptions tree;
     RigOptions rig;
     bool rigid = false;
+    std::string templ = "auto", detail = "body";
     LabelFlags labels;
     OutputSwitches sw;
   };
@@ -30,6 +32,11 @@ void register_rig(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--bend", o->rig.bend, "bend tolerance, in radii of the limb (Douglas-Peucker)")->capture_default_str();
   c->add_option("--bend-angle", o->rig.bend_angle, "degrees a bend turns at least")->capture_default_str();
+  c->add_option("--template", o->templ,
+                "humanoid, quadruped, auto (the better fit, else the geometric rig) or none (the geometric rig)")
+      ->capture_default_str();
+  c->add_option("--detail", o->detail, "body (the template's joints) or hands (fingers too, where the hands show them)")
+      ->capture_default_str();
   c->add_flag("--rigid", o->rigid, "poses turn bones rigidly (no blending near joints)");
   c->add_option("--thinness", o->skel.thinness, "TP in the DT's unit (as voxrig skeleton)");
   c->add_option("--alpha", o->tree.alpha, "connectivity, [0, 1]")->capture_default_str();
@@ -41,6 +48,9 @@ void register_rig(CLI::App& app) {
   add_switches(c, o->sw);
   c->callback([o] {
     o->rig.blend = !o->rigid;
+    o->rig.templ = parse_rig_template(o->templ);
+    if (o->detail != "body" && o->detail != "hands") throw InvalidArgument("--detail must be body or hands, not '" + o->detail + "'");
+    o->rig.detail = o->detail == "hands" ? RigDetail::hands : RigDetail::body;
     o->skel.metric = parse_metric_kind(o->metric);
     o->rig.validate();
     if (o->labels.on()) {
@@ -68,8 +78,18 @@ void register_rig(CLI::App& app) {
                   {"cuts", st.cuts},
                   {"pruned_branches", st.pruned_branches},
                   {"significance", o->rig.significance},
+                  {"template", st.templ},
+                  {"template_note", st.template_note.empty() ? nlohmann::json(nullptr) : nlohmann::json(st.template_note)},
+                  {"fit_cost", st.fit_cost},
+                  {"frame", st.templ == "none" ? nlohmann::json(nullptr)
+                                                : nlohmann::json{{"source", "fit"},
+                                                                 {"up", {st.up.x(), st.up.y(), st.up.z()}},
+                                                                 {"front", {st.front.x(), st.front.y(), st.front.z()}},
+                                                                 {"left", {st.left.x(), st.left.y(), st.left.z()}}}},
                   {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
+      if (!st.template_note.empty()) std::cerr << "rig: " << st.template_note << "; the geometric rig is used\n";
+      else if (st.templ != "none") std::cerr << "rig: the " << st.templ << " template fits\n";
       std::cerr << counted(std::uint64_t(st.joints), "joint") << ", " << counted(std::uint64_t(st.bones), "bone") << ", "
                 << counted(std::uint64_t(st.bridges), "bridging ball") << ", "
                 << counted(std::uint64_t(st.pruned_branches), "branch", "branches") << " pruned -> " << o->out << "\n";

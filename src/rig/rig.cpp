@@ -14,6 +14,7 @@
 #include "voxrig/core/polyline.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
+#include "rig_internal.hpp"
 
 namespace voxrig {
 
@@ -25,6 +26,69 @@ void RigOptions::validate() const {
   if (!(bend_angle >= 0 && bend_angle < 180)) throw InvalidArgument("--bend-angle must be in [0, 180) degrees");
   if (!(narrowing > 1) || !std::isfinite(narrowing)) throw InvalidArgument("the narrowing ratio must be > 1");
 }
+
+namespace rig_detail {
+
+int Bridged::append_chain(int parent, const std::vector<Ball>& chain) {
+  for (const Ball& bl : chain) {
+    TreeNode bn;
+    bn.voxel = {int(std::lround(bl.centre.x())), int(std::lround(bl.centre.y())), int(std::lround(bl.centre.z()))};
+    bn.position = bl.centre;
+    bn.dt = bl.radius;
+    bn.parent = parent;
+    bn.bridge = true;
+    nodes.push_back(bn);
+    cut.push_back(0);
+    parent = int(nodes.size()) - 1;
+  }
+  return parent;
+}
+
+// Breadth-first renumbering from the roots (in their order), children in raster order of their
+// voxels, so that parents come first, as every tree in voxrig.
+void renumber(SkeletonTree& t, Bridged& b, std::vector<int>* new_ids) {
+  const std::size_t n = b.nodes.size();
+  std::vector<std::vector<int>> ch(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (b.nodes[i].parent >= 0) ch[std::size_t(b.nodes[i].parent)].push_back(int(i));
+  auto raster = [&](int x, int y) {
+    const Index3 &a = b.nodes[std::size_t(x)].voxel, &c = b.nodes[std::size_t(y)].voxel;
+    return std::tie(a[2], a[1], a[0], x) < std::tie(c[2], c[1], c[0], y);
+  };
+  for (auto& c : ch) std::sort(c.begin(), c.end(), raster);
+  std::vector<int> order, new_id(n, -1);
+  order.reserve(n);
+  for (int r : t.roots) {
+    std::size_t head = order.size();
+    order.push_back(r);
+    new_id[std::size_t(r)] = int(order.size()) - 1;
+    while (head < order.size()) {
+      const int u = order[head++];
+      for (int c : ch[std::size_t(u)]) {
+        new_id[std::size_t(c)] = int(order.size());
+        order.push_back(c);
+      }
+    }
+  }
+  if (order.size() != n) throw InvalidData("the tree's parent links do not reach every node from its roots");
+  std::vector<TreeNode> nodes(n);
+  std::vector<char> cut(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    nodes[k] = b.nodes[std::size_t(order[k])];
+    if (nodes[k].parent >= 0) nodes[k].parent = new_id[std::size_t(nodes[k].parent)];
+    cut[k] = b.cut[std::size_t(order[k])];
+  }
+  t.nodes = std::move(nodes);
+  for (int& r : t.roots) r = new_id[std::size_t(r)];
+  t.root = t.roots.front();
+  b.cut = std::move(cut);
+  if (new_ids) *new_ids = std::move(new_id);
+}
+
+}  // namespace rig_detail
+
+using rig_detail::Bridged;
+using rig_detail::renumber;
 
 namespace {
 
@@ -114,27 +178,6 @@ std::vector<Ball> greedy_chain(const BallTest& test, const Geometry& g, const Re
   }
   return chain;
 }
-
-struct Bridged {
-  std::vector<TreeNode> nodes;  // old nodes first (same ids), then bridges; parents may be larger
-  std::vector<char> cut;        // per node: its edge to the parent is a cut
-
-  // Appends a chain of bridging nodes below `parent`; returns the last one (or `parent`).
-  int append_chain(int parent, const std::vector<Ball>& chain) {
-    for (const Ball& bl : chain) {
-      TreeNode bn;
-      bn.voxel = {int(std::lround(bl.centre.x())), int(std::lround(bl.centre.y())), int(std::lround(bl.centre.z()))};
-      bn.position = bl.centre;
-      bn.dt = bl.radius;
-      bn.parent = parent;
-      bn.bridge = true;
-      nodes.push_back(bn);
-      cut.push_back(0);
-      parent = int(nodes.size()) - 1;
-    }
-    return parent;
-  }
-};
 
 Bridged add_bridges(const SkeletonTree& t, const RestObject* obj, Progress& progress) {
   Bridged out;
@@ -283,46 +326,6 @@ std::size_t join_groups(const SkeletonTree& t, Bridged& b, const RestObject& obj
     }
   }
   return added;
-}
-
-// Breadth-first renumbering from the roots (in their order), children in raster order of their
-// voxels, so that parents come first, as every tree in voxrig.
-void renumber(SkeletonTree& t, Bridged& b) {
-  const std::size_t n = b.nodes.size();
-  std::vector<std::vector<int>> ch(n);
-  for (std::size_t i = 0; i < n; ++i)
-    if (b.nodes[i].parent >= 0) ch[std::size_t(b.nodes[i].parent)].push_back(int(i));
-  auto raster = [&](int x, int y) {
-    const Index3 &a = b.nodes[std::size_t(x)].voxel, &c = b.nodes[std::size_t(y)].voxel;
-    return std::tie(a[2], a[1], a[0], x) < std::tie(c[2], c[1], c[0], y);
-  };
-  for (auto& c : ch) std::sort(c.begin(), c.end(), raster);
-  std::vector<int> order, new_id(n, -1);
-  order.reserve(n);
-  for (int r : t.roots) {
-    std::size_t head = order.size();
-    order.push_back(r);
-    new_id[std::size_t(r)] = int(order.size()) - 1;
-    while (head < order.size()) {
-      const int u = order[head++];
-      for (int c : ch[std::size_t(u)]) {
-        new_id[std::size_t(c)] = int(order.size());
-        order.push_back(c);
-      }
-    }
-  }
-  if (order.size() != n) throw InvalidData("the tree's parent links do not reach every node from its roots");
-  std::vector<TreeNode> nodes(n);
-  std::vector<char> cut(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    nodes[k] = b.nodes[std::size_t(order[k])];
-    if (nodes[k].parent >= 0) nodes[k].parent = new_id[std::size_t(nodes[k].parent)];
-    cut[k] = b.cut[std::size_t(order[k])];
-  }
-  t.nodes = std::move(nodes);
-  for (int& r : t.roots) r = new_id[std::size_t(r)];
-  t.root = t.roots.front();
-  b.cut = std::move(cut);
 }
 
 // ---- 2. Significance pruning ----------------------------------------------------------------
@@ -726,6 +729,34 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
   for (std::size_t i = input.nodes.size(); i < b.nodes.size(); ++i) bridges += b.nodes[i].bridge;
   renumber(t, b);
   progress.update("rig", 0.4);
+  std::string template_note;
+  if (opt.templ != RigTemplate::none) {
+    rig_detail::TemplateOutcome fit = rig_detail::fit_template(t, b, object, opt, progress);
+    if (fit.fitted) {
+      Shape s(t, b.cut);
+      TreeRig rig = std::move(fit.rig);
+      limit_rig_joints(rig, s);
+      for (std::size_t i = 0; i < t.nodes.size(); ++i)
+        if (b.cut[i]) rig.cuts.push_back(int(i));
+      t.rig = std::move(rig);
+      progress.update("rig", 1.0);
+      if (stats) {
+        std::size_t added = 0;
+        for (const TreeNode& nd : t.nodes) added += nd.bridge;
+        stats->joints = t.rig->joints.size();
+        stats->bones = t.rig->joints.size() - t.roots.size();
+        stats->bridges = added;
+        stats->cuts = t.rig->cuts.size();
+        stats->templ = fit.templ;
+        stats->fit_cost = fit.cost;
+        stats->up = fit.up, stats->front = fit.front, stats->left = fit.left;
+      }
+      return t;
+    }
+    if (opt.templ != RigTemplate::automatic)
+      throw InvalidData("--template " + std::string(to_string(opt.templ)) + ": " + fit.why);
+    template_note = "no template fits: " + fit.why;
+  }
   // 2. Pruning.
   Shape s(t, b.cut);
   prune_small_pieces(s, t, opt.bones);
@@ -752,6 +783,7 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
     stats->bridges = bridges;
     stats->cuts = t.rig->cuts.size();
     stats->pruned_branches = pr.pruned_branches;
+    stats->template_note = template_note;
   }
   return t;
 }

@@ -39,8 +39,9 @@ Rigged rig_of_mask(const Mask& m, const RigOptions& ro = {}, const SkeletonOptio
   return r;
 }
 
+// The geometric rig (no template): the figure's joints where its shape shows them.
 const Rigged& figure_rig() {
-  static const Rigged r = rig_of_mask(generate_figure(1).mask);
+  static const Rigged r = rig_of_mask(generate_figure(1).mask, RigOptions{.templ = RigTemplate::none});
   return r;
 }
 
@@ -148,7 +149,7 @@ TEST(Rig, BonesKeepsTheMostSignificantAndNoMore) {
 
 TEST(Rig, NamesAreReadableUniqueAndStable) {
   const Rigged& r = figure_rig();
-  const Rigged again = rig_of_mask(generate_figure(1).mask);
+  const Rigged again = rig_of_mask(generate_figure(1).mask, RigOptions{.templ = RigTemplate::none});
   ASSERT_EQ(r.rig.rig->joints.size(), again.rig.rig->joints.size());
   std::set<std::string> names;
   for (std::size_t i = 0; i < r.rig.rig->joints.size(); ++i) {

@@ -41,18 +41,35 @@
 //     bone less the angle the parent's ball subtends from the joint (at least 5 degrees), so the
 //     limb cannot turn into its parent's ball; twist +-90 degrees. Roots' children are free.
 //
+//  7. Templates (rig/template.hpp): with `templ` humanoid or quadruped the joints are instead the
+//     template's, fitted to the pruned tree and named as animators name them (pelvis, knee.L,
+//     ...); `automatic` fits both and keeps the better, and a shape that fits neither (an organ,
+//     a skull, an insect) gets the rig above, with the reason in RigStats::template_note.
+//
 // Complexity: bridges O(edges x segment + path searches in the object's box around each gapped
 // edge); pruning O(n log n) plus the merged chains' lengths; joints O(n). A lossless 200k-node
 // tree rigs in well under a second (bench/bench_rig.cpp).
 // Deviations: the paper leaves joint choice to the animator's tool; this is ours.
 #include <functional>
 #include <optional>
+#include <string>
+#include <string_view>
 
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
 
 namespace voxrig {
+
+/// Which template the rig's joints follow: none (the geometric rig above), a humanoid, a
+/// quadruped, or the better fit of the two (automatic, the default).
+enum class RigTemplate { automatic, humanoid, quadruped, none };
+/// What a template rig spends bones on: the body alone, or the fingers too where the hands show
+/// them.
+enum class RigDetail { body, hands };
+
+RigTemplate parse_rig_template(const std::string& name);  // auto|humanoid|quadruped|none
+std::string_view to_string(RigTemplate t);
 
 struct RigOptions {
   double significance = 1.0;  // leaf branches below this are pruned (>= 0)
@@ -61,6 +78,8 @@ struct RigOptions {
   double bend_angle = 25;     // degrees a bend turns at least, [0, 180)
   double narrowing = 2.0;     // radius ratio that makes a joint (> 1)
   bool blend = true;          // poses blend the bone transforms near joints
+  RigTemplate templ = RigTemplate::automatic;
+  RigDetail detail = RigDetail::body;
   void validate() const;      // throws InvalidArgument
 };
 
@@ -74,6 +93,10 @@ struct RestObject {
 /// What build_rig() did, for summaries.
 struct RigStats {
   std::size_t joints = 0, bones = 0, bridges = 0, cuts = 0, pruned_branches = 0;
+  std::string templ = "none";   // the template the joints follow: humanoid, quadruped or none
+  std::string template_note;    // why no template was used (automatic), empty otherwise
+  double fit_cost = 0;          // the fit's cost (lower is better; 0 without a template)
+  Vec3 up = Vec3::Zero(), front = Vec3::Zero(), left = Vec3::Zero();  // world, from the fit
 };
 
 /// The rigged tree: the input's nodes plus bridges, renumbered breadth-first (parents first),
