@@ -9,6 +9,7 @@
 #include <map>
 #include <numeric>
 #include <queue>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -267,6 +268,18 @@ double attach_fraction(const Graph& g, int end, int a, int b) {
 
 double sq(double x) { return x * x; }
 
+// std::clamp, but an empty range gives its low end instead of undefined behaviour (short chains).
+template <class T>
+T clamp_to(T v, T lo, T hi) {
+  return std::max(lo, std::min(v, hi));
+}
+
+// A chain too short to carry its template joints.
+struct TooShort {};
+void need(const std::vector<int>& p, std::size_t n) {
+  if (p.size() < n) throw TooShort{};
+}
+
 Assignment score_humanoid(const Graph& g, int h, std::array<int, 2> arms, std::array<int, 2> legs) {
   Assignment as;
   as.head = h, as.arms = arms, as.legs = legs;
@@ -461,6 +474,7 @@ struct Builder {
       int y = x;
       while (std::find(up_e.begin(), up_e.end(), y) == up_e.end()) y = parent(y);
       const auto at = std::find(up_e.begin(), up_e.end(), y);
+      if (at == up_e.begin()) throw TooShort{};  // e above x: no chain hangs that way
       const int f = *(at - 1);  // the child of y towards e
       t.nodes[std::size_t(f)].parent = x;
     }
@@ -641,6 +655,7 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
   // neck's, the head where it rises again.
   const int C = as.chest;
   std::vector<int> neck_path = B.chain(C, as.head);
+  need(neck_path, 6);
   const int tipnode = B.tip(neck_path);
   std::vector<double> a = B.reach(neck_path);
   std::vector<double> sr = B.smooth_radii(neck_path, a);
@@ -662,10 +677,11 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
   const int neck_node = neck_path[neck], head_node = neck_path[head];
   // Spine joints at the metarig's proportions from the pelvis to the neck.
   std::vector<int> sp = B.chain(P, neck_node);
+  need(sp, 5);
   std::vector<double> sa = B.reach(sp);
-  const int spine = sp[std::max<std::size_t>(1, B.at_arc(sa, 0.23 * sa.back()))];
-  const int spine1 = sp[std::max<std::size_t>(2, B.at_arc(sa, 0.44 * sa.back()))];
-  const int chest = sp[std::min(sp.size() - 2, std::max<std::size_t>(3, B.at_arc(sa, 0.70 * sa.back())))];
+  const int spine = sp.at(std::max<std::size_t>(1, B.at_arc(sa, 0.23 * sa.back())));
+  const int spine1 = sp.at(std::max<std::size_t>(2, B.at_arc(sa, 0.44 * sa.back())));
+  const int chest = sp.at(std::min(sp.size() - 2, std::max<std::size_t>(3, B.at_arc(sa, 0.70 * sa.back()))));
   out.push_back({"spine", "pelvis", spine});
   out.push_back({"spine.1", "spine", spine1});
   out.push_back({"chest", "spine.1", chest});
@@ -679,6 +695,7 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
     const std::string S = side[s];
     // Arm: from the chest to the fingertip.
     std::vector<int> p = B.own_chain(chest, as.arms[std::size_t(s)], {tipnode, as.arms[std::size_t(1 - s)]});
+    need(p, 8);
     std::vector<double> pa = B.reach(p);
     std::vector<double> pr = B.smooth_radii(p, pa);
     // The shoulder: where the arm leaves the trunk, the radius coming down to the upper arm's.
@@ -704,16 +721,17 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
       }
     const double el_rel = rel[el];
     std::size_t wr = B.at_arc(pa, s0 + (el_rel + (0.745 - 0.40) * (1 - el_rel) / 0.60) * len);
-    wr = std::clamp(wr, el + 1, p.size() - 1);
+    wr = clamp_to(wr, el + 1, p.size() - 1);
     el = std::max(el, sh + 1);
-    out.push_back({"clavicle" + S, "chest", p[cl]});
-    out.push_back({"shoulder" + S, "clavicle" + S, p[sh]});
-    out.push_back({"elbow" + S, "shoulder" + S, p[el]});
-    out.push_back({"wrist" + S, "elbow" + S, p[wr]});
+    out.push_back({"clavicle" + S, "chest", p.at(cl)});
+    out.push_back({"shoulder" + S, "clavicle" + S, p.at(sh)});
+    out.push_back({"elbow" + S, "shoulder" + S, p.at(el)});
+    out.push_back({"wrist" + S, "elbow" + S, p.at(wr)});
   }
   for (int s = 0; s < 2; ++s) {
     const std::string S = side[s];
     std::vector<int> p = B.own_chain(P, as.legs[std::size_t(s)], {tipnode, as.legs[std::size_t(1 - s)]});
+    need(p, 8);
     std::vector<double> pa = B.reach(p);
     // The hip: the thigh's axis (a line through the leg's upper part) at the pelvis' height.
     const std::size_t t0 = B.at_arc(pa, 0.15 * pa.back()), t1 = B.at_arc(pa, 0.35 * pa.back());
@@ -749,13 +767,13 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
       const double tu = B.turn(p, pa, i);
       if (tu > best) best = tu, kn = i;
     }
-    kn = std::clamp(kn, hi + 1, an > hi + 1 ? an - 1 : hi + 1);
+    kn = clamp_to(kn, hi + 1, an > hi + 1 ? an - 1 : hi + 1);
     std::size_t to = B.at_arc(pa, pa[an] + 0.6 * (pa.back() - pa[an]));
-    to = std::clamp(to, an + 1, p.size() - 2);
+    to = clamp_to(to, an + 1, p.size() - 2);
     out.push_back({"hip" + S, "pelvis", hip});
-    out.push_back({"knee" + S, "hip" + S, p[kn]});
-    out.push_back({"ankle" + S, "knee" + S, p[an]});
-    out.push_back({"toe" + S, "ankle" + S, p[to]});
+    out.push_back({"knee" + S, "hip" + S, p.at(kn)});
+    out.push_back({"ankle" + S, "knee" + S, p.at(an)});
+    out.push_back({"toe" + S, "ankle" + S, p.at(to)});
     out.push_back({"toe" + S + ".tip", "toe" + S, tipnode});
   }
 }
@@ -777,6 +795,7 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
   // radius falls from the chest's, the head at the wolf's proportion from there to the tip, or
   // where the radius rises again past a narrowing.
   std::vector<int> np = B.chain(C, as.head);
+  need(np, 6);
   const int tipnode = B.tip(np);
   std::vector<double> na = B.reach(np);
   std::vector<double> nr = B.smooth_radii(np, na);
@@ -786,21 +805,22 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
     for (std::size_t i = 1; i + 3 < np.size() && na[i] < 0.5 * na.back(); ++i)
       if (nr[i] > 1.2 * r_neck) nk = i;
   }
-  nk = std::clamp<std::size_t>(nk, 1, np.size() - 3);
+  nk = clamp_to<std::size_t>(nk, 1, np.size() - 3);
   std::size_t hd = B.at_arc(na, na[nk] + 0.43 * (na.back() - na[nk]));
-  hd = std::clamp(hd, nk + 1, np.size() - 2);
-  const int neck_node = np[nk];
+  hd = clamp_to(hd, nk + 1, np.size() - 2);
+  const int neck_node = np.at(nk);
   // Spine and chest at the wolf's proportions from the pelvis to the neck.
   std::vector<int> sp = B.chain(P, neck_node);
+  need(sp, 5);
   std::vector<double> sa = B.reach(sp);
-  const std::size_t ci = std::clamp<std::size_t>(B.at_arc(sa, 0.66 * sa.back()), 2, sp.size() - 2);
-  const std::size_t si = std::clamp<std::size_t>(B.at_arc(sa, 0.37 * sa.back()), 1, ci - 1);
-  const int spine = sp[si], chest = sp[ci];
+  const std::size_t ci = clamp_to<std::size_t>(B.at_arc(sa, 0.66 * sa.back()), 2, sp.size() - 2);
+  const std::size_t si = clamp_to<std::size_t>(B.at_arc(sa, 0.37 * sa.back()), 1, ci - 1);
+  const int spine = sp.at(si), chest = sp.at(ci);
   out.push_back({"spine", "pelvis", spine});
   out.push_back({"chest", "spine", chest});
   B.chain(chest, neck_node);
   out.push_back({"neck", "chest", neck_node});
-  out.push_back({"head", "neck", np[hd]});
+  out.push_back({"head", "neck", np.at(hd)});
   out.push_back({"head.tip", "head", tipnode});
   const char* side[2] = {".L", ".R"};
   // Legs: three bends (a quadruped stands on bent legs), else the metarig's proportions.
@@ -808,6 +828,7 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
   if (as.tail >= 0) others.push_back(as.tail);
   auto leg = [&](int from, int end, const std::string& S, bool front) {
     std::vector<int> p = B.own_chain(from, end, others);
+    need(p, 8);
     std::vector<double> pa = B.reach(p);
     std::vector<double> pr = B.smooth_radii(p, pa);
     const double r_leg = mean_radius(g, p, 0.35, 0.6);
@@ -816,7 +837,7 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
       if (pa[i] > 0.4 * pa.back()) break;
       if (pr[i] > 1.25 * r_leg) top = i;
     }
-    top = std::clamp<std::size_t>(top, 1, p.size() - 4);
+    top = clamp_to<std::size_t>(top, 1, p.size() - 4);
     // The hip or shoulder lies up the leg's axis from where the leg leaves the trunk, towards
     // the spine (the wolf's: a fifth of the way from the spine's height for the hip, three
     // fifths for the shoulder).
@@ -854,27 +875,28 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
     std::size_t j1 = refine(frac(f1), f1 - 0.12, f1 + 0.12);
     std::size_t j2 = refine(frac(f2), f2 - 0.1, f2 + 0.08);
     std::size_t j3 = frac(f3);
-    j1 = std::clamp(j1, top + 1, p.size() - 3);
-    j2 = std::clamp(j2, j1 + 1, p.size() - 2);
-    j3 = std::clamp(j3, j2 + 1, p.size() - 1);
+    j1 = clamp_to(j1, top + 1, p.size() - 3);
+    j2 = clamp_to(j2, j1 + 1, p.size() - 2);
+    j3 = clamp_to(j3, j2 + 1, p.size() - 1);
     if (front) {
       out.push_back({"shoulder" + S, "chest", top_node});
-      out.push_back({"elbow" + S, "shoulder" + S, p[j1]});
-      out.push_back({"wrist" + S, "elbow" + S, p[j2]});
-      out.push_back({"front_toe" + S, "wrist" + S, p[j3]});
+      out.push_back({"elbow" + S, "shoulder" + S, p.at(j1)});
+      out.push_back({"wrist" + S, "elbow" + S, p.at(j2)});
+      out.push_back({"front_toe" + S, "wrist" + S, p.at(j3)});
     } else {
       out.push_back({"hip" + S, "pelvis", top_node});
-      out.push_back({"knee" + S, "hip" + S, p[j1]});
-      out.push_back({"ankle" + S, "knee" + S, p[j2]});
-      out.push_back({"toe" + S, "ankle" + S, p[j3]});
+      out.push_back({"knee" + S, "hip" + S, p.at(j1)});
+      out.push_back({"ankle" + S, "knee" + S, p.at(j2)});
+      out.push_back({"toe" + S, "ankle" + S, p.at(j3)});
     }
   };
   for (int s = 0; s < 2; ++s) leg(chest, as.arms[std::size_t(s)], side[s], true);
   for (int s = 0; s < 2; ++s) leg(P, as.legs[std::size_t(s)], side[s], false);
   if (as.tail >= 0) {
     std::vector<int> p = B.own_chain(P, as.tail, others);
+    if (p.size() < 4) return;
     std::vector<double> pa = B.reach(p);
-    const int n = std::clamp(int(pa.back() / std::max(1e-9, 0.12 * g.dist(P, C))), 2, 8);
+    const int n = clamp_to(int(pa.back() / std::max(1e-9, 0.12 * g.dist(P, C))), 2, 8);
     std::string prev = "pelvis";
     std::size_t last = 0;
     for (int k = 0; k < n; ++k) {
@@ -882,7 +904,7 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
       if (k == 0) at = std::max<std::size_t>(1, B.at_arc(pa, 0.15 * pa.back()));
       if (at + 1 >= p.size()) break;
       const std::string name = k == 0 ? "tail" : "tail." + std::to_string(k);
-      out.push_back({name, prev, p[at]});
+      out.push_back({name, prev, p.at(at)});
       prev = name;
       last = at;
     }
@@ -958,8 +980,16 @@ TemplateOutcome fit_template(SkeletonTree& t, Bridged& b, const RestObject* obj,
   Assignment as = pick->as;
   std::vector<Placed> placed;
   Vec3 up, front;
-  if (pick->templ == RigTemplate::humanoid) place_humanoid(B, as, placed, up, front);
-  else place_quadruped(B, as, placed, up, front);
+  try {
+    if (pick->templ == RigTemplate::humanoid) place_humanoid(B, as, placed, up, front);
+    else place_quadruped(B, as, placed, up, front);
+  } catch (const TooShort&) {
+    res.why = "the " + std::string(to_string(pick->templ)) + " template's chains are too short for its joints";
+    return res;
+  } catch (const std::out_of_range&) {
+    res.why = "the " + std::string(to_string(pick->templ)) + " template's chains are too short for its joints";
+    return res;
+  }
   // Every joint distinct, each below its parent joint.
   std::map<std::string, int> node_of;
   std::vector<char> taken(work.nodes.size(), 0);
