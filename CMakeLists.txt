@@ -215,7 +215,7 @@ string(APPEND addon_asm "  .section .note.GNU-stack,\"\",@progbits\n")
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/blender/addon_assets.S CONTENT "${addon_asm}")
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/blender/addon_files.inc CONTENT "${addon_table}")
 set_source_files_properties(${CMAKE_BINARY_DIR}/blender/addon_assets.S PROPERTIES OBJECT_DEPENDS "${addon_deps}")
-add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp
+add_library(voxrig_interchange src/interchange/bvh.cpp src/interchange/gltf.cpp src/interchange/retarget.cpp
             src/interchange/blender_addon.cpp ${CMAKE_BINARY_DIR}/blender/addon_assets.S)
 target_link_libraries(voxrig_interchange PUBLIC voxrig_core PRIVATE ${TINYGLTF_LIBRARY} PkgConfig::MINIZIP)
 target_include_directories(voxrig_interchange PRIVATE ${CMAKE_BINARY_DIR}/blender)
@@ -239,7 +239,7 @@ target_link_libraries(voxrig_pipeline PUBLIC voxrig_io voxrig_codec voxrig_rende
 target_compile_options(voxrig_pipeline PRIVATE ${VOXRIG_WARNINGS})
 
 # Showcases built from the pipeline's steps: the demo, the report and the figure sheets.
-add_library(voxrig_showcase src/showcase/demo.cpp src/showcase/report.cpp src/showcase/figure.cpp)
+add_library(voxrig_showcase src/showcase/demo.cpp src/showcase/report.cpp src/showcase/figure.cpp src/showcase/walk.cpp)
 target_link_libraries(voxrig_showcase PUBLIC voxrig_pipeline)
 target_compile_options(voxrig_showcase PRIVATE ${VOXRIG_WARNINGS})
 

@@ -24,6 +24,7 @@ struct AnimateArgs {
   TreeOptions to;
   AnimateOptions ao;
   double tolerance = 2.0, fps = 0;
+  std::string map;
   OutputSwitches sw;
 };
 
@@ -106,14 +107,17 @@ void run_animate(AnimateArgs& o) {
   AnyGrid grey;
   const SkeletonTree rest = animate_rest(o, grey, progress, t);
   if (slices) animate_slices(o, rest.grid);
-  const ImportedClip ic = t.time("load_animation", [&] { return load_clip(o.anim, rest, o.tolerance, o.fps); });
+  std::optional<JointMap> map;
+  if (!o.map.empty()) map = read_joint_map(o.map);
+  ClipSource how;
+  const ImportedClip ic = t.time("load_animation", [&] { return load_clip(o.anim, rest, o.tolerance, o.fps, map, &how); });
   const AnimateResult r = animate_to_files(ic.rig, ic.clip, o.dir, o.ao, progress);
   for (const auto& [k, v] : r.timings.items()) t.add(k, v);
   progress.finish();
   if (o.sw.json) {
     print_json({{"command", "animate"}, {"input", o.in.path}, {"animation", o.anim}, {"output", o.dir},
                 {"format", o.ao.format}, {"frames", r.frames}, {"fps", ic.clip.fps},
-                {"joints", ic.rig.armature.joints.size()}, {"timings", t.to_json()}});
+                {"joints", ic.rig.armature.joints.size()}, {"retarget", clip_source_json(how)}, {"timings", t.to_json()}});
   } else if (!o.sw.quiet) {
     std::cerr << counted(std::uint64_t(r.frames), "frame") << " -> " << o.dir << "/frame_0001." << (o.ao.format == "nii" ? "nii.gz" : o.ao.format)
               << " ...\n";
@@ -126,7 +130,9 @@ void register_animate(CLI::App& app) {
   auto o = std::make_shared<AnimateArgs>();
   auto* c = app.add_subcommand("animate", "regrow one volume per frame of an animation (JSON, BVH or glTF)");
   c->add_option("input", o->in.path, "volume (skeletonised first) or TREE.json")->required();
-  c->add_option("--anim", o->anim, "ANIM.json, rig.bvh or rig.glb/.gltf")->required();
+  c->add_option("--anim", o->anim, "ANIM.json, rig.bvh or rig.glb/.gltf; a BVH of another skeleton is retargeted by name")
+      ->required();
+  c->add_option("--map", o->map, "retarget through this joint map (.json: {clip joint: rig joint})");
   c->add_option("-o,--output", o->dir, "output folder: frame_0001.vdb, ...")->required();
   c->add_option("--format", o->ao.format, "vdb (Blender volume sequence) | nrrd | nii")
       ->check(CLI::IsMember({"vdb", "nrrd", "nii"}))

@@ -3,13 +3,15 @@
 #include "common.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/generate/shapes.hpp"
+#include "voxrig/showcase/walk.hpp"
 
 namespace voxrig::cli {
 
 void register_generate(CLI::App& app) {
   struct Opts {
     std::string name, out;
-    int size = 128, cells = 200;
+    int size = 128, cells = 200, frames = 48;
+    double speed = 0;
     std::uint32_t seed = 1;
     OutputSwitches sw;
   };
@@ -17,9 +19,11 @@ void register_generate(CLI::App& app) {
   auto* c = app.add_subcommand("generate", "write a built-in synthetic volume (masks: uint8 0/1)");
   c->add_option("name", o->name,
                 "insect | ellipsoid | trachea | figure (masks) | phantom (grey float32, 256^3) | labels (a dense uint16 "
-                "label map: --cells cells grown from seeded random seeds in --size^3)")
+                "label map: --cells cells grown from seeded random seeds in --size^3) | walk (a Mixamo-named walk cycle, .bvh)")
       ->required()
-      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea", "figure", "phantom", "labels"}));
+      ->check(CLI::IsMember({"insect", "ellipsoid", "trachea", "figure", "phantom", "labels", "walk"}));
+  c->add_option("--frames", o->frames, "walk: frames (24 a second)")->capture_default_str();
+  c->add_option("--speed", o->speed, "walk: forward root motion, cm/s (0: in place)")->capture_default_str();
   c->add_option("--size", o->size, "labels: voxels a side")->capture_default_str();
   c->add_option("--cells", o->cells, "labels: number of labels")->capture_default_str();
   c->add_option("--seed", o->seed, "labels: random seed")->capture_default_str();
@@ -27,6 +31,13 @@ void register_generate(CLI::App& app) {
       ->required();
   add_switches(c, o->sw);
   c->callback([o] {
+    if (o->name == "walk") {
+      if (!o->out.ends_with(".bvh")) throw InvalidArgument("'" + o->out + "': the walk is written as BVH (.bvh)");
+      write_walk_bvh(o->out, {.frames = o->frames, .speed = o->speed});
+      if (o->sw.json) print_json({{"command", "generate"}, {"name", "walk"}, {"output", o->out}, {"frames", o->frames}});
+      else if (!o->sw.quiet) std::cerr << "walk: " << o->frames << " frames -> " << o->out << "\n";
+      return;
+    }
     format_from_path(o->out);  // fail on a bad extension before the work
     Timings t;
     const AnyGrid v = t.time("generate", [&] {

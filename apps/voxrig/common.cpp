@@ -143,6 +143,13 @@ nlohmann::json geometry_json(const Geometry& g) {
 
 void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << std::endl; }
 
+nlohmann::json clip_source_json(const ClipSource& how) {
+  if (!how.retargeted) return nullptr;
+  nlohmann::json mapped = nlohmann::json::object();
+  for (const auto& [s, r] : how.mapped) mapped[s] = r;
+  return {{"map", how.map}, {"mapped", mapped}, {"skipped", how.skipped}, {"root_scale", how.root_scale}};
+}
+
 void add_path_options(CLI::App* app, PathOptions& opt) {
   app->add_option("--step", opt.step, "sample spacing along the centreline, mm")->capture_default_str();
   app->add_option("--clearance", opt.clearance, "least distance from the wall, as a fraction of the local radius")

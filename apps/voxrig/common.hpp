@@ -16,6 +16,7 @@
 #include "voxrig/core/timings.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/path/centerline.hpp"
+#include "voxrig/pipeline/animate.hpp"
 #include "voxrig/pipeline/labels.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/skeleton/thinness.hpp"
@@ -92,6 +93,9 @@ std::pair<int, int> parse_size(const std::string& s);
 nlohmann::json geometry_json(const Geometry& g);
 /// Prints one JSON object on stdout.
 void print_json(const nlohmann::json& j);
+/// How an animation found its rig, for --json: null when read exactly, else the map used, the
+/// mapped and the skipped joints and the root motion's scale.
+nlohmann::json clip_source_json(const ClipSource& how);
 
 // Registration of every subcommand (one file each).
 void register_generate(CLI::App& app);

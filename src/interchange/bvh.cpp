@@ -172,7 +172,7 @@ BvhJoint joint_header(Tokens& t, int parent) {
 
 // The joint hierarchy after ROOT, depth first. Iterative, with the open joints on an explicit
 // stack: a file nested a million joints deep is read (or refused) without deep recursion.
-void parse_hierarchy(Tokens& t, std::vector<BvhJoint>& out) {
+void parse_hierarchy(Tokens& t, std::vector<BvhJoint>& out, std::vector<std::pair<int, Vec3>>* ends = nullptr) {
   std::vector<int> open;
   out.push_back(joint_header(t, -1));
   open.push_back(0);
@@ -187,7 +187,8 @@ void parse_hierarchy(Tokens& t, std::vector<BvhJoint>& out) {
       t.expect("Site");
       t.expect("{");
       t.expect("OFFSET");
-      t.number(), t.number(), t.number();
+      const double ex = t.number(), ey = t.number(), ez = t.number();
+      if (ends) ends->push_back({open.back(), Vec3(ex, ey, ez)});
       t.expect("}");
     } else {
       t.fail("expected JOINT, End Site or '}', got '" + k + "'", -1);
@@ -259,6 +260,63 @@ ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& res
     }
     out.clip.local.push_back(std::move(local));
     out.clip.root.push_back(root_t);
+  }
+  if (!t.done()) t.fail("more values than " + std::to_string(int(nf)) + " frames hold");
+  return out;
+}
+
+SourceClip read_bvh_clip(const std::filesystem::path& path) {
+  const std::string src = path.string();
+  protect_input(path);
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw IoError("cannot open '" + src + "'");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  Tokens t(ss.str(), src);
+  std::vector<BvhJoint> js;
+  std::vector<std::pair<int, Vec3>> ends;
+  t.expect("HIERARCHY");
+  t.expect("ROOT");
+  parse_hierarchy(t, js, &ends);
+  t.expect("MOTION");
+  t.expect("Frames:");
+  const double nf = t.number();
+  if (nf < 1 || nf > 100000 || nf != std::floor(nf)) t.fail("bad frame count", -1);
+  t.expect("Frame");
+  t.expect("Time:");
+  const double ft = t.number();
+  if (!(ft > 0)) t.fail("frame time must be > 0", -1);
+  const Matrix3d C = axes();
+  SourceClip out;
+  out.source = src;
+  out.fps = 1.0 / ft;
+  const std::size_t n = js.size();
+  for (const BvhJoint& j : js) out.names.push_back(j.name), out.parents.push_back(j.parent);
+  // Rest: every rotation zero, joints at their offsets (world axes, the file's unit).
+  out.rest.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    out.rest[i] = C.transpose() * js[i].offset + (js[i].parent < 0 ? Vec3::Zero() : out.rest[std::size_t(js[i].parent)]);
+  out.end_sites.assign(n, std::nullopt);
+  for (const auto& [j, off] : ends) out.end_sites[std::size_t(j)] = out.rest[std::size_t(j)] + C.transpose() * off;
+  for (int fr = 0; fr < int(nf); ++fr) {
+    std::vector<Quaterniond> global(n, Quaterniond::Identity());
+    std::vector<Vec3> pos(n, Vec3::Zero());
+    for (std::size_t i = 0; i < n; ++i) {
+      Matrix3d R = Matrix3d::Identity();
+      Vec3 p = js[i].offset;
+      for (const std::string& c : js[i].channels) {
+        const double v = t.number();
+        const Vec3 ax = c[0] == 'X' ? Vec3::UnitX() : c[0] == 'Y' ? Vec3::UnitY() : Vec3::UnitZ();
+        if (c[1] == 'r') R = R * Eigen::AngleAxisd(v * kDeg, ax).toRotationMatrix();
+        else p[c[0] - 'X'] = v;
+      }
+      const Quaterniond local(C.transpose() * R * C);
+      const int par = js[i].parent;
+      global[i] = par < 0 ? local.normalized() : (global[std::size_t(par)] * local).normalized();
+      pos[i] = par < 0 ? Vec3(C.transpose() * p) : Vec3(pos[std::size_t(par)] + global[std::size_t(par)] * (C.transpose() * p));
+    }
+    out.global.push_back(std::move(global));
+    out.root.push_back(pos[0]);
   }
   if (!t.done()) t.fail("more values than " + std::to_string(int(nf)) + " frames hold");
   return out;

@@ -6,6 +6,7 @@
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/timings.hpp"
+#include "voxrig/interchange/bvh.hpp"
 #include "voxrig/io/volume_io.hpp"
 #include "voxrig/regrow/reconstruct.hpp"
 #include "voxrig/render/video.hpp"
@@ -27,6 +28,40 @@ ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double to
     return c;
   }
   throw InvalidArgument("'" + anim.string() + "': an animation is a .json, .bvh, .glb or .gltf file");
+}
+
+ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double tolerance, double fps,
+                       const std::optional<JointMap>& map, ClipSource* how) {
+  std::string ext = anim.extension().string();
+  for (auto& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (ext != ".bvh") {
+    if (map) throw InvalidArgument("--map retargets a BVH clip: '" + anim.string() + "' is not one");
+    return load_clip(anim, rest, tolerance, fps);
+  }
+  if (!map) {
+    // A BVH written for this armature reads exactly; any other is retargeted by name.
+    try {
+      return read_bvh(anim, rest);
+    } catch (const InvalidData& e) {
+      const std::string what = e.what();
+      if (what.find("made for a different armature") == std::string::npos &&
+          what.find("is not a voxrig joint name") == std::string::npos)
+        throw;
+    }
+  }
+  const SourceClip src = read_bvh_clip(anim);
+  Retargeted r = retarget(src, rest, RetargetOptions{map});
+  if (how) {
+    how->retargeted = true;
+    how->map = r.map;
+    how->mapped = r.mapped;
+    how->skipped = r.skipped;
+    how->root_scale = r.root_scale;
+  }
+  ImportedClip c;
+  c.rig = std::move(r.rig);
+  c.clip = std::move(r.clip);
+  return c;
 }
 
 void AnimateOptions::validate() const {

@@ -831,7 +831,7 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
     need(p, 8);
     std::vector<double> pa = B.reach(p);
     std::vector<double> pr = B.smooth_radii(p, pa);
-    const double r_leg = mean_radius(g, p, 0.35, 0.6);
+    const double r_leg = front ? mean_radius(g, p, 0.35, 0.6) : mean_radius(g, p, 0.2, 0.4);
     std::size_t top = 1;
     for (std::size_t i = 1; i < p.size(); ++i) {
       if (pa[i] > 0.4 * pa.back()) break;
@@ -847,7 +847,20 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
       const Vec3 axis = unit(B.w[std::size_t(p[top])] - B.w[std::size_t(p[a1])]);
       const double h_spine = B.w[std::size_t(from)].dot(up), h_top = B.w[std::size_t(p[top])].dot(up);
       const double want = h_spine - (front ? 0.6 : 0.2) * (h_spine - h_top);
-      if (axis.dot(up) > 0.3 && want > h_top) {
+      // A hind leg's top is found high in the pelvis, near the midline: its hip is the thigh's
+      // middle raised to just below the spine (the wolf's: 7 % of the leg's length below it).
+      const std::size_t mid = B.at_arc(pa, 0.3 * pa.back());
+      const Vec3 thigh = B.w[std::size_t(p[mid])];
+      const Vec3 hind_hip = thigh + up * (h_spine - 0.07 * pa.back() - thigh.dot(up));
+      if (!front && p.size() > 3) {
+        const int nn = B.splice(p, 0, hind_hip);
+        if (nn != from) {
+          top_node = nn;
+          pa = B.reach(p);
+          pr = B.smooth_radii(p, pa);
+          top = 1;
+        }
+      } else if (axis.dot(up) > 0.3 && want > h_top) {
         const Vec3 x = B.w[std::size_t(p[top])] + axis * ((want - h_top) / axis.dot(up));
         const int nn = B.splice(p, 0, x);
         if (nn != from) {

@@ -60,7 +60,41 @@ WOLF_TRUTH = {
         ("shoulder", "front_thigh"), ("elbow", "front_shin"), ("wrist", "front_foot"), ("front_toe", "front_toe"),
         ("hip", "thigh"), ("knee", "shin"), ("ankle", "foot"), ("toe", "toe"))},
 }
-CHARACTERS = {"human": (HUMAN, HUMAN_BULGES, HUMAN_TRUTH, "humanoid"), "wolf": (WOLF, WOLF_BULGES, WOLF_TRUTH, "quadruped")}
+CAT = {
+    "spine": (0.045, 0.048), "spine.001": (0.048, 0.05), "spine.002": (0.05, 0.052), "spine.003": (0.052, 0.035),
+    "spine.004": (0.03, 0.029), "spine.005": (0.029, 0.03), "spine.006": (0.036, 0.018),
+    "tail.001": (0.013, 0.011), "tail.002": (0.011, 0.01), "tail.003": (0.01, 0.009), "tail.004": (0.009, 0.007),
+    "thigh": (0.026, 0.017), "shin": (0.014, 0.011), "foot": (0.01, 0.009), "r_toe": (0.009, 0.008),
+    "shoulder": (0.024, 0.02), "upper_arm": (0.018, 0.013), "forearm": (0.012, 0.01), "hand": (0.009, 0.009),
+    "f_toe": (0.008, 0.007), "ear": (0.008, 0.004),
+}
+CAT_TRUTH = {
+    "pelvis": "spine.head", "spine": "spine.002.head", "chest": "spine.003.head", "neck": "spine.004.head",
+    "head": "spine.006.head", "head.tip": "spine.006.tail",
+    **{j + s: b + s + ".head" for s in (".L", ".R") for j, b in (
+        ("shoulder", "upper_arm"), ("elbow", "forearm"), ("wrist", "hand"), ("front_toe", "f_toe"),
+        ("hip", "thigh"), ("knee", "shin"), ("ankle", "foot"), ("toe", "r_toe"))},
+}
+HORSE = {
+    "spine.001": (0.26, 0.27), "spine.002": (0.27, 0.27), "spine.003": (0.27, 0.28), "spine.004": (0.28, 0.28),
+    "spine.005": (0.28, 0.24), "spine.006": (0.22, 0.15), "abdomen": (0.2, 0.16), "chest": (0.2, 0.15),
+    "neck.001": (0.15, 0.13), "neck.002": (0.13, 0.12), "neck.003": (0.12, 0.11), "neck.004": (0.11, 0.11),
+    "head": (0.12, 0.07), "tail.001": (0.06, 0.05), "tail.002": (0.05, 0.045), "tail.003": (0.045, 0.04),
+    "tail.004": (0.04, 0.035), "tail.005": (0.035, 0.025),
+    "thigh": (0.15, 0.1), "lower_leg": (0.08, 0.055), "hind_foot": (0.045, 0.04), "r_toe": (0.04, 0.04),
+    "r_hoof": (0.05, 0.05), "shoulder": (0.12, 0.1), "upper_arm": (0.1, 0.08), "forearm": (0.07, 0.05),
+    "forefoot": (0.04, 0.04), "f_toe": (0.04, 0.04), "f_hoof": (0.05, 0.05), "ear": (0.03, 0.015),
+}
+HORSE_TRUTH = {
+    "pelvis": "spine.001.head", "spine": "spine.003.head", "chest": "spine.005.head", "neck": "neck.001.head",
+    "head": "head.head", "head.tip": "head.tail",
+    **{j + s: b + s + ".head" for s in (".L", ".R") for j, b in (
+        ("shoulder", "upper_arm"), ("elbow", "forearm"), ("wrist", "forefoot"), ("front_toe", "f_toe"),
+        ("hip", "thigh"), ("knee", "lower_leg"), ("ankle", "hind_foot"), ("toe", "r_toe"))},
+}
+# The human and the wolf tuned the template's proportions; the cat and the horse are held out.
+CHARACTERS = {"human": (HUMAN, HUMAN_BULGES, HUMAN_TRUTH, "humanoid"), "wolf": (WOLF, WOLF_BULGES, WOLF_TRUTH, "quadruped"),
+              "cat": (CAT, {}, CAT_TRUTH, "quadruped"), "horse": (HORSE, {}, HORSE_TRUTH, "quadruped")}
 
 
 def radius_class(name, table):

@@ -28,6 +28,7 @@
 // re-imported animation match voxel for voxel except, rarely, a voxel on a ball's exact boundary.
 #include <filesystem>
 
+#include "voxrig/interchange/retarget.hpp"
 #include "voxrig/pose/animation.hpp"
 
 namespace voxrig {
@@ -36,5 +37,9 @@ void write_bvh(const std::filesystem::path& path, const Rig& rig, const Clip& cl
 
 /// Reads a BVH file written here or by a tool that kept the joint names, onto `rest`.
 ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& rest);
+
+/// Reads any BVH file as a source clip for retargeting (interchange/retarget.hpp): its joints,
+/// rest positions and per-frame world rotations, whatever its names and proportions.
+SourceClip read_bvh_clip(const std::filesystem::path& path);
 
 }  // namespace voxrig

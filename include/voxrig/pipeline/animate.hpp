@@ -17,6 +17,7 @@
 #include "voxrig/interchange/bvh.hpp"
 #include "voxrig/interchange/gltf.hpp"
 #include "voxrig/pose/pose.hpp"
+#include "voxrig/interchange/retarget.hpp"
 #include "voxrig/regrow/grey.hpp"
 #include "voxrig/render/render.hpp"
 #include "voxrig/render/slice.hpp"
@@ -27,6 +28,21 @@ namespace voxrig {
 /// @param fps  glTF sampling rate (0 = from the file)
 ImportedClip load_clip(const std::filesystem::path& anim, const SkeletonTree& rest,
                        double tolerance = 2.0, double fps = 0);
+
+/// How a clip found its rig: exactly (a file written for this armature) or retargeted by name.
+struct ClipSource {
+  bool retargeted = false;
+  std::string map;                                          // the name map used
+  std::vector<std::pair<std::string, std::string>> mapped;  // source joint -> rig joint
+  std::vector<std::string> skipped;                         // source joints mapped to nothing
+  double root_scale = 1;
+};
+
+/// As load_clip, and a BVH made for another skeleton (its joints are not this tree's) is
+/// retargeted by name onto the rig (interchange/retarget.hpp): with `map`, through it. Throws
+/// InvalidData naming the clip's joints and the maps tried when nothing matches.
+ImportedClip load_clip(const std::filesystem::path& anim, const SkeletonTree& rest, double tolerance, double fps,
+                       const std::optional<JointMap>& map, ClipSource* how);
 
 struct AnimateOptions {
   std::string format = "vdb";      // vdb | nrrd | nii
