@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <numbers>
 #include <sstream>
 
@@ -45,9 +46,43 @@ Vec3 euler_zxy(const Matrix3d& R) {
 
 }  // namespace
 
+namespace interchange {
+
+std::vector<std::string> bone_names(const Armature& arm) {
+  static const std::map<std::string, std::string> rigify = [] {
+    std::map<std::string, std::string> m{{"spine", "spine"}, {"spine.1", "spine.001"}, {"chest", "spine.002"},
+                                         {"neck", "spine.003"}, {"head", "spine.004"}, {"head.tip", "spine.006"}};
+    for (const char* S : {".L", ".R"}) {
+      const std::string s = S;
+      m["clavicle" + s] = "clavicle_root" + s;
+      m["shoulder" + s] = "shoulder" + s;
+      m["elbow" + s] = "upper_arm" + s;
+      m["wrist" + s] = "forearm" + s;
+      m["hip" + s] = "pelvis" + s;
+      m["knee" + s] = "thigh" + s;
+      m["ankle" + s] = "shin" + s;
+      m["toe" + s] = "foot" + s;
+      m["toe" + s + ".tip"] = "toe" + s;
+    }
+    return m;
+  }();
+  const bool humanoid = arm.find("pelvis") == 0 && arm.find("knee.L") >= 0 && arm.find("elbow.R") >= 0 &&
+                        arm.find("head.tip") >= 0;
+  std::vector<std::string> out;
+  for (std::size_t j = 0; j < arm.joints.size(); ++j) {
+    const std::string& n = arm.joints[j].name;
+    const auto it = rigify.find(n);
+    out.push_back(!humanoid ? n : j == 0 ? std::string("root") : it != rigify.end() ? it->second : n);
+  }
+  return out;
+}
+
+}  // namespace interchange
+
 void write_bvh(const std::filesystem::path& path, const Rig& r, const Clip& clip) {
   check_exportable(r);
   const Armature& arm = r.armature;
+  const std::vector<std::string> names = interchange::bone_names(arm);
   const Matrix3d C = axes();
   const auto ch = arm.child_joints();
   std::ostringstream o;
@@ -59,7 +94,7 @@ void write_bvh(const std::filesystem::path& path, const Rig& r, const Clip& clip
     const std::string ind(std::size_t(depth) * 2, ' ');
     const Vec3 head = joint_head(r, j);
     const Vec3 off = C * (j == 0 ? head : Vec3(head - joint_head(r, arm.joints[std::size_t(j)].parent)));
-    o << ind << (j == 0 ? "ROOT " : "JOINT ") << arm.joints[std::size_t(j)].name << "\n" << ind << "{\n";
+    o << ind << (j == 0 ? "ROOT " : "JOINT ") << names[std::size_t(j)] << "\n" << ind << "{\n";
     o << ind << "  OFFSET " << off.x() << " " << off.y() << " " << off.z() << "\n";
     o << ind << "  CHANNELS " << (j == 0 ? "6 Xposition Yposition Zposition " : "3 ") << "Zrotation Xrotation Yrotation\n";
     order.push_back(j);

@@ -1,5 +1,8 @@
 #pragma once
 // Shared by the BVH and glTF backends: the axis change and where a bone's joint sits.
+#include <string>
+#include <vector>
+
 #include <Eigen/Core>
 
 #include "voxrig/pose/animation.hpp"
@@ -18,5 +21,10 @@ inline Vec3 joint_head(const Rig& r, int j) {
   const Joint& jt = r.armature.joints[std::size_t(j)];
   return rest_world(r.tree, jt.parent < 0 ? jt.node : r.armature.joints[std::size_t(jt.parent)].node);
 }
+
+/// The name each bone of a rig goes by in BVH: a template rig's bones after Rigify's convention,
+/// named for the segment they span ("forearm.L" from the elbow to the wrist, "root" for the
+/// whole body); any other bone by its tail joint, as the armature names it.
+std::vector<std::string> bone_names(const Armature& arm);
 
 }  // namespace voxrig::interchange

@@ -44,8 +44,10 @@ const std::map<std::string, JointMap>& builtin_joint_maps() {
                     {"Neck", "neck"}, {"Head", "head"}};
     JointMap cmu{{"Hips", "pelvis"}, {"LowerBack", "spine"}, {"Spine", "spine.1"}, {"Spine1", "chest"},
                  {"Neck", "neck"}, {"Neck1", "head"}};
-    JointMap rigify{{"spine", "pelvis"}, {"spine.001", "spine"}, {"spine.002", "spine.1"}, {"spine.003", "chest"},
-                    {"spine.004", "neck"}, {"spine.006", "head"}};
+    // Rigify's bones are named for the segment they span; they map to the rig's bone of that
+    // segment, named for its tail joint ("forearm.L" is the bone from the elbow to the wrist).
+    JointMap rigify{{"root", "pelvis"}, {"spine", "spine"}, {"spine.001", "spine.1"}, {"spine.002", "chest"},
+                    {"spine.003", "neck"}, {"spine.004", "head"}, {"spine.006", "head.tip"}};
     for (const auto& [side, S] : {std::pair<std::string, std::string>{"Left", ".L"}, {"Right", ".R"}}) {
       for (JointMap* x : {&mixamo, &cmu}) {
         (*x)[side + "Shoulder"] = "clavicle" + S;
@@ -57,14 +59,15 @@ const std::map<std::string, JointMap>& builtin_joint_maps() {
         (*x)[side + "Foot"] = "ankle" + S;
         (*x)[side + "ToeBase"] = "toe" + S;
       }
-      rigify["shoulder" + S] = "clavicle" + S;
-      rigify["upper_arm" + S] = "shoulder" + S;
-      rigify["forearm" + S] = "elbow" + S;
-      rigify["hand" + S] = "wrist" + S;
-      rigify["thigh" + S] = "hip" + S;
-      rigify["shin" + S] = "knee" + S;
-      rigify["foot" + S] = "ankle" + S;
-      rigify["toe" + S] = "toe" + S;
+      rigify["clavicle_root" + S] = "clavicle" + S;
+      rigify["shoulder" + S] = "shoulder" + S;
+      rigify["upper_arm" + S] = "elbow" + S;
+      rigify["forearm" + S] = "wrist" + S;
+      rigify["pelvis" + S] = "hip" + S;
+      rigify["thigh" + S] = "knee" + S;
+      rigify["shin" + S] = "ankle" + S;
+      rigify["foot" + S] = "toe" + S;
+      rigify["toe" + S] = "toe" + S + ".tip";
     }
     m["mixamo"] = mixamo;
     m["cmu"] = cmu;
@@ -108,9 +111,15 @@ Retargeted retarget(const SourceClip& src, const SkeletonTree& rest, const Retar
   const Armature& arm = out.rig.armature;
   const std::size_t ns = src.names.size(), nj = arm.joints.size();
   // 1. Names.
-  std::vector<int> src_of(nj, -1);  // rig joint -> source joint
-  auto apply = [&](const JointMap& m, bool strict, const std::string& label) {
+  std::vector<int> src_of(nj, -1);            // rig joint -> its topmost source joint
+  std::vector<std::vector<int>> also(nj);      // rig joint -> every source joint mapped to it
+  std::vector<int> bone_src(nj, -1);           // bone maps: rig bone (by tail joint) -> source joint
+  // A pivot map sends a source joint to the rig joint it turns about; a bone map (Rigify's
+  // segment names, the rig's own exported names) to the rig bone it is, whose head is the pivot.
+  auto apply = [&](const JointMap& m, bool strict, const std::string& label, bool bones) {
     std::fill(src_of.begin(), src_of.end(), -1);
+    std::fill(bone_src.begin(), bone_src.end(), -1);
+    for (auto& a : also) a.clear();
     std::vector<std::pair<std::string, std::string>> mapped;
     for (std::size_t s = 0; s < ns; ++s) {
       const std::string& name = src.names[s];
@@ -123,29 +132,40 @@ Retargeted retarget(const SourceClip& src, const SkeletonTree& rest, const Retar
           throw InvalidData(label + ": joint '" + it->second + "' (for '" + name + "') is not a joint of the rig");
         continue;
       }
-      if (src_of[std::size_t(j)] >= 0) continue;  // the first (topmost) source joint wins
-      src_of[std::size_t(j)] = int(s);
+      // Several source joints may pivot about one rig joint (a Rigify clip's spine and pelvis.L
+      // bones both turn about the pelvis): each of the rig joint's bones takes the one above its
+      // own tail (below), the topmost stands for the joint itself.
+      int pivot = j;
+      if (bones) {
+        if (bone_src[std::size_t(j)] >= 0) continue;  // the topmost source of a bone wins
+        bone_src[std::size_t(j)] = int(s);
+        pivot = arm.joints[std::size_t(j)].parent < 0 ? j : arm.joints[std::size_t(j)].parent;
+        if (pivot == j) bone_src[std::size_t(j)] = -1;  // the root: it stands for the joint itself
+      }
+      if (src_of[std::size_t(pivot)] < 0) src_of[std::size_t(pivot)] = int(s);
+      also[std::size_t(pivot)].push_back(int(s));
       mapped.push_back({name, it->second});
     }
     return mapped;
   };
   if (opt.map) {
-    out.mapped = apply(*opt.map, true, "--map");
+    out.mapped = apply(*opt.map, true, "--map", false);
     out.map = "--map";
   } else {
+    // The rig's own names, as voxrig export writes them: a joint per bone, named for its tail.
     JointMap own;
     for (const Joint& j : arm.joints) own[j.name] = j.name;
     std::vector<std::pair<std::string, JointMap>> tries(builtin_joint_maps().begin(), builtin_joint_maps().end());
     tries.push_back({"rig", own});
+    auto is_bone_map = [](const std::string& name) { return name == "rigify" || name == "rig"; };
     std::size_t best = 0;
     for (const auto& [name, m] : tries) {
-      auto mp = apply(m, false, name);
+      auto mp = apply(m, false, name, is_bone_map(name));
       if (mp.size() > best) best = mp.size(), out.mapped = mp, out.map = name;
     }
-    if (best > 0) apply(tries[std::size_t(std::find_if(tries.begin(), tries.end(), [&](const auto& t) {
-                                             return t.first == out.map;
-                                           }) - tries.begin())].second,
-                        false, out.map);
+    if (best > 0)
+      for (const auto& [name, m] : tries)
+        if (name == out.map) apply(m, false, name, is_bone_map(name));
   }
   if (out.mapped.empty()) {
     std::string names;
@@ -155,7 +175,10 @@ Retargeted retarget(const SourceClip& src, const SkeletonTree& rest, const Retar
                       (opt.map ? std::string("--map") : std::string("the Mixamo, CMU, Rigify or the rig's own names")));
   }
   for (std::size_t s = 0; s < ns; ++s)
-    if (std::find(src_of.begin(), src_of.end(), int(s)) == src_of.end()) out.skipped.push_back(src.names[s]);
+    if (std::none_of(also.begin(), also.end(), [&](const std::vector<int>& a) {
+          return std::find(a.begin(), a.end(), int(s)) != a.end();
+        }))
+      out.skipped.push_back(src.names[s]);
   // 2. Frames: Kabsch on the mapped joints' rest positions.
   std::vector<Vec3> a, b;
   for (std::size_t j = 0; j < nj; ++j)
@@ -191,6 +214,10 @@ Retargeted retarget(const SourceClip& src, const SkeletonTree& rest, const Retar
   for (std::size_t j = 1; j < nj; ++j) {
     const int J = arm.joints[j].parent;
     head_src[j] = J >= 0 ? src_of[std::size_t(J)] : -1;
+    if (J >= 0 && below[j] >= 0)
+      for (int c : also[std::size_t(J)])  // the deepest of them above this bone's tail
+        if (src_is_above(c, below[j]) && c != below[j] && (head_src[j] < 0 || src_is_above(head_src[j], c))) head_src[j] = c;
+    if (bone_src[j] >= 0) head_src[j] = bone_src[j];
     if (head_src[j] < 0 || below[j] < 0 || below[j] == head_src[j] || !src_is_above(head_src[j], below[j])) continue;
     // Only chain bones are aligned: a bone out of a fork (the pelvis to a hip, the chest to a
     // clavicle) joins where the two skeletons place their joints differently by construction,
@@ -207,9 +234,9 @@ Retargeted retarget(const SourceClip& src, const SkeletonTree& rest, const Retar
   if (jp >= 0 && jh >= 0) up = (rest_world(rest, arm.joints[std::size_t(jh)].node) - rest_world(rest, arm.joints[std::size_t(jp)].node)).normalized();
   const int rig_root = 0;
   const Vec3 rig_root_at = rest_world(rest, arm.joints[std::size_t(rig_root)].node);
+  // The lowest point of each: the rig's lowest joint, the clip's lowest joint or end site.
   double rig_low = 1e300;
-  for (std::size_t i = 0; i < rest.nodes.size(); ++i)
-    rig_low = std::min(rig_low, rest_world(rest, int(i)).dot(up) - rest.nodes[i].dt * rest.metric.unit_mm(rest.grid));
+  for (const Joint& jt : arm.joints) rig_low = std::min(rig_low, rest_world(rest, jt.node).dot(up));
   const Vec3 src_up = A.transpose() * up;
   const int s_root = src_of[std::size_t(rig_root)] >= 0 ? src_of[std::size_t(rig_root)] : 0;
   double src_low = 1e300;

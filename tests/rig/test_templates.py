@@ -31,6 +31,77 @@ def check(what, ok, detail=""):
         print("FAIL:", what, detail)
 
 
+def run_json(cmd):
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    return (json.loads(r.stdout) if r.returncode == 0 else None), r
+
+
+def retargeting(voxrig, work, rig):
+    """Clips by name onto the A-pose human's template rig."""
+    # Export with Rigify's names, read back through them: the same frames, voxel for voxel.
+    anim = work / "anim.json"
+    anim.write_text(json.dumps({"format": "voxrig-animation", "fps": 4, "keyframes": [
+        {"time": 0, "pose": {"rotations": []}},
+        {"time": 0.5, "pose": {"rotations": [{"joint": "elbow.L", "axis": [0, 1, 0], "angle": 60},
+                                             {"joint": "knee.R", "axis": [1, 0, 0], "angle": -40},
+                                             {"joint": "spine", "axis": [0, 0, 1], "angle": 15}]}}]}))
+    clip = work / "clip.bvh"
+    subprocess.run([voxrig, "export", str(rig), "--anim", str(anim), "-o", str(clip)], check=True)
+    text = clip.read_text()
+    check("BVH bones follow Rigify: ROOT root, forearm.L, thigh.R, spine.006",
+          "ROOT root" in text and "JOINT forearm.L" in text and "JOINT thigh.R" in text and "JOINT spine.006" in text)
+    subprocess.run([voxrig, "animate", str(rig), "--anim", str(anim), "-o", str(work / "fa"), "--format", "nrrd", "-q"],
+                   check=True)
+    out, r = run_json([voxrig, "animate", str(rig), "--anim", str(clip), "-o", str(work / "fb"), "--format", "nrrd", "--json", "-q"])
+    check("the Rigify-named clip is retargeted through the Rigify map",
+          out is not None and out["retarget"] and out["retarget"]["map"] == "rigify" and not out["retarget"]["skipped"],
+          r.stdout[-400:] + r.stderr)
+    cmp, r = run_json([voxrig, "compare", str(work / "fa" / "frame_0003.nrrd"), str(work / "fb" / "frame_0003.nrrd"), "--json"])
+    check("the round trip through BVH regrows the same frame", cmp is not None and cmp["dice"] == 1.0, r.stdout[-300:])
+    # A Mixamo-named walk: mapped by name, the fingers skipped, the legs swinging in turn.
+    walk = work / "walk.bvh"
+    subprocess.run([voxrig, "generate", "walk", "-o", str(walk), "-q"], check=True)
+    out, r = run_json([voxrig, "pose", str(rig), "--anim", str(walk), "--frame", "6", "-o", str(work / "w6.json"), "--json", "-q"])
+    ok = out is not None and out["retarget"] is not None
+    check("the walk is retargeted through the Mixamo map", ok and out["retarget"]["map"] == "mixamo" and
+          len(out["retarget"]["mapped"]) == 22, r.stdout[-400:] + r.stderr)
+    check("the walk's fingers are skipped", ok and sorted(out["retarget"]["skipped"]) ==
+          ["mixamorig:LeftHandIndex1", "mixamorig:RightHandIndex1"], str(out and out["retarget"]))
+    js = json.loads(subprocess.run([voxrig, "joints", str(rig), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]
+    node = {j["name"]: j["node"] for j in js}
+    summary = json.loads(subprocess.run([voxrig, "rig", str(work / "human_A.nrrd"), "-o", str(work / "again.json"), "--json", "-q"],
+                                        capture_output=True, text=True, check=True).stdout)
+    front = summary["frame"]["front"]
+    for frame, sign in (("6", 1), ("18", -1)):
+        subprocess.run([voxrig, "pose", str(rig), "--anim", str(walk), "--frame", frame, "-o", str(work / "w.json"), "-q"], check=True)
+        posed = json.loads((work / "w.json").read_text())
+        pos = {n: posed["nodes"][node[n]]["position"] for n in ("ankle.L", "ankle.R")}
+        ahead = sum((pos["ankle.L"][i] - pos["ankle.R"][i]) * front[i] for i in range(3)) * 8  # voxels -> mm
+        check(f"walk frame {frame}: the {'left' if sign > 0 else 'right'} foot is ahead", sign * ahead > 150, str(ahead))
+    # --map: a joint the rig lacks is named; a clip nothing matches names its joints and the maps.
+    bad_map = work / "bad_map.json"
+    bad_map.write_text(json.dumps({"mixamorig:LeftUpLeg": "thigh_left"}))
+    r = subprocess.run([voxrig, "animate", str(rig), "--anim", str(walk), "--map", str(bad_map), "-o", str(work / "fc")],
+                       capture_output=True, text=True)
+    check("--map naming a joint the rig lacks fails in one line naming it", r.returncode != 0 and
+          len(r.stderr.strip().splitlines()) == 1 and "thigh_left" in r.stderr, r.stderr)
+    check("nothing written on a bad map", not (work / "fc").exists())
+    good_map = work / "map.json"
+    good_map.write_text(json.dumps({"mixamorig:LeftUpLeg": "hip.L", "mixamorig:RightUpLeg": "hip.R", "mixamorig:Hips": "pelvis"}))
+    out, r = run_json([voxrig, "pose", str(rig), "--anim", str(walk), "--map", str(good_map), "--frame", "6", "-o",
+                       str(work / "wm.json"), "--json", "-q"])
+    check("--map maps only what it lists", out is not None and out["retarget"]["map"] == "--map" and
+          len(out["retarget"]["mapped"]) == 3 and len(out["retarget"]["skipped"]) == 21, r.stdout[-300:] + r.stderr)
+    alien = work / "alien.bvh"
+    alien.write_text("HIERARCHY\nROOT Base\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+                     "  JOINT Tentacle\n  {\n    OFFSET 0 10 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n"
+                     "    End Site\n    {\n      OFFSET 0 5 0\n    }\n  }\n}\nMOTION\nFrames: 1\nFrame Time: 0.04\n0 0 0 0 0 0 0 0 0\n")
+    r = subprocess.run([voxrig, "animate", str(rig), "--anim", str(alien), "-o", str(work / "fd")], capture_output=True, text=True)
+    check("a clip no map matches fails in one line naming its joints and the maps tried", r.returncode != 0 and
+          len(r.stderr.strip().splitlines()) == 1 and "Tentacle" in r.stderr and "Mixamo" in r.stderr, r.stderr)
+    check("nothing written for an unmatched clip", not (work / "fd").exists())
+
+
 def main():
     voxrig, work = sys.argv[1], pathlib.Path(sys.argv[2])
     work.mkdir(parents=True, exist_ok=True)
@@ -91,6 +162,7 @@ def main():
                          capture_output=True, text=True)
     check("--template biped is refused in one line", bad.returncode != 0 and len(bad.stderr.strip().splitlines()) == 1,
           bad.stderr)
+    retargeting(voxrig, work, rig)
     print(f"rig_templates: {passed} passed, {failed} failed")
     return 1 if failed else 0
 
