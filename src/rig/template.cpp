@@ -9,6 +9,7 @@
 #include <map>
 #include <numeric>
 #include <queue>
+#include <unordered_map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -206,11 +207,54 @@ Ends prominent_ends(const Graph& g, int K, Progress& progress) {
     for (int p : nodes) m = std::max(m, (g.w[std::size_t(p)] - g.w[std::size_t(base)]).norm() + g.r[std::size_t(p)]);
     return std::max(0.0, m - g.r[std::size_t(base)]);
   };
+  // Covered tips: a branch whose tip lies inside the ball of a node off the branch (one of two
+  // paths through one limb's medial sheet, at a low thinness) adds nothing to the shape there,
+  // however far it reaches from its fork: it counts for nothing. A twig that reaches under
+  // three voxels is measured by its reach alone (it goes first either way).
+  double rmax = 0;
+  for (int i = 0; i < n; ++i)
+    if (g.in[std::size_t(i)]) rmax = std::max(rmax, g.r[std::size_t(i)]);
+  const double cell = std::max({8 * g.vox, 0.5 * rmax, 1e-9});
+  std::unordered_map<long long, std::vector<int>> grid;
+  auto key = [&](long long x, long long y, long long z) { return (x * 73856093LL) ^ (y * 19349663LL) ^ (z * 83492791LL); };
+  auto cell_of = [&](const Vec3& p) {
+    return std::array<long long, 3>{(long long)std::floor(p.x() / cell), (long long)std::floor(p.y() / cell),
+                                    (long long)std::floor(p.z() / cell)};
+  };
+  for (int i = 0; i < n; ++i)
+    if (g.in[std::size_t(i)]) {
+      const auto c = cell_of(g.w[std::size_t(i)]);
+      grid[key(c[0], c[1], c[2])].push_back(i);
+    }
+  std::vector<int> stamp(std::size_t(n), -1);
+  int stamp_id = 0;
+  const long long rings = (long long)std::ceil(rmax / cell);
+  auto covered = [&](int e) {
+    ++stamp_id;
+    for (int v : nodes) stamp[std::size_t(v)] = stamp_id;
+    const Vec3& p = g.w[std::size_t(e)];
+    const auto c = cell_of(p);
+    for (long long dz = -rings; dz <= rings; ++dz)
+      for (long long dy = -rings; dy <= rings; ++dy)
+        for (long long dx = -rings; dx <= rings; ++dx) {
+          const auto it = grid.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
+          if (it == grid.end()) continue;
+          for (int q : it->second)
+            if (!pruned[std::size_t(q)] && stamp[std::size_t(q)] != stamp_id &&
+                (g.w[std::size_t(q)] - p).norm() < g.r[std::size_t(q)])
+              return true;
+        }
+    return false;
+  };
+  auto prominence = [&](int e, int b) {
+    const double rc = reach(b);
+    return rc < 3 * g.vox || !covered(e) ? rc : 0.0;
+  };
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> heap;
   int base = -1;
   for (int i = 0; i < n; ++i)
-    if (g.in[std::size_t(i)] && deg[std::size_t(i)] == 1 && chain(i, base)) heap.push({reach(base), i});
+    if (g.in[std::size_t(i)] && deg[std::size_t(i)] == 1 && chain(i, base)) heap.push({prominence(i, base), i});
   Ends out;
   std::size_t steps = 0;
   while (count > K && !heap.empty()) {
@@ -218,7 +262,7 @@ Ends prominent_ends(const Graph& g, int K, Progress& progress) {
     const auto [rho, e] = heap.top();
     heap.pop();
     if (pruned[std::size_t(e)] || deg[std::size_t(e)] != 1 || !chain(e, base)) continue;
-    const double now = reach(base);
+    const double now = prominence(e, base);
     if (now > rho + 1e-9) {
       heap.push({now, e});
       continue;
@@ -231,7 +275,7 @@ Ends prominent_ends(const Graph& g, int K, Progress& progress) {
   for (int i = 0; i < n; ++i)
     if (g.in[std::size_t(i)] && !pruned[std::size_t(i)] && deg[std::size_t(i)] == 1) {
       out.ends.push_back(i);
-      out.reach.push_back(chain(i, base) ? reach(base) : g.extent);
+      out.reach.push_back(chain(i, base) ? prominence(i, base) : g.extent);
     }
   return out;
 }
@@ -638,14 +682,23 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
   const int P = as.pelvis;
   B.reroot(P);
   Vec3 up = unit(g.w[std::size_t(as.head)] - g.w[std::size_t(P)]);
-  // Facing: the feet point forward.
-  Vec3 fwd = Vec3::Zero();
+  // Facing: the feet point forward where the legs end in feet (the leg turns at the ankle);
+  // otherwise (a figure without feet) the knees stand out forward of the hip-to-ankle line.
+  Vec3 feet = Vec3::Zero(), knees = Vec3::Zero();
+  int with_feet = 0;
   for (int l : as.legs) {
     std::vector<int> p = g.path(P, l);
     const std::vector<double> a = B.reach(p);
-    const Vec3 foot = B.w[std::size_t(l)] - B.w[std::size_t(p[B.at_arc(a, 0.8 * a.back())])];
-    fwd += foot - foot.dot(up) * up;
+    const Vec3 ankle = B.w[std::size_t(p[B.at_arc(a, 0.8 * a.back())])];
+    const Vec3 shin = unit(ankle - B.w[std::size_t(p[B.at_arc(a, 0.6 * a.back())])]);
+    const Vec3 foot = B.w[std::size_t(l)] - ankle;
+    if (unit(foot).dot(shin) < std::cos(40 * kPi / 180)) ++with_feet;
+    feet += foot - foot.dot(up) * up;
+    const Vec3 top = B.w[std::size_t(p[B.at_arc(a, 0.1 * a.back())])], knee = B.w[std::size_t(p[B.at_arc(a, 0.45 * a.back())])];
+    const Vec3 out_of_line = knee - 0.5 * (top + ankle);
+    knees += out_of_line - out_of_line.dot(up) * up;
   }
+  Vec3 fwd = with_feet == 2 || knees.norm() < 1e-9 ? feet : knees;
   if (fwd.norm() < 1e-9) fwd = up.unitOrthogonal();
   fwd = unit(fwd);
   sides(g, as, up, fwd, g.w[std::size_t(P)]);
@@ -705,7 +758,16 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
       if (pa[i] > 0.45 * pa.back()) break;
       if (pr[i] > 1.25 * r_upper) sh = i;
     }
-    sh = std::max<std::size_t>(sh, 2);
+    if (sh <= 1) {
+      // No trunk radius shows on the path (it runs through thin medial twigs): the shoulder is
+      // where the path leaves the chest's ball.
+      for (std::size_t i = 1; i < p.size(); ++i)
+        if ((B.w[std::size_t(p[i])] - B.w[std::size_t(chest)]).norm() >= B.r[std::size_t(chest)]) {
+          sh = i;
+          break;
+        }
+    }
+    sh = std::clamp<std::size_t>(sh, 2, p.size() - 3);
     const std::size_t cl = std::max<std::size_t>(1, std::min(sh - 1, B.at_arc(pa, 0.15 * pa[sh])));
     // Elbow and wrist at the metarig's proportions from the shoulder to the fingertip; a bent
     // elbow is taken where it bends.

@@ -22,6 +22,8 @@
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/showcase/figure.hpp"
 #include "voxrig/showcase/report.hpp"
+#include "voxrig/showcase/walk.hpp"
+#include "voxrig/rig/rig.hpp"
 #include "voxrig/pose/limb.hpp"
 #include "voxrig/render/render.hpp"
 #include "voxrig/render/video.hpp"
@@ -60,6 +62,10 @@ struct Demo {
   Centerline flight;
   std::size_t branches = 0;
   std::string fly_note = "trachea_fly.mp4";
+  // The figure's walk.
+  std::string walk_template, walk_map, walk_note = "figure_walk.mp4";
+  std::size_t walk_joints = 0, walk_mapped = 0;
+  int walk_frames = 0;
 };
 
 // The insect, its DT, skeleton and tree, and the rest regrowth.
@@ -159,6 +165,42 @@ void write_fold_animation(Demo& d) {
   });
 }
 
+// The built-in figure rigged with the humanoid template, and a walk cycle written as a
+// Mixamo-named BVH retargeted onto it by name: a VDB sequence, a video and one picture.
+void write_walk(Demo& d) {
+  d.t.time("walk", [&] {
+    const Mask mask = generate_figure().mask;
+    const ResolvedSkeleton rs = d.opt.skeleton.resolve(mask.geometry());
+    const ObjectField f = field_from_mask(mask, rs, d.progress);
+    const SkeletonTree plain = build_skeleton_tree(skeleton_from_field(f, rs, d.progress), d.opt.tree, d.progress);
+    const RestObject obj = rest_object(f);
+    RigStats st;
+    const SkeletonTree rig = build_rig(plain, RigOptions{.templ = RigTemplate::humanoid}, &obj, d.progress, &st);
+    d.walk_template = st.templ;
+    d.walk_joints = st.joints;
+    write_volume(d.dir / "figure.nrrd", AnyGrid(mask));
+    write_tree(d.dir / "figure_rig.json", rig);
+    write_walk_bvh(d.dir / "walk.bvh", {.frames = 24, .fps = 24});
+    ClipSource how;
+    const ImportedClip ic = load_clip(d.dir / "walk.bvh", rig, 2.0, 0, std::nullopt, &how);
+    d.walk_map = how.map;
+    d.walk_mapped = how.mapped.size();
+    AnimateOptions ao;
+    ao.pose.blend = true;
+    ao.render.width = 320, ao.render.height = 384;
+    ao.render.azimuth = 70, ao.render.elevation = 10;
+    ao.render.fit = Fit::grid;
+    if (find_ffmpeg().empty()) d.walk_note = "not written: " + std::string(kFfmpegMissing);
+    else ao.video = d.dir / "figure_walk.mp4";
+    d.walk_frames = animate_to_files(ic.rig, ic.clip, d.dir / "walk", ao, d.progress).frames;
+    const SkeletonTree mid = frame_tree(ic.rig, ic.clip, d.walk_frames / 4, ao.pose);
+    const VolumeRenderer vr{AnyGrid(reconstruct(mid)), RenderMode::shaded};
+    RenderOptions ro;
+    ro.width = 320, ro.height = 384, ro.azimuth = 70, ro.elevation = 10;
+    write_png(d.dir / "figure_walk.png", vr.render(ro, d.progress));
+  });
+}
+
 // Virtual endoscopy: the built-in trachea's tree (TP 1.5: at 2.0 the main tube, whose axis falls
 // between voxel centres, has no skeletal voxels), its centreline network, and a flight from the
 // top of the trachea down into the left bronchus.
@@ -230,6 +272,8 @@ nlohmann::json summary_json(const Demo& d) {
   j["fly_through"] = {{"tree_nodes", d.trachea.nodes.size()}, {"branches", d.branches},
                       {"samples", d.flight.samples.size()}, {"length_mm", d.flight.length_mm},
                       {"video", d.fly_note}, {"path", "trachea_path.json"}, {"camera", "trachea_camera.glb"}};
+  j["walk"] = {{"template", d.walk_template}, {"joints", d.walk_joints}, {"clip", "walk.bvh"}, {"map", d.walk_map},
+               {"mapped_joints", d.walk_mapped}, {"frames", d.walk_frames}, {"folder", "walk"}, {"video", d.walk_note}};
   j["timings"] = d.t.to_json();
   return j;
 }
@@ -256,6 +300,9 @@ std::string summary_text(const Demo& d) {
     << "  fly-through       trachea, " << d.trachea.nodes.size() << " tree nodes, " << d.branches << " branches; "
     << d.flight.samples.size() << " samples over " << d.flight.length_mm << " mm from the top into the left bronchus: "
     << d.fly_note << ", trachea_fly.png, trachea_path.json, trachea_camera.glb, trachea_centerlines.vtp, trachea_branches.csv\n"
+    << "  walk              the figure rigged with the " << d.walk_template << " template (" << d.walk_joints
+    << " joints), walk.bvh (Mixamo names) retargeted through the " << d.walk_map << " map (" << d.walk_mapped
+    << " joints): " << d.walk_frames << " frames walk/frame_0001.vdb ..., figure_walk.png, " << d.walk_note << "\n"
     << "  report            report.html\n"
     << "  seconds\n";
   for (const auto& [name, v] : d.t.items()) o << "    " << name << std::string(16 - std::min<std::size_t>(15, name.size()), ' ') << v << "\n";
@@ -276,6 +323,7 @@ nlohmann::json run_demo(const DemoOptions& opt, Progress& progress) {
   write_pictures(d);
   write_fold_animation(d);
   write_fly_through(d);
+  write_walk(d);
   write_report(d);
   nlohmann::json j = summary_json(d);
   const std::string text = summary_text(d);

@@ -23,7 +23,8 @@ TEST(Demo, WritesEveryFileAndItsFiguresAreTheLibrarys) {
   const nlohmann::json j = run_demo({.output_dir = d / "out"});
   for (const char* f : {"insect.nrrd", "insect_tree.json", "insect_posed.nrrd", "insect_posed.vdb", "insect.png",
                         "fig_thinness.png", "fig_alpha.png", "report.html", "rig.bvh", "rig.glb", "summary.txt",
-                        "trachea_tree.json", "trachea_path.json", "trachea_centerlines.vtp", "trachea_camera.glb"})
+                        "trachea_tree.json", "trachea_path.json", "trachea_centerlines.vtp", "trachea_camera.glb",
+                        "figure.nrrd", "figure_rig.json", "walk.bvh", "figure_walk.png"})
     EXPECT_TRUE(fs::is_regular_file(d / "out" / f)) << f;
   const Insect in = generate_insect();
   const Skeleton s = extract_skeleton(in.mask, {.thinness = 2.0});
@@ -37,6 +38,14 @@ TEST(Demo, WritesEveryFileAndItsFiguresAreTheLibrarys) {
   for (const auto& e : fs::directory_iterator(d / "out" / j["animation"]["folder"].get<std::string>()))
     frames += e.path().filename().string().rfind("frame_", 0) == 0;
   EXPECT_EQ(frames, j["animation"]["frames"].get<std::size_t>());
+  // The figure walks through its humanoid rig, the clip retargeted by its Mixamo names.
+  EXPECT_EQ(j["walk"]["template"], "humanoid");
+  EXPECT_EQ(j["walk"]["map"], "mixamo");
+  EXPECT_EQ(j["walk"]["mapped_joints"], 22);
+  std::size_t walk = 0;
+  for (const auto& e : fs::directory_iterator(d / "out" / "walk")) walk += e.path().filename().string().rfind("frame_", 0) == 0;
+  EXPECT_EQ(walk, j["walk"]["frames"].get<std::size_t>());
+  EXPECT_EQ(walk, 24u);
 }
 
 TEST(Demo, AFileInTheWayOfTheFolderIsRefused) {

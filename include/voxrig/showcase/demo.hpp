@@ -1,6 +1,6 @@
 #pragma once
-// `voxrig demo`: the paper's pipeline end to end on the built-in insect, and a fly-through of the
-// built-in trachea.
+// `voxrig demo`: the paper's pipeline end to end on the built-in insect, a fly-through of the
+// built-in trachea, and the built-in figure walking through a template rig.
 //
 // Generates the insect, extracts the skeleton at TP 2.0, builds the tree (alpha 0.9), rotates
 // the front-left leg 60 degrees about its hip joint (folding it under the body), regrows rest and
@@ -19,6 +19,10 @@
 //                          tree (TP 1.5) and its centreline network
 //   trachea_path.json, trachea_camera.glb, trachea_fly.mp4, trachea_fly.png   virtual
 //                          endoscopy: a flight from the top of the trachea into the left bronchus
+//   figure.nrrd, figure_rig.json   the built-in figure and its humanoid template rig
+//   walk.bvh               a Mixamo-named walk cycle (showcase/walk.hpp)
+//   walk/frame_0001.vdb .. the walk retargeted onto the figure by name, figure_walk.png, and
+//   figure_walk.mp4        its video (needs the ffmpeg program)
 //   report.html            the self-contained report
 //   summary.txt            sizes, quality, per-stage seconds (also returned as JSON)
 #include <filesystem>
