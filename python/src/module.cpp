@@ -34,7 +34,10 @@
 #include "voxrig/dt/metric.hpp"
 #include "voxrig/path/centerline_formats.hpp"
 #include "voxrig/io/volume_io.hpp"
+#include "voxrig/interchange/bvh.hpp"
+#include "voxrig/interchange/retarget.hpp"
 #include "voxrig/pipeline/animate.hpp"
+#include "voxrig/rig/rig.hpp"
 #include "voxrig/codec/vxs.hpp"
 #include "voxrig/pipeline/labels.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
@@ -697,7 +700,8 @@ void bind_distance_and_skeleton(py::module_& m) {
      py::arg("labels"), py::arg("max_labels"), py::arg("rig"), py::arg("significance"), py::arg("bones"), py::arg("blend"));
 
   m.def("rig", [](const Volume& v, const py::object& thinness, double alpha, bool lossless, const std::string& metric,
-                  const py::object& threshold, const py::object& label, double significance, int bones, bool blend) {
+                  const py::object& threshold, const py::object& label, double significance, int bones, bool blend,
+                  const std::string& templ) {
     const bool is_bool = is_bool_volume(v);
     SkeletonOptions so = skeleton_options(thinness, lossless);
     so.metric = metric_kind(metric);
@@ -707,6 +711,7 @@ void bind_distance_and_skeleton(py::module_& m) {
     ro.significance = significance;
     ro.bones = bones;
     ro.blend = blend;
+    ro.templ = parse_rig_template(templ);
     ro.validate();
     const SegmentRule rule = rule_for(threshold, label);
     return make_tree(interruptible([&](Progress& p) {
@@ -718,7 +723,7 @@ void bind_distance_and_skeleton(py::module_& m) {
       return build_rig(tree, ro, &obj, p);
     }));
   }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("threshold"),
-     py::arg("label"), py::arg("significance"), py::arg("bones"), py::arg("blend"));
+     py::arg("label"), py::arg("significance"), py::arg("bones"), py::arg("blend"), py::arg("template") = "auto");
 }
 
 // The Tree class and tree files.
@@ -755,13 +760,14 @@ to_json(path); to_swc(path); to_networkx().)doc")
       .def_property_readonly("object_voxels", [](const Tree& t) { return t.t->object_voxels; })
       .def_property_readonly("total_weight", [](const Tree& t) { return t.t->total_weight; })
       .def_property_readonly("is_rig", [](const Tree& t) { return t.t->rig.has_value(); })
-      .def("rig", [](const Tree& t, double significance, int bones, bool blend) {
+      .def("rig", [](const Tree& t, double significance, int bones, bool blend, const std::string& templ) {
         RigOptions ro;
         ro.significance = significance;
         ro.bones = bones;
         ro.blend = blend;
+        ro.templ = parse_rig_template(templ);
         return make_tree(interruptible([&](Progress& p) { return build_rig(*t.t, ro, nullptr, p); }));
-      }, py::arg("significance") = 1.0, py::arg("bones") = 48, py::arg("blend") = true)
+      }, py::arg("significance") = 1.0, py::arg("bones") = 48, py::arg("blend") = true, py::arg("template") = "auto")
       .def_property_readonly("shape", [](const Tree& t) {
         const Index3 d = t.t->grid.dims;
         return py::make_tuple(d[2], d[1], d[0]);
@@ -990,7 +996,33 @@ void bind_blocks(py::module_& m) {
 // Animation clips frame by frame.
 void bind_clips(py::module_& m) {
   // animation clips (voxrig.dask's frames) ------------------------------------------------------
-  py::class_<FrameClip>(m, "_Clip")
+  // A clip of any skeleton, read once, retargeted onto any rig by name.
+  py::class_<SourceClip>(m, "SourceClip", "A clip as its file describes it (voxrig.read_clip): any skeleton, any names.")
+      .def_property_readonly("names", [](const SourceClip& c) { return c.names; })
+      .def_property_readonly("parents", [](const SourceClip& c) { return c.parents; })
+      .def_property_readonly("frames", [](const SourceClip& c) { return c.frames(); })
+      .def_property_readonly("fps", [](const SourceClip& c) { return c.fps; })
+      .def_property_readonly("source", [](const SourceClip& c) { return c.source; });
+  m.def("read_clip", [](const std::string& path) {
+    return interruptible([&](Progress&) { return read_bvh_clip(path); });
+  }, py::arg("path"));
+  m.def("_retarget", [](const Tree& rest, const SourceClip& src, const py::object& map) {
+    RetargetOptions ro;
+    if (!map.is_none()) ro.map = map.cast<JointMap>();
+    Retargeted r = interruptible([&](Progress&) { return retarget(src, *rest.t, ro); });
+    py::dict info;
+    info["map"] = r.map;
+    py::dict mapped;
+    for (const auto& [a, b] : r.mapped) mapped[py::str(a)] = b;
+    info["mapped"] = mapped;
+    info["skipped"] = r.skipped;
+    info["root_scale"] = r.root_scale;
+    ImportedClip ic;
+    ic.rig = std::move(r.rig);
+    ic.clip = std::move(r.clip);
+    return py::make_tuple(FrameClip{rest.t, std::move(ic)}, info);
+  }, py::arg("rest"), py::arg("clip"), py::arg("map") = py::none());
+  py::class_<FrameClip>(m, "_Clip", py::dynamic_attr())
       .def(py::init([](const Tree& rest, const std::string& path, double tolerance, double fps) {
              return FrameClip{rest.t, interruptible([&](Progress&) { return load_clip(path, *rest.t, tolerance, fps); })};
            }),

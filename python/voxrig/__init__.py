@@ -38,6 +38,7 @@ from ._voxrig import (  # noqa: F401  (re-exported)
     InvalidData,
     IoError,
     OverBudget,
+    SourceClip,
     Tree,
     Volume,
     memory_budget,
@@ -228,17 +229,40 @@ def skeleton_labels(labels, *, thinness=None, alpha: float = 0.9, lossless: bool
     return trees
 
 
-def rig(mask, *, significance: float = 1.0, bones: int = 48, blend: bool = True, thinness=None, alpha: float = 0.9,
-        lossless: bool = False, metric: str = "chamfer", geometry=None, spacing=None, origin=None, direction=None,
-        threshold=None, label=None) -> Tree:
+def rig(mask, *, template: str = "auto", significance: float = 1.0, bones: int = 48, blend: bool = True, thinness=None,
+        alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer", geometry=None, spacing=None, origin=None,
+        direction=None, threshold=None, label=None) -> Tree:
     """The rig of the object in `mask`, as ``voxrig rig``: its skeleton tree (the parameters of
     skeleton()), bridged through the object so that it regrows with the object's pieces, with a few
     joints at forks, ends and bends: leaf branches that reach less than ``significance`` radii beyond
     the ball they leave from are pruned, at most ``bones`` bones are kept (the most significant), and
     poses blend near joints unless ``blend`` is False. ``tree.joints()`` lists them, with limits.
+
+    ``template``: "humanoid" or "quadruped" fit that template's joints and names (pelvis, knee.L, ...,
+    docs/rig.md); "auto" (the default) the better of the two, or the rig above for a shape that fits
+    neither; "none" the rig above. A forced template that cannot fit raises voxrig.InvalidData.
     """
     v, threshold, label = _mask_input(mask, *_geometry(geometry, spacing, origin, direction), threshold, label)
-    return _voxrig.rig(v, thinness, alpha, lossless, metric, threshold, label, significance, bones, blend)
+    return _voxrig.rig(v, thinness, alpha, lossless, metric, threshold, label, significance, bones, blend, template)
+
+
+def read_clip(path) -> SourceClip:
+    """A BVH clip of any skeleton, read once (its joint names, parents, frames and fps), to retarget
+    onto rigs with ``tree.retarget(clip)``."""
+    return _voxrig.read_clip(_os.fspath(path))
+
+
+def _tree_retarget(self, clip, map=None):
+    """The clip retargeted onto this rig by its joints' names, as ``voxrig animate --anim clip.bvh
+    [--map MAP.json]``: ``map`` a dict {clip joint: rig joint}, else the built-in Mixamo, CMU or
+    Rigify names or the rig's own. Returns a clip with ``frames``, ``fps``, ``tree(frame)``,
+    ``write_frame(...)``, and ``map``, ``mapped`` and ``skipped`` saying how it was mapped."""
+    c, info = _voxrig._retarget(self, clip, map)
+    c.map, c.mapped, c.skipped, c.root_scale = info["map"], info["mapped"], info["skipped"], info["root_scale"]
+    return c
+
+
+Tree.retarget = _tree_retarget
 
 
 def render(data, *, mode: str = "shaded", view=(35.0, 25.0), size=(512, 512), iso=None, window=None,
