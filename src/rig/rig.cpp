@@ -338,10 +338,15 @@ struct Shape {
   std::vector<char> pruned, root;
   std::vector<int> deg;     // unpruned neighbours
   double floor_mm = 1.0;    // the least radius a significance is measured against: 2 voxels
+  const RestObject* obj = nullptr;  // the rest object, for the deepest ball about a fork
+  mutable std::vector<int> deep_at;     // memo: per node, -2 unknown, -1 its own ball, else a voxel index
+  mutable std::vector<Vec3> deep_w;     // the deepest ball's centre (world mm) and radius (mm)
+  mutable std::vector<double> deep_r;
 
   // Cut edges (between pieces of the object) are no part of any limb: each piece's part of the
   // tree is pruned as a tree of its own, rooted at the node below the cut.
-  Shape(const SkeletonTree& tree, const std::vector<char>& cut) : t(tree), adj(tree.nodes.size()) {
+  Shape(const SkeletonTree& tree, const std::vector<char>& cut, const RestObject* object = nullptr)
+      : t(tree), adj(tree.nodes.size()), obj(object) {
     const std::size_t n = tree.nodes.size();
     for (std::size_t i = 0; i < n; ++i) {
       const int p = tree.nodes[i].parent;
@@ -358,6 +363,46 @@ struct Shape {
       root[i] = tree.nodes[i].parent < 0 || cut[i];
       deg[i] = int(adj[i].size());
     }
+    deep_at.assign(n, -2), deep_w.resize(n), deep_r.resize(n);
+  }
+  // The deepest ball about node b: from b's voxel up the rest DT (to the voxel with the largest DT
+  // within 3 voxels, while it grows: a bump of one or two voxels is a local maximum of its own,
+  // and is stepped over) to a maximum, kept when its ball holds b. A branch that
+  // leaves a thin node at the surface of a thick part (a twig off a path along the inside of a
+  // thigh) is measured against the thick part. Without the object, b's own ball.
+  void deepest(int b, Vec3& c, double& rc) const {
+    if (deep_at[std::size_t(b)] == -2) {
+      deep_at[std::size_t(b)] = -1;
+      deep_w[std::size_t(b)] = w[std::size_t(b)], deep_r[std::size_t(b)] = r[std::size_t(b)];
+      if (obj && obj->mask && obj->radius) {
+        const Mask& m = *obj->mask;
+        const double u = t.metric.unit_mm(t.grid);
+        Index3 v = t.nodes[std::size_t(b)].voxel;
+        double dv = obj->radius(v);
+        for (int step = 0; step < 4096; ++step) {
+          Index3 best = v;
+          double bd = dv;
+          for (int dz = -3; dz <= 3; ++dz)
+            for (int dy = -3; dy <= 3; ++dy)
+              for (int dx = -3; dx <= 3; ++dx) {
+                const Index3 q{v[0] + dx, v[1] + dy, v[2] + dz};
+                if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= m.nx() || q[1] >= m.ny() || q[2] >= m.nz()) continue;
+                if (!m(q[0], q[1], q[2])) continue;
+                const double dq = obj->radius(q);
+                if (dq > bd) bd = dq, best = q;
+              }
+          if (best == v) break;
+          v = best, dv = bd;
+        }
+        const Vec3 cw = t.grid.index_to_world(Vec3(v[0], v[1], v[2]));
+        const double rc_mm = dv * u;
+        if (rc_mm > r[std::size_t(b)] && (cw - w[std::size_t(b)]).norm() < rc_mm) {
+          deep_at[std::size_t(b)] = 0;
+          deep_w[std::size_t(b)] = cw, deep_r[std::size_t(b)] = rc_mm;
+        }
+      }
+    }
+    c = deep_w[std::size_t(b)], rc = deep_r[std::size_t(b)];
   }
   // The leaf chain from end node e: its nodes (e first) and the node it leaves from. False when
   // the chain runs into another end (a component that is one chain).
@@ -378,9 +423,17 @@ struct Shape {
     }
   }
   double significance(const std::vector<int>& nodes, int base) const {
+    Vec3 c;
+    double rc = 0;
+    deepest(base, c, rc);
     double reach = 0;
-    for (int p : nodes) reach = std::max(reach, (w[std::size_t(p)] - w[std::size_t(base)]).norm() + r[std::size_t(p)]);
-    return std::max(0.0, reach - r[std::size_t(base)]) / std::max(r[std::size_t(base)], floor_mm);
+    for (int p : nodes) reach = std::max(reach, (w[std::size_t(p)] - c).norm() + r[std::size_t(p)]);
+    // A bump of one or two voxels on a noisy surface reaches at most that far beyond the ball it
+    // leaves from (and a voxel of the skeleton's own slop): it is never a limb, however thin the
+    // part it sits on.
+    const double beyond = reach - rc;
+    if (beyond < 1.5 * floor_mm) return 0;
+    return beyond / std::max(rc, floor_mm);
   }
   bool is_key(int i) const {
     return !pruned[std::size_t(i)] && (root[std::size_t(i)] || deg[std::size_t(i)] != 2);
@@ -758,7 +811,7 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
     template_note = "no template fits: " + fit.why;
   }
   // 2. Pruning.
-  Shape s(t, b.cut);
+  Shape s(t, b.cut, object);
   prune_small_pieces(s, t, opt.bones);
   const Pruning pr = prune(s, opt.significance, opt.bones, progress);
   const int n = int(t.nodes.size());

@@ -116,6 +116,31 @@ TEST(Rig, ElbowTurnByPlaceMovesTheForearmAndNothingFarFromIt) {
   EXPECT_EQ(count_components(reconstruct(posed)), 1u) << "posed, still one piece";
 }
 
+// A rod of radius 1.5 voxels with bumps of one and two voxels on its sides (a noisy segmentation
+// of a thin limb): the bumps reach under three voxels beyond the rod's balls and are never limbs,
+// however thin the rod.
+TEST(Rig, BumpsOfOneOrTwoVoxelsOnAThinLimbAreNeverLimbs) {
+  Mask m(Geometry{.dims = {80, 24, 24}});
+  auto ball = [&](double cx, double cy, double cz, double r) {
+    for (int z = 0; z < 24; ++z)
+      for (int y = 0; y < 24; ++y)
+        for (int x = 0; x < 80; ++x)
+          if ((x - cx) * (x - cx) + (y - cy) * (y - cy) + (z - cz) * (z - cz) <= r * r) m(x, y, z) = 1;
+  };
+  for (int x = 8; x < 72; ++x)
+    for (int z = 0; z < 24; ++z)
+      for (int y = 0; y < 24; ++y)
+        if ((y - 12) * (y - 12) + (z - 12) * (z - 12) <= 1.5 * 1.5 + 1e-9) m(x, y, z) = 1;
+  ball(24, 13.5, 12, 1.0);
+  ball(36, 12, 13.6, 2.0);
+  ball(48, 10.4, 12, 2.0);
+  ball(60, 12, 10.4, 1.0);
+  const Rigged r = rig_of_mask(m, RigOptions{.templ = RigTemplate::none});
+  int ends = 0;
+  for (const RigJoint& j : r.rig.rig->joints) ends += j.kind == "end";
+  EXPECT_LE(ends, 2) << "a bump became a limb";
+}
+
 TEST(Rig, InsectHasOneChainPerLegAndAntennaAtMostFortyJointsAndOnePiece) {
   const Insect ins = generate_insect();
   const Rigged r = rig_of_mask(ins.mask);
