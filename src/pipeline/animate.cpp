@@ -30,6 +30,24 @@ ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double to
   throw InvalidArgument("'" + anim.string() + "': an animation is a .json, .bvh, .glb or .gltf file");
 }
 
+namespace {
+// True when every joint of the BVH is named as voxrig names a plain tree's joints: root,
+// root_<id>, branch_<id>, end_<id>, bend_<id>.
+bool node_coded_names(const fs::path& anim) {
+  const SourceClip c = read_bvh_clip(anim);
+  for (const std::string& n : c.names) {
+    if (n == "root") continue;
+    const auto us = n.rfind('_');
+    if (us == std::string::npos || us + 1 >= n.size()) return false;
+    const std::string pre = n.substr(0, us), id = n.substr(us + 1);
+    if ((pre != "root" && pre != "branch" && pre != "end" && pre != "bend") ||
+        id.find_first_not_of("0123456789") != std::string::npos)
+      return false;
+  }
+  return true;
+}
+}  // namespace
+
 ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double tolerance, double fps,
                        const std::optional<JointMap>& map, ClipSource* how) {
   std::string ext = anim.extension().string();
@@ -47,6 +65,9 @@ ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double to
       if (what.find("made for a different armature") == std::string::npos &&
           what.find("is not a voxrig joint name") == std::string::npos)
         throw;
+      // A clip voxrig wrote for another plain tree names its joints by node ids there
+      // ("end_40"): nothing carries over by name, and the error stands.
+      if (what.find("is not a voxrig joint name") == std::string::npos && node_coded_names(anim)) throw;
     }
   }
   const SourceClip src = read_bvh_clip(anim);
