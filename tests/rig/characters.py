@@ -127,7 +127,10 @@ def descendants(bones, root):
     return out
 
 
-def build(name, pose="A", noise=0, stocky=1.0, voxel=5.0, seed=1):
+def build(name, pose="A", noise=0, stocky=1.0, voxel=5.0, seed=1, bones_override=None, margin_mm=None):
+    """The model (voxrig-model, mm) and the truth (template, extent, joints in world mm).
+    bones_override: {bone: {"head", "tail"}} in metres, after the pose (a posed body);
+    margin_mm: room around the body (default three voxels)."""
     table, bulges, truth_map, template = CHARACTERS[name]
     bones = {b["name"]: dict(b) for b in json.loads((DATA / (name + ".json")).read_text())["bones"]}
     if pose == "T" and name == "human":
@@ -144,6 +147,10 @@ def build(name, pose="A", noise=0, stocky=1.0, voxel=5.0, seed=1):
                 for key in ("head", "tail"):
                     rel = [b[key][i] - piv[i] for i in range(3)]
                     b[key] = [piv[i] + c for i, c in enumerate(rotate(rel, axis, ang))]
+    if bones_override:
+        for bn, v in bones_override.items():
+            if bn in bones:
+                bones[bn]["head"], bones[bn]["tail"] = list(v["head"]), list(v["tail"])
     nodes, edges = [], []
     def node(p, r):
         nodes.append({"position": [c * 1000 for c in p], "radius": r * 1000})
@@ -188,7 +195,7 @@ def build(name, pose="A", noise=0, stocky=1.0, voxel=5.0, seed=1):
             n = math.sqrt(sum(x * x for x in d))
             p = [pa[i] + t * (pc[i] - pa[i]) + r * d[i] / n for i in range(3)]
             nodes.append({"position": p, "radius": voxel * (1 + rnd.random())})
-    margin = 3 * voxel
+    margin = 3 * voxel if margin_mm is None else margin_mm
     origin = [lo[i] - margin for i in range(3)]
     dims = [int(math.ceil((hi[i] - lo[i] + 2 * margin) / voxel)) + 1 for i in range(3)]
     model = {"format": "voxrig-model", "version": 1, "units": "mm",
