@@ -48,7 +48,7 @@ Vec3 euler_zxy(const Matrix3d& R) {
 
 namespace interchange {
 
-std::vector<std::string> bone_names(const Armature& arm) {
+std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
   static const std::map<std::string, std::string> rigify = [] {
     std::map<std::string, std::string> m{{"spine", "spine"}, {"spine.1", "spine.001"}, {"chest", "spine.002"},
                                          {"neck", "spine.003"}, {"head", "spine.004"}, {"head.tip", "spine.006"}};
@@ -69,6 +69,31 @@ std::vector<std::string> bone_names(const Armature& arm) {
   const bool humanoid = arm.find("pelvis") == 0 && arm.find("knee.L") >= 0 && arm.find("elbow.R") >= 0 &&
                         arm.find("head.tip") >= 0;
   std::vector<std::string> out;
+  if (naming == BoneNaming::mixamo) {
+    if (!humanoid) throw InvalidArgument("--names mixamo names a humanoid template rig's bones (voxrig rig --template humanoid)");
+    // Bone (by its tail joint) -> the Mixamo joint at its head.
+    static const std::map<std::string, std::string> mixamo = [] {
+      std::map<std::string, std::string> m{{"spine", "HipsSpine"}, {"spine.1", "Spine"}, {"chest", "Spine1"},
+                                           {"neck", "Spine2"}, {"head", "Neck"}, {"head.tip", "Head"}};
+      for (const auto& [side, S] : {std::pair<std::string, std::string>{"Left", ".L"}, {"Right", ".R"}}) {
+        m["clavicle" + S] = side + "ShoulderRoot";
+        m["shoulder" + S] = side + "Shoulder";
+        m["elbow" + S] = side + "Arm";
+        m["wrist" + S] = side + "ForeArm";
+        m["hip" + S] = side + "HipRoot";
+        m["knee" + S] = side + "UpLeg";
+        m["ankle" + S] = side + "Leg";
+        m["toe" + S] = side + "Foot";
+        m["toe" + S + ".tip"] = side + "ToeBase";
+      }
+      return m;
+    }();
+    for (std::size_t j = 0; j < arm.joints.size(); ++j) {
+      const auto it = mixamo.find(arm.joints[j].name);
+      out.push_back("mixamorig:" + (j == 0 ? std::string("Hips") : it != mixamo.end() ? it->second : arm.joints[j].name));
+    }
+    return out;
+  }
   for (std::size_t j = 0; j < arm.joints.size(); ++j) {
     const std::string& n = arm.joints[j].name;
     const auto it = rigify.find(n);
@@ -79,10 +104,10 @@ std::vector<std::string> bone_names(const Armature& arm) {
 
 }  // namespace interchange
 
-void write_bvh(const std::filesystem::path& path, const Rig& r, const Clip& clip) {
+void write_bvh(const std::filesystem::path& path, const Rig& r, const Clip& clip, BoneNaming naming) {
   check_exportable(r);
   const Armature& arm = r.armature;
-  const std::vector<std::string> names = interchange::bone_names(arm);
+  const std::vector<std::string> names = interchange::bone_names(arm, naming);
   const Matrix3d C = axes();
   const auto ch = arm.child_joints();
   std::ostringstream o;

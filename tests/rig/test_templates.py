@@ -58,6 +58,21 @@ def retargeting(voxrig, work, rig):
           r.stdout[-400:] + r.stderr)
     cmp, r = run_json([voxrig, "compare", str(work / "fa" / "frame_0003.nrrd"), str(work / "fb" / "frame_0003.nrrd"), "--json"])
     check("the round trip through BVH regrows the same frame", cmp is not None and cmp["dice"] == 1.0, r.stdout[-300:])
+    # --names mixamo: the bones under Mixamo's joint names, read back through the Mixamo map.
+    mclip = work / "clip_mixamo.bvh"
+    subprocess.run([voxrig, "export", str(rig), "--anim", str(anim), "--names", "mixamo", "-o", str(mclip)], check=True)
+    text = mclip.read_text()
+    check("--names mixamo: ROOT mixamorig:Hips, mixamorig:LeftForeArm, mixamorig:RightUpLeg",
+          "ROOT mixamorig:Hips" in text and "JOINT mixamorig:LeftForeArm" in text and "JOINT mixamorig:RightUpLeg" in text)
+    out, r = run_json([voxrig, "animate", str(rig), "--anim", str(mclip), "-o", str(work / "fm"), "--format", "nrrd", "--json", "-q"])
+    check("the Mixamo-named export is retargeted through the Mixamo map",
+          out is not None and out["retarget"] and out["retarget"]["map"] == "mixamo", r.stdout[-300:] + r.stderr)
+    cmp, r = run_json([voxrig, "compare", str(work / "fa" / "frame_0003.nrrd"), str(work / "fm" / "frame_0003.nrrd"), "--json"])
+    check("the round trip through Mixamo's names regrows the same frame", cmp is not None and cmp["dice"] == 1.0, r.stdout[-300:])
+    r = subprocess.run([voxrig, "export", str(work / "insect.rig.json"), "--names", "mixamo", "-o", str(work / "x.bvh")],
+                       capture_output=True, text=True)
+    check("--names mixamo on a rig without the humanoid template fails in one line", r.returncode != 0 and
+          len(r.stderr.strip().splitlines()) == 1 and not (work / "x.bvh").exists(), r.stderr)
     # A Mixamo-named walk: mapped by name, the fingers skipped, the legs swinging in turn.
     walk = work / "walk.bvh"
     subprocess.run([voxrig, "generate", "walk", "-o", str(walk), "-q"], check=True)

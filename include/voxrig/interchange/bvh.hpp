@@ -33,7 +33,11 @@
 
 namespace voxrig {
 
-void write_bvh(const std::filesystem::path& path, const Rig& rig, const Clip& clip);
+/// How exported bones are named: Rigify's segment names for a template rig (the default), or
+/// Mixamo's joint names (`voxrig export --names mixamo`).
+enum class BoneNaming { rigify, mixamo };
+
+void write_bvh(const std::filesystem::path& path, const Rig& rig, const Clip& clip, BoneNaming naming = BoneNaming::rigify);
 
 /// Reads a BVH file written here or by a tool that kept the joint names, onto `rest`.
 ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& rest);
