@@ -125,7 +125,7 @@ endif()
 # The editor: its session and mesh, its HTTP server through a real client, the command, and the
 # page in Debian's chromium driven by playwright-core (npm, web/package-lock.json).
 voxrig_test(test_edit edit/test_session.cpp edit/test_server.cpp edit/test_mesh.cpp)
-target_link_libraries(test_edit PRIVATE voxrig_edit PkgConfig::HTTPLIB)
+target_link_libraries(test_edit PRIVATE voxrig_edit voxrig_showcase PkgConfig::HTTPLIB)
 add_test(NAME edit_cli
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/edit/test_edit_cli.py $<TARGET_FILE:voxrig>)
 set_tests_properties(edit_cli PROPERTIES TIMEOUT 300)

@@ -635,12 +635,50 @@ json EditSession::save(const json& req) {
   return {{"path", path.string()}, {"bytes", text.size()}};
 }
 
+// A BVH clip in the output folder, written for this rig or for another skeleton (retargeted by
+// its joints' names, as voxrig animate does): one key a frame, each bone's rotation as a
+// rotation of its limb about its head joint, the root's turn and translation.
+json EditSession::load_clip_keys(const fs::path& path) {
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(s.mu);
+  ClipSource how;
+  const ImportedClip ic = load_clip(path, s.rest, s.opt.pose.tolerance, 0, std::nullopt, &how);
+  const Armature& arm = ic.rig.armature;
+  EditSnapshot next = s.cur;
+  next.keys.clear();
+  for (int f = 0; f < ic.clip.frames(); ++f) {
+    json rotations = json::array();
+    for (std::size_t j = 0; j < arm.joints.size(); ++j) {
+      const Eigen::Quaterniond& q = ic.clip.local[std::size_t(f)][j];
+      if (q.angularDistance(Eigen::Quaterniond::Identity()) < 1e-9) continue;
+      json r = {{"joint", arm.joints[j].parent < 0 ? arm.joints[j].name : arm.joints[std::size_t(arm.joints[j].parent)].name},
+                {"quaternion", {q.w(), q.x(), q.y(), q.z()}}};
+      if (arm.joints[j].parent >= 0) r["child"] = arm.joints[j].name;
+      rotations.push_back(r);
+    }
+    const Vec3& t = ic.clip.root[std::size_t(f)];
+    json pose = {{"rotations", rotations}, {"root_translation", {t.x(), t.y(), t.z()}}};
+    next.keys.emplace_back(f / ic.clip.fps, pose);
+  }
+  next.fps = ic.clip.fps;
+  if (!next.keys.empty()) next.pose = next.keys.front().second;
+  s.commit(std::move(next), "");
+  json out = s.state_json();
+  if (how.retargeted) {
+    json mapped = json::object();
+    for (const auto& [a, b] : how.mapped) mapped[a] = b;
+    out["retarget"] = {{"map", how.map}, {"mapped", mapped}, {"skipped", how.skipped}};
+  }
+  return out;
+}
+
 json EditSession::load(const json& req) {
   Impl& s = *impl_;
   if (!req.is_object()) throw InvalidArgument("expected a JSON object");
   const std::string what = req.value("what", "");
   if (!req.contains("file") || !req["file"].is_string()) throw InvalidArgument("load: 'file' must be a name");
   const fs::path path = output_path(req["file"].get<std::string>());
+  if (what == "animation" && path.extension() == ".bvh") return load_clip_keys(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("'" + path.string() + "': cannot be read");
   std::ostringstream buf;

@@ -15,6 +15,7 @@
 #include "voxrig/pose/animation.hpp"
 #include "voxrig/pose/limb.hpp"
 #include "voxrig/tree/tree_io.hpp"
+#include "voxrig/showcase/walk.hpp"
 
 using namespace voxrig;
 using json = nlohmann::json;
@@ -242,3 +243,29 @@ TEST(EditSession, UnusableInputsAreRefused) {
   EXPECT_THROW(EditSession(VolumeSource{(dir / "ball.nrrd").string()}, o), IoError);
 }
 
+
+// A Mixamo-named walk loaded as the animation: retargeted onto the figure's humanoid template
+// rig by name, one key a frame, and the posed tree moves.
+TEST(EditSession, ABvhClipOfAnotherSkeletonLoadsRetargetedByName) {
+  fixtures::TempDir dir{"edit_clip"};
+  const fs::path file = dir / "figure.nrrd";
+  write_volume(file, AnyGrid(generate_figure().mask));
+  EditOptions o;
+  o.out_dir = dir.path();
+  o.rig = true;
+  EditSession s(VolumeSource{file.string()}, o);
+  write_walk_bvh(dir / "walk.bvh", {.frames = 12});
+  const json l = s.load({{"what", "animation"}, {"file", "walk.bvh"}});
+  ASSERT_TRUE(l.contains("retarget")) << l.dump().substr(0, 400);
+  EXPECT_EQ(l["retarget"]["map"], "mixamo");
+  EXPECT_EQ(l["retarget"]["mapped"]["mixamorig:LeftUpLeg"], "hip.L");
+  EXPECT_EQ(s.keys({{"op", "goto"}, {"time", 0.0}})["keys"].size(), 12u);
+  const json rest = s.tree("rest"), posed = s.tree("posed", 3.0 / 24.0);
+  EXPECT_NE(rest["position"], posed["position"]);
+  // A clip no name matches is refused and changes nothing.
+  std::ofstream(dir / "alien.bvh") << "HIERARCHY\nROOT Base\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition "
+                                       "Zrotation Xrotation Yrotation\n  End Site\n  {\n    OFFSET 0 5 0\n  }\n}\nMOTION\n"
+                                       "Frames: 1\nFrame Time: 0.04\n0 0 0 0 0 0\n";
+  EXPECT_THROW(s.load({{"what", "animation"}, {"file", "alien.bvh"}}), InvalidData);
+  EXPECT_EQ(s.keys({{"op", "goto"}, {"time", 0.0}})["keys"].size(), 12u);
+}

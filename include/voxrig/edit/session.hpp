@@ -105,7 +105,15 @@ class EditSession {
   /// Writes the pose or the animation document to OUT/file (.json). Returns {path, bytes}.
   nlohmann::json save(const nlohmann::json& req);
   /// Reads a pose or animation document that a save wrote (OUT/file) back in (one undo step).
+  /// An animation file ending in .bvh is a clip: written for this rig, or for another skeleton
+  /// and retargeted by its joints' names (Mixamo, CMU, Rigify); one key a frame, and the state
+  /// gains "retarget" (map, mapped, skipped).
   nlohmann::json load(const nlohmann::json& req);
+
+ private:
+  nlohmann::json load_clip_keys(const std::filesystem::path& path);
+
+ public:
   /// Starts an export job {format: bvh|glb|vdb|nrrd|nii|mp4|gif, file}; returns {job}.
   nlohmann::json start_export(const nlohmann::json& req);
   /// A job's state {job, format, output, state: running|done|failed, stage, fraction, error}.
