@@ -144,7 +144,7 @@ def _workdir(name):
 # ---- import ------------------------------------------------------------------------------------
 
 def import_volume(context, path, *, threshold=None, label=None, series="", thinness=None, metric="chamfer",
-                  use_rig=True, bones=48, significance=1.0):
+                  use_rig=True, bones=48, significance=1.0, template="auto"):
     """Reads `path`, rigs it and creates the Armature and the Volume objects. Returns the
     armature object."""
     vr = voxrig()
@@ -152,7 +152,8 @@ def import_volume(context, path, *, threshold=None, label=None, series="", thinn
     vol = read_source(path, series)
     kw = {"thinness": thinness, "metric": metric, "threshold": threshold, "label": label}
     try:
-        tree = vr.rig(vol, bones=bones, significance=significance, **kw) if use_rig else vr.skeleton(vol, **kw)
+        tree = (vr.rig(vol, bones=bones, significance=significance, template=template, **kw) if use_rig
+                else vr.skeleton(vol, **kw))
     except vr.Error as e:
         raise VoxrigError(str(e)) from None
     joints = tree.joints()

@@ -2,7 +2,8 @@
 
 Operators (the contract scripts rely on):
   bpy.ops.voxrig.import_volume(filepath=IN, threshold=, label=, series=, thinness=, metric=,
-                               rig=True, bones=48, significance=1.0)
+                               rig=True, bones=48, significance=1.0,
+                               template='AUTO'|'HUMANOID'|'QUADRUPED'|'NONE')
   bpy.ops.voxrig.regrow()                 regrow the active imported armature's volume now
   bpy.ops.voxrig.export_pose(filepath=POSE.json)
   bpy.ops.voxrig.bake(directory=DIR)      the scene's frame range as DIR/frame_NNNN.vdb
@@ -109,6 +110,11 @@ class VOXRIG_OT_import_volume(bpy.types.Operator, ImportHelper):
     rig: BoolProperty(name="Rig", default=True)
     bones: IntProperty(name="Bones", default=48, min=1)
     significance: FloatProperty(name="Significance", default=1.0, min=0.0)
+    template: EnumProperty(name="Template", default="AUTO",
+                           items=[("AUTO", "Auto", "a humanoid or a quadruped where one fits, else the geometric rig"),
+                                  ("HUMANOID", "Humanoid", "pelvis, spine, arms and legs, named as animators name them"),
+                                  ("QUADRUPED", "Quadruped", "four legs, a head and a tail"),
+                                  ("NONE", "None", "the geometric rig: joints at forks, ends and bends")])
 
     def invoke(self, context, event):
         s = context.scene.voxrig
@@ -124,7 +130,8 @@ class VOXRIG_OT_import_volume(bpy.types.Operator, ImportHelper):
         try:
             arm = live.import_volume(context, self.filepath, threshold=threshold, label=label, series=self.series,
                                      thinness=self.thinness if self.thinness > 0 else None, metric=self.metric,
-                                     use_rig=self.rig, bones=self.bones, significance=self.significance)
+                                     use_rig=self.rig, bones=self.bones, significance=self.significance,
+                                     template=self.template.lower())
         except live.VoxrigError as e:
             return _fail(self, e)
         st = arm.voxrig

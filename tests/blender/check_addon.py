@@ -19,6 +19,7 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--zip", required=True)
 ap.add_argument("--scan", required=True)
 ap.add_argument("--grey", help="a grey scan and its threshold: PATH:THRESHOLD")
+ap.add_argument("--figure", help="a humanoid shape for template=")
 ap.add_argument("--out", required=True)
 a = ap.parse_args(argv)
 out = {}
@@ -273,6 +274,17 @@ if a.grey:
     shutil.copy(bpy.path.abspath(gv.filepath), out["grey_vdb"])
     out["grey_rig_file"] = os.path.join(a.out, "grey_rig.json")
     shutil.copy(garm.voxrig.rig_file, out["grey_rig_file"])
+
+# template=: the humanoid's joints by their names; NONE the geometric rig.
+if a.figure:
+    for tpl in ("HUMANOID", "NONE"):
+        check(bpy.ops.voxrig.import_volume(filepath=a.figure, template=tpl) == {"FINISHED"}, f"import template={tpl}")
+        farm = bpy.context.view_layer.objects.active
+        names = {b.name for b in farm.data.bones}
+        out["figure_" + tpl.lower() + "_bones"] = sorted(names)
+        want = {"pelvis", "knee.L", "elbow.R", "head.tip"}
+        check(want <= names if tpl == "HUMANOID" else not (want & names), f"template={tpl}: bones {sorted(names)[:8]}")
+    bpy.context.view_layer.objects.active = arm
 
 # Saving the .blend file keeps the rig beside it; reopened, the armature regrows from there.
 blend = os.path.join(a.out, "saved", "scene.blend")

@@ -24,6 +24,7 @@ assert j['module_dir'] and open(j['module_dir']+'/voxrig/__init__.py')" && ok ||
 "$VOXRIG" blender-addon -o again.zip -q && cmp -s voxrig_blender.zip again.zip && ok || bad "the zip is not the same bytes twice"
 
 "$VOXRIG" generate insect -o insect.nrrd -q || exit 1
+"$VOXRIG" generate figure -o figure.nrrd -q || exit 1
 # A grey scan: the insect's voxels hold 100 + x, the background 0 (threshold 50).
 PYTHONPATH="$BUILD/python" $PY -c "
 import numpy as np, voxrig
@@ -33,7 +34,7 @@ voxrig.write('grey.nrrd', (m > 0) * (100.0 + x), spacing=(1.0, 1.0, 1.0))" || { 
 
 mkdir out
 HOME="$T/home" xvfb-run -a -s "-screen 0 640x480x24" blender -b --factory-startup --python-exit-code 1 --python "$HERE/check_addon.py" -- \
-  --zip "$T/voxrig_blender.zip" --scan "$T/insect.nrrd" --grey "$T/grey.nrrd:50" --out "$T/out" >blender.log 2>&1 \
+  --zip "$T/voxrig_blender.zip" --scan "$T/insect.nrrd" --grey "$T/grey.nrrd:50" --figure "$T/figure.nrrd" --out "$T/out" >blender.log 2>&1 \
   && ok || { grep -v '^Fra:' blender.log | tail -40 >&2; bad "the add-on in Blender"; }
 grep '^RESULT ' blender.log | sed 's/^RESULT //' >result.json
 [[ -s result.json ]] || { echo "FAIL: no result from Blender" >&2; exit 1; }
