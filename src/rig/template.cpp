@@ -488,12 +488,9 @@ struct Builder {
   // becomes the first root.
   void reroot(int p) {
     int prev = -1, u = p;
-    int top_parent = -1;
-    bool top_cut = false;
     while (true) {
       const int up = parent(u);
       const bool top = up < 0 || b.cut[std::size_t(u)];
-      if (top) top_parent = up, top_cut = b.cut[std::size_t(u)];
       t.nodes[std::size_t(u)].parent = prev;
       b.cut[std::size_t(u)] = 0;
       if (top) {
@@ -503,7 +500,7 @@ struct Builder {
       }
       prev = u, u = up;
     }
-    (void)top_parent, (void)top_cut;  // the main piece's link across a cut is no limb: dropped
+    // The main piece's link across a cut, if it had one, is no limb: it is dropped.
     t.nodes[std::size_t(p)].parent = -1;
     t.roots.insert(t.roots.begin(), p);
     t.root = p;
@@ -1144,7 +1141,6 @@ TemplateOutcome fit_template(SkeletonTree& t, Bridged& b, const RestObject* obj,
   res.cost = pick->as.cost;
   res.up = up, res.front = front, res.left = up.cross(front);
   res.rig = std::move(rig);
-  (void)kPi;
   return res;
 }
 
