@@ -256,28 +256,46 @@ void parse_hierarchy(Tokens& t, std::vector<BvhJoint>& out, std::vector<std::pai
   }
 }
 
+// A BVH file's text, its hierarchy (joints, end sites) and its frame count and time; the tokens
+// are left at the first frame's values.
+struct BvhFile {
+  std::string src;
+  Tokens t;
+  std::vector<BvhJoint> js;
+  std::vector<std::pair<int, Vec3>> ends;  // joint, end site offset
+  double nf = 0, ft = 0;
+
+  static std::string text(const std::filesystem::path& path) {
+    protect_input(path);
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw IoError("cannot open '" + path.string() + "'");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  }
+  explicit BvhFile(const std::filesystem::path& path) : src(path.string()), t(text(path), path.string()) {
+    t.expect("HIERARCHY");
+    t.expect("ROOT");
+    parse_hierarchy(t, js, &ends);
+    t.expect("MOTION");
+    t.expect("Frames:");
+    nf = t.number();
+    if (nf < 1 || nf > 100000 || nf != std::floor(nf)) t.fail("bad frame count", -1);
+    t.expect("Frame");
+    t.expect("Time:");
+    ft = t.number();
+    if (!(ft > 0)) t.fail("frame time must be > 0", -1);
+  }
+};
+
 }  // namespace
 
 ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& rest) {
-  const std::string src = path.string();
-  protect_input(path);
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw IoError("cannot open '" + src + "'");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  Tokens t(ss.str(), src);
-  std::vector<BvhJoint> js;
-  t.expect("HIERARCHY");
-  t.expect("ROOT");
-  parse_hierarchy(t, js);
-  t.expect("MOTION");
-  t.expect("Frames:");
-  const double nf = t.number();
-  if (nf < 1 || nf > 100000 || nf != std::floor(nf)) t.fail("bad frame count", -1);
-  t.expect("Frame");
-  t.expect("Time:");
-  const double ft = t.number();
-  if (!(ft > 0)) t.fail("frame time must be > 0", -1);
+  BvhFile file(path);
+  const std::string& src = file.src;
+  Tokens& t = file.t;
+  const std::vector<BvhJoint>& js = file.js;
+  const double nf = file.nf, ft = file.ft;
 
   // Rebuild the armature the names describe and check it against the tree.
   std::vector<std::string> names;
@@ -326,26 +344,12 @@ ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& res
 }
 
 SourceClip read_bvh_clip(const std::filesystem::path& path) {
-  const std::string src = path.string();
-  protect_input(path);
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw IoError("cannot open '" + src + "'");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  Tokens t(ss.str(), src);
-  std::vector<BvhJoint> js;
-  std::vector<std::pair<int, Vec3>> ends;
-  t.expect("HIERARCHY");
-  t.expect("ROOT");
-  parse_hierarchy(t, js, &ends);
-  t.expect("MOTION");
-  t.expect("Frames:");
-  const double nf = t.number();
-  if (nf < 1 || nf > 100000 || nf != std::floor(nf)) t.fail("bad frame count", -1);
-  t.expect("Frame");
-  t.expect("Time:");
-  const double ft = t.number();
-  if (!(ft > 0)) t.fail("frame time must be > 0", -1);
+  BvhFile file(path);
+  const std::string& src = file.src;
+  Tokens& t = file.t;
+  const std::vector<BvhJoint>& js = file.js;
+  const auto& ends = file.ends;
+  const double nf = file.nf, ft = file.ft;
   const Matrix3d C = axes();
   SourceClip out;
   out.source = src;
