@@ -292,16 +292,21 @@ struct Assignment {
   std::string broken;  // empty when every rule holds
 };
 
-double mean_radius(const Graph& g, const std::vector<int>& p, double f0, double f1) {
-  if (p.size() < 2) return p.empty() ? 0 : g.r[std::size_t(p[0])];
+// The mean radius of a path's nodes between arc fractions f0 and f1 (w, r: world mm and radius
+// mm of every node, spliced ones included).
+double mean_radius(const std::vector<Vec3>& w, const std::vector<double>& r, const std::vector<int>& p, double f0,
+                   double f1) {
+  if (p.size() < 2) return p.empty() ? 0 : r[std::size_t(p[0])];
   std::vector<double> a(p.size(), 0);
-  for (std::size_t i = 1; i < p.size(); ++i) a[i] = a[i - 1] + (g.w[std::size_t(p[i])] - g.w[std::size_t(p[i - 1])]).norm();
+  for (std::size_t i = 1; i < p.size(); ++i) a[i] = a[i - 1] + (w[std::size_t(p[i])] - w[std::size_t(p[i - 1])]).norm();
   double s = 0;
   int k = 0;
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (a[i] >= f0 * a.back() && a[i] <= f1 * a.back()) s += g.r[std::size_t(p[i])], ++k;
-  return k ? s / k : g.r[std::size_t(p[p.size() / 2])];
+    if (a[i] >= f0 * a.back() && a[i] <= f1 * a.back()) s += r[std::size_t(p[i])], ++k;
+  return k ? s / k : r[std::size_t(p[p.size() / 2])];
 }
+
+double mean_radius(const Graph& g, const std::vector<int>& p, double f0, double f1) { return mean_radius(g.w, g.r, p, f0, f1); }
 
 // Where an end's branch leaves the axis from a to b, as a fraction of the axis' length from a.
 double attach_fraction(const Graph& g, int end, int a, int b) {
@@ -749,7 +754,7 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
     std::vector<double> pa = B.reach(p);
     std::vector<double> pr = B.smooth_radii(p, pa);
     // The shoulder: where the arm leaves the trunk, the radius coming down to the upper arm's.
-    const double r_upper = mean_radius(g, p, 0.3, 0.45);
+    const double r_upper = mean_radius(B.w, B.r, p, 0.3, 0.45);
     std::size_t sh = 1;
     for (std::size_t i = 1; i < p.size(); ++i) {
       if (pa[i] > 0.45 * pa.back()) break;
@@ -860,7 +865,7 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
   std::vector<double> nr = B.smooth_radii(np, na);
   std::size_t nk = 1;
   {
-    const double r_neck = mean_radius(g, np, 0.35, 0.6);
+    const double r_neck = mean_radius(B.w, B.r, np, 0.35, 0.6);
     for (std::size_t i = 1; i + 3 < np.size() && na[i] < 0.5 * na.back(); ++i)
       if (nr[i] > 1.2 * r_neck) nk = i;
   }
@@ -890,7 +895,7 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
     need(p, 8);
     std::vector<double> pa = B.reach(p);
     std::vector<double> pr = B.smooth_radii(p, pa);
-    const double r_leg = front ? mean_radius(g, p, 0.35, 0.6) : mean_radius(g, p, 0.2, 0.4);
+    const double r_leg = front ? mean_radius(B.w, B.r, p, 0.35, 0.6) : mean_radius(B.w, B.r, p, 0.2, 0.4);
     std::size_t top = 1;
     for (std::size_t i = 1; i < p.size(); ++i) {
       if (pa[i] > 0.4 * pa.back()) break;
