@@ -35,7 +35,7 @@ void register_rig(CLI::App& app) {
   c->add_option("--template", o->templ,
                 "humanoid, quadruped, auto (the better fit, else the geometric rig) or none (the geometric rig)")
       ->capture_default_str();
-  c->add_option("--detail", o->detail, "body (the template's joints) or hands (fingers too, where the hands show them)")
+  c->add_option("--detail", o->detail, "body: the template's joints (hands, the fingers too, is not built yet and is refused)")
       ->capture_default_str();
   c->add_flag("--rigid", o->rigid, "poses turn bones rigidly (no blending near joints)");
   c->add_option("--thinness", o->skel.thinness, "TP in the DT's unit (as voxrig skeleton)");
