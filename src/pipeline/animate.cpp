@@ -31,11 +31,10 @@ ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double to
 }
 
 namespace {
-// True when every joint of the BVH is named as voxrig names a plain tree's joints: root,
-// root_<id>, branch_<id>, end_<id>, bend_<id>.
-bool node_coded_names(const fs::path& anim) {
-  const SourceClip c = read_bvh_clip(anim);
-  for (const std::string& n : c.names) {
+// True when every joint is named as voxrig names a plain tree's joints: root, root_<id>,
+// branch_<id>, end_<id>, bend_<id>.
+bool node_coded_names(const std::vector<std::string>& names) {
+  for (const std::string& n : names) {
     if (n == "root") continue;
     const auto us = n.rfind('_');
     if (us == std::string::npos || us + 1 >= n.size()) return false;
@@ -56,8 +55,11 @@ ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double to
     if (map) throw InvalidArgument("--map retargets a BVH clip: '" + anim.string() + "' is not one");
     return load_clip(anim, rest, tolerance, fps);
   }
+  // A BVH written for this armature reads exactly; any other is retargeted by name. A clip
+  // voxrig wrote for another plain tree names its joints by node ids there ("end_40"): nothing
+  // carries over by name, and the exact reader's error stands.
+  std::optional<InvalidData> exact;
   if (!map) {
-    // A BVH written for this armature reads exactly; any other is retargeted by name.
     try {
       return read_bvh(anim, rest);
     } catch (const InvalidData& e) {
@@ -65,12 +67,11 @@ ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double to
       if (what.find("made for a different armature") == std::string::npos &&
           what.find("is not a voxrig joint name") == std::string::npos)
         throw;
-      // A clip voxrig wrote for another plain tree names its joints by node ids there
-      // ("end_40"): nothing carries over by name, and the error stands.
-      if (what.find("is not a voxrig joint name") == std::string::npos && node_coded_names(anim)) throw;
+      if (what.find("is not a voxrig joint name") == std::string::npos) exact = e;
     }
   }
   const SourceClip src = read_bvh_clip(anim);
+  if (exact && node_coded_names(src.names)) throw *exact;
   Retargeted r = retarget(src, rest, RetargetOptions{map});
   if (how) {
     how->retargeted = true;
