@@ -49,23 +49,7 @@ Vec3 euler_zxy(const Matrix3d& R) {
 namespace interchange {
 
 std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
-  static const std::map<std::string, std::string> rigify = [] {
-    std::map<std::string, std::string> m{{"spine", "spine"}, {"spine.1", "spine.001"}, {"chest", "spine.002"},
-                                         {"neck", "spine.003"}, {"head", "spine.004"}, {"head.tip", "spine.006"}};
-    for (const char* S : {".L", ".R"}) {
-      const std::string s = S;
-      m["clavicle" + s] = "clavicle_root" + s;
-      m["shoulder" + s] = "shoulder" + s;
-      m["elbow" + s] = "upper_arm" + s;
-      m["wrist" + s] = "forearm" + s;
-      m["hip" + s] = "pelvis" + s;
-      m["knee" + s] = "thigh" + s;
-      m["ankle" + s] = "shin" + s;
-      m["toe" + s] = "foot" + s;
-      m["toe" + s + ".tip"] = "toe" + s;
-    }
-    return m;
-  }();
+  const std::map<std::string, std::string>& rigify = rigify_segments();
   const bool humanoid = arm.find("pelvis") == 0 && arm.find("knee.L") >= 0 && arm.find("elbow.R") >= 0 &&
                         arm.find("head.tip") >= 0;
   std::vector<std::string> out;
@@ -256,6 +240,19 @@ void parse_hierarchy(Tokens& t, std::vector<BvhJoint>& out, std::vector<std::pai
   }
 }
 
+// One joint's channels of a frame, in file order: its rotation (R = the channels' rotations in
+// their order) and its position (the offset, with any position channels in place).
+void read_channels(Tokens& t, const BvhJoint& j, Matrix3d& R, Vec3& pos) {
+  R = Matrix3d::Identity();
+  pos = j.offset;
+  for (const std::string& c : j.channels) {
+    const double v = t.number();
+    const Vec3 ax = c[0] == 'X' ? Vec3::UnitX() : c[0] == 'Y' ? Vec3::UnitY() : Vec3::UnitZ();
+    if (c[1] == 'r') R = R * Eigen::AngleAxisd(v * kDeg, ax).toRotationMatrix();
+    else pos[c[0] - 'X'] = v;
+  }
+}
+
 // A BVH file's text, its hierarchy (joints, end sites) and its frame count and time; the tokens
 // are left at the first frame's values.
 struct BvhFile {
@@ -321,14 +318,9 @@ ImportedClip read_bvh(const std::filesystem::path& path, const SkeletonTree& res
     std::vector<Quaterniond> local(arm.joints.size(), Quaterniond::Identity());
     Vec3 root_t = Vec3::Zero();
     for (std::size_t i = 0; i < js.size(); ++i) {
-      Matrix3d R = Matrix3d::Identity();
-      Vec3 pos = js[i].offset;
-      for (const std::string& c : js[i].channels) {
-        const double v = t.number();
-        const Vec3 ax = c[0] == 'X' ? Vec3::UnitX() : c[0] == 'Y' ? Vec3::UnitY() : Vec3::UnitZ();
-        if (c[1] == 'r') R = R * Eigen::AngleAxisd(v * kDeg, ax).toRotationMatrix();
-        else pos[c[0] - 'X'] = v;
-      }
+      Matrix3d R;
+      Vec3 pos;
+      read_channels(t, js[i], R, pos);
       if (i == 0) {
         root_t = C.transpose() * pos - root0;
       } else if ((pos - js[i].offset).norm() > 1e-3 * std::max(1.0, pos.norm()) + 1e-3) {
@@ -366,14 +358,9 @@ SourceClip read_bvh_clip(const std::filesystem::path& path) {
     std::vector<Quaterniond> global(n, Quaterniond::Identity());
     std::vector<Vec3> pos(n, Vec3::Zero());
     for (std::size_t i = 0; i < n; ++i) {
-      Matrix3d R = Matrix3d::Identity();
-      Vec3 p = js[i].offset;
-      for (const std::string& c : js[i].channels) {
-        const double v = t.number();
-        const Vec3 ax = c[0] == 'X' ? Vec3::UnitX() : c[0] == 'Y' ? Vec3::UnitY() : Vec3::UnitZ();
-        if (c[1] == 'r') R = R * Eigen::AngleAxisd(v * kDeg, ax).toRotationMatrix();
-        else p[c[0] - 'X'] = v;
-      }
+      Matrix3d R;
+      Vec3 p;
+      read_channels(t, js[i], R, p);
       const Quaterniond local(C.transpose() * R * C);
       const int par = js[i].parent;
       global[i] = par < 0 ? local.normalized() : (global[std::size_t(par)] * local).normalized();

@@ -1,5 +1,6 @@
 #pragma once
 // Shared by the BVH and glTF backends: the axis change and where a bone's joint sits.
+#include <map>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,10 @@ inline Vec3 joint_head(const Rig& r, int j) {
   const Joint& jt = r.armature.joints[std::size_t(j)];
   return rest_world(r.tree, jt.parent < 0 ? jt.node : r.armature.joints[std::size_t(jt.parent)].node);
 }
+
+/// A humanoid template rig's bones under Rigify's names: tail joint -> the segment it ends
+/// ("wrist.L" -> "forearm.L"). Export names bones by it, retargeting reads Rigify's names back.
+const std::map<std::string, std::string>& rigify_segments();
 
 /// The name each bone of a rig goes by in BVH: a template rig's bones after Rigify's convention,
 /// named for the segment they span ("forearm.L" from the elbow to the wrist, "root" for the

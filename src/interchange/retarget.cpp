@@ -8,6 +8,7 @@
 
 #include <Eigen/SVD>
 
+#include "common.hpp"
 #include "voxrig/core/error.hpp"
 #include "voxrig/pose/armature.hpp"
 
@@ -15,6 +16,30 @@ namespace voxrig {
 
 using Eigen::Matrix3d;
 using Eigen::Quaterniond;
+
+namespace interchange {
+
+const std::map<std::string, std::string>& rigify_segments() {
+  static const std::map<std::string, std::string> m = [] {
+    std::map<std::string, std::string> r{{"spine", "spine"}, {"spine.1", "spine.001"}, {"chest", "spine.002"},
+                                         {"neck", "spine.003"}, {"head", "spine.004"}, {"head.tip", "spine.006"}};
+    for (const std::string s : {".L", ".R"}) {
+      r["clavicle" + s] = "clavicle_root" + s;
+      r["shoulder" + s] = "shoulder" + s;
+      r["elbow" + s] = "upper_arm" + s;
+      r["wrist" + s] = "forearm" + s;
+      r["hip" + s] = "pelvis" + s;
+      r["knee" + s] = "thigh" + s;
+      r["ankle" + s] = "shin" + s;
+      r["toe" + s] = "foot" + s;
+      r["toe" + s + ".tip"] = "toe" + s;
+    }
+    return r;
+  }();
+  return m;
+}
+
+}  // namespace interchange
 
 JointMap read_joint_map(const std::filesystem::path& path) {
   std::ifstream f(path, std::ios::binary);
@@ -46,8 +71,8 @@ const std::map<std::string, JointMap>& builtin_joint_maps() {
                  {"Neck", "neck"}, {"Neck1", "head"}};
     // Rigify's bones are named for the segment they span; they map to the rig's bone of that
     // segment, named for its tail joint ("forearm.L" is the bone from the elbow to the wrist).
-    JointMap rigify{{"root", "pelvis"}, {"spine", "spine"}, {"spine.001", "spine.1"}, {"spine.002", "chest"},
-                    {"spine.003", "neck"}, {"spine.004", "head"}, {"spine.006", "head.tip"}};
+    JointMap rigify{{"root", "pelvis"}};
+    for (const auto& [tail, segment] : interchange::rigify_segments()) rigify[segment] = tail;
     for (const auto& [side, S] : {std::pair<std::string, std::string>{"Left", ".L"}, {"Right", ".R"}}) {
       for (JointMap* x : {&mixamo, &cmu}) {
         (*x)[side + "Shoulder"] = "clavicle" + S;
@@ -59,15 +84,6 @@ const std::map<std::string, JointMap>& builtin_joint_maps() {
         (*x)[side + "Foot"] = "ankle" + S;
         (*x)[side + "ToeBase"] = "toe" + S;
       }
-      rigify["clavicle_root" + S] = "clavicle" + S;
-      rigify["shoulder" + S] = "shoulder" + S;
-      rigify["upper_arm" + S] = "elbow" + S;
-      rigify["forearm" + S] = "wrist" + S;
-      rigify["pelvis" + S] = "hip" + S;
-      rigify["thigh" + S] = "knee" + S;
-      rigify["shin" + S] = "ankle" + S;
-      rigify["foot" + S] = "toe" + S;
-      rigify["toe" + S] = "toe" + S + ".tip";
     }
     m["mixamo"] = mixamo;
     m["cmu"] = cmu;
