@@ -51,7 +51,6 @@ void register_rig(CLI::App& app) {
     o->rig.templ = parse_rig_template(o->templ);
     if (o->detail != "body" && o->detail != "hands") throw InvalidArgument("--detail must be body or hands, not '" + o->detail + "'");
     if (o->detail == "hands") throw InvalidArgument("--detail hands: fingers are not rigged yet; --detail body rigs the body");
-    o->rig.detail = RigDetail::body;
     o->skel.metric = parse_metric_kind(o->metric);
     o->rig.validate();
     if (o->labels.on()) {

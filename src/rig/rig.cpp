@@ -339,7 +339,7 @@ struct Shape {
   std::vector<int> deg;     // unpruned neighbours
   double floor_mm = 1.0;    // the least radius a significance is measured against: 2 voxels
   const RestObject* obj = nullptr;  // the rest object, for the deepest ball about a fork
-  mutable std::vector<int> deep_at;     // memo: per node, -2 unknown, -1 its own ball, else a voxel index
+  mutable std::vector<char> deep_done;  // memo of deepest(): per node, found yet
   mutable std::vector<Vec3> deep_w;     // the deepest ball's centre (world mm) and radius (mm)
   mutable std::vector<double> deep_r;
 
@@ -363,7 +363,7 @@ struct Shape {
       root[i] = tree.nodes[i].parent < 0 || cut[i];
       deg[i] = int(adj[i].size());
     }
-    deep_at.assign(n, -2), deep_w.resize(n), deep_r.resize(n);
+    deep_done.assign(n, 0), deep_w.resize(n), deep_r.resize(n);
   }
   // The deepest ball about node b: from b's voxel up the rest DT (to the voxel with the largest DT
   // within 3 voxels, while it grows: a bump of one or two voxels is a local maximum of its own,
@@ -371,8 +371,8 @@ struct Shape {
   // leaves a thin node at the surface of a thick part (a twig off a path along the inside of a
   // thigh) is measured against the thick part. Without the object, b's own ball.
   void deepest(int b, Vec3& c, double& rc) const {
-    if (deep_at[std::size_t(b)] == -2) {
-      deep_at[std::size_t(b)] = -1;
+    if (!deep_done[std::size_t(b)]) {
+      deep_done[std::size_t(b)] = 1;
       deep_w[std::size_t(b)] = w[std::size_t(b)], deep_r[std::size_t(b)] = r[std::size_t(b)];
       if (obj && obj->mask && obj->radius) {
         const Mask& m = *obj->mask;
@@ -396,10 +396,8 @@ struct Shape {
         }
         const Vec3 cw = t.grid.index_to_world(Vec3(v[0], v[1], v[2]));
         const double rc_mm = dv * u;
-        if (rc_mm > r[std::size_t(b)] && (cw - w[std::size_t(b)]).norm() < rc_mm) {
-          deep_at[std::size_t(b)] = 0;
+        if (rc_mm > r[std::size_t(b)] && (cw - w[std::size_t(b)]).norm() < rc_mm)
           deep_w[std::size_t(b)] = cw, deep_r[std::size_t(b)] = rc_mm;
-        }
       }
     }
     c = deep_w[std::size_t(b)], rc = deep_r[std::size_t(b)];
@@ -759,6 +757,21 @@ void limit_rig_joints(TreeRig& rig, const Shape& s) {
   }
 }
 
+// The last steps of either rig: limits, the cut edges, the tree's rig and the counts.
+void finish_rig(SkeletonTree& t, TreeRig rig, const Shape& s, const std::vector<char>& cut, Progress& progress,
+                RigStats* stats) {
+  limit_rig_joints(rig, s);
+  for (std::size_t i = 0; i < t.nodes.size(); ++i)
+    if (cut[i]) rig.cuts.push_back(int(i));
+  t.rig = std::move(rig);
+  progress.update("rig", 1.0);
+  if (stats) {
+    stats->joints = t.rig->joints.size();
+    stats->bones = t.rig->joints.size() - t.roots.size();
+    stats->cuts = t.rig->cuts.size();
+  }
+}
+
 }  // namespace
 
 SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const RestObject* object, Progress& progress,
@@ -786,20 +799,11 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
   if (opt.templ != RigTemplate::none) {
     rig_detail::TemplateOutcome fit = rig_detail::fit_template(t, b, object, opt, progress);
     if (fit.fitted) {
-      Shape s(t, b.cut);
-      TreeRig rig = std::move(fit.rig);
-      limit_rig_joints(rig, s);
-      for (std::size_t i = 0; i < t.nodes.size(); ++i)
-        if (b.cut[i]) rig.cuts.push_back(int(i));
-      t.rig = std::move(rig);
-      progress.update("rig", 1.0);
+      finish_rig(t, std::move(fit.rig), Shape(t, b.cut), b.cut, progress, stats);
       if (stats) {
         std::size_t added = 0;
         for (const TreeNode& nd : t.nodes) added += nd.bridge;
-        stats->joints = t.rig->joints.size();
-        stats->bones = t.rig->joints.size() - t.roots.size();
         stats->bridges = added;
-        stats->cuts = t.rig->cuts.size();
         stats->templ = fit.templ;
         stats->fit_cost = fit.cost;
         stats->up = fit.up, stats->front = fit.front, stats->left = fit.left;
@@ -824,17 +828,10 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
   TreeRig rig = rig_joints(s, t, key, bend_score, opt);
   // 5. Names.
   name_rig_joints(rig, s);
-  // 6. Limits.
-  limit_rig_joints(rig, s);
-  for (int i = 0; i < n; ++i)
-    if (b.cut[std::size_t(i)]) rig.cuts.push_back(i);
-  t.rig = std::move(rig);
-  progress.update("rig", 1.0);
+  // 6. Limits, cuts.
+  finish_rig(t, std::move(rig), s, b.cut, progress, stats);
   if (stats) {
-    stats->joints = t.rig->joints.size();
-    stats->bones = t.rig->joints.size() - t.roots.size();
     stats->bridges = bridges;
-    stats->cuts = t.rig->cuts.size();
     stats->pruned_branches = pr.pruned_branches;
     stats->template_note = template_note;
   }

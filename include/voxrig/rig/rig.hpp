@@ -64,9 +64,6 @@ namespace voxrig {
 /// Which template the rig's joints follow: none (the geometric rig above), a humanoid, a
 /// quadruped, or the better fit of the two (automatic, the default).
 enum class RigTemplate { automatic, humanoid, quadruped, none };
-/// What a template rig spends bones on: the body alone, or the fingers too where the hands show
-/// them.
-enum class RigDetail { body, hands };
 
 RigTemplate parse_rig_template(const std::string& name);  // auto|humanoid|quadruped|none
 std::string_view to_string(RigTemplate t);
@@ -79,7 +76,6 @@ struct RigOptions {
   double narrowing = 2.0;     // radius ratio that makes a joint (> 1)
   bool blend = true;          // poses blend the bone transforms near joints
   RigTemplate templ = RigTemplate::automatic;
-  RigDetail detail = RigDetail::body;
   void validate() const;      // throws InvalidArgument
 };
 
