@@ -779,6 +779,12 @@ to_json(path); to_swc(path); to_networkx().)doc")
         ao.tolerance = tolerance;
         return json_to_py(joints_json(*t.t, build_armature(*t.t, ao)));
       }, py::arg("tolerance") = 2.0)
+      .def("bone_names", [](const Tree& t, const std::string& naming, double tolerance) {
+        if (naming != "rigify" && naming != "mixamo") throw InvalidArgument("naming must be 'rigify' or 'mixamo', not '" + naming + "'");
+        ArmatureOptions ao;
+        ao.tolerance = tolerance;
+        return interchange::bone_names(build_armature(*t.t, ao), naming == "mixamo" ? BoneNaming::mixamo : BoneNaming::rigify);
+      }, py::arg("naming") = "rigify", py::arg("tolerance") = 2.0)
       .def("pose", [](const Tree& t, const py::object& pose, double tolerance, bool blend) {
         const Pose p = parse_pose(py_to_json(pose), "pose");
         PoseOptions po;
@@ -1024,11 +1030,32 @@ void bind_clips(py::module_& m) {
   }, py::arg("rest"), py::arg("clip"), py::arg("map") = py::none());
   py::class_<FrameClip>(m, "_Clip", py::dynamic_attr())
       .def(py::init([](const Tree& rest, const std::string& path, double tolerance, double fps) {
-             return FrameClip{rest.t, interruptible([&](Progress&) { return load_clip(path, *rest.t, tolerance, fps); })};
+             // As `voxrig animate --anim` reads it: exact for this rig's own files, else retargeted.
+             return FrameClip{rest.t, interruptible([&](Progress&) {
+                                return load_clip(path, *rest.t, tolerance, fps, std::nullopt, nullptr);
+                              })};
            }),
            py::arg("rest"), py::arg("path"), py::arg("tolerance") = 2.0, py::arg("fps") = 0.0)
       .def_property_readonly("frames", [](const FrameClip& c) { return c.clip.clip.frames(); })
       .def_property_readonly("fps", [](const FrameClip& c) { return c.clip.clip.fps; })
+      .def_property_readonly("joint_names", [](const FrameClip& c) {
+        std::vector<std::string> n;
+        for (const Joint& j : c.clip.rig.armature.joints) n.push_back(j.name);
+        return n;
+      })
+      .def("bone_matrices", [](const FrameClip& c, int f) {
+        // Each joint's bone at frame f as the 4x4 map from the rest world (mm) to the posed world.
+        if (f < 0 || f >= c.clip.clip.frames())
+          throw InvalidArgument("frame " + std::to_string(f) + " is outside the clip's " + std::to_string(c.clip.clip.frames()) + " frames");
+        const BoneTransforms T = forward_kinematics(c.clip.rig.tree, c.clip.rig.armature, c.clip.clip.local[std::size_t(f)],
+                                                    c.clip.clip.root[std::size_t(f)]);
+        py::array_t<double> out({py::ssize_t(T.size()), py::ssize_t(4), py::ssize_t(4)});
+        auto a = out.mutable_unchecked<3>();
+        for (std::size_t j = 0; j < T.size(); ++j)
+          for (int r = 0; r < 4; ++r)
+            for (int k = 0; k < 4; ++k) a(py::ssize_t(j), r, k) = T[j].matrix()(r, k);
+        return out;
+      }, py::arg("frame"))
       .def("tree", [](const FrameClip& c, int f, bool blend) {
         return make_tree(interruptible([&](Progress&) { return c.tree(f, blend); }));
       }, py::arg("frame"), py::arg("blend") = false)

@@ -265,6 +265,18 @@ def _tree_retarget(self, clip, map=None):
 Tree.retarget = _tree_retarget
 
 
+def _tree_load_clip(self, path, fps: float = 0.0):
+    """A clip file onto this rig as ``voxrig animate RIG --anim FILE`` reads it: a BVH or glb that
+    voxrig wrote for this rig exactly, any other BVH retargeted by its joints' names (the built-in
+    maps; for a map of your own, ``tree.retarget(read_clip(path), map=...)``). The clip has
+    ``frames``, ``fps``, ``joint_names``, ``bone_matrices(frame)`` (per joint, the 4x4 map from the
+    rest world to the posed world, mm), ``tree(frame)`` and ``write_frame(...)``."""
+    return _voxrig._Clip(self, _os.fspath(path), 2.0, float(fps))
+
+
+Tree.load_clip = _tree_load_clip
+
+
 def render(data, *, mode: str = "shaded", view=(35.0, 25.0), size=(512, 512), iso=None, window=None,
            skeleton: Tree | None = None, geometry=None, spacing=None, origin=None, direction=None) -> _np.ndarray:
     """A picture of a volume (an array indexed ``[z, y, x]`` or a Volume) or of a Tree.

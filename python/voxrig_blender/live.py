@@ -107,11 +107,60 @@ def state(obj):
     s = _State()
     s.tree = vr.read_tree(st.rig_file)
     s.joints = s.tree.joints()
-    s.layout = posing.bone_layout(s.joints)
+    s.layout = layout_of(s.tree, s.joints)
     if st.grey:
         s.rest = read_source(st.source, st.series)
     _STATES[st.uid] = s
     return s
+
+
+def layout_of(tree, joints):
+    """The armature's bones: a Rigify metarig for a template rig, else one bone per joint."""
+    kind = posing.template_kind(joints)
+    return posing.rigify_layout(joints, tree.bone_names(), kind) if kind else posing.bone_layout(joints)
+
+
+def rigify_available():
+    """Whether Rigify is registered (enabling it, with Blender's own add-on switch, if it is not)."""
+    if hasattr(bpy.types.PoseBone, "rigify_type"):
+        return True
+    try:
+        import addon_utils
+        addon_utils.enable("rigify", default_set=True)
+    except Exception as e:  # an add-on's register() may raise anything
+        print(f"voxrig: Rigify could not be enabled ({e}); the metarig gets Rigify's names but no rig types")
+    return hasattr(bpy.types.PoseBone, "rigify_type")
+
+
+def pose_source(obj):
+    """The armature whose pose the volume follows: the control rig Rigify generated from this
+    metarig (Generate Rig) when there is one, else the imported armature itself."""
+    rig = getattr(obj.data, "rigify_target_rig", None)
+    if rig is not None and rig.type == "ARMATURE" and rig.pose is not None and rig.name in bpy.data.objects:
+        return rig
+    return obj
+
+
+def source_bone(src, obj, name):
+    """The bone of `src` that carries the imported bone `name`: itself, or in a generated rig its
+    deform bone (DEF-, the first segment of a limb's) or else its original (ORG-)."""
+    if src is obj:
+        return name
+    for prefix in ("DEF-", "ORG-"):
+        if prefix + name in src.pose.bones:
+            return prefix + name
+    raise VoxrigError(f"'{src.name}' has no deform bone for '{name}' (DEF-{name} or ORG-{name}): "
+                      f"generate the rig again from '{obj.name}'")
+
+
+def owner_of(obj):
+    """The imported armature `obj` is the generated control rig of, or None."""
+    if obj is None or obj.type != "ARMATURE":
+        return None
+    for o in bpy.data.objects:
+        if is_voxrig_armature(o) and o is not obj and pose_source(o) is obj:
+            return o
+    return None
 
 
 def forget(obj):
@@ -167,7 +216,8 @@ def import_volume(context, path, *, threshold=None, label=None, series="", thinn
     context.scene.collection.objects.link(arm)
     arm_data.display_type = "STICK"
     arm.show_in_front = True
-    _build_bones(context, arm, posing.bone_layout(joints))
+    layout = layout_of(tree, joints)
+    _build_bones(context, arm, layout)
 
     vol_data = bpy.data.volumes.new(name)
     vol_obj = bpy.data.objects.new(name, vol_data)
@@ -187,7 +237,7 @@ def import_volume(context, path, *, threshold=None, label=None, series="", thinn
     st.joints = len(joints)
     st.metric = tree.metric
     s = _State()
-    s.tree, s.joints, s.layout = tree, joints, posing.bone_layout(joints)
+    s.tree, s.joints, s.layout = tree, joints, layout
     s.rest = vol if st.grey else None
     _STATES[st.uid] = s
     regrow(arm, force=True)
@@ -220,6 +270,7 @@ def _fit_scene(context, tree):
 
 
 def _build_bones(context, arm, layout):
+    built = [b for b in layout if b["build"]]
     view_layer = context.view_layer
     previous = view_layer.objects.active
     if context.object is not None and context.object.mode != "OBJECT":
@@ -228,11 +279,13 @@ def _build_bones(context, arm, layout):
     bpy.ops.object.mode_set(mode="EDIT")
     try:
         eb = arm.data.edit_bones
-        for b in layout:
+        for b in built:
             e = eb.new(b["name"])
             e.head = b["head"].tolist()
             e.tail = b["tail"].tolist()
-        for b in layout:
+            if "z_axis" in b:
+                e.align_roll(b["z_axis"].tolist())
+        for b in built:
             if b["parent"] is not None:
                 e = eb[b["name"]]
                 e.parent = eb[b["parent"]]
@@ -240,12 +293,21 @@ def _build_bones(context, arm, layout):
     finally:
         bpy.ops.object.mode_set(mode="OBJECT")
         view_layer.objects.active = previous if previous is not None else arm
-    for i, b in enumerate(layout):
+    typed = [b for b in built if b.get("rigify_type")]
+    rigify = bool(typed) and rigify_available()
+    for b in built:
         pb = arm.pose.bones[b["name"]]
         pb.rotation_mode = "QUATERNION"
-        # Bones turn about their joint (voxrig's pose); the first root alone also moves the object.
-        pb.lock_location = (i > 0,) * 3
+        # Bones turn about their joint (voxrig's pose); the root bone alone also moves the body.
+        pb.lock_location = (b["parent"] is not None,) * 3
         pb.lock_scale = (True, True, True)
+        if rigify and b.get("rigify_type"):
+            pb.rigify_type = b["rigify_type"]
+            for k, v in b["rigify_parameters"].items():
+                if hasattr(pb.rigify_parameters, k):
+                    setattr(pb.rigify_parameters, k, v)
+    if typed:
+        arm.data.display_type = "OCTAHEDRAL"  # as Rigify's own metarigs
 
 
 def _material(name, grey):
@@ -277,13 +339,13 @@ def _pose_bones(obj, depsgraph=None):
 def check_armature(obj, s):
     """Raises VoxrigError when the armature lost a bone of the rig or a bone's rest was edited."""
     bones = obj.data.bones
-    missing = [b["name"] for b in s.layout if b["name"] not in bones]
+    missing = [b["name"] for b in s.layout if b["build"] and b["name"] not in bones]
     if missing:
         shown = ", ".join(f"'{m}'" for m in missing[:4]) + (f" and {len(missing) - 4} more" if len(missing) > 4 else "")
         raise VoxrigError(f"'{obj.name}' has lost the rig's bone{'s' if len(missing) > 1 else ''} {shown} "
                           f"(renamed or deleted in Blender): rename them back, or import the scan again")
-    heads = {b["name"]: bones[b["name"]].head_local for b in s.layout}
-    tails = {b["name"]: bones[b["name"]].tail_local for b in s.layout}
+    heads = {b["name"]: bones[b["name"]].head_local for b in s.layout if b["build"]}
+    tails = {b["name"]: bones[b["name"]].tail_local for b in s.layout if b["build"]}
     bad = posing.rest_mismatch(s.layout, heads, tails)
     if bad:
         raise VoxrigError(f"'{obj.name}': bone '{bad[0]}' was moved in edit mode ({bad[1]:.3g} mm off its joint): "
@@ -291,24 +353,36 @@ def check_armature(obj, s):
 
 
 def current_pose(obj, depsgraph=None):
-    """The armature's pose as a voxrig pose dict."""
+    """The armature's pose as a voxrig pose dict: of the imported armature, or of the control rig
+    Rigify generated from it (pose_source), its bones' motion taken into the imported
+    armature's space."""
     s = state(obj)
     check_armature(obj, s)
-    pbs = _pose_bones(obj, depsgraph)
+    src = pose_source(obj)
+    pbs = _pose_bones(src, depsgraph)
+    to_obj = np.eye(4)
+    if src is not obj:
+        to_obj = np.linalg.inv(np.array(obj.matrix_world, dtype=float)) @ np.array(src.matrix_world, dtype=float)
     D = {}
     for b in s.layout:
-        pb = pbs[b["name"]]
-        D[b["name"]] = np.array(pb.matrix, dtype=float) @ np.linalg.inv(np.array(pb.bone.matrix_local, dtype=float))
+        if b["joint"] is None:
+            continue
+        pb = pbs[source_bone(src, obj, b["name"])]
+        d = np.array(pb.matrix, dtype=float) @ np.linalg.inv(np.array(pb.bone.matrix_local, dtype=float))
+        D[b["joint"]] = to_obj @ d @ np.linalg.inv(to_obj)
     return posing.pose_from_deformations(s.joints, D)
 
 
 def signature(obj, depsgraph=None):
     s = _STATES.get(obj.voxrig.uid)
-    names = [b["name"] for b in s.layout] if s and s.layout else [b.name for b in obj.data.bones]
-    pbs = _pose_bones(obj, depsgraph)
+    src = pose_source(obj)
     try:
-        return np.array([pbs[n].matrix for n in names], dtype=np.float32).tobytes()
-    except KeyError:
+        names = ([source_bone(src, obj, b["name"]) for b in s.layout if b["build"]] if s and s.layout
+                 else [b.name for b in obj.data.bones])
+        pbs = _pose_bones(src, depsgraph)
+        mats = [pbs[n].matrix for n in names] + [src.matrix_world, obj.matrix_world]
+        return np.array(mats, dtype=np.float32).tobytes()
+    except (KeyError, VoxrigError):
         return b"renamed"
 
 
@@ -332,6 +406,87 @@ def write_pose(obj, path):
             os.unlink(tmp)
         raise
     return pose
+
+
+# ---- animation ----------------------------------------------------------------------------------
+
+def load_animation(context, obj, path, map_path=""):
+    """Keys the imported armature with a clip: a BVH or glb that voxrig wrote for this rig, or
+    any BVH retargeted onto a template rig by its joint names (a Mixamo, CMU or Rigify clip, or
+    `map_path`, a JSON {clip joint: rig joint}), as `voxrig animate --anim` reads it. One key per
+    frame from the scene's start frame; the scene's fps and end frame follow the clip. Returns
+    (frames, retarget info or None)."""
+    vr = voxrig()
+    s = state(obj)
+    check_armature(obj, s)
+    src = pose_source(obj)
+    if src is not obj:
+        raise VoxrigError(f"'{obj.name}' drives its volume through the generated rig '{src.name}': a clip keys the "
+                          f"metarig, so load it before Generate Rig, or key '{src.name}' with Blender's own tools")
+    path = bpy.path.abspath(path)
+    if not os.path.isfile(path):
+        raise VoxrigError(f"'{path}' does not exist")
+    info = None
+    try:
+        if map_path:
+            map_path = bpy.path.abspath(map_path)
+            try:
+                with open(map_path) as f:
+                    jmap = json.load(f)
+            except (OSError, ValueError) as e:
+                raise VoxrigError(f"cannot read the joint map '{map_path}': {e}") from None
+            if not isinstance(jmap, dict) or not all(isinstance(v, str) for v in jmap.values()):
+                raise VoxrigError(f"'{map_path}': a joint map is a JSON object {{clip joint: rig joint}}")
+            clip = s.tree.retarget(vr.read_clip(path), map=jmap)
+            info = {"map": clip.map, "mapped": clip.mapped, "skipped": clip.skipped}
+        else:
+            clip = s.tree.load_clip(path)
+    except vr.Error as e:
+        raise VoxrigError(str(e)) from None
+    index = {n: i for i, n in enumerate(clip.joint_names)}
+    missing = [j["name"] for j in s.joints if j["name"] not in index]
+    if missing:
+        raise VoxrigError(f"'{path}': the clip's rig lacks the joint '{missing[0]}' of '{obj.name}'")
+    built = [b for b in s.layout if b["build"]]
+    joint_of = {b["name"]: b["joint"] for b in built}
+    bones = obj.data.bones
+    rest = {b["name"]: np.array(bones[b["name"]].matrix_local, dtype=float) for b in built}
+    scene = context.scene
+    start = scene.frame_start
+    action = bpy.data.actions.new(bpy.path.display_name_from_filepath(path) or "clip")
+    if obj.animation_data is None:
+        obj.animation_data_create()
+    obj.animation_data.action = action
+    global _busy
+    _busy = True  # keying is not posing: regrow once, at the end
+    try:
+        import mathutils
+        for f in range(clip.frames):
+            M = clip.bone_matrices(f)
+            D = {n: M[i] for n, i in index.items()}
+            for b in built:
+                pb = obj.pose.bones[b["name"]]
+                if b["joint"] is None:
+                    basis = np.eye(4)
+                else:
+                    parent = b["parent"]
+                    Dp = D[joint_of[parent]] if parent is not None and joint_of.get(parent) else np.eye(4)
+                    ml = rest[b["name"]]
+                    basis = np.linalg.inv(ml) @ np.linalg.inv(Dp) @ D[b["joint"]] @ ml
+                m = mathutils.Matrix(basis.tolist())
+                pb.rotation_quaternion = m.to_quaternion()
+                pb.keyframe_insert("rotation_quaternion", frame=start + f, group=b["name"])
+                if b["parent"] is None:
+                    pb.location = m.to_translation()
+                    pb.keyframe_insert("location", frame=start + f, group=b["name"])
+        scene.frame_end = start + clip.frames - 1
+        if clip.fps > 0:
+            scene.render.fps, scene.render.fps_base = max(1, round(clip.fps)), 1.0
+    finally:
+        _busy = False
+    scene.frame_set(start)
+    regrow(obj, context.evaluated_depsgraph_get(), force=True)
+    return clip.frames, info
 
 
 # ---- regrowth ----------------------------------------------------------------------------------
@@ -454,7 +609,7 @@ def on_depsgraph_update(scene, depsgraph):
     if not touched:
         return
     for obj in _live_armatures(scene):
-        if obj.name not in touched:
+        if obj.name not in touched and pose_source(obj).name not in touched:
             continue
         try:
             s = state(obj)

@@ -6,6 +6,16 @@ joint is not a root is *connected* to its parent bone (its head is the parent's 
 joint gets a bone of its own, from the joint one ball radius up (+z); the bones leaving the root
 hang from it, unconnected. Positions are world mm (voxrig's LPS frame), one Blender unit per mm.
 
+Template rigs (a humanoid or a quadruped, `voxrig rig --template`) are built as a Rigify
+metarig instead (rigify_layout): bones under Rigify's names for the segment they span (the
+library's ``tree.bone_names()``: "forearm.L" from the elbow to the wrist), with Rigify's rig types
+after its human and wolf metarigs, rolls that bend the elbows forward and the knees back, and a
+heel bone under each human foot that Rigify's leg needs. The root joint gets no bone of its own:
+the trunk's first bone ("spine", Rigify's hips) carries the whole body, and the bones that leave
+the root (the pelvis to each hip, the tail) hang from it, as in Rigify's metarigs. Each layout
+entry names its voxrig joint ("joint"; None for the heel), and the root's entry is the trunk bone
+again, not built a second time ("build": False).
+
 Pose. A bone's deformation in armature space is D = pose_matrix @ rest_matrix^-1 (4x4). voxrig's
 forward kinematics is T[j] = T[parent] * (rotation q_j about the parent joint's rest position),
 and for the first root T[0] = translate(t) * (rotation q_0 about the root). So
@@ -32,8 +42,9 @@ REST_TOLERANCE = 1e-3
 
 
 def bone_layout(joints):
-    """One dict per joint, in the joints' order (parents first): name, head, tail (float64 mm),
-    parent (bone name or None) and connect (bool)."""
+    """One dict per joint, in the joints' order (parents first): name (the bone's, the joint's
+    own), joint, head, tail (float64 mm), parent (bone name or None), connect (bool) and build
+    (True: every joint has a bone of its own here)."""
     by_name = {j["name"]: j for j in joints}
     out = []
     for j in joints:
@@ -41,12 +52,127 @@ def bone_layout(joints):
         parent = j["parent"]
         if parent is None:
             length = max(float(j.get("radius_mm", 1.0)), 1.0)
-            out.append({"name": j["name"], "head": w, "tail": w + np.array([0.0, 0.0, length]),
-                        "parent": None, "connect": False})
+            out.append({"name": j["name"], "joint": j["name"], "head": w, "tail": w + np.array([0.0, 0.0, length]),
+                        "parent": None, "connect": False, "build": True})
         else:
             p = by_name[parent]
-            out.append({"name": j["name"], "head": np.asarray(p["world"], dtype=float), "tail": w,
-                        "parent": parent, "connect": p["parent"] is not None})
+            out.append({"name": j["name"], "joint": j["name"], "head": np.asarray(p["world"], dtype=float), "tail": w,
+                        "parent": parent, "connect": p["parent"] is not None, "build": True})
+    return out
+
+
+def template_kind(joints):
+    """'humanoid' or 'quadruped' for a template rig's joints (as the library tells them apart when
+    it names bones), else None."""
+    names = {j["name"] for j in joints}
+    if not joints or joints[0]["parent"] is not None or joints[0]["name"] != "pelvis" or "head.tip" not in names:
+        return None
+    if {"knee.L", "elbow.R"} <= names:
+        return "humanoid"
+    if {"front_toe.L", "knee.R"} <= names:
+        return "quadruped"
+    return None
+
+
+#: Rigify's rig types (and parameters) on a template rig's bones, after Rigify's human and wolf
+#: metarigs; .R sides as .L. Each needs the chain after it (bone names) to be there.
+RIGIFY_TYPES = {
+    "humanoid": {
+        "spine": ("spines.basic_spine", {}, ["spine.001", "spine.002"]),
+        "spine.004": ("spines.super_head", {}, []),
+        "clavicle_root.L": ("basic.super_copy", {}, []),
+        "shoulder.L": ("basic.super_copy", {"super_copy_widget_type": "shoulder"}, []),
+        "upper_arm.L": ("limbs.arm", {}, ["forearm.L", "hand.L"]),
+        "pelvis.L": ("basic.super_copy", {"make_control": False}, []),
+        "thigh.L": ("limbs.leg", {}, ["shin.L", "foot.L", "toe.L"]),
+    },
+    "quadruped": {
+        "spine.004": ("spines.basic_spine", {}, ["spine.005", "spine.008"]),
+        "tail": ("spines.basic_tail", {}, ["tail.001"]),
+        "spine.009": ("spines.super_head", {}, []),
+        "shoulder.L": ("basic.super_copy", {}, []),
+        "front_thigh.L": ("limbs.front_paw", {}, ["front_shin.L", "front_foot.L", "front_toe.L"]),
+        "pelvis.L": ("basic.super_copy", {"make_control": False}, []),
+        "thigh.L": ("limbs.rear_paw", {}, ["shin.L", "foot.L", "toe.L"]),
+    },
+}
+
+#: The bones that bend like an arm (the elbow forward): their roll puts Rigify's bend axis (the
+#: bone's x) across the arm and the character's front.
+ARM_BONES = ("upper_arm.", "forearm.", "hand.")
+
+
+def _unit(v, fallback):
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-9 else np.asarray(fallback, dtype=float)
+
+
+def body_frame(joints, kind):
+    """(up, front, left) unit vectors of a template rig, from its joints: up against the legs,
+    front where the feet point (a humanoid) or towards the head (a quadruped), left = up x front
+    (the character's own left, as the library's fit defines it)."""
+    at = {j["name"]: np.asarray(j["world"], dtype=float) for j in joints}
+    legs = [("hip", "ankle")] + ([("shoulder", "wrist")] if kind == "quadruped" else [])
+    down = sum(at[b + s] - at[a + s] for a, b in legs for s in (".L", ".R") if a + s in at and b + s in at)
+    up = _unit(-np.asarray(down, dtype=float), (0, 0, 1))
+    if kind == "humanoid":
+        f = sum(at["toe" + s] - at["ankle" + s] for s in (".L", ".R") if "toe" + s in at and "ankle" + s in at)
+    else:
+        f = at["head"] - at["pelvis"]
+    f = np.asarray(f, dtype=float)
+    front = _unit(f - f.dot(up) * up, (0, -1, 0))
+    left = _unit(np.cross(up, front), (1, 0, 0))
+    return up, front, left
+
+
+def rigify_layout(joints, bone_names, kind):
+    """The layout of a template rig as a Rigify metarig (see the module's notes). Entries as
+    bone_layout's, plus rigify_type, rigify_parameters and z_axis (the bone's roll: its z axis
+    points along it)."""
+    by = {j["name"]: j for j in joints}
+    bone_of = dict(zip((j["name"] for j in joints), bone_names))
+    up, front, left = body_frame(joints, kind)
+    root = joints[0]["name"]
+    trunk = bone_of["spine"]
+    present = set(bone_names)
+    types = {}
+    for name, (rtype, params, chain) in RIGIFY_TYPES[kind].items():
+        for side in ((".L", ".R") if name.endswith(".L") else ("",)):
+            n = name[:-2] + side if side else name
+            need = [c[:-2] + side if side and c.endswith(".L") else c for c in chain]
+            if n in present and all(c in present for c in need):
+                types[n] = (rtype, params)
+    out = []
+    for j in joints:
+        name, parent = j["name"], j["parent"]
+        w = np.asarray(j["world"], dtype=float)
+        if parent is None:
+            out.append({"name": trunk, "joint": name, "build": False})
+            continue
+        bone = bone_of[name]
+        head = np.asarray(by[parent]["world"], dtype=float)
+        y = _unit(w - head, up)
+        x = np.cross(y, front) if kind == "humanoid" and bone.startswith(ARM_BONES) else left
+        x = x - x.dot(y) * y
+        if np.linalg.norm(x) < 1e-6:
+            x = up - up.dot(y) * y
+        x = _unit(x, (1, 0, 0))
+        parent_bone = None if bone == trunk else trunk if parent == root else bone_of[parent]
+        out.append({"name": bone, "joint": name, "head": head, "tail": w, "parent": parent_bone,
+                    "connect": parent_bone is not None and parent != root and bone not in types, "build": True,
+                    "z_axis": np.cross(x, y), "rigify_type": types.get(bone, (None, {}))[0],
+                    "rigify_parameters": types.get(bone, (None, {}))[1]})
+    if kind == "humanoid":
+        # Rigify's leg rig rolls the foot about a heel bone: across the heel, under the ankle.
+        for s, out_dir in ((".L", left), (".R", -left)):
+            foot = bone_of.get("toe" + s)
+            if foot is None or "ankle" + s not in by or types.get(bone_of.get("knee" + s)) is None:
+                continue
+            r = max(float(by["ankle" + s].get("radius_mm", 1.0)), 1.0)
+            c = np.asarray(by["ankle" + s]["world"], dtype=float) - up * r
+            out.append({"name": "heel.02" + s, "joint": None, "head": c - 0.6 * r * out_dir, "tail": c + 0.6 * r * out_dir,
+                        "parent": foot, "connect": False, "build": True, "z_axis": up,
+                        "rigify_type": None, "rigify_parameters": {}})
     return out
 
 
@@ -124,6 +250,8 @@ def rest_mismatch(layout, heads, tails):
     """The first bone whose rest head or tail (dicts name -> xyz, mm) is not where the rig puts
     it, as (name, distance mm), or None."""
     for b in layout:
+        if not b.get("build", True):
+            continue
         d = max(float(np.linalg.norm(np.asarray(heads[b["name"]]) - b["head"])),
                 float(np.linalg.norm(np.asarray(tails[b["name"]]) - b["tail"])))
         if d > REST_TOLERANCE * max(1.0, float(np.abs(b["head"]).max()) / 100):

@@ -4,7 +4,10 @@ Operators (the contract scripts rely on):
   bpy.ops.voxrig.import_volume(filepath=IN, threshold=, label=, series=, thinness=, metric=,
                                rig=True, bones=48, significance=1.0,
                                template='AUTO'|'HUMANOID'|'QUADRUPED'|'NONE')
-  bpy.ops.voxrig.regrow()                 regrow the active imported armature's volume now
+  bpy.ops.voxrig.regrow()                 regrow the active imported armature's volume now (the
+                                          metarig or the control rig Rigify generated from it)
+  bpy.ops.voxrig.load_animation(filepath=CLIP.bvh|CLIP.glb, map=MAP.json)
+                                          key the armature with a clip, retargeted by joint names
   bpy.ops.voxrig.export_pose(filepath=POSE.json)
   bpy.ops.voxrig.bake(directory=DIR)      the scene's frame range as DIR/frame_NNNN.vdb
 Each works on the active object when it is an imported armature (or the Volume object of one),
@@ -77,6 +80,9 @@ def target_armature(context):
     obj = context.active_object
     if live.is_voxrig_armature(obj):
         return obj
+    owner = live.owner_of(obj)  # Rigify's generated control rig of an imported metarig
+    if owner is not None:
+        return owner
     if obj is not None and obj.type == "VOLUME" and live.is_voxrig_armature(obj.parent):
         return obj.parent
     found = [o for o in context.scene.objects if live.is_voxrig_armature(o)]
@@ -153,6 +159,27 @@ class VOXRIG_OT_regrow(bpy.types.Operator):
         except live.VoxrigError as e:
             return _fail(self, e)
         self.report({"INFO"}, f"voxrig: {arm.voxrig.rebuilt_voxels:,} voxels in {arm.voxrig.last_ms:.0f} ms")
+        return {"FINISHED"}
+
+
+class VOXRIG_OT_load_animation(bpy.types.Operator, ImportHelper):
+    """Key the armature with a clip: a BVH or glb written for this rig, or any BVH (Mixamo, CMU,
+    Rigify names) retargeted onto a template rig by its joint names"""
+    bl_idname = "voxrig.load_animation"
+    bl_label = "Load animation (voxrig)"
+    bl_options = {"REGISTER", "UNDO"}
+    filter_glob: StringProperty(default="*.bvh;*.glb;*.gltf", options={"HIDDEN"})
+    map: StringProperty(name="Joint map", subtype="FILE_PATH",
+                        description="A JSON {clip joint: rig joint}; empty: the built-in Mixamo, CMU and Rigify maps")
+
+    def execute(self, context):
+        try:
+            arm = target_armature(context)
+            frames, info = live.load_animation(context, arm, self.filepath, self.map)
+        except live.VoxrigError as e:
+            return _fail(self, e)
+        self.report({"INFO"}, f"voxrig: {frames} frames keyed" +
+                    (f", {len(info['skipped'])} clip joints skipped" if info else ""))
         return {"FINISHED"}
 
 
@@ -301,6 +328,7 @@ class VOXRIG_PT_panel(bpy.types.Panel):
         row = box.row(align=True)
         row.operator("voxrig.regrow", icon="FILE_REFRESH")
         row.operator("voxrig.export_pose", text="Export pose", icon="EXPORT")
+        box.operator("voxrig.load_animation", text="Load animation...", icon="ANIM")
         box = layout.box()
         box.prop(s, "bake_dir")
         if st.baking:
@@ -311,7 +339,7 @@ class VOXRIG_PT_panel(bpy.types.Panel):
 
 
 CLASSES = (VoxrigPreferences, VoxrigObjectSettings, VoxrigSceneSettings, VOXRIG_OT_import_volume, VOXRIG_OT_regrow,
-           VOXRIG_OT_export_pose, VOXRIG_OT_bake, VOXRIG_PT_panel)
+           VOXRIG_OT_load_animation, VOXRIG_OT_export_pose, VOXRIG_OT_bake, VOXRIG_PT_panel)
 
 
 def menu_import(self, context):

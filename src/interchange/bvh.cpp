@@ -49,9 +49,11 @@ Vec3 euler_zxy(const Matrix3d& R) {
 namespace interchange {
 
 std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
-  const std::map<std::string, std::string>& rigify = rigify_segments();
   const bool humanoid = arm.find("pelvis") == 0 && arm.find("knee.L") >= 0 && arm.find("elbow.R") >= 0 &&
                         arm.find("head.tip") >= 0;
+  const bool quadruped = !humanoid && arm.find("pelvis") == 0 && arm.find("front_toe.L") >= 0 &&
+                         arm.find("knee.R") >= 0 && arm.find("head.tip") >= 0;
+  const std::map<std::string, std::string>& rigify = quadruped ? rigify_quadruped_segments() : rigify_segments();
   std::vector<std::string> out;
   if (naming == BoneNaming::mixamo) {
     if (!humanoid) throw InvalidArgument("--names mixamo names a humanoid template rig's bones (voxrig rig --template humanoid)");
@@ -64,6 +66,7 @@ std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
         m["shoulder" + S] = side + "Shoulder";
         m["elbow" + S] = side + "Arm";
         m["wrist" + S] = side + "ForeArm";
+        m["hand" + S + ".tip"] = side + "Hand";
         m["hip" + S] = side + "HipRoot";
         m["knee" + S] = side + "UpLeg";
         m["ankle" + S] = side + "Leg";
@@ -81,7 +84,7 @@ std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
   for (std::size_t j = 0; j < arm.joints.size(); ++j) {
     const std::string& n = arm.joints[j].name;
     const auto it = rigify.find(n);
-    out.push_back(!humanoid ? n : j == 0 ? std::string("root") : it != rigify.end() ? it->second : n);
+    out.push_back(!humanoid && !quadruped ? n : j == 0 ? std::string("root") : it != rigify.end() ? it->second : n);
   }
   return out;
 }

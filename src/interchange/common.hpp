@@ -27,15 +27,8 @@ inline Vec3 joint_head(const Rig& r, int j) {
 /// A humanoid template rig's bones under Rigify's names: tail joint -> the segment it ends
 /// ("wrist.L" -> "forearm.L"). Export names bones by it, retargeting reads Rigify's names back.
 const std::map<std::string, std::string>& rigify_segments();
+/// The same for a quadruped template rig, after Rigify's wolf metarig ("wrist.L" -> "front_shin.L").
+const std::map<std::string, std::string>& rigify_quadruped_segments();
 
-/// The name each bone of a rig goes by in BVH: a template rig's bones after Rigify's convention,
-/// named for the segment they span ("forearm.L" from the elbow to the wrist, "root" for the
-/// whole body); any other bone by its tail joint, as the armature names it.
-/// With mixamo, a humanoid template rig's bones are named after the Mixamo joint at their head
-/// ("mixamorig:LeftForeArm" for the bone from the elbow to the wrist, "mixamorig:Hips" for the
-/// root); the bones Mixamo's skeleton lacks (the pelvis to a hip, the chest to a clavicle, the
-/// pelvis to the spine) get "mixamorig:" names of their own (LeftHipRoot, LeftShoulderRoot,
-/// HipsSpine). InvalidArgument for mixamo on a rig that is no humanoid template rig.
-std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming = BoneNaming::rigify);
 
 }  // namespace voxrig::interchange

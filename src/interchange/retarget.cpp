@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -28,6 +29,36 @@ const std::map<std::string, std::string>& rigify_segments() {
       r["shoulder" + s] = "shoulder" + s;
       r["elbow" + s] = "upper_arm" + s;
       r["wrist" + s] = "forearm" + s;
+      r["hand" + s + ".tip"] = "hand" + s;
+      r["hip" + s] = "pelvis" + s;
+      r["knee" + s] = "thigh" + s;
+      r["ankle" + s] = "shin" + s;
+      r["toe" + s] = "foot" + s;
+      r["toe" + s + ".tip"] = "toe" + s;
+    }
+    return r;
+  }();
+  return m;
+}
+
+const std::map<std::string, std::string>& rigify_quadruped_segments() {
+  // After the wolf metarig, whose spine runs from the tail's tip (spine) to the head (spine.011):
+  // the trunk is spine.004 on, the neck spine.009, the head spine.011.
+  static const std::map<std::string, std::string> m = [] {
+    std::map<std::string, std::string> r{{"spine", "spine.004"}, {"chest", "spine.005"}, {"neck", "spine.008"},
+                                         {"head", "spine.009"}, {"head.tip", "spine.011"}, {"tail", "tail"},
+                                         {"tail.tip", "tail.tip"}};
+    for (int k = 1; k <= 16; ++k) {
+      char b[16];
+      std::snprintf(b, sizeof b, "tail.%03d", k);
+      r["tail." + std::to_string(k)] = b;
+    }
+    for (const std::string s : {".L", ".R"}) {
+      r["shoulder" + s] = "shoulder" + s;
+      r["elbow" + s] = "front_thigh" + s;
+      r["wrist" + s] = "front_shin" + s;
+      r["front_toe" + s] = "front_foot" + s;
+      r["front_toe" + s + ".tip"] = "front_toe" + s;
       r["hip" + s] = "pelvis" + s;
       r["knee" + s] = "thigh" + s;
       r["ankle" + s] = "shin" + s;

@@ -44,8 +44,7 @@ const std::vector<std::string>& template_joint_names(RigTemplate t) {
     for (const char* side : {".L", ".R"})
       for (const char* j : {"clavicle", "shoulder", "elbow", "wrist", "hip", "knee", "ankle", "toe"})
         v.push_back(std::string(j) + side);
-    v.push_back("toe.L.tip");
-    v.push_back("toe.R.tip");
+    for (const char* j : {"hand.L.tip", "hand.R.tip", "toe.L.tip", "toe.R.tip"}) v.push_back(j);
     return v;
   }();
   static const std::vector<std::string> quad = [] {
@@ -53,6 +52,7 @@ const std::vector<std::string>& template_joint_names(RigTemplate t) {
     for (const char* side : {".L", ".R"})
       for (const char* j : {"shoulder", "elbow", "wrist", "front_toe", "hip", "knee", "ankle", "toe"})
         v.push_back(std::string(j) + side);
+    for (const char* j : {"front_toe.L.tip", "front_toe.R.tip", "toe.L.tip", "toe.R.tip"}) v.push_back(j);
     return v;
   }();
   static const std::vector<std::string> none;
@@ -791,6 +791,10 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
     out.push_back({"shoulder" + S, "clavicle" + S, p.at(sh)});
     out.push_back({"elbow" + S, "shoulder" + S, p.at(el)});
     out.push_back({"wrist" + S, "elbow" + S, p.at(wr)});
+    // The hand's tip (the last object voxel past the path's end): the hand turns about the
+    // wrist, and Rigify's arm needs its hand bone.
+    const int hand_tip = B.tip(p);
+    if (hand_tip != p.at(wr)) out.push_back({"hand" + S + ".tip", "wrist" + S, hand_tip});
   }
   for (int s = 0; s < 2; ++s) {
     const std::string S = side[s];
@@ -960,11 +964,15 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
       out.push_back({"elbow" + S, "shoulder" + S, p.at(j1)});
       out.push_back({"wrist" + S, "elbow" + S, p.at(j2)});
       out.push_back({"front_toe" + S, "wrist" + S, p.at(j3)});
+      const int paw_tip = B.tip(p);
+      if (paw_tip != p.at(j3)) out.push_back({"front_toe" + S + ".tip", "front_toe" + S, paw_tip});
     } else {
       out.push_back({"hip" + S, "pelvis", top_node});
       out.push_back({"knee" + S, "hip" + S, p.at(j1)});
       out.push_back({"ankle" + S, "knee" + S, p.at(j2)});
       out.push_back({"toe" + S, "ankle" + S, p.at(j3)});
+      const int paw_tip = B.tip(p);
+      if (paw_tip != p.at(j3)) out.push_back({"toe" + S + ".tip", "toe" + S, paw_tip});
     }
   };
   for (int s = 0; s < 2; ++s) leg(chest, as.arms[std::size_t(s)], side[s], true);

@@ -275,15 +275,17 @@ if a.grey:
     out["grey_rig_file"] = os.path.join(a.out, "grey_rig.json")
     shutil.copy(garm.voxrig.rig_file, out["grey_rig_file"])
 
-# template=: the humanoid's joints by their names; NONE the geometric rig.
+# template=: the humanoid as a Rigify metarig (its bones named for their segments; the rest is
+# check_rigify.py's); NONE the geometric rig, a bone per joint.
 if a.figure:
     for tpl in ("HUMANOID", "NONE"):
         check(bpy.ops.voxrig.import_volume(filepath=a.figure, template=tpl) == {"FINISHED"}, f"import template={tpl}")
         farm = bpy.context.view_layer.objects.active
         names = {b.name for b in farm.data.bones}
         out["figure_" + tpl.lower() + "_bones"] = sorted(names)
-        want = {"pelvis", "knee.L", "elbow.R", "head.tip"}
-        check(want <= names if tpl == "HUMANOID" else not (want & names), f"template={tpl}: bones {sorted(names)[:8]}")
+        want = {"spine", "thigh.L", "forearm.R", "spine.006"}
+        check(want <= names if tpl == "HUMANOID" else not (want & names) and "root" in names,
+              f"template={tpl}: bones {sorted(names)[:8]}")
     bpy.context.view_layer.objects.active = arm
 
 # Saving the .blend file keeps the rig beside it; reopened, the armature regrows from there.

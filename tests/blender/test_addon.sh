@@ -88,6 +88,20 @@ assert np.array_equal(got[mask > 0], vals[mask > 0].astype(np.float32)), "values
 assert got[mask > 0].max() > 150, got[mask > 0].max()
 PYEOF
 
+# A template rig as a Rigify metarig (check_rigify.py): a Mixamo walk keyed onto it regrows frame
+# 10 as `voxrig pose --anim walk.bvh --frame 9` + reconstruct does, and the pose of Rigify's
+# generated rig (an FK forearm turned) exports to the same voxels again.
+"$VOXRIG" generate walk -o walk.bvh -q || exit 1
+mkdir rigify
+HOME="$T/home3" blender -b --factory-startup --python-exit-code 1 --python "$HERE/check_rigify.py" -- \
+  --zip "$T/voxrig_blender.zip" --figure "$T/figure.nrrd" --walk "$T/walk.bvh" --out "$T/rigify" >rigify.log 2>&1 \
+  && ok || { grep -v '^Fra:' rigify.log | grep -v '^voxrig: .RIG-' | tail -30 >&2; bad "the Rigify metarig in Blender"; }
+grep '^RESULT ' rigify.log | sed 's/^RESULT //' >rigify.json
+"$VOXRIG" pose rigify/rig.json --anim walk.bvh --frame 9 -o walk9.json -q && "$VOXRIG" reconstruct walk9.json -o walk9.vdb -q \
+  && cmp -s walk9.vdb rigify/walk_0010.vdb && ok || bad "the walk keyed in Blender differs from voxrig pose --anim at frame 9"
+"$VOXRIG" pose rigify/rig.json --pose rigify/fk_pose.json -o fk.json -q && "$VOXRIG" reconstruct fk.json -o fk.vdb -q \
+  && cmp -s fk.vdb rigify/fk.vdb && ok || bad "the generated rig's pose, exported, regrows other voxels than Blender shows"
+
 # An add-on that finds no voxrig module says where it looked and what to do, and Blender goes on.
 "$VOXRIG" blender-addon -o nomodule.zip --no-module-dir -q && ok || bad "blender-addon --no-module-dir"
 HOME="$T/home2" blender -b --factory-startup --python-exit-code 1 --python-expr "

@@ -61,3 +61,98 @@ def test_a_clip_read_once_retargets_by_name(human):
     assert only_hips.map == "--map" and len(only_hips.skipped) == 23
     with pytest.raises(voxrig.InvalidData, match="thigh_left"):
         rig.retarget(clip, map={"mixamorig:LeftUpLeg": "thigh_left"})
+
+
+def test_bone_names_follow_rigify_and_mixamo(human):
+    _, vol, _ = human
+    rig = voxrig.rig(vol, template="humanoid")
+    joints = [j["name"] for j in rig.joints()]
+    rigify = dict(zip(joints, rig.bone_names()))
+    assert rigify["pelvis"] == "root" and rigify["wrist.L"] == "forearm.L" and rigify["hand.L.tip"] == "hand.L"
+    assert rigify["ankle.R"] == "shin.R" and rigify["head.tip"] == "spine.006"
+    mixamo = dict(zip(joints, rig.bone_names("mixamo")))
+    assert mixamo["pelvis"] == "mixamorig:Hips" and mixamo["wrist.L"] == "mixamorig:LeftForeArm"
+    assert mixamo["hand.R.tip"] == "mixamorig:RightHand"
+    plain = voxrig.rig(vol, template="none")
+    assert plain.bone_names() == [j["name"] for j in plain.joints()]
+    with pytest.raises(voxrig.InvalidArgument):
+        plain.bone_names("mixamo")
+    with pytest.raises(voxrig.InvalidArgument):
+        rig.bone_names("maya")
+
+
+def test_a_loaded_clips_bone_matrices_pose_the_tree(human):
+    d, vol, _ = human
+    rig = voxrig.rig(vol, template="humanoid", blend=False)  # rigid: every node rides its own bone
+    clip = rig.load_clip(d / "walk.bvh")
+    assert clip.joint_names == [j["name"] for j in rig.joints()]
+    f = clip.frames // 3
+    M = clip.bone_matrices(f)
+    assert M.shape == (len(clip.joint_names), 4, 4)
+    posed = clip.tree(f).nodes["world"]
+    rest = {j["name"]: j for j in rig.joints()}
+    for i, name in enumerate(clip.joint_names):
+        node = rest[name]["node"]
+        want = M[i, :3, :3] @ np.asarray(rest[name]["world"]) + M[i, :3, 3]
+        assert np.abs(posed[node] - want).max() < 1e-6, name
+    with pytest.raises(voxrig.InvalidArgument):
+        clip.bone_matrices(clip.frames)
+
+
+def test_rigify_layout_poses_round_trip(human):
+    """The Blender add-on's metarig layout (posing.py): bones composed as Blender composes them,
+    read back, pose every joint where its bone puts it, root included (the trunk bone carries it)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(
+        "voxrig_blender_posing", pathlib.Path(__file__).resolve().parent.parent.parent / "python" / "voxrig_blender" / "posing.py")
+    posing = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(posing)
+    _, vol, _ = human
+    rig = voxrig.rig(vol, template="humanoid", blend=False)
+    joints = rig.joints()
+    assert posing.template_kind(joints) == "humanoid"
+    layout = posing.rigify_layout(joints, rig.bone_names(), "humanoid")
+    built = [b for b in layout if b["build"]]
+    names = [b["name"] for b in built]
+    assert len(set(names)) == len(names) and "root" not in names and {"heel.02.L", "heel.02.R"} <= set(names)
+    by = {b["name"]: b for b in built}
+    for b in built:  # a connected bone starts where its parent ends; typed bones start chains
+        if b["connect"]:
+            assert np.allclose(b["head"], by[b["parent"]]["tail"])
+        if b["rigify_type"]:
+            assert not b["connect"]
+        y = (b["tail"] - b["head"]) / np.linalg.norm(b["tail"] - b["head"])
+        assert abs(float(np.dot(b["z_axis"], y))) < 1e-9  # a roll, across the bone
+    up, front, left = posing.body_frame(joints, "humanoid")
+    at = {j["name"]: np.asarray(j["world"]) for j in joints}
+    assert np.dot(at["head"] - at["pelvis"], up) > 0 and np.dot(at["wrist.L"] - at["wrist.R"], left) > 0
+    # Rigify bends the arm about the bone's x axis: the elbow turns the forearm to the front.
+    fa = by["forearm.L"]
+    x = np.cross((fa["tail"] - fa["head"]) / np.linalg.norm(fa["tail"] - fa["head"]), fa["z_axis"])
+    assert np.dot(np.cross(x, fa["tail"] - fa["head"]), front) > 0
+    rng = np.random.default_rng(3)
+    D = {}
+    order, done = [], set()  # parents first
+    while len(order) < len(built):
+        ready = [b for b in built if b["name"] not in done and (b["parent"] is None or b["parent"] in done)]
+        order += ready
+        done |= {b["name"] for b in ready}
+    for b in order:  # Blender: a bone's deformation is its parent's times its own turn about its head
+        a = rng.normal(size=3)
+        a /= np.linalg.norm(a)
+        ang = np.radians(rng.uniform(-50, 50))
+        k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        r = np.eye(3) + np.sin(ang) * k + (1 - np.cos(ang)) * k @ k
+        m = np.eye(4)
+        m[:3, :3], m[:3, 3] = r, b["head"] - r @ b["head"]
+        if b["parent"] is None:
+            m[:3, 3] += [3.0, -2.0, 5.0]
+        D[b["name"]] = (D[b["parent"]] @ m) if b["parent"] else m
+    deform = {b["joint"]: D[b["name"]] for b in layout if b["joint"] is not None}
+    posed = rig.pose(posing.pose_from_deformations(joints, deform)).nodes["world"]
+    for b in built:
+        if b["joint"] is None:
+            continue
+        j = next(j for j in joints if j["name"] == b["joint"])
+        want = D[b["name"]][:3, :3] @ b["tail"] + D[b["name"]][:3, 3]
+        assert np.abs(posed[j["node"]] - want).max() < 1e-6, b["name"]

@@ -152,6 +152,17 @@ def main():
                                    check=True).stdout)["joints"]
     at = {j["name"]: j["world"] for j in js}
     check(".L is the character's left", at["wrist.L"][0] > at["wrist.R"][0] and at["knee.L"][0] > at["knee.R"][0])
+    # The limbs end in tips past their last joint: the hand and the paw bones (Rigify's arm and
+    # paw rigs need them), each at least a few voxels long and farther out than the joint before.
+    def dist(a, b):
+        return sum((x - y) ** 2 for x, y in zip(at[a], at[b])) ** 0.5
+    check("hand tips past the wrists", all(f"hand{s}.tip" in at and dist(f"hand{s}.tip", f"wrist{s}") > 2 * 8.0 and
+                                           dist(f"hand{s}.tip", f"shoulder{s}") > dist(f"wrist{s}", f"shoulder{s}")
+                                           for s in (".L", ".R")), json.dumps(at))
+    wolf = {j["name"]: j["world"] for j in json.loads(subprocess.run(
+        [voxrig, "joints", str(work / "wolf.rig.json"), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
+    check("paw tips past the toes", all(n in wolf for n in ("front_toe.L.tip", "front_toe.R.tip", "toe.L.tip", "toe.R.tip")),
+          str(sorted(wolf)))
     # Shapes no template fits keep the geometric rig, and say why.
     for gen in ("ellipsoid", "insect"):
         vol = work / (gen + ".nrrd")

@@ -37,6 +37,21 @@ namespace voxrig {
 /// Mixamo's joint names (`voxrig export --names mixamo`).
 enum class BoneNaming { rigify, mixamo };
 
+namespace interchange {
+/// The name each bone of a rig goes by in BVH, in Blender and in the editor, one per armature
+/// joint (the bone that ends at it; the root's is the whole body's). A template rig's bones follow
+/// Rigify's convention, named for the segment they span, after its human and wolf metarigs
+/// ("forearm.L" from the elbow to the wrist, "hand.L" from the wrist to the hand's tip, "shin.L"
+/// from the knee to the ankle, "root" for the whole body); any other rig's bones go by their tail
+/// joint, as the armature names them. With mixamo, a humanoid template rig's bones are named
+/// after the Mixamo joint at their head ("mixamorig:LeftForeArm" for the bone from the elbow to
+/// the wrist, "mixamorig:Hips" for the root); the bones Mixamo's skeleton lacks (the pelvis to a
+/// hip, the chest to a clavicle, the pelvis to the spine) get "mixamorig:" names of their own
+/// (LeftHipRoot, LeftShoulderRoot, HipsSpine). InvalidArgument for mixamo on a rig that is no
+/// humanoid template rig.
+std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming = BoneNaming::rigify);
+}  // namespace interchange
+
 void write_bvh(const std::filesystem::path& path, const Rig& rig, const Clip& clip, BoneNaming naming = BoneNaming::rigify);
 
 /// Reads a BVH file written here or by a tool that kept the joint names, onto `rest`.

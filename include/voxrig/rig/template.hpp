@@ -42,8 +42,10 @@
 
 namespace voxrig {
 
-/// The joint names of a template, the body's (humanoid: 25; quadruped: 22, tail joints "tail",
-/// "tail.1", ... "tail.tip" come on top where the shape has a tail). Empty for none/automatic.
+/// The joint names of a template: the body's major joints (humanoid: 25; quadruped: 22) and then
+/// the limbs' tips, which end the hand and the paw bones (hand.L.tip, front_toe.L.tip, toe.L.tip;
+/// a tip is left out where the limb ends at its last joint). A quadruped's tail joints "tail",
+/// "tail.1", ... "tail.tip" come on top where the shape has a tail. Empty for none/automatic.
 const std::vector<std::string>& template_joint_names(RigTemplate t);
 
 }  // namespace voxrig
