@@ -67,11 +67,11 @@ def template_kind(joints):
     names = {j["name"] for j in joints}
     if not joints or joints[0]["parent"] is not None or joints[0]["name"] != "pelvis" or "head.tip" not in names:
         return None
-    if {"knee.L", "elbow.R"} <= names:
-        return "humanoid"
-    if {"front_toe.L", "knee.R"} <= names:
+    if not {"knee.L", "elbow.R"} <= names:
+        return None
+    if "front_toe.L" in names:
         return "quadruped"
-    return None
+    return "humanoid" if {"spine.1", "clavicle.L"} <= names else None
 
 
 #: Rigify's rig types (and parameters) on a template rig's bones, after Rigify's human and wolf

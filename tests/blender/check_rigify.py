@@ -21,6 +21,7 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--zip", required=True)
 ap.add_argument("--figure", required=True)
 ap.add_argument("--walk", required=True)
+ap.add_argument("--quadruped", help="a quadruped shape for template='QUADRUPED'")
 ap.add_argument("--out", required=True)
 a = ap.parse_args(argv)
 out = {}
@@ -154,6 +155,44 @@ if rig is not None:
     check(bpy.ops.voxrig.export_pose(filepath=out["pose"]) == {"FINISHED"}, "export_pose() from the generated rig")
     out["fk_vdb"] = os.path.join(a.out, "fk.vdb")
     shutil.copy(bpy.path.abspath(vol.data.filepath), out["fk_vdb"])
+
+# A quadruped as Rigify's wolf metarig: paws, a tail, and a control rig that drives the volume.
+if a.quadruped:
+    bpy.ops.object.mode_set(mode="OBJECT")
+    try:
+        res = bpy.ops.voxrig.import_volume(filepath=a.quadruped, template="QUADRUPED")
+    except RuntimeError as e:
+        res = {str(e)}
+    check(res == {"FINISHED"}, f"import template=QUADRUPED: {res}")
+    q = bpy.context.view_layer.objects.active if res == {"FINISHED"} else None
+if a.quadruped and q is not None:
+    qtypes = {pb.name: pb.rigify_type for pb in q.pose.bones if pb.rigify_type}
+    out["quadruped_types"] = qtypes
+    check(qtypes.get("spine.004") == "spines.basic_spine" and qtypes.get("spine.009") == "spines.super_head" and
+          qtypes.get("front_thigh.L") == "limbs.front_paw" and qtypes.get("thigh.R") == "limbs.rear_paw" and
+          qtypes.get("tail") == "spines.basic_tail", f"the wolf metarig's rig types: {qtypes}")
+    qrest = q.voxrig.rebuilt_voxels
+    try:
+        res = bpy.ops.pose.rigify_generate()
+    except RuntimeError as e:
+        res = {str(e)}
+    check(res == {"FINISHED"}, f"Generate Rig on the quadruped: {res}")
+    qrig = getattr(q.data, "rigify_target_rig", None)
+    check(qrig is not None and "front_shin_fk.L" in qrig.pose.bones, "the quadruped's control rig has FK paws")
+    if qrig is not None:
+        bpy.context.view_layer.objects.active = qrig
+        # Rigify's paws (a 3-bone IK) and tail do not hold the metarig's rest exactly (its deform
+        # bones lie up to ~3 degrees off): the volume follows the rig as it shows, so within 4 %.
+        check(bpy.ops.voxrig.regrow() == {"FINISHED"} and abs(q.voxrig.rebuilt_voxels - qrest) <= 0.04 * qrest,
+              f"the quadruped's control rig at rest regrows about the rest volume: {q.voxrig.rebuilt_voxels} vs {qrest}")
+        qrest = q.voxrig.rebuilt_voxels
+        qrig.pose.bones["upper_arm_parent.L" if "upper_arm_parent.L" in qrig.pose.bones else "front_thigh_parent.L"]["IK_FK"] = 1.0
+        fk = qrig.pose.bones["front_shin_fk.L"]
+        fk.rotation_mode = "QUATERNION"
+        fk.rotation_quaternion = Quaternion((1.0, 0.0, 0.0), math.radians(60))
+        bpy.context.view_layer.update()
+        check(bpy.ops.voxrig.regrow() == {"FINISHED"} and q.voxrig.rebuilt_voxels != qrest,
+              "turning the front shin's FK control moves the volume")
 
 out["failures"] = failures
 print("RESULT " + json.dumps(out))

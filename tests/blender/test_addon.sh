@@ -92,9 +92,13 @@ PYEOF
 # 10 as `voxrig pose --anim walk.bvh --frame 9` + reconstruct does, and the pose of Rigify's
 # generated rig (an FK forearm turned) exports to the same voxels again.
 "$VOXRIG" generate walk -o walk.bvh -q || exit 1
+PYTHONPATH="$HERE/../rig" $PY -c "
+import json, characters
+json.dump(characters.build('wolf', voxel=10.0)[0], open('wolf.json', 'w'))" && "$VOXRIG" model wolf.json -o wolf.nrrd -q \
+  || { echo "FAIL: the wolf" >&2; exit 1; }
 mkdir rigify
 HOME="$T/home3" blender -b --factory-startup --python-exit-code 1 --python "$HERE/check_rigify.py" -- \
-  --zip "$T/voxrig_blender.zip" --figure "$T/figure.nrrd" --walk "$T/walk.bvh" --out "$T/rigify" >rigify.log 2>&1 \
+  --zip "$T/voxrig_blender.zip" --figure "$T/figure.nrrd" --walk "$T/walk.bvh" --quadruped "$T/wolf.nrrd" --out "$T/rigify" >rigify.log 2>&1 \
   && ok || { grep -v '^Fra:' rigify.log | grep -v '^voxrig: .RIG-' | tail -30 >&2; bad "the Rigify metarig in Blender"; }
 grep '^RESULT ' rigify.log | sed 's/^RESULT //' >rigify.json
 "$VOXRIG" pose rigify/rig.json --anim walk.bvh --frame 9 -o walk9.json -q && "$VOXRIG" reconstruct walk9.json -o walk9.vdb -q \

@@ -156,3 +156,18 @@ def test_rigify_layout_poses_round_trip(human):
         j = next(j for j in joints if j["name"] == b["joint"])
         want = D[b["name"]][:3, :3] @ b["tail"] + D[b["name"]][:3, 3]
         assert np.abs(posed[j["node"]] - want).max() < 1e-6, b["name"]
+
+
+def test_a_quadrupeds_bones_are_named_after_the_wolf_not_the_human(tmp_path):
+    # Both templates have knees, elbows and a head.tip; the quadruped's bones once got the human's
+    # segment names (its front shin "forearm.L").
+    model, _ = characters.build("wolf", voxel=10.0)
+    (tmp_path / "wolf.json").write_text(json.dumps(model))
+    subprocess.run([CLI, "model", str(tmp_path / "wolf.json"), "-o", str(tmp_path / "wolf.nrrd"), "-q"], check=True)
+    rig = voxrig.rig(voxrig.read(tmp_path / "wolf.nrrd"), template="quadruped")
+    names = dict(zip((j["name"] for j in rig.joints()), rig.bone_names()))
+    assert names["elbow.L"] == "front_thigh.L" and names["wrist.R"] == "front_shin.R"
+    assert names["front_toe.L.tip"] == "front_toe.L" and names["knee.L"] == "thigh.L" and names["head.tip"] == "spine.011"
+    assert "forearm.L" not in names.values() and "upper_arm.L" not in names.values()
+    with pytest.raises(voxrig.InvalidArgument):
+        rig.bone_names("mixamo")
