@@ -11,6 +11,7 @@
 #include "voxrig/core/error.hpp"
 #include "voxrig/edit/server.hpp"
 #include "voxrig/edit/session.hpp"
+#include "voxrig/rig/template.hpp"
 
 extern char** environ;
 
@@ -39,7 +40,7 @@ void open_browser(const std::string& url) {
 void register_edit(CLI::App& app) {
   struct Opts {
     InputOptions in;
-    std::string metric = "chamfer", out = ".";
+    std::string metric = "chamfer", out = ".", templ = "auto";
     int port = 0;
     bool no_browser = false;
     EditOptions eo;
@@ -61,11 +62,14 @@ void register_edit(CLI::App& app) {
   c->add_flag("!--no-rig", o->eo.rig, "start on the plain skeleton tree instead of its rig (voxrig rig)");
   c->add_option("--significance", o->eo.rig_options.significance, "the rig's first significance")->capture_default_str();
   c->add_option("--bones", o->eo.rig_options.bones, "the rig's first bone budget")->capture_default_str();
+  c->add_option("--template", o->templ, "the rig's template: humanoid, quadruped, auto (the better fit, else the "
+                "geometric rig) or none")->capture_default_str();
   add_raw_options(c, o->in);
   add_segment_options(c, o->in);
   add_switches(c, o->sw, false);
   c->callback([o] {
     o->eo.skeleton.metric = parse_metric_kind(o->metric);
+    o->eo.rig_options.templ = parse_rig_template(o->templ);
     o->eo.out_dir = o->out;
     disable_hard_stop();  // Ctrl-C closes the port and lets running exports finish or stop
     if (!edit_page_available())

@@ -779,6 +779,10 @@ to_json(path); to_swc(path); to_networkx().)doc")
         ao.tolerance = tolerance;
         return json_to_py(joints_json(*t.t, build_armature(*t.t, ao)));
       }, py::arg("tolerance") = 2.0)
+      .def_property_readonly("template", [](const Tree& t) {
+        if (!t.t->rig) return std::string("none");
+        return std::string(to_string(interchange::template_of(build_armature(*t.t, {}))));
+      })
       .def("bone_names", [](const Tree& t, const std::string& naming, double tolerance) {
         if (naming != "rigify" && naming != "mixamo") throw InvalidArgument("naming must be 'rigify' or 'mixamo', not '" + naming + "'");
         ArmatureOptions ao;

@@ -116,8 +116,9 @@ def state(obj):
 
 def layout_of(tree, joints):
     """The armature's bones: a Rigify metarig for a template rig, else one bone per joint."""
-    kind = posing.template_kind(joints)
-    return posing.rigify_layout(joints, tree.bone_names(), kind) if kind else posing.bone_layout(joints)
+    kind = tree.template
+    return (posing.rigify_layout(joints, tree.bone_names(), kind) if kind in posing.RIGIFY_TYPES
+            else posing.bone_layout(joints))
 
 
 def rigify_available():

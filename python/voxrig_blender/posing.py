@@ -61,19 +61,6 @@ def bone_layout(joints):
     return out
 
 
-def template_kind(joints):
-    """'humanoid' or 'quadruped' for a template rig's joints (as the library tells them apart when
-    it names bones), else None."""
-    names = {j["name"] for j in joints}
-    if not joints or joints[0]["parent"] is not None or joints[0]["name"] != "pelvis" or "head.tip" not in names:
-        return None
-    if not {"knee.L", "elbow.R"} <= names:
-        return None
-    if "front_toe.L" in names:
-        return "quadruped"
-    return "humanoid" if {"spine.1", "clavicle.L"} <= names else None
-
-
 #: Rigify's rig types (and parameters) on a template rig's bones, after Rigify's human and wolf
 #: metarigs; .R sides as .L. Each needs the chain after it (bone names) to be there.
 RIGIFY_TYPES = {

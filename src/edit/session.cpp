@@ -160,6 +160,7 @@ struct EditSession::Impl {
   std::optional<ObjectField> field;  // volume input
   SkeletonTree rest;
   std::size_t skeletal = 0, thinness_voxels = 0, cmb_voxels = 0, rest_pieces = 0;
+  std::string templ = "none", template_note;  // the rig's template (RigStats), for the page
   Quality quality;
   EditSnapshot cur;
   std::vector<EditSnapshot> undo, redo;
@@ -196,7 +197,11 @@ struct EditSession::Impl {
       RigOptions ro = opt.rig_options;
       ro.significance = s.significance;
       ro.bones = s.bones;
-      t = build_rig(t, ro, &obj);
+      RigStats st;
+      t = build_rig(t, ro, &obj, null_progress(), &st);
+      templ = st.templ, template_note = st.template_note;
+    } else {
+      templ = "none", template_note.clear();
     }
     Mask m = reconstruct(t, regrow_options());
     quality = compare(field->mask, m);
@@ -316,6 +321,7 @@ struct EditSession::Impl {
     j["dt_unit_mm"] = rest.metric.unit_mm(g);
     j["params"] = {{"thinness", cur.skeleton.thinness}, {"alpha", cur.tree.alpha}, {"lossless", cur.skeleton.lossless},
                    {"rig", cur.rig}, {"significance", cur.significance}, {"bones", cur.bones},
+                   {"template", to_string(opt.rig_options.templ)},
                    {"editable", !tree_input}};
     if (max_thinness) j["params"]["max_thinness"] = *max_thinness;
     j["counts"] = {{"object_voxels", quality.object}, {"skeletal_voxels", skeletal},
@@ -325,6 +331,10 @@ struct EditSession::Impl {
                    {"posed_voxels", posed_count()},
                    {"joints", rest.rig ? json(rest.rig->joints.size()) : json(nullptr)},
                    {"pieces", rest_pieces}};
+    // The template the rig's joints follow (humanoid, quadruped, none) and, when the automatic
+    // choice found none, why.
+    j["template"] = templ;
+    if (!template_note.empty()) j["template_note"] = template_note;
     j["pose"] = cur.pose;
     json keys = json::array();
     for (const auto& [t, p] : cur.keys) keys.push_back(t);
@@ -359,7 +369,10 @@ EditSession::EditSession(const VolumeSource& src, const EditOptions& opt, Progre
     s.cur.skeleton.lossless = s.rest.lossless;
     s.cur.tree = s.rest.tree_options();
     s.cur.rig = s.rest.rig.has_value();
-    if (s.rest.rig) s.cur.significance = s.rest.rig->significance, s.cur.bones = s.rest.rig->bones;
+    if (s.rest.rig) {
+      s.cur.significance = s.rest.rig->significance, s.cur.bones = s.rest.rig->bones;
+      s.templ = to_string(interchange::template_of(build_armature(s.rest, {})));
+    }
     return;
   }
   opt.skeleton.validate();  // before the file is read
@@ -635,8 +648,8 @@ json EditSession::save(const json& req) {
   return {{"path", path.string()}, {"bytes", text.size()}};
 }
 
-// A BVH clip in the output folder, written for this rig or for another skeleton (retargeted by
-// its joints' names, as voxrig animate does): one key a frame, each bone's rotation as a
+// A BVH or glTF clip in the output folder, written for this rig, or a BVH of another skeleton
+// (retargeted by its joints' names, as voxrig animate does): one key a frame, each bone's rotation as a
 // rotation of its limb about its head joint, the root's turn and translation.
 json EditSession::load_clip_keys(const fs::path& path) {
   Impl& s = *impl_;
@@ -678,7 +691,8 @@ json EditSession::load(const json& req) {
   const std::string what = req.value("what", "");
   if (!req.contains("file") || !req["file"].is_string()) throw InvalidArgument("load: 'file' must be a name");
   const fs::path path = output_path(req["file"].get<std::string>());
-  if (what == "animation" && path.extension() == ".bvh") return load_clip_keys(path);
+  if (what == "animation" && (path.extension() == ".bvh" || path.extension() == ".glb" || path.extension() == ".gltf"))
+    return load_clip_keys(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("'" + path.string() + "': cannot be read");
   std::ostringstream buf;

@@ -48,13 +48,19 @@ Vec3 euler_zxy(const Matrix3d& R) {
 
 namespace interchange {
 
-std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
+RigTemplate template_of(const Armature& arm) {
   // Told apart by the joints only one template has: a humanoid's spine.1 and clavicles, a
   // quadruped's front toes (both have knees, elbows and a head.tip).
   const bool body = arm.find("pelvis") == 0 && arm.find("knee.L") >= 0 && arm.find("elbow.R") >= 0 &&
                     arm.find("head.tip") >= 0;
-  const bool quadruped = body && arm.find("front_toe.L") >= 0;
-  const bool humanoid = body && !quadruped && arm.find("spine.1") >= 0 && arm.find("clavicle.L") >= 0;
+  if (body && arm.find("front_toe.L") >= 0) return RigTemplate::quadruped;
+  if (body && arm.find("spine.1") >= 0 && arm.find("clavicle.L") >= 0) return RigTemplate::humanoid;
+  return RigTemplate::none;
+}
+
+std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
+  const RigTemplate kind = template_of(arm);
+  const bool quadruped = kind == RigTemplate::quadruped, humanoid = kind == RigTemplate::humanoid;
   const std::map<std::string, std::string>& rigify = quadruped ? rigify_quadruped_segments() : rigify_segments();
   std::vector<std::string> out;
   if (naming == BoneNaming::mixamo) {

@@ -110,7 +110,7 @@ def test_rigify_layout_poses_round_trip(human):
     _, vol, _ = human
     rig = voxrig.rig(vol, template="humanoid", blend=False)
     joints = rig.joints()
-    assert posing.template_kind(joints) == "humanoid"
+    assert rig.template == "humanoid" and voxrig.rig(vol, template="none").template == "none"
     layout = posing.rigify_layout(joints, rig.bone_names(), "humanoid")
     built = [b for b in layout if b["build"]]
     names = [b["name"] for b in built]
@@ -166,6 +166,7 @@ def test_a_quadrupeds_bones_are_named_after_the_wolf_not_the_human(tmp_path):
     subprocess.run([CLI, "model", str(tmp_path / "wolf.json"), "-o", str(tmp_path / "wolf.nrrd"), "-q"], check=True)
     rig = voxrig.rig(voxrig.read(tmp_path / "wolf.nrrd"), template="quadruped")
     names = dict(zip((j["name"] for j in rig.joints()), rig.bone_names()))
+    assert rig.template == "quadruped"
     assert names["elbow.L"] == "front_thigh.L" and names["wrist.R"] == "front_shin.R"
     assert names["front_toe.L.tip"] == "front_toe.L" and names["knee.L"] == "thigh.L" and names["head.tip"] == "spine.011"
     assert "forearm.L" not in names.values() and "upper_arm.L" not in names.values()

@@ -284,3 +284,50 @@ test('on the rig: its bones drawn, sliders for significance and bones, a bone pi
   if (process.env.VOXRIG_WEB_RIG_SCREENSHOT) writeFileSync(process.env.VOXRIG_WEB_RIG_SCREENSHOT, png);
   assert.equal(await page.evaluate(() => window.voxrigEditor.errors.length), errorsBefore);
 });
+
+test('a template rig: the page names its joints, a joint picked by name, a Mixamo walk loaded, retargeted and played', async () => {
+  run('generate', 'figure', '-o', 'figure.nrrd', '--quiet');
+  run('generate', 'walk', '-o', 'walk.bvh', '--quiet');
+  const want = JSON.parse(run('rig', 'figure.nrrd', '--thinness', '2', '-o', 'figure_rig.json', '--json'));
+  assert.equal(want.template, 'humanoid');
+  const second = await startEditor(['figure.nrrd', '--thinness', '2']);
+  const p2 = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  try {
+    const errors = [];
+    p2.on('pageerror', (e) => errors.push(e.message));
+    await p2.goto(second.url);
+    await p2.waitForFunction(() => window.voxrigEditor && window.voxrigEditor.ready, null, { timeout: 30000 });
+    // It opens on the fitted template, its joints listed by their names.
+    assert.equal(await p2.textContent('#c-template'), 'humanoid');
+    const names = await p2.$$eval('#joint-list option', (o) => o.map((x) => x.textContent));
+    const joints = JSON.parse(run('joints', 'figure_rig.json', '--json')).joints.map((j) => j.name);
+    assert.deepEqual(names.slice(1).sort(), joints.slice().sort());
+    for (const n of ['pelvis', 'knee.L', 'elbow.R', 'head.tip']) assert.ok(names.includes(n), n);
+    // Picking "elbow.L" by name selects the upper arm: the shoulder and the elbow.
+    const k = names.indexOf('elbow.L') - 1;
+    await p2.selectOption('#joint-list', String(k));
+    const sel = await p2.evaluate(() => window.voxrigEditor.selection);
+    const tree = await p2.evaluate(() => window.voxrigEditor.tree.joints.map((j) => ({ name: j.name, child: j.child, head: j.head })));
+    const elbow = tree.find((j) => j.name === 'elbow.L');
+    assert.equal(sel.joint, elbow.head);
+    assert.equal(sel.child, elbow.child);
+    // Load animation with walk.bvh: retargeted by the Mixamo names, one key a frame, played.
+    await p2.fill('#name', 'walk.bvh');
+    await p2.click('#load-anim');
+    await p2.waitForFunction(() => /frames, retargeted/.test(document.querySelector('#banner').textContent), null,
+      { timeout: 30000 });
+    assert.match(await p2.textContent('#banner'), /retargeted by the mixamo names/);
+    await p2.waitForFunction(() => document.querySelector('#play').textContent === 'Stop', null, { timeout: 10000 });
+    await p2.waitForFunction(() => Number(document.querySelector('#scrub').value) > 0.4, null, { timeout: 10000 });
+    const shot = await p2.screenshot({ path: join(work, 'editor_walk.png') });
+    if (process.env.VOXRIG_WEB_WALK_SCREENSHOT) writeFileSync(process.env.VOXRIG_WEB_WALK_SCREENSHOT, shot);
+    const s = await p2.evaluate(() => window.voxrigEditor.state);
+    const frames = JSON.parse(run('animate', 'figure_rig.json', '--anim', 'walk.bvh', '-o', 'walk_frames', '--format', 'nrrd',
+      '--json', '--quiet'));
+    assert.equal(s.keys.length, frames.frames);
+    assert.deepEqual(errors, []);
+  } finally {
+    await p2.close();
+    second.proc.kill('SIGINT');
+  }
+});

@@ -171,8 +171,26 @@ function colourNodes() {
   nodes.instanceColor.needsUpdate = true;
 }
 
+// The rig's joints by name (a template rig's: pelvis, knee.L, ...): picking one selects its limb.
+function listJoints(tree) {
+  const list = $('joint-list');
+  const names = (tree.joints || []).map((j) => j.name);
+  if (list.dataset.names === names.join('\n')) return;
+  list.dataset.names = names.join('\n');
+  list.innerHTML = '<option value="">–</option>' +
+    (tree.joints || []).map((j, k) => `<option value="${k}">${j.name.replace(/[&<>"]/g, '')}</option>`).join('');
+}
+$('joint-list').onchange = () => {
+  const k = $('joint-list').value;
+  if (k === '') { clearSelection(); return; }
+  const j = editor.tree.joints[Number(k)];
+  if (j.head != null && j.child >= 0) selectLimb(j.head, j.child);
+  else selectNode(j.node);
+};
+
 function drawTree(tree) {
   editor.tree = tree;
+  listJoints(tree);
   children = Array.from({ length: tree.nodes }, () => []);
   tree.parent.forEach((p, i) => { if (p >= 0) children[p].push(i); });
   skeleton.clear();
@@ -246,6 +264,7 @@ function setMesh(mesh, buf) {
 
 // ---- state and counts ---------------------------------------------------------------------------
 const fmt = (n) => Number(n).toLocaleString('en-US');
+const rigShown = (s) => s.params && s.params.rig;  // a rig is shown (else no template applies)
 function showState(s) {
   editor.state = s;
   $('input').textContent = `${s.input} · ${s.geometry.dims.join('×')} · ${s.metric}`;
@@ -257,6 +276,8 @@ function showState(s) {
   $('c-dice').textContent = c.dice.toFixed(4);
   $('c-posed').textContent = fmt(c.posed_voxels);
   $('c-joints').textContent = `${c.joints == null ? '–' : fmt(c.joints)} · ${fmt(c.pieces)}`;
+  $('c-template').textContent = s.template && s.template !== 'none' ? s.template : (rigShown(s) ? "none" : "–");
+  $('c-template').title = s.template_note || '';
   const p = s.params;
   for (const id of ['thinness', 'alpha', 'lossless', 'rig']) $(id).disabled = !p.editable;
   for (const id of ['significance', 'bones']) $(id).disabled = !p.editable || !p.rig;
@@ -279,7 +300,9 @@ function showState(s) {
   const dur = Math.max(2, keys.length ? keys[keys.length - 1] + 1 : 2);
   $('scrub').max = dur;
   $('marks').innerHTML = keys.map((k) => `<i style="left:${(100 * k) / dur}%"></i>`).join('');
-  $('fps').value = String(s.fps);
+  const fpsText = String(Math.round(s.fps * 1000) / 1000);
+  if (![...$('fps').options].some((o) => o.value === fpsText)) $('fps').add(new Option(fpsText, fpsText));
+  $('fps').value = fpsText;
   $('stats').textContent = `${fmt(c.nodes)} nodes · version ${s.version}`;
 }
 
@@ -705,8 +728,19 @@ editor.load = async (what, file) => applied(await post('/api/load', { what, file
 $('load-pose').onclick = async () => {
   try { await editor.load('pose', `${baseName()}_pose.json`); showInfo('pose loaded'); } catch (e) { showError(e); }
 };
+// NAME_anim.json (the editor's own), or a clip named with its extension: a BVH or glb written for
+// this rig, or a BVH of another skeleton, retargeted onto the rig by its joints' names; a clip plays.
 $('load-anim').onclick = async () => {
-  try { await editor.load('animation', `${baseName()}_anim.json`); showInfo('animation loaded'); } catch (e) { showError(e); }
+  const n = $('name').value.trim();
+  const clip = /\.(bvh|glb|gltf)$/i.test(n);
+  try {
+    const s = await post('/api/load', { what: 'animation', file: clip ? n : `${baseName()}_anim.json` });
+    await applied(s);
+    const r = s.retarget;
+    showInfo(r ? `${n}: ${s.keys.length} frames, retargeted by the ${r.map} names (${r.skipped.length} clip joints skipped)`
+      : `${clip ? n : 'animation'} loaded: ${s.keys.length} keys`);
+    if (clip && s.keys.length > 1 && !playing) { scrub.value = 0; play(); }
+  } catch (e) { showError(e); }
 };
 editor.exportAs = async (format, file) => {
   const bar = $('job'), text = $('jobtext');

@@ -30,6 +30,7 @@
 
 #include "voxrig/interchange/retarget.hpp"
 #include "voxrig/pose/animation.hpp"
+#include "voxrig/rig/rig.hpp"
 
 namespace voxrig {
 
@@ -38,6 +39,9 @@ namespace voxrig {
 enum class BoneNaming { rigify, mixamo };
 
 namespace interchange {
+/// The template a rig's joints follow, told from their names (humanoid, quadruped, or none).
+RigTemplate template_of(const Armature& arm);
+
 /// The name each bone of a rig goes by in BVH, in Blender and in the editor, one per armature
 /// joint (the bone that ends at it; the root's is the whole body's). A template rig's bones follow
 /// Rigify's convention, named for the segment they span, after its human and wolf metarigs
