@@ -582,15 +582,24 @@ std::vector<Matrix4d> global_matrices(const std::vector<int>& parent, const std:
 
 }  // namespace
 
-ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& rest, double fps) {
+namespace {
+
+// A glTF skin's animation, frame by frame: each joint's motion from its bind pose, in voxrig's
+// world (mm, +z up). Both readers below sample it.
+struct SkinMotion {
+  SkinJoints sj;
+  double fps = 24;
+  std::vector<Matrix4d> bind;                   // [joint]: bind pose, world mm
+  std::vector<std::vector<Matrix4d>> motion;    // [frame][joint]: rest world mm -> posed world mm
+};
+
+SkinMotion skin_motion(const std::filesystem::path& path, double fps) {
   const std::string src = path.string();
   const tinygltf::Model m = load_model(path);
   const std::vector<int> node_parent = node_parents(m, src);
-  const SkinJoints sj = skin_joints(m, node_parent, src);
-  const std::size_t J = sj.gnode.size();
-  ImportedClip out;
-  out.rig = rig_for_joint_names(rest, sj.names, sj.parents, src);
-  const Armature& arm = out.rig.armature;
+  SkinMotion out;
+  out.sj = skin_joints(m, node_parent, src);
+  const std::size_t J = out.sj.gnode.size();
   const std::vector<Matrix4d> ibm = inverse_binds(m, J, src);
   const std::vector<Trs> base = static_trs(m, src);
   const Channels cs = read_channels(m, src);
@@ -601,26 +610,53 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
   const double span = (t_end - t_start) * fps;
   if (!(span < 100000)) throw InvalidData(src + ": more than 100000 frames");
   const int frames = int(std::lround(span)) + 1;
-  out.clip.fps = fps;
+  out.fps = fps;
   Matrix4d A = Matrix4d::Identity();  // world mm -> glTF m
   A.block<3, 3>(0, 0) = kScale * axes();
   const Matrix4d Ainv = A.inverse();
-  std::vector<int> joint_index(J);
-  for (std::size_t j = 0; j < J; ++j) joint_index[j] = arm.find(sj.names[j]);
+  for (std::size_t j = 0; j < J; ++j) {
+    out.bind.push_back(Ainv * ibm[j].inverse() * A);
+    if (!out.bind.back().allFinite()) throw InvalidData(src + ": joint '" + out.sj.names[j] + "' has an inverse bind matrix that cannot be inverted");
+  }
   for (int f = 0; f < frames; ++f) {
     std::vector<Trs> trs = base;
     sample_channels(cs, t_start + f / fps, trs);
     const std::vector<Matrix4d> global = global_matrices(node_parent, trs);
+    std::vector<Matrix4d> D(J);
+    for (std::size_t j = 0; j < J; ++j) {
+      D[j] = Ainv * global[std::size_t(out.sj.gnode[j])] * ibm[j] * A;
+      if (!D[j].allFinite()) throw InvalidData(src + ": joint '" + out.sj.names[j] + "' has a transform that is not finite");
+    }
+    out.motion.push_back(std::move(D));
+  }
+  return out;
+}
+
+Matrix3d nearest_rotation(const Matrix3d& M, const std::string& src, const std::string& joint) {
+  Eigen::JacobiSVD<Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+  if (R.determinant() < 0) throw InvalidData(src + ": joint '" + joint + "' is mirrored");
+  return R;
+}
+
+}  // namespace
+
+ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& rest, double fps) {
+  const std::string src = path.string();
+  const SkinMotion sm = skin_motion(path, fps);
+  const std::size_t J = sm.sj.gnode.size();
+  ImportedClip out;
+  out.rig = rig_for_joint_names(rest, sm.sj.names, sm.sj.parents, src);
+  const Armature& arm = out.rig.armature;
+  out.clip.fps = sm.fps;
+  std::vector<int> joint_index(J);
+  for (std::size_t j = 0; j < J; ++j) joint_index[j] = arm.find(sm.sj.names[j]);
+  for (const std::vector<Matrix4d>& D : sm.motion) {
     BoneTransforms T(arm.joints.size(), Eigen::Isometry3d::Identity());
     for (std::size_t j = 0; j < J; ++j) {
-      const Matrix4d D = Ainv * global[std::size_t(sj.gnode[j])] * ibm[j] * A;  // world mm
-      if (!D.allFinite()) throw InvalidData(src + ": joint '" + sj.names[j] + "' has a transform that is not finite");
       Eigen::Isometry3d iso = Eigen::Isometry3d::Identity();
-      Eigen::JacobiSVD<Matrix3d> svd(D.block<3, 3>(0, 0), Eigen::ComputeFullU | Eigen::ComputeFullV);
-      Matrix3d R = svd.matrixU() * svd.matrixV().transpose();  // nearest rotation
-      if (R.determinant() < 0) throw InvalidData(src + ": joint '" + sj.names[j] + "' is mirrored");
-      iso.linear() = R;
-      iso.translation() = D.block<3, 1>(0, 3);
+      iso.linear() = nearest_rotation(D[j].block<3, 3>(0, 0), src, sm.sj.names[j]);
+      iso.translation() = D[j].block<3, 1>(0, 3);
       T[std::size_t(joint_index[j])] = iso;
     }
     std::vector<Quaterniond> local;
@@ -630,6 +666,44 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
     out.clip.root.push_back(root_t);
   }
   return out;
+}
+
+SourceClip read_gltf_clip(const std::filesystem::path& path, double fps) {
+  const std::string src = path.string();
+  const SkinMotion sm = skin_motion(path, fps);
+  const std::size_t J = sm.sj.gnode.size();
+  // Parents first, as a BVH lists them.
+  std::vector<int> order, placed(J, 0);
+  while (order.size() < J) {
+    const std::size_t before = order.size();
+    for (std::size_t j = 0; j < J; ++j)
+      if (!placed[j] && (sm.sj.parents[j] < 0 || placed[std::size_t(sm.sj.parents[j])])) {
+        placed[j] = 1;
+        order.push_back(int(j));
+      }
+    if (order.size() == before) throw InvalidData(src + ": the skin's joints form a cycle");
+  }
+  std::vector<int> new_index(J);
+  for (std::size_t k = 0; k < J; ++k) new_index[std::size_t(order[k])] = int(k);
+  SourceClip c;
+  c.source = src;
+  c.fps = sm.fps;
+  for (const int j : order) {
+    c.names.push_back(sm.sj.names[std::size_t(j)]);
+    const int p = sm.sj.parents[std::size_t(j)];
+    c.parents.push_back(p < 0 ? -1 : new_index[std::size_t(p)]);
+    c.rest.push_back(sm.bind[std::size_t(j)].block<3, 1>(0, 3));
+    c.end_sites.emplace_back(std::nullopt);
+  }
+  for (const std::vector<Matrix4d>& D : sm.motion) {
+    std::vector<Quaterniond> g;
+    for (const int j : order)
+      g.emplace_back(Quaterniond(nearest_rotation(D[std::size_t(j)].block<3, 3>(0, 0), src, sm.sj.names[std::size_t(j)])).normalized());
+    c.global.push_back(std::move(g));
+    const Matrix4d& R = D[std::size_t(order[0])];
+    c.root.push_back(R.block<3, 3>(0, 0) * c.rest[0] + R.block<3, 1>(0, 3));
+  }
+  return c;
 }
 
 }  // namespace voxrig

@@ -51,17 +51,18 @@ ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double to
                        const std::optional<JointMap>& map, ClipSource* how) {
   std::string ext = anim.extension().string();
   for (auto& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  if (ext != ".bvh") {
-    if (map) throw InvalidArgument("--map retargets a BVH clip: '" + anim.string() + "' is not one");
+  const bool bvh = ext == ".bvh", gltf = ext == ".glb" || ext == ".gltf";
+  if (!bvh && !gltf) {
+    if (map) throw InvalidArgument("--map retargets a BVH or glTF clip: '" + anim.string() + "' is neither");
     return load_clip(anim, rest, tolerance, fps);
   }
-  // A BVH written for this armature reads exactly; any other is retargeted by name. A clip
+  // A clip written for this armature reads exactly; any other is retargeted by name. A clip
   // voxrig wrote for another plain tree names its joints by node ids there ("end_40"): nothing
   // carries over by name, and the exact reader's error stands.
   std::optional<InvalidData> exact;
   if (!map) {
     try {
-      return read_bvh(anim, rest);
+      return bvh ? read_bvh(anim, rest) : read_gltf(anim, rest, fps);
     } catch (const InvalidData& e) {
       const std::string what = e.what();
       if (what.find("made for a different armature") == std::string::npos &&
@@ -70,7 +71,7 @@ ImportedClip load_clip(const fs::path& anim, const SkeletonTree& rest, double to
       if (what.find("is not a voxrig joint name") == std::string::npos) exact = e;
     }
   }
-  const SourceClip src = read_bvh_clip(anim);
+  const SourceClip src = bvh ? read_bvh_clip(anim) : read_gltf_clip(anim, fps);
   if (exact && node_coded_names(src.names)) throw *exact;
   Retargeted r = retarget(src, rest, RetargetOptions{map});
   if (how) {

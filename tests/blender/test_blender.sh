@@ -78,6 +78,23 @@ angle = math.degrees(math.acos(max(-1, min(1, (np.trace(R) - 1) / 2))))
 assert frames == 10 and abs(angle - 45) < 0.05, (frames, angle)
 PYEOF
 
+# A clip of another skeleton as glb: voxrig's walk (Mixamo names) through Blender's BVH import
+# and glTF export (its own rest orientations, metres) retargets onto the figure's humanoid rig by
+# the Mixamo names, and regrows the frames the BVH itself gives.
+"$VOXRIG" generate figure -o figure.nrrd -q && "$VOXRIG" generate walk -o walk.bvh -q \
+  && "$VOXRIG" rig figure.nrrd --template humanoid --thinness 2 -o figure_rig.json -q || bad "figure, walk or rig"
+blender -b --factory-startup --python-exit-code 1 --python "$HERE/bvh_to_glb.py" -- walk.bvh walk.glb >b2g.log 2>&1 \
+  && ok || { tail -20 b2g.log >&2; bad "Blender: walk.bvh to walk.glb"; }
+"$VOXRIG" animate figure_rig.json --anim walk.glb -o wg --format nrrd --json -q >wg.json \
+  && "$VOXRIG" animate figure_rig.json --anim walk.bvh -o wb --format nrrd -q && ok || bad "animate the glb and the BVH walk"
+$PY -c "import json; r=json.load(open('wg.json'))['retarget']; raise SystemExit(0 if r['map']=='mixamo' and len(r['mapped'])>=20 else 1)" \
+  && ok || bad "the glb walk was not retargeted by the Mixamo names: $(cat wg.json)"
+for f in 0005 0020 0040; do
+  "$VOXRIG" compare wg/frame_$f.nrrd wb/frame_$f.nrrd --json -q >cmpw.json
+  $PY -c "import json; raise SystemExit(0 if json.load(open('cmpw.json'))['dice']>=0.99 else 1)" \
+    && ok || bad "frame $f of the glb walk differs from the BVH's: $(cat cmpw.json)"
+done
+
 # Khronos validator: no errors and no warnings, each file on its own.
 "$VOXRIG" export demo/insect_tree.json -o rest.glb -q || bad "export rest.glb"
 for g in demo/rig.glb rest.glb; do
