@@ -7,6 +7,7 @@
 #include <numbers>
 #include <queue>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "voxrig/core/error.hpp"
@@ -342,6 +343,9 @@ struct Shape {
   mutable std::vector<char> deep_done;  // memo of deepest(): per node, found yet
   mutable std::vector<Vec3> deep_w;     // the deepest ball's centre (world mm) and radius (mm)
   mutable std::vector<double> deep_r;
+  double cell_mm = 1.0, rmax = 0;                        // the bucket grid of nodes, for covered()
+  std::unordered_map<long long, std::vector<int>> cells;  // (with the object only)
+  mutable std::vector<char> in_chain;          // scratch of significance(): the chain's nodes
 
   // Cut edges (between pieces of the object) are no part of any limb: each piece's part of the
   // tree is pruned as a tree of its own, rooted at the node below the cut.
@@ -364,6 +368,46 @@ struct Shape {
       deg[i] = int(adj[i].size());
     }
     deep_done.assign(n, 0), deep_w.resize(n), deep_r.resize(n);
+    in_chain.assign(n, 0);
+    if (obj && obj->mask && obj->radius && n) {
+      rmax = *std::max_element(r.begin(), r.end());
+      cell_mm = std::max(2 * floor_mm, rmax / 4);
+      for (std::size_t i = 0; i < n; ++i) cells[cell_key(w[i])].push_back(int(i));
+    }
+  }
+  long long cell_key(const Vec3& x) const {
+    return cell_key(int(std::floor(x.x() / cell_mm)), int(std::floor(x.y() / cell_mm)), int(std::floor(x.z() / cell_mm)));
+  }
+  static long long cell_key(int i, int j, int k) {
+    return ((static_cast<long long>(k) + 1048576) * 2097152 + (j + 1048576)) * 2097152 + (i + 1048576);
+  }
+  // Whether node p's ball lies inside a deeper ball of the object whose centre is a tree node of
+  // another part (not the chain being measured): a node of a path the spanning tree runs along the
+  // inside of a noisy surface, parallel to the limb's own axis, is covered by the limb's balls and
+  // adds nothing to the shape. A limb's own medial nodes are their own deepest balls, or deepest
+  // at a node of their own chain, and are never covered.
+  bool covered(int p) const {
+    if (cells.empty()) return false;
+    const double tol = 2.0 * floor_mm;  // a bump's height, as significance() allows
+    const Vec3& x = w[std::size_t(p)];
+    const double rp = r[std::size_t(p)];
+    if (2 * rp > rmax) return false;  // only a thin node can lie inside another's ball
+    // A ball holding p's (give or take a bump) has its centre within its radius of p.
+    const double reach = rmax + tol;
+    const int i0 = int(std::floor((x.x() - reach) / cell_mm)), i1 = int(std::floor((x.x() + reach) / cell_mm));
+    const int j0 = int(std::floor((x.y() - reach) / cell_mm)), j1 = int(std::floor((x.y() + reach) / cell_mm));
+    const int k0 = int(std::floor((x.z() - reach) / cell_mm)), k1 = int(std::floor((x.z() + reach) / cell_mm));
+    for (int k = k0; k <= k1; ++k)
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) {
+          const auto it = cells.find(cell_key(i, j, k));
+          if (it == cells.end()) continue;
+          for (const int m : it->second) {
+            if (pruned[std::size_t(m)] || in_chain[std::size_t(m)] || r[std::size_t(m)] < 2 * rp) continue;
+            if ((w[std::size_t(m)] - x).norm() + rp <= r[std::size_t(m)] + tol) return true;
+          }
+        }
+    return false;
   }
   // The deepest ball about node b: from b's voxel up the rest DT (to the voxel with the largest DT
   // within 3 voxels, while it grows: a bump of one or two voxels is a local maximum of its own,
@@ -425,11 +469,14 @@ struct Shape {
     double rc = 0;
     deepest(base, c, rc);
     double reach = 0;
-    for (int p : nodes) reach = std::max(reach, (w[std::size_t(p)] - c).norm() + r[std::size_t(p)]);
+    for (int p : nodes) in_chain[std::size_t(p)] = 1;
+    for (int p : nodes)
+      if (!covered(p)) reach = std::max(reach, (w[std::size_t(p)] - c).norm() + r[std::size_t(p)]);
+    for (int p : nodes) in_chain[std::size_t(p)] = 0;
     // A bump of one or two voxels on a noisy surface reaches at most that far beyond the ball it
     // leaves from (and a voxel of the skeleton's own slop): it is never a limb, however thin the
     // part it sits on.
-    const double beyond = reach - rc;
+    const double beyond = reach - rc;  // <= 0 where every node of the chain is covered
     if (beyond < 1.5 * floor_mm) return 0;
     return beyond / std::max(rc, floor_mm);
   }

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <random>
 #include <set>
 
 #include "testing.hpp"
@@ -139,6 +140,77 @@ TEST(Rig, BumpsOfOneOrTwoVoxelsOnAThinLimbAreNeverLimbs) {
   int ends = 0;
   for (const RigJoint& j : r.rig.rig->joints) ends += j.kind == "end";
   EXPECT_LE(ends, 2) << "a bump became a limb";
+}
+
+// The figure with a noisy surface, as a thresholded scan has one: the mask blurred (3x3x3 box)
+// plus blurred noise of amplitude `amp`, above one half; the largest piece (26-connected).
+Mask noisy_figure(const Mask& m, double amp, std::uint32_t seed) {
+  const int nx = m.nx(), ny = m.ny(), nz = m.nz();
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> normal(0.0f, float(amp));
+  std::vector<float> a(std::size_t(nx) * ny * nz), noise(a.size());
+  auto at = [&](int x, int y, int z) { return (std::size_t(z) * ny + y) * nx + x; };
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x) a[at(x, y, z)] = m(x, y, z) ? 1.0f : 0.0f, noise[at(x, y, z)] = normal(rng);
+  auto blur = [&](const std::vector<float>& f) {
+    std::vector<float> g(f.size(), 0.0f);
+    for (int z = 1; z + 1 < nz; ++z)
+      for (int y = 1; y + 1 < ny; ++y)
+        for (int x = 1; x + 1 < nx; ++x) {
+          float sum = 0;
+          for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+              for (int dx = -1; dx <= 1; ++dx) sum += f[at(x + dx, y + dy, z + dz)];
+          g[at(x, y, z)] = sum / 27;
+        }
+    return g;
+  };
+  const std::vector<float> fa = blur(a), fn = blur(noise);
+  std::vector<int> label(a.size(), 0);
+  std::vector<std::size_t> size{0};
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (label[i] || fa[i] + 1.3f * fn[i] <= 0.5f) continue;
+    const int id = int(size.size());
+    size.push_back(0);
+    std::vector<std::size_t> stack{i};
+    label[i] = id;
+    while (!stack.empty()) {
+      const std::size_t v = stack.back();
+      stack.pop_back();
+      ++size.back();
+      const int x = int(v % nx), y = int(v / nx % ny), z = int(v / (std::size_t(nx) * ny));
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int X = x + dx, Y = y + dy, Z = z + dz;
+            if (X < 0 || Y < 0 || Z < 0 || X >= nx || Y >= ny || Z >= nz) continue;
+            const std::size_t q = at(X, Y, Z);
+            if (!label[q] && fa[q] + 1.3f * fn[q] > 0.5f) label[q] = id, stack.push_back(q);
+          }
+    }
+  }
+  const int big = int(std::max_element(size.begin(), size.end()) - size.begin());
+  Mask out(m.geometry());
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x) out(x, y, z) = label[at(x, y, z)] == big;
+  return out;
+}
+
+// A noisy surface's skeleton holds paths of one-voxel balls along its inside, parallel to the
+// limbs' axes; measured against the ball they leave from they reached far, and filled the 48-bone
+// budget of the figure (15 true joints, 16 on the smooth figure). They lie inside the limbs' own
+// balls, so they add nothing to the shape.
+TEST(Rig, PathsAlongTheInsideOfANoisySurfaceAreNoLimbs) {
+  const Figure fig = generate_figure(1);
+  const std::size_t smooth = rig_of_mask(fig.mask, RigOptions{.templ = RigTemplate::none}).rig.rig->joints.size();
+  for (const std::uint32_t seed : {1u, 2u, 3u}) {
+    const Mask m = noisy_figure(fig.mask, 0.5, seed);
+    const Rigged r = rig_of_mask(m, RigOptions{.templ = RigTemplate::none});
+    EXPECT_LE(r.rig.rig->joints.size(), 2 * smooth) << "seed " << seed;
+    EXPECT_LT(r.rig.rig->joints.size(), 49u) << "seed " << seed << ": the budget is full";
+  }
 }
 
 TEST(Rig, InsectHasOneChainPerLegAndAntennaAtMostFortyJointsAndOnePiece) {
