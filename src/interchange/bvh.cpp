@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
+#include <set>
 #include <numbers>
 #include <sstream>
 
@@ -95,6 +96,37 @@ std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
     out.push_back(!humanoid && !quadruped ? n : j == 0 ? std::string("root") : it != rigify.end() ? it->second : n);
   }
   return out;
+}
+
+std::optional<Rig> rig_named_by(const SkeletonTree& rest, const std::vector<std::string>& names,
+                                const std::vector<int>& parents, std::vector<int>& index) {
+  if (!rest.rig || names.empty() || names.size() != parents.size()) return std::nullopt;
+  Rig r;
+  r.tree = rest;
+  r.armature = build_armature(rest, {});
+  const Armature& arm = r.armature;
+  if (arm.joints.size() != names.size()) return std::nullopt;
+  std::vector<std::string> own;
+  for (const Joint& j : arm.joints) own.push_back(j.name);
+  for (const std::vector<std::string>& naming : {own, bone_names(arm, BoneNaming::rigify)}) {
+    std::map<std::string, int> at;
+    for (std::size_t j = 0; j < naming.size(); ++j) at.emplace(naming[j], int(j));
+    if (at.size() != naming.size()) continue;
+    index.assign(names.size(), -1);
+    bool ok = true;
+    for (std::size_t k = 0; k < names.size() && ok; ++k) {
+      const auto it = at.find(names[k]);
+      ok = it != at.end();
+      if (ok) index[k] = it->second;
+    }
+    for (std::size_t k = 0; k < names.size() && ok; ++k) {
+      const int want = arm.joints[std::size_t(index[k])].parent;
+      ok = parents[k] < 0 ? want < 0 : want == index[std::size_t(parents[k])];
+    }
+    if (ok && std::set<int>(index.begin(), index.end()).size() == names.size()) return r;
+  }
+  index.clear();
+  return std::nullopt;
 }
 
 }  // namespace interchange

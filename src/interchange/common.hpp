@@ -1,6 +1,7 @@
 #pragma once
 // Shared by the BVH and glTF backends: the axis change and where a bone's joint sits.
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,5 +31,12 @@ const std::map<std::string, std::string>& rigify_segments();
 /// The same for a quadruped template rig, after Rigify's wolf metarig ("wrist.L" -> "front_shin.L").
 const std::map<std::string, std::string>& rigify_quadruped_segments();
 
+
+/// The rest tree's own rig when a file names its joints as that rig does: by the armature's joint
+/// names, or by its bones' Rigify names (bone_names), the file's joints in any order with the same
+/// parents. `index[k]` is then the armature joint of the file's joint k. Empty for a tree without a
+/// rig, or for other names (rig_for_joint_names then reads node-coded ones).
+std::optional<Rig> rig_named_by(const SkeletonTree& rest, const std::vector<std::string>& names,
+                                const std::vector<int>& parents, std::vector<int>& index);
 
 }  // namespace voxrig::interchange

@@ -64,9 +64,10 @@ void add_joint_nodes(Writer& w, const Rig& r) {
   const Armature& arm = r.armature;
   const std::size_t J = arm.joints.size();
   const auto ch = arm.child_joints();
+  const std::vector<std::string> names = interchange::bone_names(arm);  // Rigify's for a template rig
   for (std::size_t j = 0; j < J; ++j) {
     tinygltf::Node n;
-    n.name = arm.joints[j].name;
+    n.name = names[j];
     const Vec3 head = joint_head(r, int(j));
     const Vec3 t = j == 0 ? to_gltf(head) : to_gltf(head) - to_gltf(joint_head(r, arm.joints[j].parent));
     n.translation = {t.x(), t.y(), t.z()};
@@ -646,11 +647,16 @@ ImportedClip read_gltf(const std::filesystem::path& path, const SkeletonTree& re
   const SkinMotion sm = skin_motion(path, fps);
   const std::size_t J = sm.sj.gnode.size();
   ImportedClip out;
-  out.rig = rig_for_joint_names(rest, sm.sj.names, sm.sj.parents, src);
+  std::vector<int> joint_index;
+  if (auto named = interchange::rig_named_by(rest, sm.sj.names, sm.sj.parents, joint_index)) {
+    out.rig = std::move(*named);  // a rig's own names, or its bones' Rigify names
+  } else {
+    out.rig = rig_for_joint_names(rest, sm.sj.names, sm.sj.parents, src);
+    joint_index.resize(J);
+    for (std::size_t j = 0; j < J; ++j) joint_index[j] = out.rig.armature.find(sm.sj.names[j]);
+  }
   const Armature& arm = out.rig.armature;
   out.clip.fps = sm.fps;
-  std::vector<int> joint_index(J);
-  for (std::size_t j = 0; j < J; ++j) joint_index[j] = arm.find(sm.sj.names[j]);
   for (const std::vector<Matrix4d>& D : sm.motion) {
     BoneTransforms T(arm.joints.size(), Eigen::Isometry3d::Identity());
     for (std::size_t j = 0; j < J; ++j) {

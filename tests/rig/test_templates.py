@@ -58,6 +58,17 @@ def retargeting(voxrig, work, rig):
           r.stdout[-400:] + r.stderr)
     cmp, r = run_json([voxrig, "compare", str(work / "fa" / "frame_0003.nrrd"), str(work / "fb" / "frame_0003.nrrd"), "--json"])
     check("the round trip through BVH regrows the same frame", cmp is not None and cmp["dice"] == 1.0, r.stdout[-300:])
+    # glb: the same Rigify names on its joint nodes, read back exactly (no retargeting).
+    glb = work / "clip.glb"
+    subprocess.run([voxrig, "export", str(rig), "--anim", str(anim), "-o", str(glb)], check=True)
+    raw = glb.read_bytes()
+    nodes = [n.get("name") for n in json.loads(raw[20:20 + int.from_bytes(raw[12:16], "little")])["nodes"]]
+    check("glb joint nodes follow Rigify: root, forearm.L, thigh.R, hand.L",
+          {"root", "forearm.L", "thigh.R", "hand.L"} <= set(nodes), str(nodes[:12]))
+    out, r = run_json([voxrig, "animate", str(rig), "--anim", str(glb), "-o", str(work / "fg"), "--format", "nrrd", "--json", "-q"])
+    check("the Rigify-named glb reads back exactly", out is not None and out.get("retarget") is None, r.stdout[-300:] + r.stderr)
+    cmp, r = run_json([voxrig, "compare", str(work / "fa" / "frame_0003.nrrd"), str(work / "fg" / "frame_0003.nrrd"), "--json"])
+    check("the round trip through glb regrows the same frame", cmp is not None and cmp["dice"] == 1.0, r.stdout[-300:])
     # --names mixamo: the bones under Mixamo's joint names, read back through the Mixamo map.
     mclip = work / "clip_mixamo.bvh"
     subprocess.run([voxrig, "export", str(rig), "--anim", str(anim), "--names", "mixamo", "-o", str(mclip)], check=True)

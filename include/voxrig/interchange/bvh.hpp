@@ -21,7 +21,8 @@
 //
 // Import reads files written here or by tools that keep the joint names (Blender re-exports do):
 // the names name the tree nodes, so the armature is rebuilt exactly and checked against the tree
-// (a different armature is an error). BVH: channels in any order, position channels on non-root
+// (a different armature is an error). A rig's files name its bones as bone_names() does (Rigify's
+// segment names for a template rig); glTF reads those back exactly, BVH through the Rigify map. BVH: channels in any order, position channels on non-root
 // joints must equal their offsets. glTF: any rest orientation (Blender's bone rolls); each frame's
 // bone transform is node-global x inverse bind, so rest-pose conventions cancel. Rotations
 // round-trip to 1e-9 degree (BVH text) and float precision (glTF, ~1e-7): regrown frames of a
