@@ -17,7 +17,7 @@ void register_rig(CLI::App& app) {
     TreeOptions tree;
     RigOptions rig;
     bool rigid = false;
-    std::string templ = "auto", detail = "body";
+    std::string templ = "auto", detail = "body", frame = "auto";
     LabelFlags labels;
     OutputSwitches sw;
   };
@@ -35,6 +35,10 @@ void register_rig(CLI::App& app) {
   c->add_option("--template", o->templ,
                 "humanoid, quadruped, auto (the better fit, else the geometric rig) or none (the geometric rig)")
       ->capture_default_str();
+  c->add_option("--frame", o->frame,
+                "which side is a template's .L: lps (+x, the patient's left), fit (up x front of the fitted body) or "
+                "auto (lps for DICOM and NIfTI input, whose world is the patient's LPS frame; fit otherwise)")
+      ->capture_default_str();
   c->add_option("--detail", o->detail, "body: the template's joints (hands, the fingers too, is not built yet and is refused)")
       ->capture_default_str();
   c->add_flag("--rigid", o->rigid, "poses turn bones rigidly (no blending near joints)");
@@ -49,6 +53,19 @@ void register_rig(CLI::App& app) {
   c->callback([o] {
     o->rig.blend = !o->rigid;
     o->rig.templ = parse_rig_template(o->templ);
+    if (o->frame != "auto" && o->frame != "fit" && o->frame != "lps")
+      throw InvalidArgument("--frame must be auto, fit or lps, not '" + o->frame + "'");
+    if (o->frame == "auto") {
+      std::string f;
+      try {
+        f = source_format(o->in.path, o->in.read_options());
+      } catch (const Error&) {
+        // a tree file, or an input the reader will refuse in its own words
+      }
+      o->rig.patient_frame = f == "dicom" || f == "nifti" || f == "nifti-gz";
+    } else {
+      o->rig.patient_frame = o->frame == "lps";
+    }
     if (o->detail != "body" && o->detail != "hands") throw InvalidArgument("--detail must be body or hands, not '" + o->detail + "'");
     if (o->detail == "hands") throw InvalidArgument("--detail hands: fingers are not rigged yet; --detail body rigs the body");
     o->skel.metric = parse_metric_kind(o->metric);
@@ -82,7 +99,7 @@ void register_rig(CLI::App& app) {
                   {"template_note", st.template_note.empty() ? nlohmann::json(nullptr) : nlohmann::json(st.template_note)},
                   {"fit_cost", st.fit_cost},
                   {"frame", st.templ == "none" ? nlohmann::json(nullptr)
-                                                : nlohmann::json{{"source", "fit"},
+                                                : nlohmann::json{{"source", st.frame_source},
                                                                  {"up", {st.up.x(), st.up.y(), st.up.z()}},
                                                                  {"front", {st.front.x(), st.front.y(), st.front.z()}},
                                                                  {"left", {st.left.x(), st.left.y(), st.left.z()}}}},

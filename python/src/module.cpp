@@ -701,8 +701,9 @@ void bind_distance_and_skeleton(py::module_& m) {
 
   m.def("rig", [](const Volume& v, const py::object& thinness, double alpha, bool lossless, const std::string& metric,
                   const py::object& threshold, const py::object& label, double significance, int bones, bool blend,
-                  const std::string& templ) {
+                  const std::string& templ, const std::string& frame) {
     const bool is_bool = is_bool_volume(v);
+    if (frame != "fit" && frame != "lps") throw InvalidArgument("frame must be 'fit' or 'lps', not '" + frame + "'");
     SkeletonOptions so = skeleton_options(thinness, lossless);
     so.metric = metric_kind(metric);
     so.validate();
@@ -712,6 +713,7 @@ void bind_distance_and_skeleton(py::module_& m) {
     ro.bones = bones;
     ro.blend = blend;
     ro.templ = parse_rig_template(templ);
+    ro.patient_frame = frame == "lps";
     ro.validate();
     const SegmentRule rule = rule_for(threshold, label);
     return make_tree(interruptible([&](Progress& p) {
@@ -723,7 +725,8 @@ void bind_distance_and_skeleton(py::module_& m) {
       return build_rig(tree, ro, &obj, p);
     }));
   }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("threshold"),
-     py::arg("label"), py::arg("significance"), py::arg("bones"), py::arg("blend"), py::arg("template") = "auto");
+     py::arg("label"), py::arg("significance"), py::arg("bones"), py::arg("blend"), py::arg("template") = "auto",
+     py::arg("frame") = "fit");
 }
 
 // The Tree class and tree files.

@@ -133,7 +133,8 @@ def skeleton_labels(labels: Volume | npt.NDArray[Any], *, thinness: float | None
 def rig(mask: Volume | npt.NDArray[Any], *, template: str = ..., significance: float = ..., bones: int = ..., blend: bool = ...,
         thinness: float | None = ..., alpha: float = ..., lossless: bool = ..., metric: str = ...,
         geometry: Geometry | None = ..., spacing: _Triple | None = ..., origin: _Triple | None = ...,
-        direction: npt.ArrayLike | None = ..., threshold: float | None = ..., label: float | None = ...) -> Tree: ...
+        direction: npt.ArrayLike | None = ..., threshold: float | None = ..., label: float | None = ...,
+        frame: str = ...) -> Tree: ...
 def render(data: Volume | Tree | npt.NDArray[Any], *, mode: str = ..., view: tuple[float, float] = ...,
            size: tuple[int, int] = ..., iso: float | None = ..., window: tuple[float, float] | None = ...,
            skeleton: Tree | None = ..., geometry: Geometry | None = ..., spacing: _Triple | None = ...,

@@ -201,8 +201,12 @@ def import_volume(context, path, *, threshold=None, label=None, series="", thinn
     t0 = time.perf_counter()
     vol = read_source(path, series)
     kw = {"thinness": thinness, "metric": metric, "threshold": threshold, "label": label}
+    # A DICOM or NIfTI scan's world is the patient's LPS frame: a template's .L is at +x there.
+    p, full = path.lower(), bpy.path.abspath(path)
+    dicom_dir = os.path.isdir(full) and not any(n.lower().endswith((".tif", ".tiff")) for n in os.listdir(full))
+    frame = "lps" if dicom_dir or p.endswith((".nii", ".nii.gz", ".dcm", ".dicom")) else "fit"
     try:
-        tree = (vr.rig(vol, bones=bones, significance=significance, template=template, **kw) if use_rig
+        tree = (vr.rig(vol, bones=bones, significance=significance, template=template, frame=frame, **kw) if use_rig
                 else vr.skeleton(vol, **kw))
     except vr.Error as e:
         raise VoxrigError(str(e)) from None

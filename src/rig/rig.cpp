@@ -853,7 +853,7 @@ SkeletonTree build_rig(const SkeletonTree& input, const RigOptions& opt, const R
         stats->bridges = added;
         stats->templ = fit.templ;
         stats->fit_cost = fit.cost;
-        stats->up = fit.up, stats->front = fit.front, stats->left = fit.left;
+        stats->up = fit.up, stats->front = fit.front, stats->left = fit.left, stats->frame_source = fit.frame_source;
       }
       return t;
     }

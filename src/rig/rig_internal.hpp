@@ -40,6 +40,7 @@ struct TemplateOutcome {
   std::string why;    // when not fitted: one line naming what is missing
   double cost = 0;
   Vec3 up = Vec3::Zero(), front = Vec3::Zero(), left = Vec3::Zero();
+  std::string frame_source = "fit";  // or "lps" (RigOptions::patient_frame)
   TreeRig rig;        // joints (names, kinds, parents) without limits
 };
 

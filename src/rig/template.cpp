@@ -669,9 +669,9 @@ struct Placed {
   int node = -1;
 };
 
-// The template's sides: .L is the character's own left, up x front.
-void sides(const Graph& g, Assignment& as, const Vec3& up, const Vec3& front, const Vec3& centre) {
-  const Vec3 left = up.cross(front);
+// The template's sides: .L is the character's own left, up x front; in a patient's LPS frame, +x.
+void sides(const Graph& g, Assignment& as, const Vec3& up, const Vec3& front, const Vec3& centre, bool lps) {
+  const Vec3 left = lps ? Vec3(Vec3::UnitX()) : up.cross(front);
   for (auto* pair : {&as.arms, &as.legs})
     if ((g.w[std::size_t((*pair)[0])] - centre).dot(left) < (g.w[std::size_t((*pair)[1])] - centre).dot(left))
       std::swap((*pair)[0], (*pair)[1]);
@@ -679,7 +679,7 @@ void sides(const Graph& g, Assignment& as, const Vec3& up, const Vec3& front, co
 
 // Proportions along the chains, from Rigify's human and wolf metarigs (fractions of arc length);
 // the shape's own bends and narrowings refine them where it shows them.
-void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& up_out, Vec3& front_out) {
+void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& up_out, Vec3& front_out, bool lps) {
   const Graph& g = B.g;
   const int P = as.pelvis;
   B.reroot(P);
@@ -703,7 +703,7 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
   Vec3 fwd = with_feet == 2 || knees.norm() < 1e-9 ? feet : knees;
   if (fwd.norm() < 1e-9) fwd = up.unitOrthogonal();
   fwd = unit(fwd);
-  sides(g, as, up, fwd, g.w[std::size_t(P)]);
+  sides(g, as, up, fwd, g.w[std::size_t(P)], lps);
   up_out = up, front_out = fwd;
   out.push_back({"pelvis", "", P});
   // Head chain from the arms' fork: the neck is where the radius falls from the chest's to the
@@ -846,7 +846,7 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
   }
 }
 
-void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& up_out, Vec3& front_out) {
+void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& up_out, Vec3& front_out, bool lps) {
   const Graph& g = B.g;
   const int P = as.pelvis, C = as.chest;
   B.reroot(P);
@@ -856,7 +856,7 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
   const Vec3 up = unit(-down);
   Vec3 fwd = g.w[std::size_t(C)] - g.w[std::size_t(P)];
   fwd = unit(fwd - fwd.dot(up) * up);
-  sides(g, as, up, fwd, 0.5 * (g.w[std::size_t(P)] + g.w[std::size_t(C)]));
+  sides(g, as, up, fwd, 0.5 * (g.w[std::size_t(P)] + g.w[std::size_t(C)]), lps);
   up_out = up, front_out = fwd;
   out.push_back({"pelvis", "", P});
   // Neck and head on the path from the front legs' fork to the head's end: the neck where the
@@ -1066,8 +1066,8 @@ TemplateOutcome fit_template(SkeletonTree& t, Bridged& b, const RestObject* obj,
   std::vector<Placed> placed;
   Vec3 up, front;
   try {
-    if (pick->templ == RigTemplate::humanoid) place_humanoid(B, as, placed, up, front);
-    else place_quadruped(B, as, placed, up, front);
+    if (pick->templ == RigTemplate::humanoid) place_humanoid(B, as, placed, up, front, opt.patient_frame);
+    else place_quadruped(B, as, placed, up, front, opt.patient_frame);
   } catch (const TooShort&) {
     res.why = "the " + std::string(to_string(pick->templ)) + " template's chains are too short for its joints";
     return res;
@@ -1153,6 +1153,12 @@ TemplateOutcome fit_template(SkeletonTree& t, Bridged& b, const RestObject* obj,
   res.templ = std::string(to_string(pick->templ));
   res.cost = pick->as.cost;
   res.up = up, res.front = front, res.left = up.cross(front);
+  if (opt.patient_frame) {
+    // Left is the patient's (+x), across up; front follows (left = up x front).
+    const Vec3 x = Vec3::UnitX() - Vec3::UnitX().dot(up) * up;
+    if (x.norm() > 1e-9) res.left = x.normalized(), res.front = res.left.cross(up);
+    res.frame_source = "lps";
+  }
   res.rig = std::move(rig);
   return res;
 }

@@ -163,6 +163,33 @@ def main():
                                    check=True).stdout)["joints"]
     at = {j["name"]: j["world"] for j in js}
     check(".L is the character's left", at["wrist.L"][0] > at["wrist.R"][0] and at["knee.L"][0] > at["knee.R"][0])
+    # A patient's frame: in a NIfTI file the world is LPS, so .L is at +x whatever way the body
+    # faces; the fit's own frame (--frame fit) puts .L on the character's own left. The A-pose
+    # human turned to face +y: its own left is at -x.
+    model = json.loads((work / "human_A.model.json").read_text())
+    g = model["grid"]
+    for n in model["nodes"]:
+        n["position"][0], n["position"][1] = -n["position"][0], -n["position"][1]
+    g["origin"] = [-(g["origin"][0] + (g["dims"][0] - 1) * g["spacing"][0]),
+                   -(g["origin"][1] + (g["dims"][1] - 1) * g["spacing"][1]), g["origin"][2]]
+    (work / "turned.model.json").write_text(json.dumps(model))
+    subprocess.run([voxrig, "model", str(work / "turned.model.json"), "-o", str(work / "turned.nii.gz"), "-q"], check=True)
+    for frame, source, sign in (("auto", "lps", 1), ("fit", "fit", -1)):
+        out, r = run_json([voxrig, "rig", str(work / "turned.nii.gz"), "-o", str(work / f"turned_{frame}.json"), "--frame",
+                           frame, "--json", "-q"])
+        ok = out is not None and out["template"] == "humanoid" and out["frame"]["source"] == source
+        if ok:
+            tj = {j["name"]: j["world"] for j in json.loads(subprocess.run(
+                [voxrig, "joints", str(work / f"turned_{frame}.json"), "--json"], capture_output=True, text=True,
+                check=True).stdout)["joints"]}
+            ok = sign * (tj["wrist.L"][0] - tj["wrist.R"][0]) > 0 and sign * (tj["knee.L"][0] - tj["knee.R"][0]) > 0
+            ok = ok and sign * out["frame"]["left"][0] > 0.9
+        check(f"--frame {frame} on a NIfTI body facing +y: .L at {'+' if sign > 0 else '-'}x, frame source {source}", ok,
+              r.stdout[-400:] + r.stderr)
+    r = subprocess.run([voxrig, "rig", str(work / "turned.nii.gz"), "-o", str(work / "tf.json"), "--frame", "up"],
+                       capture_output=True, text=True)
+    check("--frame up fails in one line", r.returncode != 0 and len(r.stderr.strip().splitlines()) == 1 and "--frame" in r.stderr,
+          r.stderr)
     # The limbs end in tips past their last joint: the hand and the paw bones (Rigify's arm and
     # paw rigs need them), each at least a few voxels long and farther out than the joint before.
     def dist(a, b):

@@ -76,6 +76,9 @@ struct RigOptions {
   double narrowing = 2.0;     // radius ratio that makes a joint (> 1)
   bool blend = true;          // poses blend the bone transforms near joints
   RigTemplate templ = RigTemplate::automatic;
+  /// The world is the patient's LPS frame (a DICOM series, a NIfTI file): a template's .L side is
+  /// the one at +x, the patient's left. Otherwise the sides come from the fit (up x front).
+  bool patient_frame = false;
   void validate() const;      // throws InvalidArgument
 };
 
@@ -92,7 +95,8 @@ struct RigStats {
   std::string templ = "none";   // the template the joints follow: humanoid, quadruped or none
   std::string template_note;    // why no template was used (automatic), empty otherwise
   double fit_cost = 0;          // the fit's cost (lower is better; 0 without a template)
-  Vec3 up = Vec3::Zero(), front = Vec3::Zero(), left = Vec3::Zero();  // world, from the fit
+  Vec3 up = Vec3::Zero(), front = Vec3::Zero(), left = Vec3::Zero();  // world
+  std::string frame_source = "fit";  // "fit" (up x front), or "lps" (left = +x, patient_frame)
 };
 
 /// The rigged tree: the input's nodes plus bridges, renumbered breadth-first (parents first),
