@@ -2,9 +2,11 @@
 #   build/voxrig blender-addon -o /tmp/voxrig_blender.zip
 #   build/voxrig generate insect -o /tmp/insect.nrrd
 #   HOME=$(mktemp -d) blender -b --factory-startup --python scripts/blender_renders.py -- \
-#       /tmp/voxrig_blender.zip /tmp/insect.nrrd docs/images [CT.nrrd]
+#       /tmp/voxrig_blender.zip /tmp/insect.nrrd docs/images [CT.nrrd|-] [FIGURE.nrrd]
 # Renders the insect at rest and posed by its armature (the rig's bones drawn as thin sticks, as
-# Cycles does not draw armatures), and, given a CT as NRRD, the skull regrown from it at 226 HU.
+# Cycles does not draw armatures), and, given a CT as NRRD, the skull regrown from it at 226 HU;
+# given the figure (voxrig generate figure), its humanoid template as a Rigify metarig, Rigify's
+# generated control rig posed by its FK controls, and the volume following its deform bones.
 import math
 import os
 import sys
@@ -14,7 +16,8 @@ from mathutils import Quaternion, Vector
 
 argv = sys.argv[sys.argv.index("--") + 1:]
 zip_path, insect, outdir = argv[:3]
-ct = argv[3] if len(argv) > 3 else None
+ct = argv[3] if len(argv) > 3 and argv[3] != "-" else None
+figure = argv[4] if len(argv) > 4 else None
 
 bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
 bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -52,8 +55,9 @@ def camera(scene, target, direction, distance, lens=50):
     return cam
 
 
-def sticks(scene, arm):
-    """Thin emissive cylinders along the posed bones (what the viewport shows as the armature)."""
+def sticks(scene, arm, only=None):
+    """Thin emissive cylinders along the posed bones (what the viewport shows as the armature);
+    `only`: a name prefix the bones drawn have (a generated rig's DEF- bones)."""
     mat = bpy.data.materials.new("bone")
     mat.use_nodes = True
     nodes = mat.node_tree.nodes
@@ -64,7 +68,7 @@ def sticks(scene, arm):
     mat.node_tree.links.new(em.outputs[0], nodes["Material Output"].inputs["Surface"])
     made = []
     for pb in arm.pose.bones:
-        if pb.parent is None:
+        if (pb.parent is None and only is None) or (only is not None and not pb.name.startswith(only)):
             continue
         h, t = arm.matrix_world @ pb.head, arm.matrix_world @ pb.tail
         bpy.ops.mesh.primitive_cylinder_add(radius=0.9, depth=(t - h).length, location=(h + t) / 2, vertices=12)
@@ -128,3 +132,35 @@ if ct:
                      (w[:, 2].min() + w[:, 2].max()) / 2))
     camera(scene, centre, Vector((0.8, -1.0, 0.35)), 620)
     render(scene, os.path.join(outdir, "blender_skull.png"))
+
+# The figure as a Rigify metarig; Rigify's generated rig turned by its FK controls.
+if figure:
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.preferences.addon_enable(module="voxrig_blender")
+    scene = bpy.context.scene
+    setup_render(scene, 560, 440, 48)
+    assert bpy.ops.voxrig.import_volume(filepath=figure, template="HUMANOID", thinness=2.0) == {"FINISHED"}
+    meta = bpy.context.view_layer.objects.active
+    mat = meta.voxrig.volume.data.materials[0]
+    mat.node_tree.nodes["Principled Volume"].inputs["Density"].default_value = 0.5  # the deform bones show through
+    assert bpy.ops.pose.rigify_generate() == {"FINISHED"}
+    rig = meta.data.rigify_target_rig
+    pbs = rig.pose.bones
+    for side in ("L", "R"):
+        pbs["upper_arm_parent." + side]["IK_FK"] = 1.0
+        pbs["thigh_parent." + side]["IK_FK"] = 1.0
+    turns = {"forearm_fk.L": ((1, 0, 0), 70), "upper_arm_fk.R": ((1, 0, 0), -40), "thigh_fk.L": ((1, 0, 0), -50),
+             "shin_fk.L": ((1, 0, 0), 60)}
+    for n, (axis, deg) in turns.items():
+        pbs[n].rotation_mode = "QUATERNION"
+        pbs[n].rotation_quaternion = Quaternion(axis, math.radians(deg))
+    bpy.context.view_layer.update()
+    bpy.context.view_layer.objects.active = rig
+    assert bpy.ops.voxrig.regrow() == {"FINISHED"}
+    rig.hide_render = True
+    w = live.state(meta).tree.nodes["world"]
+    centre = Vector(((w[:, 0].min() + w[:, 0].max()) / 2, (w[:, 1].min() + w[:, 1].max()) / 2,
+                     (w[:, 2].min() + w[:, 2].max()) / 2))
+    camera(scene, centre, Vector((0.35, -1.0, 0.25)), 290)
+    sticks(scene, rig, only="DEF-")
+    render(scene, os.path.join(outdir, "blender_figure_rigify.png"))
