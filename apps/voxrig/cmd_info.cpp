@@ -91,13 +91,13 @@ void print_volume_info(const std::string& p, const std::string& format, const An
   const bool grey_like = labels && labels->size() > 64 &&
                          labels->back().label - labels->front().label + 1 == double(labels->size());
   if (grey_like) {
-    std::cout << "  distinct " << labels->size() << " values, every one from " << labels->front().label << " to "
-              << labels->back().label << " (a grey image; if it is a label map, --json lists them with voxel counts)\n";
+    std::cout << "  distinct " << labels->size() << " values, every one from " << value_text(labels->front().label) << " to "
+              << value_text(labels->back().label) << " (a grey image; if it is a label map, --json lists them with voxel counts)\n";
   } else if (labels) {
     std::cout << "  labels   " << labels->size() << " present:";
     for (std::size_t i = 0; i < labels->size() && i < 12; ++i)
-      std::cout << (i ? ", " : " ") << (*labels)[i].label << " (" << counted((*labels)[i].voxels, "voxel") << ")";
-    if (labels->size() > 12) std::cout << ", ... " << labels->back().label << " (--json lists all)";
+      std::cout << (i ? ", " : " ") << value_text((*labels)[i].label) << " (" << counted((*labels)[i].voxels, "voxel") << ")";
+    if (labels->size() > 12) std::cout << ", ... " << value_text(labels->back().label) << " (--json lists all)";
     std::cout << "\n";
   }
 }
@@ -138,7 +138,8 @@ void run_info(const InfoArgs& o) {
   j["labels"] = nullptr;
   if (labels) {
     j["labels"] = nlohmann::json::array();
-    for (const auto& l : *labels) j["labels"].push_back({{"label", l.label}, {"voxels", l.voxels}});
+    for (const auto& l : *labels)  // integer volumes: integer labels
+      j["labels"].push_back({{"label", static_cast<long long>(l.label)}, {"voxels", l.voxels}});
   }
   if (box) j["bounding_box"] = {{"lo", box->lo}, {"hi", box->hi}};
   else j["bounding_box"] = nullptr;

@@ -1,4 +1,5 @@
 #include "voxrig/core/segment.hpp"
+#include "voxrig/core/text.hpp"
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -51,11 +52,7 @@ NonFinite non_finite(const AnyGrid& volume) {
 }
 
 namespace {
-std::string num(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
+std::string num(double v) { return value_text(v); }
 }  // namespace
 
 Mask segment(const AnyGrid& volume, const SegmentRule& rule) {

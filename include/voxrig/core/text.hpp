@@ -1,6 +1,6 @@
 #pragma once
-// Small text helpers: counts with their nouns and numbers without "-0" (for messages), and Base64
-// (for data URIs).
+// Small text helpers: counts with their nouns, numbers without "-0" and labels as integers (for
+// messages), and Base64 (for data URIs).
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -19,6 +19,11 @@ inline std::string counted(std::uint64_t n, std::string_view one, std::string_vi
 
 /// x, with -0 printed as 0 (a direction cosine of -0.0 is a 0).
 inline double no_negative_zero(double x) { return x == 0 ? 0.0 : x; }
+
+/// A label or voxel value as text: an integral value as an integer ("13614400", never
+/// "1.36144e+07": a uint32 label map's labels are integers), any other as the shortest form
+/// that reads back.
+std::string value_text(double v);
 
 /// Base64 of bytes (RFC 4648, with padding).
 std::string base64(const std::vector<std::uint8_t>& bytes);
