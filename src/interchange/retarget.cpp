@@ -3,7 +3,6 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -49,9 +48,8 @@ const std::map<std::string, std::string>& rigify_quadruped_segments() {
                                          {"head", "spine.009"}, {"head.tip", "spine.011"}, {"tail", "tail"},
                                          {"tail.tip", "tail.tip"}};
     for (int k = 1; k <= 16; ++k) {
-      char b[16];
-      std::snprintf(b, sizeof b, "tail.%03d", k);
-      r["tail." + std::to_string(k)] = b;
+      const std::string n = std::to_string(k);
+      r["tail." + n] = "tail." + std::string(3 - std::min<std::size_t>(3, n.size()), '0') + n;  // tail.001
     }
     for (const std::string s : {".L", ".R"}) {
       r["shoulder" + s] = "shoulder" + s;
