@@ -381,14 +381,13 @@ struct Shape {
   static long long cell_key(int i, int j, int k) {
     return ((static_cast<long long>(k) + 1048576) * 2097152 + (j + 1048576)) * 2097152 + (i + 1048576);
   }
-  // Whether node p's ball lies inside a deeper ball of the object whose centre is a tree node of
-  // another part (not the chain being measured): a node of a path the spanning tree runs along the
-  // inside of a noisy surface, parallel to the limb's own axis, is covered by the limb's balls and
-  // adds nothing to the shape. A limb's own medial nodes are their own deepest balls, or deepest
-  // at a node of their own chain, and are never covered.
+  // Whether node p's ball lies inside the ball, at least twice as thick, of an unpruned node
+  // outside the chain being measured, give or take `tol`: a node of a path that the spanning tree
+  // runs along the inside of a noisy surface, parallel to a limb's own axis, is covered by the
+  // limb's balls and adds nothing to the shape. A limb's own end reaches out of every other ball.
   bool covered(int p) const {
     if (cells.empty()) return false;
-    const double tol = 2.0 * floor_mm;  // a bump's height, as significance() allows
+    const double tol = 2.0 * floor_mm;  // four voxels: a bump's height, and the skeleton's slop
     const Vec3& x = w[std::size_t(p)];
     const double rp = r[std::size_t(p)];
     if (2 * rp > rmax) return false;  // only a thin node can lie inside another's ball
