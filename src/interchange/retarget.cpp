@@ -19,24 +19,34 @@ using Eigen::Quaterniond;
 
 namespace interchange {
 
-const std::map<std::string, std::string>& rigify_segments() {
-  static const std::map<std::string, std::string> m = [] {
-    std::map<std::string, std::string> r{{"spine", "spine"}, {"spine.1", "spine.001"}, {"chest", "spine.002"},
-                                         {"neck", "spine.003"}, {"head", "spine.004"}, {"head.tip", "spine.006"}};
-    for (const std::string s : {".L", ".R"}) {
-      r["clavicle" + s] = "clavicle_root" + s;
-      r["shoulder" + s] = "shoulder" + s;
-      r["elbow" + s] = "upper_arm" + s;
-      r["wrist" + s] = "forearm" + s;
-      r["hand" + s + ".tip"] = "hand" + s;
-      r["hip" + s] = "pelvis" + s;
-      r["knee" + s] = "thigh" + s;
-      r["ankle" + s] = "shin" + s;
-      r["toe" + s] = "foot" + s;
-      r["toe" + s + ".tip"] = "toe" + s;
+namespace {
+
+using Pairs = std::initializer_list<std::pair<const char*, const char*>>;
+
+// Tail joint -> Rigify segment: the trunk's as given, each limb's on both sides ("knee" ->
+// "thigh" gives knee.L -> thigh.L; a '%' in the joint is where its side goes: "toe%.tip").
+std::map<std::string, std::string> segment_table(Pairs trunk, Pairs limbs) {
+  std::map<std::string, std::string> r;
+  for (const auto& [joint, segment] : trunk) r[joint] = segment;
+  for (const std::string side : {".L", ".R"})
+    for (const auto& [joint, segment] : limbs) {
+      std::string j = joint;
+      const auto at = j.find('%');
+      j = at == std::string::npos ? j + side : j.replace(at, 1, side);
+      r[j] = segment + side;
     }
-    return r;
-  }();
+  return r;
+}
+
+}  // namespace
+
+const std::map<std::string, std::string>& rigify_segments() {
+  static const std::map<std::string, std::string> m = segment_table(
+      {{"spine", "spine"}, {"spine.1", "spine.001"}, {"chest", "spine.002"}, {"neck", "spine.003"}, {"head", "spine.004"},
+       {"head.tip", "spine.006"}},
+      {{"clavicle", "clavicle_root"}, {"shoulder", "shoulder"}, {"elbow", "upper_arm"}, {"wrist", "forearm"},
+       {"hand%.tip", "hand"}, {"hip", "pelvis"}, {"knee", "thigh"}, {"ankle", "shin"}, {"toe", "foot"},
+       {"toe%.tip", "toe"}});
   return m;
 }
 
@@ -44,24 +54,15 @@ const std::map<std::string, std::string>& rigify_quadruped_segments() {
   // After the wolf metarig, whose spine runs from the tail's tip (spine) to the head (spine.011):
   // the trunk is spine.004 on, the neck spine.009, the head spine.011.
   static const std::map<std::string, std::string> m = [] {
-    std::map<std::string, std::string> r{{"spine", "spine.004"}, {"chest", "spine.005"}, {"neck", "spine.008"},
-                                         {"head", "spine.009"}, {"head.tip", "spine.011"}, {"tail", "tail"},
-                                         {"tail.tip", "tail.tip"}};
+    std::map<std::string, std::string> r = segment_table(
+        {{"spine", "spine.004"}, {"chest", "spine.005"}, {"neck", "spine.008"}, {"head", "spine.009"},
+         {"head.tip", "spine.011"}, {"tail", "tail"}, {"tail.tip", "tail.tip"}},
+        {{"shoulder", "shoulder"}, {"elbow", "front_thigh"}, {"wrist", "front_shin"}, {"front_toe", "front_foot"},
+         {"front_toe%.tip", "front_toe"}, {"hip", "pelvis"}, {"knee", "thigh"}, {"ankle", "shin"}, {"toe", "foot"},
+         {"toe%.tip", "toe"}});
     for (int k = 1; k <= 16; ++k) {
       const std::string n = std::to_string(k);
       r["tail." + n] = "tail." + std::string(3 - std::min<std::size_t>(3, n.size()), '0') + n;  // tail.001
-    }
-    for (const std::string s : {".L", ".R"}) {
-      r["shoulder" + s] = "shoulder" + s;
-      r["elbow" + s] = "front_thigh" + s;
-      r["wrist" + s] = "front_shin" + s;
-      r["front_toe" + s] = "front_foot" + s;
-      r["front_toe" + s + ".tip"] = "front_toe" + s;
-      r["hip" + s] = "pelvis" + s;
-      r["knee" + s] = "thigh" + s;
-      r["ankle" + s] = "shin" + s;
-      r["toe" + s] = "foot" + s;
-      r["toe" + s + ".tip"] = "toe" + s;
     }
     return r;
   }();
