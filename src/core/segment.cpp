@@ -51,9 +51,6 @@ NonFinite non_finite(const AnyGrid& volume) {
       volume);
 }
 
-namespace {
-std::string num(double v) { return value_text(v); }
-}  // namespace
 
 Mask segment(const AnyGrid& volume, const SegmentRule& rule) {
   rule.validate();
@@ -67,8 +64,8 @@ Mask segment(const AnyGrid& volume, const SegmentRule& rule) {
   Mask m = segment_values(volume, rule);
   if (rule.mode == SegmentRule::Mode::label && count_nonzero(m) == 0) {
     const auto labels = label_counts(volume);
-    if (!labels) throw InvalidData("label " + num(rule.value) + " is not in the volume (it is not a label map: a float volume, or over 100000 distinct values)");
-    throw InvalidData("label " + num(rule.value) + " is not in the volume; it holds " + describe_labels(*labels) +
+    if (!labels) throw InvalidData("label " + value_text(rule.value) + " is not in the volume (it is not a label map: a float volume, or over 100000 distinct values)");
+    throw InvalidData("label " + value_text(rule.value) + " is not in the volume; it holds " + describe_labels(*labels) +
                       " (voxrig info lists them with their voxel counts)");
   }
   return m;
@@ -105,13 +102,13 @@ std::optional<std::vector<LabelCount>> label_counts(const AnyGrid& volume, std::
 std::string describe_labels(const std::vector<LabelCount>& labels, std::size_t shown) {
   if (labels.empty()) return "no labels";
   std::string s = std::to_string(labels.size()) + (labels.size() == 1 ? " label" : " labels");
-  if (labels.size() > 1) s += " from " + num(labels.front().label) + " to " + num(labels.back().label);
+  if (labels.size() > 1) s += " from " + value_text(labels.front().label) + " to " + value_text(labels.back().label);
   s += ": ";
   const std::size_t head = labels.size() <= shown ? labels.size() : shown - shown / 3, tail = labels.size() <= shown ? 0 : shown / 3;
-  for (std::size_t i = 0; i < head; ++i) s += (i ? ", " : "") + num(labels[i].label);
+  for (std::size_t i = 0; i < head; ++i) s += (i ? ", " : "") + value_text(labels[i].label);
   if (tail) {
     s += ", ...";
-    for (std::size_t i = labels.size() - tail; i < labels.size(); ++i) s += ", " + num(labels[i].label);
+    for (std::size_t i = labels.size() - tail; i < labels.size(); ++i) s += ", " + value_text(labels[i].label);
   }
   return s;
 }

@@ -9,13 +9,11 @@ namespace voxrig {
 std::string value_text(double v) {
   if (std::isfinite(v) && v == std::floor(v) && std::fabs(v) < 9007199254740992.0)  // 2^53: exact
     return std::to_string(static_cast<long long>(v));
+  // The shortest form that reads back as v (17 significant digits always do).
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  // the shortest of the forms that read back as v
-  for (int prec = 6; prec < 17; ++prec) {
-    char b2[32];
-    std::snprintf(b2, sizeof b2, "%.*g", prec, v);
-    if (std::strtod(b2, nullptr) == v) return b2;
+  for (int prec = 6; prec <= 17; ++prec) {
+    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+    if (std::strtod(buf, nullptr) == v) break;
   }
   return buf;
 }
