@@ -145,10 +145,10 @@ def rigify_layout(joints, bone_names, kind):
             x = up - up.dot(y) * y
         x = _unit(x, (1, 0, 0))
         parent_bone = None if bone == trunk else trunk if parent == root else bone_of[parent]
+        rtype, params = types.get(bone, (None, {}))
         out.append({"name": bone, "joint": name, "head": head, "tail": w, "parent": parent_bone,
-                    "connect": parent_bone is not None and parent != root and bone not in types, "build": True,
-                    "z_axis": np.cross(x, y), "rigify_type": types.get(bone, (None, {}))[0],
-                    "rigify_parameters": types.get(bone, (None, {}))[1]})
+                    "connect": parent_bone is not None and parent != root and rtype is None, "build": True,
+                    "z_axis": np.cross(x, y), "rigify_type": rtype, "rigify_parameters": params})
     if kind == "humanoid":
         # Rigify's leg rig rolls the foot about a heel bone: across the heel, under the ankle.
         for s, out_dir in ((".L", left), (".R", -left)):
