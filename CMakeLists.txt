@@ -114,12 +114,14 @@ add_library(voxrig_core
   src/regrow/reconstruct.cpp
   src/regrow/grey.cpp
   src/generate/shapes.cpp
+  src/generate/neurites.cpp
   src/pose/limb.cpp
   src/pose/armature.cpp
   src/pose/pose.cpp
   src/pose/animation.cpp
   src/path/centerline.cpp
   src/path/network.cpp
+  src/path/centerline_tree.cpp
   src/path/path_io.cpp
   src/path/centerline_formats.cpp
   src/filter/filter.cpp

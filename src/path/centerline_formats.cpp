@@ -2,6 +2,9 @@
 #include "voxrig/path/centerline_formats.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <unordered_map>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -68,6 +71,62 @@ void write_swc(const std::filesystem::path& path, const SkeletonTree& t) {
       << (n.parent < 0 ? -1 : n.parent + 1) << "\n";
   }
   write_text_file(path, o.str());
+}
+
+SkeletonTree read_swc(const std::filesystem::path& path, const Provenance& header) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw IoError("cannot read '" + path.string() + "'");
+  SkeletonTree t;
+  static_cast<Provenance&>(t) = header;
+  const double mm = t.metric.unit_mm(t.grid);
+  std::unordered_map<long long, int> index;
+  std::vector<long long> parent_id;
+  std::string line;
+  long line_no = 0;
+  while (std::getline(f, line)) {
+    ++line_no;
+    const std::size_t at = line.find_first_not_of(" \t\r");
+    if (at == std::string::npos || line[at] == '#') continue;
+    std::istringstream in(line);
+    long long id = 0, type = 0, parent = 0;
+    double x = 0, y = 0, z = 0, r = 0;
+    if (!(in >> id >> type >> x >> y >> z >> r >> parent) || !std::isfinite(x) || !std::isfinite(y) ||
+        !std::isfinite(z) || !(r >= 0) || !std::isfinite(r))
+      throw InvalidData("'" + path.string() + "' line " + std::to_string(line_no) +
+                        ": expected 'id type x y z radius parent' with a radius >= 0");
+    if (!index.emplace(id, int(t.nodes.size())).second)
+      throw InvalidData("'" + path.string() + "' line " + std::to_string(line_no) + ": id " + std::to_string(id) + " repeats");
+    TreeNode n;
+    n.position = t.grid.world_to_index(Vec3(x, y, z));
+    for (int a = 0; a < 3; ++a) n.voxel[std::size_t(a)] = int(std::lround(n.position[a]));
+    n.dt = r / mm;
+    t.nodes.push_back(n);
+    parent_id.push_back(parent);
+  }
+  if (t.nodes.empty()) throw InvalidData("'" + path.string() + "' holds no SWC node");
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    if (parent_id[i] == -1) {
+      t.roots.push_back(int(i));
+      continue;
+    }
+    const auto it = index.find(parent_id[i]);
+    if (it == index.end())
+      throw InvalidData("'" + path.string() + "': node " + std::to_string(i + 1) + "'s parent " +
+                        std::to_string(parent_id[i]) + " is no id of the file");
+    t.nodes[i].parent = it->second;
+  }
+  // Every node reaches a root: no cycle.
+  std::vector<char> state(t.nodes.size(), 0);  // 0 unseen, 1 on the walk, 2 reaches a root
+  std::vector<int> walk;
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    int u = int(i);
+    walk.clear();
+    while (u >= 0 && state[std::size_t(u)] == 0) state[std::size_t(u)] = 1, walk.push_back(u), u = t.nodes[std::size_t(u)].parent;
+    if (u >= 0 && state[std::size_t(u)] == 1) throw InvalidData("'" + path.string() + "': the parent links form a cycle");
+    for (int v : walk) state[std::size_t(v)] = 2;
+  }
+  t.root = t.roots.empty() ? 0 : t.roots[0];
+  return t;
 }
 
 void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& t) {

@@ -11,6 +11,9 @@
 #include <cstdlib>
 #include <memory>
 #include <fstream>
+#include <functional>
+#include <optional>
+#include <tuple>
 #include <limits>
 #include <mutex>
 #include <unordered_map>
@@ -21,6 +24,8 @@
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
 #include "voxrig/core/text.hpp"
+#include "voxrig/path/centerline_formats.hpp"
+#include "voxrig/path/centerline_tree.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
@@ -152,8 +157,8 @@ Mask box_mask(const LabelRuns& L, const Geometry& grid) {
 
 // 26-connected pieces of a label from its runs (raster order), by union-find: each run joins
 // the runs of the four rows before it ((y-1, z), and y-1, y, y+1 of z-1) that overlap it or touch
-// it diagonally. O(runs).
-std::size_t pieces_of(const LabelRuns& L, int ny) {
+// it diagonally. O(runs). With `ids`, each run's piece, numbered 0.. in order of first run.
+std::size_t pieces_of(const LabelRuns& L, int ny, std::vector<std::uint32_t>* ids = nullptr) {
   const std::vector<Run>& runs = L.runs;
   const Box3& b = L.entry.box;
   const int by = b.hi[1] - b.lo[1] + 1, bz = b.hi[2] - b.lo[2] + 1;
@@ -189,7 +194,29 @@ std::size_t pieces_of(const LabelRuns& L, int ny) {
       }
     }
   }
+  if (ids) {
+    ids->assign(runs.size(), 0);
+    std::vector<std::uint32_t> number(runs.size(), std::numeric_limits<std::uint32_t>::max());
+    std::uint32_t next = 0;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      std::uint32_t& k = number[find(std::uint32_t(i))];
+      if (k == std::numeric_limits<std::uint32_t>::max()) k = next++;
+      (*ids)[i] = k;
+    }
+  }
   return pieces;
+}
+
+// The run holding full-grid voxel v (runs in raster order), or -1.
+long run_at(const LabelRuns& L, const Index3& v, int ny) {
+  const std::uint32_t row = std::uint32_t(v[1]) + std::uint32_t(ny) * std::uint32_t(v[2]);
+  const auto it = std::upper_bound(L.runs.begin(), L.runs.end(), std::pair<std::uint32_t, int>(row, v[0]),
+                                   [](const std::pair<std::uint32_t, int>& a, const Run& r) {
+                                     return a.first < r.row || (a.first == r.row && a.second < r.x0);
+                                   });
+  if (it == L.runs.begin()) return -1;
+  const Run& r = *(it - 1);
+  return r.row == row && v[0] < r.x0 + r.len ? long(it - 1 - L.runs.begin()) : -1;
 }
 
 // A skeleton's voxels moved by `delta`, onto `grid`.
@@ -203,19 +230,255 @@ Skeleton shifted(Skeleton s, const Index3& delta, const Geometry& grid) {
 std::int64_t key(std::int64_t v) { return v; }
 std::int64_t key(const LabelRuns& L) { return L.entry.label; }
 
+// A label's piece bookkeeping, with a centreline or a dust threshold: each run's piece and each
+// piece's voxels.
+struct Pieces {
+  std::vector<std::uint32_t> of_run;
+  std::vector<std::uint64_t> voxels;
+  long of(const LabelRuns& L, const Index3& full, int ny) const {
+    const long r = run_at(L, full, ny);
+    return r < 0 ? -1 : long(of_run[std::size_t(r)]);
+  }
+};
+
+std::string dust_reason(std::uint64_t voxels, std::uint64_t dust) {
+  return "dust: " + counted(voxels, "voxel") + ", under --dust " + std::to_string(dust);
+}
+
+Index3 box_extent(const Box3& b) { return {b.hi[0] - b.lo[0] + 1, b.hi[1] - b.lo[1] + 1, b.hi[2] - b.lo[2] + 1}; }
+
+// Keeps the skeletal voxels (box indexes) of pieces at or above the dust threshold; has[p]: piece
+// p kept one.
+void drop_dust(Skeleton& s, const LabelRuns& L, const Pieces& P, std::uint64_t dust, int ny, std::vector<char>& has) {
+  const Index3 lo = L.entry.box.lo;
+  has.assign(P.voxels.size(), 0);
+  std::size_t kept = 0;
+  for (const SkeletalVoxel& v : s.voxels) {
+    const long p = P.of(L, {v.voxel[0] + lo[0], v.voxel[1] + lo[1], v.voxel[2] + lo[2]}, ny);
+    if (p < 0 || P.voxels[std::size_t(p)] < dust) continue;
+    has[std::size_t(p)] = 1;
+    s.voxels[kept++] = v;
+  }
+  s.voxels.resize(kept);
+}
+
+// The deepest voxel (box indexes) of every piece, by the DT `dt` (box indexes) over its runs in
+// the rows [z0, z1] (box), x in [x0, x1]: called once on the whole box, or once per tile core.
+template <class Dt>
+void deepest_of_pieces(const LabelRuns& L, const Pieces& P, int ny, const Box3& core, const Dt& dt,
+                       std::vector<SkeletalVoxel>& deepest) {
+  const Index3 lo = L.entry.box.lo;
+  if (deepest.size() != P.voxels.size()) deepest.assign(P.voxels.size(), SkeletalVoxel{{0, 0, 0}, -1.0, 0.0, false});
+  for (std::size_t i = 0; i < L.runs.size(); ++i) {
+    const Run& r = L.runs[i];
+    const int y = int(r.row % std::uint32_t(ny)) - lo[1], z = int(r.row / std::uint32_t(ny)) - lo[2];
+    if (y < core.lo[1] || y > core.hi[1] || z < core.lo[2] || z > core.hi[2]) continue;
+    SkeletalVoxel& best = deepest[P.of_run[i]];
+    const int x0 = std::max(r.x0 - lo[0], core.lo[0]), x1 = std::min(r.x0 - lo[0] + r.len - 1, core.hi[0]);
+    for (int x = x0; x <= x1; ++x) {
+      const double d = dt(x, y, z);
+      if (d > best.dt) best = SkeletalVoxel{{x, y, z}, d, 0.0, false};
+    }
+  }
+}
+
+// A piece none of whose voxels is skeletal gets its deepest voxel, so that it has a root.
+void add_deepest(Skeleton& s, const Pieces& P, std::uint64_t dust, const std::vector<char>& has,
+                 const std::vector<SkeletalVoxel>& deepest) {
+  for (std::size_t p = 0; p < deepest.size(); ++p)
+    if (!has[p] && P.voxels[p] >= dust && deepest[p].dt > 0) s.voxels.push_back(deepest[p]);
+}
+
+// ---- Tiles -----------------------------------------------------------------------------------
+// A long thin label (an axon across the cutout) has a box of millions of voxels and a few
+// thousand of its own. Its box is then cut into tiles of kTile^3, and the DT and the thinness
+// test run on each tile that holds a voxel of it, inside a halo of h voxels. A voxel's chamfer
+// <3,4,5> distance is at least 5/sqrt(3) = 2.887 units a voxel of Euclidean distance, so where
+// every DT of the tile's core and its one-voxel ring (the test reads the 26 neighbours) is below
+// 2.88 h, none of them can come from the halo's cut edge: each is the box's own, exactly, and so
+// is every test. A tile that fails this is run again with the halo its largest DT asks for. The
+// skeletal voxels of the cores are the box's, in the same raster order.
+constexpr int kTile = 64;
+constexpr int kHalo = 8;
+
+// The first run of each box row (y + by z), runs.size() past the end; rows without runs point at
+// the next row's first.
+std::vector<std::uint32_t> row_starts(const LabelRuns& L, int ny) {
+  const Box3& b = L.entry.box;
+  const int by = b.hi[1] - b.lo[1] + 1, bz = b.hi[2] - b.lo[2] + 1;
+  std::vector<std::uint32_t> first(std::size_t(by) * std::size_t(bz) + 1, std::uint32_t(L.runs.size()));
+  for (std::size_t i = L.runs.size(); i-- > 0;) {
+    const Run& r = L.runs[i];
+    const int y = int(r.row % std::uint32_t(ny)) - b.lo[1], z = int(r.row / std::uint32_t(ny)) - b.lo[2];
+    first[std::size_t(y) + std::size_t(by) * std::size_t(z)] = std::uint32_t(i);
+  }
+  for (std::size_t r = first.size() - 1; r-- > 0;) first[r] = std::min(first[r], first[r + 1]);
+  return first;
+}
+
+
+// The tiles (in raster order) that hold a voxel of the label.
+std::vector<Index3> active_tiles(const LabelRuns& L, int ny) {
+  const Box3& b = L.entry.box;
+  const Index3 e = box_extent(b);
+  const Index3 n{(e[0] + kTile - 1) / kTile, (e[1] + kTile - 1) / kTile, (e[2] + kTile - 1) / kTile};
+  std::vector<char> on(std::size_t(n[0]) * std::size_t(n[1]) * std::size_t(n[2]), 0);
+  for (const Run& r : L.runs) {
+    const int y = int(r.row % std::uint32_t(ny)) - b.lo[1], z = int(r.row / std::uint32_t(ny)) - b.lo[2];
+    for (int t = (r.x0 - b.lo[0]) / kTile; t <= (r.x0 - b.lo[0] + r.len - 1) / kTile; ++t)
+      on[std::size_t(t) + std::size_t(n[0]) * (std::size_t(y / kTile) + std::size_t(n[1]) * std::size_t(z / kTile))] = 1;
+  }
+  std::vector<Index3> out;
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i)
+        if (on[std::size_t(i) + std::size_t(n[0]) * (std::size_t(j) + std::size_t(n[1]) * std::size_t(k))]) out.push_back({i, j, k});
+  return out;
+}
+
+// Whether the tiles cost less than the box: their voxels with the first halo under half the box's.
+bool worth_tiling(const LabelRuns& L, const ResolvedSkeleton& r, std::size_t tiles) {
+  if (r.lossless || r.metric.kind == MetricKind::euclidean || !r.metric.weights.is345()) return false;
+  const Index3 e = box_extent(L.entry.box);
+  const double box = double(e[0]) * e[1] * e[2];
+  const double tile = std::pow(double(kTile + 2 * kHalo), 3);
+  return box > 4.0 * tile && double(tiles) * tile < 0.5 * box;
+}
+
+// The label's skeleton (box indexes) tile by tile; `deepest`, when given, gets every piece's
+// deepest voxel.
+Skeleton tiled_skeleton(const LabelRuns& L, const Geometry& grid, const ResolvedSkeleton& r, const std::vector<Index3>& tiles,
+                        const Pieces* P, std::vector<SkeletalVoxel>* deepest, Progress& progress) {
+  const Box3& b = L.entry.box;
+  const Index3 e = box_extent(b);
+  const int ny = grid.dims[1];
+  const std::vector<std::uint32_t> first = row_starts(L, ny);
+  Skeleton out;
+  out.grid = grid;
+  out.metric = r.metric;
+  out.thinness = r.thinness;
+  out.object_voxels = L.entry.voxels;
+  for (const Index3& t : tiles) {
+    Box3 core;
+    for (int a = 0; a < 3; ++a)
+      core.lo[std::size_t(a)] = t[std::size_t(a)] * kTile,
+      core.hi[std::size_t(a)] = std::min(e[std::size_t(a)] - 1, core.lo[std::size_t(a)] + kTile - 1);
+    int h = kHalo;
+    while (true) {
+      Box3 span;  // the tile with its halo, box indexes, clipped to the box (past it: no voxel of the label)
+      bool cut_edge = false;
+      for (int a = 0; a < 3; ++a) {
+        span.lo[std::size_t(a)] = std::max(0, core.lo[std::size_t(a)] - h);
+        span.hi[std::size_t(a)] = std::min(e[std::size_t(a)] - 1, core.hi[std::size_t(a)] + h);
+        cut_edge |= span.lo[std::size_t(a)] > 0 || span.hi[std::size_t(a)] < e[std::size_t(a)] - 1;
+      }
+      Geometry g = grid;
+      g.dims = box_extent(span);
+      const Vec3 o = grid.index_to_world(Vec3(b.lo[0] + span.lo[0], b.lo[1] + span.lo[1], b.lo[2] + span.lo[2]));
+      g.origin = {o.x(), o.y(), o.z()};
+      Mask m(g);
+      const int by = e[1];
+      for (int z = span.lo[2]; z <= span.hi[2]; ++z)
+        for (int y = span.lo[1]; y <= span.hi[1]; ++y) {
+          const std::size_t row = std::size_t(y) + std::size_t(by) * std::size_t(z);
+          for (std::uint32_t k = first[row]; k < first[row + 1]; ++k) {
+            const Run& run = L.runs[k];
+            const int x0 = std::max(run.x0 - b.lo[0], span.lo[0]), x1 = std::min(run.x0 - b.lo[0] + run.len - 1, span.hi[0]);
+            if (x0 <= x1)
+              std::fill_n(m.data() + m.index(x0 - span.lo[0], y - span.lo[1], z - span.lo[2]), x1 - x0 + 1, std::uint8_t(1));
+          }
+        }
+      const ObjectField f = distance_field(std::move(m), r, progress);
+      const ChamferField& c = f.chamfer;
+      // DT at a box voxel (0 outside the stored part of the tile), inline: it runs per voxel.
+      const Index3 at0{span.lo[0] + c.offset[0], span.lo[1] + c.offset[1], span.lo[2] + c.offset[2]};
+      auto dt = [&c, &at0](int x, int y, int z) -> std::uint16_t {
+        x -= at0[0], y -= at0[1], z -= at0[2];
+        if (x < 0 || y < 0 || z < 0 || x >= c.dims[0] || y >= c.dims[1] || z >= c.dims[2]) return 0;
+        return c.d[c.index(x, y, z)];
+      };
+      if (cut_edge) {
+        // The largest DT of the whole tile bounds its core's (the halo's are no larger than true).
+        const int most = c.d.empty() ? 0 : int(*std::max_element(c.d.begin(), c.d.end()));
+        if (most >= 2.88 * h) {
+          h = int(std::ceil(most / 2.88)) + 1;
+          continue;
+        }
+      }
+      Skeleton s = extract_skeleton(f, r, progress);
+      for (SkeletalVoxel v : s.voxels) {
+        for (int a = 0; a < 3; ++a) v.voxel[std::size_t(a)] += span.lo[std::size_t(a)];
+        bool in = true;
+        for (int a = 0; a < 3; ++a)
+          in &= v.voxel[std::size_t(a)] >= core.lo[std::size_t(a)] && v.voxel[std::size_t(a)] <= core.hi[std::size_t(a)];
+        if (in) out.voxels.push_back(v);
+      }
+      if (deepest && P) deepest_of_pieces(L, *P, ny, core, [&](int x, int y, int z) { return double(dt(x, y, z)); }, *deepest);
+      break;
+    }
+  }
+  std::sort(out.voxels.begin(), out.voxels.end(), [](const SkeletalVoxel& p, const SkeletalVoxel& q) {
+    return std::tie(p.voxel[2], p.voxel[1], p.voxel[0]) < std::tie(q.voxel[2], q.voxel[1], q.voxel[0]);
+  });
+  out.thinness_voxels = out.voxels.size();
+  return out;
+}
+
 LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOptions& opt, const ResolvedSkeleton& r,
                     Progress& progress) {
   LabelTree out;
   out.entry = L.entry;
-  const Mask m = box_mask(L, grid);
-  out.pieces = pieces_of(L, grid.dims[1]);
+  const int ny = grid.dims[1];
+  const bool pieces = opt.centerline || opt.dust > 0;
+  Pieces P;
+  out.pieces = pieces_of(L, ny, pieces ? &P.of_run : nullptr);
+  if (L.entry.voxels < opt.dust) {
+    out.skipped = dust_reason(L.entry.voxels, opt.dust);
+    return out;
+  }
+  if (pieces) {
+    P.voxels.assign(out.pieces, 0);
+    for (std::size_t i = 0; i < L.runs.size(); ++i) P.voxels[P.of_run[i]] += std::uint64_t(L.runs[i].len);
+    for (const std::uint64_t v : P.voxels) out.dust_pieces += v < opt.dust;
+  }
   const Index3 lo = L.entry.box.lo;
+  const std::string name = "label " + std::to_string(L.entry.label);
   try {
-    const ObjectField f = field_from_mask(m, r, progress, nullptr, "label " + std::to_string(L.entry.label));
-    const Skeleton s = skeleton_from_field(f, r, progress, nullptr);
+    const std::vector<Index3> tiles = opt.rig ? std::vector<Index3>() : active_tiles(L, ny);
+    std::optional<ObjectField> f;  // the box's field (not when tiled)
+    std::function<double(int, int, int)> box_dt;
+    std::vector<SkeletalVoxel> deepest;
+    Skeleton s;
+    if (!opt.rig && worth_tiling(L, r, tiles.size())) {
+      s = tiled_skeleton(L, grid, r, tiles, pieces ? &P : nullptr, opt.centerline ? &deepest : nullptr, progress);
+    } else {
+      f.emplace(field_from_mask(box_mask(L, grid), r, progress, nullptr, name));
+      const bool euclid = f->metric.kind == MetricKind::euclidean;
+      box_dt = [&f, euclid](int x, int y, int z) {
+        return euclid ? euclidean_radius(f->euclidean.at2(x, y, z)) : double(f->chamfer.at(x, y, z));
+      };
+      s = extract_skeleton(*f, r, progress);
+      if (opt.centerline) deepest_of_pieces(L, P, ny, Box3{{0, 0, 0}, box_extent(L.entry.box)}, box_dt, deepest);
+    }
+    if (!opt.centerline && s.voxels.empty())
+      throw InvalidData("no voxel passes thinness " + std::to_string(s.thinness) + ": lower the thinness");
+    if (pieces) {
+      std::vector<char> has;
+      drop_dust(s, L, P, opt.dust, ny, has);
+      if (opt.centerline) add_deepest(s, P, opt.dust, has, deepest);
+    }
+    if (s.voxels.empty())
+      throw InvalidData(opt.centerline ? "every piece is under --dust " + std::to_string(opt.dust)
+                                       : "no voxel of a piece over --dust " + std::to_string(opt.dust) +
+                                             " passes thinness " + std::to_string(s.thinness) + ": lower the thinness");
     out.skeletal_voxels = s.voxels.size();
     // The tree is built on full-grid indexes: the very input `--label L` gives the MST.
-    SkeletonTree tree = build_skeleton_tree(shifted(s, lo, grid), opt.tree, progress);
+    SkeletonTree tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);
+    if (opt.centerline) {
+      std::vector<int> piece(tree.nodes.size());
+      for (std::size_t i = 0; i < piece.size(); ++i) piece[i] = int(P.of(L, tree.nodes[i].voxel, ny));
+      tree = centerline_tree(tree, piece, *opt.centerline, nullptr, progress);
+    }
     if (opt.rig) {
       // The rig bridges through the object on the whole grid (its paths and pieces, in full-grid
       // indexes, so that its arithmetic is the whole-grid rig's to the last bit). The mask is
@@ -225,15 +488,12 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
       std::shared_ptr<std::uint8_t> zeros(static_cast<std::uint8_t*>(std::calloc(n, 1)), std::free);
       if (!zeros) throw OverBudget("cannot map a " + format_bytes(n) + " mask for label " + std::to_string(L.entry.label));
       Mask full = Mask::borrow(grid, zeros.get(), zeros);
-      for (const Run& r : L.runs)
-        std::fill_n(full.data() + full.index(r.x0, int(r.row % std::uint32_t(grid.dims[1])), int(r.row / std::uint32_t(grid.dims[1]))),
-                    r.len, std::uint8_t(1));
+      for (const Run& run : L.runs)
+        std::fill_n(full.data() + full.index(run.x0, int(run.row % std::uint32_t(ny)), int(run.row / std::uint32_t(ny))),
+                    run.len, std::uint8_t(1));
       RestObject obj;
       obj.mask = &full;
-      if (f.metric.kind == MetricKind::euclidean)
-        obj.radius = [&f, lo](const Index3& v) { return euclidean_radius(f.euclidean.at2(v[0] - lo[0], v[1] - lo[1], v[2] - lo[2])); };
-      else
-        obj.radius = [&f, lo](const Index3& v) { return double(f.chamfer.at(v[0] - lo[0], v[1] - lo[1], v[2] - lo[2])); };
+      obj.radius = [&box_dt, lo](const Index3& v) { return box_dt(v[0] - lo[0], v[1] - lo[1], v[2] - lo[2]); };
       tree = build_rig(tree, *opt.rig, &obj, progress);
     }
     out.nodes = tree.nodes.size();
@@ -283,6 +543,12 @@ void LabelMapOptions::validate() const {
   tree.validate();
   if (rig) rig->validate();
   if (max_labels == 0) throw InvalidArgument("max_labels must be at least 1");
+  if (centerline) {
+    centerline->validate();
+    if (skeleton.lossless)
+      throw InvalidArgument("--format swc writes centrelines, which leave out the lossless skeleton's balls: drop --lossless");
+    if (rig) throw InvalidArgument("--format swc writes skeletons' centrelines, not rigs");
+  }
 }
 
 std::vector<LabelEntry> label_entries(const AnyGrid& volume, std::size_t max_labels) {
@@ -373,7 +639,9 @@ std::map<std::int64_t, LabelTree> label_trees(const AnyGrid& volume, const Label
 
 namespace {
 
-std::string label_file(std::int64_t label) { return "label_" + std::to_string(label) + ".json"; }
+std::string label_file(std::int64_t label, bool swc = false) {
+  return "label_" + std::to_string(label) + (swc ? ".swc" : ".json");
+}
 
 nlohmann::json box_json(const Box3& b) { return {{"lo", b.lo}, {"hi", b.hi}}; }
 
@@ -406,12 +674,19 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
   LabelFolder folder;
   folder.dir = dir;
   folder.rig = opt.rig.has_value();
+  folder.swc = opt.centerline.has_value();
   double write_s = 0;
   label_trees(
       volume, opt,
       [&](LabelTree&& t) {
         Timings w;
-        if (t.skipped.empty()) w.time("write", [&] { write_tree_in_place(out.staging() / label_file(t.entry.label), t.tree); });
+        if (t.skipped.empty())
+          w.time("write", [&] {
+            if (folder.swc)
+              write_swc(out.staging() / label_file(t.entry.label, true), t.tree);
+            else
+              write_tree_in_place(out.staging() / label_file(t.entry.label), t.tree);
+          });
         write_s += w.total();
         LabelTree summary = std::move(t);
         summary.tree = SkeletonTree();
@@ -430,7 +705,11 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
                         {"thinness", r.thinness},
                         {"alpha", opt.tree.alpha},
                         {"lossless", opt.skeleton.lossless},
-                        {"rig", folder.rig}};
+                        {"rig", folder.rig},
+                        {"files", folder.swc ? "swc" : "json"},
+                        {"dust", opt.dust}};
+    if (folder.swc)
+      j["centerline"] = {{"significance", opt.centerline->significance}, {"step", opt.centerline->step}};
     nlohmann::json list = nlohmann::json::array();
     for (const LabelTree& t : folder.labels) {
       nlohmann::json e = {{"label", t.entry.label},
@@ -440,8 +719,9 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
                           {"skeletal_voxels", t.skeletal_voxels},
                           {"box", box_json(t.entry.box)}};
       if (folder.rig) e["joints"] = t.joints;
+      if (opt.dust > 0) e["dust_pieces"] = t.dust_pieces;
       if (t.skipped.empty())
-        e["file"] = label_file(t.entry.label);
+        e["file"] = label_file(t.entry.label, folder.swc);
       else
         e["skipped"] = t.skipped;
       list.push_back(std::move(e));
@@ -490,6 +770,11 @@ LabelFolder read_label_folder(const std::filesystem::path& dir) {
   LabelFolder out;
   out.dir = dir;
   out.rig = j.value("rig", false);
+  if (const auto files = j.find("files"); files != j.end()) {
+    if (!files->is_string() || (*files != "swc" && *files != "json")) throw bad("files");
+    out.swc = *files == "swc";
+  }
+  if (out.swc) out.header = provenance_from_json(j, index.string());
   std::size_t i = 0;
   for (const auto& e : j["labels"]) {
     const std::string place = "labels[" + std::to_string(i++) + "]";
@@ -503,10 +788,11 @@ LabelFolder read_label_folder(const std::filesystem::path& dir) {
       t.skeletal_voxels = e.value("skeletal_voxels", std::size_t(0));
       t.nodes = e.at("nodes").get<std::size_t>();
       t.joints = e.value("joints", std::size_t(0));
+      t.dust_pieces = e.value("dust_pieces", std::size_t(0));
       t.skipped = e.value("skipped", std::string());
       if (t.skipped.empty()) {
         const std::string file = e.at("file").get<std::string>();
-        if (file != label_file(t.entry.label)) throw bad(place + ".file");
+        if (file != label_file(t.entry.label, out.swc)) throw bad(place + ".file");
       }
       out.labels.push_back(std::move(t));
     } catch (const nlohmann::json::exception&) {
@@ -519,6 +805,7 @@ LabelFolder read_label_folder(const std::filesystem::path& dir) {
 SkeletonTree read_label_tree(const LabelFolder& folder, const LabelTree& label) {
   if (!label.skipped.empty())
     throw InvalidData("label " + std::to_string(label.entry.label) + " has no tree: " + label.skipped);
+  if (folder.swc) return read_swc(folder.dir / label_file(label.entry.label, true), folder.header);
   return read_tree(folder.dir / label_file(label.entry.label));
 }
 

@@ -98,14 +98,8 @@ using namespace json_util;
 
 namespace {
 
-// Everything but the nodes.
-void header_from_json(const json& j, const std::string& src, SkeletonTree& t) {
-  if (!j.is_object()) bad(src, "top level", "expected a JSON object");
-  const json& fmt = field(j, "format", src, "");
-  if (!fmt.is_string() || fmt.get<std::string>() != "voxrig-skeleton-tree")
-    bad(src, "format", "not a voxrig skeleton tree (expected \"voxrig-skeleton-tree\")");
-  if (integer(field(j, "version", src, ""), src, "version") != 1)
-    bad(src, "version", "unsupported version (this voxrig reads version 1)");
+// The grid, metric and skeleton options.
+void provenance_fields(const json& j, const std::string& src, Provenance& t) {
   const json& g = field(j, "grid", src, "");
   const auto dims = numbers<3>(field(g, "dims", src, "grid"), src, "grid.dims");
   for (int a = 0; a < 3; ++a) {
@@ -161,6 +155,17 @@ void header_from_json(const json& j, const std::string& src, SkeletonTree& t) {
     if (n < 0) bad(src, "object_voxels", "cannot be negative");
     t.object_voxels = std::size_t(n);
   }
+}
+
+// Everything but the nodes.
+void header_from_json(const json& j, const std::string& src, SkeletonTree& t) {
+  if (!j.is_object()) bad(src, "top level", "expected a JSON object");
+  const json& fmt = field(j, "format", src, "");
+  if (!fmt.is_string() || fmt.get<std::string>() != "voxrig-skeleton-tree")
+    bad(src, "format", "not a voxrig skeleton tree (expected \"voxrig-skeleton-tree\")");
+  if (integer(field(j, "version", src, ""), src, "version") != 1)
+    bad(src, "version", "unsupported version (this voxrig reads version 1)");
+  provenance_fields(j, src, t);
 }
 
 JointLimits limits_from_json(const json& l, const std::string& src, const std::string& w) {
@@ -718,5 +723,12 @@ json parse_text(const std::string& text, const std::string& path) {
   }
 }
 }  // namespace json_util
+
+Provenance provenance_from_json(const nlohmann::json& j, const std::string& source) {
+  if (!j.is_object()) bad(source, "top level", "expected a JSON object");
+  Provenance p;
+  provenance_fields(j, source, p);
+  return p;
+}
 
 }  // namespace voxrig

@@ -31,6 +31,11 @@
 namespace voxrig {
 
 void write_swc(const std::filesystem::path& path, const SkeletonTree& tree);
+/// An SWC file back as a tree on `header`'s grid and metric (the grid the file's world
+/// coordinates refer to): positions from world mm, DT = radius / the metric's mm per unit, the
+/// voxel the nearest grid point. Ids may come in any order; a parent that is no id of the file
+/// is an error. InvalidData naming the file and line for a malformed line, a cycle or no node.
+SkeletonTree read_swc(const std::filesystem::path& path, const Provenance& header);
 void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& tree);
 void write_network_vtp(const std::filesystem::path& path, const Network& net);
 void write_label_networks_vtp(const std::filesystem::path& path, const std::vector<std::pair<std::int64_t, Network>>& nets);

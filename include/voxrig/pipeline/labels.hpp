@@ -35,6 +35,7 @@
 #include "voxrig/core/progress.hpp"
 #include "voxrig/core/segment.hpp"
 #include "voxrig/core/timings.hpp"
+#include "voxrig/path/centerline_tree.hpp"
 #include "voxrig/rig/rig.hpp"
 #include "voxrig/skeleton/thinness.hpp"
 #include "voxrig/tree/skeleton_tree.hpp"
@@ -57,6 +58,12 @@ struct LabelMapOptions {
   SkeletonOptions skeleton;        // as for one label (metric, thinness, lossless)
   TreeOptions tree;                // as for one label
   std::optional<RigOptions> rig;   // set: each label's rig instead of its plain tree
+  /// Set: each label's centreline tree (path/centerline_tree.hpp: one root per piece, pruned and
+  /// resampled), written as SWC; not with `rig` or a lossless skeleton.
+  std::optional<CenterlineTreeOptions> centerline;
+  /// Labels, and pieces (26-connected) of a label, under this many voxels get no skeleton: a
+  /// label is listed as skipped, a piece's skeletal voxels are dropped. 0: none.
+  std::uint64_t dust = 0;
   std::optional<LabelSet> labels;  // unset: every label present but 0
   std::size_t max_labels = 65535;  // more labels present than this is an error
   /// Throws InvalidArgument (the options' own checks, max_labels of 0).
@@ -74,6 +81,7 @@ struct LabelEntry {
 struct LabelTree {
   LabelEntry entry;
   std::size_t pieces = 0;          // 26-connected components of the label's voxels
+  std::size_t dust_pieces = 0;     // of them, under the dust threshold
   std::size_t skeletal_voxels = 0;
   std::size_t nodes = 0;           // of the tree
   std::size_t joints = 0;          // of the rig (0 without one)
@@ -115,6 +123,8 @@ struct LabelFolder {
   std::filesystem::path dir;
   std::vector<LabelTree> labels;  // trees empty; `skipped` as written
   bool rig = false;
+  bool swc = false;     // label_<L>.swc centrelines (labels.json "files": "swc") instead of tree files
+  Provenance header;    // the grid and metric the SWC files' world coordinates and radii refer to
 };
 
 /// Runs label_trees() and writes the folder (stage "write" in `timings`, the labels' files as they

@@ -29,5 +29,8 @@ void write_tree(const std::filesystem::path& path, const SkeletonTree& tree);
 void write_tree_in_place(const std::filesystem::path& path, const SkeletonTree& tree);
 /// Throws IoError (unreadable) or InvalidData (malformed, naming the file and the place).
 SkeletonTree read_tree(const std::filesystem::path& path);
+/// The grid, metric and skeleton options of any JSON object that carries them as a tree file
+/// does (a label folder's index); InvalidData naming `source` and the field otherwise.
+Provenance provenance_from_json(const nlohmann::json& j, const std::string& source);
 
 }  // namespace voxrig

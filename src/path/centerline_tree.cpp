@@ -1,0 +1,290 @@
+// The centreline tree (see centerline_tree.hpp).
+#include "voxrig/path/centerline_tree.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "voxrig/core/error.hpp"
+#include <limits>
+#include <queue>
+#include <unordered_map>
+
+namespace voxrig {
+
+void CenterlineTreeOptions::validate() const {
+  if (!(significance >= 0) || !std::isfinite(significance))
+    throw InvalidArgument("the centreline's significance must be a number >= 0");
+  if (!(step > 0) || !std::isfinite(step)) throw InvalidArgument("the centreline's step must be > 0 (in radii)");
+}
+
+namespace {
+
+// Significance pruning of leaf branches (see the header). A branch's reach is measured against
+// every ball of the rest of the tree, not only the one it leaves from: the many parallel strands
+// that a spanning tree runs through a thick skeleton lie inside their neighbours' balls and
+// reach nowhere, while a limb's far end lies outside every other ball.
+struct Pruner {
+  const SkeletonTree& t;
+  const std::vector<int>& start;
+  const std::vector<int>& adj;
+  double threshold;
+  std::vector<Vec3> w;      // world mm
+  std::vector<double> r;    // mm
+  std::vector<char> pruned, in_chain;
+  std::vector<int> deg;     // unpruned neighbours
+  double voxel = 1;
+  // Nodes filed by radius in tiers: tier k holds radii up to 2^k x 2 voxels, in a bucket grid of
+  // that cell size, so that a query looks as far as each tier's largest ball can matter and no
+  // farther (a few thick balls, somata, would otherwise widen every query).
+  struct Tier {
+    double cell = 1, rmax = 0;
+    std::unordered_map<long long, std::vector<int>> cells;
+  };
+  std::vector<Tier> tiers;
+
+  Pruner(const SkeletonTree& tree, const std::vector<int>& s, const std::vector<int>& a, double th)
+      : t(tree), start(s), adj(a), threshold(th) {
+    const std::size_t n = tree.nodes.size();
+    const double u = tree.metric.unit_mm(tree.grid);
+    voxel = std::max({tree.grid.spacing[0], tree.grid.spacing[1], tree.grid.spacing[2]});
+    w.resize(n), r.resize(n), pruned.assign(n, 0), in_chain.assign(n, 0), deg.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      w[i] = tree.grid.index_to_world(tree.nodes[i].position);
+      r[i] = tree.nodes[i].dt * u;
+      deg[i] = start[i + 1] - start[i];
+      std::size_t k = 0;
+      while (r[i] > 2 * voxel * std::ldexp(1.0, int(k))) ++k;
+      if (tiers.size() <= k) tiers.resize(k + 1);
+      for (std::size_t j = 0; j < tiers.size(); ++j) tiers[j].cell = 2 * voxel * std::ldexp(1.0, int(j));
+      tiers[k].rmax = std::max(tiers[k].rmax, r[i]);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      std::size_t k = 0;
+      while (r[i] > tiers[k].cell) ++k;
+      tiers[k].cells[key(w[i], tiers[k].cell)].push_back(int(i));
+    }
+  }
+  static long long key(int i, int j, int k) {
+    return ((static_cast<long long>(k) + 1048576) * 2097152 + (j + 1048576)) * 2097152 + (i + 1048576);
+  }
+  static long long key(const Vec3& x, double cell) {
+    return key(int(std::floor(x.x() / cell)), int(std::floor(x.y() / cell)), int(std::floor(x.z() / cell)));
+  }
+  // The least distance node p's ball reaches beyond another ball of the tree outside the chain,
+  // |p - q| + r_p - r_q, looking no farther than `cap` (returned when nothing is nearer) and
+  // stopping once at or below `enough` (the chain's reach so far: p cannot raise it).
+  double excess(int p, double cap, double enough) const {
+    const Vec3& x = w[std::size_t(p)];
+    const double rp = r[std::size_t(p)];
+    double best = cap;
+    for (const Tier& tier : tiers) {
+      if (tier.cells.empty()) continue;
+      const double reach = best + tier.rmax - rp;  // |p - q| < best + r_q - r_p
+      if (reach <= 0) continue;
+      const double c = tier.cell;
+      const int i0 = int(std::floor((x.x() - reach) / c)), i1 = int(std::floor((x.x() + reach) / c));
+      const int j0 = int(std::floor((x.y() - reach) / c)), j1 = int(std::floor((x.y() + reach) / c));
+      const int k0 = int(std::floor((x.z() - reach) / c)), k1 = int(std::floor((x.z() + reach) / c));
+      for (int k = k0; k <= k1; ++k)
+        for (int j = j0; j <= j1; ++j)
+          for (int i = i0; i <= i1; ++i) {
+            const auto it = tier.cells.find(key(i, j, k));
+            if (it == tier.cells.end()) continue;
+            for (const int q : it->second) {
+              if (pruned[std::size_t(q)] || in_chain[std::size_t(q)]) continue;
+              best = std::min(best, (w[std::size_t(q)] - x).norm() + rp - r[std::size_t(q)]);
+              if (best <= enough) return best;
+            }
+          }
+    }
+    return best;
+  }
+  // The leaf chain from end e (e first) and the node it leaves from; false when it runs into
+  // another end (a piece that is one chain).
+  bool chain(int e, std::vector<int>& nodes, int& base) const {
+    nodes.clear();
+    int prev = -1, u = e;
+    while (true) {
+      nodes.push_back(u);
+      int next = -1;
+      for (int k = start[std::size_t(u)]; k < start[std::size_t(u) + 1]; ++k) {
+        const int v = adj[std::size_t(k)];
+        if (!pruned[std::size_t(v)] && v != prev) next = v;
+      }
+      if (next < 0) return false;
+      prev = u, u = next;
+      if (deg[std::size_t(u)] != 2) {
+        base = u;
+        return deg[std::size_t(u)] >= 3;
+      }
+    }
+  }
+  // The chain's reach beyond the rest of the tree over the radius of its base (at least 2
+  // voxels); 0 when it reaches less than 3 voxels out.
+  double significance(const std::vector<int>& nodes, int base) {
+    const double rb = std::max(r[std::size_t(base)], 2 * voxel);
+    const double floor_mm = 3 * voxel;
+    const double cap = std::max(threshold * rb, floor_mm);  // at or beyond this, significant either way
+    for (int p : nodes) in_chain[std::size_t(p)] = 1;
+    double reach = 0;
+    for (int p : nodes) {
+      reach = std::max(reach, excess(p, cap, reach));
+      if (reach >= cap) break;
+    }
+    for (int p : nodes) in_chain[std::size_t(p)] = 0;
+    if (reach < floor_mm) return 0;
+    return reach / rb;
+  }
+  std::size_t run(Progress& progress) {
+    using Item = std::pair<double, int>;  // significance, end node
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> heap;
+    std::vector<int> nodes;
+    int base = -1;
+    auto push = [&](int e) {
+      if (chain(e, nodes, base)) heap.push({significance(nodes, base), e});
+    };
+    const int n = int(t.nodes.size());
+    for (int i = 0; i < n; ++i)
+      if (deg[std::size_t(i)] == 1) push(i);
+    std::size_t out = 0, steps = 0;
+    while (!heap.empty()) {
+      if ((++steps & 1023) == 0) progress.check();
+      const auto [sig, e] = heap.top();
+      if (sig >= threshold) break;
+      heap.pop();
+      if (pruned[std::size_t(e)] || deg[std::size_t(e)] != 1 || !chain(e, nodes, base)) continue;
+      const double now = significance(nodes, base);
+      if (now != sig) {  // the chain grew by a merge, or its neighbours went: measured again
+        heap.push({now, e});
+        continue;
+      }
+      for (int v : nodes) pruned[std::size_t(v)] = 1;
+      --deg[std::size_t(base)];
+      ++out;
+      if (deg[std::size_t(base)] == 2)  // no longer a fork: the chains through it merged
+        for (int k = start[std::size_t(base)]; k < start[std::size_t(base) + 1]; ++k) {
+          const int v = adj[std::size_t(k)];
+          if (pruned[std::size_t(v)]) continue;
+          int prev = base, u = v;
+          while (deg[std::size_t(u)] == 2) {
+            int next = -1;
+            for (int q = start[std::size_t(u)]; q < start[std::size_t(u) + 1]; ++q)
+              if (!pruned[std::size_t(adj[std::size_t(q)])] && adj[std::size_t(q)] != prev) next = adj[std::size_t(q)];
+            prev = u, u = next;
+          }
+          if (deg[std::size_t(u)] == 1) push(u);
+        }
+    }
+    return out;
+  }
+};
+
+}  // namespace
+
+SkeletonTree centerline_tree(
+const SkeletonTree& tree, const std::vector<int>& piece, const CenterlineTreeOptions& opt,
+                             CenterlineTreeStats* stats, Progress& progress) {
+  opt.validate();
+  const std::size_t n = tree.nodes.size();
+  if (n == 0) throw InvalidData("the tree has no nodes");
+  if (!piece.empty() && piece.size() != n) throw InvalidArgument("one piece id per tree node");
+  // 1. Edges between pieces are cut.
+  std::vector<char> cut(n, 0);
+  if (!piece.empty())
+    for (std::size_t i = 0; i < n; ++i) {
+      const int p = tree.nodes[i].parent;
+      cut[i] = p >= 0 && piece[i] != piece[std::size_t(p)];
+    }
+  // The forest less the cut edges, undirected.
+  std::vector<int> start(n + 1, 0), adj;
+  auto linked = [&](std::size_t i) { return tree.nodes[i].parent >= 0 && !cut[i]; };
+  for (std::size_t i = 0; i < n; ++i)
+    if (linked(i)) ++start[i + 1], ++start[std::size_t(tree.nodes[i].parent) + 1];
+  for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  adj.resize(std::size_t(start[n]));
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      if (linked(i)) {
+        const int p = tree.nodes[i].parent;
+        adj[std::size_t(fill[i]++)] = p;
+        adj[std::size_t(fill[std::size_t(p)]++)] = int(i);
+      }
+  }
+  // 2. Pruning.
+  Pruner pr(tree, start, adj, opt.significance);
+  const std::size_t pruned_branches = pr.run(progress);
+  const std::vector<char>& pruned = pr.pruned;
+  progress.check();
+  const double unit = tree.metric.unit_mm(tree.grid);
+  const double voxel_mm = 3 * std::min({tree.grid.spacing[0], tree.grid.spacing[1], tree.grid.spacing[2]});  // the least step
+  const std::vector<Vec3>& w = pr.w;
+  // 3. A root per component: the node of largest radius.
+  std::vector<int> comp(n, -1), roots;
+  std::vector<int> stack;
+  for (std::size_t s = 0; s < n; ++s) {
+    if (pruned[s] || comp[s] >= 0) continue;
+    const int c = int(roots.size());
+    int best = int(s);
+    stack.assign(1, int(s));
+    comp[s] = c;
+    while (!stack.empty()) {
+      const int u = stack.back();
+      stack.pop_back();
+      if (tree.nodes[std::size_t(u)].dt > tree.nodes[std::size_t(best)].dt ||
+          (tree.nodes[std::size_t(u)].dt == tree.nodes[std::size_t(best)].dt && u < best))
+        best = u;
+      for (int k = start[std::size_t(u)]; k < start[std::size_t(u) + 1]; ++k) {
+        const int v = adj[std::size_t(k)];
+        if (!pruned[std::size_t(v)] && comp[std::size_t(v)] < 0) comp[std::size_t(v)] = c, stack.push_back(v);
+      }
+    }
+    roots.push_back(best);
+  }
+  // 4. Resampling, depth first from each root; a node's walk state is (last kept, arc length).
+  SkeletonTree out;
+  static_cast<Provenance&>(out) = static_cast<const Provenance&>(tree);
+  std::vector<int> new_id(n, -1);
+  struct Visit {
+    int node, from, kept;
+    double arc;
+  };
+  std::vector<Visit> todo;
+  for (const int r : roots) {
+    todo.assign(1, {r, -1, -1, 0.0});
+    while (!todo.empty()) {
+      const Visit v = todo.back();
+      todo.pop_back();
+      const std::size_t u = std::size_t(v.node);
+      const int deg = pr.deg[u];
+      bool keep = v.kept < 0 || deg != 2;
+      if (!keep) {
+        const double r_mm = std::max(tree.nodes[std::size_t(v.kept)].dt * unit, voxel_mm);
+        keep = v.arc >= opt.step * r_mm;
+      }
+      int kept = v.kept;
+      double arc = v.arc;
+      if (keep) {
+        TreeNode nd = tree.nodes[u];
+        nd.parent = v.kept < 0 ? -1 : new_id[std::size_t(v.kept)];
+        nd.rotation = Eigen::Quaterniond::Identity();
+        nd.bridge = false;
+        new_id[u] = int(out.nodes.size());
+        if (nd.parent < 0) out.roots.push_back(new_id[u]);
+        else out.total_weight += (w[u] - w[std::size_t(v.kept)]).norm();
+        out.nodes.push_back(nd);
+        kept = int(u), arc = 0;
+      }
+      for (int k = start[u + 1]; k-- > start[u];) {
+        const int c = adj[std::size_t(k)];
+        if (c == v.from || pruned[std::size_t(c)]) continue;
+        todo.push_back({c, int(u), kept, arc + (w[std::size_t(c)] - w[u]).norm()});
+      }
+    }
+  }
+  out.root = out.roots.empty() ? 0 : out.roots[0];
+  if (stats) stats->pruned_branches = pruned_branches, stats->pieces = out.roots.size();
+  return out;
+}
+
+}  // namespace voxrig
