@@ -35,7 +35,7 @@ voxrig_test(test_interchange interchange/test_bvh.cpp interchange/test_gltf.cpp 
 target_link_libraries(test_interchange PRIVATE ZLIB::ZLIB)
 voxrig_test(test_render render/test_render.cpp render/test_flythrough.cpp render/test_slice.cpp render/test_image.cpp
             render/test_video.cpp)
-voxrig_test(test_path path/test_centerline.cpp path/test_centerline_formats.cpp path/test_network.cpp path/test_path_io.cpp)
+voxrig_test(test_path path/test_centerline.cpp path/test_centerline_formats.cpp path/test_network.cpp path/test_path_io.cpp path/test_centerline_tree.cpp)
 voxrig_test(test_codec codec/test_vxs.cpp codec/test_label_coder.cpp)
 voxrig_test(test_morph morph/test_morph.cpp)
 voxrig_test(test_filter filter/test_smooth.cpp filter/test_filter.cpp)

@@ -671,8 +671,12 @@ void bind_distance_and_skeleton(py::module_& m) {
 
   m.def("skeleton_labels", [](const Volume& v, const py::object& thinness, double alpha, bool lossless,
                               const std::string& metric, const py::object& cull, const py::object& labels,
-                              std::size_t max_labels, bool rig, double significance, int bones, bool blend) {
+                              std::size_t max_labels, bool rig, double significance, int bones, bool blend,
+                              bool centerline, long long dust, double resample) {
     LabelMapOptions lo;
+    if (dust < 0) throw InvalidArgument("dust must be a number of voxels >= 0");
+    lo.dust = std::uint64_t(dust);
+    if (centerline) lo.centerline = CenterlineTreeOptions{.significance = significance, .step = resample};
     lo.skeleton = skeleton_options(thinness, lossless);
     lo.skeleton.metric = metric_kind(metric);
     lo.tree = tree_options(alpha, cull);
@@ -697,7 +701,8 @@ void bind_distance_and_skeleton(py::module_& m) {
     }
     return py::make_tuple(out, skipped);
   }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("cull_distance"),
-     py::arg("labels"), py::arg("max_labels"), py::arg("rig"), py::arg("significance"), py::arg("bones"), py::arg("blend"));
+     py::arg("labels"), py::arg("max_labels"), py::arg("rig"), py::arg("significance"), py::arg("bones"), py::arg("blend"),
+     py::arg("centerline"), py::arg("dust"), py::arg("resample"));
 
   m.def("rig", [](const Volume& v, const py::object& thinness, double alpha, bool lossless, const std::string& metric,
                   const py::object& threshold, const py::object& label, double significance, int bones, bool blend,

@@ -205,13 +205,17 @@ def skeleton(mask, *, thinness=None, alpha: float = 0.9, lossless: bool = False,
 
 def skeleton_labels(labels, *, thinness=None, alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer",
                     cull_distance=None, only=None, max_labels: int = 65535, rig: bool = False,
-                    significance: float = 1.0, bones: int = 48, blend: bool = True, geometry=None, spacing=None,
+                    significance: float = 1.0, bones: int = 48, blend: bool = True, centerline: bool = False,
+                    dust: int = 0, resample: float = 1.0, geometry=None, spacing=None,
                     origin=None, direction=None, skipped: dict | None = None) -> dict:
     """The skeleton tree of every label of a label map (an integer array indexed ``[z, y, x]``, or a
     Volume; 0 is background), as ``voxrig skeleton LABELS --all-labels``: a dict label -> Tree, each
     equal node for node to ``skeleton(labels, label=L)`` with the same parameters. ``only`` picks
     some, as a string ("3,7-12") or an iterable of labels. ``rig=True`` gives each label's rig (the
-    parameters of rig()). Labels whose skeleton is empty at this thinness are left out; pass a dict
+    parameters of rig()). ``centerline=True`` gives each label's centreline tree instead, as
+    ``--format swc`` writes it (one root per piece, pruned at ``significance``, a node every
+    ``resample`` radii; ``tree.to_swc(path)`` writes it). ``dust`` drops labels and pieces under
+    that many voxels. Labels whose skeleton is empty at this thinness are left out; pass a dict
     as ``skipped`` to receive label -> reason. Raises InvalidArgument for a float array, more than
     ``max_labels`` labels, or labels in ``only`` that the map does not hold.
     """
@@ -223,7 +227,7 @@ def skeleton_labels(labels, *, thinness=None, alpha: float = 0.9, lossless: bool
         if not only:
             raise InvalidArgument("only= names no label")
     trees, why = _voxrig.skeleton_labels(v, thinness, alpha, lossless, metric, cull_distance, only, max_labels, rig,
-                                         significance, bones, blend)
+                                         significance, bones, blend, centerline, dust, resample)
     if skipped is not None:
         skipped.update(why)
     return trees

@@ -127,7 +127,8 @@ def decompress(data: bytes | str | PathLike[str]) -> Volume: ...
 def skeleton_labels(labels: Volume | npt.NDArray[Any], *, thinness: float | None = ..., alpha: float = ...,
                     lossless: bool = ..., metric: str = ..., cull_distance: float | None = ...,
                     only: str | Iterable[int] | None = ..., max_labels: int = ..., rig: bool = ...,
-                    significance: float = ..., bones: int = ..., blend: bool = ..., geometry: Geometry | None = ...,
+                    significance: float = ..., bones: int = ..., blend: bool = ..., centerline: bool = ...,
+                    dust: int = ..., resample: float = ..., geometry: Geometry | None = ...,
                     spacing: _Triple | None = ..., origin: _Triple | None = ..., direction: npt.ArrayLike | None = ...,
                     skipped: dict[int, str] | None = ...) -> dict[int, Tree]: ...
 def rig(mask: Volume | npt.NDArray[Any], *, template: str = ..., significance: float = ..., bones: int = ..., blend: bool = ...,

@@ -34,7 +34,7 @@ struct Pruner {
   std::vector<int> deg;     // unpruned neighbours
   double voxel = 1;
   // Nodes filed by radius in tiers: tier k holds radii up to 2^k x 2 voxels, in a bucket grid of
-  // that cell size, so that a query looks as far as each tier's largest ball can matter and no
+  // twice that cell size, so that a query looks as far as each tier's largest ball can matter and no
   // farther (a few thick balls, somata, would otherwise widen every query).
   struct Tier {
     double cell = 1, rmax = 0;
@@ -55,12 +55,12 @@ struct Pruner {
       std::size_t k = 0;
       while (r[i] > 2 * voxel * std::ldexp(1.0, int(k))) ++k;
       if (tiers.size() <= k) tiers.resize(k + 1);
-      for (std::size_t j = 0; j < tiers.size(); ++j) tiers[j].cell = 2 * voxel * std::ldexp(1.0, int(j));
+      for (std::size_t j = 0; j < tiers.size(); ++j) tiers[j].cell = 4 * voxel * std::ldexp(1.0, int(j));
       tiers[k].rmax = std::max(tiers[k].rmax, r[i]);
     }
     for (std::size_t i = 0; i < n; ++i) {
       std::size_t k = 0;
-      while (r[i] > tiers[k].cell) ++k;
+      while (r[i] > tiers[k].cell / 2) ++k;
       tiers[k].cells[key(w[i], tiers[k].cell)].push_back(int(i));
     }
   }
@@ -77,24 +77,35 @@ struct Pruner {
     const Vec3& x = w[std::size_t(p)];
     const double rp = r[std::size_t(p)];
     double best = cap;
+    auto scan = [&](const std::vector<int>& bucket) {
+      for (const int q : bucket) {
+        if (pruned[std::size_t(q)] || in_chain[std::size_t(q)]) continue;
+        const double lim = best + r[std::size_t(q)] - rp;  // q matters only nearer than this
+        if (lim <= 0) continue;
+        const double d2 = (w[std::size_t(q)] - x).squaredNorm();
+        if (d2 >= lim * lim) continue;
+        best = std::sqrt(d2) + rp - r[std::size_t(q)];
+        if (best <= enough) return true;
+      }
+      return false;
+    };
     for (const Tier& tier : tiers) {
       if (tier.cells.empty()) continue;
+      const double c = tier.cell;
+      const int ci = int(std::floor(x.x() / c)), cj = int(std::floor(x.y() / c)), ck = int(std::floor(x.z() / c));
+      // p's own cell first: its nearest balls are there, and often settle it.
+      if (const auto it = tier.cells.find(key(ci, cj, ck)); it != tier.cells.end() && scan(it->second)) return best;
       const double reach = best + tier.rmax - rp;  // |p - q| < best + r_q - r_p
       if (reach <= 0) continue;
-      const double c = tier.cell;
       const int i0 = int(std::floor((x.x() - reach) / c)), i1 = int(std::floor((x.x() + reach) / c));
       const int j0 = int(std::floor((x.y() - reach) / c)), j1 = int(std::floor((x.y() + reach) / c));
       const int k0 = int(std::floor((x.z() - reach) / c)), k1 = int(std::floor((x.z() + reach) / c));
       for (int k = k0; k <= k1; ++k)
         for (int j = j0; j <= j1; ++j)
           for (int i = i0; i <= i1; ++i) {
+            if (i == ci && j == cj && k == ck) continue;
             const auto it = tier.cells.find(key(i, j, k));
-            if (it == tier.cells.end()) continue;
-            for (const int q : it->second) {
-              if (pruned[std::size_t(q)] || in_chain[std::size_t(q)]) continue;
-              best = std::min(best, (w[std::size_t(q)] - x).norm() + rp - r[std::size_t(q)]);
-              if (best <= enough) return best;
-            }
+            if (it != tier.cells.end() && scan(it->second)) return best;
           }
     }
     return best;
@@ -120,10 +131,11 @@ struct Pruner {
     }
   }
   // The chain's reach beyond the rest of the tree over the radius of its base (at least 2
-  // voxels); 0 when it reaches less than 3 voxels out.
+  // voxels); 0 when it reaches less than the base's radius plus 3 voxels out, as its far end
+  // then lies within twice a ball's radius plus 3 voxels of the rest.
   double significance(const std::vector<int>& nodes, int base) {
     const double rb = std::max(r[std::size_t(base)], 2 * voxel);
-    const double floor_mm = 3 * voxel;
+    const double floor_mm = r[std::size_t(base)] + 3 * voxel;
     const double cap = std::max(threshold * rb, floor_mm);  // at or beyond this, significant either way
     for (int p : nodes) in_chain[std::size_t(p)] = 1;
     double reach = 0;

@@ -291,14 +291,14 @@ void add_deepest(Skeleton& s, const Pieces& P, std::uint64_t dust, const std::ve
 
 // ---- Tiles -----------------------------------------------------------------------------------
 // A long thin label (an axon across the cutout) has a box of millions of voxels and a few
-// thousand of its own. Its box is then cut into tiles of kTile^3, and the DT and the thinness
+// thousand of its own. Its box is then cut into tiles of 64^3, and the DT and the thinness
 // test run on each tile that holds a voxel of it, inside a halo of h voxels. A voxel's chamfer
 // <3,4,5> distance is at least 5/sqrt(3) = 2.887 units a voxel of Euclidean distance, so where
 // every DT of the tile's core and its one-voxel ring (the test reads the 26 neighbours) is below
 // 2.88 h, none of them can come from the halo's cut edge: each is the box's own, exactly, and so
 // is every test. A tile that fails this is run again with the halo its largest DT asks for. The
 // skeletal voxels of the cores are the box's, in the same raster order.
-constexpr int kTile = 64;
+constexpr int kTileDefault = 64;
 constexpr int kHalo = 8;
 
 // The first run of each box row (y + by z), runs.size() past the end; rows without runs point at
@@ -318,15 +318,15 @@ std::vector<std::uint32_t> row_starts(const LabelRuns& L, int ny) {
 
 
 // The tiles (in raster order) that hold a voxel of the label.
-std::vector<Index3> active_tiles(const LabelRuns& L, int ny) {
+std::vector<Index3> active_tiles(const LabelRuns& L, int ny, int side) {
   const Box3& b = L.entry.box;
   const Index3 e = box_extent(b);
-  const Index3 n{(e[0] + kTile - 1) / kTile, (e[1] + kTile - 1) / kTile, (e[2] + kTile - 1) / kTile};
+  const Index3 n{(e[0] + side - 1) / side, (e[1] + side - 1) / side, (e[2] + side - 1) / side};
   std::vector<char> on(std::size_t(n[0]) * std::size_t(n[1]) * std::size_t(n[2]), 0);
   for (const Run& r : L.runs) {
     const int y = int(r.row % std::uint32_t(ny)) - b.lo[1], z = int(r.row / std::uint32_t(ny)) - b.lo[2];
-    for (int t = (r.x0 - b.lo[0]) / kTile; t <= (r.x0 - b.lo[0] + r.len - 1) / kTile; ++t)
-      on[std::size_t(t) + std::size_t(n[0]) * (std::size_t(y / kTile) + std::size_t(n[1]) * std::size_t(z / kTile))] = 1;
+    for (int t = (r.x0 - b.lo[0]) / side; t <= (r.x0 - b.lo[0] + r.len - 1) / side; ++t)
+      on[std::size_t(t) + std::size_t(n[0]) * (std::size_t(y / side) + std::size_t(n[1]) * std::size_t(z / side))] = 1;
   }
   std::vector<Index3> out;
   for (int k = 0; k < n[2]; ++k)
@@ -337,18 +337,19 @@ std::vector<Index3> active_tiles(const LabelRuns& L, int ny) {
 }
 
 // Whether the tiles cost less than the box: their voxels with the first halo under half the box's.
-bool worth_tiling(const LabelRuns& L, const ResolvedSkeleton& r, std::size_t tiles) {
+bool worth_tiling(const LabelRuns& L, const ResolvedSkeleton& r, std::size_t tiles, int side, bool forced) {
   if (r.lossless || r.metric.kind == MetricKind::euclidean || !r.metric.weights.is345()) return false;
+  if (forced) return true;
   const Index3 e = box_extent(L.entry.box);
   const double box = double(e[0]) * e[1] * e[2];
-  const double tile = std::pow(double(kTile + 2 * kHalo), 3);
+  const double tile = std::pow(double(side + 2 * kHalo), 3);
   return box > 4.0 * tile && double(tiles) * tile < 0.5 * box;
 }
 
 // The label's skeleton (box indexes) tile by tile; `deepest`, when given, gets every piece's
 // deepest voxel.
 Skeleton tiled_skeleton(const LabelRuns& L, const Geometry& grid, const ResolvedSkeleton& r, const std::vector<Index3>& tiles,
-                        const Pieces* P, std::vector<SkeletalVoxel>* deepest, Progress& progress) {
+                        int side, const Pieces* P, std::vector<SkeletalVoxel>* deepest, Progress& progress) {
   const Box3& b = L.entry.box;
   const Index3 e = box_extent(b);
   const int ny = grid.dims[1];
@@ -361,8 +362,8 @@ Skeleton tiled_skeleton(const LabelRuns& L, const Geometry& grid, const Resolved
   for (const Index3& t : tiles) {
     Box3 core;
     for (int a = 0; a < 3; ++a)
-      core.lo[std::size_t(a)] = t[std::size_t(a)] * kTile,
-      core.hi[std::size_t(a)] = std::min(e[std::size_t(a)] - 1, core.lo[std::size_t(a)] + kTile - 1);
+      core.lo[std::size_t(a)] = t[std::size_t(a)] * side,
+      core.hi[std::size_t(a)] = std::min(e[std::size_t(a)] - 1, core.lo[std::size_t(a)] + side - 1);
     int h = kHalo;
     while (true) {
       Box3 span;  // the tile with its halo, box indexes, clipped to the box (past it: no voxel of the label)
@@ -424,6 +425,116 @@ Skeleton tiled_skeleton(const LabelRuns& L, const Geometry& grid, const Resolved
   return out;
 }
 
+// Bridges a centreline's gaps. Where a label is thinner than the thinness resolves, its skeleton
+// is sparse and an edge of its tree can span voxels that no node's ball comes near. Such an edge
+// (its balls more than 2 voxels apart) is replaced by the shortest 26-connected path through the
+// label between its two nodes (breadth first, in their box grown by 4 voxels), with a node every
+// 3 voxels along it taking the smaller radius of the two. Nodes stay on voxels of the label.
+SkeletonTree bridge_gaps(const SkeletonTree& t, const LabelRuns& L, int ny) {
+  const double mm = t.metric.unit_mm(t.grid);
+  const double voxel = std::max({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]});
+  std::vector<std::vector<TreeNode>> inserted(t.nodes.size());  // between node i and its parent, parent first
+  bool any = false;
+  std::vector<Index3> path;
+  for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+    const TreeNode& a = t.nodes[i];
+    if (a.parent < 0) continue;
+    const TreeNode& b = t.nodes[std::size_t(a.parent)];
+    const Vec3 wa = t.grid.index_to_world(a.position), wb = t.grid.index_to_world(b.position);
+    if ((wa - wb).norm() <= (a.dt + b.dt) * mm + 2 * voxel) continue;
+    // Breadth first from b to a through the label, in their box grown by 4 voxels, then by 16.
+    bool found = false;
+    Index3 lo, ext;
+    std::vector<std::int32_t> from;
+    std::vector<Index3> queue;
+    auto id = [&](const Index3& v) {
+      return std::size_t(v[0] - lo[0]) + std::size_t(ext[0]) * (std::size_t(v[1] - lo[1]) + std::size_t(ext[1]) * std::size_t(v[2] - lo[2]));
+    };
+    for (const int margin : {4, 16}) {
+      Index3 hi;
+      for (int k = 0; k < 3; ++k)
+        lo[std::size_t(k)] = std::max(0, std::min(a.voxel[std::size_t(k)], b.voxel[std::size_t(k)]) - margin),
+        hi[std::size_t(k)] = std::min(t.grid.dims[std::size_t(k)] - 1, std::max(a.voxel[std::size_t(k)], b.voxel[std::size_t(k)]) + margin);
+      ext = {hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1};
+      const std::size_t n = std::size_t(ext[0]) * std::size_t(ext[1]) * std::size_t(ext[2]);
+      if (n > (std::size_t(1) << 22)) break;  // a long jump: left as it is
+      from.assign(n, -2);  // -2 unseen, -1 the start
+      queue.assign(1, b.voxel);
+      from[id(b.voxel)] = -1;
+      for (std::size_t q = 0; q < queue.size() && !found; ++q) {
+        const Index3 u = queue[q];
+        for (int dz = -1; dz <= 1 && !found; ++dz)
+          for (int dy = -1; dy <= 1 && !found; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+              const Index3 v{u[0] + dx, u[1] + dy, u[2] + dz};
+              if (v[0] < lo[0] || v[1] < lo[1] || v[2] < lo[2] || v[0] > hi[0] || v[1] > hi[1] || v[2] > hi[2]) continue;
+              const std::size_t k = id(v);
+              if (from[k] != -2 || run_at(L, v, ny) < 0) continue;
+              from[k] = std::int32_t(q);
+              queue.push_back(v);
+              if (v == a.voxel) {
+                found = true;
+                break;
+              }
+            }
+      }
+      if (found) break;
+    }
+    if (!found) continue;
+    path.clear();
+    for (std::int32_t q = from[id(a.voxel)]; q >= 0; q = from[id(queue[std::size_t(q)])]) path.push_back(queue[std::size_t(q)]);
+    // path: from a's neighbour back to b; nodes every 3 voxels of arc, b's side first.
+    std::reverse(path.begin(), path.end());
+    double arc = 0;
+    Vec3 last(b.voxel[0], b.voxel[1], b.voxel[2]);
+    for (std::size_t k = 1; k + 1 < path.size(); ++k) {
+      const Vec3 p(path[k][0], path[k][1], path[k][2]);
+      arc += (t.grid.index_to_world(p) - t.grid.index_to_world(last)).norm();
+      last = p;
+      if (arc < 3 * voxel) continue;
+      if ((t.grid.index_to_world(Vec3(a.voxel[0], a.voxel[1], a.voxel[2])) - t.grid.index_to_world(p)).norm() < 2 * voxel) break;
+      TreeNode nd = a;
+      nd.voxel = path[k];
+      nd.position = p;
+      nd.dt = std::min(a.dt, b.dt);
+      nd.cmb = false;
+      inserted[i].push_back(nd);
+      arc = 0;
+    }
+    any |= !inserted[i].empty();
+  }
+  if (!any) return t;
+  SkeletonTree out;
+  static_cast<Provenance&>(out) = static_cast<const Provenance&>(t);
+  const std::vector<std::vector<int>> kids = t.children();
+  std::vector<std::pair<int, int>> todo;  // old node, new parent
+  for (const int r : t.roots) {
+    todo.assign(1, {r, -1});
+    while (!todo.empty()) {
+      const auto [u, par] = todo.back();
+      todo.pop_back();
+      int p = par;
+      for (TreeNode nd : inserted[std::size_t(u)]) {
+        nd.parent = p;
+        p = int(out.nodes.size());
+        out.nodes.push_back(nd);
+      }
+      TreeNode nd = t.nodes[std::size_t(u)];
+      nd.parent = p;
+      const int me = int(out.nodes.size());
+      if (p < 0) out.roots.push_back(me);
+      out.nodes.push_back(nd);
+      for (auto it = kids[std::size_t(u)].rbegin(); it != kids[std::size_t(u)].rend(); ++it) todo.push_back({*it, me});
+    }
+  }
+  out.root = out.roots.empty() ? 0 : out.roots[0];
+  out.total_weight = 0;
+  for (const TreeNode& nd : out.nodes)
+    if (nd.parent >= 0)
+      out.total_weight += (out.grid.index_to_world(nd.position) - out.grid.index_to_world(out.nodes[std::size_t(nd.parent)].position)).norm();
+  return out;
+}
+
 LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOptions& opt, const ResolvedSkeleton& r,
                     Progress& progress) {
   LabelTree out;
@@ -444,13 +555,14 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
   const Index3 lo = L.entry.box.lo;
   const std::string name = "label " + std::to_string(L.entry.label);
   try {
-    const std::vector<Index3> tiles = opt.rig ? std::vector<Index3>() : active_tiles(L, ny);
+    const int tile = opt.tile > 0 ? opt.tile : kTileDefault;
+    const std::vector<Index3> tiles = opt.rig ? std::vector<Index3>() : active_tiles(L, ny, tile);
     std::optional<ObjectField> f;  // the box's field (not when tiled)
     std::function<double(int, int, int)> box_dt;
     std::vector<SkeletalVoxel> deepest;
     Skeleton s;
-    if (!opt.rig && worth_tiling(L, r, tiles.size())) {
-      s = tiled_skeleton(L, grid, r, tiles, pieces ? &P : nullptr, opt.centerline ? &deepest : nullptr, progress);
+    if (!opt.rig && worth_tiling(L, r, tiles.size(), tile, opt.tile > 0)) {
+      s = tiled_skeleton(L, grid, r, tiles, tile, pieces ? &P : nullptr, opt.centerline ? &deepest : nullptr, progress);
     } else {
       f.emplace(field_from_mask(box_mask(L, grid), r, progress, nullptr, name));
       const bool euclid = f->metric.kind == MetricKind::euclidean;
@@ -472,12 +584,29 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
                                        : "no voxel of a piece over --dust " + std::to_string(opt.dust) +
                                              " passes thinness " + std::to_string(s.thinness) + ": lower the thinness");
     out.skeletal_voxels = s.voxels.size();
-    // The tree is built on full-grid indexes: the very input `--label L` gives the MST.
-    SkeletonTree tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);
+    SkeletonTree tree;
     if (opt.centerline) {
+      // Each piece's own MST: the pieces are set apart along x by more than any edge within one
+      // can weigh, so the spanning tree spans each piece before it joins two (the cut property),
+      // and those joins are then cut. A piece's tree never runs through another piece.
+      const Index3 e = box_extent(L.entry.box);
+      const auto& sp = grid.spacing;
+      const int gap = int(std::ceil(4 * (e[0] * sp[0] + e[1] * sp[1] + e[2] * sp[2]) / sp[0])) + 16;
+      if (double(gap) * double(P.voxels.size()) > 1e9) throw OverBudget("label " + std::to_string(L.entry.label) + " has too many pieces");
+      for (SkeletalVoxel& v : s.voxels)
+        v.voxel[0] += gap * int(P.of(L, {v.voxel[0] + lo[0], v.voxel[1] + lo[1], v.voxel[2] + lo[2]}, ny));
+      tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);
       std::vector<int> piece(tree.nodes.size());
-      for (std::size_t i = 0; i < piece.size(); ++i) piece[i] = int(P.of(L, tree.nodes[i].voxel, ny));
-      tree = centerline_tree(tree, piece, *opt.centerline, nullptr, progress);
+      for (std::size_t i = 0; i < piece.size(); ++i) {
+        TreeNode& n = tree.nodes[i];
+        piece[i] = (n.voxel[0] - lo[0]) / gap;
+        n.voxel[0] -= gap * piece[i];
+        n.position.x() -= gap * piece[i];
+      }
+      tree = bridge_gaps(centerline_tree(tree, piece, *opt.centerline, nullptr, progress), L, ny);
+    } else {
+      // The tree is built on full-grid indexes: the very input `--label L` gives the MST.
+      tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);
     }
     if (opt.rig) {
       // The rig bridges through the object on the whole grid (its paths and pieces, in full-grid
@@ -543,6 +672,7 @@ void LabelMapOptions::validate() const {
   tree.validate();
   if (rig) rig->validate();
   if (max_labels == 0) throw InvalidArgument("max_labels must be at least 1");
+  if (tile < 0 || tile == 1 || tile > 4096) throw InvalidArgument("tile must be 0 (automatic) or 2 to 4096 voxels");
   if (centerline) {
     centerline->validate();
     if (skeleton.lossless)

@@ -10,6 +10,7 @@
 
 #include "testing.hpp"
 #include "voxrig/core/error.hpp"
+#include "voxrig/generate/neurites.hpp"
 #include "voxrig/pipeline/labels.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
 #include "voxrig/rig/rig.hpp"
@@ -287,4 +288,146 @@ TEST(LabelFolder, ARefusedRunLeavesNoFolder) {
   EXPECT_THROW(write_label_folder(tmp / "float", AnyGrid(Grid<double>(g, 1.0)), {}), InvalidArgument);
   EXPECT_FALSE(fs::exists(tmp / "float"));
   EXPECT_THROW(read_label_folder(tmp / "none"), IoError);
+}
+
+// ---- Tiles, centrelines, dust ------------------------------------------------------------------
+
+TEST(LabelTrees, TiledLabelsEqualTheirBoxOnNeuriteMaps) {
+  // Tiles of 8, 12 and 16 voxels with an 8-voxel halo: somata up to radius 8 make halos grow, so
+  // both the first pass and the retried one are checked against the whole-box (and whole-grid) tree.
+  for (unsigned seed : {1u, 2u}) {
+    const AnyGrid v(generate_neurites({.size = 48, .cells = 30, .seed = seed}));
+    const auto box = label_trees(v, {});
+    for (int tile : {8, 12, 16}) {
+      LabelMapOptions opt;
+      opt.tile = tile;
+      const auto tiled = label_trees(v, opt);
+      ASSERT_EQ(tiled.size(), box.size());
+      for (const auto& [label, t] : tiled) {
+        const LabelTree& b = box.at(label);
+        ASSERT_EQ(t.skipped, b.skipped) << "label " << label;
+        EXPECT_EQ(t.skeletal_voxels, b.skeletal_voxels) << "label " << label;
+        if (t.skipped.empty())
+          expect_same_tree(t.tree, b.tree, "seed " + std::to_string(seed) + " tile " + std::to_string(tile) + " label " + std::to_string(label));
+      }
+    }
+    // And the box equals each label alone, on one of the maps.
+    if (seed == 1)
+      for (const auto& [label, t] : box)
+        if (t.skipped.empty()) expect_same_tree(t.tree, alone(v, label, {}), "alone " + std::to_string(label));
+  }
+}
+
+namespace {
+
+// Per label: whether every centreline node lies on a voxel of its own label, and the fraction of
+// its voxels within 2 x the nearest node's radius + 3 voxels of it (brute force).
+struct Quality {
+  bool inside = true;
+  double covered = 0;
+};
+Quality quality(const Grid<std::uint32_t>& v, std::int64_t label, const SkeletonTree& t) {
+  Quality q;
+  const double mm = t.metric.unit_mm(t.grid);
+  for (const TreeNode& n : t.nodes) q.inside &= v(n.voxel[0], n.voxel[1], n.voxel[2]) == std::uint32_t(label);
+  std::size_t all = 0, near = 0;
+  for (int k = 0; k < v.nz(); ++k)
+    for (int j = 0; j < v.ny(); ++j)
+      for (int i = 0; i < v.nx(); ++i) {
+        if (v(i, j, k) != std::uint32_t(label)) continue;
+        ++all;
+        double best = 1e300, r = 0;
+        for (const TreeNode& n : t.nodes) {
+          const double d = (n.position - Vec3(i, j, k)).norm();
+          if (d < best) best = d, r = n.dt * mm;
+        }
+        near += best <= 2 * r + 3;
+      }
+  q.covered = all ? double(near) / double(all) : 1.0;
+  return q;
+}
+
+}  // namespace
+
+TEST(LabelCenterlines, NodesInsideTheirLabelAndCoveringIt) {
+  const Grid<std::uint32_t> g = generate_neurites({.size = 64, .cells = 40, .seed = 7});
+  const AnyGrid v(g);
+  LabelMapOptions opt;
+  opt.centerline = CenterlineTreeOptions{};
+  const auto lines = label_trees(v, opt);
+  const auto trees = label_trees(v, {});
+  ASSERT_GT(lines.size(), 20u);
+  double sum = 0, worst = 1;
+  std::size_t nodes = 0, tree_nodes = 0;
+  for (const auto& [label, t] : lines) {
+    ASSERT_TRUE(t.skipped.empty()) << label << ": " << t.skipped;
+    // One root per piece: a centreline per piece, every piece (dust 0) has one.
+    EXPECT_EQ(t.tree.roots.size(), t.pieces) << "label " << label;
+    const Quality q = quality(g, label, t.tree);
+    EXPECT_TRUE(q.inside) << "label " << label;
+    sum += q.covered, worst = std::min(worst, q.covered);
+    nodes += t.nodes, tree_nodes += trees.at(label).nodes;
+    for (std::size_t i = 0; i < t.tree.nodes.size(); ++i) {
+      const int p = t.tree.nodes[i].parent;
+      if (p >= 0) {
+        EXPECT_LT(p, int(i)) << "parents come first";
+      }
+    }
+  }
+  EXPECT_GE(sum / double(lines.size()), 0.95);
+  EXPECT_GE(worst, 0.80);
+  EXPECT_LT(nodes * 2, tree_nodes) << "a centreline is a fraction of the dense tree";
+}
+
+TEST(LabelCenterlines, DustDropsSmallLabelsAndPieces) {
+  const AnyGrid v(generate_neurites({.size = 48, .cells = 30, .seed = 3}));
+  LabelMapOptions opt;
+  opt.centerline = CenterlineTreeOptions{};
+  opt.dust = 200;
+  const auto lines = label_trees(v, opt);
+  std::size_t dusty = 0;
+  for (const auto& [label, t] : lines) {
+    if (t.entry.voxels < 200) {
+      ++dusty;
+      EXPECT_NE(t.skipped.find("dust"), std::string::npos) << t.skipped;
+      continue;
+    }
+    if (t.pieces == t.dust_pieces) {  // a label of many specks, each under the threshold
+      EXPECT_NE(t.skipped.find("every piece is under --dust 200"), std::string::npos) << t.skipped;
+      continue;
+    }
+    ASSERT_TRUE(t.skipped.empty()) << t.skipped;
+    EXPECT_EQ(t.tree.roots.size(), t.pieces - t.dust_pieces) << "label " << label;
+  }
+  EXPECT_GT(dusty, 0u);
+  LabelMapOptions bad = opt;
+  bad.skeleton.lossless = true;
+  EXPECT_THROW(label_trees(v, bad), InvalidArgument);
+  bad = opt;
+  bad.rig = RigOptions{};
+  EXPECT_THROW(label_trees(v, bad), InvalidArgument);
+}
+
+TEST(LabelFolder, SwcFilesReadBackAsTheirCenterlines) {
+  fixtures::TempDir tmp("labels");
+  const AnyGrid v(generate_neurites({.size = 40, .cells = 16, .seed = 5}));
+  LabelMapOptions opt;
+  opt.centerline = CenterlineTreeOptions{};
+  const fs::path dir = tmp / "swc";
+  const LabelFolder w = write_label_folder(dir, v, opt);
+  const LabelFolder r = read_label_folder(dir);
+  EXPECT_TRUE(r.swc);
+  const auto lines = label_trees(v, opt);
+  for (const LabelTree& l : r.labels) {
+    if (!l.skipped.empty()) continue;
+    const SkeletonTree back = read_label_tree(r, l);
+    const SkeletonTree& made = lines.at(l.entry.label).tree;
+    ASSERT_EQ(back.nodes.size(), made.nodes.size());
+    for (std::size_t i = 0; i < back.nodes.size(); ++i) {
+      EXPECT_EQ(back.nodes[i].voxel, made.nodes[i].voxel);
+      EXPECT_EQ(back.nodes[i].parent, made.nodes[i].parent);
+      EXPECT_NEAR(back.nodes[i].dt, made.nodes[i].dt, 1e-6);
+    }
+    EXPECT_EQ(back.roots, made.roots);
+  }
 }

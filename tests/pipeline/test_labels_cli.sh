@@ -105,6 +105,44 @@ a, b = rd('labels.nrrd'), rd('posed.nrrd')
 sys.exit(not (set(b.tolist()) <= set(a.tolist()) and (a != b).sum() > 1000))"
 expect_error 2 "requires --values" p4.json -- "$VOXRIG" pose union.json --pose p61.json -o p4.json --labels
 
+# Centrelines as SWC: a neurite-like uint32 map, every label a label_<L>.swc of 7 columns whose
+# nodes lie in their own label; --dust; one object as SWC; a folder of SWC into one .vtp.
+json_cmd gen.json 'j["name"] == "neurites" and j["object_voxels"] > 50000' \
+  "$VOXRIG" generate neurites --size 64 --seed 4 -o cells.nrrd --json -q
+json_cmd swc.json 'j["written"] == j["labels"] and j["labels"] > 20 and j["nodes"] > 0' \
+  "$VOXRIG" skeleton cells.nrrd --all-labels --format swc -o swc/ --json -q
+pycheck "SWC files: 7 columns, world mm, one root per piece, nodes in their label" "
+import json, sys, gzip, numpy as np
+j = json.load(open('swc/labels.json'))
+b = open('cells.nrrd', 'rb').read(); h, _, d = b.partition(b'\\n\\n')
+v = np.frombuffer(gzip.decompress(d) if b'encoding: gzip' in h else d, np.uint32).reshape(64, 64, 64)  # z, y, x
+ok = j['files'] == 'swc' and j['centerline']['step'] == 1
+for e in j['labels']:
+    rows = [l.split() for l in open('swc/' + e['file']) if not l.startswith('#')]
+    ok &= all(len(r) == 7 for r in rows)
+    a = np.array(rows, float)
+    ok &= int((a[:, 6] == -1).sum()) == e['pieces']
+    x, y, z = (np.rint(a[:, 2:5]).astype(int)).T
+    ok &= bool((v[z, y, x] == e['label']).all())
+    ok &= set(a[:, 6].astype(int).tolist()) - {-1} <= set(a[:, 0].astype(int).tolist())
+sys.exit(not ok)"
+json_cmd dust.json 'j["skipped"] > 0 and j["written"] + j["skipped"] == j["labels"]' \
+  "$VOXRIG" skeleton cells.nrrd --all-labels --format swc --dust 2000 -o dusty/ --json -q
+pycheck "dust: labels under 2000 voxels are listed with the reason and get no file" "
+import json, sys, os
+j = json.load(open('dusty/labels.json'))
+small = [e for e in j['labels'] if e['voxels'] < 2000]
+ok = j['dust'] == 2000 and small and all('file' not in e and e['skipped'].startswith('dust') for e in small)
+ok &= all(os.path.exists('dusty/' + e['file']) for e in j['labels'] if 'file' in e)
+sys.exit(not ok)"
+json_cmd one.json 'j["format"] == "swc" and j["nodes"] > 0 and j["roots"] == j["pieces"]' \
+  "$VOXRIG" skeleton cells.nrrd --label 3 -o three.swc --json -q
+json_cmd vtp.json 'j["labels"] > 10 and j["branches"] > 10' \
+  "$VOXRIG" centerlines swc -o cells.vtp --json -q
+expect_error 2 "--lossless" nof -- "$VOXRIG" skeleton cells.nrrd --all-labels --format swc --lossless -o nof
+expect_error 2 "--dust must be" nof -- "$VOXRIG" skeleton cells.nrrd --all-labels --format swc --dust -5 -o nof
+expect_error 2 "writes an .swc file" nof.json -- "$VOXRIG" skeleton cells.nrrd --label 3 --format swc -o nof.json
+
 # Refusals: one line, exit 2, nothing left.
 expect_error 2 "float32" nof -- "$VOXRIG" skeleton grey.nrrd --all-labels -o nof
 expect_error 2 "more than 500 labels" nof -- "$VOXRIG" skeleton many.nrrd --all-labels --max-labels 500 -o nof

@@ -387,6 +387,23 @@ def test_skeleton_labels_equals_each_label_alone_and_the_cli(tmp_path):
         voxrig.skeleton_labels(lab, max_labels=5)
 
 
+def test_label_centerlines_write_the_swc_the_cli_writes(tmp_path):
+    lab = _cells()
+    voxrig.write(tmp_path / "lab.nrrd", lab, spacing=(0.9, 0.9, 1.6))
+    lines = voxrig.skeleton_labels(lab, spacing=(0.9, 0.9, 1.6), centerline=True, dust=50)
+    dense = voxrig.skeleton_labels(lab, spacing=(0.9, 0.9, 1.6))
+    assert set(lines) <= set(dense) and sum(len(t.nodes) for t in lines.values()) < sum(len(t.nodes) for t in dense.values())
+    cli("skeleton", tmp_path / "lab.nrrd", "--all-labels", "--format", "swc", "--dust", "50", "-o", tmp_path / "swc")
+    for l, t in lines.items():
+        t.to_swc(tmp_path / "py.swc")
+        body = lambda p: [x for x in open(p) if not x.startswith("#")]
+        assert body(tmp_path / "py.swc") == body(tmp_path / "swc" / f"label_{l}.swc"), l
+    with pytest.raises(voxrig.InvalidArgument, match="lossless"):
+        voxrig.skeleton_labels(lab, centerline=True, lossless=True)
+    with pytest.raises(voxrig.InvalidArgument, match="dust"):
+        voxrig.skeleton_labels(lab, centerline=True, dust=-1)
+
+
 def test_compress_keeps_labels_in_their_type():
     for dtype in (np.uint8, np.uint16, np.int32):
         lab = (_cells() % 200).astype(dtype)

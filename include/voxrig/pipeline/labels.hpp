@@ -15,6 +15,17 @@
 // grid but left as untouched zero pages outside the box, so it costs the box's memory.
 // Labels run in parallel (TBB), largest box first; each holds one box-sized mask and field while
 // it runs, so memory is the runs (12 bytes a run) plus a few boxes, not a copy per label.
+// Tiles: a long thin label (an axon across a cutout) fills a sliver of its box. Its box is then
+// cut into tiles of 64^3 and the DT and the thinness test run on each tile holding a voxel of it,
+// inside a halo of 8 voxels (chamfer <3,4,5>, not lossless; when the tiles' voxels are under half
+// the box's). A chamfer distance is at least 5/sqrt(3) = 2.887 units per voxel of Euclidean
+// distance, so where every DT of a tile is below 2.88 x its halo none can come from the halo's cut
+// edge: the core's DT and thinness tests are the box's, exactly. A tile that fails this runs again
+// with the halo its largest DT asks for. The skeletal voxels are the box's, in the same order.
+//
+// Centrelines (`centerline` set): each label's tree cut into its pieces, pruned and resampled
+// (path/centerline_tree.hpp); a piece none of whose voxels passes the thinness (a thin speck)
+// gets its deepest voxel as its one node, so every piece over the dust threshold has a root.
 //
 // Complexity: O(N) for the pass over N voxels, then per label that of the skeleton steps on its
 // box (O(box) for the DT and the test, O(S log^2 S) for the tree of S skeletal voxels).
@@ -64,6 +75,9 @@ struct LabelMapOptions {
   /// Labels, and pieces (26-connected) of a label, under this many voxels get no skeleton: a
   /// label is listed as skipped, a piece's skeletal voxels are dropped. 0: none.
   std::uint64_t dust = 0;
+  /// Tiles of this many voxels a side for every label (0: chosen per label; see below). The
+  /// results are the same either way; tests set it to take the tiled path on small volumes.
+  int tile = 0;
   std::optional<LabelSet> labels;  // unset: every label present but 0
   std::size_t max_labels = 65535;  // more labels present than this is an error
   /// Throws InvalidArgument (the options' own checks, max_labels of 0).
@@ -116,7 +130,9 @@ std::map<std::int64_t, LabelTree> label_trees(const AnyGrid& volume, const Label
 //    "labels": [{"label": 3, "voxels": 1234, "nodes": 56, "pieces": 1, "skeletal_voxels": 60,
 //                "box": {"lo": [i,j,k], "hi": [i,j,k]}, "file": "label_3.json"}, ...]}
 // A label without a tree has "nodes": 0, no "file", and "skipped": the reason. All files are
-// staged and appear together, or none does.
+// staged and appear together, or none does. With centrelines the files are label_<L>.swc and
+// the index adds "files": "swc", "centerline": {"significance", "step"}; every index has
+// "files" ("json" or "swc") and "dust", and with a dust threshold each label "dust_pieces".
 
 /// What a label folder holds (labels.json), trees not loaded.
 struct LabelFolder {
