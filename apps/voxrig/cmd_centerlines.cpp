@@ -1,4 +1,8 @@
+#include <tbb/parallel_for.h>
+
+#include <atomic>
 #include <cstdio>
+#include <optional>
 
 #include "common.hpp"
 #include "voxrig/core/error.hpp"
@@ -21,21 +25,32 @@ struct Opts {
 void label_centerlines(const Opts& o, Timings& t) {
   if (!o.csv.empty()) throw InvalidArgument("--csv takes one tree; a label folder's branches are in the .vtp's cells");
   const LabelFolder folder = t.time("read", [&] { return read_label_folder(o.tree); });
+  // The labels in parallel, each read and sampled on its own; the networks are kept in label order.
+  std::vector<std::optional<Network>> per(folder.labels.size());
+  std::atomic<std::size_t> done{0};
+  TerminalProgress progress(o.sw.quiet);
+  t.time("network", [&] {
+    tbb::parallel_for(std::size_t(0), folder.labels.size(), [&](std::size_t i) {
+      progress.check();
+      const LabelTree& l = folder.labels[i];
+      if (l.skipped.empty()) per[i] = centerline_network(read_label_tree(folder, l), o.path, !folder.swc);
+      progress.update("centrelines", double(++done) / double(folder.labels.size()));
+    });
+  });
+  progress.finish();
   std::vector<std::pair<std::int64_t, Network>> nets;
   std::size_t branches = 0, single = 0, skipped = 0;
-  for (const LabelTree& l : folder.labels) {
-    if (!l.skipped.empty()) {
+  for (std::size_t i = 0; i < per.size(); ++i) {
+    if (!per[i]) {
       ++skipped;
       continue;
     }
-    const SkeletonTree tree = t.time("read", [&] { return read_label_tree(folder, l); });
-    Network net = t.time("network", [&] { return centerline_network(tree, o.path); });
-    if (net.branches.empty()) {
+    if (per[i]->branches.empty()) {
       ++single;
       continue;
     }
-    branches += net.branches.size();
-    nets.emplace_back(l.entry.label, std::move(net));
+    branches += per[i]->branches.size();
+    nets.emplace_back(folder.labels[i].entry.label, std::move(*per[i]));
   }
   if (nets.empty()) throw InvalidData("'" + o.tree + "': no label's tree has a branch: nothing to write");
   t.time("write", [&] { write_label_networks_vtp(o.out, nets); });

@@ -78,7 +78,7 @@ BallSet::BallSet(const SkeletonTree& tree) : tree_(tree), norm_(tree.metric.weig
     cell_ *= 1.5;
   }
   lo_ = lo;
-  cells_.assign(std::size_t(n_[0]) * n_[1] * n_[2], {});
+  cells_.clear();  // sparse: a long thin tree fills a sliver of its box
   for (std::size_t i = 0; i < n; ++i) {
     Index3 a, b;
     for (int k = 0; k < 3; ++k) {
@@ -100,7 +100,8 @@ const std::vector<int>* BallSet::cell_at(const Vec3& w) const {
     if (!(f >= 0 && f < n_[k])) return nullptr;
     c[k] = int(f);
   }
-  return &cells_[std::size_t(c[0]) + std::size_t(n_[0]) * (std::size_t(c[1]) + std::size_t(n_[1]) * c[2])];
+  const auto it = cells_.find(std::size_t(c[0]) + std::size_t(n_[0]) * (std::size_t(c[1]) + std::size_t(n_[1]) * c[2]));
+  return it == cells_.end() ? nullptr : &it->second;
 }
 
 bool BallSet::covered(const Vec3& w, const std::function<bool(int)>& use) const {

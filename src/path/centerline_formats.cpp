@@ -6,6 +6,8 @@
 #include <fstream>
 #include <unordered_map>
 #include <cstdio>
+#include <cstring>
+#include <string_view>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -23,23 +25,57 @@ std::string num(double v) {
   return b;
 }
 
-// One VTK XML DataArray of `comps` components.
-void data_array(std::ostringstream& o, const char* type, const char* name, int comps, const std::vector<double>& v) {
-  o << "        <DataArray type=\"" << type << "\" Name=\"" << name << "\"";
-  if (comps > 1) o << " NumberOfComponents=\"" << comps << "\"";
-  o << " format=\"ascii\">\n          ";
-  for (std::size_t i = 0; i < v.size(); ++i) o << (i ? " " : "") << num(v[i]);
-  o << "\n        </DataArray>\n";
+// A VTK XML PolyData file being written: the XML, and the arrays' bytes for its raw appended
+// section (each block a UInt64 byte count, then the values, little-endian as the header says).
+// Binary keeps a connectomics folder's millions of samples fast to write and read, and exact.
+struct Vtp {
+  std::ostringstream xml;
+  std::string blob;
+  template <class T>
+  Vtp& operator<<(const T& v) {
+    xml << v;
+    return *this;
+  }
+  std::string finish() {
+    xml << "    </Piece>\n  </PolyData>\n  <AppendedData encoding=\"raw\">\n   _";
+    std::string out = xml.str();
+    out += blob;
+    out += "\n  </AppendedData>\n</VTKFile>\n";
+    return out;
+  }
+};
+
+template <class T>
+void append_block(std::string& blob, const std::vector<double>& v) {
+  const std::uint64_t bytes = v.size() * sizeof(T);
+  blob.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
+  const std::size_t at = blob.size();
+  blob.resize(at + bytes);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const T x = static_cast<T>(v[i]);
+    std::memcpy(blob.data() + at + i * sizeof(T), &x, sizeof(T));
+  }
 }
 
-void points_block(std::ostringstream& o, const std::vector<double>& xyz) {
+// One VTK XML DataArray of `comps` components (Float64 or Int64), its values appended raw.
+void data_array(Vtp& o, const char* type, const char* name, int comps, const std::vector<double>& v) {
+  o << "        <DataArray type=\"" << type << "\" Name=\"" << name << "\"";
+  if (comps > 1) o << " NumberOfComponents=\"" << comps << "\"";
+  o << " format=\"appended\" offset=\"" << o.blob.size() << "\"/>\n";
+  if (std::string_view(type) == "Int64")
+    append_block<std::int64_t>(o.blob, v);
+  else
+    append_block<double>(o.blob, v);
+}
+
+void points_block(Vtp& o, const std::vector<double>& xyz) {
   o << "      <Points>\n";
   data_array(o, "Float64", "Points", 3, xyz);
   o << "      </Points>\n";
 }
 
 // Lines: connectivity and offsets.
-void lines_block(std::ostringstream& o, const std::vector<double>& conn, const std::vector<double>& offsets) {
+void lines_block(Vtp& o, const std::vector<double>& conn, const std::vector<double>& offsets) {
   o << "      <Lines>\n";
   data_array(o, "Int64", "connectivity", 1, conn);
   data_array(o, "Int64", "offsets", 1, offsets);
@@ -52,7 +88,6 @@ std::string vtp_head(std::size_t points, std::size_t lines) {
          std::to_string(points) + "\" NumberOfVerts=\"0\" NumberOfLines=\"" + std::to_string(lines) +
          "\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
 }
-const char* kVtpTail = "    </Piece>\n  </PolyData>\n</VTKFile>\n";
 
 }  // namespace
 
@@ -146,7 +181,7 @@ void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& t) {
       offsets.push_back(double(conn.size()));
     }
   }
-  std::ostringstream o;
+  Vtp o;
   o << vtp_head(t.nodes.size(), offsets.size());
   o << "      <PointData Scalars=\"Radius\">\n";
   data_array(o, "Float64", "Radius", 1, radius);
@@ -157,8 +192,7 @@ void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& t) {
   o << "      </PointData>\n";
   points_block(o, xyz);
   lines_block(o, conn, offsets);
-  o << kVtpTail;
-  write_text_file(path, o.str());
+  write_text_file(path, o.finish());
 }
 
 namespace {
@@ -190,7 +224,7 @@ void write_networks_vtp(const std::filesystem::path& path, const std::vector<std
     }
     first_id += top + 1;
   }
-  std::ostringstream o;
+  Vtp o;
   o << vtp_head(points, cells);
   o << "      <PointData Scalars=\"Radius\" Normals=\"ParallelTransportNormals\">\n";
   data_array(o, "Float64", "Radius", 1, radius);
@@ -208,8 +242,7 @@ void write_networks_vtp(const std::filesystem::path& path, const std::vector<std
   o << "      </CellData>\n";
   points_block(o, xyz);
   lines_block(o, conn, offsets);
-  o << kVtpTail;
-  write_text_file(path, o.str());
+  write_text_file(path, o.finish());
 }
 
 }  // namespace

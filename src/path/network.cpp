@@ -7,11 +7,11 @@
 
 namespace voxrig {
 
-Network centerline_network(const SkeletonTree& t, const PathOptions& opt) {
+Network centerline_network(const SkeletonTree& t, const PathOptions& opt, bool prune) {
   opt.validate();
   Network net;
   if (t.nodes.empty()) return net;
-  const auto keep = pruned_tree_nodes(t);
+  const auto keep = prune ? pruned_tree_nodes(t) : std::vector<char>(t.nodes.size(), 1);
   const auto adj_all = t.adjacency();
   const std::size_t n = t.nodes.size();
   std::vector<std::vector<int>> adj(n);

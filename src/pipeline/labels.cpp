@@ -207,18 +207,6 @@ std::size_t pieces_of(const LabelRuns& L, int ny, std::vector<std::uint32_t>* id
   return pieces;
 }
 
-// The run holding full-grid voxel v (runs in raster order), or -1.
-long run_at(const LabelRuns& L, const Index3& v, int ny) {
-  const std::uint32_t row = std::uint32_t(v[1]) + std::uint32_t(ny) * std::uint32_t(v[2]);
-  const auto it = std::upper_bound(L.runs.begin(), L.runs.end(), std::pair<std::uint32_t, int>(row, v[0]),
-                                   [](const std::pair<std::uint32_t, int>& a, const Run& r) {
-                                     return a.first < r.row || (a.first == r.row && a.second < r.x0);
-                                   });
-  if (it == L.runs.begin()) return -1;
-  const Run& r = *(it - 1);
-  return r.row == row && v[0] < r.x0 + r.len ? long(it - 1 - L.runs.begin()) : -1;
-}
-
 // A skeleton's voxels moved by `delta`, onto `grid`.
 Skeleton shifted(Skeleton s, const Index3& delta, const Geometry& grid) {
   s.grid = grid;
@@ -230,13 +218,44 @@ Skeleton shifted(Skeleton s, const Index3& delta, const Geometry& grid) {
 std::int64_t key(std::int64_t v) { return v; }
 std::int64_t key(const LabelRuns& L) { return L.entry.label; }
 
-// A label's piece bookkeeping, with a centreline or a dust threshold: each run's piece and each
-// piece's voxels.
+// The first run of each box row (y + by z), runs.size() past the end; rows without runs point at
+// the next row's first.
+std::vector<std::uint32_t> row_starts(const LabelRuns& L, int ny) {
+  const Box3& b = L.entry.box;
+  const int by = b.hi[1] - b.lo[1] + 1, bz = b.hi[2] - b.lo[2] + 1;
+  std::vector<std::uint32_t> first(std::size_t(by) * std::size_t(bz) + 1, std::uint32_t(L.runs.size()));
+  for (std::size_t i = L.runs.size(); i-- > 0;) {
+    const Run& r = L.runs[i];
+    const int y = int(r.row % std::uint32_t(ny)) - b.lo[1], z = int(r.row / std::uint32_t(ny)) - b.lo[2];
+    first[std::size_t(y) + std::size_t(by) * std::size_t(z)] = std::uint32_t(i);
+  }
+  for (std::size_t r = first.size() - 1; r-- > 0;) first[r] = std::min(first[r], first[r + 1]);
+  return first;
+}
+
+
+// A label's piece bookkeeping, with a centreline or a dust threshold: each run's piece, each
+// piece's voxels, and the first run of each box row (row_starts), so that finding the run of a
+// voxel scans one row's runs.
 struct Pieces {
   std::vector<std::uint32_t> of_run;
   std::vector<std::uint64_t> voxels;
-  long of(const LabelRuns& L, const Index3& full, int ny) const {
-    const long r = run_at(L, full, ny);
+  std::vector<std::uint32_t> rows;
+  // The run holding full-grid voxel v, or -1.
+  long run(const LabelRuns& L, const Index3& v) const {
+    const Box3& b = L.entry.box;
+    for (int a = 0; a < 3; ++a)
+      if (v[std::size_t(a)] < b.lo[std::size_t(a)] || v[std::size_t(a)] > b.hi[std::size_t(a)]) return -1;
+    const std::size_t row = std::size_t(v[1] - b.lo[1]) + std::size_t(b.hi[1] - b.lo[1] + 1) * std::size_t(v[2] - b.lo[2]);
+    for (std::uint32_t k = rows[row]; k < rows[row + 1]; ++k) {
+      const Run& r = L.runs[k];
+      if (v[0] < r.x0) return -1;
+      if (v[0] < r.x0 + r.len) return long(k);
+    }
+    return -1;
+  }
+  long of(const LabelRuns& L, const Index3& full, int) const {
+    const long r = run(L, full);
     return r < 0 ? -1 : long(of_run[std::size_t(r)]);
   }
 };
@@ -300,22 +319,6 @@ void add_deepest(Skeleton& s, const Pieces& P, std::uint64_t dust, const std::ve
 // skeletal voxels of the cores are the box's, in the same raster order.
 constexpr int kTileDefault = 64;
 constexpr int kHalo = 8;
-
-// The first run of each box row (y + by z), runs.size() past the end; rows without runs point at
-// the next row's first.
-std::vector<std::uint32_t> row_starts(const LabelRuns& L, int ny) {
-  const Box3& b = L.entry.box;
-  const int by = b.hi[1] - b.lo[1] + 1, bz = b.hi[2] - b.lo[2] + 1;
-  std::vector<std::uint32_t> first(std::size_t(by) * std::size_t(bz) + 1, std::uint32_t(L.runs.size()));
-  for (std::size_t i = L.runs.size(); i-- > 0;) {
-    const Run& r = L.runs[i];
-    const int y = int(r.row % std::uint32_t(ny)) - b.lo[1], z = int(r.row / std::uint32_t(ny)) - b.lo[2];
-    first[std::size_t(y) + std::size_t(by) * std::size_t(z)] = std::uint32_t(i);
-  }
-  for (std::size_t r = first.size() - 1; r-- > 0;) first[r] = std::min(first[r], first[r + 1]);
-  return first;
-}
-
 
 // The tiles (in raster order) that hold a voxel of the label.
 std::vector<Index3> active_tiles(const LabelRuns& L, int ny, int side) {
@@ -430,7 +433,7 @@ Skeleton tiled_skeleton(const LabelRuns& L, const Geometry& grid, const Resolved
 // (its balls more than 2 voxels apart) is replaced by the shortest 26-connected path through the
 // label between its two nodes (breadth first, in their box grown by 4 voxels), with a node every
 // 3 voxels along it taking the smaller radius of the two. Nodes stay on voxels of the label.
-SkeletonTree bridge_gaps(const SkeletonTree& t, const LabelRuns& L, int ny) {
+SkeletonTree bridge_gaps(const SkeletonTree& t, const LabelRuns& L, const Pieces& P) {
   const double mm = t.metric.unit_mm(t.grid);
   const double voxel = std::max({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]});
   std::vector<std::vector<TreeNode>> inserted(t.nodes.size());  // between node i and its parent, parent first
@@ -469,7 +472,7 @@ SkeletonTree bridge_gaps(const SkeletonTree& t, const LabelRuns& L, int ny) {
               const Index3 v{u[0] + dx, u[1] + dy, u[2] + dz};
               if (v[0] < lo[0] || v[1] < lo[1] || v[2] < lo[2] || v[0] > hi[0] || v[1] > hi[1] || v[2] > hi[2]) continue;
               const std::size_t k = id(v);
-              if (from[k] != -2 || run_at(L, v, ny) < 0) continue;
+              if (from[k] != -2 || P.run(L, v) < 0) continue;
               from[k] = std::int32_t(q);
               queue.push_back(v);
               if (v == a.voxel) {
@@ -548,6 +551,7 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
     return out;
   }
   if (pieces) {
+    P.rows = row_starts(L, ny);
     P.voxels.assign(out.pieces, 0);
     for (std::size_t i = 0; i < L.runs.size(); ++i) P.voxels[P.of_run[i]] += std::uint64_t(L.runs[i].len);
     for (const std::uint64_t v : P.voxels) out.dust_pieces += v < opt.dust;
@@ -603,7 +607,7 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
         n.voxel[0] -= gap * piece[i];
         n.position.x() -= gap * piece[i];
       }
-      tree = bridge_gaps(centerline_tree(tree, piece, *opt.centerline, nullptr, progress), L, ny);
+      tree = bridge_gaps(centerline_tree(tree, piece, *opt.centerline, nullptr, progress), L, P);
     } else {
       // The tree is built on full-grid indexes: the very input `--label L` gives the MST.
       tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);

@@ -39,6 +39,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "voxrig/core/grid.hpp"
@@ -100,7 +101,7 @@ class BallSet {
   double cell_ = 1;
   Vec3 lo_;
   Index3 n_{};
-  std::vector<std::vector<int>> cells_;
+  std::unordered_map<std::size_t, std::vector<int>> cells_;  // the cells holding a ball, by index
   double kappa_ = 1;
   ChamferNorm norm_;
   double ball_norm(const Vec3& index_offset) const;  // in DT units

@@ -5,7 +5,8 @@
 //    "id type x y z radius parent", ids from 1 in the tree's order (a parent before its
 //    children), world coordinates and radius in mm, parent -1 at the root; type 0 (undefined).
 //    A forest writes one root per component.
-//  - VTK PolyData XML (.vtp; ParaView, VTK, 3D Slicer, VMTK), ASCII:
+//  - VTK PolyData XML (.vtp; ParaView, VTK, 3D Slicer, VMTK), the arrays in a raw appended
+//    section (binary, little-endian, UInt64 block headers):
 //      tree:    points = nodes (world mm), one line cell per tree edge; point arrays Radius (mm),
 //               DT (the metric's unit), NodeId, ParentId, Component.
 //      network: one polyline per branch, sampled along its centreline; point arrays Radius and

@@ -38,7 +38,9 @@ struct Network {
   std::vector<int> roots;               // vertex index of each component's root
 };
 
-/// The network of a tree, branches sampled every opt.step mm.
-Network centerline_network(const SkeletonTree& tree, const PathOptions& opt = {});
+/// The network of a tree, branches sampled every opt.step mm. With `prune` false every node is
+/// kept: the tree is a centreline already (a centreline tree, an SWC file), and the spur pruning
+/// (whose covered-leaf pass costs a scan of the tree per leaf it removes) is skipped.
+Network centerline_network(const SkeletonTree& tree, const PathOptions& opt = {}, bool prune = true);
 
 }  // namespace voxrig
