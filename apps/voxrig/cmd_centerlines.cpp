@@ -1,6 +1,7 @@
 #include <tbb/parallel_for.h>
 
 #include <atomic>
+#include <algorithm>
 #include <cstdio>
 #include <optional>
 
@@ -18,6 +19,7 @@ namespace {
 struct Opts {
   std::string tree, out, csv;
   PathOptions path;
+  bool step_given = false;
   OutputSwitches sw;
 };
 
@@ -25,6 +27,13 @@ struct Opts {
 void label_centerlines(const Opts& o, Timings& t) {
   if (!o.csv.empty()) throw InvalidArgument("--csv takes one tree; a label folder's branches are in the .vtp's cells");
   const LabelFolder folder = t.time("read", [&] { return read_label_folder(o.tree); });
+  // A folder of thousands of labels: samples every 2 voxels unless told (0.5 mm samples on a
+  // connectomics cutout are gigabytes of points for no more shape).
+  PathOptions path = o.path;
+  if (!o.step_given) {
+    const auto& sp = folder.header.grid.spacing;
+    path.step = std::max(path.step, 2 * std::min({sp[0], sp[1], sp[2]}));
+  }
   // The labels in parallel, each read and sampled on its own; the networks are kept in label order.
   std::vector<std::optional<Network>> per(folder.labels.size());
   std::atomic<std::size_t> done{0};
@@ -33,7 +42,7 @@ void label_centerlines(const Opts& o, Timings& t) {
     tbb::parallel_for(std::size_t(0), folder.labels.size(), [&](std::size_t i) {
       progress.check();
       const LabelTree& l = folder.labels[i];
-      if (l.skipped.empty()) per[i] = centerline_network(read_label_tree(folder, l), o.path, !folder.swc);
+      if (l.skipped.empty()) per[i] = centerline_network(read_label_tree(folder, l), path, !folder.swc);
       progress.update("centrelines", double(++done) / double(folder.labels.size()));
     });
   });
@@ -56,7 +65,7 @@ void label_centerlines(const Opts& o, Timings& t) {
   t.time("write", [&] { write_label_networks_vtp(o.out, nets); });
   if (o.sw.json) {
     print_json({{"command", "centerlines"}, {"tree", o.tree}, {"output", o.out}, {"labels", nets.size()},
-                {"single_node_labels", single}, {"skipped_labels", skipped}, {"branches", branches},
+                {"single_node_labels", single}, {"skipped_labels", skipped}, {"branches", branches}, {"step_mm", path.step},
                 {"timings", t.to_json()}});
   } else if (!o.sw.quiet) {
     std::printf("%zu labels, %zu branches", nets.size(), branches);
@@ -79,8 +88,9 @@ void register_centerlines(CLI::App& app) {
   c->add_option("--csv", o->csv, "also write one row per branch (.csv)");
   add_path_options(c, o->path);
   add_switches(c, o->sw);
-  c->callback([o] {
+  c->callback([o, c] {
     o->path.validate();
+    o->step_given = c->count("--step") > 0;
     if (!o->out.ends_with(".vtp")) throw InvalidArgument("'" + o->out + "': the network is written as VTK PolyData (.vtp)");
     if (!o->csv.empty() && !o->csv.ends_with(".csv")) throw InvalidArgument("'" + o->csv + "': the branch table is a .csv file");
     Timings t;

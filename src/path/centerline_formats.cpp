@@ -36,12 +36,20 @@ struct Vtp {
     xml << v;
     return *this;
   }
-  std::string finish() {
+  // Writes the file (staged, then moved into place) without joining its parts in memory.
+  void write(const std::filesystem::path& path) {
     xml << "    </Piece>\n  </PolyData>\n  <AppendedData encoding=\"raw\">\n   _";
-    std::string out = xml.str();
-    out += blob;
-    out += "\n  </AppendedData>\n</VTKFile>\n";
-    return out;
+    const std::string head = xml.str();
+    const std::string tail = "\n  </AppendedData>\n</VTKFile>\n";
+    AtomicOutput out(path);
+    std::FILE* f = std::fopen(out.path().c_str(), "wb");
+    if (!f) throw IoError("cannot open '" + path.string() + "' for writing");
+    bool ok = std::fwrite(head.data(), 1, head.size(), f) == head.size();
+    ok = ok && std::fwrite(blob.data(), 1, blob.size(), f) == blob.size();
+    ok = ok && std::fwrite(tail.data(), 1, tail.size(), f) == tail.size();
+    if (std::fclose(f) != 0 || !ok) throw IoError("cannot write '" + path.string() + "'");
+    std::string().swap(blob);
+    out.commit();
   }
 };
 
@@ -192,7 +200,7 @@ void write_tree_vtp(const std::filesystem::path& path, const SkeletonTree& t) {
   o << "      </PointData>\n";
   points_block(o, xyz);
   lines_block(o, conn, offsets);
-  write_text_file(path, o.finish());
+  o.write(path);
 }
 
 namespace {
@@ -242,7 +250,7 @@ void write_networks_vtp(const std::filesystem::path& path, const std::vector<std
   o << "      </CellData>\n";
   points_block(o, xyz);
   lines_block(o, conn, offsets);
-  write_text_file(path, o.finish());
+  o.write(path);
 }
 
 }  // namespace

@@ -908,7 +908,7 @@ LabelFolder read_label_folder(const std::filesystem::path& dir) {
     if (!files->is_string() || (*files != "swc" && *files != "json")) throw bad("files");
     out.swc = *files == "swc";
   }
-  if (out.swc) out.header = provenance_from_json(j, index.string());
+  out.header = provenance_from_json(j, index.string());
   std::size_t i = 0;
   for (const auto& e : j["labels"]) {
     const std::string place = "labels[" + std::to_string(i++) + "]";

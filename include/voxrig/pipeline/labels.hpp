@@ -140,7 +140,7 @@ struct LabelFolder {
   std::vector<LabelTree> labels;  // trees empty; `skipped` as written
   bool rig = false;
   bool swc = false;     // label_<L>.swc centrelines (labels.json "files": "swc") instead of tree files
-  Provenance header;    // the grid and metric the SWC files' world coordinates and radii refer to
+  Provenance header;    // the grid and metric (the SWC files' world coordinates and radii refer to them)
 };
 
 /// Runs label_trees() and writes the folder (stage "write" in `timings`, the labels' files as they
