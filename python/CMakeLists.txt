@@ -6,7 +6,8 @@ find_package(pybind11 CONFIG REQUIRED)
 
 # NO_EXTRAS: no link-time optimisation (the bindings only call into the library; LTO doubled the
 # link on two cores for no measurable gain).
-pybind11_add_module(_voxrig MODULE NO_EXTRAS src/module.cpp)
+pybind11_add_module(_voxrig MODULE NO_EXTRAS src/module.cpp src/core.cpp src/io.cpp src/codec.cpp src/dt.cpp src/skeleton.cpp
+                    src/pipeline.cpp src/rig.cpp src/tree.cpp src/blocks.cpp src/interchange.cpp src/render.cpp)
 target_link_libraries(_voxrig PRIVATE voxrig_pipeline)
 add_dependencies(_voxrig ${VOXRIG_BACKENDS})  # loaded at run time, from beside libvoxrig_core.so
 target_compile_options(_voxrig PRIVATE ${VOXRIG_WARNINGS})
