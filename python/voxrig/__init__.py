@@ -203,6 +203,15 @@ def skeleton(mask, *, thinness=None, alpha: float = 0.9, lossless: bool = False,
     return _voxrig.skeleton(v, thinness, alpha, lossless, metric, cull_distance, threshold, label)
 
 
+def _label_options(kw, only):
+    """skeleton_labels()'s keywords as the native call takes them."""
+    keys = ("thinness", "alpha", "lossless", "metric", "cull_distance", "max_labels", "rig", "significance", "bones",
+            "blend", "centerline", "dust", "resample")
+    out = {k: kw[k] for k in keys}
+    out["labels"] = only
+    return out
+
+
 def skeleton_labels(labels, *, thinness=None, alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer",
                     cull_distance=None, only=None, max_labels: int = 65535, rig: bool = False,
                     significance: float = 1.0, bones: int = 48, blend: bool = True, centerline: bool = False,
@@ -226,8 +235,7 @@ def skeleton_labels(labels, *, thinness=None, alpha: float = 0.9, lossless: bool
         only = ",".join(str(int(x)) for x in only)
         if not only:
             raise InvalidArgument("only= names no label")
-    trees, why = _voxrig.skeleton_labels(v, thinness, alpha, lossless, metric, cull_distance, only, max_labels, rig,
-                                         significance, bones, blend, centerline, dust, resample)
+    trees, why = _voxrig.skeleton_labels(v, _label_options(locals(), only))
     if skipped is not None:
         skipped.update(why)
     return trees

@@ -38,9 +38,9 @@ import numpy as _np
 import dask as _dask
 import dask.array as _da
 
-from . import Geometry, InvalidArgument, InvalidData, IoError, Tree, _geometry, _voxrig
+from . import Geometry, InvalidArgument, InvalidData, IoError, Tree, _geometry, _label_options, _voxrig
 
-__all__ = ["distance", "skeleton", "animate", "render_frames", "from_zarr", "to_zarr", "last_run"]
+__all__ = ["distance", "skeleton", "skeleton_labels", "animate", "render_frames", "from_zarr", "to_zarr", "last_run"]
 
 #: Largest block (bytes) a pass of the Euclidean DT may hold; slabs above it are split.
 BLOCK_BYTES = 256 * 2**20
@@ -415,6 +415,123 @@ def _skeleton_block(values, origin, dims, spacing, origin_mm, direction, weights
                     *shells):
     return _voxrig._skeleton_block(_np.ascontiguousarray(values), origin, dims, spacing, origin_mm, direction, weights,
                                    thinness, lossless, neighbour_dims, shells)
+
+
+# ---- label maps --------------------------------------------------------------------------------
+
+
+def skeleton_labels(x, *, thinness=None, alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer",
+                    cull_distance=None, only=None, max_labels: int = 65535, rig: bool = False, significance: float = 1.0,
+                    bones: int = 48, blend: bool = True, centerline: bool = True, dust: int = 0, resample: float = 1.0,
+                    geometry=None, spacing=None, origin=None, direction=None, skipped: dict | None = None) -> dict:
+    """Every label's centreline (or, with ``centerline=False``, skeleton tree) of a label map held as a
+    Dask array indexed ``[z, y, x]``: a dict label -> Tree, equal bit for bit to
+    :func:`voxrig.skeleton_labels` on the whole array, whatever the chunks (``tree.to_swc`` writes the
+    same bytes).
+
+    How: every step of a label's tree reads the label's voxels in its bounding box and nothing else.
+    One task a chunk finds the boxes of the labels it holds (and their voxels); the client joins them
+    into each label's box; then one task a label cuts that box out of the array (Dask fetches the
+    chunks it overlaps) and runs the in-memory path on the crop, placed at its full-grid offset.
+    A label's box is read once; a long label whose box spans the map reads that much of it.
+    The keywords are :func:`voxrig.skeleton_labels`'s; ``dust`` drops labels under that many voxels
+    before any box is read.
+    """
+    _check_array(x)
+    if _np.dtype(x.dtype).kind not in "iu" or _np.dtype(x.dtype).itemsize > 4:
+        raise InvalidArgument(f"a label map holds integer labels of at most 32 bits; this array holds {x.dtype}")
+    spacing, origin, direction = _geometry(geometry, spacing, origin, direction)
+    spacing = _spacing(spacing)
+    dims = _dims(x)
+    if only is not None and not isinstance(only, str):
+        only = ",".join(str(int(v)) for v in only)
+    options = _label_options(locals(), only)
+    # Every option checked by the library before any work (a map of background only is refused
+    # after the options are).
+    try:
+        _voxrig.skeleton_labels(_volume_of(_np.zeros((1, 1, 1), _np.uint8)), dict(options, labels=None))
+    except InvalidData:
+        pass
+    boxes = []
+    for k, o in _block_origins(x.chunks):
+        block = x.blocks[k]
+        boxes.append(_dask.delayed(_label_boxes, pure=True)(block, list(o), max_labels))
+    found = {}
+    for labels, voxels, lo, hi in _dask.compute(*boxes):
+        for i, label in enumerate(labels.tolist()):
+            if label in found:
+                n, a, b = found[label]
+                found[label] = (n + int(voxels[i]), _np.minimum(a, lo[i]), _np.maximum(b, hi[i]))
+            else:
+                found[label] = (int(voxels[i]), lo[i].copy(), hi[i].copy())
+    if len(found) > max_labels:
+        raise InvalidArgument(f"the volume holds more than {max_labels} labels: raise max_labels if it is a label map")
+    if not found:
+        raise InvalidData("the volume holds no label but 0 (background)")
+    picked = sorted(found)
+    if only is not None:
+        picked = _select(only, picked)
+    why = {}
+    tasks, names = [], []
+    direction = None if direction is None else _np.asarray(direction, dtype=float).reshape(-1).tolist()
+    for label in picked:
+        n, lo, hi = found[label]
+        if n < dust:
+            why[label] = f"dust: {n} voxels, under --dust {dust}"
+            continue
+        crop = x[lo[2]:hi[2] + 1, lo[1]:hi[1] + 1, lo[0]:hi[0] + 1]
+        one = dict(options, labels=str(label))
+        tasks.append(_dask.delayed(_label_tree, pure=True)(crop, lo.tolist(), list(dims), list(spacing),
+                                                         None if origin is None else list(origin), direction, one, label))
+        names.append(label)
+    trees = {}
+    for label, (tree, reason) in zip(names, _dask.compute(*tasks)):
+        if tree is not None:
+            trees[label] = tree
+        else:
+            why[label] = reason
+    if skipped is not None:
+        skipped.update(why)
+    return trees
+
+
+def _select(only, present):
+    """The labels of `present` that "3,7-12" names (a leading '-' is a minus sign); every single
+    label named must be present, as in memory."""
+    ranges = []
+    for part in only.split(","):
+        part = part.strip()
+        dash = part.find("-", 1)
+        try:
+            a, b = (int(part), int(part)) if dash < 0 else (int(part[:dash]), int(part[dash + 1:]))
+        except ValueError:
+            raise InvalidArgument(f"'{only}' is not a list of labels and ranges (as 3,7-12)") from None
+        if b < a:
+            raise InvalidArgument(f"'{part}': a range A-B needs A <= B")
+        ranges.append((a, b))
+    have = set(present)
+    absent = [a for a, b in ranges if a == b and a not in have]
+    if absent:
+        raise InvalidArgument(f"labels asked for are not in the volume ({', '.join(map(str, absent[:8]))})")
+    picked = [l for l in present if any(a <= l <= b for a, b in ranges)]
+    if not picked:
+        raise InvalidArgument("no label of the volume is in the list")
+    return picked
+
+
+def _label_boxes(block, origin, max_labels):
+    return _voxrig._label_boxes(_volume_of(block), origin, max_labels)
+
+
+def _label_tree(crop, offset, dims, spacing, origin, direction, options, label):
+    trees, why = _voxrig._label_trees_in(_volume_of(crop), offset, dims, spacing, origin, direction, options)
+    return (trees.get(label), why.get(label))
+
+
+def _volume_of(block):
+    from . import _volume
+
+    return _volume(_np.ascontiguousarray(block))
 
 
 # ---- Zarr --------------------------------------------------------------------------------------

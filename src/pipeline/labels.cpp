@@ -691,13 +691,35 @@ std::vector<LabelEntry> label_entries(const AnyGrid& volume, std::size_t max_lab
   return out;
 }
 
-std::vector<LabelEntry> label_trees(const AnyGrid& volume, const LabelMapOptions& opt,
-                                    const std::function<void(LabelTree&&)>& sink, Progress& progress, Timings* timings) {
+namespace {
+
+// A crop's runs and boxes moved onto the full grid it was cut from (voxel (0,0,0) of the crop is
+// `offset`); raster order is kept, as the crop's rows are in the full grid's order.
+void place(std::vector<LabelRuns>& all, const Geometry& crop, const Geometry& full, const Index3& offset) {
+  for (int a = 0; a < 3; ++a)
+    if (offset[std::size_t(a)] < 0 || offset[std::size_t(a)] + crop.dims[std::size_t(a)] > full.dims[std::size_t(a)])
+      throw InvalidArgument("the crop does not lie inside the grid it was cut from");
+  if (std::uint64_t(full.dims[1]) * std::uint64_t(full.dims[2]) > std::numeric_limits<std::uint32_t>::max())
+    throw InvalidArgument("a label map of over 2^32 rows is not supported");
+  const std::uint32_t cy = std::uint32_t(crop.dims[1]), ny = std::uint32_t(full.dims[1]);
+  for (LabelRuns& L : all) {
+    for (int a = 0; a < 3; ++a) L.entry.box.lo[std::size_t(a)] += offset[std::size_t(a)], L.entry.box.hi[std::size_t(a)] += offset[std::size_t(a)];
+    for (Run& r : L.runs) {
+      const std::uint32_t y = r.row % cy + std::uint32_t(offset[1]), z = r.row / cy + std::uint32_t(offset[2]);
+      r.row = y + ny * z;
+      r.x0 += offset[0];
+    }
+  }
+}
+
+std::vector<LabelEntry> trees_of(const AnyGrid& volume, const Geometry* full, const Index3& offset, const LabelMapOptions& opt,
+                                 const std::function<void(LabelTree&&)>& sink, Progress& progress, Timings* timings) {
   opt.validate();
-  const Geometry& grid = geometry_of(volume);
+  const Geometry& grid = full ? *full : geometry_of(volume);
   const ResolvedSkeleton r = opt.skeleton.resolve(grid);  // every label's box has the grid's spacing
   auto pass = [&] { return collect(volume, opt.max_labels, true); };
   std::vector<LabelRuns> all = timings ? timings->time("label_runs", pass) : pass();
+  if (full) place(all, geometry_of(volume), *full, offset);
   std::uint64_t run_bytes = 0, runs = 0;
   for (const auto& L : all) run_bytes += L.runs.capacity() * sizeof(Run), runs += L.runs.size();
   check_memory(run_bytes, "the label map's run list (" + counted(runs, "run") + ")");
@@ -761,6 +783,21 @@ std::vector<LabelEntry> label_trees(const AnyGrid& volume, const LabelMapOptions
   else
     run();
   return entries;
+}
+
+}  // namespace
+
+std::vector<LabelEntry> label_trees(const AnyGrid& volume, const LabelMapOptions& opt,
+                                    const std::function<void(LabelTree&&)>& sink, Progress& progress, Timings* timings) {
+  return trees_of(volume, nullptr, {0, 0, 0}, opt, sink, progress, timings);
+}
+
+std::map<std::int64_t, LabelTree> label_trees_in(const AnyGrid& crop, const Index3& offset, const Geometry& grid,
+                                                  const LabelMapOptions& opt, Progress& progress) {
+  grid.validate();
+  std::map<std::int64_t, LabelTree> out;
+  trees_of(crop, &grid, offset, opt, [&](LabelTree&& t) { out.emplace(t.entry.label, std::move(t)); }, progress, nullptr);
+  return out;
 }
 
 std::map<std::int64_t, LabelTree> label_trees(const AnyGrid& volume, const LabelMapOptions& opt, Progress& progress,

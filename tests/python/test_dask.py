@@ -332,3 +332,33 @@ def test_bad_input_is_refused_with_clear_errors(client):
         vd.distance(da.from_array(a, chunks=4), relax_edge=0)
     with pytest.raises(TypeError, match="big-endian"):
         vd.distance(da.from_array(a.astype(">u2"), chunks=4))
+
+
+def test_label_centerlines_are_the_same_swc_bytes_for_any_chunks(client, tmp_path):
+    # A 256^3 neurite map (long labels crossing many chunks, somata, specks): 128^3 and 256^3
+    # chunks, and an irregular chunking, against the in-memory call and the CLI's files.
+    subprocess.run([CLI, "generate", "neurites", "--size", "256", "--cells", "120", "--seed", "9", "-o",
+                    str(tmp_path / "n.nrrd"), "-q"], check=True)
+    subprocess.run([CLI, "skeleton", str(tmp_path / "n.nrrd"), "--all-labels", "--format", "swc", "--dust", "20", "-o",
+                    str(tmp_path / "cli"), "-q"], check=True)
+    v = np.asarray(voxrig.read(tmp_path / "n.nrrd"))
+    mem = voxrig.skeleton_labels(v, centerline=True, dust=20)
+    body = lambda p: [x for x in open(p) if not x.startswith("#")]
+    for chunks in (128, 256, ((100, 156), (30, 226), (256,))):
+        why = {}
+        got = vd.skeleton_labels(da.from_array(v, chunks=chunks), dust=20, skipped=why)
+        assert sorted(got) == sorted(mem), chunks
+        assert all(r.startswith("dust") for r in why.values())
+        for label in list(mem)[::7]:
+            got[label].to_swc(tmp_path / "d.swc")
+            mem[label].to_swc(tmp_path / "m.swc")
+            assert open(tmp_path / "d.swc", "rb").read() == open(tmp_path / "m.swc", "rb").read(), (chunks, label)
+            assert body(tmp_path / "d.swc") == body(tmp_path / "cli" / f"label_{label}.swc"), (chunks, label)
+    some = vd.skeleton_labels(da.from_array(v, chunks=128), only=f"{min(mem)},{min(mem) + 1}-{min(mem) + 3}")
+    assert set(some) <= {min(mem), min(mem) + 1, min(mem) + 2, min(mem) + 3} and min(mem) in some
+    with pytest.raises(voxrig.InvalidArgument, match="not in the volume"):
+        vd.skeleton_labels(da.from_array(v, chunks=128), only=[10 ** 6])
+    with pytest.raises(voxrig.InvalidArgument, match="integer labels"):
+        vd.skeleton_labels(da.from_array(v.astype(np.float32), chunks=128))
+    with pytest.raises(voxrig.InvalidArgument, match="lossless"):
+        vd.skeleton_labels(da.from_array(v, chunks=128), lossless=True)

@@ -122,6 +122,15 @@ std::vector<LabelEntry> label_trees(const AnyGrid& volume, const LabelMapOptions
 std::map<std::int64_t, LabelTree> label_trees(const AnyGrid& volume, const LabelMapOptions& opt,
                                                Progress& progress = null_progress(), Timings* timings = nullptr);
 
+/// The same for the labels of `crop`, a part of a larger label map on `grid` whose voxel (0,0,0)
+/// is the full-grid voxel `offset` (a chunked array's driver cuts each label's box out of its
+/// chunks). Every step above depends on a label's voxels in its box alone, so a label whose box
+/// lies wholly in the crop gets the tree label_trees() gives it on the whole map, bit for bit; a
+/// label the crop cuts gets the tree of its part inside the crop. InvalidArgument when the crop
+/// does not fit in `grid`.
+std::map<std::int64_t, LabelTree> label_trees_in(const AnyGrid& crop, const Index3& offset, const Geometry& grid,
+                                                  const LabelMapOptions& opt, Progress& progress = null_progress());
+
 // ---- The label folder ----------------------------------------------------------------------------
 // `voxrig skeleton LABELS --all-labels -o DIR/` (and `rig`) write DIR/label_<L>.json, one tree
 // file per label (docs/tree-format.md), and DIR/labels.json:
