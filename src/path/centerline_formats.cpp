@@ -211,6 +211,13 @@ void write_networks_vtp(const std::filesystem::path& path, const std::vector<std
                         bool labelled) {
   std::vector<double> xyz, radius, abscissa, normals, tangents, conn, offsets, bid, pid, len, plabel, clabel;
   std::size_t points = 0, cells = 0;
+  // Sized once: a folder of thousands of labels has millions of samples.
+  std::size_t n_samples = 0, n_branches = 0;
+  for (const auto& [label, net] : nets)
+    for (const NetworkBranch& b : net->branches) n_samples += b.line.samples.size(), ++n_branches;
+  for (auto* v : {&radius, &abscissa, &conn, &plabel}) v->reserve(n_samples);
+  for (auto* v : {&xyz, &normals, &tangents}) v->reserve(3 * n_samples);
+  for (auto* v : {&offsets, &bid, &pid, &len, &clabel}) v->reserve(n_branches);
   int first_id = 0;
   for (const auto& [label, net] : nets) {
     int top = -1;
@@ -233,6 +240,7 @@ void write_networks_vtp(const std::filesystem::path& path, const std::vector<std
     first_id += top + 1;
   }
   Vtp o;
+  o.blob.reserve((16 * n_samples + 6 * n_branches) * 8 + 16 * 16);
   o << vtp_head(points, cells);
   o << "      <PointData Scalars=\"Radius\" Normals=\"ParallelTransportNormals\">\n";
   data_array(o, "Float64", "Radius", 1, radius);
