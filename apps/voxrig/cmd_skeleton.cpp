@@ -74,7 +74,7 @@ void register_skeleton(CLI::App& app) {
       ->check(CLI::IsMember({"json", "swc"}));
   c->add_option("--dust", o->dust, "labels, and pieces of a label, under this many voxels get no skeleton (--all-labels or swc)");
   c->add_option("--significance", o->centerline.significance,
-                "swc: leaf branches reaching fewer than this many radii beyond the ball they leave are pruned")
+                "swc: leaf branches whose balls stick out of the rest of the tree's by fewer than this many radii of their fork are pruned")
       ->capture_default_str();
   c->add_option("--resample", o->centerline.step, "swc: a node every this many radii along the centreline")
       ->capture_default_str();
