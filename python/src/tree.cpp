@@ -53,6 +53,14 @@ void bind_tree_rig(py::class_<Tree>& cls) {
       }, py::arg("naming") = "rigify", py::arg("tolerance") = 2.0);
 }
 
+// The ball shape a tree regrows with: "chamfer" (its metric's mask) or "euclidean".
+static BallShape ball_shape(const Tree& t, const std::string& ball) {
+  if (t.t->metric.kind == MetricKind::euclidean && ball == "chamfer")
+    throw InvalidArgument("this tree has Euclidean radii (mm): it regrows Euclidean balls only");
+  if (ball != "chamfer" && ball != "euclidean") throw InvalidArgument("ball must be 'chamfer' or 'euclidean', not '" + ball + "'");
+  return ball == "euclidean" ? BallShape::euclidean : BallShape::chamfer345;
+}
+
 // Poses, regrowth and files.
 void bind_tree_pose(py::class_<Tree>& cls) {
   cls.def("pose", [](const Tree& t, const py::object& pose, double tolerance, bool blend) {
@@ -62,23 +70,31 @@ void bind_tree_pose(py::class_<Tree>& cls) {
         po.blend = blend;
         return make_tree(interruptible([&](Progress&) { return apply_pose(*t.t, p, po); }));
       }, py::arg("pose"), py::arg("tolerance") = 2.0, py::arg("blend") = false)
-      .def("regrow", [](const Tree& t, const std::string& ball) {
-        if (t.t->metric.kind == MetricKind::euclidean && ball == "chamfer")
-          throw InvalidArgument("this tree has Euclidean radii (mm): it regrows Euclidean balls only");
-        if (ball != "chamfer" && ball != "euclidean") throw InvalidArgument("ball must be 'chamfer' or 'euclidean', not '" + ball + "'");
-        const RegrowOptions opt{.shape = ball == "euclidean" ? BallShape::euclidean : BallShape::chamfer345};
+      .def("regrow", [](const Tree& t, const std::string& ball, int level) {
+        const RegrowOptions opt{.shape = ball_shape(t, ball), .level = level};
         return volume_owning(interruptible([&](Progress& p) { return AnyGrid(reconstruct(*t.t, opt, p)); }));
+      }, py::arg("ball") = "chamfer", py::arg("level") = 1)
+      .def("rest_object", [](const Tree& t, const std::string& ball) {
+        const RegrowOptions opt{.shape = ball_shape(t, ball)};
+        return volume_owning(interruptible([&](Progress&) { return AnyGrid(rest_object(*t.t, opt)); }));
       }, py::arg("ball") = "chamfer")
-      .def("regrow_values", [](const Tree& t, const Volume& rest, bool forward, double background, bool labels) {
+      .def("regrow_values", [](const Tree& t, const Volume& rest, bool forward, double background, bool labels, int level,
+                               const Volume* rest_obj) {
+        const Mask* ro = nullptr;
+        if (rest_obj) {
+          ro = std::get_if<Mask>(&rest_obj->grid);
+          if (!ro) throw InvalidArgument("rest_object must be a mask (uint8), as Tree.rest_object() returns");
+        }
         GreyOptions go{.mapping = forward ? ValueMapping::forward : ValueMapping::inverse, .background = background,
-                       .labels = labels, .regrow = {}};
+                       .labels = labels, .regrow = {.level = level}, .rest_object = ro};
         auto [values, object] = interruptible([&](Progress& p) {
           Mask obj;
           AnyGrid v = regrow_values(*t.t, rest.grid, go, p, &obj);
           return std::pair<AnyGrid, Mask>(std::move(v), std::move(obj));
         });
         return py::make_tuple(volume_owning(std::move(values)), volume_owning(AnyGrid(std::move(object))));
-      }, py::arg("rest"), py::arg("forward") = false, py::arg("background") = 0.0, py::arg("labels") = false)
+      }, py::arg("rest"), py::arg("forward") = false, py::arg("background") = 0.0, py::arg("labels") = false,
+         py::arg("level") = 1, py::arg("rest_object") = py::none())
       .def("to_json", [](const Tree& t, const std::filesystem::path& path) { write_tree(path, *t.t); }, py::arg("path"))
       .def("to_swc", [](const Tree& t, const std::filesystem::path& path) { write_swc(path, *t.t); }, py::arg("path"))
       .def("_json", [](const Tree& t) { return json_to_py(tree_to_json(*t.t)); })
@@ -105,10 +121,14 @@ rig's joints, with their limits, for a rig); rig(significance=1.0, bones=48, ble
 of this tree alone (voxrig rig TREE.json: bridges interpolated; voxrig.rig(mask) bridges through
 the object); is_rig;
 pose(pose, tolerance=2.0, blend=False), a new tree, pose a dict in the pose-file vocabulary;
-regrow(ball="chamfer"), the object rebuilt from the balls (a Volume of 0/1 uint8);
-regrow_values(rest, forward=False, background=0.0, labels=False), the rest volume's grey values carried onto
-this (posed) tree as `voxrig reconstruct --values` carries them (labels=True: a label map, carried
-without blending, as --labels), and the object: (values, mask);
+regrow(ball="chamfer", level=1), the object rebuilt from the balls (a Volume of 0/1 uint8; level
+L > 1: a preview on every L-th voxel, L times the spacing, exactly the full regrowth there for a
+power of two and the <3,4,5> or Euclidean metric);
+regrow_values(rest, forward=False, background=0.0, labels=False, level=1, rest_object=None), the
+rest volume's grey values carried onto this (posed) tree as `voxrig reconstruct --values` carries
+them (labels=True: a label map, carried without blending, as --labels), and the object: (values,
+mask); level as regrow's; rest_object: rest_object()'s mask, computed once for many poses;
+rest_object(ball="chamfer"), the tree's regrowth with every node at its rest voxel;
 to_json(path); to_swc(path); to_networkx().)doc");
   bind_tree_fields(cls);
   bind_tree_rig(cls);

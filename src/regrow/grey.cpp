@@ -165,13 +165,18 @@ Vec3 rest_of(const TreeNode& n) { return Vec3(n.voxel[0], n.voxel[1], n.voxel[2]
 template <class T>
 Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOptions& opt, Progress& progress,
                     const Mask& object) {
-  Grid<T> out(rest.geometry(), saturate<T>(opt.background));
-  SkeletonTree at_rest = t;
-  for (auto& n : at_rest.nodes) n.position = rest_of(n);
-  const Mask rest_object = reconstruct(at_rest, opt.regrow);
-  const Norm norm(t.metric, opt.regrow.shape, t.grid);
+  // A preview works on the coarse grid (object is the coarse posed union): coarse voxel i is
+  // fine voxel L i, where its value is sampled from the full-resolution rest.
+  const int L = opt.regrow.level;
+  const Geometry grid = coarse_geometry(t.grid, L);
+  Grid<T> out(coarse_geometry(rest.geometry(), L), saturate<T>(opt.background));
+  std::optional<Mask> own_rest;
+  if (!opt.rest_object) own_rest = rest_object(t, opt.regrow);
+  const Mask& rest_obj = opt.rest_object ? *opt.rest_object : *own_rest;
+  const Norm norm(t.metric, opt.regrow.shape, grid);
   const NodeMaps maps(t);
-  const int nx = rest.nx(), ny = rest.ny(), nz = rest.nz();
+  const double to_coarse = 1.0 / L, radius_scale = t.metric.kind == MetricKind::euclidean ? 1.0 : to_coarse;
+  const int nx = grid.dims[0], ny = grid.dims[1], nz = grid.dims[2];
   struct Box {
     int lo[3], hi[3];
   };
@@ -179,11 +184,12 @@ Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
   std::vector<std::size_t> order;
   for (std::size_t n = 0; n < t.nodes.size(); ++n) {
     const TreeNode& nd = t.nodes[n];
-    const Vec3 e = norm.extent(nd.dt, t.metric);
+    const Vec3 e = norm.extent(nd.dt * radius_scale, t.metric);
+    const Vec3 c = nd.position * to_coarse;
     const int dims[3] = {nx, ny, nz};
     bool empty = !(nd.dt > 0) || !nd.position.allFinite();
     for (int a = 0; a < 3 && !empty; ++a) {
-      const double lo = std::floor(nd.position[a] - e[a]), hi = std::ceil(nd.position[a] + e[a]);
+      const double lo = std::floor(c[a] - e[a]), hi = std::ceil(c[a] + e[a]);
       if (hi < 0 || lo > dims[a] - 1) empty = true;
       boxes[n].lo[a] = int(std::max(0.0, lo));
       boxes[n].hi[a] = int(std::min(double(dims[a] - 1), hi));
@@ -208,13 +214,15 @@ Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
         if (b.lo[2] > zb) break;
         if (b.hi[2] < za) continue;
         const TreeNode& nd = t.nodes[n];
+        const Vec3 c = nd.position * to_coarse;
+        const double r = nd.dt * radius_scale;
         for (int k = std::max(za, b.lo[2]); k <= std::min(zb, b.hi[2]); ++k)
           for (int j = b.lo[1]; j <= b.hi[1]; ++j) {
             const std::size_t row = std::size_t(k - za) * plane + std::size_t(j) * nx;
             const std::uint8_t* in = &object(0, j, k);
             for (int i = b.lo[0]; i <= b.hi[0]; ++i) {
               if (!in[i]) continue;
-              const double m = nd.dt - norm(i - nd.position.x(), j - nd.position.y(), k - nd.position.z());
+              const double m = r - norm(i - c.x(), j - c.y(), k - c.z());
               double& cur = margin[row + std::size_t(i)];
               if (m > cur) cur = m, best[row + std::size_t(i)] = int(n);  // nodes come in id order per box start
               else if (m == cur && int(n) < best[row + std::size_t(i)]) best[row + std::size_t(i)] = int(n);
@@ -230,12 +238,12 @@ Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
             const int m = in[i] ? best[row + std::size_t(i)] : -1;
             if (m < 0) continue;
             const TreeNode& nd = t.nodes[std::size_t(m)];
-            const Vec3 q(i, j, k);
+            const Vec3 q(double(L) * i, double(L) * j, double(L) * k);
             const Vec3 src = maps.identity[std::size_t(m)] && nd.position == rest_of(nd)
                                  ? q
                                  : Vec3(rest_of(nd) + maps.inv[std::size_t(m)] * (q - nd.position));
-            o[i] = opt.labels ? sample_label(rest, rest_object, src, rest_of(nd))
-                              : saturate<T>(sample_object(rest, rest_object, src, rest_of(nd)));
+            o[i] = opt.labels ? sample_label(rest, rest_obj, src, rest_of(nd))
+                              : saturate<T>(sample_object(rest, rest_obj, src, rest_of(nd)));
           }
         }
     }
@@ -289,6 +297,14 @@ Grid<T> forward_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
 
 }  // namespace
 
+Mask rest_object(const SkeletonTree& tree, const RegrowOptions& opt) {
+  SkeletonTree at_rest = tree;
+  for (auto& n : at_rest.nodes) n.position = rest_of(n);
+  RegrowOptions o = opt;
+  o.level = 1;
+  return reconstruct(at_rest, o);
+}
+
 AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const GreyOptions& opt, Progress& progress,
                       Mask* posed_object) {
   const Geometry& g = geometry_of(rest);
@@ -301,6 +317,10 @@ AnyGrid regrow_values(const SkeletonTree& posed, const AnyGrid& rest, const Grey
         std::abs(g.origin[std::size_t(a)] - posed.grid.origin[std::size_t(a)]) > 1e-4)
       throw InvalidData("the rest volume's spacing or origin differs from the tree's grid");
   if (!std::isfinite(opt.background)) throw InvalidArgument("the background value must be finite");
+  if (opt.mapping == ValueMapping::forward && opt.regrow.level != 1)
+    throw InvalidArgument("a preview level needs the inverse map");
+  if (opt.rest_object && opt.rest_object->dims() != posed.grid.dims)
+    throw InvalidArgument("the rest object is not on the tree's grid");
   if (opt.labels && opt.mapping == ValueMapping::forward)
     throw InvalidArgument("labels are carried by the inverse map; the forward map averages values");
   // The posed union: the inverse mapping fills it, and callers may want it too.

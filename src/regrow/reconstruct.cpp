@@ -87,11 +87,24 @@ void fill_euclidean(Mask& out, const Ball& b, const BallBox& box, const BallKit&
   }
   const double cx = b.centre.x(), cy = b.centre.y(), cz = b.centre.z();
   const int j0 = clampi(std::floor(cy - ey), 0, ny - 1), j1 = clampi(std::ceil(cy + ey), 0, ny - 1);
+  // The span's ends are settled by the integer path's very test, summed in its order, so a voxel
+  // on the sphere is outside however the square root rounds (and a preview's half-integer centre,
+  // whose terms are the fine ones scaled by powers of two, decides as the fine grid does).
+  auto inside = [&](int i, int j, int k) {
+    const double dx = i - cx, dy = j - cy, dz = k - cz;
+    return (s2[0] * (dx * dx) + s2[1] * (dy * dy)) + s2[2] * (dz * dz) < r2;
+  };
   for (int k = z0; k <= z1; ++k)
     for (int j = j0; j <= j1; ++j) {
       const double q = r2 - s2[1] * (j - cy) * (j - cy) - s2[2] * (k - cz) * (k - cz);
       int i0, i1;
-      if (q > 0 && span(cx, std::sqrt(q / s2[0]), nx, i0, i1)) std::memset(&out(i0, j, k), 1, std::size_t(i1 - i0 + 1));
+      if (!(q > 0) || !span(cx, std::sqrt(q / s2[0]), nx, i0, i1)) continue;
+      while (i0 <= i1 && !inside(i0, j, k)) ++i0;
+      while (i1 >= i0 && !inside(i1, j, k)) --i1;
+      if (i0 > i1) continue;
+      while (i0 > 0 && inside(i0 - 1, j, k)) --i0;
+      while (i1 < nx - 1 && inside(i1 + 1, j, k)) ++i1;
+      std::memset(&out(i0, j, k), 1, std::size_t(i1 - i0 + 1));
     }
 }
 
@@ -345,11 +358,30 @@ std::vector<Ball> balls_of(const SkeletonTree& tree, bool fill) {
   return b;
 }
 
+Geometry coarse_geometry(const Geometry& grid, int level) {
+  if (level < 1 || level > 64) throw InvalidArgument("a preview level must be 1 to 64, not " + std::to_string(level));
+  Geometry g = grid;
+  for (std::size_t a = 0; a < 3; ++a) {
+    g.dims[a] = (grid.dims[a] + level - 1) / level;
+    g.spacing[a] = grid.spacing[a] * level;
+  }
+  return g;
+}
+
 Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt, Progress& progress) {
-  const auto b = balls_of(tree, opt.fill_stretched_edges);
+  auto b = balls_of(tree, opt.fill_stretched_edges);
   RegrowOptions o = opt;
   o.metric = tree.metric;
-  return regrow(tree.grid, b, o, progress);
+  if (opt.level == 1) return regrow(tree.grid, b, o, progress);
+  // A ball N(q - c) < r at fine voxel q = L i is N(i - c / L) < r / L on the coarse grid (norms
+  // are homogeneous); a Euclidean radius is in mm, which the coarse spacing already scales.
+  const Geometry coarse = coarse_geometry(tree.grid, opt.level);
+  const double s = 1.0 / opt.level;
+  for (Ball& ball : b) {
+    ball.centre *= s;
+    if (tree.metric.kind != MetricKind::euclidean) ball.radius *= s;
+  }
+  return regrow(coarse, b, o, progress);
 }
 
 Quality compare(const Mask& a, const Mask& b) {

@@ -210,3 +210,45 @@ TEST(GreyValues, PosedLabelsAreLabelsOfTheInput) {
       for (int i = 0; i < 28; ++i) ASSERT_EQ(lab(i, j, k), g(i, j, k)) << i << "," << j << "," << k;
   EXPECT_THROW(regrow_values(t, AnyGrid(g), {.mapping = ValueMapping::forward, .labels = true}), InvalidArgument);
 }
+
+// A preview at level 2 or 4 is the full-resolution posed object and values at every level-th
+// voxel, exactly, on a grid with level times the spacing (isotropic and anisotropic, chamfer and
+// Euclidean), and a rest object computed once gives the same values as one computed per call.
+TEST(GreyValues, PreviewLevelsAreTheFullRegrowthAtEveryLevelthVoxel) {
+  for (const auto spacing : {std::array<double, 3>{1, 1, 1}, std::array<double, 3>{0.8, 0.8, 1.3}})
+    for (const auto metric : {MetricKind::chamfer, MetricKind::euclidean}) {
+      const auto g = grey_object(40, 11, spacing);
+      const SkeletonTree rest = lossless_tree(g, metric);
+      const SkeletonTree t = bent_bar(rest);
+      const Mask ro = rest_object(rest);
+      const auto full = std::get<Grid<std::int16_t>>(regrow_values(t, AnyGrid(g), {}));
+      const auto cached = std::get<Grid<std::int16_t>>(regrow_values(t, AnyGrid(g), {.rest_object = &ro}));
+      EXPECT_EQ(full.values(), cached.values());
+      const Mask full_mask = reconstruct(t);
+      for (int L : {2, 4}) {
+        Mask obj;
+        const auto prev = std::get<Grid<std::int16_t>>(
+            regrow_values(t, AnyGrid(g), {.regrow = {.level = L}, .rest_object = &ro}, null_progress(), &obj));
+        const Mask coarse = reconstruct(t, {.level = L});
+        ASSERT_EQ(prev.geometry(), coarse_geometry(g.geometry(), L));
+        EXPECT_EQ(prev.nx(), (40 + L - 1) / L);
+        EXPECT_DOUBLE_EQ(prev.geometry().spacing[2], spacing[2] * L);
+        std::size_t inside = 0;
+        for (int k = 0; k < prev.nz(); ++k)
+          for (int j = 0; j < prev.ny(); ++j)
+            for (int i = 0; i < prev.nx(); ++i) {
+              ASSERT_EQ(coarse(i, j, k), full_mask(L * i, L * j, L * k)) << L << ": " << i << "," << j << "," << k;
+              ASSERT_EQ(obj(i, j, k), coarse(i, j, k));
+              ASSERT_EQ(prev(i, j, k), full(L * i, L * j, L * k)) << L << ": " << i << "," << j << "," << k;
+              inside += coarse(i, j, k);
+            }
+        EXPECT_GT(inside, 20u);
+      }
+    }
+  const auto g = grey_object(20, 3);
+  const SkeletonTree t = lossless_tree(g, MetricKind::chamfer);
+  EXPECT_THROW(regrow_values(t, AnyGrid(g), {.mapping = ValueMapping::forward, .regrow = {.level = 2}}), InvalidArgument);
+  EXPECT_THROW(reconstruct(t, {.level = 0}), InvalidArgument);
+  const Mask wrong(dims(5, 5, 5), 0);
+  EXPECT_THROW(regrow_values(t, AnyGrid(g), {.rest_object = &wrong}), InvalidArgument);
+}

@@ -24,7 +24,7 @@
 //
 // Complexity: inverse O(sum of ball box volumes) for the margins plus O(output) samples, parallel
 // over z slabs (each slab owned by one thread: identical for any thread count); memory 12 bytes a
-// voxel of the posed balls' box. Forward O(sum of rest ball volumes), serial (so the averages
+// voxel of the posed balls' box. A preview at level L does 1/L^3 of the margins and samples. Forward O(sum of rest ball volumes), serial (so the averages
 // are summed in one order), 12 bytes a voxel of the grid.
 #include "voxrig/core/grid.hpp"
 #include "voxrig/core/progress.hpp"
@@ -40,10 +40,20 @@ struct GreyOptions {
   ValueMapping mapping = ValueMapping::inverse;
   double background = 0.0;  // outside the posed object, in the volume's units
   bool labels = false;       // nearest object voxel's value, never a blend (inverse only)
-  RegrowOptions regrow;     // ball shape and edge fill (the metric is the tree's)
+  RegrowOptions regrow;     // ball shape, edge fill and preview level (the metric is the tree's)
+  /// The tree's rest regrowth (reconstruct() with every node at its rest voxel, these options at
+  /// level 1), which the inverse map samples within. Null: computed on each call; a caller
+  /// posing one tree many times (live posing) computes it once.
+  const Mask* rest_object = nullptr;
 };
 
-/// The posed grey volume on the tree's grid. Throws InvalidData when `rest` is not on the tree's
+/// The rest regrowth GreyOptions::rest_object expects.
+Mask rest_object(const SkeletonTree& tree, const RegrowOptions& opt = {});
+
+/// The posed grey volume on the tree's grid (on coarse_geometry(grid, opt.regrow.level) for a
+/// preview: the values at every level-th voxel, each sampled from the full-resolution rest
+/// volume, so a power-of-two level gives the full-resolution output at those voxels wherever
+/// reconstruct() does). Throws InvalidData when `rest` is not on the tree's
 /// grid (dims, spacing, origin, direction).
 /// @param[out] posed_object  when given, receives the posed union of balls (what reconstruct()
 ///                           returns), computed once for both

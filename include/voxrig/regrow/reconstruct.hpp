@@ -53,13 +53,25 @@ struct RegrowOptions {
   /// <= 2 voxels) that a pose stretched, add balls interpolated in centre and radius every half
   /// voxel, so the outside of a bend has no cracks.
   bool fill_stretched_edges = false;
+  /// Previews (reconstruct() and regrow_values() only): regrow on coarse_geometry(grid, level),
+  /// every level-th voxel of the tree's grid. For a power of two and the <3,4,5> chamfer or the
+  /// Euclidean metric this is exactly the full-resolution regrowth at those voxels (the ball
+  /// tests scale without round-off); anisotropic chamfer masks test integer centres by path
+  /// cost at full resolution and by the mask's norm here, so a ball may differ on its boundary.
+  int level = 1;
 };
+
+/// The grid of every `level`-th voxel of `grid`: ceil(n / level) voxels a side, level times the
+/// spacing, the same origin and direction, so coarse voxel i lies on fine voxel level * i.
+/// Throws InvalidArgument unless 1 <= level <= 64.
+Geometry coarse_geometry(const Geometry& grid, int level);
 
 /// Union of the balls on `grid` as a 0/1 mask. Balls may reach outside the grid (clipped).
 Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptions& opt = {},
             Progress& progress = null_progress());
 
-/// Regrows a skeleton tree at its current node positions and radii.
+/// Regrows a skeleton tree at its current node positions and radii (on coarse_geometry(tree.grid,
+/// opt.level) when opt.level > 1).
 Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt = {},
                  Progress& progress = null_progress());
 
