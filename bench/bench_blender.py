@@ -1,6 +1,8 @@
 # Run by bench_blender.sh inside Blender: live regrowth of the voxrig add-on, timed end to end
 # (a bone turned -> the depsgraph handler -> pose -> voxrig regrowth -> VDB written -> Blender's
-# Volume reloaded), with where the time goes, and the time Blender then takes to read the voxels. Prints one JSON line "BENCH {...}".
+# Volume reloaded), with where the time goes, the preview a drag shows (regrow(preview=True) at
+# every 2nd and 4th voxel), and the time Blender then takes to read the voxels. Prints one JSON
+# line "BENCH {...}".
 import json
 import math
 import statistics
@@ -30,7 +32,8 @@ for name, spec in cases:
     st = live.state(arm)
     kids = [j["name"] for j in st.joints if j["parent"] == "root"]
     bone = arm.pose.bones[kids[0]]
-    total, parts = [], {k: [] for k in ("pose", "regrow", "write", "reload")}
+    arm.voxrig.live_preview = False  # the handler's full regrowth
+    total, parts = [], {k: [] for k in ("pose", "regrow", "write")}
     for i in range(runs):
         bone.rotation_quaternion = Quaternion((1.0, 0.0, 0.0), math.radians(5 + 3 * i))
         t0 = time.perf_counter()
@@ -38,6 +41,19 @@ for name, spec in cases:
         total.append((time.perf_counter() - t0) * 1e3)
         for k in parts:
             parts[k].append(st.timings[k])
+    previews = {}
+    for level in ("2", "4"):
+        arm.voxrig.preview_level = level
+        arm.voxrig.live = False
+        ms = []
+        for i in range(runs):
+            bone.rotation_quaternion = Quaternion((1.0, 0.0, 0.0), math.radians(7 + 3 * i))
+            t0 = time.perf_counter()
+            live.regrow(arm, bpy.context.evaluated_depsgraph_get(), preview=True)
+            ms.append((time.perf_counter() - t0) * 1e3)
+        previews[level] = {"ms_median": round(statistics.median(ms), 1),
+                           "parts_ms_median": {k: round(st.timings[k], 1) for k in ("pose", "regrow", "write")}}
+        arm.voxrig.live = True
     # What the viewport and the renderers do next: read every grid's voxels (OpenVDB), timed on a
     # fresh Volume datablock of the last file.
     loads = []
@@ -55,6 +71,7 @@ for name, spec in cases:
         "grid": list(st.tree.shape[::-1]), "import_s": round(t_import, 3),
         "live_ms_median": round(statistics.median(total), 1), "live_ms_min": round(min(total), 1),
         "parts_ms_median": {k: round(statistics.median(v), 1) for k, v in parts.items()},
+        "preview_half": previews["2"], "preview_quarter": previews["4"],
         "voxel_load_ms_median": round(statistics.median(loads), 1),
     }
 print("BENCH " + json.dumps(result))

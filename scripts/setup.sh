@@ -18,7 +18,8 @@ build_pkgs=(
 # The tests drive the CLI from bash and read its JSON with Debian's python3; the SciPy
 # comparison benchmark (bench/compare_scipy.py) needs numpy and scipy.
 # blender (headless) imports our VDB sequences, BVH and glb files in the tests and runs the
-# add-on; xvfb gives it the OpenGL context EEVEE renders with; the Khronos glTF validator comes
+# add-on; xvfb gives it the OpenGL context EEVEE renders with and a real window, whose sidebar tab
+# xdotool clicks (PIL reads the screenshot); the Khronos glTF validator comes
 # from npm (the package gltf-validator).
 # pydicom and tifffile write the DICOM series and TIFF stacks the scan tests read back;
 # python3-openvdb writes VDB files the way other programs do (no voxrig metadata, big tiles).
@@ -33,7 +34,7 @@ test_pkgs=(
   libfuzzer-14-dev
   python3-pytest python3-networkx python3-matplotlib
   python3-dask python3-distributed python3-zarr
-  chromium curl xvfb xauth
+  chromium curl xvfb xauth xdotool python3-pil
 )
 
 want=("${build_pkgs[@]}")

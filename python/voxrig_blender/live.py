@@ -22,6 +22,7 @@ import bpy
 import numpy as np
 
 from . import posing
+from . import shading
 
 
 class VoxrigError(Exception):
@@ -75,7 +76,11 @@ class _State:
         self.tree = None       # the rest tree (a rig)
         self.joints = None     # tree.joints()
         self.layout = None     # posing.bone_layout(joints)
-        self.rest = None       # the rest grey volume, for grey inputs
+        self.rest = None       # the rest grey volume or label map, for grey and label inputs
+        self.rest_obj = None   # the rest regrowth the values are sampled within (once per rig)
+        self.labels = None     # the label values, sorted (label maps)
+        self.shown = None      # the last regrowth (mask, values), for redrawing label colours
+        self.preview_sig = None  # the pose last regrown as a preview
         self.signature = None  # the pose last regrown
         self.last_change = 0.0
         self.last_regrow = 0.0
@@ -108,8 +113,10 @@ def state(obj):
     s.tree = vr.read_tree(st.rig_file)
     s.joints = s.tree.joints()
     s.layout = layout_of(s.tree, s.joints)
-    if st.grey:
+    if st.grey or st.labels:
         s.rest = read_source(st.source, st.series)
+    if st.labels:
+        s.labels = np.array([int(item.value) for item in st.label_list], dtype=np.int64)
     _STATES[st.uid] = s
     return s
 
@@ -194,12 +201,14 @@ def _workdir(name):
 # ---- import ------------------------------------------------------------------------------------
 
 def import_volume(context, path, *, threshold=None, label=None, series="", thinness=None, metric="chamfer",
-                  use_rig=True, bones=48, significance=1.0, template="auto"):
+                  use_rig=True, bones=48, significance=1.0, template="auto", labels=False):
     """Reads `path`, rigs it and creates the Armature and the Volume objects. Returns the
-    armature object."""
+    armature object. `labels`: a label map whose every label is carried (a 'label' grid and a
+    colour each); the object is every non-zero voxel."""
     vr = voxrig()
     t0 = time.perf_counter()
     vol = read_source(path, series)
+    values = check_labels(vol, path, threshold, label) if labels else None
     kw = {"thinness": thinness, "metric": metric, "threshold": threshold, "label": label}
     # A DICOM or NIfTI scan's world is the patient's LPS frame: a template's .L is at +x there.
     p, full = path.lower(), bpy.path.abspath(path)
@@ -224,28 +233,46 @@ def import_volume(context, path, *, threshold=None, label=None, series="", thinn
     layout = layout_of(tree, joints)
     _build_bones(context, arm, layout)
 
+    grey = threshold is not None and label is None and not labels
+    kind = "labels" if labels else "grey" if grey else "mask"
     vol_data = bpy.data.volumes.new(name)
     vol_obj = bpy.data.objects.new(name, vol_data)
     context.scene.collection.objects.link(vol_obj)
     vol_obj.parent = arm  # the armature's object transform carries the volume along
-    vol_data.materials.append(_material(name, grey=threshold is not None and label is None))
+    vol_data.materials.append(shading.build_material(bpy, name, kind))
 
     st = arm.voxrig
     st.uid = f"{id(arm):x}-{time.time_ns():x}"
     st.source = path
     st.series = series
-    st.grey = threshold is not None and label is None
+    st.grey = grey
+    st.labels = bool(labels)
     st.rig_file = rig_file
     st.workdir = workdir
     st.volume = vol_obj
     st.object_voxels = int(tree.object_voxels)
     st.joints = len(joints)
     st.metric = tree.metric
+    st.thinness = float(tree.thinness)
     s = _State()
     s.tree, s.joints, s.layout = tree, joints, layout
-    s.rest = vol if st.grey else None
+    s.rest = vol if (grey or labels) else None
     _STATES[st.uid] = s
+    if labels:
+        s.labels = values
+        names, colours, table = shading.label_colours(values, bpy.path.abspath(path))
+        st.label_table = table
+        st.label_list.clear()
+        for v, n, c in zip(values, names, colours):
+            item = st.label_list.add()
+            item.value, item.name, item.color, item.show = str(int(v)), n, c, True
     regrow(arm, force=True)
+    if grey:
+        mask = s.shown[0].array
+        rest_mask = s.rest_obj.array if s.rest_obj is not None else mask
+        pct = shading.percentiles(vol.array, rest_mask)
+        st.percentiles = json.dumps(pct)
+        st.tf_preset = shading.default_preset(vol.array, threshold)  # its update sets the window and ramp
     _fit_scene(context, tree)
     st.import_ms = (time.perf_counter() - t0) * 1e3
     for o in context.view_layer.objects:
@@ -253,6 +280,34 @@ def import_volume(context, path, *, threshold=None, label=None, series="", thinn
     arm.select_set(True)
     context.view_layer.objects.active = arm
     return arm
+
+
+#: Most distinct labels a label map may have here (the panel lists each).
+MAX_LABELS = 65535
+#: Labels must be exact in the float32 'label' grid.
+MAX_LABEL_VALUE = 1 << 24
+
+
+def check_labels(vol, path, threshold, label):
+    """The sorted non-zero label values of a label map, or VoxrigError in one line."""
+    if threshold is not None or label is not None:
+        raise VoxrigError("labels=True carries every non-zero label: give no threshold or label with it")
+    a = vol.array
+    if a.dtype.kind == "f":
+        if not np.all(np.isfinite(a)) or not np.array_equal(a, np.round(a)):
+            raise VoxrigError(f"labels=True: '{os.path.basename(path)}' holds fractional values: it is a grey scan, "
+                              f"not a label map (give a threshold instead)")
+    values = np.unique(a)
+    values = values[values != 0]
+    if values.size > MAX_LABELS:
+        raise VoxrigError(f"labels=True: '{os.path.basename(path)}' has {values.size:,} distinct values, over "
+                          f"{MAX_LABELS:,}: it is a grey scan, not a label map (give a threshold instead)")
+    if values.size == 0:
+        raise VoxrigError(f"labels=True: '{os.path.basename(path)}' has no non-zero label")
+    if values.min() < 0 or values.max() >= MAX_LABEL_VALUE:
+        raise VoxrigError(f"labels=True: labels run from {int(values.min())} to {int(values.max())}; the label grid "
+                          f"holds 0 to {MAX_LABEL_VALUE - 1:,} exactly")
+    return values.astype(np.int64)
 
 
 def _fit_scene(context, tree):
@@ -313,22 +368,6 @@ def _build_bones(context, arm, layout):
                     setattr(pb.rigify_parameters, k, v)
     if typed:
         arm.data.display_type = "OCTAHEDRAL"  # as Rigify's own metarigs
-
-
-def _material(name, grey):
-    mat = bpy.data.materials.new(name + "_voxrig")
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    vol = nodes.get("Principled Volume") or nodes.new("ShaderNodeVolumePrincipled")
-    for n in list(nodes):
-        if n.type == "BSDF_PRINCIPLED":
-            nodes.remove(n)
-    out = nodes.get("Material Output")
-    mat.node_tree.links.new(vol.outputs["Volume"], out.inputs["Volume"])
-    vol.inputs["Color"].default_value = (0.85, 0.62, 0.42, 1.0)
-    vol.inputs["Density"].default_value = 1.0
-    vol.inputs["Density Attribute"].default_value = "density"
-    return mat
 
 
 # ---- pose --------------------------------------------------------------------------------------
@@ -496,78 +535,200 @@ def load_animation(context, obj, path, map_path=""):
 
 # ---- regrowth ----------------------------------------------------------------------------------
 
-def regrown(obj, pose):
-    """(mask, grey or None) of the armature's scan posed by `pose` (a voxrig pose dict)."""
+def regrown(obj, pose, level=1):
+    """(mask, values or None) of the armature's scan posed by `pose` (a voxrig pose dict): the
+    values are the grey values or the labels; `level` > 1 is a preview on every level-th voxel."""
     vr = voxrig()
     s = state(obj)
+    ball = "euclidean" if s.tree.metric == "euclidean" else "chamfer"
     try:
         posed = s.tree.pose(pose)
         if s.rest is not None:
-            grey, mask = posed.regrow_values(s.rest)
-            return mask, grey
-        return posed.regrow(ball="euclidean" if s.tree.metric == "euclidean" else "chamfer"), None
+            if s.rest_obj is None:
+                s.rest_obj = s.tree.rest_object(ball=ball)
+            values, mask = posed.regrow_values(s.rest, labels=obj.voxrig.labels, level=level, rest_object=s.rest_obj)
+            return mask, values
+        return posed.regrow(ball=ball, level=level), None
     except vr.Error as e:
         raise VoxrigError(str(e)) from None
 
 
-def write_vdb(path, mask, grey):
+def label_grids(obj, mask, values):
+    """The grids of a label map's regrowth: density (the shown labels' voxels), label, and each
+    voxel's label colour (label_r, label_g, label_b)."""
+    vr = voxrig()
+    s = state(obj)
+    items = obj.voxrig.label_list
+    lab = values.array
+    inside = mask.array != 0
+    idx = np.clip(np.searchsorted(s.labels, lab), 0, len(s.labels) - 1)
+    known = inside & (s.labels[idx] == lab)
+    show = np.array([bool(i.show) for i in items] or [True], dtype=bool)
+    rgb = np.array([tuple(i.color) for i in items] or [(1.0, 1.0, 1.0)], dtype=np.float32)
+    geo = {"spacing": mask.spacing, "origin": mask.origin, "direction": mask.direction}
+    grids = {"density": vr.Volume((known & show[idx]).astype(np.uint8), **geo), "label": values}
+    for c, name in enumerate(("label_r", "label_g", "label_b")):
+        grids[name] = vr.Volume(np.where(known, rgb[idx, c], 0.0).astype(np.float32), **geo)
+    return grids
+
+
+def write_vdb(path, mask, values, obj=None):
     vr = voxrig()
     try:
-        if grey is None:
+        if values is None:
             vr.write_vdb(path, {"density": mask})
+        elif obj is not None and obj.voxrig.labels:
+            vr.write_vdb(path, label_grids(obj, mask, values), active=mask)
         else:
-            vr.write_vdb(path, {"density": mask, "grey": grey}, active=mask)
+            vr.write_vdb(path, {"density": mask, "grey": values}, active=mask)
     except vr.Error as e:
         raise VoxrigError(str(e)) from None
 
 
-def regrow(obj, depsgraph=None, force=False):
-    """Regrows the armature's volume from its current pose (when it changed, or `force`).
-    Returns True when it wrote a new volume."""
+def _show(obj, mask, values):
+    """Writes a new live file of the regrowth and points the Volume at it (deleting the last)."""
     st = obj.voxrig
-    s = state(obj)
-    sig = signature(obj, depsgraph)
-    if not force and sig == s.signature:
-        return False
-    t = {}
-    t0 = time.perf_counter()
-    pose = current_pose(obj, depsgraph)
-    t1 = time.perf_counter()
-    mask, grey = regrown(obj, pose)
-    t2 = time.perf_counter()
-    st.counter += 1
-    path = os.path.join(st.workdir, f"live_{st.counter:06d}.vdb")
-    write_vdb(path, mask, grey)
-    t3 = time.perf_counter()
     vol = st.volume.data if st.volume is not None else None
     if vol is None:
         raise VoxrigError(f"'{obj.name}': its Volume object was deleted (import the scan again)")
+    st.counter += 1
+    path = os.path.join(st.workdir, f"live_{st.counter:06d}.vdb")
+    write_vdb(path, mask, values, obj)
     old = bpy.path.abspath(vol.filepath) if vol.filepath else ""
     vol.filepath = path
     vol.grids.load()
-    t4 = time.perf_counter()
     if old and old != path and os.path.basename(old).startswith("live_") and os.path.dirname(old) == st.workdir:
         try:
             os.unlink(old)
         except OSError:
             pass
-    st.rebuilt_voxels = int(np.count_nonzero(mask.array))
-    s.signature = sig
+
+
+def redraw_labels(obj):
+    """Writes the last regrowth again with the label list's colours and visibility (no regrowth)."""
+    s = _STATES.get(obj.voxrig.uid)
+    if s is None or s.shown is None or not obj.voxrig.labels:
+        return
+    _show(obj, *s.shown)
+
+
+def regrow(obj, depsgraph=None, force=False, preview=False):
+    """Regrows the armature's volume from its current pose (when it changed, or `force`), at full
+    resolution, or as a preview at obj.voxrig.preview_level (every 2nd or 4th voxel: the grey
+    values or labels are still sampled from the full-resolution scan). Returns True when it
+    wrote a new volume."""
+    st = obj.voxrig
+    s = state(obj)
+    sig = signature(obj, depsgraph)
+    if not force and sig == (s.preview_sig if preview else s.signature):
+        return False
+    level = max(2, int(st.preview_level)) if preview else 1
+    t = {}
+    t0 = time.perf_counter()
+    pose = current_pose(obj, depsgraph)
+    t1 = time.perf_counter()
+    mask, values = regrown(obj, pose, level)
+    t2 = time.perf_counter()
+    _show(obj, mask, values)
+    t3 = time.perf_counter()
+    s.shown = (mask, values)
+    if preview:
+        s.preview_sig = sig
+        s.signature = None  # a full regrowth is still due
+        st.preview_ms = (t3 - t0) * 1e3
+    else:
+        s.signature, s.preview_sig = sig, None
+        st.rebuilt_voxels = int(np.count_nonzero(mask.array))
+        st.last_ms = (t3 - t0) * 1e3
+    st.shown_level = level
     s.last_regrow = time.perf_counter()
-    t.update(pose=(t1 - t0) * 1e3, regrow=(t2 - t1) * 1e3, write=(t3 - t2) * 1e3, reload=(t4 - t3) * 1e3)
-    t["total"] = (t4 - t0) * 1e3
+    t.update(pose=(t1 - t0) * 1e3, regrow=(t2 - t1) * 1e3, write=(t3 - t2) * 1e3, level=level)
+    t["total"] = (t3 - t0) * 1e3
     s.timings = t
-    st.last_ms = t["total"]
     st.error = ""
     return True
+
+
+# ---- the cut plane --------------------------------------------------------------------------
+
+def material_of(obj):
+    vol = obj.voxrig.volume
+    return vol.data.materials[0] if vol is not None and vol.data.materials else None
+
+
+def add_cut_plane(context, obj):
+    """A plane object through the centre of the armature's scan with its normal (local +z) along
+    the scan's +x (the patient's left in LPS): the material hides the volume on that side, in the
+    viewport (Material Preview and Rendered shading) and in Cycles and EEVEE renders."""
+    s = state(obj)
+    st = obj.voxrig
+    mat = material_of(obj)
+    if mat is None or shading.nodes_of(mat).get("voxrig_cut_coord") is None:
+        raise VoxrigError(f"'{obj.name}': its volume has no voxrig material to cut (import the scan again)")
+    if st.cut_plane is not None and st.cut_plane.name in context.scene.objects:
+        raise VoxrigError(f"'{obj.name}' is cut by '{st.cut_plane.name}' already: move it, or remove the cut first")
+    import mathutils
+    t = s.tree
+    n = np.array(t.shape[::-1], dtype=float)  # x, y, z voxels
+    d = np.asarray(s.shown[0].direction, dtype=float).reshape(3, 3) if s.shown else np.eye(3)
+    centre = np.asarray(t.origin, dtype=float) + d @ (np.asarray(t.spacing, dtype=float) * (n - 1) / 2)
+    half = 0.5 * shading.cut_plane_size(t.shape, t.spacing)
+    mesh = bpy.data.meshes.new(st.volume.name + "_cut")
+    mesh.from_pydata([(-half, -half, 0), (half, -half, 0), (half, half, 0), (-half, half, 0)], [], [(0, 1, 2, 3)])
+    plane = bpy.data.objects.new(st.volume.name + "_cut", mesh)
+    context.scene.collection.objects.link(plane)
+    plane.matrix_world = obj.matrix_world @ mathutils.Matrix.Translation(centre.tolist()) @ \
+        mathutils.Matrix.Rotation(np.pi / 2, 4, "Y")  # local +z -> +x
+    plane.display_type = "WIRE"
+    plane.hide_render = True
+    plane.show_in_front = True
+    shading.set_cut(mat, plane)
+    st.cut_plane = plane
+    st.cut_note = ""
+    # Solid shading draws a volume's density grid without its material: show the cut.
+    for area in (context.screen.areas if context.screen else ()):
+        for space in area.spaces:
+            if space.type == "VIEW_3D" and space.shading.type == "SOLID":
+                space.shading.type = "MATERIAL"
+    return plane
+
+
+def remove_cut(obj):
+    st = obj.voxrig
+    plane = st.cut_plane
+    shading.set_cut(material_of(obj), None)
+    st.cut_plane = None
+    if plane is not None and plane.name in bpy.data.objects and plane.type == "MESH":
+        bpy.data.objects.remove(plane)
+
+
+def check_cuts():
+    """A cut whose plane was deleted (or unlinked from every scene) is removed, and the panel
+    says so in one line: the volume is drawn whole again."""
+    for obj in bpy.data.objects:
+        if not is_voxrig_armature(obj):
+            continue
+        mat = material_of(obj)
+        cut = shading.nodes_of(mat).get("voxrig_cut")
+        if cut is None or not cut.inputs[1].links:
+            continue
+        plane = obj.voxrig.cut_plane
+        if plane is None or not plane.users_scene:
+            shading.set_cut(mat, None)
+            obj.voxrig.cut_plane = None
+            obj.voxrig.cut_note = "The cut plane was deleted: the scan is drawn whole"
 
 
 # ---- live regrowth: handlers, debounced ----------------------------------------------------------
 
 #: While a bone is dragged, regrow once the pose has rested this long (s) ...
 QUIET = 0.08
-#: ... or at least this often (s), so a long drag still shows the volume following.
+#: ... or at least this often (s), so a long drag still shows the volume following ...
 EVERY = 0.3
+#: ... as a preview (regrow(preview=True)) when a full regrowth takes longer than this (ms);
+#: once the pose has rested SETTLE s (the bone let go), at full resolution.
+PREVIEW_ABOVE_MS = 60.0
+SETTLE = 0.35
 
 _pending = set()
 _busy = False
@@ -577,18 +738,24 @@ def _live_armatures(scene):
     return [o for o in scene.objects if is_voxrig_armature(o) and o.voxrig.live]
 
 
-def _regrow_reporting(obj, depsgraph=None):
+def _regrow_reporting(obj, depsgraph=None, preview=False):
     global _busy
     if _busy:
         return
     _busy = True
     try:
-        regrow(obj, depsgraph)
+        regrow(obj, depsgraph, preview=preview)
     except VoxrigError as e:
         obj.voxrig.error = str(e)
         print(f"voxrig: {e}")
     finally:
         _busy = False
+
+
+def wants_preview(obj):
+    """Whether live posing previews this armature during a drag: its full regrowth is slow."""
+    st = obj.voxrig
+    return st.live_preview and st.last_ms > PREVIEW_ABOVE_MS
 
 
 def _tick():
@@ -599,9 +766,16 @@ def _tick():
             _pending.discard(name)
             continue
         s = _STATES.get(obj.voxrig.uid)
-        if s is None or now - s.last_change >= QUIET or now - s.last_regrow >= EVERY:
+        if s is None:
             _pending.discard(name)
-            _regrow_reporting(obj)
+            continue
+        rested = now - s.last_change
+        if rested >= SETTLE or not wants_preview(obj):
+            if rested >= QUIET or now - s.last_regrow >= EVERY or rested >= SETTLE:
+                _pending.discard(name)
+                _regrow_reporting(obj)
+        elif rested >= QUIET or now - s.last_regrow >= EVERY:
+            _regrow_reporting(obj, preview=True)  # stays pending: full resolution once it settles
     return 0.05 if _pending else None
 
 
@@ -609,6 +783,7 @@ def _tick():
 def on_depsgraph_update(scene, depsgraph):
     if _busy:
         return
+    check_cuts()
     touched = {u.id.original.name for u in depsgraph.updates
                if isinstance(u.id, bpy.types.Object) and u.id.type == "ARMATURE"}
     if not touched:
@@ -736,8 +911,8 @@ def bake_steps(context, obj, directory):
             finally:
                 _busy = False
             pose = current_pose(obj, context.evaluated_depsgraph_get())
-            mask, grey = regrown(obj, pose)
-            write_vdb(os.path.join(staging, f"frame_{f:04d}.vdb"), mask, grey)
+            mask, values = regrown(obj, pose)
+            write_vdb(os.path.join(staging, f"frame_{f:04d}.vdb"), mask, values, obj)
             yield i + 1, len(frames)
         names = sorted(os.listdir(staging))
         for n in names:

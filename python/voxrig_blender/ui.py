@@ -3,9 +3,14 @@
 Operators (the contract scripts rely on):
   bpy.ops.voxrig.import_volume(filepath=IN, threshold=, label=, series=, thinness=, metric=,
                                rig=True, bones=48, significance=1.0,
-                               template='AUTO'|'HUMANOID'|'QUADRUPED'|'NONE')
-  bpy.ops.voxrig.regrow()                 regrow the active imported armature's volume now (the
-                                          metarig or the control rig Rigify generated from it)
+                               template='AUTO'|'HUMANOID'|'QUADRUPED'|'NONE', labels=False)
+  bpy.ops.voxrig.regrow(preview=False)    regrow the active imported armature's volume now (the
+                                          metarig or the control rig Rigify generated from it);
+                                          preview=True: at every 2nd (or 4th) voxel, as live
+                                          posing does during a drag
+  bpy.ops.voxrig.add_cut_plane()          a plane through the scan's centre, normal +x: the
+                                          volume on its +z side (the normal's) is not drawn
+  bpy.ops.voxrig.remove_cut()             the scan drawn whole again (the plane deleted)
   bpy.ops.voxrig.load_animation(filepath=CLIP.bvh|CLIP.glb, map=MAP.json)
                                           key the armature with a clip, retargeted by joint names
   bpy.ops.voxrig.export_pose(filepath=POSE.json)
@@ -15,11 +20,16 @@ else on the only imported armature of the scene. Errors go to Blender's info are
 nothing is half-written.
 """
 
+import json
+import textwrap
+
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
+                       PointerProperty, StringProperty)
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from . import live
+from . import shading
 
 
 class VoxrigPreferences(bpy.types.AddonPreferences):
@@ -34,27 +44,95 @@ class VoxrigPreferences(bpy.types.AddonPreferences):
         self.layout.prop(self, "module_dir")
 
 
+def _owner(settings):
+    """The armature whose settings these are (property updates get the settings only)."""
+    return settings.id_data if isinstance(settings.id_data, bpy.types.Object) else None
+
+
+def _material(settings):
+    vol = settings.volume
+    return vol.data.materials[0] if vol is not None and vol.data.materials else None
+
+
+def _preset_changed(self, context):
+    try:
+        pct = {float(k): v for k, v in json.loads(self.percentiles or "{}").items()}
+    except ValueError:
+        pct = {}
+    lo, hi = shading.preset_window(self.tf_preset, pct)
+    shading.set_ramp(_material(self), shading.PRESETS[self.tf_preset][2])
+    self.tf_low, self.tf_high = lo, hi  # their update sets the window
+
+
+def _window_changed(self, context):
+    shading.set_window(_material(self), self.tf_low, self.tf_high)
+
+
+def _density_changed(self, context):
+    shading.set_density(_material(self), self.density)
+
+
+def _label_changed(self, context):
+    owner = self.id_data
+    if isinstance(owner, bpy.types.Object) and live.is_voxrig_armature(owner):
+        try:
+            live.redraw_labels(owner)
+        except live.VoxrigError as e:
+            owner.voxrig.error = str(e)
+
+
+class VoxrigLabel(bpy.types.PropertyGroup):
+    """One label of an imported label map (name: its name in the map's table, or "label N")."""
+    value: StringProperty(description="the label's value in the map")
+    color: FloatVectorProperty(name="Colour", subtype="COLOR", size=3, min=0.0, max=1.0, update=_label_changed)
+    show: BoolProperty(name="Show", default=True, update=_label_changed)
+
+
 class VoxrigObjectSettings(bpy.types.PropertyGroup):
     """What an imported armature remembers (saved in the .blend file)."""
     uid: StringProperty()
     source: StringProperty(name="Scan", subtype="FILE_PATH")
     series: StringProperty()
     grey: BoolProperty(description="the scan's grey values are regrown into a 'grey' grid")
+    labels: BoolProperty(description="a label map: each voxel's label is regrown into a 'label' grid")
     rig_file: StringProperty(subtype="FILE_PATH")
     workdir: StringProperty(subtype="DIR_PATH")
     metric: StringProperty()
+    thinness: FloatProperty()
     volume: PointerProperty(type=bpy.types.Object)
     live: BoolProperty(name="Live regrowth", default=True,
                        description="Regrow the volume whenever the armature's pose changes")
+    live_preview: BoolProperty(name="Preview while dragging", default=True,
+                               description="While a bone is dragged, regrow at a coarser level when a full "
+                                           "regrowth is slow; full resolution once the bone is let go")
+    preview_level: EnumProperty(name="Preview", default="2",
+                                items=[("2", "1/2", "every 2nd voxel (1/8 of the work)"),
+                                       ("4", "1/4", "every 4th voxel (1/64 of the work)")])
     counter: IntProperty()
     joints: IntProperty()
     object_voxels: IntProperty()
     rebuilt_voxels: IntProperty()
     last_ms: FloatProperty()
+    preview_ms: FloatProperty()
+    shown_level: IntProperty(default=1)
     import_ms: FloatProperty()
     error: StringProperty()
     baking: BoolProperty()
     bake_progress: FloatProperty(name="Bake", subtype="PERCENTAGE", min=0, max=100)
+    # how the scan looks (grey scans: a transfer function; label maps: a colour each)
+    percentiles: StringProperty()
+    tf_preset: EnumProperty(name="Preset", items=shading.PRESET_ITEMS, update=_preset_changed,
+                            description="A transfer function: a window over the grey values and a colour ramp")
+    tf_low: FloatProperty(name="Low", update=_window_changed, description="The window's low end (the ramp's left)")
+    tf_high: FloatProperty(name="High", default=1.0, update=_window_changed,
+                           description="The window's high end (the ramp's right)")
+    density: FloatProperty(name="Density", default=1.0, min=0.0, soft_max=10.0, update=_density_changed,
+                           description="How opaque the volume is, per mm")
+    label_list: CollectionProperty(type=VoxrigLabel)
+    label_index: IntProperty()
+    label_table: StringProperty(subtype="FILE_PATH", description="the colour table read beside the label map")
+    cut_plane: PointerProperty(type=bpy.types.Object, description="the plane the volume is cut by")
+    cut_note: StringProperty(description="what became of the last cut (a deleted plane)")
 
 
 class VoxrigSceneSettings(bpy.types.PropertyGroup):
@@ -64,8 +142,10 @@ class VoxrigSceneSettings(bpy.types.PropertyGroup):
     use_label: BoolProperty(name="Label", description="A label map: the object is the voxels of this label")
     label: IntProperty(name="Label", default=1)
     series: StringProperty(name="Series", description="DICOM folders: the SeriesInstanceUID (or its start)")
-    thinness: FloatProperty(name="Thinness", default=0.0, min=0.0,
-                            description="The thinness parameter TP (the metric's unit); 0: voxrig's default")
+    use_thinness: BoolProperty(name="Thinness", description="Set the thinness parameter (else voxrig's default)")
+    thinness: FloatProperty(name="Thinness", default=2.0, min=0.0,
+                            description="The thinness parameter TP (the metric's unit)")
+    labels: BoolProperty(name="Labels", description="A label map: every non-zero label is kept, with a colour each")
     metric: EnumProperty(name="Metric", items=[("chamfer", "Chamfer", "<3,4,5> chamfer distances"),
                                                ("euclidean", "Euclidean", "exact Euclidean distances, mm")])
     rig: BoolProperty(name="Rig", default=True, description="A rig of a few named joints (else every joint of the skeleton tree)")
@@ -116,6 +196,7 @@ class VOXRIG_OT_import_volume(bpy.types.Operator, ImportHelper):
     rig: BoolProperty(name="Rig", default=True)
     bones: IntProperty(name="Bones", default=48, min=1)
     significance: FloatProperty(name="Significance", default=1.0, min=0.0)
+    labels: BoolProperty(name="Labels", description="A label map: carry every label (a 'label' grid, a colour each)")
     template: EnumProperty(name="Template", default="AUTO",
                            items=[("AUTO", "Auto", "a humanoid or a quadruped where one fits, else the geometric rig"),
                                   ("HUMANOID", "Humanoid", "pelvis, spine, arms and legs, named as animators name them"),
@@ -124,9 +205,10 @@ class VOXRIG_OT_import_volume(bpy.types.Operator, ImportHelper):
 
     def invoke(self, context, event):
         s = context.scene.voxrig
-        for k in ("use_threshold", "threshold", "use_label", "label", "series", "thinness", "metric", "rig", "bones",
-                  "significance"):
+        for k in ("use_threshold", "threshold", "use_label", "label", "series", "metric", "rig", "bones",
+                  "significance", "labels"):
             setattr(self, k, getattr(s, k))
+        self.thinness = s.thinness if s.use_thinness else 0.0
         return ImportHelper.invoke(self, context, event)
 
     def execute(self, context):
@@ -137,7 +219,7 @@ class VOXRIG_OT_import_volume(bpy.types.Operator, ImportHelper):
             arm = live.import_volume(context, self.filepath, threshold=threshold, label=label, series=self.series,
                                      thinness=self.thinness if self.thinness > 0 else None, metric=self.metric,
                                      use_rig=self.rig, bones=self.bones, significance=self.significance,
-                                     template=self.template.lower())
+                                     template=self.template.lower(), labels=self.labels)
         except live.VoxrigError as e:
             return _fail(self, e)
         st = arm.voxrig
@@ -151,14 +233,49 @@ class VOXRIG_OT_regrow(bpy.types.Operator):
     bl_idname = "voxrig.regrow"
     bl_label = "Regrow"
     bl_options = {"REGISTER"}
+    preview: BoolProperty(name="Preview", description="At every 2nd (or 4th) voxel, as during a drag")
 
     def execute(self, context):
         try:
             arm = target_armature(context)
-            live.regrow(arm, context.evaluated_depsgraph_get(), force=True)
+            live.regrow(arm, context.evaluated_depsgraph_get(), force=True, preview=self.preview)
         except live.VoxrigError as e:
             return _fail(self, e)
-        self.report({"INFO"}, f"voxrig: {arm.voxrig.rebuilt_voxels:,} voxels in {arm.voxrig.last_ms:.0f} ms")
+        st = arm.voxrig
+        ms = st.preview_ms if self.preview else st.last_ms
+        self.report({"INFO"}, f"voxrig: regrown in {ms:.0f} ms" + (f" (1/{st.shown_level} preview)" if self.preview else ""))
+        return {"FINISHED"}
+
+
+class VOXRIG_OT_add_cut_plane(bpy.types.Operator):
+    """Cut the scan with a plane through its centre, normal along +x (the scan's left): the half
+    on the normal's side is not drawn. Move, turn or animate the plane to slice through"""
+    bl_idname = "voxrig.add_cut_plane"
+    bl_label = "Add cut plane"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        try:
+            arm = target_armature(context)
+            plane = live.add_cut_plane(context, arm)
+        except live.VoxrigError as e:
+            return _fail(self, e)
+        self.report({"INFO"}, f"voxrig: '{plane.name}' cuts '{arm.voxrig.volume.name}'")
+        return {"FINISHED"}
+
+
+class VOXRIG_OT_remove_cut(bpy.types.Operator):
+    """Draw the scan whole again: delete its cut plane"""
+    bl_idname = "voxrig.remove_cut"
+    bl_label = "Remove cut"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        try:
+            arm = target_armature(context)
+            live.remove_cut(arm)
+        except live.VoxrigError as e:
+            return _fail(self, e)
         return {"FINISHED"}
 
 
@@ -277,32 +394,64 @@ class VOXRIG_OT_bake(bpy.types.Operator):
             return self._finish(context, False)
 
 
+#: The longest line the panel draws (characters): every label fits the default sidebar width.
+LINE = 30
+
+
+def wrapped(layout, text, icon="NONE"):
+    """A message as short lines (the first with the icon)."""
+    col = layout.column(align=True)
+    for i, line in enumerate(textwrap.wrap(text, LINE) or [""]):
+        col.label(text=line, icon=icon if i == 0 else "BLANK1")
+
+
+def counts(st):
+    """The panel's two count lines: the scan's voxels, and what the last regrowth drew."""
+    lines = [f"Scan: {st.object_voxels:,} voxels"]
+    if st.shown_level > 1:
+        lines.append(f"Preview 1/{st.shown_level}: {st.preview_ms:.0f} ms")
+    else:
+        lines.append(f"Posed: {st.rebuilt_voxels:,}, {st.last_ms:.0f} ms")
+    return lines
+
+
+def rig_line(st):
+    return f"{st.joints} joints, TP {st.thinness:.3g}, {st.metric}"
+
+
+class VOXRIG_UL_labels(bpy.types.UIList):
+    """A label map's labels: colour, name, shown."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
+        row = layout.row(align=True)
+        row.prop(item, "color", text="")
+        row.label(text=item.name if len(item.name) <= 18 else item.name[:17] + "\u2026")
+        row.prop(item, "show", text="", icon="HIDE_OFF" if item.show else "HIDE_ON", emboss=False)
+
+
 class VOXRIG_PT_panel(bpy.types.Panel):
     bl_label = "voxrig"
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "voxrig"
 
-    def draw(self, context):
-        layout = self.layout
-        s = context.scene.voxrig
+    def draw_import(self, layout, s):
         box = layout.box()
         box.label(text="Import", icon="IMPORT")
         col = box.column(align=True)
-        row = col.row(align=True)
-        row.prop(s, "use_threshold", text="")
-        sub = row.row(align=True)
-        sub.active = s.use_threshold
-        sub.prop(s, "threshold")
-        row = col.row(align=True)
-        row.prop(s, "use_label", text="")
-        sub = row.row(align=True)
-        sub.active = s.use_label
-        sub.prop(s, "label")
+        for use, prop in (("use_threshold", "threshold"), ("use_label", "label"), ("use_thinness", "thinness")):
+            row = col.row(align=True)
+            row.prop(s, use, text="")
+            sub = row.row(align=True)
+            if prop == "thinness" and not s.use_thinness:
+                sub.label(text="Thinness: auto")
+                continue
+            sub.active = getattr(s, use)
+            sub.prop(s, prop)
+        col.prop(s, "labels", text="Labels (a colour each)")
         col.prop(s, "series")
         col = box.column(align=True)
-        col.prop(s, "metric")
-        col.prop(s, "thinness")
+        col.prop(s, "metric", text="")
         col.prop(s, "rig")
         sub = col.column(align=True)
         sub.active = s.rig
@@ -310,27 +459,37 @@ class VOXRIG_PT_panel(bpy.types.Panel):
         sub.prop(s, "significance")
         box.operator("voxrig.import_volume", text="Import scan...", icon="FILEBROWSER")
 
+    def draw(self, context):
+        layout = self.layout
+        s = context.scene.voxrig
+        self.draw_import(layout, s)
         try:
             arm = target_armature(context)
         except live.VoxrigError as e:
-            layout.label(text=str(e).split(":")[0], icon="INFO")
+            wrapped(layout, str(e).split(":")[0], "INFO")
             return
         st = arm.voxrig
         box = layout.box()
         box.label(text=arm.name, icon="ARMATURE_DATA")
         col = box.column(align=True)
-        col.label(text=f"{st.joints} joints, {st.metric} metric")
-        col.label(text=f"scan: {st.object_voxels:,} voxels")
-        col.label(text=f"regrown: {st.rebuilt_voxels:,} voxels ({st.last_ms:.0f} ms)")
+        for line in [rig_line(st)] + counts(st):
+            col.label(text=line)
         if st.error:
-            col.label(text=st.error, icon="ERROR")
-        box.prop(st, "live")
-        row = box.row(align=True)
-        row.operator("voxrig.regrow", icon="FILE_REFRESH")
-        row.operator("voxrig.export_pose", text="Export pose", icon="EXPORT")
-        box.operator("voxrig.load_animation", text="Load animation...", icon="ANIM")
+            wrapped(box, st.error, "ERROR")
+        if st.cut_note:
+            wrapped(box, st.cut_note, "INFO")
+        col = box.column(align=True)
+        col.prop(st, "live")
+        row = col.row(align=True)
+        row.active = st.live
+        row.prop(st, "live_preview", text="Preview")
+        row.prop(st, "preview_level", text="")
+        col = box.column(align=True)
+        col.operator("voxrig.regrow", icon="FILE_REFRESH")
+        col.operator("voxrig.export_pose", text="Export pose...", icon="EXPORT")
+        col.operator("voxrig.load_animation", text="Load animation...", icon="ANIM")
         box = layout.box()
-        box.prop(s, "bake_dir")
+        box.prop(s, "bake_dir", text="")
         if st.baking:
             box.prop(st, "bake_progress", slider=True)
         else:
@@ -338,8 +497,76 @@ class VOXRIG_PT_panel(bpy.types.Panel):
             op.directory = s.bake_dir
 
 
-CLASSES = (VoxrigPreferences, VoxrigObjectSettings, VoxrigSceneSettings, VOXRIG_OT_import_volume, VOXRIG_OT_regrow,
-           VOXRIG_OT_load_animation, VOXRIG_OT_export_pose, VOXRIG_OT_bake, VOXRIG_PT_panel)
+def _armature_or_none(context):
+    try:
+        return target_armature(context)
+    except live.VoxrigError:
+        return None
+
+
+class VOXRIG_PT_look(bpy.types.Panel):
+    """How the scan is drawn: the transfer function of a grey scan, the colours of a label map."""
+    bl_label = "Look"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "voxrig"
+    bl_parent_id = "VOXRIG_PT_panel"
+
+    @classmethod
+    def poll(cls, context):
+        return _armature_or_none(context) is not None
+
+    def draw(self, context):
+        layout = self.layout
+        st = target_armature(context).voxrig
+        col = layout.column(align=True)
+        if st.grey:
+            col.prop(st, "tf_preset", text="")
+            row = col.row(align=True)
+            row.prop(st, "tf_low")
+            row.prop(st, "tf_high")
+            mat = st.volume.data.materials[0] if st.volume is not None and st.volume.data.materials else None
+            ramp = shading.nodes_of(mat).get("voxrig_ramp")
+            if ramp is not None:
+                layout.template_color_ramp(ramp, "color_ramp", expand=True)
+        elif st.labels:
+            layout.template_list("VOXRIG_UL_labels", "", st, "label_list", st, "label_index", rows=5)
+            shown = sum(1 for i in st.label_list if i.show)
+            layout.label(text=f"{shown} of {len(st.label_list)} labels shown")
+            if st.label_table:
+                wrapped(layout, "Colours: " + bpy.path.basename(st.label_table))
+        layout.prop(st, "density")
+
+
+class VOXRIG_PT_cut(bpy.types.Panel):
+    """The cut plane."""
+    bl_label = "Cut plane"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "voxrig"
+    bl_parent_id = "VOXRIG_PT_panel"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return _armature_or_none(context) is not None
+
+    def draw(self, context):
+        layout = self.layout
+        st = target_armature(context).voxrig
+        if st.cut_plane is not None:
+            layout.label(text=st.cut_plane.name, icon="MESH_PLANE")
+            wrapped(layout, "Move or turn the plane to slice; its +z side is hidden")
+            layout.operator("voxrig.remove_cut", icon="X")
+        else:
+            if st.cut_note:
+                wrapped(layout, st.cut_note, "INFO")
+            layout.operator("voxrig.add_cut_plane", icon="MESH_PLANE")
+
+
+CLASSES = (VoxrigPreferences, VoxrigLabel, VoxrigObjectSettings, VoxrigSceneSettings, VOXRIG_OT_import_volume,
+           VOXRIG_OT_regrow, VOXRIG_OT_add_cut_plane, VOXRIG_OT_remove_cut, VOXRIG_OT_load_animation,
+           VOXRIG_OT_export_pose, VOXRIG_OT_bake, VOXRIG_UL_labels, VOXRIG_PT_panel, VOXRIG_PT_look, VOXRIG_PT_cut)
 
 
 def menu_import(self, context):
