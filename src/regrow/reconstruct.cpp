@@ -17,6 +17,15 @@ namespace voxrig {
 
 namespace {
 
+// Centres within 1e-4 voxel of the lattice (exported and re-imported poses) count as integer, so
+// round-off never flips a voxel on a ball's exact boundary. Euclidean radii are real: only the
+// centre decides; chamfer balls need an integer radius too.
+bool near_int(double v) { return std::abs(v) < 1e6 && std::abs(v - std::round(v)) < 1e-4; }
+bool on_lattice(const Ball& b, const Metric& m) {
+  return near_int(b.centre.x()) && near_int(b.centre.y()) && near_int(b.centre.z()) &&
+         (m.kind == MetricKind::euclidean || near_int(b.radius));
+}
+
 // Clamps a real index to [lo, hi] before converting, so huge values cannot overflow an int.
 inline int clampi(double v, int lo, int hi) {
   return v <= lo ? lo : (v >= hi ? hi : int(v));
@@ -222,12 +231,7 @@ Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptio
       throw InvalidData("ball " + std::to_string(n) + " has a non-finite centre or radius");
     const double ext = b.radius * std::max({kit.ext_per_unit[0], kit.ext_per_unit[1], kit.ext_per_unit[2]});
     BallBox bb;
-    // Centres within 1e-4 voxel of the lattice (exported and re-imported poses) count as
-    // integer, so round-off never flips a voxel on a ball's exact boundary.
-    auto near_int = [](double v) { return std::abs(v) < 1e6 && std::abs(v - std::round(v)) < 1e-4; };
-    // (Euclidean radii are real: only the centre decides.)
-    bb.integer = near_int(b.centre.x()) && near_int(b.centre.y()) && near_int(b.centre.z()) &&
-                 (kit.metric.kind == MetricKind::euclidean || near_int(b.radius));
+    bb.integer = on_lattice(b, kit.metric);
     const Vec3& c = b.centre;
     const bool outside = b.radius <= 0 || c.x() + ext < 0 || c.y() + ext < 0 || c.z() + ext < 0 ||
                          c.x() - ext > grid.dims[0] - 1 || c.y() - ext > grid.dims[1] - 1 ||
@@ -378,6 +382,10 @@ Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt, Progress& p
   const Geometry coarse = coarse_geometry(tree.grid, opt.level);
   const double s = 1.0 / opt.level;
   for (Ball& ball : b) {
+    if (on_lattice(ball, tree.metric)) {  // as the full regrowth tests it: on the lattice exactly
+      ball.centre = ball.centre.array().round();
+      if (tree.metric.kind != MetricKind::euclidean) ball.radius = std::round(ball.radius);
+    }
     ball.centre *= s;
     if (tree.metric.kind != MetricKind::euclidean) ball.radius *= s;
   }

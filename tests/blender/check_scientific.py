@@ -177,6 +177,11 @@ check(np.allclose(np.array(plane.matrix_world.translation), centre, atol=1e-4), 
 for engine in cover:
     cover[engine].append(coverage(render(engine, f"cut_half_{engine.lower()}", arm)))
 expect_error(lambda: bpy.ops.voxrig.add_cut_plane(), ["voxrig:", "already"])
+# Moved along its normal by a quarter of the scan, the plane keeps more of it; nothing regrew.
+counter = st.counter
+plane.location.x += 0.25 * float(np.array(t.shape[::-1])[0] * t.spacing[0])
+cover["CYCLES"].append(coverage(render("CYCLES", "cut_moved_cycles", arm)))
+check(st.counter == counter, "moving the cut regrows nothing")
 # The plane deleted (while posing live): the panel says so in one line, the scan is whole again.
 bpy.data.objects.remove(plane)
 pb.rotation_quaternion = Quaternion((0.0, 0.0, 1.0), math.radians(30))
@@ -187,6 +192,8 @@ check(not nodes["voxrig_cut"].inputs[1].links, "the cut removed from the materia
 for engine in cover:
     cover[engine].append(coverage(render(engine, f"cut_deleted_{engine.lower()}", arm)))
 out["coverage"] = cover
+moved = cover["CYCLES"].pop(2)
+check(cover["CYCLES"][1] < moved < cover["CYCLES"][0], f"the moved cut keeps more: {moved} vs {cover['CYCLES']}")
 for engine, (whole, half, again) in cover.items():
     check(whole > 0.05, f"{engine}: the scan shows ({whole})")
     check(0.3 < half / whole < 0.7, f"{engine}: a fresh cut halves the front view ({half} of {whole})")

@@ -420,6 +420,32 @@ def test_compress_keeps_labels_in_their_type():
         voxrig.decompress(b"\x89VXS\r\n\x1a\n" + bytes(20))
 
 
+def test_previews_are_the_full_regrowth_at_every_levelth_voxel():
+    lab = _cells()
+    grey = (lab * 37 + 5).astype(np.int16) * (lab > 0)
+    for metric, spacing in (("chamfer", (1.0, 1.0, 1.0)), ("euclidean", (0.5, 0.5, 0.8))):
+        tree = voxrig.skeleton(voxrig.Volume((lab > 0).astype(np.uint8), spacing=spacing), lossless=True, metric=metric)
+        joint = next(j["name"] for j in tree.joints() if j["kind"] in ("branch", "bend"))
+        posed = tree.pose({"format": "voxrig-pose", "rotations": [{"joint": joint, "axis": [0, 0, 1], "angle": 35}]})
+        rest = voxrig.Volume(grey, spacing=spacing)
+        ball = "euclidean" if metric == "euclidean" else "chamfer"
+        ro = tree.rest_object(ball=ball)
+        full, mask = posed.regrow_values(rest)
+        again, _ = posed.regrow_values(rest, rest_object=ro)
+        assert np.array_equal(full.array, again.array)
+        for level in (2, 4):
+            values, coarse = posed.regrow_values(rest, level=level, rest_object=ro)
+            assert coarse.spacing == tuple(level * s for s in spacing) and coarse.origin == mask.origin
+            assert np.array_equal(coarse.array, mask.array[::level, ::level, ::level]), (metric, level)
+            assert np.array_equal(values.array, full.array[::level, ::level, ::level]), (metric, level)
+            assert np.array_equal(posed.regrow(ball=ball, level=level).array, coarse.array)
+            assert coarse.array.sum() > 10
+    with pytest.raises(voxrig.InvalidArgument):
+        posed.regrow(ball=ball, level=0)
+    with pytest.raises(voxrig.InvalidArgument):
+        posed.regrow_values(rest, rest_object=voxrig.Volume(np.zeros((3, 3, 3), np.uint8)))
+
+
 def test_regrow_values_labels_never_blend():
     lab = _cells()
     tree = voxrig.skeleton((lab > 0).astype(np.uint8), lossless=True)
