@@ -272,7 +272,13 @@ def import_volume(context, path, *, threshold=None, label=None, series="", thinn
         rest_mask = s.rest_obj.array if s.rest_obj is not None else mask
         pct = shading.percentiles(vol.array, rest_mask)
         st.percentiles = json.dumps(pct)
-        st.tf_preset = shading.default_preset(vol.array, threshold)  # its update sets the window and ramp
+        preset = shading.default_preset(vol.array, threshold)
+        st.tf_preset = preset
+        # (set here too: an enum's update need not run when the value does not change)
+        lo, hi = shading.preset_window(preset, pct)
+        shading.set_ramp(material_of(arm), shading.PRESETS[preset][2])
+        st.tf_low, st.tf_high = lo, hi
+        shading.set_window(material_of(arm), lo, hi)
     _fit_scene(context, tree)
     st.import_ms = (time.perf_counter() - t0) * 1e3
     for o in context.view_layer.objects:
