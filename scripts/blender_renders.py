@@ -4,7 +4,8 @@
 #   HOME=$(mktemp -d) blender -b --factory-startup --python scripts/blender_renders.py -- \
 #       /tmp/voxrig_blender.zip /tmp/insect.nrrd docs/images [CT.nrrd|-] [FIGURE.nrrd]
 # Renders the insect at rest and posed by its armature (the rig's bones drawn as thin sticks, as
-# Cycles does not draw armatures), and, given a CT as NRRD, the skull regrown from it at 226 HU;
+# Cycles does not draw armatures), and, given a CT as NRRD, the skull regrown from it at 226 HU
+# through the CT bone transfer function, whole and cut by the add-on's cut plane;
 # given the figure (voxrig generate figure), its humanoid template as a Rigify metarig, Rigify's
 # generated control rig posed by its FK controls, and the volume following its deform bones.
 import math
@@ -95,9 +96,7 @@ setup_render(scene, 560, 400, 48)
 assert bpy.ops.voxrig.import_volume(filepath=insect) == {"FINISHED"}
 arm = bpy.context.view_layer.objects.active
 st = live.state(arm)
-mat = arm.voxrig.volume.data.materials[0]
-vol_node = mat.node_tree.nodes["Principled Volume"]
-vol_node.inputs["Density"].default_value = 1.5  # half translucent: the bones show through
+arm.voxrig.density = 1.5  # half translucent: the bones show through
 centre = Vector((64.0, 64.0, 60.0))
 camera(scene, centre, Vector((0.9, -1.3, 0.55)), 260)
 made = sticks(scene, arm)
@@ -124,14 +123,14 @@ if ct:
     assert bpy.ops.voxrig.import_volume(filepath=ct, threshold=226.0) == {"FINISHED"}
     arm = bpy.context.view_layer.objects.active
     st = live.state(arm)
-    mat = arm.voxrig.volume.data.materials[0]
-    mat.node_tree.nodes["Principled Volume"].inputs["Density"].default_value = 2.0
-    mat.node_tree.nodes["Principled Volume"].inputs["Color"].default_value = (0.92, 0.88, 0.8, 1)
+    arm.voxrig.density = 2.0  # the CT bone preset colours it (import's default for a CT at 226 HU)
     w = st.tree.nodes["world"]
     centre = Vector(((w[:, 0].min() + w[:, 0].max()) / 2, (w[:, 1].min() + w[:, 1].max()) / 2,
                      (w[:, 2].min() + w[:, 2].max()) / 2))
     camera(scene, centre, Vector((0.8, -1.0, 0.35)), 620)
     render(scene, os.path.join(outdir, "blender_skull.png"))
+    assert bpy.ops.voxrig.add_cut_plane() == {"FINISHED"}  # through the centre, normal +x: the left half goes
+    render(scene, os.path.join(outdir, "blender_skull_cut.png"))
 
 # The figure as a Rigify metarig; Rigify's generated rig turned by its FK controls.
 if figure:
@@ -141,8 +140,7 @@ if figure:
     setup_render(scene, 560, 440, 48)
     assert bpy.ops.voxrig.import_volume(filepath=figure, template="HUMANOID", thinness=2.0) == {"FINISHED"}
     meta = bpy.context.view_layer.objects.active
-    mat = meta.voxrig.volume.data.materials[0]
-    mat.node_tree.nodes["Principled Volume"].inputs["Density"].default_value = 0.5  # the deform bones show through
+    meta.voxrig.density = 0.5  # the deform bones show through
     assert bpy.ops.pose.rigify_generate() == {"FINISHED"}
     rig = meta.data.rigify_target_rig
     pbs = rig.pose.bones

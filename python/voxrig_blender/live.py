@@ -618,6 +618,18 @@ def redraw_labels(obj):
     _show(obj, *s.shown)
 
 
+#: Auto previews drop to every 4th voxel where every 2nd took longer than this (ms): a drag
+#: should see at least 10 poses a second.
+PREVIEW_BUDGET_MS = 90.0
+
+
+def preview_level(st):
+    """The level a preview regrows at: the panel's choice, or (Auto) 2, or 4 where 2 is slow."""
+    if st.preview_level != "AUTO":
+        return int(st.preview_level)
+    return 4 if st.preview2_ms > PREVIEW_BUDGET_MS else 2
+
+
 def regrow(obj, depsgraph=None, force=False, preview=False):
     """Regrows the armature's volume from its current pose (when it changed, or `force`), at full
     resolution, or as a preview at obj.voxrig.preview_level (every 2nd or 4th voxel: the grey
@@ -628,7 +640,7 @@ def regrow(obj, depsgraph=None, force=False, preview=False):
     sig = signature(obj, depsgraph)
     if not force and sig == (s.preview_sig if preview else s.signature):
         return False
-    level = max(2, int(st.preview_level)) if preview else 1
+    level = preview_level(st) if preview else 1
     t = {}
     t0 = time.perf_counter()
     pose = current_pose(obj, depsgraph)
@@ -642,6 +654,8 @@ def regrow(obj, depsgraph=None, force=False, preview=False):
         s.preview_sig = sig
         s.signature = None  # a full regrowth is still due
         st.preview_ms = (t3 - t0) * 1e3
+        if level == 2:
+            st.preview2_ms = st.preview_ms
     else:
         s.signature, s.preview_sig = sig, None
         st.rebuilt_voxels = int(np.count_nonzero(mask.array))

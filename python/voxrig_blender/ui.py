@@ -105,9 +105,11 @@ class VoxrigObjectSettings(bpy.types.PropertyGroup):
     live_preview: BoolProperty(name="Preview while dragging", default=True,
                                description="While a bone is dragged, regrow at a coarser level when a full "
                                            "regrowth is slow; full resolution once the bone is let go")
-    preview_level: EnumProperty(name="Preview", default="2",
-                                items=[("2", "1/2", "every 2nd voxel (1/8 of the work)"),
+    preview_level: EnumProperty(name="Preview", default="AUTO",
+                                items=[("AUTO", "Auto", "every 2nd voxel, or every 4th where that takes over 90 ms"),
+                                       ("2", "1/2", "every 2nd voxel (1/8 of the work)"),
                                        ("4", "1/4", "every 4th voxel (1/64 of the work)")])
+    preview2_ms: FloatProperty(description="the last preview at every 2nd voxel took this long")
     counter: IntProperty()
     joints: IntProperty()
     object_voxels: IntProperty()

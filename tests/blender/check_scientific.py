@@ -155,6 +155,10 @@ st.preview_level = "4"
 bpy.ops.voxrig.regrow(preview=True)
 keep(arm, "grey_preview4")
 out["preview_ms"] = st.preview_ms
+st.preview_level = "AUTO"  # every 2nd voxel, or every 4th where the 2nd took over 90 ms
+st.preview2_ms = 500.0
+bpy.ops.voxrig.regrow(preview=True)
+check(st.shown_level == 4, f"auto previews a slow scan at level 4: {st.shown_level}")
 check(bpy.ops.voxrig.regrow() == {"FINISHED"}, "regrow()")
 check(st.shown_level == 1, "regrow() is at full resolution")
 out["full_ms"] = st.last_ms
