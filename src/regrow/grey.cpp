@@ -130,6 +130,25 @@ struct Norm {
     }
     return 0;
   }
+  // Half-width along x of the ball N(d) < r on the row at offsets (dy, dz), an upper bound (a
+  // tiny relative slack for round-off); negative when the row misses the ball.
+  double row_half_width(double r, double dy, double dz) const {
+    const double u = std::abs(dy), v = std::abs(dz), slack = 1e-9 * (1 + std::abs(r));
+    switch (kind) {
+      case Kind::n345: {  // N345(t, u, v) = 3 max + mid + min: with m = max(u, v), s = u + v
+        const double m = std::max(u, v), s = u + v;
+        if (2 * m + s >= r + slack) return -1;
+        return 3 * m + s < r ? (r - s) / 3 : r - 2 * m - s;
+      }
+      case Kind::euclid: {
+        const double q = r * r - s2[1] * u * u - s2[2] * v * v;
+        if (q < -slack * (1 + r)) return -1;
+        return std::sqrt(std::max(0.0, q) / s2[0]);
+      }
+      case Kind::polyhedral: break;
+    }
+    return std::numeric_limits<double>::infinity();
+  }
   // Half-extent per axis of a ball of radius r, in voxels (a safe bound).
   Vec3 extent(double r, const Metric& m) const {
     if (kind == Kind::euclid) return Vec3(r / std::sqrt(s2[0]), r / std::sqrt(s2[1]), r / std::sqrt(s2[2]));
@@ -209,26 +228,63 @@ Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
       const std::size_t plane = std::size_t(nx) * ny;
       margin.assign(plane * std::size_t(zb - za + 1), -std::numeric_limits<double>::infinity());
       best.assign(margin.size(), -1);
-      for (std::size_t n : order) {
+      // The best node of a voxel: the largest margin r - N(q - c). Where it is positive (q in
+      // that node's ball) only the nodes whose balls hold q can reach it, so the first pass scans
+      // each node's ball rows, widened by a voxel (a superset: the comparison below decides).
+      // Voxels whose best margin is not positive (held only by a rig's join balls) get the exact
+      // search over every box in a second pass, on their rows only.
+      auto visit = [&](std::size_t n, bool spans, const std::vector<char>* redo) {
         const Box& b = boxes[n];
-        if (b.lo[2] > zb) break;
-        if (b.hi[2] < za) continue;
         const TreeNode& nd = t.nodes[n];
         const Vec3 c = nd.position * to_coarse;
         const double r = nd.dt * radius_scale;
         for (int k = std::max(za, b.lo[2]); k <= std::min(zb, b.hi[2]); ++k)
           for (int j = b.lo[1]; j <= b.hi[1]; ++j) {
             const std::size_t row = std::size_t(k - za) * plane + std::size_t(j) * nx;
+            if (redo && !(*redo)[row / std::size_t(nx)]) continue;
+            int i0 = b.lo[0], i1 = b.hi[0];
+            if (spans) {
+              const double h = norm.row_half_width(r, j - c.y(), k - c.z());
+              if (h < 0) continue;
+              if (std::isfinite(h)) {
+              i0 = std::max(i0, int(std::floor(c.x() - h)) - 1);
+              i1 = std::min(i1, int(std::ceil(c.x() + h)) + 1);
+              }
+            }
             const std::uint8_t* in = &object(0, j, k);
-            for (int i = b.lo[0]; i <= b.hi[0]; ++i) {
+            for (int i = i0; i <= i1; ++i) {
               if (!in[i]) continue;
+              double& cur = margin[row + std::size_t(i)];  // (a positive one cannot change in pass 2)
               const double m = r - norm(i - c.x(), j - c.y(), k - c.z());
-              double& cur = margin[row + std::size_t(i)];
               if (m > cur) cur = m, best[row + std::size_t(i)] = int(n);  // nodes come in id order per box start
               else if (m == cur && int(n) < best[row + std::size_t(i)]) best[row + std::size_t(i)] = int(n);
             }
           }
+      };
+      for (std::size_t n : order) {
+        if (boxes[n].lo[2] > zb) break;
+        if (boxes[n].hi[2] >= za) visit(n, true, nullptr);
       }
+      // Rows with an object voxel whose best margin is not positive: searched again, exactly.
+      std::vector<char> redo(std::size_t(zb - za + 1) * ny, 0);
+      bool any = false;
+      for (int k = za; k <= zb; ++k)
+        for (int j = 0; j < ny; ++j) {
+          const std::uint8_t* in = &object(0, j, k);
+          const std::size_t row = std::size_t(k - za) * plane + std::size_t(j) * nx;
+          for (int i = 0; i < nx; ++i)
+            if (in[i] && !(margin[row + std::size_t(i)] > 0)) {
+              margin[row + std::size_t(i)] = -std::numeric_limits<double>::infinity();
+              best[row + std::size_t(i)] = -1;
+              redo[row / std::size_t(nx)] = 1;
+              any = true;
+            }
+        }
+      if (any)
+        for (std::size_t n : order) {
+          if (boxes[n].lo[2] > zb) break;
+          if (boxes[n].hi[2] >= za) visit(n, false, &redo);
+        }
       for (int k = za; k <= zb; ++k)
         for (int j = 0; j < ny; ++j) {
           const std::uint8_t* in = &object(0, j, k);

@@ -22,7 +22,8 @@
 // Outside the posed object the output holds the background value. The output has the rest
 // volume's voxel type (integers rounded and saturated).
 //
-// Complexity: inverse O(sum of ball box volumes) for the margins plus O(output) samples, parallel
+// Complexity: inverse O(sum of ball volumes) for the margins (each node's ball rows, widened by a
+// voxel; voxels held only by a rig's join balls search every box again) plus O(output) samples, parallel
 // over z slabs (each slab owned by one thread: identical for any thread count); memory 12 bytes a
 // voxel of the posed balls' box. A preview at level L does 1/L^3 of the margins and samples. Forward O(sum of rest ball volumes), serial (so the averages
 // are summed in one order), 12 bytes a voxel of the grid.
