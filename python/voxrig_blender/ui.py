@@ -524,13 +524,12 @@ class VOXRIG_PT_look(bpy.types.Panel):
         col = layout.column(align=True)
         if st.grey:
             col.prop(st, "tf_preset", text="")
-            row = col.row(align=True)
-            row.prop(st, "tf_low")
-            row.prop(st, "tf_high")
+            col.prop(st, "tf_low")
+            col.prop(st, "tf_high")
             mat = st.volume.data.materials[0] if st.volume is not None and st.volume.data.materials else None
             ramp = shading.nodes_of(mat).get("voxrig_ramp")
             if ramp is not None:
-                layout.template_color_ramp(ramp, "color_ramp", expand=True)
+                layout.template_color_ramp(ramp, "color_ramp", expand=False)
         elif st.labels:
             layout.template_list("VOXRIG_UL_labels", "", st, "label_list", st, "label_index", rows=5)
             shown = sum(1 for i in st.label_list if i.show)
