@@ -5,7 +5,6 @@
 # render, and the bad inputs (a missing file, a renamed bone, an unwritable bake folder). Prints
 # one JSON line "RESULT {...}"; the shell test compares the files with the CLI's.
 import argparse
-import json
 import math
 import os
 import shutil
@@ -14,41 +13,20 @@ import sys
 import bpy
 from mathutils import Quaternion, Vector
 
-argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import args, check, expect_error, finish, install  # noqa: E402
+
 ap = argparse.ArgumentParser()
 ap.add_argument("--zip", required=True)
 ap.add_argument("--scan", required=True)
 ap.add_argument("--grey", help="a grey scan and its threshold: PATH:THRESHOLD")
 ap.add_argument("--figure", help="a humanoid shape for template=")
 ap.add_argument("--out", required=True)
-a = ap.parse_args(argv)
+a = args(ap)
 out = {}
-failures = []
-
-
-def check(cond, what):
-    if not cond:
-        failures.append(what)
-        print("CHECK FAILED:", what)
-
-
-def expect_error(fn, words):
-    """fn() must fail with a one-line report naming `words`, and Blender must go on."""
-    try:
-        fn()
-    except RuntimeError as e:
-        msg = str(e)
-        check(all(w in msg for w in words) and "Traceback" not in msg, f"error report {words!r}: {msg!r}")
-        return msg
-    check(False, f"no error for {words!r}")
-    return ""
-
 
 # Install and enable from the zip, as a user does (HOME is a scratch folder: a fresh profile).
-bpy.ops.preferences.addon_install(filepath=a.zip, overwrite=True)
-bpy.ops.preferences.addon_enable(module="voxrig_blender")
-bpy.ops.wm.read_factory_settings(use_empty=True)
-bpy.ops.preferences.addon_enable(module="voxrig_blender")
+install(a.zip)
 import addon_utils  # noqa: E402
 
 check(addon_utils.check("voxrig_blender")[1], "add-on enabled")
@@ -302,6 +280,4 @@ check(bpy.ops.voxrig.regrow() == {"FINISHED"}, "regrow() in the reopened file")
 check(os.path.dirname(bpy.path.abspath(arm.voxrig.volume.data.filepath)) == os.path.dirname(kept),
       "the reopened file's volume lives beside it")
 
-out["failures"] = failures
-print("RESULT " + json.dumps(out))
-sys.exit(1 if failures else 0)
+finish(out)

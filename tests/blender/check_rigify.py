@@ -6,7 +6,6 @@
 # (the arm's IK_FK at 1): regrow() moves the forearm's voxels and nothing on the other arm.
 # Prints one JSON line "RESULT {...}".
 import argparse
-import json
 import math
 import os
 import shutil
@@ -16,28 +15,18 @@ import bpy
 import numpy as np
 from mathutils import Quaternion
 
-argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import args, check, finish, install  # noqa: E402
+
 ap = argparse.ArgumentParser()
 ap.add_argument("--zip", required=True)
 ap.add_argument("--figure", required=True)
 ap.add_argument("--walk", required=True)
 ap.add_argument("--quadruped", help="a quadruped shape for template='QUADRUPED'")
 ap.add_argument("--out", required=True)
-a = ap.parse_args(argv)
+a = args(ap)
 out = {}
-failures = []
-
-
-def check(cond, what):
-    if not cond:
-        failures.append(what)
-        print("CHECK FAILED:", what)
-
-
-bpy.ops.preferences.addon_install(filepath=a.zip, overwrite=True)
-bpy.ops.preferences.addon_enable(module="voxrig_blender")
-bpy.ops.wm.read_factory_settings(use_empty=True)
-bpy.ops.preferences.addon_enable(module="voxrig_blender")
+install(a.zip)
 import voxrig_blender.live as live  # noqa: E402
 
 scene = bpy.context.scene
@@ -194,6 +183,4 @@ if a.quadruped and q is not None:
         check(bpy.ops.voxrig.regrow() == {"FINISHED"} and q.voxrig.rebuilt_voxels != qrest,
               "turning the front shin's FK control moves the volume")
 
-out["failures"] = failures
-print("RESULT " + json.dumps(out))
-sys.exit(1 if failures else 0)
+finish(out)

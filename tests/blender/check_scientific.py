@@ -6,7 +6,6 @@
 # Writes the VDB files it made under --out and prints one JSON line "RESULT {...}"; the shell test
 # compares the files with the CLI's.
 import argparse
-import json
 import math
 import os
 import shutil
@@ -15,39 +14,18 @@ import sys
 import bpy
 from mathutils import Quaternion, Vector
 
-argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import args, check, expect_error, finish, install  # noqa: E402
+
 ap = argparse.ArgumentParser()
 ap.add_argument("--zip", required=True)
 ap.add_argument("--grey", required=True, help="a grey scan and its threshold: PATH:THRESHOLD")
 ap.add_argument("--labels", required=True, help="a label map (a colour table beside it)")
 ap.add_argument("--many", required=True, help="a grey scan with over 65,535 distinct values")
 ap.add_argument("--out", required=True)
-a = ap.parse_args(argv)
+a = args(ap)
 out = {}
-failures = []
-
-
-def check(cond, what):
-    if not cond:
-        failures.append(what)
-        print("CHECK FAILED:", what)
-
-
-def expect_error(fn, words):
-    try:
-        fn()
-    except RuntimeError as e:
-        msg = str(e)
-        check(all(w in msg for w in words) and "Traceback" not in msg and "\n" not in msg.strip(),
-              f"error report {words!r}: {msg!r}")
-        return msg
-    check(False, f"no error for {words!r}")
-    return ""
-
-
-bpy.ops.preferences.addon_install(filepath=a.zip, overwrite=True)
-bpy.ops.wm.read_factory_settings(use_empty=True)
-bpy.ops.preferences.addon_enable(module="voxrig_blender")
+install(a.zip)
 import voxrig_blender.live as live  # noqa: E402
 import voxrig_blender.shading as shading  # noqa: E402
 
@@ -240,6 +218,4 @@ out["labels_and_threshold"] = expect_error(
 check(len(scene.objects) == n_before, "nothing created by a refused import")
 check(bpy.ops.voxrig.regrow() == {"FINISHED"}, "Blender goes on after the refusals")
 
-out["failures"] = failures
-print("RESULT " + json.dumps(out))
-sys.exit(1 if failures else 0)
+finish(out)
