@@ -425,8 +425,9 @@ class VOXRIG_UL_labels(bpy.types.UIList):
     """A label map's labels: colour, name, shown."""
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
-        row = layout.row(align=True)
-        row.prop(item, "color", text="")
+        split = layout.split(factor=0.2, align=True)  # a small swatch, the name gets the room
+        split.prop(item, "color", text="")
+        row = split.row(align=True)
         row.label(text=item.name if len(item.name) <= 18 else item.name[:17] + "\u2026")
         row.prop(item, "show", text="", icon="HIDE_OFF" if item.show else "HIDE_ON", emboss=False)
 
