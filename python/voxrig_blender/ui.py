@@ -44,11 +44,6 @@ class VoxrigPreferences(bpy.types.AddonPreferences):
         self.layout.prop(self, "module_dir")
 
 
-def _owner(settings):
-    """The armature whose settings these are (property updates get the settings only)."""
-    return settings.id_data if isinstance(settings.id_data, bpy.types.Object) else None
-
-
 def _material(settings):
     vol = settings.volume
     return vol.data.materials[0] if vol is not None and vol.data.materials else None
