@@ -247,8 +247,8 @@ Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
               const double h = norm.row_half_width(r, j - c.y(), k - c.z());
               if (h < 0) continue;
               if (std::isfinite(h)) {
-              i0 = std::max(i0, int(std::floor(c.x() - h)) - 1);
-              i1 = std::min(i1, int(std::ceil(c.x() + h)) + 1);
+                i0 = std::max(i0, int(std::floor(c.x() - h)) - 1);
+                i1 = std::min(i1, int(std::ceil(c.x() + h)) + 1);
               }
             }
             const std::uint8_t* in = &object(0, j, k);
