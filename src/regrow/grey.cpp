@@ -194,7 +194,7 @@ Grid<T> inverse_map(const SkeletonTree& t, const Grid<T>& rest, const GreyOption
   const Mask& rest_obj = opt.rest_object ? *opt.rest_object : *own_rest;
   const Norm norm(t.metric, opt.regrow.shape, grid);
   const NodeMaps maps(t);
-  const double to_coarse = 1.0 / L, radius_scale = t.metric.kind == MetricKind::euclidean ? 1.0 : to_coarse;
+  const double to_coarse = 1.0 / L, radius_scale = coarse_radius_scale(t.metric, L);
   const int nx = grid.dims[0], ny = grid.dims[1], nz = grid.dims[2];
   struct Box {
     int lo[3], hi[3];

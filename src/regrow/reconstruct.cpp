@@ -372,6 +372,10 @@ Geometry coarse_geometry(const Geometry& grid, int level) {
   return g;
 }
 
+double coarse_radius_scale(const Metric& metric, int level) {
+  return metric.kind == MetricKind::euclidean ? 1.0 : 1.0 / level;
+}
+
 Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt, Progress& progress) {
   auto b = balls_of(tree, opt.fill_stretched_edges);
   RegrowOptions o = opt;
@@ -380,14 +384,14 @@ Mask reconstruct(const SkeletonTree& tree, const RegrowOptions& opt, Progress& p
   // A ball N(q - c) < r at fine voxel q = L i is N(i - c / L) < r / L on the coarse grid (norms
   // are homogeneous); a Euclidean radius is in mm, which the coarse spacing already scales.
   const Geometry coarse = coarse_geometry(tree.grid, opt.level);
-  const double s = 1.0 / opt.level;
+  const double s = 1.0 / opt.level, rs = coarse_radius_scale(tree.metric, opt.level);
   for (Ball& ball : b) {
     if (on_lattice(ball, tree.metric)) {  // as the full regrowth tests it: on the lattice exactly
       ball.centre = ball.centre.array().round();
       if (tree.metric.kind != MetricKind::euclidean) ball.radius = std::round(ball.radius);
     }
     ball.centre *= s;
-    if (tree.metric.kind != MetricKind::euclidean) ball.radius *= s;
+    ball.radius *= rs;
   }
   return regrow(coarse, b, o, progress);
 }

@@ -66,6 +66,10 @@ struct RegrowOptions {
 /// Throws InvalidArgument unless 1 <= level <= 64.
 Geometry coarse_geometry(const Geometry& grid, int level);
 
+/// What a ball's radius is multiplied by on coarse_geometry(grid, level): chamfer radii count
+/// voxel steps (1 / level); Euclidean radii are mm, which the coarse spacing scales already (1).
+double coarse_radius_scale(const Metric& metric, int level);
+
 /// Union of the balls on `grid` as a 0/1 mask. Balls may reach outside the grid (clipped).
 Mask regrow(const Geometry& grid, std::span<const Ball> balls, const RegrowOptions& opt = {},
             Progress& progress = null_progress());
