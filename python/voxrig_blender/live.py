@@ -791,7 +791,7 @@ def _tick():
             continue
         rested = now - s.last_change
         if rested >= SETTLE or not wants_preview(obj):
-            if rested >= QUIET or now - s.last_regrow >= EVERY or rested >= SETTLE:
+            if rested >= QUIET or now - s.last_regrow >= EVERY:  # (SETTLE > QUIET)
                 _pending.discard(name)
                 _regrow_reporting(obj)
         elif rested >= QUIET or now - s.last_regrow >= EVERY:

@@ -45,8 +45,8 @@ class VoxrigPreferences(bpy.types.AddonPreferences):
 
 
 def _material(settings):
-    vol = settings.volume
-    return vol.data.materials[0] if vol is not None and vol.data.materials else None
+    """The material of the armature these settings are of (property updates get the settings)."""
+    return live.material_of(settings.id_data)
 
 
 def _preset_changed(self, context):
@@ -175,6 +175,20 @@ def _fail(op, e):
     return {"CANCELLED"}
 
 
+def _on_armature(op, context, act, done=None):
+    """What every operator on an imported armature does: act(arm) on the armature they act on,
+    then done(arm, result) reported as one INFO line (if given); a VoxrigError is one ERROR line
+    and nothing else happens."""
+    try:
+        arm = target_armature(context)
+        result = act(arm)
+    except live.VoxrigError as e:
+        return _fail(op, e)
+    if done is not None:
+        op.report({"INFO"}, "voxrig: " + done(arm, result))
+    return {"FINISHED"}
+
+
 class VOXRIG_OT_import_volume(bpy.types.Operator, ImportHelper):
     """Read a scan, rig it, and create its Armature and its regrown Volume"""
     bl_idname = "voxrig.import_volume"
@@ -233,15 +247,12 @@ class VOXRIG_OT_regrow(bpy.types.Operator):
     preview: BoolProperty(name="Preview", description="At every 2nd (or 4th) voxel, as during a drag")
 
     def execute(self, context):
-        try:
-            arm = target_armature(context)
-            live.regrow(arm, context.evaluated_depsgraph_get(), force=True, preview=self.preview)
-        except live.VoxrigError as e:
-            return _fail(self, e)
-        st = arm.voxrig
-        ms = st.preview_ms if self.preview else st.last_ms
-        self.report({"INFO"}, f"voxrig: regrown in {ms:.0f} ms" + (f" (1/{st.shown_level} preview)" if self.preview else ""))
-        return {"FINISHED"}
+        def done(arm, _):
+            st = arm.voxrig
+            ms = st.preview_ms if self.preview else st.last_ms
+            return f"regrown in {ms:.0f} ms" + (f" (1/{st.shown_level} preview)" if self.preview else "")
+        return _on_armature(self, context, lambda arm: live.regrow(arm, context.evaluated_depsgraph_get(), force=True,
+                                                                     preview=self.preview), done)
 
 
 class VOXRIG_OT_add_cut_plane(bpy.types.Operator):
@@ -252,13 +263,8 @@ class VOXRIG_OT_add_cut_plane(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        try:
-            arm = target_armature(context)
-            plane = live.add_cut_plane(context, arm)
-        except live.VoxrigError as e:
-            return _fail(self, e)
-        self.report({"INFO"}, f"voxrig: '{plane.name}' cuts '{arm.voxrig.volume.name}'")
-        return {"FINISHED"}
+        return _on_armature(self, context, lambda arm: live.add_cut_plane(context, arm),
+                            lambda arm, plane: f"'{plane.name}' cuts '{arm.voxrig.volume.name}'")
 
 
 class VOXRIG_OT_remove_cut(bpy.types.Operator):
@@ -268,12 +274,7 @@ class VOXRIG_OT_remove_cut(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        try:
-            arm = target_armature(context)
-            live.remove_cut(arm)
-        except live.VoxrigError as e:
-            return _fail(self, e)
-        return {"FINISHED"}
+        return _on_armature(self, context, live.remove_cut)
 
 
 class VOXRIG_OT_load_animation(bpy.types.Operator, ImportHelper):
@@ -287,14 +288,10 @@ class VOXRIG_OT_load_animation(bpy.types.Operator, ImportHelper):
                         description="A JSON {clip joint: rig joint}; empty: the built-in Mixamo, CMU and Rigify maps")
 
     def execute(self, context):
-        try:
-            arm = target_armature(context)
-            frames, info = live.load_animation(context, arm, self.filepath, self.map)
-        except live.VoxrigError as e:
-            return _fail(self, e)
-        self.report({"INFO"}, f"voxrig: {frames} frames keyed" +
-                    (f", {len(info['skipped'])} clip joints skipped" if info else ""))
-        return {"FINISHED"}
+        def done(arm, result):
+            frames, info = result
+            return f"{frames} frames keyed" + (f", {len(info['skipped'])} clip joints skipped" if info else "")
+        return _on_armature(self, context, lambda arm: live.load_animation(context, arm, self.filepath, self.map), done)
 
 
 class VOXRIG_OT_export_pose(bpy.types.Operator, ExportHelper):
@@ -305,15 +302,13 @@ class VOXRIG_OT_export_pose(bpy.types.Operator, ExportHelper):
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
 
     def execute(self, context):
-        try:
-            arm = target_armature(context)
-            pose = live.write_pose(arm, self.filepath)
-        except live.VoxrigError as e:
-            return _fail(self, e)
-        except OSError as e:
-            return _fail(self, f"cannot write '{self.filepath}': {e.strerror or e}")
-        self.report({"INFO"}, f"voxrig: {len(pose['rotations'])} rotations -> {self.filepath}")
-        return {"FINISHED"}
+        def write(arm):
+            try:
+                return live.write_pose(arm, self.filepath)
+            except OSError as e:
+                raise live.VoxrigError(f"cannot write '{self.filepath}': {e.strerror or e}") from None
+        return _on_armature(self, context, write,
+                            lambda arm, pose: f"{len(pose['rotations'])} rotations -> {self.filepath}")
 
 
 class VOXRIG_OT_bake(bpy.types.Operator):
@@ -495,16 +490,8 @@ class VOXRIG_PT_panel(bpy.types.Panel):
             op.directory = s.bake_dir
 
 
-def _armature_or_none(context):
-    try:
-        return target_armature(context)
-    except live.VoxrigError:
-        return None
-
-
-class VOXRIG_PT_look(bpy.types.Panel):
-    """How the scan is drawn: the transfer function of a grey scan, the colours of a label map."""
-    bl_label = "Look"
+class _ArmaturePanel:
+    """A sub-panel of the voxrig tab, shown when there is an armature to act on."""
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "voxrig"
@@ -512,7 +499,16 @@ class VOXRIG_PT_look(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
-        return _armature_or_none(context) is not None
+        try:
+            target_armature(context)
+        except live.VoxrigError:
+            return False
+        return True
+
+
+class VOXRIG_PT_look(_ArmaturePanel, bpy.types.Panel):
+    """How the scan is drawn: the transfer function of a grey scan, the colours of a label map."""
+    bl_label = "Look"
 
     def draw(self, context):
         layout = self.layout
@@ -522,8 +518,7 @@ class VOXRIG_PT_look(bpy.types.Panel):
             col.prop(st, "tf_preset", text="")
             col.prop(st, "tf_low")
             col.prop(st, "tf_high")
-            mat = st.volume.data.materials[0] if st.volume is not None and st.volume.data.materials else None
-            ramp = shading.nodes_of(mat).get("voxrig_ramp")
+            ramp = shading.nodes_of(_material(st)).get("voxrig_ramp")
             if ramp is not None:
                 layout.template_color_ramp(ramp, "color_ramp", expand=False)
         elif st.labels:
@@ -535,18 +530,10 @@ class VOXRIG_PT_look(bpy.types.Panel):
         layout.prop(st, "density")
 
 
-class VOXRIG_PT_cut(bpy.types.Panel):
+class VOXRIG_PT_cut(_ArmaturePanel, bpy.types.Panel):
     """The cut plane."""
     bl_label = "Cut plane"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "voxrig"
-    bl_parent_id = "VOXRIG_PT_panel"
     bl_options = {"DEFAULT_CLOSED"}
-
-    @classmethod
-    def poll(cls, context):
-        return _armature_or_none(context) is not None
 
     def draw(self, context):
         layout = self.layout
