@@ -14,7 +14,7 @@ import bpy
 from mathutils import Quaternion, Vector
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import args, check, expect_error, finish, install  # noqa: E402
+from checks import args, check, expect_error, finish, install, render_settings  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--zip", required=True)
@@ -198,15 +198,7 @@ sun = bpy.data.objects.new("sun", bpy.data.lights.new("sun", "SUN"))
 sun.data.energy = 4.0
 sun.rotation_euler = (math.radians(40), math.radians(10), math.radians(30))
 scene.collection.objects.link(sun)
-scene.render.engine = "CYCLES"
-scene.cycles.device = "CPU"
-scene.cycles.samples = 8
-scene.cycles.use_denoising = False
-scene.render.resolution_x = scene.render.resolution_y = 160
-scene.render.resolution_percentage = 100
-scene.render.film_transparent = True
-scene.render.image_settings.file_format = "PNG"
-scene.render.image_settings.color_mode = "RGBA"
+render_settings(scene, "CYCLES", 160)
 scene.render.filepath = os.path.join(a.out, "cycles.png")
 bpy.ops.render.render(write_still=True)
 img = bpy.data.images.load(scene.render.filepath)
@@ -224,7 +216,7 @@ check(covered and abs(cx - 0.5) < 0.2 and abs(cy - 0.5) < 0.2, f"the object is w
 
 # EEVEE (under xvfb-run, which gives Blender the OpenGL context EEVEE needs): the same frame.
 scene.render.engine = "BLENDER_EEVEE"
-scene.eevee.volumetric_tile_size = "2"
+scene.eevee.volumetric_tile_size = "2"  # (its samples stay Blender's default, as before)
 scene.render.filepath = os.path.join(a.out, "eevee.png")
 bpy.ops.render.render(write_still=True)
 img = bpy.data.images.load(scene.render.filepath)

@@ -15,7 +15,7 @@ import bpy
 from mathutils import Quaternion, Vector
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import args, check, expect_error, finish, install  # noqa: E402
+from checks import args, check, expect_error, finish, install, render_settings  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--zip", required=True)
@@ -73,20 +73,8 @@ def render(engine, name, arm):
         sun = bpy.data.objects.new("sun", bpy.data.lights.new("sun", "SUN"))
         sun.rotation_euler = (math.radians(60), 0, math.radians(20))
         scene.collection.objects.link(sun)
-    scene.render.engine = engine
-    scene.render.resolution_x = scene.render.resolution_y = 96
-    scene.render.resolution_percentage = 100
-    scene.render.film_transparent = True
-    scene.render.image_settings.file_format = "PNG"
-    scene.render.image_settings.color_mode = "RGBA"
-    if engine == "CYCLES":
-        scene.cycles.samples = 8
-        scene.cycles.use_denoising = False
-        scene.cycles.device = "CPU"
-    else:
-        scene.eevee.taa_render_samples = 4
-        scene.eevee.volumetric_end = max(scene.eevee.volumetric_end, size * 10)
-        scene.eevee.volumetric_tile_size = "2"
+    render_settings(scene, engine, 96, samples=8 if engine == "CYCLES" else 4)
+    scene.eevee.volumetric_end = max(scene.eevee.volumetric_end, size * 10)
     path = os.path.join(a.out, name + ".png")
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True)

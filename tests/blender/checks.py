@@ -22,6 +22,24 @@ def install(zip_path):
     bpy.ops.preferences.addon_enable(module="voxrig_blender")
 
 
+def render_settings(scene, engine, size, samples=8):
+    """A small still with a transparent background, as the tests render: Cycles on the CPU
+    without denoising (Debian's is built without OpenImageDenoise), or EEVEE."""
+    scene.render.engine = engine
+    if engine == "CYCLES":
+        scene.cycles.device = "CPU"
+        scene.cycles.samples = samples
+        scene.cycles.use_denoising = False
+    else:
+        scene.eevee.taa_render_samples = samples
+        scene.eevee.volumetric_tile_size = "2"
+    scene.render.resolution_x = scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    scene.render.film_transparent = True
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGBA"
+
+
 def check(cond, what):
     if not cond:
         failures.append(what)
