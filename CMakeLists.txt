@@ -106,6 +106,7 @@ add_library(voxrig_core
   src/core/block_halo.cpp
   $<$<BOOL:${VOXRIG_FUZZ}>:${CMAKE_SOURCE_DIR}/src/core/sanitizer_cov_stubs.cpp>
   src/dt/chamfer345.cpp
+  src/dt/label_chamfer.cpp
   src/dt/metric.cpp
   src/dt/euclidean.cpp
   src/skeleton/thinness.cpp

@@ -15,7 +15,7 @@ endfunction()
 
 voxrig_test(test_core core/test_plugin.cpp core/test_text.cpp core/test_grid.cpp core/test_segment.cpp core/test_atomic_file.cpp core/test_polyline.cpp
             core/test_memory.cpp core/test_allocator.cpp core/test_error.cpp core/test_progress.cpp core/test_timings.cpp)
-voxrig_test(test_dt dt/test_chamfer345.cpp dt/test_euclidean.cpp dt/test_metric.cpp)
+voxrig_test(test_dt dt/test_chamfer345.cpp dt/test_euclidean.cpp dt/test_metric.cpp dt/test_label_chamfer.cpp)
 voxrig_test(test_skeleton skeleton/test_thinness.cpp)
 voxrig_test(test_tree tree/test_skeleton_tree.cpp tree/test_tree_io.cpp)
 voxrig_test(test_regrow regrow/test_reconstruct.cpp regrow/test_grey.cpp)

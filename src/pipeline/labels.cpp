@@ -14,6 +14,8 @@
 #include <functional>
 #include <optional>
 #include <tuple>
+#include <type_traits>
+#include <variant>
 #include <limits>
 #include <mutex>
 #include <unordered_map>
@@ -24,6 +26,8 @@
 #include "voxrig/core/error.hpp"
 #include "voxrig/core/memory.hpp"
 #include "voxrig/core/text.hpp"
+#include "voxrig/dt/chamfer345.hpp"
+#include "voxrig/dt/label_chamfer.hpp"
 #include "voxrig/path/centerline_formats.hpp"
 #include "voxrig/path/centerline_tree.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
@@ -308,124 +312,122 @@ void add_deepest(Skeleton& s, const Pieces& P, std::uint64_t dust, const std::ve
     if (!has[p] && P.voxels[p] >= dust && deepest[p].dt > 0) s.voxels.push_back(deepest[p]);
 }
 
-// ---- Tiles -----------------------------------------------------------------------------------
-// A long thin label (an axon across the cutout) has a box of millions of voxels and a few
-// thousand of its own. Its box is then cut into tiles of 64^3, and the DT and the thinness
-// test run on each tile that holds a voxel of it, inside a halo of h voxels. A voxel's chamfer
-// <3,4,5> distance is at least 5/sqrt(3) = 2.887 units a voxel of Euclidean distance, so where
-// every DT of the tile's core and its one-voxel ring (the test reads the 26 neighbours) is below
-// 2.88 h, none of them can come from the halo's cut edge: each is the box's own, exactly, and so
-// is every test. A tile that fails this is run again with the halo its largest DT asks for. The
-// skeletal voxels of the cores are the box's, in the same raster order.
-constexpr int kTileDefault = 64;
-constexpr int kHalo = 8;
-
-// The tiles (in raster order) that hold a voxel of the label.
-std::vector<Index3> active_tiles(const LabelRuns& L, int ny, int side) {
-  const Box3& b = L.entry.box;
-  const Index3 e = box_extent(b);
-  const Index3 n{(e[0] + side - 1) / side, (e[1] + side - 1) / side, (e[2] + side - 1) / side};
-  std::vector<char> on(std::size_t(n[0]) * std::size_t(n[1]) * std::size_t(n[2]), 0);
-  for (const Run& r : L.runs) {
-    const int y = int(r.row % std::uint32_t(ny)) - b.lo[1], z = int(r.row / std::uint32_t(ny)) - b.lo[2];
-    for (int t = (r.x0 - b.lo[0]) / side; t <= (r.x0 - b.lo[0] + r.len - 1) / side; ++t)
-      on[std::size_t(t) + std::size_t(n[0]) * (std::size_t(y / side) + std::size_t(n[1]) * std::size_t(z / side))] = 1;
-  }
-  std::vector<Index3> out;
-  for (int k = 0; k < n[2]; ++k)
-    for (int j = 0; j < n[1]; ++j)
-      for (int i = 0; i < n[0]; ++i)
-        if (on[std::size_t(i) + std::size_t(n[0]) * (std::size_t(j) + std::size_t(n[1]) * std::size_t(k))]) out.push_back({i, j, k});
-  return out;
-}
-
-// Whether the tiles cost less than the box: their voxels with the first halo under half the box's.
-bool worth_tiling(const LabelRuns& L, const ResolvedSkeleton& r, std::size_t tiles, int side, bool forced) {
-  if (r.lossless || r.metric.kind == MetricKind::euclidean || !r.metric.weights.is345()) return false;
-  if (forced) return true;
-  const Index3 e = box_extent(L.entry.box);
-  const double box = double(e[0]) * e[1] * e[2];
-  const double tile = std::pow(double(side + 2 * kHalo), 3);
-  return box > 4.0 * tile && double(tiles) * tile < 0.5 * box;
-}
-
-// The label's skeleton (box indexes) tile by tile; `deepest`, when given, gets every piece's
-// deepest voxel.
-Skeleton tiled_skeleton(const LabelRuns& L, const Geometry& grid, const ResolvedSkeleton& r, const std::vector<Index3>& tiles,
-                        int side, const Pieces* P, std::vector<SkeletalVoxel>* deepest, Progress& progress) {
-  const Box3& b = L.entry.box;
-  const Index3 e = box_extent(b);
-  const int ny = grid.dims[1];
-  const std::vector<std::uint32_t> first = row_starts(L, ny);
-  Skeleton out;
-  out.grid = grid;
-  out.metric = r.metric;
-  out.thinness = r.thinness;
-  out.object_voxels = L.entry.voxels;
-  for (const Index3& t : tiles) {
-    Box3 core;
-    for (int a = 0; a < 3; ++a)
-      core.lo[std::size_t(a)] = t[std::size_t(a)] * side,
-      core.hi[std::size_t(a)] = std::min(e[std::size_t(a)] - 1, core.lo[std::size_t(a)] + side - 1);
-    int h = kHalo;
-    while (true) {
-      Box3 span;  // the tile with its halo, box indexes, clipped to the box (past it: no voxel of the label)
-      bool cut_edge = false;
-      for (int a = 0; a < 3; ++a) {
-        span.lo[std::size_t(a)] = std::max(0, core.lo[std::size_t(a)] - h);
-        span.hi[std::size_t(a)] = std::min(e[std::size_t(a)] - 1, core.hi[std::size_t(a)] + h);
-        cut_edge |= span.lo[std::size_t(a)] > 0 || span.hi[std::size_t(a)] < e[std::size_t(a)] - 1;
-      }
-      Geometry g = grid;
-      g.dims = box_extent(span);
-      const Vec3 o = grid.index_to_world(Vec3(b.lo[0] + span.lo[0], b.lo[1] + span.lo[1], b.lo[2] + span.lo[2]));
-      g.origin = {o.x(), o.y(), o.z()};
-      Mask m(g);
-      const int by = e[1];
-      for (int z = span.lo[2]; z <= span.hi[2]; ++z)
-        for (int y = span.lo[1]; y <= span.hi[1]; ++y) {
-          const std::size_t row = std::size_t(y) + std::size_t(by) * std::size_t(z);
-          for (std::uint32_t k = first[row]; k < first[row + 1]; ++k) {
-            const Run& run = L.runs[k];
-            const int x0 = std::max(run.x0 - b.lo[0], span.lo[0]), x1 = std::min(run.x0 - b.lo[0] + run.len - 1, span.hi[0]);
-            if (x0 <= x1)
-              std::fill_n(m.data() + m.index(x0 - span.lo[0], y - span.lo[1], z - span.lo[2]), x1 - x0 + 1, std::uint8_t(1));
-          }
-        }
-      const ObjectField f = distance_field(std::move(m), r, progress);
-      const ChamferField& c = f.chamfer;
-      // DT at a box voxel (0 outside the stored part of the tile), inline: it runs per voxel.
-      const Index3 at0{span.lo[0] + c.offset[0], span.lo[1] + c.offset[1], span.lo[2] + c.offset[2]};
-      auto dt = [&c, &at0](int x, int y, int z) -> std::uint16_t {
-        x -= at0[0], y -= at0[1], z -= at0[2];
-        if (x < 0 || y < 0 || z < 0 || x >= c.dims[0] || y >= c.dims[1] || z >= c.dims[2]) return 0;
-        return c.d[c.index(x, y, z)];
-      };
-      if (cut_edge) {
-        // The largest DT of the whole tile bounds its core's (the halo's are no larger than true).
-        const int most = c.d.empty() ? 0 : int(*std::max_element(c.d.begin(), c.d.end()));
-        if (most >= 2.88 * h) {
-          h = int(std::ceil(most / 2.88)) + 1;
-          continue;
-        }
-      }
-      Skeleton s = extract_skeleton(f, r, progress);
-      for (SkeletalVoxel v : s.voxels) {
-        for (int a = 0; a < 3; ++a) v.voxel[std::size_t(a)] += span.lo[std::size_t(a)];
-        bool in = true;
-        for (int a = 0; a < 3; ++a)
-          in &= v.voxel[std::size_t(a)] >= core.lo[std::size_t(a)] && v.voxel[std::size_t(a)] <= core.hi[std::size_t(a)];
-        if (in) out.voxels.push_back(v);
-      }
-      if (deepest && P) deepest_of_pieces(L, *P, ny, core, [&](int x, int y, int z) { return double(dt(x, y, z)); }, *deepest);
-      break;
+// Every voxel's thinness test over the whole map, one bit a voxel (each slice's bits start on a
+// word of their own, so slices run in parallel). Streams the map once instead of reading nine
+// scattered rows for every run of every label.
+class ThinBits {
+  // sum[x] += the DTs of nl[x - 1 .. x + 1] that hold L[x]'s label, for 0 < x < X - 1 (branch-free;
+  // the restrict qualifiers let it vectorise, as an int sum could alias unsigned labels).
+  template <class T>
+  static void add_row(int* __restrict sum, const T* __restrict L, const T* __restrict nl, const std::uint16_t* __restrict nd, int X) {
+    for (int x = 1; x + 1 < X; ++x) {
+      const T v = L[x];
+      sum[x] += (int(nd[x - 1]) & -int(nl[x - 1] == v)) + (int(nd[x]) & -int(nl[x] == v)) + (int(nd[x + 1]) & -int(nl[x + 1] == v));
     }
   }
-  std::sort(out.voxels.begin(), out.voxels.end(), [](const SkeletalVoxel& p, const SkeletalVoxel& q) {
-    return std::tie(p.voxel[2], p.voxel[1], p.voxel[0]) < std::tie(q.voxel[2], q.voxel[1], q.voxel[0]);
-  });
-  out.thinness_voxels = out.voxels.size();
-  return out;
+
+ public:
+  template <class T>
+  ThinBits(const Grid<T>& lab, const DistanceField& dt, double limit, Progress& progress)
+      : X_(lab.nx()), Y_(lab.ny()), words_((std::size_t(X_) * std::size_t(Y_) + 63) / 64) {
+    const int Z = lab.nz();
+    bits_.assign(words_ * std::size_t(Z), 0);
+    tbb::parallel_for(tbb::blocked_range<int>(0, Z), [&](const tbb::blocked_range<int>& r) {
+      progress.check();
+      std::vector<int> sum(static_cast<std::size_t>(X_));
+      for (int z = r.begin(); z < r.end(); ++z)
+        for (int y = 0; y < Y_; ++y) {
+          const T* L = &lab(0, y, z);
+          const std::uint16_t* D = &dt(0, y, z);
+          std::fill(sum.begin(), sum.end(), 0);
+          bool any = false;
+          for (int x = 0; x < X_; ++x) any |= L[x] != 0;
+          if (!any) continue;
+          for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy) {
+              if (y + dy < 0 || z + dz < 0 || y + dy >= Y_ || z + dz >= Z) continue;
+              const T* nl = &lab(0, y + dy, z + dz);
+              const std::uint16_t* nd = &dt(0, y + dy, z + dz);
+              add_row(sum.data(), L, nl, nd, X_);
+              for (int x = 0; x < X_; x = x == 0 && X_ > 1 ? X_ - 1 : X_) {  // the two ends, bounded
+                for (int dx = -1; dx <= 1; ++dx)
+                  if (x + dx >= 0 && x + dx < X_ && nl[x + dx] == L[x]) sum[std::size_t(x)] += nd[x + dx];
+              }
+            }
+          std::uint64_t* w = bits_.data() + words_ * std::size_t(z);
+          const std::size_t o = std::size_t(y) * std::size_t(X_);
+          for (int x = 0; x < X_; ++x)
+            if (L[x] != 0 && double(27 * int(D[x]) - sum[std::size_t(x)]) > limit) w[(o + std::size_t(x)) / 64] |= std::uint64_t(1) << ((o + std::size_t(x)) % 64);
+        }
+    });
+  }
+  bool operator()(int x, int y, int z) const {
+    const std::size_t o = std::size_t(y) * std::size_t(X_) + std::size_t(x);
+    return bits_[words_ * std::size_t(z) + o / 64] >> (o % 64) & 1;
+  }
+
+ private:
+  int X_, Y_;
+  std::size_t words_;
+  std::vector<std::uint64_t> bits_;
+};
+
+// ---- One field for every label ------------------------------------------------------------
+// With a chamfer metric (not lossless), every label's DT comes from one field over the whole map
+// (label_chamfer.hpp, voxel for voxel each label's own), and a label's skeletal voxels are found
+// along its runs: each voxel's thinness score, 27 DT(p) minus the 27 DTs around it (a voxel of
+// another label, or outside the map, reads 0), against extract_skeleton()'s limit. The same
+// voxels, scores and raster order as the label's own box gives, and no box is made: on a dense
+// cutout of long cells the boxes summed to 200 times the grid.
+struct SharedField {
+  const DistanceField* dt = nullptr;  // over the map (a crop: in its own indexes)
+  const ThinBits* thin = nullptr;  // the thinness test of every voxel of the map
+  const AnyGrid* labels = nullptr;
+  Index3 offset{0, 0, 0};             // full-grid index of the map's voxel (0, 0, 0)
+  // DT at a full-grid voxel (0 outside the map).
+  double at(const Index3& v) const {
+    const int x = v[0] - offset[0], y = v[1] - offset[1], z = v[2] - offset[2];
+    return dt->contains(x, y, z) ? double((*dt)(x, y, z)) : 0.0;
+  }
+};
+
+bool shares_field(const ResolvedSkeleton& r, const LabelMapOptions& opt, const AnyGrid& volume) {
+  return opt.shared_field && !opt.rig && !r.lossless && r.metric.kind == MetricKind::chamfer && !std::holds_alternative<Grid<float>>(volume) &&
+         !std::holds_alternative<Grid<double>>(volume);
+}
+
+// The label's skeleton (box indexes) from the shared field: the voxels of its runs whose bit is
+// set, with the score extract_skeleton() gives them.
+template <class T>
+Skeleton skeleton_by_runs(const LabelRuns& L, const Grid<T>& lab, const SharedField& F, const Geometry& grid,
+                          const ResolvedSkeleton& r) {
+  check_chamfer_fits(r.metric.weights, L.entry.box);  // as the label's own field would
+  Skeleton s;
+  s.grid = grid;
+  s.metric.kind = MetricKind::chamfer;
+  s.metric.weights = r.metric.weights;
+  s.thinness = r.thinness;
+  s.object_voxels = L.entry.voxels;
+  const int ny = grid.dims[1];
+  const T v = T(L.entry.label);
+  const DistanceField& dt = *F.dt;
+  const Index3& lo = L.entry.box.lo;
+  for (const Run& run : L.runs) {
+    const int y = int(run.row % std::uint32_t(ny)) - F.offset[1], z = int(run.row / std::uint32_t(ny)) - F.offset[2];
+    const int x0 = run.x0 - F.offset[0];
+    for (int x = x0; x < x0 + run.len; ++x) {
+      if (!(*F.thin)(x, y, z)) continue;
+      int sum = 0;
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx)
+            if (lab.contains(x + dx, y + dy, z + dz) && lab(x + dx, y + dy, z + dz) == v) sum += dt(x + dx, y + dy, z + dz);
+      const int c = dt(x, y, z);
+      s.voxels.push_back({{x + F.offset[0] - lo[0], y + F.offset[1] - lo[1], z + F.offset[2] - lo[2]}, double(c), double(27 * c - sum), false});
+    }
+  }
+  s.thinness_voxels = s.voxels.size();
+  return s;
 }
 
 // Bridges a centreline's gaps. Where a label is thinner than the thinness resolves, its skeleton
@@ -539,7 +541,7 @@ SkeletonTree bridge_gaps(const SkeletonTree& t, const LabelRuns& L, const Pieces
 }
 
 LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOptions& opt, const ResolvedSkeleton& r,
-                    Progress& progress) {
+                    const SharedField* shared, Progress& progress) {
   LabelTree out;
   out.entry = L.entry;
   const int ny = grid.dims[1];
@@ -559,14 +561,21 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
   const Index3 lo = L.entry.box.lo;
   const std::string name = "label " + std::to_string(L.entry.label);
   try {
-    const int tile = opt.tile > 0 ? opt.tile : kTileDefault;
-    const std::vector<Index3> tiles = opt.rig ? std::vector<Index3>() : active_tiles(L, ny, tile);
     std::optional<ObjectField> f;  // the box's field (not when tiled)
     std::function<double(int, int, int)> box_dt;
     std::vector<SkeletalVoxel> deepest;
     Skeleton s;
-    if (!opt.rig && worth_tiling(L, r, tiles.size(), tile, opt.tile > 0)) {
-      s = tiled_skeleton(L, grid, r, tiles, tile, pieces ? &P : nullptr, opt.centerline ? &deepest : nullptr, progress);
+    if (shared) {
+      s = std::visit(
+          [&](const auto& g) -> Skeleton {
+            using T = typename std::decay_t<decltype(g)>::value_type;
+            if constexpr (std::is_integral_v<T>) return skeleton_by_runs(L, g, *shared, grid, r);
+            else throw InvalidArgument(type_refusal(*shared->labels));
+          },
+          *shared->labels);
+      if (opt.centerline)
+        deepest_of_pieces(L, P, ny, Box3{{0, 0, 0}, box_extent(L.entry.box)},
+                          [&](int x, int y, int z) { return shared->at({x + lo[0], y + lo[1], z + lo[2]}); }, deepest);
     } else {
       f.emplace(field_from_mask(box_mask(L, grid), r, progress, nullptr, name));
       const bool euclid = f->metric.kind == MetricKind::euclidean;
@@ -676,7 +685,6 @@ void LabelMapOptions::validate() const {
   tree.validate();
   if (rig) rig->validate();
   if (max_labels == 0) throw InvalidArgument("max_labels must be at least 1");
-  if (tile < 0 || tile == 1 || tile > 4096) throw InvalidArgument("tile must be 0 (automatic) or 2 to 4096 voxels");
   if (centerline) {
     centerline->validate();
     if (skeleton.lossless)
@@ -719,6 +727,34 @@ std::vector<LabelEntry> trees_of(const AnyGrid& volume, const Geometry* full, co
   const ResolvedSkeleton r = opt.skeleton.resolve(grid);  // every label's box has the grid's spacing
   auto pass = [&] { return collect(volume, opt.max_labels, true); };
   std::vector<LabelRuns> all = timings ? timings->time("label_runs", pass) : pass();
+  // One DT for every label where the metric allows it (else each label's box gets its own).
+  std::optional<DistanceField> field;
+  std::optional<ThinBits> thin;
+  SharedField shared{nullptr, nullptr, &volume, offset};
+  if (shares_field(r, opt, volume)) {
+    bool fits = true;
+    try {
+      check_memory(std::uint64_t(geometry_of(volume).voxel_count()) * sizeof(std::uint16_t), "every label's distance field");
+    } catch (const OverBudget&) {
+      fits = false;  // the labels' own boxes give the same trees in less memory
+    }
+    if (fits) {
+      auto dt = [&] { return label_chamfer_field(volume, r.metric.weights, progress); };
+      field.emplace(timings ? timings->time("distance", dt) : dt());
+      shared.dt = &*field;
+      auto test = [&] {
+        return std::visit(
+            [&](const auto& g) -> ThinBits {
+              using T = typename std::decay_t<decltype(g)>::value_type;
+              if constexpr (std::is_integral_v<T>) return ThinBits(g, *field, 26.0 * r.thinness, progress);
+              else throw InvalidArgument(type_refusal(volume));
+            },
+            volume);
+      };
+      thin.emplace(timings ? timings->time("thinness", test) : test());
+      shared.thin = &*thin;
+    }
+  }
   if (full) place(all, geometry_of(volume), *full, offset);
   std::uint64_t run_bytes = 0, runs = 0;
   for (const auto& L : all) run_bytes += L.runs.capacity() * sizeof(Run), runs += L.runs.size();
@@ -768,7 +804,7 @@ std::vector<LabelEntry> trees_of(const AnyGrid& volume, const Geometry* full, co
     tbb::parallel_for(std::size_t(0), n, [&](std::size_t k) {
       progress.check();
       LabelRuns& L = picked[order[k]];
-      LabelTree t = one_label(L, grid, opt, r, null_progress());
+      LabelTree t = one_label(L, grid, opt, r, shared.dt ? &shared : nullptr, null_progress());
       std::vector<Run>().swap(L.runs);  // its runs are no longer needed
       {
         const std::lock_guard<std::mutex> lock(sink_mu);

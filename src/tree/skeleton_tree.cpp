@@ -322,6 +322,14 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
   std::vector<Cand> point_best(static_cast<std::size_t>(n));
   std::vector<Cand> comp_best(static_cast<std::size_t>(n));
   std::vector<std::atomic<double>> bound(static_cast<std::size_t>(n));
+  // Across rounds: a point's lightest edge to another component can only grow heavier as the
+  // components merge (fewer points are foreign), and stays the same while its far end is still
+  // foreign. So a point whose exact best still leaves its component is not searched again, and
+  // one whose best so far is known to weigh at least `lower` is skipped while its component has
+  // a candidate lighter than that. `exact`: point_best is the point's own lightest edge (its search
+  // was never cut short by its component's bound); `current`: point_best is a candidate this round.
+  std::vector<char> exact(static_cast<std::size_t>(n), 0), current(static_cast<std::size_t>(n), 0);
+  std::vector<double> lower(static_cast<std::size_t>(n), 0.0);
   for (int round = 0; components > 1; ++round) {
     progress.check();
     for (int i = 0; i < n; ++i) comp[std::size_t(i)] = uf.find(i);
@@ -340,12 +348,20 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
       label[std::size_t(id)] = l;
     }
     for (int i = 0; i < n; ++i) bound[std::size_t(i)].store(std::numeric_limits<double>::infinity());
+    for (int i = 0; i < n; ++i) {
+      const Cand& c = point_best[std::size_t(i)];
+      const std::size_t ci = std::size_t(comp[std::size_t(i)]);
+      current[std::size_t(i)] = exact[std::size_t(i)] && comp[std::size_t(c.a == i ? c.b : c.a)] != int(ci);
+      if (current[std::size_t(i)] && c.w < bound[ci].load(std::memory_order_relaxed)) bound[ci].store(c.w, std::memory_order_relaxed);
+    }
     tbb::parallel_for(tbb::blocked_range<int>(0, n, 256), [&](const tbb::blocked_range<int>& r) {
       int stack[128];
       for (int t = r.begin(); t < r.end(); ++t) {
         const int q = perm[std::size_t(t)];  // k-d order: neighbours share cache and bounds
+        if (current[std::size_t(q)]) continue;
         const int cq = comp[std::size_t(q)];
         std::atomic<double>& cb = bound[std::size_t(cq)];
+        if (lower[std::size_t(q)] > cb.load(std::memory_order_relaxed)) continue;  // cannot be its component's best
         Cand best;
         int sp = 0;
         stack[sp++] = 0;
@@ -380,11 +396,18 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
             }
           }
         }
+        // Every cut was by a bound at or above the one now; where the best found is no heavier,
+        // nothing cut could beat it, and it is the point's own.
+        const double now = cb.load(std::memory_order_relaxed);
         point_best[std::size_t(q)] = best;
+        exact[std::size_t(q)] = best.a >= 0 && best.w <= now;
+        lower[std::size_t(q)] = exact[std::size_t(q)] ? best.w : std::min(best.w, now);
+        current[std::size_t(q)] = best.a >= 0;
       }
     });
     for (int i = 0; i < n; ++i) comp_best[std::size_t(i)] = Cand{};
     for (int i = 0; i < n; ++i) {
+      if (!current[std::size_t(i)]) continue;
       Cand& c = comp_best[std::size_t(comp[std::size_t(i)])];
       if (point_best[std::size_t(i)] < c) c = point_best[std::size_t(i)];
     }

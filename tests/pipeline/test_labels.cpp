@@ -292,28 +292,30 @@ TEST(LabelFolder, ARefusedRunLeavesNoFolder) {
 
 // ---- Tiles, centrelines, dust ------------------------------------------------------------------
 
-TEST(LabelTrees, TiledLabelsEqualTheirBoxOnNeuriteMaps) {
-  // Tiles of 8, 12 and 16 voxels with an 8-voxel halo: somata up to radius 8 make halos grow, so
-  // both the first pass and the retried one are checked against the whole-box (and whole-grid) tree.
+TEST(LabelTrees, SharedFieldLabelsEqualTheirOwnBoxOnNeuriteMaps) {
+  // One DT for every label against each label's own box: touching tubes, somata up to radius 8,
+  // cut ends at the faces; isotropic (<3,4,5>) and anisotropic (a chamfer of other weights) grids.
   for (unsigned seed : {1u, 2u}) {
-    const AnyGrid v(generate_neurites({.size = 48, .cells = 30, .seed = seed}));
-    const auto box = label_trees(v, {});
-    for (int tile : {8, 12, 16}) {
-      LabelMapOptions opt;
-      opt.tile = tile;
-      const auto tiled = label_trees(v, opt);
-      ASSERT_EQ(tiled.size(), box.size());
-      for (const auto& [label, t] : tiled) {
-        const LabelTree& b = box.at(label);
-        ASSERT_EQ(t.skipped, b.skipped) << "label " << label;
-        EXPECT_EQ(t.skeletal_voxels, b.skeletal_voxels) << "label " << label;
+    Grid<std::uint32_t> g = generate_neurites({.size = 48, .cells = 30, .seed = seed});
+    if (seed == 2) g.geometry().spacing = {1.0, 1.0, 1.25};
+    const AnyGrid v(g);
+    for (const bool centerline : {false, true}) {
+      LabelMapOptions shared, boxes;
+      boxes.shared_field = false;
+      if (centerline) shared.centerline = CenterlineTreeOptions{}, boxes.centerline = CenterlineTreeOptions{};
+      const auto a = label_trees(v, shared), b = label_trees(v, boxes);
+      ASSERT_EQ(a.size(), b.size());
+      for (const auto& [label, t] : a) {
+        const LabelTree& o = b.at(label);
+        ASSERT_EQ(t.skipped, o.skipped) << "label " << label;
+        EXPECT_EQ(t.skeletal_voxels, o.skeletal_voxels) << "label " << label;
         if (t.skipped.empty())
-          expect_same_tree(t.tree, b.tree, "seed " + std::to_string(seed) + " tile " + std::to_string(tile) + " label " + std::to_string(label));
+          expect_same_tree(t.tree, o.tree, "seed " + std::to_string(seed) + " centreline " + std::to_string(centerline) + " label " + std::to_string(label));
       }
     }
-    // And the box equals each label alone, on one of the maps.
+    // And the shared field equals each label alone, on one of the maps.
     if (seed == 1)
-      for (const auto& [label, t] : box)
+      for (const auto& [label, t] : label_trees(v, {}))
         if (t.skipped.empty()) expect_same_tree(t.tree, alone(v, label, {}), "alone " + std::to_string(label));
   }
 }

@@ -6,29 +6,28 @@
 // skeletal voxels and their exact MST (skeletonize.hpp), and optionally its rig (rig.hpp).
 //
 // How: one raster pass splits every row into runs of equal value and files each run under its
-// label, with the label's voxel count and bounding box. Each label is then rebuilt as a mask over
-// its own box only. Every DT of this library counts positions outside the grid as background, and
-// outside its box a label has none of its voxels, so the DT, the thinness test and the
-// centres of maximal balls computed on the box are those of the whole grid; the skeletal voxels
-// are moved back to full-grid indexes before the tree is built, so the tree is the whole-grid one.
+// label, with the label's voxel count and bounding box. With a chamfer metric (not lossless, no
+// rig) one DT then serves every label: label_chamfer.hpp's field over the whole map, each label's
+// own DT voxel for voxel, and one parallel pass of the thinness test over it; a label's skeletal
+// voxels are read along its runs. Otherwise each label is rebuilt as a mask over its own box.
+// Every DT of this library counts positions outside the grid as background, and outside its box a
+// label has none of its voxels, so the DT, the thinness test and the centres of maximal balls
+// computed on the box are those of the whole grid. Either way the skeletal voxels are in
+// full-grid indexes before the tree is built, so the tree is the whole-grid one.
 // A rig bridges through its object on the whole grid: its mask is then allocated for the whole
 // grid but left as untouched zero pages outside the box, so it costs the box's memory.
-// Labels run in parallel (TBB), largest box first; each holds one box-sized mask and field while
-// it runs, so memory is the runs (12 bytes a run) plus a few boxes, not a copy per label.
-// Tiles: a long thin label (an axon across a cutout) fills a sliver of its box. Its box is then
-// cut into tiles of 64^3 and the DT and the thinness test run on each tile holding a voxel of it,
-// inside a halo of 8 voxels (chamfer <3,4,5>, not lossless; when the tiles' voxels are under half
-// the box's). A chamfer distance is at least 5/sqrt(3) = 2.887 units per voxel of Euclidean
-// distance, so where every DT of a tile is below 2.88 x its halo none can come from the halo's cut
-// edge: the core's DT and thinness tests are the box's, exactly. A tile that fails this runs again
-// with the halo its largest DT asks for. The skeletal voxels are the box's, in the same order.
+// Labels run in parallel (TBB), largest box first. Memory: the runs (12 bytes a run), the shared
+// field (2 bytes a voxel of the map, and a bit for the test) or a few boxes, never a copy per
+// label. The shared field replaced per-label boxes and tiles: on a dense 512^3 cutout of long
+// branching cells the boxes summed to over 200 times the grid.
 //
 // Centrelines (`centerline` set): each label's tree cut into its pieces, pruned and resampled
 // (path/centerline_tree.hpp); a piece none of whose voxels passes the thinness (a thin speck)
 // gets its deepest voxel as its one node, so every piece over the dust threshold has a root.
 //
-// Complexity: O(N) for the pass over N voxels, then per label that of the skeleton steps on its
-// box (O(box) for the DT and the test, O(S log^2 S) for the tree of S skeletal voxels).
+// Complexity: O(N) for the pass over N voxels and for the shared field and test, then per label
+// O(V) for its V voxels (O(box) for the DT and the test on a box of its own), and O(S log^2 S)
+// for the tree of its S skeletal voxels.
 // Deviations: none in the results; the per-box work is an implementation choice (kimimaro
 // crops per label the same way).
 #include <cstddef>
@@ -75,9 +74,10 @@ struct LabelMapOptions {
   /// Labels, and pieces (26-connected) of a label, under this many voxels get no skeleton: a
   /// label is listed as skipped, a piece's skeletal voxels are dropped. 0: none.
   std::uint64_t dust = 0;
-  /// Tiles of this many voxels a side for every label (0: chosen per label; see below). The
-  /// results are the same either way; tests set it to take the tiled path on small volumes.
-  int tile = 0;
+  /// One DT for every label (see above) where the metric allows it and --max-memory has room for
+  /// 2 bytes a voxel of the map; false: each label's own box (less memory for a few small labels
+  /// in a large grid). The results are the same either way, as the tests check.
+  bool shared_field = true;
   std::optional<LabelSet> labels;  // unset: every label present but 0
   std::size_t max_labels = 65535;  // more labels present than this is an error
   /// Throws InvalidArgument (the options' own checks, max_labels of 0).
