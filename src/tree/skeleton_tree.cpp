@@ -325,9 +325,10 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
   // Across rounds: a point's lightest edge to another component can only grow heavier as the
   // components merge (fewer points are foreign), and stays the same while its far end is still
   // foreign. So a point whose exact best still leaves its component is not searched again, and
-  // one whose best so far is known to weigh at least `lower` is skipped while its component has
-  // a candidate lighter than that. `exact`: point_best is the point's own lightest edge (its search
-  // was never cut short by its component's bound); `current`: point_best is a candidate this round.
+  // one whose best is known to weigh at least `lower` is skipped while its component has a
+  // candidate lighter than that. `exact`: point_best is the point's own lightest edge (no subtree
+  // its component's bound cut could hold a lighter one); `current`: point_best is a candidate
+  // this round.
   std::vector<char> exact(static_cast<std::size_t>(n), 0), current(static_cast<std::size_t>(n), 0);
   std::vector<double> lower(static_cast<std::size_t>(n), 0.0);
   for (int round = 0; components > 1; ++round) {
@@ -363,6 +364,7 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
         std::atomic<double>& cb = bound[std::size_t(cq)];
         if (lower[std::size_t(q)] > cb.load(std::memory_order_relaxed)) continue;  // cannot be its component's best
         Cand best;
+        double cut = std::numeric_limits<double>::infinity();  // least bound of a subtree cut by cb
         int sp = 0;
         stack[sp++] = 0;
         while (sp > 0) {
@@ -370,7 +372,11 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
           if (label[std::size_t(&nd - nodes.data())] == cq) continue;
           double gap2;
           const double lb = box_bound(m, q, nd, &gap2);
-          if (lb > best.w || lb > cb.load(std::memory_order_relaxed) || gap2 > cull2) continue;
+          if (lb > best.w || gap2 > cull2) continue;
+          if (lb > cb.load(std::memory_order_relaxed)) {  // cut for its component: remembered
+            cut = std::min(cut, lb);
+            continue;
+          }
           if (nd.left < 0) {
             for (int s = nd.begin; s < nd.end; ++s) {
               const int j = perm[std::size_t(s)];
@@ -396,12 +402,12 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
             }
           }
         }
-        // Every cut was by a bound at or above the one now; where the best found is no heavier,
-        // nothing cut could beat it, and it is the point's own.
-        const double now = cb.load(std::memory_order_relaxed);
+        // Nothing in a subtree cut for the component weighs less than its bound: where the best
+        // found is lighter than every such bound, it is the point's own; else the point's own is
+        // at least the lesser of the two.
         point_best[std::size_t(q)] = best;
-        exact[std::size_t(q)] = best.a >= 0 && best.w <= now;
-        lower[std::size_t(q)] = exact[std::size_t(q)] ? best.w : std::min(best.w, now);
+        exact[std::size_t(q)] = best.a >= 0 && best.w < cut;
+        lower[std::size_t(q)] = std::min(best.w, cut);
         current[std::size_t(q)] = best.a >= 0;
       }
     });
