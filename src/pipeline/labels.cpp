@@ -2,11 +2,13 @@
 #include "voxrig/pipeline/labels.hpp"
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
 #include <array>
 #include <atomic>
 #include <charconv>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -435,7 +437,8 @@ Skeleton skeleton_by_runs(const LabelRuns& L, const Grid<T>& lab, const SharedFi
 // (its balls more than 2 voxels apart) is replaced by the shortest 26-connected path through the
 // label between its two nodes (breadth first, in their box grown by 4 voxels), with a node every
 // 3 voxels along it taking the smaller radius of the two. Nodes stay on voxels of the label.
-SkeletonTree bridge_gaps(const SkeletonTree& t, const LabelRuns& L, const Pieces& P) {
+template <class Inside>
+SkeletonTree bridge_gaps(const SkeletonTree& t, const Inside& inside) {
   const double mm = t.metric.unit_mm(t.grid);
   const double voxel = std::max({t.grid.spacing[0], t.grid.spacing[1], t.grid.spacing[2]});
   std::vector<std::vector<TreeNode>> inserted(t.nodes.size());  // between node i and its parent, parent first
@@ -474,7 +477,7 @@ SkeletonTree bridge_gaps(const SkeletonTree& t, const LabelRuns& L, const Pieces
               const Index3 v{u[0] + dx, u[1] + dy, u[2] + dz};
               if (v[0] < lo[0] || v[1] < lo[1] || v[2] < lo[2] || v[0] > hi[0] || v[1] > hi[1] || v[2] > hi[2]) continue;
               const std::size_t k = id(v);
-              if (from[k] != -2 || P.run(L, v) < 0) continue;
+              if (from[k] != -2 || !inside(v)) continue;
               from[k] = std::int32_t(q);
               queue.push_back(v);
               if (v == a.voxel) {
@@ -616,7 +619,22 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
         n.voxel[0] -= gap * piece[i];
         n.position.x() -= gap * piece[i];
       }
-      tree = bridge_gaps(centerline_tree(tree, piece, *opt.centerline, nullptr, progress), L, P);
+      tree = centerline_tree(tree, piece, *opt.centerline, nullptr, progress);
+      if (shared) {  // whether a voxel is the label's: one look in the map, not a search of its row
+        tree = std::visit(
+            [&](const auto& g) {
+              using T = typename std::decay_t<decltype(g)>::value_type;
+              const T v = T(L.entry.label);
+              const Index3& o = shared->offset;
+              return bridge_gaps(tree, [&](const Index3& q) {
+                const int x = q[0] - o[0], y = q[1] - o[1], z = q[2] - o[2];
+                return g.contains(x, y, z) && g(x, y, z) == v;
+              });
+            },
+            *shared->labels);
+      } else {
+        tree = bridge_gaps(tree, [&](const Index3& q) { return P.run(L, q) >= 0; });
+      }
     } else {
       // The tree is built on full-grid indexes: the very input `--label L` gives the MST.
       tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);
@@ -725,22 +743,36 @@ std::vector<LabelEntry> trees_of(const AnyGrid& volume, const Geometry* full, co
   opt.validate();
   const Geometry& grid = full ? *full : geometry_of(volume);
   const ResolvedSkeleton r = opt.skeleton.resolve(grid);  // every label's box has the grid's spacing
-  auto pass = [&] { return collect(volume, opt.max_labels, true); };
-  std::vector<LabelRuns> all = timings ? timings->time("label_runs", pass) : pass();
-  // One DT for every label where the metric allows it (else each label's box gets its own).
+  // One DT for every label where the metric allows it (else each label's box gets its own),
+  // computed beside the pass that files the runs (each is one thread's sweep over the map).
   std::optional<DistanceField> field;
   std::optional<ThinBits> thin;
   SharedField shared{nullptr, nullptr, &volume, offset};
-  if (shares_field(r, opt, volume)) {
-    bool fits = true;
+  bool fits = shares_field(r, opt, volume);
+  if (fits) {
     try {
       check_memory(std::uint64_t(geometry_of(volume).voxel_count()) * sizeof(std::uint16_t), "every label's distance field");
     } catch (const OverBudget&) {
       fits = false;  // the labels' own boxes give the same trees in less memory
     }
+  }
+  std::vector<LabelRuns> all;
+  double runs_s = 0, dt_s = 0;
+  auto clock = [](double& seconds, auto&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  tbb::parallel_invoke([&] { clock(runs_s, [&] { all = collect(volume, opt.max_labels, true); }); },
+                       [&] {
+                         if (fits) clock(dt_s, [&] { field.emplace(label_chamfer_field(volume, r.metric.weights, progress)); });
+                       });
+  if (timings) {
+    timings->add("label_runs", runs_s);
+    if (fits) timings->add("distance", dt_s);
+  }
+  {
     if (fits) {
-      auto dt = [&] { return label_chamfer_field(volume, r.metric.weights, progress); };
-      field.emplace(timings ? timings->time("distance", dt) : dt());
       shared.dt = &*field;
       auto test = [&] {
         return std::visit(
