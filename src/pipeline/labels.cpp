@@ -76,6 +76,18 @@ std::string type_refusal(const AnyGrid& volume) {
          " values (pick one object with --threshold instead)";
 }
 
+// f(grid) for the map's integer grid; a float map is refused.
+template <class F>
+decltype(auto) with_labels(const AnyGrid& volume, F&& f) {
+  return std::visit(
+      [&](const auto& g) -> decltype(f(std::declval<const Grid<std::uint8_t>&>())) {
+        using T = typename std::decay_t<decltype(g)>::value_type;
+        if constexpr (std::is_floating_point_v<T>) throw InvalidArgument(type_refusal(volume));
+        else return f(g);
+      },
+      volume);
+}
+
 std::string too_many(std::size_t max_labels) {
   return "the volume holds more than " + std::to_string(max_labels) +
          " labels: raise --max-labels (max_labels= in Python) if it is a label map";
@@ -83,66 +95,60 @@ std::string too_many(std::size_t max_labels) {
 
 // The one pass: runs of equal non-zero value, filed by label. `keep_runs` false counts only.
 std::vector<LabelRuns> collect(const AnyGrid& volume, std::size_t max_labels, bool keep_runs) {
-  return std::visit(
-      [&](const auto& g) -> std::vector<LabelRuns> {
-        using T = typename std::decay_t<decltype(g)>::value_type;
-        if constexpr (std::is_floating_point_v<T>) {
-          throw InvalidArgument(type_refusal(volume));
-        } else {
-          const int nx = g.nx(), ny = g.ny(), nz = g.nz();
-          if (std::uint64_t(ny) * std::uint64_t(nz) > std::numeric_limits<std::uint32_t>::max())
-            throw InvalidArgument("a label map of over 2^32 rows is not supported");
-          std::vector<LabelRuns> labels;
-          // Label -> slot: a table for 8- and 16-bit voxels, a hash map otherwise; the last
-          // label seen is cached (runs of one label follow each other along a row and down).
-          constexpr bool small = sizeof(T) <= 2;
-          constexpr long lo = long(std::numeric_limits<T>::min());
-          std::vector<std::int32_t> table;
-          if constexpr (small) table.assign(std::size_t(long(std::numeric_limits<T>::max()) - lo + 1), -1);
-          std::unordered_map<T, std::int32_t> slots;
-          T last_value = T(0);
-          std::int32_t last_slot = -1;
-          auto slot_of = [&](T v) -> std::int32_t {
-            if (v == last_value && last_slot >= 0) return last_slot;
-            std::int32_t* s;
-            if constexpr (small) {
-              s = &table[std::size_t(long(v) - lo)];
-            } else {
-              s = &slots.try_emplace(v, -1).first->second;
-            }
-            if (*s < 0) {
-              if (labels.size() >= max_labels) throw InvalidArgument(too_many(max_labels));
-              *s = std::int32_t(labels.size());
-              labels.push_back({{std::int64_t(v), 0, {}}, {}});
-            }
-            last_value = v, last_slot = *s;
-            return *s;
-          };
-          const T* d = g.data();
-          for (int z = 0; z < nz; ++z) {
-            for (int y = 0; y < ny; ++y) {
-              const T* row = d + g.index(0, y, z);
-              const std::uint32_t r = std::uint32_t(y) + std::uint32_t(ny) * std::uint32_t(z);
-              for (int x = 0; x < nx;) {
-                const T v = row[x];
-                int e = x + 1;
-                while (e < nx && row[e] == v) ++e;
-                if (v != T(0)) {
-                  LabelRuns& L = labels[std::size_t(slot_of(v))];
-                  grow(L.entry.box, x, e - 1, y, z, L.entry.voxels == 0);
-                  L.entry.voxels += std::uint64_t(e - x);
-                  if (keep_runs) L.runs.push_back({r, x, e - x});
-                }
-                x = e;
-              }
-            }
+  return with_labels(volume, [&](const auto& g) -> std::vector<LabelRuns> {
+    using T = typename std::decay_t<decltype(g)>::value_type;
+    const int nx = g.nx(), ny = g.ny(), nz = g.nz();
+    if (std::uint64_t(ny) * std::uint64_t(nz) > std::numeric_limits<std::uint32_t>::max())
+      throw InvalidArgument("a label map of over 2^32 rows is not supported");
+    std::vector<LabelRuns> labels;
+    // Label -> slot: a table for 8- and 16-bit voxels, a hash map otherwise; the last
+    // label seen is cached (runs of one label follow each other along a row and down).
+    constexpr bool small = sizeof(T) <= 2;
+    constexpr long lo = long(std::numeric_limits<T>::min());
+    std::vector<std::int32_t> table;
+    if constexpr (small) table.assign(std::size_t(long(std::numeric_limits<T>::max()) - lo + 1), -1);
+    std::unordered_map<T, std::int32_t> slots;
+    T last_value = T(0);
+    std::int32_t last_slot = -1;
+    auto slot_of = [&](T v) -> std::int32_t {
+      if (v == last_value && last_slot >= 0) return last_slot;
+      std::int32_t* s;
+      if constexpr (small) {
+        s = &table[std::size_t(long(v) - lo)];
+      } else {
+        s = &slots.try_emplace(v, -1).first->second;
+      }
+      if (*s < 0) {
+        if (labels.size() >= max_labels) throw InvalidArgument(too_many(max_labels));
+        *s = std::int32_t(labels.size());
+        labels.push_back({{std::int64_t(v), 0, {}}, {}});
+      }
+      last_value = v, last_slot = *s;
+      return *s;
+    };
+    const T* d = g.data();
+    for (int z = 0; z < nz; ++z) {
+      for (int y = 0; y < ny; ++y) {
+        const T* row = d + g.index(0, y, z);
+        const std::uint32_t r = std::uint32_t(y) + std::uint32_t(ny) * std::uint32_t(z);
+        for (int x = 0; x < nx;) {
+          const T v = row[x];
+          int e = x + 1;
+          while (e < nx && row[e] == v) ++e;
+          if (v != T(0)) {
+            LabelRuns& L = labels[std::size_t(slot_of(v))];
+            grow(L.entry.box, x, e - 1, y, z, L.entry.voxels == 0);
+            L.entry.voxels += std::uint64_t(e - x);
+            if (keep_runs) L.runs.push_back({r, x, e - x});
           }
-          std::sort(labels.begin(), labels.end(),
-                    [](const LabelRuns& a, const LabelRuns& b) { return a.entry.label < b.entry.label; });
-          return labels;
+          x = e;
         }
-      },
-      volume);
+      }
+    }
+    std::sort(labels.begin(), labels.end(),
+              [](const LabelRuns& a, const LabelRuns& b) { return a.entry.label < b.entry.label; });
+    return labels;
+});
 }
 
 // The label's voxels as a mask over its box; the geometry's origin is the box corner's.
@@ -341,20 +347,20 @@ class ThinBits {
         for (int y = 0; y < Y_; ++y) {
           const T* L = &lab(0, y, z);
           const std::uint16_t* D = &dt(0, y, z);
+          if (std::all_of(L, L + X_, [](T v) { return v == 0; })) continue;  // background row
           std::fill(sum.begin(), sum.end(), 0);
-          bool any = false;
-          for (int x = 0; x < X_; ++x) any |= L[x] != 0;
-          if (!any) continue;
           for (int dz = -1; dz <= 1; ++dz)
             for (int dy = -1; dy <= 1; ++dy) {
               if (y + dy < 0 || z + dz < 0 || y + dy >= Y_ || z + dz >= Z) continue;
               const T* nl = &lab(0, y + dy, z + dz);
               const std::uint16_t* nd = &dt(0, y + dy, z + dz);
               add_row(sum.data(), L, nl, nd, X_);
-              for (int x = 0; x < X_; x = x == 0 && X_ > 1 ? X_ - 1 : X_) {  // the two ends, bounded
+              auto end = [&](int x) {  // the row's two ends, with their bounds
                 for (int dx = -1; dx <= 1; ++dx)
                   if (x + dx >= 0 && x + dx < X_ && nl[x + dx] == L[x]) sum[std::size_t(x)] += nd[x + dx];
-              }
+              };
+              end(0);
+              if (X_ > 1) end(X_ - 1);
             }
           std::uint64_t* w = bits_.data() + words_ * std::size_t(z);
           const std::size_t o = std::size_t(y) * std::size_t(X_);
@@ -569,13 +575,7 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
     std::vector<SkeletalVoxel> deepest;
     Skeleton s;
     if (shared) {
-      s = std::visit(
-          [&](const auto& g) -> Skeleton {
-            using T = typename std::decay_t<decltype(g)>::value_type;
-            if constexpr (std::is_integral_v<T>) return skeleton_by_runs(L, g, *shared, grid, r);
-            else throw InvalidArgument(type_refusal(*shared->labels));
-          },
-          *shared->labels);
+      s = with_labels(*shared->labels, [&](const auto& g) { return skeleton_by_runs(L, g, *shared, grid, r); });
       if (opt.centerline)
         deepest_of_pieces(L, P, ny, Box3{{0, 0, 0}, box_extent(L.entry.box)},
                           [&](int x, int y, int z) { return shared->at({x + lo[0], y + lo[1], z + lo[2]}); }, deepest);
@@ -621,17 +621,15 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
       }
       tree = centerline_tree(tree, piece, *opt.centerline, nullptr, progress);
       if (shared) {  // whether a voxel is the label's: one look in the map, not a search of its row
-        tree = std::visit(
-            [&](const auto& g) {
-              using T = typename std::decay_t<decltype(g)>::value_type;
-              const T v = T(L.entry.label);
-              const Index3& o = shared->offset;
-              return bridge_gaps(tree, [&](const Index3& q) {
-                const int x = q[0] - o[0], y = q[1] - o[1], z = q[2] - o[2];
-                return g.contains(x, y, z) && g(x, y, z) == v;
-              });
-            },
-            *shared->labels);
+        tree = with_labels(*shared->labels, [&](const auto& g) {
+          using T = typename std::decay_t<decltype(g)>::value_type;
+          const T v = T(L.entry.label);
+          const Index3& o = shared->offset;
+          return bridge_gaps(tree, [&](const Index3& q) {
+            const int x = q[0] - o[0], y = q[1] - o[1], z = q[2] - o[2];
+            return g.contains(x, y, z) && g(x, y, z) == v;
+          });
+        });
       } else {
         tree = bridge_gaps(tree, [&](const Index3& q) { return P.run(L, q) >= 0; });
       }
@@ -771,21 +769,11 @@ std::vector<LabelEntry> trees_of(const AnyGrid& volume, const Geometry* full, co
     timings->add("label_runs", runs_s);
     if (fits) timings->add("distance", dt_s);
   }
-  {
-    if (fits) {
-      shared.dt = &*field;
-      auto test = [&] {
-        return std::visit(
-            [&](const auto& g) -> ThinBits {
-              using T = typename std::decay_t<decltype(g)>::value_type;
-              if constexpr (std::is_integral_v<T>) return ThinBits(g, *field, 26.0 * r.thinness, progress);
-              else throw InvalidArgument(type_refusal(volume));
-            },
-            volume);
-      };
-      thin.emplace(timings ? timings->time("thinness", test) : test());
-      shared.thin = &*thin;
-    }
+  if (fits) {
+    shared.dt = &*field;
+    auto test = [&] { return with_labels(volume, [&](const auto& g) { return ThinBits(g, *field, 26.0 * r.thinness, progress); }); };
+    thin.emplace(timings ? timings->time("thinness", test) : test());
+    shared.thin = &*thin;
   }
   if (full) place(all, geometry_of(volume), *full, offset);
   std::uint64_t run_bytes = 0, runs = 0;
