@@ -7,7 +7,6 @@
 #include "voxrig/core/error.hpp"
 #include <limits>
 #include <queue>
-#include <unordered_map>
 
 namespace voxrig {
 
@@ -36,9 +35,19 @@ struct Pruner {
   // Nodes filed by radius in tiers: tier k holds radii up to 2^k x 2 voxels, in a bucket grid of
   // twice that cell size, so that a query looks as far as each tier's largest ball can matter and no
   // farther (a few thick balls, somata, would otherwise widen every query).
+  // Each tier's buckets are a dense grid over its own nodes' cells (start/items, as CSR): a query
+  // clamps its range to the grid and reads a bucket without hashing. Where that grid would be far
+  // larger than the tier, its cells are doubled (a bucket holds more; a query reads the same balls).
   struct Tier {
-    double cell = 1, rmax = 0;
-    std::unordered_map<long long, std::vector<int>> cells;
+    double cell = 1, rmax = 0;  // the radius class (cell / 2 the largest radius) and its largest radius
+    double grid = 1;            // the bucket side
+    int lo[3] = {0, 0, 0}, dims[3] = {0, 0, 0};
+    std::vector<int> start, items;
+    bool empty() const { return items.empty(); }
+    std::pair<const int*, const int*> bucket(int i, int j, int k) const {
+      const std::size_t c = std::size_t(i - lo[0]) + std::size_t(dims[0]) * (std::size_t(j - lo[1]) + std::size_t(dims[1]) * std::size_t(k - lo[2]));
+      return {items.data() + start[c], items.data() + start[c + 1]};
+    }
   };
   std::vector<Tier> tiers;
 
@@ -58,17 +67,45 @@ struct Pruner {
       for (std::size_t j = 0; j < tiers.size(); ++j) tiers[j].cell = 4 * voxel * std::ldexp(1.0, int(j));
       tiers[k].rmax = std::max(tiers[k].rmax, r[i]);
     }
+    std::vector<std::vector<int>> members(tiers.size());
     for (std::size_t i = 0; i < n; ++i) {
       std::size_t k = 0;
       while (r[i] > tiers[k].cell / 2) ++k;
-      tiers[k].cells[key(w[i], tiers[k].cell)].push_back(int(i));
+      members[k].push_back(int(i));
     }
+    for (std::size_t k = 0; k < tiers.size(); ++k) file(tiers[k], members[k]);
   }
-  static long long key(int i, int j, int k) {
-    return ((static_cast<long long>(k) + 1048576) * 2097152 + (j + 1048576)) * 2097152 + (i + 1048576);
-  }
-  static long long key(const Vec3& x, double cell) {
-    return key(int(std::floor(x.x() / cell)), int(std::floor(x.y() / cell)), int(std::floor(x.z() / cell)));
+  static int cell_of(double x, double g) { return int(std::floor(x / g)); }
+  void file(Tier& tier, const std::vector<int>& m) const {
+    if (m.empty()) return;
+    tier.grid = tier.cell;
+    double cells = 0;
+    while (true) {
+      int hi[3];
+      for (int a = 0; a < 3; ++a) tier.lo[a] = std::numeric_limits<int>::max(), hi[a] = std::numeric_limits<int>::min();
+      for (const int i : m)
+        for (int a = 0; a < 3; ++a) {
+          const int c = cell_of(w[std::size_t(i)][a], tier.grid);
+          tier.lo[a] = std::min(tier.lo[a], c), hi[a] = std::max(hi[a], c);
+        }
+      cells = 1;
+      for (int a = 0; a < 3; ++a) tier.dims[a] = hi[a] - tier.lo[a] + 1, cells *= tier.dims[a];
+      if (cells <= 32.0 * double(m.size()) + 65536) break;
+      tier.grid *= 2;
+    }
+    tier.start.assign(std::size_t(cells) + 1, 0);
+    tier.items.resize(m.size());
+    std::vector<std::size_t> at(m.size());
+    for (std::size_t t = 0; t < m.size(); ++t) {
+      const Vec3& x = w[std::size_t(m[t])];
+      at[t] = std::size_t(cell_of(x.x(), tier.grid) - tier.lo[0]) +
+              std::size_t(tier.dims[0]) * (std::size_t(cell_of(x.y(), tier.grid) - tier.lo[1]) +
+                                           std::size_t(tier.dims[1]) * std::size_t(cell_of(x.z(), tier.grid) - tier.lo[2]));
+      ++tier.start[at[t] + 1];
+    }
+    for (std::size_t c = 0; c + 1 < tier.start.size(); ++c) tier.start[c + 1] += tier.start[c];
+    std::vector<int> fill(tier.start.begin(), tier.start.end() - 1);
+    for (std::size_t t = 0; t < m.size(); ++t) tier.items[std::size_t(fill[at[t]]++)] = m[t];  // stable: index order
   }
   // The least distance node p's ball reaches beyond another ball of the tree outside the chain,
   // |p - q| + r_p - r_q, looking no farther than `cap` (returned when nothing is nearer) and
@@ -77,8 +114,9 @@ struct Pruner {
     const Vec3& x = w[std::size_t(p)];
     const double rp = r[std::size_t(p)];
     double best = cap;
-    auto scan = [&](const std::vector<int>& bucket) {
-      for (const int q : bucket) {
+    auto scan = [&](std::pair<const int*, const int*> bucket) {
+      for (const int* it = bucket.first; it != bucket.second; ++it) {
+        const int q = *it;
         if (pruned[std::size_t(q)] || in_chain[std::size_t(q)]) continue;
         const double lim = best + r[std::size_t(q)] - rp;  // q matters only nearer than this
         if (lim <= 0) continue;
@@ -90,22 +128,25 @@ struct Pruner {
       return false;
     };
     for (const Tier& tier : tiers) {
-      if (tier.cells.empty()) continue;
-      const double c = tier.cell;
-      const int ci = int(std::floor(x.x() / c)), cj = int(std::floor(x.y() / c)), ck = int(std::floor(x.z() / c));
+      if (tier.empty()) continue;
+      const double c = tier.grid;
+      const int ci = cell_of(x.x(), c), cj = cell_of(x.y(), c), ck = cell_of(x.z(), c);
+      auto inside = [&](int i, int j, int k) {
+        return i >= tier.lo[0] && j >= tier.lo[1] && k >= tier.lo[2] && i < tier.lo[0] + tier.dims[0] &&
+               j < tier.lo[1] + tier.dims[1] && k < tier.lo[2] + tier.dims[2];
+      };
       // p's own cell first: its nearest balls are there, and often settle it.
-      if (const auto it = tier.cells.find(key(ci, cj, ck)); it != tier.cells.end() && scan(it->second)) return best;
+      if (inside(ci, cj, ck) && scan(tier.bucket(ci, cj, ck))) return best;
       const double reach = best + tier.rmax - rp;  // |p - q| < best + r_q - r_p
       if (reach <= 0) continue;
-      const int i0 = int(std::floor((x.x() - reach) / c)), i1 = int(std::floor((x.x() + reach) / c));
-      const int j0 = int(std::floor((x.y() - reach) / c)), j1 = int(std::floor((x.y() + reach) / c));
-      const int k0 = int(std::floor((x.z() - reach) / c)), k1 = int(std::floor((x.z() + reach) / c));
+      const int i0 = std::max(tier.lo[0], cell_of(x.x() - reach, c)), i1 = std::min(tier.lo[0] + tier.dims[0] - 1, cell_of(x.x() + reach, c));
+      const int j0 = std::max(tier.lo[1], cell_of(x.y() - reach, c)), j1 = std::min(tier.lo[1] + tier.dims[1] - 1, cell_of(x.y() + reach, c));
+      const int k0 = std::max(tier.lo[2], cell_of(x.z() - reach, c)), k1 = std::min(tier.lo[2] + tier.dims[2] - 1, cell_of(x.z() + reach, c));
       for (int k = k0; k <= k1; ++k)
         for (int j = j0; j <= j1; ++j)
           for (int i = i0; i <= i1; ++i) {
             if (i == ci && j == cj && k == ck) continue;
-            const auto it = tier.cells.find(key(i, j, k));
-            if (it != tier.cells.end() && scan(it->second)) return best;
+            if (scan(tier.bucket(i, j, k))) return best;
           }
     }
     return best;
