@@ -2,6 +2,7 @@
 #include "voxrig/path/centerline_formats.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <unordered_map>
@@ -19,10 +20,18 @@ namespace voxrig {
 
 namespace {
 
-std::string num(double v) {
+// A number as printf's "%.9g" writes it (std::to_chars promises the same text, without the locale
+// and format parsing that made printf most of a connectomics folder's writing time).
+void append_num(std::string& out, double v) {
   char b[32];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
+  const auto r = std::to_chars(b, b + sizeof b, v, std::chars_format::general, 9);
+  out.append(b, r.ptr);
+}
+
+std::string num(double v) {
+  std::string s;
+  append_num(s, v);
+  return s;
 }
 
 // A VTK XML PolyData file being written: the XML, and the arrays' bytes for its raw appended
@@ -99,7 +108,9 @@ std::string vtp_head(std::size_t points, std::size_t lines) {
 
 }  // namespace
 
-void write_swc(const std::filesystem::path& path, const SkeletonTree& t) {
+namespace {
+
+std::string swc_text(const SkeletonTree& t) {
   if (t.nodes.empty()) throw InvalidData("the tree has no nodes: nothing to write as SWC");
   const double mm = t.metric.unit_mm(t.grid);
   std::ostringstream o;
@@ -107,13 +118,34 @@ void write_swc(const std::filesystem::path& path, const SkeletonTree& t) {
   o << "# grid " << t.grid.dims[0] << "x" << t.grid.dims[1] << "x" << t.grid.dims[2] << ", spacing " << num(t.grid.spacing[0])
     << " " << num(t.grid.spacing[1]) << " " << num(t.grid.spacing[2]) << " mm, metric " << t.metric.name() << ", "
     << t.components() << (t.components() == 1 ? " tree\n" : " trees\n");
+  std::string text = o.str();
+  text.reserve(text.size() + 48 * t.nodes.size());
   for (std::size_t i = 0; i < t.nodes.size(); ++i) {
     const TreeNode& n = t.nodes[i];
     const Vec3 w = t.grid.index_to_world(n.position);
-    o << i + 1 << " 0 " << num(w.x()) << " " << num(w.y()) << " " << num(w.z()) << " " << num(n.dt * mm) << " "
-      << (n.parent < 0 ? -1 : n.parent + 1) << "\n";
+    text += std::to_string(i + 1);
+    text += " 0 ";
+    for (const double v : {w.x(), w.y(), w.z(), n.dt * mm}) {
+      append_num(text, v);
+      text += ' ';
+    }
+    text += std::to_string(n.parent < 0 ? -1 : n.parent + 1);
+    text += '\n';
   }
-  write_text_file(path, o.str());
+  return text;
+}
+
+}  // namespace
+
+void write_swc(const std::filesystem::path& path, const SkeletonTree& t) { write_text_file(path, swc_text(t)); }
+
+void write_swc_in_place(const std::filesystem::path& path, const SkeletonTree& t) {
+  const std::string text = swc_text(t);
+  std::ofstream f(path, std::ios::binary);
+  if (!f) throw IoError("cannot open '" + path.string() + "' for writing");
+  f.write(text.data(), std::streamsize(text.size()));
+  f.flush();
+  if (!f) throw IoError("cannot write '" + path.string() + "'");
 }
 
 SkeletonTree read_swc(const std::filesystem::path& path, const Provenance& header) {

@@ -472,18 +472,28 @@ SkeletonTree bridge_gaps(const SkeletonTree& t, const Inside& inside) {
       ext = {hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1};
       const std::size_t n = std::size_t(ext[0]) * std::size_t(ext[1]) * std::size_t(ext[2]);
       if (n > (std::size_t(1) << 22)) break;  // a long jump: left as it is
-      from.assign(n, -2);  // -2 unseen, -1 the start
+      from.assign(n, -2);  // -2 unseen, -3 not the label's, -1 the start
       queue.assign(1, b.voxel);
       from[id(b.voxel)] = -1;
+      const std::size_t sy = std::size_t(ext[0]), sz = sy * std::size_t(ext[1]);
       for (std::size_t q = 0; q < queue.size() && !found; ++q) {
         const Index3 u = queue[q];
-        for (int dz = -1; dz <= 1 && !found; ++dz)
-          for (int dy = -1; dy <= 1 && !found; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
+        const std::size_t ku = id(u);
+        // The 26 neighbours in raster order, those outside the box left out per axis.
+        const int z0 = u[2] > lo[2] ? -1 : 0, z1 = u[2] < hi[2] ? 1 : 0;
+        const int y0 = u[1] > lo[1] ? -1 : 0, y1 = u[1] < hi[1] ? 1 : 0;
+        const int x0 = u[0] > lo[0] ? -1 : 0, x1 = u[0] < hi[0] ? 1 : 0;
+        for (int dz = z0; dz <= z1 && !found; ++dz)
+          for (int dy = y0; dy <= y1 && !found; ++dy) {
+            const std::size_t row = ku + std::size_t(std::ptrdiff_t(dz) * std::ptrdiff_t(sz) + std::ptrdiff_t(dy) * std::ptrdiff_t(sy));
+            for (int dx = x0; dx <= x1; ++dx) {
+              const std::size_t k = row + std::size_t(std::ptrdiff_t(dx));
+              if (from[k] != -2) continue;
               const Index3 v{u[0] + dx, u[1] + dy, u[2] + dz};
-              if (v[0] < lo[0] || v[1] < lo[1] || v[2] < lo[2] || v[0] > hi[0] || v[1] > hi[1] || v[2] > hi[2]) continue;
-              const std::size_t k = id(v);
-              if (from[k] != -2 || !inside(v)) continue;
+              if (!inside(v)) {
+                from[k] = -3;  // not the label's: never asked again
+                continue;
+              }
               from[k] = std::int32_t(q);
               queue.push_back(v);
               if (v == a.voxel) {
@@ -491,6 +501,7 @@ SkeletonTree bridge_gaps(const SkeletonTree& t, const Inside& inside) {
                 break;
               }
             }
+          }
       }
       if (found) break;
     }
@@ -910,7 +921,7 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
         if (t.skipped.empty())
           w.time("write", [&] {
             if (folder.swc)
-              write_swc(out.staging() / label_file(t.entry.label, true), t.tree);
+              write_swc_in_place(out.staging() / label_file(t.entry.label, true), t.tree);
             else
               write_tree_in_place(out.staging() / label_file(t.entry.label), t.tree);
           });

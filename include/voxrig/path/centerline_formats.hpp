@@ -31,7 +31,11 @@
 
 namespace voxrig {
 
+/// SWC (7 columns: id type x y z radius parent, world mm, type 0), written atomically. Throws IoError.
 void write_swc(const std::filesystem::path& path, const SkeletonTree& tree);
+/// Writes straight to `path`, for a writer that stages a whole folder itself (AtomicOutput's
+/// staging()): a label folder's thousands of files skip a staging folder each. Throws IoError.
+void write_swc_in_place(const std::filesystem::path& path, const SkeletonTree& tree);
 /// An SWC file back as a tree on `header`'s grid and metric (the grid the file's world
 /// coordinates refer to): positions from world mm, DT = radius / the metric's mm per unit, the
 /// voxel the nearest grid point. Ids may come in any order; a parent that is no id of the file
