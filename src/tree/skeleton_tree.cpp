@@ -5,6 +5,7 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -208,29 +209,38 @@ inline double box_bound(const EdgeMetric& m, int q, const KdNode& nd, double* ga
   return m.alpha * std::sqrt(*gap2) + gd;
 }
 
-// Phase 1 (exact short-range Kruskal): every edge of the minimum spanning forest of the graph of
-// pairs closer than r whose weight is below alpha*r belongs to the MST of the complete graph (a
-// cycle on which such an edge is the heaviest has only edges shorter than r, so it lies in that
-// graph too). On lattice skeletons r = the diagonal lattice step joins most points at once,
-// leaving Boruvka a few components. Returns the edges added to uf.
-std::vector<Cand> short_range_edges(const EdgeMetric& m, int n, double alpha, double cull2, UnionFind& uf) {
-  std::vector<Cand> out;
-  if (n < 64 || alpha <= 0) return out;
-  // The lattice step along each axis: the smallest positive coordinate gap; r reaches the
-  // 26 neighbours of a lattice point (the diagonal step) and no further than needed.
-  Vec3 step = Vec3::Zero();
-  Vec3 lo = m.P[0], hi = m.P[0];
+// The points' extent and, along each axis, the smallest positive gap between two coordinates
+// (the lattice step, where they lie on a lattice; 0 along an axis where all agree).
+struct Steps {
+  Vec3 step = Vec3::Zero(), lo = Vec3::Zero(), hi = Vec3::Zero();
+};
+
+Steps steps_of(const EdgeMetric& m, int n) {
+  Steps s;
+  if (n < 1) return s;
+  std::vector<double> c(static_cast<std::size_t>(n));
   for (int a = 0; a < 3; ++a) {
-    std::vector<double> c(static_cast<std::size_t>(n));
     for (int i = 0; i < n; ++i) c[std::size_t(i)] = m.P[std::size_t(i)][a];
     std::sort(c.begin(), c.end());
     double gap = std::numeric_limits<double>::infinity();
     for (int i = 1; i < n; ++i)
       if (c[std::size_t(i)] > c[std::size_t(i - 1)]) gap = std::min(gap, c[std::size_t(i)] - c[std::size_t(i - 1)]);
-    if (!std::isfinite(gap)) gap = 0;
-    step[a] = gap;
-    lo[a] = c.front(), hi[a] = c.back();
+    s.step[a] = std::isfinite(gap) ? gap : 0;
+    s.lo[a] = c.front(), s.hi[a] = c.back();
   }
+  return s;
+}
+
+// Phase 1 (exact short-range Kruskal): every edge of the minimum spanning forest of the graph of
+// pairs closer than r whose weight is below alpha*r belongs to the MST of the complete graph (a
+// cycle on which such an edge is the heaviest has only edges shorter than r, so it lies in that
+// graph too). On lattice skeletons r = the diagonal lattice step joins most points at once,
+// leaving Boruvka a few components. Returns the edges added to uf.
+std::vector<Cand> short_range_edges(const EdgeMetric& m, int n, double alpha, double cull2, const Steps& steps, UnionFind& uf) {
+  std::vector<Cand> out;
+  if (n < 64 || alpha <= 0) return out;
+  // r reaches the 26 neighbours of a lattice point (the diagonal step) and no further than needed.
+  const Vec3 &step = steps.step, &lo = steps.lo, &hi = steps.hi;
   if (step.minCoeff() <= 0) return out;
   double r = step.norm() * (1 + 1e-9);
   if (std::isfinite(cull2)) r = std::min(r, std::sqrt(cull2));
@@ -287,6 +297,104 @@ std::vector<Cand> short_range_edges(const EdgeMetric& m, int n, double alpha, do
   return out;
 }
 
+// The 26 lattice neighbours of every point, where the points lie on one lattice (as skeletal
+// voxels do: their indexes, times the spacing off an isotropic grid): CSR lists, and `far`, a
+// weight every pair of non-neighbours reaches (they are at least two steps apart along some
+// axis, so W >= alpha * 2 * least step). A point whose lightest foreign neighbour weighs less
+// than `far` has found its lightest foreign edge without a search. Empty (far = 0) for points
+// off a lattice.
+struct Lattice {
+  std::vector<int> start, nb;
+  double far = 0;
+};
+
+constexpr int kReach = 1, kOffsets = (2 * kReach + 1) * (2 * kReach + 1);
+
+Lattice lattice_neighbours(const EdgeMetric& m, int n, double alpha, const Steps& steps) {
+  Lattice out;
+  if (n < 2 || !(alpha > 0)) return out;
+  const Vec3 &step = steps.step, &lo = steps.lo;
+  double least = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a)
+    if (step[a] > 0) least = std::min(least, step[a]);
+  if (!std::isfinite(least)) return out;  // every point at one place
+  // Integer keys, kept only where every coordinate is its key's lattice point to rounding.
+  std::vector<std::array<long long, 3>> key(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) {
+      long long k = 0;
+      if (step[a] > 0) {
+        const double t = (m.P[std::size_t(i)][a] - lo[a]) / step[a];
+        if (!(t < 4e15)) return out;
+        k = std::llround(t);
+        if (std::abs(double(k) - t) > 1e-6) return out;
+      }
+      key[std::size_t(i)][std::size_t(a)] = k;
+    }
+  std::vector<int> order(static_cast<std::size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  auto raster = [&](int u, int v) {
+    const auto &a = key[std::size_t(u)], &b = key[std::size_t(v)];
+    if (a[2] != b[2]) return a[2] < b[2];
+    if (a[1] != b[1]) return a[1] < b[1];
+    if (a[0] != b[0]) return a[0] < b[0];
+    return u < v;
+  };
+  std::sort(order.begin(), order.end(), raster);
+  // Rows (y, z) of the raster order, and for each row and each offset (dy, dz) the row
+  // it meets (or -1): the offset keeps the order, so one pointer per offset walks the rows once.
+  std::vector<int> row_start;
+  for (int t = 0; t < n; ++t) {
+    const auto& k = key[std::size_t(order[std::size_t(t)])];
+    if (t == 0 || k[1] != key[std::size_t(order[std::size_t(t - 1)])][1] || k[2] != key[std::size_t(order[std::size_t(t - 1)])][2])
+      row_start.push_back(t);
+  }
+  const int rows = int(row_start.size());
+  row_start.push_back(n);
+  auto row_yz = [&](int r) -> const std::array<long long, 3>& { return key[std::size_t(order[std::size_t(row_start[std::size_t(r)])])]; };
+  std::vector<std::array<int, kOffsets>> meets(static_cast<std::size_t>(rows));
+  for (int dz = -kReach, o = 0; dz <= kReach; ++dz)
+    for (int dy = -kReach; dy <= kReach; ++dy, ++o) {
+      int s2 = 0;
+      for (int r = 0; r < rows; ++r) {
+        const long long ty = row_yz(r)[1] + dy, tz = row_yz(r)[2] + dz;
+        while (s2 < rows && (row_yz(s2)[2] < tz || (row_yz(s2)[2] == tz && row_yz(s2)[1] < ty))) ++s2;
+        meets[std::size_t(r)][std::size_t(o)] = (s2 < rows && row_yz(s2)[2] == tz && row_yz(s2)[1] == ty) ? s2 : -1;
+      }
+    }
+  // Two walks over the same pairs: the first counts each point's neighbours, the second files them.
+  out.start.assign(std::size_t(n) + 1, 0);
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<int> fill;
+    if (pass == 1) {
+      for (int i = 0; i < n; ++i) out.start[std::size_t(i) + 1] += out.start[std::size_t(i)];
+      out.nb.resize(std::size_t(out.start[std::size_t(n)]));
+      fill.assign(out.start.begin(), out.start.end() - 1);
+    }
+    for (int r = 0; r < rows; ++r)
+      for (int o = 0; o < kOffsets; ++o) {
+        const int s2 = meets[std::size_t(r)][std::size_t(o)];
+        if (s2 < 0) continue;
+        // Both rows ascend in x: the window [x - kReach, x + kReach] of the met row only moves right.
+        int w0 = row_start[std::size_t(s2)];
+        const int e2 = row_start[std::size_t(s2) + 1];
+        for (int t = row_start[std::size_t(r)]; t < row_start[std::size_t(r) + 1]; ++t) {
+          const int i = order[std::size_t(t)];
+          const long long x = key[std::size_t(i)][0];
+          while (w0 < e2 && key[std::size_t(order[std::size_t(w0)])][0] < x - kReach) ++w0;
+          for (int u = w0; u < e2 && key[std::size_t(order[std::size_t(u)])][0] <= x + kReach; ++u) {
+            const int j = order[std::size_t(u)];
+            if (j == i) continue;
+            if (pass == 0) ++out.start[std::size_t(i) + 1];
+            else out.nb[std::size_t(fill[std::size_t(i)]++)] = j;
+          }
+        }
+      }
+  }
+  out.far = alpha * (kReach + 1) * least * (1 - 1e-5);  // the keys sit within 1e-6 steps of their points
+  return out;
+}
+
 void atomic_min(std::atomic<double>& a, double v) {
   double cur = a.load(std::memory_order_relaxed);
   while (v < cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
@@ -313,7 +421,8 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
 
   UnionFind uf(n);
   int components = n;
-  for (const Cand& c : short_range_edges(m, n, alpha, cull2, uf)) {
+  const Steps steps = steps_of(m, n);
+  for (const Cand& c : short_range_edges(m, n, alpha, cull2, steps, uf)) {
     result.push_back({c.a, c.b, c.w});
     --components;
   }
@@ -331,6 +440,8 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
   // this round.
   std::vector<char> exact(static_cast<std::size_t>(n), 0), current(static_cast<std::size_t>(n), 0);
   std::vector<double> lower(static_cast<std::size_t>(n), 0.0);
+  const Lattice lat = lattice_neighbours(m, n, alpha, steps);
+  const bool on_lattice = !lat.nb.empty();
   for (int round = 0; components > 1; ++round) {
     progress.check();
     for (int i = 0; i < n; ++i) comp[std::size_t(i)] = uf.find(i);
@@ -355,6 +466,32 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
       current[std::size_t(i)] = exact[std::size_t(i)] && comp[std::size_t(c.a == i ? c.b : c.a)] != int(ci);
       if (current[std::size_t(i)] && c.w < bound[ci].load(std::memory_order_relaxed)) bound[ci].store(c.w, std::memory_order_relaxed);
     }
+    // On a lattice, each point first reads its neighbours: one lighter than `far` is its lightest
+    // foreign edge; else every foreign edge weighs at least `far`, which often rules the point out
+    // as its component's best, and the lightest neighbour seeds its search.
+    if (on_lattice)
+      tbb::parallel_for(tbb::blocked_range<int>(0, n, 1024), [&](const tbb::blocked_range<int>& r) {
+        for (int q = r.begin(); q < r.end(); ++q) {
+          if (current[std::size_t(q)]) continue;
+          const int cq = comp[std::size_t(q)];
+          Cand best;
+          for (int k = lat.start[std::size_t(q)]; k < lat.start[std::size_t(q) + 1]; ++k) {
+            const int j = lat.nb[std::size_t(k)];
+            if (comp[std::size_t(j)] == cq || (cull && m.dist2(q, j) > cull2)) continue;
+            const Cand c = make_cand(m.w(q, j), q, j);
+            if (c < best) best = c;
+          }
+          point_best[std::size_t(q)] = best;
+          if (best.w < lat.far) {
+            exact[std::size_t(q)] = current[std::size_t(q)] = 1;
+            lower[std::size_t(q)] = best.w;
+            atomic_min(bound[std::size_t(cq)], best.w);
+          } else {
+            exact[std::size_t(q)] = 0;  // the seed is no point's own best yet
+            lower[std::size_t(q)] = std::max(lower[std::size_t(q)], lat.far);
+          }
+        }
+      });
     tbb::parallel_for(tbb::blocked_range<int>(0, n, 256), [&](const tbb::blocked_range<int>& r) {
       int stack[128];
       for (int t = r.begin(); t < r.end(); ++t) {
@@ -363,7 +500,7 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
         const int cq = comp[std::size_t(q)];
         std::atomic<double>& cb = bound[std::size_t(cq)];
         if (lower[std::size_t(q)] > cb.load(std::memory_order_relaxed)) continue;  // cannot be its component's best
-        Cand best;
+        Cand best = on_lattice ? point_best[std::size_t(q)] : Cand{};  // a foreign neighbour, or none
         double cut = std::numeric_limits<double>::infinity();  // least bound of a subtree cut by cb
         int sp = 0;
         stack[sp++] = 0;
@@ -407,7 +544,7 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
         // at least the lesser of the two.
         point_best[std::size_t(q)] = best;
         exact[std::size_t(q)] = best.a >= 0 && best.w < cut;
-        lower[std::size_t(q)] = std::min(best.w, cut);
+        lower[std::size_t(q)] = std::max(lower[std::size_t(q)], std::min(best.w, cut));
         current[std::size_t(q)] = best.a >= 0;
       }
     });

@@ -102,6 +102,72 @@ TEST(Mst, IdenticalForAnyThreadCount) {
   }
 }
 
+// Skeleton-like lattice points: short chains and blobs of voxels with gaps of one to four steps
+// between them, as a thinness test leaves them. Each point first reads its 26 lattice neighbours
+// and searches only when none of them settles it; the tree must still be Prim's, edge for edge,
+// on isotropic and anisotropic lattices, with repeated points, with culling, and where a single
+// point off the lattice turns the neighbour pass off.
+TEST(Mst, LatticeNeighbourPassEqualsPrimOnGappySkeletons) {
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_int_distribution<int> step(-1, 1), gap(2, 5), len(1, 12), d(3, 30);
+    std::vector<Vec3> idx;
+    std::vector<double> dt;
+    Vec3 at(0, 0, 0);
+    while (idx.size() < 400) {
+      for (int k = len(rng); k > 0; --k) {  // a chain of neighbouring voxels
+        at += Vec3(step(rng), step(rng), step(rng));
+        idx.push_back(at), dt.push_back(d(rng));
+      }
+      at += Vec3(gap(rng), step(rng) * gap(rng), step(rng));  // then a gap
+    }
+    idx.push_back(idx[7]), dt.push_back(dt[7] + 3);  // a repeated point
+    const Vec3 spacings[] = {Vec3(1, 1, 1), Vec3(0.8, 1.0, 1.25)};
+    for (const Vec3& sp : spacings)
+      for (const bool off : {false, true})
+        for (const std::optional<double> cull : {std::optional<double>{}, std::optional<double>{3.5}})
+          for (const double alpha : {0.9, 0.5, 1.0}) {
+            MstPoints p;
+            for (const Vec3& v : idx) p.position.push_back(v.cwiseProduct(sp));
+            p.dt = dt;
+            if (off) p.position[3].x() += 0.37;  // off the lattice
+            SCOPED_TRACE(testing::Message() << "seed " << seed << " spacing " << sp.transpose() << " off " << off
+                                            << " cull " << cull.value_or(0) << " alpha " << alpha);
+            const auto fast = minimum_spanning_forest(p, alpha, cull);
+            std::vector<WeightedEdge> ref;
+            if (!cull) {
+              ref = prim_complete_graph(p, alpha);
+            } else {  // Kruskal on the pairs within the cull distance
+              std::vector<WeightedEdge> all;
+              const int n = int(p.position.size());
+              for (int u = 0; u < n; ++u)
+                for (int v = u + 1; v < n; ++v)
+                  if ((p.position[std::size_t(u)] - p.position[std::size_t(v)]).norm() <= *cull)
+                    all.push_back({u, v, edge_weight(p, alpha, u, v)});
+              std::sort(all.begin(), all.end(), [](const WeightedEdge& a, const WeightedEdge& b) {
+                return a.w != b.w ? a.w < b.w : (a.u != b.u ? a.u < b.u : a.v < b.v);
+              });
+              std::vector<int> up(static_cast<std::size_t>(n));
+              std::iota(up.begin(), up.end(), 0);
+              auto find = [&](int x) {
+                while (up[std::size_t(x)] != x) x = up[std::size_t(x)] = up[std::size_t(up[std::size_t(x)])];
+                return x;
+              };
+              for (const auto& e : all)
+                if (find(e.u) != find(e.v)) up[std::size_t(find(e.u))] = find(e.v), ref.push_back(e);
+              std::sort(ref.begin(), ref.end(), [](const WeightedEdge& a, const WeightedEdge& b) {
+                return a.u != b.u ? a.u < b.u : a.v < b.v;
+              });
+            }
+            ASSERT_EQ(fast.size(), ref.size());
+            for (std::size_t i = 0; i < fast.size(); ++i) {
+              EXPECT_EQ(fast[i].u, ref[i].u);
+              EXPECT_EQ(fast[i].v, ref[i].v);
+            }
+          }
+  }
+}
+
 TEST(Mst, CullingLeavesAForestOfTheShortEdges) {
   MstPoints p;
   for (int i = 0; i < 5; ++i) p.position.push_back(Vec3(i, 0, 0)), p.dt.push_back(3);

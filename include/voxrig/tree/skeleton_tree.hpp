@@ -16,6 +16,14 @@
 // complete graph (tested). O(n log^2 n) typical, O(n) memory; the paper's complete graph is
 // O(n^2) (48.4 s for 977 voxels in 1998).
 //
+// Two shortcuts keep the result exact. Where the points are dense on their lattice, a Kruskal pass
+// over the pairs within one diagonal step joins most of them first (such an edge, lighter than
+// alpha times that step, is in every MST). And on any lattice (skeletal voxels are on one), each
+// round reads a point's 26 lattice neighbours before it searches: every other point is at least
+// two steps away, so a foreign neighbour lighter than alpha * 2 steps is the point's lightest
+// foreign edge, and where none is, that bound often shows the point cannot be its component's
+// best. On the skeletons of a neurite label map, a third fewer points search.
+//
 // Threshold culling (the paper's sparse-graph option) limits edges to |u - v| <= cull_distance;
 // the result may then be a forest, and says so (components > 1).
 //
