@@ -3,6 +3,8 @@
 #include <tbb/parallel_for.h>
 
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 namespace voxrig {
 
@@ -55,6 +57,45 @@ double roughness(const Mask& m, double sigma) {
   for (std::size_t i = 0; i < m.size(); ++i) flips += (s.values()[i] >= 0.5f) != (m.values()[i] != 0);
   const std::size_t faces = boundary_faces(m);
   return faces ? double(flips) / double(faces) : 0.0;
+}
+
+std::size_t fill_cavities(Mask& m, std::size_t max_voxels) {
+  if (max_voxels == 0) return 0;
+  const int nx = m.nx(), ny = m.ny(), nz = m.nz();
+  const std::size_t sy = std::size_t(nx), sz = sy * std::size_t(ny), n = sz * std::size_t(nz);
+  std::uint8_t* v = m.data();
+  for (std::size_t i = 0; i < n; ++i) v[i] = v[i] != 0;
+  // 0 background not yet seen, 1 object, 2 background known to be open or large, 3 in this flood.
+  constexpr std::uint8_t kOpen = 2, kFlood = 3;
+  std::vector<std::size_t> flood;
+  std::size_t filled = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    if (v[s] != 0) continue;
+    flood.assign(1, s);
+    v[s] = kFlood;
+    bool open = false;
+    for (std::size_t q = 0; q < flood.size() && !open; ++q) {
+      const std::size_t i = flood[q];
+      const int x = int(i % sy), y = int(i / sy % std::size_t(ny)), z = int(i / sz);
+      if (x == 0 || y == 0 || z == 0 || x == nx - 1 || y == ny - 1 || z == nz - 1) {
+        open = true;  // reaches a face: outside
+        break;
+      }
+      for (const std::size_t j : {i - 1, i + 1, i - sy, i + sy, i - sz, i + sz}) {
+        if (v[j] == kOpen) open = true;
+        if (v[j] != 0) continue;
+        v[j] = kFlood;
+        flood.push_back(j);
+      }
+      if (flood.size() > max_voxels) open = true;
+    }
+    const std::uint8_t to = open ? kOpen : 1;
+    for (const std::size_t i : flood) v[i] = to;
+    if (!open) filled += flood.size();
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (v[i] == kOpen) v[i] = 0;
+  return filled;
 }
 
 }  // namespace voxrig

@@ -3,6 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <map>
+#include <random>
+#include <set>
+#include <vector>
 
 #include "testing.hpp"
 #include "voxrig/filter/filter.hpp"
@@ -54,4 +59,99 @@ TEST(Filter, RoughnessRisesWhenTheSurfaceIsPitted) {
   EXPECT_LT(smooth, 0.2);
   EXPECT_GT(rough, 1.4 * smooth) << smooth << " " << rough;  // 0.115 and 0.173
   EXPECT_EQ(roughness(Mask(fixtures::dims(8, 8, 8), 0)), 0.0);
+}
+
+namespace {
+// Brute force: label the background 6-connected by repeated sweeps of a min label, then fill the
+// pieces that touch no face and have at most `max` voxels.
+Mask fill_cavities_reference(Mask m, std::size_t max) {
+  const int nx = m.nx(), ny = m.ny(), nz = m.nz();
+  const std::size_t n = std::size_t(nx) * ny * nz;
+  std::vector<std::size_t> lab(n, SIZE_MAX);
+  auto id = [&](int x, int y, int z) { return (std::size_t(z) * ny + y) * nx + x; };
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x)
+        if (!m(x, y, z)) lab[id(x, y, z)] = id(x, y, z);
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (int z = 0; z < nz; ++z)
+      for (int y = 0; y < ny; ++y)
+        for (int x = 0; x < nx; ++x) {
+          std::size_t& l = lab[id(x, y, z)];
+          if (l == SIZE_MAX) continue;
+          const int d[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+          for (const auto& o : d) {
+            const int a = x + o[0], b = y + o[1], c = z + o[2];
+            if (a < 0 || b < 0 || c < 0 || a >= nx || b >= ny || c >= nz) continue;
+            const std::size_t k = lab[id(a, b, c)];
+            if (k < l) l = k, changed = true;
+          }
+        }
+  }
+  std::map<std::size_t, std::size_t> size;
+  std::set<std::size_t> open;
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x) {
+        const std::size_t l = lab[id(x, y, z)];
+        if (l == SIZE_MAX) continue;
+        ++size[l];
+        if (x == 0 || y == 0 || z == 0 || x == nx - 1 || y == ny - 1 || z == nz - 1) open.insert(l);
+      }
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x) {
+        const std::size_t l = lab[id(x, y, z)];
+        if (l != SIZE_MAX && !open.count(l) && size[l] <= max) m(x, y, z) = 1;
+      }
+  return m;
+}
+}  // namespace
+
+// A thresholded scan's noise holes: enclosed background pieces up to a size are filled; a hole
+// that opens to a face (the outside), a larger one, and a diagonal gap (6-connected background,
+// the dual of the object's 26) that reaches out stay.
+TEST(Filter, FillCavitiesFillsEnclosedHolesUpToTheirSize) {
+  Mask m(fixtures::dims(12, 12, 12), 0);
+  for (int z = 1; z < 11; ++z)
+    for (int y = 1; y < 11; ++y)
+      for (int x = 1; x < 11; ++x) m(x, y, z) = 1;
+  m(3, 3, 3) = 0;                                      // one voxel
+  m(6, 6, 6) = m(7, 6, 6) = 0;                         // two
+  for (int x = 2; x < 5; ++x)
+    for (int y = 7; y < 10; ++y) m(x, y, 7) = 0;       // nine: larger than 8
+  m(8, 2, 2) = m(9, 3, 3) = 0;                         // touching only along an edge: two pieces
+  for (int x = 1; x < 5; ++x) m(x, 8, 2) = 0;          // a tunnel from the outside
+  Mask f = m;
+  EXPECT_EQ(fill_cavities(f, 8), 5u);
+  EXPECT_TRUE(f(3, 3, 3) && f(6, 6, 6) && f(7, 6, 6) && f(8, 2, 2) && f(9, 3, 3));
+  EXPECT_FALSE(f(3, 8, 7));                            // the nine stay
+  for (int x = 1; x < 5; ++x) EXPECT_FALSE(f(x, 8, 2)) << x;
+  Mask one = m;
+  EXPECT_EQ(fill_cavities(one, 1), 3u);                // the single voxels only
+  EXPECT_FALSE(one(6, 6, 6));
+  Mask none = m;
+  EXPECT_EQ(fill_cavities(none, 0), 0u);
+  EXPECT_EQ(none.values(), m.values());
+  Mask nine = m;
+  EXPECT_EQ(fill_cavities(nine, 9), 14u);
+}
+
+TEST(Filter, FillCavitiesEqualsABruteForceLabellingOnRandomMasks) {
+  for (std::uint32_t seed = 1; seed <= 12; ++seed) {
+    std::mt19937 rng(seed);
+    std::bernoulli_distribution on(0.55 + 0.03 * (seed % 6));
+    Mask m(fixtures::dims(9 + int(seed % 4), 10, 8 + int(seed % 3)), 0);
+    for (auto& v : m.values()) v = on(rng) ? 1 : 0;
+    for (const std::size_t max : {std::size_t(1), std::size_t(3), std::size_t(40)}) {
+      Mask fast = m;
+      const std::size_t filled = fill_cavities(fast, max);
+      const Mask ref = fill_cavities_reference(m, max);
+      EXPECT_EQ(fast.values(), ref.values()) << "seed " << seed << " max " << max;
+      std::size_t diff = 0;
+      for (std::size_t i = 0; i < m.values().size(); ++i) diff += fast.values()[i] != m.values()[i];
+      EXPECT_EQ(filled, diff);
+    }
+  }
 }
