@@ -42,6 +42,9 @@ void register_rig(CLI::App& app) {
   c->add_option("--detail", o->detail, "body: the template's joints (hands, the fingers too, is not built yet and is refused)")
       ->capture_default_str();
   c->add_flag("--rigid", o->rigid, "poses turn bones rigidly (no blending near joints)");
+  c->add_option("--fill-cavities", o->rig.fill_cavities,
+                "fill the object's enclosed holes of at most N voxels first (a noisy scan's); 0 keeps them")
+      ->capture_default_str();
   c->add_option("--thinness", o->skel.thinness, "TP in the DT's unit (as voxrig skeleton)");
   c->add_option("--alpha", o->tree.alpha, "connectivity, [0, 1]")->capture_default_str();
   c->add_flag("--lossless", o->skel.lossless, "add the centres of maximal balls: regrowth equals the object");
@@ -98,6 +101,7 @@ void register_rig(CLI::App& app) {
                   {"template", st.templ},
                   {"template_note", st.template_note.empty() ? nlohmann::json(nullptr) : nlohmann::json(st.template_note)},
                   {"fit_cost", st.fit_cost},
+                  {"cavities_filled", st.cavities_filled},
                   {"frame", st.templ == "none" ? nlohmann::json(nullptr)
                                                 : nlohmann::json{{"source", st.frame_source},
                                                                  {"up", {st.up.x(), st.up.y(), st.up.z()}},

@@ -7,7 +7,7 @@ namespace voxrig::bindings {
 void bind_rig(py::module_& m) {
   m.def("rig", [](const Volume& v, const py::object& thinness, double alpha, bool lossless, const std::string& metric,
                   const py::object& threshold, const py::object& label, double significance, int bones, bool blend,
-                  const std::string& templ, const std::string& frame) {
+                  const std::string& templ, const std::string& frame, int fill_cavities) {
     const bool is_bool = is_bool_volume(v);
     if (frame != "fit" && frame != "lps") throw InvalidArgument("frame must be 'fit' or 'lps', not '" + frame + "'");
     SkeletonOptions so = skeleton_options(thinness, lossless);
@@ -20,19 +20,17 @@ void bind_rig(py::module_& m) {
     ro.blend = blend;
     ro.templ = parse_rig_template(templ);
     ro.patient_frame = frame == "lps";
+    ro.fill_cavities = fill_cavities;
     ro.validate();
     const SegmentRule rule = rule_for(threshold, label);
     return make_tree(interruptible([&](Progress& p) {
-      const Mask mask = mask_of(v.grid, rule, is_bool);
+      Mask mask = mask_of(v.grid, rule, is_bool);
       const ResolvedSkeleton rs = so.resolve(mask.geometry());  // the one check, before the DT
-      const ObjectField f = field_from_mask(mask, rs, p, nullptr, "the array");
-      const SkeletonTree tree = build_skeleton_tree(skeleton_from_field(f, rs, p), to, p);
-      const RestObject obj = rest_object(f);
-      return build_rig(tree, ro, &obj, p);
+      return rig_from_mask(std::move(mask), rs, to, ro, p, nullptr, nullptr, "the array");
     }));
   }, py::arg("volume"), py::arg("thinness"), py::arg("alpha"), py::arg("lossless"), py::arg("metric"), py::arg("threshold"),
      py::arg("label"), py::arg("significance"), py::arg("bones"), py::arg("blend"), py::arg("template") = "auto",
-     py::arg("frame") = "fit");
+     py::arg("frame") = "fit", py::arg("fill_cavities") = RigOptions{}.fill_cavities);
 }
 
 }  // namespace voxrig::bindings

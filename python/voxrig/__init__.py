@@ -243,7 +243,7 @@ def skeleton_labels(labels, *, thinness=None, alpha: float = 0.9, lossless: bool
 
 def rig(mask, *, template: str = "auto", significance: float = 1.0, bones: int = 48, blend: bool = True, thinness=None,
         alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer", geometry=None, spacing=None, origin=None,
-        direction=None, threshold=None, label=None, frame: str = "fit") -> Tree:
+        direction=None, threshold=None, label=None, frame: str = "fit", fill_cavities: int = 8) -> Tree:
     """The rig of the object in `mask`, as ``voxrig rig``: its skeleton tree (the parameters of
     skeleton()), bridged through the object so that it regrows with the object's pieces, with a few
     joints at forks, ends and bends: leaf branches that reach less than ``significance`` radii beyond
@@ -255,11 +255,12 @@ def rig(mask, *, template: str = "auto", significance: float = 1.0, bones: int =
     neither; "none" the rig above. A forced template that cannot fit raises voxrig.InvalidData.
     ``frame``: "lps" when the world is a patient's LPS frame (a DICOM or NIfTI scan): a template's
     .L side is then at +x; "fit" (the default) takes it from the fitted body (up x front), as
-    ``voxrig rig --frame``.
+    ``voxrig rig --frame``. ``fill_cavities``: enclosed holes of at most this many voxels (a noisy
+    scan's) are filled before the distance transform, as ``voxrig rig --fill-cavities``; 0 keeps them.
     """
     v, threshold, label = _mask_input(mask, *_geometry(geometry, spacing, origin, direction), threshold, label)
     return _voxrig.rig(v, thinness, alpha, lossless, metric, threshold, label, significance, bones, blend, template,
-                       frame)
+                       frame, fill_cavities)
 
 
 def read_clip(path) -> SourceClip:

@@ -14,6 +14,7 @@
 #include "../core/json_util.hpp"
 #include "voxrig/core/atomic_file.hpp"
 #include "voxrig/core/error.hpp"
+#include "voxrig/filter/filter.hpp"
 #include "voxrig/interchange/bvh.hpp"
 #include "voxrig/interchange/gltf.hpp"
 #include "voxrig/pipeline/animate.hpp"
@@ -158,6 +159,10 @@ struct EditSession::Impl {
   std::string input;
   bool tree_input = false;
   std::optional<ObjectField> field;  // volume input
+  // The rig's field: the input's with its small enclosed cavities filled (RigOptions::
+  // fill_cavities), made the first time a rig needs it; unset where there was nothing to fill.
+  std::optional<ObjectField> rig_field;
+  bool rig_field_made = false;
   SkeletonTree rest;
   std::size_t skeletal = 0, thinness_voxels = 0, cmb_voxels = 0, rest_pieces = 0;
   std::string templ = "none", template_note;  // the rig's template (RigStats), for the page
@@ -187,13 +192,25 @@ struct EditSession::Impl {
 
   RegrowOptions regrow_options() const { return {.fill_stretched_edges = opt.pose.blend}; }
 
+  // The field a rig is made from (rig_from_mask()'s: small cavities filled), made once.
+  const ObjectField& rig_object_field(const EditSnapshot& s) {
+    if (!rig_field_made) {
+      Mask m = field->mask;
+      if (fill_cavities(m, std::size_t(opt.rig_options.fill_cavities)) > 0)
+        rig_field.emplace(field_from_mask(std::move(m), s.skeleton, null_progress(), nullptr, input));
+      rig_field_made = true;
+    }
+    return rig_field ? *rig_field : *field;
+  }
+
   // The skeleton and tree for the snapshot's parameters (volume input).
   void rebuild(const EditSnapshot& s) {
     if (!field) return;
-    const Skeleton sk = skeleton_from_field(*field, s.skeleton);
+    const ObjectField& from = s.rig ? rig_object_field(s) : *field;  // as rig_from_mask() fills it
+    const Skeleton sk = skeleton_from_field(from, s.skeleton);
     SkeletonTree t = build_skeleton_tree(sk, s.tree);
     if (s.rig) {
-      const RestObject obj = rest_object(*field);
+      const RestObject obj = rest_object(from);
       RigOptions ro = opt.rig_options;
       ro.significance = s.significance;
       ro.bones = s.bones;

@@ -30,6 +30,7 @@
 #include "voxrig/core/text.hpp"
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/dt/label_chamfer.hpp"
+#include "voxrig/filter/filter.hpp"
 #include "voxrig/path/centerline_formats.hpp"
 #include "voxrig/path/centerline_tree.hpp"
 #include "voxrig/pipeline/skeletonize.hpp"
@@ -591,7 +592,9 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
         deepest_of_pieces(L, P, ny, Box3{{0, 0, 0}, box_extent(L.entry.box)},
                           [&](int x, int y, int z) { return shared->at({x + lo[0], y + lo[1], z + lo[2]}); }, deepest);
     } else {
-      f.emplace(field_from_mask(box_mask(L, grid), r, progress, nullptr, name));
+      Mask box = box_mask(L, grid);
+      if (opt.rig) fill_cavities(box, std::size_t(opt.rig->fill_cavities));  // as rig_from_mask()
+      f.emplace(field_from_mask(std::move(box), r, progress, nullptr, name));
       const bool euclid = f->metric.kind == MetricKind::euclidean;
       box_dt = [&f, euclid](int x, int y, int z) {
         return euclid ? euclidean_radius(f->euclidean.at2(x, y, z)) : double(f->chamfer.at(x, y, z));

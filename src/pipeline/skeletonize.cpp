@@ -8,6 +8,7 @@
 #include "voxrig/dt/chamfer345.hpp"
 #include "voxrig/dt/euclidean.hpp"
 #include "voxrig/dt/metric.hpp"
+#include "voxrig/filter/filter.hpp"
 #include "voxrig/pose/pose.hpp"
 #include "voxrig/tree/tree_io.hpp"
 
@@ -131,13 +132,28 @@ SkeletonTree rig_from_source(const VolumeSource& src, const SkeletonOptions& so,
   }
   so.validate();
   to.validate();
-  const Mask m = mask_from_source(src, t);
+  Mask m = mask_from_source(src, t);
   const ResolvedSkeleton r = so.resolve(m.geometry());
-  const ObjectField f = field_from_mask(m, r, progress, t, src.path);
+  return rig_from_mask(std::move(m), r, to, ro, progress, t, stats, src.path);
+}
+
+SkeletonTree rig_from_mask(Mask mask, const ResolvedSkeleton& r, const TreeOptions& to, const RigOptions& ro,
+                           Progress& progress, Timings* t, RigStats* stats, const std::string& source) {
+  ro.validate();
+  to.validate();
+  if (ro.fill_cavities > 0 && mask.values().borrowed()) {  // a caller's array (NumPy's) is never written
+    Mask own = mask;  // a copy owns its values
+    mask = std::move(own);
+  }
+  const std::size_t filled = timed(t, "cavities", [&] { return fill_cavities(mask, std::size_t(ro.fill_cavities)); });
+  progress.check();
+  const ObjectField f = field_from_mask(std::move(mask), r, progress, t, source);
   const Skeleton s = skeleton_from_field(f, r, progress, t);
   const SkeletonTree tree = timed(t, "tree", [&] { return build_skeleton_tree(s, to, progress); });
   const RestObject obj = rest_object(f);
-  return timed(t, "rig", [&] { return build_rig(tree, ro, &obj, progress, stats); });
+  SkeletonTree rig = timed(t, "rig", [&] { return build_rig(tree, ro, &obj, progress, stats); });
+  if (stats) stats->cavities_filled = filled;
+  return rig;
 }
 
 namespace {

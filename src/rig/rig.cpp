@@ -26,6 +26,7 @@ void RigOptions::validate() const {
   if (!(bend > 0) || !std::isfinite(bend)) throw InvalidArgument("--bend must be a positive number of radii");
   if (!(bend_angle >= 0 && bend_angle < 180)) throw InvalidArgument("--bend-angle must be in [0, 180) degrees");
   if (!(narrowing > 1) || !std::isfinite(narrowing)) throw InvalidArgument("the narrowing ratio must be > 1");
+  if (fill_cavities < 0) throw InvalidArgument("--fill-cavities must be a number of voxels >= 0");
 }
 
 namespace rig_detail {

@@ -171,11 +171,8 @@ void write_walk(Demo& d) {
   d.t.time("walk", [&] {
     const Mask mask = generate_figure().mask;
     const ResolvedSkeleton rs = d.opt.skeleton.resolve(mask.geometry());
-    const ObjectField f = field_from_mask(mask, rs, d.progress);
-    const SkeletonTree plain = build_skeleton_tree(skeleton_from_field(f, rs, d.progress), d.opt.tree, d.progress);
-    const RestObject obj = rest_object(f);
     RigStats st;
-    const SkeletonTree rig = build_rig(plain, RigOptions{.templ = RigTemplate::humanoid}, &obj, d.progress, &st);
+    const SkeletonTree rig = rig_from_mask(mask, rs, d.opt.tree, RigOptions{.templ = RigTemplate::humanoid}, d.progress, nullptr, &st);
     d.walk_template = st.templ;
     d.walk_joints = st.joints;
     write_volume(d.dir / "figure.nrrd", AnyGrid(mask));

@@ -117,6 +117,29 @@ def test_rig_equals_the_cli(insect, tmp_path):
         voxrig.rig(voxrig.read(insect), bones=0)
 
 
+def test_rig_fills_small_cavities_as_the_cli_does_and_never_writes_the_callers_array(tmp_path):
+    # A slab with one-voxel holes inside: the rig is that of the slab without them (3 joints),
+    # unless fill_cavities=0 keeps them (as voxrig rig --fill-cavities 0: 15 joints). The array
+    # comes in without a copy, and the first version filled the caller's own holes.
+    m = np.zeros((20, 24, 60), np.uint8)
+    m[4:16, 6:18, 4:56] = 1
+    holed = m.copy()
+    for x in (12, 25, 38):
+        holed[9, 11, x] = 0
+    before = holed.copy()
+    filled = voxrig.rig(holed, template="none")
+    assert np.array_equal(holed, before)
+    solid = voxrig.rig(m, template="none")
+    assert len(filled) == len(solid) and len(filled.joints()) == len(solid.joints())
+    kept = voxrig.rig(holed, template="none", fill_cavities=0)
+    assert len(kept.joints()) > len(filled.joints())
+    voxrig.write(tmp_path / "holed.nrrd", holed)
+    j = cli("rig", tmp_path / "holed.nrrd", "--template", "none", "-o", tmp_path / "r.json")
+    assert j["cavities_filled"] == 3 and j["nodes"] == len(filled)
+    with pytest.raises(voxrig.InvalidArgument):
+        voxrig.rig(holed, fill_cavities=-1)
+
+
 def test_a_tree_written_by_the_module_is_read_by_the_cli(insect, tmp_path):
     t = voxrig.skeleton(voxrig.read(insect), lossless=True)
     t.to_json(tmp_path / "m.json")

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <set>
 
@@ -211,6 +212,32 @@ TEST(Rig, PathsAlongTheInsideOfANoisySurfaceAreNoLimbs) {
     EXPECT_LE(r.rig.rig->joints.size(), 2 * smooth) << "seed " << seed;
     EXPECT_LT(r.rig.rig->joints.size(), 49u) << "seed " << seed << ": the budget is full";
   }
+}
+
+// Noisier still, the surface leaves one- and two-voxel holes inside the body; each shrinks the DT
+// around it and grows skeleton sheets whose paths read as limbs (37-41 joints at the bench's
+// amplitude 0.6, against 16 smooth). rig_from_mask() fills enclosed cavities of up to 8 voxels
+// first, as every front end's rig does.
+TEST(Rig, OneVoxelCavitiesOfANoisyScanAreNoLimbs) {
+  const Figure fig = generate_figure(1);
+  const std::size_t smooth = rig_of_mask(fig.mask, RigOptions{.templ = RigTemplate::none}).rig.rig->joints.size();
+  const ResolvedSkeleton rs = SkeletonOptions{}.resolve(fig.mask.geometry());
+  std::size_t kept_total = 0, filled_total = 0, cavities = 0;
+  for (const std::uint32_t seed : {1u, 2u, 3u}) {
+    const Mask m = noisy_figure(fig.mask, 0.6, seed);
+    RigStats kept, filled;
+    const SkeletonTree a = rig_from_mask(m, rs, {}, RigOptions{.templ = RigTemplate::none, .fill_cavities = 0},
+                                         null_progress(), nullptr, &kept);
+    const SkeletonTree b = rig_from_mask(m, rs, {}, RigOptions{.templ = RigTemplate::none}, null_progress(), nullptr, &filled);
+    EXPECT_EQ(kept.cavities_filled, 0u);
+    cavities += filled.cavities_filled;
+    EXPECT_LE(b.rig->joints.size(), 2 * smooth) << "seed " << seed;
+    kept_total += a.rig->joints.size(), filled_total += b.rig->joints.size();
+    std::cout << "seed " << seed << ": " << a.rig->joints.size() << " joints with the cavities, "
+              << b.rig->joints.size() << " with " << filled.cavities_filled << " voxels filled\n";
+  }
+  EXPECT_GT(cavities, 0u);
+  EXPECT_LT(filled_total, kept_total);
 }
 
 TEST(Rig, InsectHasOneChainPerLegAndAntennaAtMostFortyJointsAndOnePiece) {

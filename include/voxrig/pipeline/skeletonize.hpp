@@ -135,6 +135,14 @@ Skeleton merge_block_skeletons(std::vector<Skeleton> parts, std::string_view nam
 /// tree's radii). The field must outlive the result.
 RestObject rest_object(const ObjectField& field);
 
+/// The rig of a mask, as every front end makes it: its enclosed cavities of at most
+/// rig.fill_cavities voxels filled (stage "cavities"), then the DT, skeleton and tree (stages
+/// "distance" .. "tree") and the rig bridged through the filled object (stage "rig").
+/// stats->cavities_filled says how many voxels were filled.
+SkeletonTree rig_from_mask(Mask mask, const ResolvedSkeleton& skeleton, const TreeOptions& tree, const RigOptions& rig,
+                           Progress& progress = null_progress(), Timings* timings = nullptr, RigStats* stats = nullptr,
+                           const std::string& source = "the volume");
+
 /// The rig of a volume file (stages "read" .. "tree", then "rig"), bridged through the object, or
 /// of a tree file (stages "read", "rig"; bridges interpolated between the tree's balls).
 SkeletonTree rig_from_source(const VolumeSource& src, const SkeletonOptions& skeleton, const TreeOptions& tree,

@@ -79,6 +79,10 @@ struct RigOptions {
   /// The world is the patient's LPS frame (a DICOM series, a NIfTI file): a template's .L side is
   /// the one at +x, the patient's left. Otherwise the sides come from the fit (up x front).
   bool patient_frame = false;
+  /// A rig made from a volume first fills the object's enclosed cavities of at most this many
+  /// voxels (filter.hpp, fill_cavities): noise holes of a thresholded scan, each of which would
+  /// shrink the DT around it and grow skeleton sheets that read as limbs. 0 keeps every cavity.
+  int fill_cavities = 8;
   void validate() const;      // throws InvalidArgument
 };
 
@@ -97,6 +101,7 @@ struct RigStats {
   double fit_cost = 0;          // the fit's cost (lower is better; 0 without a template)
   Vec3 up = Vec3::Zero(), front = Vec3::Zero(), left = Vec3::Zero();  // world
   std::string frame_source = "fit";  // "fit" (up x front), or "lps" (left = +x, patient_frame)
+  std::size_t cavities_filled = 0;   // voxels of enclosed cavities filled first (rig_from_mask)
 };
 
 /// The rigged tree: the input's nodes plus bridges, renumbered breadth-first (parents first),
