@@ -440,7 +440,9 @@ std::vector<WeightedEdge> minimum_spanning_forest(const MstPoints& pts, double a
   // this round.
   std::vector<char> exact(static_cast<std::size_t>(n), 0), current(static_cast<std::size_t>(n), 0);
   std::vector<double> lower(static_cast<std::size_t>(n), 0.0);
-  const Lattice lat = lattice_neighbours(m, n, alpha, steps);
+  // Where the short-range pass joined most points (a dense skeleton), few are left to search and
+  // the lists would cost the most: the pass is for sparse ones (a label's, thinned apart).
+  const Lattice lat = components > n / 2 ? lattice_neighbours(m, n, alpha, steps) : Lattice{};
   const bool on_lattice = !lat.nb.empty();
   for (int round = 0; components > 1; ++round) {
     progress.check();
