@@ -155,15 +155,18 @@ void AtomicOutput::commit() {
   committed_ = true;
 }
 
+void write_text_in_place(const fs::path& file, const std::string& text, const fs::path& shown) {
+  const std::string name = (shown.empty() ? file : shown).string();
+  std::ofstream f(file, std::ios::binary);
+  if (!f) throw IoError("cannot open '" + name + "' for writing");
+  f.write(text.data(), std::streamsize(text.size()));
+  f.flush();
+  if (!f) throw IoError("cannot write '" + name + "'");
+}
+
 void write_text_file(const fs::path& path, const std::string& text) {
   AtomicOutput out(path);
-  {
-    std::ofstream f(out.path(), std::ios::binary);
-    if (!f) throw IoError("cannot open '" + path.string() + "' for writing");
-    f.write(text.data(), std::streamsize(text.size()));
-    f.flush();
-    if (!f) throw IoError("cannot write '" + path.string() + "'");
-  }
+  write_text_in_place(out.path(), text, path);
   out.commit();
 }
 

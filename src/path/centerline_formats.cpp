@@ -139,14 +139,7 @@ std::string swc_text(const SkeletonTree& t) {
 
 void write_swc(const std::filesystem::path& path, const SkeletonTree& t) { write_text_file(path, swc_text(t)); }
 
-void write_swc_in_place(const std::filesystem::path& path, const SkeletonTree& t) {
-  const std::string text = swc_text(t);
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw IoError("cannot open '" + path.string() + "' for writing");
-  f.write(text.data(), std::streamsize(text.size()));
-  f.flush();
-  if (!f) throw IoError("cannot write '" + path.string() + "'");
-}
+void write_swc_in_place(const std::filesystem::path& path, const SkeletonTree& t) { write_text_in_place(path, swc_text(t)); }
 
 SkeletonTree read_swc(const std::filesystem::path& path, const Provenance& header) {
   std::ifstream f(path, std::ios::binary);

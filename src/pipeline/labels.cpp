@@ -976,10 +976,7 @@ LabelFolder write_label_folder(const std::filesystem::path& dir, const AnyGrid& 
     for (std::size_t i = 0; i < list.size(); ++i) lines += std::string(i ? ",\n  " : "\n  ") + list[i].dump();
     text.insert(at, lines + "\n ");
     text += "\n";
-    std::FILE* f = std::fopen(out.path().c_str(), "wb");
-    if (!f) throw IoError("cannot open '" + (dir / "labels.json").string() + "' for writing");
-    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-    if (std::fclose(f) != 0 || !ok) throw IoError("cannot write '" + (dir / "labels.json").string() + "'");
+    write_text_in_place(out.path(), text, dir / "labels.json");
     out.commit();
     made.keep = true;
   });

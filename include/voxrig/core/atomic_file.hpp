@@ -70,5 +70,10 @@ int remove_stale_staging(const std::filesystem::path& folder) noexcept;
 
 /// Writes `text` to `path` atomically. Throws IoError.
 void write_text_file(const std::filesystem::path& path, const std::string& text);
+/// Writes `text` straight to `file`, for a writer that stages its output itself (AtomicOutput's
+/// path() or staging()); errors name `shown` (the file as the user knows it; `file` if empty).
+/// Throws IoError.
+void write_text_in_place(const std::filesystem::path& file, const std::string& text,
+                         const std::filesystem::path& shown = {});
 
 }  // namespace voxrig
