@@ -23,6 +23,7 @@ voxrig_test(test_generate generate/test_shapes.cpp)
 voxrig_test(test_io io/test_volume_io.cpp io/test_isolate.cpp io/test_itk_io.cpp io/test_raw_io.cpp io/test_vdb_io.cpp
             io/test_tiff_io.cpp io/test_dicom_io.cpp)
 target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(test_io PRIVATE ZLIB::ZLIB)  # zlib streams for MetaImage's compressed blocks
 # Writes VDB files in every layout OpenVDB has, and hostile variants of them.
 voxrig_test(test_vdb io/test_vdb_walk.cpp)
 target_link_libraries(test_vdb PRIVATE voxrig_openvdb OpenVDB::openvdb)

@@ -104,6 +104,7 @@ std::uintmax_t file_size_or_zero(const fs::path& p) {
 // so MetaImage lines are held to 255.
 constexpr std::size_t kMaxNrrdLine = 512, kMaxNrrdPath = 800, kMaxMetaLine = 255;
 constexpr int kMaxMetaDims = 10;  // MetaIO's arrays of per-axis values
+constexpr long long kMaxSliceFiles = 1000000;  // more slices than a volume may have (1e6 a side)
 
 // Reads a text header line by line without ever holding more than `max_line` characters of one
 // line; `offset()` is where the next line starts.
@@ -186,6 +187,9 @@ struct DataPlace {
   std::optional<std::uintmax_t> compressed_size;
   std::string data_file;       // empty: after the header
   std::uintmax_t header_end = 0, skip = 0;
+  long long header_size = 0;   // MetaImage HeaderSize as written (-1: the data end the file)
+  std::vector<std::string> slice_names;  // a MetaImage slice list: the files it names
+  long long slice_files_needed = 0;      // and how many its DimSize needs
 };
 
 // A MetaImage slice list "ElementDataFile = PATTERN [MIN [MAX [STEP]]]", checked the way MetaIO
@@ -196,7 +200,7 @@ struct DataPlace {
 // least 1. MetaIO splits the value into words at spaces only and copies each word, unbounded, into
 // 80 bytes (MET_StringToWordArray: a longer word overran the heap, found by fuzzing), so no word
 // may be longer than 79 characters. `val` is the value as MetaIO sees it (up to a NUL byte).
-void check_slice_pattern(const std::string& p, const std::string& val, long long slices) {
+std::vector<std::string> check_slice_pattern(const std::string& p, const std::string& val, long long slices) {
   std::vector<std::string> w;
   for (std::size_t i = 0; i < val.size();) {
     if (val[i] == ' ') {
@@ -226,6 +230,7 @@ void check_slice_pattern(const std::string& p, const std::string& val, long long
     while (j < w[0].size() && std::isdigit(static_cast<unsigned char>(w[0][j]))) ++j;
     if (j >= w[0].size() || (w[0][j] != 'd' && w[0][j] != 'i' && w[0][j] != 'u'))
       refuse("its pattern may hold only one %d (with a width, as %03d)");
+    if (j - i > 3) refuse("its %d has a width of more than two digits");  // MetaIO prints it into a fixed buffer
     ++conversions;
     i = j;
   }
@@ -242,6 +247,22 @@ void check_slice_pattern(const std::string& p, const std::string& val, long long
   const long long step = n.size() >= 3 ? n[2] : n.size() == 2 ? (hi - lo) / slices : 1;
   if (step < 1) refuse("its step is " + std::to_string(step) + " (give a step of at least 1 as the fourth value)");
   if (hi < lo) refuse("its last slice comes before its first");
+  // The names MetaIO opens: no more than DimSize slices, from MIN by STEP.
+  const long long count = std::min(1 + (hi - lo) / step, slices);
+  const auto conv = w[0].find('%'), conv_end = w[0].find_first_of("diu", conv);
+  const std::string width = w[0].substr(conv + 1, conv_end - conv - 1), head = w[0].substr(0, conv),
+                    tail = w[0].substr(conv_end + 1);
+  const bool as_unsigned = w[0][conv_end] == 'u';
+  std::vector<std::string> names;
+  for (long long k = 0; k < count && k <= kMaxSliceFiles; ++k) {
+    const long long i = lo + k * step;
+    char number[32];
+    const std::string fmt = "%" + width + (as_unsigned ? "llu" : "lld");
+    if (as_unsigned) std::snprintf(number, sizeof number, fmt.c_str(), (unsigned long long)(unsigned int)(int)i);
+    else std::snprintf(number, sizeof number, fmt.c_str(), i);
+    names.push_back(head + number + tail);
+  }
+  return names;
 }
 
 // MetaImage, read the way MetaIO reads it: a field name runs from the first character that is not
@@ -265,7 +286,10 @@ DataPlace scan_meta(const fs::path& path) {
     return c;
   };
   bool found = false;
-  long long slices = 0;  // the last DimSize value (0: none yet)
+  int ndims = 0;
+  std::vector<long long> dims;           // DimSize
+  long long slices = 0;                  // the last DimSize value (0: none yet)
+  std::vector<std::string> pattern;      // the files a slice pattern names
   for (int c = next(); c != EOF; c = next()) {
     if (c == ' ' || c == '\r' || c == '\n' || c == '\t') continue;
     key.clear();
@@ -279,25 +303,30 @@ DataPlace scan_meta(const fs::path& path) {
     val.clear();
     for (c = next(); c != EOF && c != '\n'; c = next()) val.push_back(char(c));
     trim(key), trim(val);
-    if (key == "CompressedData") d.compressed = (val == "True" || val == "true");
-    if (key == "HeaderSize" && val != "-1") d.skip = byte_count(p, key, val);  // -1: data at the end
+    // MetaIO takes a value that starts with T, t or 1 as true.
+    if (key == "CompressedData") d.compressed = !val.empty() && (val[0] == 'T' || val[0] == 't' || val[0] == '1');
+    if (key == "HeaderSize") d.header_size = val == "-1" ? -1 : 0;
+    if (key == "HeaderSize" && val != "-1") {  // -1: data at the end
+      d.skip = byte_count(p, key, val);
+      d.header_size = d.skip > (1ull << 31) ? (1ll << 31) : (long long)d.skip;
+    }
     if (key == "CompressedDataSize") d.compressed_size = byte_count(p, key, val);
     // MetaIO keeps per-axis fields in arrays of 10 and reads NDims values into each: a larger
     // NDims writes past them, and one of 4e16 spun for ever on a failed stream (found by fuzzing).
     if (key == "NDims") {
-      int n = 0;
-      if (!whole_number(val, n) || n < 1 || n > kMaxMetaDims)
+      if (!whole_number(val, ndims) || ndims < 1 || ndims > kMaxMetaDims)
         throw InvalidData("'" + p + "': header field 'NDims' is '" + val.substr(0, 40) +
                           "', not a number of dimensions from 1 to " + std::to_string(kMaxMetaDims));
     }
-    if (key == "DimSize") {
+    if (key == "DimSize") {  // MetaIO reads NDims values
       std::istringstream in(val);
-      slices = 0;
-      for (long long v; in >> v;) slices = v;
+      dims.clear();
+      for (long long v; int(dims.size()) < std::max(ndims, 1) && in >> v;) dims.push_back(v);
+      slices = dims.empty() ? 0 : dims.back();
     }
     if (key == "ElementDataFile") {
       val.resize(std::min(val.find('\0'), val.size()));  // MetaIO's copy is a C string
-      if (val.find('%') != std::string::npos) check_slice_pattern(p, val, slices);
+      if (val.rfind("LIST", 0) != 0 && val.find('%') != std::string::npos) pattern = check_slice_pattern(p, val, slices);
       data_file = val;
       found = true;
       break;
@@ -305,7 +334,31 @@ DataPlace scan_meta(const fs::path& path) {
   }
   const auto pos = f.tellg();
   d.header_end = found && pos >= 0 ? std::uintmax_t(pos) : file_size_or_zero(path);
-  if (data_file == "LIST" || data_file.find('%') != std::string::npos) return d;  // slice lists: ITK checks each file
+  // Slice lists. MetaIO opens each file by its name relative to the header's folder, and leaves
+  // the slices of a file it cannot open as zeros (it only prints "cannot open slice"), so each
+  // must be there, whole.
+  const bool list = data_file.rfind("LIST", 0) == 0;
+  if (list || data_file.find('%') != std::string::npos) {
+    long long files = 1;  // LIST [D]: one file per D-dimensional block, D = NDims - 1 by default
+    if (list) {
+      std::istringstream in(data_file.substr(4));
+      double dv = 0;
+      int block = in >> dv ? int(dv) : 0;
+      if (block <= 0 || block > ndims) block = ndims - 1;
+      for (int a = block; a < int(dims.size()); ++a) files = std::min(files * std::max(dims[a], 0ll), kMaxSliceFiles + 1);
+      for (std::string name; int(d.slice_names.size()) < files && std::getline(f, name);) {
+        while (!name.empty() && (std::isspace(static_cast<unsigned char>(name.back())) ||
+                                 !std::isprint(static_cast<unsigned char>(name.back()))))
+          name.pop_back();
+        d.slice_names.push_back(name);
+      }
+    } else {
+      files = slices;
+      d.slice_names = std::move(pattern);
+    }
+    d.slice_files_needed = files;
+    return d;
+  }
   d.applies = true;
   if (data_file != "LOCAL") d.data_file = data_file;
   else d.skip = 0;
@@ -358,16 +411,66 @@ DataPlace scan_nrrd(const fs::path& path) {
   return d;
 }
 
+// A MetaImage compressed block in `file` (the header itself when `header_end` is where its
+// header ends, else a data or slice file: 0). MetaIO inflates it in a loop that ends only at the
+// stream's end or on an error (MET_PerformUncompression), and a zlib header that asks for a
+// preset dictionary gets neither: inflate answers Z_NEED_DICT for ever (found by fuzzing, a 13 s
+// timeout). MetaIO reads the block from the file's start when CompressedDataSize is 0 or
+// missing (it takes the whole file as the block), else from HeaderSize when that is positive,
+// else from where its stream stands: after the header, or at a data file's start.
+void check_block(const std::string& p, const fs::path& file, std::uintmax_t header_end, const DataPlace& d) {
+  const bool sized = d.compressed_size && *d.compressed_size > 0;
+  if (sized && d.header_size == -1)
+    throw InvalidData("'" + p + "': HeaderSize -1 (raw data at the end of the file) cannot place compressed data");
+  const std::uintmax_t start = !sized ? 0 : d.header_size > 0 ? std::uintmax_t(d.header_size) : header_end;
+  const std::uintmax_t size = file_size_or_zero(file), have = size - std::min(size, start);
+  if (have == 0) truncated(p, 0, 1);
+  if (sized && *d.compressed_size > have) truncated(p, have, *d.compressed_size);
+  unsigned char b[2] = {0, 0};
+  std::ifstream in(file, std::ios::binary);
+  in.seekg(std::streamoff(start));
+  in.read(reinterpret_cast<char*>(b), 2);
+  // zlib's header check (RFC 1950): deflate, a window of at most 32 KiB, FCHECK; FDICT is bit 5.
+  const bool zlib = (b[0] & 0x0f) == 8 && (b[0] >> 4) <= 7 && ((b[0] << 8) | b[1]) % 31 == 0;
+  if (in.gcount() == 2 && zlib && (b[1] & 0x20))
+    throw InvalidData("'" + p + "': its compressed data asks for a preset zlib dictionary, which MetaImage files never carry");
+}
+
 // The bytes that are there against the bytes the header promises.
 void check_data(const fs::path& path, const DataPlace& d, std::uintmax_t need) {
+  const std::string p = path.string();
+  if (d.slice_files_needed > 0) {
+    if (std::ssize(d.slice_names) < d.slice_files_needed)
+      throw InvalidData("'" + p + "': its slice list names " + std::to_string(d.slice_names.size()) +
+                        " files where its DimSize needs " + std::to_string(d.slice_files_needed));
+    const std::uintmax_t each = need / std::uintmax_t(d.slice_files_needed);
+    for (const auto& name : d.slice_names) {
+      if (name.empty()) throw InvalidData("'" + p + "': its slice list holds an empty file name");
+      const std::uintmax_t size = data_file_size(path, name);  // there, and a regular file
+      const fs::path file = fs::path(name).is_absolute() ? fs::path(name) : path.parent_path() / name;
+      if (d.compressed) {
+        check_block(file.string(), file, 0, d);
+      } else {
+        const std::uintmax_t have = size - std::min(size, std::uintmax_t(std::max(d.header_size, 0ll)));
+        if (have < each) truncated(file.string(), have, each);
+      }
+    }
+    return;
+  }
   if (!d.applies) return;
+  if (d.compressed) {
+    if (d.data_file.empty()) check_block(p, path, d.header_end, d);
+    else {
+      data_file_size(path, d.data_file);
+      const fs::path df = fs::path(d.data_file).is_absolute() ? fs::path(d.data_file) : path.parent_path() / d.data_file;
+      check_block(df.string(), df, 0, d);
+    }
+    return;
+  }
   std::uintmax_t have = d.data_file.empty() ? file_size_or_zero(path) - std::min(file_size_or_zero(path), d.header_end)
                                             : data_file_size(path, d.data_file);
   have -= std::min(have, d.skip);
-  const std::string p = path.string();
-  if (!d.compressed && have < need) truncated(p, have, need);
-  if (d.compressed && d.compressed_size && *d.compressed_size > have) truncated(p, have, *d.compressed_size);
-  if (d.compressed && have == 0) truncated(p, have, 1);
+  if (have < need) truncated(p, have, need);
 }
 
 // Decompresses a gzip file to count its bytes, never to keep them, and returns how many it holds

@@ -1,10 +1,12 @@
 // NRRD, MetaImage and NIfTI through ITK: cut data, headers that promise more than the file holds,
 // slice lists, and the backend itself.
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "io_fixtures.hpp"
 #include "testing.hpp"
@@ -100,6 +102,108 @@ TEST_F(VolumeIo, MetaImageSliceListsReadAndBadOnesAreRefusedBeforeMetaIO) {
       ADD_FAILURE() << list << " was read";
     } catch (const InvalidData& e) {
       EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << list << ": " << e.what();
+    }
+  }
+}
+
+// A zlib stream of `bytes`; with `dictionary`, its header asks for a preset dictionary (FDICT,
+// with the dictionary's Adler-32 and FCHECK made right) as zlib writes one after
+// deflateSetDictionary.
+std::string zlib_stream(const std::string& bytes, bool dictionary = false) {
+  z_stream z{};
+  deflateInit(&z, 6);
+  if (dictionary) {
+    const char dict[] = "voxrig";
+    deflateSetDictionary(&z, reinterpret_cast<const Bytef*>(dict), sizeof dict - 1);
+  }
+  std::string out(deflateBound(&z, uLong(bytes.size())) + 16, '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(bytes.data()));
+  z.avail_in = uInt(bytes.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = uInt(out.size());
+  EXPECT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  return out;
+}
+
+// MetaIO inflates a compressed block until the stream ends or fails, and a zlib stream that asks
+// for a preset dictionary does neither: inflate answers Z_NEED_DICT for ever (found by fuzzing:
+// the read spun until libFuzzer's 10 s timeout). Such a block is refused before MetaIO sees it,
+// in the header's own file, in a data file and in a slice file; plain zlib blocks still read.
+TEST_F(VolumeIo, MetaImageZlibBlockAskingForAPresetDictionaryIsRefusedNotInflatedForEver) {
+  const std::string voxels(64, char(7));
+  auto local = [&](const std::string& name, const std::string& block, bool sized) {
+    std::ofstream h(dir / name, std::ios::binary);
+    h << "ObjectType = Image\nNDims = 3\nBinaryData = True\nCompressedData = True\n";
+    if (sized) h << "CompressedDataSize = " << block.size() << "\n";
+    h << "DimSize = 4 4 4\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n" << block;
+    return dir / name;
+  };
+  const AnyGrid good = read_volume(local("good.mha", zlib_stream(voxels), true));
+  EXPECT_EQ(std::get<Grid<std::uint8_t>>(good)(3, 2, 1), 7);
+  auto refused = [&](const fs::path& file) {
+    try {
+      (void)read_volume(file);
+      ADD_FAILURE() << file << " was read";
+    } catch (const InvalidData& e) {
+      EXPECT_NE(std::string(e.what()).find("preset zlib dictionary"), std::string::npos) << e.what();
+    }
+  };
+  refused(local("dict.mha", zlib_stream(voxels, true), true));
+  {  // a detached data file, and a slice list whose second slice asks for one
+    std::ofstream(dir / "d.zraw", std::ios::binary) << zlib_stream(voxels, true);
+    std::ofstream(dir / "d.mhd") << "ObjectType = Image\nNDims = 3\nBinaryData = True\nCompressedData = True\n"
+                                    "DimSize = 4 4 4\nElementType = MET_UCHAR\nElementDataFile = d.zraw\n";
+    refused(dir / "d.mhd");
+  }
+  for (int z = 1; z <= 4; ++z)
+    std::ofstream(dir / ("c" + std::to_string(z) + ".zraw"), std::ios::binary)
+        << zlib_stream(std::string(16, char(z)), false);
+  const std::string list = "ObjectType = Image\nNDims = 3\nBinaryData = True\nCompressedData = True\n"
+                           "DimSize = 4 4 4\nElementType = MET_UCHAR\nElementDataFile = c%d.zraw\n";
+  std::ofstream(dir / "c.mhd") << list;
+  const AnyGrid slices = read_volume(dir / "c.mhd");
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(std::get<Grid<std::uint8_t>>(slices)(2, 1, k), k + 1);
+  std::ofstream(dir / "c2.zraw", std::ios::binary) << zlib_stream(std::string(16, char(2)), true);
+  refused(dir / "c.mhd");
+}
+
+// MetaIO leaves the slices of a slice file it cannot open as zeros and goes on (it only prints
+// "cannot open slice"), so a missing, short or unlisted slice read as a volume with black
+// slices. Each named file must be there and hold its slice; LIST names them one per line.
+TEST_F(VolumeIo, MetaImageSliceListWithAMissingOrShortSliceIsRefusedNotReadAsZeros) {
+  for (int z = 1; z <= 3; ++z) {
+    std::ofstream s(dir / ("l" + std::to_string(z) + ".raw"), std::ios::binary);
+    s << std::string(16, char(10 * z));
+  }
+  auto header = [&](const std::string& data_file, const std::string& names = "") {
+    std::ofstream(dir / "l.mhd") << "ObjectType = Image\nNDims = 3\nDimSize = 4 4 3\nElementType = MET_UCHAR\n"
+                                    "ElementDataFile = "
+                                 << data_file << "\n" << names;
+    return dir / "l.mhd";
+  };
+  for (const auto& [data_file, names] : {std::pair<std::string, std::string>{"l%d.raw", ""},
+                                         {"LIST", "l1.raw\nl2.raw\nl3.raw\n"}, {"LIST 2", "l1.raw\r\nl2.raw \nl3.raw\n"}}) {
+    const AnyGrid v = read_volume(header(data_file, names));
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(std::get<Grid<std::uint8_t>>(v)(3, 3, k), 10 * (k + 1)) << data_file;
+  }
+  const std::pair<std::pair<std::string, std::string>, std::string> bad[] = {
+      {{"m%d.raw", ""}, "is missing"},
+      {{"l%d.raw 2 4 1", ""}, "is missing"},                    // l4.raw
+      {{"LIST", "l1.raw\nl2.raw\n"}, "names 2 files where its DimSize needs 3"},
+      {{"LIST", "l1.raw\n\nl3.raw\n"}, "empty file name"},      // MetaIO indexes an empty name at -1
+      {{"LIST", "l1.raw\nl2.raw\nnothing.raw\n"}, "is missing"},
+      {{"LIST", "l1.raw\nl2.raw\nshort.raw\n"}, "pixel data truncated: 5 bytes where the header promises 16"},
+      {{"LIST", "l1.raw\nl2.raw\n.\n"}, "a folder"},
+  };
+  std::ofstream(dir / "short.raw", std::ios::binary) << "12345";
+  for (const auto& [form, want] : bad) {
+    try {
+      (void)read_volume(header(form.first, form.second));
+      ADD_FAILURE() << form.first << " was read";
+    } catch (const InvalidData& e) {
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << form.first << ": " << e.what();
     }
   }
 }
