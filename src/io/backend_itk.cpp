@@ -339,6 +339,9 @@ DataPlace scan_meta(const fs::path& path) {
   // must be there, whole.
   const bool list = data_file.rfind("LIST", 0) == 0;
   if (list || data_file.find('%') != std::string::npos) {
+    // Without NDims, or with fewer DimSize values, MetaIO refuses the header or reads a size of 0,
+    // which ITK's reader and the dimension check refuse.
+    if (ndims < 1 || std::ssize(dims) < ndims) return d;
     long long files = 1;  // LIST [D]: one file per D-dimensional block, D = NDims - 1 by default
     if (list) {
       std::istringstream in(data_file.substr(4));

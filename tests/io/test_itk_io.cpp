@@ -198,6 +198,10 @@ TEST_F(VolumeIo, MetaImageSliceListWithAMissingOrShortSliceIsRefusedNotReadAsZer
       {{"LIST", "l1.raw\nl2.raw\n.\n"}, "a folder"},
   };
   std::ofstream(dir / "short.raw", std::ios::binary) << "12345";
+  {  // a slice list without NDims (the scan read DimSize's axes before it was told how many: found by fuzzing)
+    std::ofstream(dir / "n.mhd") << "ObjectType = Image\nDimSize = 4 4 3\nElementType = MET_UCHAR\nElementDataFile = LIST\nl1.raw\n";
+    EXPECT_THROW((void)read_volume(dir / "n.mhd"), InvalidData);
+  }
   for (const auto& [form, want] : bad) {
     try {
       (void)read_volume(header(form.first, form.second));
