@@ -23,6 +23,7 @@
 #include <cstring>
 #include <optional>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -188,8 +189,10 @@ struct DataPlace {
   std::string data_file;       // empty: after the header
   std::uintmax_t header_end = 0, skip = 0;
   long long header_size = 0;   // MetaImage HeaderSize as written (-1: the data end the file)
-  std::vector<std::string> slice_names;  // a MetaImage slice list: the files it names
+  std::vector<std::string> slice_names;  // a MetaImage slice list (LIST): the files it names
   long long slice_files_needed = 0;      // and how many its DimSize needs
+  long long pattern_files = 0;           // how many a slice pattern names
+  std::function<std::string(long long)> slice_name;  // a slice pattern: the k-th file's name
 };
 
 // A MetaImage slice list "ElementDataFile = PATTERN [MIN [MAX [STEP]]]", checked the way MetaIO
@@ -200,7 +203,10 @@ struct DataPlace {
 // least 1. MetaIO splits the value into words at spaces only and copies each word, unbounded, into
 // 80 bytes (MET_StringToWordArray: a longer word overran the heap, found by fuzzing), so no word
 // may be longer than 79 characters. `val` is the value as MetaIO sees it (up to a NUL byte).
-std::vector<std::string> check_slice_pattern(const std::string& p, const std::string& val, long long slices) {
+// Returns the number of files MetaIO opens and, through `name`, the k-th one's name (made when
+// asked: a header may claim billions of slices, which the dimension check refuses later).
+long long check_slice_pattern(const std::string& p, const std::string& val, long long slices,
+                              std::function<std::string(long long)>& name) {
   std::vector<std::string> w;
   for (std::size_t i = 0; i < val.size();) {
     if (val[i] == ' ') {
@@ -253,16 +259,15 @@ std::vector<std::string> check_slice_pattern(const std::string& p, const std::st
   const std::string width = w[0].substr(conv + 1, conv_end - conv - 1), head = w[0].substr(0, conv),
                     tail = w[0].substr(conv_end + 1);
   const bool as_unsigned = w[0][conv_end] == 'u';
-  std::vector<std::string> names;
-  for (long long k = 0; k < count && k <= kMaxSliceFiles; ++k) {
+  const std::string fmt = "%" + width + (as_unsigned ? "llu" : "lld");
+  name = [=](long long k) {
     const long long i = lo + k * step;
     char number[32];
-    const std::string fmt = "%" + width + (as_unsigned ? "llu" : "lld");
     if (as_unsigned) std::snprintf(number, sizeof number, fmt.c_str(), (unsigned long long)(unsigned int)(int)i);
     else std::snprintf(number, sizeof number, fmt.c_str(), i);
-    names.push_back(head + number + tail);
-  }
-  return names;
+    return head + number + tail;
+  };
+  return count;
 }
 
 // MetaImage, read the way MetaIO reads it: a field name runs from the first character that is not
@@ -289,7 +294,8 @@ DataPlace scan_meta(const fs::path& path) {
   int ndims = 0;
   std::vector<long long> dims;           // DimSize
   long long slices = 0;                  // the last DimSize value (0: none yet)
-  std::vector<std::string> pattern;      // the files a slice pattern names
+  long long pattern_files = 0;           // the files a slice pattern names
+  std::function<std::string(long long)> pattern;
   for (int c = next(); c != EOF; c = next()) {
     if (c == ' ' || c == '\r' || c == '\n' || c == '\t') continue;
     key.clear();
@@ -326,7 +332,7 @@ DataPlace scan_meta(const fs::path& path) {
     }
     if (key == "ElementDataFile") {
       val.resize(std::min(val.find('\0'), val.size()));  // MetaIO's copy is a C string
-      if (val.rfind("LIST", 0) != 0 && val.find('%') != std::string::npos) pattern = check_slice_pattern(p, val, slices);
+      if (val.rfind("LIST", 0) != 0 && val.find('%') != std::string::npos) pattern_files = check_slice_pattern(p, val, slices, pattern);
       data_file = val;
       found = true;
       break;
@@ -357,7 +363,11 @@ DataPlace scan_meta(const fs::path& path) {
       }
     } else {
       files = slices;
-      d.slice_names = std::move(pattern);
+      d.slice_name = std::move(pattern);
+      d.slice_names.resize(0);
+      d.slice_files_needed = files;
+      d.pattern_files = pattern_files;
+      return d;
     }
     d.slice_files_needed = files;
     return d;
@@ -443,11 +453,13 @@ void check_block(const std::string& p, const fs::path& file, std::uintmax_t head
 void check_data(const fs::path& path, const DataPlace& d, std::uintmax_t need) {
   const std::string p = path.string();
   if (d.slice_files_needed > 0) {
-    if (std::ssize(d.slice_names) < d.slice_files_needed)
-      throw InvalidData("'" + p + "': its slice list names " + std::to_string(d.slice_names.size()) +
+    const long long named = d.slice_name ? d.pattern_files : std::ssize(d.slice_names);
+    if (named < d.slice_files_needed)
+      throw InvalidData("'" + p + "': its slice list names " + std::to_string(named) +
                         " files where its DimSize needs " + std::to_string(d.slice_files_needed));
     const std::uintmax_t each = need / std::uintmax_t(d.slice_files_needed);
-    for (const auto& name : d.slice_names) {
+    for (long long k = 0; k < d.slice_files_needed; ++k) {  // the first missing one ends the walk
+      const std::string name = d.slice_name ? d.slice_name(k) : d.slice_names[std::size_t(k)];
       if (name.empty()) throw InvalidData("'" + p + "': its slice list holds an empty file name");
       const std::uintmax_t size = data_file_size(path, name);  // there, and a regular file
       const fs::path file = fs::path(name).is_absolute() ? fs::path(name) : path.parent_path() / name;
