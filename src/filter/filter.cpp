@@ -98,4 +98,42 @@ std::size_t fill_cavities(Mask& m, std::size_t max_voxels) {
   return filled;
 }
 
+Mask majority_filter(const Mask& m) {
+  const Index3 n = m.dims();
+  const std::size_t sy = std::size_t(n[0]), sz = sy * std::size_t(n[1]);
+  // Box sums of 3 along x, then y, then z (counts up to 27 fit a byte); outside counts 0.
+  std::vector<std::uint8_t> a(m.size()), b(m.size());
+  tbb::parallel_for(0, n[2], [&](int k) {
+    for (int j = 0; j < n[1]; ++j) {
+      const std::size_t row = std::size_t(k) * sz + std::size_t(j) * sy;
+      for (int i = 0; i < n[0]; ++i) {
+        int c = m.values()[row + std::size_t(i)] != 0;
+        if (i > 0) c += m.values()[row + std::size_t(i) - 1] != 0;
+        if (i + 1 < n[0]) c += m.values()[row + std::size_t(i) + 1] != 0;
+        a[row + std::size_t(i)] = std::uint8_t(c);
+      }
+    }
+  });
+  auto pass = [&](const std::vector<std::uint8_t>& from, std::vector<std::uint8_t>& to, int axis) {
+    const std::size_t step = axis == 1 ? sy : sz;
+    const int len = n[axis];
+    tbb::parallel_for(0, n[2], [&](int k) {
+      for (int j = 0; j < n[1]; ++j)
+        for (int i = 0; i < n[0]; ++i) {
+          const std::size_t at = std::size_t(k) * sz + std::size_t(j) * sy + std::size_t(i);
+          const int c = axis == 1 ? j : k;
+          int s = from[at];
+          if (c > 0) s += from[at - step];
+          if (c + 1 < len) s += from[at + step];
+          to[at] = std::uint8_t(s);
+        }
+    });
+  };
+  pass(a, b, 1);
+  pass(b, a, 2);
+  Mask out(m.geometry(), 0);
+  for (std::size_t i = 0; i < m.size(); ++i) out.values()[i] = a[i] >= 14;
+  return out;
+}
+
 }  // namespace voxrig

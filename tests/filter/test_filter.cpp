@@ -155,3 +155,45 @@ TEST(Filter, FillCavitiesEqualsABruteForceLabellingOnRandomMasks) {
     }
   }
 }
+
+// The 3x3x3 vote by hand: a lone speck goes, a one-voxel hole in a block fills, a block's
+// interior and faces stay, its corners (8 of 27 neighbours) and edges (12 of 27) go.
+TEST(Filter, MajorityVoteRemovesSpeckAndFillsAHoleAndKeepsABlocksInside) {
+  Mask speck(fixtures::dims(5, 5, 5), 0);
+  speck(2, 2, 2) = 1;
+  const Mask gone = majority_filter(speck);
+  for (const auto v : gone.values()) EXPECT_EQ(v, 0);
+  Mask block(fixtures::dims(9, 9, 9), 0);
+  for (int z = 1; z < 8; ++z)
+    for (int y = 1; y < 8; ++y)
+      for (int x = 1; x < 8; ++x) block(x, y, z) = 1;
+  block(4, 4, 4) = 0;  // a hole
+  const Mask v = majority_filter(block);
+  EXPECT_EQ(v(4, 4, 4), 1);
+  EXPECT_EQ(v(1, 4, 4), 1);  // a face voxel: 18 of 27
+  EXPECT_EQ(v(1, 1, 4), 0);  // an edge voxel: 12 of 27
+  EXPECT_EQ(v(1, 1, 1), 0);  // a corner: 8 of 27
+  EXPECT_EQ(v(0, 4, 4), 0);  // outside, next to a face: 9 of 27
+  EXPECT_EQ(v.geometry().dims, block.geometry().dims);
+}
+
+// Against counting each voxel's 27 neighbours, on seeded random masks of odd sizes (the grid's
+// faces count as background).
+TEST(Filter, MajorityVoteEqualsABruteForceCountOnRandomMasks) {
+  for (std::uint32_t seed = 1; seed <= 10; ++seed) {
+    std::mt19937 rng(seed);
+    std::bernoulli_distribution on(0.3 + 0.05 * (seed % 7));
+    Mask m(fixtures::dims(7 + int(seed % 5), 6 + int(seed % 3), 5 + int(seed % 4)), 0);
+    for (auto& x : m.values()) x = on(rng) ? 1 : 0;
+    const Mask fast = majority_filter(m);
+    for (int z = 0; z < m.nz(); ++z)
+      for (int y = 0; y < m.ny(); ++y)
+        for (int x = 0; x < m.nx(); ++x) {
+          int c = 0;
+          for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+              for (int dx = -1; dx <= 1; ++dx) c += m.at_or(x + dx, y + dy, z + dz) != 0;
+          ASSERT_EQ(fast(x, y, z), c >= 14 ? 1 : 0) << "seed " << seed << " at " << x << "," << y << "," << z;
+        }
+  }
+}

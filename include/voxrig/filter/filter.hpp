@@ -25,4 +25,11 @@ double roughness(const Mask& m, double sigma = 1.5);
 /// max_voxels + 1 voxels or at a face. Single-threaded.
 std::size_t fill_cavities(Mask& m, std::size_t max_voxels);
 
+/// The 3x3x3 majority vote: a voxel is object when at least 14 of the 27 voxels of its
+/// neighbourhood (itself included; outside the grid counts as background) are. It removes a
+/// surface's voxel-scale speckle (single voxels flipped in or out) and keeps any part at least
+/// about 3 voxels thick; a one-voxel wire is thinned or cut. O(N) by separable box counts,
+/// parallel over slices.
+Mask majority_filter(const Mask& m);
+
 }  // namespace voxrig
