@@ -426,9 +426,11 @@ Assignment score_quadruped(const Graph& g, int h, int tail, std::array<int, 2> f
     rule(tv.dot(fwd) <= 0.2 && tv.dot(down) <= 0.8 && g.median(tail, P, h) != C, "tail",
          sq(std::max(0.0, tv.dot(fwd) + 0.5)));
   }
-  // The neck and head are thicker than a tail.
+  // The neck and head are thicker than a tail, measured on their outer halves (short of the
+  // tips): the path from the pelvis may run through the rump for a third of its length before the
+  // tail leaves it (a noisy horse's, where the whole path's mean made the tail the thicker).
   if (tail >= 0) {
-    const double rn = mean_radius(g, g.path(C, h), 0.1, 0.6), rt = mean_radius(g, g.path(P, tail), 0.1, 0.6);
+    const double rn = mean_radius(g, g.path(C, h), 0.5, 0.9), rt = mean_radius(g, g.path(P, tail), 0.5, 0.9);
     rule(rn > rt, "head", sq(std::max(0.0, rt / std::max(rn, 1e-9) - 0.8)) * 4);
   }
   const double lf0 = g.dist(C, front[0]), lf1 = g.dist(C, front[1]), lh0 = g.dist(P, hind[0]), lh1 = g.dist(P, hind[1]);
@@ -1019,6 +1021,10 @@ TemplateOutcome fit_template(SkeletonTree& t, Bridged& b, const RestObject* obj,
     Try best;
     best.templ = tp;
     for (const auto& [K, tail] : counts) {
+      // A quadruped is fitted without a tail only where no tail fits: with five ends the sixth,
+      // however long, goes unassigned, and its fit can cost less than the whole body's (a noisy
+      // wolf's tail fitted as its head, the head left out).
+      if (!tail && tp == RigTemplate::quadruped && best.as.cost < 1e300) break;
       const Ends e = prominent_ends(g, K, progress);
       std::string why;
       if (int(e.ends.size()) < K) {
