@@ -7,7 +7,9 @@ one: the mask blurred (Gaussian, 1 voxel) plus Gaussian noise (amplitude AMP, bl
 above one half, its largest piece. The elbow and the wrist are the humanoid template's on the
 smooth figure; the noisy rig's joint nearest that elbow is turned by 60 degrees, and the forearm's
 rest voxels (within two radii of the elbow-to-wrist segment, its first two radii left out) that
-are still object afterwards are "left behind".
+are still object afterwards are "left behind". Beside it: the surface's measures of noise
+(`--json`'s surface_noise), the template `--template auto` picks with the votes it took, and the
+rig with `--denoise on`.
 
 usage: bench/rig_noise.py VOXRIG [--work DIR]
 """
@@ -57,7 +59,8 @@ def main():
     elbow, wrist = truth["elbow.L"], truth["wrist.L"]
     cases = [("smooth", smooth)] + [(f"noise {amp} seed {s}", noisy(smooth, amp, s)) for amp in (0.4, 0.5, 0.6)
                                     for s in (1, 2, 3)]
-    print(f"{'surface':18s} {'joints':>6s} {'ends':>5s} {'elbow off mm':>12s} {'forearm left behind':>20s}")
+    print(f"{'surface':18s} {'joints':>6s} {'ends':>5s} {'elbow off mm':>12s} {'forearm left behind':>20s} "
+          f"{'share':>6s} {'/100f':>6s} {'auto: template, votes':>22s} {'--denoise on: joints, template':>31s}")
     for tag, m in cases:
         vol = work / "case.nrrd"
         voxrig.write(vol, m.astype(np.uint8), spacing=fig.spacing, origin=fig.origin)
@@ -81,7 +84,12 @@ def main():
         fore = (t > 0) & (t < 1) & (np.linalg.norm(pts - elbow, axis=1) > 2 * r) & (dist < 2 * r)
         left = float(posed[z[fore], y[fore], x[fore]].mean()) if fore.any() else float("nan")
         ends = sum(1 for j in joints if j["kind"] == "end")
-        print(f"{tag:18s} {out['joints']:6d} {ends:5d} {off:12.1f} {100 * left:19.1f}%")
+        auto = json.loads(run("rig", vol, "-o", work / "auto_rig.json", "--json", "-q"))
+        on = json.loads(run("rig", vol, "--template", "none", "--denoise", "on", "-o", work / "on_rig.json", "--json", "-q"))
+        on_auto = json.loads(run("rig", vol, "--denoise", "on", "-o", work / "on_rig.json", "--json", "-q"))
+        print(f"{tag:18s} {out['joints']:6d} {ends:5d} {off:12.1f} {100 * left:19.1f}% "
+              f"{out['surface_noise']['one_voxel_share']:6.2f} {out['surface_noise']['one_voxel_per_100_faces']:6.2f} "
+              f"{auto['template']:>18s}, {auto['denoise_votes']} {on['joints']:25d}, {on_auto['template']}")
 
 
 if __name__ == "__main__":

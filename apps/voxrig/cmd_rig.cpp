@@ -17,7 +17,7 @@ void register_rig(CLI::App& app) {
     TreeOptions tree;
     RigOptions rig;
     bool rigid = false;
-    std::string templ = "auto", detail = "body", frame = "auto";
+    std::string templ = "auto", detail = "body", frame = "auto", denoise = "auto";
     LabelFlags labels;
     OutputSwitches sw;
   };
@@ -45,6 +45,10 @@ void register_rig(CLI::App& app) {
   c->add_option("--fill-cavities", o->rig.fill_cavities,
                 "fill the object's enclosed holes of at most N voxels first (a noisy scan's); 0 keeps them")
       ->capture_default_str();
+  c->add_option("--denoise", o->denoise,
+                "rig the object's 3x3x3 majority vote: auto (where the skeleton says the surface is noisy, as a "
+                "thresholded scan's), on or off")
+      ->capture_default_str();
   c->add_option("--thinness", o->skel.thinness, "TP in the DT's unit (as voxrig skeleton)");
   c->add_option("--alpha", o->tree.alpha, "connectivity, [0, 1]")->capture_default_str();
   c->add_flag("--lossless", o->skel.lossless, "add the centres of maximal balls: regrowth equals the object");
@@ -56,6 +60,7 @@ void register_rig(CLI::App& app) {
   c->callback([o] {
     o->rig.blend = !o->rigid;
     o->rig.templ = parse_rig_template(o->templ);
+    o->rig.denoise = parse_denoise(o->denoise);
     if (o->frame != "auto" && o->frame != "fit" && o->frame != "lps")
       throw InvalidArgument("--frame must be auto, fit or lps, not '" + o->frame + "'");
     if (o->frame == "auto") {
@@ -102,6 +107,10 @@ void register_rig(CLI::App& app) {
                   {"template_note", st.template_note.empty() ? nlohmann::json(nullptr) : nlohmann::json(st.template_note)},
                   {"fit_cost", st.fit_cost},
                   {"cavities_filled", st.cavities_filled},
+                  {"denoised", st.denoised},
+                  {"denoise_votes", st.votes},
+                  {"surface_noise", {{"one_voxel_share", st.one_voxel_share},
+                                     {"one_voxel_per_100_faces", st.one_voxel_per_100_faces}}},
                   {"frame", st.templ == "none" ? nlohmann::json(nullptr)
                                                 : nlohmann::json{{"source", st.frame_source},
                                                                  {"up", {st.up.x(), st.up.y(), st.up.z()}},
@@ -109,6 +118,7 @@ void register_rig(CLI::App& app) {
                                                                  {"left", {st.left.x(), st.left.y(), st.left.z()}}}},
                   {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
+      if (st.denoised) std::cerr << "rig: the surface is noisy; its 3x3x3 majority vote is rigged (--denoise off keeps it)\n";
       if (!st.template_note.empty()) std::cerr << "rig: " << st.template_note << "; the geometric rig is used\n";
       else if (st.templ != "none") std::cerr << "rig: the " << st.templ << " template fits\n";
       std::cerr << counted(std::uint64_t(st.joints), "joint") << ", " << counted(std::uint64_t(st.bones), "bone") << ", "

@@ -159,8 +159,8 @@ struct EditSession::Impl {
   std::string input;
   bool tree_input = false;
   std::optional<ObjectField> field;  // volume input
-  // The rig's field: the input's with its small enclosed cavities filled (RigOptions::
-  // fill_cavities), made the first time a rig needs it; unset where there was nothing to fill.
+  // The rig's field: rig_field()'s of the input (small enclosed cavities filled, a noisy surface's
+  // majority vote), made the first time a rig needs it; unset where it is the input's own.
   std::optional<ObjectField> rig_field;
   bool rig_field_made = false;
   SkeletonTree rest;
@@ -192,12 +192,14 @@ struct EditSession::Impl {
 
   RegrowOptions regrow_options() const { return {.fill_stretched_edges = opt.pose.blend}; }
 
-  // The field a rig is made from (rig_from_mask()'s: small cavities filled), made once.
+  // The field a rig is made from (rig_from_mask()'s, by rig_field()), made once.
   const ObjectField& rig_object_field(const EditSnapshot& s) {
     if (!rig_field_made) {
-      Mask m = field->mask;
-      if (fill_cavities(m, std::size_t(opt.rig_options.fill_cavities)) > 0)
-        rig_field.emplace(field_from_mask(std::move(m), s.skeleton, null_progress(), nullptr, input));
+      RigOptions ro = opt.rig_options;
+      ro.significance = s.significance;
+      ro.bones = s.bones;
+      RigField f = voxrig::rig_field(field->mask, s.skeleton, s.tree, ro, null_progress(), nullptr, nullptr, input);
+      if (!f.own) rig_field.emplace(std::move(f.field));
       rig_field_made = true;
     }
     return rig_field ? *rig_field : *field;

@@ -582,6 +582,46 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
   const Index3 lo = L.entry.box.lo;
   const std::string name = "label " + std::to_string(L.entry.label);
   try {
+    if (opt.rig) {
+      // rig_field() on the label's box, as `rig --label L` on the whole grid: the cavities filled,
+      // a noisy surface's votes, the better rig. The tree is built on full-grid indexes, and the
+      // rig bridges through the object on the whole grid (its paths and pieces, in full-grid
+      // indexes, so that its arithmetic is the whole-grid rig's to the last bit). The mask is
+      // zero pages but for the label's box (calloc maps them lazily), and the radii are the box
+      // field's.
+      const RigMaker make = [&](const ObjectField& f, Skeleton s, RigStats* st) {
+        if (pieces) {
+          std::vector<char> has;
+          drop_dust(s, L, P, opt.dust, ny, has);
+        }
+        if (s.voxels.empty())
+          throw InvalidData("no voxel of a piece over --dust " + std::to_string(opt.dust) + " passes thinness " +
+                            std::to_string(s.thinness) + ": lower the thinness");
+        out.skeletal_voxels = s.voxels.size();
+        const SkeletonTree tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);
+        const std::size_t n = grid.voxel_count();
+        std::shared_ptr<std::uint8_t> zeros(static_cast<std::uint8_t*>(std::calloc(n, 1)), std::free);
+        if (!zeros) throw OverBudget("cannot map a " + format_bytes(n) + " mask for label " + std::to_string(L.entry.label));
+        Mask full = Mask::borrow(grid, zeros.get(), zeros);
+        const Index3 e = f.mask.dims();
+        for (int z = 0; z < e[2]; ++z)
+          for (int y = 0; y < e[1]; ++y)
+            std::copy_n(f.mask.data() + f.mask.index(0, y, z), e[0], full.data() + full.index(lo[0], y + lo[1], z + lo[2]));
+        const bool euclid = f.metric.kind == MetricKind::euclidean;
+        RestObject obj;
+        obj.mask = &full;
+        obj.radius = [&f, euclid, lo](const Index3& v) {
+          const int x = v[0] - lo[0], y = v[1] - lo[1], z = v[2] - lo[2];
+          return euclid ? euclidean_radius(f.euclidean.at2(x, y, z)) : double(f.chamfer.at(x, y, z));
+        };
+        return build_rig(tree, *opt.rig, &obj, progress, st);
+      };
+      RigField rf = rig_field(box_mask(L, grid), r, opt.tree, *opt.rig, progress, nullptr, nullptr, name, make);
+      out.nodes = rf.rig.nodes.size();
+      out.joints = rf.rig.rig ? rf.rig.rig->joints.size() : 0;
+      out.tree = std::move(rf.rig);
+      return out;
+    }
     std::optional<ObjectField> f;  // the box's field (not when tiled)
     std::function<double(int, int, int)> box_dt;
     std::vector<SkeletalVoxel> deepest;
@@ -593,7 +633,6 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
                           [&](int x, int y, int z) { return shared->at({x + lo[0], y + lo[1], z + lo[2]}); }, deepest);
     } else {
       Mask box = box_mask(L, grid);
-      if (opt.rig) fill_cavities(box, std::size_t(opt.rig->fill_cavities));  // as rig_from_mask()
       f.emplace(field_from_mask(std::move(box), r, progress, nullptr, name));
       const bool euclid = f->metric.kind == MetricKind::euclidean;
       box_dt = [&f, euclid](int x, int y, int z) {
@@ -650,23 +689,6 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
     } else {
       // The tree is built on full-grid indexes: the very input `--label L` gives the MST.
       tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);
-    }
-    if (opt.rig) {
-      // The rig bridges through the object on the whole grid (its paths and pieces, in full-grid
-      // indexes, so that its arithmetic is the whole-grid rig's to the last bit). The mask is
-      // zero pages but for the label's box (calloc maps them lazily), and the radii are the box
-      // field's, moved.
-      const std::size_t n = grid.voxel_count();
-      std::shared_ptr<std::uint8_t> zeros(static_cast<std::uint8_t*>(std::calloc(n, 1)), std::free);
-      if (!zeros) throw OverBudget("cannot map a " + format_bytes(n) + " mask for label " + std::to_string(L.entry.label));
-      Mask full = Mask::borrow(grid, zeros.get(), zeros);
-      for (const Run& run : L.runs)
-        std::fill_n(full.data() + full.index(run.x0, int(run.row % std::uint32_t(ny)), int(run.row / std::uint32_t(ny))),
-                    run.len, std::uint8_t(1));
-      RestObject obj;
-      obj.mask = &full;
-      obj.radius = [&box_dt, lo](const Index3& v) { return box_dt(v[0] - lo[0], v[1] - lo[1], v[2] - lo[2]); };
-      tree = build_rig(tree, *opt.rig, &obj, progress);
     }
     out.nodes = tree.nodes.size();
     out.joints = tree.rig ? tree.rig->joints.size() : 0;

@@ -137,23 +137,136 @@ SkeletonTree rig_from_source(const VolumeSource& src, const SkeletonOptions& so,
   return rig_from_mask(std::move(m), r, to, ro, progress, t, stats, src.path);
 }
 
-SkeletonTree rig_from_mask(Mask mask, const ResolvedSkeleton& r, const TreeOptions& to, const RigOptions& ro,
-                           Progress& progress, Timings* t, RigStats* stats, const std::string& source) {
+SurfaceNoise surface_noise(const Skeleton& s, const Mask& object) {
+  SurfaceNoise out;
+  if (s.voxels.empty()) return out;
+  const auto& sp = s.grid.spacing;
+  const double one = 1.01 * std::min({sp[0], sp[1], sp[2]}), u = s.metric.unit_mm(s.grid);
+  std::size_t thin = 0;
+  for (const auto& v : s.voxels) thin += v.dt * u <= one;
+  const std::size_t faces = boundary_faces(object);
+  out.one_voxel_share = double(thin) / double(s.voxels.size());
+  out.one_voxel_per_100_faces = faces ? 100.0 * double(thin) / double(faces) : 0.0;
+  out.noisy = s.voxels.size() >= 50 && (out.one_voxel_share >= 0.45 || out.one_voxel_per_100_faces >= 2.5);
+  out.rough = s.voxels.size() >= 50 && out.one_voxel_per_100_faces >= 0.12;
+  return out;
+}
+
+RigField rig_field(Mask mask, const ResolvedSkeleton& r, const TreeOptions& to, const RigOptions& ro, Progress& progress,
+                   Timings* t, RigStats* stats, const std::string& source, const RigMaker& maker) {
   ro.validate();
   to.validate();
-  if (ro.fill_cavities > 0 && mask.values().borrowed()) {  // a caller's array (NumPy's) is never written
+  using D = RigOptions::Denoise;
+  if ((ro.fill_cavities > 0 || ro.denoise != D::off) && mask.values().borrowed()) {  // a caller's array (NumPy's) is never written
     Mask own = mask;  // a copy owns its values
     mask = std::move(own);
   }
-  const std::size_t filled = timed(t, "cavities", [&] { return fill_cavities(mask, std::size_t(ro.fill_cavities)); });
+  std::size_t filled = timed(t, "cavities", [&] { return fill_cavities(mask, std::size_t(ro.fill_cavities)); });
   progress.check();
-  const ObjectField f = field_from_mask(std::move(mask), r, progress, t, source);
-  const Skeleton s = skeleton_from_field(f, r, progress, t);
-  const SkeletonTree tree = timed(t, "tree", [&] { return build_skeleton_tree(s, to, progress); });
-  const RestObject obj = rest_object(f);
-  SkeletonTree rig = timed(t, "rig", [&] { return build_rig(tree, ro, &obj, progress, stats); });
-  if (stats) stats->cavities_filled = filled;
-  return rig;
+  // The object's vote, its cavities filled; none where the vote takes more than a quarter of the
+  // object (a part about a voxel thin, which no vote keeps: noisy bodies lose 4-10 %).
+  auto vote = [&](const Mask& m) -> std::optional<Mask> {
+    Mask v = timed(t, "denoise", [&] { return majority_filter(m); });
+    progress.check();
+    std::size_t kept = 0, before = 0;
+    for (std::size_t i = 0; i < m.size(); ++i) before += m.values()[i] != 0, kept += m.values()[i] != 0 && v.values()[i] != 0;
+    if (before == 0 || 4 * kept < 3 * before) return std::nullopt;
+    fill_cavities(v, std::size_t(ro.fill_cavities));
+    return v;
+  };
+  struct Made {
+    RigField out;
+    RigStats st;
+    std::optional<InvalidData> failed;  // a forced template that did not fit
+  };
+  auto make = [&](ObjectField f, std::optional<Skeleton> s, bool own) {
+    Made m{{std::move(f), SkeletonTree{}, own}, {}, std::nullopt};
+    if (!s) s = skeleton_from_field(m.out.field, r, progress, t);
+    try {
+      if (maker) {
+        m.out.rig = maker(m.out.field, std::move(*s), &m.st);
+      } else {
+        const SkeletonTree tree = timed(t, "tree", [&] { return build_skeleton_tree(*s, to, progress); });
+        const RestObject obj = rest_object(m.out.field);
+        m.out.rig = timed(t, "rig", [&] { return build_rig(tree, ro, &obj, progress, &m.st); });
+      }
+    } catch (const InvalidData& e) {
+      m.failed = e;
+    }
+    return m;
+  };
+  // The votes in a row while the skeleton says the surface is noisy (speckle of two voxels takes
+  // two), at most kMaxVotes; `on` votes at least once. Empty where no vote could be taken; `now`
+  // is the last vote's surface.
+  constexpr int kMaxVotes = 3;
+  int votes = 0;
+  SurfaceNoise now;
+  auto voted = [&](const Mask& m, bool at_least_one) -> std::optional<ObjectField> {
+    std::optional<ObjectField> out;
+    while (votes < kMaxVotes && (now.noisy || (at_least_one && !out))) {
+      std::optional<Mask> v = vote(out ? out->mask : m);
+      if (!v) break;
+      out = field_from_mask(std::move(*v), r, progress, t, source);
+      ++votes;
+      now = surface_noise(skeleton_from_field(*out, r, progress, t), out->mask);
+    }
+    return out;
+  };
+  auto missed = [&](const Made& m) { return m.failed || (ro.templ != RigTemplate::none && m.st.templ == "none"); };
+  // A vote's rig is better where a template fits it and none fits the object (or a forced one
+  // fails on the object), or, with no template either way, where it has at most three quarters of
+  // the joints. Otherwise the object is rigged as it is, its pieces and specks all kept (a
+  // thresholded MRI's vote rigs no better, and would drop 121 of its 133 pieces).
+  auto better = [](const Made& v, const Made& base) {
+    if (v.failed) return false;
+    if (base.failed) return true;
+    if (v.st.templ != "none") return base.st.templ == "none";
+    return base.st.templ == "none" && 4 * v.st.joints <= 3 * base.st.joints;
+  };
+  ObjectField f = field_from_mask(std::move(mask), r, progress, t, source);
+  SurfaceNoise noise;
+  std::optional<Skeleton> s;
+  if (ro.denoise != D::off) {
+    s = skeleton_from_field(f, r, progress, t);
+    noise = now = surface_noise(*s, f.mask);
+  }
+  std::optional<Made> base, w;
+  // The object's own rig, unless `on` has a vote to rig instead.
+  std::optional<ObjectField> v;
+  if (ro.denoise == D::on || (ro.denoise == D::automatic && noise.noisy)) v = voted(f.mask, ro.denoise == D::on);
+  if (!v || ro.denoise != D::on) base = make(std::move(f), std::move(s), filled == 0);
+  // A rough surface whose rig (the object's or the votes') fits no template gets one vote more:
+  // it may let one fit (a lightly noisy scan; speckle a vote leaves rough).
+  const bool rough_miss = ro.denoise == D::automatic && now.rough && votes < kMaxVotes;
+  if (v) {
+    w = make(std::move(*v), std::nullopt, false);
+    if (rough_miss && missed(*w) && (!base || missed(*base)))
+      if (std::optional<Mask> m = vote(w->out.field.mask)) {
+        Made x = make(field_from_mask(std::move(*m), r, progress, t, source), std::nullopt, false);
+        if (!missed(x)) w = std::move(x), ++votes;
+      }
+  } else if (rough_miss && base && missed(*base)) {
+    if (std::optional<Mask> m = vote(base->out.field.mask)) {
+      Made x = make(field_from_mask(std::move(*m), r, progress, t, source), std::nullopt, false);
+      if (!missed(x)) w = std::move(x), votes = 1;  // a rough surface's vote only for a template
+    }
+  }
+  std::optional<Made> made;
+  if (w && (!base || better(*w, *base))) made = std::move(w);
+  else made = std::move(base), votes = 0;
+  if (made->failed) throw *made->failed;
+  made->st.cavities_filled = filled;
+  made->st.denoised = votes > 0;
+  made->st.votes = votes;
+  made->st.one_voxel_share = noise.one_voxel_share;
+  made->st.one_voxel_per_100_faces = noise.one_voxel_per_100_faces;
+  if (stats) *stats = made->st;
+  return std::move(made->out);
+}
+
+SkeletonTree rig_from_mask(Mask mask, const ResolvedSkeleton& r, const TreeOptions& to, const RigOptions& ro,
+                           Progress& progress, Timings* t, RigStats* stats, const std::string& source) {
+  return rig_field(std::move(mask), r, to, ro, progress, t, stats, source).rig;
 }
 
 namespace {

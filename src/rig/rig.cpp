@@ -29,6 +29,22 @@ void RigOptions::validate() const {
   if (fill_cavities < 0) throw InvalidArgument("--fill-cavities must be a number of voxels >= 0");
 }
 
+RigOptions::Denoise parse_denoise(const std::string& name) {
+  if (name == "auto") return RigOptions::Denoise::automatic;
+  if (name == "on") return RigOptions::Denoise::on;
+  if (name == "off") return RigOptions::Denoise::off;
+  throw InvalidArgument("--denoise must be auto, on or off, not '" + name + "'");
+}
+
+std::string_view to_string(RigOptions::Denoise d) {
+  switch (d) {
+    case RigOptions::Denoise::automatic: return "auto";
+    case RigOptions::Denoise::on: return "on";
+    case RigOptions::Denoise::off: return "off";
+  }
+  return "auto";
+}
+
 namespace rig_detail {
 
 int Bridged::append_chain(int parent, const std::vector<Ball>& chain) {

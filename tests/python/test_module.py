@@ -140,6 +140,30 @@ def test_rig_fills_small_cavities_as_the_cli_does_and_never_writes_the_callers_a
         voxrig.rig(holed, fill_cavities=-1)
 
 
+def test_rig_votes_a_speckled_surface_away_as_the_cli_does(tmp_path):
+    # A slab whose surface voxels are flipped at random (a scan thresholded without smoothing):
+    # every speck is a skeletal voxel, and the rig grew ends all over it. denoise="auto" rigs its
+    # 3x3x3 majority vote (far fewer joints, as voxrig rig --denoise auto); "off" keeps the specks.
+    rng = np.random.default_rng(4)
+    m = np.zeros((24, 28, 64), np.uint8)
+    m[4:20, 6:22, 4:60] = 1
+    band = ndi.binary_dilation(m) & ~ndi.binary_erosion(m)
+    flip = band & (rng.random(m.shape) < 0.4)
+    m[flip] = 1 - m[flip]
+    m = (ndi.label(m, structure=np.ones((3, 3, 3)))[0] == 1).astype(np.uint8)
+    before = m.copy()
+    auto = voxrig.rig(m, template="none")
+    off = voxrig.rig(m, template="none", denoise="off")
+    assert np.array_equal(m, before)
+    assert 4 * len(auto.joints()) <= 3 * len(off.joints())
+    voxrig.write(tmp_path / "speckled.nrrd", m)
+    j = cli("rig", tmp_path / "speckled.nrrd", "--template", "none", "-o", tmp_path / "r.json")
+    assert j["denoised"] and j["denoise_votes"] >= 1 and j["joints"] == len(auto.joints())
+    assert j["surface_noise"]["one_voxel_share"] >= 0.45
+    with pytest.raises(voxrig.InvalidArgument):
+        voxrig.rig(m, denoise="maybe")
+
+
 def test_a_tree_written_by_the_module_is_read_by_the_cli(insect, tmp_path):
     t = voxrig.skeleton(voxrig.read(insect), lossless=True)
     t.to_json(tmp_path / "m.json")

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <map>
 #include <random>
 #include <set>
 
@@ -143,6 +144,38 @@ TEST(Rig, BumpsOfOneOrTwoVoxelsOnAThinLimbAreNeverLimbs) {
   EXPECT_LE(ends, 2) << "a bump became a limb";
 }
 
+// The largest piece (26-connected) of a mask.
+Mask largest_piece(const Mask& m) {
+  std::vector<int> label(m.size(), 0);
+  std::vector<std::size_t> size{0};
+  const std::size_t nx = std::size_t(m.nx()), ny = std::size_t(m.ny());
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    if (label[i] || !m.values()[i]) continue;
+    const int id = int(size.size());
+    size.push_back(0);
+    std::vector<std::size_t> stack{i};
+    label[i] = id;
+    while (!stack.empty()) {
+      const std::size_t v = stack.back();
+      stack.pop_back();
+      ++size.back();
+      const int x = int(v % nx), y = int(v / nx % ny), z = int(v / (nx * ny));
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int X = x + dx, Y = y + dy, Z = z + dz;
+            if (X < 0 || Y < 0 || Z < 0 || X >= m.nx() || Y >= m.ny() || Z >= m.nz()) continue;
+            const std::size_t q = m.index(X, Y, Z);
+            if (!label[q] && m.values()[q]) label[q] = id, stack.push_back(q);
+          }
+    }
+  }
+  const int big = int(std::max_element(size.begin(), size.end()) - size.begin());
+  Mask out(m.geometry(), 0);
+  for (std::size_t i = 0; i < m.size(); ++i) out.values()[i] = label[i] == big;
+  return out;
+}
+
 // The figure with a noisy surface, as a thresholded scan has one: the mask blurred (3x3x3 box)
 // plus blurred noise of amplitude `amp`, above one half; the largest piece (26-connected).
 Mask noisy_figure(const Mask& m, double amp, std::uint32_t seed) {
@@ -168,35 +201,11 @@ Mask noisy_figure(const Mask& m, double amp, std::uint32_t seed) {
     return g;
   };
   const std::vector<float> fa = blur(a), fn = blur(noise);
-  std::vector<int> label(a.size(), 0);
-  std::vector<std::size_t> size{0};
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (label[i] || fa[i] + 1.3f * fn[i] <= 0.5f) continue;
-    const int id = int(size.size());
-    size.push_back(0);
-    std::vector<std::size_t> stack{i};
-    label[i] = id;
-    while (!stack.empty()) {
-      const std::size_t v = stack.back();
-      stack.pop_back();
-      ++size.back();
-      const int x = int(v % nx), y = int(v / nx % ny), z = int(v / (std::size_t(nx) * ny));
-      for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int X = x + dx, Y = y + dy, Z = z + dz;
-            if (X < 0 || Y < 0 || Z < 0 || X >= nx || Y >= ny || Z >= nz) continue;
-            const std::size_t q = at(X, Y, Z);
-            if (!label[q] && fa[q] + 1.3f * fn[q] > 0.5f) label[q] = id, stack.push_back(q);
-          }
-    }
-  }
-  const int big = int(std::max_element(size.begin(), size.end()) - size.begin());
-  Mask out(m.geometry());
+  Mask above(m.geometry(), 0);
   for (int z = 0; z < nz; ++z)
     for (int y = 0; y < ny; ++y)
-      for (int x = 0; x < nx; ++x) out(x, y, z) = label[at(x, y, z)] == big;
-  return out;
+      for (int x = 0; x < nx; ++x) above(x, y, z) = fa[at(x, y, z)] + 1.3f * fn[at(x, y, z)] > 0.5f;
+  return largest_piece(above);
 }
 
 // A noisy surface's skeleton holds paths of one-voxel balls along its inside, parallel to the
@@ -238,6 +247,94 @@ TEST(Rig, OneVoxelCavitiesOfANoisyScanAreNoLimbs) {
   }
   EXPECT_GT(cavities, 0u);
   EXPECT_LT(filled_total, kept_total);
+}
+
+// Voxel speckle, as a scan thresholded without smoothing has it: each voxel of the one-voxel
+// band about the surface flipped with probability p; the largest piece (26-connected) kept.
+Mask speckled(const Mask& m, double p, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  Mask out = m;
+  for (int z = 0; z < m.nz(); ++z)
+    for (int y = 0; y < m.ny(); ++y)
+      for (int x = 0; x < m.nx(); ++x) {
+        const bool in = m(x, y, z) != 0;
+        const bool edge = in != (m.at_or(x - 1, y, z) != 0) || in != (m.at_or(x + 1, y, z) != 0) ||
+                          in != (m.at_or(x, y - 1, z) != 0) || in != (m.at_or(x, y + 1, z) != 0) ||
+                          in != (m.at_or(x, y, z - 1) != 0) || in != (m.at_or(x, y, z + 1) != 0);
+        if (u(rng) < p && edge) out(x, y, z) = !in;
+      }
+  return largest_piece(out);
+}
+
+// Speckle makes every surface voxel a skeletal voxel of its own: the skeleton's crust of
+// one-voxel balls grew limb-like ends all over the figure, no template fitted, and the geometric
+// rig filled its budget (49 joints). The rig now votes the speckle away (3x3x3 majority) where the
+// skeleton says the surface is noisy: the humanoid fits again, with the joints of the smooth
+// figure's fit. A clean figure is never voted.
+TEST(Rig, VoxelSpeckleOfAScanNoLongerHidesTheFiguresTemplate) {
+  const Figure fig = generate_figure(1);
+  const ResolvedSkeleton rs = SkeletonOptions{}.resolve(fig.mask.geometry());
+  RigStats clean;
+  const SkeletonTree smooth = rig_from_mask(fig.mask, rs, {}, RigOptions{}, null_progress(), nullptr, &clean);
+  ASSERT_EQ(clean.templ, "humanoid");
+  EXPECT_FALSE(clean.denoised);
+  EXPECT_LT(clean.one_voxel_share, 0.2);
+  // The figure's extent (its largest side, voxels), as the template bench measures joints in.
+  Index3 lo = fig.mask.dims(), hi{0, 0, 0};
+  for (int z = 0; z < fig.mask.nz(); ++z)
+    for (int y = 0; y < fig.mask.ny(); ++y)
+      for (int x = 0; x < fig.mask.nx(); ++x)
+        if (fig.mask(x, y, z))
+          lo = {std::min(lo[0], x), std::min(lo[1], y), std::min(lo[2], z)}, hi = {std::max(hi[0], x), std::max(hi[1], y), std::max(hi[2], z)};
+  const double extent = double(std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}) + 1);
+  std::map<std::string, Vec3> at;
+  for (const auto& j : smooth.rig->joints) at[j.name] = smooth.grid.index_to_world(smooth.nodes[std::size_t(j.node)].position);
+  for (const auto& [p, seed] : {std::pair{0.3, 1u}, std::pair{0.45, 2u}}) {
+    const Mask m = speckled(fig.mask, p, seed);
+    RigStats off, voted;
+    (void)rig_from_mask(m, rs, {}, RigOptions{.denoise = RigOptions::Denoise::off}, null_progress(), nullptr, &off);
+    EXPECT_EQ(off.templ, "none") << "p " << p << ": the bug this test is named after is gone without the vote";
+    const SkeletonTree r = rig_from_mask(m, rs, {}, RigOptions{}, null_progress(), nullptr, &voted);
+    EXPECT_TRUE(voted.denoised) << "p " << p;
+    EXPECT_GE(voted.votes, 1);
+    EXPECT_GT(voted.one_voxel_share, 0.45) << "p " << p;
+    ASSERT_EQ(voted.templ, "humanoid") << "p " << p << ": " << voted.template_note;
+    // The limbs' joints within 5 % of the figure's extent of the smooth figure's (the templates'
+    // goal). The torso's (spine, clavicles, shoulders) move by up to 11 %: on a figure this small
+    // they are placed along a torso chain of a dozen voxels.
+    int near = 0, named = 0;
+    for (const auto& j : r.rig->joints) {
+      const auto it = at.find(j.name);
+      const bool limb = j.name.starts_with("elbow") || j.name.starts_with("knee") || j.name.starts_with("wrist") ||
+                        j.name.starts_with("ankle") || j.name.starts_with("hip");
+      if (it == at.end() || !limb) continue;
+      ++named;
+      const double d = (r.grid.index_to_world(r.nodes[std::size_t(j.node)].position) - it->second).norm();
+      near += d <= 0.05 * extent;
+    }
+    EXPECT_EQ(named, 10) << "p " << p;
+    EXPECT_EQ(near, named) << "p " << p;
+    std::cout << "speckle p " << p << ": " << voted.votes << " vote(s), share " << voted.one_voxel_share << ", " << near
+              << " of " << named << " limb joints within 5 % of the extent (" << extent << " voxels) of the smooth figure's\n";
+  }
+}
+
+// A part a voxel thin is no noise: a vote would erase it, so none is taken (a vote may take at
+// most a quarter of the object), and the wire frame rigs as it is, even with --denoise on.
+TEST(Rig, AVoteThatWouldEraseAThinObjectIsNotTaken) {
+  Mask m(Geometry{.dims = {40, 40, 40}}, 0);
+  for (int a = 4; a < 36; ++a)
+    for (int b : {6, 20, 33}) m(a, b, 20) = 1, m(b, a, 20) = 1, m(20, b, a) = 1;
+  const ResolvedSkeleton rs = SkeletonOptions{}.resolve(m.geometry());
+  for (const auto d : {RigOptions::Denoise::automatic, RigOptions::Denoise::on}) {
+    RigStats st;
+    const SkeletonTree r = rig_from_mask(m, rs, {}, RigOptions{.templ = RigTemplate::none, .denoise = d}, null_progress(),
+                                         nullptr, &st);
+    EXPECT_EQ(st.votes, 0);
+    EXPECT_FALSE(st.denoised);
+    EXPECT_GE(r.nodes.size(), 50u);
+  }
 }
 
 TEST(Rig, InsectHasOneChainPerLegAndAntennaAtMostFortyJointsAndOnePiece) {

@@ -20,6 +20,8 @@ json_cmd joints.out '
 len(j["joints"]) <= 40 and sum(x["kind"] == "end" for x in j["joints"]) == 8 and
 all(all(k in x for k in ("name", "kind", "parent", "position", "world", "radius", "limits")) for x in j["joints"]) and
 j["joints"][0]["name"] == "root" and len({x["name"] for x in j["joints"]}) == len(j["joints"])' "$VOXRIG" joints rig.json --json
+json_check rig.out 'j["denoised"] is False and j["denoise_votes"] == 0 and j["surface_noise"]["one_voxel_share"] < 0.2 and "one_voxel_per_100_faces" in j["surface_noise"]'
+expect_error 2 "--denoise must be auto, on or off" rig_bad.json -- "$VOXRIG" rig insect.nrrd --denoise maybe -o rig_bad.json -q
 check "rig regrows" "$VOXRIG" reconstruct rig.json -o rig.nrrd -q
 json_cmd cmp.out 'j["object_pieces"] == 1 and j["rebuilt_pieces"] == 1 and j["extra"] == 0' "$VOXRIG" compare insect.nrrd rig.nrrd --json
 # The same names from run to run.

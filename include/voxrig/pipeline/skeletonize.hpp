@@ -16,6 +16,7 @@
 // the functions taking SkeletonOptions resolve them (SkeletonOptions::resolve) and hand the
 // ResolvedSkeleton to the steps, which check nothing again.
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -135,10 +136,42 @@ Skeleton merge_block_skeletons(std::vector<Skeleton> parts, std::string_view nam
 /// tree's radii). The field must outlive the result.
 RestObject rest_object(const ObjectField& field);
 
-/// The rig of a mask, as every front end makes it: its enclosed cavities of at most
-/// rig.fill_cavities voxels filled (stage "cavities"), then the DT, skeleton and tree (stages
-/// "distance" .. "tree") and the rig bridged through the filled object (stage "rig").
-/// stats->cavities_filled says how many voxels were filled.
+/// How noisy an object's surface is, by its skeleton: the share of skeletal voxels whose ball is
+/// one voxel (a radius of at most the least spacing), and those per 100 faces of the surface
+/// (filter.hpp, boundary_faces). Voxel-scale speckle makes a crust of one-voxel balls along the
+/// surface. Measured (cavities filled) on characters, insects, tubes and connectomics cells:
+/// clean shapes 0.00-0.06 and 0.00-0.08; thin clean cells (spines of one voxel) 0.31-0.34 and
+/// 1.1-1.2; thresholded noisy scans 0.09-0.89 and 0.14-6.3. `noisy`: a share of at least 0.45
+/// or at least 2.5 per 100 faces, on a skeleton of 50 voxels or more; `rough`: at least 0.12 per
+/// 100 faces (half again the clean shapes' most).
+struct SurfaceNoise {
+  double one_voxel_share = 0, one_voxel_per_100_faces = 0;
+  bool noisy = false, rough = false;
+};
+SurfaceNoise surface_noise(const Skeleton& skeleton, const Mask& object);
+
+/// The field a rig is made from and the rig made on it, as every front end makes them. The
+/// mask's enclosed cavities of at most rig.fill_cavities voxels are filled (stage "cavities"),
+/// then its DT, skeleton, tree and rig are made (stages "distance" .. "rig"). With rig.denoise
+/// automatic, the object's majority vote (filter.hpp, majority_filter; its cavities filled
+/// again) is rigged instead where the surface is noisy (surface_noise()), and where it is rough
+/// and no template fits the object (automatic) or the forced one fails: there the vote's rig is
+/// kept when a template fits it. `on` always rigs the vote, `off` never. A borrowed mask (a
+/// NumPy array) is copied before it is written. stats: the rig's, cavities_filled, denoised and
+/// the measures of the object's own surface.
+struct RigField {
+  ObjectField field;  // the rigged object's
+  SkeletonTree rig;
+  bool own = true;    // the field is the input mask's own (nothing filled, no vote)
+};
+/// `make`, when given, turns a field and its skeleton into the rig (a label folder's, which
+/// builds its tree on the whole grid's indexes); by default the tree and the rig of the field.
+using RigMaker = std::function<SkeletonTree(const ObjectField& field, Skeleton skeleton, RigStats* stats)>;
+RigField rig_field(Mask mask, const ResolvedSkeleton& skeleton, const TreeOptions& tree, const RigOptions& rig,
+                   Progress& progress = null_progress(), Timings* timings = nullptr, RigStats* stats = nullptr,
+                   const std::string& source = "the volume", const RigMaker& make = {});
+
+/// The rig of a mask, as every front end makes it: rig_field()'s rig.
 SkeletonTree rig_from_mask(Mask mask, const ResolvedSkeleton& skeleton, const TreeOptions& tree, const RigOptions& rig,
                            Progress& progress = null_progress(), Timings* timings = nullptr, RigStats* stats = nullptr,
                            const std::string& source = "the volume");

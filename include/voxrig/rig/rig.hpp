@@ -83,8 +83,19 @@ struct RigOptions {
   /// voxels (filter.hpp, fill_cavities): noise holes of a thresholded scan, each of which would
   /// shrink the DT around it and grow skeleton sheets that read as limbs. 0 keeps every cavity.
   int fill_cavities = 8;
+  /// A rig made from a volume whose surface is noisy (voxel-scale speckle, as a thresholded
+  /// scan's) may be made from the object's 3x3x3 majority vote (filter.hpp, majority_filter):
+  /// each speck is a skeletal voxel of its own, and the skeleton's crust of one-voxel balls
+  /// along the surface reads as limbs, so that no template fits. `automatic` votes where the
+  /// skeleton says the surface is noisy or rough (surface_noise() in pipeline/skeletonize.hpp)
+  /// and keeps the vote's rig where it is better (rig_field() there says how); `on` always
+  /// rigs the vote, `off` never.
+  enum class Denoise { automatic, on, off } denoise = Denoise::automatic;
   void validate() const;      // throws InvalidArgument
 };
+
+RigOptions::Denoise parse_denoise(const std::string& name);  // auto|on|off
+std::string_view to_string(RigOptions::Denoise d);
 
 /// The object a rig bridges through: its mask (on the tree's grid) and the rest DT at an
 /// object voxel, in the tree's metric unit.
@@ -102,6 +113,10 @@ struct RigStats {
   Vec3 up = Vec3::Zero(), front = Vec3::Zero(), left = Vec3::Zero();  // world
   std::string frame_source = "fit";  // "fit" (up x front), or "lps" (left = +x, patient_frame)
   std::size_t cavities_filled = 0;   // voxels of enclosed cavities filled first (rig_from_mask)
+  bool denoised = false;             // the object's majority vote was rigged (RigOptions::denoise)
+  int votes = 0;                     // how many votes in a row (up to 3: speckle of two voxels takes two)
+  double one_voxel_share = 0;        // the measure of noise: skeletal voxels whose ball is one voxel,
+  double one_voxel_per_100_faces = 0;  // per skeletal voxel and per 100 faces of the surface
 };
 
 /// The rigged tree: the input's nodes plus bridges, renumbered breadth-first (parents first),
