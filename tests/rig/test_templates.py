@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Template rigs on characters fleshed out from Rigify's metarigs (characters.py): the right
 template, the major joints near the metarig's, the names; shapes that fit no template keep the
-geometric rig with a reason, and a template forced on them fails in one line.
+geometric rig with a reason, a template forced on them fails in one line, and noisy scans of the
+bodies (voxel speckle, thresholded grey noise) still fit theirs.
 
 usage: test_templates.py VOXRIG WORKDIR
 """
@@ -34,6 +35,35 @@ def check(what, ok, detail=""):
 def run_json(cmd):
     r = subprocess.run(cmd, capture_output=True, text=True)
     return (json.loads(r.stdout) if r.returncode == 0 else None), r
+
+
+def noisy_volume(voxrig, src, out, kind, work, seed=1):
+    """`src` with a noisy surface, through raw files (the ASan build has no Python module):
+    'flip' flips each voxel of the one-voxel surface band with probability 0.3, 'grey' thresholds
+    the mask blurred by a voxel plus Gaussian noise of sigma 0.3 at one half."""
+    import numpy as np
+    from scipy import ndimage
+    info = json.loads(subprocess.run([voxrig, "info", str(src), "--json"], capture_output=True, text=True, check=True).stdout)
+    dims, spacing, origin = info["grid"]["dims"], info["grid"]["spacing"], info["grid"]["origin"]
+    raw = work / "noisy_in.raw"
+    subprocess.run([voxrig, "convert", str(src), "-o", str(raw), "-q"], check=True)
+    m = np.fromfile(raw, np.uint8).reshape(dims[2], dims[1], dims[0]) > 0
+    rng = np.random.default_rng(seed)
+    if kind == "flip":
+        band = ndimage.binary_dilation(m) & ~ndimage.binary_erosion(m)
+        f = band & (rng.random(m.shape) < 0.3)
+        m = m.copy()
+        m[f] = ~m[f]
+    else:
+        m = ndimage.gaussian_filter(m.astype(np.float32), 1.0) + rng.normal(0, 0.3, m.shape) > 0.5
+    lab, n = ndimage.label(m, structure=np.ones((3, 3, 3)))
+    m = lab == 1 + int(np.argmax(ndimage.sum(m, lab, range(1, n + 1))))
+    d = info["grid"]["direction"]
+    axes = " ".join("(" + ",".join(repr(d[3 * r + a] * spacing[a]) for r in range(3)) + ")" for a in range(3))
+    header = (f"NRRD0004\ntype: unsigned char\ndimension: 3\nspace: left-posterior-superior\n"
+              f"sizes: {dims[0]} {dims[1]} {dims[2]}\nspace directions: {axes}\nkinds: domain domain domain\n"
+              f"encoding: raw\nspace origin: ({','.join(map(repr, origin))})\n\n")
+    out.write_bytes(header.encode() + m.astype(np.uint8).tobytes())
 
 
 def retargeting(voxrig, work, rig):
@@ -156,6 +186,24 @@ def main():
         if templ == "humanoid":
             missing = [n for n in HUMANOID if r["errors"].get(n) is None]
             check(tag + ": every humanoid joint is named", not missing, str(missing))
+    # Noisy scans of the same bodies: voxel speckle (the surface band flipped at 0.3) and a
+    # thresholded noisy grey (the mask blurred by a voxel, plus noise of sigma 0.3). Before the
+    # rig voted the speckle away, no template fitted either: the skeleton's crust of one-voxel
+    # balls grew limb-like ends all over the body.
+    for tag, base, model_noise, templ, within, mean in (("human_T_speckled", "human_T", "flip", "humanoid", 19, 3.0),
+                                                      ("wolf_grey", "wolf", "grey", "quadruped", 15, 4.0)):
+        noisy = work / (tag + ".nrrd")
+        noisy_volume(voxrig, work / (base + ".nrrd"), noisy, model_noise, work)
+        r = eval_template.evaluate(voxrig, noisy, work / (base + ".truth.json"), work)
+        if "error" in r:
+            check(tag + " rigs", False, r["error"])
+            continue
+        check(tag + ": auto picks " + templ, r["template"] == templ, str(r["template"]) + " " + str(r["note"]))
+        check(tag + f": at least {within} major joints within 5 %", r["within5"] >= within, json.dumps(r["errors"]))
+        check(tag + f": mean error at most {mean} %", r["mean"] is not None and r["mean"] <= mean, str(r["mean"]))
+        summary, _ = run_json([voxrig, "rig", str(noisy), "-o", str(work / "noisy.json"), "--json", "-q"])
+        check(tag + ": the rig says it voted", summary is not None and summary["denoised"] and summary["denoise_votes"] >= 1,
+              str(summary and summary["surface_noise"]))
     # The left side is the character's own left: .L joints of the A-pose human lie at +x
     # (Blender's frame: the metarig faces -y).
     rig = work / "human_A.rig.json"
