@@ -118,7 +118,7 @@ void register_rig(CLI::App& app) {
                                                                  {"left", {st.left.x(), st.left.y(), st.left.z()}}}},
                   {"timings", t.to_json()}});
     } else if (!o->sw.quiet) {
-      if (st.denoised) std::cerr << "rig: the surface is noisy; its 3x3x3 majority vote is rigged (--denoise off keeps it)\n";
+      if (st.denoised) std::cerr << "rig: the surface is noisy; its 3x3x3 majority vote is rigged (--denoise off rigs the object as it is)\n";
       if (!st.template_note.empty()) std::cerr << "rig: " << st.template_note << "; the geometric rig is used\n";
       else if (st.templ != "none") std::cerr << "rig: the " << st.templ << " template fits\n";
       std::cerr << counted(std::uint64_t(st.joints), "joint") << ", " << counted(std::uint64_t(st.bones), "bone") << ", "
