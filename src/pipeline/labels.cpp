@@ -597,7 +597,7 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
         if (s.voxels.empty())
           throw InvalidData("no voxel of a piece over --dust " + std::to_string(opt.dust) + " passes thinness " +
                             std::to_string(s.thinness) + ": lower the thinness");
-        out.skeletal_voxels = s.voxels.size();
+        const std::size_t skeletal = s.voxels.size();
         const SkeletonTree tree = build_skeleton_tree(shifted(std::move(s), lo, grid), opt.tree, progress);
         const std::size_t n = grid.voxel_count();
         std::shared_ptr<std::uint8_t> zeros(static_cast<std::uint8_t*>(std::calloc(n, 1)), std::free);
@@ -614,9 +614,13 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
           const int x = v[0] - lo[0], y = v[1] - lo[1], z = v[2] - lo[2];
           return euclid ? euclidean_radius(f.euclidean.at2(x, y, z)) : double(f.chamfer.at(x, y, z));
         };
-        return build_rig(tree, *opt.rig, &obj, progress, st);
+        SkeletonTree rigged = build_rig(tree, *opt.rig, &obj, progress, st);
+        st->skeletal_voxels = skeletal;  // build_rig() sets the rest of the stats
+        return rigged;
       };
-      RigField rf = rig_field(box_mask(L, grid), r, opt.tree, *opt.rig, progress, nullptr, nullptr, name, make);
+      RigStats st;  // of the rig kept: the object's own, or its vote's
+      RigField rf = rig_field(box_mask(L, grid), r, opt.tree, *opt.rig, progress, nullptr, &st, name, make);
+      out.skeletal_voxels = st.skeletal_voxels;
       out.nodes = rf.rig.nodes.size();
       out.joints = rf.rig.rig ? rf.rig.rig->joints.size() : 0;
       out.tree = std::move(rf.rig);

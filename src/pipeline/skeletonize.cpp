@@ -184,8 +184,9 @@ RigField rig_field(Mask mask, const ResolvedSkeleton& r, const TreeOptions& to, 
     if (!s) s = skeleton_from_field(m.out.field, r, progress, t);
     try {
       if (maker) {
-        m.out.rig = maker(m.out.field, std::move(*s), &m.st);
+        m.out.rig = maker(m.out.field, std::move(*s), &m.st);  // sets m.st.skeletal_voxels
       } else {
+        m.st.skeletal_voxels = s->voxels.size();
         const SkeletonTree tree = timed(t, "tree", [&] { return build_skeleton_tree(*s, to, progress); });
         const RestObject obj = rest_object(m.out.field);
         m.out.rig = timed(t, "rig", [&] { return build_rig(tree, ro, &obj, progress, &m.st); });

@@ -115,6 +115,7 @@ struct RigStats {
   std::size_t cavities_filled = 0;   // voxels of enclosed cavities filled first (rig_from_mask)
   bool denoised = false;             // the object's majority vote was rigged (RigOptions::denoise)
   int votes = 0;                     // how many votes in a row (up to 3: speckle of two voxels takes two)
+  std::size_t skeletal_voxels = 0;   // the skeleton the rigged tree was built from (rig_field())
   double one_voxel_share = 0;        // the measure of noise: skeletal voxels whose ball is one voxel,
   double one_voxel_per_100_faces = 0;  // per skeletal voxel and per 100 faces of the surface
 };
