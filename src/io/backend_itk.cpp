@@ -167,9 +167,14 @@ std::uintmax_t byte_count(const std::string& p, const std::string& key, const st
   return v;
 }
 
-// Size of a detached data file named by a header (relative to the header's folder).
+// A detached data file named by a header: relative to the header's folder, unless absolute.
+fs::path data_file_path(const fs::path& header, const std::string& data_file) {
+  return fs::path(data_file).is_absolute() ? fs::path(data_file) : header.parent_path() / data_file;
+}
+
+// Size of a detached data file named by a header (data_file_path()).
 std::uintmax_t data_file_size(const fs::path& header, const std::string& data_file) {
-  const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : header.parent_path() / data_file;
+  const fs::path df = data_file_path(header, data_file);
   std::error_code ec;
   const fs::file_status st = fs::status(df, ec);
   if (!fs::exists(st))
@@ -294,8 +299,6 @@ DataPlace scan_meta(const fs::path& path) {
   int ndims = 0;
   std::vector<long long> dims;           // DimSize
   long long slices = 0;                  // the last DimSize value (0: none yet)
-  long long pattern_files = 0;           // the files a slice pattern names
-  std::function<std::string(long long)> pattern;
   for (int c = next(); c != EOF; c = next()) {
     if (c == ' ' || c == '\r' || c == '\n' || c == '\t') continue;
     key.clear();
@@ -311,8 +314,8 @@ DataPlace scan_meta(const fs::path& path) {
     trim(key), trim(val);
     // MetaIO takes a value that starts with T, t or 1 as true.
     if (key == "CompressedData") d.compressed = !val.empty() && (val[0] == 'T' || val[0] == 't' || val[0] == '1');
-    if (key == "HeaderSize") d.header_size = val == "-1" ? -1 : 0;
-    if (key == "HeaderSize" && val != "-1") {  // -1: data at the end
+    if (key == "HeaderSize" && val == "-1") d.header_size = -1;  // -1: data at the end
+    if (key == "HeaderSize" && val != "-1") {
       d.skip = byte_count(p, key, val);
       d.header_size = d.skip > (1ull << 31) ? (1ll << 31) : (long long)d.skip;
     }
@@ -332,7 +335,7 @@ DataPlace scan_meta(const fs::path& path) {
     }
     if (key == "ElementDataFile") {
       val.resize(std::min(val.find('\0'), val.size()));  // MetaIO's copy is a C string
-      if (val.rfind("LIST", 0) != 0 && val.find('%') != std::string::npos) pattern_files = check_slice_pattern(p, val, slices, pattern);
+      if (val.rfind("LIST", 0) != 0 && val.find('%') != std::string::npos) d.pattern_files = check_slice_pattern(p, val, slices, d.slice_name);
       data_file = val;
       found = true;
       break;
@@ -362,12 +365,7 @@ DataPlace scan_meta(const fs::path& path) {
         d.slice_names.push_back(name);
       }
     } else {
-      files = slices;
-      d.slice_name = std::move(pattern);
-      d.slice_names.resize(0);
-      d.slice_files_needed = files;
-      d.pattern_files = pattern_files;
-      return d;
+      files = slices;  // a pattern (check_slice_pattern() set its names)
     }
     d.slice_files_needed = files;
     return d;
@@ -410,7 +408,7 @@ DataPlace scan_nrrd(const fs::path& path) {
   }
   d.header_end = h.offset();
   if (!data_file.empty()) {
-    const fs::path df = fs::path(data_file).is_absolute() ? fs::path(data_file) : path.parent_path() / data_file;
+    const fs::path df = data_file_path(path, data_file);
     if (df.string().size() > kMaxNrrdPath)
       throw InvalidData("'" + p + "': the path of its data file is longer than " + std::to_string(kMaxNrrdPath) +
                         " characters");
@@ -462,7 +460,7 @@ void check_data(const fs::path& path, const DataPlace& d, std::uintmax_t need) {
       const std::string name = d.slice_name ? d.slice_name(k) : d.slice_names[std::size_t(k)];
       if (name.empty()) throw InvalidData("'" + p + "': its slice list holds an empty file name");
       const std::uintmax_t size = data_file_size(path, name);  // there, and a regular file
-      const fs::path file = fs::path(name).is_absolute() ? fs::path(name) : path.parent_path() / name;
+      const fs::path file = data_file_path(path, name);
       if (d.compressed) {
         check_block(file.string(), file, 0, d);
       } else {
@@ -476,8 +474,8 @@ void check_data(const fs::path& path, const DataPlace& d, std::uintmax_t need) {
   if (d.compressed) {
     if (d.data_file.empty()) check_block(p, path, d.header_end, d);
     else {
-      data_file_size(path, d.data_file);
-      const fs::path df = fs::path(d.data_file).is_absolute() ? fs::path(d.data_file) : path.parent_path() / d.data_file;
+      data_file_size(path, d.data_file);  // there, and a regular file
+      const fs::path df = data_file_path(path, d.data_file);
       check_block(df.string(), df, 0, d);
     }
     return;
