@@ -607,12 +607,10 @@ LabelTree one_label(const LabelRuns& L, const Geometry& grid, const LabelMapOpti
         for (int z = 0; z < e[2]; ++z)
           for (int y = 0; y < e[1]; ++y)
             std::copy_n(f.mask.data() + f.mask.index(0, y, z), e[0], full.data() + full.index(lo[0], y + lo[1], z + lo[2]));
-        const bool euclid = f.metric.kind == MetricKind::euclidean;
         RestObject obj;
         obj.mask = &full;
-        obj.radius = [&f, euclid, lo](const Index3& v) {
-          const int x = v[0] - lo[0], y = v[1] - lo[1], z = v[2] - lo[2];
-          return euclid ? euclidean_radius(f.euclidean.at2(x, y, z)) : double(f.chamfer.at(x, y, z));
+        obj.radius = [box = rest_object(f).radius, lo](const Index3& v) {
+          return box({v[0] - lo[0], v[1] - lo[1], v[2] - lo[2]});
         };
         SkeletonTree rigged = build_rig(tree, *opt.rig, &obj, progress, st);
         st->skeletal_voxels = skeletal;  // build_rig() sets the rest of the stats

@@ -198,10 +198,11 @@ RigField rig_field(Mask mask, const ResolvedSkeleton& r, const TreeOptions& to, 
   };
   // The votes in a row while the skeleton says the surface is noisy (speckle of two voxels takes
   // two), at most kMaxVotes; `on` votes at least once. Empty where no vote could be taken; `now`
-  // is the last vote's surface.
+  // is the last vote's surface, measured on its skeleton `voted_skeleton`.
   constexpr int kMaxVotes = 3;
   int votes = 0;
   SurfaceNoise now;
+  std::optional<Skeleton> voted_skeleton;
   auto voted = [&](const Mask& m, bool at_least_one) -> std::optional<ObjectField> {
     std::optional<ObjectField> out;
     while (votes < kMaxVotes && (now.noisy || (at_least_one && !out))) {
@@ -209,7 +210,8 @@ RigField rig_field(Mask mask, const ResolvedSkeleton& r, const TreeOptions& to, 
       if (!v) break;
       out = field_from_mask(std::move(*v), r, progress, t, source);
       ++votes;
-      now = surface_noise(skeleton_from_field(*out, r, progress, t), out->mask);
+      voted_skeleton = skeleton_from_field(*out, r, progress, t);
+      now = surface_noise(*voted_skeleton, out->mask);
     }
     return out;
   };
@@ -240,7 +242,7 @@ RigField rig_field(Mask mask, const ResolvedSkeleton& r, const TreeOptions& to, 
   // it may let one fit (a lightly noisy scan; speckle a vote leaves rough).
   const bool rough_miss = ro.denoise == D::automatic && now.rough && votes < kMaxVotes;
   if (v) {
-    w = make(std::move(*v), std::nullopt, false);
+    w = make(std::move(*v), std::move(voted_skeleton), false);
     if (rough_miss && missed(*w) && (!base || missed(*base)))
       if (std::optional<Mask> m = vote(w->out.field.mask)) {
         Made x = make(field_from_mask(std::move(*m), r, progress, t, source), std::nullopt, false);
