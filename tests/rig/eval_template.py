@@ -33,7 +33,7 @@ def evaluate(voxrig, volume, truth_path, out_dir, template="auto"):
     return {"template": summary.get("template"), "note": summary.get("template_note"), "joints": len(joints),
             "within5": sum(1 for e in found if e <= 5), "major": len(errs),
             "mean": sum(found) / len(found) if found else None, "errors": errs,
-            "seconds": summary.get("timings", {})}
+            "seconds": summary.get("timings", {}), "summary": summary}
 
 
 if __name__ == "__main__":

@@ -32,6 +32,17 @@ def check(what, ok, detail=""):
         print("FAIL:", what, detail)
 
 
+def check_fit(tag, r, templ, within, mean):
+    """The checks of one template fit (eval_template.evaluate's result); False when it did not rig."""
+    if "error" in r:
+        check(tag + " rigs", False, r["error"])
+        return False
+    check(tag + ": auto picks " + templ, r["template"] == templ, str(r["template"]) + " " + str(r["note"]))
+    check(tag + f": at least {within} major joints within 5 %", r["within5"] >= within, json.dumps(r["errors"]))
+    check(tag + f": mean error at most {mean} %", r["mean"] is not None and r["mean"] <= mean, str(r["mean"]))
+    return True
+
+
 def run_json(cmd):
     r = subprocess.run(cmd, capture_output=True, text=True)
     return (json.loads(r.stdout) if r.returncode == 0 else None), r
@@ -177,12 +188,8 @@ def main():
         subprocess.run([voxrig, "model", str(work / (tag + ".model.json")), "-o", str(work / (tag + ".nrrd")), "-q"],
                        check=True)
         r = eval_template.evaluate(voxrig, work / (tag + ".nrrd"), work / (tag + ".truth.json"), work)
-        if "error" in r:
-            check(tag + " rigs", False, r["error"])
+        if not check_fit(tag, r, templ, within, mean):
             continue
-        check(tag + ": auto picks " + templ, r["template"] == templ, str(r["template"]) + " " + str(r["note"]))
-        check(tag + f": at least {within} major joints within 5 %", r["within5"] >= within, json.dumps(r["errors"]))
-        check(tag + f": mean error at most {mean} %", r["mean"] is not None and r["mean"] <= mean, str(r["mean"]))
         if templ == "humanoid":
             missing = [n for n in HUMANOID if r["errors"].get(n) is None]
             check(tag + ": every humanoid joint is named", not missing, str(missing))
@@ -195,15 +202,11 @@ def main():
         noisy = work / (tag + ".nrrd")
         noisy_volume(voxrig, work / (base + ".nrrd"), noisy, model_noise, work)
         r = eval_template.evaluate(voxrig, noisy, work / (base + ".truth.json"), work)
-        if "error" in r:
-            check(tag + " rigs", False, r["error"])
+        if not check_fit(tag, r, templ, within, mean):
             continue
-        check(tag + ": auto picks " + templ, r["template"] == templ, str(r["template"]) + " " + str(r["note"]))
-        check(tag + f": at least {within} major joints within 5 %", r["within5"] >= within, json.dumps(r["errors"]))
-        check(tag + f": mean error at most {mean} %", r["mean"] is not None and r["mean"] <= mean, str(r["mean"]))
-        summary, _ = run_json([voxrig, "rig", str(noisy), "-o", str(work / "noisy.json"), "--json", "-q"])
-        check(tag + ": the rig says it voted", summary is not None and summary["denoised"] and summary["denoise_votes"] >= 1,
-              str(summary and summary["surface_noise"]))
+        summary = r["summary"]
+        check(tag + ": the rig says it voted", summary["denoised"] and summary["denoise_votes"] >= 1,
+              str(summary["surface_noise"]))
     # The left side is the character's own left: .L joints of the A-pose human lie at +x
     # (Blender's frame: the metarig faces -y).
     rig = work / "human_A.rig.json"
