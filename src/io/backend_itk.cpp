@@ -311,7 +311,8 @@ DataPlace scan_meta(const fs::path& path) {
     if (c == EOF) break;
     val.clear();
     for (c = next(); c != EOF && c != '\n'; c = next()) val.push_back(char(c));
-    trim(key), trim(val);
+    key.resize(std::min(key.find('\0'), key.size()));  // MetaIO's name is a C string: "ElementDataFile\0" is that
+    trim(key), trim(val);                                // field (a slice pattern there went unchecked: SIGFPE, by fuzzing)
     // MetaIO takes a value that starts with T, t or 1 as true.
     if (key == "CompressedData") d.compressed = !val.empty() && (val[0] == 'T' || val[0] == 't' || val[0] == '1');
     if (key == "HeaderSize" && val == "-1") d.header_size = -1;  // -1: data at the end
