@@ -134,6 +134,9 @@ std::string plain_name(const std::string& n) {
   return s;
 }
 
+// A humanoid template's clavicle joint, whose bone to the shoulder is the shoulder girdle's.
+bool is_girdle(const std::string& joint) { return joint == "clavicle.L" || joint == "clavicle.R"; }
+
 // The rotation that best takes the points a to the points b about their centroids (Kabsch).
 Matrix3d kabsch(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   Vec3 ca = Vec3::Zero(), cb = Vec3::Zero();
@@ -269,6 +272,11 @@ Retargeted retarget(const SourceClip& src, const SkeletonTree& rest, const Retar
     // clavicle) joins where the two skeletons place their joints differently by construction,
     // and turning it would move the joints below it.
     if (kids[std::size_t(J)].size() != 1 || src_kids[std::size_t(head_src[j])] != 1) continue;
+    // So does the shoulder girdle's bone, from the clavicle to the shoulder: a skeleton found in
+    // the shape runs it through the trunk's middle, an artist's from the sternum in front of it.
+    // Turning it 23-30 degrees to an artist's rest direction moved the shoulder 60-90 mm back,
+    // and the whole arm with it.
+    if (is_girdle(arm.joints[std::size_t(J)].name)) continue;
     const Vec3 dt = rest_world(rest, arm.joints[j].node) - rest_world(rest, arm.joints[std::size_t(J)].node);
     const Vec3 ds = A * (src.rest[std::size_t(below[j])] - src.rest[std::size_t(head_src[j])]);
     if (dt.norm() < 1e-9 || ds.norm() < 1e-9) continue;

@@ -18,7 +18,9 @@
 //     b's tail, or of its nearest mapped joint below), so differing rest poses (a T-pose clip on
 //     an A-pose scan) are aligned per bone - chain bones only: a bone out of a fork (pelvis to
 //     hip, chest to clavicle) links joints the two skeletons place differently by construction,
-//     and turning it would move every joint below. A bone whose head maps to nothing keeps its
+//     and turning it would move every joint below; so does the shoulder girdle's bone (a
+//     humanoid's clavicle to its shoulder), which a skeleton found in the shape runs through the
+//     trunk and an artist's from the sternum in front. A bone whose head maps to nothing keeps its
 //     parent's turn. The pose format's local rotations are then q_b = W_parent^-1 W_b.
 //  4. Root motion: the source's topmost joint's displacement from the first frame, through A,
 //     scaled by the ratio of hip heights (the pelvis above the lowest point, along the rig's up;
