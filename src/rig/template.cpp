@@ -748,40 +748,75 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
   out.push_back({"head", "neck", head_node});
   out.push_back({"head.tip", "head", tipnode});
   const char* side[2] = {".L", ".R"};
+  // Arms: from the chest to the fingertip. Both are measured first; the shoulders then go at the
+  // mean of their reaches from the chest, so one side's skeleton quirk does not move one shoulder
+  // alone (at 8 mm one had sat 74 mm farther out than the other).
+  struct ArmPath {
+    std::vector<int> p;
+    std::vector<double> pa, pr;
+    double r_arm = 0, shoulder_at = 0;
+  };
+  ArmPath arm_paths[2];
   for (int s = 0; s < 2; ++s) {
-    const std::string S = side[s];
-    // Arm: from the chest to the fingertip.
-    std::vector<int> p = B.own_chain(chest, as.arms[std::size_t(s)], {tipnode, as.arms[std::size_t(1 - s)]});
+    ArmPath& A = arm_paths[std::size_t(s)];
+    A.p = B.own_chain(chest, as.arms[std::size_t(s)], {tipnode, as.arms[std::size_t(1 - s)]});
+    const std::vector<int>& p = A.p;
     need(p, 8);
-    std::vector<double> pa = B.reach(p);
-    std::vector<double> pr = B.smooth_radii(p, pa);
-    // The shoulder: where the arm leaves the trunk, the radius coming down to the upper arm's.
-    const double r_upper = mean_radius(B.w, B.r, p, 0.3, 0.45);
+    A.pa = B.reach(p);
+    A.pr = B.smooth_radii(p, A.pa);
+    const std::vector<double>& pa = A.pa;
+    const std::vector<double>& pr = A.pr;
+    // The upper arm's radius: the median over reach 0.35-0.5 of the path, clear of the trunk and
+    // the deltoid and short of the elbow. Reach, not path length, so that a path wandering
+    // through the fingers does not pull the window down to the forearm.
+    std::vector<double> mid;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (pa[i] >= 0.35 * pa.back() && pa[i] <= 0.5 * pa.back()) mid.push_back(pr[i]);
+    std::sort(mid.begin(), mid.end());
+    A.r_arm = mid.empty() ? mean_radius(B.w, B.r, p, 0.3, 0.45) : mid[mid.size() / 2];
+    const double trunk = 1.25 * A.r_arm;
+    // Where the arm leaves the trunk: the radius coming down through 1.25 upper-arm radii, at
+    // the reach where it crosses (interpolated between the nodes either side).
     std::size_t sh = 1;
     for (std::size_t i = 1; i < p.size(); ++i) {
       if (pa[i] > 0.45 * pa.back()) break;
-      if (pr[i] > 1.25 * r_upper) sh = i;
+      if (pr[i] > trunk) sh = i;
     }
+    double leaves = pa[sh];
     if (sh <= 1) {
-      // No trunk radius shows on the path (it runs through thin medial twigs): the shoulder is
+      // No trunk radius shows on the path (it runs through thin medial twigs): the arm leaves
       // where the path leaves the chest's ball.
       for (std::size_t i = 1; i < p.size(); ++i)
         if ((B.w[std::size_t(p[i])] - B.w[std::size_t(chest)]).norm() >= B.r[std::size_t(chest)]) {
-          sh = i;
+          leaves = pa[i];
           break;
         }
+    } else if (sh + 1 < p.size() && pr[sh + 1] < pr[sh]) {
+      leaves = pa[sh] + std::clamp((pr[sh] - trunk) / (pr[sh] - pr[sh + 1]), 0.0, 1.0) * (pa[sh + 1] - pa[sh]);
     }
-    sh = std::clamp<std::size_t>(sh, 2, p.size() - 3);
+    // The shoulder joint lies half an upper-arm radius on, the humeral head inside the deltoid:
+    // at the trunk's edge it sat 30-60 mm medial of an artist's, and a raised arm turned about
+    // that point missed its wrist by 100 mm.
+    A.shoulder_at = leaves + 0.5 * A.r_arm;
+  }
+  const double shoulder_at = 0.5 * (arm_paths[0].shoulder_at + arm_paths[1].shoulder_at);
+  for (int s = 0; s < 2; ++s) {
+    const std::string S = side[s];
+    ArmPath& A = arm_paths[std::size_t(s)];
+    std::vector<int>& p = A.p;
+    const std::vector<double>& pa = A.pa;
+    const std::size_t sh = std::clamp<std::size_t>(B.at_arc(pa, shoulder_at), 2, p.size() - 3);
     const std::size_t cl = std::max<std::size_t>(1, std::min(sh - 1, B.at_arc(pa, 0.15 * pa[sh])));
     // Elbow and wrist at the metarig's proportions from the shoulder to the fingertip; a bent
-    // elbow is taken where it bends.
+    // elbow is taken where it bends, on the arm (at least 0.7 upper-arm radii thick): where the
+    // path turns into the fingers of a T-pose hand is no elbow (it was taken for one, 250 mm out).
     const double s0 = pa[sh], len = pa.back() - s0;
     std::vector<double> rel(p.size());
     for (std::size_t i = 0; i < p.size(); ++i) rel[i] = (pa[i] - s0) / std::max(len, 1e-9);
     std::size_t el = B.at_arc(pa, s0 + 0.40 * len);
     double best = 30;
     for (std::size_t i = sh + 1; i + 1 < p.size(); ++i)
-      if (rel[i] > 0.3 && rel[i] < (0.75)) {
+      if (rel[i] > 0.3 && rel[i] < 0.75 && A.pr[i] >= 0.7 * A.r_arm) {
         const double tu = B.turn(p, pa, i);
         if (tu > best) best = tu, el = i;
       }

@@ -116,11 +116,14 @@ if rig is not None:
     zz, yy, xx = np.nonzero(posed != rest)
     sp, org = np.asarray(g.spacing), np.asarray(g.origin)
     world = np.stack([xx, yy, zz], axis=1) * sp + org
+    # The body's left from the hips: this small figure's shoulders sit 8 voxels apart front to
+    # back, and an axis through them leans towards the chest's front, where the turned forearm
+    # swings.
     mid = 0.5 * (joints["shoulder.L"] + joints["shoulder.R"])
-    side = joints["shoulder.L"] - mid
+    side = joints["hip.L"] - joints["hip.R"]
     side /= np.linalg.norm(side)
     s = (world - mid) @ side
-    half = float(np.linalg.norm(joints["shoulder.L"] - mid))
+    half = float((joints["shoulder.L"] - mid) @ side)
     out["changed"] = int(len(s))
     out["changed_on_right"] = int(np.sum(s < 0))
     # The rest forearm (the elbow to the wrist, the elbow's ball left out): how much of it left.

@@ -15,6 +15,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import characters  # noqa: E402
 import eval_template  # noqa: E402
+import poses  # noqa: E402
 
 HUMANOID = ["pelvis", "spine", "spine.1", "chest", "neck", "head", "head.tip"] + [
     j + s for s in (".L", ".R") for j in ("clavicle", "shoulder", "elbow", "wrist", "hip", "knee", "ankle", "toe")
@@ -30,6 +31,7 @@ def check(what, ok, detail=""):
     else:
         failed += 1
         print("FAIL:", what, detail)
+    return ok
 
 
 def check_fit(tag, r, templ, within, mean):
@@ -169,6 +171,35 @@ def retargeting(voxrig, work, rig):
     check("nothing written for an unmatched clip", not (work / "fd").exists())
 
 
+def strong_pose(voxrig, work):
+    """The strong pose (arms raised and bent, the left knee up), a Rigify-named BVH of the
+    metarig's own skeleton, retargeted onto the A-pose human's template rig and regrown, against
+    the body posed by rigid skinning of its round cones."""
+    import math
+    sp = work / "strong"
+    sp.mkdir(exist_ok=True)
+    case = poses.strong_pose_case(voxrig, sp, 8.0)
+    out, r = run_json([voxrig, "pose", str(case["rig"]), "--anim", str(case["clip"]), "--frame", "0", "--blend", "-o",
+                       str(sp / "posed.json"), "--volume", str(sp / "posed.nrrd"), "--json", "-q"])
+    if not check("the strong pose retargets through the Rigify map", out is not None and out["retarget"]["map"] == "rigify",
+                 r.stdout[-300:] + r.stderr):
+        return
+    joints = lambda path: {j["name"]: j["world"] for j in json.loads(subprocess.run(
+        [voxrig, "joints", str(path), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
+    rest, posed = joints(case["rig"]), joints(sp / "posed.json")
+    # The clip leaves its shoulder bones (Rigify's clavicle) at rest, so the rig's shoulders
+    # stay: the rig's clavicle-to-shoulder bone was turned to the artist's rest direction, which
+    # runs from the sternum in front of the chest, and carried each shoulder 60 mm back.
+    moved = max(math.dist(rest[n], posed[n]) for n in ("shoulder.L", "shoulder.R"))
+    check("the strong pose leaves the shoulders where the clip leaves them (within a voxel)", moved <= 8.0, f"{moved:.1f} mm")
+    truth_wrist = [1000 * x for x in case["posed_bones"]["forearm.L"]["tail"]]
+    off = math.dist(posed["wrist.L"], truth_wrist)
+    check("the strong pose's raised left wrist within 60 mm of the truth's", off <= 60.0, f"{off:.0f} mm")
+    cmp, r = run_json([voxrig, "compare", str(case["truth"]), str(sp / "posed.nrrd"), "--json"])
+    check("the strong pose regrows with Dice at least 0.82 against the posed body", cmp is not None and cmp["dice"] >= 0.82,
+          r.stdout[-300:])
+
+
 def main():
     voxrig, work = sys.argv[1], pathlib.Path(sys.argv[2])
     work.mkdir(parents=True, exist_ok=True)
@@ -193,6 +224,11 @@ def main():
         if templ == "humanoid":
             missing = [n for n in HUMANOID if r["errors"].get(n) is None]
             check(tag + ": every humanoid joint is named", not missing, str(missing))
+            # At 8 mm the T-pose's left elbow was taken where the path turns into the fingers
+            # (12.7 %), and a shoulder sat at the trunk's edge, 6.6-7.4 % in from the metarig's.
+            arm = {n: r["errors"].get(n) for n in ("shoulder.L", "shoulder.R", "elbow.L", "elbow.R")}
+            check(tag + ": the shoulders and elbows within 5 %", all(e is not None and e <= 5 for e in arm.values()),
+                  json.dumps(arm))
     # Noisy scans of the same bodies: voxel speckle (the surface band flipped at 0.3) and a
     # thresholded noisy grey (the mask blurred by a voxel, plus noise of sigma 0.3). Before the
     # rig voted the speckle away, no template fitted either: the skeleton's crust of one-voxel
@@ -278,6 +314,7 @@ def main():
     check("--template biped is refused in one line", bad.returncode != 0 and len(bad.stderr.strip().splitlines()) == 1,
           bad.stderr)
     retargeting(voxrig, work, rig)
+    strong_pose(voxrig, work)
     print(f"rig_templates: {passed} passed, {failed} failed")
     return 1 if failed else 0
 
