@@ -103,6 +103,10 @@ const std::map<std::string, JointMap>& builtin_joint_maps() {
     // segment, named for its tail joint ("forearm.L" is the bone from the elbow to the wrist).
     JointMap rigify{{"root", "pelvis"}};
     for (const auto& [tail, segment] : interchange::rigify_segments()) rigify[segment] = tail;
+    // The wolf metarig's names: a quadruped's clip (its spine.008 is the chest's bone, not the
+    // humanoid's spine.003 neck) onto a quadruped rig.
+    JointMap rigify_quadruped{{"root", "pelvis"}};
+    for (const auto& [tail, segment] : interchange::rigify_quadruped_segments()) rigify_quadruped[segment] = tail;
     for (const auto& [side, S] : {std::pair<std::string, std::string>{"Left", ".L"}, {"Right", ".R"}}) {
       for (JointMap* x : {&mixamo, &cmu}) {
         (*x)[side + "Shoulder"] = "clavicle" + S;
@@ -118,6 +122,7 @@ const std::map<std::string, JointMap>& builtin_joint_maps() {
     m["mixamo"] = mixamo;
     m["cmu"] = cmu;
     m["rigify"] = rigify;
+    m["rigify_quadruped"] = rigify_quadruped;
     return m;
   }();
   return maps;
@@ -206,7 +211,7 @@ Retargeted retarget(const SourceClip& src, const SkeletonTree& rest, const Retar
     for (const Joint& j : arm.joints) own[j.name] = j.name;
     std::vector<std::pair<std::string, JointMap>> tries(builtin_joint_maps().begin(), builtin_joint_maps().end());
     tries.push_back({"rig", own});
-    auto is_bone_map = [](const std::string& name) { return name == "rigify" || name == "rig"; };
+    auto is_bone_map = [](const std::string& name) { return name == "rigify" || name == "rigify_quadruped" || name == "rig"; };
     std::size_t best = 0;
     for (const auto& [name, m] : tries) {
       auto mp = apply(m, false, name, is_bone_map(name));

@@ -7,8 +7,9 @@
 //     the forearm about the elbow: elbow.L). The map is --map's, else the built-in one that
 //     matches most joints: Mixamo ("mixamorig:" or any "prefix:" dropped), CMU's BVH names
 //     (LHipJoint, LowerBack, ...), Rigify's bones (named for their segment, pivoting at their
-//     head; DEF-/ORG- dropped), or the rig's own joint names. Source joints that map to nothing
-//     (fingers, eyes, an extra root, end sites) are skipped; their motion still reaches the
+//     head; DEF-/ORG- dropped) after the human metarig or the wolf's, or the rig's own joint
+//     names (on a tie, the human metarig's names before the wolf's). Source joints that map to
+//     nothing (fingers, eyes, an extra root, end sites) are skipped; their motion still reaches the
 //     joints below them, because rotations are carried in world axes.
 //  2. Frames. The rotation A that best aligns the mapped joints' rest positions (Kabsch, about
 //     their centroids; scale does not matter) takes the source's world axes to the rig's.
@@ -57,7 +58,7 @@ struct SourceClip {
 using JointMap = std::map<std::string, std::string>;
 JointMap read_joint_map(const std::filesystem::path& path);
 
-/// The built-in maps by name: "mixamo", "cmu", "rigify".
+/// The built-in maps by name: "mixamo", "cmu", "rigify" (the human metarig), "rigify_quadruped" (the wolf).
 const std::map<std::string, JointMap>& builtin_joint_maps();
 
 struct RetargetOptions {
@@ -67,7 +68,7 @@ struct RetargetOptions {
 struct Retargeted {
   Rig rig;
   Clip clip;
-  std::string map;                                         // "--map", "mixamo", "cmu", "rigify" or "rig"
+  std::string map;  // "--map", "mixamo", "cmu", "rigify", "rigify_quadruped" or "rig"
   std::vector<std::pair<std::string, std::string>> mapped; // source joint -> rig joint
   std::vector<std::string> skipped;                        // source joints that map to nothing
   double root_scale = 1;                                   // rig hip height / source hip height
