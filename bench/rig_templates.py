@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Template rigs on characters fleshed out from Rigify's metarigs (tests/rig/characters.py):
 per-joint error against the metarig, the seconds `voxrig rig` takes, and the Dice of a strong
-pose retargeted from a BVH onto the scan against the same body posed by rigid bone skinning.
+pose retargeted from a BVH onto the scan against the same body posed by rigid bone skinning,
+and the same per frame of a wolf's run.
 
 The pose: arms raised and bent at the elbows, the left knee up; the clip is the metarig's own
 skeleton (Rigify's bone names) in BVH, read through the Rigify map like any clip.
@@ -67,6 +68,22 @@ def main():
           f"{len(info['retarget']['mapped'])} joints mapped, {len(info['retarget']['skipped'])} skipped")
     print(f"| Dice against the posed body | retargeted regrowth {dice:.3f} | the rest regrowth {rest:.3f} | "
           f"the rig's regrowth at rest against the rest body {at_rest:.3f} |")
+    # The wolf's run: a trot on the spot, retargeted frame by frame.
+    rw = work / "run"
+    rw.mkdir(exist_ok=True)
+    case = poses.run_case(V, rw, a.voxel)
+    info = json.loads(run([V, "animate", str(case["rig"]), "--anim", str(case["clip"]), "-o", str(rw / "frames"), "--format",
+                           "nrrd", "--json", "-q"]))
+    frames = sorted((rw / "frames").glob("frame_*.nrrd"))
+    dice = [json.loads(run([V, "compare", str(t), str(f), "--json"]))["dice"] for t, f in zip(case["truths"], frames)]
+    unposed = [json.loads(run([V, "compare", str(t), str(case["rest"]), "--json"]))["dice"] for t in case["truths"]]
+    print()
+    print(f"the wolf's run ({len(frames)} frames, a trot on the spot), map {info['retarget']['map']}, "
+          f"{len(info['retarget']['mapped'])} joints mapped, {len(info['retarget']['skipped'])} skipped")
+    print("| frame | " + " | ".join(str(k) for k in range(len(dice))) + " |")
+    print("|---|" + "---|" * len(dice))
+    print("| retargeted regrowth | " + " | ".join(f"{d:.3f}" for d in dice) + " |")
+    print("| the rest body, unposed | " + " | ".join(f"{d:.3f}" for d in unposed) + " |")
 
 
 if __name__ == "__main__":

@@ -976,14 +976,27 @@ void place_quadruped(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3&
         }
       }
     }
-    const double s0 = pa[top], len = pa.back() - s0;
-    auto frac = [&](double f) { return B.at_arc(pa, s0 + f * len); };
+    // Progress down the leg from its top joint: the running maximum of the distance from it,
+    // from the path's last node inside the top's ball on (a path from the spine may run on
+    // through the trunk after the spliced top, and come back). The wolf's fractions below are
+    // of that distance; measured from the spine instead, the trunk's part of the path had set
+    // every leg joint too low (a wolf's elbows 60-110 mm, the horse's joints 7 %).
+    std::vector<double> la(p.size(), 0.0);
+    {
+      const Vec3 at = B.w[std::size_t(p[top])];
+      std::size_t start = top;
+      for (std::size_t i = top; i < p.size() / 2; ++i)
+        if ((B.w[std::size_t(p[i])] - at).norm() <= B.r[std::size_t(p[top])]) start = i;
+      for (std::size_t i = start + 1; i < p.size(); ++i) la[i] = std::max(la[i - 1], (B.w[std::size_t(p[i])] - at).norm());
+    }
+    const double s0 = la[top], len = la.back() - s0;
+    auto frac = [&](double f) { return B.at_arc(la, s0 + f * len); };
     // Fractions of the wolf's legs from the top joint to the toe's tip.
     const double f1 = front ? 0.37 : 0.33, f2 = front ? 0.74 : 0.70, f3 = front ? 0.90 : 0.90;
     auto refine = [&](std::size_t at, double lo, double hi) {
       double best = 20;
       for (std::size_t i = top + 1; i + 1 < p.size(); ++i) {
-        const double rr = (pa[i] - s0) / len;
+        const double rr = (la[i] - s0) / std::max(len, 1e-9);
         if (rr < lo || rr > hi) continue;
         const double tu = B.turn(p, pa, i);
         if (tu > best) best = tu, at = i;

@@ -68,8 +68,10 @@ def euler_zxy(R):
     return [math.degrees(x) for x in (a, b, c)]
 
 
-def write_pose_bvh(path, bones, pose):
-    order, G, _ = pose_bones(bones, pose)
+def write_pose_bvh(path, bones, pose, frame_time=0.04):
+    """`pose` (one frame) or a list of poses (a clip), as a BVH of the metarig's bones, in mm."""
+    frames = [pose] if isinstance(pose, dict) else list(pose)
+    order, _, _ = pose_bones(bones, frames[0])
     kids = {n: [m for m in order if bones[m]["parent"] == n] for n in order}
     roots = [n for n in order if bones[n]["parent"] not in bones]
     lines, cols = ["HIERARCHY"], []
@@ -91,16 +93,46 @@ def write_pose_bvh(path, bones, pose):
         lines.append(ind + "}")
     assert len(roots) == 1, roots
     emit(roots[0], 0)
-    vals = []
-    for n in cols:
-        p = bones[n]["parent"] if bones[n]["parent"] in bones else None
-        local = (G[p].T if p else np.eye(3)) @ G[n]
-        if p is None:
-            h = C @ np.array(bones[n]["head"]) * 1000
-            vals += list(h)
-        vals += euler_zxy(C @ local @ C.T)
-    lines += ["MOTION", "Frames: 1", "Frame Time: 0.04", " ".join(f"{v:.6f}" for v in vals)]
+    lines += ["MOTION", f"Frames: {len(frames)}", f"Frame Time: {frame_time}"]
+    for f in frames:
+        _, G, _ = pose_bones(bones, f)
+        vals = []
+        for n in cols:
+            p = bones[n]["parent"] if bones[n]["parent"] in bones else None
+            local = (G[p].T if p else np.eye(3)) @ G[n]
+            if p is None:
+                vals += list(C @ np.array(bones[n]["head"]) * 1000)
+            vals += euler_zxy(C @ local @ C.T)
+        lines.append(" ".join(f"{v:.6f}" for v in vals))
     pathlib.Path(path).write_text("\n".join(lines) + "\n")
+
+
+def run_cycle(frames=8):
+    """A quadruped's run on the spot, after Rigify's wolf metarig (it faces -y): the legs swing
+    about the body's left-right axis, the diagonal pairs in turn (a trot), each lower leg folding
+    as its leg swings forward, the back flexing and the tail swinging. Rotations of bones about
+    their heads in world axes, on top of their parents' (as pose_bones takes them), one dict per
+    frame."""
+    out = []
+    for k in range(frames):
+        ph = 2 * math.pi * k / frames
+        pose = {}
+        for side, lat in ((".L", 0.0), (".R", math.pi)):
+            for leg, shift in (("front_", 0.0), ("", math.pi)):
+                a = ph + lat + shift  # L front with R hind, R front with L hind
+                swing = 30 * math.sin(a)  # > 0: the paw back (+y)
+                fold = 45 * max(0.0, -math.sin(a))
+                thigh = rot([1, 0, 0], swing)
+                if leg:  # the front shin folds back at the wrist's side
+                    pose["front_thigh" + side] = thigh
+                    pose["front_shin" + side] = rot([1, 0, 0], fold)
+                else:  # the hind shin folds forward at the hock's side
+                    pose["thigh" + side] = thigh
+                    pose["shin" + side] = rot([1, 0, 0], -fold)
+        pose["spine.006"] = rot([1, 0, 0], 6 * math.sin(2 * ph))
+        pose["spine.003"] = rot([0, 0, 1], 15 * math.sin(ph))
+        out.append(pose)
+    return out
 
 
 def body_bones(name):
@@ -129,3 +161,37 @@ def strong_pose_case(voxrig, work, voxel):
     run([voxrig, "rig", str(work / "rest.nrrd"), "-o", str(work / "rig.json"), "-q"])
     return {"rest": work / "rest.nrrd", "rig": work / "rig.json", "clip": work / "strong.bvh",
             "truth": work / "truth.nrrd", "posed_bones": posed}
+
+
+def wolf_bones():
+    """The wolf metarig's body bones, its ears hung from the head (their parent, the face, has no
+    flesh of its own), so that the whole skeleton is one tree."""
+    bones = body_bones("wolf")
+    for e in ("ear.L", "ear.R"):
+        if e in bones:
+            bones[e]["parent"] = "spine.011"
+    return bones
+
+
+def run_case(voxrig, work, voxel, frames=8):
+    """The wolf at rest (rest.nrrd), its template rig (rig.json), run_cycle() as a Rigify-named
+    BVH (run.bvh), and each frame's truth: the body posed by rigid skinning of its round cones,
+    voxelised on the rest's lattice (truth_K.nrrd, K from 0)."""
+    work = pathlib.Path(work)
+    run = lambda cmd: subprocess.run(cmd, check=True, capture_output=True, text=True)
+    bones, cycle = wolf_bones(), run_cycle(frames)
+    model, _ = characters.build("wolf", voxel=voxel, margin_mm=300)
+    (work / "rest.json").write_text(json.dumps(model))
+    run([voxrig, "model", str(work / "rest.json"), "-o", str(work / "rest.nrrd"), "-q"])
+    write_pose_bvh(work / "run.bvh", bones, cycle)
+    truths = []
+    for k, pose in enumerate(cycle):
+        _, _, posed = pose_bones(bones, pose)
+        pm, _ = characters.build("wolf", voxel=voxel,
+                                 bones_override={n: {"head": list(b["head"]), "tail": list(b["tail"])} for n, b in posed.items()})
+        pm["grid"] = model["grid"]
+        (work / "posed_model.json").write_text(json.dumps(pm))
+        run([voxrig, "model", str(work / "posed_model.json"), "-o", str(work / f"truth_{k}.nrrd"), "-q"])
+        truths.append(work / f"truth_{k}.nrrd")
+    run([voxrig, "rig", str(work / "rest.nrrd"), "-o", str(work / "rig.json"), "-q"])
+    return {"rest": work / "rest.nrrd", "rig": work / "rig.json", "clip": work / "run.bvh", "truths": truths}

@@ -200,6 +200,30 @@ def strong_pose(voxrig, work):
           r.stdout[-300:])
 
 
+def quadruped_run(voxrig, work):
+    """A trot on the spot, a Rigify-named BVH of the wolf metarig's own skeleton, retargeted onto
+    the wolf's template rig and regrown frame by frame, against the body posed by rigid skinning.
+    The clip's names are the wolf metarig's, whose spine.003 is a tail bone and spine.008 the
+    chest's: read through the humanoid's Rigify names, its tail drove the neck and its thighs the
+    knees, and every moving frame scored 0.53-0.61, below the unposed body."""
+    rc = work / "run"
+    rc.mkdir(exist_ok=True)
+    case = poses.run_case(voxrig, rc, 10.0)
+    out, r = run_json([voxrig, "animate", str(case["rig"]), "--anim", str(case["clip"]), "-o", str(rc / "frames"), "--format",
+                       "nrrd", "--json", "-q"])
+    if not check("the wolf's run retargets through the wolf metarig's names",
+                 out is not None and out["retarget"]["map"] == "rigify_quadruped", r.stdout[-300:] + r.stderr):
+        return
+    frames = sorted((rc / "frames").glob("frame_*.nrrd"))
+    dice = []
+    for truth, frame in zip(case["truths"], frames):
+        cmp, r = run_json([voxrig, "compare", str(truth), str(frame), "--json"])
+        dice.append(cmp["dice"] if cmp else 0.0)
+    check("the wolf's run: a regrown volume per frame", len(frames) == len(case["truths"]), str(len(frames)))
+    check("the wolf's run regrows every frame with Dice at least 0.78 against the posed body (10 mm)",
+          dice and min(dice) >= 0.78, str([round(d, 3) for d in dice]))
+
+
 def main():
     voxrig, work = sys.argv[1], pathlib.Path(sys.argv[2])
     work.mkdir(parents=True, exist_ok=True)
@@ -315,6 +339,7 @@ def main():
           bad.stderr)
     retargeting(voxrig, work, rig)
     strong_pose(voxrig, work)
+    quadruped_run(voxrig, work)
     print(f"rig_templates: {passed} passed, {failed} failed")
     return 1 if failed else 0
 
