@@ -172,7 +172,7 @@ struct Graph {
 struct Ends {
   std::vector<int> ends;
   std::vector<double> reach;  // each end's branch reach at K ends
-  double next = 0;            // the reach of the last end pruned (the strongest one left out)
+  double next = 0;            // the strongest end left out that is a limb of its own
 };
 
 Ends prominent_ends(const Graph& g, int K, Progress& progress) {
@@ -256,6 +256,7 @@ Ends prominent_ends(const Graph& g, int K, Progress& progress) {
   for (int i = 0; i < n; ++i)
     if (g.in[std::size_t(i)] && deg[std::size_t(i)] == 1 && chain(i, base)) heap.push({prominence(i, base), i});
   Ends out;
+  std::vector<std::pair<double, int>> cut_ends;  // each pruned end's reach and fork
   std::size_t steps = 0;
   while (count > K && !heap.empty()) {
     if ((++steps & 1023) == 0) progress.check();
@@ -270,13 +271,29 @@ Ends prominent_ends(const Graph& g, int K, Progress& progress) {
     for (int v : nodes) pruned[std::size_t(v)] = 1;
     --deg[std::size_t(base)];
     --count;
-    out.next = now;
+    cut_ends.push_back({now, base});
   }
+  // Where each kept end's chain runs (the end back to its fork), as the fraction of the way out
+  // from the fork.
+  std::unordered_map<int, double> out_along;
   for (int i = 0; i < n; ++i)
     if (g.in[std::size_t(i)] && !pruned[std::size_t(i)] && deg[std::size_t(i)] == 1) {
       out.ends.push_back(i);
-      out.reach.push_back(chain(i, base) ? prominence(i, base) : g.extent);
+      const bool ok = chain(i, base);
+      out.reach.push_back(ok ? prominence(i, base) : g.extent);
+      if (!ok) continue;
+      const double len = (g.w[std::size_t(i)] - g.w[std::size_t(base)]).norm();
+      if (len > 0)
+        for (int v : nodes) out_along[v] = (g.w[std::size_t(v)] - g.w[std::size_t(base)]).norm() / len;
     }
+  // The strongest end left out that is a limb of its own: an end that forks from the outer half
+  // of a kept end's chain is part of that limb (a thumb off the hand, a heel off the foot, once
+  // the voxels are fine enough to show them), not one more limb.
+  for (const auto& [rc, at] : cut_ends) {
+    const auto it = out_along.find(at);
+    if (it != out_along.end() && it->second >= 0.5) continue;
+    out.next = std::max(out.next, rc);
+  }
   return out;
 }
 

@@ -10,7 +10,9 @@
 //     (head, four legs, a tail or none). A bump of a noisy surface reaches a voxel or two, a
 //     finger centimetres, a limb most of the body, so the K ends are the extremities whatever
 //     the surface. A shape whose strongest pruned end reaches over half its weakest kept one has
-//     more limbs than the template (an insect's six legs) and does not fit.
+//     more limbs than the template (an insect's six legs) and does not fit; an end pruned from
+//     the outer half of a kept end's chain (a thumb, a heel) is part of that limb and does not
+//     count.
 //  2. Assignment. Every assignment of the K ends to the chains (head, tail, two pairs of limbs)
 //     is scored: the pelvis P is where the paths between the hind (or lower) limbs and the head
 //     meet, the chest C where the front (upper) limbs' paths meet the head's. A humanoid's legs
