@@ -39,7 +39,9 @@ void register_rig(CLI::App& app) {
                 "which side is a template's .L: lps (+x, the patient's left), fit (up x front of the fitted body) or "
                 "auto (lps for DICOM and NIfTI input, whose world is the patient's LPS frame; fit otherwise)")
       ->capture_default_str();
-  c->add_option("--detail", o->detail, "body: the template's joints (hands, the fingers too, is not built yet and is refused)")
+  c->add_option("--detail", o->detail,
+                "body: the template's joints; hands: a humanoid's fingers too, where the hands show them "
+                "(thumb.L.1 ... pinky.R.tip, on top of --bones)")
       ->capture_default_str();
   c->add_flag("--rigid", o->rigid, "poses turn bones rigidly (no blending near joints)");
   c->add_option("--fill-cavities", o->rig.fill_cavities,
@@ -75,7 +77,7 @@ void register_rig(CLI::App& app) {
       o->rig.patient_frame = o->frame == "lps";
     }
     if (o->detail != "body" && o->detail != "hands") throw InvalidArgument("--detail must be body or hands, not '" + o->detail + "'");
-    if (o->detail == "hands") throw InvalidArgument("--detail hands: fingers are not rigged yet; --detail body rigs the body");
+    o->rig.hands = o->detail == "hands";
     o->skel.metric = parse_metric_kind(o->metric);
     o->rig.validate();
     if (o->labels.on()) {

@@ -244,7 +244,7 @@ def skeleton_labels(labels, *, thinness=None, alpha: float = 0.9, lossless: bool
 def rig(mask, *, template: str = "auto", significance: float = 1.0, bones: int = 48, blend: bool = True, thinness=None,
         alpha: float = 0.9, lossless: bool = False, metric: str = "chamfer", geometry=None, spacing=None, origin=None,
         direction=None, threshold=None, label=None, frame: str = "fit", fill_cavities: int = 8,
-        denoise: str = "auto") -> Tree:
+        denoise: str = "auto", detail: str = "body") -> Tree:
     """The rig of the object in `mask`, as ``voxrig rig``: its skeleton tree (the parameters of
     skeleton()), bridged through the object so that it regrows with the object's pieces, with a few
     joints at forks, ends and bends: leaf branches that reach less than ``significance`` radii beyond
@@ -260,11 +260,12 @@ def rig(mask, *, template: str = "auto", significance: float = 1.0, bones: int =
     scan's) are filled before the distance transform, as ``voxrig rig --fill-cavities``; 0 keeps them.
     ``denoise``: "auto" (the default) rigs the object's 3x3x3 majority vote where its skeleton says
     the surface is noisy (voxel-scale speckle, as a thresholded scan's), "on" always, "off" never,
-    as ``voxrig rig --denoise``.
+    as ``voxrig rig --denoise``. ``detail``: "hands" fits a humanoid's fingers too, where the hands
+    show them (thumb.L.1 ... pinky.R.tip), as ``voxrig rig --detail hands``; "body" (the default) not.
     """
     v, threshold, label = _mask_input(mask, *_geometry(geometry, spacing, origin, direction), threshold, label)
     return _voxrig.rig(v, thinness, alpha, lossless, metric, threshold, label, significance, bones, blend, template,
-                       frame, fill_cavities, denoise)
+                       frame, fill_cavities, denoise, detail)
 
 
 def read_clip(path) -> SourceClip:

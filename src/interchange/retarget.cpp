@@ -46,7 +46,14 @@ const std::map<std::string, std::string>& rigify_segments() {
        {"head.tip", "spine.006"}},
       {{"clavicle", "clavicle_root"}, {"shoulder", "shoulder"}, {"elbow", "upper_arm"}, {"wrist", "forearm"},
        {"hand%.tip", "hand"}, {"hip", "pelvis"}, {"knee", "thigh"}, {"ankle", "shin"}, {"toe", "foot"},
-       {"toe%.tip", "toe"}});
+       {"toe%.tip", "toe"},
+       // Fingers (--detail hands): the palm's bone to each knuckle, then the three phalanges.
+       {"thumb%.1", "thumb_root"}, {"thumb%.2", "thumb.01"}, {"thumb%.3", "thumb.02"}, {"thumb%.tip", "thumb.03"},
+       {"index%.1", "palm.01"}, {"index%.2", "f_index.01"}, {"index%.3", "f_index.02"}, {"index%.tip", "f_index.03"},
+       {"middle%.1", "palm.02"}, {"middle%.2", "f_middle.01"}, {"middle%.3", "f_middle.02"},
+       {"middle%.tip", "f_middle.03"}, {"ring%.1", "palm.03"}, {"ring%.2", "f_ring.01"}, {"ring%.3", "f_ring.02"},
+       {"ring%.tip", "f_ring.03"}, {"pinky%.1", "palm.04"}, {"pinky%.2", "f_pinky.01"}, {"pinky%.3", "f_pinky.02"},
+       {"pinky%.tip", "f_pinky.03"}});
   return m;
 }
 
@@ -118,6 +125,10 @@ const std::map<std::string, JointMap>& builtin_joint_maps() {
         (*x)[side + "Foot"] = "ankle" + S;
         (*x)[side + "ToeBase"] = "toe" + S;
       }
+      // Mixamo's fingers: LeftHandIndex1 turns the index about its knuckle (index.L.1).
+      for (const auto& [finger, name] : {std::pair<std::string, std::string>{"Thumb", "thumb"}, {"Index", "index"},
+                                         {"Middle", "middle"}, {"Ring", "ring"}, {"Pinky", "pinky"}})
+        for (int k = 1; k <= 3; ++k) mixamo[side + "Hand" + finger + std::to_string(k)] = name + S + "." + std::to_string(k);
     }
     m["mixamo"] = mixamo;
     m["cmu"] = cmu;

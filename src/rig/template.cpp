@@ -698,7 +698,10 @@ void sides(const Graph& g, Assignment& as, const Vec3& up, const Vec3& front, co
 
 // Proportions along the chains, from Rigify's human and wolf metarigs (fractions of arc length);
 // the shape's own bends and narrowings refine them where it shows them.
-void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& up_out, Vec3& front_out, bool lps) {
+void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const std::string& S, std::vector<Placed>& out);
+
+void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& up_out, Vec3& front_out, bool lps,
+                    bool hands) {
   const Graph& g = B.g;
   const int P = as.pelvis;
   B.reroot(P);
@@ -847,6 +850,10 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
     out.push_back({"wrist" + S, "elbow" + S, p.at(wr)});
     // The hand's tip (the last object voxel past the path's end): the hand turns about the
     // wrist, and Rigify's arm needs its hand bone.
+    if (hands) {
+      place_fingers(B, p, wr, S, out);
+      continue;
+    }
     const int hand_tip = B.tip(p);
     if (hand_tip != p.at(wr)) out.push_back({"hand" + S + ".tip", "wrist" + S, hand_tip});
   }
@@ -897,6 +904,153 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
     out.push_back({"ankle" + S, "knee" + S, p.at(an)});
     out.push_back({"toe" + S, "ankle" + S, p.at(to)});
     out.push_back({"toe" + S + ".tip", "toe" + S, tipnode});
+  }
+}
+
+bool is_finger_joint(const std::string& name) {
+  for (const char* f : {"thumb.", "index.", "middle.", "ring.", "pinky."})
+    if (name.rfind(f, 0) == 0) return true;
+  return false;
+}
+
+// Fingers below the wrist (--detail hands). The arm's path p runs on from the wrist p[wr] to the
+// farthest fingertip: that finger is the first. Every other leaf of the tree below the wrist,
+// farthest first, is a branch from where its path meets the marked paths (a junction); a branch
+// that meets the first finger's path and reaches at least 0.3 of the first finger's distance
+// from the wrist (and 3 voxels) is a finger, up to five. A hand shows its fingers where all
+// five are found, a thumb among them; else (fingers grown together at the voxel size, a
+// cartoon's four) it gets the hand tip as without --detail hands.
+//  - The palm ends at the farthest junction on the first finger's path (at least 0.35 of its
+//    reach from the wrist, else at 0.45, the metarig's palm): hand.L.tip.
+//  - The thumb is the finger whose tip lies nearest the wrist, if that is at most 0.85 of the
+//    first's; the others are index, middle, ring, pinky by their tips' distance across the hand
+//    from the thumb's side (without a thumb, from the side of the first finger found).
+//  - Each finger's joints: .1 its knuckle (below), .2 and .3 at 0.47 and 0.78 of its reach
+//    from there (the thumb's 0.43 and 0.78: the metarig's phalanges), .tip the last object
+//    voxel beyond.
+void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const std::string& S, std::vector<Placed>& out) {
+  const int wrist = p[wr];
+  const std::size_t n = B.t.nodes.size();
+  std::vector<std::vector<int>> kids(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (const int q = B.t.nodes[i].parent; q >= 0) kids[std::size_t(q)].push_back(int(i));
+  std::vector<int> sub, st{wrist};
+  while (!st.empty()) {
+    const int u = st.back();
+    st.pop_back();
+    sub.push_back(u);
+    for (int c : kids[std::size_t(u)]) st.push_back(c);
+  }
+  const Vec3 W = B.w[std::size_t(wrist)];
+  std::vector<int> on_path(n, -1);  // index along p from the wrist on
+  for (std::size_t i = wr; i < p.size(); ++i) on_path[std::size_t(p[i])] = int(i);
+  std::vector<char> marked(n, 0);
+  for (std::size_t i = wr; i < p.size(); ++i) marked[std::size_t(p[i])] = 1;
+  const double first_reach = (B.w[std::size_t(p.back())] - W).norm();
+  struct Finger {
+    std::vector<int> nodes;  // junction, then the branch to its leaf
+    double reach = 0;
+    int at = -1;  // the junction's index on p
+  };
+  std::vector<Finger> fingers;
+  std::vector<int> leaves;
+  for (int u : sub)
+    if (kids[std::size_t(u)].empty() && !marked[std::size_t(u)]) leaves.push_back(u);
+  std::sort(leaves.begin(), leaves.end(), [&](int a, int b) {
+    return (B.w[std::size_t(a)] - W).squaredNorm() > (B.w[std::size_t(b)] - W).squaredNorm();
+  });
+  for (int leaf : leaves) {
+    std::vector<int> br;
+    int u = leaf;
+    while (!marked[std::size_t(u)]) br.push_back(u), u = B.parent(u);
+    for (int v : br) marked[std::size_t(v)] = 1;
+    Finger f;
+    for (int v : br) f.reach = std::max(f.reach, (B.w[std::size_t(v)] - B.w[std::size_t(u)]).norm());
+    if (f.reach < std::max(0.3 * first_reach, 3 * B.g.vox) || br.size() < 3) continue;
+    // A finger that meets another finger's branch (touching fingers: the thumb's path may join
+    // the index's) is re-hung from where that branch leaves the first finger's path.
+    int x = u;
+    while (on_path[std::size_t(x)] < 0) x = B.parent(x);
+    if (x != u) B.t.nodes[std::size_t(br.back())].parent = x;
+    f.at = on_path[std::size_t(x)];
+    f.nodes.push_back(x);
+    f.nodes.insert(f.nodes.end(), br.rbegin(), br.rend());
+    fingers.push_back(f);
+  }
+  std::sort(fingers.begin(), fingers.end(), [](const Finger& a, const Finger& b) { return a.reach > b.reach; });
+  if (fingers.size() > 4) fingers.resize(4);
+  std::vector<int> hp(p.begin() + std::ptrdiff_t(wr), p.end());  // the wrist to the first fingertip
+  // A hand shows its fingers where all five are found, a thumb among them; with fewer, the
+  // first "finger" is fingers grown together (at 5 mm the test human's four fingers are one
+  // slab, and its joints were 3-4 % off), and the hand keeps its tip alone.
+  auto tip_from_wrist = [&](int leaf) { return (B.w[std::size_t(leaf)] - W).norm(); };
+  const bool thumb_shows = std::any_of(fingers.begin(), fingers.end(), [&](const Finger& f) {
+    return tip_from_wrist(f.nodes.back()) <= 0.85 * first_reach;
+  });
+  if (fingers.size() < 4 || !thumb_shows) {
+    const int hand_tip = B.tip(hp);
+    if (hand_tip != wrist) out.push_back({"hand" + S + ".tip", "wrist" + S, hand_tip});
+    return;
+  }
+  // The palm's end on the first finger's path.
+  const std::vector<double> ha = B.reach(hp);
+  int k = 0;
+  for (const Finger& f : fingers) k = std::max(k, f.at - int(wr));
+  if (ha[std::size_t(k)] < 0.35 * ha.back()) k = int(B.at_arc(ha, 0.45 * ha.back()));
+  k = std::clamp(k, 1, int(hp.size()) - 4);
+  Finger first;
+  first.at = int(wr) + k;
+  first.nodes.assign(hp.begin() + k, hp.end());
+  for (int v : first.nodes) first.reach = std::max(first.reach, (B.w[std::size_t(v)] - B.w[std::size_t(hp[std::size_t(k)])]).norm());
+  fingers.insert(fingers.begin(), first);
+  const int palm_end = hp[std::size_t(k)];
+  out.push_back({"hand" + S + ".tip", "wrist" + S, palm_end});
+  // Names: the thumb's tip nearest the wrist; the rest across the hand from it.
+  auto tip_dist = [&](const Finger& f) { return (B.w[std::size_t(f.nodes.back())] - W).norm(); };
+  std::size_t thumb = 0;
+  for (std::size_t i = 1; i < fingers.size(); ++i)
+    if (tip_dist(fingers[i]) < tip_dist(fingers[thumb])) thumb = i;
+  const bool has_thumb = fingers.size() >= 2 && tip_dist(fingers[thumb]) <= 0.85 * tip_dist(fingers[0]);
+  Vec3 mean = Vec3::Zero();
+  for (const Finger& f : fingers) mean += B.w[std::size_t(f.nodes.back())];
+  const Vec3 along = unit(mean / double(fingers.size()) - W);
+  const std::size_t side_of = has_thumb ? thumb : 1 % fingers.size();
+  Vec3 across = B.w[std::size_t(fingers[side_of].nodes.back())] - W;
+  across = unit(across - across.dot(along) * along);
+  std::vector<std::size_t> order;
+  for (std::size_t i = 0; i < fingers.size(); ++i)
+    if (!has_thumb || i != thumb) order.push_back(i);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return (B.w[std::size_t(fingers[a].nodes.back())] - W).dot(across) > (B.w[std::size_t(fingers[b].nodes.back())] - W).dot(across);
+  });
+  std::vector<std::pair<std::size_t, std::string>> named;
+  if (has_thumb) named.push_back({thumb, "thumb"});
+  const char* rest[4] = {"index", "middle", "ring", "pinky"};
+  for (std::size_t i = 0; i < order.size() && i < 4; ++i) named.push_back({order[i], rest[i]});
+  for (auto& [i, name] : named) {
+    Finger& f = fingers[i];
+    // Its parent joint: the hand's tip where the finger leaves the first finger's path at or
+    // past the palm's end, else the wrist.
+    const std::string parent = f.at >= int(wr) + k ? "hand" + S + ".tip" : "wrist" + S;
+    std::vector<int>& fn = f.nodes;  // fn[0] is the junction
+    // The knuckle: the thumb's first node of its own; another finger's first node at 0.56 of
+    // the first finger's distance from the wrist (the metarig's knuckles, 111-116 mm of a
+    // middle finger's 203), where its branch leaves the palm nearer the wrist.
+    std::size_t j1 = 1;
+    if (name != "thumb")
+      while (j1 + 3 < fn.size() && (B.w[std::size_t(fn[j1])] - W).norm() < 0.56 * first_reach) ++j1;
+    std::vector<int> own(fn.begin() + std::ptrdiff_t(j1), fn.end());
+    const std::vector<double> fa = B.reach(own);
+    const bool th = name == "thumb";
+    std::size_t j2 = j1 + std::max<std::size_t>(1, B.at_arc(fa, (th ? 0.43 : 0.47) * fa.back()));
+    std::size_t j3 = j1 + std::max<std::size_t>(j2 - j1 + 1, B.at_arc(fa, 0.78 * fa.back()));
+    if (j3 >= fn.size()) continue;
+    const std::string base = name + S;
+    out.push_back({base + ".1", parent, fn[j1]});
+    out.push_back({base + ".2", base + ".1", fn[j2]});
+    out.push_back({base + ".3", base + ".2", fn[j3]});
+    const int t = B.tip(fn);
+    if (t != fn[j3]) out.push_back({base + ".tip", base + ".3", t});
   }
 }
 
@@ -1137,7 +1291,7 @@ TemplateOutcome fit_template(SkeletonTree& t, Bridged& b, const RestObject* obj,
   std::vector<Placed> placed;
   Vec3 up, front;
   try {
-    if (pick->templ == RigTemplate::humanoid) place_humanoid(B, as, placed, up, front, opt.patient_frame);
+    if (pick->templ == RigTemplate::humanoid) place_humanoid(B, as, placed, up, front, opt.patient_frame, opt.hands);
     else place_quadruped(B, as, placed, up, front, opt.patient_frame);
   } catch (const TooShort&) {
     res.why = "the " + std::string(to_string(pick->templ)) + " template's chains are too short for its joints";
@@ -1167,8 +1321,10 @@ TemplateOutcome fit_template(SkeletonTree& t, Bridged& b, const RestObject* obj,
       return res;
     }
   }
-  if (int(placed.size()) - 1 > opt.bones) {
-    res.why = "the " + std::string(to_string(pick->templ)) + " template needs " + std::to_string(placed.size() - 1) +
+  // The budget is the body's: fingers (--detail hands) come on top.
+  const auto body = std::count_if(placed.begin(), placed.end(), [](const Placed& p) { return !is_finger_joint(p.name); });
+  if (int(body) - 1 > opt.bones) {
+    res.why = "the " + std::string(to_string(pick->templ)) + " template needs " + std::to_string(body - 1) +
               " bones and --bones allows " + std::to_string(opt.bones);
     return res;
   }

@@ -37,6 +37,24 @@ def test_rig_with_the_humanoid_template_names_its_joints(human):
     assert "knee.L" not in {j["name"] for j in voxrig.rig(vol, template="none").joints()}
 
 
+def test_detail_hands_names_the_fingers_as_the_cli_does(tmp_path):
+    model, truth = characters.build("human", pose="T", voxel=3.5)
+    (tmp_path / "model.json").write_text(json.dumps(model))
+    subprocess.run([CLI, "model", str(tmp_path / "model.json"), "-o", str(tmp_path / "h.nrrd"), "-q"], check=True)
+    vol = voxrig.read(tmp_path / "h.nrrd")
+    rig = voxrig.rig(vol, detail="hands")
+    names = {j["name"] for j in rig.joints()}
+    assert set(truth["fingers"]) <= names
+    assert not any(n.startswith("thumb") for n in (j["name"] for j in voxrig.rig(vol).joints()))
+    subprocess.run([CLI, "rig", str(tmp_path / "h.nrrd"), "--detail", "hands", "-o", str(tmp_path / "r.json"), "-q"], check=True)
+    cli = {j["name"]: j["world"] for j in json.loads(subprocess.run(
+        [CLI, "joints", str(tmp_path / "r.json"), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
+    ours = {j["name"]: j["world"] for j in rig.joints()}
+    assert all(np.allclose(ours[n], cli[n]) for n in truth["fingers"])
+    with pytest.raises(voxrig.InvalidArgument, match="detail"):
+        voxrig.rig(vol, detail="toes")
+
+
 def test_a_template_that_cannot_fit_raises(human):
     ball = np.zeros((40, 40, 40), np.uint8)
     ball[8:32, 8:32, 8:32] = 1

@@ -205,7 +205,18 @@ def build(name, pose="A", noise=0, stocky=1.0, voxel=5.0, seed=1, bones_override
         bn, end = ref.rsplit(".", 1)
         truth[j] = [c * 1000 for c in bones[bn][end]]
     extent = max(hi[i] - lo[i] for i in range(3))
-    return model, {"template": template, "extent_mm": extent, "joints": truth}
+    out = {"template": template, "extent_mm": extent, "joints": truth}
+    if name == "human":
+        # The fingers' joints (--detail hands): each finger's three bones' heads and the last tail.
+        fingers = {}
+        for s in (".L", ".R"):
+            for finger, bone in (("thumb", "thumb"), ("index", "f_index"), ("middle", "f_middle"), ("ring", "f_ring"),
+                                 ("pinky", "f_pinky")):
+                for k in (1, 2, 3):
+                    fingers[f"{finger}{s}.{k}"] = [c * 1000 for c in bones[f"{bone}.0{k}{s}"]["head"]]
+                fingers[f"{finger}{s}.tip"] = [c * 1000 for c in bones[f"{bone}.03{s}"]["tail"]]
+        out["fingers"] = fingers
+    return model, out
 
 
 def main():

@@ -224,6 +224,59 @@ def quadruped_run(voxrig, work):
           dice and min(dice) >= 0.78, str([round(d, 3) for d in dice]))
 
 
+def hands(voxrig, work):
+    """Fine voxels show the fingers. The A-pose human at 3 mm: its body still fits the humanoid
+    (the thumb, reaching 142 mm beyond the hand, had counted as a sixth limb, over half the
+    head's 281 mm, and no template fitted), and --detail hands names its fingers within 2 % of
+    the metarig's, whose clips of finger bones then read back voxel for voxel."""
+    import math
+    hd = work / "hands"
+    hd.mkdir(exist_ok=True)
+    model, truth = characters.build("human", pose="A", voxel=3.0)
+    (hd / "model.json").write_text(json.dumps(model))
+    (hd / "truth.json").write_text(json.dumps(truth))
+    subprocess.run([voxrig, "model", str(hd / "model.json"), "-o", str(hd / "human.nrrd"), "-q"], check=True)
+    r = eval_template.evaluate(voxrig, hd / "human.nrrd", hd / "truth.json", hd)
+    check_fit("human_A at 3 mm (fingers showing)", r, "humanoid", 23, 3.0)
+    out, r = run_json([voxrig, "rig", str(hd / "human.nrrd"), "--detail", "hands", "-o", str(hd / "rig.json"), "--json", "-q"])
+    if not check("--detail hands rigs the 3 mm human", out is not None and out["template"] == "humanoid", r.stderr):
+        return
+    at = {j["name"]: j["world"] for j in json.loads(subprocess.run(
+        [voxrig, "joints", str(hd / "rig.json"), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
+    err = {n: (100 * math.dist(p, at[n]) / truth["extent_mm"] if n in at else None) for n, p in truth["fingers"].items()}
+    missing = [n for n, e in err.items() if e is None]
+    check("--detail hands: all 40 finger joints, named as the metarig's fingers", not missing, str(missing))
+    near = sum(1 for e in err.values() if e is not None and e <= 2)
+    check("--detail hands: at least 36 of 40 finger joints within 2 % of the extent", near >= 36,
+          json.dumps({n: e and round(e, 1) for n, e in err.items()}))
+    check("--detail hands: the body's bone budget is the body's", out["joints"] > 49, str(out["joints"]))
+    # A clip of the fingers, written with Rigify's and with Mixamo's names, reads back exactly.
+    anim = hd / "anim.json"
+    anim.write_text(json.dumps({"format": "voxrig-animation", "fps": 4, "keyframes": [
+        {"time": 0, "pose": {"rotations": []}},
+        {"time": 0.5, "pose": {"rotations": [{"joint": "index.L.1", "axis": [0, 1, 0], "angle": 50},
+                                             {"joint": "thumb.R.2", "axis": [1, 0, 0], "angle": 40}]}}]}))
+    subprocess.run([voxrig, "animate", str(hd / "rig.json"), "--anim", str(anim), "-o", str(hd / "fa"), "--format", "nrrd",
+                    "-q"], check=True)
+    for names in ("rigify", "mixamo"):
+        clip = hd / f"{names}.bvh"
+        subprocess.run([voxrig, "export", str(hd / "rig.json"), "--anim", str(anim), "--names", names, "-o", str(clip), "-q"],
+                       check=True)
+        out, r = run_json([voxrig, "animate", str(hd / "rig.json"), "--anim", str(clip), "-o", str(hd / f"f_{names}"),
+                           "--format", "nrrd", "--json", "-q"])
+        cmp, _ = run_json([voxrig, "compare", str(hd / "fa" / "frame_0003.nrrd"), str(hd / f"f_{names}" / "frame_0003.nrrd"),
+                           "--json"])
+        check(f"a finger clip exported with {names}'s names regrows the same frame", cmp is not None and cmp["dice"] == 1.0,
+              str(cmp and cmp["dice"]) + r.stderr[-200:])
+    # Hands whose fingers touch (at 8 mm) show none: the hand keeps its tip, and the rig is made.
+    out, r = run_json([voxrig, "rig", str(work / "human_A.nrrd"), "--detail", "hands", "-o", str(hd / "coarse.json"), "--json",
+                       "-q"])
+    js = {} if out is None else {j["name"] for j in json.loads(subprocess.run(
+        [voxrig, "joints", str(hd / "coarse.json"), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
+    check("--detail hands at 8 mm: a humanoid with its hand tips", out is not None and out["template"] == "humanoid" and
+          {"hand.L.tip", "hand.R.tip"} <= js, r.stderr)
+
+
 def main():
     voxrig, work = sys.argv[1], pathlib.Path(sys.argv[2])
     work.mkdir(parents=True, exist_ok=True)
@@ -340,6 +393,7 @@ def main():
     retargeting(voxrig, work, rig)
     strong_pose(voxrig, work)
     quadruped_run(voxrig, work)
+    hands(voxrig, work)
     print(f"rig_templates: {passed} passed, {failed} failed")
     return 1 if failed else 0
 

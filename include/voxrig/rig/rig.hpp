@@ -79,6 +79,10 @@ struct RigOptions {
   /// The world is the patient's LPS frame (a DICOM series, a NIfTI file): a template's .L side is
   /// the one at +x, the patient's left. Otherwise the sides come from the fit (up x front).
   bool patient_frame = false;
+  /// A humanoid rig's fingers too (--detail hands), where the hands show them: each finger a
+  /// branch of the tree below the wrist, named thumb, index, middle, ring, pinky (thumb.L.1,
+  /// thumb.L.2, thumb.L.3, thumb.L.tip, ...), on top of the bone budget, which stays the body's.
+  bool hands = false;
   /// A rig made from a volume first fills the object's enclosed cavities of at most this many
   /// voxels (filter.hpp, fill_cavities): noise holes of a thresholded scan, each of which would
   /// shrink the DT around it and grow skeleton sheets that read as limbs. 0 keeps every cavity.

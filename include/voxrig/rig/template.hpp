@@ -32,6 +32,10 @@
 //     Rigify's human and wolf metarigs along the chain's arc length. Hips are spliced in on the
 //     thigh's axis at the pelvis' height, tips at the last object voxel beyond each end: new
 //     nodes at object voxels with the rest DT as radius, so they add no voxel outside the object.
+//  5. Fingers (RigOptions::hands, a humanoid's): the branches of the tree below each wrist that
+//     reach at least 0.3 of the farthest fingertip's distance from it, up to five, named by the
+//     thumb (the tip nearest the wrist) and across the hand from it; joints at the metarig's
+//     knuckle and phalanx proportions (docs/rig.md, "Fingers").
 //
 // Complexity: the pruning O(n log n) plus merged chains' lengths; the assignment O(K! x depth).
 // Deviations: a geometric fit, not Pinocchio's discrete embedding; joints sit on the skeleton
