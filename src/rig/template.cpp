@@ -987,7 +987,7 @@ void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const 
   const bool thumb_shows = std::any_of(fingers.begin(), fingers.end(), [&](const Finger& f) {
     return tip_from_wrist(f.nodes.back()) <= 0.85 * first_reach;
   });
-  if (fingers.size() < 4 || !thumb_shows) {
+  if (fingers.size() < 4 || !thumb_shows || hp.size() < 8) {
     const int hand_tip = B.tip(hp);
     if (hand_tip != wrist) out.push_back({"hand" + S + ".tip", "wrist" + S, hand_tip});
     return;
@@ -998,6 +998,10 @@ void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const 
   for (const Finger& f : fingers) k = std::max(k, f.at - int(wr));
   if (ha[std::size_t(k)] < 0.35 * ha.back()) k = int(B.at_arc(ha, 0.45 * ha.back()));
   k = std::clamp(k, 1, int(hp.size()) - 4);
+  // A finger leaving the first one's path past the palm's end would hang from the first
+  // finger's joints: it is left out (only where the palm's end was clamped short of it).
+  fingers.erase(std::remove_if(fingers.begin(), fingers.end(), [&](const Finger& f) { return f.at > int(wr) + k; }),
+                fingers.end());
   Finger first;
   first.at = int(wr) + k;
   first.nodes.assign(hp.begin() + k, hp.end());
