@@ -2,7 +2,7 @@
 """Template rigs on characters fleshed out from Rigify's metarigs (tests/rig/characters.py):
 per-joint error against the metarig, the seconds `voxrig rig` takes, and the Dice of a strong
 pose retargeted from a BVH onto the scan against the same body posed by rigid bone skinning,
-and the same per frame of a wolf's run.
+the same per frame of a wolf's run, and the fingers of --detail hands against the metarig's.
 
 The pose: arms raised and bent at the elbows, the left knee up; the clip is the metarig's own
 skeleton (Rigify's bone names) in BVH, read through the Rigify map like any clip.
@@ -11,6 +11,7 @@ usage: bench/rig_templates.py VOXRIG [--voxel MM] [--work DIR]
 """
 import argparse
 import json
+import math
 import pathlib
 import subprocess
 import sys
@@ -84,6 +85,23 @@ def main():
     print("|---|" + "---|" * len(dice))
     print("| retargeted regrowth | " + " | ".join(f"{d:.3f}" for d in dice) + " |")
     print("| the rest body, unposed | " + " | ".join(f"{d:.3f}" for d in unposed) + " |")
+    # Fingers (--detail hands), against the metarig's finger bones, at voxels fine enough to
+    # show them and at the bench's own size.
+    print()
+    print("| human, --detail hands | finger joints found | within 2 % | mean % | rig s |")
+    print("|---|---|---|---|---|")
+    for pose, vox in (("T", 4.0), ("A", 4.0), ("T", 3.0), ("A", 3.0), ("A", a.voxel)):
+        model, truth = characters.build("human", pose=pose, voxel=vox)
+        stem = f"hands_{pose}_{vox:g}"
+        (work / f"{stem}.json").write_text(json.dumps(model))
+        run([V, "model", str(work / f"{stem}.json"), "-o", str(work / f"{stem}.nrrd"), "-q"])
+        info = json.loads(run([V, "rig", str(work / f"{stem}.nrrd"), "--detail", "hands", "-o", str(work / f"{stem}.rig.json"),
+                               "--json", "-q"]))
+        at = {j["name"]: j["world"] for j in json.loads(run([V, "joints", str(work / f"{stem}.rig.json"), "--json"]))["joints"]}
+        errs = [100 * math.dist(p, at[n]) / truth["extent_mm"] for n, p in truth["fingers"].items() if n in at]
+        mean = f"{sum(errs) / len(errs):.2f}" if errs else "-"
+        print(f"| {pose}-pose, {vox:g} mm | {len(errs)} / {len(truth['fingers'])} | {sum(e <= 2 for e in errs)} | {mean} | "
+              f"{info['timings']['total']:.3f} |")
 
 
 if __name__ == "__main__":
