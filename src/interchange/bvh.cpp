@@ -83,8 +83,7 @@ std::vector<std::string> bone_names(const Armature& arm, BoneNaming naming) {
         m["toe" + S + ".tip"] = side + "ToeBase";
         // Fingers: each phalanx after the Mixamo joint at its head; the palm's bone to a knuckle
         // (which Mixamo's skeleton lacks) after the finger, as LeftHandIndexRoot.
-        for (const auto& [finger, name] : {std::pair<std::string, std::string>{"Thumb", "thumb"}, {"Index", "index"},
-                                           {"Middle", "middle"}, {"Ring", "ring"}, {"Pinky", "pinky"}}) {
+        for (const auto& [finger, name] : mixamo_fingers()) {
           m[name + S + ".1"] = side + "Hand" + finger + "Root";
           m[name + S + ".2"] = side + "Hand" + finger + "1";
           m[name + S + ".3"] = side + "Hand" + finger + "2";

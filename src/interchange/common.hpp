@@ -30,6 +30,9 @@ inline Vec3 joint_head(const Rig& r, int j) {
 const std::map<std::string, std::string>& rigify_segments();
 /// The same for a quadruped template rig, after Rigify's wolf metarig ("wrist.L" -> "front_shin.L").
 const std::map<std::string, std::string>& rigify_quadruped_segments();
+/// The fingers of a template rig (--detail hands) by Mixamo's word for them: {"Thumb", "thumb"},
+/// {"Index", "index"}, ... ("mixamorig:LeftHandIndex1" turns "index.L.1").
+const std::vector<std::pair<std::string, std::string>>& mixamo_fingers();
 
 
 /// The rest tree's own rig when a file names its joints as that rig does: by the armature's joint

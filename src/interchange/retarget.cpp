@@ -76,6 +76,12 @@ const std::map<std::string, std::string>& rigify_quadruped_segments() {
   return m;
 }
 
+const std::vector<std::pair<std::string, std::string>>& mixamo_fingers() {
+  static const std::vector<std::pair<std::string, std::string>> f{
+      {"Thumb", "thumb"}, {"Index", "index"}, {"Middle", "middle"}, {"Ring", "ring"}, {"Pinky", "pinky"}};
+  return f;
+}
+
 }  // namespace interchange
 
 JointMap read_joint_map(const std::filesystem::path& path) {
@@ -126,8 +132,7 @@ const std::map<std::string, JointMap>& builtin_joint_maps() {
         (*x)[side + "ToeBase"] = "toe" + S;
       }
       // Mixamo's fingers: LeftHandIndex1 turns the index about its knuckle (index.L.1).
-      for (const auto& [finger, name] : {std::pair<std::string, std::string>{"Thumb", "thumb"}, {"Index", "index"},
-                                         {"Middle", "middle"}, {"Ring", "ring"}, {"Pinky", "pinky"}})
+      for (const auto& [finger, name] : interchange::mixamo_fingers())
         for (int k = 1; k <= 3; ++k) mixamo[side + "Hand" + finger + std::to_string(k)] = name + S + "." + std::to_string(k);
     }
     m["mixamo"] = mixamo;

@@ -907,9 +907,12 @@ void place_humanoid(Builder& B, Assignment& as, std::vector<Placed>& out, Vec3& 
   }
 }
 
+// The fingers of --detail hands, the thumb first, then across the hand from it.
+constexpr const char* kFingers[5] = {"thumb", "index", "middle", "ring", "pinky"};
+
 bool is_finger_joint(const std::string& name) {
-  for (const char* f : {"thumb.", "index.", "middle.", "ring.", "pinky."})
-    if (name.rfind(f, 0) == 0) return true;
+  for (const char* f : kFingers)
+    if (name.rfind(std::string(f) + ".", 0) == 0) return true;
   return false;
 }
 
@@ -942,11 +945,12 @@ void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const 
     for (int c : kids[std::size_t(u)]) st.push_back(c);
   }
   const Vec3 W = B.w[std::size_t(wrist)];
+  auto from_wrist = [&](int node) { return (B.w[std::size_t(node)] - W).norm(); };
   std::vector<int> on_path(n, -1);  // index along p from the wrist on
   for (std::size_t i = wr; i < p.size(); ++i) on_path[std::size_t(p[i])] = int(i);
   std::vector<char> marked(n, 0);
   for (std::size_t i = wr; i < p.size(); ++i) marked[std::size_t(p[i])] = 1;
-  const double first_reach = (B.w[std::size_t(p.back())] - W).norm();
+  const double first_reach = from_wrist(p.back());
   struct Finger {
     std::vector<int> nodes;  // junction, then the branch to its leaf
     double reach = 0;
@@ -956,9 +960,7 @@ void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const 
   std::vector<int> leaves;
   for (int u : sub)
     if (kids[std::size_t(u)].empty() && !marked[std::size_t(u)]) leaves.push_back(u);
-  std::sort(leaves.begin(), leaves.end(), [&](int a, int b) {
-    return (B.w[std::size_t(a)] - W).squaredNorm() > (B.w[std::size_t(b)] - W).squaredNorm();
-  });
+  std::sort(leaves.begin(), leaves.end(), [&](int a, int b) { return from_wrist(a) > from_wrist(b); });
   for (int leaf : leaves) {
     std::vector<int> br;
     int u = leaf;
@@ -983,9 +985,8 @@ void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const 
   // A hand shows its fingers where all five are found, a thumb among them; with fewer, the
   // first "finger" is fingers grown together (at 5 mm the test human's four fingers are one
   // slab, and its joints were 3-4 % off), and the hand keeps its tip alone.
-  auto tip_from_wrist = [&](int leaf) { return (B.w[std::size_t(leaf)] - W).norm(); };
   const bool thumb_shows = std::any_of(fingers.begin(), fingers.end(), [&](const Finger& f) {
-    return tip_from_wrist(f.nodes.back()) <= 0.85 * first_reach;
+    return from_wrist(f.nodes.back()) <= 0.85 * first_reach;
   });
   if (fingers.size() < 4 || !thumb_shows || hp.size() < 8) {
     const int hand_tip = B.tip(hp);
@@ -1005,12 +1006,11 @@ void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const 
   Finger first;
   first.at = int(wr) + k;
   first.nodes.assign(hp.begin() + k, hp.end());
-  for (int v : first.nodes) first.reach = std::max(first.reach, (B.w[std::size_t(v)] - B.w[std::size_t(hp[std::size_t(k)])]).norm());
   fingers.insert(fingers.begin(), first);
   const int palm_end = hp[std::size_t(k)];
   out.push_back({"hand" + S + ".tip", "wrist" + S, palm_end});
   // Names: the thumb's tip nearest the wrist; the rest across the hand from it.
-  auto tip_dist = [&](const Finger& f) { return (B.w[std::size_t(f.nodes.back())] - W).norm(); };
+  auto tip_dist = [&](const Finger& f) { return from_wrist(f.nodes.back()); };
   std::size_t thumb = 0;
   for (std::size_t i = 1; i < fingers.size(); ++i)
     if (tip_dist(fingers[i]) < tip_dist(fingers[thumb])) thumb = i;
@@ -1024,13 +1024,11 @@ void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const 
   std::vector<std::size_t> order;
   for (std::size_t i = 0; i < fingers.size(); ++i)
     if (!has_thumb || i != thumb) order.push_back(i);
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return (B.w[std::size_t(fingers[a].nodes.back())] - W).dot(across) > (B.w[std::size_t(fingers[b].nodes.back())] - W).dot(across);
-  });
+  auto across_of = [&](std::size_t i) { return (B.w[std::size_t(fingers[i].nodes.back())] - W).dot(across); };
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return across_of(a) > across_of(b); });
   std::vector<std::pair<std::size_t, std::string>> named;
-  if (has_thumb) named.push_back({thumb, "thumb"});
-  const char* rest[4] = {"index", "middle", "ring", "pinky"};
-  for (std::size_t i = 0; i < order.size() && i < 4; ++i) named.push_back({order[i], rest[i]});
+  if (has_thumb) named.push_back({thumb, kFingers[0]});
+  for (std::size_t i = 0; i < order.size() && i < 4; ++i) named.push_back({order[i], kFingers[i + 1]});
   for (auto& [i, name] : named) {
     Finger& f = fingers[i];
     // Its parent joint: the hand's tip where the finger leaves the first finger's path at or
@@ -1040,12 +1038,12 @@ void place_fingers(Builder& B, const std::vector<int>& p, std::size_t wr, const 
     // The knuckle: the thumb's first node of its own; another finger's first node at 0.56 of
     // the first finger's distance from the wrist (the metarig's knuckles, 111-116 mm of a
     // middle finger's 203), where its branch leaves the palm nearer the wrist.
+    const bool th = name == kFingers[0];
     std::size_t j1 = 1;
-    if (name != "thumb")
-      while (j1 + 3 < fn.size() && (B.w[std::size_t(fn[j1])] - W).norm() < 0.56 * first_reach) ++j1;
+    if (!th)
+      while (j1 + 3 < fn.size() && from_wrist(fn[j1]) < 0.56 * first_reach) ++j1;
     std::vector<int> own(fn.begin() + std::ptrdiff_t(j1), fn.end());
     const std::vector<double> fa = B.reach(own);
-    const bool th = name == "thumb";
     std::size_t j2 = j1 + std::max<std::size_t>(1, B.at_arc(fa, (th ? 0.43 : 0.47) * fa.back()));
     std::size_t j3 = j1 + std::max<std::size_t>(j2 - j1 + 1, B.at_arc(fa, 0.78 * fa.back()));
     if (j3 >= fn.size()) continue;
