@@ -45,6 +45,12 @@ def check_fit(tag, r, templ, within, mean):
     return True
 
 
+def joints_of(voxrig, rig, key="world"):
+    """`voxrig joints RIG --json`: each joint's name -> its `key` (world mm, or node)."""
+    out = subprocess.run([voxrig, "joints", str(rig), "--json"], capture_output=True, text=True, check=True).stdout
+    return {j["name"]: j[key] for j in json.loads(out)["joints"]}
+
+
 def run_json(cmd):
     r = subprocess.run(cmd, capture_output=True, text=True)
     return (json.loads(r.stdout) if r.returncode == 0 else None), r
@@ -136,8 +142,7 @@ def retargeting(voxrig, work, rig):
           len(out["retarget"]["mapped"]) == 22, r.stdout[-400:] + r.stderr)
     check("the walk's fingers are skipped", ok and sorted(out["retarget"]["skipped"]) ==
           ["mixamorig:LeftHandIndex1", "mixamorig:RightHandIndex1"], str(out and out["retarget"]))
-    js = json.loads(subprocess.run([voxrig, "joints", str(rig), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]
-    node = {j["name"]: j["node"] for j in js}
+    node = joints_of(voxrig, rig, "node")
     summary = json.loads(subprocess.run([voxrig, "rig", str(work / "human_A.nrrd"), "-o", str(work / "again.json"), "--json", "-q"],
                                         capture_output=True, text=True, check=True).stdout)
     front = summary["frame"]["front"]
@@ -184,9 +189,7 @@ def strong_pose(voxrig, work):
     if not check("the strong pose retargets through the Rigify map", out is not None and out["retarget"]["map"] == "rigify",
                  r.stdout[-300:] + r.stderr):
         return
-    joints = lambda path: {j["name"]: j["world"] for j in json.loads(subprocess.run(
-        [voxrig, "joints", str(path), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
-    rest, posed = joints(case["rig"]), joints(sp / "posed.json")
+    rest, posed = joints_of(voxrig, case["rig"]), joints_of(voxrig, sp / "posed.json")
     # The clip leaves its shoulder bones (Rigify's clavicle) at rest, so the rig's shoulders
     # stay: the rig's clavicle-to-shoulder bone was turned to the artist's rest direction, which
     # runs from the sternum in front of the chest, and carried each shoulder 60 mm back.
@@ -241,8 +244,7 @@ def hands(voxrig, work):
     out, r = run_json([voxrig, "rig", str(hd / "human.nrrd"), "--detail", "hands", "-o", str(hd / "rig.json"), "--json", "-q"])
     if not check("--detail hands rigs the 3 mm human", out is not None and out["template"] == "humanoid", r.stderr):
         return
-    at = {j["name"]: j["world"] for j in json.loads(subprocess.run(
-        [voxrig, "joints", str(hd / "rig.json"), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
+    at = joints_of(voxrig, hd / "rig.json")
     err = {n: (100 * math.dist(p, at[n]) / truth["extent_mm"] if n in at else None) for n, p in truth["fingers"].items()}
     missing = [n for n, e in err.items() if e is None]
     check("--detail hands: all 40 finger joints, named as the metarig's fingers", not missing, str(missing))
@@ -271,8 +273,7 @@ def hands(voxrig, work):
     # Hands whose fingers touch (at 8 mm) show none: the hand keeps its tip, and the rig is made.
     out, r = run_json([voxrig, "rig", str(work / "human_A.nrrd"), "--detail", "hands", "-o", str(hd / "coarse.json"), "--json",
                        "-q"])
-    js = {} if out is None else {j["name"] for j in json.loads(subprocess.run(
-        [voxrig, "joints", str(hd / "coarse.json"), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
+    js = set() if out is None else set(joints_of(voxrig, hd / "coarse.json"))
     check("--detail hands at 8 mm: a humanoid with its hand tips", out is not None and out["template"] == "humanoid" and
           {"hand.L.tip", "hand.R.tip"} <= js, r.stderr)
 
@@ -323,9 +324,7 @@ def main():
     # The left side is the character's own left: .L joints of the A-pose human lie at +x
     # (Blender's frame: the metarig faces -y).
     rig = work / "human_A.rig.json"
-    js = json.loads(subprocess.run([voxrig, "joints", str(rig), "--json"], capture_output=True, text=True,
-                                   check=True).stdout)["joints"]
-    at = {j["name"]: j["world"] for j in js}
+    at = joints_of(voxrig, rig)
     check(".L is the character's left", at["wrist.L"][0] > at["wrist.R"][0] and at["knee.L"][0] > at["knee.R"][0])
     # A patient's frame: in a NIfTI file the world is LPS, so .L is at +x whatever way the body
     # faces; the fit's own frame (--frame fit) puts .L on the character's own left. The A-pose
@@ -343,9 +342,7 @@ def main():
                            frame, "--json", "-q"])
         ok = out is not None and out["template"] == "humanoid" and out["frame"]["source"] == source
         if ok:
-            tj = {j["name"]: j["world"] for j in json.loads(subprocess.run(
-                [voxrig, "joints", str(work / f"turned_{frame}.json"), "--json"], capture_output=True, text=True,
-                check=True).stdout)["joints"]}
+            tj = joints_of(voxrig, work / f"turned_{frame}.json")
             ok = sign * (tj["wrist.L"][0] - tj["wrist.R"][0]) > 0 and sign * (tj["knee.L"][0] - tj["knee.R"][0]) > 0
             ok = ok and sign * out["frame"]["left"][0] > 0.9
         check(f"--frame {frame} on a NIfTI body facing +y: .L at {'+' if sign > 0 else '-'}x, frame source {source}", ok,
@@ -361,8 +358,7 @@ def main():
     check("hand tips past the wrists", all(f"hand{s}.tip" in at and dist(f"hand{s}.tip", f"wrist{s}") > 2 * 8.0 and
                                            dist(f"hand{s}.tip", f"shoulder{s}") > dist(f"wrist{s}", f"shoulder{s}")
                                            for s in (".L", ".R")), json.dumps(at))
-    wolf = {j["name"]: j["world"] for j in json.loads(subprocess.run(
-        [voxrig, "joints", str(work / "wolf.rig.json"), "--json"], capture_output=True, text=True, check=True).stdout)["joints"]}
+    wolf = joints_of(voxrig, work / "wolf.rig.json")
     check("paw tips past the toes", all(n in wolf for n in ("front_toe.L.tip", "front_toe.R.tip", "toe.L.tip", "toe.R.tip")),
           str(sorted(wolf)))
     # Shapes no template fits keep the geometric rig, and say why.
